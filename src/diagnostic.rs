@@ -1,0 +1,143 @@
+//! Diagnostics are data: a stable code, a severity, a message, a primary span,
+//! labelled secondary spans and a `help` line. Rendering (rustc-style text or
+//! JSON) is separate, so the CLI is the only place that prints.
+
+use crate::rules::Code;
+use crate::source::{SourceFile, Span};
+use annotate_snippets::{AnnotationKind, Group, Level, Renderer, Snippet};
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Warning,
+    Error,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Label {
+    pub span: Span,
+    pub text: String,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    pub code: Code,
+    pub severity: Severity,
+    pub message: String,
+    pub span: Span,
+    /// Text under the primary caret (optional).
+    pub primary_label: Option<String>,
+    pub labels: Vec<Label>,
+    pub help: Option<String>,
+}
+
+impl Diagnostic {
+    /// A diagnostic with the rule's default severity.
+    pub fn new(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            code,
+            severity: code.rule().severity,
+            message: message.into(),
+            span,
+            primary_label: None,
+            labels: Vec::new(),
+            help: None,
+        }
+    }
+    pub fn primary(mut self, text: impl Into<String>) -> Self {
+        self.primary_label = Some(text.into());
+        self
+    }
+    pub fn label(mut self, span: Span, text: impl Into<String>) -> Self {
+        self.labels.push(Label { span, text: text.into() });
+        self
+    }
+    pub fn help(mut self, text: impl Into<String>) -> Self {
+        self.help = Some(text.into());
+        self
+    }
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+}
+
+/// Sort diagnostics by position, then code, for stable output.
+pub fn sort(diags: &mut [Diagnostic]) {
+    diags.sort_by(|a, b| (a.span.start, a.code.0, &a.message).cmp(&(b.span.start, b.code.0, &b.message)));
+}
+
+/// Render one diagnostic rustc-style. `color` selects ANSI styling.
+pub fn render(file: &SourceFile, d: &Diagnostic, color: bool) -> String {
+    let level = match d.severity {
+        Severity::Error => Level::ERROR,
+        Severity::Warning => Level::WARNING,
+    };
+    let clamp = |s: Span| {
+        let end = s.end.min(file.text.len());
+        let start = s.start.min(end);
+        start..end
+    };
+    let mut primary = AnnotationKind::Primary.span(clamp(d.span));
+    if let Some(text) = &d.primary_label {
+        primary = primary.label(text.as_str());
+    }
+    let mut snippet = Snippet::source(file.text.as_str()).path(file.path.as_str()).annotation(primary);
+    for l in &d.labels {
+        snippet = snippet.annotation(AnnotationKind::Context.span(clamp(l.span)).label(l.text.as_str()));
+    }
+    let mut group: Group = level.primary_title(d.message.as_str()).id(d.code.0).element(snippet);
+    if let Some(help) = &d.help {
+        group = group.element(Level::HELP.message(help.as_str()));
+    }
+    let renderer = if color { Renderer::styled() } else { Renderer::plain() };
+    renderer.render(&[group])
+}
+
+/// The JSON form of one diagnostic (`lint --format json`), positions 1-based.
+#[derive(Debug, Serialize)]
+pub struct JsonDiagnostic {
+    pub file: String,
+    pub code: &'static str,
+    pub severity: Severity,
+    pub message: String,
+    pub line: usize,
+    pub column: usize,
+    pub end_line: usize,
+    pub end_column: usize,
+    pub labels: Vec<JsonLabel>,
+    pub help: Option<String>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct JsonLabel {
+    pub line: usize,
+    pub column: usize,
+    pub end_line: usize,
+    pub end_column: usize,
+    pub text: String,
+}
+
+pub fn to_json(file: &SourceFile, d: &Diagnostic) -> JsonDiagnostic {
+    let (s, e) = (file.line_col(d.span.start), file.line_col(d.span.end));
+    let mut labels = Vec::new();
+    if let Some(t) = &d.primary_label {
+        labels.push(JsonLabel { line: s.line, column: s.column, end_line: e.line, end_column: e.column, text: t.clone() });
+    }
+    for l in &d.labels {
+        let (ls, le) = (file.line_col(l.span.start), file.line_col(l.span.end));
+        labels.push(JsonLabel { line: ls.line, column: ls.column, end_line: le.line, end_column: le.column, text: l.text.clone() });
+    }
+    JsonDiagnostic {
+        file: file.path.clone(),
+        code: d.code.0,
+        severity: d.severity,
+        message: d.message.clone(),
+        line: s.line,
+        column: s.column,
+        end_line: e.line,
+        end_column: e.column,
+        labels,
+        help: d.help.clone(),
+    }
+}

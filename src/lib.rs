@@ -1,0 +1,10 @@
+//! taskframe: a compiler and runner for compliant-motion robot tasks.
+//!
+//! Data flows one way: `SourceFile → syntax::parse → Ast → analysis →
+//! CheckedTask → compile → CompiledTask`. See ARCHITECTURE.md.
+
+pub mod diagnostic;
+pub mod rules;
+pub mod source;
+pub mod syntax;
+pub mod units;

@@ -1,0 +1,202 @@
+//! The lint rules: stable codes, names, default severities and the long
+//! descriptions `taskframe explain CODE` prints. One entry per rule; the
+//! README's rule list is this table.
+
+use crate::diagnostic::Severity;
+
+/// A stable diagnostic code such as `TF0201`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Code(pub &'static str);
+
+pub struct Rule {
+    pub code: Code,
+    pub name: &'static str,
+    pub severity: Severity,
+    pub summary: &'static str,
+    pub description: &'static str,
+    pub wrong: &'static str,
+    pub right: &'static str,
+}
+
+use Severity::{Error, Warning};
+
+macro_rules! rules {
+    ($($konst:ident = $code:literal, $name:literal, $sev:expr, $summary:literal, $desc:literal, $wrong:literal, $right:literal;)*) => {
+        $(pub const $konst: Code = Code($code);)*
+        pub static RULES: &[Rule] = &[
+            $(Rule { code: $konst, name: $name, severity: $sev, summary: $summary, description: $desc, wrong: $wrong, right: $right },)*
+        ];
+    };
+}
+
+rules! {
+    SYNTAX = "TF0001", "syntax", Error,
+        "the file does not follow the .task grammar",
+        "The parser could not read the file. The message says what it expected at the marked position. Statements end at `;` or at the end of the line; blocks are `{ ... }`.",
+        "task t {\n  control { rate 1 kHz\n}",
+        "task t {\n  control { rate 1 kHz }\n}";
+    UNKNOWN_UNIT = "TF0101", "unknown-unit", Error,
+        "a unit name taskframe does not know",
+        "Units are built from m, mm, um, cm, rad, mrad, deg, rev, s, ms, us, min, Hz, kHz, N, kN, mN, kg, g with `*`, `/` and integer powers `^`. Angle is its own dimension: N*m (torque) and N*m/rad (rotational stiffness) differ, and mm/rev * rad/s is a velocity. To multiply a quantity by an axis variable, write `*` between them.",
+        "plant cartesian { mass 1.2 kilo }",
+        "plant cartesian { mass 1.2 kg }";
+    DIMENSION = "TF0102", "dimension-mismatch", Error,
+        "a quantity of the wrong dimension",
+        "Every value is checked by dimension against what its place expects (a velocity for `vz`, a stiffness for `stiffness`, ...). The message names the expected and the found dimension. Everything is converted to SI once, in analysis.",
+        "artificial { vz = 5 N }",
+        "artificial { vz = 5 mm/s }";
+    MISSING_UNIT = "TF0103", "missing-unit", Error,
+        "a bare number where a dimensioned quantity is expected",
+        "A number without a unit is accepted only where the quantity is dimensionless (damping ratios, friction coefficients, ratios) or zero. Write the unit, so that 200 is never silently 200 N/m when 200 N/mm was meant.",
+        "environment wall { stiffness 200 }",
+        "environment wall { stiffness 200 N/mm }";
+    OVERSPECIFIED = "TF0201", "overspecified-axis", Error,
+        "a direction whose motion, or whose force, is fixed twice",
+        "Along every direction of the compliance frame, motion is fixed either by the contact (a natural constraint) or by the user (an artificial constraint), never both; the same holds for force (section 7.1: one cannot specify both voltage and current across a resistor). A constraint that lies in the span of constraints already given fixes the same direction again. With coupled constraints this is a subspace question: commanding `vz` and `wz` separately while a screw thread couples them fixes the helical direction twice.",
+        "phase drive {\n  natural    { vx = 0; vy = 0; wx = 0; wy = 0; vz = 0.5 mm/rev * wz; tz = -0.5 mm/rev * fz }\n  artificial { fx = 0; fy = 0; tx = 0; ty = 0; vz = 1 mm/s; wz = 2 rev/s }\n}",
+        "phase drive {\n  natural    { vx = 0; vy = 0; wx = 0; wy = 0; vz = 0.5 mm/rev * wz; tz = -0.5 mm/rev * fz }\n  artificial { fx = 0; fy = 0; tx = 0; ty = 0; fz = -10 N; wz = 2 rev/s }\n}";
+    UNDERSPECIFIED = "TF0202", "underspecified-axis", Error,
+        "a direction with no natural or no artificial constraint",
+        "Natural and artificial motion constraints together must fix all six twist directions, and natural and artificial force constraints all six wrench directions. A missing one leaves the controller without a setpoint along that direction; the message names the free direction.",
+        "phase slide {\n  natural    { vz = 0; fx = 0; fy = 0; tx = 0; ty = 0; tz = 0 }\n  artificial { vx = 10 mm/s; vy = 0; fz = 5 N; wx = 0; wy = 0 }\n}",
+        "phase slide {\n  natural    { vz = 0; fx = 0; fy = 0; tx = 0; ty = 0; tz = 0 }\n  artificial { vx = 10 mm/s; vy = 0; fz = 5 N; w = 0 }\n}";
+    DUALITY = "TF0203", "duality", Error,
+        "natural motion and force constraints overlap or leave a direction to neither",
+        "The contact fixes, along each direction, exactly one of motion or force. The natural motion constraints (rows A_n on twists) and the natural force constraints (rows B_n on wrenches) must together be six independent rows: rank A_n + rank B_n = 6 and [A_n; B_n] invertible. Declaring both `vz = 0` and `fz = 0` as natural says the contact fixes both along z.",
+        "natural { vz = 0; fz = 0; fx = 0; fy = 0; tx = 0; ty = 0 }",
+        "natural { vz = 0; fx = 0; fy = 0; tx = 0; ty = 0; tz = 0 }";
+    RECIPROCITY = "TF0204", "non-reciprocal", Error,
+        "natural force constraints do work along naturally free motion",
+        "An ideal (frictionless) contact's reaction wrench does no work on the motions it allows: every naturally constrained wrench row is reciprocal to every naturally constrained twist row, A_n B_nᵀ = 0 with the pairing v·f + w·tau at the frame origin. A coupled force constraint that violates this is usually a sign or pitch mistake; Coulomb friction, which does dissipate, is written as a `friction` statement.",
+        "natural { vx = 0; vy = 0; wx = 0; wy = 0; vz = 0.5 mm/rev * wz; tz = 0.5 mm/rev * fz }",
+        "natural { vx = 0; vy = 0; wx = 0; wy = 0; vz = 0.5 mm/rev * wz; tz = -0.5 mm/rev * fz }";
+    BAD_CONSTRAINT = "TF0205", "invalid-constraint", Error,
+        "a constraint taskframe cannot turn into a linear equation on one kind of variable",
+        "A constraint is a linear equation over the axis variables of one kind: positions or velocities (motion) or forces and torques (wrench). Products of two variables, mixed motion and force variables, or a right-hand side that depends on a variable where a setpoint is expected are rejected.",
+        "artificial { vz = 2 * fz }",
+        "artificial { vz = -5 mm/s }";
+    FRAME = "TF0301", "frame-axes", Error,
+        "compliance frame axes that are degenerate, not orthonormal or left-handed",
+        "A compliance frame is an orthonormal, right-handed coordinate system (section 7.1). Give one or two axes (the rest are completed by the right-hand rule) or all three, orthogonal and right-handed.",
+        "frame f { origin [0, 0, 0] mm; x along [1, 0, 0]; y along [1, 1, 0] }",
+        "frame f { origin [0, 0, 0] mm; x along [1, 0, 0]; y along [0, 1, 0] }";
+    UNRESOLVED = "TF0302", "unresolved-name", Error,
+        "a name that refers to nothing declared",
+        "Names of environments, tools, frames, features (`hole.axis`, `peg.tip`), axis variables and controllers must exist. The message lists what is available.",
+        "frame f { origin peg.tip; z along hole.axes }",
+        "frame f { origin peg.tip; z along hole.axis }";
+    UNKNOWN_PHASE = "TF0401", "unknown-phase", Error,
+        "a transition to a phase that does not exist",
+        "Transitions (`until ... -> P`, `timeout ... -> P`, `abort when ... -> P`) go to a declared phase or to the terminal phases `done` and `fail`.",
+        "until fz > 3 N -> insrt",
+        "until fz > 3 N -> insert";
+    UNREACHABLE = "TF0402", "unreachable-phase", Warning,
+        "a phase no transition leads to",
+        "Execution starts in the first declared phase and follows transitions. A phase nothing leads to never runs.",
+        "phase a { ... until t > 1 s -> done }\nphase b { ... }",
+        "phase a { ... until t > 1 s -> b }\nphase b { ... }";
+    NO_PATH_TO_DONE = "TF0403", "no-path-to-done", Error,
+        "the task can never succeed",
+        "From the first phase, some sequence of transitions must reach `done`; otherwise every run ends in `fail` or stalls.",
+        "phase a { ... timeout 2 s -> fail }",
+        "phase a { ... until z <= -20 mm -> done; timeout 2 s -> fail }";
+    STALL = "TF0404", "stall-without-timeout", Warning,
+        "a phase that can wait forever",
+        "A phase whose guards may never fire stalls the run. Give every phase a `timeout` so that a stuck robot fails in bounded time.",
+        "phase approach { ... until fz > 3 N -> insert }",
+        "phase approach { ... until fz > 3 N -> insert; timeout 2 s -> fail }";
+    GUARD_NEVER_FIRES = "TF0405", "guard-never-fires", Error,
+        "a guard whose condition cannot become true",
+        "A force guard above the phase's abort threshold or the plant's force limit can never fire first; a force guard whose sign the contact cannot produce (the environment on a unilateral contact can only push, along its normal) never fires at all. Forces are the wrench the environment exerts on the tool, in the compliance frame.",
+        "until fz < -3 N -> insert   # the hole pushes the peg along +z",
+        "until fz > 3 N -> insert";
+    DAMPING = "TF0501", "not-critically-damped", Warning,
+        "trajectory gains that are not critically damped",
+        "The trajectory loop u = ẍ_d + K_D ė + K_P e is critically damped when K_D² = 4 K_P (damping ratio 1), the default. Under-damped loops overshoot into the contact; over-damped loops are slow. Say `damping 1` or drop explicit gains.",
+        "gains { bandwidth 20 Hz; damping 0.4 }",
+        "gains { bandwidth 20 Hz; damping 1 }";
+    BANDWIDTH = "TF0502", "bandwidth-too-high", Error,
+        "a loop bandwidth too close to the control rate",
+        "A sampled loop needs its bandwidth well below the control rate: taskframe requires bandwidth ≤ rate / 10 for trajectory and force loops.",
+        "control { rate 100 Hz }\n... gains { bandwidth 30 Hz }",
+        "control { rate 1 kHz }\n... gains { bandwidth 30 Hz }";
+    FORCE_LOOP_UNSTABLE = "TF0503", "force-loop-unstable", Error,
+        "a force loop that is unstable at the control rate for a stiffness within the declared bound",
+        "The force law (7-19) uses the estimate k̂_E; with the true k_E the loop gain scales by k_E/k̂_E (underestimating k_E raises the effective bandwidth, section 7.3.1). taskframe discretizes the closed loop (zero-order hold at the control rate, exact spring-mass plant) at the extremes and across the declared stiffness and mass bounds and reports the stiffness at which the spectral radius reaches 1.",
+        "control { rate 200 Hz }\nenvironment wall { stiffness 1e7 N/m estimate 2e6 N/m within x5 }\n... gains { force_bandwidth 15 Hz }",
+        "control { rate 1 kHz }\nenvironment wall { stiffness 1e6 N/m estimate 8e5 N/m within x2 }\n... gains { force_bandwidth 8 Hz }";
+    UNUSED = "TF0601", "unused-declaration", Warning,
+        "a declaration nothing uses",
+        "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",
+        "frame spare { origin [0, 0, 0] mm; z along [0, 0, 1] }",
+        "(remove the declaration, or use it with `frame spare` in a phase)";
+    OUT_OF_RANGE = "TF0701", "value-out-of-range", Error,
+        "a parameter outside its physical range",
+        "Masses, stiffnesses, rates and lengths are positive; friction coefficients and damping ratios are non-negative; an estimate's bound contains 1 (the estimate can be right).",
+        "plant cartesian { mass -1 kg }",
+        "plant cartesian { mass 1 kg }";
+    MISSING = "TF0702", "missing-property", Error,
+        "a required declaration or property is absent",
+        "Every task needs a plant with a mass, a control rate, a frame and at least one phase; environments need their geometry and stiffness.",
+        "environment wall { position 0 mm }",
+        "environment wall { position 0 mm; normal [0, 0, 1]; stiffness 1e6 N/m }";
+    DUPLICATE = "TF0703", "duplicate-declaration", Error,
+        "the same name or property declared twice",
+        "Names of phases, frames, environments and tools, and properties within a block, are unique.",
+        "phase a { ... }\nphase a { ... }",
+        "phase a { ... }\nphase b { ... }";
+    UNKNOWN_PROPERTY = "TF0704", "unknown-property", Error,
+        "a property the block does not have",
+        "Each block kind has a fixed set of properties (see the language reference in README.md). The message suggests the closest one.",
+        "plant cartesian { weight 1 kg }",
+        "plant cartesian { mass 1 kg }";
+}
+
+pub fn lookup(code: &str) -> Option<&'static Rule> {
+    let code = code.trim().to_ascii_uppercase();
+    RULES.iter().find(|r| r.code.0 == code || r.name.eq_ignore_ascii_case(&code))
+}
+
+impl Code {
+    pub fn rule(self) -> &'static Rule {
+        RULES.iter().find(|r| r.code == self).expect("every Code constant is in RULES")
+    }
+}
+
+/// The long text `taskframe explain CODE` prints.
+pub fn explain(rule: &Rule) -> String {
+    let sev = match rule.severity {
+        Severity::Error => "error",
+        Severity::Warning => "warning",
+    };
+    format!(
+        "{} {} ({sev}): {}\n\n{}\n\nWrong:\n{}\n\nRight:\n{}\n",
+        rule.code.0,
+        rule.name,
+        rule.summary,
+        rule.description,
+        indent(rule.wrong),
+        indent(rule.right)
+    )
+}
+
+fn indent(s: &str) -> String {
+    s.lines().map(|l| format!("    {l}")).collect::<Vec<_>>().join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_unique_and_well_formed() {
+        let mut seen = std::collections::HashSet::new();
+        for r in RULES {
+            assert!(seen.insert(r.code.0), "duplicate {}", r.code.0);
+            assert!(r.code.0.starts_with("TF") && r.code.0.len() == 6);
+            assert_eq!(r.code.rule().name, r.name);
+        }
+        assert_eq!(lookup("tf0201").unwrap().name, "overspecified-axis");
+        assert_eq!(lookup("duality").unwrap().code, DUALITY);
+    }
+}

@@ -1,0 +1,577 @@
+//! `SourceFile → Ast`. pest types never leave this module: the grammar's
+//! parse tree is converted to [`ast`] nodes, and pest's errors to
+//! [`Diagnostic`]s whose "expected ..." lists are translated through a
+//! rule-to-phrase table.
+//!
+//! pest stops at the first syntax error, so a file with a syntax error yields
+//! one `TF0001` diagnostic and no AST; analysis runs only on files that parse.
+
+pub mod ast;
+
+use crate::diagnostic::Diagnostic;
+use crate::rules;
+use crate::source::{SourceFile, Span};
+use ast::*;
+use pest::Parser as _;
+use pest::iterators::Pair;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "grammar/task.pest"]
+struct TaskParser;
+
+type P<'i> = Pair<'i, Rule>;
+
+/// Parse a whole file. On a syntax error the AST is empty and the diagnostic says why.
+pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
+    match TaskParser::parse(Rule::file, &file.text) {
+        Ok(mut pairs) => {
+            let root = pairs.next().expect("the file rule always yields one pair");
+            let tasks = root.into_inner().filter(|p| p.as_rule() == Rule::task).map(task).collect();
+            (Ast { tasks }, Vec::new())
+        }
+        Err(e) => (Ast::default(), vec![syntax_error(file, e)]),
+    }
+}
+
+fn syntax_error(file: &SourceFile, e: pest::error::Error<Rule>) -> Diagnostic {
+    use pest::error::{ErrorVariant, InputLocation};
+    let pos = match e.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    };
+    let found = found_at(&file.text, pos);
+    let end = pos + found.1;
+    let expected = match &e.variant {
+        ErrorVariant::ParsingError { positives, .. } => {
+            let mut phrases: Vec<&str> = positives.iter().filter_map(|r| phrase(*r)).collect();
+            phrases.sort();
+            phrases.dedup();
+            phrases
+        }
+        ErrorVariant::CustomError { .. } => Vec::new(),
+    };
+    let message = if expected.is_empty() {
+        format!("unexpected {}", found.0)
+    } else {
+        format!("expected {}, found {}", join_or(&expected), found.0)
+    };
+    Diagnostic::new(rules::SYNTAX, Span::new(pos, end.max(pos)), message)
+        .primary("unexpected here")
+        .help(syntax_help(&file.text, pos))
+}
+
+fn syntax_help(text: &str, pos: usize) -> String {
+    let rest = &text[pos..];
+    if rest.starts_with('}') || rest.is_empty() {
+        "check for an unclosed `{`, `[` or `(` before this point".to_string()
+    } else if rest.starts_with('=') {
+        "constraints (`vz = -5 mm/s`) go inside `natural { ... }` or `artificial { ... }`".to_string()
+    } else {
+        "statements end at `;` or at the end of the line; see the language reference in README.md".to_string()
+    }
+}
+
+/// A short description of the text at `pos` and its byte length.
+fn found_at(text: &str, pos: usize) -> (String, usize) {
+    let rest = text.get(pos..).unwrap_or("");
+    let Some(c) = rest.chars().next() else {
+        return ("end of file".to_string(), 0);
+    };
+    if c == '\n' || c == '\r' {
+        return ("end of line".to_string(), 0);
+    }
+    if c.is_alphanumeric() || c == '_' || c == '.' {
+        let len = rest.find(|ch: char| !(ch.is_alphanumeric() || ch == '_' || ch == '.')).unwrap_or(rest.len());
+        return (format!("`{}`", &rest[..len]), len);
+    }
+    (format!("`{c}`"), c.len_utf8())
+}
+
+fn join_or(items: &[&str]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.to_string(),
+        [init @ .., last] => format!("{} or {last}", init.join(", ")),
+    }
+}
+
+/// What a grammar rule means to a person, for "expected ..." messages.
+fn phrase(r: Rule) -> Option<&'static str> {
+    Some(match r {
+        Rule::task | Rule::kw_task => "`task NAME { ... }`",
+        Rule::decl_block | Rule::decl_kind => "a block (`plant`, `control`, `sensor`, `environment`, `tool`)",
+        Rule::doc_stmt | Rule::kw_doc => "`doc \"...\"`",
+        Rule::frame_block | Rule::kw_frame => "`frame`",
+        Rule::phase_block | Rule::kw_phase => "`phase`",
+        Rule::expect_block | Rule::kw_expect => "`expect`",
+        Rule::prop | Rule::sub_block => "a property",
+        Rule::frame_axis | Rule::axis_letter => "an axis (`z along ...`)",
+        Rule::natural_stmt | Rule::kw_natural => "`natural`",
+        Rule::artificial_stmt | Rule::kw_artificial => "`artificial`",
+        Rule::constraints => "`{`",
+        Rule::eq_c | Rule::range_c | Rule::path_c | Rule::friction_c => "a constraint",
+        Rule::until_stmt | Rule::kw_until => "`until`",
+        Rule::timeout_stmt | Rule::kw_timeout => "`timeout`",
+        Rule::abort_stmt | Rule::kw_abort => "`abort when`",
+        Rule::controller_stmt | Rule::kw_controller => "`controller`",
+        Rule::gains_stmt | Rule::kw_gains => "`gains`",
+        Rule::use_frame_stmt => "`frame NAME`",
+        Rule::kw_free => "`free`",
+        Rule::cond | Rule::cond_and | Rule::comparison => "a condition",
+        Rule::cmp_op => "a comparison (`<`, `<=`, `>`, `>=`)",
+        Rule::expectation | Rule::reach_e | Rule::no_e | Rule::stat_e | Rule::stat => "an expectation",
+        Rule::kw_reach => "`reach`",
+        Rule::scope | Rule::kw_during => "`during PHASE`",
+        Rule::expr | Rule::term | Rule::unary | Rule::power | Rule::quantity | Rule::vector | Rule::call
+        | Rule::abs | Rule::paren | Rule::path | Rule::number_lit | Rule::neg => "a value",
+        Rule::add_op | Rule::mul_op => "an operator",
+        Rule::unit | Rule::unit_term | Rule::unit_atom | Rule::bad_unit => "a unit",
+        Rule::value_list => "a value",
+        Rule::estimate_mod | Rule::kw_estimate => "`estimate`",
+        Rule::within_mod | Rule::kw_within => "`within`",
+        Rule::factor => "a factor (`x2`)",
+        Rule::ident => "a name",
+        Rule::string => "a string",
+        Rule::kw_along => "`along`",
+        Rule::kw_in => "`in`",
+        Rule::kw_prefer => "`prefer`",
+        Rule::kw_at => "`at SPEED`",
+        Rule::shape | Rule::polyline_shape | Rule::arc_shape | Rule::kw_polyline | Rule::kw_arc => {
+            "a path shape (`polyline`, `arc`)"
+        }
+        Rule::kw_when => "`when`",
+        Rule::kw_or | Rule::kw_and => "`and` / `or`",
+        Rule::EOI => "end of file",
+        _ => return None,
+    })
+}
+
+fn span(p: &P) -> Span {
+    let s = p.as_span();
+    Span::new(s.start(), s.end())
+}
+
+fn ident(p: P) -> Ident {
+    Ident { name: p.as_str().to_string(), span: span(&p) }
+}
+
+fn string(p: P) -> StrLit {
+    let raw = p.as_str();
+    let value = raw[1..raw.len() - 1].replace("\\\"", "\"");
+    StrLit { value, span: span(&p) }
+}
+
+fn task(p: P) -> Task {
+    let sp = span(&p);
+    let mut inner = p.into_inner();
+    inner.next(); // kw_task
+    let name = ident(inner.next().expect("task name"));
+    let mut t = Task { name, span: sp, docs: vec![], decls: vec![], frames: vec![], phases: vec![], expects: vec![] };
+    for item in inner {
+        match item.as_rule() {
+            Rule::doc_stmt => t.docs.push(doc(item)),
+            Rule::decl_block => t.decls.push(decl(item)),
+            Rule::frame_block => t.frames.push(frame(item)),
+            Rule::phase_block => t.phases.push(phase(item)),
+            Rule::expect_block => t.expects.push(expect(item)),
+            _ => {}
+        }
+    }
+    t
+}
+
+fn doc(p: P) -> StrLit {
+    string(p.into_inner().nth(1).expect("doc string"))
+}
+
+fn decl(p: P) -> Decl {
+    let sp = span(&p);
+    let mut inner = p.into_inner();
+    let kw = inner.next().expect("decl kind");
+    let kind = match kw.as_str() {
+        "plant" => DeclKind::Plant,
+        "control" => DeclKind::Control,
+        "sensor" => DeclKind::Sensor,
+        "environment" => DeclKind::Environment,
+        _ => DeclKind::Tool,
+    };
+    let kind_span = span(&kw);
+    let mut names = Vec::new();
+    let mut body = None;
+    for q in inner {
+        match q.as_rule() {
+            Rule::ident => names.push(ident(q)),
+            Rule::props => body = Some(props(q)),
+            _ => {}
+        }
+    }
+    let mut names = names.into_iter();
+    Decl { kind, kind_span, name: names.next(), type_name: names.next(), props: body.expect("decl body"), span: sp }
+}
+
+fn props(p: P) -> Props {
+    let sp = span(&p);
+    let entries = p
+        .into_inner()
+        .map(|q| match q.as_rule() {
+            Rule::sub_block => {
+                let mut i = q.into_inner();
+                let name = ident(i.next().expect("block name"));
+                PropEntry::Block { name, props: props(i.next().expect("block body")) }
+            }
+            _ => PropEntry::Prop(prop(q)),
+        })
+        .collect();
+    Props { entries, span: sp }
+}
+
+fn prop(p: P) -> Prop {
+    let sp = span(&p);
+    let mut inner = p.into_inner();
+    let key = ident(inner.next().expect("prop key"));
+    let mut pr = Prop { key, values: vec![], estimate: None, within: None, span: sp };
+    for q in inner {
+        match q.as_rule() {
+            Rule::value_list => pr.values = q.into_inner().map(expr).collect(),
+            Rule::estimate_mod => pr.estimate = q.into_inner().nth(1).map(expr),
+            Rule::within_mod => {
+                let v = q.into_inner().nth(1).expect("within value");
+                pr.within = Some(if v.as_rule() == Rule::factor {
+                    let value = v.as_str()[1..].parse().unwrap_or(f64::NAN);
+                    Within::Factor { value, span: span(&v) }
+                } else {
+                    Within::Range(expr(v))
+                });
+            }
+            _ => {}
+        }
+    }
+    pr
+}
+
+fn frame(p: P) -> FrameDecl {
+    let sp = span(&p);
+    let mut inner = p.into_inner();
+    inner.next(); // kw_frame
+    let name = ident(inner.next().expect("frame name"));
+    let mut f = FrameDecl { name, axes: vec![], props: vec![], span: sp };
+    for q in inner {
+        match q.as_rule() {
+            Rule::frame_axis => {
+                let s = span(&q);
+                let mut i = q.into_inner();
+                let letter = i.next().expect("axis letter");
+                let axis = match letter.as_str() {
+                    "x" => 0,
+                    "y" => 1,
+                    _ => 2,
+                };
+                i.next(); // along
+                f.axes.push(FrameAxis { axis, dir: expr(i.next().expect("axis direction")), span: s });
+            }
+            Rule::prop => f.props.push(prop(q)),
+            _ => {}
+        }
+    }
+    f
+}
+
+fn phase(p: P) -> PhaseDecl {
+    let sp = span(&p);
+    let mut inner = p.into_inner();
+    inner.next(); // kw_phase
+    let name = ident(inner.next().expect("phase name"));
+    let mut ph = PhaseDecl {
+        name,
+        span: sp,
+        docs: vec![],
+        natural: vec![],
+        artificial: vec![],
+        controllers: vec![],
+        gains: vec![],
+        untils: vec![],
+        timeouts: vec![],
+        aborts: vec![],
+        frames: vec![],
+    };
+    for q in inner {
+        let s = span(&q);
+        let rule = q.as_rule();
+        let mut i = q.into_inner();
+        match rule {
+            Rule::doc_stmt => ph.docs.push(string(i.nth(1).expect("doc string"))),
+            Rule::natural_stmt | Rule::artificial_stmt => {
+                i.next(); // keyword
+                let body = i.next().expect("constraint body");
+                let block = if body.as_rule() == Rule::kw_free {
+                    ConstraintBlock { free: Some(span(&body)), constraints: vec![], span: s }
+                } else {
+                    ConstraintBlock { free: None, constraints: body.into_inner().map(constraint).collect(), span: s }
+                };
+                if rule == Rule::natural_stmt { ph.natural.push(block) } else { ph.artificial.push(block) }
+            }
+            Rule::controller_stmt => ph.controllers.push(ident(i.nth(1).expect("controller name"))),
+            Rule::gains_stmt => ph.gains.push(props(i.nth(1).expect("gains body"))),
+            Rule::until_stmt => {
+                i.next();
+                let c = cond(i.next().expect("condition"));
+                ph.untils.push(Transition { cond: c, target: ident(i.next().expect("target")), span: s });
+            }
+            Rule::timeout_stmt => {
+                i.next();
+                let after = expr(i.next().expect("duration"));
+                ph.timeouts.push(Timeout { after, target: ident(i.next().expect("target")), span: s });
+            }
+            Rule::abort_stmt => {
+                i.next();
+                i.next();
+                let c = cond(i.next().expect("condition"));
+                ph.aborts.push(Abort { cond: c, target: i.next().map(ident), span: s });
+            }
+            Rule::use_frame_stmt => ph.frames.push(ident(i.nth(1).expect("frame name"))),
+            _ => {}
+        }
+    }
+    ph
+}
+
+fn constraint(p: P) -> Constraint {
+    let s = span(&p);
+    let rule = p.as_rule();
+    let mut i = p.into_inner();
+    match rule {
+        Rule::eq_c => {
+            let lhs = expr(i.next().expect("lhs"));
+            Constraint::Eq { lhs, rhs: expr(i.next().expect("rhs")), span: s }
+        }
+        Rule::range_c => {
+            let var = ident(i.next().expect("var"));
+            i.next(); // in
+            let range = expr(i.next().expect("range"));
+            let prefer = i.nth(1).map(expr);
+            Constraint::Range { var, range, prefer, span: s }
+        }
+        Rule::path_c => {
+            let plane = ident(i.next().expect("plane"));
+            let mut shapes = Vec::new();
+            let mut speed = None;
+            for q in i {
+                match q.as_rule() {
+                    Rule::shape => shapes.push(shape(q.into_inner().next().expect("shape"))),
+                    Rule::expr => speed = Some(expr(q)),
+                    _ => {}
+                }
+            }
+            Constraint::Path { plane, shapes, speed: speed.expect("path speed"), span: s }
+        }
+        _ => {
+            i.next(); // friction
+            let mut vars = Vec::new();
+            let mut rhs = None;
+            for q in i {
+                match q.as_rule() {
+                    Rule::ident => vars.push(ident(q)),
+                    _ => rhs = Some(expr(q)),
+                }
+            }
+            Constraint::Friction { vars, rhs: rhs.expect("friction rhs"), span: s }
+        }
+    }
+}
+
+fn shape(p: P) -> Shape {
+    let s = span(&p);
+    let rule = p.as_rule();
+    let exprs: Vec<Expr> = p.into_inner().filter(|q| q.as_rule() == Rule::expr).map(expr).collect();
+    let mut e = exprs.into_iter();
+    match rule {
+        Rule::polyline_shape => Shape::Polyline { points: e.next().expect("points"), span: s },
+        _ => Shape::Arc {
+            center: e.next().expect("center"),
+            radius: e.next().expect("radius"),
+            from: e.next().expect("from"),
+            to: e.next().expect("to"),
+            span: s,
+        },
+    }
+}
+
+fn cond(p: P) -> Cond {
+    let s = span(&p);
+    match p.as_rule() {
+        Rule::cond => {
+            let mut parts: Vec<Cond> = p.into_inner().filter(|q| q.as_rule() != Rule::kw_or).map(cond).collect();
+            if parts.len() == 1 { parts.pop().expect("one") } else { Cond::Or(parts, s) }
+        }
+        Rule::cond_and => {
+            let mut parts: Vec<Cond> = p.into_inner().filter(|q| q.as_rule() != Rule::kw_and).map(cond).collect();
+            if parts.len() == 1 { parts.pop().expect("one") } else { Cond::And(parts, s) }
+        }
+        _ => {
+            let mut i = p.into_inner();
+            let lhs = expr(i.next().expect("lhs"));
+            let op = cmp_op(i.next().expect("op"));
+            Cond::Cmp { lhs, op, rhs: expr(i.next().expect("rhs")), span: s }
+        }
+    }
+}
+
+fn cmp_op(p: P) -> CmpOp {
+    match p.as_str() {
+        "<" => CmpOp::Lt,
+        "<=" => CmpOp::Le,
+        ">" => CmpOp::Gt,
+        _ => CmpOp::Ge,
+    }
+}
+
+fn expect(p: P) -> ExpectBlock {
+    let s = span(&p);
+    let items = p.into_inner().filter(|q| q.as_rule() != Rule::kw_expect).map(expectation).collect();
+    ExpectBlock { items, span: s }
+}
+
+fn scope(p: P) -> Scope {
+    let mut i = p.into_inner();
+    let kw = i.next().expect("scope keyword");
+    let name = ident(i.next().expect("scope name"));
+    if kw.as_rule() == Rule::kw_during { Scope::During(name) } else { Scope::In(name) }
+}
+
+fn expectation(p: P) -> Expectation {
+    let s = span(&p);
+    let rule = p.as_rule();
+    let mut i = p.into_inner();
+    match rule {
+        Rule::reach_e => {
+            i.next();
+            let phase = ident(i.next().expect("phase"));
+            Expectation::Reach { phase, within: i.nth(1).map(expr), span: s }
+        }
+        Rule::no_e => {
+            i.next();
+            let what = ident(i.next().expect("what"));
+            Expectation::No { what, scopes: i.map(scope).collect(), span: s }
+        }
+        _ => {
+            let st = i.next().expect("stat");
+            let stat = Ident { name: st.as_str().to_string(), span: span(&st) };
+            let signal = expr(i.next().expect("signal"));
+            let op = cmp_op(i.next().expect("op"));
+            let value = expr(i.next().expect("value"));
+            Expectation::Stat { stat, signal, op, value, scopes: i.map(scope).collect(), span: s }
+        }
+    }
+}
+
+fn unit_text(p: P) -> UnitText {
+    UnitText { text: p.as_str().split_whitespace().collect(), span: span(&p), known: p.as_rule() == Rule::unit }
+}
+
+fn expr(p: P) -> Expr {
+    let s = span(&p);
+    match p.as_rule() {
+        Rule::expr | Rule::term => {
+            let mut i = p.into_inner();
+            let mut acc = expr(i.next().expect("operand"));
+            while let (Some(op), Some(rhs)) = (i.next(), i.next()) {
+                let op = match op.as_str().trim() {
+                    "+" => BinOp::Add,
+                    "-" => BinOp::Sub,
+                    "*" => BinOp::Mul,
+                    _ => BinOp::Div,
+                };
+                let rhs = expr(rhs);
+                let sp = acc.span.to(rhs.span);
+                acc = Expr { kind: ExprKind::Bin { op, lhs: Box::new(acc), rhs: Box::new(rhs) }, span: sp };
+            }
+            acc
+        }
+        Rule::unary => {
+            let parts: Vec<P> = p.into_inner().collect();
+            let (negs, rest) = parts.split_at(parts.len() - 1);
+            let mut e = expr(rest[0].clone());
+            for n in negs.iter().rev() {
+                let sp = span(n).to(e.span);
+                e = Expr { kind: ExprKind::Neg(Box::new(e)), span: sp };
+            }
+            e
+        }
+        Rule::power => {
+            let mut i = p.into_inner();
+            let base = expr(i.next().expect("base"));
+            match i.next() {
+                Some(exp) => Expr { kind: ExprKind::Pow { base: Box::new(base), exp: Box::new(expr(exp)) }, span: s },
+                None => base,
+            }
+        }
+        Rule::quantity => {
+            let mut i = p.into_inner();
+            let num = i.next().expect("number");
+            let value = num.as_str().parse().unwrap_or(f64::NAN);
+            Expr { kind: ExprKind::Number { value, unit: i.next().map(unit_text) }, span: s }
+        }
+        Rule::vector => {
+            let mut items = Vec::new();
+            let mut unit = None;
+            for q in p.into_inner() {
+                match q.as_rule() {
+                    Rule::expr => items.push(expr(q)),
+                    _ => unit = Some(unit_text(q)),
+                }
+            }
+            Expr { kind: ExprKind::Vector { items, unit }, span: s }
+        }
+        Rule::call => {
+            let mut i = p.into_inner();
+            let name = ident(i.next().expect("call name"));
+            Expr { kind: ExprKind::Call { name, args: i.map(expr).collect() }, span: s }
+        }
+        Rule::abs => Expr { kind: ExprKind::Abs(Box::new(expr(p.into_inner().next().expect("abs")))), span: s },
+        Rule::paren => {
+            let mut e = expr(p.into_inner().next().expect("paren"));
+            e.span = s;
+            e
+        }
+        Rule::path => Expr { kind: ExprKind::Path(p.into_inner().map(ident).collect()), span: s },
+        r => unreachable!("expression rule {r:?}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse_ok(src: &str) -> Ast {
+        let f = SourceFile::new("t.task", src);
+        let (ast, diags) = parse(&f);
+        assert!(diags.is_empty(), "{diags:?}");
+        ast
+    }
+
+    #[test]
+    fn units_stop_before_axis_variables() {
+        let ast = parse_ok("task t {\n phase p {\n  natural { vz = 0.5 mm/rev * wz }\n }\n}\n");
+        let c = &ast.tasks[0].phases[0].natural[0].constraints[0];
+        let Constraint::Eq { rhs, .. } = c else { panic!("{c:?}") };
+        let ExprKind::Bin { op: BinOp::Mul, lhs, rhs } = &rhs.kind else { panic!("{rhs:?}") };
+        assert!(matches!(&lhs.kind, ExprKind::Number { unit: Some(u), .. } if u.text == "mm/rev"));
+        assert_eq!(rhs.as_ident().unwrap().name, "wz");
+    }
+
+    #[test]
+    fn newline_ends_a_unitless_value() {
+        let ast = parse_ok("task t {\n plant cartesian {\n  damping 1.0\n  mass 2 kg\n }\n}\n");
+        let props = &ast.tasks[0].decls[0].props.entries;
+        assert_eq!(props.len(), 2);
+    }
+
+    #[test]
+    fn syntax_error_is_located_and_phrased() {
+        let f = SourceFile::new("t.task", "task t {\n  control { rate 1 kHz\n}\n");
+        let (_, d) = parse(&f);
+        assert_eq!(d.len(), 1);
+        assert_eq!(d[0].code, rules::SYNTAX);
+        assert!(d[0].message.starts_with("expected"), "{}", d[0].message);
+    }
+}
