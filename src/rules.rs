@@ -75,6 +75,11 @@ rules! {
         "A constraint is a linear equation over the axis variables of one kind: positions or velocities (motion) or forces and torques (wrench). Products of two variables, mixed motion and force variables, or a right-hand side that depends on a variable where a setpoint is expected are rejected.",
         "artificial { vz = 2 * fz }",
         "artificial { vz = -5 mm/s }";
+    SIGNAL = "TF0206", "invalid-signal", Error,
+        "a condition or expectation on something that is not a measured signal",
+        "Guards (`until`, `abort when`) and expectations compare a measured signal with a constant: an axis variable in the compliance frame (`fz`, `z`, `vz`), a magnitude (`|fx|`, `|f|`, `|tau|`, `|v|`, `|w|`), `t` (time since the phase began) or `time` (since the run began).",
+        "until fz + fx > 3 N -> insert",
+        "until fz > 3 N -> insert";
     FRAME = "TF0301", "frame-axes", Error,
         "compliance frame axes that are degenerate, not orthonormal or left-handed",
         "A compliance frame is an orthonormal, right-handed coordinate system (section 7.1). Give one or two axes (the rest are completed by the right-hand rule) or all three, orthogonal and right-handed.",

@@ -146,9 +146,11 @@ fn phrase(r: Rule) -> Option<&'static str> {
     })
 }
 
+/// A pair's span without the trailing whitespace pest's implicit skip may leave
+/// before a failed optional.
 fn span(p: &P) -> Span {
     let s = p.as_span();
-    Span::new(s.start(), s.end())
+    Span::new(s.start(), s.start() + p.as_str().trim_end().len())
 }
 
 fn ident(p: P) -> Ident {

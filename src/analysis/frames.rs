@@ -1,0 +1,394 @@
+//! Compliance frames (section 7.1): origin, axes and how they move.
+//!
+//! Axes may be given one, two or three at a time; missing ones are completed
+//! by the right-hand rule (z = x × y, x = y × z, y = z × x). With one axis,
+//! the next axis in x → y → z order is the first world axis not parallel to it,
+//! made orthogonal. A frame whose axes follow a moving feature (the tool, a
+//! crank's handle, a surface's tangent) is time-varying; its artifact carries
+//! the start rotation plus the rule to update it.
+
+use super::Ctx;
+use crate::checked::*;
+use crate::diagnostic::Diagnostic;
+use crate::rules;
+use crate::source::Span;
+use crate::syntax::ast::{Expr, ExprKind, FrameDecl};
+use crate::units::Dim;
+use nalgebra::{Matrix3, Vector3};
+
+/// What a feature moves with.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Source {
+    Fixed,
+    Tool(String),
+    Crank(String),
+    Surface(String),
+}
+
+pub enum Feature {
+    Point(Vector3<f64>, Source),
+    Dir(Vector3<f64>, Source),
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// The crank's radial direction, handle point and tangent at start.
+pub fn crank_geometry(env: &Environment) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let p = &env.params;
+    let axis = v3(p.vec3("axis").unwrap_or([0.0, 0.0, 1.0]));
+    let zero = p.vec3("zero").map(v3).unwrap_or_else(|| perpendicular(&axis));
+    let zero = (zero - axis * zero.dot(&axis)).normalize();
+    let theta = p.scalar("angle").unwrap_or(0.0);
+    let radial = zero * theta.cos() + axis.cross(&zero) * theta.sin();
+    let pivot = v3(p.vec3("position").unwrap_or_default());
+    let handle = pivot + radial * p.scalar("radius").unwrap_or(0.0);
+    (radial, handle, axis.cross(&radial))
+}
+
+/// The surface curve's point, unit tangent and unit normal at start (Example 7-1:
+/// R = (x'² + y'²)^(-1/2) [x' −y'; y' x']).
+pub fn surface_geometry(env: &Environment) -> Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>)> {
+    let c = env.curve.as_ref()?;
+    let p = &env.params;
+    let ex = v3(p.vec3("x_axis").unwrap_or([1.0, 0.0, 0.0]));
+    let ey = v3(p.vec3("y_axis").unwrap_or([0.0, 0.0, 1.0]));
+    let s0 = p.scalar("start").or_else(|| p.get("range").map(|r| r[0])).unwrap_or(0.0);
+    let (x, dx) = c.x.eval(s0);
+    let (y, dy) = c.y.eval(s0);
+    let n = (dx * dx + dy * dy).sqrt();
+    if !(n.is_finite() && n > 0.0) {
+        return None;
+    }
+    let origin = v3(p.vec3("origin").unwrap_or_default());
+    Some((origin + ex * x + ey * y, (ex * dx + ey * dy) / n, (ey * dx - ex * dy) / n, ex.cross(&ey)))
+}
+
+fn perpendicular(a: &Vector3<f64>) -> Vector3<f64> {
+    for e in [Vector3::x(), Vector3::y(), Vector3::z()] {
+        let r = e - a * e.dot(a);
+        if r.norm() > 0.1 {
+            return r.normalize();
+        }
+    }
+    Vector3::x()
+}
+
+/// Resolve `name.feature` against environments and tools.
+pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Feature> {
+    let ExprKind::Path(parts) = &e.kind else { return None };
+    if parts.len() != 2 {
+        return None;
+    }
+    let (owner, feat) = (&parts[0].name, &parts[1].name);
+    if let Some(t) = ctx.tools.iter().find(|t| &t.name == owner) {
+        used.push(t.name.clone());
+        let r = Matrix3::from_fn(|i, j| t.rotation[j][i]);
+        let src = Source::Tool(t.name.clone());
+        let out = match feat.as_str() {
+            "tip" => Some(Feature::Point(v3(t.start), src)),
+            "axis" | "z_axis" => Some(Feature::Dir(r.column(2).into(), src)),
+            "x_axis" => Some(Feature::Dir(r.column(0).into(), src)),
+            "y_axis" => Some(Feature::Dir(r.column(1).into(), src)),
+            _ => None,
+        };
+        if out.is_none() {
+            bad_feature(ctx, parts[1].span, owner, feat, &["tip", "axis", "x_axis", "y_axis"]);
+        }
+        return out;
+    }
+    let Some(env) = ctx.envs.iter().find(|x| &x.name == owner).cloned() else {
+        let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
+        names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
+        let help = match crate::units::suggest(owner, names.iter().copied()) {
+            Some(s) => format!("did you mean `{s}`?"),
+            None => format!("declared environments and tools: {}", if names.is_empty() { "none".into() } else { names.join(", ") }),
+        };
+        ctx.diags.push(
+            Diagnostic::new(rules::UNRESOLVED, parts[0].span, format!("no environment or tool named `{owner}`")).help(help),
+        );
+        return None;
+    };
+    used.push(env.name.clone());
+    let p = &env.params;
+    let fixed_pt = |k: &str| p.vec3(k).map(|v| Feature::Point(v3(v), Source::Fixed));
+    let fixed_dir = |k: &str| p.vec3(k).map(|v| Feature::Dir(v3(v), Source::Fixed));
+    let (names, out): (&[&str], Option<Feature>) = match env.kind {
+        EnvKind::Wall => (&["position", "normal"], match feat.as_str() {
+            "position" => fixed_pt("position"),
+            "normal" => fixed_dir("normal"),
+            _ => None,
+        }),
+        EnvKind::Plane => (&["point", "normal"], match feat.as_str() {
+            "point" => fixed_pt("point"),
+            "normal" => fixed_dir("normal"),
+            _ => None,
+        }),
+        EnvKind::Hole | EnvKind::Screw => (&["position", "axis"], match feat.as_str() {
+            "position" => fixed_pt("position"),
+            "axis" => fixed_dir("axis"),
+            _ => None,
+        }),
+        EnvKind::Crank => {
+            let (radial, handle, tangent) = crank_geometry(&env);
+            let src = Source::Crank(env.name.clone());
+            (&["position", "axis", "handle", "radial", "tangent"], match feat.as_str() {
+                "position" => fixed_pt("position"),
+                "axis" => fixed_dir("axis"),
+                "handle" => Some(Feature::Point(handle, src)),
+                "radial" => Some(Feature::Dir(radial, src)),
+                "tangent" => Some(Feature::Dir(tangent, src)),
+                _ => None,
+            })
+        }
+        EnvKind::Surface => {
+            let src = Source::Surface(env.name.clone());
+            let g = surface_geometry(&env);
+            (&["origin", "point", "tangent", "normal", "plane_normal"], match (feat.as_str(), g) {
+                ("origin", _) => fixed_pt("origin"),
+                ("point", Some((pt, ..))) => Some(Feature::Point(pt, src)),
+                ("tangent", Some((_, t, ..))) => Some(Feature::Dir(t, src)),
+                ("normal", Some((_, _, n, _))) => Some(Feature::Dir(n, src)),
+                ("plane_normal", Some((.., pn))) => Some(Feature::Dir(pn, Source::Fixed)),
+                _ => None,
+            })
+        }
+    };
+    if out.is_none() && !names.contains(&feat.as_str()) {
+        bad_feature(ctx, parts[1].span, owner, feat, names);
+    }
+    out
+}
+
+fn bad_feature(ctx: &mut Ctx, span: Span, owner: &str, feat: &str, names: &[&str]) {
+    let help = match crate::units::suggest(feat, names.iter().copied()) {
+        Some(s) => format!("did you mean `{owner}.{s}`?"),
+        None => format!("`{owner}` has: {}", names.join(", ")),
+    };
+    ctx.diags.push(Diagnostic::new(rules::UNRESOLVED, span, format!("`{owner}` has no feature `{feat}`")).help(help));
+}
+
+/// A point: a feature or a constant vector (fixed in the world).
+fn point(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<(Vector3<f64>, Source)> {
+    if matches!(&e.kind, ExprKind::Path(p) if p.len() == 2) {
+        return match feature(ctx, e, used)? {
+            Feature::Point(p, s) => Some((p, s)),
+            Feature::Dir(..) => {
+                ctx.diags.push(
+                    Diagnostic::new(rules::DIMENSION, e.span, "expected a point, found a direction".to_string())
+                        .help("points are `tool.tip`, `hole.position`, `crank.handle`, `surface.point` or `[x, y, z] mm`"),
+                );
+                None
+            }
+        };
+    }
+    let v = ctx.ev().vector(e, 3, Dim::LENGTH, "origin")?;
+    Some((Vector3::new(v[0], v[1], v[2]), Source::Fixed))
+}
+
+fn direction(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<(Vector3<f64>, Source)> {
+    if matches!(&e.kind, ExprKind::Path(p) if p.len() == 2) {
+        return match feature(ctx, e, used)? {
+            Feature::Dir(d, s) => Some((d, s)),
+            Feature::Point(..) => {
+                ctx.diags.push(
+                    Diagnostic::new(rules::DIMENSION, e.span, "expected a direction, found a point".to_string())
+                        .help("directions are `hole.axis`, `board.normal`, `crank.tangent`, `tool.axis` or `[x, y, z]`"),
+                );
+                None
+            }
+        };
+    }
+    let v = ctx.ev().vector(e, 3, Dim::NONE, "axis")?;
+    Some((Vector3::new(v[0], v[1], v[2]), Source::Fixed))
+}
+
+const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
+
+pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Frame> {
+    let mut origin = None;
+    let mut reference = None;
+    for p in &f.props {
+        let Some(e) = p.values.first() else { continue };
+        match p.key.name.as_str() {
+            "origin" => origin = point(ctx, e, used),
+            "reference" => reference = point(ctx, e, used).map(|(p, _)| p),
+            other => {
+                let help = match crate::units::suggest(other, ["origin", "reference"]) {
+                    Some(s) => format!("did you mean `{s}`?"),
+                    None => "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into(),
+                };
+                ctx.diags.push(
+                    Diagnostic::new(rules::UNKNOWN_PROPERTY, p.key.span, format!("frame has no property `{other}`")).help(help),
+                );
+            }
+        }
+    }
+    if !f.props.iter().any(|p| p.key.name == "origin") {
+        ctx.diags.push(
+            Diagnostic::new(rules::MISSING, f.name.span, format!("frame `{}` has no `origin`", f.name.name))
+                .help("add `origin TOOL.tip` (the compliance centre, usually the contact point) or `origin [x, y, z] mm`"),
+        );
+    }
+    let mut given: [Option<(Vector3<f64>, Source, Span)>; 3] = [None, None, None];
+    let mut ok = true;
+    for a in &f.axes {
+        if let Some((_, _, prev)) = &given[a.axis] {
+            ctx.diags.push(
+                Diagnostic::new(rules::DUPLICATE, a.span, format!("axis `{}` is given twice", AXIS_NAMES[a.axis]))
+                    .label(*prev, "first given here")
+                    .help("give each axis once; missing axes follow from the right-hand rule"),
+            );
+            ok = false;
+            continue;
+        }
+        match direction(ctx, &a.dir, used) {
+            Some((d, _)) if d.norm() < 1e-12 => {
+                ctx.diags.push(
+                    Diagnostic::new(rules::FRAME, a.dir.span, format!("axis `{}` is degenerate (zero length)", AXIS_NAMES[a.axis]))
+                        .help("give a non-zero direction"),
+                );
+                ok = false;
+            }
+            Some((d, s)) => given[a.axis] = Some((d.normalize(), s, a.span)),
+            None => ok = false,
+        }
+    }
+    let (origin, origin_src) = origin?;
+    if !ok {
+        return None;
+    }
+    let axes = complete(ctx, f, &given)?;
+    let rot = Matrix3::from_columns(&axes);
+    let axes_rule = axes_rule(ctx, f, &given, &axes)?;
+    let origin_rule = match origin_src {
+        Source::Fixed => OriginRule::Fixed,
+        Source::Tool(t) => OriginRule::Tool { tool: t },
+        Source::Crank(e) => OriginRule::Crank { environment: e },
+        Source::Surface(e) => OriginRule::Surface { environment: e },
+    };
+    Some(Frame {
+        name: f.name.name.clone(),
+        origin: origin.into(),
+        rotation: std::array::from_fn(|j| std::array::from_fn(|i| rot[(i, j)])),
+        origin_rule,
+        axes_rule,
+        reference: reference.map(Into::into).unwrap_or([0.0; 3]),
+        span: f.span,
+    })
+}
+
+fn complete(ctx: &mut Ctx, f: &FrameDecl, g: &[Option<(Vector3<f64>, Source, Span)>; 3]) -> Option<[Vector3<f64>; 3]> {
+    let d: Vec<Option<Vector3<f64>>> = g.iter().map(|x| x.as_ref().map(|(v, ..)| *v)).collect();
+    let span = |i: usize| g[i].as_ref().map(|x| x.2).unwrap_or(f.name.span);
+    for (i, j) in [(0, 1), (1, 2), (0, 2)] {
+        if let (Some(a), Some(b)) = (d[i], d[j]) {
+            let c = a.dot(&b);
+            if c.abs() > 1e-6 {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::FRAME,
+                        span(j),
+                        format!(
+                            "axes `{}` and `{}` are not orthogonal: they are {:.2}° apart",
+                            AXIS_NAMES[i],
+                            AXIS_NAMES[j],
+                            c.clamp(-1.0, 1.0).acos().to_degrees()
+                        ),
+                    )
+                    .label(span(i), format!("`{}` given here", AXIS_NAMES[i]))
+                    .help("a compliance frame is orthonormal: give orthogonal axes, or give one and let the right-hand rule complete the rest"),
+                );
+                return None;
+            }
+        }
+    }
+    let axes = match (d[0], d[1], d[2]) {
+        (Some(x), Some(y), Some(z)) => {
+            if x.cross(&y).dot(&z) < 0.0 {
+                ctx.diags.push(
+                    Diagnostic::new(rules::FRAME, span(2), format!("frame `{}` is left-handed: z = −(x × y)", f.name.name))
+                        .label(span(0), "x given here")
+                        .label(span(1), "y given here")
+                        .help("flip one axis, or drop `z` and let the right-hand rule give z = x × y"),
+                );
+                return None;
+            }
+            [x, y, z]
+        }
+        (Some(x), Some(y), None) => [x, y, x.cross(&y)],
+        (None, Some(y), Some(z)) => [y.cross(&z), y, z],
+        (Some(x), None, Some(z)) => [x, z.cross(&x), z],
+        (None, None, None) => [Vector3::x(), Vector3::y(), Vector3::z()],
+        (x, y, z) => {
+            // one axis: the next one (cyclically) from the first non-parallel world axis
+            let (k, a) = [(0, x), (1, y), (2, z)].into_iter().find_map(|(k, v)| v.map(|v| (k, v)))?;
+            let next = perpendicular(&a);
+            let mut out = [Vector3::zeros(); 3];
+            out[k] = a;
+            out[(k + 1) % 3] = next;
+            out[(k + 2) % 3] = a.cross(&next);
+            out
+        }
+    };
+    Some(axes)
+}
+
+fn axes_rule(
+    ctx: &mut Ctx,
+    f: &FrameDecl,
+    g: &[Option<(Vector3<f64>, Source, Span)>; 3],
+    axes: &[Vector3<f64>; 3],
+) -> Option<AxesRule> {
+    let moving: Vec<&(Vector3<f64>, Source, Span)> = g.iter().flatten().filter(|x| x.1 != Source::Fixed).collect();
+    let Some(first) = moving.first() else { return Some(AxesRule::Fixed) };
+    if let Some(other) = moving.iter().find(|m| m.1 != first.1) {
+        ctx.diags.push(
+            Diagnostic::new(rules::FRAME, other.2, format!("frame `{}` follows two different moving features", f.name.name))
+                .label(first.2, "this axis moves differently")
+                .help("let the frame's axes follow one moving feature; give the others fixed only if they stay orthogonal to it"),
+        );
+        return None;
+    }
+    let (rule, spin) = match &first.1 {
+        Source::Tool(t) => (AxesRule::Tool { tool: t.clone() }, None),
+        Source::Crank(e) => {
+            let env = ctx.envs.iter().find(|x| &x.name == e)?;
+            let a = v3(env.params.vec3("axis").unwrap_or([0.0, 0.0, 1.0]));
+            (AxesRule::Crank { environment: e.clone(), axis: a.into() }, Some(a))
+        }
+        Source::Surface(e) => {
+            let env = ctx.envs.iter().find(|x| &x.name == e)?;
+            let (.., pn) = surface_geometry(env)?;
+            (AxesRule::Surface { environment: e.clone(), axis: pn.into() }, Some(pn))
+        }
+        Source::Fixed => unreachable!("filtered"),
+    };
+    // a fixed axis next to a rotating one must lie along the rotation axis, else
+    // the frame stops being orthonormal as it turns
+    if let Some(spin) = spin {
+        for (i, x) in g.iter().enumerate() {
+            if let Some((v, Source::Fixed, sp)) = x
+                && v.cross(&spin).norm() > 1e-6
+            {
+                ctx.diags.push(
+                    Diagnostic::new(rules::FRAME, *sp, format!("axis `{}` is fixed but the frame turns about another axis", AXIS_NAMES[i]))
+                        .label(first.2, "this axis turns")
+                        .help("a fixed axis of a turning frame must be its rotation axis; drop it and let the right-hand rule complete the frame"),
+                );
+                return None;
+            }
+        }
+    } else if g.iter().flatten().any(|x| x.1 == Source::Fixed) {
+        let fixed = g.iter().flatten().find(|x| x.1 == Source::Fixed)?;
+        ctx.diags.push(
+            Diagnostic::new(rules::FRAME, fixed.2, "this axis is fixed in the world while another turns with the tool".to_string())
+                .label(first.2, "attached to the tool")
+                .help("attach all axes to the tool, or all to the world"),
+        );
+        return None;
+    }
+    let _ = axes;
+    Some(rule)
+}

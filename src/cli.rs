@@ -1,0 +1,224 @@
+//! The command line. The only module that prints.
+
+use crate::analysis;
+use crate::compile;
+use crate::diagnostic::{self, Severity};
+use crate::files;
+use crate::rules;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "taskframe", version, about = "Compile, check and run compliant-motion robot tasks")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LintFormat {
+    Human,
+    Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ArtifactFormat {
+    Json,
+    Yaml,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum Deny {
+    Warnings,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Check task files (and directories of `*.task`) for errors and warnings.
+    Lint {
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        #[arg(long, value_enum, default_value = "human")]
+        format: LintFormat,
+        /// `--deny warnings` makes warnings fail the lint.
+        #[arg(long, value_enum)]
+        deny: Vec<Deny>,
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
+    /// Compile a task into the runtime's artifact (schema taskframe/compiled/1).
+    Compile {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value = "json")]
+        format: ArtifactFormat,
+        /// Write the artifact here (atomically) instead of to stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The task to compile when the file declares several.
+        #[arg(long)]
+        task: Option<String>,
+        /// Print a readable table per phase instead of the artifact.
+        #[arg(long)]
+        explain: bool,
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
+    /// Explain a lint rule (`taskframe explain TF0201`), or list them all.
+    Explain { code: Option<String> },
+}
+
+fn use_color(c: Color) -> bool {
+    match c {
+        Color::Always => true,
+        Color::Never => false,
+        Color::Auto => std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none(),
+    }
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Lint { paths, format, deny, color } => lint(&paths, format, deny.contains(&Deny::Warnings), use_color(color)),
+        Cmd::Compile { file, format, output, task, explain, color } => compile_cmd(&file, format, output, task, explain, use_color(color)),
+        Cmd::Explain { code } => explain(code),
+    }
+}
+
+fn io_error(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {msg}");
+    ExitCode::from(2)
+}
+
+fn check_file(path: &std::path::Path) -> std::io::Result<(crate::source::SourceFile, analysis::Analysis)> {
+    let bytes = std::fs::read(path).map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+    let (file, bad) = files::source_from_bytes(&path.display().to_string(), &bytes);
+    let a = match bad {
+        Some(d) => analysis::Analysis { tasks: vec![], diagnostics: vec![d] },
+        None => analysis::check(&file),
+    };
+    Ok((file, a))
+}
+
+fn lint(paths: &[PathBuf], format: LintFormat, deny_warnings: bool, color: bool) -> ExitCode {
+    let files = match files::collect(paths) {
+        Ok(f) => f,
+        Err(e) => return io_error(e),
+    };
+    let mut json = Vec::new();
+    let (mut errors, mut warnings) = (0usize, 0usize);
+    let mut stderr = std::io::stderr().lock();
+    for path in &files {
+        let (file, a) = match check_file(path) {
+            Ok(x) => x,
+            Err(e) => return io_error(e),
+        };
+        for mut d in a.diagnostics {
+            if deny_warnings {
+                d.severity = Severity::Error;
+            }
+            match d.severity {
+                Severity::Error => errors += 1,
+                Severity::Warning => warnings += 1,
+            }
+            match format {
+                LintFormat::Human => {
+                    let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, &d, color));
+                }
+                LintFormat::Json => json.push(diagnostic::to_json(&file, &d)),
+            }
+        }
+    }
+    match format {
+        LintFormat::Json => println!("{}", serde_json::to_string_pretty(&json).unwrap_or_else(|_| "[]".into())),
+        LintFormat::Human => {
+            let _ = writeln!(
+                stderr,
+                "{} file{} checked: {errors} error{}, {warnings} warning{}",
+                files.len(),
+                if files.len() == 1 { "" } else { "s" },
+                if errors == 1 { "" } else { "s" },
+                if warnings == 1 { "" } else { "s" }
+            );
+        }
+    }
+    if errors > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS }
+}
+
+fn compile_cmd(path: &std::path::Path, format: ArtifactFormat, output: Option<PathBuf>, task: Option<String>, explain: bool, color: bool) -> ExitCode {
+    let (file, a) = match check_file(path) {
+        Ok(x) => x,
+        Err(e) => return io_error(e),
+    };
+    let mut stderr = std::io::stderr().lock();
+    for d in &a.diagnostics {
+        let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
+    }
+    if a.has_errors() {
+        let n = a.diagnostics.iter().filter(|d| d.is_error()).count();
+        let _ = writeln!(stderr, "error: could not compile `{}` ({n} error{})", path.display(), if n == 1 { "" } else { "s" });
+        return ExitCode::from(1);
+    }
+    let chosen = match (&task, a.tasks.len()) {
+        (Some(name), _) => match a.tasks.iter().find(|t| &t.name == name) {
+            Some(t) => t,
+            None => return io_error(format!("no task `{name}` in {}", path.display())),
+        },
+        (None, 1) => &a.tasks[0],
+        (None, _) => {
+            let names: Vec<&str> = a.tasks.iter().map(|t| t.name.as_str()).collect();
+            return io_error(format!("{} declares several tasks ({}): choose one with --task", path.display(), names.join(", ")));
+        }
+    };
+    let artifact = compile::compile(chosen, &file.path);
+    let text = if explain {
+        compile::explain(&artifact)
+    } else {
+        match format {
+            ArtifactFormat::Json => match serde_json::to_string_pretty(&artifact) {
+                Ok(s) => s + "\n",
+                Err(e) => return io_error(e),
+            },
+            ArtifactFormat::Yaml => match crate::yaml::to_string(&artifact) {
+                Ok(s) => s,
+                Err(e) => return io_error(e),
+            },
+        }
+    };
+    match output {
+        Some(out) => {
+            if let Err(e) = files::write_atomic(&out, text.as_bytes()) {
+                return io_error(format!("{}: {e}", out.display()));
+            }
+        }
+        None => print!("{text}"),
+    }
+    ExitCode::SUCCESS
+}
+
+fn explain(code: Option<String>) -> ExitCode {
+    match code {
+        None => {
+            for r in rules::RULES {
+                let sev = if r.severity == Severity::Error { "error" } else { "warning" };
+                println!("{}  {:<24} {:<8} {}", r.code.0, r.name, sev, r.summary);
+            }
+            ExitCode::SUCCESS
+        }
+        Some(c) => match rules::lookup(&c) {
+            Some(r) => {
+                print!("{}", rules::explain(r));
+                ExitCode::SUCCESS
+            }
+            None => io_error(format!("no rule `{c}`; `taskframe explain` lists them")),
+        },
+    }
+}

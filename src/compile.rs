@@ -1,0 +1,244 @@
+//! `CheckedTask → CompiledTask`: the serializable artifact the runtime
+//! executes (schema `taskframe/compiled/1`).
+//!
+//! Per phase: the selection vector σ (1 = motion/trajectory-controlled,
+//! 0 = force-controlled), R (Cartesian twist at the frame origin, world axes
+//! → task coordinates), Σ_traject = R⁻¹ diag(σ) R on twists and
+//! Σ_force = Rᵀ (I − diag(σ)) R⁻ᵀ on wrenches (see [`crate::algebra`]), gain
+//! matrices and resolved transitions. Matrices are row-major `[[f64; 6]; 6]`.
+
+use crate::algebra;
+use crate::analysis::eval;
+use crate::checked::*;
+use nalgebra::{Matrix3, Matrix6};
+use serde::{Deserialize, Serialize};
+
+pub const SCHEMA: &str = "taskframe/compiled/1";
+
+pub type M6 = [[f64; 6]; 6];
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CompiledTask {
+    pub schema: String,
+    pub task: String,
+    pub doc: Option<String>,
+    /// The `.task` file this was compiled from.
+    pub source: String,
+    /// Axis order of every 6-vector and matrix.
+    pub axes: [String; 6],
+    pub plant: Plant,
+    pub control: Control,
+    pub sensor: Option<Sensor>,
+    pub environments: Vec<Environment>,
+    pub tools: Vec<Tool>,
+    pub frames: Vec<Frame>,
+    pub phases: Vec<CompiledPhase>,
+    pub expectations: Vec<Expectation>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    Motion,
+    Force,
+}
+
+/// One task coordinate: the motion row that defines it and what controls it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Slot {
+    pub axis: String,
+    pub mode: Mode,
+    /// The motion constraint row of this task coordinate (compliance frame).
+    pub row: ConstraintRow,
+    /// The wrench constraint dual to it: the natural force constraint of a
+    /// motion coordinate, the commanded force of a force coordinate.
+    pub dual: String,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct CompiledGains {
+    /// Trajectory gains per task coordinate (7-19's companion loop), [1/s²] and [1/s].
+    pub K_P: [f64; 6],
+    pub K_D: [f64; 6],
+    /// Force loop gains (7-18), (7-19): α_P [1/s²], α_D [1/s].
+    pub alpha_P: f64,
+    pub alpha_D: f64,
+    #[serde(flatten)]
+    pub raw: Gains,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct CompiledPhase {
+    pub name: String,
+    pub doc: Option<String>,
+    pub frame: String,
+    pub controller: ControllerKind,
+    pub modes: [Mode; 6],
+    pub sigma: [u8; 6],
+    pub R: M6,
+    pub R_inv: M6,
+    pub sigma_traject: M6,
+    pub sigma_force: M6,
+    /// Task coordinates in axis order: slot i is the motion row R's row i acts on.
+    pub slots: Vec<Slot>,
+    /// The six wrench rows (natural, then artificial), compliance frame.
+    pub wrench_rows: Vec<ConstraintRow>,
+    /// Inverse of the stacked wrench rows: w_d = wrench_rows_inv · b(t).
+    pub wrench_rows_inv: M6,
+    /// Desired wrench at nominal setpoints (preferred values, ramp ends), compliance frame [N, N·m].
+    pub setpoint_wrench: [f64; 6],
+    pub paths: Vec<Path>,
+    pub gains: CompiledGains,
+    pub transitions: Vec<Transition>,
+    pub timeout: Option<Timeout>,
+    pub aborts: Vec<Transition>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Timeout {
+    pub after: f64,
+    pub target: String,
+}
+
+fn arr(m: &Matrix6<f64>) -> M6 {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
+fn clean(m: M6) -> M6 {
+    m.map(|r| r.map(|x| if x.abs() < 1e-15 { 0.0 } else { x }))
+}
+
+/// Compile a checked task. Analysis has proven every phase has six
+/// independent motion rows and six independent wrench rows, so the inverses exist.
+pub fn compile(task: &CheckedTask, source: &str) -> CompiledTask {
+    let phases = task.phases.iter().map(|p| phase(task, p)).collect();
+    CompiledTask {
+        schema: SCHEMA.to_string(),
+        task: task.name.clone(),
+        doc: task.doc.clone(),
+        source: source.to_string(),
+        axes: eval::AXES.map(String::from),
+        plant: task.plant.clone(),
+        control: task.control.clone(),
+        sensor: task.sensor.clone(),
+        environments: task.environments.clone(),
+        tools: task.tools.clone(),
+        frames: task.frames.clone(),
+        phases,
+        expectations: task.expectations.clone(),
+    }
+}
+
+fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
+    let frame = &task.frames[p.frame];
+    let rc = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
+    // rows to slots
+    let rows: [[f64; 6]; 6] = std::array::from_fn(|i| p.motion[i].coef);
+    let slot_of = algebra::assign_slots(&rows);
+    let r_task = Matrix6::from_fn(|i, j| rows[slot_of[i]][j]);
+    let sigma: [u8; 6] = std::array::from_fn(|i| u8::from(p.motion[slot_of[i]].origin == Origin::Artificial));
+    let r = r_task * algebra::frame_transform(&rc);
+    let r_inv = r.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let sig_f = sigma.map(f64::from);
+    let (st, sf) = algebra::projections(&r, &r_inv, &sig_f);
+    let modes = sigma.map(|s| if s == 1 { Mode::Motion } else { Mode::Force });
+    let r_task_inv = r_task.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let slots = (0..6)
+        .map(|i| {
+            // dual basis twist b_i (column i of R_task⁻¹); its wrench partner is the
+            // opposite-origin wrench row most aligned with it
+            let b = r_task_inv.column(i);
+            let want = if sigma[i] == 1 { Origin::Natural } else { Origin::Artificial };
+            let dual = p
+                .wrench
+                .iter()
+                .filter(|w| w.origin == want)
+                .map(|w| {
+                    let n = w.coef.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    ((0..6).map(|k| w.coef[k] * b[k]).sum::<f64>().abs() / n, w)
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, w)| w.text.clone())
+                .unwrap_or_default();
+            Slot { axis: eval::AXES[i].to_string(), mode: modes[i], row: p.motion[slot_of[i]].clone(), dual }
+        })
+        .collect();
+    let b = Matrix6::from_fn(|i, j| p.wrench[i].coef[j]);
+    let b_inv = b.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let nominal = nalgebra::Vector6::from_fn(|i, _| p.wrench[i].setpoint.nominal());
+    let w = b_inv * nominal;
+    CompiledPhase {
+        name: p.name.clone(),
+        doc: p.doc.clone(),
+        frame: frame.name.clone(),
+        controller: p.controller,
+        modes,
+        sigma,
+        R: clean(arr(&r)),
+        R_inv: clean(arr(&r_inv)),
+        sigma_traject: clean(arr(&st)),
+        sigma_force: clean(arr(&sf)),
+        slots,
+        wrench_rows: p.wrench.clone(),
+        wrench_rows_inv: clean(arr(&b_inv)),
+        setpoint_wrench: std::array::from_fn(|i| if w[i].abs() < 1e-15 { 0.0 } else { w[i] }),
+        paths: p.paths.clone(),
+        gains: CompiledGains { K_P: p.gains.kp, K_D: p.gains.kd, alpha_P: p.gains.alpha_p, alpha_D: p.gains.alpha_d, raw: p.gains.clone() },
+        transitions: p.transitions.clone(),
+        timeout: p.timeout.clone().map(|(after, target)| Timeout { after, target }),
+        aborts: p.aborts.clone(),
+    }
+}
+
+/// The readable per-phase table of `compile --explain`.
+pub fn explain(c: &CompiledTask) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "task `{}` ({} phases, control at {} Hz)", c.task, c.phases.len(), c.control.rate_hz);
+    for p in &c.phases {
+        let _ = writeln!(s, "\nphase `{}` — {:?} controller, frame `{}`", p.name, p.controller, p.frame);
+        let _ = writeln!(s, "  {:<4} {:<7} {:<2}  {:<34} {}", "axis", "mode", "σ", "motion constraint (defines the coordinate)", "dual force constraint");
+        for (i, slot) in p.slots.iter().enumerate() {
+            let dual = &slot.dual;
+            let _ = writeln!(
+                s,
+                "  {:<4} {:<7} {:<2}  {:<34} {}",
+                slot.axis,
+                if slot.mode == Mode::Motion { "motion" } else { "force" },
+                p.sigma[i],
+                format!("{} ({})", slot.row.text, origin(slot.row.origin)),
+                dual
+            );
+        }
+        for (name, m) in [("R", &p.R), ("Σ_traject", &p.sigma_traject), ("Σ_force", &p.sigma_force)] {
+            let _ = writeln!(s, "  {name} =");
+            for row in m {
+                let cells: Vec<String> = row.iter().map(|x| format!("{:>10}", eval::fmt_num(*x))).collect();
+                let _ = writeln!(s, "    [{}]", cells.join(" "));
+            }
+        }
+        let _ = writeln!(
+            s,
+            "  setpoint wrench (frame) = [{}]",
+            p.setpoint_wrench.iter().map(|x| eval::fmt_num(*x)).collect::<Vec<_>>().join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "  gains: K_P = {} 1/s², K_D = {} 1/s, α_P = {} 1/s², α_D = {} 1/s",
+            eval::fmt_num(p.gains.K_P[0]),
+            eval::fmt_num(p.gains.K_D[0]),
+            eval::fmt_num(p.gains.alpha_P),
+            eval::fmt_num(p.gains.alpha_D)
+        );
+    }
+    s
+}
+
+fn origin(o: Origin) -> &'static str {
+    match o {
+        Origin::Natural => "natural",
+        Origin::Artificial => "artificial",
+    }
+}

@@ -1,0 +1,62 @@
+//! Reading task files and writing outputs without losing anything.
+
+use crate::diagnostic::Diagnostic;
+use crate::rules;
+use crate::source::{SourceFile, Span};
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// Turn bytes into a source file. Bytes that are not UTF-8 become a `TF0001`
+/// diagnostic at the first bad byte (the text is kept, lossily, for display).
+pub fn source_from_bytes(path: &str, bytes: &[u8]) -> (SourceFile, Option<Diagnostic>) {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => (SourceFile::new(path, text), None),
+        Err(e) => {
+            let at = e.valid_up_to();
+            let text = String::from_utf8_lossy(bytes).into_owned();
+            let d = Diagnostic::new(rules::SYNTAX, Span::new(at, at), format!("the file is not valid UTF-8 (byte {at})"))
+                .help("a .task file is UTF-8 text");
+            (SourceFile::new(path, text), Some(d))
+        }
+    }
+}
+
+/// Expand files and directories (recursively, `*.task`, sorted) into files.
+pub fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            walk(p, &mut out)?;
+        } else if p.exists() {
+            out.push(p.clone());
+        } else {
+            return Err(io::Error::new(io::ErrorKind::NotFound, format!("{}: no such file or directory", p.display())));
+        }
+    }
+    Ok(out)
+}
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> io::Result<()> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.map(|e| e.map(|e| e.path())).collect::<Result<_, _>>()?;
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            walk(&p, out)?;
+        } else if p.extension().is_some_and(|e| e == "task") {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// Write a file atomically: a temporary file beside it, then a rename, so a
+/// reader never sees a partial file and a failed write leaves the old one.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "output path has no file name"))?;
+    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}
