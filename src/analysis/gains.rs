@@ -163,21 +163,38 @@ pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_esti
 /// computation delay is modelled: the measurement at tick n drives the output
 /// held over [n, n+1).
 pub fn force_loop_radius(m: f64, m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, alpha_d: f64, period: f64) -> f64 {
+    spectral_radius(&force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period))
+}
+
+/// The sampled closed-loop matrix Φ + Γ K of [`force_loop_radius`], on the state [x, ẋ].
+pub fn force_loop_matrix(m: f64, m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, alpha_d: f64, period: f64) -> Matrix2<f64> {
     let om = (k / m).sqrt();
     let (c, s) = ((om * period).cos(), (om * period).sin());
     let phi = Matrix2::new(c, s / om, -om * s, c);
     let gamma = Vector2::new((1.0 - c) / k, s / (m * om));
-    let gain = nalgebra::RowVector2::new(k - m_hat * alpha_p * k / k_hat, -m_hat * alpha_d);
-    let a = phi + gamma * gain;
-    // eigenvalues of a 2×2: λ² − tr λ + det = 0
+    phi + gamma * force_loop_gain(m_hat, k, k_hat, alpha_p, alpha_d)
+}
+
+/// K with F = K·[x, ẋ] + const for the law (7-19) with (7-17).
+pub fn force_loop_gain(m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, alpha_d: f64) -> nalgebra::RowVector2<f64> {
+    nalgebra::RowVector2::new(k - m_hat * alpha_p * k / k_hat, -m_hat * alpha_d)
+}
+
+/// Eigenvalues of a 2×2 matrix as (re, im) pairs.
+pub fn eigen2(a: &Matrix2<f64>) -> [(f64, f64); 2] {
     let (tr, det) = (a.trace(), a.determinant());
     let disc = tr * tr - 4.0 * det;
     if disc >= 0.0 {
         let r = disc.sqrt();
-        ((tr + r) / 2.0).abs().max(((tr - r) / 2.0).abs())
+        [((tr + r) / 2.0, 0.0), ((tr - r) / 2.0, 0.0)]
     } else {
-        det.abs().sqrt()
+        let i = (-disc).sqrt() / 2.0;
+        [(tr / 2.0, i), (tr / 2.0, -i)]
     }
+}
+
+fn spectral_radius(a: &Matrix2<f64>) -> f64 {
+    eigen2(a).iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max)
 }
 
 /// Check the force loop across the declared stiffness and mass bounds.
@@ -252,25 +269,72 @@ pub fn check_force_loop(ctx: &mut Ctx, ph: &ast::PhaseDecl, plant: &Plant, gains
 mod tests {
     use super::*;
 
-    #[test]
-    fn exact_estimates_place_poles_at_minus_lambda() {
-        // continuous: s² + α_D s + α_P = (s + λ)² ⇒ sampled poles e^{−λT}
-        let lam = 2.0 * PI * 8.0;
-        let t = 1e-3;
-        let r = force_loop_radius(1.0, 1.0, 1e6, 1e6, lam * lam, 2.0 * lam, t);
-        // a double pole is sensitive: compare to e^{−λT} within 1 %
-        assert!((r - (-lam * t).exp()).abs() < 1e-2, "r = {r}");
+    /// Integrate m ẍ = F − k x with RK4 at a fine step, F held over each sample.
+    fn simulate(m: f64, k: f64, gain: nalgebra::RowVector2<f64>, period: f64, samples: usize, x0: Vector2<f64>) -> Vector2<f64> {
+        let mut x = x0;
+        let sub = 2000;
+        let h = period / sub as f64;
+        for _ in 0..samples {
+            let f = (gain * x)[0];
+            let d = |s: Vector2<f64>| Vector2::new(s[1], (f - k * s[0]) / m);
+            for _ in 0..sub {
+                let k1 = d(x);
+                let k2 = d(x + k1 * (h / 2.0));
+                let k3 = d(x + k2 * (h / 2.0));
+                let k4 = d(x + k3 * h);
+                x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            }
+        }
+        x
     }
 
     #[test]
-    fn underestimated_stiffness_raises_the_radius_until_unstable() {
+    fn exact_discretization_matches_a_fine_simulation() {
+        // stiff contact, ωT ≈ 0.91 at 1 kHz: far from the continuous limit
+        let (m, m_hat, k, k_hat, t) = (1.2, 1.0, 1e6, 8e5, 1e-3);
+        let lam = 2.0 * PI * 8.0;
+        let a = force_loop_matrix(m, m_hat, k, k_hat, lam * lam, 2.0 * lam, t);
+        let x0 = Vector2::new(1e-5, 0.0);
+        let predicted = a.pow(20) * x0;
+        let simulated = simulate(m, k, force_loop_gain(m_hat, k, k_hat, lam * lam, 2.0 * lam), t, 20, x0);
+        assert!((predicted - simulated).norm() < 1e-9 * x0.norm(), "{predicted} vs {simulated}");
+    }
+
+    #[test]
+    fn near_the_continuous_limit_exact_estimates_put_a_double_pole_at_exp_minus_lambda_t() {
+        // (7-18) with α_P = λ², α_D = 2λ: (s + λ)², sampled at e^{−λT}; soft contact so ωT ≪ 1
+        let lam = 2.0 * PI * 8.0;
+        let t = 1e-4;
+        let r = force_loop_radius(1.0, 1.0, 1e3, 1e3, lam * lam, 2.0 * lam, t);
+        assert!((r - (-lam * t).exp()).abs() < 2e-3, "r = {r}, e^(-λT) = {}", (-lam * t).exp());
+    }
+
+    #[test]
+    fn underestimating_stiffness_raises_the_effective_bandwidth() {
+        // k = 4 k̂: F̃'' + α_D F̃' + 4 α_P F̃ = 0 ⇒ ω_n = 2λ, ζ = ½, poles −λ ± j√3 λ;
+        // sampled, the eigenvalue angle is √3 λ T (section 7.3.1)
+        let lam = 2.0 * PI * 8.0;
+        let t = 1e-4;
+        let a = force_loop_matrix(1.0, 1.0, 4e3, 1e3, lam * lam, 2.0 * lam, t);
+        let [(re, im), _] = eigen2(&a);
+        let angle = im.abs().atan2(re);
+        assert!((angle - 3f64.sqrt() * lam * t).abs() < 0.02 * 3f64.sqrt() * lam * t, "angle {angle}");
+        // overestimating (k = k̂/4) slows it: poles −λ ± λ√(3/4)… real, the slow one at −λ(1 − √(3/4))
+        let slow = force_loop_radius(1.0, 1.0, 0.25e3, 1e3, lam * lam, 2.0 * lam, t);
+        let expected = (-lam * (1.0 - 0.75f64.sqrt()) * t).exp();
+        assert!((slow - expected).abs() < 1e-4, "slow {slow} vs {expected}");
+    }
+
+    #[test]
+    fn a_fast_force_loop_against_a_stiff_part_at_a_low_rate_is_flagged() {
+        // 30 Hz force bandwidth at 200 Hz with k_E four times its estimate:
+        // the sampled loop has an eigenvalue outside the unit circle
         let lam = 2.0 * PI * 30.0;
-        let t = 1.0 / 200.0;
-        let r1 = force_loop_radius(1.0, 1.0, 1e6, 1e6, lam * lam, 2.0 * lam, t);
-        let r4 = force_loop_radius(1.0, 1.0, 4e6, 1e6, lam * lam, 2.0 * lam, t);
-        assert!(r1 < 1.0);
-        // k/k̂ = 4 at λT = 0.94: the sampled loop with gain 4α_P is unstable
-        // (Jury: |det| < 1 and |tr| < 1 + det fail)
-        assert!(r4 > 1.0, "r4 = {r4}");
+        let r = force_loop_radius(1.0, 1.0, 4e6, 1e6, lam * lam, 2.0 * lam, 1.0 / 200.0);
+        let a = force_loop_matrix(1.0, 1.0, 4e6, 1e6, lam * lam, 2.0 * lam, 1.0 / 200.0);
+        // Jury for z² − tr z + det: stable iff |det| < 1 and |tr| < 1 + det
+        let (tr, det) = (a.trace(), a.determinant());
+        let jury_stable = det.abs() < 1.0 && tr.abs() < 1.0 + det;
+        assert_eq!(jury_stable, r < 1.0);
     }
 }

@@ -146,11 +146,39 @@ fn phrase(r: Rule) -> Option<&'static str> {
     })
 }
 
-/// A pair's span without the trailing whitespace pest's implicit skip may leave
-/// before a failed optional.
+/// A pair's span without the trailing whitespace and comments that pest's
+/// implicit skip leaves in it before an optional or repetition that matched
+/// nothing.
 fn span(p: &P) -> Span {
     let s = p.as_span();
-    Span::new(s.start(), s.start() + p.as_str().trim_end().len())
+    Span::new(s.start(), s.start() + trimmed_len(p.as_str()))
+}
+
+/// Length of `s` without trailing whitespace and `#` / `//` comments.
+fn trimmed_len(s: &str) -> usize {
+    let mut end = s.trim_end().len();
+    loop {
+        let line_start = s[..end].rfind('\n').map_or(0, |i| i + 1);
+        let line = &s[line_start..end];
+        let mut in_str = false;
+        let mut cut = None;
+        let bytes = line.as_bytes();
+        for (i, &b) in bytes.iter().enumerate() {
+            match b {
+                b'"' if i == 0 || bytes[i - 1] != b'\\' => in_str = !in_str,
+                b'#' if !in_str => cut = Some(i),
+                b'/' if !in_str && bytes.get(i + 1) == Some(&b'/') => cut = Some(i),
+                _ => {}
+            }
+            if cut.is_some() {
+                break;
+            }
+        }
+        match cut {
+            Some(i) => end = s[..line_start + i].trim_end().len(),
+            None => return end,
+        }
+    }
 }
 
 fn ident(p: P) -> Ident {
@@ -566,6 +594,17 @@ mod tests {
         let ast = parse_ok("task t {\n plant cartesian {\n  damping 1.0\n  mass 2 kg\n }\n}\n");
         let props = &ast.tasks[0].decls[0].props.entries;
         assert_eq!(props.len(), 2);
+    }
+
+    #[test]
+    fn spans_end_before_trailing_comments() {
+        assert_eq!(trimmed_len("60 mm   # a * b"), 5);
+        assert_eq!(trimmed_len("w = 0  // c"), 5);
+        assert_eq!(trimmed_len("doc \"a # b\""), 11);
+        let ast = parse_ok("task t {\n environment s: screw {\n  cam_out 60 mm   # a * b\n }\n}\n");
+        let ast::PropEntry::Prop(p) = &ast.tasks[0].decls[0].props.entries[0] else { panic!() };
+        let ExprKind::Number { unit: Some(u), .. } = &p.values[0].kind else { panic!() };
+        assert_eq!(u.text, "mm");
     }
 
     #[test]
