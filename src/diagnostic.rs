@@ -42,7 +42,8 @@ impl Diagnostic {
             span,
             primary_label: None,
             labels: Vec::new(),
-            help: None,
+            // every diagnostic says what to do; specific help replaces this pointer
+            help: Some(format!("`taskframe explain {}` describes the rule with a wrong and a right example", code.0)),
         }
     }
     pub fn primary(mut self, text: impl Into<String>) -> Self {

@@ -30,7 +30,7 @@ fn is_motion(k: VarKind) -> bool {
     k != VarKind::Wrench
 }
 
-/// A direction as text: `vz`, or `vz - 7.958e-5·wz` (SI coefficients).
+/// A direction as text: `vz`, or `vz - 7.958e-5 * wz` (SI coefficients).
 pub fn describe(coef: &[f64; 6], motion: bool) -> String {
     let names = if motion { eval::VELOCITY_VARS } else { eval::WRENCH_VARS };
     let max = coef.iter().fold(0.0f64, |m, c| m.max(c.abs()));
@@ -44,7 +44,7 @@ pub fn describe(coef: &[f64; 6], motion: bool) -> String {
     let mut s = String::new();
     for i in nz {
         let c = coef[i] / k;
-        let term = if (c.abs() - 1.0).abs() < 1e-12 { names[i].to_string() } else { format!("{}·{}", fmt_num(c.abs()), names[i]) };
+        let term = if (c.abs() - 1.0).abs() < 1e-12 { names[i].to_string() } else { format!("{} * {}", fmt_num(c.abs()), names[i]) };
         if s.is_empty() {
             s = if c < 0.0 { format!("-{term}") } else { term };
         } else {
@@ -96,9 +96,18 @@ pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
         out.ok = false;
         return out; // rows incomplete: the algebra would only echo the errors
     }
-    out.ok &= check_kind(ctx, ph, &out.motion, true);
-    out.ok &= check_kind(ctx, ph, &out.wrench, false);
-    out.ok &= duality(ctx, ph, &out);
+    let over_m = overspecified(ctx, &out.motion, true);
+    let over_w = overspecified(ctx, &out.wrench, false);
+    if over_m || over_w {
+        // the other kind's missing directions are this error's echo
+        out.ok = false;
+        return out;
+    }
+    out.ok &= underspecified(ctx, ph, &out.motion, true);
+    out.ok &= underspecified(ctx, ph, &out.wrench, false);
+    if out.ok {
+        out.ok &= duality(ctx, ph, &out);
+    }
     out
 }
 
@@ -217,7 +226,7 @@ fn eq(ctx: &mut Ctx, lhs: &Expr, rhs: &Expr, span: Span, origin: Origin, text: S
             let d = ctx.ev().scalar(&args[2], Dim::TIME, "ramp duration");
             let (Some(from), Some(to), Some(duration)) = (from, to, d) else { return };
             if duration <= 0.0 {
-                ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, args[2].span, "a ramp's duration must be positive".to_string()));
+                ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, args[2].span, "a ramp's duration must be positive".to_string()).help("write `ramp(FROM, TO, DURATION)` with DURATION > 0, e.g. `0.5 s`"));
                 return;
             }
             Setpoint::Ramp { from, to, duration }
@@ -311,7 +320,7 @@ fn friction(ctx: &mut Ctx, vars: &[ast::Ident], rhs: &Expr, span: Span, origin: 
     };
     let Some(mu) = ctx.ev().scalar(mu_e, Dim::NONE, "friction coefficient") else { return };
     if mu < 0.0 {
-        ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, mu_e.span, "a friction coefficient is non-negative".to_string()));
+        ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, mu_e.span, "a friction coefficient is non-negative".to_string()).help("μ is a magnitude, typically 0.1–0.6; friction always opposes sliding"));
         return;
     }
     for v in vars {
@@ -377,7 +386,7 @@ fn path(ctx: &mut Ctx, plane: &ast::Ident, shapes: &[ast::Shape], speed: &Expr) 
                         segments.push(Segment::Arc { center: [c[0], c[1]], radius: r, from_angle: a, to_angle: b })
                     }
                     (_, Some(r), ..) if r <= 0.0 => {
-                        ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, radius.span, "an arc's radius must be positive".to_string()));
+                        ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, radius.span, "an arc's radius must be positive".to_string()).help("give the radius as a positive length; the direction comes from `from` and `to`"));
                         ok = false;
                     }
                     _ => ok = false,
@@ -389,7 +398,7 @@ fn path(ctx: &mut Ctx, plane: &ast::Ident, shapes: &[ast::Shape], speed: &Expr) 
     let speed_v = match speed_v {
         Some(v) if v > 0.0 => v,
         Some(_) => {
-            ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, speed.span, "a path's speed must be positive".to_string()));
+            ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, speed.span, "a path's speed must be positive".to_string()).help("the path is traversed in the order written; reverse the points to go the other way"));
             return None;
         }
         None => return None,
@@ -408,16 +417,22 @@ fn origin_word(o: Origin) -> &'static str {
     }
 }
 
-fn check_kind(ctx: &mut Ctx, ph: &PhaseDecl, rows: &[ConstraintRow], motion: bool) -> bool {
-    let what = if motion { "motion" } else { "force" };
-    // natural rows first, then artificial, each in source order
+/// Natural rows first, then artificial, each in source order.
+fn ordered(rows: &[ConstraintRow]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..rows.len()).filter(|i| rows[*i].origin == Origin::Natural).collect();
     order.extend((0..rows.len()).filter(|i| rows[*i].origin == Origin::Artificial));
+    order
+}
+
+/// TF0201; true when some row repeats earlier ones.
+fn overspecified(ctx: &mut Ctx, rows: &[ConstraintRow], motion: bool) -> bool {
+    let what = if motion { "motion" } else { "force" };
+    let order = ordered(rows);
     let coefs: Vec<[f64; 6]> = order.iter().map(|i| rows[*i].coef).collect();
-    let mut ok = true;
+    let mut found = false;
     for (k, st) in algebra::classify(&coefs).into_iter().enumerate() {
         let RowStatus::Dependent { on } = st else { continue };
-        ok = false;
+        found = true;
         let row = &rows[order[k]];
         let dir = describe(&row.coef, motion);
         let mut d = Diagnostic::new(rules::OVERSPECIFIED, row.span, format!("{what} along `{dir}` is fixed twice"))
@@ -428,12 +443,18 @@ fn check_kind(ctx: &mut Ctx, ph: &PhaseDecl, rows: &[ConstraintRow], motion: boo
         }
         let dual = |c: &[f64; 6]| describe(c, !motion);
         let coupled = on.iter().any(|j| rows[order[*j]].coef.iter().filter(|c| c.abs() > 0.0).count() > 1);
+        let other_cmd = on.iter().map(|j| &rows[order[*j]]).find(|r| r.origin == Origin::Artificial);
         let help = match (row.origin, on.iter().any(|j| rows[order[*j]].origin == Origin::Natural)) {
-            (Origin::Artificial, true) if coupled => format!(
-                "the natural constraint couples these axes, so they leave one free direction, not two: command one of them and replace the other with a {} constraint (e.g. `{} = ...`)",
-                if motion { "force" } else { "motion" },
-                dual(&row.coef)
-            ),
+            (Origin::Artificial, true) if coupled => match other_cmd {
+                Some(o) => format!(
+                    "the natural constraint couples these axes, so they leave one free direction, not two: keep `{}` and replace `{}` with a {} constraint (`{} = ...`)",
+                    row.text,
+                    o.text,
+                    if motion { "force" } else { "motion" },
+                    dual(&o.coef)
+                ),
+                None => format!("the natural constraint already fixes this combination: command the {} `{}` instead", if motion { "force" } else { "motion" }, dual(&row.coef)),
+            },
             (Origin::Artificial, true) => format!(
                 "the contact already fixes {what} along `{dir}`: command the {} `{}` instead",
                 if motion { "force" } else { "motion" },
@@ -444,7 +465,15 @@ fn check_kind(ctx: &mut Ctx, ph: &PhaseDecl, rows: &[ConstraintRow], motion: boo
         };
         ctx.diags.push(d.help(help));
     }
-    if ok {
+    found
+}
+
+/// TF0202; true when every direction is fixed.
+fn underspecified(ctx: &mut Ctx, ph: &PhaseDecl, rows: &[ConstraintRow], motion: bool) -> bool {
+    let what = if motion { "motion" } else { "force" };
+    let coefs: Vec<[f64; 6]> = ordered(rows).iter().map(|i| rows[*i].coef).collect();
+    let mut ok = true;
+    {
         for free in algebra::null_space(&coefs) {
             let dir = describe(&free, motion);
             let dual = describe(&free, !motion);
@@ -537,6 +566,6 @@ mod tests {
         assert_eq!(describe(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], true), "vz");
         assert_eq!(describe(&[0.0, 0.0, 0.0, 0.0, 0.0, -2.0], false), "tz");
         let c = 0.5e-3 / (2.0 * std::f64::consts::PI);
-        assert_eq!(describe(&[0.0, 0.0, 1.0, 0.0, 0.0, -c], true), "vz - 7.958e-5·wz");
+        assert_eq!(describe(&[0.0, 0.0, 1.0, 0.0, 0.0, -c], true), "vz - 7.958e-5 * wz");
     }
 }

@@ -188,18 +188,19 @@ pub struct Checked {
 pub fn check(
     props: &Props,
     schema: &[Spec],
-    blocks: &[(&str, &[Spec])],
+    blocks: &[(&'static str, &[Spec])],
     what: &str,
     owner_span: Span,
     ev: &mut Eval,
 ) -> Checked {
     let mut out = Checked::default();
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+    let mut suggested: Vec<&str> = Vec::new();
     for entry in &props.entries {
         match entry {
             PropEntry::Block { name, props } => {
                 let Some((_, sub)) = blocks.iter().find(|(n, _)| *n == name.name) else {
-                    unknown(ev, &name.name, name.span, what, schema, blocks);
+                    suggested.extend(unknown(ev, &name.name, name.span, what, schema, blocks));
                     continue;
                 };
                 if let Some(prev) = seen.insert(name.name.clone(), name.span) {
@@ -211,7 +212,7 @@ pub fn check(
             }
             PropEntry::Prop(pr) => {
                 let Some(spec) = schema.iter().find(|s| s.key == pr.key.name) else {
-                    unknown(ev, &pr.key.name, pr.key.span, what, schema, blocks);
+                    suggested.extend(unknown(ev, &pr.key.name, pr.key.span, what, schema, blocks));
                     continue;
                 };
                 if let Some(prev) = seen.insert(pr.key.name.clone(), pr.key.span) {
@@ -223,7 +224,8 @@ pub fn check(
         }
     }
     for spec in schema.iter().filter(|s| s.required) {
-        if !seen.contains_key(spec.key) {
+        // a misspelt key already got a "did you mean" for this one
+        if !seen.contains_key(spec.key) && !suggested.contains(&spec.key) {
             ev.diags.push(
                 Diagnostic::new(rules::MISSING, owner_span, format!("{what} is missing `{}`", spec.key))
                     .primary(format!("needs `{}`", spec.key))
@@ -234,15 +236,18 @@ pub fn check(
     out
 }
 
-fn unknown(ev: &mut Eval, key: &str, span: Span, what: &str, schema: &[Spec], blocks: &[(&str, &[Spec])]) {
-    let names: Vec<&str> = schema.iter().map(|s| s.key).chain(blocks.iter().map(|b| b.0)).collect();
-    let help = match units::suggest(key, names.iter().copied()) {
+/// Report an unknown key; returns the suggested key, if any.
+fn unknown(ev: &mut Eval, key: &str, span: Span, what: &str, schema: &[Spec], blocks: &[(&'static str, &[Spec])]) -> Option<&'static str> {
+    let names: Vec<&'static str> = schema.iter().map(|s| s.key).chain(blocks.iter().map(|b| b.0)).collect();
+    let suggestion = units::suggest(key, names.iter().copied());
+    let help = match suggestion {
         Some(s) => format!("did you mean `{s}`?"),
         None => format!("{what} takes: {}", names.join(", ")),
     };
     ev.diags.push(
         Diagnostic::new(rules::UNKNOWN_PROPERTY, span, format!("{what} has no property `{key}`")).primary("unknown").help(help),
     );
+    suggestion
 }
 
 fn duplicate(ev: &mut Eval, key: &str, span: Span, prev: Span) {
@@ -361,7 +366,7 @@ fn in_range(vals: &[f64], r: Range, span: Span, key: &str, ev: &mut Eval) -> boo
     match bad {
         Some(word) => {
             ev.diags.push(
-                Diagnostic::new(rules::OUT_OF_RANGE, span, format!("`{key}` must be {word}")).primary("out of range"),
+                Diagnostic::new(rules::OUT_OF_RANGE, span, format!("`{key}` must be {word}")).primary("out of range").help(format!("`{key}` is a physical quantity that must be {word}; check the sign and the value")),
             );
             false
         }

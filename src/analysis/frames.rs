@@ -99,6 +99,9 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         return out;
     }
     let Some(env) = ctx.envs.iter().find(|x| &x.name == owner).cloned() else {
+        if ctx.failed.contains(owner) {
+            return None; // already reported at its declaration
+        }
         let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
         names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
         let help = match crate::units::suggest(owner, names.iter().copied()) {

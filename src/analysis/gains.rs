@@ -41,7 +41,7 @@ pub static GAINS: &[Spec] = &[
 pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
     for (i, c) in ph.controllers.iter().enumerate() {
         if i > 0 {
-            ctx.diags.push(Diagnostic::new(rules::DUPLICATE, c.span, "a second `controller` in one phase".to_string()).label(ph.controllers[0].span, "first here"));
+            ctx.diags.push(Diagnostic::new(rules::DUPLICATE, c.span, "a second `controller` in one phase".to_string()).label(ph.controllers[0].span, "first here").help("a phase has one controller"));
         }
     }
     match ph.controllers.first().map(|c| (c, c.name.as_str())) {
@@ -62,7 +62,7 @@ pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
 pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_estimate: f64) -> Gains {
     let empty = ast::Props { entries: vec![], span: ph.name.span };
     for extra in ph.gains.iter().skip(1) {
-        ctx.diags.push(Diagnostic::new(rules::DUPLICATE, extra.span, "a second `gains` block in one phase".to_string()).label(ph.gains[0].span, "first here"));
+        ctx.diags.push(Diagnostic::new(rules::DUPLICATE, extra.span, "a second `gains` block in one phase".to_string()).label(ph.gains[0].span, "first here").help("put all gains in one block"));
     }
     let props = ph.gains.first().unwrap_or(&empty);
     let c = decls::check(props, GAINS, &[], "gains", props.span, &mut ctx.ev());

@@ -26,6 +26,9 @@ pub struct Ctx<'a> {
     pub diags: Vec<Diagnostic>,
     pub envs: Vec<Environment>,
     pub tools: Vec<Tool>,
+    /// Declared environments and tools that failed their own checks: references
+    /// to them are not reported again.
+    pub failed: Vec<String>,
 }
 
 impl Ctx<'_> {
@@ -74,7 +77,8 @@ pub fn analyze(file: &SourceFile, ast: &ast::Ast) -> Analysis {
         if let Some(prev) = names.insert(&t.name.name, t.name.span) {
             diagnostics.push(
                 Diagnostic::new(rules::DUPLICATE, t.name.span, format!("task `{}` is declared twice", t.name.name))
-                    .label(prev, "first declared here"),
+                    .label(prev, "first declared here")
+                    .help("rename one of the two tasks"),
             );
         }
         let (task, mut d) = analyze_task(file, t);
@@ -198,7 +202,7 @@ fn tool(ctx: &mut Ctx, d: &ast::Decl) -> Option<Tool> {
 }
 
 fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<Diagnostic>) {
-    let mut ctx = Ctx { file, diags: Vec::new(), envs: Vec::new(), tools: Vec::new() };
+    let mut ctx = Ctx { file, diags: Vec::new(), envs: Vec::new(), tools: Vec::new(), failed: Vec::new() };
     let doc = (!t.docs.is_empty()).then(|| t.docs.iter().map(|d| d.value.as_str()).collect::<Vec<_>>().join("\n"));
 
     let of = |k: ast::DeclKind| t.decls.iter().filter(move |d| d.kind == k);
@@ -243,13 +247,15 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
     duplicate_names(&mut ctx, "environment", of(ast::DeclKind::Environment).filter_map(|d| d.name.as_ref()));
     duplicate_names(&mut ctx, "tool", of(ast::DeclKind::Tool).filter_map(|d| d.name.as_ref()));
     for d in of(ast::DeclKind::Environment) {
-        if let Some(e) = environment(&mut ctx, d) {
-            ctx.envs.push(e);
+        match environment(&mut ctx, d) {
+            Some(e) => ctx.envs.push(e),
+            None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
         }
     }
     for d in of(ast::DeclKind::Tool) {
-        if let Some(x) = tool(&mut ctx, d) {
-            ctx.tools.push(x);
+        match tool(&mut ctx, d) {
+            Some(x) => ctx.tools.push(x),
+            None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
         }
     }
 

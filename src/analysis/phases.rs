@@ -153,7 +153,7 @@ pub fn guards(ctx: &mut Ctx, ph: &ast::PhaseDecl, plant: Option<&Plant>, frame: 
         }
         if let Some(v) = ctx.ev().scalar(&t.after, Dim::TIME, "timeout") {
             if v <= 0.0 {
-                ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, t.after.span, "a timeout must be positive".to_string()));
+                ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, t.after.span, "a timeout must be positive".to_string()).help("write `timeout 2 s -> fail`"));
             } else {
                 out.timeout = Some((v, t.target.name.clone()));
             }
@@ -263,7 +263,7 @@ fn never_fires(
         if (wants_positive && sign < 0.0) || (wants_negative && sign > 0.0) {
             let name = super::eval::WRENCH_VARS[*axis];
             let can = if sign > 0.0 { "positive" } else { "negative" };
-            let flipped = format!("{name} {} {}", if sign > 0.0 { ">" } else { "<" }, fmt_num(-v));
+            let flipped = format!("{name} {} {} N", if sign > 0.0 { ">" } else { "<" }, fmt_num(-v));
             ctx.diags.push(
                 Diagnostic::new(rules::GUARD_NEVER_FIRES, span, format!("this guard can never fire: the contact can only push `{name}` {can}"))
                     .label(f.span, format!("`{name}` is along the contact normal in frame `{}`", f.name))
@@ -280,6 +280,7 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
     let names: Vec<&str> = phases.iter().map(|p| p.name.name.as_str()).collect();
     let known = |n: &str| names.contains(&n) || TERMINAL.contains(&n);
     let mut edges: Vec<Vec<String>> = Vec::new();
+    let mut unknown_target = false;
     for (ph, g) in phases.iter().zip(guards) {
         let mut targets: Vec<(&ast::Ident, String)> = Vec::new();
         targets.extend(ph.untils.iter().map(|u| (&u.target, u.target.name.clone())));
@@ -294,6 +295,7 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
                     None => format!("phases: {}, done, fail", names.join(", ")),
                 };
                 ctx.diags.push(Diagnostic::new(rules::UNKNOWN_PHASE, id.span, format!("no phase named `{name}`")).help(help));
+                unknown_target = true;
             } else {
                 out.push(name);
             }
@@ -317,6 +319,9 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
         );
         return;
     };
+    if unknown_target {
+        return; // the graph is incomplete: reachability would only echo TF0401
+    }
     let mut seen = BTreeSet::new();
     let mut queue = VecDeque::from([first.name.name.clone()]);
     while let Some(p) = queue.pop_front() {

@@ -62,7 +62,9 @@ fn syntax_error(file: &SourceFile, e: pest::error::Error<Rule>) -> Diagnostic {
 
 fn syntax_help(text: &str, pos: usize) -> String {
     let rest = &text[pos..];
-    if rest.starts_with('}') || rest.is_empty() {
+    if rest.starts_with('{') {
+        "a `}` may be missing before this point, so the block above swallowed this line".to_string()
+    } else if rest.starts_with('}') || rest.is_empty() {
         "check for an unclosed `{`, `[` or `(` before this point".to_string()
     } else if rest.starts_with('=') {
         "constraints (`vz = -5 mm/s`) go inside `natural { ... }` or `artificial { ... }`".to_string()

@@ -1,0 +1,109 @@
+//! The example tasks in `tasks/`: each lints clean and compiles; the compiled
+//! artifacts are snapshots, and the matrices are checked against the algebra
+//! of sections 7.3.2–7.3.3.
+
+use nalgebra::Matrix6;
+use std::path::Path;
+use taskframe::{analysis, compile, source::SourceFile};
+
+fn compiled(name: &str) -> compile::CompiledTask {
+    let rel = format!("tasks/{name}.task");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel)).unwrap();
+    let file = SourceFile::new(rel.clone(), text);
+    let a = analysis::check(&file);
+    assert!(a.diagnostics.is_empty(), "{name}: {:?}", a.diagnostics);
+    compile::compile(&a.tasks[0], &rel)
+}
+
+fn m(a: &compile::M6) -> Matrix6<f64> {
+    Matrix6::from_fn(|i, j| a[i][j])
+}
+
+const EXAMPLES: [&str; 5] = ["peg_insertion", "screw_driving", "blackboard", "crank", "surface_following"];
+
+#[test]
+fn artifacts_are_snapshots() {
+    for name in EXAMPLES {
+        let c = compiled(name);
+        assert_eq!(c.schema, "taskframe/compiled/1");
+        insta::assert_json_snapshot!(name, c);
+    }
+}
+
+#[test]
+fn every_phase_has_reciprocal_idempotent_projections() {
+    for name in EXAMPLES {
+        for p in compiled(name).phases {
+            let (r, ri, t, f) = (m(&p.R), m(&p.R_inv), m(&p.sigma_traject), m(&p.sigma_force));
+            assert!((r * ri - Matrix6::identity()).norm() < 1e-9, "{name}/{}: R R⁻¹ = I", p.name);
+            assert!((t * t - t).norm() < 1e-9, "{name}/{}: Σ_traject idempotent", p.name);
+            assert!((f * f - f).norm() < 1e-9, "{name}/{}: Σ_force idempotent", p.name);
+            assert!((f.transpose() * t).norm() < 1e-9, "{name}/{}: reciprocal", p.name);
+            let rank = p.sigma.iter().map(|s| *s as f64).sum::<f64>();
+            assert!((t.trace() - rank).abs() < 1e-9, "{name}/{}: trace Σ_traject = Σσ", p.name);
+        }
+    }
+}
+
+#[test]
+fn peg_insert_selects_motion_on_z_and_rz() {
+    let c = compiled("peg_insertion");
+    let insert = c.phases.iter().find(|p| p.name == "insert").unwrap();
+    assert_eq!(insert.sigma, [0, 0, 1, 0, 0, 1]);
+    let approach = c.phases.iter().find(|p| p.name == "approach").unwrap();
+    assert_eq!(approach.sigma, [1; 6]);
+    // a rotation frame: R⁻¹ = Rᵀ and Σ_force = I − Σ_traject (Example 7-2)
+    let r = m(&insert.R);
+    assert!((r.transpose() - m(&insert.R_inv)).norm() < 1e-12);
+    assert!((m(&insert.sigma_force) + m(&insert.sigma_traject) - Matrix6::identity()).norm() < 1e-12);
+    // gains from 30 Hz, ζ = 1: K_P = (2π·30)², K_D = 2·2π·30; force 8 Hz: α_P = (2π·8)²
+    let w = 2.0 * std::f64::consts::PI * 30.0;
+    assert!((insert.gains.K_P[0] - w * w).abs() < 1e-9 && (insert.gains.K_D[0] - 2.0 * w).abs() < 1e-9);
+    let l = 2.0 * std::f64::consts::PI * 8.0;
+    assert!((insert.gains.alpha_P - l * l).abs() < 1e-9 && (insert.gains.alpha_D - 2.0 * l).abs() < 1e-9);
+}
+
+#[test]
+fn screw_drive_has_a_coupled_non_orthogonal_frame() {
+    let c = compiled("screw_driving");
+    let drive = c.phases.iter().find(|p| p.name == "drive").unwrap();
+    assert_eq!(drive.sigma, [0, 0, 0, 0, 0, 1]);
+    let (r, ri) = (m(&drive.R), m(&drive.R_inv));
+    let p = 0.5e-3 / (2.0 * std::f64::consts::PI); // 0.5 mm/rev in m/rad
+    // R's z row is the thread: vz − p·wz
+    assert!((r[(2, 2)] - 1.0).abs() < 1e-12 && (r[(2, 5)] + p).abs() < 1e-15);
+    assert!((ri - r.transpose()).norm() > p / 2.0, "R⁻¹ ≠ Rᵀ");
+    // Σ_traject maps any twist onto the helix (0, 0, p, 0, 0, 1)
+    let helix = nalgebra::Vector6::new(0.0, 0.0, p, 0.0, 0.0, 1.0);
+    assert!((m(&drive.sigma_traject) * helix - helix).norm() < 1e-12);
+    // the force projection does no work on the helix
+    assert!((m(&drive.sigma_force).transpose() * helix).norm() < 1e-12);
+    // the nominal axial force is the range's preferred value, the torque its thread reaction
+    assert!((drive.setpoint_wrench[2] - 12.0).abs() < 1e-9);
+    assert!((drive.setpoint_wrench[5] + p * 12.0).abs() < 1e-12);
+}
+
+#[test]
+fn blackboard_stroke_and_surface_frame() {
+    let c = compiled("blackboard");
+    let write = c.phases.iter().find(|p| p.name == "write").unwrap();
+    assert_eq!(write.sigma, [1, 1, 0, 1, 1, 1]);
+    let len = write.paths[0].length;
+    let expected = 0.040 + 0.030 + std::f64::consts::PI * 0.020;
+    assert!((len - expected).abs() < 1e-12, "{len}");
+    // surface following: the frame turns with the tangent (Example 7-1)
+    let s = compiled("surface_following");
+    let f = &s.frames[0];
+    // at s = 0, x' = 1 and y' = 5 mm · 2π / 100 mm
+    let d = 5.0 * 2.0 * std::f64::consts::PI / 100.0;
+    let n = (1.0 + d * d).sqrt();
+    let x_axis = f.rotation[0];
+    assert!((x_axis[0] - 1.0 / n).abs() < 1e-12 && (x_axis[2] - d / n).abs() < 1e-12, "{x_axis:?}");
+    let z_axis = f.rotation[2];
+    assert!((z_axis[0] + d / n).abs() < 1e-12 && (z_axis[2] - 1.0 / n).abs() < 1e-12, "{z_axis:?}");
+    assert!(matches!(f.axes_rule, taskframe::checked::AxesRule::Surface { .. }));
+    // crank: the frame rides the handle
+    let k = compiled("crank");
+    assert!(matches!(k.frames[0].axes_rule, taskframe::checked::AxesRule::Crank { .. }));
+    assert_eq!(k.frames[0].origin, [0.6, 0.0, 0.2]);
+}

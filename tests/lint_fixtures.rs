@@ -1,0 +1,68 @@
+//! Every lint rule fires on its fixture (`tests/fixtures/lint/tfNNNN_*.task`)
+//! with a span and a help line; the full rendered output is a snapshot.
+
+use std::path::Path;
+use taskframe::{analysis, diagnostic, rules, source::SourceFile};
+
+fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let rel = path.strip_prefix(env!("CARGO_MANIFEST_DIR")).unwrap_or(path).display().to_string();
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
+    (file, a)
+}
+
+#[test]
+fn fixtures_render_as_snapshots() {
+    insta::glob!("fixtures/lint/*.task", |path| {
+        let (file, a) = check(path);
+        let rendered: Vec<String> = a.diagnostics.iter().map(|d| diagnostic::render(&file, d, false)).collect();
+        insta::assert_snapshot!(rendered.join("\n\n"));
+    });
+}
+
+#[test]
+fn each_fixture_triggers_the_rule_it_is_named_after() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lint");
+    let mut covered = std::collections::BTreeSet::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let (_, a) = check(&path);
+        assert!(!a.diagnostics.is_empty(), "{name}: no diagnostics");
+        for d in &a.diagnostics {
+            assert!(d.help.is_some(), "{name}: {} has no help line", d.code.0);
+            assert!(d.span.end >= d.span.start);
+        }
+        let Some(code) = name.split('_').next().filter(|c| c.starts_with("tf")) else { continue };
+        let code = code.to_ascii_uppercase();
+        assert!(
+            a.diagnostics.iter().any(|d| d.code.0 == code),
+            "{name}: expected {code}, got {:?}",
+            a.diagnostics.iter().map(|d| d.code.0).collect::<Vec<_>>()
+        );
+        covered.insert(code);
+    }
+    for r in rules::RULES {
+        assert!(covered.contains(r.code.0), "rule {} ({}) has no fixture", r.code.0, r.name);
+    }
+}
+
+#[test]
+fn analysis_reports_every_error_in_one_pass() {
+    let (_, a) = check(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lint/many_errors_in_one_pass.task"));
+    let codes: Vec<&str> = a.diagnostics.iter().map(|d| d.code.0).collect();
+    for c in ["TF0101", "TF0401", "TF0201"] {
+        assert!(codes.contains(&c), "{codes:?}");
+    }
+}
+
+#[test]
+fn clean_fixtures_have_no_diagnostics() {
+    insta::glob!("fixtures/ok/*.task", |path| {
+        let (file, a) = check(path);
+        let rendered: Vec<String> = a.diagnostics.iter().map(|d| diagnostic::render(&file, d, false)).collect();
+        assert!(a.diagnostics.is_empty(), "{}", rendered.join("\n"));
+        assert_eq!(a.tasks.len(), 1);
+    });
+}
