@@ -574,6 +574,23 @@ mod tests {
     }
 
     #[test]
+    fn operators_follow_precedence_and_associativity() {
+        let mut diags = vec![];
+        let mut ev = Eval { diags: &mut diags };
+        let num = |ev: &mut Eval, s: &str| match ev.constant(&rhs(&format!("x = {s}"))) {
+            Some(Val::Q(q)) => q.value,
+            v => panic!("{s}: {v:?}"),
+        };
+        assert_eq!(num(&mut ev, "1 + 2 * 3 ^ 2"), 19.0);
+        assert_eq!(num(&mut ev, "-2 ^ 2"), -4.0);
+        assert_eq!(num(&mut ev, "8 / 2 / 2"), 2.0);
+        assert_eq!(num(&mut ev, "2 ^ 3 ^ 2"), 512.0);
+        assert_eq!(num(&mut ev, "10 - 4 - 3"), 3.0);
+        assert_eq!(num(&mut ev, "2 * (3 + 4)"), 14.0);
+        assert!(diags.is_empty());
+    }
+
+    #[test]
     fn formats_numbers_briefly() {
         assert_eq!(fmt_num(0.005), "0.005");
         assert_eq!(fmt_num(12.3456), "12.35");

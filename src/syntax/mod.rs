@@ -14,6 +14,7 @@ use crate::source::{SourceFile, Span};
 use ast::*;
 use pest::Parser as _;
 use pest::iterators::Pair;
+use pest::pratt_parser::{Assoc, Op, PrattParser};
 
 #[derive(pest_derive::Parser)]
 #[grammar = "grammar/task.pest"]
@@ -31,6 +32,12 @@ pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
         }
         Err(e) => (Ast::default(), vec![syntax_error(file, e)]),
     }
+}
+
+/// Run pest alone (no AST), for the benchmark's baseline: true when the text parses.
+#[doc(hidden)]
+pub fn pest_only(text: &str) -> bool {
+    TaskParser::parse(Rule::file, text).is_ok()
 }
 
 fn syntax_error(file: &SourceFile, e: pest::error::Error<Rule>) -> Diagnostic {
@@ -106,7 +113,7 @@ fn phrase(r: Rule) -> Option<&'static str> {
         Rule::frame_block | Rule::kw_frame => "`frame`",
         Rule::phase_block | Rule::kw_phase => "`phase`",
         Rule::expect_block | Rule::kw_expect => "`expect`",
-        Rule::prop | Rule::sub_block => "a property",
+        Rule::prop | Rule::prop_item => "a property",
         Rule::frame_axis | Rule::axis_letter => "an axis (`z along ...`)",
         Rule::natural_stmt | Rule::kw_natural => "`natural`",
         Rule::artificial_stmt | Rule::kw_artificial => "`artificial`",
@@ -124,9 +131,9 @@ fn phrase(r: Rule) -> Option<&'static str> {
         Rule::expectation | Rule::reach_e | Rule::no_e | Rule::stat_e | Rule::stat => "an expectation",
         Rule::kw_reach => "`reach`",
         Rule::scope | Rule::kw_during => "`during PHASE`",
-        Rule::expr | Rule::term | Rule::unary | Rule::power | Rule::quantity | Rule::vector | Rule::call
-        | Rule::abs | Rule::paren | Rule::path | Rule::number_lit | Rule::neg => "a value",
-        Rule::add_op | Rule::mul_op => "an operator",
+        Rule::expr | Rule::quantity | Rule::vector | Rule::abs | Rule::paren | Rule::path | Rule::name_path
+        | Rule::number_lit | Rule::neg => "a value",
+        Rule::add | Rule::sub | Rule::mul | Rule::div | Rule::pow => "an operator",
         Rule::unit | Rule::unit_term | Rule::unit_atom | Rule::bad_unit => "a unit",
         Rule::value_list => "a value",
         Rule::estimate_mod | Rule::kw_estimate => "`estimate`",
@@ -245,13 +252,14 @@ fn props(p: P) -> Props {
     let sp = span(&p);
     let entries = p
         .into_inner()
-        .map(|q| match q.as_rule() {
-            Rule::sub_block => {
-                let mut i = q.into_inner();
-                let name = ident(i.next().expect("block name"));
-                PropEntry::Block { name, props: props(i.next().expect("block body")) }
+        .map(|q| {
+            let s = span(&q);
+            let mut i = q.into_inner();
+            let key = ident(i.next().expect("prop key"));
+            match i.peek().map(|n| n.as_rule()) {
+                Some(Rule::props) => PropEntry::Block { name: key, props: props(i.next().expect("block body")) },
+                _ => PropEntry::Prop(prop_rest(key, s, i)),
             }
-            _ => PropEntry::Prop(prop(q)),
         })
         .collect();
     Props { entries, span: sp }
@@ -261,8 +269,12 @@ fn prop(p: P) -> Prop {
     let sp = span(&p);
     let mut inner = p.into_inner();
     let key = ident(inner.next().expect("prop key"));
+    prop_rest(key, sp, inner)
+}
+
+fn prop_rest<'i>(key: Ident, sp: Span, rest: impl Iterator<Item = P<'i>>) -> Prop {
     let mut pr = Prop { key, values: vec![], estimate: None, within: None, span: sp };
-    for q in inner {
+    for q in rest {
         match q.as_rule() {
             Rule::value_list => pr.values = q.into_inner().map(expr).collect(),
             Rule::estimate_mod => pr.estimate = q.into_inner().nth(1).map(expr),
@@ -500,43 +512,40 @@ fn unit_text(p: P) -> UnitText {
     UnitText { text: p.as_str().split_whitespace().collect(), span: span(&p), known: p.as_rule() == Rule::unit }
 }
 
+/// Operator precedence, loosest first: `+ -`, `* /`, unary `-`, `^` (right).
+static PRATT: std::sync::LazyLock<PrattParser<Rule>> = std::sync::LazyLock::new(|| {
+    PrattParser::new()
+        .op(Op::infix(Rule::add, Assoc::Left) | Op::infix(Rule::sub, Assoc::Left))
+        .op(Op::infix(Rule::mul, Assoc::Left) | Op::infix(Rule::div, Assoc::Left))
+        .op(Op::prefix(Rule::neg))
+        .op(Op::infix(Rule::pow, Assoc::Right))
+});
+
 fn expr(p: P) -> Expr {
+    if p.as_rule() != Rule::expr {
+        return primary(p);
+    }
+    PRATT
+        .map_primary(primary)
+        .map_prefix(|op, rhs| Expr { span: span(&op).to(rhs.span), kind: ExprKind::Neg(Box::new(rhs)) })
+        .map_infix(|lhs, op, rhs| {
+            let sp = lhs.span.to(rhs.span);
+            let (lhs, rhs) = (Box::new(lhs), Box::new(rhs));
+            let kind = match op.as_rule() {
+                Rule::add => ExprKind::Bin { op: BinOp::Add, lhs, rhs },
+                Rule::sub => ExprKind::Bin { op: BinOp::Sub, lhs, rhs },
+                Rule::mul => ExprKind::Bin { op: BinOp::Mul, lhs, rhs },
+                Rule::div => ExprKind::Bin { op: BinOp::Div, lhs, rhs },
+                _ => ExprKind::Pow { base: lhs, exp: rhs },
+            };
+            Expr { kind, span: sp }
+        })
+        .parse(p.into_inner())
+}
+
+fn primary(p: P) -> Expr {
     let s = span(&p);
     match p.as_rule() {
-        Rule::expr | Rule::term => {
-            let mut i = p.into_inner();
-            let mut acc = expr(i.next().expect("operand"));
-            while let (Some(op), Some(rhs)) = (i.next(), i.next()) {
-                let op = match op.as_str().trim() {
-                    "+" => BinOp::Add,
-                    "-" => BinOp::Sub,
-                    "*" => BinOp::Mul,
-                    _ => BinOp::Div,
-                };
-                let rhs = expr(rhs);
-                let sp = acc.span.to(rhs.span);
-                acc = Expr { kind: ExprKind::Bin { op, lhs: Box::new(acc), rhs: Box::new(rhs) }, span: sp };
-            }
-            acc
-        }
-        Rule::unary => {
-            let parts: Vec<P> = p.into_inner().collect();
-            let (negs, rest) = parts.split_at(parts.len() - 1);
-            let mut e = expr(rest[0].clone());
-            for n in negs.iter().rev() {
-                let sp = span(n).to(e.span);
-                e = Expr { kind: ExprKind::Neg(Box::new(e)), span: sp };
-            }
-            e
-        }
-        Rule::power => {
-            let mut i = p.into_inner();
-            let base = expr(i.next().expect("base"));
-            match i.next() {
-                Some(exp) => Expr { kind: ExprKind::Pow { base: Box::new(base), exp: Box::new(expr(exp)) }, span: s },
-                None => base,
-            }
-        }
         Rule::quantity => {
             let mut i = p.into_inner();
             let num = i.next().expect("number");
@@ -554,18 +563,23 @@ fn expr(p: P) -> Expr {
             }
             Expr { kind: ExprKind::Vector { items, unit }, span: s }
         }
-        Rule::call => {
-            let mut i = p.into_inner();
-            let name = ident(i.next().expect("call name"));
-            Expr { kind: ExprKind::Call { name, args: i.map(expr).collect() }, span: s }
-        }
         Rule::abs => Expr { kind: ExprKind::Abs(Box::new(expr(p.into_inner().next().expect("abs")))), span: s },
         Rule::paren => {
             let mut e = expr(p.into_inner().next().expect("paren"));
             e.span = s;
             e
         }
-        Rule::path => Expr { kind: ExprKind::Path(p.into_inner().map(ident).collect()), span: s },
+        Rule::path => {
+            let mut i = p.into_inner();
+            let names: Vec<Ident> = i.next().expect("name").into_inner().map(ident).collect();
+            match i.next() {
+                Some(args) => {
+                    let name = Ident { name: names.iter().map(|n| n.name.as_str()).collect::<Vec<_>>().join("."), span: names[0].span.to(names[names.len() - 1].span) };
+                    Expr { kind: ExprKind::Call { name, args: args.into_inner().map(expr).collect() }, span: s }
+                }
+                None => Expr { kind: ExprKind::Path(names), span: s },
+            }
+        }
         r => unreachable!("expression rule {r:?}"),
     }
 }
