@@ -4,38 +4,71 @@
 //! `cargo bench --bench lint`; targets (issue 2): ≥ 10,000 files/s on one
 //! core, within 3× of pest alone; compile under 100 µs.
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
 use taskframe::{analysis, compile, source::SourceFile, syntax};
 
-fn files() -> Vec<(String, String)> {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tasks");
+fn files(sub: &str) -> Vec<(String, String)> {
+    let dir = format!("{}/{sub}", env!("CARGO_MANIFEST_DIR"));
     let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "task"))
-        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read_to_string(&p).unwrap()))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read_to_string(&p).unwrap(),
+            )
+        })
         .collect();
     v.sort();
     v
 }
 
 fn bench(c: &mut Criterion) {
-    let files = files();
-    let mut g = c.benchmark_group("all_examples");
-    g.throughput(criterion::Throughput::Elements(files.len() as u64));
-    g.bench_function("pest_only", |b| b.iter(|| files.iter().all(|(_, t)| syntax::pest_only(black_box(t)))));
-    g.bench_function("parse_to_ast", |b| {
-        b.iter(|| files.iter().map(|(n, t)| syntax::parse(&SourceFile::new(n.as_str(), black_box(t.as_str()))).0.tasks.len()).sum::<usize>())
-    });
-    g.bench_function("lint", |b| {
-        b.iter(|| files.iter().map(|(n, t)| analysis::check(&SourceFile::new(n.as_str(), black_box(t.as_str()))).diagnostics.len()).sum::<usize>())
-    });
-    g.finish();
+    // the five examples (1.3–2 KB, commented) and two small task files (~0.7 KB)
+    for (group, sub) in [("examples", "tasks"), ("small_tasks", "tests/fixtures/ok")] {
+        let files = files(sub);
+        let mut g = c.benchmark_group(group);
+        g.throughput(criterion::Throughput::Elements(files.len() as u64));
+        g.bench_function("pest_only", |b| {
+            b.iter(|| files.iter().all(|(_, t)| syntax::pest_only(black_box(t))))
+        });
+        g.bench_function("parse_to_ast", |b| {
+            b.iter(|| {
+                files
+                    .iter()
+                    .map(|(n, t)| {
+                        syntax::parse(&SourceFile::new(n.as_str(), black_box(t.as_str())))
+                            .0
+                            .tasks
+                            .len()
+                    })
+                    .sum::<usize>()
+            })
+        });
+        g.bench_function("lint", |b| {
+            b.iter(|| {
+                files
+                    .iter()
+                    .map(|(n, t)| {
+                        analysis::check(&SourceFile::new(n.as_str(), black_box(t.as_str())))
+                            .diagnostics
+                            .len()
+                    })
+                    .sum::<usize>()
+            })
+        });
+        g.finish();
+    }
+    let files = files("tasks");
     for (name, text) in &files {
         let file = SourceFile::new(name.as_str(), text.as_str());
         let a = analysis::check(&file);
         let task = &a.tasks[0];
-        c.bench_function(&format!("compile/{name}"), |b| b.iter(|| compile::compile(black_box(task), name)));
+        c.bench_function(&format!("compile/{name}"), |b| {
+            b.iter(|| compile::compile(black_box(task), name))
+        });
     }
 }
 

@@ -72,7 +72,9 @@ pub fn classify(rows: &[Row]) -> Vec<RowStatus> {
                 indep.push(i);
                 RowStatus::Independent
             } else {
-                RowStatus::Dependent { on: combination(rows, &indep, r) }
+                RowStatus::Dependent {
+                    on: combination(rows, &indep, r),
+                }
             }
         })
         .collect()
@@ -100,7 +102,10 @@ fn combination(rows: &[Row], candidates: &[usize], r: &Row) -> Vec<usize> {
 
 /// Number of independent rows.
 pub fn rank(rows: &[Row]) -> usize {
-    classify(rows).iter().filter(|s| **s == RowStatus::Independent).count()
+    classify(rows)
+        .iter()
+        .filter(|s| **s == RowStatus::Independent)
+        .count()
 }
 
 /// An orthonormal basis of {x : a·x = 0 for every row a}, built from the
@@ -187,7 +192,11 @@ pub fn frame_transform(rc: &Matrix3<f64>) -> Matrix6<f64> {
 }
 
 /// Σ_traject = R⁻¹ diag(σ) R and Σ_force = Rᵀ (I − diag(σ)) R⁻ᵀ.
-pub fn projections(r: &Matrix6<f64>, r_inv: &Matrix6<f64>, sigma: &[f64; 6]) -> (Matrix6<f64>, Matrix6<f64>) {
+pub fn projections(
+    r: &Matrix6<f64>,
+    r_inv: &Matrix6<f64>,
+    sigma: &[f64; 6],
+) -> (Matrix6<f64>, Matrix6<f64>) {
     let s = Matrix6::from_diagonal(&Vector6::from_row_slice(sigma));
     let traject = r_inv * s * r;
     let force = r.transpose() * (Matrix6::identity() - s) * r_inv.transpose();
@@ -215,10 +224,22 @@ mod tests {
     #[test]
     fn screw_commanding_vz_and_wz_is_dependent_on_the_thread() {
         let c = 0.5e-3 / (2.0 * std::f64::consts::PI);
-        let rows = [e(0), e(1), e(3), e(4), [0.0, 0.0, 1.0, 0.0, 0.0, -c], e(2), e(5)];
+        let rows = [
+            e(0),
+            e(1),
+            e(3),
+            e(4),
+            [0.0, 0.0, 1.0, 0.0, 0.0, -c],
+            e(2),
+            e(5),
+        ];
         let st = classify(&rows);
         assert_eq!(st[5], RowStatus::Independent, "vz alone is a new direction");
-        assert_eq!(st[6], RowStatus::Dependent { on: vec![4, 5] }, "wz repeats thread + vz");
+        assert_eq!(
+            st[6],
+            RowStatus::Dependent { on: vec![4, 5] },
+            "wz repeats thread + vz"
+        );
     }
 
     #[test]

@@ -33,11 +33,18 @@ pub struct Uncertain {
 
 impl Uncertain {
     pub fn exact(value: f64) -> Uncertain {
-        Uncertain { value, estimate: value, ratio_bounds: [1.0, 1.0] }
+        Uncertain {
+            value,
+            estimate: value,
+            ratio_bounds: [1.0, 1.0],
+        }
     }
     /// The range of true values the bound allows given the estimate.
     pub fn true_range(&self) -> [f64; 2] {
-        [self.estimate / self.ratio_bounds[1], self.estimate / self.ratio_bounds[0]]
+        [
+            self.estimate / self.ratio_bounds[1],
+            self.estimate / self.ratio_bounds[0],
+        ]
     }
 }
 
@@ -265,15 +272,31 @@ pub enum Origin {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Setpoint {
-    Constant { value: f64 },
+    Constant {
+        value: f64,
+    },
     /// Linear from `from` to `to` over `duration` seconds, then held.
-    Ramp { from: f64, to: f64, duration: f64 },
+    Ramp {
+        from: f64,
+        to: f64,
+        duration: f64,
+    },
     /// An admissible range with a preferred value; the bias QP picks the value.
-    Range { min: f64, max: f64, prefer: Option<f64> },
+    Range {
+        min: f64,
+        max: f64,
+        prefer: Option<f64>,
+    },
     /// Coulomb friction: |this force| = mu · |normal|, opposing the sliding motion.
-    Friction { mu: f64, normal_axis: usize },
+    Friction {
+        mu: f64,
+        normal_axis: usize,
+    },
     /// Component `component` (0 or 1) of path `path` of the phase.
-    Path { path: usize, component: usize },
+    Path {
+        path: usize,
+        component: usize,
+    },
 }
 
 impl Setpoint {
@@ -316,15 +339,30 @@ pub struct Path {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Segment {
-    Line { from: [f64; 2], to: [f64; 2] },
-    Arc { center: [f64; 2], radius: f64, from_angle: f64, to_angle: f64 },
+    Line {
+        from: [f64; 2],
+        to: [f64; 2],
+    },
+    Arc {
+        center: [f64; 2],
+        radius: f64,
+        from_angle: f64,
+        to_angle: f64,
+    },
 }
 
 impl Segment {
     pub fn length(&self) -> f64 {
         match self {
-            Segment::Line { from, to } => ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt(),
-            Segment::Arc { radius, from_angle, to_angle, .. } => radius * (to_angle - from_angle).abs(),
+            Segment::Line { from, to } => {
+                ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt()
+            }
+            Segment::Arc {
+                radius,
+                from_angle,
+                to_angle,
+                ..
+            } => radius * (to_angle - from_angle).abs(),
         }
     }
 }
@@ -378,7 +416,11 @@ pub enum Cmp {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Signal {
     /// One axis variable in the compliance frame.
-    Axis { var: VarKind, axis: usize, abs: bool },
+    Axis {
+        var: VarKind,
+        axis: usize,
+        abs: bool,
+    },
     /// Magnitude of a 3-vector: |f|, |tau|, |v|, |w|, |p|.
     Norm { var: VarKind, first_axis: usize },
     /// Time since the phase was entered [s].
@@ -390,9 +432,17 @@ pub enum Signal {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "op", rename_all = "snake_case")]
 pub enum Condition {
-    Compare { signal: Signal, cmp: Cmp, value: f64 },
-    And { all: Vec<Condition> },
-    Or { any: Vec<Condition> },
+    Compare {
+        signal: Signal,
+        cmp: Cmp,
+        value: f64,
+    },
+    And {
+        all: Vec<Condition>,
+    },
+    Or {
+        any: Vec<Condition>,
+    },
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -438,10 +488,22 @@ pub enum Stat {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ExpectKind {
-    Reach { phase: String, within: Option<f64> },
-    NoContactLoss { during: Option<String> },
+    Reach {
+        phase: String,
+        within: Option<f64>,
+    },
+    NoContactLoss {
+        during: Option<String>,
+    },
     NoDivergence,
-    Stat { stat: Stat, signal: Signal, cmp: Cmp, value: f64, during: Option<String>, world: bool },
+    Stat {
+        stat: Stat,
+        signal: Signal,
+        cmp: Cmp,
+        value: f64,
+        during: Option<String>,
+        world: bool,
+    },
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -11,7 +11,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "taskframe", version, about = "Compile, check and run compliant-motion robot tasks")]
+#[command(
+    name = "taskframe",
+    version,
+    about = "Compile, check and run compliant-motion robot tasks"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -87,8 +91,25 @@ fn use_color(c: Color) -> bool {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Lint { paths, format, deny, color } => lint(&paths, format, deny.contains(&Deny::Warnings), use_color(color)),
-        Cmd::Compile { file, format, output, task, explain, color } => compile_cmd(&file, format, output, task, explain, use_color(color)),
+        Cmd::Lint {
+            paths,
+            format,
+            deny,
+            color,
+        } => lint(
+            &paths,
+            format,
+            deny.contains(&Deny::Warnings),
+            use_color(color),
+        ),
+        Cmd::Compile {
+            file,
+            format,
+            output,
+            task,
+            explain,
+            color,
+        } => compile_cmd(&file, format, output, task, explain, use_color(color)),
         Cmd::Explain { code } => explain(code),
     }
 }
@@ -98,11 +119,17 @@ fn io_error(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(2)
 }
 
-fn check_file(path: &std::path::Path) -> std::io::Result<(crate::source::SourceFile, analysis::Analysis)> {
-    let bytes = std::fs::read(path).map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+fn check_file(
+    path: &std::path::Path,
+) -> std::io::Result<(crate::source::SourceFile, analysis::Analysis)> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
     let (file, bad) = files::source_from_bytes(&path.display().to_string(), &bytes);
     let a = match bad {
-        Some(d) => analysis::Analysis { tasks: vec![], diagnostics: vec![d] },
+        Some(d) => analysis::Analysis {
+            tasks: vec![],
+            diagnostics: vec![d],
+        },
         None => analysis::check(&file),
     };
     Ok((file, a))
@@ -138,7 +165,10 @@ fn lint(paths: &[PathBuf], format: LintFormat, deny_warnings: bool, color: bool)
         }
     }
     match format {
-        LintFormat::Json => println!("{}", serde_json::to_string_pretty(&json).unwrap_or_else(|_| "[]".into())),
+        LintFormat::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&json).unwrap_or_else(|_| "[]".into())
+        ),
         LintFormat::Human => {
             let _ = writeln!(
                 stderr,
@@ -150,10 +180,21 @@ fn lint(paths: &[PathBuf], format: LintFormat, deny_warnings: bool, color: bool)
             );
         }
     }
-    if errors > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS }
+    if errors > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
 }
 
-fn compile_cmd(path: &std::path::Path, format: ArtifactFormat, output: Option<PathBuf>, task: Option<String>, explain: bool, color: bool) -> ExitCode {
+fn compile_cmd(
+    path: &std::path::Path,
+    format: ArtifactFormat,
+    output: Option<PathBuf>,
+    task: Option<String>,
+    explain: bool,
+    color: bool,
+) -> ExitCode {
     let (file, a) = match check_file(path) {
         Ok(x) => x,
         Err(e) => return io_error(e),
@@ -164,7 +205,12 @@ fn compile_cmd(path: &std::path::Path, format: ArtifactFormat, output: Option<Pa
     }
     if a.has_errors() {
         let n = a.diagnostics.iter().filter(|d| d.is_error()).count();
-        let _ = writeln!(stderr, "error: could not compile `{}` ({n} error{})", path.display(), if n == 1 { "" } else { "s" });
+        let _ = writeln!(
+            stderr,
+            "error: could not compile `{}` ({n} error{})",
+            path.display(),
+            if n == 1 { "" } else { "s" }
+        );
         return ExitCode::from(1);
     }
     let chosen = match (&task, a.tasks.len()) {
@@ -175,7 +221,11 @@ fn compile_cmd(path: &std::path::Path, format: ArtifactFormat, output: Option<Pa
         (None, 1) => &a.tasks[0],
         (None, _) => {
             let names: Vec<&str> = a.tasks.iter().map(|t| t.name.as_str()).collect();
-            return io_error(format!("{} declares several tasks ({}): choose one with --task", path.display(), names.join(", ")));
+            return io_error(format!(
+                "{} declares several tasks ({}): choose one with --task",
+                path.display(),
+                names.join(", ")
+            ));
         }
     };
     let artifact = compile::compile(chosen, &file.path);
@@ -208,7 +258,11 @@ fn explain(code: Option<String>) -> ExitCode {
     match code {
         None => {
             for r in rules::RULES {
-                let sev = if r.severity == Severity::Error { "error" } else { "warning" };
+                let sev = if r.severity == Severity::Error {
+                    "error"
+                } else {
+                    "warning"
+                };
                 println!("{}  {:<24} {:<8} {}", r.code.0, r.name, sev, r.summary);
             }
             ExitCode::SUCCESS

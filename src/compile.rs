@@ -138,7 +138,8 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
     let rows: [[f64; 6]; 6] = std::array::from_fn(|i| p.motion[i].coef);
     let slot_of = algebra::assign_slots(&rows);
     let r_task = Matrix6::from_fn(|i, j| rows[slot_of[i]][j]);
-    let sigma: [u8; 6] = std::array::from_fn(|i| u8::from(p.motion[slot_of[i]].origin == Origin::Artificial));
+    let sigma: [u8; 6] =
+        std::array::from_fn(|i| u8::from(p.motion[slot_of[i]].origin == Origin::Artificial));
     let r = r_task * algebra::frame_transform(&rc);
     let r_inv = r.try_inverse().unwrap_or_else(Matrix6::zeros);
     let sig_f = sigma.map(f64::from);
@@ -150,7 +151,11 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
             // dual basis twist b_i (column i of R_task⁻¹); its wrench partner is the
             // opposite-origin wrench row most aligned with it
             let b = r_task_inv.column(i);
-            let want = if sigma[i] == 1 { Origin::Natural } else { Origin::Artificial };
+            let want = if sigma[i] == 1 {
+                Origin::Natural
+            } else {
+                Origin::Artificial
+            };
             let dual = p
                 .wrench
                 .iter()
@@ -162,7 +167,12 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
                 .max_by(|a, b| a.0.total_cmp(&b.0))
                 .map(|(_, w)| w.text.clone())
                 .unwrap_or_default();
-            Slot { axis: eval::AXES[i].to_string(), mode: modes[i], row: p.motion[slot_of[i]].clone(), dual }
+            Slot {
+                axis: eval::AXES[i].to_string(),
+                mode: modes[i],
+                row: p.motion[slot_of[i]].clone(),
+                dual,
+            }
         })
         .collect();
     let b = Matrix6::from_fn(|i, j| p.wrench[i].coef[j]);
@@ -185,9 +195,18 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
         wrench_rows_inv: clean(arr(&b_inv)),
         setpoint_wrench: std::array::from_fn(|i| if w[i].abs() < 1e-15 { 0.0 } else { w[i] }),
         paths: p.paths.clone(),
-        gains: CompiledGains { K_P: p.gains.kp, K_D: p.gains.kd, alpha_P: p.gains.alpha_p, alpha_D: p.gains.alpha_d, raw: p.gains.clone() },
+        gains: CompiledGains {
+            K_P: p.gains.kp,
+            K_D: p.gains.kd,
+            alpha_P: p.gains.alpha_p,
+            alpha_D: p.gains.alpha_d,
+            raw: p.gains.clone(),
+        },
         transitions: p.transitions.clone(),
-        timeout: p.timeout.clone().map(|(after, target)| Timeout { after, target }),
+        timeout: p
+            .timeout
+            .clone()
+            .map(|(after, target)| Timeout { after, target }),
         aborts: p.aborts.clone(),
     }
 }
@@ -196,33 +215,62 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
 pub fn explain(c: &CompiledTask) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "task `{}` ({} phases, control at {} Hz)", c.task, c.phases.len(), c.control.rate_hz);
+    let _ = writeln!(
+        s,
+        "task `{}` ({} phases, control at {} Hz)",
+        c.task,
+        c.phases.len(),
+        c.control.rate_hz
+    );
     for p in &c.phases {
-        let _ = writeln!(s, "\nphase `{}` — {:?} controller, frame `{}`", p.name, p.controller, p.frame);
-        let _ = writeln!(s, "  {:<4} {:<7} {:<2}  {:<34} {}", "axis", "mode", "σ", "motion constraint (defines the coordinate)", "dual force constraint");
+        let _ = writeln!(
+            s,
+            "\nphase `{}` — {:?} controller, frame `{}`",
+            p.name, p.controller, p.frame
+        );
+        let _ = writeln!(
+            s,
+            "  {:<4} {:<7} {:<2}  {:<34} dual force constraint",
+            "axis", "mode", "σ", "motion constraint (defines the coordinate)"
+        );
         for (i, slot) in p.slots.iter().enumerate() {
             let dual = &slot.dual;
             let _ = writeln!(
                 s,
                 "  {:<4} {:<7} {:<2}  {:<34} {}",
                 slot.axis,
-                if slot.mode == Mode::Motion { "motion" } else { "force" },
+                if slot.mode == Mode::Motion {
+                    "motion"
+                } else {
+                    "force"
+                },
                 p.sigma[i],
                 format!("{} ({})", slot.row.text, origin(slot.row.origin)),
                 dual
             );
         }
-        for (name, m) in [("R", &p.R), ("Σ_traject", &p.sigma_traject), ("Σ_force", &p.sigma_force)] {
+        for (name, m) in [
+            ("R", &p.R),
+            ("Σ_traject", &p.sigma_traject),
+            ("Σ_force", &p.sigma_force),
+        ] {
             let _ = writeln!(s, "  {name} =");
             for row in m {
-                let cells: Vec<String> = row.iter().map(|x| format!("{:>10}", eval::fmt_num(*x))).collect();
+                let cells: Vec<String> = row
+                    .iter()
+                    .map(|x| format!("{:>10}", eval::fmt_num(*x)))
+                    .collect();
                 let _ = writeln!(s, "    [{}]", cells.join(" "));
             }
         }
         let _ = writeln!(
             s,
             "  setpoint wrench (frame) = [{}]",
-            p.setpoint_wrench.iter().map(|x| eval::fmt_num(*x)).collect::<Vec<_>>().join(", ")
+            p.setpoint_wrench
+                .iter()
+                .map(|x| eval::fmt_num(*x))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         let _ = writeln!(
             s,

@@ -43,7 +43,10 @@ impl Diagnostic {
             primary_label: None,
             labels: Vec::new(),
             // every diagnostic says what to do; specific help replaces this pointer
-            help: Some(format!("`taskframe explain {}` describes the rule with a wrong and a right example", code.0)),
+            help: Some(format!(
+                "`taskframe explain {}` describes the rule with a wrong and a right example",
+                code.0
+            )),
         }
     }
     pub fn primary(mut self, text: impl Into<String>) -> Self {
@@ -51,7 +54,10 @@ impl Diagnostic {
         self
     }
     pub fn label(mut self, span: Span, text: impl Into<String>) -> Self {
-        self.labels.push(Label { span, text: text.into() });
+        self.labels.push(Label {
+            span,
+            text: text.into(),
+        });
         self
     }
     pub fn help(mut self, text: impl Into<String>) -> Self {
@@ -65,7 +71,9 @@ impl Diagnostic {
 
 /// Sort diagnostics by position, then code, for stable output.
 pub fn sort(diags: &mut [Diagnostic]) {
-    diags.sort_by(|a, b| (a.span.start, a.code.0, &a.message).cmp(&(b.span.start, b.code.0, &b.message)));
+    diags.sort_by(|a, b| {
+        (a.span.start, a.code.0, &a.message).cmp(&(b.span.start, b.code.0, &b.message))
+    });
 }
 
 /// Render one diagnostic rustc-style. `color` selects ANSI styling.
@@ -83,15 +91,28 @@ pub fn render(file: &SourceFile, d: &Diagnostic, color: bool) -> String {
     if let Some(text) = &d.primary_label {
         primary = primary.label(text.as_str());
     }
-    let mut snippet = Snippet::source(file.text.as_str()).path(file.path.as_str()).annotation(primary);
+    let mut snippet = Snippet::source(file.text.as_str())
+        .path(file.path.as_str())
+        .annotation(primary);
     for l in &d.labels {
-        snippet = snippet.annotation(AnnotationKind::Context.span(clamp(l.span)).label(l.text.as_str()));
+        snippet = snippet.annotation(
+            AnnotationKind::Context
+                .span(clamp(l.span))
+                .label(l.text.as_str()),
+        );
     }
-    let mut group: Group = level.primary_title(d.message.as_str()).id(d.code.0).element(snippet);
+    let mut group: Group = level
+        .primary_title(d.message.as_str())
+        .id(d.code.0)
+        .element(snippet);
     if let Some(help) = &d.help {
         group = group.element(Level::HELP.message(help.as_str()));
     }
-    let renderer = if color { Renderer::styled() } else { Renderer::plain() };
+    let renderer = if color {
+        Renderer::styled()
+    } else {
+        Renderer::plain()
+    };
     renderer.render(&[group])
 }
 
@@ -123,11 +144,23 @@ pub fn to_json(file: &SourceFile, d: &Diagnostic) -> JsonDiagnostic {
     let (s, e) = (file.line_col(d.span.start), file.line_col(d.span.end));
     let mut labels = Vec::new();
     if let Some(t) = &d.primary_label {
-        labels.push(JsonLabel { line: s.line, column: s.column, end_line: e.line, end_column: e.column, text: t.clone() });
+        labels.push(JsonLabel {
+            line: s.line,
+            column: s.column,
+            end_line: e.line,
+            end_column: e.column,
+            text: t.clone(),
+        });
     }
     for l in &d.labels {
         let (ls, le) = (file.line_col(l.span.start), file.line_col(l.span.end));
-        labels.push(JsonLabel { line: ls.line, column: ls.column, end_line: le.line, end_column: le.column, text: l.text.clone() });
+        labels.push(JsonLabel {
+            line: ls.line,
+            column: ls.column,
+            end_line: le.line,
+            end_column: le.column,
+            text: l.text.clone(),
+        });
     }
     JsonDiagnostic {
         file: file.path.clone(),

@@ -3,15 +3,15 @@
 //! Data flows one way: `SourceFile → syntax::parse → Ast → analysis →
 //! CheckedTask → compile → CompiledTask`. See ARCHITECTURE.md.
 
+pub mod algebra;
 pub mod analysis;
+pub mod checked;
+pub mod cli;
+pub mod compile;
 pub mod diagnostic;
+pub mod files;
 pub mod rules;
 pub mod source;
 pub mod syntax;
 pub mod units;
-pub mod algebra;
-pub mod checked;
-pub mod compile;
-pub mod cli;
-pub mod files;
 pub mod yaml;

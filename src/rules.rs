@@ -159,12 +159,17 @@ rules! {
 
 pub fn lookup(code: &str) -> Option<&'static Rule> {
     let code = code.trim().to_ascii_uppercase();
-    RULES.iter().find(|r| r.code.0 == code || r.name.eq_ignore_ascii_case(&code))
+    RULES
+        .iter()
+        .find(|r| r.code.0 == code || r.name.eq_ignore_ascii_case(&code))
 }
 
 impl Code {
     pub fn rule(self) -> &'static Rule {
-        RULES.iter().find(|r| r.code == self).expect("every Code constant is in RULES")
+        RULES
+            .iter()
+            .find(|r| r.code == self)
+            .expect("every Code constant is in RULES")
     }
 }
 
@@ -186,7 +191,10 @@ pub fn explain(rule: &Rule) -> String {
 }
 
 fn indent(s: &str) -> String {
-    s.lines().map(|l| format!("    {l}")).collect::<Vec<_>>().join("\n")
+    s.lines()
+        .map(|l| format!("    {l}"))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[cfg(test)]

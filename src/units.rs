@@ -31,10 +31,10 @@ impl Dim {
     pub const INERTIA: Dim = Dim([2, 1, 0, 0]);
     pub const PITCH: Dim = Dim([1, 0, 0, -1]);
 
-    pub fn mul(self, o: Dim) -> Dim {
+    pub fn times(self, o: Dim) -> Dim {
         Dim(std::array::from_fn(|i| self.0[i] + o.0[i]))
     }
-    pub fn div(self, o: Dim) -> Dim {
+    pub fn per(self, o: Dim) -> Dim {
         Dim(std::array::from_fn(|i| self.0[i] - o.0[i]))
     }
     pub fn powi(self, n: i8) -> Dim {
@@ -90,15 +90,29 @@ impl Dim {
         let mut num = Vec::new();
         let mut den = Vec::new();
         for (i, &e) in self.0.iter().enumerate() {
-            let part = |p: i8| if p == 1 { names[i].to_string() } else { format!("{}^{p}", names[i]) };
+            let part = |p: i8| {
+                if p == 1 {
+                    names[i].to_string()
+                } else {
+                    format!("{}^{p}", names[i])
+                }
+            };
             if e > 0 {
                 num.push(part(e));
             } else if e < 0 {
                 den.push(part(-e));
             }
         }
-        let num = if num.is_empty() { "1".to_string() } else { num.join("*") };
-        if den.is_empty() { num } else { format!("{num}/{}", den.join("/")) }
+        let num = if num.is_empty() {
+            "1".to_string()
+        } else {
+            num.join("*")
+        };
+        if den.is_empty() {
+            num
+        } else {
+            format!("{num}/{}", den.join("/"))
+        }
     }
 }
 
@@ -123,7 +137,10 @@ impl Quantity {
         Quantity { value, dim }
     }
     pub fn number(value: f64) -> Quantity {
-        Quantity { value, dim: Dim::NONE }
+        Quantity {
+            value,
+            dim: Dim::NONE,
+        }
     }
 }
 
@@ -156,7 +173,8 @@ pub fn atom(name: &str) -> Option<(f64, Dim)> {
 
 /// Names accepted by [`atom`], for suggestions.
 pub const ATOMS: &[&str] = &[
-    "m", "cm", "mm", "um", "kg", "g", "s", "ms", "us", "min", "rad", "mrad", "deg", "rev", "Hz", "kHz", "N", "kN", "mN",
+    "m", "cm", "mm", "um", "kg", "g", "s", "ms", "us", "min", "rad", "mrad", "deg", "rev", "Hz",
+    "kHz", "N", "kN", "mN",
 ];
 
 /// Parse a unit text such as `N*m/rad`, `kg*m^2`, `mm/rev` into scale and dimension.
@@ -170,17 +188,22 @@ pub fn parse_unit(text: &str) -> Result<(f64, Dim), String> {
         let end = rest.find(['*', '/']).unwrap_or(rest.len());
         let term = rest[..end].trim();
         let (name, exp) = match term.split_once('^') {
-            Some((n, e)) => (n.trim(), e.trim().parse::<i8>().map_err(|_| format!("bad exponent in `{term}`"))?),
+            Some((n, e)) => (
+                n.trim(),
+                e.trim()
+                    .parse::<i8>()
+                    .map_err(|_| format!("bad exponent in `{term}`"))?,
+            ),
             None => (term, 1),
         };
         let (s, d) = atom(name).ok_or_else(|| format!("unknown unit `{name}`"))?;
         let (s, d) = (s.powi(exp as i32), d.powi(exp));
         if op == '*' {
             scale *= s;
-            dim = dim.mul(d);
+            dim = dim.times(d);
         } else {
             scale /= s;
-            dim = dim.div(d);
+            dim = dim.per(d);
         }
         if end == rest.len() {
             return Ok((scale, dim));
@@ -206,7 +229,11 @@ pub fn levenshtein(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         let mut cur = vec![i + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur.push((prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1));
+            cur.push(
+                (prev[j] + usize::from(ca != *cb))
+                    .min(prev[j + 1] + 1)
+                    .min(cur[j] + 1),
+            );
         }
         prev = cur;
     }
@@ -217,7 +244,12 @@ pub fn levenshtein(a: &str, b: &str) -> usize {
 pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     candidates
         .into_iter()
-        .map(|c| (levenshtein(&word.to_ascii_lowercase(), &c.to_ascii_lowercase()), c))
+        .map(|c| {
+            (
+                levenshtein(&word.to_ascii_lowercase(), &c.to_ascii_lowercase()),
+                c,
+            )
+        })
         .filter(|(d, c)| *d <= 2.max(c.len() / 3) && *d < word.len().max(1))
         .min_by_key(|(d, _)| *d)
         .map(|(_, c)| c)
@@ -238,7 +270,7 @@ mod tests {
         assert_relative_eq!(s, 1e-3 / (2.0 * std::f64::consts::PI));
         assert_eq!(d, Dim::PITCH);
         // mm/rev * rad/s is a velocity
-        assert_eq!(d.mul(Dim::ANGULAR_VELOCITY), Dim::VELOCITY);
+        assert_eq!(d.times(Dim::ANGULAR_VELOCITY), Dim::VELOCITY);
         assert_eq!(parse_unit("N*s/m").unwrap().1, Dim::DAMPING);
         assert_eq!(parse_unit("deg/s").unwrap().1, Dim::ANGULAR_VELOCITY);
         assert!(parse_unit("N*furlong").unwrap_err().contains("furlong"));
@@ -248,7 +280,10 @@ mod tests {
     #[test]
     fn display_names_and_si() {
         assert_eq!(Dim::VELOCITY.to_string(), "velocity (m/s)");
-        assert_eq!(Dim::ROT_STIFFNESS.to_string(), "rotational stiffness (N*m/rad)");
+        assert_eq!(
+            Dim::ROT_STIFFNESS.to_string(),
+            "rotational stiffness (N*m/rad)"
+        );
         assert_eq!(Dim([1, 0, -3, 0]).to_string(), "m/s^3");
         assert_eq!(suggest("mas", ["mass", "inertia"]), Some("mass"));
         assert_eq!(suggest("zzzz", ["mass"]), None);

@@ -16,34 +16,90 @@ fn json(out: &[u8]) -> serde_json::Value {
 
 #[test]
 fn lint_examples_exits_zero() {
-    tf().args(["lint", "tasks/"]).assert().success().stderr(predicates::str::contains("5 files checked: 0 errors, 0 warnings"));
+    tf().args(["lint", "tasks/"])
+        .assert()
+        .success()
+        .stderr(predicates::str::contains(
+            "5 files checked: 0 errors, 0 warnings",
+        ));
 }
 
 #[test]
 fn lint_errors_exit_one_with_rustc_style_output() {
-    let out = tf().args(["lint", "--color", "never", "tests/fixtures/lint/tf0201_screw_vz_and_wz.task"]).assert().code(1).get_output().stderr.clone();
+    let out = tf()
+        .args([
+            "lint",
+            "--color",
+            "never",
+            "tests/fixtures/lint/tf0201_screw_vz_and_wz.task",
+        ])
+        .assert()
+        .code(1)
+        .get_output()
+        .stderr
+        .clone();
     let text = String::from_utf8(out).unwrap();
-    assert!(text.contains("error[TF0201]: motion along `wz` is fixed twice"), "{text}");
-    assert!(text.contains("--> tests/fixtures/lint/tf0201_screw_vz_and_wz.task:9:64"), "{text}");
+    assert!(
+        text.contains("error[TF0201]: motion along `wz` is fixed twice"),
+        "{text}"
+    );
+    assert!(
+        text.contains("--> tests/fixtures/lint/tf0201_screw_vz_and_wz.task:9:64"),
+        "{text}"
+    );
     assert!(text.contains("= help:"), "{text}");
 }
 
 #[test]
 fn json_diagnostics_follow_the_schema() {
-    let out = tf().args(["lint", "--format", "json", "tests/fixtures/lint/tf0201_natural_and_commanded.task"]).assert().code(1).get_output().stdout.clone();
+    let out = tf()
+        .args([
+            "lint",
+            "--format",
+            "json",
+            "tests/fixtures/lint/tf0201_natural_and_commanded.task",
+        ])
+        .assert()
+        .code(1)
+        .get_output()
+        .stdout
+        .clone();
     let v = json(&out);
     let arr = v.as_array().unwrap();
     assert_eq!(arr.len(), 1);
     let d = &arr[0];
-    for key in ["file", "code", "severity", "message", "line", "column", "end_line", "end_column", "labels", "help"] {
+    for key in [
+        "file",
+        "code",
+        "severity",
+        "message",
+        "line",
+        "column",
+        "end_line",
+        "end_column",
+        "labels",
+        "help",
+    ] {
         assert!(d.get(key).is_some(), "missing {key}: {d}");
     }
     assert_eq!(d["code"], "TF0201");
     assert_eq!(d["severity"], "error");
-    assert_eq!((d["line"].as_u64(), d["column"].as_u64()), (Some(16), Some(41)));
-    assert_eq!((d["end_line"].as_u64(), d["end_column"].as_u64()), (Some(16), Some(53)));
+    assert_eq!(
+        (d["line"].as_u64(), d["column"].as_u64()),
+        (Some(16), Some(41))
+    );
+    assert_eq!(
+        (d["end_line"].as_u64(), d["end_column"].as_u64()),
+        (Some(16), Some(53))
+    );
     let labels = d["labels"].as_array().unwrap();
-    assert!(labels.iter().any(|l| l["text"].as_str().unwrap().starts_with("natural constraint here") && l["line"] == 15));
+    assert!(labels.iter().any(|l| {
+        l["text"]
+            .as_str()
+            .unwrap()
+            .starts_with("natural constraint here")
+            && l["line"] == 15
+    }));
     for l in labels {
         for key in ["line", "column", "end_line", "end_column", "text"] {
             assert!(l.get(key).is_some());
@@ -54,15 +110,30 @@ fn json_diagnostics_follow_the_schema() {
 #[test]
 fn warnings_pass_unless_denied() {
     let f = "tests/fixtures/lint/tf0404_no_timeout.task";
-    let out = tf().args(["lint", "--format", "json", f]).assert().success().get_output().stdout.clone();
+    let out = tf()
+        .args(["lint", "--format", "json", f])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
     assert_eq!(json(&out)[0]["severity"], "warning");
-    let out = tf().args(["lint", "--format", "json", "--deny", "warnings", f]).assert().code(1).get_output().stdout.clone();
+    let out = tf()
+        .args(["lint", "--format", "json", "--deny", "warnings", f])
+        .assert()
+        .code(1)
+        .get_output()
+        .stdout
+        .clone();
     assert_eq!(json(&out)[0]["severity"], "error");
 }
 
 #[test]
 fn usage_and_io_errors_exit_two() {
-    tf().args(["lint", "no/such/file.task"]).assert().code(2).stderr(predicates::str::contains("no such file"));
+    tf().args(["lint", "no/such/file.task"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("no such file"));
     tf().args(["lint"]).assert().code(2);
     tf().args(["frobnicate"]).assert().code(2);
     tf().args(["explain", "TF9999"]).assert().code(2);
@@ -72,11 +143,20 @@ fn usage_and_io_errors_exit_two() {
 #[test]
 fn random_bytes_are_a_diagnostic_not_a_panic() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bytes: Vec<u8> = (0..2048u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect();
+    let mut bytes: Vec<u8> = (0..2048u32)
+        .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+        .collect();
     bytes.extend_from_slice(&[0xff, 0xfe, 0x00]);
     let p = dir.path().join("noise.task");
     std::fs::write(&p, &bytes).unwrap();
-    let out = tf().args(["lint", "--format", "json"]).arg(&p).assert().code(1).get_output().stdout.clone();
+    let out = tf()
+        .args(["lint", "--format", "json"])
+        .arg(&p)
+        .assert()
+        .code(1)
+        .get_output()
+        .stdout
+        .clone();
     assert_eq!(json(&out)[0]["code"], "TF0001");
     std::fs::write(&p, "task t { phase p { natural { vz = [[[ } } }").unwrap();
     tf().args(["lint"]).arg(&p).assert().code(1);
@@ -84,21 +164,47 @@ fn random_bytes_are_a_diagnostic_not_a_panic() {
 
 #[test]
 fn explain_prints_wrong_and_right_examples() {
-    let out = tf().args(["explain", "TF0201"]).assert().success().get_output().stdout.clone();
+    let out = tf()
+        .args(["explain", "TF0201"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
     let text = String::from_utf8(out).unwrap();
-    assert!(text.contains("overspecified-axis") && text.contains("Wrong:") && text.contains("Right:"));
-    let out = tf().arg("explain").assert().success().get_output().stdout.clone();
-    assert_eq!(String::from_utf8(out).unwrap().lines().count(), taskframe::rules::RULES.len());
+    assert!(
+        text.contains("overspecified-axis") && text.contains("Wrong:") && text.contains("Right:")
+    );
+    let out = tf()
+        .arg("explain")
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(
+        String::from_utf8(out).unwrap().lines().count(),
+        taskframe::rules::RULES.len()
+    );
 }
 
 #[test]
 fn compile_writes_json_and_yaml_artifacts() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("peg.json");
-    tf().args(["compile", "tasks/peg_insertion.task", "-o"]).arg(&out).assert().success();
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    tf().args(["compile", "tasks/peg_insertion.task", "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(v["schema"], "taskframe/compiled/1");
-    let insert = v["phases"].as_array().unwrap().iter().find(|p| p["name"] == "insert").unwrap();
+    let insert = v["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "insert")
+        .unwrap();
     assert_eq!(insert["sigma"], serde_json::json!([0, 0, 1, 0, 0, 1]));
     assert_eq!(insert["modes"][2], "motion");
     assert_eq!(insert["R"].as_array().unwrap().len(), 6);
@@ -106,10 +212,26 @@ fn compile_writes_json_and_yaml_artifacts() {
     let _: taskframe::compile::CompiledTask = serde_json::from_value(v).unwrap();
     // no temporary file is left behind
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-    let out = tf().args(["compile", "--format", "yaml", "tasks/screw_driving.task"]).assert().success().get_output().stdout.clone();
+    let out = tf()
+        .args(["compile", "--format", "yaml", "tasks/screw_driving.task"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
     let text = String::from_utf8(out).unwrap();
-    assert!(text.contains("schema: taskframe/compiled/1"), "{}", &text[..200.min(text.len())]);
-    let out = tf().args(["compile", "--explain", "tasks/peg_insertion.task"]).assert().success().get_output().stdout.clone();
+    assert!(
+        text.contains("schema: taskframe/compiled/1"),
+        "{}",
+        &text[..200.min(text.len())]
+    );
+    let out = tf()
+        .args(["compile", "--explain", "tasks/peg_insertion.task"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
     assert!(String::from_utf8(out).unwrap().contains("Σ_traject"));
 }
 
@@ -118,7 +240,14 @@ fn compile_refuses_a_broken_task_and_keeps_the_old_output() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("keep.json");
     std::fs::write(&out, "previous artifact").unwrap();
-    tf().args(["compile", "tests/fixtures/lint/tf0201_commanded_twice.task", "-o"]).arg(&out).assert().code(1);
+    tf().args([
+        "compile",
+        "tests/fixtures/lint/tf0201_commanded_twice.task",
+        "-o",
+    ])
+    .arg(&out)
+    .assert()
+    .code(1);
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous artifact");
     assert!(Path::new(&out).exists());
 }

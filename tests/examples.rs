@@ -19,7 +19,13 @@ fn m(a: &compile::M6) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[i][j])
 }
 
-const EXAMPLES: [&str; 5] = ["peg_insertion", "screw_driving", "blackboard", "crank", "surface_following"];
+const EXAMPLES: [&str; 5] = [
+    "peg_insertion",
+    "screw_driving",
+    "blackboard",
+    "crank",
+    "surface_following",
+];
 
 #[test]
 fn artifacts_are_snapshots() {
@@ -35,12 +41,32 @@ fn every_phase_has_reciprocal_idempotent_projections() {
     for name in EXAMPLES {
         for p in compiled(name).phases {
             let (r, ri, t, f) = (m(&p.R), m(&p.R_inv), m(&p.sigma_traject), m(&p.sigma_force));
-            assert!((r * ri - Matrix6::identity()).norm() < 1e-9, "{name}/{}: R R⁻¹ = I", p.name);
-            assert!((t * t - t).norm() < 1e-9, "{name}/{}: Σ_traject idempotent", p.name);
-            assert!((f * f - f).norm() < 1e-9, "{name}/{}: Σ_force idempotent", p.name);
-            assert!((f.transpose() * t).norm() < 1e-9, "{name}/{}: reciprocal", p.name);
+            assert!(
+                (r * ri - Matrix6::identity()).norm() < 1e-9,
+                "{name}/{}: R R⁻¹ = I",
+                p.name
+            );
+            assert!(
+                (t * t - t).norm() < 1e-9,
+                "{name}/{}: Σ_traject idempotent",
+                p.name
+            );
+            assert!(
+                (f * f - f).norm() < 1e-9,
+                "{name}/{}: Σ_force idempotent",
+                p.name
+            );
+            assert!(
+                (f.transpose() * t).norm() < 1e-9,
+                "{name}/{}: reciprocal",
+                p.name
+            );
             let rank = p.sigma.iter().map(|s| *s as f64).sum::<f64>();
-            assert!((t.trace() - rank).abs() < 1e-9, "{name}/{}: trace Σ_traject = Σσ", p.name);
+            assert!(
+                (t.trace() - rank).abs() < 1e-9,
+                "{name}/{}: trace Σ_traject = Σσ",
+                p.name
+            );
         }
     }
 }
@@ -55,12 +81,19 @@ fn peg_insert_selects_motion_on_z_and_rz() {
     // a rotation frame: R⁻¹ = Rᵀ and Σ_force = I − Σ_traject (Example 7-2)
     let r = m(&insert.R);
     assert!((r.transpose() - m(&insert.R_inv)).norm() < 1e-12);
-    assert!((m(&insert.sigma_force) + m(&insert.sigma_traject) - Matrix6::identity()).norm() < 1e-12);
+    assert!(
+        (m(&insert.sigma_force) + m(&insert.sigma_traject) - Matrix6::identity()).norm() < 1e-12
+    );
     // gains from 30 Hz, ζ = 1: K_P = (2π·30)², K_D = 2·2π·30; force 8 Hz: α_P = (2π·8)²
     let w = 2.0 * std::f64::consts::PI * 30.0;
-    assert!((insert.gains.K_P[0] - w * w).abs() < 1e-9 && (insert.gains.K_D[0] - 2.0 * w).abs() < 1e-9);
+    assert!(
+        (insert.gains.K_P[0] - w * w).abs() < 1e-9 && (insert.gains.K_D[0] - 2.0 * w).abs() < 1e-9
+    );
     let l = 2.0 * std::f64::consts::PI * 8.0;
-    assert!((insert.gains.alpha_P - l * l).abs() < 1e-9 && (insert.gains.alpha_D - 2.0 * l).abs() < 1e-9);
+    assert!(
+        (insert.gains.alpha_P - l * l).abs() < 1e-9
+            && (insert.gains.alpha_D - 2.0 * l).abs() < 1e-9
+    );
 }
 
 #[test]
@@ -98,12 +131,24 @@ fn blackboard_stroke_and_surface_frame() {
     let d = 5.0 * 2.0 * std::f64::consts::PI / 100.0;
     let n = (1.0 + d * d).sqrt();
     let x_axis = f.rotation[0];
-    assert!((x_axis[0] - 1.0 / n).abs() < 1e-12 && (x_axis[2] - d / n).abs() < 1e-12, "{x_axis:?}");
+    assert!(
+        (x_axis[0] - 1.0 / n).abs() < 1e-12 && (x_axis[2] - d / n).abs() < 1e-12,
+        "{x_axis:?}"
+    );
     let z_axis = f.rotation[2];
-    assert!((z_axis[0] + d / n).abs() < 1e-12 && (z_axis[2] - 1.0 / n).abs() < 1e-12, "{z_axis:?}");
-    assert!(matches!(f.axes_rule, taskframe::checked::AxesRule::Surface { .. }));
+    assert!(
+        (z_axis[0] + d / n).abs() < 1e-12 && (z_axis[2] - 1.0 / n).abs() < 1e-12,
+        "{z_axis:?}"
+    );
+    assert!(matches!(
+        f.axes_rule,
+        taskframe::checked::AxesRule::Surface { .. }
+    ));
     // crank: the frame rides the handle
     let k = compiled("crank");
-    assert!(matches!(k.frames[0].axes_rule, taskframe::checked::AxesRule::Crank { .. }));
+    assert!(matches!(
+        k.frames[0].axes_rule,
+        taskframe::checked::AxesRule::Crank { .. }
+    ));
     assert_eq!(k.frames[0].origin, [0.6, 0.0, 0.2]);
 }

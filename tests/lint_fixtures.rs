@@ -6,7 +6,11 @@ use taskframe::{analysis, diagnostic, rules, source::SourceFile};
 
 fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
     let text = std::fs::read_to_string(path).unwrap();
-    let rel = path.strip_prefix(env!("CARGO_MANIFEST_DIR")).unwrap_or(path).display().to_string();
+    let rel = path
+        .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+        .unwrap_or(path)
+        .display()
+        .to_string();
     let file = SourceFile::new(rel, text);
     let a = analysis::check(&file);
     (file, a)
@@ -16,7 +20,11 @@ fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
 fn fixtures_render_as_snapshots() {
     insta::glob!("fixtures/lint/*.task", |path| {
         let (file, a) = check(path);
-        let rendered: Vec<String> = a.diagnostics.iter().map(|d| diagnostic::render(&file, d, false)).collect();
+        let rendered: Vec<String> = a
+            .diagnostics
+            .iter()
+            .map(|d| diagnostic::render(&file, d, false))
+            .collect();
         insta::assert_snapshot!(rendered.join("\n\n"));
     });
 }
@@ -34,7 +42,9 @@ fn each_fixture_triggers_the_rule_it_is_named_after() {
             assert!(d.help.is_some(), "{name}: {} has no help line", d.code.0);
             assert!(d.span.end >= d.span.start);
         }
-        let Some(code) = name.split('_').next().filter(|c| c.starts_with("tf")) else { continue };
+        let Some(code) = name.split('_').next().filter(|c| c.starts_with("tf")) else {
+            continue;
+        };
         let code = code.to_ascii_uppercase();
         assert!(
             a.diagnostics.iter().any(|d| d.code.0 == code),
@@ -44,13 +54,21 @@ fn each_fixture_triggers_the_rule_it_is_named_after() {
         covered.insert(code);
     }
     for r in rules::RULES {
-        assert!(covered.contains(r.code.0), "rule {} ({}) has no fixture", r.code.0, r.name);
+        assert!(
+            covered.contains(r.code.0),
+            "rule {} ({}) has no fixture",
+            r.code.0,
+            r.name
+        );
     }
 }
 
 #[test]
 fn analysis_reports_every_error_in_one_pass() {
-    let (_, a) = check(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lint/many_errors_in_one_pass.task"));
+    let (_, a) = check(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/lint/many_errors_in_one_pass.task"),
+    );
     let codes: Vec<&str> = a.diagnostics.iter().map(|d| d.code.0).collect();
     for c in ["TF0101", "TF0401", "TF0201"] {
         assert!(codes.contains(&c), "{codes:?}");
@@ -61,7 +79,11 @@ fn analysis_reports_every_error_in_one_pass() {
 fn clean_fixtures_have_no_diagnostics() {
     insta::glob!("fixtures/ok/*.task", |path| {
         let (file, a) = check(path);
-        let rendered: Vec<String> = a.diagnostics.iter().map(|d| diagnostic::render(&file, d, false)).collect();
+        let rendered: Vec<String> = a
+            .diagnostics
+            .iter()
+            .map(|d| diagnostic::render(&file, d, false))
+            .collect();
         assert!(a.diagnostics.is_empty(), "{}", rendered.join("\n"));
         assert_eq!(a.tasks.len(), 1);
     });

@@ -6,10 +6,55 @@ use proptest::prelude::*;
 use taskframe::{analysis, compile, files};
 
 const TOKENS: &[&str] = &[
-    "{", "}", "[", "]", "(", ")", ";", "\n", "=", "->", "|", "*", "/", "-", "mm", "N*m", "rev", "kHz", "vz", "wz", "fz",
-    "tz", "natural", "artificial", "free", "phase", "frame", "until", "timeout", "abort when", "within x2", "estimate",
-    "1e309", "0", "-0", "nan", "in [2 N, 1 N]", "prefer", "ramp(0, 1, 0)", "polyline [[0,0]] mm", "friction fx = 0.2 * |fz|",
-    "#", "\"", "done", "fail", "along [0,0,0]", "x2", "µ", "\u{0}",
+    "{",
+    "}",
+    "[",
+    "]",
+    "(",
+    ")",
+    ";",
+    "\n",
+    "=",
+    "->",
+    "|",
+    "*",
+    "/",
+    "-",
+    "mm",
+    "N*m",
+    "rev",
+    "kHz",
+    "vz",
+    "wz",
+    "fz",
+    "tz",
+    "natural",
+    "artificial",
+    "free",
+    "phase",
+    "frame",
+    "until",
+    "timeout",
+    "abort when",
+    "within x2",
+    "estimate",
+    "1e309",
+    "0",
+    "-0",
+    "nan",
+    "in [2 N, 1 N]",
+    "prefer",
+    "ramp(0, 1, 0)",
+    "polyline [[0,0]] mm",
+    "friction fx = 0.2 * |fz|",
+    "#",
+    "\"",
+    "done",
+    "fail",
+    "along [0,0,0]",
+    "x2",
+    "µ",
+    "\u{0}",
 ];
 
 fn examples() -> Vec<String> {
@@ -140,7 +185,11 @@ fn seeded_mutations_reach_every_phase() {
             continue;
         }
         let a = analysis::check(&file);
-        if !a.diagnostics.iter().any(|d| d.code == taskframe::rules::SYNTAX) {
+        if !a
+            .diagnostics
+            .iter()
+            .any(|d| d.code == taskframe::rules::SYNTAX)
+        {
             parsed += 1;
         }
         if !a.has_errors() {

@@ -32,19 +32,31 @@ fn is_motion(k: VarKind) -> bool {
 
 /// A direction as text: `vz`, or `vz - 7.958e-5 * wz` (SI coefficients).
 pub fn describe(coef: &[f64; 6], motion: bool) -> String {
-    let names = if motion { eval::VELOCITY_VARS } else { eval::WRENCH_VARS };
+    let names = if motion {
+        eval::VELOCITY_VARS
+    } else {
+        eval::WRENCH_VARS
+    };
     let max = coef.iter().fold(0.0f64, |m, c| m.max(c.abs()));
     let nz: Vec<usize> = (0..6).filter(|i| coef[*i].abs() > 1e-9 * max).collect();
     if nz.len() == 1 {
         return names[nz[0]].to_string();
     }
     // normalize so the largest coefficient is 1
-    let lead = nz.iter().copied().max_by(|a, b| coef[*a].abs().total_cmp(&coef[*b].abs())).unwrap_or(0);
+    let lead = nz
+        .iter()
+        .copied()
+        .max_by(|a, b| coef[*a].abs().total_cmp(&coef[*b].abs()))
+        .unwrap_or(0);
     let k = coef[lead];
     let mut s = String::new();
     for i in nz {
         let c = coef[i] / k;
-        let term = if (c.abs() - 1.0).abs() < 1e-12 { names[i].to_string() } else { format!("{} * {}", fmt_num(c.abs()), names[i]) };
+        let term = if (c.abs() - 1.0).abs() < 1e-12 {
+            names[i].to_string()
+        } else {
+            format!("{} * {}", fmt_num(c.abs()), names[i])
+        };
         if s.is_empty() {
             s = if c < 0.0 { format!("-{term}") } else { term };
         } else {
@@ -64,10 +76,22 @@ pub struct PhaseRows {
 
 /// Build and check a phase's rows.
 pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
-    let mut out = PhaseRows { motion: vec![], wrench: vec![], paths: vec![], ok: true };
+    let mut out = PhaseRows {
+        motion: vec![],
+        wrench: vec![],
+        paths: vec![],
+        ok: true,
+    };
     let before = ctx.diags.len();
-    for (blocks, origin) in [(&ph.natural, Origin::Natural), (&ph.artificial, Origin::Artificial)] {
-        let word = if origin == Origin::Natural { "natural" } else { "artificial" };
+    for (blocks, origin) in [
+        (&ph.natural, Origin::Natural),
+        (&ph.artificial, Origin::Artificial),
+    ] {
+        let word = if origin == Origin::Natural {
+            "natural"
+        } else {
+            "artificial"
+        };
         if blocks.is_empty() {
             ctx.diags.push(
                 Diagnostic::new(rules::UNDERSPECIFIED, ph.name.span, format!("phase `{}` has no {word} constraints", ph.name.name))
@@ -82,9 +106,13 @@ pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
         for (i, b) in blocks.iter().enumerate() {
             if i > 0 {
                 ctx.diags.push(
-                    Diagnostic::new(rules::DUPLICATE, b.span, format!("a second `{word}` block in phase `{}`", ph.name.name))
-                        .label(blocks[0].span, "first one here")
-                        .help(format!("put all {word} constraints in one block")),
+                    Diagnostic::new(
+                        rules::DUPLICATE,
+                        b.span,
+                        format!("a second `{word}` block in phase `{}`", ph.name.name),
+                    )
+                    .label(blocks[0].span, "first one here")
+                    .help(format!("put all {word} constraints in one block")),
                 );
                 out.ok = false;
                 continue;
@@ -111,16 +139,43 @@ pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
     out
 }
 
-fn push(out: &mut PhaseRows, kind: VarKind, origin: Origin, coef: [f64; 6], setpoint: Setpoint, text: String, span: Span) {
-    let row = ConstraintRow { kind, origin, coef, setpoint, text, span };
-    if is_motion(kind) { out.motion.push(row) } else { out.wrench.push(row) }
+fn push(
+    out: &mut PhaseRows,
+    kind: VarKind,
+    origin: Origin,
+    coef: [f64; 6],
+    setpoint: Setpoint,
+    text: String,
+    span: Span,
+) {
+    let row = ConstraintRow {
+        kind,
+        origin,
+        coef,
+        setpoint,
+        text,
+        span,
+    };
+    if is_motion(kind) {
+        out.motion.push(row)
+    } else {
+        out.wrench.push(row)
+    }
 }
 
 fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows) {
     if let Some(free) = b.free {
         for axis in 0..6 {
             let text = format!("natural free ({} = 0)", eval::WRENCH_VARS[axis]);
-            push(out, VarKind::Wrench, origin, unit_row(axis), Setpoint::Constant { value: 0.0 }, text, free);
+            push(
+                out,
+                VarKind::Wrench,
+                origin,
+                unit_row(axis),
+                Setpoint::Constant { value: 0.0 },
+                text,
+                free,
+            );
         }
         return;
     }
@@ -128,11 +183,20 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
         let text = ctx.file.slice(c.span()).to_string();
         match c {
             ast::Constraint::Eq { lhs, rhs, span } => eq(ctx, lhs, rhs, *span, origin, text, out),
-            ast::Constraint::Range { var, range, prefer, span } => {
+            ast::Constraint::Range {
+                var,
+                range,
+                prefer,
+                span,
+            } => {
                 if origin == Origin::Natural {
                     ctx.diags.push(
-                        Diagnostic::new(rules::BAD_CONSTRAINT, *span, "a range is a command, not a natural constraint".to_string())
-                            .help("move `VAR in [...]` to the `artificial` block"),
+                        Diagnostic::new(
+                            rules::BAD_CONSTRAINT,
+                            *span,
+                            "a range is a command, not a natural constraint".to_string(),
+                        )
+                        .help("move `VAR in [...]` to the `artificial` block"),
                     );
                     continue;
                 }
@@ -147,7 +211,9 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
                     );
                     continue;
                 }
-                let Some(r) = ctx.ev().vector(range, 2, dim, &var.name) else { continue };
+                let Some(r) = ctx.ev().vector(range, 2, dim, &var.name) else {
+                    continue;
+                };
                 let p = match prefer {
                     Some(e) => match ctx.ev().scalar(e, dim, &var.name) {
                         Some(v) => Some(v),
@@ -162,47 +228,112 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
                     );
                     continue;
                 }
-                push(out, kind, origin, unit_row(axis), Setpoint::Range { min: r[0], max: r[1], prefer: p }, text, *span);
+                push(
+                    out,
+                    kind,
+                    origin,
+                    unit_row(axis),
+                    Setpoint::Range {
+                        min: r[0],
+                        max: r[1],
+                        prefer: p,
+                    },
+                    text,
+                    *span,
+                );
             }
-            ast::Constraint::Path { plane, shapes, speed, span } => {
+            ast::Constraint::Path {
+                plane,
+                shapes,
+                speed,
+                span,
+            } => {
                 if origin == Origin::Natural {
                     ctx.diags.push(
-                        Diagnostic::new(rules::BAD_CONSTRAINT, *span, "a path is a command, not a natural constraint".to_string())
-                            .help("move the path to the `artificial` block"),
+                        Diagnostic::new(
+                            rules::BAD_CONSTRAINT,
+                            *span,
+                            "a path is a command, not a natural constraint".to_string(),
+                        )
+                        .help("move the path to the `artificial` block"),
                     );
                     continue;
                 }
                 if let Some(p) = path(ctx, plane, shapes, speed) {
                     let idx = out.paths.len();
                     for (component, axis) in p.axes.into_iter().enumerate() {
-                        push(out, VarKind::Position, origin, unit_row(axis), Setpoint::Path { path: idx, component }, text.clone(), *span);
+                        push(
+                            out,
+                            VarKind::Position,
+                            origin,
+                            unit_row(axis),
+                            Setpoint::Path {
+                                path: idx,
+                                component,
+                            },
+                            text.clone(),
+                            *span,
+                        );
                     }
                     out.paths.push(p);
                 }
             }
-            ast::Constraint::Friction { vars, rhs, span } => friction(ctx, vars, rhs, *span, origin, text, out),
+            ast::Constraint::Friction { vars, rhs, span } => {
+                friction(ctx, vars, rhs, *span, origin, text, out)
+            }
         }
     }
 }
 
 fn unknown_var(ctx: &mut Ctx, name: &str, span: Span) {
-    let all = eval::POSITION_VARS.iter().chain(&eval::VELOCITY_VARS).chain(&eval::WRENCH_VARS).copied();
+    let all = eval::POSITION_VARS
+        .iter()
+        .chain(&eval::VELOCITY_VARS)
+        .chain(&eval::WRENCH_VARS)
+        .copied();
     let help = match crate::units::suggest(name, all) {
         Some(s) => format!("did you mean `{s}`?"),
         None => "axis variables: x y z rx ry rz (position), vx vy vz wx wy wz (velocity), fx fy fz tx ty tz (wrench); vectors p, v, w, f, tau".into(),
     };
-    ctx.diags.push(Diagnostic::new(rules::UNRESOLVED, span, format!("`{name}` is not an axis variable")).help(help));
+    ctx.diags.push(
+        Diagnostic::new(
+            rules::UNRESOLVED,
+            span,
+            format!("`{name}` is not an axis variable"),
+        )
+        .help(help),
+    );
 }
 
-fn eq(ctx: &mut Ctx, lhs: &Expr, rhs: &Expr, span: Span, origin: Origin, text: String, out: &mut PhaseRows) {
+fn eq(
+    ctx: &mut Ctx,
+    lhs: &Expr,
+    rhs: &Expr,
+    span: Span,
+    origin: Origin,
+    text: String,
+    out: &mut PhaseRows,
+) {
     // vector shorthand: v = [..] mm/s, w = 0, f = [..] N, tau = 0, p = [..] mm
     if let Some(id) = lhs.as_ident()
         && let Some((kind, first)) = vector_var(&id.name)
     {
-        let dim = axis_var(var_name(kind, first)).map(|x| x.2).unwrap_or(Dim::NONE);
-        let Some(vals) = ctx.ev().vector(rhs, 3, dim, &id.name) else { return };
+        let dim = axis_var(var_name(kind, first))
+            .map(|x| x.2)
+            .unwrap_or(Dim::NONE);
+        let Some(vals) = ctx.ev().vector(rhs, 3, dim, &id.name) else {
+            return;
+        };
         for (k, v) in vals.into_iter().enumerate() {
-            push(out, kind, origin, unit_row(first + k), Setpoint::Constant { value: v }, text.clone(), span);
+            push(
+                out,
+                kind,
+                origin,
+                unit_row(first + k),
+                Setpoint::Constant { value: v },
+                text.clone(),
+                span,
+            );
         }
         return;
     }
@@ -216,22 +347,37 @@ fn eq(ctx: &mut Ctx, lhs: &Expr, rhs: &Expr, span: Span, origin: Origin, text: S
         {
             if args.len() != 3 {
                 ctx.diags.push(
-                    Diagnostic::new(rules::BAD_CONSTRAINT, rhs.span, "`ramp` takes three arguments".to_string())
-                        .help(format!("write `{} = ramp(FROM, TO, DURATION)`", id.name)),
+                    Diagnostic::new(
+                        rules::BAD_CONSTRAINT,
+                        rhs.span,
+                        "`ramp` takes three arguments".to_string(),
+                    )
+                    .help(format!("write `{} = ramp(FROM, TO, DURATION)`", id.name)),
                 );
                 return;
             }
             let from = ctx.ev().scalar(&args[0], dim, &id.name);
             let to = ctx.ev().scalar(&args[1], dim, &id.name);
             let d = ctx.ev().scalar(&args[2], Dim::TIME, "ramp duration");
-            let (Some(from), Some(to), Some(duration)) = (from, to, d) else { return };
+            let (Some(from), Some(to), Some(duration)) = (from, to, d) else {
+                return;
+            };
             if duration <= 0.0 {
-                ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, args[2].span, "a ramp's duration must be positive".to_string()).help("write `ramp(FROM, TO, DURATION)` with DURATION > 0, e.g. `0.5 s`"));
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        args[2].span,
+                        "a ramp's duration must be positive".to_string(),
+                    )
+                    .help("write `ramp(FROM, TO, DURATION)` with DURATION > 0, e.g. `0.5 s`"),
+                );
                 return;
             }
             Setpoint::Ramp { from, to, duration }
         } else {
-            let Some(v) = ctx.ev().scalar(rhs, dim, &id.name) else { return };
+            let Some(v) = ctx.ev().scalar(rhs, dim, &id.name) else {
+                return;
+            };
             Setpoint::Constant { value: v }
         };
         push(out, kind, origin, unit_row(axis), setpoint, text, span);
@@ -241,47 +387,82 @@ fn eq(ctx: &mut Ctx, lhs: &Expr, rhs: &Expr, span: Span, origin: Origin, text: S
     let (Some(l), Some(r)) = (l, r) else { return };
     let as_lin = |v: Lv| match v {
         Lv::L(l) => Some(l),
-        Lv::C(Val::Q(q)) => Some(eval::Lin { coef: [0.0; 6], kind: None, constant: q.value, dim: Some(q.dim) }),
+        Lv::C(Val::Q(q)) => Some(eval::Lin {
+            coef: [0.0; 6],
+            kind: None,
+            constant: q.value,
+            dim: Some(q.dim),
+        }),
         Lv::C(Val::List(..)) => None,
     };
     let (Some(l), Some(r)) = (as_lin(l), as_lin(r)) else {
         ctx.diags.push(
-            Diagnostic::new(rules::BAD_CONSTRAINT, span, "a list on one side of `=` needs a vector variable on the other".to_string())
-                .help("write `v = [...] mm/s` or `f = [...] N`, or one axis at a time"),
+            Diagnostic::new(
+                rules::BAD_CONSTRAINT,
+                span,
+                "a list on one side of `=` needs a vector variable on the other".to_string(),
+            )
+            .help("write `v = [...] mm/s` or `f = [...] N`, or one axis at a time"),
         );
         return;
     };
     let (Some(lk), Some(rk)) = (l.kind.or(r.kind), r.kind.or(l.kind)) else {
         ctx.diags.push(
-            Diagnostic::new(rules::BAD_CONSTRAINT, span, "this constraint names no axis variable".to_string())
-                .help("a constraint fixes an axis variable: `vz = -5 mm/s`, `vz = 0.5 mm/rev * wz`"),
+            Diagnostic::new(
+                rules::BAD_CONSTRAINT,
+                span,
+                "this constraint names no axis variable".to_string(),
+            )
+            .help("a constraint fixes an axis variable: `vz = -5 mm/s`, `vz = 0.5 mm/rev * wz`"),
         );
         return;
     };
     if lk != rk {
         ctx.diags.push(
-            Diagnostic::new(rules::BAD_CONSTRAINT, span, "this constraint mixes motion and force variables".to_string())
-                .label(lhs.span, "one kind here")
-                .label(rhs.span, "another kind here")
-                .help("a constraint is over motion variables or over force variables, not both"),
+            Diagnostic::new(
+                rules::BAD_CONSTRAINT,
+                span,
+                "this constraint mixes motion and force variables".to_string(),
+            )
+            .label(lhs.span, "one kind here")
+            .label(rhs.span, "another kind here")
+            .help("a constraint is over motion variables or over force variables, not both"),
         );
         return;
     }
     let mixed_ft = lk == VarKind::Wrench;
     if let (Some(a), Some(b)) = (l.dim, r.dim) {
-        let same = if mixed_ft { a.without_angle() == b.without_angle() } else { a == b };
+        let same = if mixed_ft {
+            a.without_angle() == b.without_angle()
+        } else {
+            a == b
+        };
         if !same {
             ctx.diags.push(
-                Diagnostic::new(rules::DIMENSION, span, format!("the two sides of `=` differ: {a} and {b}"))
-                    .label(lhs.span, format!("{a}"))
-                    .label(rhs.span, format!("{b}"))
-                    .help("both sides of a constraint must have the same dimension"),
+                Diagnostic::new(
+                    rules::DIMENSION,
+                    span,
+                    format!("the two sides of `=` differ: {a} and {b}"),
+                )
+                .label(lhs.span, format!("{a}"))
+                .label(rhs.span, format!("{b}"))
+                .help("both sides of a constraint must have the same dimension"),
             );
             return;
         }
     }
     let coef: [f64; 6] = std::array::from_fn(|i| l.coef[i] - r.coef[i]);
-    push(out, lk, origin, coef, Setpoint::Constant { value: r.constant - l.constant }, text, span);
+    push(
+        out,
+        lk,
+        origin,
+        coef,
+        Setpoint::Constant {
+            value: r.constant - l.constant,
+        },
+        text,
+        span,
+    );
 }
 
 fn mentions_var(e: &Expr) -> bool {
@@ -296,7 +477,15 @@ fn mentions_var(e: &Expr) -> bool {
     }
 }
 
-fn friction(ctx: &mut Ctx, vars: &[ast::Ident], rhs: &Expr, span: Span, origin: Origin, text: String, out: &mut PhaseRows) {
+fn friction(
+    ctx: &mut Ctx,
+    vars: &[ast::Ident],
+    rhs: &Expr,
+    span: Span,
+    origin: Origin,
+    text: String,
+    out: &mut PhaseRows,
+) {
     let help = "write Coulomb friction as `friction fx, fy = 0.2 * |fz|`";
     if origin == Origin::Artificial {
         ctx.diags.push(
@@ -305,34 +494,100 @@ fn friction(ctx: &mut Ctx, vars: &[ast::Ident], rhs: &Expr, span: Span, origin: 
         );
         return;
     }
-    let ExprKind::Bin { op: ast::BinOp::Mul, lhs: a, rhs: b } = &rhs.kind else {
-        ctx.diags.push(Diagnostic::new(rules::BAD_CONSTRAINT, rhs.span, "expected `MU * |NORMAL|`".to_string()).help(help));
+    let ExprKind::Bin {
+        op: ast::BinOp::Mul,
+        lhs: a,
+        rhs: b,
+    } = &rhs.kind
+    else {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::BAD_CONSTRAINT,
+                rhs.span,
+                "expected `MU * |NORMAL|`".to_string(),
+            )
+            .help(help),
+        );
         return;
     };
-    let (mu_e, abs_e) = if matches!(b.kind, ExprKind::Abs(_)) { (a, b) } else { (b, a) };
+    let (mu_e, abs_e) = if matches!(b.kind, ExprKind::Abs(_)) {
+        (a, b)
+    } else {
+        (b, a)
+    };
     let ExprKind::Abs(inner) = &abs_e.kind else {
-        ctx.diags.push(Diagnostic::new(rules::BAD_CONSTRAINT, rhs.span, "expected `MU * |NORMAL|`".to_string()).help(help));
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::BAD_CONSTRAINT,
+                rhs.span,
+                "expected `MU * |NORMAL|`".to_string(),
+            )
+            .help(help),
+        );
         return;
     };
-    let Some(normal) = inner.as_ident().and_then(|i| axis_var(&i.name)).filter(|v| v.0 == VarKind::Wrench && v.1 < 3) else {
-        ctx.diags.push(Diagnostic::new(rules::BAD_CONSTRAINT, inner.span, "the normal force must be `fx`, `fy` or `fz`".to_string()).help(help));
+    let Some(normal) = inner
+        .as_ident()
+        .and_then(|i| axis_var(&i.name))
+        .filter(|v| v.0 == VarKind::Wrench && v.1 < 3)
+    else {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::BAD_CONSTRAINT,
+                inner.span,
+                "the normal force must be `fx`, `fy` or `fz`".to_string(),
+            )
+            .help(help),
+        );
         return;
     };
-    let Some(mu) = ctx.ev().scalar(mu_e, Dim::NONE, "friction coefficient") else { return };
+    let Some(mu) = ctx.ev().scalar(mu_e, Dim::NONE, "friction coefficient") else {
+        return;
+    };
     if mu < 0.0 {
-        ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, mu_e.span, "a friction coefficient is non-negative".to_string()).help("μ is a magnitude, typically 0.1–0.6; friction always opposes sliding"));
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::OUT_OF_RANGE,
+                mu_e.span,
+                "a friction coefficient is non-negative".to_string(),
+            )
+            .help("μ is a magnitude, typically 0.1–0.6; friction always opposes sliding"),
+        );
         return;
     }
     for v in vars {
         match axis_var(&v.name) {
             Some((VarKind::Wrench, axis, _)) if axis < 3 && axis != normal.1 => {
-                push(out, VarKind::Wrench, origin, unit_row(axis), Setpoint::Friction { mu, normal_axis: normal.1 }, text.clone(), span);
+                push(
+                    out,
+                    VarKind::Wrench,
+                    origin,
+                    unit_row(axis),
+                    Setpoint::Friction {
+                        mu,
+                        normal_axis: normal.1,
+                    },
+                    text.clone(),
+                    span,
+                );
             }
             Some((VarKind::Wrench, axis, _)) if axis == normal.1 => {
-                ctx.diags.push(Diagnostic::new(rules::BAD_CONSTRAINT, v.span, "friction acts across the normal, not along it".to_string()).help(help));
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::BAD_CONSTRAINT,
+                        v.span,
+                        "friction acts across the normal, not along it".to_string(),
+                    )
+                    .help(help),
+                );
             }
             _ => ctx.diags.push(
-                Diagnostic::new(rules::BAD_CONSTRAINT, v.span, format!("`{}` is not a tangential force", v.name)).help(help),
+                Diagnostic::new(
+                    rules::BAD_CONSTRAINT,
+                    v.span,
+                    format!("`{}` is not a tangential force", v.name),
+                )
+                .help(help),
             ),
         }
     }
@@ -358,32 +613,52 @@ fn path(ctx: &mut Ctx, plane: &ast::Ident, shapes: &[ast::Shape], speed: &Expr) 
                         .iter()
                         .map(|it| {
                             let (n, d) = it.scalars()?;
-                            (n.len() == 2 && d.is_none_or(|d| d == Dim::LENGTH)).then(|| [n[0], n[1]])
+                            (n.len() == 2 && d.is_none_or(|d| d == Dim::LENGTH))
+                                .then(|| [n[0], n[1]])
                         })
                         .collect(),
                     _ => None,
                 };
                 match pts {
                     Some(p) if p.len() >= 2 => {
-                        segments.extend(p.windows(2).map(|w| Segment::Line { from: w[0], to: w[1] }));
+                        segments.extend(p.windows(2).map(|w| Segment::Line {
+                            from: w[0],
+                            to: w[1],
+                        }));
                     }
                     _ => {
                         ctx.diags.push(
-                            Diagnostic::new(rules::DIMENSION, *span, "a polyline is a list of at least two points [a, b] of length".to_string())
-                                .help("write `polyline [[0, 0], [40, 0], [40, 20]] mm`"),
+                            Diagnostic::new(
+                                rules::DIMENSION,
+                                *span,
+                                "a polyline is a list of at least two points [a, b] of length"
+                                    .to_string(),
+                            )
+                            .help("write `polyline [[0, 0], [40, 0], [40, 20]] mm`"),
                         );
                         ok = false;
                     }
                 }
             }
-            ast::Shape::Arc { center, radius, from, to, .. } => {
+            ast::Shape::Arc {
+                center,
+                radius,
+                from,
+                to,
+                ..
+            } => {
                 let c = ctx.ev().vector(center, 2, Dim::LENGTH, "arc center");
                 let r = ctx.ev().scalar(radius, Dim::LENGTH, "arc radius");
                 let a = ctx.ev().scalar(from, Dim::ANGLE, "arc start angle");
                 let b = ctx.ev().scalar(to, Dim::ANGLE, "arc end angle");
                 match (c, r, a, b) {
                     (Some(c), Some(r), Some(a), Some(b)) if r > 0.0 => {
-                        segments.push(Segment::Arc { center: [c[0], c[1]], radius: r, from_angle: a, to_angle: b })
+                        segments.push(Segment::Arc {
+                            center: [c[0], c[1]],
+                            radius: r,
+                            from_angle: a,
+                            to_angle: b,
+                        })
                     }
                     (_, Some(r), ..) if r <= 0.0 => {
                         ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, radius.span, "an arc's radius must be positive".to_string()).help("give the radius as a positive length; the direction comes from `from` and `to`"));
@@ -407,7 +682,12 @@ fn path(ctx: &mut Ctx, plane: &ast::Ident, shapes: &[ast::Shape], speed: &Expr) 
         return None;
     }
     let length = segments.iter().map(Segment::length).sum();
-    Some(Path { axes, segments, speed: speed_v, length })
+    Some(Path {
+        axes,
+        segments,
+        speed: speed_v,
+        length,
+    })
 }
 
 fn origin_word(o: Origin) -> &'static str {
@@ -419,7 +699,9 @@ fn origin_word(o: Origin) -> &'static str {
 
 /// Natural rows first, then artificial, each in source order.
 fn ordered(rows: &[ConstraintRow]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..rows.len()).filter(|i| rows[*i].origin == Origin::Natural).collect();
+    let mut order: Vec<usize> = (0..rows.len())
+        .filter(|i| rows[*i].origin == Origin::Natural)
+        .collect();
     order.extend((0..rows.len()).filter(|i| rows[*i].origin == Origin::Artificial));
     order
 }
@@ -431,20 +713,49 @@ fn overspecified(ctx: &mut Ctx, rows: &[ConstraintRow], motion: bool) -> bool {
     let coefs: Vec<[f64; 6]> = order.iter().map(|i| rows[*i].coef).collect();
     let mut found = false;
     for (k, st) in algebra::classify(&coefs).into_iter().enumerate() {
-        let RowStatus::Dependent { on } = st else { continue };
+        let RowStatus::Dependent { on } = st else {
+            continue;
+        };
         found = true;
         let row = &rows[order[k]];
         let dir = describe(&row.coef, motion);
-        let mut d = Diagnostic::new(rules::OVERSPECIFIED, row.span, format!("{what} along `{dir}` is fixed twice"))
-            .primary(format!("{} here", if row.origin == Origin::Natural { "natural constraint again" } else { "commanded again" }));
+        let mut d = Diagnostic::new(
+            rules::OVERSPECIFIED,
+            row.span,
+            format!("{what} along `{dir}` is fixed twice"),
+        )
+        .primary(format!(
+            "{} here",
+            if row.origin == Origin::Natural {
+                "natural constraint again"
+            } else {
+                "commanded again"
+            }
+        ));
         for j in &on {
             let other = &rows[order[*j]];
-            d = d.label(other.span, format!("{} here: `{}`", origin_word(other.origin), other.text));
+            d = d.label(
+                other.span,
+                format!("{} here: `{}`", origin_word(other.origin), other.text),
+            );
         }
         let dual = |c: &[f64; 6]| describe(c, !motion);
-        let coupled = on.iter().any(|j| rows[order[*j]].coef.iter().filter(|c| c.abs() > 0.0).count() > 1);
-        let other_cmd = on.iter().map(|j| &rows[order[*j]]).find(|r| r.origin == Origin::Artificial);
-        let help = match (row.origin, on.iter().any(|j| rows[order[*j]].origin == Origin::Natural)) {
+        let coupled = on.iter().any(|j| {
+            rows[order[*j]]
+                .coef
+                .iter()
+                .filter(|c| c.abs() > 0.0)
+                .count()
+                > 1
+        });
+        let other_cmd = on
+            .iter()
+            .map(|j| &rows[order[*j]])
+            .find(|r| r.origin == Origin::Artificial);
+        let help = match (
+            row.origin,
+            on.iter().any(|j| rows[order[*j]].origin == Origin::Natural),
+        ) {
             (Origin::Artificial, true) if coupled => match other_cmd {
                 Some(o) => format!(
                     "the natural constraint couples these axes, so they leave one free direction, not two: keep `{}` and replace `{}` with a {} constraint (`{} = ...`)",
@@ -453,7 +764,11 @@ fn overspecified(ctx: &mut Ctx, rows: &[ConstraintRow], motion: bool) -> bool {
                     if motion { "force" } else { "motion" },
                     dual(&o.coef)
                 ),
-                None => format!("the natural constraint already fixes this combination: command the {} `{}` instead", if motion { "force" } else { "motion" }, dual(&row.coef)),
+                None => format!(
+                    "the natural constraint already fixes this combination: command the {} `{}` instead",
+                    if motion { "force" } else { "motion" },
+                    dual(&row.coef)
+                ),
             },
             (Origin::Artificial, true) => format!(
                 "the contact already fixes {what} along `{dir}`: command the {} `{}` instead",
@@ -492,17 +807,28 @@ fn underspecified(ctx: &mut Ctx, ph: &PhaseDecl, rows: &[ConstraintRow], motion:
 }
 
 fn duality(ctx: &mut Ctx, ph: &PhaseDecl, rows: &PhaseRows) -> bool {
-    let nat = |rs: &[ConstraintRow]| -> Vec<ConstraintRow> { rs.iter().filter(|r| r.origin == Origin::Natural).cloned().collect() };
+    let nat = |rs: &[ConstraintRow]| -> Vec<ConstraintRow> {
+        rs.iter()
+            .filter(|r| r.origin == Origin::Natural)
+            .cloned()
+            .collect()
+    };
     let (an, bn) = (nat(&rows.motion), nat(&rows.wrench));
     let stacked: Vec<[f64; 6]> = an.iter().chain(bn.iter()).map(|r| r.coef).collect();
     let mut ok = true;
     for (k, st) in algebra::classify(&stacked).into_iter().enumerate() {
-        let RowStatus::Dependent { on } = st else { continue };
+        let RowStatus::Dependent { on } = st else {
+            continue;
+        };
         if k < an.len() {
             continue; // repeated natural motion rows are TF0201's
         }
         let row = &bn[k - an.len()];
-        let motions: Vec<&ConstraintRow> = on.iter().filter(|j| **j < an.len()).map(|j| &an[*j]).collect();
+        let motions: Vec<&ConstraintRow> = on
+            .iter()
+            .filter(|j| **j < an.len())
+            .map(|j| &an[*j])
+            .collect();
         if motions.is_empty() {
             continue; // repeated natural force rows are TF0201's
         }
@@ -511,7 +837,10 @@ fn duality(ctx: &mut Ctx, ph: &PhaseDecl, rows: &PhaseRows) -> bool {
         let mut d = Diagnostic::new(
             rules::DUALITY,
             row.span,
-            format!("the contact is said to fix both motion and force along `{}`", describe(&row.coef, true)),
+            format!(
+                "the contact is said to fix both motion and force along `{}`",
+                describe(&row.coef, true)
+            ),
         )
         .primary(format!("natural force constraint on `{dir}`"));
         for m in motions {
@@ -538,7 +867,10 @@ fn duality(ctx: &mut Ctx, ph: &PhaseDecl, rows: &PhaseRows) -> bool {
     if !ok {
         return false;
     }
-    let ideal: Vec<&ConstraintRow> = bn.iter().filter(|r| !matches!(r.setpoint, Setpoint::Friction { .. })).collect();
+    let ideal: Vec<&ConstraintRow> = bn
+        .iter()
+        .filter(|r| !matches!(r.setpoint, Setpoint::Friction { .. }))
+        .collect();
     let a: Vec<[f64; 6]> = an.iter().map(|r| r.coef).collect();
     let b: Vec<[f64; 6]> = ideal.iter().map(|r| r.coef).collect();
     for (i, j, _) in algebra::reciprocity_defect(&a, &b) {
@@ -566,6 +898,9 @@ mod tests {
         assert_eq!(describe(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], true), "vz");
         assert_eq!(describe(&[0.0, 0.0, 0.0, 0.0, 0.0, -2.0], false), "tz");
         let c = 0.5e-3 / (2.0 * std::f64::consts::PI);
-        assert_eq!(describe(&[0.0, 0.0, 1.0, 0.0, 0.0, -c], true), "vz - 7.958e-5 * wz");
+        assert_eq!(
+            describe(&[0.0, 0.0, 1.0, 0.0, 0.0, -c], true),
+            "vz - 7.958e-5 * wz"
+        );
     }
 }

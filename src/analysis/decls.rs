@@ -41,8 +41,22 @@ pub struct Spec {
     pub doc: &'static str,
 }
 
-const fn p(key: &'static str, shape: Shape, range: Range, required: bool, uncertain: bool, doc: &'static str) -> Spec {
-    Spec { key, shape, range, required, uncertain, doc }
+const fn p(
+    key: &'static str,
+    shape: Shape,
+    range: Range,
+    required: bool,
+    uncertain: bool,
+    doc: &'static str,
+) -> Spec {
+    Spec {
+        key,
+        shape,
+        range,
+        required,
+        uncertain,
+        doc,
+    }
 }
 
 use Range::*;
@@ -52,79 +66,352 @@ const V3L: Shape = Vector(Dim::LENGTH, 3);
 const DIR: Shape = Vector(Dim::NONE, 3);
 
 pub static CARTESIAN: &[Spec] = &[
-    p("mass", Scalar(Dim::MASS), Positive, true, true, "true body mass m [kg], typical 1–20"),
-    p("inertia", Vector(Dim::INERTIA, 3), Positive, true, true, "principal inertia [kg·m²], typical 1e-3–1"),
+    p(
+        "mass",
+        Scalar(Dim::MASS),
+        Positive,
+        true,
+        true,
+        "true body mass m [kg], typical 1–20",
+    ),
+    p(
+        "inertia",
+        Vector(Dim::INERTIA, 3),
+        Positive,
+        true,
+        true,
+        "principal inertia [kg·m²], typical 1e-3–1",
+    ),
 ];
 pub static TWO_LINK: &[Spec] = &[
-    p("link_lengths", Vector(Dim::LENGTH, 2), Positive, true, false, "l₁, l₂ [m] (Fig. 7-3)"),
-    p("link_masses", Vector(Dim::MASS, 2), Positive, true, true, "m₁, m₂ [kg], mass at each link's midpoint"),
-    p("joint_friction", Scalar(Dim::ROT_DAMPING), NonNegative, false, false, "viscous joint friction D [N·m·s/rad]"),
-    p("start_angles", Vector(Dim::ANGLE, 2), Any, true, false, "q₁, q₂ at start"),
-    p("base", V3L, Any, false, false, "shoulder position in the world [m]"),
+    p(
+        "link_lengths",
+        Vector(Dim::LENGTH, 2),
+        Positive,
+        true,
+        false,
+        "l₁, l₂ [m] (Fig. 7-3)",
+    ),
+    p(
+        "link_masses",
+        Vector(Dim::MASS, 2),
+        Positive,
+        true,
+        true,
+        "m₁, m₂ [kg], mass at each link's midpoint",
+    ),
+    p(
+        "joint_friction",
+        Scalar(Dim::ROT_DAMPING),
+        NonNegative,
+        false,
+        false,
+        "viscous joint friction D [N·m·s/rad]",
+    ),
+    p(
+        "start_angles",
+        Vector(Dim::ANGLE, 2),
+        Any,
+        true,
+        false,
+        "q₁, q₂ at start",
+    ),
+    p(
+        "base",
+        V3L,
+        Any,
+        false,
+        false,
+        "shoulder position in the world [m]",
+    ),
 ];
 pub static MODEL_CARTESIAN: &[Spec] = &[
-    p("mass", Scalar(Dim::MASS), Positive, false, true, "controller's mass estimate m̂ [kg]"),
-    p("inertia", Vector(Dim::INERTIA, 3), Positive, false, true, "controller's inertia estimate [kg·m²]"),
+    p(
+        "mass",
+        Scalar(Dim::MASS),
+        Positive,
+        false,
+        true,
+        "controller's mass estimate m̂ [kg]",
+    ),
+    p(
+        "inertia",
+        Vector(Dim::INERTIA, 3),
+        Positive,
+        false,
+        true,
+        "controller's inertia estimate [kg·m²]",
+    ),
 ];
-pub static MODEL_TWO_LINK: &[Spec] = &[p("link_masses", Vector(Dim::MASS, 2), Positive, false, true, "estimated link masses [kg]")];
+pub static MODEL_TWO_LINK: &[Spec] = &[p(
+    "link_masses",
+    Vector(Dim::MASS, 2),
+    Positive,
+    false,
+    true,
+    "estimated link masses [kg]",
+)];
 pub static LIMITS_CARTESIAN: &[Spec] = &[
-    p("force", Scalar(Dim::FORCE), Positive, false, false, "largest force the plant may apply [N]"),
-    p("torque", Scalar(Dim::TORQUE), Positive, false, false, "largest torque the plant may apply [N·m]"),
+    p(
+        "force",
+        Scalar(Dim::FORCE),
+        Positive,
+        false,
+        false,
+        "largest force the plant may apply [N]",
+    ),
+    p(
+        "torque",
+        Scalar(Dim::TORQUE),
+        Positive,
+        false,
+        false,
+        "largest torque the plant may apply [N·m]",
+    ),
 ];
 pub static LIMITS_TWO_LINK: &[Spec] = &[
-    p("torque", Vector(Dim::TORQUE, 2), Positive, false, false, "joint torque limits [N·m]"),
-    p("force", Scalar(Dim::FORCE), Positive, false, false, "largest end-effector force [N]"),
+    p(
+        "torque",
+        Vector(Dim::TORQUE, 2),
+        Positive,
+        false,
+        false,
+        "joint torque limits [N·m]",
+    ),
+    p(
+        "force",
+        Scalar(Dim::FORCE),
+        Positive,
+        false,
+        false,
+        "largest end-effector force [N]",
+    ),
 ];
-pub static CONTROL: &[Spec] = &[p("rate", Scalar(Dim::FREQUENCY), Positive, true, false, "control rate [Hz], typical 500 Hz–4 kHz")];
+pub static CONTROL: &[Spec] = &[p(
+    "rate",
+    Scalar(Dim::FREQUENCY),
+    Positive,
+    true,
+    false,
+    "control rate [Hz], typical 500 Hz–4 kHz",
+)];
 pub static SENSOR: &[Spec] = &[
-    p("noise", Values(&[Dim::FORCE, Dim::TORQUE]), NonNegative, false, false, "white noise σ on force [N] and torque [N·m]"),
-    p("filter", Scalar(Dim::FREQUENCY), Positive, false, false, "first-order low-pass cut-off [Hz]"),
-    p("bias", Values(&[Dim::FORCE, Dim::TORQUE]), Any, false, false, "constant offset on force [N] and torque [N·m]"),
+    p(
+        "noise",
+        Values(&[Dim::FORCE, Dim::TORQUE]),
+        NonNegative,
+        false,
+        false,
+        "white noise σ on force [N] and torque [N·m]",
+    ),
+    p(
+        "filter",
+        Scalar(Dim::FREQUENCY),
+        Positive,
+        false,
+        false,
+        "first-order low-pass cut-off [Hz]",
+    ),
+    p(
+        "bias",
+        Values(&[Dim::FORCE, Dim::TORQUE]),
+        Any,
+        false,
+        false,
+        "constant offset on force [N] and torque [N·m]",
+    ),
 ];
 pub static TOOL: &[Spec] = &[
-    p("start", V3L, Any, true, false, "tool tip position at start, world [m]"),
-    p("orientation", Vector(Dim::ANGLE, 3), Any, false, false, "roll, pitch, yaw at start (R = Rz·Ry·Rx, REP 103)"),
-    p("diameter", Scalar(Dim::LENGTH), Positive, false, false, "tool diameter [m]"),
-    p("length", Scalar(Dim::LENGTH), Positive, false, false, "tool length [m]"),
-    p("mass", Scalar(Dim::MASS), NonNegative, false, false, "payload mass beyond the plant [kg]"),
+    p(
+        "start",
+        V3L,
+        Any,
+        true,
+        false,
+        "tool tip position at start, world [m]",
+    ),
+    p(
+        "orientation",
+        Vector(Dim::ANGLE, 3),
+        Any,
+        false,
+        false,
+        "roll, pitch, yaw at start (R = Rz·Ry·Rx, REP 103)",
+    ),
+    p(
+        "diameter",
+        Scalar(Dim::LENGTH),
+        Positive,
+        false,
+        false,
+        "tool diameter [m]",
+    ),
+    p(
+        "length",
+        Scalar(Dim::LENGTH),
+        Positive,
+        false,
+        false,
+        "tool length [m]",
+    ),
+    p(
+        "mass",
+        Scalar(Dim::MASS),
+        NonNegative,
+        false,
+        false,
+        "payload mass beyond the plant [kg]",
+    ),
 ];
 
-const STIFF: Spec = p("stiffness", Scalar(Dim::STIFFNESS), Positive, true, true, "contact stiffness k_E [N/m], typical 1e4–1e7 (7-14)");
-const DAMP: Spec = p("damping", Scalar(Dim::DAMPING), NonNegative, false, false, "contact damping [N·s/m]");
-const FRIC: Spec = p("friction", Scalar(Dim::NONE), NonNegative, false, false, "Coulomb friction coefficient μ, typical 0.1–0.6");
+const STIFF: Spec = p(
+    "stiffness",
+    Scalar(Dim::STIFFNESS),
+    Positive,
+    true,
+    true,
+    "contact stiffness k_E [N/m], typical 1e4–1e7 (7-14)",
+);
+const DAMP: Spec = p(
+    "damping",
+    Scalar(Dim::DAMPING),
+    NonNegative,
+    false,
+    false,
+    "contact damping [N·s/m]",
+);
+const FRIC: Spec = p(
+    "friction",
+    Scalar(Dim::NONE),
+    NonNegative,
+    false,
+    false,
+    "Coulomb friction coefficient μ, typical 0.1–0.6",
+);
 
 pub static WALL: &[Spec] = &[
     p("position", V3L, Any, true, false, "a point on the wall [m]"),
-    p("normal", DIR, Direction, true, false, "outward normal (towards the tool)"),
+    p(
+        "normal",
+        DIR,
+        Direction,
+        true,
+        false,
+        "outward normal (towards the tool)",
+    ),
     STIFF,
     DAMP,
     FRIC,
 ];
 pub static PLANE: &[Spec] = &[
     p("point", V3L, Any, true, false, "a point on the plane [m]"),
-    p("normal", DIR, Direction, true, false, "outward normal (towards the tool)"),
+    p(
+        "normal",
+        DIR,
+        Direction,
+        true,
+        false,
+        "outward normal (towards the tool)",
+    ),
     STIFF,
     DAMP,
     FRIC,
 ];
 pub static HOLE: &[Spec] = &[
-    p("position", V3L, Any, true, false, "centre of the hole's mouth [m]"),
-    p("axis", DIR, Direction, true, false, "hole axis, pointing out of the hole"),
-    p("diameter", Scalar(Dim::LENGTH), Positive, true, false, "hole diameter [m]"),
-    p("chamfer", Scalar(Dim::LENGTH), NonNegative, false, false, "chamfer width [m]"),
-    p("depth", Scalar(Dim::LENGTH), Positive, true, false, "hole depth [m]"),
+    p(
+        "position",
+        V3L,
+        Any,
+        true,
+        false,
+        "centre of the hole's mouth [m]",
+    ),
+    p(
+        "axis",
+        DIR,
+        Direction,
+        true,
+        false,
+        "hole axis, pointing out of the hole",
+    ),
+    p(
+        "diameter",
+        Scalar(Dim::LENGTH),
+        Positive,
+        true,
+        false,
+        "hole diameter [m]",
+    ),
+    p(
+        "chamfer",
+        Scalar(Dim::LENGTH),
+        NonNegative,
+        false,
+        false,
+        "chamfer width [m]",
+    ),
+    p(
+        "depth",
+        Scalar(Dim::LENGTH),
+        Positive,
+        true,
+        false,
+        "hole depth [m]",
+    ),
     STIFF,
     DAMP,
     FRIC,
 ];
 pub static SCREW: &[Spec] = &[
     p("position", V3L, Any, true, false, "screw head position [m]"),
-    p("axis", DIR, Direction, true, false, "screw axis, pointing out of the part"),
-    p("pitch", Scalar(Dim::PITCH), Positive, true, false, "thread pitch [m/rad], e.g. 0.5 mm/rev for M3"),
-    p("length", Scalar(Dim::LENGTH), Positive, true, false, "thread length to seat [m]"),
-    p("thread_friction", Scalar(Dim::TORQUE), NonNegative, false, false, "thread friction torque [N·m]"),
-    p("seating_torque", Scalar(Dim::TORQUE), Positive, false, false, "torque rise at full depth [N·m]"),
-    p("cam_out", Scalar(Dim::LENGTH), Positive, false, false, "torque per newton of axial force the bit transmits before it cams out (|τ| ≤ F·cam_out) [m]"),
+    p(
+        "axis",
+        DIR,
+        Direction,
+        true,
+        false,
+        "screw axis, pointing out of the part",
+    ),
+    p(
+        "pitch",
+        Scalar(Dim::PITCH),
+        Positive,
+        true,
+        false,
+        "thread pitch [m/rad], e.g. 0.5 mm/rev for M3",
+    ),
+    p(
+        "length",
+        Scalar(Dim::LENGTH),
+        Positive,
+        true,
+        false,
+        "thread length to seat [m]",
+    ),
+    p(
+        "thread_friction",
+        Scalar(Dim::TORQUE),
+        NonNegative,
+        false,
+        false,
+        "thread friction torque [N·m]",
+    ),
+    p(
+        "seating_torque",
+        Scalar(Dim::TORQUE),
+        Positive,
+        false,
+        false,
+        "torque rise at full depth [N·m]",
+    ),
+    p(
+        "cam_out",
+        Scalar(Dim::LENGTH),
+        Positive,
+        false,
+        false,
+        "torque per newton of axial force the bit transmits before it cams out (|τ| ≤ F·cam_out) [m]",
+    ),
     STIFF,
     DAMP,
     FRIC,
@@ -132,23 +419,100 @@ pub static SCREW: &[Spec] = &[
 pub static CRANK: &[Spec] = &[
     p("position", V3L, Any, true, false, "pivot position [m]"),
     p("axis", DIR, Direction, true, false, "crank axis"),
-    p("radius", Scalar(Dim::LENGTH), Positive, true, false, "handle radius [m]"),
-    p("angle", Scalar(Dim::ANGLE), Any, false, false, "handle angle at start"),
-    p("zero", DIR, Direction, false, false, "direction of angle 0, perpendicular to the axis"),
-    p("inertia", Scalar(Dim::INERTIA), NonNegative, false, false, "crank inertia about its axis [kg·m²]"),
-    p("joint_friction", Scalar(Dim::TORQUE), NonNegative, false, false, "Coulomb friction torque at the pivot [N·m]"),
+    p(
+        "radius",
+        Scalar(Dim::LENGTH),
+        Positive,
+        true,
+        false,
+        "handle radius [m]",
+    ),
+    p(
+        "angle",
+        Scalar(Dim::ANGLE),
+        Any,
+        false,
+        false,
+        "handle angle at start",
+    ),
+    p(
+        "zero",
+        DIR,
+        Direction,
+        false,
+        false,
+        "direction of angle 0, perpendicular to the axis",
+    ),
+    p(
+        "inertia",
+        Scalar(Dim::INERTIA),
+        NonNegative,
+        false,
+        false,
+        "crank inertia about its axis [kg·m²]",
+    ),
+    p(
+        "joint_friction",
+        Scalar(Dim::TORQUE),
+        NonNegative,
+        false,
+        false,
+        "Coulomb friction torque at the pivot [N·m]",
+    ),
     STIFF,
     DAMP,
     FRIC,
 ];
 pub static SURFACE: &[Spec] = &[
-    p("origin", V3L, Any, true, false, "origin of the curve's plane [m]"),
-    p("x_axis", DIR, Direction, false, false, "the plane's first axis in the world (default [1, 0, 0])"),
-    p("y_axis", DIR, Direction, false, false, "the plane's second axis in the world (default [0, 0, 1])"),
-    p("curve_x", Formula, Any, true, false, "x_Σ(s), s a length (Example 7-1)"),
+    p(
+        "origin",
+        V3L,
+        Any,
+        true,
+        false,
+        "origin of the curve's plane [m]",
+    ),
+    p(
+        "x_axis",
+        DIR,
+        Direction,
+        false,
+        false,
+        "the plane's first axis in the world (default [1, 0, 0])",
+    ),
+    p(
+        "y_axis",
+        DIR,
+        Direction,
+        false,
+        false,
+        "the plane's second axis in the world (default [0, 0, 1])",
+    ),
+    p(
+        "curve_x",
+        Formula,
+        Any,
+        true,
+        false,
+        "x_Σ(s), s a length (Example 7-1)",
+    ),
     p("curve_y", Formula, Any, true, false, "y_Σ(s)"),
-    p("range", Vector(Dim::LENGTH, 2), Any, true, false, "range of s [m]"),
-    p("start", Scalar(Dim::LENGTH), Any, false, false, "s at start [m]"),
+    p(
+        "range",
+        Vector(Dim::LENGTH, 2),
+        Any,
+        true,
+        false,
+        "range of s [m]",
+    ),
+    p(
+        "start",
+        Scalar(Dim::LENGTH),
+        Any,
+        false,
+        false,
+        "s at start [m]",
+    ),
     STIFF,
     DAMP,
     FRIC,
@@ -174,12 +538,19 @@ pub const ENV_KINDS: &[(&str, EnvKind)] = &[
     ("surface", EnvKind::Surface),
 ];
 
+/// An uncertain parameter's `estimate` and `within` bound (estimate / true), as written.
+pub struct Estimate {
+    pub estimate: Option<Vec<f64>>,
+    pub bounds: Option<[f64; 2]>,
+    pub span: Span,
+}
+
 /// Checked values of one props block.
 #[derive(Default)]
 pub struct Checked {
     pub params: Params,
     /// key → (estimate, ratio bounds estimate/true)
-    pub estimates: BTreeMap<String, (Option<Vec<f64>>, Option<[f64; 2]>, Span)>,
+    pub estimates: BTreeMap<String, Estimate>,
     pub curves: BTreeMap<String, crate::checked::Formula>,
     pub blocks: BTreeMap<String, Checked>,
 }
@@ -207,7 +578,14 @@ pub fn check(
                     duplicate(ev, &name.name, name.span, prev);
                     continue;
                 }
-                let c = check(props, sub, &[], &format!("{what} {}", name.name), name.span, ev);
+                let c = check(
+                    props,
+                    sub,
+                    &[],
+                    &format!("{what} {}", name.name),
+                    name.span,
+                    ev,
+                );
                 out.blocks.insert(name.name.clone(), c);
             }
             PropEntry::Prop(pr) => {
@@ -227,9 +605,13 @@ pub fn check(
         // a misspelt key already got a "did you mean" for this one
         if !seen.contains_key(spec.key) && !suggested.contains(&spec.key) {
             ev.diags.push(
-                Diagnostic::new(rules::MISSING, owner_span, format!("{what} is missing `{}`", spec.key))
-                    .primary(format!("needs `{}`", spec.key))
-                    .help(format!("add `{} ...`: {}", spec.key, spec.doc)),
+                Diagnostic::new(
+                    rules::MISSING,
+                    owner_span,
+                    format!("{what} is missing `{}`", spec.key),
+                )
+                .primary(format!("needs `{}`", spec.key))
+                .help(format!("add `{} ...`: {}", spec.key, spec.doc)),
             );
         }
     }
@@ -237,15 +619,32 @@ pub fn check(
 }
 
 /// Report an unknown key; returns the suggested key, if any.
-fn unknown(ev: &mut Eval, key: &str, span: Span, what: &str, schema: &[Spec], blocks: &[(&'static str, &[Spec])]) -> Option<&'static str> {
-    let names: Vec<&'static str> = schema.iter().map(|s| s.key).chain(blocks.iter().map(|b| b.0)).collect();
+fn unknown(
+    ev: &mut Eval,
+    key: &str,
+    span: Span,
+    what: &str,
+    schema: &[Spec],
+    blocks: &[(&'static str, &[Spec])],
+) -> Option<&'static str> {
+    let names: Vec<&'static str> = schema
+        .iter()
+        .map(|s| s.key)
+        .chain(blocks.iter().map(|b| b.0))
+        .collect();
     let suggestion = units::suggest(key, names.iter().copied());
     let help = match suggestion {
         Some(s) => format!("did you mean `{s}`?"),
         None => format!("{what} takes: {}", names.join(", ")),
     };
     ev.diags.push(
-        Diagnostic::new(rules::UNKNOWN_PROPERTY, span, format!("{what} has no property `{key}`")).primary("unknown").help(help),
+        Diagnostic::new(
+            rules::UNKNOWN_PROPERTY,
+            span,
+            format!("{what} has no property `{key}`"),
+        )
+        .primary("unknown")
+        .help(help),
     );
     suggestion
 }
@@ -260,13 +659,20 @@ fn duplicate(ev: &mut Eval, key: &str, span: Span, prev: Span) {
 }
 
 fn values(pr: &ast::Prop, exprs: &[Expr], spec: &Spec, ev: &mut Eval) -> Option<Vec<f64>> {
-    let span = exprs.first().map(|e| e.span.to(exprs.last().map(|l| l.span).unwrap_or(e.span))).unwrap_or(pr.key.span);
+    let span = exprs
+        .first()
+        .map(|e| e.span.to(exprs.last().map(|l| l.span).unwrap_or(e.span)))
+        .unwrap_or(pr.key.span);
     match spec.shape {
         Scalar(d) | Vector(d, _) => {
             if exprs.len() != 1 {
                 ev.diags.push(
-                    Diagnostic::new(rules::DIMENSION, span, format!("`{}` takes one value, found {}", spec.key, exprs.len()))
-                        .help(spec.doc),
+                    Diagnostic::new(
+                        rules::DIMENSION,
+                        span,
+                        format!("`{}` takes one value, found {}", spec.key, exprs.len()),
+                    )
+                    .help(spec.doc),
                 );
                 return None;
             }
@@ -279,8 +685,17 @@ fn values(pr: &ast::Prop, exprs: &[Expr], spec: &Spec, ev: &mut Eval) -> Option<
             if exprs.len() != dims.len() {
                 let list: Vec<String> = dims.iter().map(|d| d.to_string()).collect();
                 ev.diags.push(
-                    Diagnostic::new(rules::DIMENSION, span, format!("`{}` takes {} values: {}", spec.key, dims.len(), list.join(", ")))
-                        .help(spec.doc),
+                    Diagnostic::new(
+                        rules::DIMENSION,
+                        span,
+                        format!(
+                            "`{}` takes {} values: {}",
+                            spec.key,
+                            dims.len(),
+                            list.join(", ")
+                        ),
+                    )
+                    .help(spec.doc),
                 );
                 return None;
             }
@@ -313,21 +728,37 @@ fn prop(pr: &ast::Prop, spec: &Spec, out: &mut Checked, ev: &mut Eval) {
                 .help("estimates and bounds belong to uncertain parameters: mass, inertia, link masses, stiffness"),
         );
     }
-    let Some(vals) = values(pr, &pr.values, spec, ev) else { return };
+    let Some(vals) = values(pr, &pr.values, spec, ev) else {
+        return;
+    };
     if !in_range(&vals, spec.range, pr.span, spec.key, ev) {
         return;
     }
-    let vals = if let Direction = spec.range { normalize(vals) } else { vals };
+    let vals = if let Direction = spec.range {
+        normalize(vals)
+    } else {
+        vals
+    };
     out.params.spans.insert(spec.key.to_string(), pr.span);
     out.params.values.insert(spec.key.to_string(), vals.clone());
     if spec.uncertain {
-        let est = pr.estimate.as_ref().and_then(|e| values(pr, std::slice::from_ref(e), spec, ev));
+        let est = pr
+            .estimate
+            .as_ref()
+            .and_then(|e| values(pr, std::slice::from_ref(e), spec, ev));
         if let Some(e) = &est {
             in_range(e, spec.range, pr.span, spec.key, ev);
         }
         let bounds = pr.within.as_ref().and_then(|w| within(w, ev));
         if est.is_some() || bounds.is_some() {
-            out.estimates.insert(spec.key.to_string(), (est, bounds, pr.span));
+            out.estimates.insert(
+                spec.key.to_string(),
+                Estimate {
+                    estimate: est,
+                    bounds,
+                    span: pr.span,
+                },
+            );
         }
     }
 }
@@ -337,14 +768,23 @@ fn within(w: &Within, ev: &mut Eval) -> Option<[f64; 2]> {
         Within::Factor { value, span } => {
             if !(value.is_finite() && *value >= 1.0) {
                 ev.diags.push(
-                    Diagnostic::new(rules::OUT_OF_RANGE, *span, "a factor bound must be at least 1".to_string())
-                        .help("`within x2` means the true value is between half and twice the estimate"),
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        *span,
+                        "a factor bound must be at least 1".to_string(),
+                    )
+                    .help(
+                        "`within x2` means the true value is between half and twice the estimate",
+                    ),
                 );
                 return None;
             }
             ([1.0 / value, *value], *span)
         }
-        Within::Range(e) => (<[f64; 2]>::try_from(ev.vector(e, 2, Dim::NONE, "within")?).ok()?, e.span),
+        Within::Range(e) => (
+            <[f64; 2]>::try_from(ev.vector(e, 2, Dim::NONE, "within")?).ok()?,
+            e.span,
+        ),
     };
     if !(b[0] > 0.0 && b[0] <= 1.0 && b[1] >= 1.0) {
         ev.diags.push(
@@ -361,7 +801,9 @@ fn in_range(vals: &[f64], r: Range, span: Span, key: &str, ev: &mut Eval) -> boo
         Any => None,
         Positive => vals.iter().find(|v| **v <= 0.0).map(|_| "positive"),
         NonNegative => vals.iter().find(|v| **v < 0.0).map(|_| "non-negative"),
-        Direction => (vals.iter().map(|v| v * v).sum::<f64>() < 1e-24).then_some("a non-zero direction"),
+        Direction => {
+            (vals.iter().map(|v| v * v).sum::<f64>() < 1e-24).then_some("a non-zero direction")
+        }
     };
     match bad {
         Some(word) => {
@@ -408,20 +850,35 @@ fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(crate::checked::Formula, Dim)
             match op {
                 Add | Sub => {
                     if ld != rd {
-                        ev.diags.push(Diagnostic::new(rules::DIMENSION, e.span, format!("cannot add {ld} and {rd}")));
+                        ev.diags.push(Diagnostic::new(
+                            rules::DIMENSION,
+                            e.span,
+                            format!("cannot add {ld} and {rd}"),
+                        ));
                         return None;
                     }
-                    (if *op == Add { F::Add(b(l), b(r)) } else { F::Sub(b(l), b(r)) }, ld)
+                    (
+                        if *op == Add {
+                            F::Add(b(l), b(r))
+                        } else {
+                            F::Sub(b(l), b(r))
+                        },
+                        ld,
+                    )
                 }
-                Mul => (F::Mul(b(l), b(r)), ld.mul(rd)),
-                Div => (F::Div(b(l), b(r)), ld.div(rd)),
+                Mul => (F::Mul(b(l), b(r)), ld.times(rd)),
+                Div => (F::Div(b(l), b(r)), ld.per(rd)),
             }
         }
         ExprKind::Pow { base, exp } => {
             let (f, d) = formula_dim(base, ev)?;
             let n = ev.scalar(exp, Dim::NONE, "exponent")?;
             if n.fract() != 0.0 {
-                ev.diags.push(Diagnostic::new(rules::DIMENSION, exp.span, "curve exponents must be integers".to_string()));
+                ev.diags.push(Diagnostic::new(
+                    rules::DIMENSION,
+                    exp.span,
+                    "curve exponents must be integers".to_string(),
+                ));
                 return None;
             }
             (F::Powi(b(f), n as i32), d.powi(n as i8))
@@ -433,7 +890,14 @@ fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(crate::checked::Formula, Dim)
                 return Some((F::Sqrt(b(f)), Dim(d.0.map(|x| x / 2))));
             }
             if !(d.is_none() || trig && d == Dim::ANGLE) {
-                ev.diags.push(Diagnostic::new(rules::DIMENSION, args[0].span, format!("`{}` expects a dimensionless argument, found {d}", name.name)));
+                ev.diags.push(Diagnostic::new(
+                    rules::DIMENSION,
+                    args[0].span,
+                    format!(
+                        "`{}` expects a dimensionless argument, found {d}",
+                        name.name
+                    ),
+                ));
                 return None;
             }
             match name.name.as_str() {
@@ -442,8 +906,12 @@ fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(crate::checked::Formula, Dim)
                 "exp" => (F::Exp(b(f)), Dim::NONE),
                 _ => {
                     ev.diags.push(
-                        Diagnostic::new(rules::UNRESOLVED, name.span, format!("unknown curve function `{}`", name.name))
-                            .help("curves use sin, cos, sqrt, exp"),
+                        Diagnostic::new(
+                            rules::UNRESOLVED,
+                            name.span,
+                            format!("unknown curve function `{}`", name.name),
+                        )
+                        .help("curves use sin, cos, sqrt, exp"),
                     );
                     return None;
                 }
@@ -452,7 +920,11 @@ fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(crate::checked::Formula, Dim)
         _ => match ev.constant(e)? {
             super::eval::Val::Q(q) => (F::Const(q.value), q.dim),
             _ => {
-                ev.diags.push(Diagnostic::new(rules::DIMENSION, e.span, "a curve coordinate is a scalar".to_string()));
+                ev.diags.push(Diagnostic::new(
+                    rules::DIMENSION,
+                    e.span,
+                    "a curve coordinate is a scalar".to_string(),
+                ));
                 return None;
             }
         },
@@ -478,7 +950,12 @@ pub fn uncertain(
         span = model.params.spans.get(key).copied().unwrap_or(span);
     }
     for c in [Some(main), model].into_iter().flatten() {
-        if let Some((est, b, s)) = c.estimates.get(key) {
+        if let Some(Estimate {
+            estimate: est,
+            bounds: b,
+            span: s,
+        }) = c.estimates.get(key)
+        {
             if let Some(e) = est.as_ref().and_then(|e| e.first()) {
                 estimate = *e;
             }
@@ -504,5 +981,9 @@ pub fn uncertain(
             .help("widen the bound or correct the estimate; the robustness checks assume the bound holds"),
         );
     }
-    Some(Uncertain { value, estimate, ratio_bounds: bounds })
+    Some(Uncertain {
+        value,
+        estimate,
+        ratio_bounds: bounds,
+    })
 }

@@ -44,7 +44,11 @@ impl Val {
 
 /// The dimension of a quantity, or None for an exact zero (compatible with anything).
 fn dim_of(q: Quantity) -> Option<Dim> {
-    if q.value == 0.0 && q.dim.is_none() { None } else { Some(q.dim) }
+    if q.value == 0.0 && q.dim.is_none() {
+        None
+    } else {
+        Some(q.dim)
+    }
 }
 
 /// What kind of axis variable: motion at position or velocity level, or wrench.
@@ -65,13 +69,29 @@ pub const WRENCH_VARS: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
 pub fn axis_var(name: &str) -> Option<(VarKind, usize, Dim)> {
     let find = |set: [&str; 6]| set.iter().position(|v| *v == name);
     if let Some(i) = find(POSITION_VARS) {
-        return Some((VarKind::Position, i, if i < 3 { Dim::LENGTH } else { Dim::ANGLE }));
+        return Some((
+            VarKind::Position,
+            i,
+            if i < 3 { Dim::LENGTH } else { Dim::ANGLE },
+        ));
     }
     if let Some(i) = find(VELOCITY_VARS) {
-        return Some((VarKind::Velocity, i, if i < 3 { Dim::VELOCITY } else { Dim::ANGULAR_VELOCITY }));
+        return Some((
+            VarKind::Velocity,
+            i,
+            if i < 3 {
+                Dim::VELOCITY
+            } else {
+                Dim::ANGULAR_VELOCITY
+            },
+        ));
     }
     if let Some(i) = find(WRENCH_VARS) {
-        return Some((VarKind::Wrench, i, if i < 3 { Dim::FORCE } else { Dim::TORQUE }));
+        return Some((
+            VarKind::Wrench,
+            i,
+            if i < 3 { Dim::FORCE } else { Dim::TORQUE },
+        ));
     }
     None
 }
@@ -122,16 +142,28 @@ pub struct Eval<'d> {
 fn unit_of(u: &UnitText, diags: &mut Vec<Diagnostic>) -> Option<(f64, Dim)> {
     if !u.known {
         let word = u.text.split(['*', '/', '^']).next().unwrap_or("");
-        let mut d = Diagnostic::new(rules::UNKNOWN_UNIT, u.span, format!("unknown unit `{}`", u.text))
-            .primary("not a unit");
+        let mut d = Diagnostic::new(
+            rules::UNKNOWN_UNIT,
+            u.span,
+            format!("unknown unit `{}`", u.text),
+        )
+        .primary("not a unit");
         d = if axis_var(word).is_some() || vector_var(word).is_some() {
-            d.help(format!("to multiply by the axis variable `{word}`, write `* {word}`"))
+            d.help(format!(
+                "to multiply by the axis variable `{word}`, write `* {word}`"
+            ))
         } else if let Some(s) = units::suggest(word, units::ATOMS.iter().copied()) {
-            d.help(format!("did you mean `{s}`? units are built from {}", units::ATOMS.join(", ")))
+            d.help(format!(
+                "did you mean `{s}`? units are built from {}",
+                units::ATOMS.join(", ")
+            ))
         } else if word == "Nm" {
             d.help("write the product with `*`: `N*m`")
         } else {
-            d.help(format!("units are built from {} with `*`, `/` and `^`", units::ATOMS.join(", ")))
+            d.help(format!(
+                "units are built from {} with `*`, `/` and `^`",
+                units::ATOMS.join(", ")
+            ))
         };
         diags.push(d);
         return None;
@@ -147,8 +179,10 @@ fn unit_of(u: &UnitText, diags: &mut Vec<Diagnostic>) -> Option<(f64, Dim)> {
 
 fn scale_val(v: Val, s: f64, d: Dim) -> Val {
     match v {
-        Val::Q(q) => Val::Q(Quantity::new(q.value * s, q.dim.mul(d))),
-        Val::List(items, sp) => Val::List(items.into_iter().map(|i| scale_val(i, s, d)).collect(), sp),
+        Val::Q(q) => Val::Q(Quantity::new(q.value * s, q.dim.times(d))),
+        Val::List(items, sp) => {
+            Val::List(items.into_iter().map(|i| scale_val(i, s, d)).collect(), sp)
+        }
     }
 }
 
@@ -183,7 +217,12 @@ impl Eval<'_> {
         match self.constant(e)? {
             Val::Q(q) => self.check_dim(q, want, e.span, what),
             Val::List(..) => {
-                self.err(rules::DIMENSION, e.span, format!("expected a single {what}, found a list"), None);
+                self.err(
+                    rules::DIMENSION,
+                    e.span,
+                    format!("expected a single {what}, found a list"),
+                    None,
+                );
                 None
             }
         }
@@ -199,14 +238,21 @@ impl Eval<'_> {
                 rules::MISSING_UNIT,
                 span,
                 format!("`{what}` needs a unit: expected {want}, found a bare number"),
-                Some(format!("write the unit, e.g. `{} {}`", fmt_num(q.value), want.si_unit())),
+                Some(format!(
+                    "write the unit, e.g. `{} {}`",
+                    fmt_num(q.value),
+                    want.si_unit()
+                )),
             );
         } else {
             self.err(
                 rules::DIMENSION,
                 span,
                 format!("`{what}` expects {want}, found {}", q.dim),
-                Some(format!("write a quantity in {} or a unit of the same dimension", want.si_unit())),
+                Some(format!(
+                    "write a quantity in {} or a unit of the same dimension",
+                    want.si_unit()
+                )),
             );
         }
         None
@@ -222,7 +268,12 @@ impl Eval<'_> {
             return Some(vec![0.0; n]);
         }
         let Some((nums, dim)) = v.scalars() else {
-            self.err(rules::DIMENSION, e.span, format!("`{what}` expects a list of {n} numbers"), None);
+            self.err(
+                rules::DIMENSION,
+                e.span,
+                format!("`{what}` expects a list of {n} numbers"),
+                None,
+            );
             return None;
         };
         if nums.len() != n {
@@ -255,7 +306,12 @@ impl Eval<'_> {
                     None => (1.0, Dim::NONE),
                 };
                 if !value.is_finite() {
-                    self.err(rules::OUT_OF_RANGE, e.span, "number out of range".into(), None);
+                    self.err(
+                        rules::OUT_OF_RANGE,
+                        e.span,
+                        "number out of range".into(),
+                        None,
+                    );
                     return None;
                 }
                 Lv::C(Val::Q(Quantity::new(value * s, d)))
@@ -283,21 +339,35 @@ impl Eval<'_> {
                 })
             }
             ExprKind::Path(parts) => {
-                let name = parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+                let name = parts
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(".");
                 if name == "pi" {
                     return Some(Lv::C(Val::Q(Quantity::number(std::f64::consts::PI))));
                 }
                 if allow_vars && let Some((kind, axis, dim)) = axis_var(&name) {
                     let mut coef = [0.0; 6];
                     coef[axis] = 1.0;
-                    return Some(Lv::L(Lin { coef, kind: Some(kind), constant: 0.0, dim: Some(dim) }));
+                    return Some(Lv::L(Lin {
+                        coef,
+                        kind: Some(kind),
+                        constant: 0.0,
+                        dim: Some(dim),
+                    }));
                 }
                 let help = if axis_var(&name).is_some() {
                     Some("axis variables appear only in constraints and conditions".into())
                 } else {
                     None
                 };
-                self.err(rules::UNRESOLVED, e.span, format!("`{name}` is not a value here"), help);
+                self.err(
+                    rules::UNRESOLVED,
+                    e.span,
+                    format!("`{name}` is not a value here"),
+                    help,
+                );
                 return None;
             }
             ExprKind::Neg(inner) => match self.walk(inner, allow_vars)? {
@@ -328,14 +398,27 @@ impl Eval<'_> {
                         if b.dim.is_none() {
                             Lv::C(Val::Q(Quantity::number(b.value.powf(x.value))))
                         } else if x.value.fract() == 0.0 && x.value.abs() <= 8.0 {
-                            Lv::C(Val::Q(Quantity::new(b.value.powi(x.value as i32), b.dim.powi(x.value as i8))))
+                            Lv::C(Val::Q(Quantity::new(
+                                b.value.powi(x.value as i32),
+                                b.dim.powi(x.value as i8),
+                            )))
                         } else {
-                            self.err(rules::DIMENSION, e.span, "a dimensioned quantity needs an integer power".into(), None);
+                            self.err(
+                                rules::DIMENSION,
+                                e.span,
+                                "a dimensioned quantity needs an integer power".into(),
+                                None,
+                            );
                             return None;
                         }
                     }
                     _ => {
-                        self.err(rules::DIMENSION, exp.span, "the exponent must be a dimensionless number".into(), None);
+                        self.err(
+                            rules::DIMENSION,
+                            exp.span,
+                            "the exponent must be a dimensionless number".into(),
+                            None,
+                        );
                         return None;
                     }
                 }
@@ -354,31 +437,59 @@ impl Eval<'_> {
                         } else {
                             Some("functions: sin, cos, tan, sqrt, exp, ln; setpoints: ramp(from, to, duration)".into())
                         };
-                        self.err(rules::UNRESOLVED, name.span, format!("unknown function `{}`", name.name), help);
+                        self.err(
+                            rules::UNRESOLVED,
+                            name.span,
+                            format!("unknown function `{}`", name.name),
+                            help,
+                        );
                         return None;
                     }
                 };
                 if args.len() != 1 {
-                    self.err(rules::BAD_CONSTRAINT, e.span, format!("`{}` takes one argument", name.name), None);
+                    self.err(
+                        rules::BAD_CONSTRAINT,
+                        e.span,
+                        format!("`{}` takes one argument", name.name),
+                        None,
+                    );
                     return None;
                 }
                 let Lv::C(Val::Q(a)) = self.walk(&args[0], false)? else {
-                    self.err(rules::BAD_CONSTRAINT, args[0].span, "expected a scalar argument".into(), None);
+                    self.err(
+                        rules::BAD_CONSTRAINT,
+                        args[0].span,
+                        "expected a scalar argument".into(),
+                        None,
+                    );
                     return None;
                 };
                 let trig = matches!(name.name.as_str(), "sin" | "cos" | "tan");
                 if name.name == "sqrt" {
                     if a.dim.0.iter().any(|x| x % 2 != 0) {
-                        self.err(rules::DIMENSION, args[0].span, format!("cannot take the square root of {}", a.dim), None);
+                        self.err(
+                            rules::DIMENSION,
+                            args[0].span,
+                            format!("cannot take the square root of {}", a.dim),
+                            None,
+                        );
                         return None;
                     }
-                    return Some(Lv::C(Val::Q(Quantity::new(a.value.sqrt(), Dim(a.dim.0.map(|x| x / 2))))));
+                    return Some(Lv::C(Val::Q(Quantity::new(
+                        a.value.sqrt(),
+                        Dim(a.dim.0.map(|x| x / 2)),
+                    ))));
                 }
                 if !(a.dim.is_none() || trig && a.dim == Dim::ANGLE) {
                     self.err(
                         rules::DIMENSION,
                         args[0].span,
-                        format!("`{}` expects a dimensionless{} argument, found {}", name.name, if trig { " or angle" } else { "" }, a.dim),
+                        format!(
+                            "`{}` expects a dimensionless{} argument, found {}",
+                            name.name,
+                            if trig { " or angle" } else { "" },
+                            a.dim
+                        ),
                         None,
                     );
                     return None;
@@ -399,16 +510,24 @@ impl Eval<'_> {
         match (op, a, b) {
             (Add | Sub, Lv::C(Val::Q(x)), Lv::C(Val::Q(y))) => {
                 let dim = self.same_dim(dim_of(x), dim_of(y), span, la, lb)?;
-                let v = if op == Add { x.value + y.value } else { x.value - y.value };
+                let v = if op == Add {
+                    x.value + y.value
+                } else {
+                    x.value - y.value
+                };
                 Some(Lv::C(Val::Q(Quantity::new(v, dim.unwrap_or(Dim::NONE)))))
             }
             (Mul | Div, Lv::C(Val::Q(x)), Lv::C(Val::Q(y))) => Some(Lv::C(Val::Q(if op == Mul {
-                Quantity::new(x.value * y.value, x.dim.mul(y.dim))
+                Quantity::new(x.value * y.value, x.dim.times(y.dim))
             } else {
-                Quantity::new(x.value / y.value, x.dim.div(y.dim))
+                Quantity::new(x.value / y.value, x.dim.per(y.dim))
             }))),
-            (Mul, Lv::C(Val::Q(k)), Lv::L(l)) | (Mul, Lv::L(l), Lv::C(Val::Q(k))) => Some(Lv::L(scale_lin(l, k.value, k.dim))),
-            (Div, Lv::L(l), Lv::C(Val::Q(k))) => Some(Lv::L(scale_lin(l, 1.0 / k.value, Dim::NONE.div(k.dim)))),
+            (Mul, Lv::C(Val::Q(k)), Lv::L(l)) | (Mul, Lv::L(l), Lv::C(Val::Q(k))) => {
+                Some(Lv::L(scale_lin(l, k.value, k.dim)))
+            }
+            (Div, Lv::L(l), Lv::C(Val::Q(k))) => {
+                Some(Lv::L(scale_lin(l, 1.0 / k.value, Dim::NONE.per(k.dim))))
+            }
             (Add | Sub, a, b) => {
                 let (a, b) = (self.as_lin(a, la)?, self.as_lin(b, lb)?);
                 let sign = if op == Add { 1.0 } else { -1.0 };
@@ -429,7 +548,13 @@ impl Eval<'_> {
                     // The pairing ω·τ takes τ per radian; torque is written N*m, so
                     // a force-torque coupling is checked with angle ignored.
                     match (a.dim, b.dim) {
-                        (Some(p), Some(q)) if p.without_angle() == q.without_angle() => Some(if a.coef[3..].iter().any(|c| *c != 0.0) { p } else { q }),
+                        (Some(p), Some(q)) if p.without_angle() == q.without_angle() => {
+                            Some(if a.coef[3..].iter().any(|c| *c != 0.0) {
+                                p
+                            } else {
+                                q
+                            })
+                        }
                         (p, q) => self.same_dim(p, q, span, la, lb)?,
                     }
                 } else {
@@ -443,21 +568,42 @@ impl Eval<'_> {
                 }))
             }
             (_, Lv::L(_), Lv::L(_)) => {
-                self.err(rules::BAD_CONSTRAINT, span, "product of two variables is not linear".into(), Some("constraints are linear: `vz = 0.5 mm/rev * wz`".into()));
+                self.err(
+                    rules::BAD_CONSTRAINT,
+                    span,
+                    "product of two variables is not linear".into(),
+                    Some("constraints are linear: `vz = 0.5 mm/rev * wz`".into()),
+                );
                 None
             }
             (Div, Lv::C(_), Lv::L(_)) => {
-                self.err(rules::BAD_CONSTRAINT, span, "division by a variable is not linear".into(), None);
+                self.err(
+                    rules::BAD_CONSTRAINT,
+                    span,
+                    "division by a variable is not linear".into(),
+                    None,
+                );
                 None
             }
             (Mul | Div, Lv::C(Val::List(items, sp)), Lv::C(Val::Q(k))) => Some(Lv::C(scale_val(
                 Val::List(items, sp),
                 if op == Mul { k.value } else { 1.0 / k.value },
-                if op == Mul { k.dim } else { Dim::NONE.div(k.dim) },
+                if op == Mul {
+                    k.dim
+                } else {
+                    Dim::NONE.per(k.dim)
+                },
             ))),
-            (Mul, Lv::C(Val::Q(k)), Lv::C(Val::List(items, sp))) => Some(Lv::C(scale_val(Val::List(items, sp), k.value, k.dim))),
+            (Mul, Lv::C(Val::Q(k)), Lv::C(Val::List(items, sp))) => {
+                Some(Lv::C(scale_val(Val::List(items, sp), k.value, k.dim)))
+            }
             _ => {
-                self.err(rules::BAD_CONSTRAINT, span, "this operation is not defined on lists".into(), None);
+                self.err(
+                    rules::BAD_CONSTRAINT,
+                    span,
+                    "this operation is not defined on lists".into(),
+                    None,
+                );
                 None
             }
         }
@@ -466,15 +612,32 @@ impl Eval<'_> {
     fn as_lin(&mut self, v: Lv, span: Span) -> Option<Lin> {
         match v {
             Lv::L(l) => Some(l),
-            Lv::C(Val::Q(q)) => Some(Lin { coef: [0.0; 6], kind: None, constant: q.value, dim: dim_of(q) }),
+            Lv::C(Val::Q(q)) => Some(Lin {
+                coef: [0.0; 6],
+                kind: None,
+                constant: q.value,
+                dim: dim_of(q),
+            }),
             Lv::C(Val::List(..)) => {
-                self.err(rules::BAD_CONSTRAINT, span, "a list cannot be added to a scalar".into(), None);
+                self.err(
+                    rules::BAD_CONSTRAINT,
+                    span,
+                    "a list cannot be added to a scalar".into(),
+                    None,
+                );
                 None
             }
         }
     }
 
-    fn same_dim(&mut self, a: Option<Dim>, b: Option<Dim>, span: Span, la: Span, lb: Span) -> Option<Option<Dim>> {
+    fn same_dim(
+        &mut self,
+        a: Option<Dim>,
+        b: Option<Dim>,
+        span: Span,
+        la: Span,
+        lb: Span,
+    ) -> Option<Option<Dim>> {
         match (a, b) {
             (Some(x), Some(y)) if x != y => {
                 self.diags.push(
@@ -511,7 +674,7 @@ fn mixes_force_torque(a: &Lin, b: &Lin) -> bool {
 fn scale_lin(mut l: Lin, k: f64, d: Dim) -> Lin {
     l.coef.iter_mut().for_each(|c| *c *= k);
     l.constant *= k;
-    l.dim = l.dim.map(|x| x.mul(d));
+    l.dim = l.dim.map(|x| x.times(d));
     l
 }
 
@@ -527,14 +690,22 @@ pub fn fmt_num(x: f64) -> String {
         // keep 4 significant digits
         let digits = (4 - a.log10().floor() as i32 - 1).max(0) as usize;
         let t = format!("{:.*}", digits, x);
-        if t.len() < s.len() { trim(t) } else { s.to_string() }
+        if t.len() < s.len() {
+            trim(t)
+        } else {
+            s.to_string()
+        }
     } else {
         format!("{x:.3e}")
     }
 }
 
 fn trim(s: String) -> String {
-    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 #[cfg(test)]
@@ -557,7 +728,9 @@ mod tests {
     fn screw_coupling_is_a_velocity() {
         let mut diags = vec![];
         let mut ev = Eval { diags: &mut diags };
-        let Some(Lv::L(l)) = ev.linear(&rhs("vz = 0.5 mm/rev * wz")) else { panic!() };
+        let Some(Lv::L(l)) = ev.linear(&rhs("vz = 0.5 mm/rev * wz")) else {
+            panic!()
+        };
         assert_eq!(l.kind, Some(VarKind::Velocity));
         assert_eq!(l.dim, Some(Dim::VELOCITY));
         approx::assert_relative_eq!(l.coef[5], 0.5e-3 / (2.0 * std::f64::consts::PI));
@@ -570,7 +743,9 @@ mod tests {
         let mut ev = Eval { diags: &mut diags };
         assert!(ev.linear(&rhs("vz = 2 mm/s + 3 N")).is_none());
         assert_eq!(diags[0].code, rules::DIMENSION);
-        assert!(diags[0].message.contains("velocity (m/s)") && diags[0].message.contains("force (N)"));
+        assert!(
+            diags[0].message.contains("velocity (m/s)") && diags[0].message.contains("force (N)")
+        );
     }
 
     #[test]

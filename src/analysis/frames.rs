@@ -38,7 +38,10 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 pub fn crank_geometry(env: &Environment) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
     let p = &env.params;
     let axis = v3(p.vec3("axis").unwrap_or([0.0, 0.0, 1.0]));
-    let zero = p.vec3("zero").map(v3).unwrap_or_else(|| perpendicular(&axis));
+    let zero = p
+        .vec3("zero")
+        .map(v3)
+        .unwrap_or_else(|| perpendicular(&axis));
     let zero = (zero - axis * zero.dot(&axis)).normalize();
     let theta = p.scalar("angle").unwrap_or(0.0);
     let radial = zero * theta.cos() + axis.cross(&zero) * theta.sin();
@@ -49,12 +52,15 @@ pub fn crank_geometry(env: &Environment) -> (Vector3<f64>, Vector3<f64>, Vector3
 
 /// The surface curve's point, unit tangent and unit normal at start (Example 7-1:
 /// R = (x'² + y'²)^(-1/2) [x' −y'; y' x']).
-pub fn surface_geometry(env: &Environment) -> Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>)> {
+pub fn surface_geometry(env: &Environment) -> Option<SurfacePoint> {
     let c = env.curve.as_ref()?;
     let p = &env.params;
     let ex = v3(p.vec3("x_axis").unwrap_or([1.0, 0.0, 0.0]));
     let ey = v3(p.vec3("y_axis").unwrap_or([0.0, 0.0, 1.0]));
-    let s0 = p.scalar("start").or_else(|| p.get("range").map(|r| r[0])).unwrap_or(0.0);
+    let s0 = p
+        .scalar("start")
+        .or_else(|| p.get("range").map(|r| r[0]))
+        .unwrap_or(0.0);
     let (x, dx) = c.x.eval(s0);
     let (y, dy) = c.y.eval(s0);
     let n = (dx * dx + dy * dy).sqrt();
@@ -62,7 +68,21 @@ pub fn surface_geometry(env: &Environment) -> Option<(Vector3<f64>, Vector3<f64>
         return None;
     }
     let origin = v3(p.vec3("origin").unwrap_or_default());
-    Some((origin + ex * x + ey * y, (ex * dx + ey * dy) / n, (ey * dx - ex * dy) / n, ex.cross(&ey)))
+    Some(SurfacePoint {
+        point: origin + ex * x + ey * y,
+        tangent: (ex * dx + ey * dy) / n,
+        normal: (ey * dx - ex * dy) / n,
+        plane_normal: ex.cross(&ey),
+    })
+}
+
+/// A point of a surface's curve with its frame (world coordinates).
+pub struct SurfacePoint {
+    pub point: Vector3<f64>,
+    pub tangent: Vector3<f64>,
+    pub normal: Vector3<f64>,
+    /// Normal of the curve's plane, x_axis × y_axis: the axis the frame turns about.
+    pub plane_normal: Vector3<f64>,
 }
 
 fn perpendicular(a: &Vector3<f64>) -> Vector3<f64> {
@@ -77,7 +97,9 @@ fn perpendicular(a: &Vector3<f64>) -> Vector3<f64> {
 
 /// Resolve `name.feature` against environments and tools.
 pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Feature> {
-    let ExprKind::Path(parts) = &e.kind else { return None };
+    let ExprKind::Path(parts) = &e.kind else {
+        return None;
+    };
     if parts.len() != 2 {
         return None;
     }
@@ -94,7 +116,13 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
             _ => None,
         };
         if out.is_none() {
-            bad_feature(ctx, parts[1].span, owner, feat, &["tip", "axis", "x_axis", "y_axis"]);
+            bad_feature(
+                ctx,
+                parts[1].span,
+                owner,
+                feat,
+                &["tip", "axis", "x_axis", "y_axis"],
+            );
         }
         return out;
     }
@@ -106,10 +134,22 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
         let help = match crate::units::suggest(owner, names.iter().copied()) {
             Some(s) => format!("did you mean `{s}`?"),
-            None => format!("declared environments and tools: {}", if names.is_empty() { "none".into() } else { names.join(", ") }),
+            None => format!(
+                "declared environments and tools: {}",
+                if names.is_empty() {
+                    "none".into()
+                } else {
+                    names.join(", ")
+                }
+            ),
         };
         ctx.diags.push(
-            Diagnostic::new(rules::UNRESOLVED, parts[0].span, format!("no environment or tool named `{owner}`")).help(help),
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                parts[0].span,
+                format!("no environment or tool named `{owner}`"),
+            )
+            .help(help),
         );
         return None;
     };
@@ -118,44 +158,59 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
     let fixed_pt = |k: &str| p.vec3(k).map(|v| Feature::Point(v3(v), Source::Fixed));
     let fixed_dir = |k: &str| p.vec3(k).map(|v| Feature::Dir(v3(v), Source::Fixed));
     let (names, out): (&[&str], Option<Feature>) = match env.kind {
-        EnvKind::Wall => (&["position", "normal"], match feat.as_str() {
-            "position" => fixed_pt("position"),
-            "normal" => fixed_dir("normal"),
-            _ => None,
-        }),
-        EnvKind::Plane => (&["point", "normal"], match feat.as_str() {
-            "point" => fixed_pt("point"),
-            "normal" => fixed_dir("normal"),
-            _ => None,
-        }),
-        EnvKind::Hole | EnvKind::Screw => (&["position", "axis"], match feat.as_str() {
-            "position" => fixed_pt("position"),
-            "axis" => fixed_dir("axis"),
-            _ => None,
-        }),
+        EnvKind::Wall => (
+            &["position", "normal"],
+            match feat.as_str() {
+                "position" => fixed_pt("position"),
+                "normal" => fixed_dir("normal"),
+                _ => None,
+            },
+        ),
+        EnvKind::Plane => (
+            &["point", "normal"],
+            match feat.as_str() {
+                "point" => fixed_pt("point"),
+                "normal" => fixed_dir("normal"),
+                _ => None,
+            },
+        ),
+        EnvKind::Hole | EnvKind::Screw => (
+            &["position", "axis"],
+            match feat.as_str() {
+                "position" => fixed_pt("position"),
+                "axis" => fixed_dir("axis"),
+                _ => None,
+            },
+        ),
         EnvKind::Crank => {
             let (radial, handle, tangent) = crank_geometry(&env);
             let src = Source::Crank(env.name.clone());
-            (&["position", "axis", "handle", "radial", "tangent"], match feat.as_str() {
-                "position" => fixed_pt("position"),
-                "axis" => fixed_dir("axis"),
-                "handle" => Some(Feature::Point(handle, src)),
-                "radial" => Some(Feature::Dir(radial, src)),
-                "tangent" => Some(Feature::Dir(tangent, src)),
-                _ => None,
-            })
+            (
+                &["position", "axis", "handle", "radial", "tangent"],
+                match feat.as_str() {
+                    "position" => fixed_pt("position"),
+                    "axis" => fixed_dir("axis"),
+                    "handle" => Some(Feature::Point(handle, src)),
+                    "radial" => Some(Feature::Dir(radial, src)),
+                    "tangent" => Some(Feature::Dir(tangent, src)),
+                    _ => None,
+                },
+            )
         }
         EnvKind::Surface => {
             let src = Source::Surface(env.name.clone());
             let g = surface_geometry(&env);
-            (&["origin", "point", "tangent", "normal", "plane_normal"], match (feat.as_str(), g) {
-                ("origin", _) => fixed_pt("origin"),
-                ("point", Some((pt, ..))) => Some(Feature::Point(pt, src)),
-                ("tangent", Some((_, t, ..))) => Some(Feature::Dir(t, src)),
-                ("normal", Some((_, _, n, _))) => Some(Feature::Dir(n, src)),
-                ("plane_normal", Some((.., pn))) => Some(Feature::Dir(pn, Source::Fixed)),
-                _ => None,
-            })
+            (
+                &["origin", "point", "tangent", "normal", "plane_normal"],
+                match (feat.as_str(), g) {
+                    ("origin", _) => fixed_pt("origin"),
+                    ("point", Some(g)) => Some(Feature::Point(g.point, src)),
+                    ("tangent", Some(g)) => Some(Feature::Dir(g.tangent, src)),
+                    ("normal", Some(g)) => Some(Feature::Dir(g.normal, src)),
+                    ("plane_normal", Some(g)) => Some(Feature::Dir(g.plane_normal, Source::Fixed)),
+                    _ => None,
+                },
+            )
         }
     };
     if out.is_none() && !names.contains(&feat.as_str()) {
@@ -169,7 +224,14 @@ fn bad_feature(ctx: &mut Ctx, span: Span, owner: &str, feat: &str, names: &[&str
         Some(s) => format!("did you mean `{owner}.{s}`?"),
         None => format!("`{owner}` has: {}", names.join(", ")),
     };
-    ctx.diags.push(Diagnostic::new(rules::UNRESOLVED, span, format!("`{owner}` has no feature `{feat}`")).help(help));
+    ctx.diags.push(
+        Diagnostic::new(
+            rules::UNRESOLVED,
+            span,
+            format!("`{owner}` has no feature `{feat}`"),
+        )
+        .help(help),
+    );
 }
 
 /// A point: a feature or a constant vector (fixed in the world).
@@ -220,10 +282,17 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
             other => {
                 let help = match crate::units::suggest(other, ["origin", "reference"]) {
                     Some(s) => format!("did you mean `{s}`?"),
-                    None => "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into(),
+                    None => {
+                        "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into()
+                    }
                 };
                 ctx.diags.push(
-                    Diagnostic::new(rules::UNKNOWN_PROPERTY, p.key.span, format!("frame has no property `{other}`")).help(help),
+                    Diagnostic::new(
+                        rules::UNKNOWN_PROPERTY,
+                        p.key.span,
+                        format!("frame has no property `{other}`"),
+                    )
+                    .help(help),
                 );
             }
         }
@@ -239,9 +308,13 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
     for a in &f.axes {
         if let Some((_, _, prev)) = &given[a.axis] {
             ctx.diags.push(
-                Diagnostic::new(rules::DUPLICATE, a.span, format!("axis `{}` is given twice", AXIS_NAMES[a.axis]))
-                    .label(*prev, "first given here")
-                    .help("give each axis once; missing axes follow from the right-hand rule"),
+                Diagnostic::new(
+                    rules::DUPLICATE,
+                    a.span,
+                    format!("axis `{}` is given twice", AXIS_NAMES[a.axis]),
+                )
+                .label(*prev, "first given here")
+                .help("give each axis once; missing axes follow from the right-hand rule"),
             );
             ok = false;
             continue;
@@ -249,8 +322,12 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
         match direction(ctx, &a.dir, used) {
             Some((d, _)) if d.norm() < 1e-12 => {
                 ctx.diags.push(
-                    Diagnostic::new(rules::FRAME, a.dir.span, format!("axis `{}` is degenerate (zero length)", AXIS_NAMES[a.axis]))
-                        .help("give a non-zero direction"),
+                    Diagnostic::new(
+                        rules::FRAME,
+                        a.dir.span,
+                        format!("axis `{}` is degenerate (zero length)", AXIS_NAMES[a.axis]),
+                    )
+                    .help("give a non-zero direction"),
                 );
                 ok = false;
             }
@@ -282,7 +359,11 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
     })
 }
 
-fn complete(ctx: &mut Ctx, f: &FrameDecl, g: &[Option<(Vector3<f64>, Source, Span)>; 3]) -> Option<[Vector3<f64>; 3]> {
+fn complete(
+    ctx: &mut Ctx,
+    f: &FrameDecl,
+    g: &[Option<(Vector3<f64>, Source, Span)>; 3],
+) -> Option<[Vector3<f64>; 3]> {
     let d: Vec<Option<Vector3<f64>>> = g.iter().map(|x| x.as_ref().map(|(v, ..)| *v)).collect();
     let span = |i: usize| g[i].as_ref().map(|x| x.2).unwrap_or(f.name.span);
     for (i, j) in [(0, 1), (1, 2), (0, 2)] {
@@ -311,10 +392,14 @@ fn complete(ctx: &mut Ctx, f: &FrameDecl, g: &[Option<(Vector3<f64>, Source, Spa
         (Some(x), Some(y), Some(z)) => {
             if x.cross(&y).dot(&z) < 0.0 {
                 ctx.diags.push(
-                    Diagnostic::new(rules::FRAME, span(2), format!("frame `{}` is left-handed: z = −(x × y)", f.name.name))
-                        .label(span(0), "x given here")
-                        .label(span(1), "y given here")
-                        .help("flip one axis, or drop `z` and let the right-hand rule give z = x × y"),
+                    Diagnostic::new(
+                        rules::FRAME,
+                        span(2),
+                        format!("frame `{}` is left-handed: z = −(x × y)", f.name.name),
+                    )
+                    .label(span(0), "x given here")
+                    .label(span(1), "y given here")
+                    .help("flip one axis, or drop `z` and let the right-hand rule give z = x × y"),
                 );
                 return None;
             }
@@ -326,7 +411,9 @@ fn complete(ctx: &mut Ctx, f: &FrameDecl, g: &[Option<(Vector3<f64>, Source, Spa
         (None, None, None) => [Vector3::x(), Vector3::y(), Vector3::z()],
         (x, y, z) => {
             // one axis: the next one (cyclically) from the first non-parallel world axis
-            let (k, a) = [(0, x), (1, y), (2, z)].into_iter().find_map(|(k, v)| v.map(|v| (k, v)))?;
+            let (k, a) = [(0, x), (1, y), (2, z)]
+                .into_iter()
+                .find_map(|(k, v)| v.map(|v| (k, v)))?;
             let next = perpendicular(&a);
             let mut out = [Vector3::zeros(); 3];
             out[k] = a;
@@ -344,8 +431,14 @@ fn axes_rule(
     g: &[Option<(Vector3<f64>, Source, Span)>; 3],
     axes: &[Vector3<f64>; 3],
 ) -> Option<AxesRule> {
-    let moving: Vec<&(Vector3<f64>, Source, Span)> = g.iter().flatten().filter(|x| x.1 != Source::Fixed).collect();
-    let Some(first) = moving.first() else { return Some(AxesRule::Fixed) };
+    let moving: Vec<&(Vector3<f64>, Source, Span)> = g
+        .iter()
+        .flatten()
+        .filter(|x| x.1 != Source::Fixed)
+        .collect();
+    let Some(first) = moving.first() else {
+        return Some(AxesRule::Fixed);
+    };
     if let Some(other) = moving.iter().find(|m| m.1 != first.1) {
         ctx.diags.push(
             Diagnostic::new(rules::FRAME, other.2, format!("frame `{}` follows two different moving features", f.name.name))
@@ -359,12 +452,24 @@ fn axes_rule(
         Source::Crank(e) => {
             let env = ctx.envs.iter().find(|x| &x.name == e)?;
             let a = v3(env.params.vec3("axis").unwrap_or([0.0, 0.0, 1.0]));
-            (AxesRule::Crank { environment: e.clone(), axis: a.into() }, Some(a))
+            (
+                AxesRule::Crank {
+                    environment: e.clone(),
+                    axis: a.into(),
+                },
+                Some(a),
+            )
         }
         Source::Surface(e) => {
             let env = ctx.envs.iter().find(|x| &x.name == e)?;
-            let (.., pn) = surface_geometry(env)?;
-            (AxesRule::Surface { environment: e.clone(), axis: pn.into() }, Some(pn))
+            let pn = surface_geometry(env)?.plane_normal;
+            (
+                AxesRule::Surface {
+                    environment: e.clone(),
+                    axis: pn.into(),
+                },
+                Some(pn),
+            )
         }
         Source::Fixed => unreachable!("filtered"),
     };
@@ -386,9 +491,13 @@ fn axes_rule(
     } else if g.iter().flatten().any(|x| x.1 == Source::Fixed) {
         let fixed = g.iter().flatten().find(|x| x.1 == Source::Fixed)?;
         ctx.diags.push(
-            Diagnostic::new(rules::FRAME, fixed.2, "this axis is fixed in the world while another turns with the tool".to_string())
-                .label(first.2, "attached to the tool")
-                .help("attach all axes to the tool, or all to the world"),
+            Diagnostic::new(
+                rules::FRAME,
+                fixed.2,
+                "this axis is fixed in the world while another turns with the tool".to_string(),
+            )
+            .label(first.2, "attached to the tool")
+            .help("attach all axes to the tool, or all to the world"),
         );
         return None;
     }

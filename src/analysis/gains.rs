@@ -19,29 +19,109 @@ use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::PI;
 
 const fn g(key: &'static str, shape: Shape, range: Range, doc: &'static str) -> Spec {
-    Spec { key, shape, range, required: false, uncertain: false, doc }
+    Spec {
+        key,
+        shape,
+        range,
+        required: false,
+        uncertain: false,
+        doc,
+    }
 }
 
 pub static GAINS: &[Spec] = &[
-    g("bandwidth", Shape::Scalar(Dim::FREQUENCY), Range::Positive, "trajectory loop bandwidth [Hz], typical 5–50 Hz"),
-    g("damping", Shape::Scalar(Dim::NONE), Range::Positive, "trajectory damping ratio ζ (1 = critical)"),
-    g("kp", Shape::Vector(Dim([0, 0, -2, 0]), 6), Range::Positive, "explicit K_P per axis [1/s²]"),
-    g("kd", Shape::Vector(Dim([0, 0, -1, 0]), 6), Range::NonNegative, "explicit K_D per axis [1/s]"),
-    g("force_bandwidth", Shape::Scalar(Dim::FREQUENCY), Range::Positive, "force loop bandwidth λ/2π [Hz] (7-18)"),
-    g("force_damping", Shape::Scalar(Dim::NONE), Range::Positive, "force loop damping ratio"),
-    g("stiffness", Shape::Vector(Dim::STIFFNESS, 3), Range::Positive, "impedance K_P, translation [N/m] (7-5)"),
-    g("rot_stiffness", Shape::Vector(Dim::ROT_STIFFNESS, 3), Range::Positive, "impedance K_P, rotation [N·m/rad]"),
-    g("impedance_damping", Shape::Scalar(Dim::NONE), Range::Positive, "impedance damping ratio, K_D = 2ζ√(K_P m̂)"),
-    g("antisymmetric", Shape::Scalar(Dim::STIFFNESS), Range::Positive, "K_A magnitude against the stall (section 7.2.2.1) [N/m]"),
-    g("boundary_layer", Shape::Scalar(Dim::FORCE), Range::Positive, "sliding-mode boundary layer Φ [N] (7-38)"),
-    g("disturbance", Shape::Scalar(Dim::FORCE), Range::NonNegative, "disturbance bound D [N] (7-40)"),
-    g("eta", Shape::Scalar(Dim::FORCE), Range::NonNegative, "sliding condition margin η [N] (7-40)"),
+    g(
+        "bandwidth",
+        Shape::Scalar(Dim::FREQUENCY),
+        Range::Positive,
+        "trajectory loop bandwidth [Hz], typical 5–50 Hz",
+    ),
+    g(
+        "damping",
+        Shape::Scalar(Dim::NONE),
+        Range::Positive,
+        "trajectory damping ratio ζ (1 = critical)",
+    ),
+    g(
+        "kp",
+        Shape::Vector(Dim([0, 0, -2, 0]), 6),
+        Range::Positive,
+        "explicit K_P per axis [1/s²]",
+    ),
+    g(
+        "kd",
+        Shape::Vector(Dim([0, 0, -1, 0]), 6),
+        Range::NonNegative,
+        "explicit K_D per axis [1/s]",
+    ),
+    g(
+        "force_bandwidth",
+        Shape::Scalar(Dim::FREQUENCY),
+        Range::Positive,
+        "force loop bandwidth λ/2π [Hz] (7-18)",
+    ),
+    g(
+        "force_damping",
+        Shape::Scalar(Dim::NONE),
+        Range::Positive,
+        "force loop damping ratio",
+    ),
+    g(
+        "stiffness",
+        Shape::Vector(Dim::STIFFNESS, 3),
+        Range::Positive,
+        "impedance K_P, translation [N/m] (7-5)",
+    ),
+    g(
+        "rot_stiffness",
+        Shape::Vector(Dim::ROT_STIFFNESS, 3),
+        Range::Positive,
+        "impedance K_P, rotation [N·m/rad]",
+    ),
+    g(
+        "impedance_damping",
+        Shape::Scalar(Dim::NONE),
+        Range::Positive,
+        "impedance damping ratio, K_D = 2ζ√(K_P m̂)",
+    ),
+    g(
+        "antisymmetric",
+        Shape::Scalar(Dim::STIFFNESS),
+        Range::Positive,
+        "K_A magnitude against the stall (section 7.2.2.1) [N/m]",
+    ),
+    g(
+        "boundary_layer",
+        Shape::Scalar(Dim::FORCE),
+        Range::Positive,
+        "sliding-mode boundary layer Φ [N] (7-38)",
+    ),
+    g(
+        "disturbance",
+        Shape::Scalar(Dim::FORCE),
+        Range::NonNegative,
+        "disturbance bound D [N] (7-40)",
+    ),
+    g(
+        "eta",
+        Shape::Scalar(Dim::FORCE),
+        Range::NonNegative,
+        "sliding condition margin η [N] (7-40)",
+    ),
 ];
 
 pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
     for (i, c) in ph.controllers.iter().enumerate() {
         if i > 0 {
-            ctx.diags.push(Diagnostic::new(rules::DUPLICATE, c.span, "a second `controller` in one phase".to_string()).label(ph.controllers[0].span, "first here").help("a phase has one controller"));
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::DUPLICATE,
+                    c.span,
+                    "a second `controller` in one phase".to_string(),
+                )
+                .label(ph.controllers[0].span, "first here")
+                .help("a phase has one controller"),
+            );
         }
     }
     match ph.controllers.first().map(|c| (c, c.name.as_str())) {
@@ -53,16 +133,39 @@ pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
                 Some(s) => format!("did you mean `{s}`?"),
                 None => "controllers: hybrid (default), impedance, sliding".into(),
             };
-            ctx.diags.push(Diagnostic::new(rules::UNRESOLVED, c.span, format!("no controller named `{other}`")).help(help));
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::UNRESOLVED,
+                    c.span,
+                    format!("no controller named `{other}`"),
+                )
+                .help(help),
+            );
             ControllerKind::Hybrid
         }
     }
 }
 
-pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_estimate: f64) -> Gains {
-    let empty = ast::Props { entries: vec![], span: ph.name.span };
+pub fn gains(
+    ctx: &mut Ctx,
+    ph: &ast::PhaseDecl,
+    rate_hz: Option<f64>,
+    mass_estimate: f64,
+) -> Gains {
+    let empty = ast::Props {
+        entries: vec![],
+        span: ph.name.span,
+    };
     for extra in ph.gains.iter().skip(1) {
-        ctx.diags.push(Diagnostic::new(rules::DUPLICATE, extra.span, "a second `gains` block in one phase".to_string()).label(ph.gains[0].span, "first here").help("put all gains in one block"));
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::DUPLICATE,
+                extra.span,
+                "a second `gains` block in one phase".to_string(),
+            )
+            .label(ph.gains[0].span, "first here")
+            .help("put all gains in one block"),
+        );
     }
     let props = ph.gains.first().unwrap_or(&empty);
     let c = decls::check(props, GAINS, &[], "gains", props.span, &mut ctx.ev());
@@ -82,17 +185,32 @@ pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_esti
     if p.get("kp").is_some() != p.get("kd").is_some() {
         let k = if p.get("kp").is_some() { "kp" } else { "kd" };
         ctx.diags.push(
-            Diagnostic::new(rules::DAMPING, span_of(k), format!("`{k}` is given alone; the other gain comes from the bandwidth"))
-                .help("give both `kp` and `kd`, or neither"),
+            Diagnostic::new(
+                rules::DAMPING,
+                span_of(k),
+                format!("`{k}` is given alone; the other gain comes from the bandwidth"),
+            )
+            .help("give both `kp` and `kd`, or neither"),
         );
     }
     if (zeta - 1.0).abs() > 1e-6 {
         ctx.diags.push(
-            Diagnostic::new(rules::DAMPING, span_of("damping"), format!("trajectory gains are not critically damped: ζ = {}", fmt_num(zeta)))
-                .help("use `damping 1` (K_D² = 4 K_P) unless the overshoot or slowness is intended"),
+            Diagnostic::new(
+                rules::DAMPING,
+                span_of("damping"),
+                format!(
+                    "trajectory gains are not critically damped: ζ = {}",
+                    fmt_num(zeta)
+                ),
+            )
+            .help("use `damping 1` (K_D² = 4 K_P) unless the overshoot or slowness is intended"),
         );
-    } else if let Some(i) = (0..6).find(|i| (kd[*i] * kd[*i] - 4.0 * kp[*i]).abs() > 1e-6 * 4.0 * kp[*i]) {
-        if p.get("kp").is_some() && p.get("kd").is_some() {
+    } else if let Some(i) =
+        (0..6).find(|i| (kd[*i] * kd[*i] - 4.0 * kp[*i]).abs() > 1e-6 * 4.0 * kp[*i])
+        && p.get("kp").is_some()
+        && p.get("kd").is_some()
+    {
+        {
             ctx.diags.push(
                 Diagnostic::new(rules::DAMPING, span_of("kd"), format!(
                     "trajectory gains are not critically damped on axis {}: K_D = {} but 2√K_P = {}",
@@ -112,12 +230,19 @@ pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_esti
             let explicit = p.scalar(key).is_some();
             if value > rate / 10.0 && (explicit || key == "bandwidth") {
                 ctx.diags.push(
-                    Diagnostic::new(rules::BANDWIDTH, span_of(key), format!(
-                        "`{key}` {} Hz is above a tenth of the control rate ({} Hz)",
-                        fmt_num(value),
-                        fmt_num(rate)
-                    ))
-                    .help(format!("use at most {} Hz, or raise the control rate", fmt_num(rate / 10.0))),
+                    Diagnostic::new(
+                        rules::BANDWIDTH,
+                        span_of(key),
+                        format!(
+                            "`{key}` {} Hz is above a tenth of the control rate ({} Hz)",
+                            fmt_num(value),
+                            fmt_num(rate)
+                        ),
+                    )
+                    .help(format!(
+                        "use at most {} Hz, or raise the control rate",
+                        fmt_num(rate / 10.0)
+                    )),
                 );
             }
         }
@@ -126,12 +251,27 @@ pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_esti
     let stiff = match (p.get("stiffness"), p.get("rot_stiffness")) {
         (None, None) => None,
         (s, r) => {
-            let s = s.map(|v| [v[0], v[1], v[2]]).unwrap_or([w * w * mass_estimate; 3]);
-            let r = r.map(|v| [v[0], v[1], v[2]]).unwrap_or([w * w * mass_estimate * 0.01; 3]);
+            let s = s
+                .map(|v| [v[0], v[1], v[2]])
+                .unwrap_or([w * w * mass_estimate; 3]);
+            let r = r
+                .map(|v| [v[0], v[1], v[2]])
+                .unwrap_or([w * w * mass_estimate * 0.01; 3]);
             Some([s[0], s[1], s[2], r[0], r[1], r[2]])
         }
     };
-    let damp = stiff.map(|k| std::array::from_fn(|i| 2.0 * imp_zeta * (k[i] * if i < 3 { mass_estimate } else { mass_estimate * 0.01 }).sqrt()));
+    let damp = stiff.map(|k| {
+        std::array::from_fn(|i| {
+            2.0 * imp_zeta
+                * (k[i]
+                    * if i < 3 {
+                        mass_estimate
+                    } else {
+                        mass_estimate * 0.01
+                    })
+                .sqrt()
+        })
+    });
     Gains {
         bandwidth_hz: bw,
         damping: zeta,
@@ -162,12 +302,30 @@ pub fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, rate_hz: Option<f64>, mass_esti
 /// underestimating k_E raises the effective bandwidth (section 7.3.1). No
 /// computation delay is modelled: the measurement at tick n drives the output
 /// held over [n, n+1).
-pub fn force_loop_radius(m: f64, m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, alpha_d: f64, period: f64) -> f64 {
-    spectral_radius(&force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period))
+pub fn force_loop_radius(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+) -> f64 {
+    spectral_radius(&force_loop_matrix(
+        m, m_hat, k, k_hat, alpha_p, alpha_d, period,
+    ))
 }
 
 /// The sampled closed-loop matrix Φ + Γ K of [`force_loop_radius`], on the state [x, ẋ].
-pub fn force_loop_matrix(m: f64, m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, alpha_d: f64, period: f64) -> Matrix2<f64> {
+pub fn force_loop_matrix(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+) -> Matrix2<f64> {
     let om = (k / m).sqrt();
     let (c, s) = ((om * period).cos(), (om * period).sin());
     let phi = Matrix2::new(c, s / om, -om * s, c);
@@ -176,7 +334,13 @@ pub fn force_loop_matrix(m: f64, m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, a
 }
 
 /// K with F = K·[x, ẋ] + const for the law (7-19) with (7-17).
-pub fn force_loop_gain(m_hat: f64, k: f64, k_hat: f64, alpha_p: f64, alpha_d: f64) -> nalgebra::RowVector2<f64> {
+pub fn force_loop_gain(
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+) -> nalgebra::RowVector2<f64> {
     nalgebra::RowVector2::new(k - m_hat * alpha_p * k / k_hat, -m_hat * alpha_d)
 }
 
@@ -194,13 +358,21 @@ pub fn eigen2(a: &Matrix2<f64>) -> [(f64, f64); 2] {
 }
 
 fn spectral_radius(a: &Matrix2<f64>) -> f64 {
-    eigen2(a).iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max)
+    eigen2(a)
+        .iter()
+        .map(|(re, im)| re.hypot(*im))
+        .fold(0.0, f64::max)
 }
 
 /// Check the force loop across the declared stiffness and mass bounds.
 /// Returns the smallest failing stiffness, its spectral radius, and the
 /// largest force bandwidth that is stable across the bounds.
-pub fn force_loop_check(plant: &Plant, env: &Environment, gains: &Gains, rate_hz: f64) -> Option<(f64, f64, f64)> {
+pub fn force_loop_check(
+    plant: &Plant,
+    env: &Environment,
+    gains: &Gains,
+    rate_hz: f64,
+) -> Option<(f64, f64, f64)> {
     let [k_lo, k_hi] = env.stiffness.true_range();
     let [m_lo, m_hi] = plant.mass.true_range();
     let (m_hat, k_hat) = (plant.mass.estimate, env.stiffness.estimate);
@@ -211,7 +383,7 @@ pub fn force_loop_check(plant: &Plant, env: &Environment, gains: &Gains, rate_hz
             let k = k_lo * (k_hi / k_lo).powf(i as f64 / N as f64);
             for m in [m_lo, m_hi, plant.mass.value] {
                 let r = force_loop_radius(m, m_hat, k, k_hat, ap, ad, period);
-                if !(r < 1.0) {
+                if r.is_nan() || r >= 1.0 {
                     return Some((k, r));
                 }
             }
@@ -225,13 +397,23 @@ pub fn force_loop_check(plant: &Plant, env: &Environment, gains: &Gains, rate_hz
     for _ in 0..40 {
         let mid = 0.5 * (lo + hi);
         let lam = 2.0 * PI * mid;
-        if worst(lam * lam, 2.0 * zeta * lam).is_some() { hi = mid } else { lo = mid }
+        if worst(lam * lam, 2.0 * zeta * lam).is_some() {
+            hi = mid
+        } else {
+            lo = mid
+        }
     }
     Some((k_fail, r, lo))
 }
 
 /// TF0503 for a force-controlled phase.
-pub fn check_force_loop(ctx: &mut Ctx, ph: &ast::PhaseDecl, plant: &Plant, gains: &Gains, rate_hz: f64) {
+pub fn check_force_loop(
+    ctx: &mut Ctx,
+    ph: &ast::PhaseDecl,
+    plant: &Plant,
+    gains: &Gains,
+    rate_hz: f64,
+) {
     let span = ph.gains.first().and_then(|g| {
         g.entries.iter().find_map(|e| match e {
             PropEntry::Prop(p) if p.key.name == "force_bandwidth" => Some(p.span),
@@ -270,7 +452,14 @@ mod tests {
     use super::*;
 
     /// Integrate m ẍ = F − k x with RK4 at a fine step, F held over each sample.
-    fn simulate(m: f64, k: f64, gain: nalgebra::RowVector2<f64>, period: f64, samples: usize, x0: Vector2<f64>) -> Vector2<f64> {
+    fn simulate(
+        m: f64,
+        k: f64,
+        gain: nalgebra::RowVector2<f64>,
+        period: f64,
+        samples: usize,
+        x0: Vector2<f64>,
+    ) -> Vector2<f64> {
         let mut x = x0;
         let sub = 2000;
         let h = period / sub as f64;
@@ -296,8 +485,18 @@ mod tests {
         let a = force_loop_matrix(m, m_hat, k, k_hat, lam * lam, 2.0 * lam, t);
         let x0 = Vector2::new(1e-5, 0.0);
         let predicted = a.pow(20) * x0;
-        let simulated = simulate(m, k, force_loop_gain(m_hat, k, k_hat, lam * lam, 2.0 * lam), t, 20, x0);
-        assert!((predicted - simulated).norm() < 1e-9 * x0.norm(), "{predicted} vs {simulated}");
+        let simulated = simulate(
+            m,
+            k,
+            force_loop_gain(m_hat, k, k_hat, lam * lam, 2.0 * lam),
+            t,
+            20,
+            x0,
+        );
+        assert!(
+            (predicted - simulated).norm() < 1e-9 * x0.norm(),
+            "{predicted} vs {simulated}"
+        );
     }
 
     #[test]
@@ -306,7 +505,11 @@ mod tests {
         let lam = 2.0 * PI * 8.0;
         let t = 1e-4;
         let r = force_loop_radius(1.0, 1.0, 1e3, 1e3, lam * lam, 2.0 * lam, t);
-        assert!((r - (-lam * t).exp()).abs() < 2e-3, "r = {r}, e^(-λT) = {}", (-lam * t).exp());
+        assert!(
+            (r - (-lam * t).exp()).abs() < 2e-3,
+            "r = {r}, e^(-λT) = {}",
+            (-lam * t).exp()
+        );
     }
 
     #[test]
@@ -318,7 +521,10 @@ mod tests {
         let a = force_loop_matrix(1.0, 1.0, 4e3, 1e3, lam * lam, 2.0 * lam, t);
         let [(re, im), _] = eigen2(&a);
         let angle = im.abs().atan2(re);
-        assert!((angle - 3f64.sqrt() * lam * t).abs() < 0.02 * 3f64.sqrt() * lam * t, "angle {angle}");
+        assert!(
+            (angle - 3f64.sqrt() * lam * t).abs() < 0.02 * 3f64.sqrt() * lam * t,
+            "angle {angle}"
+        );
         // overestimating (k = k̂/4) slows it: poles −λ ± λ√(3/4)… real, the slow one at −λ(1 − √(3/4))
         let slow = force_loop_radius(1.0, 1.0, 0.25e3, 1e3, lam * lam, 2.0 * lam, t);
         let expected = (-lam * (1.0 - 0.75f64.sqrt()) * t).exp();

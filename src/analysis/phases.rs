@@ -65,8 +65,18 @@ fn bad_signal(ctx: &mut Ctx, e: &Expr) {
 
 pub fn condition(ctx: &mut Ctx, c: &Cond) -> Option<Condition> {
     Some(match c {
-        Cond::Or(parts, _) => Condition::Or { any: parts.iter().map(|p| condition(ctx, p)).collect::<Option<_>>()? },
-        Cond::And(parts, _) => Condition::And { all: parts.iter().map(|p| condition(ctx, p)).collect::<Option<_>>()? },
+        Cond::Or(parts, _) => Condition::Or {
+            any: parts
+                .iter()
+                .map(|p| condition(ctx, p))
+                .collect::<Option<_>>()?,
+        },
+        Cond::And(parts, _) => Condition::And {
+            all: parts
+                .iter()
+                .map(|p| condition(ctx, p))
+                .collect::<Option<_>>()?,
+        },
         Cond::Cmp { lhs, op, rhs, .. } => {
             let (sig, c, value_e) = match (signal(lhs), signal(rhs)) {
                 (Some(s), _) => (s, cmp(*op), rhs),
@@ -76,9 +86,20 @@ pub fn condition(ctx: &mut Ctx, c: &Cond) -> Option<Condition> {
                     return None;
                 }
             };
-            let what = ctx.file.slice(if std::ptr::eq(value_e, rhs) { lhs.span } else { rhs.span }).to_string();
+            let what = ctx
+                .file
+                .slice(if std::ptr::eq(value_e, rhs) {
+                    lhs.span
+                } else {
+                    rhs.span
+                })
+                .to_string();
             let value = ctx.ev().scalar(value_e, sig.1, &what)?;
-            Condition::Compare { signal: sig.0, cmp: c, value }
+            Condition::Compare {
+                signal: sig.0,
+                cmp: c,
+                value,
+            }
         }
     })
 }
@@ -121,7 +142,9 @@ fn reaction_sign(ctx: &Ctx, frame: &Frame, axis: usize) -> Option<f64> {
             EnvKind::Hole | EnvKind::Screw => env.params.vec3("axis")?,
             EnvKind::Crank | EnvKind::Surface => return None,
         };
-        let comps: Vec<f64> = (0..3).map(|j| (0..3).map(|i| col(j)[i] * n[i]).sum()).collect();
+        let comps: Vec<f64> = (0..3)
+            .map(|j| (0..3).map(|i| col(j)[i] * n[i]).sum())
+            .collect();
         if comps[axis].abs() < 0.999 {
             return None;
         }
@@ -140,20 +163,40 @@ pub struct PhaseGuards {
     pub aborts: Vec<Transition>,
 }
 
-pub fn guards(ctx: &mut Ctx, ph: &ast::PhaseDecl, plant: Option<&Plant>, frame: Option<&Frame>) -> PhaseGuards {
-    let mut out = PhaseGuards { transitions: vec![], timeout: None, aborts: vec![] };
+pub fn guards(
+    ctx: &mut Ctx,
+    ph: &ast::PhaseDecl,
+    plant: Option<&Plant>,
+    frame: Option<&Frame>,
+) -> PhaseGuards {
+    let mut out = PhaseGuards {
+        transitions: vec![],
+        timeout: None,
+        aborts: vec![],
+    };
     for (i, t) in ph.timeouts.iter().enumerate() {
         if i > 0 {
             ctx.diags.push(
-                Diagnostic::new(rules::DUPLICATE, t.span, "a second `timeout` in one phase".to_string())
-                    .label(ph.timeouts[0].span, "first one here")
-                    .help("a phase has one timeout"),
+                Diagnostic::new(
+                    rules::DUPLICATE,
+                    t.span,
+                    "a second `timeout` in one phase".to_string(),
+                )
+                .label(ph.timeouts[0].span, "first one here")
+                .help("a phase has one timeout"),
             );
             continue;
         }
         if let Some(v) = ctx.ev().scalar(&t.after, Dim::TIME, "timeout") {
             if v <= 0.0 {
-                ctx.diags.push(Diagnostic::new(rules::OUT_OF_RANGE, t.after.span, "a timeout must be positive".to_string()).help("write `timeout 2 s -> fail`"));
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        t.after.span,
+                        "a timeout must be positive".to_string(),
+                    )
+                    .help("write `timeout 2 s -> fail`"),
+                );
             } else {
                 out.timeout = Some((v, t.target.name.clone()));
             }
@@ -161,28 +204,67 @@ pub fn guards(ctx: &mut Ctx, ph: &ast::PhaseDecl, plant: Option<&Plant>, frame: 
     }
     for a in &ph.aborts {
         if let Some(c) = condition(ctx, &a.cond) {
-            let target = a.target.as_ref().map(|t| t.name.clone()).unwrap_or_else(|| "fail".into());
-            out.aborts.push(Transition { when: c, target, text: ctx.file.slice(a.span).to_string(), span: a.span });
+            let target = a
+                .target
+                .as_ref()
+                .map(|t| t.name.clone())
+                .unwrap_or_else(|| "fail".into());
+            out.aborts.push(Transition {
+                when: c,
+                target,
+                text: ctx.file.slice(a.span).to_string(),
+                span: a.span,
+            });
         }
     }
     let mut abort_limits: Vec<(Signal, f64, ast::Abort)> = Vec::new();
     for (a, ab) in out.aborts.iter().zip(&ph.aborts) {
-        for (s, c, v) in required(&a.when).into_iter().chain(if let Condition::Or { any } = &a.when {
-            any.iter().filter_map(|x| if let Condition::Compare { signal, cmp, value } = x { Some((signal.clone(), *cmp, *value)) } else { None }).collect()
-        } else {
-            vec![]
-        }) {
+        for (s, c, v) in
+            required(&a.when)
+                .into_iter()
+                .chain(if let Condition::Or { any } = &a.when {
+                    any.iter()
+                        .filter_map(|x| {
+                            if let Condition::Compare { signal, cmp, value } = x {
+                                Some((signal.clone(), *cmp, *value))
+                            } else {
+                                None
+                            }
+                        })
+                        .collect()
+                } else {
+                    vec![]
+                })
+        {
             if is_upper(c) && v >= 0.0 {
                 abort_limits.push((s, v, ab.clone()));
             }
         }
     }
     for u in &ph.untils {
-        let Some(c) = condition(ctx, &u.cond) else { continue };
+        let Some(c) = condition(ctx, &u.cond) else {
+            continue;
+        };
         for (s, cm, v) in required(&c) {
-            never_fires(ctx, u, &s, cm, v, &abort_limits, out.timeout.as_ref(), plant, frame, ph);
+            never_fires(
+                ctx,
+                u,
+                &s,
+                cm,
+                v,
+                &abort_limits,
+                out.timeout.as_ref(),
+                plant,
+                frame,
+                ph,
+            );
         }
-        out.transitions.push(Transition { when: c, target: u.target.name.clone(), text: ctx.file.slice(u.span).to_string(), span: u.span });
+        out.transitions.push(Transition {
+            when: c,
+            target: u.target.name.clone(),
+            text: ctx.file.slice(u.span).to_string(),
+            span: u.span,
+        });
     }
     out
 }
@@ -216,7 +298,9 @@ fn never_fires(
         };
         for (a_sig, limit, ab) in aborts {
             let same = match (a_sig, s) {
-                (Signal::Axis { abs: true, .. }, _) => axis_of(a_sig) == axis_of(s) && axis_of(s).is_some(),
+                (Signal::Axis { abs: true, .. }, _) => {
+                    axis_of(a_sig) == axis_of(s) && axis_of(s).is_some()
+                }
                 (Signal::Norm { .. }, Signal::Norm { .. }) => a_sig == s,
                 _ => false,
             };
@@ -230,14 +314,39 @@ fn never_fires(
                 return;
             }
         }
-        if let (Some(p), Signal::Axis { var: VarKind::Wrench, axis, .. } | Signal::Norm { var: VarKind::Wrench, first_axis: axis }) = (plant, s) {
-            let (limit, word) = if *axis < 3 { (p.force_limit, "force") } else { (p.torque_limit, "torque") };
+        if let (
+            Some(p),
+            Signal::Axis {
+                var: VarKind::Wrench,
+                axis,
+                ..
+            }
+            | Signal::Norm {
+                var: VarKind::Wrench,
+                first_axis: axis,
+            },
+        ) = (plant, s)
+        {
+            let (limit, word) = if *axis < 3 {
+                (p.force_limit, "force")
+            } else {
+                (p.torque_limit, "torque")
+            };
             if limit.is_finite() && th >= limit {
                 ctx.diags.push(
-                    Diagnostic::new(rules::GUARD_NEVER_FIRES, span, format!("this guard can never fire: the plant's {word} limit is {}", fmt_num(limit)))
-                        .primary(format!("needs {}", fmt_num(th)))
-                        .label(p.span, "plant limits declared here")
-                        .help(format!("lower the threshold below the plant's {word} limit")),
+                    Diagnostic::new(
+                        rules::GUARD_NEVER_FIRES,
+                        span,
+                        format!(
+                            "this guard can never fire: the plant's {word} limit is {}",
+                            fmt_num(limit)
+                        ),
+                    )
+                    .primary(format!("needs {}", fmt_num(th)))
+                    .label(p.span, "plant limits declared here")
+                    .help(format!(
+                        "lower the threshold below the plant's {word} limit"
+                    )),
                 );
                 return;
             }
@@ -248,13 +357,24 @@ fn never_fires(
     {
         let t_span = ph.timeouts[0].span;
         ctx.diags.push(
-            Diagnostic::new(rules::GUARD_NEVER_FIRES, span, "this guard can never fire: the timeout comes first".to_string())
-                .label(t_span, format!("times out at {} s", fmt_num(*t)))
-                .help("make the timeout longer than the guard's time"),
+            Diagnostic::new(
+                rules::GUARD_NEVER_FIRES,
+                span,
+                "this guard can never fire: the timeout comes first".to_string(),
+            )
+            .label(t_span, format!("times out at {} s", fmt_num(*t)))
+            .help("make the timeout longer than the guard's time"),
         );
         return;
     }
-    if let (Some(f), Signal::Axis { var: VarKind::Wrench, axis, abs: false }) = (frame, s)
+    if let (
+        Some(f),
+        Signal::Axis {
+            var: VarKind::Wrench,
+            axis,
+            abs: false,
+        },
+    ) = (frame, s)
         && *axis < 3
         && let Some(sign) = reaction_sign(ctx, f, *axis)
     {
@@ -263,7 +383,11 @@ fn never_fires(
         if (wants_positive && sign < 0.0) || (wants_negative && sign > 0.0) {
             let name = super::eval::WRENCH_VARS[*axis];
             let can = if sign > 0.0 { "positive" } else { "negative" };
-            let flipped = format!("{name} {} {} N", if sign > 0.0 { ">" } else { "<" }, fmt_num(-v));
+            let flipped = format!(
+                "{name} {} {} N",
+                if sign > 0.0 { ">" } else { "<" },
+                fmt_num(-v)
+            );
             ctx.diags.push(
                 Diagnostic::new(rules::GUARD_NEVER_FIRES, span, format!("this guard can never fire: the contact can only push `{name}` {can}"))
                     .label(f.span, format!("`{name}` is along the contact normal in frame `{}`", f.name))
@@ -276,7 +400,12 @@ fn never_fires(
 }
 
 /// Phase-graph rules over all phases.
-pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], task_span: crate::source::Span) {
+pub fn graph(
+    ctx: &mut Ctx,
+    phases: &[ast::PhaseDecl],
+    guards: &[PhaseGuards],
+    task_span: crate::source::Span,
+) {
     let names: Vec<&str> = phases.iter().map(|p| p.name.name.as_str()).collect();
     let known = |n: &str| names.contains(&n) || TERMINAL.contains(&n);
     let mut edges: Vec<Vec<String>> = Vec::new();
@@ -284,8 +413,16 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
     for (ph, g) in phases.iter().zip(guards) {
         let mut targets: Vec<(&ast::Ident, String)> = Vec::new();
         targets.extend(ph.untils.iter().map(|u| (&u.target, u.target.name.clone())));
-        targets.extend(ph.timeouts.iter().map(|t| (&t.target, t.target.name.clone())));
-        targets.extend(ph.aborts.iter().filter_map(|a| a.target.as_ref().map(|t| (t, t.name.clone()))));
+        targets.extend(
+            ph.timeouts
+                .iter()
+                .map(|t| (&t.target, t.target.name.clone())),
+        );
+        targets.extend(
+            ph.aborts
+                .iter()
+                .filter_map(|a| a.target.as_ref().map(|t| (t, t.name.clone()))),
+        );
         let mut out = Vec::new();
         for (id, name) in targets {
             if !known(&name) {
@@ -294,7 +431,14 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
                     Some(s) => format!("did you mean `{s}`?"),
                     None => format!("phases: {}, done, fail", names.join(", ")),
                 };
-                ctx.diags.push(Diagnostic::new(rules::UNKNOWN_PHASE, id.span, format!("no phase named `{name}`")).help(help));
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::UNKNOWN_PHASE,
+                        id.span,
+                        format!("no phase named `{name}`"),
+                    )
+                    .help(help),
+                );
                 unknown_target = true;
             } else {
                 out.push(name);
@@ -305,17 +449,25 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
         }
         if ph.timeouts.is_empty() {
             ctx.diags.push(
-                Diagnostic::new(rules::STALL, ph.name.span, format!("phase `{}` has no timeout", ph.name.name))
-                    .primary("can wait forever")
-                    .help("add `timeout DURATION -> fail` so that a stuck run fails in bounded time"),
+                Diagnostic::new(
+                    rules::STALL,
+                    ph.name.span,
+                    format!("phase `{}` has no timeout", ph.name.name),
+                )
+                .primary("can wait forever")
+                .help("add `timeout DURATION -> fail` so that a stuck run fails in bounded time"),
             );
         }
         edges.push(out);
     }
     let Some(first) = phases.first() else {
         ctx.diags.push(
-            Diagnostic::new(rules::MISSING, task_span, "the task has no phases".to_string())
-                .help("add `phase NAME { natural ...; artificial ...; until ... -> done }`"),
+            Diagnostic::new(
+                rules::MISSING,
+                task_span,
+                "the task has no phases".to_string(),
+            )
+            .help("add `phase NAME { natural ...; artificial ...; until ... -> done }`"),
         );
         return;
     };
@@ -335,22 +487,37 @@ pub fn graph(ctx: &mut Ctx, phases: &[ast::PhaseDecl], guards: &[PhaseGuards], t
     for ph in phases.iter().skip(1) {
         if !seen.contains(&ph.name.name) {
             ctx.diags.push(
-                Diagnostic::new(rules::UNREACHABLE, ph.name.span, format!("phase `{}` is unreachable", ph.name.name))
-                    .primary("no transition leads here")
-                    .help(format!("add a transition `-> {}` from an earlier phase, or remove it", ph.name.name)),
+                Diagnostic::new(
+                    rules::UNREACHABLE,
+                    ph.name.span,
+                    format!("phase `{}` is unreachable", ph.name.name),
+                )
+                .primary("no transition leads here")
+                .help(format!(
+                    "add a transition `-> {}` from an earlier phase, or remove it",
+                    ph.name.name
+                )),
             );
         }
     }
     if !seen.contains("done") {
         ctx.diags.push(
-            Diagnostic::new(rules::NO_PATH_TO_DONE, first.name.span, "no sequence of transitions reaches `done`".to_string())
-                .primary("execution starts here")
-                .help("add `until CONDITION -> done` to the last phase"),
+            Diagnostic::new(
+                rules::NO_PATH_TO_DONE,
+                first.name.span,
+                "no sequence of transitions reaches `done`".to_string(),
+            )
+            .primary("execution starts here")
+            .help("add `until CONDITION -> done` to the last phase"),
         );
     }
 }
 
-pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::PhaseDecl]) -> Vec<Expectation> {
+pub fn expectations(
+    ctx: &mut Ctx,
+    blocks: &[ast::ExpectBlock],
+    phases: &[ast::PhaseDecl],
+) -> Vec<Expectation> {
     let names: Vec<&str> = phases.iter().map(|p| p.name.name.as_str()).collect();
     let mut out = Vec::new();
     let check_phase = |ctx: &mut Ctx, id: &ast::Ident| -> bool {
@@ -361,7 +528,14 @@ pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::P
             Some(s) => format!("did you mean `{s}`?"),
             None => format!("phases: {}, done, fail", names.join(", ")),
         };
-        ctx.diags.push(Diagnostic::new(rules::UNKNOWN_PHASE, id.span, format!("no phase named `{}`", id.name)).help(help));
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNKNOWN_PHASE,
+                id.span,
+                format!("no phase named `{}`", id.name),
+            )
+            .help(help),
+        );
         false
     };
     for b in blocks {
@@ -380,7 +554,10 @@ pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::P
                         },
                         None => None,
                     };
-                    ExpectKind::Reach { phase: phase.name.clone(), within: w }
+                    ExpectKind::Reach {
+                        phase: phase.name.clone(),
+                        within: w,
+                    }
                 }
                 ast::Expectation::No { what, scopes, .. } => {
                     let mut during = None;
@@ -392,8 +569,12 @@ pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::P
                                 }
                             }
                             ast::Scope::In(i) => ctx.diags.push(
-                                Diagnostic::new(rules::UNRESOLVED, i.span, "`in ...` does not apply here".to_string())
-                                    .help("write `no contact_loss during PHASE`"),
+                                Diagnostic::new(
+                                    rules::UNRESOLVED,
+                                    i.span,
+                                    "`in ...` does not apply here".to_string(),
+                                )
+                                .help("write `no contact_loss during PHASE`"),
                             ),
                         }
                     }
@@ -402,14 +583,25 @@ pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::P
                         "divergence" => ExpectKind::NoDivergence,
                         other => {
                             ctx.diags.push(
-                                Diagnostic::new(rules::UNRESOLVED, what.span, format!("unknown event `{other}`"))
-                                    .help("write `no contact_loss [during PHASE]` or `no divergence`"),
+                                Diagnostic::new(
+                                    rules::UNRESOLVED,
+                                    what.span,
+                                    format!("unknown event `{other}`"),
+                                )
+                                .help("write `no contact_loss [during PHASE]` or `no divergence`"),
                             );
                             continue;
                         }
                     }
                 }
-                ast::Expectation::Stat { stat, signal: sig, op, value, scopes, .. } => {
+                ast::Expectation::Stat {
+                    stat,
+                    signal: sig,
+                    op,
+                    value,
+                    scopes,
+                    ..
+                } => {
                     let st = match stat.name.as_str() {
                         "max" => Stat::Max,
                         "min" => Stat::Min,
@@ -423,7 +615,9 @@ pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::P
                         continue;
                     };
                     let what = ctx.file.slice(sig.span).to_string();
-                    let Some(v) = ctx.ev().scalar(value, dim, &what) else { continue };
+                    let Some(v) = ctx.ev().scalar(value, dim, &what) else {
+                        continue;
+                    };
                     let mut during = None;
                     let mut world = false;
                     for sc in scopes {
@@ -437,20 +631,35 @@ pub fn expectations(ctx: &mut Ctx, blocks: &[ast::ExpectBlock], phases: &[ast::P
                                 "world" => world = true,
                                 "frame" => world = false,
                                 other => ctx.diags.push(
-                                    Diagnostic::new(rules::UNRESOLVED, i.span, format!("unknown coordinates `{other}`"))
-                                        .help("write `in world` or `in frame` (the default)"),
+                                    Diagnostic::new(
+                                        rules::UNRESOLVED,
+                                        i.span,
+                                        format!("unknown coordinates `{other}`"),
+                                    )
+                                    .help("write `in world` or `in frame` (the default)"),
                                 ),
                             },
                         }
                     }
                     if st == Stat::SteadyError && !matches!(s, Signal::Axis { .. }) {
                         ctx.diags.push(
-                            Diagnostic::new(rules::SIGNAL, sig.span, "`steady_error` needs an axis signal with a setpoint".to_string())
-                                .help("write e.g. `steady_error fz < 0.5 N during write`"),
+                            Diagnostic::new(
+                                rules::SIGNAL,
+                                sig.span,
+                                "`steady_error` needs an axis signal with a setpoint".to_string(),
+                            )
+                            .help("write e.g. `steady_error fz < 0.5 N during write`"),
                         );
                         continue;
                     }
-                    ExpectKind::Stat { stat: st, signal: s, cmp: cmp(*op), value: v, during, world }
+                    ExpectKind::Stat {
+                        stat: st,
+                        signal: s,
+                        cmp: cmp(*op),
+                        value: v,
+                        during,
+                        world,
+                    }
                 }
             };
             out.push(Expectation { text, kind, span });

@@ -138,11 +138,25 @@ pub enum Constraint {
     /// `lhs = rhs`: a linear equation over axis variables, or a setpoint.
     Eq { lhs: Expr, rhs: Expr, span: Span },
     /// `fz in [2 N, 8 N] prefer 5 N`
-    Range { var: Ident, range: Expr, prefer: Option<Expr>, span: Span },
+    Range {
+        var: Ident,
+        range: Expr,
+        prefer: Option<Expr>,
+        span: Span,
+    },
     /// `xy = polyline [...] mm, arc ... at 20 mm/s`
-    Path { plane: Ident, shapes: Vec<Shape>, speed: Expr, span: Span },
+    Path {
+        plane: Ident,
+        shapes: Vec<Shape>,
+        speed: Expr,
+        span: Span,
+    },
     /// `friction fx, fy = 0.2 * |fz|`
-    Friction { vars: Vec<Ident>, rhs: Expr, span: Span },
+    Friction {
+        vars: Vec<Ident>,
+        rhs: Expr,
+        span: Span,
+    },
 }
 
 impl Constraint {
@@ -156,10 +170,21 @@ impl Constraint {
     }
 }
 
+// AST nodes are built once per file; boxing the arc's four expressions buys nothing
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
-    Polyline { points: Expr, span: Span },
-    Arc { center: Expr, radius: Expr, from: Expr, to: Expr, span: Span },
+    Polyline {
+        points: Expr,
+        span: Span,
+    },
+    Arc {
+        center: Expr,
+        radius: Expr,
+        from: Expr,
+        to: Expr,
+        span: Span,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -206,7 +231,12 @@ impl CmpOp {
 pub enum Cond {
     Or(Vec<Cond>, Span),
     And(Vec<Cond>, Span),
-    Cmp { lhs: Expr, op: CmpOp, rhs: Expr, span: Span },
+    Cmp {
+        lhs: Expr,
+        op: CmpOp,
+        rhs: Expr,
+        span: Span,
+    },
 }
 
 impl Cond {
@@ -231,15 +261,32 @@ pub enum Scope {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Expectation {
-    Reach { phase: Ident, within: Option<Expr>, span: Span },
-    No { what: Ident, scopes: Vec<Scope>, span: Span },
-    Stat { stat: Ident, signal: Expr, op: CmpOp, value: Expr, scopes: Vec<Scope>, span: Span },
+    Reach {
+        phase: Ident,
+        within: Option<Expr>,
+        span: Span,
+    },
+    No {
+        what: Ident,
+        scopes: Vec<Scope>,
+        span: Span,
+    },
+    Stat {
+        stat: Ident,
+        signal: Expr,
+        op: CmpOp,
+        value: Expr,
+        scopes: Vec<Scope>,
+        span: Span,
+    },
 }
 
 impl Expectation {
     pub fn span(&self) -> Span {
         match self {
-            Expectation::Reach { span, .. } | Expectation::No { span, .. } | Expectation::Stat { span, .. } => *span,
+            Expectation::Reach { span, .. }
+            | Expectation::No { span, .. }
+            | Expectation::Stat { span, .. } => *span,
         }
     }
 }
@@ -269,15 +316,31 @@ pub enum BinOp {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
-    Number { value: f64, unit: Option<UnitText> },
-    Vector { items: Vec<Expr>, unit: Option<UnitText> },
+    Number {
+        value: f64,
+        unit: Option<UnitText>,
+    },
+    Vector {
+        items: Vec<Expr>,
+        unit: Option<UnitText>,
+    },
     /// `peg.tip`, `vz`, `t`
     Path(Vec<Ident>),
-    Call { name: Ident, args: Vec<Expr> },
+    Call {
+        name: Ident,
+        args: Vec<Expr>,
+    },
     Abs(Box<Expr>),
     Neg(Box<Expr>),
-    Bin { op: BinOp, lhs: Box<Expr>, rhs: Box<Expr> },
-    Pow { base: Box<Expr>, exp: Box<Expr> },
+    Bin {
+        op: BinOp,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    Pow {
+        base: Box<Expr>,
+        exp: Box<Expr>,
+    },
 }
 
 impl Expr {

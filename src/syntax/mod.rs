@@ -27,7 +27,11 @@ pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
     match TaskParser::parse(Rule::file, &file.text) {
         Ok(mut pairs) => {
             let root = pairs.next().expect("the file rule always yields one pair");
-            let tasks = root.into_inner().filter(|p| p.as_rule() == Rule::task).map(task).collect();
+            let tasks = root
+                .into_inner()
+                .filter(|p| p.as_rule() == Rule::task)
+                .map(task)
+                .collect();
             (Ast { tasks }, Vec::new())
         }
         Err(e) => (Ast::default(), vec![syntax_error(file, e)]),
@@ -74,9 +78,11 @@ fn syntax_help(text: &str, pos: usize) -> String {
     } else if rest.starts_with('}') || rest.is_empty() {
         "check for an unclosed `{`, `[` or `(` before this point".to_string()
     } else if rest.starts_with('=') {
-        "constraints (`vz = -5 mm/s`) go inside `natural { ... }` or `artificial { ... }`".to_string()
+        "constraints (`vz = -5 mm/s`) go inside `natural { ... }` or `artificial { ... }`"
+            .to_string()
     } else {
-        "statements end at `;` or at the end of the line; see the language reference in README.md".to_string()
+        "statements end at `;` or at the end of the line; see the language reference in README.md"
+            .to_string()
     }
 }
 
@@ -90,7 +96,9 @@ fn found_at(text: &str, pos: usize) -> (String, usize) {
         return ("end of line".to_string(), 0);
     }
     if c.is_alphanumeric() || c == '_' || c == '.' {
-        let len = rest.find(|ch: char| !(ch.is_alphanumeric() || ch == '_' || ch == '.')).unwrap_or(rest.len());
+        let len = rest
+            .find(|ch: char| !(ch.is_alphanumeric() || ch == '_' || ch == '.'))
+            .unwrap_or(rest.len());
         return (format!("`{}`", &rest[..len]), len);
     }
     (format!("`{c}`"), c.len_utf8())
@@ -108,7 +116,9 @@ fn join_or(items: &[&str]) -> String {
 fn phrase(r: Rule) -> Option<&'static str> {
     Some(match r {
         Rule::task | Rule::kw_task => "`task NAME { ... }`",
-        Rule::decl_block | Rule::decl_kind => "a block (`plant`, `control`, `sensor`, `environment`, `tool`)",
+        Rule::decl_block | Rule::decl_kind => {
+            "a block (`plant`, `control`, `sensor`, `environment`, `tool`)"
+        }
         Rule::doc_stmt | Rule::kw_doc => "`doc \"...\"`",
         Rule::frame_block | Rule::kw_frame => "`frame`",
         Rule::phase_block | Rule::kw_phase => "`phase`",
@@ -128,11 +138,20 @@ fn phrase(r: Rule) -> Option<&'static str> {
         Rule::kw_free => "`free`",
         Rule::cond | Rule::cond_and | Rule::comparison => "a condition",
         Rule::cmp_op => "a comparison (`<`, `<=`, `>`, `>=`)",
-        Rule::expectation | Rule::reach_e | Rule::no_e | Rule::stat_e | Rule::stat => "an expectation",
+        Rule::expectation | Rule::reach_e | Rule::no_e | Rule::stat_e | Rule::stat => {
+            "an expectation"
+        }
         Rule::kw_reach => "`reach`",
         Rule::scope | Rule::kw_during => "`during PHASE`",
-        Rule::expr | Rule::quantity | Rule::vector | Rule::abs | Rule::paren | Rule::path | Rule::name_path
-        | Rule::number_lit | Rule::neg => "a value",
+        Rule::expr
+        | Rule::quantity
+        | Rule::vector
+        | Rule::abs
+        | Rule::paren
+        | Rule::path
+        | Rule::name_path
+        | Rule::number_lit
+        | Rule::neg => "a value",
         Rule::add | Rule::sub | Rule::mul | Rule::div | Rule::pow => "an operator",
         Rule::unit | Rule::unit_term | Rule::unit_atom | Rule::bad_unit => "a unit",
         Rule::value_list => "a value",
@@ -191,13 +210,19 @@ fn trimmed_len(s: &str) -> usize {
 }
 
 fn ident(p: P) -> Ident {
-    Ident { name: p.as_str().to_string(), span: span(&p) }
+    Ident {
+        name: p.as_str().to_string(),
+        span: span(&p),
+    }
 }
 
 fn string(p: P) -> StrLit {
     let raw = p.as_str();
     let value = raw[1..raw.len() - 1].replace("\\\"", "\"");
-    StrLit { value, span: span(&p) }
+    StrLit {
+        value,
+        span: span(&p),
+    }
 }
 
 fn task(p: P) -> Task {
@@ -205,7 +230,15 @@ fn task(p: P) -> Task {
     let mut inner = p.into_inner();
     inner.next(); // kw_task
     let name = ident(inner.next().expect("task name"));
-    let mut t = Task { name, span: sp, docs: vec![], decls: vec![], frames: vec![], phases: vec![], expects: vec![] };
+    let mut t = Task {
+        name,
+        span: sp,
+        docs: vec![],
+        decls: vec![],
+        frames: vec![],
+        phases: vec![],
+        expects: vec![],
+    };
     for item in inner {
         match item.as_rule() {
             Rule::doc_stmt => t.docs.push(doc(item)),
@@ -245,7 +278,14 @@ fn decl(p: P) -> Decl {
         }
     }
     let mut names = names.into_iter();
-    Decl { kind, kind_span, name: names.next(), type_name: names.next(), props: body.expect("decl body"), span: sp }
+    Decl {
+        kind,
+        kind_span,
+        name: names.next(),
+        type_name: names.next(),
+        props: body.expect("decl body"),
+        span: sp,
+    }
 }
 
 fn props(p: P) -> Props {
@@ -257,7 +297,10 @@ fn props(p: P) -> Props {
             let mut i = q.into_inner();
             let key = ident(i.next().expect("prop key"));
             match i.peek().map(|n| n.as_rule()) {
-                Some(Rule::props) => PropEntry::Block { name: key, props: props(i.next().expect("block body")) },
+                Some(Rule::props) => PropEntry::Block {
+                    name: key,
+                    props: props(i.next().expect("block body")),
+                },
                 _ => PropEntry::Prop(prop_rest(key, s, i)),
             }
         })
@@ -273,7 +316,13 @@ fn prop(p: P) -> Prop {
 }
 
 fn prop_rest<'i>(key: Ident, sp: Span, rest: impl Iterator<Item = P<'i>>) -> Prop {
-    let mut pr = Prop { key, values: vec![], estimate: None, within: None, span: sp };
+    let mut pr = Prop {
+        key,
+        values: vec![],
+        estimate: None,
+        within: None,
+        span: sp,
+    };
     for q in rest {
         match q.as_rule() {
             Rule::value_list => pr.values = q.into_inner().map(expr).collect(),
@@ -282,7 +331,10 @@ fn prop_rest<'i>(key: Ident, sp: Span, rest: impl Iterator<Item = P<'i>>) -> Pro
                 let v = q.into_inner().nth(1).expect("within value");
                 pr.within = Some(if v.as_rule() == Rule::factor {
                     let value = v.as_str()[1..].parse().unwrap_or(f64::NAN);
-                    Within::Factor { value, span: span(&v) }
+                    Within::Factor {
+                        value,
+                        span: span(&v),
+                    }
                 } else {
                     Within::Range(expr(v))
                 });
@@ -298,7 +350,12 @@ fn frame(p: P) -> FrameDecl {
     let mut inner = p.into_inner();
     inner.next(); // kw_frame
     let name = ident(inner.next().expect("frame name"));
-    let mut f = FrameDecl { name, axes: vec![], props: vec![], span: sp };
+    let mut f = FrameDecl {
+        name,
+        axes: vec![],
+        props: vec![],
+        span: sp,
+    };
     for q in inner {
         match q.as_rule() {
             Rule::frame_axis => {
@@ -311,7 +368,11 @@ fn frame(p: P) -> FrameDecl {
                     _ => 2,
                 };
                 i.next(); // along
-                f.axes.push(FrameAxis { axis, dir: expr(i.next().expect("axis direction")), span: s });
+                f.axes.push(FrameAxis {
+                    axis,
+                    dir: expr(i.next().expect("axis direction")),
+                    span: s,
+                });
             }
             Rule::prop => f.props.push(prop(q)),
             _ => {}
@@ -348,29 +409,55 @@ fn phase(p: P) -> PhaseDecl {
                 i.next(); // keyword
                 let body = i.next().expect("constraint body");
                 let block = if body.as_rule() == Rule::kw_free {
-                    ConstraintBlock { free: Some(span(&body)), constraints: vec![], span: s }
+                    ConstraintBlock {
+                        free: Some(span(&body)),
+                        constraints: vec![],
+                        span: s,
+                    }
                 } else {
-                    ConstraintBlock { free: None, constraints: body.into_inner().map(constraint).collect(), span: s }
+                    ConstraintBlock {
+                        free: None,
+                        constraints: body.into_inner().map(constraint).collect(),
+                        span: s,
+                    }
                 };
-                if rule == Rule::natural_stmt { ph.natural.push(block) } else { ph.artificial.push(block) }
+                if rule == Rule::natural_stmt {
+                    ph.natural.push(block)
+                } else {
+                    ph.artificial.push(block)
+                }
             }
-            Rule::controller_stmt => ph.controllers.push(ident(i.nth(1).expect("controller name"))),
+            Rule::controller_stmt => ph
+                .controllers
+                .push(ident(i.nth(1).expect("controller name"))),
             Rule::gains_stmt => ph.gains.push(props(i.nth(1).expect("gains body"))),
             Rule::until_stmt => {
                 i.next();
                 let c = cond(i.next().expect("condition"));
-                ph.untils.push(Transition { cond: c, target: ident(i.next().expect("target")), span: s });
+                ph.untils.push(Transition {
+                    cond: c,
+                    target: ident(i.next().expect("target")),
+                    span: s,
+                });
             }
             Rule::timeout_stmt => {
                 i.next();
                 let after = expr(i.next().expect("duration"));
-                ph.timeouts.push(Timeout { after, target: ident(i.next().expect("target")), span: s });
+                ph.timeouts.push(Timeout {
+                    after,
+                    target: ident(i.next().expect("target")),
+                    span: s,
+                });
             }
             Rule::abort_stmt => {
                 i.next();
                 i.next();
                 let c = cond(i.next().expect("condition"));
-                ph.aborts.push(Abort { cond: c, target: i.next().map(ident), span: s });
+                ph.aborts.push(Abort {
+                    cond: c,
+                    target: i.next().map(ident),
+                    span: s,
+                });
             }
             Rule::use_frame_stmt => ph.frames.push(ident(i.nth(1).expect("frame name"))),
             _ => {}
@@ -386,14 +473,23 @@ fn constraint(p: P) -> Constraint {
     match rule {
         Rule::eq_c => {
             let lhs = expr(i.next().expect("lhs"));
-            Constraint::Eq { lhs, rhs: expr(i.next().expect("rhs")), span: s }
+            Constraint::Eq {
+                lhs,
+                rhs: expr(i.next().expect("rhs")),
+                span: s,
+            }
         }
         Rule::range_c => {
             let var = ident(i.next().expect("var"));
             i.next(); // in
             let range = expr(i.next().expect("range"));
             let prefer = i.nth(1).map(expr);
-            Constraint::Range { var, range, prefer, span: s }
+            Constraint::Range {
+                var,
+                range,
+                prefer,
+                span: s,
+            }
         }
         Rule::path_c => {
             let plane = ident(i.next().expect("plane"));
@@ -406,7 +502,12 @@ fn constraint(p: P) -> Constraint {
                     _ => {}
                 }
             }
-            Constraint::Path { plane, shapes, speed: speed.expect("path speed"), span: s }
+            Constraint::Path {
+                plane,
+                shapes,
+                speed: speed.expect("path speed"),
+                span: s,
+            }
         }
         _ => {
             i.next(); // friction
@@ -418,7 +519,11 @@ fn constraint(p: P) -> Constraint {
                     _ => rhs = Some(expr(q)),
                 }
             }
-            Constraint::Friction { vars, rhs: rhs.expect("friction rhs"), span: s }
+            Constraint::Friction {
+                vars,
+                rhs: rhs.expect("friction rhs"),
+                span: s,
+            }
         }
     }
 }
@@ -426,10 +531,17 @@ fn constraint(p: P) -> Constraint {
 fn shape(p: P) -> Shape {
     let s = span(&p);
     let rule = p.as_rule();
-    let exprs: Vec<Expr> = p.into_inner().filter(|q| q.as_rule() == Rule::expr).map(expr).collect();
+    let exprs: Vec<Expr> = p
+        .into_inner()
+        .filter(|q| q.as_rule() == Rule::expr)
+        .map(expr)
+        .collect();
     let mut e = exprs.into_iter();
     match rule {
-        Rule::polyline_shape => Shape::Polyline { points: e.next().expect("points"), span: s },
+        Rule::polyline_shape => Shape::Polyline {
+            points: e.next().expect("points"),
+            span: s,
+        },
         _ => Shape::Arc {
             center: e.next().expect("center"),
             radius: e.next().expect("radius"),
@@ -444,18 +556,39 @@ fn cond(p: P) -> Cond {
     let s = span(&p);
     match p.as_rule() {
         Rule::cond => {
-            let mut parts: Vec<Cond> = p.into_inner().filter(|q| q.as_rule() != Rule::kw_or).map(cond).collect();
-            if parts.len() == 1 { parts.pop().expect("one") } else { Cond::Or(parts, s) }
+            let mut parts: Vec<Cond> = p
+                .into_inner()
+                .filter(|q| q.as_rule() != Rule::kw_or)
+                .map(cond)
+                .collect();
+            if parts.len() == 1 {
+                parts.pop().expect("one")
+            } else {
+                Cond::Or(parts, s)
+            }
         }
         Rule::cond_and => {
-            let mut parts: Vec<Cond> = p.into_inner().filter(|q| q.as_rule() != Rule::kw_and).map(cond).collect();
-            if parts.len() == 1 { parts.pop().expect("one") } else { Cond::And(parts, s) }
+            let mut parts: Vec<Cond> = p
+                .into_inner()
+                .filter(|q| q.as_rule() != Rule::kw_and)
+                .map(cond)
+                .collect();
+            if parts.len() == 1 {
+                parts.pop().expect("one")
+            } else {
+                Cond::And(parts, s)
+            }
         }
         _ => {
             let mut i = p.into_inner();
             let lhs = expr(i.next().expect("lhs"));
             let op = cmp_op(i.next().expect("op"));
-            Cond::Cmp { lhs, op, rhs: expr(i.next().expect("rhs")), span: s }
+            Cond::Cmp {
+                lhs,
+                op,
+                rhs: expr(i.next().expect("rhs")),
+                span: s,
+            }
         }
     }
 }
@@ -471,7 +604,11 @@ fn cmp_op(p: P) -> CmpOp {
 
 fn expect(p: P) -> ExpectBlock {
     let s = span(&p);
-    let items = p.into_inner().filter(|q| q.as_rule() != Rule::kw_expect).map(expectation).collect();
+    let items = p
+        .into_inner()
+        .filter(|q| q.as_rule() != Rule::kw_expect)
+        .map(expectation)
+        .collect();
     ExpectBlock { items, span: s }
 }
 
@@ -479,7 +616,11 @@ fn scope(p: P) -> Scope {
     let mut i = p.into_inner();
     let kw = i.next().expect("scope keyword");
     let name = ident(i.next().expect("scope name"));
-    if kw.as_rule() == Rule::kw_during { Scope::During(name) } else { Scope::In(name) }
+    if kw.as_rule() == Rule::kw_during {
+        Scope::During(name)
+    } else {
+        Scope::In(name)
+    }
 }
 
 fn expectation(p: P) -> Expectation {
@@ -490,26 +631,48 @@ fn expectation(p: P) -> Expectation {
         Rule::reach_e => {
             i.next();
             let phase = ident(i.next().expect("phase"));
-            Expectation::Reach { phase, within: i.nth(1).map(expr), span: s }
+            Expectation::Reach {
+                phase,
+                within: i.nth(1).map(expr),
+                span: s,
+            }
         }
         Rule::no_e => {
             i.next();
             let what = ident(i.next().expect("what"));
-            Expectation::No { what, scopes: i.map(scope).collect(), span: s }
+            Expectation::No {
+                what,
+                scopes: i.map(scope).collect(),
+                span: s,
+            }
         }
         _ => {
             let st = i.next().expect("stat");
-            let stat = Ident { name: st.as_str().to_string(), span: span(&st) };
+            let stat = Ident {
+                name: st.as_str().to_string(),
+                span: span(&st),
+            };
             let signal = expr(i.next().expect("signal"));
             let op = cmp_op(i.next().expect("op"));
             let value = expr(i.next().expect("value"));
-            Expectation::Stat { stat, signal, op, value, scopes: i.map(scope).collect(), span: s }
+            Expectation::Stat {
+                stat,
+                signal,
+                op,
+                value,
+                scopes: i.map(scope).collect(),
+                span: s,
+            }
         }
     }
 }
 
 fn unit_text(p: P) -> UnitText {
-    UnitText { text: p.as_str().split_whitespace().collect(), span: span(&p), known: p.as_rule() == Rule::unit }
+    UnitText {
+        text: p.as_str().split_whitespace().collect(),
+        span: span(&p),
+        known: p.as_rule() == Rule::unit,
+    }
 }
 
 /// Operator precedence, loosest first: `+ -`, `* /`, unary `-`, `^` (right).
@@ -527,16 +690,38 @@ fn expr(p: P) -> Expr {
     }
     PRATT
         .map_primary(primary)
-        .map_prefix(|op, rhs| Expr { span: span(&op).to(rhs.span), kind: ExprKind::Neg(Box::new(rhs)) })
+        .map_prefix(|op, rhs| Expr {
+            span: span(&op).to(rhs.span),
+            kind: ExprKind::Neg(Box::new(rhs)),
+        })
         .map_infix(|lhs, op, rhs| {
             let sp = lhs.span.to(rhs.span);
             let (lhs, rhs) = (Box::new(lhs), Box::new(rhs));
             let kind = match op.as_rule() {
-                Rule::add => ExprKind::Bin { op: BinOp::Add, lhs, rhs },
-                Rule::sub => ExprKind::Bin { op: BinOp::Sub, lhs, rhs },
-                Rule::mul => ExprKind::Bin { op: BinOp::Mul, lhs, rhs },
-                Rule::div => ExprKind::Bin { op: BinOp::Div, lhs, rhs },
-                _ => ExprKind::Pow { base: lhs, exp: rhs },
+                Rule::add => ExprKind::Bin {
+                    op: BinOp::Add,
+                    lhs,
+                    rhs,
+                },
+                Rule::sub => ExprKind::Bin {
+                    op: BinOp::Sub,
+                    lhs,
+                    rhs,
+                },
+                Rule::mul => ExprKind::Bin {
+                    op: BinOp::Mul,
+                    lhs,
+                    rhs,
+                },
+                Rule::div => ExprKind::Bin {
+                    op: BinOp::Div,
+                    lhs,
+                    rhs,
+                },
+                _ => ExprKind::Pow {
+                    base: lhs,
+                    exp: rhs,
+                },
             };
             Expr { kind, span: sp }
         })
@@ -550,7 +735,13 @@ fn primary(p: P) -> Expr {
             let mut i = p.into_inner();
             let num = i.next().expect("number");
             let value = num.as_str().parse().unwrap_or(f64::NAN);
-            Expr { kind: ExprKind::Number { value, unit: i.next().map(unit_text) }, span: s }
+            Expr {
+                kind: ExprKind::Number {
+                    value,
+                    unit: i.next().map(unit_text),
+                },
+                span: s,
+            }
         }
         Rule::vector => {
             let mut items = Vec::new();
@@ -561,9 +752,15 @@ fn primary(p: P) -> Expr {
                     _ => unit = Some(unit_text(q)),
                 }
             }
-            Expr { kind: ExprKind::Vector { items, unit }, span: s }
+            Expr {
+                kind: ExprKind::Vector { items, unit },
+                span: s,
+            }
         }
-        Rule::abs => Expr { kind: ExprKind::Abs(Box::new(expr(p.into_inner().next().expect("abs")))), span: s },
+        Rule::abs => Expr {
+            kind: ExprKind::Abs(Box::new(expr(p.into_inner().next().expect("abs")))),
+            span: s,
+        },
         Rule::paren => {
             let mut e = expr(p.into_inner().next().expect("paren"));
             e.span = s;
@@ -574,10 +771,26 @@ fn primary(p: P) -> Expr {
             let names: Vec<Ident> = i.next().expect("name").into_inner().map(ident).collect();
             match i.next() {
                 Some(args) => {
-                    let name = Ident { name: names.iter().map(|n| n.name.as_str()).collect::<Vec<_>>().join("."), span: names[0].span.to(names[names.len() - 1].span) };
-                    Expr { kind: ExprKind::Call { name, args: args.into_inner().map(expr).collect() }, span: s }
+                    let name = Ident {
+                        name: names
+                            .iter()
+                            .map(|n| n.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join("."),
+                        span: names[0].span.to(names[names.len() - 1].span),
+                    };
+                    Expr {
+                        kind: ExprKind::Call {
+                            name,
+                            args: args.into_inner().map(expr).collect(),
+                        },
+                        span: s,
+                    }
                 }
-                None => Expr { kind: ExprKind::Path(names), span: s },
+                None => Expr {
+                    kind: ExprKind::Path(names),
+                    span: s,
+                },
             }
         }
         r => unreachable!("expression rule {r:?}"),
@@ -599,8 +812,17 @@ mod tests {
     fn units_stop_before_axis_variables() {
         let ast = parse_ok("task t {\n phase p {\n  natural { vz = 0.5 mm/rev * wz }\n }\n}\n");
         let c = &ast.tasks[0].phases[0].natural[0].constraints[0];
-        let Constraint::Eq { rhs, .. } = c else { panic!("{c:?}") };
-        let ExprKind::Bin { op: BinOp::Mul, lhs, rhs } = &rhs.kind else { panic!("{rhs:?}") };
+        let Constraint::Eq { rhs, .. } = c else {
+            panic!("{c:?}")
+        };
+        let ExprKind::Bin {
+            op: BinOp::Mul,
+            lhs,
+            rhs,
+        } = &rhs.kind
+        else {
+            panic!("{rhs:?}")
+        };
         assert!(matches!(&lhs.kind, ExprKind::Number { unit: Some(u), .. } if u.text == "mm/rev"));
         assert_eq!(rhs.as_ident().unwrap().name, "wz");
     }
@@ -618,8 +840,12 @@ mod tests {
         assert_eq!(trimmed_len("w = 0  // c"), 5);
         assert_eq!(trimmed_len("doc \"a # b\""), 11);
         let ast = parse_ok("task t {\n environment s: screw {\n  cam_out 60 mm   # a * b\n }\n}\n");
-        let ast::PropEntry::Prop(p) = &ast.tasks[0].decls[0].props.entries[0] else { panic!() };
-        let ExprKind::Number { unit: Some(u), .. } = &p.values[0].kind else { panic!() };
+        let ast::PropEntry::Prop(p) = &ast.tasks[0].decls[0].props.entries[0] else {
+            panic!()
+        };
+        let ExprKind::Number { unit: Some(u), .. } = &p.values[0].kind else {
+            panic!()
+        };
         assert_eq!(u.text, "mm");
     }
 
