@@ -81,12 +81,31 @@ pub struct Plant {
     /// Cartesian: body mass [kg]; two-link: total link mass.
     pub mass: Uncertain,
     pub params: Params,
-    /// Plant force limit [N] (infinite when undeclared).
+    /// Plant force limit [N] (infinite when undeclared; `null` in the artifact).
+    #[serde(with = "inf_as_null")]
     pub force_limit: f64,
-    /// Plant torque limit [N·m] (infinite when undeclared).
+    /// Plant torque limit [N·m] (infinite when undeclared; `null` in the artifact).
+    #[serde(with = "inf_as_null")]
     pub torque_limit: f64,
     #[serde(skip)]
     pub span: Span,
+}
+
+/// An optional limit: infinity is written `null` (JSON has no infinity) and read back.
+mod inf_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_some(v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -152,3 +152,29 @@ fn blackboard_stroke_and_surface_frame() {
     ));
     assert_eq!(k.frames[0].origin, [0.6, 0.0, 0.2]);
 }
+
+#[test]
+fn artifacts_round_trip_through_json() {
+    for name in EXAMPLES
+        .iter()
+        .copied()
+        .chain(["../tests/fixtures/ok/plane_press"])
+    {
+        let rel = format!("tasks/{name}.task");
+        let text =
+            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel)).unwrap();
+        let a = analysis::check(&SourceFile::new(rel.clone(), text));
+        let mut c = compile::compile(&a.tasks[0], &rel);
+        if name.ends_with("plane_press") {
+            // a plant without torque limit: infinity survives as null
+            c.plant.torque_limit = f64::INFINITY;
+        }
+        let json = serde_json::to_string(&c).unwrap();
+        let back: compile::CompiledTask = serde_json::from_str(&json).unwrap();
+        assert_eq!(serde_json::to_string(&back).unwrap(), json, "{name}");
+        assert_eq!(
+            back.plant.torque_limit.is_infinite(),
+            c.plant.torque_limit.is_infinite()
+        );
+    }
+}

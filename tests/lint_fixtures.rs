@@ -88,3 +88,13 @@ fn clean_fixtures_have_no_diagnostics() {
         assert_eq!(a.tasks.len(), 1);
     });
 }
+
+#[test]
+fn readme_lists_every_rule() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    for r in rules::RULES {
+        let row = format!("| {} | {} |", r.code.0, r.name);
+        assert!(readme.contains(&row), "README's rule table lacks `{row}`");
+    }
+}
