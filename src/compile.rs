@@ -55,17 +55,77 @@ pub struct Slot {
     pub dual: String,
 }
 
+/// Gain matrices of a phase, task space, row-major 6×6.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[allow(non_snake_case)]
 pub struct CompiledGains {
-    /// Trajectory gains per task coordinate (7-19's companion loop), [1/s²] and [1/s].
-    pub K_P: [f64; 6],
-    pub K_D: [f64; 6],
-    /// Force loop gains (7-18), (7-19): α_P [1/s²], α_D [1/s].
+    /// Trajectory loop u = ẍ_d + K_D ė + K_P e, F = Ĥ u (Fig. 7-7): K_P [1/s²], K_D [1/s].
+    pub K_P: M6,
+    pub K_D: M6,
+    /// Force loop (7-18), (7-19): α_P [1/s²], α_D [1/s].
     pub alpha_P: f64,
     pub alpha_D: f64,
-    #[serde(flatten)]
-    pub raw: Gains,
+    /// Impedance control (7-5), when the phase declares a stiffness.
+    pub impedance: Option<Impedance>,
+    /// Sliding-mode force control (7-37)–(7-41) parameters, for `controller sliding`.
+    pub sliding: Option<Sliding>,
+    /// The gain parameters as written, in SI (bandwidths in Hz).
+    pub params: Gains,
+}
+
+/// τ = ĝ(q) − Jᵀ[(K_P + K_A) x̃ + K_D x̃'] (7-5), with the antisymmetric K_A of
+/// section 7.2.2.1 against the stall at a singularity.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct Impedance {
+    /// [N/m] on translations, [N·m/rad] on rotations.
+    pub K_P: M6,
+    /// [N·s/m], [N·m·s/rad].
+    pub K_D: M6,
+    /// K_A = a (e_x e_yᵀ − e_y e_xᵀ): rotates K_P x̃ about the frame's z axis [N/m].
+    pub K_A: Option<M6>,
+}
+
+/// λ = 2π·force_bandwidth [rad/s], Φ [N], D [N], η [N] of (7-37)–(7-40).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Sliding {
+    pub lambda: f64,
+    pub boundary_layer: Option<f64>,
+    pub disturbance: f64,
+    pub eta: f64,
+}
+
+fn diag(d: &[f64; 6]) -> M6 {
+    std::array::from_fn(|i| std::array::from_fn(|j| if i == j { d[i] } else { 0.0 }))
+}
+
+fn gains(p: &Phase) -> CompiledGains {
+    let g = &p.gains;
+    let impedance = g.impedance_stiffness.map(|k| Impedance {
+        K_P: diag(&k),
+        K_D: diag(&g.impedance_damping.unwrap_or([0.0; 6])),
+        K_A: g.antisymmetric.map(|a| {
+            let mut m = [[0.0; 6]; 6];
+            m[0][1] = a;
+            m[1][0] = -a;
+            m
+        }),
+    });
+    let sliding = (p.controller == ControllerKind::Sliding).then(|| Sliding {
+        lambda: 2.0 * std::f64::consts::PI * g.force_bandwidth_hz,
+        boundary_layer: g.boundary_layer,
+        disturbance: g.disturbance,
+        eta: g.eta,
+    });
+    CompiledGains {
+        K_P: diag(&g.kp),
+        K_D: diag(&g.kd),
+        alpha_P: g.alpha_p,
+        alpha_D: g.alpha_d,
+        impedance,
+        sliding,
+        params: g.clone(),
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -195,13 +255,7 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
         wrench_rows_inv: clean(arr(&b_inv)),
         setpoint_wrench: std::array::from_fn(|i| if w[i].abs() < 1e-15 { 0.0 } else { w[i] }),
         paths: p.paths.clone(),
-        gains: CompiledGains {
-            K_P: p.gains.kp,
-            K_D: p.gains.kd,
-            alpha_P: p.gains.alpha_p,
-            alpha_D: p.gains.alpha_d,
-            raw: p.gains.clone(),
-        },
+        gains: gains(p),
         transitions: p.transitions.clone(),
         timeout: p
             .timeout
@@ -275,8 +329,8 @@ pub fn explain(c: &CompiledTask) -> String {
         let _ = writeln!(
             s,
             "  gains: K_P = {} 1/s², K_D = {} 1/s, α_P = {} 1/s², α_D = {} 1/s",
-            eval::fmt_num(p.gains.K_P[0]),
-            eval::fmt_num(p.gains.K_D[0]),
+            eval::fmt_num(p.gains.K_P[0][0]),
+            eval::fmt_num(p.gains.K_D[0][0]),
             eval::fmt_num(p.gains.alpha_P),
             eval::fmt_num(p.gains.alpha_D)
         );

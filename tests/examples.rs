@@ -87,8 +87,10 @@ fn peg_insert_selects_motion_on_z_and_rz() {
     // gains from 30 Hz, ζ = 1: K_P = (2π·30)², K_D = 2·2π·30; force 8 Hz: α_P = (2π·8)²
     let w = 2.0 * std::f64::consts::PI * 30.0;
     assert!(
-        (insert.gains.K_P[0] - w * w).abs() < 1e-9 && (insert.gains.K_D[0] - 2.0 * w).abs() < 1e-9
+        (insert.gains.K_P[0][0] - w * w).abs() < 1e-9
+            && (insert.gains.K_D[5][5] - 2.0 * w).abs() < 1e-9
     );
+    assert_eq!(insert.gains.K_P[0][1], 0.0, "diagonal in task space");
     let l = 2.0 * std::f64::consts::PI * 8.0;
     assert!(
         (insert.gains.alpha_P - l * l).abs() < 1e-9
@@ -177,4 +179,44 @@ fn artifacts_round_trip_through_json() {
             c.plant.torque_limit.is_infinite()
         );
     }
+}
+
+#[test]
+fn impedance_and_sliding_gains_follow_their_definitions() {
+    let rel = "tests/fixtures/ok/impedance_and_sliding.task";
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let a = analysis::check(&SourceFile::new(rel, text));
+    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
+    let c = compile::compile(&a.tasks[0], rel);
+    let imp = c.phases[0]
+        .gains
+        .impedance
+        .as_ref()
+        .expect("impedance gains");
+    // (7-5): K_P as declared on translations, ω²Î on rotations (ω = 2π·5 Hz, Î = model inertia)
+    let w = 2.0 * std::f64::consts::PI * 5.0;
+    assert_eq!((imp.K_P[0][0], imp.K_P[2][2]), (400.0, 200.0));
+    assert!(
+        (imp.K_P[3][3] - w * w * 0.024).abs() < 1e-12
+            && (imp.K_P[5][5] - w * w * 0.012).abs() < 1e-12
+    );
+    // critically damped against the estimate: K_D = 2√(K_P m̂), m̂ = 2.4 kg
+    assert!((imp.K_D[0][0] - 2.0 * (400.0f64 * 2.4).sqrt()).abs() < 1e-12);
+    assert!((imp.K_D[4][4] - 2.0 * (w * w * 0.024 * 0.024).sqrt()).abs() < 1e-12);
+    // K_A is antisymmetric (section 7.2.2.1)
+    let ka = imp.K_A.expect("K_A");
+    assert_eq!((ka[0][1], ka[1][0]), (50.0, -50.0));
+    assert!((0..6).all(|i| (0..6).all(|j| ka[i][j] == -ka[j][i])));
+    let sl = c.phases[1]
+        .gains
+        .sliding
+        .as_ref()
+        .expect("sliding parameters");
+    assert!((sl.lambda - 2.0 * std::f64::consts::PI * 4.0).abs() < 1e-12);
+    assert_eq!(
+        (sl.boundary_layer, sl.disturbance, sl.eta),
+        (Some(0.5), 1.0, 0.2)
+    );
+    // the ramp's nominal value is its end
+    assert_eq!(c.phases[1].setpoint_wrench[2], 10.0);
 }

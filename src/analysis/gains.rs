@@ -150,7 +150,7 @@ pub fn gains(
     ctx: &mut Ctx,
     ph: &ast::PhaseDecl,
     rate_hz: Option<f64>,
-    mass_estimate: f64,
+    inertia_hat: [f64; 6],
 ) -> Gains {
     let empty = ast::Props {
         entries: vec![],
@@ -248,29 +248,21 @@ pub fn gains(
         }
     }
     let imp_zeta = p.scalar("impedance_damping").unwrap_or(1.0);
+    // an axis without a declared stiffness gets the trajectory bandwidth: K_P = ω² Ĥ
     let stiff = match (p.get("stiffness"), p.get("rot_stiffness")) {
         (None, None) => None,
-        (s, r) => {
-            let s = s
-                .map(|v| [v[0], v[1], v[2]])
-                .unwrap_or([w * w * mass_estimate; 3]);
-            let r = r
-                .map(|v| [v[0], v[1], v[2]])
-                .unwrap_or([w * w * mass_estimate * 0.01; 3]);
-            Some([s[0], s[1], s[2], r[0], r[1], r[2]])
-        }
+        (s, r) => Some(std::array::from_fn(|i| {
+            let given = if i < 3 {
+                s.map(|v| v[i])
+            } else {
+                r.map(|v| v[i - 3])
+            };
+            given.unwrap_or(w * w * inertia_hat[i])
+        })),
     };
-    let damp = stiff.map(|k| {
-        std::array::from_fn(|i| {
-            2.0 * imp_zeta
-                * (k[i]
-                    * if i < 3 {
-                        mass_estimate
-                    } else {
-                        mass_estimate * 0.01
-                    })
-                .sqrt()
-        })
+    // critically damped against the estimated inertia: K_D = 2ζ√(K_P Ĥ)
+    let damp = stiff.map(|k: [f64; 6]| {
+        std::array::from_fn(|i| 2.0 * imp_zeta * (k[i] * inertia_hat[i]).sqrt())
     });
     Gains {
         bandwidth_hz: bw,

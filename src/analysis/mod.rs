@@ -513,8 +513,12 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
             .cloned();
         let controller = gains::controller(&mut ctx, ph);
         let rows = constraints::phase_rows(&mut ctx, ph);
-        let m_hat = plant.as_ref().map(|p| p.mass.estimate).unwrap_or(1.0);
-        let g = gains::gains(&mut ctx, ph, rate, m_hat);
+        let g = gains::gains(
+            &mut ctx,
+            ph,
+            rate,
+            plant.as_ref().map(inertia_estimate).unwrap_or([1.0; 6]),
+        );
         let guards = phases::guards(&mut ctx, ph, plant.as_ref(), frame.as_ref());
         let force_controlled = rows
             .wrench
@@ -621,6 +625,32 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
         _ => None,
     };
     (task, ctx.diags)
+}
+
+/// The controller's diagonal inertia estimate Ĥ in the frame: m̂ on translations,
+/// the inertia estimate (or the true inertia scaled by m̂/m) on rotations. For
+/// the two-link arm, the total link mass and m̂·l² about the shoulder.
+fn inertia_estimate(p: &Plant) -> [f64; 6] {
+    let m = p.mass.estimate;
+    let scale = m / p.mass.value;
+    let rot = match p.kind {
+        PlantKind::Cartesian => p
+            .params
+            .get("model.inertia")
+            .map(|v| [v[0], v[1], v[2]])
+            .or_else(|| p.params.vec3("inertia").map(|v| v.map(|x| x * scale)))
+            // inertia is required: without it the task has errors and never compiles
+            .unwrap_or([0.0; 3]),
+        PlantKind::TwoLink => {
+            let l: f64 = p
+                .params
+                .get("link_lengths")
+                .map(|v| v.iter().sum())
+                .unwrap_or(1.0);
+            [m * l * l; 3]
+        }
+    };
+    [m, m, m, rot[0], rot[1], rot[2]]
 }
 
 fn signal_is_wrench(s: &Signal) -> bool {
