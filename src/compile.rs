@@ -111,7 +111,7 @@ fn gains(p: &Phase) -> CompiledGains {
             m
         }),
     });
-    let sliding = (p.controller == ControllerKind::Sliding).then(|| Sliding {
+    let sliding = (p.controller == ControllerKind::Sliding).then_some(Sliding {
         lambda: 2.0 * std::f64::consts::PI * g.force_bandwidth_hz,
         boundary_layer: g.boundary_layer,
         disturbance: g.disturbance,

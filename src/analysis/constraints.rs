@@ -291,10 +291,9 @@ fn unknown_var(ctx: &mut Ctx, name: &str, span: Span) {
         .chain(&eval::VELOCITY_VARS)
         .chain(&eval::WRENCH_VARS)
         .copied();
-    let help = match crate::units::suggest(name, all) {
-        Some(s) => format!("did you mean `{s}`?"),
-        None => "axis variables: x y z rx ry rz (position), vx vy vz wx wy wz (velocity), fx fy fz tx ty tz (wrench); vectors p, v, w, f, tau".into(),
-    };
+    let help = crate::units::did_you_mean(name, all, || {
+        "axis variables: x y z rx ry rz (position), vx vy vz wx wy wz (velocity), fx fy fz tx ty tz (wrench); vectors p, v, w, f, tau".into()
+    });
     ctx.diags.push(
         Diagnostic::new(
             rules::UNRESOLVED,
@@ -487,6 +486,14 @@ fn friction(
     out: &mut PhaseRows,
 ) {
     let help = "write Coulomb friction as `friction fx, fy = 0.2 * |fz|`";
+    let not_friction = |ctx: &mut Ctx| {
+        let d = Diagnostic::new(
+            rules::BAD_CONSTRAINT,
+            rhs.span,
+            "expected `MU * |NORMAL|`".to_string(),
+        );
+        ctx.diags.push(d.help(help));
+    };
     if origin == Origin::Artificial {
         ctx.diags.push(
             Diagnostic::new(rules::BAD_CONSTRAINT, span, "friction is a natural constraint".to_string())
@@ -500,14 +507,7 @@ fn friction(
         rhs: b,
     } = &rhs.kind
     else {
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::BAD_CONSTRAINT,
-                rhs.span,
-                "expected `MU * |NORMAL|`".to_string(),
-            )
-            .help(help),
-        );
+        not_friction(ctx);
         return;
     };
     let (mu_e, abs_e) = if matches!(b.kind, ExprKind::Abs(_)) {
@@ -516,14 +516,7 @@ fn friction(
         (b, a)
     };
     let ExprKind::Abs(inner) = &abs_e.kind else {
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::BAD_CONSTRAINT,
-                rhs.span,
-                "expected `MU * |NORMAL|`".to_string(),
-            )
-            .help(help),
-        );
+        not_friction(ctx);
         return;
     };
     let Some(normal) = inner

@@ -132,17 +132,14 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         }
         let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
         names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
-        let help = match crate::units::suggest(owner, names.iter().copied()) {
-            Some(s) => format!("did you mean `{s}`?"),
-            None => format!(
-                "declared environments and tools: {}",
-                if names.is_empty() {
-                    "none".into()
-                } else {
-                    names.join(", ")
-                }
-            ),
-        };
+        let help = crate::units::did_you_mean(owner, names.iter().copied(), || {
+            let list = if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            };
+            format!("declared environments and tools: {list}")
+        });
         ctx.diags.push(
             Diagnostic::new(
                 rules::UNRESOLVED,
@@ -280,12 +277,9 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
             "origin" => origin = point(ctx, e, used),
             "reference" => reference = point(ctx, e, used).map(|(p, _)| p),
             other => {
-                let help = match crate::units::suggest(other, ["origin", "reference"]) {
-                    Some(s) => format!("did you mean `{s}`?"),
-                    None => {
-                        "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into()
-                    }
-                };
+                let help = crate::units::did_you_mean(other, ["origin", "reference"], || {
+                    "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into()
+                });
                 ctx.diags.push(
                     Diagnostic::new(
                         rules::UNKNOWN_PROPERTY,

@@ -129,10 +129,10 @@ pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
         Some((_, "impedance")) => ControllerKind::Impedance,
         Some((_, "sliding")) => ControllerKind::Sliding,
         Some((c, other)) => {
-            let help = match crate::units::suggest(other, ["hybrid", "impedance", "sliding"]) {
-                Some(s) => format!("did you mean `{s}`?"),
-                None => "controllers: hybrid (default), impedance, sliding".into(),
-            };
+            let help =
+                crate::units::did_you_mean(other, ["hybrid", "impedance", "sliding"], || {
+                    "controllers: hybrid (default), impedance, sliding".into()
+                });
             ctx.diags.push(
                 Diagnostic::new(
                     rules::UNRESOLVED,

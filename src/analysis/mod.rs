@@ -151,13 +151,10 @@ fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
         ),
         other => {
             let span = d.name.as_ref().map(|n| n.span).unwrap_or(d.kind_span);
-            let help = match crate::units::suggest(other, ["cartesian", "two_link"]) {
-                Some(s) => format!("did you mean `{s}`?"),
-                None => {
-                    "plants: `cartesian` (6-DOF rigid body) and `two_link` (planar arm of Fig. 7-3)"
-                        .into()
-                }
-            };
+            let help = crate::units::did_you_mean(other, ["cartesian", "two_link"], || {
+                "plants: `cartesian` (6-DOF rigid body) and `two_link` (planar arm of Fig. 7-3)"
+                    .into()
+            });
             ctx.diags.push(
                 Diagnostic::new(rules::UNRESOLVED, span, format!("unknown plant `{other}`"))
                     .help(help),
@@ -488,10 +485,9 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
                 Some(i) => Some(i),
                 None => {
                     let names: Vec<&str> = t.frames.iter().map(|f| f.name.name.as_str()).collect();
-                    let help = match crate::units::suggest(&id.name, names.iter().copied()) {
-                        Some(s) => format!("did you mean `{s}`?"),
-                        None => format!("frames: {}", names.join(", ")),
-                    };
+                    let help = crate::units::did_you_mean(&id.name, names.iter().copied(), || {
+                        format!("frames: {}", names.join(", "))
+                    });
                     ctx.diags.push(
                         Diagnostic::new(
                             rules::UNRESOLVED,

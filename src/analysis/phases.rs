@@ -399,6 +399,21 @@ fn never_fires(
     }
 }
 
+/// TF0401 for a name that is neither a declared phase nor `done` / `fail`.
+fn unknown_phase(ctx: &mut Ctx, id: &ast::Ident, names: &[&str]) {
+    let help = crate::units::did_you_mean(&id.name, names.iter().copied().chain(TERMINAL), || {
+        format!("phases: {}, done, fail", names.join(", "))
+    });
+    ctx.diags.push(
+        Diagnostic::new(
+            rules::UNKNOWN_PHASE,
+            id.span,
+            format!("no phase named `{}`", id.name),
+        )
+        .help(help),
+    );
+}
+
 /// Phase-graph rules over all phases.
 pub fn graph(
     ctx: &mut Ctx,
@@ -426,19 +441,7 @@ pub fn graph(
         let mut out = Vec::new();
         for (id, name) in targets {
             if !known(&name) {
-                let cands = names.iter().copied().chain(TERMINAL);
-                let help = match crate::units::suggest(&name, cands) {
-                    Some(s) => format!("did you mean `{s}`?"),
-                    None => format!("phases: {}, done, fail", names.join(", ")),
-                };
-                ctx.diags.push(
-                    Diagnostic::new(
-                        rules::UNKNOWN_PHASE,
-                        id.span,
-                        format!("no phase named `{name}`"),
-                    )
-                    .help(help),
-                );
+                unknown_phase(ctx, id, &names);
                 unknown_target = true;
             } else {
                 out.push(name);
@@ -524,18 +527,7 @@ pub fn expectations(
         if names.contains(&id.name.as_str()) || TERMINAL.contains(&id.name.as_str()) {
             return true;
         }
-        let help = match crate::units::suggest(&id.name, names.iter().copied().chain(TERMINAL)) {
-            Some(s) => format!("did you mean `{s}`?"),
-            None => format!("phases: {}, done, fail", names.join(", ")),
-        };
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::UNKNOWN_PHASE,
-                id.span,
-                format!("no phase named `{}`", id.name),
-            )
-            .help(help),
-        );
+        unknown_phase(ctx, id, &names);
         false
     };
     for b in blocks {
