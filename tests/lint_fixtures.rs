@@ -98,3 +98,38 @@ fn readme_lists_every_rule() {
         assert!(readme.contains(&row), "README's rule table lacks `{row}`");
     }
 }
+
+#[test]
+fn a_conjunctive_abort_is_not_a_force_limit() {
+    // `|fx| > 15 N and t > 1 s` aborts only after 1 s, so a 20 N guard can fire first
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/lint/tf0405_guard_above_abort.task"),
+    )
+    .unwrap()
+    .replace(
+        "abort when |fx| > 15 N",
+        "abort when |fx| > 15 N and t > 1 s",
+    );
+    let a = analysis::check(&SourceFile::new("conjunctive.task", text.clone()));
+    assert!(
+        a.diagnostics
+            .iter()
+            .all(|d| d.code != rules::GUARD_NEVER_FIRES),
+        "{:?}",
+        a.diagnostics
+    );
+    // while either branch of an `or` is a limit on its own
+    let text = text.replace(
+        "abort when |fx| > 15 N and t > 1 s",
+        "abort when t > 9 s or |fx| > 15 N",
+    );
+    let a = analysis::check(&SourceFile::new("disjunctive.task", text));
+    assert!(
+        a.diagnostics
+            .iter()
+            .any(|d| d.code == rules::GUARD_NEVER_FIRES),
+        "{:?}",
+        a.diagnostics
+    );
+}

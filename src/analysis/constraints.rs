@@ -70,7 +70,7 @@ pub struct PhaseRows {
     pub motion: Vec<ConstraintRow>,
     pub wrench: Vec<ConstraintRow>,
     pub paths: Vec<Path>,
-    /// Index of friction rows among `wrench`.
+    /// False when any of the phase's constraint checks reported an error.
     pub ok: bool,
 }
 

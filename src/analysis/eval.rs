@@ -548,13 +548,8 @@ impl Eval<'_> {
                     // The pairing ω·τ takes τ per radian; torque is written N*m, so
                     // a force-torque coupling is checked with angle ignored.
                     match (a.dim, b.dim) {
-                        (Some(p), Some(q)) if p.without_angle() == q.without_angle() => {
-                            Some(if a.coef[3..].iter().any(|c| *c != 0.0) {
-                                p
-                            } else {
-                                q
-                            })
-                        }
+                        // the sum keeps the left operand's dimension
+                        (Some(p), Some(q)) if p.without_angle() == q.without_angle() => Some(p),
                         (p, q) => self.same_dim(p, q, span, la, lb)?,
                     }
                 } else {

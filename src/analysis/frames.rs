@@ -335,7 +335,7 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
     }
     let axes = complete(ctx, f, &given)?;
     let rot = Matrix3::from_columns(&axes);
-    let axes_rule = axes_rule(ctx, f, &given, &axes)?;
+    let axes_rule = axes_rule(ctx, f, &given)?;
     let origin_rule = match origin_src {
         Source::Fixed => OriginRule::Fixed,
         Source::Tool(t) => OriginRule::Tool { tool: t },
@@ -423,7 +423,6 @@ fn axes_rule(
     ctx: &mut Ctx,
     f: &FrameDecl,
     g: &[Option<(Vector3<f64>, Source, Span)>; 3],
-    axes: &[Vector3<f64>; 3],
 ) -> Option<AxesRule> {
     let moving: Vec<&(Vector3<f64>, Source, Span)> = g
         .iter()
@@ -495,6 +494,5 @@ fn axes_rule(
         );
         return None;
     }
-    let _ = axes;
     Some(rule)
 }

@@ -123,6 +123,16 @@ fn required(c: &Condition) -> Vec<(Signal, Cmp, f64)> {
     out
 }
 
+/// Comparisons that make the condition true on their own: the comparison
+/// itself, or any branch of an `or` (not the terms of an `and`).
+fn sufficient(c: &Condition) -> Vec<(Signal, Cmp, f64)> {
+    match c {
+        Condition::Compare { signal, cmp, value } => vec![(signal.clone(), *cmp, *value)],
+        Condition::Or { any } => any.iter().flat_map(sufficient).collect(),
+        Condition::And { .. } => vec![],
+    }
+}
+
 fn is_upper(c: Cmp) -> bool {
     matches!(c, Cmp::Gt | Cmp::Ge)
 }
@@ -219,23 +229,7 @@ pub fn guards(
     }
     let mut abort_limits: Vec<(Signal, f64, ast::Abort)> = Vec::new();
     for (a, ab) in out.aborts.iter().zip(&ph.aborts) {
-        for (s, c, v) in
-            required(&a.when)
-                .into_iter()
-                .chain(if let Condition::Or { any } = &a.when {
-                    any.iter()
-                        .filter_map(|x| {
-                            if let Condition::Compare { signal, cmp, value } = x {
-                                Some((signal.clone(), *cmp, *value))
-                            } else {
-                                None
-                            }
-                        })
-                        .collect()
-                } else {
-                    vec![]
-                })
-        {
+        for (s, c, v) in sufficient(&a.when) {
             if is_upper(c) && v >= 0.0 {
                 abort_limits.push((s, v, ab.clone()));
             }
