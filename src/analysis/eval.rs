@@ -22,7 +22,7 @@ pub enum Val {
 
 impl Val {
     /// The flat numbers and their common dimension if this is a list of scalars
-    /// (or a scalar), else None.
+    /// (or a scalar) of one dimension, else None. Zeros fit any dimension.
     pub fn scalars(&self) -> Option<(Vec<f64>, Option<Dim>)> {
         match self {
             Val::Q(q) => Some((vec![q.value], dim_of(*q))),
@@ -32,8 +32,10 @@ impl Val {
                 for it in items {
                     let Val::Q(q) = it else { return None };
                     out.push(q.value);
-                    if let Some(d) = dim_of(*q) {
-                        dim = Some(d);
+                    match (dim, dim_of(*q)) {
+                        (Some(a), Some(b)) if a != b => return None,
+                        (None, d) => dim = d,
+                        _ => {}
                     }
                 }
                 Some((out, dim))
@@ -271,8 +273,11 @@ impl Eval<'_> {
             self.err(
                 rules::DIMENSION,
                 e.span,
-                format!("`{what}` expects a list of {n} numbers"),
-                None,
+                format!("`{what}` expects a list of {n} numbers of one dimension"),
+                Some(format!(
+                    "write `[{}]` with one unit after the bracket",
+                    vec!["…"; n].join(", ")
+                )),
             );
             return None;
         };
@@ -758,6 +763,26 @@ mod tests {
         assert_eq!(num(&mut ev, "10 - 4 - 3"), 3.0);
         assert_eq!(num(&mut ev, "2 * (3 + 4)"), 14.0);
         assert!(diags.is_empty());
+    }
+
+    #[test]
+    fn vectors_need_one_dimension() {
+        let mut diags = vec![];
+        let mut ev = Eval { diags: &mut diags };
+        assert_eq!(
+            ev.vector(&rhs("x = [1 mm, 2 mm, 0]"), 3, Dim::LENGTH, "p"),
+            Some(vec![1e-3, 2e-3, 0.0])
+        );
+        assert_eq!(
+            ev.vector(&rhs("x = [1 mm, 2 N, 0]"), 3, Dim::LENGTH, "p"),
+            None
+        );
+        assert_eq!(diags.len(), 1);
+        assert!(
+            diags[0].message.contains("one dimension"),
+            "{}",
+            diags[0].message
+        );
     }
 
     #[test]
