@@ -202,3 +202,33 @@ fn seeded_mutations_reach_every_phase() {
     assert!(parsed > n / 5, "only {parsed} of {n} mutants parsed");
     assert!(compiled > n / 20, "only {compiled} of {n} mutants compiled");
 }
+
+/// Pathological nesting and operator chains end in a diagnostic, not a stack
+/// overflow (this runs on a test thread's small stack).
+#[test]
+fn deep_nesting_and_long_chains_are_diagnostics() {
+    let wrap = |e: String| format!("task t {{\n plant cartesian {{ mass {e} }}\n}}\n");
+    let n = 100_000;
+    let cases = [
+        wrap(format!("{}1 kg{}", "(".repeat(n), ")".repeat(n))),
+        wrap(format!("{}1 kg{}", "[".repeat(n), "]".repeat(n))),
+        wrap(format!("{}1 kg{}", "|".repeat(n), "|".repeat(n))),
+        wrap(format!("1 kg{}", " + 1 kg".repeat(n))),
+        wrap(format!("2{}", " ^ 2".repeat(n))),
+        wrap(format!("{}1 kg", "-".repeat(n))),
+    ];
+    for text in cases {
+        let a = analysis::check(&taskframe::source::SourceFile::new("deep.task", text));
+        assert_eq!(a.diagnostics[0].code, taskframe::rules::SYNTAX);
+    }
+    // within the limits, nesting works
+    let ok = wrap(format!("{}1 kg{}", "(".repeat(40), ")".repeat(40)));
+    let a = analysis::check(&taskframe::source::SourceFile::new("ok.task", ok));
+    assert!(
+        a.diagnostics
+            .iter()
+            .all(|d| d.code != taskframe::rules::SYNTAX),
+        "{:?}",
+        a.diagnostics
+    );
+}

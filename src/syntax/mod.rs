@@ -22,8 +22,17 @@ struct TaskParser;
 
 type P<'i> = Pair<'i, Rule>;
 
+/// Deepest `(`, `[`, `{`, `|` nesting a file may use.
+pub const MAX_NESTING: usize = 64;
+/// Most operators on one line (a longer chain would recurse too deep in
+/// evaluation).
+pub const MAX_OPERATORS_PER_LINE: usize = 1024;
+
 /// Parse a whole file. On a syntax error the AST is empty and the diagnostic says why.
 pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
+    if let Some(d) = check_limits(&file.text) {
+        return (Ast::default(), vec![d]);
+    }
     match TaskParser::parse(Rule::file, &file.text) {
         Ok(mut pairs) => {
             let root = pairs.next().expect("the file rule always yields one pair");
@@ -42,6 +51,60 @@ pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
 #[doc(hidden)]
 pub fn pest_only(text: &str) -> bool {
     TaskParser::parse(Rule::file, text).is_ok()
+}
+
+/// Reject input whose nesting or operator chains would recurse without bound in
+/// the parser, the AST or evaluation (a stack overflow aborts the process;
+/// every input must end in diagnostics instead).
+fn check_limits(text: &str) -> Option<Diagnostic> {
+    let (mut depth, mut ops, mut in_str, mut in_comment) = (0usize, 0usize, false, false);
+    let bytes = text.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == b'\n' {
+            (ops, in_comment) = (0, false);
+            continue;
+        }
+        if in_comment {
+            continue;
+        }
+        if in_str {
+            in_str = b != b'"';
+            continue;
+        }
+        let too = |what: String, help: &str| {
+            Some(
+                Diagnostic::new(rules::SYNTAX, Span::new(i, i + 1), what)
+                    .primary("here")
+                    .help(help.to_string()),
+            )
+        };
+        match b {
+            b'"' => in_str = true,
+            b'#' => in_comment = true,
+            b'/' if bytes.get(i + 1) == Some(&b'/') => in_comment = true,
+            b'(' | b'[' | b'{' => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return too(
+                        format!("nesting is deeper than {MAX_NESTING} levels"),
+                        "flatten the expression",
+                    );
+                }
+            }
+            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+            b'+' | b'-' | b'*' | b'/' | b'^' | b'|' => {
+                ops += 1;
+                if ops > MAX_OPERATORS_PER_LINE {
+                    return too(
+                        format!("more than {MAX_OPERATORS_PER_LINE} operators on one line"),
+                        "split the expression or the list over several lines",
+                    );
+                }
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 fn syntax_error(file: &SourceFile, e: pest::error::Error<Rule>) -> Diagnostic {
