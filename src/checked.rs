@@ -84,7 +84,8 @@ pub struct Plant {
     /// Plant force limit [N] (infinite when undeclared; `null` in the artifact).
     #[serde(with = "inf_as_null")]
     pub force_limit: f64,
-    /// Plant torque limit [N·m] (infinite when undeclared; `null` in the artifact).
+    /// Plant end-effector torque limit [N·m] (infinite when undeclared, and for the
+    /// two-link arm, whose `limits.torque` are joint torques in `params`; `null` in the artifact).
     #[serde(with = "inf_as_null")]
     pub torque_limit: f64,
     #[serde(skip)]

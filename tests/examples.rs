@@ -220,3 +220,17 @@ fn impedance_and_sliding_gains_follow_their_definitions() {
     // the ramp's nominal value is its end
     assert_eq!(c.phases[1].setpoint_wrench[2], 10.0);
 }
+
+#[test]
+fn two_link_joint_torques_are_not_an_end_effector_limit() {
+    let rel = "tests/fixtures/ok/two_link_surface.task";
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let a = analysis::check(&SourceFile::new(rel, text));
+    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
+    let c = compile::compile(&a.tasks[0], rel);
+    assert_eq!(c.plant.params.get("limits.torque"), Some(&[30.0, 20.0][..]));
+    assert!(c.plant.torque_limit.is_infinite());
+    // link masses 2 + 1.5 kg, estimates 2.2 + 1.4 kg
+    assert_eq!((c.plant.mass.value, c.plant.mass.estimate), (3.5, 3.6));
+    assert_eq!(c.phases[0].sigma, [1, 0, 1, 1, 1, 1]);
+}

@@ -195,15 +195,21 @@ fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
     let params = merged(&c);
     let lim = |k: &str| {
         params
-            .get(&format!("limits.{k}"))
-            .map(|v| v.iter().copied().fold(f64::INFINITY, f64::min))
+            .scalar(&format!("limits.{k}"))
             .unwrap_or(f64::INFINITY)
+    };
+    // a two-link arm's `limits.torque` are joint torques (they reach the end
+    // effector through Jᵀ at a configuration), not an end-effector torque limit
+    let torque_limit = if kind == PlantKind::Cartesian {
+        lim("torque")
+    } else {
+        f64::INFINITY
     };
     Some(Plant {
         kind,
         mass,
         force_limit: lim("force"),
-        torque_limit: lim("torque"),
+        torque_limit,
         params,
         span: d.span,
     })
