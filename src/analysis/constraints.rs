@@ -190,13 +190,11 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
                 span,
             } => {
                 if origin == Origin::Natural {
-                    ctx.diags.push(
-                        Diagnostic::new(
-                            rules::BAD_CONSTRAINT,
-                            *span,
-                            "a range is a command, not a natural constraint".to_string(),
-                        )
-                        .help("move `VAR in [...]` to the `artificial` block"),
+                    wrong_block(
+                        ctx,
+                        *span,
+                        "a range is a command, not a natural constraint",
+                        "move `VAR in [...]` to the `artificial` block",
                     );
                     continue;
                 }
@@ -249,13 +247,11 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
                 span,
             } => {
                 if origin == Origin::Natural {
-                    ctx.diags.push(
-                        Diagnostic::new(
-                            rules::BAD_CONSTRAINT,
-                            *span,
-                            "a path is a command, not a natural constraint".to_string(),
-                        )
-                        .help("move the path to the `artificial` block"),
+                    wrong_block(
+                        ctx,
+                        *span,
+                        "a path is a command, not a natural constraint",
+                        "move the path to the `artificial` block",
                     );
                     continue;
                 }
@@ -283,6 +279,13 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
             }
         }
     }
+}
+
+/// A constraint form written in the block it cannot belong to.
+fn wrong_block(ctx: &mut Ctx, span: Span, message: &str, help: &str) {
+    ctx.diags.push(
+        Diagnostic::new(rules::BAD_CONSTRAINT, span, message.to_string()).help(help.to_string()),
+    );
 }
 
 fn unknown_var(ctx: &mut Ctx, name: &str, span: Span) {
@@ -495,10 +498,9 @@ fn friction(
         ctx.diags.push(d.help(help));
     };
     if origin == Origin::Artificial {
-        ctx.diags.push(
-            Diagnostic::new(rules::BAD_CONSTRAINT, span, "friction is a natural constraint".to_string())
-                .help("move `friction ...` to the `natural` block: the contact, not the controller, sets it"),
-        );
+        let help =
+            "move `friction ...` to the `natural` block: the contact, not the controller, sets it";
+        wrong_block(ctx, span, "friction is a natural constraint", help);
         return;
     }
     let ExprKind::Bin {
