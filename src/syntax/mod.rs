@@ -248,6 +248,9 @@ fn span(p: &P) -> Span {
 /// Length of `s` without trailing whitespace and `#` / `//` comments.
 fn trimmed_len(s: &str) -> usize {
     let mut end = s.trim_end().len();
+    if !s.contains(['#', '/']) {
+        return end; // no comment can hide in it (the common case)
+    }
     loop {
         let line_start = s[..end].rfind('\n').map_or(0, |i| i + 1);
         let line = &s[line_start..end];
