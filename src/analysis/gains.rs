@@ -524,15 +524,22 @@ mod tests {
     }
 
     #[test]
-    fn a_fast_force_loop_against_a_stiff_part_at_a_low_rate_is_flagged() {
-        // 30 Hz force bandwidth at 200 Hz with k_E four times its estimate:
-        // the sampled loop has an eigenvalue outside the unit circle
-        let lam = 2.0 * PI * 30.0;
-        let r = force_loop_radius(1.0, 1.0, 4e6, 1e6, lam * lam, 2.0 * lam, 1.0 / 200.0);
-        let a = force_loop_matrix(1.0, 1.0, 4e6, 1e6, lam * lam, 2.0 * lam, 1.0 / 200.0);
-        // Jury for z² − tr z + det: stable iff |det| < 1 and |tr| < 1 + det
-        let (tr, det) = (a.trace(), a.determinant());
-        let jury_stable = det.abs() < 1.0 && tr.abs() < 1.0 + det;
-        assert_eq!(jury_stable, r < 1.0);
+    fn spectral_radius_agrees_with_jury_on_a_stable_and_an_unstable_loop() {
+        // Jury for z² − tr z + det: stable iff |det| < 1 and |tr| < 1 + det,
+        // a criterion independent of the eigenvalue code
+        let jury = |a: &Matrix2<f64>| {
+            let (tr, det) = (a.trace(), a.determinant());
+            det.abs() < 1.0 && tr.abs() < 1.0 + det
+        };
+        // the TF0503 fixture: 15 Hz force bandwidth at 200 Hz, k_E a quarter of k̂
+        let lam = 2.0 * PI * 15.0;
+        let bad = force_loop_matrix(1.0, 1.0, 2.5e5, 1e6, lam * lam, 2.0 * lam, 1.0 / 200.0);
+        assert!(!jury(&bad), "Jury: unstable");
+        assert!(spectral_radius(&bad) > 1.0);
+        // the peg's insert phase at its worst corner: k_E = 2 k̂, m = m̂/(2/3), 8 Hz at 1 kHz
+        let lam = 2.0 * PI * 8.0;
+        let good = force_loop_matrix(1.5, 1.0, 1.6e6, 8e5, lam * lam, 2.0 * lam, 1e-3);
+        assert!(jury(&good), "Jury: stable");
+        assert!(spectral_radius(&good) < 1.0);
     }
 }
