@@ -235,6 +235,12 @@ impl Eval<'_> {
         if q.dim == want || (q.value == 0.0 && q.dim.is_none()) {
             return Some(q.value);
         }
+        // a frequency may be written in rad/s: 2π rad/s is 1 Hz
+        if want == Dim::FREQUENCY
+            && let Some(hz) = units::frequency_hz(q)
+        {
+            return Some(hz);
+        }
         if q.dim.is_none() {
             self.err(
                 rules::MISSING_UNIT,
@@ -763,6 +769,26 @@ mod tests {
         assert_eq!(num(&mut ev, "10 - 4 - 3"), 3.0);
         assert_eq!(num(&mut ev, "2 * (3 + 4)"), 14.0);
         assert!(diags.is_empty());
+    }
+
+    #[test]
+    fn frequencies_accept_hz_and_rad_per_s() {
+        let mut diags = vec![];
+        let mut ev = Eval { diags: &mut diags };
+        let hz = |ev: &mut Eval, s: &str| {
+            ev.scalar(&rhs(&format!("x = {s}")), Dim::FREQUENCY, "bandwidth")
+        };
+        assert_eq!(hz(&mut ev, "30 Hz"), Some(30.0));
+        assert_eq!(hz(&mut ev, "1 kHz"), Some(1000.0));
+        // 60π rad/s = 30 Hz
+        let v = hz(&mut ev, "60 * pi * 1 rad/s").unwrap();
+        assert!((v - 30.0).abs() < 1e-12, "{v}");
+        assert!(ev.diags.is_empty());
+        // an angular velocity is not a frequency the other way round: `wz = 2 Hz` stays an error
+        assert_eq!(
+            ev.scalar(&rhs("x = 2 Hz"), Dim::ANGULAR_VELOCITY, "wz"),
+            None
+        );
     }
 
     #[test]
