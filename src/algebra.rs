@@ -154,8 +154,7 @@ pub fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64)> {
 pub fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
     let mut best = [0, 1, 2, 3, 4, 5];
     let mut best_score = f64::NEG_INFINITY;
-    let mut perm = [0usize, 1, 2, 3, 4, 5];
-    permute(&mut perm, 0, &mut |p| {
+    permutations(&mut |p| {
         // p[slot] = row index
         let score: f64 = (0..6).map(|s| rows[p[s]][s].abs().max(1e-300).ln()).sum();
         if score > best_score + 1e-12 {
@@ -166,20 +165,21 @@ pub fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
     best
 }
 
-fn permute(p: &mut [usize; 6], k: usize, f: &mut impl FnMut(&[usize; 6])) {
-    if k == 6 {
-        f(p);
-        return;
+/// Visit all 720 permutations of 0..6 in lexicographic order.
+fn permutations(f: &mut impl FnMut(&[usize; 6])) {
+    fn go(p: &mut [usize; 6], used: &mut [bool; 6], k: usize, f: &mut impl FnMut(&[usize; 6])) {
+        if k == 6 {
+            return f(p);
+        }
+        for r in 0..6 {
+            if !used[r] {
+                (used[r], p[k]) = (true, r);
+                go(p, used, k + 1, f);
+                used[r] = false;
+            }
+        }
     }
-    for i in k..6 {
-        p.swap(k, i);
-        // keep lexicographic order of visits for deterministic tie-breaking
-        p[k + 1..].sort_unstable();
-        permute(p, k + 1, f);
-        p[k + 1..].sort_unstable();
-        p.swap(k, i);
-        p[k + 1..].sort_unstable();
-    }
+    go(&mut [0; 6], &mut [false; 6], 0, f);
 }
 
 /// blockdiag(Rcᵀ, Rcᵀ): world twist (at the frame origin) → compliance-frame coordinates.
@@ -259,6 +259,21 @@ mod tests {
         assert_relative_eq!((f.transpose() * t).norm(), 0.0, epsilon = 1e-15);
         // the force-controlled wrench directions do no work along the helix
         assert_relative_eq!((f.transpose() * free).norm(), 0.0, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn permutations_are_all_720_in_lexicographic_order() {
+        let mut seen = Vec::new();
+        permutations(&mut |p| seen.push(*p));
+        assert_eq!(seen.len(), 720);
+        assert!(
+            seen.windows(2).all(|w| w[0] < w[1]),
+            "strictly increasing, so distinct"
+        );
+        assert_eq!(
+            (seen[0], seen[719]),
+            ([0, 1, 2, 3, 4, 5], [5, 4, 3, 2, 1, 0])
+        );
     }
 
     #[test]

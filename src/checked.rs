@@ -32,13 +32,6 @@ pub struct Uncertain {
 }
 
 impl Uncertain {
-    pub fn exact(value: f64) -> Uncertain {
-        Uncertain {
-            value,
-            estimate: value,
-            ratio_bounds: [1.0, 1.0],
-        }
-    }
     /// The range of true values the bound allows given the estimate.
     pub fn true_range(&self) -> [f64; 2] {
         [

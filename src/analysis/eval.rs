@@ -543,7 +543,7 @@ impl Eval<'_> {
                 let (a, b) = (self.as_lin(a, la)?, self.as_lin(b, lb)?);
                 let sign = if op == Add { 1.0 } else { -1.0 };
                 let kind = match (a.kind, b.kind) {
-                    (Some(p), Some(q)) if !compatible(p, q) => {
+                    (Some(p), Some(q)) if p != q => {
                         self.err(
                             rules::BAD_CONSTRAINT,
                             span,
@@ -659,10 +659,6 @@ impl Eval<'_> {
     }
 }
 
-fn compatible(a: VarKind, b: VarKind) -> bool {
-    a == b
-}
-
 fn kind_word(k: VarKind) -> &'static str {
     match k {
         VarKind::Position => "position",
@@ -690,23 +686,12 @@ pub fn fmt_num(x: f64) -> String {
         return "0".into();
     }
     let a = x.abs();
-    if (1e-3..1e5).contains(&a) {
-        let s = format!("{:.4}", x);
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        // keep 4 significant digits
-        let digits = (4 - a.log10().floor() as i32 - 1).max(0) as usize;
-        let t = format!("{:.*}", digits, x);
-        if t.len() < s.len() {
-            trim(t)
-        } else {
-            s.to_string()
-        }
-    } else {
-        format!("{x:.3e}")
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{x:.3e}");
     }
-}
-
-fn trim(s: String) -> String {
+    // 4 significant digits, trailing zeros dropped
+    let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.digits$}");
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
@@ -817,5 +802,8 @@ mod tests {
         assert_eq!(fmt_num(12.3456), "12.35");
         assert_eq!(fmt_num(1e6), "1.000e6");
         assert_eq!(fmt_num(-20.0), "-20");
+        assert_eq!(fmt_num(0.001234), "0.001234");
+        assert_eq!(fmt_num(1027.0), "1027");
+        assert_eq!(fmt_num(7.957747e-5), "7.958e-5");
     }
 }

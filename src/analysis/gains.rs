@@ -412,8 +412,8 @@ pub fn check_force_loop(
             _ => None,
         })
     });
-    for env in ctx.envs.clone() {
-        if let Some((k, r, safe)) = force_loop_check(plant, &env, gains, rate_hz) {
+    for env in &ctx.envs {
+        if let Some((k, r, safe)) = force_loop_check(plant, env, gains, rate_hz) {
             let [lo, hi] = env.stiffness.true_range();
             ctx.diags.push(
                 Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span.unwrap_or(ph.name.span), format!(
