@@ -10,6 +10,11 @@ fn tf() -> Command {
     c
 }
 
+/// Run `taskframe ARGS` in the crate root, assert its exit code, return its output.
+fn run(args: &[&str], code: i32) -> std::process::Output {
+    tf().args(args).assert().code(code).get_output().clone()
+}
+
 fn json(out: &[u8]) -> serde_json::Value {
     serde_json::from_slice(out).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(out)))
 }
@@ -26,18 +31,16 @@ fn lint_examples_exits_zero() {
 
 #[test]
 fn lint_errors_exit_one_with_rustc_style_output() {
-    let out = tf()
-        .args([
+    let out = run(
+        &[
             "lint",
             "--color",
             "never",
             "tests/fixtures/lint/tf0201_screw_vz_and_wz.task",
-        ])
-        .assert()
-        .code(1)
-        .get_output()
-        .stderr
-        .clone();
+        ],
+        1,
+    )
+    .stderr;
     let text = String::from_utf8(out).unwrap();
     assert!(
         text.contains("error[TF0201]: motion along `wz` is fixed twice"),
@@ -52,18 +55,16 @@ fn lint_errors_exit_one_with_rustc_style_output() {
 
 #[test]
 fn json_diagnostics_follow_the_schema() {
-    let out = tf()
-        .args([
+    let out = run(
+        &[
             "lint",
             "--format",
             "json",
             "tests/fixtures/lint/tf0201_natural_and_commanded.task",
-        ])
-        .assert()
-        .code(1)
-        .get_output()
-        .stdout
-        .clone();
+        ],
+        1,
+    )
+    .stdout;
     let v = json(&out);
     let arr = v.as_array().unwrap();
     assert_eq!(arr.len(), 1);
@@ -110,21 +111,9 @@ fn json_diagnostics_follow_the_schema() {
 #[test]
 fn warnings_pass_unless_denied() {
     let f = "tests/fixtures/lint/tf0404_no_timeout.task";
-    let out = tf()
-        .args(["lint", "--format", "json", f])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
+    let out = run(&["lint", "--format", "json", f], 0).stdout;
     assert_eq!(json(&out)[0]["severity"], "warning");
-    let out = tf()
-        .args(["lint", "--format", "json", "--deny", "warnings", f])
-        .assert()
-        .code(1)
-        .get_output()
-        .stdout
-        .clone();
+    let out = run(&["lint", "--format", "json", "--deny", "warnings", f], 1).stdout;
     assert_eq!(json(&out)[0]["severity"], "error");
 }
 
@@ -164,24 +153,12 @@ fn random_bytes_are_a_diagnostic_not_a_panic() {
 
 #[test]
 fn explain_prints_wrong_and_right_examples() {
-    let out = tf()
-        .args(["explain", "TF0201"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
+    let out = run(&["explain", "TF0201"], 0).stdout;
     let text = String::from_utf8(out).unwrap();
     assert!(
         text.contains("overspecified-axis") && text.contains("Wrong:") && text.contains("Right:")
     );
-    let out = tf()
-        .arg("explain")
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
+    let out = run(&["explain"], 0).stdout;
     assert_eq!(
         String::from_utf8(out).unwrap().lines().count(),
         taskframe::rules::RULES.len()
@@ -212,26 +189,18 @@ fn compile_writes_json_and_yaml_artifacts() {
     let _: taskframe::compile::CompiledTask = serde_json::from_value(v).unwrap();
     // no temporary file is left behind
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-    let out = tf()
-        .args(["compile", "--format", "yaml", "tasks/screw_driving.task"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
+    let out = run(
+        &["compile", "--format", "yaml", "tasks/screw_driving.task"],
+        0,
+    )
+    .stdout;
     let text = String::from_utf8(out).unwrap();
     assert!(
         text.contains("schema: taskframe/compiled/1"),
         "{}",
         &text[..200.min(text.len())]
     );
-    let out = tf()
-        .args(["compile", "--explain", "tasks/peg_insertion.task"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
+    let out = run(&["compile", "--explain", "tasks/peg_insertion.task"], 0).stdout;
     assert!(String::from_utf8(out).unwrap().contains("Σ_traject"));
 }
 

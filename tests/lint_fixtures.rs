@@ -16,16 +16,21 @@ fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
     (file, a)
 }
 
+/// Every diagnostic rendered as a person sees it (no colour).
+fn rendered(file: &SourceFile, a: &analysis::Analysis) -> String {
+    let all: Vec<String> = a
+        .diagnostics
+        .iter()
+        .map(|d| diagnostic::render(file, d, false))
+        .collect();
+    all.join("\n\n")
+}
+
 #[test]
 fn fixtures_render_as_snapshots() {
     insta::glob!("fixtures/lint/*.task", |path| {
         let (file, a) = check(path);
-        let rendered: Vec<String> = a
-            .diagnostics
-            .iter()
-            .map(|d| diagnostic::render(&file, d, false))
-            .collect();
-        insta::assert_snapshot!(rendered.join("\n\n"));
+        insta::assert_snapshot!(rendered(&file, &a));
     });
 }
 
@@ -79,12 +84,7 @@ fn analysis_reports_every_error_in_one_pass() {
 fn clean_fixtures_have_no_diagnostics() {
     insta::glob!("fixtures/ok/*.task", |path| {
         let (file, a) = check(path);
-        let rendered: Vec<String> = a
-            .diagnostics
-            .iter()
-            .map(|d| diagnostic::render(&file, d, false))
-            .collect();
-        assert!(a.diagnostics.is_empty(), "{}", rendered.join("\n"));
+        assert!(a.diagnostics.is_empty(), "{}", rendered(&file, &a));
         assert_eq!(a.tasks.len(), 1);
     });
 }
