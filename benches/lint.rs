@@ -1,8 +1,10 @@
 //! Lint throughput (parse + analysis of typical task files) against pest
-//! parsing alone, and compile time (without the bias QP).
+//! parsing alone, the full `taskframe lint` (analysis + bias QPs), and
+//! compile time (with the bias QPs since issue 3; `benches/bias.rs` has them
+//! alone).
 //!
 //! `cargo bench --bench lint`; targets (issue 2): ≥ 10,000 files/s on one
-//! core, within 3× of pest alone; compile under 100 µs.
+//! core, within 3× of pest alone; compile under 100 µs (issue 3: 300 µs with QPs).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -47,6 +49,18 @@ fn bench(c: &mut Criterion) {
                     .sum::<usize>()
             })
         });
+        g.bench_function("lint_with_bias", |b| {
+            b.iter(|| {
+                files
+                    .iter()
+                    .map(|(n, t)| {
+                        compile::lint(&SourceFile::new(n.as_str(), black_box(t.as_str())))
+                            .diagnostics
+                            .len()
+                    })
+                    .sum::<usize>()
+            })
+        });
         g.bench_function("lint", |b| {
             b.iter(|| {
                 files
@@ -67,7 +81,7 @@ fn bench(c: &mut Criterion) {
         let a = analysis::check(&file);
         let task = &a.tasks[0];
         c.bench_function(&format!("compile/{name}"), |b| {
-            b.iter(|| compile::compile(black_box(task), name))
+            b.iter(|| compile::compile(black_box(task), &file))
         });
     }
 }

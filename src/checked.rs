@@ -86,7 +86,7 @@ pub struct Plant {
 }
 
 /// An optional limit: infinity is written `null` (JSON has no infinity) and read back.
-mod inf_as_null {
+pub(crate) mod inf_as_null {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
@@ -337,6 +337,18 @@ pub struct ConstraintRow {
     pub span: Span,
 }
 
+/// A sticking contact: ‖(f_axes)‖ ≤ μ·|f_normal| (`stick fx, fy <= 0.5 * |fz|`);
+/// the axes' motion is held at zero by friction. Axes index the force components.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Stick {
+    pub axes: Vec<usize>,
+    pub mu: f64,
+    pub normal_axis: usize,
+    pub text: String,
+    #[serde(skip)]
+    pub span: Span,
+}
+
 /// A path in a plane of the frame: polylines and arcs traversed at `speed`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Path {
@@ -413,6 +425,12 @@ pub struct Gains {
     pub boundary_layer: Option<f64>,
     pub disturbance: f64,
     pub eta: f64,
+    /// Re-solve the bias QP every this many control ticks (online use), if set.
+    #[serde(default)]
+    pub bias_every: Option<u32>,
+    /// Where each gain was written, for diagnostics.
+    #[serde(skip)]
+    pub spans: BTreeMap<String, Span>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -479,6 +497,9 @@ pub struct Phase {
     /// Six wrench rows (natural then artificial, in source order).
     pub wrench: Vec<ConstraintRow>,
     pub paths: Vec<Path>,
+    /// Sticking contacts (friction cones the bias must stay inside).
+    #[serde(default)]
+    pub sticks: Vec<Stick>,
     pub gains: Gains,
     pub transitions: Vec<Transition>,
     pub timeout: Option<(f64, String)>,

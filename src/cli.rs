@@ -121,6 +121,7 @@ fn io_error(msg: impl std::fmt::Display) -> ExitCode {
 
 fn check_file(
     path: &std::path::Path,
+    full: bool,
 ) -> std::io::Result<(crate::source::SourceFile, analysis::Analysis)> {
     let bytes = std::fs::read(path)
         .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
@@ -130,6 +131,7 @@ fn check_file(
             tasks: vec![],
             diagnostics: vec![d],
         },
+        None if full => compile::lint(&file),
         None => analysis::check(&file),
     };
     Ok((file, a))
@@ -144,7 +146,7 @@ fn lint(paths: &[PathBuf], format: LintFormat, deny_warnings: bool, color: bool)
     let (mut errors, mut warnings) = (0usize, 0usize);
     let mut stderr = std::io::stderr().lock();
     for path in &files {
-        let (file, a) = match check_file(path) {
+        let (file, a) = match check_file(path, true) {
             Ok(x) => x,
             Err(e) => return io_error(e),
         };
@@ -195,22 +197,28 @@ fn compile_cmd(
     explain: bool,
     color: bool,
 ) -> ExitCode {
-    let (file, a) = match check_file(path) {
+    let (file, a) = match check_file(path, false) {
         Ok(x) => x,
         Err(e) => return io_error(e),
     };
     let mut stderr = std::io::stderr().lock();
-    for d in &a.diagnostics {
-        let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
-    }
+    let failed = |stderr: &mut std::io::StderrLock, diags: &[diagnostic::Diagnostic]| {
+        for d in diags {
+            let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
+        }
+        let n = diags.iter().filter(|d| d.is_error()).count();
+        if n > 0 {
+            let _ = writeln!(
+                stderr,
+                "error: could not compile `{}` ({n} error{})",
+                path.display(),
+                if n == 1 { "" } else { "s" }
+            );
+        }
+        n > 0
+    };
     if a.has_errors() {
-        let n = a.diagnostics.iter().filter(|d| d.is_error()).count();
-        let _ = writeln!(
-            stderr,
-            "error: could not compile `{}` ({n} error{})",
-            path.display(),
-            if n == 1 { "" } else { "s" }
-        );
+        failed(&mut stderr, &a.diagnostics);
         return ExitCode::from(1);
     }
     let chosen = match (&task, a.tasks.len()) {
@@ -228,7 +236,13 @@ fn compile_cmd(
             ));
         }
     };
-    let artifact = compile::compile(chosen, &file.path);
+    let (artifact, bias_diags) = compile::compile(chosen, &file);
+    let mut diags = a.diagnostics;
+    diags.extend(bias_diags);
+    diagnostic::sort(&mut diags);
+    if failed(&mut stderr, &diags) {
+        return ExitCode::from(1);
+    }
     let text = if explain {
         compile::explain(&artifact)
     } else {

@@ -9,7 +9,10 @@
 
 use crate::algebra;
 use crate::analysis::eval;
+use crate::bias::{self, Bias, BiasStatus};
 use crate::checked::*;
+use crate::diagnostic::Diagnostic;
+use crate::source::SourceFile;
 use nalgebra::{Matrix3, Matrix6};
 use serde::{Deserialize, Serialize};
 
@@ -154,6 +157,8 @@ pub struct CompiledPhase {
     pub transitions: Vec<Transition>,
     pub timeout: Option<Timeout>,
     pub aborts: Vec<Transition>,
+    /// The bias wrench the force loop regulates to, chosen by the bias QP (section 7.4).
+    pub bias: Bias,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -170,15 +175,23 @@ fn clean(m: M6) -> M6 {
     m.map(|r| r.map(|x| if x.abs() < 1e-15 { 0.0 } else { x }))
 }
 
-/// Compile a checked task. Analysis has proven every phase has six
-/// independent motion rows and six independent wrench rows, so the inverses exist.
-pub fn compile(task: &CheckedTask, source: &str) -> CompiledTask {
-    let phases = task.phases.iter().map(|p| phase(task, p)).collect();
-    CompiledTask {
+/// Compile a checked task, solving each phase's bias QP. Analysis has proven
+/// every phase has six independent motion rows and six independent wrench
+/// rows, so the inverses exist. The diagnostics are the bias QP's (TF0504,
+/// TF0505); an artifact with an infeasible bias records it in its `bias.status`.
+pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diagnostic>) {
+    let tb = bias::solve(task, file);
+    let phases = task
+        .phases
+        .iter()
+        .zip(tb.phases)
+        .map(|(p, b)| phase(task, p, b))
+        .collect();
+    let artifact = CompiledTask {
         schema: SCHEMA.to_string(),
         task: task.name.clone(),
         doc: task.doc.clone(),
-        source: source.to_string(),
+        source: file.path.clone(),
         axes: eval::AXES.map(String::from),
         plant: task.plant.clone(),
         control: task.control.clone(),
@@ -188,10 +201,11 @@ pub fn compile(task: &CheckedTask, source: &str) -> CompiledTask {
         frames: task.frames.clone(),
         phases,
         expectations: task.expectations.clone(),
-    }
+    };
+    (artifact, tb.diagnostics)
 }
 
-fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
+fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase {
     let frame = &task.frames[p.frame];
     let rc = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
     // rows to slots
@@ -262,7 +276,19 @@ fn phase(task: &CheckedTask, p: &Phase) -> CompiledPhase {
             .clone()
             .map(|(after, target)| Timeout { after, target }),
         aborts: p.aborts.clone(),
+        bias,
     }
+}
+
+/// Everything `taskframe lint` reports for a file: analysis diagnostics, then
+/// (for tasks that analyse clean of errors) the bias QP's, sorted by position.
+pub fn lint(file: &SourceFile) -> crate::analysis::Analysis {
+    let mut a = crate::analysis::check(file);
+    for t in &a.tasks {
+        a.diagnostics.extend(bias::solve(t, file).diagnostics);
+    }
+    crate::diagnostic::sort(&mut a.diagnostics);
+    a
 }
 
 /// The readable per-phase table of `compile --explain`.
@@ -326,6 +352,48 @@ pub fn explain(c: &CompiledTask) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        let b = &p.bias;
+        if b.status != BiasStatus::Solved {
+            let _ = writeln!(s, "  bias: {:?} (see the TF0504 diagnostic)", b.status);
+        } else if !b.coordinates.is_empty() {
+            let _ = writeln!(
+                s,
+                "  bias wrench (frame) = [{}]",
+                b.wrench.map(eval::fmt_num).join(", ")
+            );
+            for m in &b.min_bias {
+                let _ = writeln!(
+                    s,
+                    "    minimum bias on `{}`: {} N ({}, β = {}, λ = {} rad/s, |ẋ| = {} m/s)",
+                    m.row,
+                    eval::fmt_num(m.value),
+                    m.bound,
+                    eval::fmt_num(m.beta),
+                    eval::fmt_num(m.lambda),
+                    eval::fmt_num(m.speed)
+                );
+            }
+            for c in &b.constraints {
+                let _ = writeln!(
+                    s,
+                    "    {} {} (line {}: value {}, limit {})",
+                    if c.active { "active  " } else { "inactive" },
+                    c.text,
+                    c.line,
+                    eval::fmt_num(c.value),
+                    eval::fmt_num(c.limit)
+                );
+            }
+            for v in b.max_safe_speeds.iter().filter(|v| v.max.is_finite()) {
+                let _ = writeln!(
+                    s,
+                    "    max safe speed of `{}`: {} (commanded {})",
+                    v.motion,
+                    eval::fmt_num(v.max),
+                    eval::fmt_num(v.commanded)
+                );
+            }
+        }
         let _ = writeln!(
             s,
             "  gains: K_P = {} 1/s², K_D = {} 1/s, α_P = {} 1/s², α_D = {} 1/s",

@@ -5,11 +5,13 @@
 
 pub mod algebra;
 pub mod analysis;
+pub mod bias;
 pub mod checked;
 pub mod cli;
 pub mod compile;
 pub mod diagnostic;
 pub mod files;
+pub mod qp;
 pub mod rules;
 pub mod source;
 pub mod syntax;

@@ -130,6 +130,16 @@ rules! {
         "The force law (7-19) uses the estimate k̂_E; with the true k_E the loop gain scales by k_E/k̂_E (underestimating k_E raises the effective bandwidth, section 7.3.1). taskframe discretizes the closed loop (zero-order hold at the control rate, exact spring-mass plant) at the extremes and across the declared stiffness and mass bounds and reports the stiffness at which the spectral radius reaches 1.",
         "control { rate 200 Hz }\nenvironment wall { stiffness 1e7 N/m estimate 2e6 N/m within x5 }\n... gains { force_bandwidth 15 Hz }",
         "control { rate 1 kHz }\nenvironment wall { stiffness 1e6 N/m estimate 8e5 N/m within x2 }\n... gains { force_bandwidth 8 Hz }";
+    BIAS_INFEASIBLE = "TF0504", "bias-infeasible", Error,
+        "no bias force keeps contact within the limits",
+        "Along every direction where a phase pushes on the environment (a force of fixed sign), the commanded force must exceed the minimum bias that keeps contact despite the declared uncertainty: (7-43) for hybrid and sliding force control, k_D·β²·k_dmax/λ (section 7.4.2) for impedance control. The bias QP looks for forces that meet these bounds and the ranges, exact values, plant force and torque limits (with the Coulomb drag μ·|f_n| the motion axes must overcome), damage limits (`max_force`, `max_torque`) and the screw's cam-out condition. When none exists, the diagnostic names the conflicting constraints (from the solver's infeasibility certificate) and, for each, the value that would make the problem feasible. (7-43) grows as k̂_E/(m̂λ²) and k̂_E·|ẋ|/λ: a fast force loop, a softer contact, a slower motion or a wider force range helps.",
+        "plant cartesian { mass 1 kg; limits { force 10 N } }\nenvironment board: plane { ... stiffness 4e4 N/m estimate 4e4 N/m within x2 }\nphase write {\n  artificial { ...; fz in [2 N, 8 N] }\n  gains { force_bandwidth 5 Hz }\n}",
+        "plant cartesian { mass 1 kg; limits { force 10 N } }\nenvironment board: plane { ... stiffness 4e3 N/m estimate 4e3 N/m within x2 }\nphase write {\n  artificial { ...; fz in [2 N, 8 N] }\n  gains { force_bandwidth 40 Hz; disturbance 0.5 N }\n}";
+    ENTRY_SPEED = "TF0505", "entry-speed-too-high", Warning,
+        "a phase drives into a contact faster than contact can be kept",
+        "The velocity term 26·k̂_E·|ẋ|/λ of (7-43) (or its impedance analogue) grows with the speed along the pushing direction. When a phase's commanded motion carries the tool into the next phase's contact faster than the largest speed at which a feasible bias exists, the contact may bounce on entry. The same bound gives every phase's `max_safe_speeds` in the compiled artifact.",
+        "phase approach { artificial { v = [0, 0, -50] mm/s; w = 0 } until fz > 1 N -> write }",
+        "phase approach { artificial { v = [0, 0, -5] mm/s; w = 0 } until fz > 1 N -> write }";
     UNUSED = "TF0601", "unused-declaration", Warning,
         "a declaration nothing uses",
         "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",

@@ -220,3 +220,33 @@ fn compile_refuses_a_broken_task_and_keeps_the_old_output() {
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous artifact");
     assert!(Path::new(&out).exists());
 }
+
+#[test]
+fn an_infeasible_bias_fails_lint_and_compile_and_keeps_the_old_output() {
+    let f = "tests/fixtures/lint/tf0504_too_fast.task";
+    let out = run(&["lint", "--format", "json", f], 1).stdout;
+    let v = json(&out);
+    assert_eq!(v[0]["code"], "TF0504");
+    assert!(
+        v[0]["help"]
+            .as_str()
+            .unwrap()
+            .contains("slow `wz = -40 rev/s`")
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("keep.json");
+    std::fs::write(&out, "previous artifact").unwrap();
+    tf().args(["compile", f, "-o"])
+        .arg(&out)
+        .assert()
+        .code(1)
+        .stderr(predicates::str::contains("error[TF0504]"));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous artifact");
+    // the solved bias is in the artifact and in --explain
+    let out = run(&["compile", "--explain", "tasks/blackboard.task"], 0).stdout;
+    let text = String::from_utf8(out).unwrap();
+    assert!(
+        text.contains("bias wrench (frame) = [0, 0, 5, 0, 0, 0]"),
+        "{text}"
+    );
+}

@@ -12,7 +12,9 @@ fn compiled(name: &str) -> compile::CompiledTask {
     let file = SourceFile::new(rel.clone(), text);
     let a = analysis::check(&file);
     assert!(a.diagnostics.is_empty(), "{name}: {:?}", a.diagnostics);
-    compile::compile(&a.tasks[0], &rel)
+    let (c, diags) = compile::compile(&a.tasks[0], &file);
+    assert!(diags.is_empty(), "{name}: {diags:?}");
+    c
 }
 
 fn m(a: &compile::M6) -> Matrix6<f64> {
@@ -165,8 +167,9 @@ fn artifacts_round_trip_through_json() {
         let rel = format!("tasks/{name}.task");
         let text =
             std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel)).unwrap();
-        let a = analysis::check(&SourceFile::new(rel.clone(), text));
-        let mut c = compile::compile(&a.tasks[0], &rel);
+        let file = SourceFile::new(rel.clone(), text);
+        let a = analysis::check(&file);
+        let mut c = compile::compile(&a.tasks[0], &file).0;
         if name.ends_with("plane_press") {
             // a plant without torque limit: infinity survives as null
             c.plant.torque_limit = f64::INFINITY;
@@ -185,9 +188,11 @@ fn artifacts_round_trip_through_json() {
 fn impedance_and_sliding_gains_follow_their_definitions() {
     let rel = "tests/fixtures/ok/impedance_and_sliding.task";
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let a = analysis::check(&SourceFile::new(rel, text));
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
     assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
-    let c = compile::compile(&a.tasks[0], rel);
+    let (c, diags) = compile::compile(&a.tasks[0], &file);
+    assert!(diags.is_empty(), "{diags:?}");
     let imp = c.phases[0]
         .gains
         .impedance
@@ -212,7 +217,7 @@ fn impedance_and_sliding_gains_follow_their_definitions() {
         .sliding
         .as_ref()
         .expect("sliding parameters");
-    assert!((sl.lambda - 2.0 * std::f64::consts::PI * 4.0).abs() < 1e-12);
+    assert!((sl.lambda - 2.0 * std::f64::consts::PI * 40.0).abs() < 1e-12);
     assert_eq!(
         (sl.boundary_layer, sl.disturbance, sl.eta),
         (Some(0.5), 1.0, 0.2)
@@ -225,9 +230,11 @@ fn impedance_and_sliding_gains_follow_their_definitions() {
 fn two_link_joint_torques_are_not_an_end_effector_limit() {
     let rel = "tests/fixtures/ok/two_link_surface.task";
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let a = analysis::check(&SourceFile::new(rel, text));
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
     assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
-    let c = compile::compile(&a.tasks[0], rel);
+    let (c, diags) = compile::compile(&a.tasks[0], &file);
+    assert!(diags.is_empty(), "{diags:?}");
     assert_eq!(c.plant.params.get("limits.torque"), Some(&[30.0, 20.0][..]));
     assert!(c.plant.torque_limit.is_infinite());
     // link masses 2 + 1.5 kg, estimates 2.2 + 1.4 kg

@@ -2,7 +2,7 @@
 //! with a span and a help line; the full rendered output is a snapshot.
 
 use std::path::Path;
-use taskframe::{analysis, diagnostic, rules, source::SourceFile};
+use taskframe::{analysis, compile, diagnostic, rules, source::SourceFile};
 
 fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
     let text = std::fs::read_to_string(path).unwrap();
@@ -12,7 +12,7 @@ fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
         .display()
         .to_string();
     let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
+    let a = compile::lint(&file);
     (file, a)
 }
 

@@ -144,8 +144,12 @@ proptest! {
         }
         if !a.has_errors() {
             for t in &a.tasks {
-                let c = compile::compile(t, "mutated.task");
+                let (c, diags) = compile::compile(t, &file);
                 prop_assert!(serde_json::to_string(&c).is_ok());
+                for d in &diags {
+                    prop_assert!(d.span.start <= d.span.end && d.span.end <= file.text.len() + 1);
+                    let _ = taskframe::diagnostic::render(&file, d, false);
+                }
             }
         }
     }
@@ -194,7 +198,7 @@ fn seeded_mutations_reach_every_phase() {
         }
         if !a.has_errors() {
             for t in &a.tasks {
-                serde_json::to_string(&compile::compile(t, "m.task")).unwrap();
+                serde_json::to_string(&compile::compile(t, &file).0).unwrap();
                 compiled += 1;
             }
         }

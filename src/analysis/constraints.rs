@@ -70,6 +70,7 @@ pub struct PhaseRows {
     pub motion: Vec<ConstraintRow>,
     pub wrench: Vec<ConstraintRow>,
     pub paths: Vec<Path>,
+    pub sticks: Vec<Stick>,
     /// False when any of the phase's constraint checks reported an error.
     pub ok: bool,
 }
@@ -80,6 +81,7 @@ pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
         motion: vec![],
         wrench: vec![],
         paths: vec![],
+        sticks: vec![],
         ok: true,
     };
     let before = ctx.diags.len();
@@ -274,9 +276,12 @@ fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows
                     out.paths.push(p);
                 }
             }
-            ast::Constraint::Friction { vars, rhs, span } => {
-                friction(ctx, vars, rhs, *span, origin, text, out)
-            }
+            ast::Constraint::Friction {
+                vars,
+                rhs,
+                stick,
+                span,
+            } => friction(ctx, vars, rhs, *stick, *span, origin, text, out),
         }
     }
 }
@@ -479,16 +484,25 @@ fn mentions_var(e: &Expr) -> bool {
     }
 }
 
+/// `friction fx, fy = μ·|fz|`: sliding, natural wrench rows (the drag).
+/// `stick fx, fy <= μ·|fz|`: sticking, natural motion rows vx = vy = 0 held by
+/// friction, and a cone ‖(fx, fy)‖ ≤ μ·|fz| the bias QP must respect.
+#[allow(clippy::too_many_arguments)]
 fn friction(
     ctx: &mut Ctx,
     vars: &[ast::Ident],
     rhs: &Expr,
+    stick: bool,
     span: Span,
     origin: Origin,
     text: String,
     out: &mut PhaseRows,
 ) {
-    let help = "write Coulomb friction as `friction fx, fy = 0.2 * |fz|`";
+    let help = if stick {
+        "write a sticking contact as `stick fx, fy <= 0.5 * |fz|`"
+    } else {
+        "write Coulomb friction as `friction fx, fy = 0.2 * |fz|`"
+    };
     let not_friction = |ctx: &mut Ctx| {
         let d = Diagnostic::new(
             rules::BAD_CONSTRAINT,
@@ -498,8 +512,7 @@ fn friction(
         ctx.diags.push(d.help(help));
     };
     if origin == Origin::Artificial {
-        let help =
-            "move `friction ...` to the `natural` block: the contact, not the controller, sets it";
+        let help = "move `friction ...` or `stick ...` to the `natural` block: the contact, not the controller, sets it";
         wrong_block(ctx, span, "friction is a natural constraint", help);
         return;
     }
@@ -550,8 +563,22 @@ fn friction(
         );
         return;
     }
+    let mut stuck = Vec::new();
     for v in vars {
         match axis_var(&v.name) {
+            Some((VarKind::Wrench, axis, _)) if axis < 3 && axis != normal.1 && stick => {
+                // held by friction: no motion along this axis
+                push(
+                    out,
+                    VarKind::Velocity,
+                    origin,
+                    unit_row(axis),
+                    Setpoint::Constant { value: 0.0 },
+                    text.clone(),
+                    span,
+                );
+                stuck.push(axis);
+            }
             Some((VarKind::Wrench, axis, _)) if axis < 3 && axis != normal.1 => {
                 push(
                     out,
@@ -585,6 +612,15 @@ fn friction(
                 .help(help),
             ),
         }
+    }
+    if !stuck.is_empty() {
+        out.sticks.push(Stick {
+            axes: stuck,
+            mu,
+            normal_axis: normal.1,
+            text,
+            span,
+        });
     }
 }
 

@@ -289,6 +289,23 @@ const FRIC: Spec = p(
     "Coulomb friction coefficient μ, typical 0.1–0.6",
 );
 
+const MAX_F: Spec = p(
+    "max_force",
+    Scalar(Dim::FORCE),
+    Positive,
+    false,
+    false,
+    "damage limit: the largest contact force the part tolerates [N]; the bias QP keeps |f| below it",
+);
+const MAX_T: Spec = p(
+    "max_torque",
+    Scalar(Dim::TORQUE),
+    Positive,
+    false,
+    false,
+    "damage limit: the largest contact torque the part tolerates [N·m]",
+);
+
 pub static WALL: &[Spec] = &[
     p("position", V3L, Any, true, false, "a point on the wall [m]"),
     p(
@@ -302,6 +319,8 @@ pub static WALL: &[Spec] = &[
     STIFF,
     DAMP,
     FRIC,
+    MAX_F,
+    MAX_T,
 ];
 pub static PLANE: &[Spec] = &[
     p("point", V3L, Any, true, false, "a point on the plane [m]"),
@@ -316,6 +335,8 @@ pub static PLANE: &[Spec] = &[
     STIFF,
     DAMP,
     FRIC,
+    MAX_F,
+    MAX_T,
 ];
 pub static HOLE: &[Spec] = &[
     p(
@@ -361,6 +382,8 @@ pub static HOLE: &[Spec] = &[
     STIFF,
     DAMP,
     FRIC,
+    MAX_F,
+    MAX_T,
 ];
 pub static SCREW: &[Spec] = &[
     p("position", V3L, Any, true, false, "screw head position [m]"),
@@ -415,6 +438,8 @@ pub static SCREW: &[Spec] = &[
     STIFF,
     DAMP,
     FRIC,
+    MAX_F,
+    MAX_T,
 ];
 pub static CRANK: &[Spec] = &[
     p("position", V3L, Any, true, false, "pivot position [m]"),
@@ -462,6 +487,8 @@ pub static CRANK: &[Spec] = &[
     STIFF,
     DAMP,
     FRIC,
+    MAX_F,
+    MAX_T,
 ];
 pub static SURFACE: &[Spec] = &[
     p(
@@ -516,6 +543,8 @@ pub static SURFACE: &[Spec] = &[
     STIFF,
     DAMP,
     FRIC,
+    MAX_F,
+    MAX_T,
 ];
 
 pub fn env_schema(kind: EnvKind) -> &'static [Spec] {

@@ -103,6 +103,12 @@ pub static GAINS: &[Spec] = &[
         "disturbance bound D [N] (7-40)",
     ),
     g(
+        "bias_every",
+        Shape::Scalar(Dim::NONE),
+        Range::Positive,
+        "re-solve the bias QP online every N control ticks with the measured velocity (7-43)",
+    ),
+    g(
         "eta",
         Shape::Scalar(Dim::FORCE),
         Range::NonNegative,
@@ -279,6 +285,8 @@ pub fn gains(
         boundary_layer: p.scalar("boundary_layer"),
         disturbance: p.scalar("disturbance").unwrap_or(0.0),
         eta: p.scalar("eta").unwrap_or(0.0),
+        bias_every: p.scalar("bias_every").map(|n| n.round().max(1.0) as u32),
+        spans: p.spans.clone(),
     }
 }
 

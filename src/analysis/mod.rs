@@ -548,6 +548,7 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
                 motion: rows.motion,
                 wrench: rows.wrench,
                 paths: rows.paths,
+                sticks: rows.sticks,
                 gains: g,
                 transitions: guards.transitions.clone(),
                 timeout: guards.timeout.clone(),

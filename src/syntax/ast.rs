@@ -151,10 +151,12 @@ pub enum Constraint {
         speed: Expr,
         span: Span,
     },
-    /// `friction fx, fy = 0.2 * |fz|`
+    /// `friction fx, fy = 0.2 * |fz|` (sliding), or with `stick`,
+    /// `stick fx, fy <= 0.5 * |fz|` (the contact must not slip).
     Friction {
         vars: Vec<Ident>,
         rhs: Expr,
+        stick: bool,
         span: Span,
     },
 }

@@ -576,7 +576,7 @@ fn constraint(p: P) -> Constraint {
             }
         }
         _ => {
-            i.next(); // friction
+            let stick = i.next().is_some_and(|k| k.as_rule() == Rule::kw_stick);
             let mut vars = Vec::new();
             let mut rhs = None;
             for q in i {
@@ -588,6 +588,7 @@ fn constraint(p: P) -> Constraint {
             Constraint::Friction {
                 vars,
                 rhs: rhs.expect("friction rhs"),
+                stick,
                 span: s,
             }
         }

@@ -1,0 +1,96 @@
+//! The bias QP: one solve through `qp` against a bare clarabel solve of the
+//! same problem (issue 3: within 1.2× and under 50 µs), the online re-solve
+//! with updated data, and whole-task compiles including their QPs (< 300 µs).
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use taskframe::bias::OnlineBias;
+use taskframe::qp::{self, Cone, Problem};
+use taskframe::{analysis, compile, source::SourceFile};
+
+fn load(name: &str) -> SourceFile {
+    let rel = format!("tasks/{name}.task");
+    let text = std::fs::read_to_string(rel.clone()).unwrap();
+    SourceFile::new(rel, text)
+}
+
+/// The screw's drive phase: 5 variables, 16 constraint rows (4 exact, 2 range,
+/// 1 minimum bias, cam-out, two 4-row second-order cones).
+fn screw_problem() -> taskframe::bias::BiasProblem {
+    let file = load("screw_driving");
+    let a = analysis::check(&file);
+    let (c, _) = compile::compile(&a.tasks[0], &file);
+    c.phases[1].bias.problem.clone().unwrap()
+}
+
+/// clarabel called directly, with its own dense → CSC conversion.
+fn bare(p: &Problem) -> f64 {
+    let rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.clone()).collect();
+    let a = CscMatrix::from(rows.iter().map(|r| r.as_slice()));
+    let pm = CscMatrix::from(p.P.iter().map(|r| r.as_slice())).to_triu();
+    let cones: Vec<SupportedConeT<f64>> = p
+        .blocks
+        .iter()
+        .map(|b| match b.cone {
+            Cone::Zero => SupportedConeT::ZeroConeT(b.b.len()),
+            Cone::Nonneg => SupportedConeT::NonnegativeConeT(b.b.len()),
+            Cone::Soc => SupportedConeT::SecondOrderConeT(b.b.len()),
+        })
+        .collect();
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-11)
+        .tol_gap_rel(1e-11)
+        .tol_feas(1e-11)
+        .equilibrate_enable(false)
+        .build()
+        .unwrap();
+    let mut s = DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings).unwrap();
+    s.solve();
+    s.solution.x[4]
+}
+
+fn bench(c: &mut Criterion) {
+    let bp = screw_problem();
+    assert_eq!((bp.qp.n(), bp.qp.m()), (5, 16));
+    let mut g = c.benchmark_group("bias_qp");
+    g.bench_function("bare_clarabel", |b| b.iter(|| bare(black_box(&bp.qp))));
+    g.bench_function("qp_solve", |b| {
+        b.iter(|| match qp::solve(black_box(&bp.qp)) {
+            qp::Status::Solved { x, .. } => x[4],
+            _ => f64::NAN,
+        })
+    });
+    let mut online = OnlineBias::new(&bp).unwrap();
+    let mut v = 0.0;
+    g.bench_function("online_update", |b| {
+        b.iter(|| {
+            v = (v + 1e-4) % 5e-3;
+            online.update(black_box(&[0.0, 0.0, v, 0.0, 0.0, 0.0]))
+        })
+    });
+    g.finish();
+    for name in [
+        "peg_insertion",
+        "screw_driving",
+        "blackboard",
+        "crank",
+        "surface_following",
+    ] {
+        let file = load(name);
+        let a = analysis::check(&file);
+        let task = &a.tasks[0];
+        c.bench_function(&format!("compile_with_qps/{name}"), |b| {
+            b.iter(|| compile::compile(black_box(task), &file))
+        });
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(50).measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,418 @@
+//! A small convex QP/SOCP, solved with clarabel. The only module that sees
+//! clarabel types (Architecture Invariant); nalgebra-free dense rows in,
+//! a [`Status`] out.
+//!
+//! Problem (clarabel's standard form):
+//!
+//!   minimize ½ xᵀ P x + qᵀ x   subject to   A x + s = b,  s ∈ K
+//!
+//! where K is a product of cones, one per [`Block`]: `Zero` (equalities
+//! a·x = b), `Nonneg` (a·x ≤ b) and `Soc` (second-order cone: for rows
+//! r₀, r₁…, ‖b₁ − r₁·x, …‖ ≤ b₀ − r₀·x). [`Solver::update_b`] and
+//! [`Solver::update_q`] change the data in place (presolve is off: clarabel
+//! refuses data updates after presolving).
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cone {
+    /// a·x = b.
+    Zero,
+    /// a·x ≤ b.
+    Nonneg,
+    /// ‖(b − A x)₁…‖ ≤ (b − A x)₀.
+    Soc,
+}
+
+/// A block of rows of A and b that share one cone.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Block {
+    pub cone: Cone,
+    /// Dense rows of A, each of length n.
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<f64>,
+}
+
+/// The problem data: P (dense n×n, symmetric), q, and the constraint blocks.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct Problem {
+    pub P: Vec<Vec<f64>>,
+    pub q: Vec<f64>,
+    pub blocks: Vec<Block>,
+}
+
+impl Problem {
+    pub fn n(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Number of rows of A.
+    pub fn m(&self) -> usize {
+        self.blocks.iter().map(|b| b.b.len()).sum()
+    }
+
+    /// The stacked b vector.
+    pub fn b(&self) -> Vec<f64> {
+        self.blocks
+            .iter()
+            .flat_map(|b| b.b.iter().copied())
+            .collect()
+    }
+
+    /// Dimension errors are programming errors of the caller, reported as text.
+    fn validate(&self) -> Result<(), String> {
+        let n = self.n();
+        if self.P.len() != n || self.P.iter().any(|r| r.len() != n) {
+            return Err(format!("P must be {n}×{n}"));
+        }
+        for (i, blk) in self.blocks.iter().enumerate() {
+            if blk.a.len() != blk.b.len() || blk.a.iter().any(|r| r.len() != n) {
+                return Err(format!(
+                    "block {i}: rows of A must have length {n}, one per b"
+                ));
+            }
+            if blk.b.is_empty() || (blk.cone == Cone::Soc && blk.b.len() < 2) {
+                return Err(format!("block {i}: too few rows for its cone"));
+            }
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(&self.q)
+            || self.P.iter().any(|r| !finite(r))
+            || self
+                .blocks
+                .iter()
+                .any(|b| !finite(&b.b) || b.a.iter().any(|r| !finite(r)))
+        {
+            return Err("the problem data must be finite".into());
+        }
+        Ok(())
+    }
+}
+
+/// The outcome of a solve. Never an error: an infeasible problem is an answer.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// An optimal x, the constraint duals z (one per row of A) and the slacks s.
+    Solved {
+        x: Vec<f64>,
+        z: Vec<f64>,
+        s: Vec<f64>,
+    },
+    /// No x satisfies the constraints. `certificate` is clarabel's dual ray
+    /// z ∈ K*, Aᵀz = 0, bᵀz < 0: its non-zero entries mark the rows in conflict
+    /// (a Farkas certificate: the positive combination of those rows is 0 ≤ bᵀz < 0).
+    Infeasible { certificate: Vec<f64> },
+    /// The objective is unbounded below (cannot happen with P ≻ 0).
+    Unbounded,
+    /// The solver stopped without an answer (iteration limit, numerical trouble).
+    Failed(String),
+}
+
+/// `CscMatrix` from dense rows, keeping exact non-zeros only (a sparser KKT
+/// system is faster). With `upper`, only the upper triangle (clarabel's P).
+/// The pattern is fixed at construction: the online re-solve changes b and q,
+/// never A or P.
+fn csc(rows: &[Vec<f64>], ncols: usize, upper: bool) -> CscMatrix<f64> {
+    let m = rows.len();
+    let mut colptr = Vec::with_capacity(ncols + 1);
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    colptr.push(0);
+    for j in 0..ncols {
+        for (i, row) in rows.iter().enumerate() {
+            if (!upper || i <= j) && row[j] != 0.0 {
+                rowval.push(i);
+                nzval.push(row[j]);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(m, ncols, colptr, rowval, nzval)
+}
+
+/// A clarabel solver built once for a problem's structure; its b and q can be
+/// updated and the problem re-solved (the runtime's online bias re-solve).
+pub struct Solver {
+    inner: DefaultSolver<f64>,
+    n: usize,
+    m: usize,
+}
+
+impl Solver {
+    pub fn new(p: &Problem) -> Result<Solver, String> {
+        p.validate()?;
+        let n = p.n();
+        let a_rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.iter().cloned()).collect();
+        let a = csc(&a_rows, n, false);
+        let pm = csc(&p.P, n, true);
+        let cones: Vec<SupportedConeT<f64>> = p
+            .blocks
+            .iter()
+            .map(|b| match b.cone {
+                Cone::Zero => SupportedConeT::ZeroConeT(b.b.len()),
+                Cone::Nonneg => SupportedConeT::NonnegativeConeT(b.b.len()),
+                Cone::Soc => SupportedConeT::SecondOrderConeT(b.b.len()),
+            })
+            .collect();
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            // forces to ~1e-10 N: the bias module rounds them to 1 nN
+            .tol_gap_abs(1e-11)
+            .tol_gap_rel(1e-11)
+            .tol_feas(1e-11)
+            // the bias problems are scaled in N and N·m, all O(1): equilibration
+            // costs a third of the iterations here and buys nothing
+            .equilibrate_enable(false)
+            .build()
+            .map_err(|e| format!("solver settings: {e:?}"))?;
+        let inner = DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings)
+            .map_err(|e| format!("solver setup: {e}"))?;
+        Ok(Solver {
+            inner,
+            n,
+            m: a_rows.len(),
+        })
+    }
+
+    /// Replace b (length m, same block order). Finite values only.
+    pub fn update_b(&mut self, b: &[f64]) -> Result<(), String> {
+        if b.len() != self.m || b.iter().any(|x| !x.is_finite()) {
+            return Err(format!("b must be {} finite values", self.m));
+        }
+        self.inner
+            .update_b(&b.to_vec())
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    /// Replace q (length n).
+    pub fn update_q(&mut self, q: &[f64]) -> Result<(), String> {
+        if q.len() != self.n || q.iter().any(|x| !x.is_finite()) {
+            return Err(format!("q must be {} finite values", self.n));
+        }
+        self.inner
+            .update_q(&q.to_vec())
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    pub fn solve(&mut self) -> Status {
+        self.inner.solve();
+        let sol = &self.inner.solution;
+        match sol.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => Status::Solved {
+                x: sol.x.clone(),
+                z: sol.z.clone(),
+                s: sol.s.clone(),
+            },
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                Status::Infeasible {
+                    certificate: sol.z.clone(),
+                }
+            }
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => Status::Unbounded,
+            other => Status::Failed(format!("{other:?}")),
+        }
+    }
+}
+
+/// Blocks in conflict: starting from the blocks the certificate marks (dual
+/// weight above 1e-6 of the largest), a deletion filter drops each block
+/// whose removal leaves the rest infeasible. What remains is an irreducible
+/// infeasible subset: removing any one of its blocks makes the problem
+/// feasible. An interior-point certificate is not sparse (a redundant row may
+/// carry a small weight), which is why the filter is needed.
+pub fn conflict(p: &Problem, certificate: &[f64]) -> Vec<usize> {
+    let mut offset = 0;
+    let mut weight = Vec::with_capacity(p.blocks.len());
+    for blk in &p.blocks {
+        let w = certificate[offset..offset + blk.b.len()]
+            .iter()
+            .map(|z| z * z)
+            .sum::<f64>()
+            .sqrt();
+        weight.push(w);
+        offset += blk.b.len();
+    }
+    let top = weight.iter().fold(0.0f64, |m, w| m.max(*w));
+    let mut keep: Vec<usize> = (0..p.blocks.len())
+        .filter(|&i| weight[i] > 1e-6 * top)
+        .collect();
+    let infeasible = |set: &[usize]| {
+        let sub = Problem {
+            P: p.P.clone(),
+            q: p.q.clone(),
+            blocks: set.iter().map(|&i| p.blocks[i].clone()).collect(),
+        };
+        !set.is_empty() && matches!(solve(&sub), Status::Infeasible { .. })
+    };
+    if !infeasible(&keep) {
+        // the support missed a block at this tolerance: start from all of them
+        keep = (0..p.blocks.len()).collect();
+    }
+    // try the lightest first: they are the likeliest to be redundant
+    let mut order = keep.clone();
+    order.sort_by(|a, b| weight[*a].total_cmp(&weight[*b]));
+    for i in order {
+        let without: Vec<usize> = keep.iter().copied().filter(|&k| k != i).collect();
+        if infeasible(&without) {
+            keep = without;
+        }
+    }
+    keep
+}
+
+/// Build and solve once.
+pub fn solve(p: &Problem) -> Status {
+    match Solver::new(p) {
+        Ok(mut s) => s.solve(),
+        Err(e) => Status::Failed(e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn eye(n: usize, w: f64) -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| (0..n).map(|j| if i == j { w } else { 0.0 }).collect())
+            .collect()
+    }
+
+    #[test]
+    fn projection_onto_a_box() {
+        // min ½‖x − p‖², p = (3, −2, 0.5), box [−1, 1]³ ⇒ x = (1, −1, 0.5)
+        let p = [3.0, -2.0, 0.5];
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for i in 0..3 {
+            let mut r = vec![0.0; 3];
+            r[i] = 1.0;
+            a.push(r.clone());
+            b.push(1.0);
+            r[i] = -1.0;
+            a.push(r);
+            b.push(1.0);
+        }
+        let prob = Problem {
+            P: eye(3, 1.0),
+            q: p.iter().map(|x| -x).collect(),
+            blocks: vec![Block {
+                cone: Cone::Nonneg,
+                a,
+                b,
+            }],
+        };
+        let Status::Solved { x, z, .. } = solve(&prob) else {
+            panic!("not solved")
+        };
+        for (xi, want) in x.iter().zip([1.0, -1.0, 0.5]) {
+            assert!((xi - want).abs() < 1e-7, "{x:?}");
+        }
+        // active upper bound on x0 and lower bound on x1 carry the multipliers p − x
+        assert!(
+            (z[0] - 2.0).abs() < 1e-6 && (z[3] - 1.0).abs() < 1e-6,
+            "{z:?}"
+        );
+        assert!(z[4].abs() < 1e-6 && z[5].abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_point_outside_a_cone_projects_onto_its_surface() {
+        // min ½‖x − p‖² s.t. ‖(x0, x1)‖ ≤ μ x2, μ = 0.5, p = (2, 0, 1):
+        // the projection onto the cone {‖u‖ ≤ μ t} of (u, t) = (2, 1) is
+        // ((μ·2 + 1)/(1 + μ²))·(μ, 1) in (‖u‖, t): (1.6/1.25, 2/1.25)·… = (0.8, 1.6)
+        let mu = 0.5;
+        let prob = Problem {
+            P: eye(3, 1.0),
+            q: vec![-2.0, 0.0, -1.0],
+            blocks: vec![Block {
+                cone: Cone::Soc,
+                // s = b − A x = (μ x2, x0, x1)
+                a: vec![
+                    vec![0.0, 0.0, -mu],
+                    vec![-1.0, 0.0, 0.0],
+                    vec![0.0, -1.0, 0.0],
+                ],
+                b: vec![0.0; 3],
+            }],
+        };
+        let Status::Solved { x, .. } = solve(&prob) else {
+            panic!()
+        };
+        let scale = (mu * 2.0 + 1.0) / (1.0 + mu * mu);
+        assert!((x[0] - scale * mu).abs() < 1e-6, "{x:?}");
+        assert!(x[1].abs() < 1e-6);
+        assert!((x[2] - scale).abs() < 1e-6);
+        assert!(
+            ((x[0] * x[0] + x[1] * x[1]).sqrt() - mu * x[2]).abs() < 1e-6,
+            "on the surface"
+        );
+    }
+
+    #[test]
+    fn infeasible_bounds_give_a_certificate_on_both_rows() {
+        // x ≥ 3 and x ≤ 2, plus an unrelated row x ≤ 10
+        let row = |a: f64, b: f64| Block {
+            cone: Cone::Nonneg,
+            a: vec![vec![a]],
+            b: vec![b],
+        };
+        let prob = Problem {
+            P: eye(1, 1.0),
+            q: vec![0.0],
+            blocks: vec![row(-1.0, -3.0), row(1.0, 10.0), row(1.0, 2.0)],
+        };
+        let Status::Infeasible { certificate: z } = solve(&prob) else {
+            panic!("expected infeasible")
+        };
+        // a Farkas ray: z ≥ 0, Aᵀz = 0, bᵀz < 0
+        assert!(z.iter().all(|v| *v >= -1e-9));
+        assert!((-z[0] + z[1] + z[2]).abs() < 1e-6 * z[0]);
+        assert!(-3.0 * z[0] + 10.0 * z[1] + 2.0 * z[2] < 0.0);
+        // the redundant x ≤ 10 is not part of the conflict
+        assert_eq!(conflict(&prob, &z), vec![0, 2]);
+    }
+
+    #[test]
+    fn updating_b_re_solves_in_place() {
+        let prob = Problem {
+            P: eye(1, 1.0),
+            q: vec![0.0],
+            blocks: vec![Block {
+                cone: Cone::Nonneg,
+                a: vec![vec![-1.0]],
+                b: vec![-1.0],
+            }],
+        };
+        let mut s = Solver::new(&prob).unwrap();
+        let Status::Solved { x, .. } = s.solve() else {
+            panic!()
+        };
+        assert!((x[0] - 1.0).abs() < 1e-7);
+        s.update_b(&[-4.0]).unwrap();
+        let Status::Solved { x, .. } = s.solve() else {
+            panic!()
+        };
+        assert!((x[0] - 4.0).abs() < 1e-7);
+        assert!(s.update_b(&[f64::NAN]).is_err());
+        assert!(s.update_b(&[1.0, 2.0]).is_err());
+    }
+
+    #[test]
+    fn bad_dimensions_are_errors_not_panics() {
+        let prob = Problem {
+            P: eye(2, 1.0),
+            q: vec![0.0],
+            blocks: vec![],
+        };
+        assert!(matches!(solve(&prob), Status::Failed(_)));
+    }
+}
