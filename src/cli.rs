@@ -78,6 +78,23 @@ enum Cmd {
     },
     /// Explain a lint rule (`taskframe explain TF0201`), or list them all.
     Explain { code: Option<String> },
+    /// Simulate a task (a `.task` file or a compiled artifact) and judge it against its `expect` block.
+    Run {
+        file: PathBuf,
+        /// Seed of the sensor noise (runs are deterministic for a seed).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The task to run when the file declares several.
+        #[arg(long)]
+        task: Option<String>,
+        /// Write the trace here as CSV (atomically).
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "human")]
+        format: LintFormat,
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
 }
 
 fn use_color(c: Color) -> bool {
@@ -111,6 +128,14 @@ pub fn main() -> ExitCode {
             color,
         } => compile_cmd(&file, format, output, task, explain, use_color(color)),
         Cmd::Explain { code } => explain(code),
+        Cmd::Run {
+            file,
+            seed,
+            task,
+            trace,
+            format,
+            color,
+        } => run_cmd(&file, seed, task, trace, format, use_color(color)),
     }
 }
 
@@ -288,5 +313,116 @@ fn explain(code: Option<String>) -> ExitCode {
             }
             None => io_error(format!("no rule `{c}`; `taskframe explain` lists them")),
         },
+    }
+}
+
+/// The artifact to run: a compiled JSON artifact as is, or a `.task` compiled now.
+fn load_artifact(
+    path: &std::path::Path,
+    task: Option<String>,
+    color: bool,
+) -> Result<compile::CompiledTask, ExitCode> {
+    let bytes = std::fs::read(path).map_err(|e| io_error(format!("{}: {e}", path.display())))?;
+    let is_json = path.extension().is_some_and(|e| e == "json")
+        || bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{');
+    if is_json {
+        let a: compile::CompiledTask = serde_json::from_slice(&bytes).map_err(|e| {
+            io_error(format!(
+                "{}:{}:{}: not a compiled artifact: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            ))
+        })?;
+        if a.schema != compile::SCHEMA {
+            return Err(io_error(format!(
+                "{}: schema `{}`, expected `{}`",
+                path.display(),
+                a.schema,
+                compile::SCHEMA
+            )));
+        }
+        return Ok(a);
+    }
+    let (file, a) = check_file(path, false).map_err(io_error)?;
+    let mut stderr = std::io::stderr().lock();
+    let render = |stderr: &mut std::io::StderrLock, d: &diagnostic::Diagnostic| {
+        let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
+    };
+    if a.has_errors() {
+        for d in &a.diagnostics {
+            render(&mut stderr, d);
+        }
+        return Err(ExitCode::from(2));
+    }
+    let chosen = match (&task, a.tasks.len()) {
+        (Some(name), _) => a.tasks.iter().find(|t| &t.name == name),
+        (None, 1) => a.tasks.first(),
+        _ => None,
+    };
+    let Some(chosen) = chosen else {
+        return Err(io_error(format!(
+            "{}: choose one task with --task (it declares {})",
+            path.display(),
+            a.tasks
+                .iter()
+                .map(|t| t.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    };
+    let (artifact, diags) = compile::compile(chosen, &file);
+    for d in a.diagnostics.iter().chain(&diags) {
+        render(&mut stderr, d);
+    }
+    if diags.iter().any(|d| d.is_error()) {
+        return Err(ExitCode::from(2));
+    }
+    Ok(artifact)
+}
+
+fn run_cmd(
+    path: &std::path::Path,
+    seed: u64,
+    task: Option<String>,
+    trace_out: Option<PathBuf>,
+    format: LintFormat,
+    color: bool,
+) -> ExitCode {
+    let artifact = match load_artifact(path, task, color) {
+        Ok(a) => a,
+        Err(code) => return code,
+    };
+    let wall = std::time::Instant::now();
+    let trace = match crate::sim::run(
+        &artifact,
+        &crate::sim::Options {
+            seed,
+            max_time: None,
+        },
+    ) {
+        Ok(t) => t,
+        Err(e) => return io_error(format!("{}: {e}", path.display())),
+    };
+    let verdict = crate::sim::verdict::judge(&trace, &artifact.expectations);
+    let wall_s = wall.elapsed().as_secs_f64();
+    if let Some(out) = trace_out {
+        let csv = crate::sim::trace_csv(&trace);
+        if let Err(e) = files::write_atomic(&out, csv.as_bytes()) {
+            return io_error(format!("{}: {e}", out.display()));
+        }
+    }
+    match format {
+        LintFormat::Json => {
+            let mut v = serde_json::to_value(&verdict).unwrap_or_default();
+            v["wall_time_s"] = serde_json::json!(wall_s);
+            println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        }
+        LintFormat::Human => print!("{}", crate::sim::verdict::table(&verdict, wall_s)),
+    }
+    if verdict.verdict == crate::sim::verdict::Outcome::Pass {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
     }
 }

@@ -13,6 +13,7 @@ pub mod diagnostic;
 pub mod files;
 pub mod qp;
 pub mod rules;
+pub mod sim;
 pub mod source;
 pub mod syntax;
 pub mod units;

@@ -25,7 +25,7 @@ fn lint_examples_exits_zero() {
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "5 files checked: 0 errors, 0 warnings",
+            "7 files checked: 0 errors, 0 warnings",
         ));
 }
 
@@ -249,4 +249,85 @@ fn an_infeasible_bias_fails_lint_and_compile_and_keeps_the_old_output() {
         text.contains("bias wrench (frame) = [0, 0, 5, 0, 0, 0]"),
         "{text}"
     );
+}
+
+#[test]
+fn run_judges_a_task_and_writes_its_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("trace.csv");
+    let out = tf()
+        .args([
+            "run",
+            "tasks/force_1dof.task",
+            "--format",
+            "json",
+            "--trace",
+        ])
+        .arg(&csv)
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    assert_eq!(v["task"], "force_1dof");
+    assert_eq!(v["verdict"], "pass");
+    assert_eq!(v["phases"][0]["name"], "press");
+    assert_eq!(v["phases"][0]["t_enter"], 0.0);
+    for e in v["expectations"].as_array().unwrap() {
+        assert!(e["text"].is_string() && e["passed"] == true, "{e}");
+    }
+    assert!(v["sim_time_s"].as_f64().unwrap() >= 1.0);
+    assert!(v["wall_time_s"].as_f64().is_some());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&head[..5], ["t", "phase", "x", "y", "z"]);
+    assert!(head.contains(&"fz") && head.contains(&"sp_fz") && head.contains(&"contact"));
+    // 1 s at 1 kHz
+    assert!(lines.count() >= 1000);
+    // the same run from the compiled artifact
+    let art = dir.path().join("f.json");
+    tf().args(["compile", "tasks/force_1dof.task", "-o"])
+        .arg(&art)
+        .assert()
+        .success();
+    let out2 = tf()
+        .args(["run", "--format", "json"])
+        .arg(&art)
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let v2 = json(&out2);
+    assert_eq!(v2["expectations"], v["expectations"]);
+    // the table for people
+    let out = run(&["run", "tasks/impedance_wall.task"], 0).stdout;
+    let text = String::from_utf8(out).unwrap();
+    assert!(
+        text.contains("PASS") && text.contains("final fz > 1.9 N"),
+        "{text}"
+    );
+}
+
+#[test]
+fn run_refuses_what_it_cannot_simulate_and_bad_artifacts() {
+    tf().args(["run", "tasks/peg_insertion.task"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("not simulated yet"));
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\n  \"schema\": 3\n}").unwrap();
+    tf().arg("run")
+        .arg(&bad)
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("bad.json:2:"));
+    // a task with errors does not run
+    tf().args(["run", "tests/fixtures/lint/tf0504_too_fast.task"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("TF0504"));
 }

@@ -21,7 +21,9 @@ fn m(a: &compile::M6) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[i][j])
 }
 
-const EXAMPLES: [&str; 5] = [
+const EXAMPLES: [&str; 7] = [
+    "force_1dof",
+    "impedance_wall",
     "peg_insertion",
     "screw_driving",
     "blackboard",

@@ -1,0 +1,416 @@
+//! The controllers of one phase, in the compliance frame, from the compiled
+//! artifact. Inputs each control tick: the twist t (tool tip, compliance frame)
+//! and the measured contact wrench w (the environment on the tool). Output:
+//! the actuator wrench F, compliance frame, held over the tick (zero-order
+//! hold; no computation delay, as TF0503 assumes).
+//!
+//! * Hybrid control (Fig. 7-7): task coordinates ν = R_task t. On the motion
+//!   coordinates (σ = 1), u = ν̇_d + K_D ė + K_P e with e = X_d − X, X = ∫ν the
+//!   displacement since the phase began; the acceleration R_task⁻¹ (σ∘u) is
+//!   turned into a force by the estimated inertia, F = Ĥ a. On each commanded
+//!   force row a·w = F_d, the force law (7-19) with the derivative estimate
+//!   (7-17), Ḟ_E ≈ −k̂ ẋ: c = −F_E + (m̂/k̂)(α_D·(−k̂ ẋ) + α_P F̃), F̃ = F_E − F_d,
+//!   applied along the row's column of the inverse wrench rows.
+//! * Sliding force control ((7-37)–(7-41)): s = F̃' + 2λF̃ + λ²∫F̃ with F̃' ≈ −k̂ẋ − Ḟ_d,
+//!   c = −F_E + (m̂/k̂)(−F̈_d + 2λF̃' + λ²F̃ + k·sat(s/Φ)), with
+//!   k = (k̂/m̂)[(β−1)(|F̂| + 2λm̂|ẋ|) + β(D + η)] (see `crate::bias` for β and the
+//!   (β−1) on the velocity term), and the boundary layer from the balance
+//!   condition Φ = k/λ (widened to λ·`boundary_layer`/2 when that is larger). The sign makes ṡ = −(k_E m̂/(m k̂))·k·sat + …,
+//!   attracted to s = 0 for any positive stiffness and mass ratio.
+//! * Impedance control (7-5) on a Cartesian plant (J = I): F = −(K_P + K_A) x̃ −
+//!   K_D x̃', x̃ = x − x_d with x_d moving with the commanded motion, and the
+//!   commanded forces fed forward (−F_d), so that the equilibrium against a
+//!   stiff environment is (7-12).
+//!
+//! Force rows on torques only (the peg's `tx = 0`) need a rotational contact
+//! stiffness no environment declares yet; they are refused with a message.
+
+use crate::checked::{ControllerKind, Path, Segment, Setpoint};
+use crate::compile::{CompiledPhase, Mode};
+use nalgebra::{Matrix6, Vector2, Vector6};
+
+/// How one motion coordinate's setpoint evolves.
+#[derive(Clone, Debug)]
+enum MotionRef {
+    /// Constant or ramped velocity [m/s or rad/s]: v(t) = from + (to − from)·min(t/T, 1).
+    Velocity { from: f64, to: f64, duration: f64 },
+    /// Component `component` of path `path`.
+    Path { path: usize, component: usize },
+}
+
+#[derive(Clone, Debug)]
+enum ForceRef {
+    Constant(f64),
+    Ramp { from: f64, to: f64, duration: f64 },
+}
+
+impl ForceRef {
+    /// (F_d, Ḟ_d) at phase time t.
+    fn at(&self, t: f64) -> (f64, f64) {
+        match *self {
+            ForceRef::Constant(v) => (v, 0.0),
+            ForceRef::Ramp { from, to, duration } => {
+                if t < duration && duration > 0.0 {
+                    (from + (to - from) * t / duration, (to - from) / duration)
+                } else {
+                    (to, 0.0)
+                }
+            }
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct ForceRow {
+    coef: [f64; 6],
+    /// Column of the inverse wrench rows: the wrench a unit of this row is.
+    column: Vector6<f64>,
+    /// Unit direction on the twist (force part).
+    direction: Vector6<f64>,
+    target: ForceRef,
+    integral: f64,
+}
+
+/// Estimates the controller uses.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Estimated mass m̂ [kg] and inertia Î (compliance-frame diagonal) [kg·m²].
+    pub mass: f64,
+    pub inertia: [f64; 3],
+    /// Estimated contact stiffness k̂_E [N/m].
+    pub k_hat: f64,
+    /// Gain margin β of (7-39).
+    pub beta: f64,
+}
+
+pub struct PhaseController {
+    kind: ControllerKind,
+    sigma: [u8; 6],
+    r_task: Matrix6<f64>,
+    r_task_inv: Matrix6<f64>,
+    refs: Vec<Option<MotionRef>>,
+    paths: Vec<Path>,
+    kp: [f64; 6],
+    kd: [f64; 6],
+    alpha_p: f64,
+    alpha_d: f64,
+    lambda: f64,
+    boundary_layer: f64,
+    disturbance: f64,
+    impedance: Option<(Matrix6<f64>, Matrix6<f64>)>,
+    forces: Vec<ForceRow>,
+    /// ∫ν since the phase began (task coordinates).
+    x: Vector6<f64>,
+    last_nu: Option<Vector6<f64>>,
+}
+
+/// The desired wrench and twist of the last command, for the trace.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Command {
+    pub wrench: Vector6<f64>,
+    pub setpoint_wrench: Vector6<f64>,
+    pub desired_twist: Vector6<f64>,
+    pub error: Vector6<f64>,
+}
+
+fn m6(a: &crate::compile::M6) -> Matrix6<f64> {
+    Matrix6::from_fn(|i, j| a[i][j])
+}
+
+impl PhaseController {
+    pub fn new(p: &CompiledPhase) -> Result<PhaseController, String> {
+        let r_task = Matrix6::from_fn(|i, j| p.slots[i].row.coef[j]);
+        let r_task_inv = r_task
+            .try_inverse()
+            .ok_or_else(|| format!("phase `{}`: singular task coordinates", p.name))?;
+        let refs = p
+            .slots
+            .iter()
+            .map(|s| match (s.mode, &s.row.setpoint) {
+                (Mode::Force, _) => Ok(None),
+                (Mode::Motion, Setpoint::Constant { value }) => Ok(Some(MotionRef::Velocity {
+                    from: *value,
+                    to: *value,
+                    duration: 0.0,
+                })),
+                (Mode::Motion, Setpoint::Ramp { from, to, duration }) => {
+                    Ok(Some(MotionRef::Velocity {
+                        from: *from,
+                        to: *to,
+                        duration: *duration,
+                    }))
+                }
+                (Mode::Motion, Setpoint::Path { path, component }) => Ok(Some(MotionRef::Path {
+                    path: *path,
+                    component: *component,
+                })),
+                (Mode::Motion, other) => Err(format!(
+                    "phase `{}`: a motion coordinate with setpoint {other:?}",
+                    p.name
+                )),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let b_inv = m6(&p.wrench_rows_inv);
+        let mut forces = Vec::new();
+        let mut var = 0;
+        for (i, row) in p.wrench_rows.iter().enumerate() {
+            if row.origin != crate::checked::Origin::Artificial {
+                continue;
+            }
+            let chosen = p.bias.coordinates.get(var).map(|c| c.value);
+            var += 1;
+            let target = match row.setpoint {
+                Setpoint::Ramp { from, to, duration } => ForceRef::Ramp { from, to, duration },
+                Setpoint::Constant { value } => ForceRef::Constant(value),
+                ref s => ForceRef::Constant(chosen.unwrap_or_else(|| s.nominal())),
+            };
+            let fpart = row.coef[..3].iter().map(|x| x * x).sum::<f64>().sqrt();
+            if fpart < 1e-12 {
+                return Err(format!(
+                    "phase `{}`: the commanded torque `{}` needs a rotational contact stiffness, which the simulator does not model yet",
+                    p.name, row.text
+                ));
+            }
+            let direction = Vector6::from_fn(|k, _| if k < 3 { row.coef[k] / fpart } else { 0.0 });
+            forces.push(ForceRow {
+                coef: row.coef,
+                column: b_inv.column(i).into(),
+                direction,
+                target,
+                integral: 0.0,
+            });
+        }
+        let g = &p.gains;
+        let impedance = g
+            .impedance
+            .as_ref()
+            .filter(|_| p.controller == ControllerKind::Impedance)
+            .map(|imp| {
+                let ka = imp.K_A.as_ref().map_or(Matrix6::zeros(), m6);
+                (m6(&imp.K_P) + ka, m6(&imp.K_D))
+            });
+        Ok(PhaseController {
+            kind: p.controller,
+            sigma: p.sigma,
+            r_task,
+            r_task_inv,
+            refs,
+            paths: p.paths.clone(),
+            kp: std::array::from_fn(|i| g.K_P[i][i]),
+            kd: std::array::from_fn(|i| g.K_D[i][i]),
+            alpha_p: g.alpha_P,
+            alpha_d: g.alpha_D,
+            lambda: 2.0 * std::f64::consts::PI * g.params.force_bandwidth_hz,
+            boundary_layer: g.params.boundary_layer.unwrap_or(1.0),
+            disturbance: g.params.disturbance + g.params.eta,
+            impedance,
+            forces,
+            x: Vector6::zeros(),
+            last_nu: None,
+        })
+    }
+
+    /// Desired (displacement, velocity, acceleration) of motion coordinate i at phase time t.
+    fn motion_ref(&self, i: usize, t: f64) -> (f64, f64, f64) {
+        match &self.refs[i] {
+            None => (0.0, 0.0, 0.0),
+            Some(MotionRef::Velocity { from, to, duration }) => {
+                if *duration > 0.0 && t < *duration {
+                    let a = (to - from) / duration;
+                    (from * t + 0.5 * a * t * t, from + a * t, a)
+                } else if *duration > 0.0 {
+                    let d = 0.5 * (from + to) * duration;
+                    (d + to * (t - duration), *to, 0.0)
+                } else {
+                    (to * t, *to, 0.0)
+                }
+            }
+            Some(MotionRef::Path { path, component }) => {
+                let Some(p) = self.paths.get(*path) else {
+                    return (0.0, 0.0, 0.0);
+                };
+                let (pos, vel) = path_point(p, (p.speed * t).min(p.length));
+                let start = path_point(p, 0.0).0;
+                let moving = p.speed * t < p.length;
+                (
+                    pos[*component] - start[*component],
+                    if moving {
+                        vel[*component] * p.speed
+                    } else {
+                        0.0
+                    },
+                    0.0,
+                )
+            }
+        }
+    }
+
+    /// One control tick at phase time t (the period is `dt`).
+    pub fn command(
+        &mut self,
+        t: f64,
+        dt: f64,
+        twist: &Vector6<f64>,
+        wrench: &Vector6<f64>,
+        model: &Model,
+    ) -> Command {
+        let nu = self.r_task * twist;
+        // trapezoidal ∫ν over the last tick
+        if let Some(last) = self.last_nu {
+            self.x += (nu + last) * (0.5 * dt);
+        }
+        self.last_nu = Some(nu);
+        let h = Vector6::new(
+            model.mass,
+            model.mass,
+            model.mass,
+            model.inertia[0],
+            model.inertia[1],
+            model.inertia[2],
+        );
+        let mut cmd = Command::default();
+        let mut nu_d = Vector6::zeros();
+        let mut x_d = Vector6::zeros();
+        let mut u = Vector6::zeros();
+        for i in 0..6 {
+            let (xd, vd, ad) = self.motion_ref(i, t);
+            x_d[i] = xd;
+            nu_d[i] = vd;
+            if self.sigma[i] == 1 {
+                let e = xd - self.x[i];
+                let de = vd - nu[i];
+                cmd.error[i] = e;
+                u[i] = ad + self.kd[i] * de + self.kp[i] * e;
+            }
+        }
+        cmd.desired_twist = self.r_task_inv * nu_d;
+        let mut f = match (&self.kind, &self.impedance) {
+            (ControllerKind::Impedance, Some((kp, kd))) => {
+                // x̃ = x − x_d in the compliance frame (J = I for the Cartesian plant)
+                let x_err = self.r_task_inv * (self.x - x_d);
+                let v_err = twist - cmd.desired_twist;
+                -(kp * x_err) - kd * v_err
+            }
+            _ => (self.r_task_inv * u).component_mul(&h),
+        };
+        for row in &mut self.forces {
+            let (fd, dfd) = row.target.at(t);
+            let measured: f64 = (0..6).map(|k| row.coef[k] * wrench[k]).sum();
+            let xdot = row.direction.dot(twist);
+            let err = measured - fd;
+            cmd.setpoint_wrench += row.column * fd;
+            let c = match self.kind {
+                ControllerKind::Impedance => -fd,
+                ControllerKind::Hybrid => {
+                    // (7-19) with (7-17)
+                    -measured
+                        + (model.mass / model.k_hat)
+                            * (self.alpha_d * (-model.k_hat * xdot) + self.alpha_p * err)
+                }
+                ControllerKind::Sliding => {
+                    let lam = self.lambda;
+                    row.integral += err * dt;
+                    let derr = -model.k_hat * xdot - dfd;
+                    let s = derr + 2.0 * lam * err + lam * lam * row.integral;
+                    let psi = 2.0 * lam * derr + lam * lam * err;
+                    let f_hat = -measured + (model.mass / model.k_hat) * psi;
+                    let beta = model.beta;
+                    let k = (model.k_hat / model.mass)
+                        * ((beta - 1.0) * (f_hat.abs() + 2.0 * lam * model.mass * xdot.abs())
+                            + beta * self.disturbance);
+                    // the balance condition Φ = k/λ (the layer's linear gain k/Φ is the
+                    // available bandwidth λ, (6-39)–(6-42)); `boundary_layer` [N], the force
+                    // precision 2Φ/λ of (7-42), can only widen it
+                    let phi = (0.5 * lam * self.boundary_layer).max(k / lam).max(1e-9);
+                    let sat = (s / phi).clamp(-1.0, 1.0);
+                    f_hat + (model.mass / model.k_hat) * k * sat
+                }
+            };
+            f += row.column * c;
+        }
+        cmd.wrench = f;
+        cmd
+    }
+}
+
+/// Point and unit tangent of a path at arc length s (clamped to the path).
+pub fn path_point(p: &Path, s: f64) -> (Vector2<f64>, Vector2<f64>) {
+    let mut left = s.max(0.0);
+    let mut last = (Vector2::zeros(), Vector2::new(1.0, 0.0));
+    for seg in &p.segments {
+        let len = seg.length();
+        let u = if len > 0.0 {
+            (left / len).min(1.0)
+        } else {
+            1.0
+        };
+        last = match *seg {
+            Segment::Line { from, to } => {
+                let (a, b) = (Vector2::from(from), Vector2::from(to));
+                let d = b - a;
+                let n = d.norm();
+                (
+                    a + d * u,
+                    if n > 0.0 {
+                        d / n
+                    } else {
+                        Vector2::new(1.0, 0.0)
+                    },
+                )
+            }
+            Segment::Arc {
+                center,
+                radius,
+                from_angle,
+                to_angle,
+            } => {
+                let th = from_angle + (to_angle - from_angle) * u;
+                let dir = (to_angle - from_angle).signum();
+                (
+                    Vector2::from(center) + Vector2::new(th.cos(), th.sin()) * radius,
+                    Vector2::new(-th.sin(), th.cos()) * dir,
+                )
+            }
+        };
+        if left <= len {
+            return last;
+        }
+        left -= len;
+    }
+    last
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_path_of_a_line_and_an_arc_is_walked_by_arc_length() {
+        let p = Path {
+            axes: [0, 1],
+            segments: vec![
+                Segment::Line {
+                    from: [0.0, 0.0],
+                    to: [0.04, 0.0],
+                },
+                Segment::Arc {
+                    center: [0.04, 0.02],
+                    radius: 0.02,
+                    from_angle: -std::f64::consts::FRAC_PI_2,
+                    to_angle: std::f64::consts::FRAC_PI_2,
+                },
+            ],
+            speed: 0.02,
+            length: 0.04 + 0.02 * std::f64::consts::PI,
+        };
+        let (x, t) = path_point(&p, 0.02);
+        assert!((x - Vector2::new(0.02, 0.0)).norm() < 1e-15 && (t.x - 1.0).abs() < 1e-15);
+        // a quarter of the arc: at the rightmost point, heading +y
+        let (x, t) = path_point(&p, 0.04 + 0.01 * std::f64::consts::PI);
+        assert!((x - Vector2::new(0.06, 0.02)).norm() < 1e-12, "{x}");
+        assert!((t - Vector2::new(0.0, 1.0)).norm() < 1e-12, "{t}");
+        // beyond the end: held at the end
+        let (x, _) = path_point(&p, 1.0);
+        assert!((x - Vector2::new(0.04, 0.04)).norm() < 1e-12, "{x}");
+    }
+}

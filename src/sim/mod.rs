@@ -1,0 +1,504 @@
+//! The runtime: a compiled task executed on a simulated plant in contact.
+//!
+//! `CompiledTask → sim::run → Trace → verdict::judge → Verdict`.
+//!
+//! One control tick every T = 1/rate: the wrench sensor is sampled, guards,
+//! aborts and the timeout are evaluated, the phase's controller computes the
+//! actuator wrench, which is held (zero-order hold) while the plant is
+//! sub-stepped. The sub-step is chosen from the stiffest contact rate and the
+//! lightest mass so that ω·dt ≤ 0.2 (see [`rigid`]), and at least
+//! [`MIN_SUBSTEPS`] per tick so that the sampled loop matches the exact
+//! zero-order-hold model TF0503 analyses; at k_E = 1e7 N/m on 0.1 kg and
+//! 1 kHz that is 50 sub-steps per tick. Everything is
+//! deterministic for a seed: the only randomness is the sensor noise, drawn
+//! from a ChaCha8 generator seeded with it.
+//!
+//! Modelled so far: the Cartesian plant (6-DOF rigid body), walls and planes
+//! with damping and Coulomb friction, the wrench sensor (noise, bias,
+//! first-order filter), hybrid (7-19), sliding-mode ((7-37)–(7-41)) and
+//! impedance (7-5) control, frames fixed or moving with the tool. Tasks that
+//! need more (the two-link arm, holes, screws, cranks, surfaces, frames that
+//! turn with a crank or a curve) are refused with [`SimError::Unsupported`].
+
+pub mod control;
+pub mod env;
+pub mod rigid;
+pub mod verdict;
+
+use crate::analysis::eval::VarKind;
+use crate::checked::{Condition, EnvKind, PlantKind, Signal};
+use crate::compile::CompiledTask;
+use control::{Model, PhaseController};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use serde::Serialize;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimError {
+    /// The task needs a model the simulator does not have yet.
+    Unsupported(String),
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimError::Unsupported(s) => write!(f, "cannot simulate this task yet: {s}"),
+        }
+    }
+}
+
+/// Fewest plant steps per control tick.
+pub const MIN_SUBSTEPS: usize = 20;
+
+/// Run options.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Stop after this much simulated time [s] (default: the sum of the phases' timeouts + 1 s).
+    pub max_time: Option<f64>,
+}
+
+/// One control tick, compliance frame of the phase unless noted.
+#[derive(Clone, Debug, Serialize)]
+pub struct Sample {
+    /// Time since the start [s].
+    pub t: f64,
+    /// Index of the phase.
+    pub phase: usize,
+    /// Tool tip position, world [m]; tool rotation vector since the start, world [rad].
+    pub position: [f64; 3],
+    pub rotation: [f64; 3],
+    /// The phase's signal values: positions relative to the frame's reference, in frame axes.
+    pub frame_position: [f64; 6],
+    pub twist: [f64; 6],
+    /// Measured (noisy, filtered) and true contact wrench.
+    pub wrench: [f64; 6],
+    pub wrench_true: [f64; 6],
+    /// Actuator wrench commanded.
+    pub command: [f64; 6],
+    /// Desired contact wrench and twist.
+    pub setpoint_wrench: [f64; 6],
+    pub setpoint_twist: [f64; 6],
+    /// Motion errors X_d − X of the motion coordinates.
+    pub error: [f64; 6],
+    /// Whether any environment touches the tool.
+    pub contact: bool,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Ending {
+    Done,
+    /// The `fail` phase was entered: by a timeout, an abort, or a transition.
+    Failed {
+        reason: String,
+    },
+    Diverged {
+        reason: String,
+    },
+    /// The run's time limit passed before `done` or `fail`.
+    TimeLimit,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Trace {
+    pub task: String,
+    pub phases: Vec<String>,
+    /// (phase index, entry time) in order of visit.
+    pub entries: Vec<(usize, f64)>,
+    pub samples: Vec<Sample>,
+    pub ending: Ending,
+    pub sim_time: f64,
+}
+
+fn v6(v: &Vector6<f64>) -> [f64; 6] {
+    std::array::from_fn(|i| v[i])
+}
+
+/// blockdiag(Rᵀ, Rᵀ) · w: world → frame.
+fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
+    let f = r.transpose() * w.fixed_rows::<3>(0);
+    let t = r.transpose() * w.fixed_rows::<3>(3);
+    Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
+}
+
+fn to_world(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
+    to_frame(&r.transpose(), w)
+}
+
+/// Simulate a compiled task.
+pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
+    let unsupported = |s: String| Err(SimError::Unsupported(s));
+    if task.plant.kind != PlantKind::Cartesian {
+        return unsupported("the two-link plant is not simulated yet".into());
+    }
+    let mut envs = Vec::new();
+    for e in &task.environments {
+        match e.kind {
+            EnvKind::Wall | EnvKind::Plane => {
+                envs.push(env::HalfSpace::from_checked(e).map_err(SimError::Unsupported)?)
+            }
+            other => return unsupported(format!("`{}` ({other:?}) is not simulated yet", e.name)),
+        }
+    }
+    let tool = task
+        .tools
+        .first()
+        .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
+    let params = &task.plant.params;
+    let inertia3 = |key: &str| params.vec3(key);
+    let mass = task.plant.mass.value;
+    let inertia = inertia3("inertia").unwrap_or([1e-3; 3]);
+    let plant = rigid::Inertial {
+        mass,
+        inertia: Matrix3::from_diagonal(&Vector3::from(inertia)),
+    };
+    let i_hat = inertia3("model.inertia").unwrap_or(inertia);
+    let beta_of = |b: [f64; 2]| {
+        if b[0] > 0.0 && b[1] >= b[0] {
+            (b[1] / b[0]).sqrt()
+        } else {
+            1.0
+        }
+    };
+    let k_hat = task
+        .environments
+        .iter()
+        .map(|e| e.stiffness.estimate)
+        .fold(0.0, f64::max);
+    let beta_k = task
+        .environments
+        .iter()
+        .map(|e| beta_of(e.stiffness.ratio_bounds))
+        .fold(1.0, f64::max);
+    let model = Model {
+        mass: task.plant.mass.estimate,
+        inertia: i_hat,
+        k_hat: if k_hat > 0.0 { k_hat } else { 1.0 },
+        beta: beta_k * beta_of(task.plant.mass.ratio_bounds),
+    };
+    let mut controllers = Vec::new();
+    for p in &task.phases {
+        let frame = task.frames.iter().find(|f| f.name == p.frame);
+        match frame.map(|f| (&f.origin_rule, &f.axes_rule)) {
+            Some((
+                crate::checked::OriginRule::Fixed | crate::checked::OriginRule::Tool { .. },
+                crate::checked::AxesRule::Fixed | crate::checked::AxesRule::Tool { .. },
+            )) => {}
+            _ => {
+                return unsupported(format!(
+                    "frame `{}` moves with an environment, which is not simulated yet",
+                    p.frame
+                ));
+            }
+        }
+        controllers.push(PhaseController::new(p).map_err(SimError::Unsupported)?);
+    }
+    let period = 1.0 / task.control.rate_hz;
+    let f_max = if task.plant.force_limit.is_finite() {
+        task.plant.force_limit
+    } else {
+        1e3
+    };
+    let rate = envs.iter().map(|e| e.rate(mass, f_max)).fold(0.0, f64::max);
+    // stability needs ω·dt ≤ 0.2; accuracy of the slower closed loop (first-order
+    // integrator) needs steps well below the control period: at least 20 per tick
+    let substeps = ((period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS);
+    let dt = period / substeps as f64;
+    let max_time = opts.max_time.unwrap_or_else(|| {
+        1.0 + task
+            .phases
+            .iter()
+            .map(|p| p.timeout.as_ref().map_or(10.0, |t| t.after))
+            .sum::<f64>()
+    });
+
+    // sensor: noise [N, N·m], bias, first-order filter
+    let sensor = task.sensor.as_ref();
+    let noise = sensor
+        .and_then(|s| s.params.get("noise"))
+        .map_or([0.0, 0.0], |v| [v[0], *v.get(1).unwrap_or(&v[0])]);
+    let bias = sensor
+        .and_then(|s| s.params.get("bias"))
+        .map_or([0.0, 0.0], |v| [v[0], *v.get(1).unwrap_or(&v[0])]);
+    let alpha = sensor
+        .and_then(|s| s.params.scalar("filter"))
+        .map_or(1.0, |fc| {
+            1.0 - (-2.0 * std::f64::consts::PI * fc * period).exp()
+        });
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let unit = Normal::new(0.0, 1.0).expect("a unit normal");
+
+    let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+        Matrix3::from_fn(|i, j| tool.rotation[j][i]),
+    ));
+    let start = Vector3::from(tool.start);
+    let mut body = rigid::Body::at_rest(start, q0);
+    let mut filtered = Vector6::zeros();
+    let mut samples = Vec::new();
+    let mut entries = vec![(0usize, 0.0)];
+    let mut phase = 0usize;
+    let mut t_enter = 0.0;
+    let mut t = 0.0;
+    let names: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
+    let contact_of = |b: &rigid::Body| {
+        let mut f = Vector3::zeros();
+        let mut touching = false;
+        for e in &envs {
+            let c = e.contact(&b.p, &b.v);
+            f += c.force;
+            touching |= c.depth > 0.0;
+        }
+        (Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0), touching)
+    };
+    let ending = loop {
+        let p = &task.phases[phase];
+        let frame = task
+            .frames
+            .iter()
+            .find(|f| f.name == p.frame)
+            .expect("checked");
+        let rc0 = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
+        let rc = match frame.axes_rule {
+            crate::checked::AxesRule::Tool { .. } => {
+                (body.q * q0.inverse()).to_rotation_matrix().into_inner() * rc0
+            }
+            _ => rc0,
+        };
+        let (true_w, touching) = contact_of(&body);
+        let mut measured = true_w;
+        for k in 0..6 {
+            let (sd, b) = if k < 3 {
+                (noise[0], bias[0])
+            } else {
+                (noise[1], bias[1])
+            };
+            measured[k] += b + sd * unit.sample(&mut rng);
+        }
+        filtered += (measured - filtered) * alpha;
+        let w_frame = to_frame(&rc, &filtered);
+        let twist_world = Vector6::new(body.v.x, body.v.y, body.v.z, body.w.x, body.w.y, body.w.z);
+        let twist = to_frame(&rc, &twist_world);
+        let rot = (body.q * q0.inverse()).scaled_axis();
+        let rel = rc.transpose() * (body.p - Vector3::from(frame.reference));
+        let rrel = rc.transpose() * rot;
+        let frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
+        let sig = Signals {
+            position: frame_position,
+            twist: v6(&twist),
+            wrench: v6(&w_frame),
+            phase_time: t - t_enter,
+            time: t,
+        };
+        if !body.is_finite() || body.energy(&plant) > 1e6 || (body.p - start).norm() > 10.0 {
+            break Ending::Diverged {
+                reason: format!("the plant state left bounds at t = {t:.4} s"),
+            };
+        }
+        // transitions: aborts, then guards, then the timeout
+        let next = p
+            .aborts
+            .iter()
+            .find(|a| holds(&a.when, &sig))
+            .map(|a| (a.target.clone(), format!("abort `{}`", a.text)))
+            .or_else(|| {
+                p.transitions
+                    .iter()
+                    .find(|tr| holds(&tr.when, &sig))
+                    .map(|tr| (tr.target.clone(), format!("`{}`", tr.text)))
+            })
+            .or_else(|| {
+                p.timeout
+                    .as_ref()
+                    .filter(|to| t - t_enter >= to.after - 1e-12)
+                    .map(|to| (to.target.clone(), format!("timeout of phase `{}`", p.name)))
+            });
+        if let Some((target, why)) = next {
+            match target.as_str() {
+                "done" => break Ending::Done,
+                "fail" => break Ending::Failed { reason: why },
+                name => {
+                    let same_instant = entries.iter().rev().take_while(|e| e.1 == t).count();
+                    if same_instant > names.len() {
+                        break Ending::Failed {
+                            reason: format!("the phases' guards cycle at t = {t} s"),
+                        };
+                    }
+                    if let Some(i) = names.iter().position(|n| n == name) {
+                        phase = i;
+                        t_enter = t;
+                        entries.push((i, t));
+                        controllers[i] =
+                            PhaseController::new(&task.phases[i]).map_err(SimError::Unsupported)?;
+                        continue;
+                    }
+                    break Ending::Failed {
+                        reason: format!("unknown phase `{name}`"),
+                    };
+                }
+            }
+        }
+        if t >= max_time {
+            break Ending::TimeLimit;
+        }
+        let cmd = controllers[phase].command(t - t_enter, period, &twist, &w_frame, &model);
+        // saturate at the plant's limits, then to world
+        let mut wc = cmd.wrench;
+        for (off, lim) in [(0, task.plant.force_limit), (3, task.plant.torque_limit)] {
+            let n = wc.fixed_rows::<3>(off).norm();
+            if lim.is_finite() && n > lim {
+                let s = lim / n;
+                for k in off..off + 3 {
+                    wc[k] *= s;
+                }
+            }
+        }
+        let ww = to_world(&rc, &wc);
+        samples.push(Sample {
+            t,
+            phase,
+            position: [body.p.x, body.p.y, body.p.z],
+            rotation: [rot.x, rot.y, rot.z],
+            frame_position,
+            twist: v6(&twist),
+            wrench: v6(&w_frame),
+            wrench_true: v6(&to_frame(&rc, &true_w)),
+            command: v6(&wc),
+            setpoint_wrench: v6(&cmd.setpoint_wrench),
+            setpoint_twist: v6(&cmd.desired_twist),
+            error: v6(&cmd.error),
+            contact: touching,
+        });
+        let force = Vector3::new(ww[0], ww[1], ww[2]);
+        let torque = Vector3::new(ww[3], ww[4], ww[5]);
+        for _ in 0..substeps {
+            let (cw, _) = contact_of(&body);
+            let f = force + Vector3::new(cw[0], cw[1], cw[2]);
+            body.step(&plant, &f, &torque, dt);
+        }
+        t += period;
+    };
+    Ok(Trace {
+        task: task.task.clone(),
+        phases: names,
+        entries,
+        samples,
+        ending,
+        sim_time: t,
+    })
+}
+
+/// The signals conditions and expectations read, at one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Signals {
+    pub position: [f64; 6],
+    pub twist: [f64; 6],
+    pub wrench: [f64; 6],
+    pub phase_time: f64,
+    pub time: f64,
+}
+
+impl Signals {
+    pub fn of(s: &Sample, t_enter: f64) -> Signals {
+        Signals {
+            position: s.frame_position,
+            twist: s.twist,
+            wrench: s.wrench,
+            phase_time: s.t - t_enter,
+            time: s.t,
+        }
+    }
+
+    pub fn value(&self, sig: &Signal) -> f64 {
+        let pick = |var: &VarKind| match var {
+            VarKind::Position => &self.position,
+            VarKind::Velocity => &self.twist,
+            VarKind::Wrench => &self.wrench,
+        };
+        match sig {
+            Signal::Axis { var, axis, abs } => {
+                let v = pick(var)[*axis];
+                if *abs { v.abs() } else { v }
+            }
+            Signal::Norm { var, first_axis } => {
+                let v = pick(var);
+                (0..3)
+                    .map(|k| v[first_axis + k].powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            }
+            Signal::PhaseTime => self.phase_time,
+            Signal::Time => self.time,
+        }
+    }
+}
+
+pub fn compare(x: f64, cmp: crate::checked::Cmp, v: f64) -> bool {
+    use crate::checked::Cmp::*;
+    match cmp {
+        Lt => x < v,
+        Le => x <= v,
+        Gt => x > v,
+        Ge => x >= v,
+    }
+}
+
+fn holds(c: &Condition, s: &Signals) -> bool {
+    match c {
+        Condition::Compare { signal, cmp, value } => compare(s.value(signal), *cmp, *value),
+        Condition::And { all } => all.iter().all(|c| holds(c, s)),
+        Condition::Or { any } => any.iter().any(|c| holds(c, s)),
+    }
+}
+
+/// The trace as CSV. Columns: `t` [s], `phase` (name), tool tip `x y z` [m, world],
+/// rotation vector `rx ry rz` [rad, world], then in the phase's compliance frame:
+/// twist `vx vy vz wx wy wz`, measured wrench `fx fy fz tx ty tz`, true wrench
+/// `true_fx …`, actuator command `cmd_fx …`, desired wrench `sp_fx …`, desired
+/// twist `sp_vx …`, motion errors `e_x … e_rz` (X_d − X per task coordinate),
+/// and `contact` (0/1).
+pub fn trace_csv(trace: &Trace) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let groups: [(&str, [&str; 6]); 7] = [
+        ("", ["vx", "vy", "vz", "wx", "wy", "wz"]),
+        ("", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("true_", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("cmd_", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("sp_", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("sp_", ["vx", "vy", "vz", "wx", "wy", "wz"]),
+        ("e_", ["x", "y", "z", "rx", "ry", "rz"]),
+    ];
+    let mut head = vec!["t", "phase", "x", "y", "z", "rx", "ry", "rz"]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+    for (pre, names) in groups {
+        head.extend(names.iter().map(|n| format!("{pre}{n}")));
+    }
+    head.push("contact".into());
+    let _ = writeln!(s, "{}", head.join(","));
+    for x in &trace.samples {
+        let mut row = vec![format!("{}", x.t), trace.phases[x.phase].clone()];
+        for v in x
+            .position
+            .iter()
+            .chain(&x.rotation)
+            .chain(&x.twist)
+            .chain(&x.wrench)
+            .chain(&x.wrench_true)
+            .chain(&x.command)
+            .chain(&x.setpoint_wrench)
+            .chain(&x.setpoint_twist)
+            .chain(&x.error)
+        {
+            row.push(format!("{v}"));
+        }
+        row.push(if x.contact { "1" } else { "0" }.into());
+        let _ = writeln!(s, "{}", row.join(","));
+    }
+    s
+}

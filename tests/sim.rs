@@ -1,0 +1,232 @@
+//! The simulator against the chapter's closed forms: the force loop (7-18)
+//! and its sampled model (the one TF0503 uses), the impedance equilibrium
+//! (7-12), the ringing of an underestimated stiffness (section 7.3.1), and
+//! determinism for a seed.
+
+use nalgebra::Vector2;
+use std::f64::consts::PI;
+use std::path::Path;
+use taskframe::analysis::gains;
+use taskframe::compile::{self, CompiledTask};
+use taskframe::sim::{self, Ending, Options, verdict};
+use taskframe::{analysis, source::SourceFile};
+
+fn artifact(rel: &str) -> CompiledTask {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
+    assert!(a.diagnostics.is_empty(), "{rel}: {:?}", a.diagnostics);
+    let (c, d) = compile::compile(&a.tasks[0], &file);
+    assert!(d.is_empty(), "{rel}: {d:?}");
+    c
+}
+
+fn run(c: &CompiledTask, seed: u64) -> (sim::Trace, verdict::Verdict) {
+    let t = sim::run(
+        c,
+        &Options {
+            seed,
+            max_time: None,
+        },
+    )
+    .expect("simulates");
+    let v = verdict::judge(&t, &c.expectations);
+    (t, v)
+}
+
+#[test]
+fn the_force_loop_follows_7_18_and_its_sampled_model() {
+    let c = artifact("tasks/force_1dof.task");
+    let (trace, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    // (7-18) with α_P = λ², α_D = 2λ, exact estimates: F̃ = F̃₀(1 + λt)e^{−λt}, F̃₀ = −10 N
+    let lam = 2.0 * PI * 10.0;
+    let (k, m, fd, period) = (1e4, 1.0, 10.0, 1e-3);
+    let a = gains::force_loop_matrix(m, m, k, k, lam * lam, 2.0 * lam, period);
+    // the sampled model on the deviation from equilibrium x* = F_d/k into the wall
+    let mut state = Vector2::new(-fd / k, 0.0);
+    let mut worst_model: f64 = 0.0;
+    let mut worst_closed: f64 = 0.0;
+    for s in trace.samples.iter().take(300) {
+        let fz = s.wrench_true[2];
+        let model = fd + k * state[0];
+        worst_model = worst_model.max((fz - model).abs());
+        let closed = fd * (1.0 - (1.0 + lam * s.t) * (-lam * s.t).exp());
+        worst_closed = worst_closed.max((fz - closed).abs());
+        state = a * state;
+    }
+    // the simulator integrates what TF0503 discretizes exactly: within 0.5 % of F_d
+    assert!(worst_model < 0.05, "sampled model: {worst_model} N");
+    // and the continuous (7-18) to O(λT) = 6 %
+    assert!(worst_closed < 0.5, "closed form: {worst_closed} N");
+}
+
+#[test]
+fn underestimating_the_stiffness_four_times_rings_with_the_predicted_overshoot() {
+    // section 7.3.1: k_E = 4 k̂ doubles the bandwidth and halves the damping ratio:
+    // ω_n = 2λ, ζ = ½, so the step overshoots by e^{−πζ/√(1−ζ²)} = 16.3 %
+    let mut c = artifact("tasks/force_1dof.task");
+    c.environments[0].stiffness.value = 4e4;
+    let (trace, _) = run(&c, 0);
+    let peak = trace
+        .samples
+        .iter()
+        .map(|s| s.wrench_true[2])
+        .fold(f64::MIN, f64::max);
+    let zeta: f64 = 0.5;
+    let expected = 10.0 * (1.0 + (-PI * zeta / (1.0 - zeta * zeta).sqrt()).exp());
+    // sampling at 1 kHz (ω_n T = 0.126) lowers the peak: the exact sampled model of
+    // TF0503 predicts it, the continuous formula to O(ω_n T)
+    let lam = 2.0 * PI * 10.0;
+    let a = gains::force_loop_matrix(1.0, 1.0, 4e4, 1e4, lam * lam, 2.0 * lam, 1e-3);
+    let mut state = Vector2::new(-10.0 / 4e4, 0.0);
+    let mut model_peak = f64::MIN;
+    for _ in 0..300 {
+        model_peak = model_peak.max(10.0 + 4e4 * state[0]);
+        state = a * state;
+    }
+    assert!(
+        (peak - model_peak).abs() < 0.05,
+        "peak {peak} vs sampled model {model_peak}"
+    );
+    assert!(
+        (peak - expected).abs() < 0.05 * expected,
+        "peak {peak} vs continuous {expected}"
+    );
+    assert!(peak > 11.0, "it rings: {peak}");
+}
+
+#[test]
+fn an_unstable_sampled_force_loop_diverges_or_fails() {
+    // k_E = 4 k̂ at 200 Hz: the smallest force bandwidth at which the sampled model of
+    // TF0503 is unstable (spectral radius > 1) must not pass in the simulator either
+    let (k_hat, k, rate) = (1e4, 4e4, 200.0);
+    let f = (1..200)
+        .map(f64::from)
+        .find(|f| {
+            let lam = 2.0 * PI * f;
+            gains::force_loop_radius(1.0, 1.0, k, k_hat, lam * lam, 2.0 * lam, 1.0 / rate) > 1.0
+        })
+        .expect("an unstable bandwidth");
+    let mut c = artifact("tasks/force_1dof.task");
+    c.control.rate_hz = rate;
+    let lam = 2.0 * PI * f;
+    c.phases[0].gains.alpha_P = lam * lam;
+    c.phases[0].gains.alpha_D = 2.0 * lam;
+    c.environments[0].stiffness.value = k;
+    let (trace, v) = run(&c, 0);
+    assert_ne!(v.verdict, verdict::Outcome::Pass, "{f} Hz: {v:?}");
+    // the growing oscillation loses contact or leaves bounds
+    let lost = trace.samples.iter().skip(5).any(|s| !s.contact);
+    assert!(
+        lost || matches!(trace.ending, Ending::Diverged { .. }),
+        "{f} Hz"
+    );
+    // at a third of that bandwidth the loop is well damped and keeps contact
+    let lam = 2.0 * PI * (f / 3.0);
+    c.phases[0].gains.alpha_P = lam * lam;
+    c.phases[0].gains.alpha_D = 2.0 * lam;
+    let (trace, _) = run(&c, 0);
+    assert!(
+        trace.samples.iter().skip(5).all(|s| s.contact),
+        "{} Hz",
+        f / 3.0
+    );
+    assert_eq!(trace.ending, Ending::Done);
+}
+
+#[test]
+fn impedance_control_settles_at_7_12() {
+    let c = artifact("tasks/impedance_wall.task");
+    let (trace, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    // x = (K_P + K_E)⁻¹(K_P x_d + K_E x_E): x_d = −5 mm, x_E = 0, K_P = 400, K_E = 2e4
+    let (kp, ke, xd) = (400.0, 2e4, -5e-3);
+    let x = kp * xd / (kp + ke);
+    let last = trace.samples.last().unwrap();
+    assert!(
+        (last.position[2] - x).abs() < 1e-3 * x.abs(),
+        "{} vs {x}",
+        last.position[2]
+    );
+    assert!((last.wrench_true[2] + ke * x).abs() < 1e-3 * (ke * x).abs());
+}
+
+#[test]
+fn the_blackboard_writes_its_stroke_at_the_chosen_force() {
+    let c = artifact("tasks/blackboard.task");
+    let (trace, v) = run(&c, 7);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let names: Vec<&str> = v.phases.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["approach", "write", "lift"]);
+    // the stroke: 40 mm, 30 mm, then a half circle of 20 mm ending at (0, 30) mm
+    let write = trace.phases.iter().position(|p| p == "write").unwrap();
+    let last = trace
+        .samples
+        .iter()
+        .rev()
+        .find(|s| s.phase == write)
+        .unwrap();
+    let first = trace.samples.iter().find(|s| s.phase == write).unwrap();
+    let dx = last.position[0] - first.position[0];
+    let dy = last.position[1] - first.position[1];
+    assert!(
+        dx.abs() < 1e-3 && (dy - 0.03).abs() < 1e-3,
+        "end of stroke ({dx}, {dy})"
+    );
+    // the drag the plant overcomes: μ·f_n = 0.3 × 5 N along the motion
+    let mid = trace
+        .samples
+        .iter()
+        .filter(|s| s.phase == write && s.t > first.t + 0.5 && s.t < first.t + 1.5)
+        .map(|s| (s.wrench_true[0].powi(2) + s.wrench_true[1].powi(2)).sqrt())
+        .sum::<f64>()
+        / 1000.0;
+    assert!((mid - 1.5).abs() < 0.1, "drag {mid}");
+}
+
+#[test]
+fn runs_are_deterministic_for_a_seed() {
+    let c = artifact("tasks/blackboard.task");
+    let (a, _) = run(&c, 3);
+    let (b, _) = run(&c, 3);
+    let (d, _) = run(&c, 4);
+    let key = |t: &sim::Trace| serde_json::to_string(&t.samples).unwrap();
+    assert_eq!(key(&a), key(&b));
+    assert_ne!(key(&a), key(&d));
+}
+
+#[test]
+fn unsupported_tasks_are_refused_not_faked() {
+    let c = artifact("tasks/peg_insertion.task");
+    let e = sim::run(&c, &Options::default()).unwrap_err();
+    assert!(e.to_string().contains("hole"), "{e}");
+}
+
+#[test]
+fn sliding_force_control_holds_the_force_despite_a_wrong_model() {
+    // (7-37)–(7-41): k_E = 2 k̂ and m = 1.5 m̂, the corners of the declared bounds (β = 3);
+    // the force error settles inside the boundary layer's precision
+    let mut c = artifact("tasks/force_1dof.task");
+    let p = &mut c.phases[0];
+    p.controller = taskframe::checked::ControllerKind::Sliding;
+    p.gains.params.boundary_layer = Some(0.2);
+    p.gains.params.disturbance = 0.1;
+    c.environments[0].stiffness.value = 2e4;
+    c.environments[0].stiffness.ratio_bounds = [0.5, 2.0];
+    c.plant.mass.value = 1.5;
+    c.plant.mass.ratio_bounds = [2.0 / 3.0, 1.5];
+    let (trace, _) = run(&c, 0);
+    assert_eq!(trace.ending, Ending::Done);
+    let tail: Vec<f64> = trace
+        .samples
+        .iter()
+        .filter(|s| s.t > 0.5)
+        .map(|s| (s.wrench_true[2] - 10.0).abs())
+        .collect();
+    let worst = tail.iter().fold(0.0f64, |m, x| m.max(*x));
+    assert!(worst < 0.2, "force error {worst} N");
+    // the plain (7-19) law on the same wrong model rings (k = 2k̂ raises its bandwidth √2×)
+    // but, being linear and stable here, also settles: the point of sliding is the guarantee
+    assert!(trace.samples.iter().skip(5).all(|s| s.contact));
+}
