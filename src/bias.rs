@@ -1681,19 +1681,26 @@ impl OnlineBias {
         })
     }
 
-    /// The bias wrench for a measured compliance-frame twist [v; ω], or `None`
-    /// when no feasible bias exists at that speed (keep the previous one).
-    pub fn update(&mut self, twist: &[f64; 6]) -> Option<[f64; 6]> {
+    /// The chosen values of the artificial force rows (in their order) for a
+    /// measured compliance-frame twist [v; ω], or `None` when no feasible bias
+    /// exists at that speed (keep the previous one).
+    pub fn update_values(&mut self, twist: &[f64; 6]) -> Option<Vec<f64>> {
         for r in &self.rows {
             let speed = dot6(&r.direction, twist).abs();
             self.b[r.row] = -(r.e0 + r.e1 * speed);
         }
         self.solver.update_b(&self.b).ok()?;
         match self.solver.solve() {
-            Status::Solved { x, .. } => Some(std::array::from_fn(|i| {
-                self.w0[i] + self.w.iter().zip(&x).map(|(c, y)| c[i] * y).sum::<f64>()
-            })),
+            Status::Solved { x, .. } => Some(x),
             _ => None,
         }
+    }
+
+    /// The bias wrench (compliance frame) for a measured twist; see [`Self::update_values`].
+    pub fn update(&mut self, twist: &[f64; 6]) -> Option<[f64; 6]> {
+        let x = self.update_values(twist)?;
+        Some(std::array::from_fn(|i| {
+            self.w0[i] + self.w.iter().zip(&x).map(|(c, y)| c[i] * y).sum::<f64>()
+        }))
     }
 }

@@ -230,3 +230,42 @@ fn sliding_force_control_holds_the_force_despite_a_wrong_model() {
     // but, being linear and stable here, also settles: the point of sliding is the guarantee
     assert!(trace.samples.iter().skip(5).all(|s| s.contact));
 }
+
+#[test]
+fn the_online_bias_holds_the_minimum_bias_at_the_commanded_speed() {
+    // a press whose range lets the QP pick the minimum bias, re-solved every 5 ticks with
+    // the commanded twist (zero along the normal here): steady at the compiled value
+    let rel = "tests/fixtures/ok/plane_press.task";
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel))
+        .unwrap()
+        .replace("fz = 5 N", "fz in [0.2 N, 20 N]")
+        .replace(
+            "gains { force_bandwidth 60 Hz }",
+            "gains { force_bandwidth 60 Hz; disturbance 0.5 N; bias_every 5 }",
+        );
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
+    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
+    let (c, d) = compile::compile(&a.tasks[0], &file);
+    assert!(d.is_empty(), "{d:?}");
+    // the compiled choice: the larger of the minimum bias and the range's 0.2 N
+    let chosen = c.phases[1].bias.wrench[2];
+    let mb = c.phases[1].bias.min_bias[0].value;
+    assert!((chosen - mb.max(0.2)).abs() < 1e-9, "{chosen} vs {mb}");
+    let mb = chosen;
+    let (trace, v) = run(&c, 0);
+    assert_eq!(trace.ending, Ending::Done, "{v:?}");
+    for s in trace.samples.iter().filter(|s| s.phase == 1) {
+        assert!(
+            (s.setpoint_wrench[2] - mb).abs() < 1e-6,
+            "{} vs {mb}",
+            s.setpoint_wrench[2]
+        );
+    }
+    let last = trace.samples.last().unwrap();
+    assert!(
+        (last.wrench_true[2] - mb).abs() < 0.05,
+        "{}",
+        last.wrench_true[2]
+    );
+}

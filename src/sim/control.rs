@@ -68,6 +68,8 @@ struct ForceRow {
     /// Unit direction on the twist (force part).
     direction: Vector6<f64>,
     target: ForceRef,
+    /// A range: the bias QP picks the value (and may re-pick it online).
+    ranged: bool,
     integral: f64,
 }
 
@@ -99,6 +101,9 @@ pub struct PhaseController {
     disturbance: f64,
     impedance: Option<(Matrix6<f64>, Matrix6<f64>)>,
     forces: Vec<ForceRow>,
+    /// The bias QP re-solved online every `n` ticks (`gains { bias_every n }`).
+    online: Option<(crate::bias::OnlineBias, u32)>,
+    ticks: u64,
     /// ∫ν since the phase began (task coordinates).
     x: Vector6<f64>,
     last_nu: Option<Vector6<f64>>,
@@ -177,6 +182,7 @@ impl PhaseController {
                 column: b_inv.column(i).into(),
                 direction,
                 target,
+                ranged: matches!(row.setpoint, Setpoint::Range { .. }),
                 integral: 0.0,
             });
         }
@@ -205,6 +211,11 @@ impl PhaseController {
             disturbance: g.params.disturbance + g.params.eta,
             impedance,
             forces,
+            online: match (&p.bias.problem, p.bias.resolve_every) {
+                (Some(problem), Some(n)) => Some((crate::bias::OnlineBias::new(problem)?, n)),
+                _ => None,
+            },
+            ticks: 0,
             x: Vector6::zeros(),
             last_nu: None,
         })
@@ -284,6 +295,37 @@ impl PhaseController {
             }
         }
         cmd.desired_twist = self.r_task_inv * nu_d;
+        // online bias: re-solve with the commanded twist; ranged rows take the new values.
+        // The measured speed would close a loop (a higher bias moves the tool, which raises
+        // the bias) that rang in our runs; the commanded twist carries the speed the plan
+        // asks for (a ramp, the screw's wz) and is what the bound's |ẋ| stands for.
+        let due = self
+            .online
+            .as_ref()
+            .is_some_and(|(_, n)| self.ticks.is_multiple_of(u64::from(*n)));
+        let commanded = due.then(|| {
+            self.r_task_inv
+                * Vector6::from_fn(|i, _| {
+                    if self.sigma[i] == 1 {
+                        self.motion_ref(i, t).1
+                    } else {
+                        0.0
+                    }
+                })
+        });
+        if let (Some((online, _)), Some(commanded)) = (&mut self.online, commanded) {
+            {
+                let tw: [f64; 6] = std::array::from_fn(|i| commanded[i]);
+                if let Some(values) = online.update_values(&tw) {
+                    for (row, y) in self.forces.iter_mut().zip(values) {
+                        if row.ranged {
+                            row.target = ForceRef::Constant(y);
+                        }
+                    }
+                }
+            }
+        }
+        self.ticks += 1;
         let mut f = match (&self.kind, &self.impedance) {
             (ControllerKind::Impedance, Some((kp, kd))) => {
                 // x̃ = x − x_d in the compliance frame (J = I for the Cartesian plant)
