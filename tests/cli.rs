@@ -25,7 +25,7 @@ fn lint_examples_exits_zero() {
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "7 files checked: 0 errors, 0 warnings",
+            "9 files checked: 0 errors, 0 warnings",
         ));
 }
 

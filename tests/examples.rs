@@ -21,9 +21,11 @@ fn m(a: &compile::M6) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[i][j])
 }
 
-const EXAMPLES: [&str; 7] = [
+const EXAMPLES: [&str; 9] = [
     "force_1dof",
     "impedance_wall",
+    "two_link_surface",
+    "two_link_stall",
     "peg_insertion",
     "screw_driving",
     "blackboard",
@@ -230,7 +232,7 @@ fn impedance_and_sliding_gains_follow_their_definitions() {
 
 #[test]
 fn two_link_joint_torques_are_not_an_end_effector_limit() {
-    let rel = "tests/fixtures/ok/two_link_surface.task";
+    let rel = "tasks/two_link_surface.task";
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
     let file = SourceFile::new(rel, text);
     let a = analysis::check(&file);
@@ -241,5 +243,5 @@ fn two_link_joint_torques_are_not_an_end_effector_limit() {
     assert!(c.plant.torque_limit.is_infinite());
     // link masses 2 + 1.5 kg, estimates 2.2 + 1.4 kg
     assert_eq!((c.plant.mass.value, c.plant.mass.estimate), (3.5, 3.6));
-    assert_eq!(c.phases[0].sigma, [1, 0, 1, 1, 1, 1]);
+    assert_eq!(c.phases[1].sigma, [1, 0, 1, 1, 1, 1]);
 }

@@ -269,3 +269,48 @@ fn the_online_bias_holds_the_minimum_bias_at_the_commanded_speed() {
         last.wrench_true[2]
     );
 }
+
+fn artifact_of(rel: &str, task: &str) -> CompiledTask {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
+    assert!(a.diagnostics.is_empty(), "{rel}: {:?}", a.diagnostics);
+    let t = a.tasks.iter().find(|t| t.name == task).unwrap();
+    let (c, d) = compile::compile(t, &file);
+    assert!(d.is_empty(), "{d:?}");
+    c
+}
+
+#[test]
+fn impedance_stalls_at_the_stretched_singularity_and_k_a_frees_it() {
+    // Fig. 7-4: stretched along x, x_d pulled back along the arm: Jᵀ K_P x̃ = 0
+    let c = artifact_of("tasks/two_link_stall.task", "two_link_stall");
+    let (trace, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let last = trace.samples.last().unwrap();
+    assert!((last.position[0] - 0.9).abs() < 1e-9 && last.position[1].abs() < 1e-9);
+    // the reference did move 0.4 m: the error is what the arm cannot act on
+    assert!((last.error[0] + 0.4).abs() < 1e-6, "{}", last.error[0]);
+    let c = artifact_of("tasks/two_link_stall.task", "two_link_unstall");
+    let (trace, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let last = trace.samples.last().unwrap();
+    let dist = ((last.position[0] - 0.5).powi(2) + last.position[1].powi(2)).sqrt();
+    assert!(dist < 0.02, "the tip ends {dist} m from x_d");
+}
+
+#[test]
+fn the_two_link_arm_presses_and_slides_in_end_effector_space() {
+    // (7-34) with the estimated masses; the force loop scaled by Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹
+    let c = artifact("tasks/two_link_surface.task");
+    let (trace, v) = run(&c, 1);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let press = trace.phases.iter().position(|p| p == "press").unwrap();
+    let xs: Vec<&sim::Sample> = trace.samples.iter().filter(|s| s.phase == press).collect();
+    // slid 50 mm/s × 2 s along the wall (frame x is world −x)
+    let moved = xs[0].position[0] - xs[xs.len() - 1].position[0];
+    assert!((moved - 0.1).abs() < 0.005, "moved {moved} m");
+    // pressing 5 N: the wall at y = 0.652 m is pushed in by 5 N / 2e4 N/m = 0.25 mm
+    let y = xs[xs.len() - 1].position[1];
+    assert!((y - (0.652 + 5.0 / 2e4)).abs() < 5e-5, "y = {y}");
+}

@@ -83,6 +83,9 @@ pub struct Model {
     pub k_hat: f64,
     /// Gain margin β of (7-39).
     pub beta: f64,
+    /// Estimated inertia at the tip for forces (compliance frame), when it is
+    /// not m̂·I: the arm's (J Ĥ⁻¹ Jᵀ)⁻¹. The force law scales by dᵀΛ̂d along a row.
+    pub tip_inertia: Option<nalgebra::Matrix3<f64>>,
 }
 
 pub struct PhaseController {
@@ -112,7 +115,12 @@ pub struct PhaseController {
 /// The desired wrench and twist of the last command, for the trace.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Command {
+    /// Actuator wrench for a Cartesian plant: Ĥ·accel + force.
     pub wrench: Vector6<f64>,
+    /// The motion part as an acceleration of the tool (compliance frame), and the
+    /// force part as a wrench: an articulated plant maps them through (7-34) and Jᵀ.
+    pub accel: Vector6<f64>,
+    pub force: Vector6<f64>,
     pub setpoint_wrench: Vector6<f64>,
     pub desired_twist: Vector6<f64>,
     pub error: Vector6<f64>,
@@ -328,12 +336,15 @@ impl PhaseController {
         self.ticks += 1;
         let mut f = match (&self.kind, &self.impedance) {
             (ControllerKind::Impedance, Some((kp, kd))) => {
-                // x̃ = x − x_d in the compliance frame (J = I for the Cartesian plant)
+                // x̃ = x − x_d in the compliance frame; τ = −Jᵀ(K_P x̃ + K_D x̃') (7-5)
                 let x_err = self.r_task_inv * (self.x - x_d);
                 let v_err = twist - cmd.desired_twist;
                 -(kp * x_err) - kd * v_err
             }
-            _ => (self.r_task_inv * u).component_mul(&h),
+            _ => {
+                cmd.accel = self.r_task_inv * u;
+                Vector6::zeros()
+            }
         };
         for row in &mut self.forces {
             let (fd, dfd) = row.target.at(t);
@@ -341,12 +352,14 @@ impl PhaseController {
             let xdot = row.direction.dot(twist);
             let err = measured - fd;
             cmd.setpoint_wrench += row.column * fd;
+            let d3 = nalgebra::Vector3::new(row.direction[0], row.direction[1], row.direction[2]);
+            let m_hat = model.tip_inertia.map_or(model.mass, |l| d3.dot(&(l * d3)));
             let c = match self.kind {
                 ControllerKind::Impedance => -fd,
                 ControllerKind::Hybrid => {
                     // (7-19) with (7-17)
                     -measured
-                        + (model.mass / model.k_hat)
+                        + (m_hat / model.k_hat)
                             * (self.alpha_d * (-model.k_hat * xdot) + self.alpha_p * err)
                 }
                 ControllerKind::Sliding => {
@@ -355,22 +368,23 @@ impl PhaseController {
                     let derr = -model.k_hat * xdot - dfd;
                     let s = derr + 2.0 * lam * err + lam * lam * row.integral;
                     let psi = 2.0 * lam * derr + lam * lam * err;
-                    let f_hat = -measured + (model.mass / model.k_hat) * psi;
+                    let f_hat = -measured + (m_hat / model.k_hat) * psi;
                     let beta = model.beta;
-                    let k = (model.k_hat / model.mass)
-                        * ((beta - 1.0) * (f_hat.abs() + 2.0 * lam * model.mass * xdot.abs())
+                    let k = (model.k_hat / m_hat)
+                        * ((beta - 1.0) * (f_hat.abs() + 2.0 * lam * m_hat * xdot.abs())
                             + beta * self.disturbance);
                     // the balance condition Φ = k/λ (the layer's linear gain k/Φ is the
                     // available bandwidth λ, (6-39)–(6-42)); `boundary_layer` [N], the force
                     // precision 2Φ/λ of (7-42), can only widen it
                     let phi = (0.5 * lam * self.boundary_layer).max(k / lam).max(1e-9);
                     let sat = (s / phi).clamp(-1.0, 1.0);
-                    f_hat + (model.mass / model.k_hat) * k * sat
+                    f_hat + (m_hat / model.k_hat) * k * sat
                 }
             };
             f += row.column * c;
         }
-        cmd.wrench = f;
+        cmd.force = f;
+        cmd.wrench = cmd.accel.component_mul(&h) + f;
         cmd
     }
 }

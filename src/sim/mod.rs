@@ -13,15 +13,18 @@
 //! deterministic for a seed: the only randomness is the sensor noise, drawn
 //! from a ChaCha8 generator seeded with it.
 //!
-//! Modelled so far: the Cartesian plant (6-DOF rigid body), walls and planes
-//! with damping and Coulomb friction, the wrench sensor (noise, bias,
+//! Modelled so far: the Cartesian plant (6-DOF rigid body) and the planar
+//! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls and
+//! planes with damping and Coulomb friction, the wrench sensor (noise, bias,
 //! first-order filter), hybrid (7-19), sliding-mode ((7-37)–(7-41)) and
 //! impedance (7-5) control, frames fixed or moving with the tool. Tasks that
-//! need more (the two-link arm, holes, screws, cranks, surfaces, frames that
-//! turn with a crank or a curve) are refused with [`SimError::Unsupported`].
+//! need more (holes, screws, cranks, surfaces, frames that turn with a crank
+//! or a curve, torque-controlled rows) are refused with [`SimError::Unsupported`].
 
+pub mod arm;
 pub mod control;
 pub mod env;
+pub mod plant;
 pub mod rigid;
 pub mod verdict;
 
@@ -125,16 +128,9 @@ fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
     Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
 }
 
-fn to_world(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
-    to_frame(&r.transpose(), w)
-}
-
 /// Simulate a compiled task.
 pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let unsupported = |s: String| Err(SimError::Unsupported(s));
-    if task.plant.kind != PlantKind::Cartesian {
-        return unsupported("the two-link plant is not simulated yet".into());
-    }
     let mut envs = Vec::new();
     for e in &task.environments {
         match e.kind {
@@ -150,12 +146,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
     let params = &task.plant.params;
     let inertia3 = |key: &str| params.vec3(key);
-    let mass = task.plant.mass.value;
     let inertia = inertia3("inertia").unwrap_or([1e-3; 3]);
-    let plant = rigid::Inertial {
-        mass,
-        inertia: Matrix3::from_diagonal(&Vector3::from(inertia)),
-    };
     let i_hat = inertia3("model.inertia").unwrap_or(inertia);
     let beta_of = |b: [f64; 2]| {
         if b[0] > 0.0 && b[1] >= b[0] {
@@ -175,10 +166,12 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         .map(|e| beta_of(e.stiffness.ratio_bounds))
         .fold(1.0, f64::max);
     let model = Model {
+        // the arm's hybrid law uses Ĥ(q) through (7-34); m̂ is its (7-19) scale
         mass: task.plant.mass.estimate,
         inertia: i_hat,
         k_hat: if k_hat > 0.0 { k_hat } else { 1.0 },
         beta: beta_k * beta_of(task.plant.mass.ratio_bounds),
+        tip_inertia: None,
     };
     let mut controllers = Vec::new();
     for p in &task.phases {
@@ -197,13 +190,21 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         }
         controllers.push(PhaseController::new(p).map_err(SimError::Unsupported)?);
     }
+    let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+        Matrix3::from_fn(|i, j| tool.rotation[j][i]),
+    ));
+    let mut body = initial_plant(task, tool, q0, inertia)?;
+    let start = body.p();
     let period = 1.0 / task.control.rate_hz;
     let f_max = if task.plant.force_limit.is_finite() {
         task.plant.force_limit
     } else {
         1e3
     };
-    let rate = envs.iter().map(|e| e.rate(mass, f_max)).fold(0.0, f64::max);
+    let rate = envs
+        .iter()
+        .map(|e| e.rate(body.lightest_mass(), f_max))
+        .fold(0.0, f64::max);
     // stability needs ω·dt ≤ 0.2; accuracy of the slower closed loop (first-order
     // integrator) needs steps well below the control period: at least 20 per tick
     let substeps = ((period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS);
@@ -232,11 +233,6 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
     let unit = Normal::new(0.0, 1.0).expect("a unit normal");
 
-    let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-        Matrix3::from_fn(|i, j| tool.rotation[j][i]),
-    ));
-    let start = Vector3::from(tool.start);
-    let mut body = rigid::Body::at_rest(start, q0);
     let mut filtered = Vector6::zeros();
     let mut samples = Vec::new();
     let mut entries = vec![(0usize, 0.0)];
@@ -244,11 +240,12 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let mut t_enter = 0.0;
     let mut t = 0.0;
     let names: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
-    let contact_of = |b: &rigid::Body| {
+    let contact_of = |b: &plant::Plant| {
         let mut f = Vector3::zeros();
         let mut touching = false;
+        let (p, v) = (b.p(), b.v());
         for e in &envs {
-            let c = e.contact(&b.p, &b.v);
+            let c = e.contact(&p, &v);
             f += c.force;
             touching |= c.depth > 0.0;
         }
@@ -264,7 +261,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         let rc0 = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
         let rc = match frame.axes_rule {
             crate::checked::AxesRule::Tool { .. } => {
-                (body.q * q0.inverse()).to_rotation_matrix().into_inner() * rc0
+                (body.q() * q0.inverse()).to_rotation_matrix().into_inner() * rc0
             }
             _ => rc0,
         };
@@ -280,10 +277,12 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         }
         filtered += (measured - filtered) * alpha;
         let w_frame = to_frame(&rc, &filtered);
-        let twist_world = Vector6::new(body.v.x, body.v.y, body.v.z, body.w.x, body.w.y, body.w.z);
+        let (bv, bw) = (body.v(), body.w());
+        let twist_world = Vector6::new(bv.x, bv.y, bv.z, bw.x, bw.y, bw.z);
         let twist = to_frame(&rc, &twist_world);
-        let rot = (body.q * q0.inverse()).scaled_axis();
-        let rel = rc.transpose() * (body.p - Vector3::from(frame.reference));
+        let rot = (body.q() * q0.inverse()).scaled_axis();
+        let bp = body.p();
+        let rel = rc.transpose() * (bp - Vector3::from(frame.reference));
         let rrel = rc.transpose() * rot;
         let frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
         let sig = Signals {
@@ -293,7 +292,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             phase_time: t - t_enter,
             time: t,
         };
-        if !body.is_finite() || body.energy(&plant) > 1e6 || (body.p - start).norm() > 10.0 {
+        if !body.is_finite() || body.energy() > 1e6 || (bp - start).norm() > 10.0 {
             break Ending::Diverged {
                 reason: format!("the plant state left bounds at t = {t:.4} s"),
             };
@@ -344,23 +343,18 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         if t >= max_time {
             break Ending::TimeLimit;
         }
-        let cmd = controllers[phase].command(t - t_enter, period, &twist, &w_frame, &model);
-        // saturate at the plant's limits, then to world
-        let mut wc = cmd.wrench;
-        for (off, lim) in [(0, task.plant.force_limit), (3, task.plant.torque_limit)] {
-            let n = wc.fixed_rows::<3>(off).norm();
-            if lim.is_finite() && n > lim {
-                let s = lim / n;
-                for k in off..off + 3 {
-                    wc[k] *= s;
-                }
-            }
-        }
-        let ww = to_world(&rc, &wc);
+        // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29)
+        let tick_model = Model {
+            tip_inertia: body.tip_inertia().map(|l| rc.transpose() * l * rc),
+            ..model.clone()
+        };
+        let cmd = controllers[phase].command(t - t_enter, period, &twist, &w_frame, &tick_model);
+        // saturated at the plant's limits, held over the tick
+        let (held, wc) = body.actuate(&cmd, &rc, task.plant.force_limit, task.plant.torque_limit);
         samples.push(Sample {
             t,
             phase,
-            position: [body.p.x, body.p.y, body.p.z],
+            position: [bp.x, bp.y, bp.z],
             rotation: [rot.x, rot.y, rot.z],
             frame_position,
             twist: v6(&twist),
@@ -372,12 +366,9 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             error: v6(&cmd.error),
             contact: touching,
         });
-        let force = Vector3::new(ww[0], ww[1], ww[2]);
-        let torque = Vector3::new(ww[3], ww[4], ww[5]);
         for _ in 0..substeps {
             let (cw, _) = contact_of(&body);
-            let f = force + Vector3::new(cw[0], cw[1], cw[2]);
-            body.step(&plant, &f, &torque, dt);
+            body.step(&held, &Vector3::new(cw[0], cw[1], cw[2]), dt);
         }
         t += period;
     };
@@ -389,6 +380,67 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         ending,
         sim_time: t,
     })
+}
+
+/// The plant at the start: the rigid body at the tool's start pose, or the arm
+/// at its start angles (whose tip must be where the tool starts).
+fn initial_plant(
+    task: &CompiledTask,
+    tool: &crate::checked::Tool,
+    q0: UnitQuaternion<f64>,
+    inertia: [f64; 3],
+) -> Result<plant::Plant, SimError> {
+    let params = &task.plant.params;
+    match task.plant.kind {
+        PlantKind::Cartesian => Ok(plant::Plant::Rigid {
+            body: rigid::Body::at_rest(Vector3::from(tool.start), q0),
+            inertial: rigid::Inertial {
+                mass: task.plant.mass.value,
+                inertia: Matrix3::from_diagonal(&Vector3::from(inertia)),
+            },
+        }),
+        PlantKind::TwoLink => {
+            let two = |k: &str| -> Result<[f64; 2], SimError> {
+                params
+                    .get(k)
+                    .and_then(|v| v.try_into().ok())
+                    .ok_or_else(|| SimError::Unsupported(format!("the arm has no `{k}`")))
+            };
+            let l = two("link_lengths")?;
+            let m = two("link_masses")?;
+            let m_hat = two("model.link_masses").unwrap_or(m);
+            let q = two("start_angles")?;
+            let base = params.vec3("base").unwrap_or([0.0; 3]);
+            let tau_max = two("limits.torque").unwrap_or([f64::INFINITY; 2]);
+            let arm = arm::TwoLink {
+                l,
+                m,
+                m_hat,
+                d: params.scalar("joint_friction").unwrap_or(0.0),
+                base: nalgebra::Vector2::new(base[0], base[1]),
+                tau_max,
+                q: nalgebra::Vector2::from(q),
+                qd: nalgebra::Vector2::zeros(),
+            };
+            let tip = arm.tip();
+            let gap = ((tip.x - tool.start[0]).powi(2)
+                + (tip.y - tool.start[1]).powi(2)
+                + (base[2] - tool.start[2]).powi(2))
+            .sqrt();
+            if gap > 1e-3 {
+                return Err(SimError::Unsupported(format!(
+                    "the arm's start angles put its tip at ({:.4}, {:.4}, {:.4}) m, but tool `{}` starts at ({:.4}, {:.4}, {:.4}) m",
+                    tip.x, tip.y, base[2], tool.name, tool.start[0], tool.start[1], tool.start[2]
+                )));
+            }
+            Ok(plant::Plant::Arm {
+                angle0: q[0] + q[1],
+                arm,
+                z: base[2],
+                q0,
+            })
+        }
+    }
 }
 
 /// The signals conditions and expectations read, at one tick.

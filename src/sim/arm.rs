@@ -1,0 +1,198 @@
+//! The planar two-link arm of Fig. 7-3: H(q) q̈ + C(q, q̇) q̇ + D q̇ = τ + Jᵀ F_E.
+//!
+//! Point masses m₁, m₂ at the links' midpoints (l_c = l/2), as the language's
+//! `link_masses` says, moving in the horizontal plane (or with gravity
+//! compensated exactly, ĝ = g, as (7-5) assumes): g(q) = 0.
+//!
+//!   H₁₁ = m₁l_c1² + m₂(l₁² + l_c2² + 2l₁l_c2 c₂),  H₁₂ = m₂(l_c2² + l₁l_c2 c₂),  H₂₂ = m₂l_c2²,
+//!   C q̇ = h·[−q̇₂(2q̇₁ + q̇₂), q̇₁²]ᵀ with h = m₂l₁l_c2 s₂,
+//!   x = base + (l₁c₁ + l₂c₁₂, l₁s₁ + l₂s₁₂),  J = [−l₁s₁ − l₂s₁₂, −l₂s₁₂; l₁c₁ + l₂c₁₂, l₂c₁₂]
+//!
+//! (the Jᵀ of section 7.2.2.1). End-effector-space control, (7-29)–(7-34):
+//! τ = Ĥ J⁻¹ (u − J̇q̇) + Ĉq̇ + Jᵀ F_force, with the estimated masses; J is
+//! inverted only away from a singularity (|det J| > 1e-6 m²); there the
+//! motion part is dropped and only Jᵀ terms act, which is where the impedance
+//! law stalls (Fig. 7-4).
+
+use nalgebra::{Matrix2, Vector2};
+
+#[derive(Clone, Debug)]
+pub struct TwoLink {
+    pub l: [f64; 2],
+    /// True and estimated link masses [kg].
+    pub m: [f64; 2],
+    pub m_hat: [f64; 2],
+    /// Viscous joint friction D [N·m·s/rad].
+    pub d: f64,
+    pub base: Vector2<f64>,
+    /// Joint torque limits [N·m] (∞ when undeclared).
+    pub tau_max: [f64; 2],
+    pub q: Vector2<f64>,
+    pub qd: Vector2<f64>,
+}
+
+impl TwoLink {
+    pub fn tip(&self) -> Vector2<f64> {
+        let (q1, q12) = (self.q[0], self.q[0] + self.q[1]);
+        self.base
+            + Vector2::new(
+                self.l[0] * q1.cos() + self.l[1] * q12.cos(),
+                self.l[0] * q1.sin() + self.l[1] * q12.sin(),
+            )
+    }
+
+    pub fn jacobian(&self) -> Matrix2<f64> {
+        let (q1, q12) = (self.q[0], self.q[0] + self.q[1]);
+        let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), q12.sin(), q12.cos());
+        let [l1, l2] = self.l;
+        Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+    }
+
+    /// J̇ q̇.
+    pub fn jdot_qd(&self) -> Vector2<f64> {
+        let (q1, q12) = (self.q[0], self.q[0] + self.q[1]);
+        let (w1, w12) = (self.qd[0], self.qd[0] + self.qd[1]);
+        let [l1, l2] = self.l;
+        Vector2::new(
+            -l1 * q1.cos() * w1 * w1 - l2 * q12.cos() * w12 * w12,
+            -l1 * q1.sin() * w1 * w1 - l2 * q12.sin() * w12 * w12,
+        )
+    }
+
+    pub fn tip_velocity(&self) -> Vector2<f64> {
+        self.jacobian() * self.qd
+    }
+
+    /// H(q) for link masses `m`.
+    pub fn inertia(&self, m: [f64; 2]) -> Matrix2<f64> {
+        let [l1, l2] = self.l;
+        let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
+        let c2 = self.q[1].cos();
+        let h11 = m[0] * lc1 * lc1 + m[1] * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2);
+        let h12 = m[1] * (lc2 * lc2 + l1 * lc2 * c2);
+        Matrix2::new(h11, h12, h12, m[1] * lc2 * lc2)
+    }
+
+    /// C(q, q̇) q̇ for link masses `m`.
+    pub fn coriolis(&self, m: [f64; 2]) -> Vector2<f64> {
+        let h = m[1] * self.l[0] * self.l[1] / 2.0 * self.q[1].sin();
+        let (w1, w2) = (self.qd[0], self.qd[1]);
+        Vector2::new(-h * w2 * (2.0 * w1 + w2), h * w1 * w1)
+    }
+
+    /// Kinetic energy ½ q̇ᵀHq̇ [J].
+    pub fn energy(&self) -> f64 {
+        0.5 * self.qd.dot(&(self.inertia(self.m) * self.qd))
+    }
+
+    /// Saturate at the joint torque limits.
+    pub fn clamp(&self, tau: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(
+            tau[0].clamp(-self.tau_max[0], self.tau_max[0]),
+            tau[1].clamp(-self.tau_max[1], self.tau_max[1]),
+        )
+    }
+
+    /// One semi-implicit Euler step under joint torques and a tip force (world xy).
+    pub fn step(&mut self, tau: &Vector2<f64>, f_tip: &Vector2<f64>, dt: f64) {
+        let h = self.inertia(self.m);
+        let rhs =
+            tau + self.jacobian().transpose() * f_tip - self.coriolis(self.m) - self.qd * self.d;
+        let qdd = h.try_inverse().map_or(Vector2::zeros(), |inv| inv * rhs);
+        self.qd += qdd * dt;
+        self.q += self.qd * dt;
+    }
+
+    /// (7-34): τ = Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + Jᵀ F for a tip acceleration u and a tip
+    /// force F (world xy). Near a singularity only Jᵀ F acts.
+    pub fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {
+        let j = self.jacobian();
+        let motion = if j.determinant().abs() > 1e-6 {
+            j.try_inverse().map_or(Vector2::zeros(), |ji| {
+                self.inertia(self.m_hat) * (ji * (u - self.jdot_qd()))
+            })
+        } else {
+            Vector2::zeros()
+        };
+        motion + self.coriolis(self.m_hat) + j.transpose() * f
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arm(q: [f64; 2]) -> TwoLink {
+        TwoLink {
+            l: [0.5, 0.4],
+            m: [2.0, 1.5],
+            m_hat: [2.0, 1.5],
+            d: 0.0,
+            base: Vector2::zeros(),
+            tau_max: [f64::INFINITY; 2],
+            q: Vector2::from(q),
+            qd: Vector2::zeros(),
+        }
+    }
+
+    #[test]
+    fn the_jacobian_is_the_derivative_of_the_tip() {
+        let mut a = arm([0.3, 1.1]);
+        let j = a.jacobian();
+        let x0 = a.tip();
+        let h = 1e-7;
+        for k in 0..2 {
+            a.q[k] += h;
+            let col = (a.tip() - x0) / h;
+            a.q[k] -= h;
+            assert!(
+                (col - j.column(k)).norm() < 1e-6,
+                "{col} vs {}",
+                j.column(k)
+            );
+        }
+        // singular stretched and folded (section 7.2.2.1)
+        assert!(arm([0.4, 0.0]).jacobian().determinant().abs() < 1e-12);
+        assert!(
+            arm([0.4, std::f64::consts::PI])
+                .jacobian()
+                .determinant()
+                .abs()
+                < 1e-12
+        );
+    }
+
+    #[test]
+    fn free_motion_conserves_energy() {
+        // no torque, no friction: ½q̇ᵀHq̇ is constant (Ḣ − 2C skew-symmetric)
+        let mut a = arm([0.2, 0.9]);
+        a.qd = Vector2::new(1.0, -2.0);
+        let e0 = a.energy();
+        for _ in 0..20_000 {
+            a.step(&Vector2::zeros(), &Vector2::zeros(), 5e-5);
+        }
+        assert!(
+            (a.energy() - e0).abs() < 1e-3 * e0,
+            "{} vs {e0}",
+            a.energy()
+        );
+    }
+
+    #[test]
+    fn computed_torque_gives_the_commanded_tip_acceleration() {
+        // (7-33) with the exact model: ẍ = u
+        let mut a = arm([0.3, 1.2]);
+        a.qd = Vector2::new(0.5, -0.7);
+        let u = Vector2::new(0.3, -1.1);
+        let tau = a.torque(&u, &Vector2::zeros());
+        let v0 = a.tip_velocity();
+        let dt = 1e-7;
+        a.step(&tau, &Vector2::zeros(), dt);
+        let acc = (a.tip_velocity() - v0) / dt;
+        assert!((acc - u).norm() < 1e-4, "{acc} vs {u}");
+    }
+}

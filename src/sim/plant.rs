@@ -1,0 +1,172 @@
+//! The plants behind one interface: the Cartesian rigid body ([`rigid`]) and
+//! the two-link arm ([`arm`]). A tick's command is turned into a held
+//! actuation (a world wrench, or joint torques by (7-34)) and saturated at the
+//! plant's limits; the plant is then stepped under it and the contact force.
+
+use super::arm::TwoLink;
+use super::control::Command;
+use super::rigid::{Body, Inertial};
+use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3, Vector6};
+
+pub enum Plant {
+    Rigid {
+        body: Body,
+        inertial: Inertial,
+    },
+    /// The arm moves in the plane z = `z`; its tool turns about z with q₁ + q₂.
+    Arm {
+        arm: TwoLink,
+        z: f64,
+        q0: UnitQuaternion<f64>,
+        angle0: f64,
+    },
+}
+
+/// What is held over a control tick.
+#[derive(Clone, Copy, Debug)]
+pub enum Actuation {
+    /// World force and torque at the tip.
+    Wrench(Vector3<f64>, Vector3<f64>),
+    /// Joint torques.
+    Joints(Vector2<f64>),
+}
+
+fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if lim.is_finite() && n > lim {
+        v * (lim / n)
+    } else {
+        v
+    }
+}
+
+impl Plant {
+    pub fn p(&self) -> Vector3<f64> {
+        match self {
+            Plant::Rigid { body, .. } => body.p,
+            Plant::Arm { arm, z, .. } => {
+                let t = arm.tip();
+                Vector3::new(t.x, t.y, *z)
+            }
+        }
+    }
+
+    pub fn v(&self) -> Vector3<f64> {
+        match self {
+            Plant::Rigid { body, .. } => body.v,
+            Plant::Arm { arm, .. } => {
+                let v = arm.tip_velocity();
+                Vector3::new(v.x, v.y, 0.0)
+            }
+        }
+    }
+
+    pub fn w(&self) -> Vector3<f64> {
+        match self {
+            Plant::Rigid { body, .. } => body.w,
+            Plant::Arm { arm, .. } => Vector3::new(0.0, 0.0, arm.qd[0] + arm.qd[1]),
+        }
+    }
+
+    pub fn q(&self) -> UnitQuaternion<f64> {
+        match self {
+            Plant::Rigid { body, .. } => body.q,
+            Plant::Arm {
+                arm, q0, angle0, ..
+            } => {
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), arm.q[0] + arm.q[1] - angle0)
+                    * q0
+            }
+        }
+    }
+
+    pub fn energy(&self) -> f64 {
+        match self {
+            Plant::Rigid { body, inertial } => body.energy(inertial),
+            Plant::Arm { arm, .. } => arm.energy(),
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        match self {
+            Plant::Rigid { body, .. } => body.is_finite(),
+            Plant::Arm { arm, .. } => arm.is_finite(),
+        }
+    }
+
+    /// The estimated inertia at the tip for forces, world axes: (J Ĥ⁻¹ Jᵀ)⁻¹ of
+    /// the arm in its plane (7-29), with the total estimated mass out of it;
+    /// `None` for the rigid body (its m̂ applies) and at a singularity.
+    pub fn tip_inertia(&self) -> Option<Matrix3<f64>> {
+        let Plant::Arm { arm, .. } = self else {
+            return None;
+        };
+        let j = arm.jacobian();
+        let lam = (j * arm.inertia(arm.m_hat).try_inverse()? * j.transpose()).try_inverse()?;
+        if j.determinant().abs() < 1e-6 {
+            return None;
+        }
+        let total = arm.m_hat[0] + arm.m_hat[1];
+        Some(Matrix3::new(
+            lam[(0, 0)],
+            lam[(0, 1)],
+            0.0,
+            lam[(1, 0)],
+            lam[(1, 1)],
+            0.0,
+            0.0,
+            0.0,
+            total,
+        ))
+    }
+
+    /// The lightest effective mass at the tip [kg], for the step size: the
+    /// body's mass, or for the arm m₂/4 (link 2 turning about joint 2 moves its
+    /// midpoint mass at half the tip's speed).
+    pub fn lightest_mass(&self) -> f64 {
+        match self {
+            Plant::Rigid { inertial, .. } => inertial.mass,
+            Plant::Arm { arm, .. } => arm.m[1] / 4.0,
+        }
+    }
+
+    /// Turn a command (compliance frame, axes `rc`) into what is held over the
+    /// tick, saturated; and the Cartesian wrench that stands for it (frame).
+    pub fn actuate(
+        &self,
+        cmd: &Command,
+        rc: &Matrix3<f64>,
+        force_limit: f64,
+        torque_limit: f64,
+    ) -> (Actuation, Vector6<f64>) {
+        let world =
+            |v: &Vector6<f64>, off: usize| rc * Vector3::new(v[off], v[off + 1], v[off + 2]);
+        match self {
+            Plant::Rigid { .. } => {
+                let f = saturate(world(&cmd.wrench, 0), force_limit);
+                let t = saturate(world(&cmd.wrench, 3), torque_limit);
+                let (fc, tc) = (rc.transpose() * f, rc.transpose() * t);
+                (
+                    Actuation::Wrench(f, t),
+                    Vector6::new(fc.x, fc.y, fc.z, tc.x, tc.y, tc.z),
+                )
+            }
+            Plant::Arm { arm, .. } => {
+                let u = world(&cmd.accel, 0);
+                let f = world(&cmd.force, 0);
+                let tau = arm.clamp(arm.torque(&u.xy(), &f.xy()));
+                (Actuation::Joints(tau), cmd.wrench)
+            }
+        }
+    }
+
+    pub fn step(&mut self, a: &Actuation, contact: &Vector3<f64>, dt: f64) {
+        match (self, a) {
+            (Plant::Rigid { body, inertial }, Actuation::Wrench(f, t)) => {
+                body.step(inertial, &(f + contact), t, dt)
+            }
+            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => arm.step(tau, &contact.xy(), dt),
+            _ => {}
+        }
+    }
+}
