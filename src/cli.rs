@@ -349,7 +349,9 @@ fn load_artifact(
     let render = |stderr: &mut std::io::StderrLock, d: &diagnostic::Diagnostic| {
         let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
     };
-    if a.has_errors() {
+    let structural =
+        |d: &diagnostic::Diagnostic| d.is_error() && !crate::rules::PREDICTIVE.contains(&d.code);
+    if a.diagnostics.iter().any(structural) || a.tasks.is_empty() {
         for d in &a.diagnostics {
             render(&mut stderr, d);
         }
@@ -375,8 +377,11 @@ fn load_artifact(
     for d in a.diagnostics.iter().chain(&diags) {
         render(&mut stderr, d);
     }
-    if diags.iter().any(|d| d.is_error()) {
-        return Err(ExitCode::from(2));
+    if a.diagnostics.iter().chain(&diags).any(|d| d.is_error()) {
+        let _ = writeln!(
+            stderr,
+            "note: lint predicts that this task fails; simulating it anyway"
+        );
     }
     Ok(artifact)
 }

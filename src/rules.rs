@@ -167,6 +167,11 @@ rules! {
         "plant cartesian { mass 1 kg }";
 }
 
+/// Errors that predict a failing run rather than an ill-formed task: the task
+/// is still analysed and compiled, `lint` and `compile` still fail, and `run`
+/// simulates it anyway, to show the failure (the negative controls).
+pub const PREDICTIVE: &[Code] = &[FORCE_LOOP_UNSTABLE, BIAS_INFEASIBLE];
+
 pub fn lookup(code: &str) -> Option<&'static Rule> {
     let code = code.trim().to_ascii_uppercase();
     RULES

@@ -331,3 +331,32 @@ fn run_refuses_what_it_cannot_simulate_and_bad_artifacts() {
         .code(2)
         .stderr(predicates::str::contains("TF0504"));
 }
+
+#[test]
+fn run_simulates_a_negative_control_despite_a_predictive_error() {
+    let out = tf()
+        .args([
+            "run",
+            "tests/negative/force_loop_underestimated.task",
+            "--format",
+            "json",
+        ])
+        .assert()
+        .code(1)
+        .stderr(predicates::str::contains("TF0504"))
+        .stderr(predicates::str::contains("simulating it anyway"))
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    assert_eq!(v["verdict"], "fail");
+    // but lint and compile refuse it
+    run(
+        &["lint", "tests/negative/force_loop_underestimated.task"],
+        1,
+    );
+    run(
+        &["compile", "tests/negative/force_loop_underestimated.task"],
+        1,
+    );
+}

@@ -314,3 +314,27 @@ fn the_two_link_arm_presses_and_slides_in_end_effector_space() {
     let y = xs[xs.len() - 1].position[1];
     assert!((y - (0.652 + 5.0 / 2e4)).abs() < 5e-5, "y = {y}");
 }
+
+#[test]
+fn the_underestimated_stiffness_negative_control_fails_on_its_force_bound() {
+    // compiled despite TF0504 (a predictive error): the run shows the failure
+    let rel = "tests/negative/force_loop_underestimated.task";
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
+    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
+    let (c, d) = compile::compile(&a.tasks[0], &file);
+    assert_eq!(d.iter().map(|d| d.code.0).collect::<Vec<_>>(), ["TF0504"]);
+    let (_, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Fail);
+    let failed: Vec<&str> = v
+        .expectations
+        .iter()
+        .filter(|e| !e.passed)
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(failed, ["max fz < 12 N"]);
+    // ζ = ½ rings about 16 % over in continuous time; sampled at 200 Hz a little more
+    let peak = v.expectations[1].measured.unwrap();
+    assert!(peak > 12.0 && peak < 13.5, "{peak}");
+}

@@ -610,7 +610,11 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
         }
     }
 
-    let has_errors = ctx.diags.iter().any(Diagnostic::is_error);
+    // a predictive error (TF0503) still yields the task, for `run` to show the failure
+    let has_errors = ctx
+        .diags
+        .iter()
+        .any(|d| d.is_error() && !rules::PREDICTIVE.contains(&d.code));
     let task = match (plant, control, has_errors, frame_ok) {
         (Some(plant), Some(control), false, true) => Some(CheckedTask {
             name: t.name.name.clone(),
