@@ -338,3 +338,30 @@ fn the_underestimated_stiffness_negative_control_fails_on_its_force_bound() {
     let peak = v.expectations[1].measured.unwrap();
     assert!(peak > 12.0 && peak < 13.5, "{peak}");
 }
+
+#[test]
+fn surface_following_tracks_the_curve_of_example_7_1() {
+    let c = artifact("tasks/surface_following.task");
+    let (trace, v) = run(&c, 2);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let follow = trace.phases.iter().position(|p| p == "follow").unwrap();
+    let xs: Vec<&sim::Sample> = trace.samples.iter().filter(|s| s.phase == follow).collect();
+    // after the first second: on the curve z = 100 mm + 5 mm·sin(2πs/100 mm), s = x − 400 mm,
+    // pushed in along the normal by F/k = 10 N / 1e4 N/m = 1 mm
+    for s in xs.iter().skip(1000).step_by(250) {
+        let (x, z) = (s.position[0], s.position[2]);
+        let u = x - 0.4;
+        let k = 2.0 * PI / 0.1;
+        let slope = 0.005 * k * (k * u).cos();
+        let surface = 0.1 + 0.005 * (k * u).sin();
+        // the vertical gap of a 1 mm normal penetration on a slope: 1 mm·√(1 + slope²)
+        let gap = surface - z;
+        let expected = 1e-3 * (1.0 + slope * slope).sqrt();
+        assert!(
+            (gap - expected).abs() < 1.5e-4,
+            "x = {x}: gap {gap} vs {expected}"
+        );
+        // the commanded 20 mm/s along the tangent (frame x)
+        assert!((s.twist[0] - 0.02).abs() < 1e-3, "{}", s.twist[0]);
+    }
+}

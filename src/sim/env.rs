@@ -9,8 +9,9 @@
 //! μ f_n/v_ε below it. The simulator accounts for that viscous rate when it
 //! chooses its step, so the regularization stays stable.
 
-use crate::checked::{EnvKind, Environment};
+use crate::checked::{Curve, EnvKind, Environment};
 use nalgebra::Vector3;
+use std::cell::Cell;
 
 /// Regularization speed of Coulomb friction [m/s].
 pub const V_EPS: f64 = 1e-3;
@@ -82,6 +83,142 @@ impl HalfSpace {
         (self.k / m)
             .sqrt()
             .max((self.c + self.mu * f_max / V_EPS) / m)
+    }
+}
+
+/// The parametric surface of Example 7-1: the curve (x(s), y(s)) in the plane
+/// spanned by `ex`, `ey` at `origin`, extruded along ex × ey; the solid lies
+/// on the side opposite the normal (−y', x')/|·| (the side the frame's z
+/// points away from). Contact is a half-space at the curve point nearest the
+/// tool: accurate while penetration is small against the curvature radius.
+#[derive(Clone, Debug)]
+pub struct Surface {
+    pub plane: HalfSpace,
+    pub curve: Curve,
+    pub origin: Vector3<f64>,
+    pub ex: Vector3<f64>,
+    pub ey: Vector3<f64>,
+    pub range: [f64; 2],
+    /// The last nearest parameter (warm start of the projection) [m].
+    pub s: Cell<f64>,
+}
+
+impl Surface {
+    pub fn from_checked(e: &Environment) -> Result<Surface, String> {
+        let curve = e
+            .curve
+            .clone()
+            .ok_or_else(|| format!("`{}` has no curve", e.name))?;
+        let p = &e.params;
+        let v = |k: &str, d: [f64; 3]| Vector3::from(p.vec3(k).unwrap_or(d));
+        let range = p
+            .get("range")
+            .and_then(|r| r.try_into().ok())
+            .unwrap_or([0.0, 1.0]);
+        let s0 = p.scalar("start").unwrap_or(range[0]);
+        Ok(Surface {
+            plane: HalfSpace {
+                name: e.name.clone(),
+                point: Vector3::zeros(),
+                normal: Vector3::z(),
+                k: e.stiffness.value,
+                c: p.scalar("damping").unwrap_or(0.0),
+                mu: p.scalar("friction").unwrap_or(0.0),
+            },
+            curve,
+            origin: v("origin", [0.0; 3]),
+            ex: v("x_axis", [1.0, 0.0, 0.0]).normalize(),
+            ey: v("y_axis", [0.0, 0.0, 1.0]).normalize(),
+            range,
+            s: Cell::new(s0),
+        })
+    }
+
+    /// Point, unit tangent and unit normal of the curve at s (world).
+    pub fn at(&self, s: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (x, dx) = self.curve.x.eval(s);
+        let (y, dy) = self.curve.y.eval(s);
+        let n = (dx * dx + dy * dy).sqrt().max(1e-12);
+        (
+            self.origin + self.ex * x + self.ey * y,
+            (self.ex * dx + self.ey * dy) / n,
+            (self.ey * dx - self.ex * dy) / n,
+        )
+    }
+
+    /// Angle of the tangent in the curve's plane [rad].
+    pub fn tangent_angle(&self, s: f64) -> f64 {
+        let (_, dx) = self.curve.x.eval(s);
+        let (_, dy) = self.curve.y.eval(s);
+        dy.atan2(dx)
+    }
+
+    /// The parameter of the curve point nearest p: Gauss–Newton from the last one,
+    /// clamped to the range.
+    pub fn nearest(&self, p: &Vector3<f64>) -> f64 {
+        let mut s = self.s.get();
+        for _ in 0..4 {
+            let (c, _, _) = self.at(s);
+            let (_, dx) = self.curve.x.eval(s);
+            let (_, dy) = self.curve.y.eval(s);
+            let d = self.ex * dx + self.ey * dy;
+            let step = -(c - p).dot(&d) / d.norm_squared().max(1e-12);
+            s = (s + step).clamp(self.range[0], self.range[1]);
+            if step.abs() < 1e-12 {
+                break;
+            }
+        }
+        self.s.set(s);
+        s
+    }
+
+    pub fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
+        let s = self.nearest(p);
+        let (point, _, normal) = self.at(s);
+        let plane = HalfSpace {
+            point,
+            normal,
+            ..self.plane.clone()
+        };
+        plane.contact(p, v)
+    }
+}
+
+/// Any simulated environment.
+#[derive(Clone, Debug)]
+pub enum Env {
+    HalfSpace(HalfSpace),
+    Surface(Surface),
+}
+
+impl Env {
+    pub fn from_checked(e: &Environment) -> Result<Env, String> {
+        match e.kind {
+            EnvKind::Wall | EnvKind::Plane => HalfSpace::from_checked(e).map(Env::HalfSpace),
+            EnvKind::Surface => Surface::from_checked(e).map(Env::Surface),
+            other => Err(format!("`{}` ({other:?}) is not simulated yet", e.name)),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        match self {
+            Env::HalfSpace(h) => &h.name,
+            Env::Surface(s) => &s.plane.name,
+        }
+    }
+
+    pub fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
+        match self {
+            Env::HalfSpace(h) => h.contact(p, v),
+            Env::Surface(s) => s.contact(p, v),
+        }
+    }
+
+    pub fn rate(&self, m: f64, f_max: f64) -> f64 {
+        match self {
+            Env::HalfSpace(h) => h.rate(m, f_max),
+            Env::Surface(s) => s.plane.rate(m, f_max),
+        }
     }
 }
 

@@ -14,12 +14,13 @@
 //! from a ChaCha8 generator seeded with it.
 //!
 //! Modelled so far: the Cartesian plant (6-DOF rigid body) and the planar
-//! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls and
-//! planes with damping and Coulomb friction, the wrench sensor (noise, bias,
+//! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls,
+//! planes and parametric surfaces with damping and Coulomb friction, the wrench sensor (noise, bias,
 //! first-order filter), hybrid (7-19), sliding-mode ((7-37)–(7-41)) and
-//! impedance (7-5) control, frames fixed or moving with the tool. Tasks that
-//! need more (holes, screws, cranks, surfaces, frames that turn with a crank
-//! or a curve, torque-controlled rows) are refused with [`SimError::Unsupported`].
+//! impedance (7-5) control, frames fixed, moving with the tool or riding on a
+//! surface's curve (Example 7-1). Tasks that need more (holes, screws, cranks
+//! and frames that turn with them, torque-controlled rows) are refused with
+//! [`SimError::Unsupported`].
 
 pub mod arm;
 pub mod control;
@@ -29,7 +30,7 @@ pub mod rigid;
 pub mod verdict;
 
 use crate::analysis::eval::VarKind;
-use crate::checked::{Condition, EnvKind, PlantKind, Signal};
+use crate::checked::{AxesRule, Condition, OriginRule, PlantKind, Signal};
 use crate::compile::CompiledTask;
 use control::{Model, PhaseController};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
@@ -133,12 +134,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let unsupported = |s: String| Err(SimError::Unsupported(s));
     let mut envs = Vec::new();
     for e in &task.environments {
-        match e.kind {
-            EnvKind::Wall | EnvKind::Plane => {
-                envs.push(env::HalfSpace::from_checked(e).map_err(SimError::Unsupported)?)
-            }
-            other => return unsupported(format!("`{}` ({other:?}) is not simulated yet", e.name)),
-        }
+        envs.push(env::Env::from_checked(e).map_err(SimError::Unsupported)?);
     }
     let tool = task
         .tools
@@ -178,8 +174,8 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         let frame = task.frames.iter().find(|f| f.name == p.frame);
         match frame.map(|f| (&f.origin_rule, &f.axes_rule)) {
             Some((
-                crate::checked::OriginRule::Fixed | crate::checked::OriginRule::Tool { .. },
-                crate::checked::AxesRule::Fixed | crate::checked::AxesRule::Tool { .. },
+                OriginRule::Fixed | OriginRule::Tool { .. } | OriginRule::Surface { .. },
+                AxesRule::Fixed | AxesRule::Tool { .. } | AxesRule::Surface { .. },
             )) => {}
             _ => {
                 return unsupported(format!(
@@ -259,9 +255,21 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             .find(|f| f.name == p.frame)
             .expect("checked");
         let rc0 = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
-        let rc = match frame.axes_rule {
-            crate::checked::AxesRule::Tool { .. } => {
+        let rc = match &frame.axes_rule {
+            AxesRule::Tool { .. } => {
                 (body.q() * q0.inverse()).to_rotation_matrix().into_inner() * rc0
+            }
+            // Example 7-1: turn about the curve plane's normal with the tangent
+            AxesRule::Surface { environment, axis } => {
+                match envs.iter().find(|e| e.name() == environment) {
+                    Some(env::Env::Surface(sf)) => {
+                        let s0 = surface_start(task, environment);
+                        let turn = sf.tangent_angle(sf.s.get()) - sf.tangent_angle(s0);
+                        let ax = nalgebra::Unit::new_normalize(Vector3::from(*axis));
+                        Rotation3::from_axis_angle(&ax, turn).into_inner() * rc0
+                    }
+                    _ => rc0,
+                }
             }
             _ => rc0,
         };
@@ -380,6 +388,19 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         ending,
         sim_time: t,
     })
+}
+
+/// The start parameter of a surface's curve.
+fn surface_start(task: &CompiledTask, name: &str) -> f64 {
+    task.environments
+        .iter()
+        .find(|e| e.name == name)
+        .map_or(0.0, |e| {
+            e.params
+                .scalar("start")
+                .or_else(|| e.params.get("range").map(|r| r[0]))
+                .unwrap_or(0.0)
+        })
 }
 
 /// The plant at the start: the rigid body at the tool's start pose, or the arm
