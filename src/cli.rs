@@ -90,6 +90,9 @@ enum Cmd {
         /// Write the trace here as CSV (atomically).
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// Override a parameter by its path, with the file's units: `--set environment.hole.friction=0.4`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<crate::overrides::Override>,
         #[arg(long, value_enum, default_value = "human")]
         format: LintFormat,
         #[arg(long, value_enum, default_value = "auto")]
@@ -133,9 +136,10 @@ pub fn main() -> ExitCode {
             seed,
             task,
             trace,
+            set,
             format,
             color,
-        } => run_cmd(&file, seed, task, trace, format, use_color(color)),
+        } => run_cmd(&file, seed, task, trace, &set, format, use_color(color)),
     }
 }
 
@@ -320,11 +324,18 @@ fn explain(code: Option<String>) -> ExitCode {
 fn load_artifact(
     path: &std::path::Path,
     task: Option<String>,
+    set: &[crate::overrides::Override],
     color: bool,
 ) -> Result<compile::CompiledTask, ExitCode> {
     let bytes = std::fs::read(path).map_err(|e| io_error(format!("{}: {e}", path.display())))?;
     let is_json = path.extension().is_some_and(|e| e == "json")
         || bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{');
+    if is_json && !set.is_empty() {
+        return Err(io_error(format!(
+            "{}: --set needs a .task file (an artifact's values are already compiled)",
+            path.display()
+        )));
+    }
     if is_json {
         let a: compile::CompiledTask = serde_json::from_slice(&bytes).map_err(|e| {
             io_error(format!(
@@ -345,6 +356,14 @@ fn load_artifact(
         return Ok(a);
     }
     let (file, a) = check_file(path, false).map_err(io_error)?;
+    let (file, a) = if set.is_empty() || a.tasks.is_empty() && a.has_errors() {
+        (file, a)
+    } else {
+        let file = crate::overrides::apply(&file, task.as_deref(), set)
+            .map_err(|e| io_error(format!("--set: {e}")))?;
+        let a = analysis::check(&file);
+        (file, a)
+    };
     let mut stderr = std::io::stderr().lock();
     let render = |stderr: &mut std::io::StderrLock, d: &diagnostic::Diagnostic| {
         let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
@@ -391,10 +410,11 @@ fn run_cmd(
     seed: u64,
     task: Option<String>,
     trace_out: Option<PathBuf>,
+    set: &[crate::overrides::Override],
     format: LintFormat,
     color: bool,
 ) -> ExitCode {
-    let artifact = match load_artifact(path, task, color) {
+    let artifact = match load_artifact(path, task, set, color) {
         Ok(a) => a,
         Err(code) => return code,
     };

@@ -11,6 +11,7 @@ pub mod cli;
 pub mod compile;
 pub mod diagnostic;
 pub mod files;
+pub mod overrides;
 pub mod qp;
 pub mod rules;
 pub mod sim;

@@ -360,3 +360,38 @@ fn run_simulates_a_negative_control_despite_a_predictive_error() {
         1,
     );
 }
+
+#[test]
+fn run_set_overrides_a_parameter_with_the_files_units() {
+    // (7-12): the wall's true stiffness moves the equilibrium, F = K_P K_E·5 mm/(K_P + K_E)
+    let out = tf()
+        .args(["run", "tasks/impedance_wall.task", "--format", "json"])
+        .args(["--set", "environment.wall.stiffness=4e4 N/m"])
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    let fz = v["expectations"][1]["measured"].as_f64().unwrap();
+    let expected = 400.0 * 4e4 * 5e-3 / (400.0 + 4e4);
+    assert!(
+        (fz - expected).abs() < 2e-3 * expected,
+        "{fz} vs {expected}"
+    );
+    // a wrong unit is the file's own diagnostic, at the overridden value
+    tf().args(["run", "tasks/impedance_wall.task"])
+        .args(["--set", "environment.wall.stiffness=4e4 N"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("TF0102"));
+    tf().args(["run", "tasks/impedance_wall.task"])
+        .args(["--set", "environment.hole.friction=0.4"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("no environment `hole`"));
+    tf().args(["run", "tasks/impedance_wall.task", "--set", "plant"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("PATH=VALUE"));
+}

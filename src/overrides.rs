@@ -1,0 +1,294 @@
+//! `--set PATH=VALUE`: override a parameter of a task by its path, as text in
+//! the source, so that the value goes through the same parser, unit checks
+//! and analysis as the file itself (and errors point at it).
+//!
+//! Paths: `plant.KEY`, `plant.BLOCK.KEY` (`plant.model.mass`,
+//! `plant.limits.force`), `control.KEY`, `sensor.KEY`,
+//! `environment.NAME.KEY`, `tool.NAME.KEY`, `phase.NAME.gains.KEY`. The value
+//! is written as in the file: `0.4`, `1e6 N/m`, `[1.2, 0, 6] mm`. An existing
+//! property's values are replaced (its `estimate` and `within` are kept); a
+//! missing one is added to the block. Lines do not move, so diagnostics keep
+//! their line numbers.
+
+use crate::source::{SourceFile, Span};
+use crate::syntax::ast::{self, DeclKind, PropEntry, Props};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    pub path: Vec<String>,
+    pub value: String,
+}
+
+impl std::str::FromStr for Override {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Override, String> {
+        let (path, value) = s.split_once('=').ok_or_else(|| {
+            format!("`{s}`: expected PATH=VALUE, e.g. environment.hole.friction=0.4")
+        })?;
+        let path: Vec<String> = path
+            .trim()
+            .split('.')
+            .map(|p| p.trim().to_string())
+            .collect();
+        if path.len() < 2 || path.iter().any(|p| p.is_empty()) {
+            return Err(format!(
+                "`{s}`: the path needs a block and a key, e.g. plant.mass"
+            ));
+        }
+        let value = value.trim();
+        if value.is_empty() || value.contains(['\n', '\r', ';', '{', '}', '#']) {
+            return Err(format!(
+                "`{s}`: the value must be one expression on one line"
+            ));
+        }
+        Ok(Override {
+            path,
+            value: value.to_string(),
+        })
+    }
+}
+
+impl std::fmt::Display for Override {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}={}", self.path.join("."), self.value)
+    }
+}
+
+/// One text edit: replace `span` with `text`.
+struct Edit {
+    span: Span,
+    text: String,
+}
+
+fn kind_of(word: &str) -> Option<DeclKind> {
+    Some(match word {
+        "plant" => DeclKind::Plant,
+        "control" => DeclKind::Control,
+        "sensor" => DeclKind::Sensor,
+        "environment" => DeclKind::Environment,
+        "tool" => DeclKind::Tool,
+        _ => return None,
+    })
+}
+
+/// The edit that sets `key` (possibly `block.key`) in a props block.
+fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result<Edit, String> {
+    match keys {
+        [key] => {
+            for e in &props.entries {
+                if let PropEntry::Prop(p) = e
+                    && p.key.name == *key
+                {
+                    let span = match (p.values.first(), p.values.last()) {
+                        (Some(a), Some(b)) => a.span.to(b.span),
+                        _ => Span::new(p.key.span.end, p.key.span.end),
+                    };
+                    let text = if p.values.is_empty() {
+                        format!(" {value}")
+                    } else {
+                        value.to_string()
+                    };
+                    return Ok(Edit { span, text });
+                }
+            }
+            // absent: add it right after the opening brace
+            let at = props.span.start + 1;
+            Ok(Edit {
+                span: Span::new(at, at),
+                text: format!(" {key} {value};"),
+            })
+        }
+        [block, rest @ ..] => {
+            for e in &props.entries {
+                if let PropEntry::Block { name, props } = e
+                    && name.name == *block
+                {
+                    return edit_props(props, rest, value, &format!("{what}.{block}"));
+                }
+            }
+            Err(format!("{what} has no block `{block}`"))
+        }
+        [] => Err(format!("{what}: the path has no key")),
+    }
+}
+
+fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, String> {
+    let p = &ov.path;
+    if p[0] == "phase" {
+        let [_, name, gains, key] = p.as_slice() else {
+            return Err(format!("`{ov}`: phase paths are phase.NAME.gains.KEY"));
+        };
+        if gains != "gains" {
+            return Err(format!("`{ov}`: only a phase's gains can be set"));
+        }
+        let ph = task
+            .phases
+            .iter()
+            .find(|ph| ph.name.name == *name)
+            .ok_or_else(|| format!("`{ov}`: no phase `{name}`"))?;
+        let g = ph
+            .gains
+            .first()
+            .ok_or_else(|| format!("`{ov}`: phase `{name}` has no gains block to set in"))?;
+        return edit_props(
+            g,
+            std::slice::from_ref(key),
+            &ov.value,
+            &format!("phase {name} gains"),
+        );
+    }
+    let kind = kind_of(&p[0]).ok_or_else(|| {
+        format!(
+            "`{ov}`: `{}` is not plant, control, sensor, environment, tool or phase",
+            p[0]
+        )
+    })?;
+    let decls: Vec<&ast::Decl> = task.decls.iter().filter(|d| d.kind == kind).collect();
+    let named = matches!(kind, DeclKind::Environment | DeclKind::Tool);
+    let (decl, keys) = if named {
+        let name = &p[1];
+        let d = decls
+            .iter()
+            .find(|d| d.name.as_ref().is_some_and(|n| n.name == *name))
+            .ok_or_else(|| {
+                let names: Vec<&str> = decls
+                    .iter()
+                    .filter_map(|d| d.name.as_ref().map(|n| n.name.as_str()))
+                    .collect();
+                format!(
+                    "`{ov}`: no {} `{name}` (declared: {})",
+                    p[0],
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                )
+            })?;
+        (*d, &p[2..])
+    } else {
+        let d = decls
+            .first()
+            .ok_or_else(|| format!("`{ov}`: the task declares no {}", p[0]))?;
+        (*d, &p[1..])
+    };
+    if keys.is_empty() {
+        return Err(format!("`{ov}`: the path has no key"));
+    }
+    edit_props(&decl.props, keys, &ov.value, &p[0])
+}
+
+/// The source with the overrides applied to task `task` (the only task when `None`).
+pub fn apply(
+    file: &SourceFile,
+    task: Option<&str>,
+    ovs: &[Override],
+) -> Result<SourceFile, String> {
+    if ovs.is_empty() {
+        return Ok(file.clone());
+    }
+    let (ast, diags) = crate::syntax::parse(file);
+    if !diags.is_empty() {
+        return Err(format!(
+            "{}: cannot apply --set to a file that does not parse",
+            file.path
+        ));
+    }
+    let t = match task {
+        Some(name) => ast.tasks.iter().find(|t| t.name.name == name),
+        None if ast.tasks.len() == 1 => ast.tasks.first(),
+        None => None,
+    }
+    .ok_or_else(|| format!("{}: --set needs one task (use --task)", file.path))?;
+    let mut edits = ovs
+        .iter()
+        .map(|o| edit_for(t, o))
+        .collect::<Result<Vec<_>, _>>()?;
+    edits.sort_by_key(|e| std::cmp::Reverse(e.span.start));
+    for w in edits.windows(2) {
+        if w[1].span.end > w[0].span.start {
+            return Err("two --set overrides change the same property".into());
+        }
+    }
+    let mut text = file.text.clone();
+    for e in edits {
+        text.replace_range(e.span.start..e.span.end, &e.text);
+    }
+    Ok(SourceFile::new(file.path.clone(), text))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TASK: &str = "task t {
+  plant cartesian { mass 1 kg; model { mass 1 kg within [2/3, 3/2] }; limits { force 50 N } }
+  environment wall { position [0, 0, 0] mm; normal [0, 0, 1]; stiffness 1e4 N/m estimate 1e4 N/m within x2 }
+  tool probe { start [0, 0, 5] mm }
+  phase p { gains { bandwidth 5 Hz } }
+}
+";
+
+    fn set(args: &[&str]) -> Result<String, String> {
+        let ovs: Vec<Override> = args.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
+        apply(&SourceFile::new("t.task", TASK), None, &ovs).map(|f| f.text)
+    }
+
+    #[test]
+    fn values_are_replaced_in_place_keeping_estimates() {
+        let t = set(&[
+            "environment.wall.stiffness=4e4 N/m",
+            "tool.probe.start=[1.2,0,6]mm",
+        ])
+        .unwrap();
+        assert!(
+            t.contains("stiffness 4e4 N/m estimate 1e4 N/m within x2"),
+            "{t}"
+        );
+        assert!(t.contains("start [1.2,0,6]mm }"), "{t}");
+        assert_eq!(t.lines().count(), TASK.lines().count());
+        let t = set(&["plant.model.mass=1.2 kg", "plant.limits.force=80 N"]).unwrap();
+        assert!(
+            t.contains("model { mass 1.2 kg within") && t.contains("force 80 N"),
+            "{t}"
+        );
+    }
+
+    #[test]
+    fn a_missing_property_is_added_to_its_block() {
+        let t = set(&[
+            "environment.wall.friction=0.4",
+            "phase.p.gains.force_bandwidth=20 Hz",
+        ])
+        .unwrap();
+        assert!(
+            t.contains("environment wall { friction 0.4; position"),
+            "{t}"
+        );
+        assert!(
+            t.contains("gains { force_bandwidth 20 Hz; bandwidth"),
+            "{t}"
+        );
+    }
+
+    #[test]
+    fn bad_paths_say_what_exists() {
+        let e = set(&["environment.hole.friction=0.4"]).unwrap_err();
+        assert!(
+            e.contains("no environment `hole`") && e.contains("wall"),
+            "{e}"
+        );
+        assert!(set(&["plant"]).unwrap_err().contains("PATH=VALUE"));
+        assert!(set(&["robot.mass=1 kg"]).unwrap_err().contains("not plant"));
+        assert!(
+            set(&["plant.mass=1 kg; stiffness 3"])
+                .unwrap_err()
+                .contains("one expression")
+        );
+        assert!(
+            set(&["plant.gripper.mass=1 kg"])
+                .unwrap_err()
+                .contains("no block `gripper`")
+        );
+    }
+}
