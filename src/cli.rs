@@ -90,6 +90,9 @@ enum Cmd {
         /// Write the trace here as CSV (atomically).
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// Write force and position plots per axis here as SVG (atomically).
+        #[arg(long)]
+        plot: Option<PathBuf>,
         /// Override a parameter by its path, with the file's units: `--set environment.hole.friction=0.4`.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<crate::overrides::Override>,
@@ -136,10 +139,19 @@ pub fn main() -> ExitCode {
             seed,
             task,
             trace,
+            plot,
             set,
             format,
             color,
-        } => run_cmd(&file, seed, task, trace, &set, format, use_color(color)),
+        } => run_cmd(
+            &file,
+            seed,
+            task,
+            (trace, plot),
+            &set,
+            format,
+            use_color(color),
+        ),
     }
 }
 
@@ -409,7 +421,7 @@ fn run_cmd(
     path: &std::path::Path,
     seed: u64,
     task: Option<String>,
-    trace_out: Option<PathBuf>,
+    (trace_out, plot_out): (Option<PathBuf>, Option<PathBuf>),
     set: &[crate::overrides::Override],
     format: LintFormat,
     color: bool,
@@ -434,6 +446,15 @@ fn run_cmd(
     if let Some(out) = trace_out {
         let csv = crate::sim::trace_csv(&trace);
         if let Err(e) = files::write_atomic(&out, csv.as_bytes()) {
+            return io_error(format!("{}: {e}", out.display()));
+        }
+    }
+    if let Some(out) = plot_out {
+        let svg = match crate::sim::plot::svg(&trace, artifact.plant.force_limit) {
+            Ok(s) => s,
+            Err(e) => return io_error(format!("plot: {e}")),
+        };
+        if let Err(e) = files::write_atomic(&out, svg.as_bytes()) {
             return io_error(format!("{}: {e}", out.display()));
         }
     }

@@ -395,3 +395,20 @@ fn run_set_overrides_a_parameter_with_the_files_units() {
         .code(2)
         .stderr(predicates::str::contains("PATH=VALUE"));
 }
+
+#[test]
+fn run_plot_writes_an_svg_of_forces_and_positions() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("f.svg");
+    tf().args(["run", "tasks/force_1dof.task", "--plot"])
+        .arg(&svg)
+        .assert()
+        .code(0);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg"), "{}", &text[..40.min(text.len())]);
+    for label in ["task `force_1dof`", "fz [N]", "z [mm]", "t [s]"] {
+        assert!(text.contains(label), "missing {label}");
+    }
+    assert!(text.contains("<polyline"), "no curves");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}

@@ -26,6 +26,7 @@ pub mod arm;
 pub mod control;
 pub mod env;
 pub mod plant;
+pub mod plot;
 pub mod rigid;
 pub mod verdict;
 
