@@ -325,11 +325,11 @@ fn run_refuses_what_it_cannot_simulate_and_bad_artifacts() {
         .assert()
         .code(2)
         .stderr(predicates::str::contains("bad.json:2:"));
-    // a task with errors does not run
-    tf().args(["run", "tests/fixtures/lint/tf0504_too_fast.task"])
+    // a task with structural errors does not run
+    tf().args(["run", "tests/fixtures/lint/tf0201_screw_vz_and_wz.task"])
         .assert()
         .code(2)
-        .stderr(predicates::str::contains("TF0504"));
+        .stderr(predicates::str::contains("TF0201"));
 }
 
 #[test]

@@ -365,3 +365,51 @@ fn surface_following_tracks_the_curve_of_example_7_1() {
         assert!((s.twist[0] - 0.02).abs() < 1e-3, "{}", s.twist[0]);
     }
 }
+
+#[test]
+fn the_screw_is_driven_to_its_seat_along_the_thread() {
+    let c = artifact("tasks/screw_driving.task");
+    let (trace, v) = run(&c, 5);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert!(trace.events.is_empty(), "{:?}", trace.events);
+    let drive = trace.phases.iter().position(|p| p == "drive").unwrap();
+    let xs: Vec<&sim::Sample> = trace.samples.iter().filter(|s| s.phase == drive).collect();
+    let (first, last) = (xs[0], xs[xs.len() - 1]);
+    // 6 mm of thread at p·|wz| = 0.5 mm/rev × 2 rev/s = 1 mm/s: 6 s, then the seat
+    let duration = last.t - first.t;
+    assert!((duration - 6.0).abs() < 0.1, "{duration} s");
+    // the bit ends 6 mm down plus its spring's compression 12 N / 1e4 N/m
+    assert!(
+        (last.position[2] - (-6e-3 - 1.2e-3)).abs() < 2e-4,
+        "{}",
+        last.position[2]
+    );
+    // mid-thread the bit feels the thread friction (0.05 N·m) and the 12 N axial bias
+    let mid: Vec<&&sim::Sample> = xs
+        .iter()
+        .filter(|s| s.t > first.t + 2.0 && s.t < first.t + 4.0)
+        .collect();
+    let tz = mid.iter().map(|s| s.wrench_true[5]).sum::<f64>() / mid.len() as f64;
+    let fz = mid.iter().map(|s| s.wrench_true[2]).sum::<f64>() / mid.len() as f64;
+    assert!((tz - 0.05).abs() < 0.01, "tz {tz}");
+    assert!((fz - 12.0).abs() < 0.2, "fz {fz}");
+}
+
+#[test]
+fn without_axial_bias_the_bit_cams_out() {
+    let rel = "tests/negative/screw_no_bias.task";
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let file = SourceFile::new(rel, text);
+    let a = analysis::check(&file);
+    let (c, d) = compile::compile(&a.tasks[0], &file);
+    assert_eq!(d.iter().map(|d| d.code.0).collect::<Vec<_>>(), ["TF0504"]);
+    let (trace, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Fail);
+    assert!(matches!(&trace.ending, Ending::Failed { reason } if reason.contains("timeout")));
+    assert_eq!(v.events.len(), 1, "{:?}", v.events);
+    assert!(
+        v.events[0].what.contains("cammed out"),
+        "{}",
+        v.events[0].what
+    );
+}

@@ -22,8 +22,8 @@
 //!   commanded forces fed forward (−F_d), so that the equilibrium against a
 //!   stiff environment is (7-12).
 //!
-//! Force rows on torques only (the peg's `tx = 0`) need a rotational contact
-//! stiffness no environment declares yet; they are refused with a message.
+//! Rows on torques only (the screw's `tx = 0`) have no declared rotational
+//! contact stiffness; they use the stiff limit of (7-19): c = −τ_d − Î α_D ω.
 
 use crate::checked::{ControllerKind, Path, Segment, Setpoint};
 use crate::compile::{CompiledPhase, Mode};
@@ -70,6 +70,8 @@ struct ForceRow {
     target: ForceRef,
     /// A range: the bias QP picks the value (and may re-pick it online).
     ranged: bool,
+    /// A row on torques only.
+    torque: bool,
     integral: f64,
 }
 
@@ -178,19 +180,20 @@ impl PhaseController {
                 ref s => ForceRef::Constant(chosen.unwrap_or_else(|| s.nominal())),
             };
             let fpart = row.coef[..3].iter().map(|x| x * x).sum::<f64>().sqrt();
-            if fpart < 1e-12 {
-                return Err(format!(
-                    "phase `{}`: the commanded torque `{}` needs a rotational contact stiffness, which the simulator does not model yet",
-                    p.name, row.text
-                ));
-            }
-            let direction = Vector6::from_fn(|k, _| if k < 3 { row.coef[k] / fpart } else { 0.0 });
+            let tpart = row.coef[3..].iter().map(|x| x * x).sum::<f64>().sqrt();
+            let torque = fpart < 1e-12;
+            let direction = Vector6::from_fn(|k, _| match (torque, k < 3) {
+                (false, true) => row.coef[k] / fpart,
+                (true, false) => row.coef[k] / tpart,
+                _ => 0.0,
+            });
             forces.push(ForceRow {
                 coef: row.coef,
                 column: b_inv.column(i).into(),
                 direction,
                 target,
                 ranged: matches!(row.setpoint, Setpoint::Range { .. }),
+                torque,
                 integral: 0.0,
             });
         }
@@ -356,6 +359,20 @@ impl PhaseController {
             let m_hat = model.tip_inertia.map_or(model.mass, |l| d3.dot(&(l * d3)));
             let c = match self.kind {
                 ControllerKind::Impedance => -fd,
+                // torques: no rotational contact stiffness is declared, so the law is (7-19)
+                // in its stiff limit k̂ → ∞ without the −F_E cancellation: feed the desired
+                // torque forward and damp, c = −τ_d − Î α_D ω (passive against any stiffness)
+                _ if row.torque => {
+                    let d = nalgebra::Vector3::new(
+                        row.direction[3],
+                        row.direction[4],
+                        row.direction[5],
+                    );
+                    let i_dir = model.inertia[0] * d.x * d.x
+                        + model.inertia[1] * d.y * d.y
+                        + model.inertia[2] * d.z * d.z;
+                    -fd - i_dir * self.alpha_d * xdot
+                }
                 ControllerKind::Hybrid => {
                     // (7-19) with (7-17)
                     -measured

@@ -33,8 +33,20 @@ pub struct HalfSpace {
 pub struct ContactForce {
     /// Force on the tool at its tip, world [N].
     pub force: Vector3<f64>,
+    /// Torque on the tool, world [N·m] (zero for point contacts).
+    pub torque: Vector3<f64>,
     /// Penetration [m] (> 0 in contact).
     pub depth: f64,
+}
+
+/// The tool as the environments see it: tip position and velocity, angular
+/// velocity, and the tool's own axis (its z), world.
+#[derive(Clone, Copy, Debug)]
+pub struct Tip {
+    pub p: Vector3<f64>,
+    pub v: Vector3<f64>,
+    pub w: Vector3<f64>,
+    pub axis: Vector3<f64>,
 }
 
 impl HalfSpace {
@@ -63,8 +75,8 @@ impl HalfSpace {
         let depth = (self.point - p).dot(&self.normal);
         if depth <= 0.0 {
             return ContactForce {
-                force: Vector3::zeros(),
                 depth,
+                ..Default::default()
             };
         }
         let vn = v.dot(&self.normal);
@@ -73,6 +85,7 @@ impl HalfSpace {
         let ft = -vt * (self.mu * fn_ / (vt.norm_squared() + V_EPS * V_EPS).sqrt());
         ContactForce {
             force: self.normal * fn_ + ft,
+            torque: Vector3::zeros(),
             depth,
         }
     }
@@ -189,13 +202,16 @@ impl Surface {
 pub enum Env {
     HalfSpace(HalfSpace),
     Surface(Surface),
+    Screw(super::screw::Screw),
 }
 
 impl Env {
-    pub fn from_checked(e: &Environment) -> Result<Env, String> {
+    /// `tool_radius` [m]: the bit's radius, for the screw's tilt stiffness.
+    pub fn from_checked(e: &Environment, tool_radius: f64) -> Result<Env, String> {
         match e.kind {
             EnvKind::Wall | EnvKind::Plane => HalfSpace::from_checked(e).map(Env::HalfSpace),
             EnvKind::Surface => Surface::from_checked(e).map(Env::Surface),
+            EnvKind::Screw => super::screw::Screw::from_checked(e, tool_radius).map(Env::Screw),
             other => Err(format!("`{}` ({other:?}) is not simulated yet", e.name)),
         }
     }
@@ -204,20 +220,39 @@ impl Env {
         match self {
             Env::HalfSpace(h) => &h.name,
             Env::Surface(s) => &s.plane.name,
+            Env::Screw(s) => &s.name,
         }
     }
 
-    pub fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
+    pub fn contact(&self, tip: &Tip) -> ContactForce {
         match self {
-            Env::HalfSpace(h) => h.contact(p, v),
-            Env::Surface(s) => s.contact(p, v),
+            Env::HalfSpace(h) => h.contact(&tip.p, &tip.v),
+            Env::Surface(s) => s.contact(&tip.p, &tip.v),
+            Env::Screw(s) => s.contact(tip),
         }
     }
 
+    /// Advance the environment's own state (the screw's angle) by dt.
+    pub fn advance(&mut self, tip: &Tip, dt: f64) {
+        if let Env::Screw(s) = self {
+            s.advance(tip, dt)
+        }
+    }
+
+    /// Something that happened to the environment (a cam-out), once.
+    pub fn take_event(&mut self) -> Option<String> {
+        match self {
+            Env::Screw(s) => s.take_event(),
+            _ => None,
+        }
+    }
+
+    /// Stiffest rate [1/s] this environment adds for a tool of mass m pushed with ≤ f_max.
     pub fn rate(&self, m: f64, f_max: f64) -> f64 {
         match self {
             Env::HalfSpace(h) => h.rate(m, f_max),
             Env::Surface(s) => s.plane.rate(m, f_max),
+            Env::Screw(s) => s.rate(m),
         }
     }
 }

@@ -15,12 +15,12 @@
 //!
 //! Modelled so far: the Cartesian plant (6-DOF rigid body) and the planar
 //! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls,
-//! planes and parametric surfaces with damping and Coulomb friction, the wrench sensor (noise, bias,
+//! planes and parametric surfaces with damping and Coulomb friction, the
+//! screw (thread, seating, cam-out), the wrench sensor (noise, bias,
 //! first-order filter), hybrid (7-19), sliding-mode ((7-37)–(7-41)) and
 //! impedance (7-5) control, frames fixed, moving with the tool or riding on a
-//! surface's curve (Example 7-1). Tasks that need more (holes, screws, cranks
-//! and frames that turn with them, torque-controlled rows) are refused with
-//! [`SimError::Unsupported`].
+//! surface's curve (Example 7-1). Tasks that need more (holes, cranks and
+//! frames that turn with them) are refused with [`SimError::Unsupported`].
 
 pub mod arm;
 pub mod control;
@@ -28,6 +28,7 @@ pub mod env;
 pub mod plant;
 pub mod plot;
 pub mod rigid;
+pub mod screw;
 pub mod verdict;
 
 use crate::analysis::eval::VarKind;
@@ -115,6 +116,8 @@ pub struct Trace {
     /// (phase index, entry time) in order of visit.
     pub entries: Vec<(usize, f64)>,
     pub samples: Vec<Sample>,
+    /// What happened in the environments (a cam-out), with its time [s].
+    pub events: Vec<(f64, String)>,
     pub ending: Ending,
     pub sim_time: f64,
 }
@@ -133,14 +136,15 @@ fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
 /// Simulate a compiled task.
 pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let unsupported = |s: String| Err(SimError::Unsupported(s));
-    let mut envs = Vec::new();
-    for e in &task.environments {
-        envs.push(env::Env::from_checked(e).map_err(SimError::Unsupported)?);
-    }
     let tool = task
         .tools
         .first()
         .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
+    let tool_radius = tool.params.scalar("diameter").map_or(1.5e-3, |d| d / 2.0);
+    let mut envs = Vec::new();
+    for e in &task.environments {
+        envs.push(env::Env::from_checked(e, tool_radius).map_err(SimError::Unsupported)?);
+    }
     let params = &task.plant.params;
     let inertia3 = |key: &str| params.vec3(key);
     let inertia = inertia3("inertia").unwrap_or([1e-3; 3]);
@@ -233,20 +237,28 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let mut filtered = Vector6::zeros();
     let mut samples = Vec::new();
     let mut entries = vec![(0usize, 0.0)];
+    let mut events = Vec::new();
     let mut phase = 0usize;
     let mut t_enter = 0.0;
     let mut t = 0.0;
     let names: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
-    let contact_of = |b: &plant::Plant| {
-        let mut f = Vector3::zeros();
+    let tip_of = |b: &plant::Plant| env::Tip {
+        p: b.p(),
+        v: b.v(),
+        w: b.w(),
+        axis: b.q() * Vector3::z(),
+    };
+    let contact_of = |envs: &[env::Env], b: &plant::Plant| {
+        let tip = tip_of(b);
+        let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
         let mut touching = false;
-        let (p, v) = (b.p(), b.v());
-        for e in &envs {
-            let c = e.contact(&p, &v);
+        for e in envs {
+            let c = e.contact(&tip);
             f += c.force;
+            m += c.torque;
             touching |= c.depth > 0.0;
         }
-        (Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0), touching)
+        (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), touching)
     };
     let ending = loop {
         let p = &task.phases[phase];
@@ -274,7 +286,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             }
             _ => rc0,
         };
-        let (true_w, touching) = contact_of(&body);
+        let (true_w, touching) = contact_of(&envs, &body);
         let mut measured = true_w;
         for k in 0..6 {
             let (sd, b) = if k < 3 {
@@ -376,8 +388,20 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             contact: touching,
         });
         for _ in 0..substeps {
-            let (cw, _) = contact_of(&body);
-            body.step(&held, &Vector3::new(cw[0], cw[1], cw[2]), dt);
+            let (cw, _) = contact_of(&envs, &body);
+            let tip = tip_of(&body);
+            for e in envs.iter_mut() {
+                e.advance(&tip, dt);
+                if let Some(ev) = e.take_event() {
+                    events.push((t, ev));
+                }
+            }
+            body.step(
+                &held,
+                &Vector3::new(cw[0], cw[1], cw[2]),
+                &Vector3::new(cw[3], cw[4], cw[5]),
+                dt,
+            );
         }
         t += period;
     };
@@ -386,6 +410,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         phases: names,
         entries,
         samples,
+        events,
         ending,
         sim_time: t,
     })

@@ -160,12 +160,17 @@ impl Plant {
         }
     }
 
-    pub fn step(&mut self, a: &Actuation, contact: &Vector3<f64>, dt: f64) {
+    /// Step under the held actuation and the contact force and torque (world, at the tip).
+    pub fn step(&mut self, a: &Actuation, force: &Vector3<f64>, torque: &Vector3<f64>, dt: f64) {
         match (self, a) {
             (Plant::Rigid { body, inertial }, Actuation::Wrench(f, t)) => {
-                body.step(inertial, &(f + contact), t, dt)
+                body.step(inertial, &(f + force), &(t + torque), dt)
             }
-            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => arm.step(tau, &contact.xy(), dt),
+            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
+                // a torque about z at the tip loads both joints
+                let tz = Vector2::new(torque.z, torque.z);
+                arm.step(&(tau + tz), &force.xy(), dt)
+            }
             _ => {}
         }
     }

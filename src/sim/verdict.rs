@@ -37,6 +37,12 @@ pub struct Checked {
 }
 
 #[derive(Clone, Debug, Serialize)]
+pub struct Event {
+    pub t: f64,
+    pub what: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
 pub struct Verdict {
     pub task: String,
     pub verdict: Outcome,
@@ -44,6 +50,8 @@ pub struct Verdict {
     pub expectations: Vec<Checked>,
     /// How the run ended (done, fail with its reason, diverged, time limit).
     pub ending: Ending,
+    /// What happened in the environments on the way (a cam-out).
+    pub events: Vec<Event>,
     pub sim_time_s: f64,
 }
 
@@ -224,6 +232,14 @@ pub fn judge(trace: &Trace, expectations: &[Expectation]) -> Verdict {
             .collect(),
         expectations: checks,
         ending: trace.ending.clone(),
+        events: trace
+            .events
+            .iter()
+            .map(|(t, w)| Event {
+                t: *t,
+                what: w.clone(),
+            })
+            .collect(),
         sim_time_s: trace.sim_time,
     }
 }
@@ -258,6 +274,14 @@ pub fn table(v: &Verdict, wall_s: f64) -> String {
             "    {:>9} s  {}",
             crate::analysis::eval::fmt_num(p.t_enter),
             p.name
+        );
+    }
+    for e in &v.events {
+        let _ = writeln!(
+            s,
+            "  at {} s: {}",
+            crate::analysis::eval::fmt_num(e.t),
+            e.what
         );
     }
     let _ = writeln!(s, "  expectations:");
