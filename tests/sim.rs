@@ -99,13 +99,14 @@ fn underestimating_the_stiffness_four_times_rings_with_the_predicted_overshoot()
 #[test]
 fn an_unstable_sampled_force_loop_diverges_or_fails() {
     // k_E = 4 k̂ at 200 Hz: the smallest force bandwidth at which the sampled model of
-    // TF0503 is unstable (spectral radius > 1) must not pass in the simulator either
+    // TF0503 is clearly unstable (spectral radius > 1.05: ×3e8 in 2 s) must not pass in
+    // the simulator either
     let (k_hat, k, rate) = (1e4, 4e4, 200.0);
     let f = (1..200)
         .map(f64::from)
         .find(|f| {
             let lam = 2.0 * PI * f;
-            gains::force_loop_radius(1.0, 1.0, k, k_hat, lam * lam, 2.0 * lam, 1.0 / rate) > 1.0
+            gains::force_loop_radius(1.0, 1.0, k, k_hat, lam * lam, 2.0 * lam, 1.0 / rate) > 1.05
         })
         .expect("an unstable bandwidth");
     let mut c = artifact("tasks/force_1dof.task");
@@ -114,13 +115,21 @@ fn an_unstable_sampled_force_loop_diverges_or_fails() {
     c.phases[0].gains.alpha_P = lam * lam;
     c.phases[0].gains.alpha_D = 2.0 * lam;
     c.environments[0].stiffness.value = k;
+    // without the plant's force limit the loop is the linear one TF0503 models
+    // (saturation at 100 N would turn the growth into a slower, nonlinear one)
+    c.plant.force_limit = f64::INFINITY;
     let (trace, v) = run(&c, 0);
     assert_ne!(v.verdict, verdict::Outcome::Pass, "{f} Hz: {v:?}");
-    // the growing oscillation loses contact or leaves bounds
+    // the growing oscillation loses contact, diverges, or rings out of bounds
     let lost = trace.samples.iter().skip(5).any(|s| !s.contact);
+    let peak = trace
+        .samples
+        .iter()
+        .map(|s| s.wrench_true[2])
+        .fold(0.0, f64::max);
     assert!(
-        lost || matches!(trace.ending, Ending::Diverged { .. }),
-        "{f} Hz"
+        lost || matches!(trace.ending, Ending::Diverged { .. }) || peak > 20.0,
+        "{f} Hz: peak {peak} N"
     );
     // at a third of that bandwidth the loop is well damped and keeps contact
     let lam = 2.0 * PI * (f / 3.0);

@@ -103,6 +103,19 @@ impl TwoLink {
         self.q += self.qd * dt;
     }
 
+    /// Joint velocity update over h under joint torques and a tip force (a "kick").
+    pub fn kick(&mut self, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
+        let m = self.inertia(self.m);
+        let rhs =
+            tau + self.jacobian().transpose() * f_tip - self.coriolis(self.m) - self.qd * self.d;
+        self.qd += m.try_inverse().map_or(Vector2::zeros(), |inv| inv * rhs) * h;
+    }
+
+    /// Joint angle update over dt (a "drift").
+    pub fn drift(&mut self, dt: f64) {
+        self.q += self.qd * dt;
+    }
+
     /// (7-34): τ = Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + Jᵀ F for a tip acceleration u and a tip
     /// force F (world xy). Near a singularity only Jᵀ F acts.
     pub fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {

@@ -8,8 +8,8 @@
 //! sub-stepped. The sub-step is chosen from the stiffest contact rate and the
 //! lightest mass so that ω·dt ≤ 0.2 (see [`rigid`]), and at least
 //! [`MIN_SUBSTEPS`] per tick so that the sampled loop matches the exact
-//! zero-order-hold model TF0503 analyses; at k_E = 1e7 N/m on 0.1 kg and
-//! 1 kHz that is 50 sub-steps per tick. Everything is
+//! zero-order-hold model TF0503 analyses (leapfrog, second order); at
+//! k_E = 1e7 N/m on 0.1 kg and 1 kHz that is 50 sub-steps per tick. Everything is
 //! deterministic for a seed: the only randomness is the sensor noise, drawn
 //! from a ChaCha8 generator seeded with it.
 //!
@@ -55,7 +55,7 @@ impl std::fmt::Display for SimError {
 }
 
 /// Fewest plant steps per control tick.
-pub const MIN_SUBSTEPS: usize = 20;
+pub const MIN_SUBSTEPS: usize = 2;
 
 /// Run options.
 #[derive(Clone, Debug, Default)]
@@ -89,7 +89,8 @@ pub struct Sample {
     pub setpoint_twist: [f64; 6],
     /// Motion errors X_d − X of the motion coordinates.
     pub error: [f64; 6],
-    /// Whether any environment touches the tool.
+    /// Whether an environment touched the tool at the sample and at every
+    /// plant step until the next one (a bounce between samples counts as a loss).
     pub contact: bool,
 }
 
@@ -206,8 +207,8 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         .iter()
         .map(|e| e.rate(body.lightest_mass(), f_max))
         .fold(0.0, f64::max);
-    // stability needs ω·dt ≤ 0.2; accuracy of the slower closed loop (first-order
-    // integrator) needs steps well below the control period: at least 20 per tick
+    // stability needs ω·dt ≤ 0.2; the slower closed loop's accuracy (leapfrog,
+    // second order) a few steps per tick
     let substeps = ((period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS);
     let dt = period / substeps as f64;
     let max_time = opts.max_time.unwrap_or_else(|| {
@@ -387,21 +388,29 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             error: v6(&cmd.error),
             contact: touching,
         });
+        // contact over the whole tick: a bounce between two samples is a loss too
+        let lost = std::cell::Cell::new(false);
         for _ in 0..substeps {
-            let (cw, _) = contact_of(&envs, &body);
             let tip = tip_of(&body);
+            body.leapfrog(&held, dt, |b| {
+                let (cw, touching) = contact_of(&envs, b);
+                if !touching {
+                    lost.set(true);
+                }
+                (
+                    Vector3::new(cw[0], cw[1], cw[2]),
+                    Vector3::new(cw[3], cw[4], cw[5]),
+                )
+            });
             for e in envs.iter_mut() {
                 e.advance(&tip, dt);
                 if let Some(ev) = e.take_event() {
                     events.push((t, ev));
                 }
             }
-            body.step(
-                &held,
-                &Vector3::new(cw[0], cw[1], cw[2]),
-                &Vector3::new(cw[3], cw[4], cw[5]),
-                dt,
-            );
+        }
+        if let Some(last) = samples.last_mut() {
+            last.contact &= !lost.get();
         }
         t += period;
     };

@@ -160,6 +160,35 @@ impl Plant {
         }
     }
 
+    /// One leapfrog step under the held actuation and the contact wrench, which
+    /// `contact` evaluates (world force and torque at the tip) at the start and
+    /// after the drift: kick ½dt, drift dt, kick ½dt.
+    pub fn leapfrog(
+        &mut self,
+        a: &Actuation,
+        dt: f64,
+        contact: impl Fn(&Plant) -> (Vector3<f64>, Vector3<f64>),
+    ) {
+        for half in 0..2 {
+            let (f, t) = contact(self);
+            match (&mut *self, a) {
+                (Plant::Rigid { body, inertial }, Actuation::Wrench(fa, ta)) => {
+                    body.kick(inertial, &(fa + f), &(ta + t), 0.5 * dt);
+                    if half == 0 {
+                        body.drift(dt);
+                    }
+                }
+                (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
+                    arm.kick(&(tau + Vector2::new(t.z, t.z)), &f.xy(), 0.5 * dt);
+                    if half == 0 {
+                        arm.drift(dt);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
     /// Step under the held actuation and the contact force and torque (world, at the tip).
     pub fn step(&mut self, a: &Actuation, force: &Vector3<f64>, torque: &Vector3<f64>, dt: f64) {
         match (self, a) {

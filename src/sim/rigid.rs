@@ -4,11 +4,12 @@
 //!
 //! Choices: the body's reference point is the tool tip and its centre of mass
 //! (so a force at the tip produces no torque); gravity is compensated exactly
-//! and left out. Integration is semi-implicit (symplectic) Euler: velocities
-//! first, then positions with the new velocities, and the orientation by the
+//! and left out. [`Body::step`] is semi-implicit (symplectic) Euler; the
+//! simulator uses [`Body::kick`] and [`Body::drift`] as leapfrog
+//! (kick ½dt, drift dt, kick ½dt, second order), the orientation by the
 //! exponential map q ← exp(ω dt) q, which keeps q a unit quaternion. For a
-//! spring of frequency ω this is stable for ω·dt < 2; the simulator keeps
-//! ω·dt ≤ 0.2 (frequency error (ωdt)²/24 < 0.2 %).
+//! spring of frequency ω both are stable for ω·dt < 2; the simulator keeps
+//! ω·dt ≤ 0.2 (leapfrog's frequency error (ωdt)²/24 < 0.2 %).
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
@@ -51,6 +52,25 @@ impl Body {
             .try_inverse()
             .map_or(Vector3::zeros(), |inv| inv * (tb - wb.cross(&iw)));
         self.w = r * (wb + dwb * dt);
+        self.p += self.v * dt;
+        self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
+    }
+
+    /// Velocity update over h under a world force and torque at the tip (a "kick").
+    pub fn kick(&mut self, m: &Inertial, force: &Vector3<f64>, torque: &Vector3<f64>, h: f64) {
+        self.v += force * (h / m.mass);
+        let wb = self.q.inverse_transform_vector(&self.w);
+        let tb = self.q.inverse_transform_vector(torque);
+        let iw = m.inertia * wb;
+        let dwb = m
+            .inertia
+            .try_inverse()
+            .map_or(Vector3::zeros(), |inv| inv * (tb - wb.cross(&iw)));
+        self.w = self.q.transform_vector(&(wb + dwb * h));
+    }
+
+    /// Position and orientation update over dt with the current velocities (a "drift").
+    pub fn drift(&mut self, dt: f64) {
         self.p += self.v * dt;
         self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
     }

@@ -1,0 +1,70 @@
+//! The runtime (issue 4 targets): one control tick of the Cartesian hybrid
+//! controller ≤ 0.5 µs; 10 s of force_1dof ≥ 5,000× real time; two-link
+//! tasks ≥ 2,000× real time. Reported as time per simulated 10 s.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Vector6;
+use std::hint::black_box;
+use taskframe::compile::{self, CompiledTask};
+use taskframe::sim::{self, control};
+use taskframe::{analysis, source::SourceFile};
+
+fn artifact(rel: &str) -> CompiledTask {
+    let file = SourceFile::new(rel, std::fs::read_to_string(rel).unwrap());
+    let a = analysis::check(&file);
+    compile::compile(&a.tasks[0], &file).0
+}
+
+fn bench(c: &mut Criterion) {
+    let bb = artifact("tasks/blackboard.task");
+    let write = bb.phases.iter().find(|p| p.name == "write").unwrap();
+    let mut ctl = control::PhaseController::new(write).unwrap();
+    let model = control::Model {
+        mass: 2.2,
+        inertia: [0.01, 0.01, 0.005],
+        k_hat: 4e3,
+        beta: 3.0,
+        tip_inertia: None,
+    };
+    let twist = Vector6::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let wrench = Vector6::new(-1.5, 0.0, 5.0, 0.0, 0.0, 0.0);
+    let mut t = 0.0;
+    c.bench_function("control_tick/hybrid_blackboard_write", |b| {
+        b.iter(|| {
+            t += 1e-3;
+            ctl.command(
+                black_box(t),
+                1e-3,
+                black_box(&twist),
+                black_box(&wrench),
+                &model,
+            )
+        })
+    });
+    let mut g = c.benchmark_group("simulate_10s");
+    g.sample_size(10);
+    for (name, rel) in [
+        ("force_1dof", "tasks/force_1dof.task"),
+        ("two_link_surface", "tasks/two_link_surface.task"),
+        ("blackboard", "tasks/blackboard.task"),
+    ] {
+        let a = artifact(rel);
+        let opts = sim::Options {
+            seed: 0,
+            max_time: Some(10.0),
+        };
+        // 10 s of simulated time whatever the task's own phases take
+        let mut long = a.clone();
+        for p in &mut long.phases {
+            p.transitions.clear();
+            p.timeout = None;
+        }
+        g.bench_function(name, |b| {
+            b.iter(|| sim::run(black_box(&long), &opts).unwrap().samples.len())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
