@@ -422,3 +422,106 @@ fn without_axial_bias_the_bit_cams_out() {
         v.events[0].what
     );
 }
+
+#[test]
+fn the_crank_turns_once_with_the_predicted_radial_error_and_drag() {
+    let c = artifact("tasks/crank.task");
+    let (trace, v) = run(&c, 3);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    // one revolution: 6.3 s at 1 rad/s brings the handle back near (600, 0) mm
+    let last = trace.samples.last().unwrap();
+    let angle = last.position[1].atan2(last.position[0] - 0.5);
+    assert!((angle - (6.3 - 2.0 * PI)).abs() < 0.02, "angle {angle}");
+    // mid-turn: the (7-19) loop on fx = 0 carries the centripetal force from its error,
+    // F_E = (k̂/(m̂ α_P))·m v²/r (x radial, outward), and the motion overcomes the joint
+    // friction 0.1 N·m / 0.1 m = 1 N tangentially
+    let lam = 2.0 * PI * 20.0;
+    let expected = -(5e4 / (1.5 * lam * lam)) * 1.5 * 0.1f64.powi(2) / 0.1;
+    let mid: Vec<&sim::Sample> = trace
+        .samples
+        .iter()
+        .filter(|s| s.t > 1.0 && s.t < 5.0)
+        .collect();
+    let fx = mid.iter().map(|s| s.wrench_true[0]).sum::<f64>() / mid.len() as f64;
+    let fy = mid.iter().map(|s| s.wrench_true[1]).sum::<f64>() / mid.len() as f64;
+    assert!(
+        (fx - expected).abs() < 0.15 * expected.abs(),
+        "fx {fx} vs {expected}"
+    );
+    assert!((fy + 1.0).abs() < 0.05, "fy {fy}");
+}
+
+#[test]
+fn stiffness_estimates_order_the_rise_times_as_the_chapter_says() {
+    // section 7.3.1: underestimating k_E raises the effective bandwidth (faster rise),
+    // overestimating slows it; the true wall is 1e4 N/m
+    let rise = |k_true: f64| {
+        let mut c = artifact("tasks/force_1dof.task");
+        c.environments[0].stiffness.value = k_true;
+        let (trace, _) = run(&c, 0);
+        trace
+            .samples
+            .iter()
+            .find(|s| s.wrench_true[2] >= 9.0)
+            .map(|s| s.t)
+            .unwrap()
+    };
+    // k̂ = 1e4: k = 4e4 means k̂ is a quarter (under), k = 2.5e3 means k̂ is 4× (over)
+    let (under, exact, over) = (rise(4e4), rise(1e4), rise(2.5e3));
+    assert!(under < exact && exact < over, "{under} {exact} {over}");
+    // exact: F̃ = F̃₀(1 + λt)e^{−λt} reaches 90 % at λt = 3.890
+    let lam = 2.0 * PI * 10.0;
+    assert!(
+        (exact - 3.890 / lam).abs() < 0.05 * 3.890 / lam,
+        "{exact} vs {}",
+        3.890 / lam
+    );
+}
+
+#[test]
+fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
+    // a 0.1 kg body bouncing on a 1e7 N/m wall (the stiffest case) with leapfrog at ω·dt = 0.2
+    use taskframe::sim::env::HalfSpace;
+    use taskframe::sim::plant::{Actuation, Plant};
+    use taskframe::sim::rigid::{Body, Inertial};
+    let wall = HalfSpace {
+        name: "w".into(),
+        point: nalgebra::Vector3::zeros(),
+        normal: nalgebra::Vector3::z(),
+        k: 1e7,
+        c: 0.0,
+        mu: 0.0,
+    };
+    let mut plant = Plant::Rigid {
+        body: Body::at_rest(
+            nalgebra::Vector3::new(0.0, 0.0, 1e-4),
+            nalgebra::UnitQuaternion::identity(),
+        ),
+        inertial: Inertial {
+            mass: 0.1,
+            inertia: nalgebra::Matrix3::identity() * 1e-5,
+        },
+    };
+    if let Plant::Rigid { body, .. } = &mut plant {
+        body.v = nalgebra::Vector3::new(0.0, 0.0, -0.1);
+    }
+    let energy = |p: &Plant| {
+        let depth = (-p.p().z).max(0.0);
+        p.energy() + 0.5 * wall.k * depth * depth
+    };
+    let e0 = energy(&plant);
+    let dt = 0.2 / (1e7f64 / 0.1).sqrt();
+    let held = Actuation::Wrench(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+    let mut worst: f64 = 0.0;
+    for _ in 0..200_000 {
+        plant.leapfrog(&held, dt, |b| {
+            (
+                wall.contact(&b.p(), &b.v()).force,
+                nalgebra::Vector3::zeros(),
+            )
+        });
+        worst = worst.max((energy(&plant) - e0).abs());
+    }
+    // second order: the energy error stays bounded at O((ω dt)²), it does not drift
+    assert!(worst < 0.02 * e0, "energy error {worst} of {e0}");
+}

@@ -203,15 +203,18 @@ pub enum Env {
     HalfSpace(HalfSpace),
     Surface(Surface),
     Screw(super::screw::Screw),
+    Crank(super::crank::Crank),
 }
 
 impl Env {
-    /// `tool_radius` [m]: the bit's radius, for the screw's tilt stiffness.
-    pub fn from_checked(e: &Environment, tool_radius: f64) -> Result<Env, String> {
+    /// `tool_radius` [m]: the bit's radius, for the screw's tilt stiffness;
+    /// `tool_mass` [kg] for the crank grip's damping.
+    pub fn from_checked(e: &Environment, tool_radius: f64, tool_mass: f64) -> Result<Env, String> {
         match e.kind {
             EnvKind::Wall | EnvKind::Plane => HalfSpace::from_checked(e).map(Env::HalfSpace),
             EnvKind::Surface => Surface::from_checked(e).map(Env::Surface),
             EnvKind::Screw => super::screw::Screw::from_checked(e, tool_radius).map(Env::Screw),
+            EnvKind::Crank => super::crank::Crank::from_checked(e, tool_mass).map(Env::Crank),
             other => Err(format!("`{}` ({other:?}) is not simulated yet", e.name)),
         }
     }
@@ -221,6 +224,7 @@ impl Env {
             Env::HalfSpace(h) => &h.name,
             Env::Surface(s) => &s.plane.name,
             Env::Screw(s) => &s.name,
+            Env::Crank(c) => &c.name,
         }
     }
 
@@ -229,13 +233,16 @@ impl Env {
             Env::HalfSpace(h) => h.contact(&tip.p, &tip.v),
             Env::Surface(s) => s.contact(&tip.p, &tip.v),
             Env::Screw(s) => s.contact(tip),
+            Env::Crank(c) => c.contact(tip),
         }
     }
 
     /// Advance the environment's own state (the screw's angle) by dt.
     pub fn advance(&mut self, tip: &Tip, dt: f64) {
-        if let Env::Screw(s) = self {
-            s.advance(tip, dt)
+        match self {
+            Env::Screw(s) => s.advance(tip, dt),
+            Env::Crank(c) => c.advance(tip, dt),
+            _ => {}
         }
     }
 
@@ -253,6 +260,7 @@ impl Env {
             Env::HalfSpace(h) => h.rate(m, f_max),
             Env::Surface(s) => s.plane.rate(m, f_max),
             Env::Screw(s) => s.rate(m),
+            Env::Crank(c) => c.rate(m),
         }
     }
 }

@@ -16,14 +16,15 @@
 //! Modelled so far: the Cartesian plant (6-DOF rigid body) and the planar
 //! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls,
 //! planes and parametric surfaces with damping and Coulomb friction, the
-//! screw (thread, seating, cam-out), the wrench sensor (noise, bias,
+//! screw (thread, seating, cam-out), the crank, the wrench sensor (noise, bias,
 //! first-order filter), hybrid (7-19), sliding-mode ((7-37)–(7-41)) and
 //! impedance (7-5) control, frames fixed, moving with the tool or riding on a
-//! surface's curve (Example 7-1). Tasks that need more (holes, cranks and
-//! frames that turn with them) are refused with [`SimError::Unsupported`].
+//! surface's curve (Example 7-1) or turning with a crank. Tasks with a `hole`
+//! are refused with [`SimError::Unsupported`].
 
 pub mod arm;
 pub mod control;
+pub mod crank;
 pub mod env;
 pub mod plant;
 pub mod plot;
@@ -144,7 +145,10 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let tool_radius = tool.params.scalar("diameter").map_or(1.5e-3, |d| d / 2.0);
     let mut envs = Vec::new();
     for e in &task.environments {
-        envs.push(env::Env::from_checked(e, tool_radius).map_err(SimError::Unsupported)?);
+        envs.push(
+            env::Env::from_checked(e, tool_radius, task.plant.mass.value)
+                .map_err(SimError::Unsupported)?,
+        );
     }
     let params = &task.plant.params;
     let inertia3 = |key: &str| params.vec3(key);
@@ -180,8 +184,14 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         let frame = task.frames.iter().find(|f| f.name == p.frame);
         match frame.map(|f| (&f.origin_rule, &f.axes_rule)) {
             Some((
-                OriginRule::Fixed | OriginRule::Tool { .. } | OriginRule::Surface { .. },
-                AxesRule::Fixed | AxesRule::Tool { .. } | AxesRule::Surface { .. },
+                OriginRule::Fixed
+                | OriginRule::Tool { .. }
+                | OriginRule::Surface { .. }
+                | OriginRule::Crank { .. },
+                AxesRule::Fixed
+                | AxesRule::Tool { .. }
+                | AxesRule::Surface { .. }
+                | AxesRule::Crank { .. },
             )) => {}
             _ => {
                 return unsupported(format!(
@@ -281,6 +291,22 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
                         let turn = sf.tangent_angle(sf.s.get()) - sf.tangent_angle(s0);
                         let ax = nalgebra::Unit::new_normalize(Vector3::from(*axis));
                         Rotation3::from_axis_angle(&ax, turn).into_inner() * rc0
+                    }
+                    _ => rc0,
+                }
+            }
+            // R(θ) = Rot(axis, θ − θ₀) R₀: the frame turns with the crank
+            AxesRule::Crank { environment, axis } => {
+                match envs.iter().find(|e| e.name() == environment) {
+                    Some(env::Env::Crank(ck)) => {
+                        let theta0 = task
+                            .environments
+                            .iter()
+                            .find(|e| e.name == *environment)
+                            .and_then(|e| e.params.scalar("angle"))
+                            .unwrap_or(0.0);
+                        let ax = nalgebra::Unit::new_normalize(Vector3::from(*axis));
+                        Rotation3::from_axis_angle(&ax, ck.theta - theta0).into_inner() * rc0
                     }
                     _ => rc0,
                 }

@@ -1,0 +1,105 @@
+//! The crank of Fig. 7-2b: a handle at radius r on a revolute joint of axis a,
+//! J θ̈ = τ − τ_f·sgn θ̇ (Coulomb joint friction regularized below 0.1 rad/s).
+//!
+//! The gripper holds the handle: a spring-damper with the task's k_E (and a
+//! critical damping against the tool's mass) ties the tool tip to the handle
+//! point h(θ) = pivot + r(cos θ u + sin θ (a × u)) in all three directions,
+//! and the handle spins freely about its own axis (no torque about a). The
+//! force the tool exerts turns the crank: τ = ((h − pivot) × F_tool)·a.
+
+use super::env::{ContactForce, Tip};
+use crate::checked::Environment;
+use nalgebra::Vector3;
+
+const OMEGA_EPS: f64 = 0.1;
+
+#[derive(Clone, Debug)]
+pub struct Crank {
+    pub name: String,
+    pub pivot: Vector3<f64>,
+    pub axis: Vector3<f64>,
+    /// Direction of angle 0 (⟂ axis).
+    pub zero: Vector3<f64>,
+    pub radius: f64,
+    pub inertia: f64,
+    pub friction: f64,
+    pub k: f64,
+    pub c: f64,
+    /// Crank angle [rad] and rate.
+    pub theta: f64,
+    pub theta_dot: f64,
+}
+
+impl Crank {
+    pub fn from_checked(e: &Environment, tool_mass: f64) -> Result<Crank, String> {
+        let p = &e.params;
+        let axis = Vector3::from(p.vec3("axis").ok_or("crank without axis")?).normalize();
+        let zero = p.vec3("zero").map(Vector3::from).unwrap_or_else(|| {
+            let t = if axis.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            t - axis * t.dot(&axis)
+        });
+        let zero = (zero - axis * zero.dot(&axis)).normalize();
+        let k = e.stiffness.value;
+        Ok(Crank {
+            name: e.name.clone(),
+            pivot: Vector3::from(p.vec3("position").ok_or("crank without position")?),
+            axis,
+            zero,
+            radius: p.scalar("radius").ok_or("crank without radius")?,
+            inertia: p.scalar("inertia").unwrap_or(0.01),
+            friction: p.scalar("joint_friction").unwrap_or(0.0),
+            k,
+            c: p.scalar("damping")
+                .unwrap_or_else(|| 2.0 * (k * tool_mass).sqrt()),
+            theta: p.scalar("angle").unwrap_or(0.0),
+            theta_dot: 0.0,
+        })
+    }
+
+    /// Handle point and its velocity.
+    pub fn handle(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let radial = self.zero * self.theta.cos() + self.axis.cross(&self.zero) * self.theta.sin();
+        let tangent = self.axis.cross(&radial);
+        (
+            self.pivot + radial * self.radius,
+            tangent * (self.radius * self.theta_dot),
+        )
+    }
+
+    pub fn contact(&self, tip: &Tip) -> ContactForce {
+        let (h, hv) = self.handle();
+        let force = -(tip.p - h) * self.k - (tip.v - hv) * self.c;
+        ContactForce {
+            force,
+            torque: Vector3::zeros(),
+            // held: always touching
+            depth: 1.0,
+        }
+    }
+
+    pub fn advance(&mut self, tip: &Tip, dt: f64) {
+        let (h, _) = self.handle();
+        // the tool pushes the handle with −(force on the tool)
+        let on_handle = -self.contact(tip).force;
+        let tau = (h - self.pivot).cross(&on_handle).dot(&self.axis);
+        let friction =
+            self.friction * self.theta_dot / (self.theta_dot.powi(2) + OMEGA_EPS.powi(2)).sqrt();
+        self.theta_dot += (tau - friction) / self.inertia * dt;
+        self.theta += self.theta_dot * dt;
+    }
+
+    /// Stiffest rate [1/s]: the grip on the tool, the grip on the crank's inertia
+    /// at the handle, and the regularized joint friction.
+    pub fn rate(&self, m: f64) -> f64 {
+        let m_handle = self.inertia / (self.radius * self.radius);
+        (self.k / m)
+            .sqrt()
+            .max((self.k / m_handle).sqrt())
+            .max(self.c / m)
+            .max(self.friction / (OMEGA_EPS * self.inertia))
+    }
+}
