@@ -313,10 +313,6 @@ fn run_judges_a_task_and_writes_its_trace() {
 
 #[test]
 fn run_refuses_what_it_cannot_simulate_and_bad_artifacts() {
-    tf().args(["run", "tasks/peg_insertion.task"])
-        .assert()
-        .code(2)
-        .stderr(predicates::str::contains("not simulated yet"));
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, "{\n  \"schema\": 3\n}").unwrap();

@@ -90,14 +90,14 @@ fn peg_insert_selects_motion_on_z_and_rz() {
     assert!(
         (m(&insert.sigma_force) + m(&insert.sigma_traject) - Matrix6::identity()).norm() < 1e-12
     );
-    // gains from 30 Hz, ζ = 1: K_P = (2π·30)², K_D = 2·2π·30; force 8 Hz: α_P = (2π·8)²
+    // gains from 30 Hz, ζ = 1: K_P = (2π·30)², K_D = 2·2π·30; force 20 Hz: α_P = (2π·20)²
     let w = 2.0 * std::f64::consts::PI * 30.0;
     assert!(
         (insert.gains.K_P[0][0] - w * w).abs() < 1e-9
             && (insert.gains.K_D[5][5] - 2.0 * w).abs() < 1e-9
     );
     assert_eq!(insert.gains.K_P[0][1], 0.0, "diagonal in task space");
-    let l = 2.0 * std::f64::consts::PI * 8.0;
+    let l = 2.0 * std::f64::consts::PI * 20.0;
     assert!(
         (insert.gains.alpha_P - l * l).abs() < 1e-9
             && (insert.gains.alpha_D - 2.0 * l).abs() < 1e-9

@@ -206,10 +206,14 @@ fn runs_are_deterministic_for_a_seed() {
 }
 
 #[test]
-fn unsupported_tasks_are_refused_not_faked() {
-    let c = artifact("tasks/peg_insertion.task");
+fn a_peg_that_does_not_fit_is_refused_not_faked() {
+    let mut c = artifact("tasks/peg_insertion.task");
+    c.tools[0]
+        .params
+        .values
+        .insert("diameter".into(), vec![0.011]);
     let e = sim::run(&c, &Options::default()).unwrap_err();
-    assert!(e.to_string().contains("hole"), "{e}");
+    assert!(e.to_string().contains("does not fit"), "{e}");
 }
 
 #[test]
@@ -524,4 +528,40 @@ fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
     }
     // second order: the energy error stays bounded at O((ω dt)²), it does not drift
     assert!(worst < 0.02 * e0, "energy error {worst} of {e0}");
+}
+
+#[test]
+fn the_peg_finds_the_hole_from_its_misalignment() {
+    let c = artifact("tasks/peg_insertion.task");
+    let (trace, v) = run(&c, 11);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let last = trace.samples.last().unwrap();
+    // centred within the 0.05 mm radial clearance, 20 mm deep
+    let off = (last.position[0].powi(2) + last.position[1].powi(2)).sqrt();
+    assert!(off < 0.05e-3 + 1e-5, "off axis by {off}");
+    assert!(last.position[2] <= -0.0199, "{}", last.position[2]);
+    // the chamfer did the centring: a lateral force while the tip crossed it
+    let insert = trace.phases.iter().position(|p| p == "insert").unwrap();
+    let on_chamfer = trace
+        .samples
+        .iter()
+        .filter(|s| s.phase == insert && s.position[2] > -1e-3)
+        .map(|s| s.wrench_true[0].abs())
+        .fold(0.0, f64::max);
+    assert!(on_chamfer > 0.5, "{on_chamfer}");
+}
+
+#[test]
+fn under_pure_position_control_the_peg_exceeds_its_force_bound() {
+    let rel = "tests/negative/peg_position_control.task";
+    let c = artifact(rel);
+    let (_, v) = run(&c, 11);
+    assert_eq!(v.verdict, verdict::Outcome::Fail);
+    let failed: Vec<&str> = v
+        .expectations
+        .iter()
+        .filter(|e| !e.passed)
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(failed, ["max |fx| < 10 N during insert"], "{v:?}");
 }

@@ -204,6 +204,7 @@ pub enum Env {
     Surface(Surface),
     Screw(super::screw::Screw),
     Crank(super::crank::Crank),
+    Hole(super::hole::Hole),
 }
 
 impl Env {
@@ -215,6 +216,8 @@ impl Env {
             EnvKind::Surface => Surface::from_checked(e).map(Env::Surface),
             EnvKind::Screw => super::screw::Screw::from_checked(e, tool_radius).map(Env::Screw),
             EnvKind::Crank => super::crank::Crank::from_checked(e, tool_mass).map(Env::Crank),
+            EnvKind::Hole => super::hole::Hole::from_checked(e, tool_radius).map(Env::Hole),
+            #[allow(unreachable_patterns)]
             other => Err(format!("`{}` ({other:?}) is not simulated yet", e.name)),
         }
     }
@@ -225,6 +228,7 @@ impl Env {
             Env::Surface(s) => &s.plane.name,
             Env::Screw(s) => &s.name,
             Env::Crank(c) => &c.name,
+            Env::Hole(h) => &h.name,
         }
     }
 
@@ -234,6 +238,7 @@ impl Env {
             Env::Surface(s) => s.contact(&tip.p, &tip.v),
             Env::Screw(s) => s.contact(tip),
             Env::Crank(c) => c.contact(tip),
+            Env::Hole(h) => h.contact(tip),
         }
     }
 
@@ -261,6 +266,7 @@ impl Env {
             Env::Surface(s) => s.plane.rate(m, f_max),
             Env::Screw(s) => s.rate(m),
             Env::Crank(c) => c.rate(m),
+            Env::Hole(h) => h.rate(m, f_max),
         }
     }
 }

@@ -16,16 +16,17 @@
 //! Modelled so far: the Cartesian plant (6-DOF rigid body) and the planar
 //! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls,
 //! planes and parametric surfaces with damping and Coulomb friction, the
-//! screw (thread, seating, cam-out), the crank, the wrench sensor (noise, bias,
+//! screw (thread, seating, cam-out), the crank, the chamfered hole, the wrench sensor (noise, bias,
 //! first-order filter), hybrid (7-19), sliding-mode ((7-37)–(7-41)) and
 //! impedance (7-5) control, frames fixed, moving with the tool or riding on a
-//! surface's curve (Example 7-1) or turning with a crank. Tasks with a `hole`
-//! are refused with [`SimError::Unsupported`].
+//! surface's curve (Example 7-1) or turning with a crank. What cannot be
+//! modelled (a peg that does not fit) is refused with [`SimError::Unsupported`].
 
 pub mod arm;
 pub mod control;
 pub mod crank;
 pub mod env;
+pub mod hole;
 pub mod plant;
 pub mod plot;
 pub mod rigid;
