@@ -1,6 +1,7 @@
 //! The runtime (issue 4 targets): one control tick of the Cartesian hybrid
-//! controller ≤ 0.5 µs; 10 s of force_1dof ≥ 5,000× real time; two-link
-//! tasks ≥ 2,000× real time. Reported as time per simulated 10 s.
+//! controller ≤ 0.5 µs; 10 s of force_1dof ≥ 5,000× real time (≤ 2 ms);
+//! 10 s of peg insertion ≥ 500× (≤ 20 ms); two-link tasks ≥ 2,000× (≤ 5 ms).
+//! Each task runs as written; its simulated time is in the benchmark's name.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector6;
@@ -41,26 +42,25 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    let mut g = c.benchmark_group("simulate_10s");
+    let mut g = c.benchmark_group("simulate");
     g.sample_size(10);
     for (name, rel) in [
         ("force_1dof", "tasks/force_1dof.task"),
+        ("peg_insertion", "tasks/peg_insertion.task"),
         ("two_link_surface", "tasks/two_link_surface.task"),
         ("blackboard", "tasks/blackboard.task"),
     ] {
         let a = artifact(rel);
-        let opts = sim::Options {
-            seed: 0,
-            max_time: Some(10.0),
-        };
-        // 10 s of simulated time whatever the task's own phases take
-        let mut long = a.clone();
-        for p in &mut long.phases {
-            p.transitions.clear();
-            p.timeout = None;
-        }
-        g.bench_function(name, |b| {
-            b.iter(|| sim::run(black_box(&long), &opts).unwrap().samples.len())
+        // the task as written; the name carries the simulated time, so that
+        // "× real time" is simulated / measured
+        let sim_time = sim::run(&a, &sim::Options::default()).unwrap().sim_time;
+        g.bench_function(format!("{name}/{sim_time:.3}s_simulated"), |b| {
+            b.iter(|| {
+                sim::run(black_box(&a), &sim::Options::default())
+                    .unwrap()
+                    .samples
+                    .len()
+            })
         });
     }
     g.finish();

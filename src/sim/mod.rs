@@ -209,19 +209,23 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let mut body = initial_plant(task, tool, q0, inertia)?;
     let start = body.p();
     let period = 1.0 / task.control.rate_hz;
-    let f_max = if task.plant.force_limit.is_finite() {
+    let f_limit = if task.plant.force_limit.is_finite() {
         task.plant.force_limit
     } else {
         1e3
     };
-    let rate = envs
-        .iter()
-        .map(|e| e.rate(body.lightest_mass(), f_max))
-        .fold(0.0, f64::max);
-    // stability needs ω·dt ≤ 0.2; the slower closed loop's accuracy (leapfrog,
-    // second order) a few steps per tick
-    let substeps = ((period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS);
-    let dt = period / substeps as f64;
+    let m_light = body.lightest_mass();
+    // stability needs ω·dt ≤ 0.2 for the stiffest rate: the contact springs, and the
+    // viscous rate μ f_n/(v_ε m) of regularized friction, which grows with the normal
+    // force. That one is re-evaluated every tick from the contact force now (twice it,
+    // at least 1 N, at most the plant's limit), so that light contact is not stepped as
+    // finely as the heaviest push the plant could make. Leapfrog's accuracy for the
+    // slower closed loop needs a few steps per tick.
+    let substeps_for = |envs: &[env::Env], f_now: f64| {
+        let f = (2.0 * f_now).clamp(1.0, f_limit);
+        let rate = envs.iter().map(|e| e.rate(m_light, f)).fold(0.0, f64::max);
+        ((period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS)
+    };
     let max_time = opts.max_time.unwrap_or_else(|| {
         1.0 + task
             .phases
@@ -417,6 +421,8 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         });
         // contact over the whole tick: a bounce between two samples is a loss too
         let lost = std::cell::Cell::new(false);
+        let substeps = substeps_for(&envs, true_w.fixed_rows::<3>(0).norm());
+        let dt = period / substeps as f64;
         for _ in 0..substeps {
             let tip = tip_of(&body);
             body.leapfrog(&held, dt, |b| {
