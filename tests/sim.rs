@@ -565,3 +565,34 @@ fn under_pure_position_control_the_peg_exceeds_its_force_bound() {
         .collect();
     assert_eq!(failed, ["max |fx| < 10 N during insert"], "{v:?}");
 }
+
+#[test]
+fn the_declared_disturbance_acts_and_the_force_loop_rejects_it() {
+    // (7-35): m ẍ = F + F_E + d, |d| ≤ D; under (7-19) F̃'' + α_D F̃' + α_P F̃ = −(k/m) d,
+    // so d reaches the force amplified by k/(m α_P) (section 7.3.1: proportionally to k_E),
+    // at most statically (critically damped: no resonance); the waves span ±D
+    let mut c = artifact("tasks/force_1dof.task");
+    let spread = |c: &CompiledTask| {
+        let (trace, _) = run(c, 0);
+        let tail: Vec<f64> = trace
+            .samples
+            .iter()
+            .filter(|s| s.t > 0.5)
+            .map(|s| s.wrench_true[2])
+            .collect();
+        let lo = tail.iter().fold(f64::MAX, |a, b| a.min(*b));
+        let hi = tail.iter().fold(f64::MIN, |a, b| a.max(*b));
+        (hi - lo, trace.samples.iter().skip(5).all(|s| s.contact))
+    };
+    let (quiet, _) = spread(&c);
+    assert!(quiet < 1e-3, "no disturbance: {quiet} N");
+    c.phases[0].gains.params.disturbance = 2.0;
+    let (noisy, kept) = spread(&c);
+    let gain = 1e4 / (1.0 * (2.0 * PI * 10.0f64).powi(2));
+    assert!(
+        noisy > 0.1 && noisy <= 2.0 * 2.0 * gain,
+        "with D = 2 N: {noisy} N, bound {}",
+        4.0 * gain
+    );
+    assert!(kept, "contact kept");
+}

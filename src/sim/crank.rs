@@ -76,8 +76,8 @@ impl Crank {
         ContactForce {
             force,
             torque: Vector3::zeros(),
-            // held: always touching
-            depth: 1.0,
+            // held, so always touching: the depth is the grip's stretch, never zero
+            depth: (tip.p - h).norm().max(1e-12),
         }
     }
 

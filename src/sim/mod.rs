@@ -10,8 +10,12 @@
 //! [`MIN_SUBSTEPS`] per tick so that the sampled loop matches the exact
 //! zero-order-hold model TF0503 analyses (leapfrog, second order); at
 //! k_E = 1e7 N/m on 0.1 kg and 1 kHz that is 50 sub-steps per tick. Everything is
-//! deterministic for a seed: the only randomness is the sensor noise, drawn
-//! from a ChaCha8 generator seeded with it.
+//! deterministic for a seed: the only randomness is the sensor noise and the
+//! disturbance's waves, drawn from a ChaCha8 generator seeded with it. The
+//! disturbance d of (7-35) is the phase's declared bound D, as a sum of two
+//! sinusoids (1–10 Hz) per frame axis with |d| ≤ D, so that the minimum bias
+//! of (7-43) is exercised at its own bound. A run diverges on NaN, 1 MJ of
+//! kinetic energy, 10 m of travel or 5 cm of penetration.
 //!
 //! Modelled so far: the Cartesian plant (6-DOF rigid body) and the planar
 //! two-link arm of Fig. 7-3 (end-effector-space control (7-34)), walls,
@@ -54,6 +58,16 @@ impl std::fmt::Display for SimError {
             SimError::Unsupported(s) => write!(f, "cannot simulate this task yet: {s}"),
         }
     }
+}
+
+/// Penetration beyond which a run has diverged [m]: no compliant contact
+/// deforms 5 cm.
+pub const RUNAWAY_DEPTH: f64 = 0.05;
+
+fn max_depth(envs: &[env::Env], tip: &env::Tip) -> f64 {
+    envs.iter()
+        .map(|e| e.contact(tip).depth)
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Fewest plant steps per control tick.
@@ -249,6 +263,16 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         });
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
     let unit = Normal::new(0.0, 1.0).expect("a unit normal");
+    // disturbance waves per frame axis: frequencies in [1, 10] Hz, phases, from the seed
+    let dist_waves: [(f64, f64, f64, f64); 3] = std::array::from_fn(|_| {
+        let u = |rng: &mut rand_chacha::ChaCha8Rng| rand::Rng::random::<f64>(rng);
+        (
+            1.0 + 9.0 * u(&mut rng),
+            1.0 + 9.0 * u(&mut rng),
+            2.0 * std::f64::consts::PI * u(&mut rng),
+            2.0 * std::f64::consts::PI * u(&mut rng),
+        )
+    });
 
     let mut filtered = Vector6::zeros();
     let mut samples = Vec::new();
@@ -345,7 +369,11 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             phase_time: t - t_enter,
             time: t,
         };
-        if !body.is_finite() || body.energy() > 1e6 || (bp - start).norm() > 10.0 {
+        if !body.is_finite()
+            || body.energy() > 1e6
+            || (bp - start).norm() > 10.0
+            || max_depth(&envs, &tip_of(&body)) > RUNAWAY_DEPTH
+        {
             break Ending::Diverged {
                 reason: format!("the plant state left bounds at t = {t:.4} s"),
             };
@@ -423,6 +451,20 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         let lost = std::cell::Cell::new(false);
         let substeps = substeps_for(&envs, true_w.fixed_rows::<3>(0).norm());
         let dt = period / substeps as f64;
+        // the bounded disturbance d of (7-35), |d| ≤ D (the phase's `disturbance`):
+        // a seeded sum of two sinusoids per axis of the frame, held over the tick
+        let d_bound = p.gains.params.disturbance;
+        let dist = if d_bound > 0.0 {
+            let d = Vector3::from_fn(|i, _| {
+                let (f1, f2, ph1, ph2) = dist_waves[i];
+                0.5 * d_bound
+                    * ((2.0 * std::f64::consts::PI * f1 * t + ph1).sin()
+                        + (2.0 * std::f64::consts::PI * f2 * t + ph2).sin())
+            });
+            rc * d
+        } else {
+            Vector3::zeros()
+        };
         for _ in 0..substeps {
             let tip = tip_of(&body);
             body.leapfrog(&held, dt, |b| {
@@ -431,7 +473,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
                     lost.set(true);
                 }
                 (
-                    Vector3::new(cw[0], cw[1], cw[2]),
+                    Vector3::new(cw[0], cw[1], cw[2]) + dist,
                     Vector3::new(cw[3], cw[4], cw[5]),
                 )
             });
