@@ -25,6 +25,8 @@ fn bench(c: &mut Criterion) {
         inertia: [0.01, 0.01, 0.005],
         k_hat: 4e3,
         beta: 3.0,
+        beta_m: 1.5,
+        delta_k: 1.0,
         tip_inertia: None,
     };
     let twist = Vector6::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.0);

@@ -742,7 +742,7 @@ fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
     }
     let g = &p.gains;
     let (lambda, lambda_key) = match p.controller {
-        ControllerKind::Impedance => (2.0 * PI * g.bandwidth_hz, "bandwidth"),
+        c if c.is_impedance() => (2.0 * PI * g.bandwidth_hz, "bandwidth"),
         _ => (2.0 * PI * g.force_bandwidth_hz, "force_bandwidth"),
     };
     let lambda_span = g.spans.get(lambda_key).copied().unwrap_or(p.span);
@@ -774,7 +774,7 @@ fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
         for env in &task.environments {
             let k_hat = env.stiffness.estimate;
             let bound = match p.controller {
-                ControllerKind::Impedance => {
+                c if c.is_impedance() => {
                     let [lo, hi] = env.stiffness.ratio_bounds;
                     let delta_k = (1.0 / lo - 1.0).max(1.0 - 1.0 / hi).max(0.0);
                     let kd = g.impedance_damping.unwrap_or_else(|| {

@@ -401,6 +401,18 @@ pub enum ControllerKind {
     Impedance,
     /// Sliding-mode force control (7-37)–(7-41).
     Sliding,
+    /// Dynamic impedance sliding control (7-44)–(7-47).
+    DynamicImpedance,
+}
+
+impl ControllerKind {
+    /// Impedance-type control: the 7.4.2 bound applies, not the (7-19) loop of TF0503.
+    pub fn is_impedance(self) -> bool {
+        matches!(
+            self,
+            ControllerKind::Impedance | ControllerKind::DynamicImpedance
+        )
+    }
 }
 
 /// Per-phase gains, SI. Trajectory loop: u = ẍ_d + K_D ė + K_P e with

@@ -596,3 +596,27 @@ fn the_declared_disturbance_acts_and_the_force_loop_rejects_it() {
     );
     assert!(kept, "contact kept");
 }
+
+#[test]
+fn dynamic_impedance_sliding_control_reaches_the_target_impedance() {
+    // (7-44)–(7-47) with the target k_D x̃' + k_P x̃ = F_E (see `dynamic_impedance` on the
+    // sign): it rests at (7-12), F_E = K_P K_E (x_E − x_d)/(K_P + K_E), here with the true
+    // mass 36 % above the estimate
+    let mut c = artifact("tasks/impedance_wall.task");
+    c.phases[0].controller = taskframe::checked::ControllerKind::DynamicImpedance;
+    c.plant.mass.value = 1.5;
+    let (trace, v) = run(&c, 0);
+    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    let (kp, ke, xd) = (400.0, 2e4, -5e-3);
+    let f = -kp * ke * xd / (kp + ke);
+    let last = trace.samples.last().unwrap();
+    assert!(
+        (last.wrench_true[2] - f).abs() < 5e-3 * f,
+        "{} vs {f}",
+        last.wrench_true[2]
+    );
+    assert!(
+        trace.samples.iter().skip(800).all(|s| s.contact),
+        "no bounce once in contact"
+    );
+}

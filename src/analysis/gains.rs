@@ -134,11 +134,13 @@ pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
         None | Some((_, "hybrid")) => ControllerKind::Hybrid,
         Some((_, "impedance")) => ControllerKind::Impedance,
         Some((_, "sliding")) => ControllerKind::Sliding,
+        Some((_, "dynamic_impedance")) => ControllerKind::DynamicImpedance,
         Some((c, other)) => {
-            let help =
-                crate::units::did_you_mean(other, ["hybrid", "impedance", "sliding"], || {
-                    "controllers: hybrid (default), impedance, sliding".into()
-                });
+            let help = crate::units::did_you_mean(
+                other,
+                ["hybrid", "impedance", "sliding", "dynamic_impedance"],
+                || "controllers: hybrid (default), impedance, sliding, dynamic_impedance".into(),
+            );
             ctx.diags.push(
                 Diagnostic::new(
                     rules::UNRESOLVED,

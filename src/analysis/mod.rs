@@ -528,7 +528,7 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
             .any(|r| r.origin == Origin::Artificial && r.coef[..3].iter().any(|c| *c != 0.0));
         if rows.ok
             && force_controlled
-            && controller != ControllerKind::Impedance
+            && !controller.is_impedance()
             && let (Some(p), Some(rate)) = (&plant, rate)
         {
             gains::check_force_loop(&mut ctx, ph, p, &g, rate);

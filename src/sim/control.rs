@@ -83,8 +83,11 @@ pub struct Model {
     pub inertia: [f64; 3],
     /// Estimated contact stiffness k̂_E [N/m].
     pub k_hat: f64,
-    /// Gain margin β of (7-39).
+    /// Gain margin β of (7-39), and β_m = α_m of the mass alone (section 7.4.2).
     pub beta: f64,
+    pub beta_m: f64,
+    /// Largest relative error of k̂_E the bound allows, |k − k̂|/k̂.
+    pub delta_k: f64,
     /// Estimated inertia at the tip for forces (compliance frame), when it is
     /// not m̂·I: the arm's (J Ĥ⁻¹ Jᵀ)⁻¹. The force law scales by dᵀΛ̂d along a row.
     pub tip_inertia: Option<nalgebra::Matrix3<f64>>,
@@ -105,6 +108,10 @@ pub struct PhaseController {
     boundary_layer: f64,
     disturbance: f64,
     impedance: Option<(Matrix6<f64>, Matrix6<f64>)>,
+    /// k_P, k_D of (7-45) for dynamic impedance, when declared.
+    impedance_gains: Option<(Matrix6<f64>, Matrix6<f64>)>,
+    /// λ = 2π·`bandwidth` [rad/s].
+    lambda_motion: f64,
     forces: Vec<ForceRow>,
     /// The bias QP re-solved online every `n` ticks (`gains { bias_every n }`).
     online: Option<(crate::bias::OnlineBias, u32)>,
@@ -221,6 +228,8 @@ impl PhaseController {
             boundary_layer: g.params.boundary_layer.unwrap_or(1.0),
             disturbance: g.params.disturbance + g.params.eta,
             impedance,
+            impedance_gains: g.impedance.as_ref().map(|imp| (m6(&imp.K_P), m6(&imp.K_D))),
+            lambda_motion: 2.0 * std::f64::consts::PI * g.params.bandwidth_hz,
             forces,
             online: match (&p.bias.problem, p.bias.resolve_every) {
                 (Some(problem), Some(n)) => Some((crate::bias::OnlineBias::new(problem)?, n)),
@@ -337,6 +346,18 @@ impl PhaseController {
             }
         }
         self.ticks += 1;
+        if self.kind == ControllerKind::DynamicImpedance {
+            let acc_d = self.r_task_inv
+                * Vector6::from_fn(|i, _| {
+                    if self.sigma[i] == 1 {
+                        self.motion_ref(i, t).2
+                    } else {
+                        0.0
+                    }
+                });
+            let refs = (x_d, acc_d);
+            return self.dynamic_impedance(t, twist, wrench, model, &refs, cmd, &h);
+        }
         let mut f = match (&self.kind, &self.impedance) {
             (ControllerKind::Impedance, Some((kp, kd))) => {
                 // x̃ = x − x_d in the compliance frame; τ = −Jᵀ(K_P x̃ + K_D x̃') (7-5)
@@ -358,7 +379,7 @@ impl PhaseController {
             let d3 = nalgebra::Vector3::new(row.direction[0], row.direction[1], row.direction[2]);
             let m_hat = model.tip_inertia.map_or(model.mass, |l| d3.dot(&(l * d3)));
             let c = match self.kind {
-                ControllerKind::Impedance => -fd,
+                ControllerKind::Impedance | ControllerKind::DynamicImpedance => -fd,
                 // torques: no rotational contact stiffness is declared, so the law is (7-19)
                 // in its stiff limit k̂ → ∞ without the −F_E cancellation: feed the desired
                 // torque forward and damp, c = −τ_d − Î α_D ω (passive against any stiffness)
@@ -402,6 +423,75 @@ impl PhaseController {
         }
         cmd.force = f;
         cmd.wrench = cmd.accel.component_mul(&h) + f;
+        cmd
+    }
+}
+
+impl PhaseController {
+    /// Dynamic impedance sliding control, (7-44)–(7-47), per axis i of the compliance
+    /// frame (axis-aligned task coordinates).
+    ///
+    /// Sign: (7-45) as printed, k_D x̃' + k_P x̃ = −F_E, rests at x = (k_P x_d − k_E x_E)/(k_P − k_E)
+    /// with (7-14), not at (7-12), and its zero dynamics are unstable for k_E > k_P; with F_E
+    /// the environment's force on the tool (our convention, (7-13)) the target that rests at
+    /// (7-12) is k_D x̃' + k_P x̃ = F_E − F_d (the commanded force F_d shifting it). So
+    /// s = x̃' + (k_P/k_D)x̃ − (F_E − F_d)/k_D (7-46), and (7-47) becomes
+    ///   F = −F_E + m̂[ẍ_d − (k_P/k_D)x̃' + Ḟ_E/k_D − k·sat(s/Φ) − λs],
+    /// with Ḟ_E ≈ −k̂ẋ (7-17) on translations in contact (out of contact (7-46) is a pure
+    /// trajectory surface, as section 7.4.2 remarks), k from the balance conditions,
+    /// k = β[(D + η)/m̂ + δ_k k̂|ẋ|/k_D] + (β − 1)|û| (β = α_m, δ_k the stiffness estimate's
+    /// largest relative error; see `crate::bias`), Φ = k/λ, λ = 2π·`bandwidth`, and the
+    /// linear λs so that s → 0 at the available bandwidth even when k = 0. k_P, k_D are the
+    /// impedance gains, or m̂ K_P and m̂ K_D of the trajectory loop without a `stiffness`.
+    #[allow(clippy::too_many_arguments)]
+    fn dynamic_impedance(
+        &mut self,
+        t: f64,
+        twist: &Vector6<f64>,
+        wrench: &Vector6<f64>,
+        model: &Model,
+        (x_d, acc_d): &(Vector6<f64>, Vector6<f64>),
+        mut cmd: Command,
+        h: &Vector6<f64>,
+    ) -> Command {
+        let mut f_d = Vector6::zeros();
+        for row in &self.forces {
+            f_d += row.column * row.target.at(t).0;
+        }
+        cmd.setpoint_wrench = f_d;
+        let x_err = self.r_task_inv * (self.x - x_d);
+        let v_err = twist - cmd.desired_twist;
+        let lam = self.lambda_motion;
+        let mut f = Vector6::zeros();
+        for i in 0..6 {
+            let (kp, kd) = match &self.impedance_gains {
+                Some((kp, kd)) => (kp[(i, i)], kd[(i, i)]),
+                None => (self.kp[i] * h[i], self.kd[i] * h[i]),
+            };
+            if kd <= 0.0 {
+                continue;
+            }
+            let touching = (wrench[i].abs() / 0.5).min(1.0);
+            let fe_dot = if i < 3 {
+                -touching * model.k_hat * twist[i]
+            } else {
+                0.0
+            };
+            let s = v_err[i] + (kp / kd) * x_err[i] - (wrench[i] - f_d[i]) / kd;
+            let u_hat = acc_d[i] - (kp / kd) * v_err[i] + fe_dot / kd;
+            let beta = model.beta_m;
+            let dk = if i < 3 {
+                touching * model.delta_k * model.k_hat * twist[i].abs() / kd
+            } else {
+                0.0
+            };
+            let k = beta * (self.disturbance / h[i] + dk) + (beta - 1.0) * u_hat.abs();
+            let phi = (k / lam).max(1e-9);
+            let sat = (s / phi).clamp(-1.0, 1.0);
+            f[i] = -wrench[i] + h[i] * (u_hat - k * sat - lam * s);
+        }
+        cmd.force = f;
+        cmd.wrench = f;
         cmd
     }
 }

@@ -192,6 +192,15 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         inertia: i_hat,
         k_hat: if k_hat > 0.0 { k_hat } else { 1.0 },
         beta: beta_k * beta_of(task.plant.mass.ratio_bounds),
+        beta_m: beta_of(task.plant.mass.ratio_bounds),
+        delta_k: task
+            .environments
+            .iter()
+            .map(|e| {
+                let [lo, hi] = e.stiffness.ratio_bounds;
+                (1.0 / lo - 1.0).max(1.0 - 1.0 / hi).max(0.0)
+            })
+            .fold(0.0, f64::max),
         tip_inertia: None,
     };
     let mut controllers = Vec::new();
