@@ -378,8 +378,16 @@ fn surface_following_tracks_the_curve_of_example_7_1() {
         assert!((s.twist[0] - 0.02).abs() < 1e-3, "{}", s.twist[0]);
         // the projections keep the loops apart: no contact force along the motion axes
         // (the surface has no friction), the force loop's 10 N along the normal
-        assert!(s.wrench_true[0].abs() < 0.05 && s.wrench_true[1].abs() < 0.05, "{:?}", s.wrench_true);
-        assert!((s.wrench_true[2] - 10.0).abs() < 0.5, "{}", s.wrench_true[2]);
+        assert!(
+            s.wrench_true[0].abs() < 0.05 && s.wrench_true[1].abs() < 0.05,
+            "{:?}",
+            s.wrench_true
+        );
+        assert!(
+            (s.wrench_true[2] - 10.0).abs() < 0.5,
+            "{}",
+            s.wrench_true[2]
+        );
     }
 }
 

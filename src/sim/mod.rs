@@ -64,12 +64,6 @@ impl std::fmt::Display for SimError {
 /// deforms 5 cm.
 pub const RUNAWAY_DEPTH: f64 = 0.05;
 
-fn max_depth(envs: &[env::Env], tip: &env::Tip) -> f64 {
-    envs.iter()
-        .map(|e| e.contact(tip).depth)
-        .fold(f64::NEG_INFINITY, f64::max)
-}
-
 /// Fewest plant steps per control tick.
 pub const MIN_SUBSTEPS: usize = 2;
 
@@ -297,17 +291,22 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         w: b.w(),
         axis: b.q() * Vector3::z(),
     };
-    let contact_of = |envs: &[env::Env], b: &plant::Plant| {
+    // the contact wrench on the tool and the deepest penetration [m]
+    let contact_depth = |envs: &[env::Env], b: &plant::Plant| {
         let tip = tip_of(b);
         let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
-        let mut touching = false;
+        let mut depth = f64::NEG_INFINITY;
         for e in envs {
             let c = e.contact(&tip);
             f += c.force;
             m += c.torque;
-            touching |= c.depth > 0.0;
+            depth = depth.max(c.depth);
         }
-        (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), touching)
+        (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), depth)
+    };
+    let contact_of = |envs: &[env::Env], b: &plant::Plant| {
+        let (w, depth) = contact_depth(envs, b);
+        (w, depth > 0.0)
     };
     let ending = loop {
         let p = &task.phases[phase];
@@ -351,7 +350,8 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             }
             _ => rc0,
         };
-        let (true_w, touching) = contact_of(&envs, &body);
+        let (true_w, depth) = contact_depth(&envs, &body);
+        let touching = depth > 0.0;
         let mut measured = true_w;
         for k in 0..6 {
             let (sd, b) = if k < 3 {
@@ -381,7 +381,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         if !body.is_finite()
             || body.energy() > 1e6
             || (bp - start).norm() > 10.0
-            || max_depth(&envs, &tip_of(&body)) > RUNAWAY_DEPTH
+            || depth > RUNAWAY_DEPTH
         {
             break Ending::Diverged {
                 reason: format!("the plant state left bounds at t = {t:.4} s"),

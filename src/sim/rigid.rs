@@ -62,10 +62,26 @@ impl Body {
         let wb = self.q.inverse_transform_vector(&self.w);
         let tb = self.q.inverse_transform_vector(torque);
         let iw = m.inertia * wb;
-        let dwb = m
-            .inertia
-            .try_inverse()
-            .map_or(Vector3::zeros(), |inv| inv * (tb - wb.cross(&iw)));
+        // a diagonal inertia (principal axes, as declared) inverts per element
+        let rhs = tb - wb.cross(&iw);
+        let i = &m.inertia;
+        let off = i[(0, 1)].abs()
+            + i[(0, 2)].abs()
+            + i[(1, 0)].abs()
+            + i[(1, 2)].abs()
+            + i[(2, 0)].abs()
+            + i[(2, 1)].abs();
+        let dwb = if off == 0.0 {
+            Vector3::new(
+                rhs.x / m.inertia[(0, 0)],
+                rhs.y / m.inertia[(1, 1)],
+                rhs.z / m.inertia[(2, 2)],
+            )
+        } else {
+            m.inertia
+                .try_inverse()
+                .map_or(Vector3::zeros(), |inv| inv * rhs)
+        };
         self.w = self.q.transform_vector(&(wb + dwb * h));
     }
 
