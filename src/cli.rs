@@ -430,26 +430,72 @@ fn run_cmd(
         Ok(a) => a,
         Err(code) => return code,
     };
+    // the run streams: the judge and the CSV take each sample as it is made, the plot
+    // keeps a decimated copy (at most 4,096 samples), nothing else keeps the trace
+    let phases: Vec<String> = artifact.phases.iter().map(|p| p.name.clone()).collect();
+    let mut judge = crate::sim::verdict::Judge::new(&phases, &artifact.expectations);
+    let mut csv = match &trace_out {
+        Some(out) => match files::AtomicFile::create(out) {
+            Ok(mut f) => {
+                if let Err(e) = crate::sim::csv_header(f.writer()) {
+                    return io_error(format!("{}: {e}", out.display()));
+                }
+                Some(f)
+            }
+            Err(e) => return io_error(format!("{}: {e}", out.display())),
+        },
+        None => None,
+    };
+    let mut csv_error = None;
+    let (mut kept, mut stride, mut seen) = (Vec::new(), 1usize, 0usize);
     let wall = std::time::Instant::now();
-    let trace = match crate::sim::run(
+    let run = crate::sim::run_with(
         &artifact,
         &crate::sim::Options {
             seed,
             max_time: None,
         },
-    ) {
+        &mut |s| {
+            judge.push(s);
+            if let Some(f) = csv.as_mut()
+                && csv_error.is_none()
+                && let Err(e) = crate::sim::csv_row(f.writer(), &phases, s)
+            {
+                csv_error = Some(e);
+            }
+            if plot_out.is_some() {
+                if seen.is_multiple_of(stride) {
+                    kept.push(s.clone());
+                    if kept.len() >= 4096 {
+                        // halve: keep every other, sample half as often from now on
+                        let mut i = 0;
+                        kept.retain(|_| {
+                            i += 1;
+                            i % 2 == 1
+                        });
+                        stride *= 2;
+                    }
+                }
+                seen += 1;
+            }
+        },
+    );
+    let mut trace = match run {
         Ok(t) => t,
         Err(e) => return io_error(format!("{}: {e}", path.display())),
     };
-    let verdict = crate::sim::verdict::judge(&trace, &artifact.expectations);
     let wall_s = wall.elapsed().as_secs_f64();
-    if let Some(out) = trace_out {
-        let csv = crate::sim::trace_csv(&trace);
-        if let Err(e) = files::write_atomic(&out, csv.as_bytes()) {
+    let verdict = judge.finish(&trace);
+    if let (Some(f), Some(out)) = (csv, &trace_out) {
+        if let Some(e) = csv_error {
+            return io_error(format!("{}: {e}", out.display()));
+        }
+        if let Err(e) = f.commit() {
             return io_error(format!("{}: {e}", out.display()));
         }
     }
     if let Some(out) = plot_out {
+        trace.samples = kept;
         let svg = match crate::sim::plot::svg(&trace, artifact.plant.force_limit) {
             Ok(s) => s,
             Err(e) => return io_error(format!("plot: {e}")),

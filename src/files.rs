@@ -78,3 +78,56 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     })
 }
+
+/// A file written as a stream and published atomically: the data goes to a
+/// temporary file beside the target, [`AtomicFile::commit`] renames it over the
+/// target; dropped without a commit, the temporary file is removed and the
+/// target is untouched.
+pub struct AtomicFile {
+    tmp: std::path::PathBuf,
+    path: std::path::PathBuf,
+    file: Option<io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let name = path.file_name().ok_or_else(|| {
+            io::Error::new(io::ErrorKind::InvalidInput, "output path has no file name")
+        })?;
+        let tmp = dir.join(format!(
+            ".{}.tmp{}",
+            name.to_string_lossy(),
+            std::process::id()
+        ));
+        let file = std::fs::File::create(&tmp)?;
+        Ok(AtomicFile {
+            tmp,
+            path: path.to_path_buf(),
+            file: Some(io::BufWriter::new(file)),
+        })
+    }
+
+    pub fn writer(&mut self) -> &mut dyn io::Write {
+        self.file.as_mut().expect("open until committed")
+    }
+
+    pub fn commit(mut self) -> io::Result<()> {
+        use io::Write;
+        let mut f = self.file.take().expect("open until committed");
+        f.flush()?;
+        drop(f);
+        std::fs::rename(&self.tmp, &self.path)
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.file.take().is_some() || self.tmp.exists() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}

@@ -632,3 +632,32 @@ fn dynamic_impedance_sliding_control_reaches_the_target_impedance() {
         "no bounce once in contact"
     );
 }
+
+#[test]
+fn a_streamed_run_keeps_nothing_and_writes_the_same_trace() {
+    let c = artifact("tasks/blackboard.task");
+    let opts = Options {
+        seed: 1,
+        max_time: None,
+    };
+    let full = sim::run(&c, &opts).unwrap();
+    let mut rows: Vec<u8> = Vec::new();
+    sim::csv_header(&mut rows).unwrap();
+    let mut judge = verdict::Judge::new(&full.phases, &c.expectations);
+    let mut n = 0;
+    let streamed = sim::run_with(&c, &opts, &mut |s| {
+        sim::csv_row(&mut rows, &full.phases, s).unwrap();
+        judge.push(s);
+        n += 1;
+    })
+    .unwrap();
+    assert!(streamed.samples.is_empty());
+    assert_eq!(n, full.samples.len());
+    assert_eq!(String::from_utf8(rows).unwrap(), sim::trace_csv(&full));
+    let online = judge.finish(&streamed);
+    let offline = verdict::judge(&full, &c.expectations);
+    assert_eq!(
+        serde_json::to_string(&online).unwrap(),
+        serde_json::to_string(&offline).unwrap()
+    );
+}

@@ -81,8 +81,9 @@ pub struct Options {
 pub struct Sample {
     /// Time since the start [s].
     pub t: f64,
-    /// Index of the phase.
+    /// Index of the phase, and the time since it was entered [s].
     pub phase: usize,
+    pub phase_time: f64,
     /// Tool tip position, world [m]; tool rotation vector since the start, world [rad].
     pub position: [f64; 3],
     pub rotation: [f64; 3],
@@ -144,8 +145,22 @@ fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
     Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
 }
 
-/// Simulate a compiled task.
+/// Simulate a compiled task, keeping every sample in the trace.
 pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
+    let mut samples = Vec::new();
+    let mut trace = run_with(task, opts, &mut |s: &Sample| samples.push(s.clone()))?;
+    trace.samples = samples;
+    Ok(trace)
+}
+
+/// Simulate a compiled task, handing each sample to `sink` as it is made and
+/// keeping none (the returned trace's `samples` is empty): a run then holds
+/// what its sink keeps, and the loop allocates nothing per tick.
+pub fn run_with(
+    task: &CompiledTask,
+    opts: &Options,
+    sink: &mut dyn FnMut(&Sample),
+) -> Result<Trace, SimError> {
     let unsupported = |s: String| Err(SimError::Unsupported(s));
     let tool = task
         .tools
@@ -278,7 +293,6 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     });
 
     let mut filtered = Vector6::zeros();
-    let mut samples = Vec::new();
     let mut entries = vec![(0usize, 0.0)];
     let mut events = Vec::new();
     let mut phase = 0usize;
@@ -441,9 +455,10 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
         let cmd = controllers[phase].command(t - t_enter, period, &twist, &w_frame, &tick_model);
         // saturated at the plant's limits, held over the tick
         let (held, wc) = body.actuate(&cmd, &rc, task.plant.force_limit, task.plant.torque_limit);
-        samples.push(Sample {
+        let mut sample = Sample {
             t,
             phase,
+            phase_time: t - t_enter,
             position: [bp.x, bp.y, bp.z],
             rotation: [rot.x, rot.y, rot.z],
             frame_position,
@@ -455,7 +470,7 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
             setpoint_twist: v6(&cmd.desired_twist),
             error: v6(&cmd.error),
             contact: touching,
-        });
+        };
         // contact over the whole tick: a bounce between two samples is a loss too
         let lost = std::cell::Cell::new(false);
         let substeps = substeps_for(&envs, true_w.fixed_rows::<3>(0).norm());
@@ -493,16 +508,15 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
                 }
             }
         }
-        if let Some(last) = samples.last_mut() {
-            last.contact &= !lost.get();
-        }
+        sample.contact &= !lost.get();
+        sink(&sample);
         t += period;
     };
     Ok(Trace {
         task: task.task.clone(),
         phases: names,
         entries,
-        samples,
+        samples: Vec::new(),
         events,
         ending,
         sim_time: t,
@@ -594,12 +608,12 @@ pub struct Signals {
 }
 
 impl Signals {
-    pub fn of(s: &Sample, t_enter: f64) -> Signals {
+    pub fn of(s: &Sample) -> Signals {
         Signals {
             position: s.frame_position,
             twist: s.twist,
             wrench: s.wrench,
-            phase_time: s.t - t_enter,
+            phase_time: s.phase_time,
             time: s.t,
         }
     }
@@ -653,8 +667,16 @@ fn holds(c: &Condition, s: &Signals) -> bool {
 /// twist `sp_vx …`, motion errors `e_x … e_rz` (X_d − X per task coordinate),
 /// and `contact` (0/1).
 pub fn trace_csv(trace: &Trace) -> String {
-    use std::fmt::Write;
-    let mut s = String::new();
+    let mut out = Vec::new();
+    let _ = csv_header(&mut out);
+    for x in &trace.samples {
+        let _ = csv_row(&mut out, &trace.phases, x);
+    }
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// The CSV header line of [`trace_csv`].
+pub fn csv_header(w: &mut dyn std::io::Write) -> std::io::Result<()> {
     let groups: [(&str, [&str; 6]); 7] = [
         ("", ["vx", "vy", "vz", "wx", "wy", "wz"]),
         ("", ["fx", "fy", "fz", "tx", "ty", "tz"]),
@@ -664,33 +686,31 @@ pub fn trace_csv(trace: &Trace) -> String {
         ("sp_", ["vx", "vy", "vz", "wx", "wy", "wz"]),
         ("e_", ["x", "y", "z", "rx", "ry", "rz"]),
     ];
-    let mut head = vec!["t", "phase", "x", "y", "z", "rx", "ry", "rz"]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
+    write!(w, "t,phase,x,y,z,rx,ry,rz")?;
     for (pre, names) in groups {
-        head.extend(names.iter().map(|n| format!("{pre}{n}")));
-    }
-    head.push("contact".into());
-    let _ = writeln!(s, "{}", head.join(","));
-    for x in &trace.samples {
-        let mut row = vec![format!("{}", x.t), trace.phases[x.phase].clone()];
-        for v in x
-            .position
-            .iter()
-            .chain(&x.rotation)
-            .chain(&x.twist)
-            .chain(&x.wrench)
-            .chain(&x.wrench_true)
-            .chain(&x.command)
-            .chain(&x.setpoint_wrench)
-            .chain(&x.setpoint_twist)
-            .chain(&x.error)
-        {
-            row.push(format!("{v}"));
+        for n in names {
+            write!(w, ",{pre}{n}")?;
         }
-        row.push(if x.contact { "1" } else { "0" }.into());
-        let _ = writeln!(s, "{}", row.join(","));
     }
-    s
+    writeln!(w, ",contact")
+}
+
+/// One CSV row of [`trace_csv`], written without allocating.
+pub fn csv_row(w: &mut dyn std::io::Write, phases: &[String], x: &Sample) -> std::io::Result<()> {
+    write!(w, "{},{}", x.t, phases[x.phase])?;
+    for v in x
+        .position
+        .iter()
+        .chain(&x.rotation)
+        .chain(&x.twist)
+        .chain(&x.wrench)
+        .chain(&x.wrench_true)
+        .chain(&x.command)
+        .chain(&x.setpoint_wrench)
+        .chain(&x.setpoint_twist)
+        .chain(&x.error)
+    {
+        write!(w, ",{v}")?;
+    }
+    writeln!(w, ",{}", u8::from(x.contact))
 }

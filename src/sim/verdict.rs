@@ -55,95 +55,6 @@ pub struct Verdict {
     pub sim_time_s: f64,
 }
 
-/// Entry time of each sample's phase visit.
-fn visit_starts(trace: &Trace) -> Vec<f64> {
-    let mut out = Vec::with_capacity(trace.samples.len());
-    let mut k = 0;
-    for s in &trace.samples {
-        while k + 1 < trace.entries.len() && trace.entries[k + 1].1 <= s.t {
-            k += 1;
-        }
-        out.push(trace.entries[k].1);
-    }
-    out
-}
-
-fn in_phase<'a>(
-    trace: &'a Trace,
-    during: &Option<String>,
-) -> impl Iterator<Item = (usize, &'a Sample)> + 'a {
-    let idx = during
-        .as_ref()
-        .map(|d| trace.phases.iter().position(|p| p == d));
-    trace
-        .samples
-        .iter()
-        .enumerate()
-        .filter(move |(_, s)| match idx {
-            None => true,
-            Some(Some(i)) => s.phase == i,
-            Some(None) => false,
-        })
-}
-
-fn stat(trace: &Trace, starts: &[f64], e: &ExpectKind) -> Option<f64> {
-    let ExpectKind::Stat {
-        stat,
-        signal,
-        during,
-        world,
-        ..
-    } = e
-    else {
-        return None;
-    };
-    let value = |i: usize, s: &Sample| -> f64 {
-        if *world {
-            world_value(s, signal)
-        } else {
-            Signals::of(s, starts[i]).value(signal)
-        }
-    };
-    let xs: Vec<(usize, &Sample)> = in_phase(trace, during).collect();
-    if xs.is_empty() {
-        return None;
-    }
-    let vals = || xs.iter().map(|(i, s)| value(*i, s));
-    Some(match stat {
-        Stat::Max => vals().fold(f64::NEG_INFINITY, f64::max),
-        Stat::Min => vals().fold(f64::INFINITY, f64::min),
-        Stat::Mean => vals().sum::<f64>() / xs.len() as f64,
-        Stat::Final => value(xs[xs.len() - 1].0, xs[xs.len() - 1].1),
-        Stat::Rms => (vals().map(|v| v * v).sum::<f64>() / xs.len() as f64).sqrt(),
-        Stat::SteadyError => {
-            let (t0, t1) = (xs[0].1.t, xs[xs.len() - 1].1.t);
-            let half = 0.5 * (t0 + t1);
-            let target = |s: &Sample| match signal {
-                Signal::Axis {
-                    var: VarKind::Wrench,
-                    axis,
-                    ..
-                } => Some((s.wrench[*axis], s.setpoint_wrench[*axis])),
-                Signal::Axis {
-                    var: VarKind::Velocity,
-                    axis,
-                    ..
-                } => Some((s.twist[*axis], s.setpoint_twist[*axis])),
-                _ => None,
-            };
-            let errs: Vec<f64> = xs
-                .iter()
-                .filter(|(_, s)| s.t >= half)
-                .filter_map(|(_, s)| target(s).map(|(v, d)| (v - d).abs()))
-                .collect();
-            if errs.is_empty() {
-                return None;
-            }
-            errs.iter().sum::<f64>() / errs.len() as f64
-        }
-    })
-}
-
 /// A signal in world axes (positions from the world origin).
 fn world_value(s: &Sample, signal: &Signal) -> f64 {
     let pos = [
@@ -158,90 +69,227 @@ fn world_value(s: &Sample, signal: &Signal) -> f64 {
         position: pos,
         twist: s.twist,
         wrench: s.wrench,
-        phase_time: 0.0,
+        phase_time: s.phase_time,
         time: s.t,
     };
     sig.value(signal)
 }
 
-fn check(trace: &Trace, starts: &[f64], e: &Expectation, diverged: bool) -> Checked {
-    let (measured, passed) = match &e.kind {
-        ExpectKind::Reach { phase, within } => {
-            let t = if phase == "done" {
-                (trace.ending == Ending::Done).then_some(trace.sim_time)
-            } else {
-                trace
-                    .phases
-                    .iter()
-                    .position(|p| p == phase)
-                    .and_then(|i| trace.entries.iter().find(|(k, _)| *k == i))
-                    .map(|(_, t)| *t)
+/// What one expectation keeps while the run goes: O(1) for all but
+/// `steady_error`, which keeps (t, |error|) of its phase's samples.
+#[derive(Clone, Debug, Default)]
+struct Acc {
+    n: usize,
+    sum: f64,
+    sumsq: f64,
+    max: f64,
+    min: f64,
+    last: f64,
+    errors: Vec<(f64, f64)>,
+    touched: bool,
+    lost: Option<f64>,
+}
+
+/// The online judge: fed one sample at a time (so a run need not keep its
+/// trace), it gives the [`Verdict`] at the end.
+pub struct Judge<'a> {
+    expectations: &'a [Expectation],
+    /// Phase index each expectation's `during` names (`None`: the whole run;
+    /// `Some(None)`: a phase that does not exist, never matched).
+    during: Vec<Option<Option<usize>>>,
+    acc: Vec<Acc>,
+}
+
+impl<'a> Judge<'a> {
+    pub fn new(phases: &[String], expectations: &'a [Expectation]) -> Judge<'a> {
+        let during = expectations
+            .iter()
+            .map(|e| {
+                let d = match &e.kind {
+                    ExpectKind::Stat { during, .. } | ExpectKind::NoContactLoss { during } => {
+                        during.as_ref()
+                    }
+                    _ => None,
+                };
+                d.map(|d| phases.iter().position(|p| p == d))
+            })
+            .collect();
+        Judge {
+            expectations,
+            during,
+            acc: vec![
+                Acc {
+                    max: f64::NEG_INFINITY,
+                    min: f64::INFINITY,
+                    ..Acc::default()
+                };
+                expectations.len()
+            ],
+        }
+    }
+
+    pub fn push(&mut self, s: &Sample) {
+        for (k, e) in self.expectations.iter().enumerate() {
+            let matches = match self.during[k] {
+                None => true,
+                Some(Some(i)) => s.phase == i,
+                Some(None) => false,
             };
-            (t, t.is_some_and(|t| within.is_none_or(|w| t <= w)))
-        }
-        ExpectKind::NoDivergence => (None, !diverged),
-        ExpectKind::NoContactLoss { during } => {
-            let mut touched = false;
-            let mut lost = None;
-            for (_, s) in in_phase(trace, during) {
-                if s.contact {
-                    touched = true;
-                } else if touched && lost.is_none() {
-                    lost = Some(s.t);
-                }
+            if !matches {
+                continue;
             }
-            (lost, touched && lost.is_none())
+            let a = &mut self.acc[k];
+            match &e.kind {
+                ExpectKind::NoContactLoss { .. } => {
+                    if s.contact {
+                        a.touched = true;
+                    } else if a.touched && a.lost.is_none() {
+                        a.lost = Some(s.t);
+                    }
+                }
+                ExpectKind::Stat {
+                    stat: Stat::SteadyError,
+                    signal,
+                    ..
+                } => {
+                    let pair = match signal {
+                        Signal::Axis {
+                            var: VarKind::Wrench,
+                            axis,
+                            ..
+                        } => Some((s.wrench[*axis], s.setpoint_wrench[*axis])),
+                        Signal::Axis {
+                            var: VarKind::Velocity,
+                            axis,
+                            ..
+                        } => Some((s.twist[*axis], s.setpoint_twist[*axis])),
+                        _ => None,
+                    };
+                    if let Some((v, d)) = pair {
+                        a.errors.push((s.t, (v - d).abs()));
+                    }
+                    a.n += 1;
+                    if a.n == 1 {
+                        a.min = s.t;
+                    }
+                    a.max = s.t;
+                }
+                ExpectKind::Stat { signal, world, .. } => {
+                    let v = if *world {
+                        world_value(s, signal)
+                    } else {
+                        Signals::of(s).value(signal)
+                    };
+                    a.n += 1;
+                    a.sum += v;
+                    a.sumsq += v * v;
+                    a.max = a.max.max(v);
+                    a.min = a.min.min(v);
+                    a.last = v;
+                }
+                ExpectKind::Reach { .. } | ExpectKind::NoDivergence => {}
+            }
         }
-        ExpectKind::Stat { cmp, value, .. } => {
-            let m = stat(trace, starts, &e.kind);
-            (m, m.is_some_and(|m| compare(m, *cmp, *value)))
+    }
+
+    /// The verdict, given how the run ended (a trace whose samples were pushed).
+    pub fn finish(self, trace: &Trace) -> Verdict {
+        let diverged = matches!(trace.ending, Ending::Diverged { .. });
+        let checks: Vec<Checked> = self
+            .expectations
+            .iter()
+            .zip(&self.acc)
+            .map(|(e, a)| {
+                let (measured, passed) = match &e.kind {
+                    ExpectKind::Reach { phase, within } => {
+                        let t = if phase == "done" {
+                            (trace.ending == Ending::Done).then_some(trace.sim_time)
+                        } else {
+                            trace
+                                .phases
+                                .iter()
+                                .position(|p| p == phase)
+                                .and_then(|i| trace.entries.iter().find(|(k, _)| *k == i))
+                                .map(|(_, t)| *t)
+                        };
+                        (t, t.is_some_and(|t| within.is_none_or(|w| t <= w)))
+                    }
+                    ExpectKind::NoDivergence => (None, !diverged),
+                    ExpectKind::NoContactLoss { .. } => (a.lost, a.touched && a.lost.is_none()),
+                    ExpectKind::Stat {
+                        stat, cmp, value, ..
+                    } => {
+                        let m = (a.n > 0)
+                            .then(|| match stat {
+                                Stat::Max => Some(a.max),
+                                Stat::Min => Some(a.min),
+                                Stat::Mean => Some(a.sum / a.n as f64),
+                                Stat::Final => Some(a.last),
+                                Stat::Rms => Some((a.sumsq / a.n as f64).sqrt()),
+                                Stat::SteadyError => {
+                                    // the second half of the phase's samples in time
+                                    let half = 0.5 * (a.min + a.max);
+                                    let tail: Vec<f64> = a
+                                        .errors
+                                        .iter()
+                                        .filter(|(t, _)| *t >= half)
+                                        .map(|(_, e)| *e)
+                                        .collect();
+                                    (!tail.is_empty())
+                                        .then(|| tail.iter().sum::<f64>() / tail.len() as f64)
+                                }
+                            })
+                            .flatten();
+                        (m, m.is_some_and(|m| compare(m, *cmp, *value)))
+                    }
+                };
+                Checked {
+                    text: e.text.clone(),
+                    measured,
+                    passed,
+                }
+            })
+            .collect();
+        let verdict = if diverged {
+            Outcome::Diverged
+        } else if trace.ending == Ending::Done && checks.iter().all(|c| c.passed) {
+            Outcome::Pass
+        } else {
+            Outcome::Fail
+        };
+        Verdict {
+            task: trace.task.clone(),
+            verdict,
+            phases: trace
+                .entries
+                .iter()
+                .map(|(i, t)| PhaseVisit {
+                    name: trace.phases[*i].clone(),
+                    t_enter: *t,
+                })
+                .collect(),
+            expectations: checks,
+            ending: trace.ending.clone(),
+            events: trace
+                .events
+                .iter()
+                .map(|(t, w)| Event {
+                    t: *t,
+                    what: w.clone(),
+                })
+                .collect(),
+            sim_time_s: trace.sim_time,
         }
-    };
-    Checked {
-        text: e.text.clone(),
-        measured,
-        passed,
     }
 }
 
-/// Judge a run against the task's expectations.
+/// Judge a run that kept its samples against the task's expectations.
 pub fn judge(trace: &Trace, expectations: &[Expectation]) -> Verdict {
-    let diverged = matches!(trace.ending, Ending::Diverged { .. });
-    let starts = visit_starts(trace);
-    let checks: Vec<Checked> = expectations
-        .iter()
-        .map(|e| check(trace, &starts, e, diverged))
-        .collect();
-    let verdict = if diverged {
-        Outcome::Diverged
-    } else if trace.ending == Ending::Done && checks.iter().all(|c| c.passed) {
-        Outcome::Pass
-    } else {
-        Outcome::Fail
-    };
-    Verdict {
-        task: trace.task.clone(),
-        verdict,
-        phases: trace
-            .entries
-            .iter()
-            .map(|(i, t)| PhaseVisit {
-                name: trace.phases[*i].clone(),
-                t_enter: *t,
-            })
-            .collect(),
-        expectations: checks,
-        ending: trace.ending.clone(),
-        events: trace
-            .events
-            .iter()
-            .map(|(t, w)| Event {
-                t: *t,
-                what: w.clone(),
-            })
-            .collect(),
-        sim_time_s: trace.sim_time,
+    let mut j = Judge::new(&trace.phases, expectations);
+    for s in &trace.samples {
+        j.push(s);
     }
+    j.finish(trace)
 }
 
 /// The verdict as a table for people.
