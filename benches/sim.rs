@@ -64,6 +64,18 @@ fn bench(c: &mut Criterion) {
                     .len()
             })
         });
+        // what `taskframe run` does: stream into the online judge, keep nothing
+        let phases: Vec<String> = a.phases.iter().map(|p| p.name.clone()).collect();
+        g.bench_function(format!("{name}/{sim_time:.3}s_streamed"), |b| {
+            b.iter(|| {
+                let mut judge = taskframe::sim::verdict::Judge::new(&phases, &a.expectations);
+                let t = sim::run_with(black_box(&a), &sim::Options::default(), &mut |s| {
+                    judge.push(s)
+                })
+                .unwrap();
+                judge.finish(&t).expectations.len()
+            })
+        });
     }
     g.finish();
 }
