@@ -21,6 +21,12 @@ fn artifact(rel: &str) -> CompiledTask {
     c
 }
 
+/// The samples of one phase of a run.
+fn phase_samples<'a>(trace: &'a sim::Trace, phase: &str) -> Vec<&'a sim::Sample> {
+    let i = trace.phases.iter().position(|p| p == phase).unwrap();
+    trace.samples.iter().filter(|s| s.phase == i).collect()
+}
+
 fn run(c: &CompiledTask, seed: u64) -> (sim::Trace, verdict::Verdict) {
     let t = sim::run(
         c,
@@ -318,8 +324,7 @@ fn the_two_link_arm_presses_and_slides_in_end_effector_space() {
     let c = artifact("tasks/two_link_surface.task");
     let (trace, v) = run(&c, 1);
     assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
-    let press = trace.phases.iter().position(|p| p == "press").unwrap();
-    let xs: Vec<&sim::Sample> = trace.samples.iter().filter(|s| s.phase == press).collect();
+    let xs = phase_samples(&trace, "press");
     // slid 50 mm/s × 2 s along the wall (frame x is world −x)
     let moved = xs[0].position[0] - xs[xs.len() - 1].position[0];
     assert!((moved - 0.1).abs() < 0.005, "moved {moved} m");
@@ -357,8 +362,7 @@ fn surface_following_tracks_the_curve_of_example_7_1() {
     let c = artifact("tasks/surface_following.task");
     let (trace, v) = run(&c, 2);
     assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
-    let follow = trace.phases.iter().position(|p| p == "follow").unwrap();
-    let xs: Vec<&sim::Sample> = trace.samples.iter().filter(|s| s.phase == follow).collect();
+    let xs = phase_samples(&trace, "follow");
     // after the first second: on the curve z = 100 mm + 5 mm·sin(2πs/100 mm), s = x − 400 mm,
     // pushed in along the normal by F/k = 10 N / 1e4 N/m = 1 mm
     for s in xs.iter().skip(1000).step_by(250) {
@@ -397,8 +401,7 @@ fn the_screw_is_driven_to_its_seat_along_the_thread() {
     let (trace, v) = run(&c, 5);
     assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
     assert!(trace.events.is_empty(), "{:?}", trace.events);
-    let drive = trace.phases.iter().position(|p| p == "drive").unwrap();
-    let xs: Vec<&sim::Sample> = trace.samples.iter().filter(|s| s.phase == drive).collect();
+    let xs = phase_samples(&trace, "drive");
     let (first, last) = (xs[0], xs[xs.len() - 1]);
     // 6 mm of thread at p·|wz| = 0.5 mm/rev × 2 rev/s = 1 mm/s: 6 s, then the seat
     let duration = last.t - first.t;
