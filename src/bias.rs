@@ -428,39 +428,23 @@ impl Inputs {
         let mut q = vec![0.0; n];
         for (k, v) in self.vars.iter().enumerate() {
             p[k][k] = 1.0;
+            // one row a·y (cone) b about this variable's line
+            let single = |kind, cone, a: Vec<f64>, b: f64| Con {
+                kind,
+                block: Block {
+                    cone,
+                    a: vec![a],
+                    b: vec![b],
+                },
+                span: v.span,
+                index: k,
+            };
             match v.set {
-                VarSet::Exact(x) => cons.push(Con {
-                    kind: Kind::Exact,
-                    block: Block {
-                        cone: Cone::Zero,
-                        a: vec![unit(k, 1.0)],
-                        b: vec![x],
-                    },
-                    span: v.span,
-                    index: k,
-                }),
+                VarSet::Exact(x) => cons.push(single(Kind::Exact, Cone::Zero, unit(k, 1.0), x)),
                 VarSet::Range { min, max, prefer } => {
                     q[k] = -prefer.unwrap_or(0.0);
-                    cons.push(Con {
-                        kind: Kind::RangeMin,
-                        block: Block {
-                            cone: Cone::Nonneg,
-                            a: vec![unit(k, -1.0)],
-                            b: vec![-min],
-                        },
-                        span: v.span,
-                        index: k,
-                    });
-                    cons.push(Con {
-                        kind: Kind::RangeMax,
-                        block: Block {
-                            cone: Cone::Nonneg,
-                            a: vec![unit(k, 1.0)],
-                            b: vec![max],
-                        },
-                        span: v.span,
-                        index: k,
-                    });
+                    cons.push(single(Kind::RangeMin, Cone::Nonneg, unit(k, -1.0), -min));
+                    cons.push(single(Kind::RangeMax, Cone::Nonneg, unit(k, 1.0), max));
                 }
             }
         }

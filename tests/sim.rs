@@ -21,6 +21,15 @@ fn artifact(rel: &str) -> CompiledTask {
     c
 }
 
+/// The texts of the expectations a run failed.
+fn failed(v: &verdict::Verdict) -> Vec<&str> {
+    v.expectations
+        .iter()
+        .filter(|e| !e.passed)
+        .map(|e| e.text.as_str())
+        .collect()
+}
+
 /// The samples of one phase of a run.
 fn phase_samples<'a>(trace: &'a sim::Trace, phase: &str) -> Vec<&'a sim::Sample> {
     let i = trace.phases.iter().position(|p| p == phase).unwrap();
@@ -345,12 +354,7 @@ fn the_underestimated_stiffness_negative_control_fails_on_its_force_bound() {
     assert_eq!(d.iter().map(|d| d.code.0).collect::<Vec<_>>(), ["TF0504"]);
     let (_, v) = run(&c, 0);
     assert_eq!(v.verdict, verdict::Outcome::Fail);
-    let failed: Vec<&str> = v
-        .expectations
-        .iter()
-        .filter(|e| !e.passed)
-        .map(|e| e.text.as_str())
-        .collect();
+    let failed = failed(&v);
     assert_eq!(failed, ["max fz < 12 N"]);
     // ζ = ½ rings about 16 % over in continuous time; sampled at 200 Hz a little more
     let peak = v.expectations[1].measured.unwrap();
@@ -572,12 +576,7 @@ fn under_pure_position_control_the_peg_exceeds_its_force_bound() {
     let c = artifact(rel);
     let (_, v) = run(&c, 11);
     assert_eq!(v.verdict, verdict::Outcome::Fail);
-    let failed: Vec<&str> = v
-        .expectations
-        .iter()
-        .filter(|e| !e.passed)
-        .map(|e| e.text.as_str())
-        .collect();
+    let failed = failed(&v);
     assert_eq!(failed, ["max |fx| < 10 N during insert"], "{v:?}");
 }
 
