@@ -7,13 +7,17 @@ use std::path::Path;
 use taskframe::{analysis, compile, source::SourceFile};
 
 fn compiled(name: &str) -> compile::CompiledTask {
-    let rel = format!("tasks/{name}.task");
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel)).unwrap();
-    let file = SourceFile::new(rel.clone(), text);
+    compiled_at(&format!("tasks/{name}.task"))
+}
+
+/// The first task of a file that analyses and compiles without any diagnostic.
+fn compiled_at(rel: &str) -> compile::CompiledTask {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let file = SourceFile::new(rel, text);
     let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{name}: {:?}", a.diagnostics);
+    assert!(a.diagnostics.is_empty(), "{rel}: {:?}", a.diagnostics);
     let (c, diags) = compile::compile(&a.tasks[0], &file);
-    assert!(diags.is_empty(), "{name}: {diags:?}");
+    assert!(diags.is_empty(), "{rel}: {diags:?}");
     c
 }
 
@@ -190,13 +194,7 @@ fn artifacts_round_trip_through_json() {
 
 #[test]
 fn impedance_and_sliding_gains_follow_their_definitions() {
-    let rel = "tests/fixtures/ok/impedance_and_sliding.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
-    let (c, diags) = compile::compile(&a.tasks[0], &file);
-    assert!(diags.is_empty(), "{diags:?}");
+    let c = compiled_at("tests/fixtures/ok/impedance_and_sliding.task");
     let imp = c.phases[0]
         .gains
         .impedance
@@ -232,13 +230,7 @@ fn impedance_and_sliding_gains_follow_their_definitions() {
 
 #[test]
 fn two_link_joint_torques_are_not_an_end_effector_limit() {
-    let rel = "tasks/two_link_surface.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
-    let (c, diags) = compile::compile(&a.tasks[0], &file);
-    assert!(diags.is_empty(), "{diags:?}");
+    let c = compiled_at("tasks/two_link_surface.task");
     assert_eq!(c.plant.params.get("limits.torque"), Some(&[30.0, 20.0][..]));
     assert!(c.plant.torque_limit.is_infinite());
     // link masses 2 + 1.5 kg, estimates 2.2 + 1.4 kg

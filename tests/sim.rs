@@ -199,13 +199,13 @@ fn the_blackboard_writes_its_stroke_at_the_chosen_force() {
         "end of stroke ({dx}, {dy})"
     );
     // the drag the plant overcomes: μ·f_n = 0.3 × 5 N along the motion
-    let mid = trace
+    let drags: Vec<f64> = trace
         .samples
         .iter()
         .filter(|s| s.phase == write && s.t > first.t + 0.5 && s.t < first.t + 1.5)
         .map(|s| (s.wrench_true[0].powi(2) + s.wrench_true[1].powi(2)).sqrt())
-        .sum::<f64>()
-        / 1000.0;
+        .collect();
+    let mid = drags.iter().sum::<f64>() / drags.len() as f64;
     assert!((mid - 1.5).abs() < 0.1, "drag {mid}");
 }
 

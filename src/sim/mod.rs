@@ -213,6 +213,7 @@ pub fn run_with(
         tip_inertia: None,
     };
     let mut controllers = Vec::new();
+    let mut phase_frames = Vec::new();
     for p in &task.phases {
         let frame = task.frames.iter().find(|f| f.name == p.frame);
         match frame.map(|f| (&f.origin_rule, &f.axes_rule)) {
@@ -234,6 +235,7 @@ pub fn run_with(
             }
         }
         controllers.push(PhaseController::new(p).map_err(SimError::Unsupported)?);
+        phase_frames.push(phase_frame(task, &envs, &p.frame));
     }
     let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
         Matrix3::from_fn(|i, j| tool.rotation[j][i]),
@@ -324,45 +326,27 @@ pub fn run_with(
     };
     let ending = loop {
         let p = &task.phases[phase];
-        let frame = task
-            .frames
-            .iter()
-            .find(|f| f.name == p.frame)
-            .expect("checked");
-        let rc0 = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
-        let rc = match &frame.axes_rule {
-            AxesRule::Tool { .. } => {
-                (body.q() * q0.inverse()).to_rotation_matrix().into_inner() * rc0
-            }
+        let pf = &phase_frames[phase];
+        let frame = &task.frames[pf.frame];
+        let rc0 = pf.rc0;
+        let rc = match pf.turn {
+            Turn::Fixed => rc0,
+            Turn::Tool => (body.q() * q0.inverse()).to_rotation_matrix().into_inner() * rc0,
             // Example 7-1: turn about the curve plane's normal with the tangent
-            AxesRule::Surface { environment, axis } => {
-                match envs.iter().find(|e| e.name() == environment) {
-                    Some(env::Env::Surface(sf)) => {
-                        let s0 = surface_start(task, environment);
-                        let turn = sf.tangent_angle(sf.s.get()) - sf.tangent_angle(s0);
-                        let ax = nalgebra::Unit::new_normalize(Vector3::from(*axis));
-                        Rotation3::from_axis_angle(&ax, turn).into_inner() * rc0
-                    }
-                    _ => rc0,
+            Turn::Surface { env, s0, axis } => match &envs[env] {
+                env::Env::Surface(sf) => {
+                    let turn = sf.tangent_angle(sf.s.get()) - sf.tangent_angle(s0);
+                    Rotation3::from_axis_angle(&axis, turn).into_inner() * rc0
                 }
-            }
+                _ => rc0,
+            },
             // R(θ) = Rot(axis, θ − θ₀) R₀: the frame turns with the crank
-            AxesRule::Crank { environment, axis } => {
-                match envs.iter().find(|e| e.name() == environment) {
-                    Some(env::Env::Crank(ck)) => {
-                        let theta0 = task
-                            .environments
-                            .iter()
-                            .find(|e| e.name == *environment)
-                            .and_then(|e| e.params.scalar("angle"))
-                            .unwrap_or(0.0);
-                        let ax = nalgebra::Unit::new_normalize(Vector3::from(*axis));
-                        Rotation3::from_axis_angle(&ax, ck.theta - theta0).into_inner() * rc0
-                    }
-                    _ => rc0,
+            Turn::Crank { env, theta0, axis } => match &envs[env] {
+                env::Env::Crank(ck) => {
+                    Rotation3::from_axis_angle(&axis, ck.theta - theta0).into_inner() * rc0
                 }
-            }
-            _ => rc0,
+                _ => rc0,
+            },
         };
         let (true_w, depth) = contact_depth(&envs, &body);
         let touching = depth > 0.0;
@@ -523,17 +507,76 @@ pub fn run_with(
     })
 }
 
-/// The start parameter of a surface's curve.
-fn surface_start(task: &CompiledTask, name: &str) -> f64 {
-    task.environments
-        .iter()
-        .find(|e| e.name == name)
-        .map_or(0.0, |e| {
-            e.params
-                .scalar("start")
-                .or_else(|| e.params.get("range").map(|r| r[0]))
-                .unwrap_or(0.0)
-        })
+/// How a phase's compliance frame turns, resolved once before the run.
+enum Turn {
+    Fixed,
+    Tool,
+    Surface {
+        env: usize,
+        s0: f64,
+        axis: nalgebra::Unit<Vector3<f64>>,
+    },
+    Crank {
+        env: usize,
+        theta0: f64,
+        axis: nalgebra::Unit<Vector3<f64>>,
+    },
+}
+
+/// A phase's frame: its index, start rotation (columns: frame axes in world) and turn.
+struct PhaseFrame {
+    frame: usize,
+    rc0: Matrix3<f64>,
+    turn: Turn,
+}
+
+/// Resolve a phase's frame by name (analysis guarantees it exists).
+fn phase_frame(task: &CompiledTask, envs: &[env::Env], name: &str) -> PhaseFrame {
+    let frame = task.frames.iter().position(|f| f.name == name).unwrap_or(0);
+    let f = &task.frames[frame];
+    let env_of = |env_name: &str| envs.iter().position(|e| e.name() == env_name);
+    let start = |env_name: &str, key: &str| {
+        task.environments
+            .iter()
+            .find(|e| e.name == env_name)
+            .and_then(|e| {
+                e.params
+                    .scalar(key)
+                    .or_else(|| e.params.get("range").map(|r| r[0]))
+            })
+            .unwrap_or(0.0)
+    };
+    let unit = |a: &[f64; 3]| nalgebra::Unit::new_normalize(Vector3::from(*a));
+    let turn = match &f.axes_rule {
+        AxesRule::Fixed => Turn::Fixed,
+        AxesRule::Tool { .. } => Turn::Tool,
+        AxesRule::Surface { environment, axis } => match env_of(environment) {
+            Some(env) => Turn::Surface {
+                env,
+                s0: start(environment, "start"),
+                axis: unit(axis),
+            },
+            None => Turn::Fixed,
+        },
+        AxesRule::Crank { environment, axis } => match env_of(environment) {
+            Some(env) => Turn::Crank {
+                env,
+                theta0: task
+                    .environments
+                    .iter()
+                    .find(|e| e.name == *environment)
+                    .and_then(|e| e.params.scalar("angle"))
+                    .unwrap_or(0.0),
+                axis: unit(axis),
+            },
+            None => Turn::Fixed,
+        },
+    };
+    PhaseFrame {
+        frame,
+        rc0: Matrix3::from_fn(|i, j| f.rotation[j][i]),
+        turn,
+    }
 }
 
 /// The plant at the start: the rigid body at the tool's start pose, or the arm
