@@ -11,9 +11,14 @@ use taskframe::sim::{self, control};
 use taskframe::{analysis, source::SourceFile};
 
 fn artifact(rel: &str) -> CompiledTask {
+    task_of(rel, 0)
+}
+
+/// The `index`-th task of a file.
+fn task_of(rel: &str, index: usize) -> CompiledTask {
     let file = SourceFile::new(rel, std::fs::read_to_string(rel).unwrap());
     let a = analysis::check(&file);
-    compile::compile(&a.tasks[0], &file).0
+    compile::compile(&a.tasks[index], &file).0
 }
 
 fn bench(c: &mut Criterion) {
@@ -46,13 +51,15 @@ fn bench(c: &mut Criterion) {
     });
     let mut g = c.benchmark_group("simulate");
     g.sample_size(10);
-    for (name, rel) in [
-        ("force_1dof", "tasks/force_1dof.task"),
-        ("peg_insertion", "tasks/peg_insertion.task"),
-        ("two_link_surface", "tasks/two_link_surface.task"),
-        ("blackboard", "tasks/blackboard.task"),
+    for (name, rel, index) in [
+        ("force_1dof", "tasks/force_1dof.task", 0),
+        ("peg_insertion", "tasks/peg_insertion.task", 0),
+        ("two_link_surface", "tasks/two_link_surface.task", 0),
+        ("two_link_stall", "tasks/two_link_stall.task", 0),
+        ("two_link_unstall", "tasks/two_link_stall.task", 1),
+        ("blackboard", "tasks/blackboard.task", 0),
     ] {
-        let a = artifact(rel);
+        let a = task_of(rel, index);
         // the task as written; the name carries the simulated time, so that
         // "× real time" is simulated / measured
         let sim_time = sim::run(&a, &sim::Options::default()).unwrap().sim_time;

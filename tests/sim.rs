@@ -537,9 +537,9 @@ fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
     let held = Actuation::Wrench(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
     let mut worst: f64 = 0.0;
     for _ in 0..200_000 {
-        plant.leapfrog(&held, dt, |b| {
+        plant.leapfrog(&held, dt, |tip| {
             (
-                wall.contact(&b.p(), &b.v()).force,
+                wall.contact(&tip.p, &tip.v).force,
                 nalgebra::Vector3::zeros(),
             )
         });

@@ -15,6 +15,7 @@
 //! law stalls (Fig. 7-4).
 
 use nalgebra::{Matrix2, Vector2};
+use std::cell::Cell;
 
 #[derive(Clone, Debug)]
 pub struct TwoLink {
@@ -29,33 +30,86 @@ pub struct TwoLink {
     pub tau_max: [f64; 2],
     pub q: Vector2<f64>,
     pub qd: Vector2<f64>,
+    /// The [`Trig`] of the last q it was computed for: the configuration
+    /// changes only at a drift, and between two drifts the tick, the contact
+    /// and the kick all read it.
+    pub trig_cache: Cell<Option<(Vector2<f64>, Trig)>>,
+}
+
+/// The sines and cosines of one configuration, computed once and shared by
+/// the kinematics and the dynamics of that configuration (a leapfrog half
+/// step needs the tip, J, H and C at the same q).
+#[derive(Clone, Copy, Debug)]
+pub struct Trig {
+    pub s1: f64,
+    pub c1: f64,
+    pub s12: f64,
+    pub c12: f64,
+    pub s2: f64,
+    pub c2: f64,
 }
 
 impl TwoLink {
+    pub fn trig(&self) -> Trig {
+        if let Some((q, t)) = self.trig_cache.get()
+            && q == self.q
+        {
+            return t;
+        }
+        let t = self.trig_of_q();
+        self.trig_cache.set(Some((self.q, t)));
+        t
+    }
+
+    fn trig_of_q(&self) -> Trig {
+        let (s1, c1) = self.q[0].sin_cos();
+        let (s2, c2) = self.q[1].sin_cos();
+        // q₁ + q₂ by the addition formulas: two sincos instead of three
+        let (s12, c12) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
+        Trig {
+            s1,
+            c1,
+            s12,
+            c12,
+            s2,
+            c2,
+        }
+    }
+
     pub fn tip(&self) -> Vector2<f64> {
-        let (q1, q12) = (self.q[0], self.q[0] + self.q[1]);
-        self.base
-            + Vector2::new(
-                self.l[0] * q1.cos() + self.l[1] * q12.cos(),
-                self.l[0] * q1.sin() + self.l[1] * q12.sin(),
-            )
+        self.tip_at(&self.trig())
+    }
+
+    pub fn tip_at(&self, t: &Trig) -> Vector2<f64> {
+        let [l1, l2] = self.l;
+        self.base + Vector2::new(l1 * t.c1 + l2 * t.c12, l1 * t.s1 + l2 * t.s12)
     }
 
     pub fn jacobian(&self) -> Matrix2<f64> {
-        let (q1, q12) = (self.q[0], self.q[0] + self.q[1]);
-        let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), q12.sin(), q12.cos());
+        self.jacobian_at(&self.trig())
+    }
+
+    pub fn jacobian_at(&self, t: &Trig) -> Matrix2<f64> {
         let [l1, l2] = self.l;
-        Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+        Matrix2::new(
+            -l1 * t.s1 - l2 * t.s12,
+            -l2 * t.s12,
+            l1 * t.c1 + l2 * t.c12,
+            l2 * t.c12,
+        )
     }
 
     /// J̇ q̇.
     pub fn jdot_qd(&self) -> Vector2<f64> {
-        let (q1, q12) = (self.q[0], self.q[0] + self.q[1]);
+        self.jdot_qd_at(&self.trig())
+    }
+
+    pub fn jdot_qd_at(&self, t: &Trig) -> Vector2<f64> {
         let (w1, w12) = (self.qd[0], self.qd[0] + self.qd[1]);
         let [l1, l2] = self.l;
         Vector2::new(
-            -l1 * q1.cos() * w1 * w1 - l2 * q12.cos() * w12 * w12,
-            -l1 * q1.sin() * w1 * w1 - l2 * q12.sin() * w12 * w12,
+            -l1 * t.c1 * w1 * w1 - l2 * t.c12 * w12 * w12,
+            -l1 * t.s1 * w1 * w1 - l2 * t.s12 * w12 * w12,
         )
     }
 
@@ -65,17 +119,24 @@ impl TwoLink {
 
     /// H(q) for link masses `m`.
     pub fn inertia(&self, m: [f64; 2]) -> Matrix2<f64> {
+        self.inertia_at(m, &self.trig())
+    }
+
+    pub fn inertia_at(&self, m: [f64; 2], t: &Trig) -> Matrix2<f64> {
         let [l1, l2] = self.l;
         let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
-        let c2 = self.q[1].cos();
-        let h11 = m[0] * lc1 * lc1 + m[1] * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2);
-        let h12 = m[1] * (lc2 * lc2 + l1 * lc2 * c2);
+        let h11 = m[0] * lc1 * lc1 + m[1] * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * t.c2);
+        let h12 = m[1] * (lc2 * lc2 + l1 * lc2 * t.c2);
         Matrix2::new(h11, h12, h12, m[1] * lc2 * lc2)
     }
 
     /// C(q, q̇) q̇ for link masses `m`.
     pub fn coriolis(&self, m: [f64; 2]) -> Vector2<f64> {
-        let h = m[1] * self.l[0] * self.l[1] / 2.0 * self.q[1].sin();
+        self.coriolis_at(m, &self.trig())
+    }
+
+    pub fn coriolis_at(&self, m: [f64; 2], t: &Trig) -> Vector2<f64> {
+        let h = m[1] * self.l[0] * self.l[1] / 2.0 * t.s2;
         let (w1, w2) = (self.qd[0], self.qd[1]);
         Vector2::new(-h * w2 * (2.0 * w1 + w2), h * w1 * w1)
     }
@@ -105,9 +166,15 @@ impl TwoLink {
 
     /// Joint velocity update over h under joint torques and a tip force (a "kick").
     pub fn kick(&mut self, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
-        let m = self.inertia(self.m);
-        let rhs =
-            tau + self.jacobian().transpose() * f_tip - self.coriolis(self.m) - self.qd * self.d;
+        self.kick_at(&self.trig(), tau, f_tip, h)
+    }
+
+    /// [`TwoLink::kick`] at the configuration whose [`Trig`] is `t`.
+    pub fn kick_at(&mut self, t: &Trig, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
+        let m = self.inertia_at(self.m, t);
+        let rhs = tau + self.jacobian_at(t).transpose() * f_tip
+            - self.coriolis_at(self.m, t)
+            - self.qd * self.d;
         self.qd += m.try_inverse().map_or(Vector2::zeros(), |inv| inv * rhs) * h;
     }
 
@@ -119,15 +186,16 @@ impl TwoLink {
     /// (7-34): τ = Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + Jᵀ F for a tip acceleration u and a tip
     /// force F (world xy). Near a singularity only Jᵀ F acts.
     pub fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {
-        let j = self.jacobian();
+        let t = self.trig();
+        let j = self.jacobian_at(&t);
         let motion = if j.determinant().abs() > 1e-6 {
             j.try_inverse().map_or(Vector2::zeros(), |ji| {
-                self.inertia(self.m_hat) * (ji * (u - self.jdot_qd()))
+                self.inertia_at(self.m_hat, &t) * (ji * (u - self.jdot_qd_at(&t)))
             })
         } else {
             Vector2::zeros()
         };
-        motion + self.coriolis(self.m_hat) + j.transpose() * f
+        motion + self.coriolis_at(self.m_hat, &t) + j.transpose() * f
     }
 
     pub fn is_finite(&self) -> bool {
@@ -149,6 +217,7 @@ mod tests {
             tau_max: [f64::INFINITY; 2],
             q: Vector2::from(q),
             qd: Vector2::zeros(),
+            trig_cache: Cell::new(None),
         }
     }
 
@@ -177,6 +246,19 @@ mod tests {
                 .abs()
                 < 1e-12
         );
+    }
+
+    #[test]
+    fn the_trig_cache_follows_the_configuration() {
+        let mut a = arm([0.3, 1.1]);
+        let _ = a.tip();
+        a.q = Vector2::new(-0.7, 2.0);
+        let fresh = arm([-0.7, 2.0]);
+        assert_eq!(a.tip(), fresh.tip());
+        assert_eq!(a.jacobian(), fresh.jacobian());
+        // the addition formulas for q₁ + q₂ agree with sin and cos of the sum
+        let t = a.trig();
+        assert!((t.s12 - 1.3f64.sin()).abs() < 1e-15 && (t.c12 - 1.3f64.cos()).abs() < 1e-15);
     }
 
     #[test]

@@ -98,6 +98,9 @@ pub struct PhaseController {
     sigma: [u8; 6],
     r_task: Matrix6<f64>,
     r_task_inv: Matrix6<f64>,
+    /// The task coordinates are the frame's axes (R = I, the common case): the
+    /// transforms are then skipped (exactly: I·v = v).
+    r_identity: bool,
     refs: Vec<Option<MotionRef>>,
     paths: Vec<Path>,
     kp: [f64; 6],
@@ -216,6 +219,7 @@ impl PhaseController {
         Ok(PhaseController {
             kind: p.controller,
             sigma: p.sigma,
+            r_identity: r_task == Matrix6::identity(),
             r_task,
             r_task_inv,
             refs,
@@ -276,6 +280,22 @@ impl PhaseController {
         }
     }
 
+    /// Frame twist or wrench coordinates → task coordinates.
+    #[inline]
+    fn to_task(&self, v: &Vector6<f64>) -> Vector6<f64> {
+        if self.r_identity { *v } else { self.r_task * v }
+    }
+
+    /// Task coordinates → frame coordinates.
+    #[inline]
+    fn to_frame(&self, v: &Vector6<f64>) -> Vector6<f64> {
+        if self.r_identity {
+            *v
+        } else {
+            self.r_task_inv * v
+        }
+    }
+
     /// One control tick at phase time t (the period is `dt`).
     pub fn command(
         &mut self,
@@ -285,7 +305,7 @@ impl PhaseController {
         wrench: &Vector6<f64>,
         model: &Model,
     ) -> Command {
-        let nu = self.r_task * twist;
+        let nu = self.to_task(twist);
         // trapezoidal ∫ν over the last tick
         if let Some(last) = self.last_nu {
             self.x += (nu + last) * (0.5 * dt);
@@ -314,7 +334,7 @@ impl PhaseController {
                 u[i] = ad + self.kd[i] * de + self.kp[i] * e;
             }
         }
-        cmd.desired_twist = self.r_task_inv * nu_d;
+        cmd.desired_twist = self.to_frame(&nu_d);
         // online bias: re-solve with the commanded twist; ranged rows take the new values.
         // The measured speed would close a loop (a higher bias moves the tool, which raises
         // the bias) that rang in our runs; the commanded twist carries the speed the plan
@@ -361,12 +381,12 @@ impl PhaseController {
         let mut f = match (&self.kind, &self.impedance) {
             (ControllerKind::Impedance, Some((kp, kd))) => {
                 // x̃ = x − x_d in the compliance frame; τ = −Jᵀ(K_P x̃ + K_D x̃') (7-5)
-                let x_err = self.r_task_inv * (self.x - x_d);
+                let x_err = self.to_frame(&(self.x - x_d));
                 let v_err = twist - cmd.desired_twist;
                 -(kp * x_err) - kd * v_err
             }
             _ => {
-                cmd.accel = self.r_task_inv * u;
+                cmd.accel = self.to_frame(&u);
                 Vector6::zeros()
             }
         };
@@ -459,7 +479,7 @@ impl PhaseController {
             f_d += row.column * row.target.at(t).0;
         }
         cmd.setpoint_wrench = f_d;
-        let x_err = self.r_task_inv * (self.x - x_d);
+        let x_err = self.to_frame(&(self.x - x_d));
         let v_err = twist - cmd.desired_twist;
         let lam = self.lambda_motion;
         let mut f = Vector6::zeros();

@@ -71,6 +71,7 @@ impl HalfSpace {
         })
     }
 
+    #[inline]
     pub fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
         let depth = (self.point - p).dot(&self.normal);
         if depth <= 0.0 {
@@ -81,10 +82,13 @@ impl HalfSpace {
         }
         let vn = v.dot(&self.normal);
         let fn_ = (self.k * depth - self.c * vn).max(0.0);
-        let vt = v - self.normal * vn;
-        let ft = -vt * (self.mu * fn_ / (vt.norm_squared() + V_EPS * V_EPS).sqrt());
+        let mut force = self.normal * fn_;
+        if self.mu > 0.0 {
+            let vt = v - self.normal * vn;
+            force -= vt * (self.mu * fn_ / (vt.norm_squared() + V_EPS * V_EPS).sqrt());
+        }
         ContactForce {
-            force: self.normal * fn_ + ft,
+            force,
             torque: Vector3::zeros(),
             depth,
         }
@@ -232,6 +236,7 @@ impl Env {
         }
     }
 
+    #[inline]
     pub fn contact(&self, tip: &Tip) -> ContactForce {
         match self {
             Env::HalfSpace(h) => h.contact(&tip.p, &tip.v),

@@ -6,10 +6,12 @@
 //! aborts and the timeout are evaluated, the phase's controller computes the
 //! actuator wrench, which is held (zero-order hold) while the plant is
 //! sub-stepped. The sub-step is chosen from the stiffest contact rate and the
-//! lightest mass so that ω·dt ≤ 0.2 (see [`rigid`]), and at least
-//! [`MIN_SUBSTEPS`] per tick so that the sampled loop matches the exact
-//! zero-order-hold model TF0503 analyses (leapfrog, second order); at
-//! k_E = 1e7 N/m on 0.1 kg and 1 kHz that is 50 sub-steps per tick. Everything is
+//! lightest mass so that ω·dt ≤ 0.2 (see [`rigid`]), at least
+//! [`MIN_SUBSTEPS`] per tick; at k_E = 1e7 N/m on 0.1 kg and 1 kHz that is 50
+//! sub-steps per tick. The ω·dt rule alone keeps the sampled loop on the exact
+//! zero-order-hold model TF0503 analyses (leapfrog, second order): force_1dof
+//! at ω·T = 0.1 with one step per tick stays within 7 mN of it on 10 N (1.8 mN
+//! with two steps; the test allows 50 mN). Everything is
 //! deterministic for a seed: the only randomness is the sensor noise and the
 //! disturbance's waves, drawn from a ChaCha8 generator seeded with it. The
 //! disturbance d of (7-35) is the phase's declared bound D, as a sum of two
@@ -64,8 +66,8 @@ impl std::fmt::Display for SimError {
 /// deforms 5 cm.
 pub const RUNAWAY_DEPTH: f64 = 0.05;
 
-/// Fewest plant steps per control tick.
-pub const MIN_SUBSTEPS: usize = 2;
+/// Fewest plant steps per control tick (the ω·dt ≤ 0.2 rule decides above it).
+pub const MIN_SUBSTEPS: usize = 1;
 
 /// Run options.
 #[derive(Clone, Debug, Default)]
@@ -301,28 +303,17 @@ pub fn run_with(
     let mut t_enter = 0.0;
     let mut t = 0.0;
     let names: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
-    let tip_of = |b: &plant::Plant| env::Tip {
-        p: b.p(),
-        v: b.v(),
-        w: b.w(),
-        axis: b.q() * Vector3::z(),
-    };
     // the contact wrench on the tool and the deepest penetration [m]
-    let contact_depth = |envs: &[env::Env], b: &plant::Plant| {
-        let tip = tip_of(b);
+    let contact_depth = |envs: &[env::Env], tip: &env::Tip| {
         let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
         let mut depth = f64::NEG_INFINITY;
         for e in envs {
-            let c = e.contact(&tip);
+            let c = e.contact(tip);
             f += c.force;
             m += c.torque;
             depth = depth.max(c.depth);
         }
         (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), depth)
-    };
-    let contact_of = |envs: &[env::Env], b: &plant::Plant| {
-        let (w, depth) = contact_depth(envs, b);
-        (w, depth > 0.0)
     };
     let ending = loop {
         let p = &task.phases[phase];
@@ -348,7 +339,8 @@ pub fn run_with(
                 _ => rc0,
             },
         };
-        let (true_w, depth) = contact_depth(&envs, &body);
+        let tip_now = body.tip();
+        let (true_w, depth) = contact_depth(&envs, &tip_now);
         let touching = depth > 0.0;
         let mut measured = true_w;
         for k in 0..6 {
@@ -357,15 +349,21 @@ pub fn run_with(
             } else {
                 (noise[1], bias[1])
             };
-            measured[k] += b + sd * unit.sample(&mut rng);
+            // no draw without noise: a noiseless run skips the generator
+            let n = if sd > 0.0 {
+                sd * unit.sample(&mut rng)
+            } else {
+                0.0
+            };
+            measured[k] += b + n;
         }
         filtered += (measured - filtered) * alpha;
         let w_frame = to_frame(&rc, &filtered);
-        let (bv, bw) = (body.v(), body.w());
+        let (bv, bw) = (tip_now.v, tip_now.w);
         let twist_world = Vector6::new(bv.x, bv.y, bv.z, bw.x, bw.y, bw.z);
         let twist = to_frame(&rc, &twist_world);
         let rot = (body.q() * q0.inverse()).scaled_axis();
-        let bp = body.p();
+        let bp = tip_now.p;
         let rel = rc.transpose() * (bp - Vector3::from(frame.reference));
         let rrel = rc.transpose() * rot;
         let frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
@@ -456,7 +454,7 @@ pub fn run_with(
             contact: touching,
         };
         // contact over the whole tick: a bounce between two samples is a loss too
-        let lost = std::cell::Cell::new(false);
+        let mut lost = false;
         let substeps = substeps_for(&envs, true_w.fixed_rows::<3>(0).norm());
         let dt = period / substeps as f64;
         // the bounded disturbance d of (7-35), |d| ≤ D (the phase's `disturbance`):
@@ -474,12 +472,9 @@ pub fn run_with(
             Vector3::zeros()
         };
         for _ in 0..substeps {
-            let tip = tip_of(&body);
-            body.leapfrog(&held, dt, |b| {
-                let (cw, touching) = contact_of(&envs, b);
-                if !touching {
-                    lost.set(true);
-                }
+            let tip = body.leapfrog(&held, dt, |tip| {
+                let (cw, depth) = contact_depth(&envs, tip);
+                lost |= depth <= 0.0;
                 (
                     Vector3::new(cw[0], cw[1], cw[2]) + dist,
                     Vector3::new(cw[3], cw[4], cw[5]),
@@ -492,7 +487,7 @@ pub fn run_with(
                 }
             }
         }
-        sample.contact &= !lost.get();
+        sample.contact &= !lost;
         sink(&sample);
         t += period;
     };
@@ -618,6 +613,7 @@ fn initial_plant(
                 tau_max,
                 q: nalgebra::Vector2::from(q),
                 qd: nalgebra::Vector2::zeros(),
+                trig_cache: std::cell::Cell::new(None),
             };
             let tip = arm.tip();
             let gap = ((tip.x - tool.start[0]).powi(2)
@@ -632,6 +628,8 @@ fn initial_plant(
             }
             Ok(plant::Plant::Arm {
                 angle0: q[0] + q[1],
+                angle0_sc: (q[0] + q[1]).sin_cos(),
+                axis0: q0 * Vector3::z(),
                 arm,
                 z: base[2],
                 q0,

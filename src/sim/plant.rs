@@ -3,8 +3,9 @@
 //! actuation (a world wrench, or joint torques by (7-34)) and saturated at the
 //! plant's limits; the plant is then stepped under it and the contact force.
 
-use super::arm::TwoLink;
+use super::arm::{Trig, TwoLink};
 use super::control::Command;
+use super::env::Tip;
 use super::rigid::{Body, Inertial};
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3, Vector6};
 
@@ -19,6 +20,9 @@ pub enum Plant {
         z: f64,
         q0: UnitQuaternion<f64>,
         angle0: f64,
+        /// sin and cos of `angle0`, and the tool's axis at the start (q0·z).
+        angle0_sc: (f64, f64),
+        axis0: Vector3<f64>,
     },
 }
 
@@ -32,15 +36,53 @@ pub enum Actuation {
 }
 
 fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
-    let n = v.norm();
-    if lim.is_finite() && n > lim {
-        v * (lim / n)
+    // compared squared: the square root only when the limit is hit
+    let n2 = v.norm_squared();
+    if lim.is_finite() && n2 > lim * lim {
+        v * (lim / n2.sqrt())
     } else {
         v
     }
 }
 
 impl Plant {
+    /// The tool as the environments see it (one evaluation of the arm's
+    /// kinematics).
+    pub fn tip(&self) -> Tip {
+        match self {
+            Plant::Rigid { body, .. } => Tip {
+                p: body.p,
+                v: body.v,
+                w: body.w,
+                axis: body.q * Vector3::z(),
+            },
+            Plant::Arm { arm, .. } => self.arm_tip(arm, &arm.trig()),
+        }
+    }
+
+    fn arm_tip(&self, arm: &TwoLink, t: &Trig) -> Tip {
+        let Plant::Arm {
+            z,
+            angle0_sc,
+            axis0: a0,
+            ..
+        } = self
+        else {
+            unreachable!("arm_tip is called for the arm only")
+        };
+        let p = arm.tip_at(t);
+        let v = arm.jacobian_at(t) * arm.qd;
+        // the tool turns about z with q₁ + q₂ from its start angle0
+        let (sa, ca) = *angle0_sc;
+        let (s, c) = (t.s12 * ca - t.c12 * sa, t.c12 * ca + t.s12 * sa);
+        Tip {
+            p: Vector3::new(p.x, p.y, *z),
+            v: Vector3::new(v.x, v.y, 0.0),
+            w: Vector3::new(0.0, 0.0, arm.qd[0] + arm.qd[1]),
+            axis: Vector3::new(c * a0.x - s * a0.y, s * a0.x + c * a0.y, a0.z),
+        }
+    }
+
     pub fn p(&self) -> Vector3<f64> {
         match self {
             Plant::Rigid { body, .. } => body.p,
@@ -101,8 +143,10 @@ impl Plant {
         let Plant::Arm { arm, .. } = self else {
             return None;
         };
-        let j = arm.jacobian();
-        let lam = (j * arm.inertia(arm.m_hat).try_inverse()? * j.transpose()).try_inverse()?;
+        let t = arm.trig();
+        let j = arm.jacobian_at(&t);
+        let lam =
+            (j * arm.inertia_at(arm.m_hat, &t).try_inverse()? * j.transpose()).try_inverse()?;
         if j.determinant().abs() < 1e-6 {
             return None;
         }
@@ -162,15 +206,26 @@ impl Plant {
 
     /// One leapfrog step under the held actuation and the contact wrench, which
     /// `contact` evaluates (world force and torque at the tip) at the start and
-    /// after the drift: kick ½dt, drift dt, kick ½dt.
+    /// after the drift: kick ½dt, drift dt, kick ½dt. Returns the tip at the
+    /// start of the step (what the environments advance from).
     pub fn leapfrog(
         &mut self,
         a: &Actuation,
         dt: f64,
-        contact: impl Fn(&Plant) -> (Vector3<f64>, Vector3<f64>),
-    ) {
+        mut contact: impl FnMut(&Tip) -> (Vector3<f64>, Vector3<f64>),
+    ) -> Tip {
+        let mut start = None;
         for half in 0..2 {
-            let (f, t) = contact(self);
+            let trig = match self {
+                Plant::Arm { arm, .. } => Some(arm.trig()),
+                Plant::Rigid { .. } => None,
+            };
+            let tip = match (&*self, &trig) {
+                (Plant::Arm { arm, .. }, Some(t)) => self.arm_tip(arm, t),
+                _ => self.tip(),
+            };
+            let (f, t) = contact(&tip);
+            start.get_or_insert(tip);
             match (&mut *self, a) {
                 (Plant::Rigid { body, inertial }, Actuation::Wrench(fa, ta)) => {
                     body.kick(inertial, &(fa + f), &(ta + t), 0.5 * dt);
@@ -179,7 +234,9 @@ impl Plant {
                     }
                 }
                 (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
-                    arm.kick(&(tau + Vector2::new(t.z, t.z)), &f.xy(), 0.5 * dt);
+                    // a torque about z at the tip loads both joints
+                    let trig = trig.unwrap_or_else(|| arm.trig());
+                    arm.kick_at(&trig, &(tau + Vector2::new(t.z, t.z)), &f.xy(), 0.5 * dt);
                     if half == 0 {
                         arm.drift(dt);
                     }
@@ -187,6 +244,7 @@ impl Plant {
                 _ => {}
             }
         }
+        start.unwrap_or_else(|| self.tip())
     }
 
     /// Step under the held actuation and the contact force and torque (world, at the tip).

@@ -59,6 +59,10 @@ impl Body {
     /// Velocity update over h under a world force and torque at the tip (a "kick").
     pub fn kick(&mut self, m: &Inertial, force: &Vector3<f64>, torque: &Vector3<f64>, h: f64) {
         self.v += force * (h / m.mass);
+        if *torque == Vector3::zeros() && self.w == Vector3::zeros() {
+            // no torque on a body at rest in rotation: ω stays zero (exactly)
+            return;
+        }
         let wb = self.q.inverse_transform_vector(&self.w);
         let tb = self.q.inverse_transform_vector(torque);
         let iw = m.inertia * wb;
@@ -88,23 +92,21 @@ impl Body {
     /// Position and orientation update over dt with the current velocities (a "drift").
     pub fn drift(&mut self, dt: f64) {
         self.p += self.v * dt;
-        self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
+        if self.w != Vector3::zeros() {
+            self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
+        }
     }
 
     /// Kinetic energy [J].
     pub fn energy(&self, m: &Inertial) -> f64 {
-        let r = self.q.to_rotation_matrix();
-        let wb = r.inverse() * self.w;
+        let wb = self.q.inverse_transform_vector(&self.w);
         0.5 * m.mass * self.v.norm_squared() + 0.5 * wb.dot(&(m.inertia * wb))
     }
 
     pub fn is_finite(&self) -> bool {
-        self.p
-            .iter()
-            .chain(self.v.iter())
-            .chain(self.w.iter())
-            .all(|x| x.is_finite())
-            && self.q.coords.iter().all(|x| x.is_finite())
+        // a NaN or an infinity anywhere makes the sum non-finite (so would an
+        // overflow of the sum, at magnitudes that are a divergence anyway)
+        (self.p.sum() + self.v.sum() + self.w.sum() + self.q.coords.sum()).is_finite()
     }
 }
 
