@@ -5,7 +5,7 @@ use crate::compile;
 use crate::diagnostic::{self, Severity};
 use crate::files;
 use crate::rules;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -80,10 +80,15 @@ enum Cmd {
     Explain { code: Option<String> },
     /// Simulate a task (a `.task` file or a compiled artifact) and judge it against its `expect` block.
     Run {
+        /// The task file or artifact; with `--replay`, the case id (a unique prefix will do).
+        #[arg(value_name = "FILE|CASE_ID")]
         file: PathBuf,
-        /// Seed of the sensor noise (runs are deterministic for a seed).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Re-run one case of a batch report bit for bit: `run --replay r.json 3f9c…`.
+        #[arg(long, value_name = "REPORT.json")]
+        replay: Option<PathBuf>,
+        /// Seed of the sensor noise (runs are deterministic for a seed; default 0).
+        #[arg(long)]
+        seed: Option<u64>,
         /// The task to run when the file declares several.
         #[arg(long)]
         task: Option<String>,
@@ -101,6 +106,66 @@ enum Cmd {
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
     },
+    /// Run a batch: a manifest of tasks, overrides and sweeps (or every `*.task`
+    /// below a directory, expecting pass), in parallel, with reports.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Batch {
+        #[command(subcommand)]
+        sub: Option<BatchCmd>,
+        #[command(flatten)]
+        args: BatchArgs,
+    },
+}
+
+#[derive(Subcommand)]
+enum BatchCmd {
+    /// Merge shard reports (`--json` of `batch --shard K/N`) into the report of one run.
+    Merge {
+        #[arg(required = true, value_name = "SHARD.json")]
+        shards: Vec<PathBuf>,
+        #[command(flatten)]
+        out: ReportArgs,
+    },
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// Write every case (parameters, seed, outcome, measured values) as JSON (atomically).
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write JUnit XML, one testcase per case (atomically).
+    #[arg(long, value_name = "FILE")]
+    junit: Option<PathBuf>,
+    /// Write a self-contained HTML report with sweep plots and the worst traces (atomically).
+    #[arg(long, value_name = "FILE")]
+    html: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BatchArgs {
+    /// A batch manifest (YAML), or a directory whose `*.task` files run once each.
+    #[arg(required = true, value_name = "MANIFEST|DIR")]
+    path: Option<PathBuf>,
+    /// Worker threads (0: one per core).
+    #[arg(long, short, default_value_t = 0)]
+    jobs: usize,
+    #[command(flatten)]
+    out: ReportArgs,
+    /// Run only the slice K of N of the case list (`2/4`), or `auto` from a
+    /// Slurm array or Kubernetes Indexed Job.
+    #[arg(long, value_name = "K/N|auto")]
+    shard: Option<String>,
+    /// The number of shards for `--shard auto` in a Kubernetes Indexed Job (its `completions`).
+    #[arg(long, value_name = "N")]
+    shard_count: Option<usize>,
+    /// Give up on a case after this many seconds of wall clock (recorded as `case_timeout`).
+    #[arg(long, value_name = "SECONDS")]
+    case_timeout: Option<f64>,
+    /// The master seed (default: the manifest's `seed`, else 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    #[arg(long, value_enum, default_value = "auto")]
+    color: Color,
 }
 
 fn use_color(c: Color) -> bool {
@@ -136,6 +201,31 @@ pub fn main() -> ExitCode {
         Cmd::Explain { code } => explain(code),
         Cmd::Run {
             file,
+            replay: Some(report),
+            seed,
+            task,
+            trace,
+            plot,
+            set,
+            format,
+            color,
+        } => {
+            if seed.is_some() || task.is_some() || !set.is_empty() {
+                return io_error(
+                    "--replay takes the case's seed, task and overrides from the report: drop --seed, --task and --set",
+                );
+            }
+            replay_cmd(
+                &report,
+                &file.to_string_lossy(),
+                (trace, plot),
+                format,
+                use_color(color),
+            )
+        }
+        Cmd::Run {
+            file,
+            replay: None,
             seed,
             task,
             trace,
@@ -145,13 +235,18 @@ pub fn main() -> ExitCode {
             color,
         } => run_cmd(
             &file,
-            seed,
+            seed.unwrap_or(0),
             task,
             (trace, plot),
             &set,
             format,
             use_color(color),
         ),
+        Cmd::Batch {
+            sub: Some(BatchCmd::Merge { shards, out }),
+            ..
+        } => merge_cmd(&shards, &out),
+        Cmd::Batch { sub: None, args } => batch_cmd(&args),
     }
 }
 
@@ -447,13 +542,14 @@ fn run_cmd(
         None => None,
     };
     let mut csv_error = None;
-    let (mut kept, mut stride, mut seen) = (Vec::new(), 1usize, 0usize);
+    let mut kept = plot_out.as_ref().map(|_| crate::sim::Decimator::new(4096));
     let wall = std::time::Instant::now();
     let run = crate::sim::run_with(
         &artifact,
         &crate::sim::Options {
             seed,
             max_time: None,
+            deadline: None,
         },
         &mut |s| {
             judge.push(s);
@@ -463,20 +559,8 @@ fn run_cmd(
             {
                 csv_error = Some(e);
             }
-            if plot_out.is_some() {
-                if seen.is_multiple_of(stride) {
-                    kept.push(s.clone());
-                    if kept.len() >= 4096 {
-                        // halve: keep every other, sample half as often from now on
-                        let mut i = 0;
-                        kept.retain(|_| {
-                            i += 1;
-                            i % 2 == 1
-                        });
-                        stride *= 2;
-                    }
-                }
-                seen += 1;
+            if let Some(k) = kept.as_mut() {
+                k.push(s);
             }
         },
     );
@@ -495,7 +579,9 @@ fn run_cmd(
         }
     }
     if let Some(out) = plot_out {
-        trace.samples = kept;
+        trace.samples = kept
+            .map(crate::sim::Decimator::into_samples)
+            .unwrap_or_default();
         let svg = match crate::sim::plot::svg(&trace, artifact.plant.force_limit) {
             Ok(s) => s,
             Err(e) => return io_error(format!("plot: {e}")),
@@ -516,5 +602,326 @@ fn run_cmd(
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
+    }
+}
+
+/// `run --replay REPORT ID`: the case's file (checked against its id), task,
+/// seed and overrides from the report, then exactly `run`.
+fn replay_cmd(
+    report: &std::path::Path,
+    id: &str,
+    outputs: (Option<PathBuf>, Option<PathBuf>),
+    format: LintFormat,
+    color: bool,
+) -> ExitCode {
+    let r = match read_report(report) {
+        Ok(r) => r,
+        Err(e) => return io_error(e),
+    };
+    let found: Vec<&crate::batch::CaseRecord> = r
+        .cases
+        .iter()
+        .filter(|c| !id.is_empty() && c.id.starts_with(id))
+        .collect();
+    let rec = match found.as_slice() {
+        [c] => *c,
+        [] => {
+            return io_error(format!(
+                "{}: no case `{id}` among its {} cases",
+                report.display(),
+                r.cases.len()
+            ));
+        }
+        many => {
+            return io_error(format!(
+                "`{id}` is the start of {} case ids ({}): give more digits",
+                many.len(),
+                many.iter()
+                    .map(|c| c.id.as_str())
+                    .take(5)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+    };
+    let case = match crate::batch::Case::from_record(rec) {
+        Ok(c) => c,
+        Err(e) => return io_error(e),
+    };
+    eprintln!("replaying case {}: {}", rec.id, rec.run_command);
+    run_cmd(
+        std::path::Path::new(&rec.file),
+        rec.seed,
+        Some(rec.task.clone()),
+        outputs,
+        &case.overrides(),
+        format,
+        color,
+    )
+}
+
+fn read_report(path: &std::path::Path) -> Result<crate::batch::BatchReport, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::batch::BatchReport::from_json(&text, &path.display().to_string())
+}
+
+/// Fail before a long batch runs, not after, when a report could not be written.
+fn check_outputs(out: &ReportArgs) -> Result<(), String> {
+    for p in [&out.json, &out.junit, &out.html].into_iter().flatten() {
+        let dir = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            return Err(format!(
+                "{}: the directory {} does not exist",
+                p.display(),
+                dir.display()
+            ));
+        }
+        if p.is_dir() {
+            return Err(format!("{}: is a directory", p.display()));
+        }
+    }
+    Ok(())
+}
+
+/// Write the reports asked for (each atomically); the first error, if any.
+fn write_reports(r: &crate::batch::BatchReport, out: &ReportArgs) -> Result<(), String> {
+    use crate::batch::{html, report};
+    let json_path = out.json.as_ref().map(|p| p.display().to_string());
+    let mut first_error = None;
+    let mut put = |p: &PathBuf, text: Result<String, String>| {
+        let res = text.and_then(|t| {
+            files::write_atomic(p, t.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))
+        });
+        if let Err(e) = res {
+            first_error.get_or_insert(e);
+        }
+    };
+    if let Some(p) = &out.json {
+        put(p, Ok(r.to_json()));
+    }
+    if let Some(p) = &out.junit {
+        put(p, report::junit(r, json_path.as_deref()));
+    }
+    if let Some(p) = &out.html {
+        // the worst cases run again for their traces
+        let traces: Vec<(String, String)> = html::worst(r, 3)
+            .into_iter()
+            .filter_map(|rec| {
+                let svg =
+                    crate::batch::Case::from_record(rec).and_then(|c| crate::batch::trace_svg(&c));
+                match svg {
+                    Ok(svg) => Some((rec.id.clone(), svg)),
+                    Err(e) => {
+                        eprintln!(
+                            "warning: no trace of case {} in the HTML report: {e}",
+                            rec.id
+                        );
+                        None
+                    }
+                }
+            })
+            .collect();
+        put(p, html::render(r, &traces));
+    }
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+fn batch_exit(r: &crate::batch::BatchReport, written: Result<(), String>) -> ExitCode {
+    match written {
+        Err(e) => io_error(e),
+        Ok(()) if r.all_as_expected() => ExitCode::SUCCESS,
+        Ok(()) => ExitCode::from(1),
+    }
+}
+
+fn merge_cmd(paths: &[PathBuf], out: &ReportArgs) -> ExitCode {
+    if let Err(e) = check_outputs(out) {
+        return io_error(e);
+    }
+    let mut shards = Vec::new();
+    for p in paths {
+        match read_report(p) {
+            Ok(r) => shards.push((p.display().to_string(), r)),
+            Err(e) => return io_error(e),
+        }
+    }
+    let merged = match crate::batch::report::merge(&shards) {
+        Ok(r) => r,
+        Err(e) => return io_error(e),
+    };
+    let json_path = out.json.as_ref().map(|p| p.display().to_string());
+    print!(
+        "{}",
+        crate::batch::report::summary(&merged, None, json_path.as_deref())
+    );
+    batch_exit(&merged, write_reports(&merged, out))
+}
+
+fn batch_cmd(args: &BatchArgs) -> ExitCode {
+    use crate::batch::{self, manifest};
+    let color = use_color(args.color);
+    let Some(path) = &args.path else {
+        return io_error("batch needs a manifest or a directory");
+    };
+    if let Err(e) = check_outputs(&args.out) {
+        return io_error(e);
+    }
+    if args
+        .case_timeout
+        .is_some_and(|t| !(t > 0.0 && t.is_finite()))
+    {
+        return io_error("--case-timeout takes a positive number of seconds");
+    }
+    let mut m = if path.is_dir() {
+        match manifest::of_directory(path) {
+            Ok(m) => m,
+            Err(e) => return io_error(e),
+        }
+    } else {
+        match manifest::load(path) {
+            Ok(m) => m,
+            Err((file, errors)) => {
+                for e in &errors {
+                    eprintln!("{}\n", manifest::render(&file, e, color));
+                }
+                eprintln!(
+                    "error: {} is not a valid batch manifest ({} error{}); nothing ran",
+                    path.display(),
+                    errors.len(),
+                    if errors.len() == 1 { "" } else { "s" }
+                );
+                return ExitCode::from(2);
+            }
+        }
+    };
+    if let Some(s) = args.seed {
+        m.seed = s;
+    }
+    let all = match batch::expand(&m) {
+        Ok(c) => c,
+        Err(e) => return io_error(format!("{}: {e}", path.display())),
+    };
+    let shard = match args.shard.as_deref() {
+        None => None,
+        Some("auto") => match batch::Shard::from_env(|k| std::env::var(k).ok(), args.shard_count) {
+            Ok(s) => Some(s),
+            Err(e) => return io_error(e),
+        },
+        Some(s) => match s.parse::<batch::Shard>() {
+            Ok(s) => Some(s),
+            Err(e) => return io_error(format!("--shard {e}")),
+        },
+    };
+    let plan: Vec<String> = all.iter().map(|c| c.id.clone()).collect();
+    let cases: Vec<batch::Case> = all
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, c)| c)
+        .collect();
+    let jobs = if args.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        args.jobs
+    };
+    let opts = batch::RunOptions {
+        case_timeout: args.case_timeout,
+    };
+    let progress = Progress::new(cases.len());
+    // a panicking case is recorded as that case's error; its message is in
+    // the report, so the default hook's print would only scramble the output
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let wall = std::time::Instant::now();
+    let results = batch::execute(
+        &cases,
+        jobs,
+        |c| batch::run_case(c, &opts),
+        |c, r| progress.done(c, r),
+    );
+    let wall_s = wall.elapsed().as_secs_f64();
+    std::panic::set_hook(hook);
+    progress.finish();
+    let results = match results {
+        Ok(r) => r,
+        Err(e) => return io_error(e),
+    };
+    let records = cases
+        .iter()
+        .zip(results)
+        .map(|(c, r)| batch::CaseRecord::new(c, r))
+        .collect();
+    let report = batch::BatchReport::new(&m.path, m.seed, plan, shard, records);
+    let json_path = args.out.json.as_ref().map(|p| p.display().to_string());
+    print!(
+        "{}",
+        batch::report::summary(&report, Some((wall_s, jobs)), json_path.as_deref())
+    );
+    batch_exit(&report, write_reports(&report, &args.out))
+}
+
+/// Progress of a batch on stderr: a bar on a terminal, a line per case otherwise.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    done: std::sync::atomic::AtomicUsize,
+    bad: std::sync::atomic::AtomicUsize,
+    total: usize,
+}
+
+impl Progress {
+    fn new(total: usize) -> Progress {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(total as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} cases, eta {eta}  {msg}",
+            ) {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b
+        });
+        Progress {
+            bar,
+            done: 0.into(),
+            bad: 0.into(),
+            total,
+        }
+    }
+
+    fn done(&self, c: &crate::batch::Case, r: &crate::batch::CaseResult) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let n = self.done.fetch_add(1, Relaxed) + 1;
+        let ok = crate::batch::meets(&c.expected, r);
+        let line = format!(
+            "[{n:>w$}/{}] {:<12} {} ({:.3} s){}",
+            self.total,
+            r.outcome.to_string(),
+            c.task,
+            r.wall_time_s,
+            if ok { "" } else { "  NOT AS EXPECTED" },
+            w = self.total.to_string().len()
+        );
+        match &self.bar {
+            Some(b) => {
+                if !ok {
+                    let bad = self.bad.fetch_add(1, Relaxed) + 1;
+                    b.println(line);
+                    b.set_message(format!("{bad} not as expected"));
+                }
+                b.inc(1);
+            }
+            None => eprintln!("{line}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
     }
 }

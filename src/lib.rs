@@ -5,6 +5,7 @@
 
 pub mod algebra;
 pub mod analysis;
+pub mod batch;
 pub mod bias;
 pub mod checked;
 pub mod cli;

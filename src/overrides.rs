@@ -4,7 +4,10 @@
 //!
 //! Paths: `plant.KEY`, `plant.BLOCK.KEY` (`plant.model.mass`,
 //! `plant.limits.force`), `control.KEY`, `sensor.KEY`,
-//! `environment.NAME.KEY`, `tool.NAME.KEY`, `phase.NAME.gains.KEY`. The value
+//! `environment.NAME.KEY`, `tool.NAME.KEY`, `phase.NAME.gains.KEY`; a
+//! component of a vector as `KEY[i]` (`tool.peg.start[0]=1.2 mm`), and a
+//! property's estimate as `KEY.estimate` (`environment.wall.stiffness.estimate=
+//! 2.5e3 N/m`). The value
 //! is written as in the file: `0.4`, `1e6 N/m`, `[1.2, 0, 6] mm`. An existing
 //! property's values are replaced (its `estimate` and `within` are kept); a
 //! missing one is added to the block. Lines do not move, so diagnostics keep
@@ -71,14 +74,83 @@ fn kind_of(word: &str) -> Option<DeclKind> {
     })
 }
 
-/// The edit that sets `key` (possibly `block.key`) in a props block.
+/// `start[0]` → (`start`, Some(0)); `start` → (`start`, None).
+fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
+    match key.split_once('[') {
+        None => Ok((key, None)),
+        Some((name, rest)) => {
+            let i = rest
+                .strip_suffix(']')
+                .and_then(|i| i.trim().parse::<usize>().ok())
+                .ok_or_else(|| format!("`{key}`: a component is written `{name}[0]`"))?;
+            Ok((name, Some(i)))
+        }
+    }
+}
+
+/// The edit that sets one component of a vector property: the item's text is
+/// replaced, divided by the vector's unit when it has one, so that a value
+/// with its own unit (`1.2 mm` in `[0.8, 0, 6] mm`) is unit-checked like the
+/// rest: `[(1.2 mm) / (1 mm), 0, 6] mm`.
+fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Edit, String> {
+    let key = &p.key.name;
+    let [v] = p.values.as_slice() else {
+        return Err(format!(
+            "{what}.{key} is not one vector, so `{key}[{i}]` has no meaning"
+        ));
+    };
+    let ast::ExprKind::Vector { items, unit } = &v.kind else {
+        return Err(format!(
+            "{what}.{key} is not a vector, so `{key}[{i}]` has no meaning"
+        ));
+    };
+    let item = items.get(i).ok_or_else(|| {
+        format!(
+            "{what}.{key} has {} components (`{key}[0]` to `{key}[{}]`)",
+            items.len(),
+            items.len().saturating_sub(1)
+        )
+    })?;
+    let text = match unit {
+        Some(u) => format!("({value}) / (1 {})", u.text),
+        None => value.to_string(),
+    };
+    Ok(Edit {
+        span: item.span,
+        text,
+    })
+}
+
+/// The edit that sets (or adds) the `estimate` of a property.
+fn edit_estimate(p: &ast::Prop, value: &str) -> Edit {
+    match &p.estimate {
+        Some(e) => Edit {
+            span: e.span,
+            text: value.to_string(),
+        },
+        None => {
+            let at = p.values.last().map_or(p.key.span.end, |v| v.span.end);
+            Edit {
+                span: Span::new(at, at),
+                text: format!(" estimate {value}"),
+            }
+        }
+    }
+}
+
+/// The edit that sets `key` (possibly `block.key`, `key[i]` or `key.estimate`)
+/// in a props block.
 fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result<Edit, String> {
     match keys {
         [key] => {
+            let (key, index) = split_index(key)?;
             for e in &props.entries {
                 if let PropEntry::Prop(p) = e
                     && p.key.name == *key
                 {
+                    if let Some(i) = index {
+                        return edit_component(p, i, value, what);
+                    }
                     let span = match (p.values.first(), p.values.last()) {
                         (Some(a), Some(b)) => a.span.to(b.span),
                         _ => Span::new(p.key.span.end, p.key.span.end),
@@ -91,12 +163,25 @@ fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result
                     return Ok(Edit { span, text });
                 }
             }
+            if index.is_some() {
+                return Err(format!("{what} has no `{key}` to set a component of"));
+            }
             // absent: add it right after the opening brace
             let at = props.span.start + 1;
             Ok(Edit {
                 span: Span::new(at, at),
                 text: format!(" {key} {value};"),
             })
+        }
+        [key, est] if est == "estimate" => {
+            for e in &props.entries {
+                if let PropEntry::Prop(p) = e
+                    && p.key.name == *key
+                {
+                    return Ok(edit_estimate(p, value));
+                }
+            }
+            Err(format!("{what} has no `{key}` to set the estimate of"))
         }
         [block, rest @ ..] => {
             for e in &props.entries {
@@ -268,6 +353,47 @@ mod tests {
         assert!(
             t.contains("gains { force_bandwidth 20 Hz; bandwidth"),
             "{t}"
+        );
+    }
+
+    #[test]
+    fn components_and_estimates_are_set_with_unit_checking() {
+        let t = set(&[
+            "tool.probe.start[0]=1.2 mm",
+            "environment.wall.stiffness.estimate=2e4 N/m",
+        ])
+        .unwrap();
+        assert!(t.contains("start [(1.2 mm) / (1 mm), 0, 5] mm"), "{t}");
+        assert!(
+            t.contains("stiffness 1e4 N/m estimate 2e4 N/m within x2"),
+            "{t}"
+        );
+        let t = set(&["plant.mass.estimate=1.1 kg"]).unwrap();
+        assert!(t.contains("mass 1 kg estimate 1.1 kg;"), "{t}");
+        // the value is checked as the file: a force where a length goes is TF0102
+        let bad = apply(
+            &SourceFile::new("t.task", TASK),
+            None,
+            &["tool.probe.start[2]=3 N".parse().unwrap()],
+        )
+        .unwrap();
+        let a = crate::analysis::check(&bad);
+        assert!(
+            a.diagnostics.iter().any(|d| d.code.0 == "TF0102"),
+            "{:?}",
+            a.diagnostics
+        );
+        let e = set(&["tool.probe.start[3]=1 mm"]).unwrap_err();
+        assert!(e.contains("3 components"), "{e}");
+        assert!(
+            set(&["tool.probe.start[x]=1 mm"])
+                .unwrap_err()
+                .contains("start[0]")
+        );
+        assert!(
+            set(&["plant.limits.force[0]=1 N"])
+                .unwrap_err()
+                .contains("not a vector")
         );
     }
 

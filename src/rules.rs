@@ -140,6 +140,11 @@ rules! {
         "The velocity term 26·k̂_E·|ẋ|/λ of (7-43) (or its impedance analogue) grows with the speed along the pushing direction. When a phase's commanded motion carries the tool into the next phase's contact faster than the largest speed at which a feasible bias exists, the contact may bounce on entry. The same bound gives every phase's `max_safe_speeds` in the compiled artifact.",
         "phase approach { artificial { v = [0, 0, -50] mm/s; w = 0 } until fz > 1 N -> write }",
         "phase approach { artificial { v = [0, 0, -5] mm/s; w = 0 } until fz > 1 N -> write }";
+    OUTSIDE_BOUND = "TF0506", "true-value-outside-bound", Error,
+        "a true plant or environment value outside the bound declared around its estimate",
+        "`stiffness 1e4 N/m estimate 2e4 N/m within x2` says the controller's estimate is within a factor 2 of the truth, and the robustness checks (TF0503, TF0504) are proofs over that bound. When the true value lies outside it, those proofs say nothing about this plant. Like TF0503 and TF0504 this error predicts a failure rather than an ill-formed task: `lint` fails, `run` and `batch` still simulate it, which is how a sweep maps a controller beyond the uncertainty it was designed for.",
+        "environment wall { stiffness 1e4 N/m estimate 4e4 N/m within x2 }",
+        "environment wall { stiffness 1e4 N/m estimate 4e4 N/m within x4 }";
     UNUSED = "TF0601", "unused-declaration", Warning,
         "a declaration nothing uses",
         "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",
@@ -147,7 +152,7 @@ rules! {
         "(remove the declaration, or use it with `frame spare` in a phase)";
     OUT_OF_RANGE = "TF0701", "value-out-of-range", Error,
         "a parameter outside its physical range",
-        "Masses, stiffnesses, rates and lengths are positive; friction coefficients and damping ratios are non-negative; an estimate's bound contains 1 (the estimate can be right).",
+        "Masses, stiffnesses, rates and lengths are positive; friction coefficients and damping ratios are non-negative; an estimate's bound contains 1 (the estimate can be right). (A true value outside its declared bound is TF0506.)",
         "plant cartesian { mass -1 kg }",
         "plant cartesian { mass 1 kg }";
     MISSING = "TF0702", "missing-property", Error,
@@ -170,7 +175,7 @@ rules! {
 /// Errors that predict a failing run rather than an ill-formed task: the task
 /// is still analysed and compiled, `lint` and `compile` still fail, and `run`
 /// simulates it anyway, to show the failure (the negative controls).
-pub const PREDICTIVE: &[Code] = &[FORCE_LOOP_UNSTABLE, BIAS_INFEASIBLE];
+pub const PREDICTIVE: &[Code] = &[FORCE_LOOP_UNSTABLE, BIAS_INFEASIBLE, OUTSIDE_BOUND];
 
 pub fn lookup(code: &str) -> Option<&'static Rule> {
     let code = code.trim().to_ascii_uppercase();

@@ -25,7 +25,7 @@ fn lint_examples_exits_zero() {
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "9 files checked: 0 errors, 0 warnings",
+            "10 files checked: 0 errors, 0 warnings",
         ));
 }
 

@@ -42,6 +42,7 @@ fn run(c: &CompiledTask, seed: u64) -> (sim::Trace, verdict::Verdict) {
         &Options {
             seed,
             max_time: None,
+            deadline: None,
         },
     )
     .expect("simulates");
@@ -641,6 +642,7 @@ fn a_streamed_run_keeps_nothing_and_writes_the_same_trace() {
     let opts = Options {
         seed: 1,
         max_time: None,
+        deadline: None,
     };
     let full = sim::run(&c, &opts).unwrap();
     let mut rows: Vec<u8> = Vec::new();

@@ -998,7 +998,7 @@ pub fn uncertain(
     if ratio < bounds[0] * (1.0 - 1e-9) || ratio > bounds[1] * (1.0 + 1e-9) {
         ev.diags.push(
             Diagnostic::new(
-                rules::OUT_OF_RANGE,
+                rules::OUTSIDE_BOUND,
                 span,
                 format!(
                     "the true `{key}` is outside the declared bound: estimate/true = {} is not in [{}, {}]",
@@ -1007,7 +1007,7 @@ pub fn uncertain(
                     super::eval::fmt_num(bounds[1])
                 ),
             )
-            .help("widen the bound or correct the estimate; the robustness checks assume the bound holds"),
+            .help("widen the bound or correct the estimate: the robustness checks (TF0503, TF0504) hold only within it"),
         );
     }
     Some(Uncertain {

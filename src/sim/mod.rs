@@ -52,12 +52,18 @@ use serde::Serialize;
 pub enum SimError {
     /// The task needs a model the simulator does not have yet.
     Unsupported(String),
+    /// The wall-clock deadline of [`Options::deadline`] passed at this simulated time [s].
+    Deadline { sim_time: f64 },
 }
 
 impl std::fmt::Display for SimError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SimError::Unsupported(s) => write!(f, "cannot simulate this task yet: {s}"),
+            SimError::Deadline { sim_time } => write!(
+                f,
+                "the wall-clock limit passed after {sim_time:.3} s simulated"
+            ),
         }
     }
 }
@@ -76,6 +82,9 @@ pub struct Options {
     pub seed: u64,
     /// Stop after this much simulated time [s] (default: the sum of the phases' timeouts + 1 s).
     pub max_time: Option<f64>,
+    /// Give up with [`SimError::Deadline`] when the wall clock passes this
+    /// instant (checked every 64 ticks): a batch's `--case-timeout`.
+    pub deadline: Option<std::time::Instant>,
 }
 
 /// One control tick, compliance frame of the phase unless noted.
@@ -315,6 +324,7 @@ pub fn run_with(
         }
         (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), depth)
     };
+    let mut ticks = 0u64;
     let ending = loop {
         let p = &task.phases[phase];
         let pf = &phase_frames[phase];
@@ -428,6 +438,13 @@ pub fn run_with(
         }
         if t >= max_time {
             break Ending::TimeLimit;
+        }
+        ticks += 1;
+        if let Some(deadline) = opts.deadline
+            && ticks.is_multiple_of(64)
+            && std::time::Instant::now() >= deadline
+        {
+            return Err(SimError::Deadline { sim_time: t });
         }
         // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29)
         let tick_model = Model {
@@ -754,4 +771,45 @@ pub fn csv_row(w: &mut dyn std::io::Write, phases: &[String], x: &Sample) -> std
         write!(w, ",{v}")?;
     }
     writeln!(w, ",{}", u8::from(x.contact))
+}
+
+/// A decimated copy of a streamed trace, for plots: every `stride`-th sample,
+/// the stride doubling (and every other kept sample dropped) whenever `cap`
+/// samples are kept, so a run of any length keeps between cap/2 and cap.
+pub struct Decimator {
+    kept: Vec<Sample>,
+    stride: usize,
+    seen: usize,
+    cap: usize,
+}
+
+impl Decimator {
+    /// Keep at most `cap` samples (the plots use 4,096).
+    pub fn new(cap: usize) -> Decimator {
+        Decimator {
+            kept: Vec::new(),
+            stride: 1,
+            seen: 0,
+            cap: cap.max(2),
+        }
+    }
+
+    pub fn push(&mut self, s: &Sample) {
+        if self.seen.is_multiple_of(self.stride) {
+            self.kept.push(s.clone());
+            if self.kept.len() >= self.cap {
+                let mut i = 0;
+                self.kept.retain(|_| {
+                    i += 1;
+                    i % 2 == 1
+                });
+                self.stride *= 2;
+            }
+        }
+        self.seen += 1;
+    }
+
+    pub fn into_samples(self) -> Vec<Sample> {
+        self.kept
+    }
 }

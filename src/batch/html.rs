@@ -1,0 +1,381 @@
+//! `batch --html`: one self-contained offline page (no scripts, no external
+//! files): the summary table; for every group with swept parameters a
+//! pass/fail scatter over them (a heat map of the pass rate for a 2-D grid;
+//! the pairs of the first three parameters when there are more); and the
+//! force and position traces of the worst cases, all as inline SVG.
+
+use super::report::{BatchReport, CaseRecord, groups, wilson};
+use super::{CaseOutcome, Param};
+use plotters::prelude::*;
+
+const PASS: RGBColor = RGBColor(30, 150, 60);
+const FAIL: RGBColor = RGBColor(210, 40, 40);
+const OTHER: RGBColor = RGBColor(120, 120, 120);
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn color(c: &CaseRecord) -> RGBColor {
+    match c.outcome {
+        CaseOutcome::Pass => PASS,
+        CaseOutcome::Fail | CaseOutcome::Diverged => FAIL,
+        _ => OTHER,
+    }
+}
+
+fn axis_name(p: &Param) -> String {
+    if p.unit.is_empty() {
+        p.path.clone()
+    } else {
+        format!("{} [{}]", p.path, p.unit)
+    }
+}
+
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v.fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let pad = if hi - lo > 1e-12 {
+        0.05 * (hi - lo)
+    } else {
+        0.5 * lo.abs().max(1.0)
+    };
+    (lo - pad, hi + pad)
+}
+
+/// A deterministic jitter in [−0.3, 0.3] from a case id (for 1-D strips).
+fn jitter(id: &str) -> f64 {
+    let h = u64::from_str_radix(id.get(..8).unwrap_or("0"), 16).unwrap_or(0);
+    (h as f64 / u32::MAX as f64 - 0.5) * 0.6
+}
+
+/// The swept value of `path` in a case.
+fn value(c: &CaseRecord, path: &str) -> Option<f64> {
+    c.params
+        .iter()
+        .find(|p| p.swept && p.path == path)
+        .map(|p| p.number)
+}
+
+/// Whether an axis reads better on a log scale: positive values spanning
+/// a decade or more (a `log_uniform` sweep, typically).
+fn log_axis(cases: &[&CaseRecord], path: &str) -> bool {
+    let (lo, hi) = cases
+        .iter()
+        .filter_map(|c| value(c, path))
+        .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
+    lo > 0.0 && hi / lo >= 10.0
+}
+
+/// Tick labels of a log axis (plotted as log10) in the written unit.
+fn log_label(v: &f64) -> String {
+    crate::analysis::eval::fmt_num(10f64.powf(*v))
+}
+
+fn lin_label(v: &f64) -> String {
+    crate::analysis::eval::fmt_num(*v)
+}
+
+fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String, String> {
+    let xlog = log_axis(cases, &x.path);
+    let ylog = y.is_some_and(|y| log_axis(cases, &y.path));
+    let at = |c: &CaseRecord, p: &Param, log: bool| {
+        value(c, &p.path).map(|v| if log { v.log10() } else { v })
+    };
+    let desc = |p: &Param, log: bool| {
+        if log {
+            format!("{} (log scale)", axis_name(p))
+        } else {
+            axis_name(p)
+        }
+    };
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (520, 400)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let xs = range(cases.iter().filter_map(|c| at(c, x, xlog)));
+        let (ys, y_desc) = match y {
+            Some(y) => (
+                range(cases.iter().filter_map(|c| at(c, y, ylog))),
+                desc(y, ylog),
+            ),
+            None => ((-0.6, 1.6), "fail (0) / pass (1)".to_string()),
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(desc(x, xlog))
+            .y_desc(y_desc)
+            .x_label_formatter(if xlog { &log_label } else { &lin_label })
+            .y_label_formatter(if ylog { &log_label } else { &lin_label })
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let pts = cases.iter().filter_map(|c| {
+            let px = at(c, x, xlog)?;
+            let py = match y {
+                Some(y) => at(c, y, ylog)?,
+                None => {
+                    let band = if c.outcome == CaseOutcome::Pass {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                    band + jitter(&c.id) * 0.5
+                }
+            };
+            Some(Circle::new((px, py), 4, color(c).filled()))
+        });
+        chart.draw_series(pts).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(out)
+}
+
+/// The pass rate over a 2-D grid: one cell per pair of values.
+fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, String> {
+    let uniq = |path: &str| {
+        let mut v: Vec<f64> = cases.iter().filter_map(|c| value(c, path)).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (xv, yv) = (uniq(&x.path), uniq(&y.path));
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (520, 400)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..xv.len() as f64, 0.0..yv.len() as f64)
+            .map_err(|e| e.to_string())?;
+        let xl = |v: &f64| {
+            xv.get(v.floor() as usize)
+                .filter(|_| (v.fract() - 0.5).abs() < 0.01)
+                .map_or(String::new(), |x| format!("{x}"))
+        };
+        let yl = |v: &f64| {
+            yv.get(v.floor() as usize)
+                .filter(|_| (v.fract() - 0.5).abs() < 0.01)
+                .map_or(String::new(), |y| format!("{y}"))
+        };
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(2 * xv.len() + 1)
+            .y_labels(2 * yv.len() + 1)
+            .x_label_formatter(&xl)
+            .y_label_formatter(&yl)
+            .x_desc(axis_name(x))
+            .y_desc(axis_name(y))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let mut cells = Vec::new();
+        for (i, xa) in xv.iter().enumerate() {
+            for (j, ya) in yv.iter().enumerate() {
+                let here: Vec<&&CaseRecord> = cases
+                    .iter()
+                    .filter(|c| value(c, &x.path) == Some(*xa) && value(c, &y.path) == Some(*ya))
+                    .collect();
+                if here.is_empty() {
+                    continue;
+                }
+                let rate = here
+                    .iter()
+                    .filter(|c| c.outcome == CaseOutcome::Pass)
+                    .count() as f64
+                    / here.len() as f64;
+                let mix = |a: u8, b: u8| (a as f64 * (1.0 - rate) + b as f64 * rate) as u8;
+                let col = RGBColor(
+                    mix(FAIL.0, PASS.0),
+                    mix(FAIL.1, PASS.1),
+                    mix(FAIL.2, PASS.2),
+                );
+                cells.push(Rectangle::new(
+                    [
+                        (i as f64 + 0.03, j as f64 + 0.03),
+                        (i as f64 + 0.97, j as f64 + 0.97),
+                    ],
+                    col.filled(),
+                ));
+            }
+        }
+        chart.draw_series(cells).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(out)
+}
+
+/// The plots of one group's sweep.
+fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, String> {
+    let Some(first) = cases.first() else {
+        return Ok(Vec::new());
+    };
+    let params: Vec<&Param> = first.params.iter().filter(|p| p.swept).collect();
+    let distinct = |p: &Param| {
+        let mut v: Vec<f64> = cases.iter().filter_map(|c| value(c, &p.path)).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v.len()
+    };
+    Ok(match params.as_slice() {
+        [] => Vec::new(),
+        [x] => vec![scatter(cases, x, None)?],
+        [x, y] if distinct(x) * distinct(y) == cases.len() => vec![heat_map(cases, x, y)?],
+        _ => {
+            let p3 = &params[..params.len().min(3)];
+            let mut v = Vec::new();
+            for i in 0..p3.len() {
+                for j in i + 1..p3.len() {
+                    v.push(scatter(cases, p3[i], Some(p3[j]))?);
+                }
+            }
+            v
+        }
+    })
+}
+
+/// The page. `traces` are (case id, SVG) of the worst cases.
+pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, String> {
+    let mut h = String::new();
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
+    h.push_str(&format!(
+        "<title>taskframe batch {}</title>\n",
+        esc(&r.manifest)
+    ));
+    h.push_str(
+        "<style>body{font-family:sans-serif;margin:2em;color:#222}table{border-collapse:collapse}\
+         td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td:first-child,th:first-child{text-align:left}\
+         .bad{background:#fde8e8}.key span{display:inline-block;width:10px;height:10px;margin:0 4px 0 12px}\
+         figure{display:inline-block;margin:8px}code{font-size:90%}</style></head><body>\n",
+    );
+    let n = r.cases.len();
+    let ok = r.cases.iter().filter(|c| c.as_expected).count();
+    h.push_str(&format!(
+        "<h1>taskframe batch <code>{}</code></h1>\n<p>{n} cases, {ok} as expected, {} not; master seed {}{}.</p>\n",
+        esc(&r.manifest),
+        n - ok,
+        r.master_seed,
+        r.shard
+            .map(|s| format!("; shard {}/{} of {} cases", s.index, s.count, r.plan.len()))
+            .unwrap_or_default()
+    ));
+    h.push_str("<h2>Summary</h2>\n<table><tr><th>group</th><th>cases</th><th>pass</th><th>fail</th><th>error</th><th>pass rate</th><th>95% CI (Wilson)</th><th>as expected</th></tr>\n");
+    for g in groups(r) {
+        let (lo, hi) = wilson(g.pass, g.cases);
+        h.push_str(&format!(
+            "<tr{}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>[{:.1}, {:.1}] %</td><td>{}/{}</td></tr>\n",
+            if g.as_expected < g.cases { " class=\"bad\"" } else { "" },
+            esc(&g.name),
+            g.cases,
+            g.pass,
+            g.fail,
+            g.other,
+            100.0 * g.pass as f64 / g.cases.max(1) as f64,
+            100.0 * lo,
+            100.0 * hi,
+            g.as_expected,
+            g.cases
+        ));
+    }
+    h.push_str("</table>\n");
+    let mut swept_any = false;
+    for g in groups(r) {
+        let cases: Vec<&CaseRecord> = r.cases.iter().filter(|c| c.group == g.name).collect();
+        let plots = sweep_plots(&cases)?;
+        if plots.is_empty() {
+            continue;
+        }
+        if !swept_any {
+            h.push_str("<h2>Sweeps</h2>\n<p class=\"key\">");
+            h.push_str(&format!(
+                "<span style=\"background:#{:02x}{:02x}{:02x}\"></span>pass<span style=\"background:#{:02x}{:02x}{:02x}\"></span>fail or diverged<span style=\"background:#{:02x}{:02x}{:02x}\"></span>error or case timeout (heat maps: the pass rate of a cell, red 0 % to green 100 %)</p>\n",
+                PASS.0, PASS.1, PASS.2, FAIL.0, FAIL.1, FAIL.2, OTHER.0, OTHER.1, OTHER.2
+            ));
+            swept_any = true;
+        }
+        h.push_str(&format!(
+            "<h3>{}: {} of {} pass</h3>\n",
+            esc(&g.name),
+            g.pass,
+            g.cases
+        ));
+        for p in plots {
+            h.push_str("<figure>");
+            h.push_str(&p);
+            h.push_str("</figure>\n");
+        }
+    }
+    let bad: Vec<&CaseRecord> = r.cases.iter().filter(|c| !c.as_expected).collect();
+    if !bad.is_empty() {
+        h.push_str(
+            "<h2>Not as expected</h2>\n<table><tr><th>case</th><th>why</th><th>replay</th></tr>\n",
+        );
+        for c in bad.iter().take(200) {
+            h.push_str(&format!(
+                "<tr class=\"bad\"><td>{}</td><td>{}</td><td><code>{}</code></td></tr>\n",
+                esc(&c.name()),
+                esc(&c.why()),
+                esc(&c.run_command)
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+    if !traces.is_empty() {
+        h.push_str("<h2>Worst cases</h2>\n");
+        for (id, svg) in traces {
+            if let Some(c) = r.cases.iter().find(|c| &c.id == id) {
+                h.push_str(&format!(
+                    "<h3>{}</h3>\n<p>{}<br><code>{}</code></p>\n<figure>{}</figure>\n",
+                    esc(&c.name()),
+                    esc(&c.why()),
+                    esc(&c.run_command),
+                    svg
+                ));
+            }
+        }
+    }
+    h.push_str("</body></html>\n");
+    Ok(h)
+}
+
+/// The worst cases to show traces of: not as expected first, then the
+/// failures, most failed expectations first; ties by plan order.
+pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
+    let rank = |c: &CaseRecord| match c.outcome {
+        CaseOutcome::Diverged => 0,
+        CaseOutcome::Fail => 1,
+        CaseOutcome::CaseTimeout | CaseOutcome::Error => 3,
+        CaseOutcome::Pass => 4,
+    };
+    let mut v: Vec<(usize, &CaseRecord)> = r
+        .cases
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| {
+            !c.as_expected || matches!(c.outcome, CaseOutcome::Fail | CaseOutcome::Diverged)
+        })
+        .filter(|(_, c)| !matches!(c.outcome, CaseOutcome::Error | CaseOutcome::CaseTimeout))
+        .collect();
+    v.sort_by_key(|(i, c)| {
+        (
+            c.as_expected,
+            rank(c),
+            std::cmp::Reverse(c.expectations.iter().filter(|x| !x.passed).count()),
+            *i,
+        )
+    });
+    v.into_iter().take(k).map(|(_, c)| c).collect()
+}

@@ -1,0 +1,28 @@
+# The example suite: every example task once, expecting pass, and the
+# negative controls, each expecting the failure it exists to show.
+#
+#   taskframe batch tasks/suite.yaml --junit r.xml --json r.json --html r.html
+#
+# Paths are relative to this file.
+seed: 1
+cases:
+  - task: .                 # every *.task in this directory (and below), once each
+    expect: pass
+
+  # pure position control jams the peg against the chamfer: the lateral force
+  # during the insertion exceeds the tool's 10 N limit (Fig. 7-7 without Σ_force)
+  - task: ../tests/negative/peg_position_control.task
+    label: negative controls
+    expect: { fail: expectation "max |fx| < 10 N" }
+
+  # about 1 N axially cannot hold the thread torque: the bit cams out and the
+  # drive phase times out with the screw unseated
+  - task: ../tests/negative/screw_no_bias.task
+    label: negative controls
+    expect: { fail: timeout }
+
+  # k̂_E a quarter of k_E raises the force loop's bandwidth fourfold (7-19):
+  # at 1 kHz the response rings above its 12 N bound
+  - task: ../tests/negative/force_loop_underestimated.task
+    label: negative controls
+    expect: { fail: expectation "max fz < 12 N" }
