@@ -143,7 +143,8 @@ struct ReportArgs {
 
 #[derive(Args)]
 struct BatchArgs {
-    /// A batch manifest (YAML), or a directory whose `*.task` files run once each.
+    /// A batch manifest (YAML), or a directory whose `*.task` files (or a `.task` file whose
+    /// tasks) run once each, expecting pass.
     #[arg(required = true, value_name = "MANIFEST|DIR")]
     path: Option<PathBuf>,
     /// Worker threads (0: one per core).
@@ -475,9 +476,7 @@ fn load_artifact(
     let render = |stderr: &mut std::io::StderrLock, d: &diagnostic::Diagnostic| {
         let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, d, color));
     };
-    let structural =
-        |d: &diagnostic::Diagnostic| d.is_error() && !crate::rules::PREDICTIVE.contains(&d.code);
-    if a.diagnostics.iter().any(structural) || a.tasks.is_empty() {
+    if a.diagnostics.iter().any(|d| d.is_structural()) || a.tasks.is_empty() {
         for d in &a.diagnostics {
             render(&mut stderr, d);
         }
@@ -778,7 +777,7 @@ fn batch_cmd(args: &BatchArgs) -> ExitCode {
     {
         return io_error("--case-timeout takes a positive number of seconds");
     }
-    let mut m = if path.is_dir() {
+    let mut m = if path.is_dir() || path.extension().is_some_and(|e| e == "task") {
         match manifest::of_directory(path) {
             Ok(m) => m,
             Err(e) => return io_error(e),
@@ -898,10 +897,11 @@ impl Progress {
         let n = self.done.fetch_add(1, Relaxed) + 1;
         let ok = crate::batch::meets(&c.expected, r);
         let line = format!(
-            "[{n:>w$}/{}] {:<12} {} ({:.3} s){}",
+            "[{n:>w$}/{}] {:<12} {} [{}] ({:.3} s){}",
             self.total,
             r.outcome.to_string(),
             c.task,
+            c.id,
             r.wall_time_s,
             if ok { "" } else { "  NOT AS EXPECTED" },
             w = self.total.to_string().len()

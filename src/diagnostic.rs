@@ -67,6 +67,27 @@ impl Diagnostic {
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
     }
+
+    /// An error that makes the task ill-formed, as opposed to one that
+    /// predicts a failing run ([`crate::rules::PREDICTIVE`]): only these stop
+    /// `run` and `batch` from simulating.
+    pub fn is_structural(&self) -> bool {
+        self.is_error() && !crate::rules::PREDICTIVE.contains(&self.code)
+    }
+
+    /// `path:line:column: error[CODE]: message`, on one line.
+    pub fn one_line(&self, file: &SourceFile) -> String {
+        let lc = file.line_col(self.span.start);
+        format!(
+            "{}:{}:{}: {}[{}]: {}",
+            file.path,
+            lc.line,
+            lc.column,
+            if self.is_error() { "error" } else { "warning" },
+            self.code.0,
+            self.message
+        )
+    }
 }
 
 /// Sort diagnostics by position, then code, for stable output.

@@ -111,6 +111,32 @@ fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Ed
             items.len().saturating_sub(1)
         )
     })?;
+    // a plain quantity is checked here, so the message names the component;
+    // an expression is left to the analysis of the edited file
+    if let Some(u) = unit
+        && let Ok((_, vu, _, vdim)) = crate::units::quantity(value)
+        && let Ok((_, udim)) = crate::units::parse_unit(&u.text)
+        && vdim != udim
+    {
+        let dim_name = |d: crate::units::Dim| {
+            d.name()
+                .map_or_else(|| d.si_unit(), |n| format!("{n} ({})", d.si_unit()))
+        };
+        return Err(if vu.is_empty() {
+            format!(
+                "`{key}[{i}]` is a {} like the rest of `{key}`: write the unit, e.g. `{value} {}`",
+                dim_name(udim),
+                u.text
+            )
+        } else {
+            format!(
+                "`{key}[{i}]` is a {} (the vector is in {}), but `{value}` is a {}",
+                dim_name(udim),
+                u.text,
+                dim_name(vdim)
+            )
+        });
+    }
     let text = match unit {
         Some(u) => format!("({value}) / (1 {})", u.text),
         None => value.to_string(),
@@ -370,11 +396,19 @@ mod tests {
         );
         let t = set(&["plant.mass.estimate=1.1 kg"]).unwrap();
         assert!(t.contains("mass 1 kg estimate 1.1 kg;"), "{t}");
-        // the value is checked as the file: a force where a length goes is TF0102
+        // a plain quantity of the wrong dimension is refused with the component's name
+        let e = set(&["tool.probe.start[2]=3 N"]).unwrap_err();
+        assert!(
+            e.contains("`start[2]` is a length (m)") && e.contains("`3 N` is a force (N)"),
+            "{e}"
+        );
+        let e = set(&["tool.probe.start[2]=3"]).unwrap_err();
+        assert!(e.contains("write the unit, e.g. `3 mm`"), "{e}");
+        // an expression is checked as the file: a force where a length goes is TF0102
         let bad = apply(
             &SourceFile::new("t.task", TASK),
             None,
-            &["tool.probe.start[2]=3 N".parse().unwrap()],
+            &["tool.probe.start[2]=2 * 3 N".parse().unwrap()],
         )
         .unwrap();
         let a = crate::analysis::check(&bad);

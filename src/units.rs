@@ -177,6 +177,27 @@ pub const ATOMS: &[&str] = &[
     "kHz", "N", "kN", "mN",
 ];
 
+/// `-1.5 mm` → (−1.5, "mm", scale to SI, dimension); `0.3` → dimensionless.
+pub fn quantity(text: &str) -> Result<(f64, String, f64, Dim), String> {
+    let t = text.trim();
+    // the longest prefix that is a number
+    let split = (1..=t.len())
+        .rev()
+        .filter(|&i| t.is_char_boundary(i))
+        .find(|&i| t[..i].trim().parse::<f64>().is_ok())
+        .ok_or_else(|| format!("`{t}` is not a number with an optional unit"))?;
+    let number: f64 = t[..split].trim().parse().map_err(|_| format!("`{t}`"))?;
+    if !number.is_finite() {
+        return Err(format!("`{t}` is not a finite number"));
+    }
+    let unit = t[split..].trim();
+    if unit.is_empty() {
+        return Ok((number, String::new(), 1.0, Dim::NONE));
+    }
+    let (scale, dim) = parse_unit(unit).map_err(|e| format!("`{t}`: {e}"))?;
+    Ok((number, unit.to_string(), scale, dim))
+}
+
 /// Parse a unit text such as `N*m/rad`, `kg*m^2`, `mm/rev` into scale and dimension.
 /// `*` and `/` associate left to right (`N/m*s` is (N/m)*s). Errors name the bad atom.
 pub fn parse_unit(text: &str) -> Result<(f64, Dim), String> {

@@ -611,10 +611,7 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
     }
 
     // a predictive error (TF0503) still yields the task, for `run` to show the failure
-    let has_errors = ctx
-        .diags
-        .iter()
-        .any(|d| d.is_error() && !rules::PREDICTIVE.contains(&d.code));
+    let has_errors = ctx.diags.iter().any(|d| d.is_structural());
     let task = match (plant, control, has_errors, frame_ok) {
         (Some(plant), Some(control), false, true) => Some(CheckedTask {
             name: t.name.name.clone(),

@@ -4,7 +4,7 @@
 //! the pairs of the first three parameters when there are more); and the
 //! force and position traces of the worst cases, all as inline SVG.
 
-use super::report::{BatchReport, CaseRecord, groups, wilson};
+use super::report::{BatchReport, CaseRecord, groups};
 use super::{CaseOutcome, Param};
 use plotters::prelude::*;
 
@@ -20,7 +20,7 @@ fn esc(s: &str) -> String {
 }
 
 fn color(c: &CaseRecord) -> RGBColor {
-    match c.outcome {
+    match c.result.outcome {
         CaseOutcome::Pass => PASS,
         CaseOutcome::Fail | CaseOutcome::Diverged => FAIL,
         _ => OTHER,
@@ -126,7 +126,7 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
             let py = match y {
                 Some(y) => at(c, y, ylog)?,
                 None => {
-                    let band = if c.outcome == CaseOutcome::Pass {
+                    let band = if c.result.outcome == CaseOutcome::Pass {
                         1.0
                     } else {
                         0.0
@@ -194,7 +194,7 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, Strin
                 }
                 let rate = here
                     .iter()
-                    .filter(|c| c.outcome == CaseOutcome::Pass)
+                    .filter(|c| c.result.outcome == CaseOutcome::Pass)
                     .count() as f64
                     / here.len() as f64;
                 let mix = |a: u8, b: u8| (a as f64 * (1.0 - rate) + b as f64 * rate) as u8;
@@ -274,18 +274,15 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
     ));
     h.push_str("<h2>Summary</h2>\n<table><tr><th>group</th><th>cases</th><th>pass</th><th>fail</th><th>error</th><th>pass rate</th><th>95% CI (Wilson)</th><th>as expected</th></tr>\n");
     for g in groups(r) {
-        let (lo, hi) = wilson(g.pass, g.cases);
+        let (rate, lo, hi) = g.pass_rate();
         h.push_str(&format!(
-            "<tr{}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>[{:.1}, {:.1}] %</td><td>{}/{}</td></tr>\n",
+            "<tr{}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate:.1} %</td><td>[{lo:.1}, {hi:.1}] %</td><td>{}/{}</td></tr>\n",
             if g.as_expected < g.cases { " class=\"bad\"" } else { "" },
             esc(&g.name),
             g.cases,
             g.pass,
             g.fail,
             g.other,
-            100.0 * g.pass as f64 / g.cases.max(1) as f64,
-            100.0 * lo,
-            100.0 * hi,
             g.as_expected,
             g.cases
         ));
@@ -354,7 +351,7 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
 /// The worst cases to show traces of: not as expected first, then the
 /// failures, most failed expectations first; ties by plan order.
 pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
-    let rank = |c: &CaseRecord| match c.outcome {
+    let rank = |c: &CaseRecord| match c.result.outcome {
         CaseOutcome::Diverged => 0,
         CaseOutcome::Fail => 1,
         CaseOutcome::CaseTimeout | CaseOutcome::Error => 3,
@@ -365,15 +362,20 @@ pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
         .iter()
         .enumerate()
         .filter(|(_, c)| {
-            !c.as_expected || matches!(c.outcome, CaseOutcome::Fail | CaseOutcome::Diverged)
+            !c.as_expected || matches!(c.result.outcome, CaseOutcome::Fail | CaseOutcome::Diverged)
         })
-        .filter(|(_, c)| !matches!(c.outcome, CaseOutcome::Error | CaseOutcome::CaseTimeout))
+        .filter(|(_, c)| {
+            !matches!(
+                c.result.outcome,
+                CaseOutcome::Error | CaseOutcome::CaseTimeout
+            )
+        })
         .collect();
     v.sort_by_key(|(i, c)| {
         (
             c.as_expected,
             rank(c),
-            std::cmp::Reverse(c.expectations.iter().filter(|x| !x.passed).count()),
+            std::cmp::Reverse(c.result.expectations.iter().filter(|x| !x.passed).count()),
             *i,
         )
     });

@@ -35,6 +35,9 @@ use serde::de::{Deserializer, MapAccess, Visitor};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// The most cases one batch expands to (a sweep beyond it is a manifest error).
+pub const MAX_CASES: usize = 1_000_000;
+
 /// A scalar as written: a YAML number, or text such as `-1.5 mm`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged)]
@@ -304,27 +307,6 @@ pub fn render(file: &SourceFile, e: &ManifestError, color: bool) -> String {
     r.render(&[group])
 }
 
-/// `-1.5 mm` → (−1.5, "mm", scale to SI, dimension); `0.3` → dimensionless.
-pub fn quantity(text: &str) -> Result<(f64, String, f64, Dim), String> {
-    let t = text.trim();
-    // the longest prefix that is a number
-    let split = (1..=t.len())
-        .rev()
-        .filter(|&i| t.is_char_boundary(i))
-        .find(|&i| t[..i].trim().parse::<f64>().is_ok())
-        .ok_or_else(|| format!("`{t}` is not a number with an optional unit"))?;
-    let number: f64 = t[..split].trim().parse().map_err(|_| format!("`{t}`"))?;
-    if !number.is_finite() {
-        return Err(format!("`{t}` is not a finite number"));
-    }
-    let unit = t[split..].trim();
-    if unit.is_empty() {
-        return Ok((number, String::new(), 1.0, Dim::NONE));
-    }
-    let (scale, dim) = units::parse_unit(unit).map_err(|e| format!("`{t}`: {e}"))?;
-    Ok((number, unit.to_string(), scale, dim))
-}
-
 /// Format a number so that it reads back exactly (Rust's shortest round-trip form).
 pub fn number_text(x: f64, unit: &str) -> String {
     if unit.is_empty() {
@@ -336,7 +318,7 @@ pub fn number_text(x: f64, unit: &str) -> String {
 
 fn value_of(s: &Located<Scalar>, file: &SourceFile) -> Result<(Value, f64, Dim), ManifestError> {
     let text = s.value.text();
-    let (number, unit, scale, dim) = quantity(&text).map_err(|e| {
+    let (number, unit, scale, dim) = units::quantity(&text).map_err(|e| {
         ManifestError::at(s.pos, file, "not a value").label(e).help(
             "write a number with an optional unit, as in the task: `0.4`, `1.5 mm`, `2e4 N/m`",
         )
@@ -391,6 +373,8 @@ pub fn parse(file: &SourceFile, base: &Path) -> Result<Manifest, Vec<ManifestErr
             Err(mut es) => errors.append(&mut es),
         }
     }
+    // in the order of the text (an entry checks its parts in its own order)
+    errors.sort_by_key(|e| e.span.map_or(0, |s| s.start));
     if errors.is_empty() {
         Ok(Manifest {
             path: file.path.clone(),
@@ -441,9 +425,14 @@ pub fn task_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// The manifest `taskframe batch DIR` runs: every task below DIR once, expecting pass.
+/// The manifest `taskframe batch DIR` runs: every task below DIR once,
+/// expecting pass (or a single `.task` file's tasks).
 pub fn of_directory(dir: &Path) -> Result<Manifest, String> {
-    let files = task_files(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let files = if dir.is_file() {
+        vec![dir.to_path_buf()]
+    } else {
+        task_files(dir).map_err(|e| format!("{}: {e}", dir.display()))?
+    };
     if files.is_empty() {
         return Err(format!("{}: no *.task files below it", dir.display()));
     }
@@ -477,16 +466,8 @@ fn read_task(p: &Path) -> Result<SourceFile, String> {
 /// The tasks of a file, or the first structural error that keeps it from running.
 fn lint_names(f: &SourceFile) -> Result<Vec<String>, String> {
     let a = crate::analysis::check(f);
-    if let Some(d) = a
-        .diagnostics
-        .iter()
-        .find(|d| d.is_error() && !crate::rules::PREDICTIVE.contains(&d.code))
-    {
-        let lc = f.line_col(d.span.start);
-        return Err(format!(
-            "{}:{}:{}: error[{}]: {}",
-            f.path, lc.line, lc.column, d.code.0, d.message
-        ));
+    if let Some(d) = a.diagnostics.iter().find(|d| d.is_structural()) {
+        return Err(d.one_line(f));
     }
     if a.tasks.is_empty() {
         return Err(format!("{} declares no task", f.path));
@@ -641,6 +622,20 @@ fn entry(
                     }
                     params.push((k.value, out));
                 }
+                let size = params
+                    .iter()
+                    .fold(1usize, |n, (_, v): &(String, Vec<Value>)| {
+                        n.saturating_mul(v.len())
+                    });
+                if size > MAX_CASES {
+                    errors.push(
+                        ManifestError::at(sw.pos, file, "the grid is too large")
+                            .label(format!(
+                                "{size} points; a batch runs at most {MAX_CASES} cases"
+                            ))
+                            .help("use fewer values per parameter, or a random sweep"),
+                    );
+                }
                 Sweep::Grid(params)
             }
             RawSweep::Random(r) => {
@@ -651,7 +646,15 @@ fn entry(
                         "a random sweep needs at least one sample",
                     ));
                 }
+                if r.samples.value > MAX_CASES {
+                    errors.push(
+                        ManifestError::at(r.samples.pos, file, "too many samples")
+                            .label(format!("a batch runs at most {MAX_CASES} cases"))
+                            .help("split the sweep over several manifests, or run it in shards of smaller batches"),
+                    );
+                }
                 let mut params = Vec::new();
+                let errors_before = errors.len();
                 for (k, d) in r.params.0 {
                     match dist(&d, file) {
                         Ok((dist, unit, rep)) => {
@@ -661,7 +664,7 @@ fn entry(
                         Err(err) => errors.push(err),
                     }
                 }
-                if params.is_empty() {
+                if params.is_empty() && errors.len() == errors_before {
                     errors.push(ManifestError::at(
                         sw.pos,
                         file,
@@ -873,10 +876,7 @@ fn check_override(sf: &SourceFile, task: &str, ov: &Override) -> Option<String> 
         Err(m) => return Some(m),
     };
     let a = crate::analysis::check(&edited);
-    let structural = |d: &&crate::diagnostic::Diagnostic| {
-        d.is_error() && !crate::rules::PREDICTIVE.contains(&d.code)
-    };
-    a.diagnostics.iter().find(structural).map(|d| {
+    a.diagnostics.iter().find(|d| d.is_structural()).map(|d| {
         let at = edited.slice(d.span).to_string();
         format!("error[{}]: {} (at `{at}`)", d.code.0, d.message)
     })

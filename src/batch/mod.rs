@@ -195,6 +195,26 @@ pub fn expand(m: &Manifest) -> Result<Vec<Case>, String> {
     let mut cases = Vec::new();
     let mut seen = std::collections::HashMap::new();
     for e in &m.entries {
+        let per_point: usize = e.targets.iter().map(|(_, names)| names.len()).sum();
+        let planned = match &e.sweep {
+            Sweep::None => 1,
+            Sweep::Grid(params) => params
+                .iter()
+                .fold(1usize, |n, (_, v)| n.saturating_mul(v.len())),
+            Sweep::Random { samples, .. } => *samples,
+        };
+        if cases
+            .len()
+            .saturating_add(planned.saturating_mul(per_point))
+            > manifest::MAX_CASES
+        {
+            return Err(format!(
+                "the batch expands to more than {} cases (entry {} alone makes {})",
+                manifest::MAX_CASES,
+                e.index + 1,
+                planned.saturating_mul(per_point)
+            ));
+        }
         let pts = points(m, e);
         for (file, names) in &e.targets {
             for name in names {
@@ -408,16 +428,8 @@ pub struct RunOptions {
 pub fn compile_case(case: &Case) -> Result<crate::compile::CompiledTask, String> {
     let file = crate::overrides::apply(&case.file, Some(&case.task), &case.overrides())?;
     let a = crate::analysis::check(&file);
-    if let Some(d) = a
-        .diagnostics
-        .iter()
-        .find(|d| d.is_error() && !crate::rules::PREDICTIVE.contains(&d.code))
-    {
-        let lc = file.line_col(d.span.start);
-        return Err(format!(
-            "{}:{}:{}: error[{}]: {}",
-            file.path, lc.line, lc.column, d.code.0, d.message
-        ));
+    if let Some(d) = a.diagnostics.iter().find(|d| d.is_structural()) {
+        return Err(d.one_line(&file));
     }
     let t = a
         .tasks

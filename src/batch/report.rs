@@ -6,7 +6,7 @@
 //! field (only the measured `wall_time_s` of each case differs between two
 //! executions).
 
-use super::{Case, CaseOutcome, CaseResult, CheckRecord, Expected, Param, PhaseRecord, Shard};
+use super::{Case, CaseOutcome, CaseResult, Expected, Param, Shard};
 use serde::{Deserialize, Serialize};
 
 pub const SCHEMA: &str = "taskframe/batch/1";
@@ -24,15 +24,11 @@ pub struct CaseRecord {
     pub seed: u64,
     pub entry_seed: u64,
     pub expected: Expected,
-    pub outcome: CaseOutcome,
     /// Whether the outcome is the expected one.
     pub as_expected: bool,
-    pub ending: String,
-    pub expectations: Vec<CheckRecord>,
-    pub phases: Vec<PhaseRecord>,
-    pub events: Vec<String>,
-    pub sim_time_s: f64,
-    pub wall_time_s: f64,
+    /// What the run gave (its fields inline in the JSON).
+    #[serde(flatten)]
+    pub result: CaseResult,
     /// The command that re-runs this case bit for bit.
     pub run_command: String,
 }
@@ -69,13 +65,7 @@ impl CaseRecord {
             entry_seed: c.entry_seed,
             as_expected: super::meets(&c.expected, &r),
             expected: c.expected.clone(),
-            outcome: r.outcome,
-            ending: r.ending,
-            expectations: r.expectations,
-            phases: r.phases,
-            events: r.events,
-            sim_time_s: r.sim_time_s,
-            wall_time_s: r.wall_time_s,
+            result: r,
             run_command: c.run_command(),
         }
     }
@@ -98,6 +88,7 @@ impl CaseRecord {
     /// Why the case is not as expected (or what failed), in one line.
     pub fn why(&self) -> String {
         let failed: Vec<String> = self
+            .result
             .expectations
             .iter()
             .filter(|c| !c.passed)
@@ -110,9 +101,9 @@ impl CaseRecord {
                 None => format!("`{}` (nothing measured)", c.text),
             })
             .collect();
-        let mut s = format!("expected {}, got {}", self.expected, self.outcome);
-        if self.ending != "done" {
-            s.push_str(&format!(" ({})", self.ending));
+        let mut s = format!("expected {}, got {}", self.expected, self.result.outcome);
+        if self.result.ending != "done" {
+            s.push_str(&format!(" ({})", self.result.ending));
         }
         if !failed.is_empty() {
             s.push_str(&format!("; failed {}", failed.join(", ")));
@@ -201,6 +192,18 @@ pub struct Group {
     pub as_expected: usize,
 }
 
+impl Group {
+    /// The pass rate and its 95 % Wilson interval, in percent.
+    pub fn pass_rate(&self) -> (f64, f64, f64) {
+        let (lo, hi) = wilson(self.pass, self.cases);
+        (
+            100.0 * self.pass as f64 / self.cases.max(1) as f64,
+            100.0 * lo,
+            100.0 * hi,
+        )
+    }
+}
+
 pub fn groups(r: &BatchReport) -> Vec<Group> {
     let mut out: Vec<Group> = Vec::new();
     for c in &r.cases {
@@ -220,7 +223,7 @@ pub fn groups(r: &BatchReport) -> Vec<Group> {
         };
         let g = &mut out[i];
         g.cases += 1;
-        match c.outcome {
+        match c.result.outcome {
             CaseOutcome::Pass => g.pass += 1,
             CaseOutcome::Fail | CaseOutcome::Diverged => g.fail += 1,
             _ => g.other += 1,
@@ -275,31 +278,22 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
         "group", "cases", "pass", "fail", "error", "pass rate", "95% CI"
     );
     for g in groups(r) {
-        let (lo, hi) = wilson(g.pass, g.cases);
+        let (rate, lo, hi) = g.pass_rate();
         let _ = writeln!(
             s,
-            "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {:>8.1}%  [{:>5.1}, {:>5.1}]%  {}/{}",
-            g.name,
-            g.cases,
-            g.pass,
-            g.fail,
-            g.other,
-            100.0 * g.pass as f64 / g.cases.max(1) as f64,
-            100.0 * lo,
-            100.0 * hi,
-            g.as_expected,
-            g.cases
+            "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {rate:>8.1}%  [{lo:>5.1}, {hi:>5.1}]%  {}/{}",
+            g.name, g.cases, g.pass, g.fail, g.other, g.as_expected, g.cases
         );
     }
     let mut slow: Vec<&CaseRecord> = r.cases.iter().collect();
-    slow.sort_by(|a, b| b.wall_time_s.total_cmp(&a.wall_time_s));
+    slow.sort_by(|a, b| b.result.wall_time_s.total_cmp(&a.result.wall_time_s));
     let _ = writeln!(s, "slowest:");
     for c in slow.iter().take(3) {
         let _ = writeln!(
             s,
             "  {:>8.4} s wall  {:>7.3} s simulated  {}",
-            c.wall_time_s,
-            c.sim_time_s,
+            c.result.wall_time_s,
+            c.result.sim_time_s,
             c.name()
         );
     }
@@ -338,15 +332,16 @@ pub fn junit(r: &BatchReport, report_path: Option<&str>) -> Result<String, Strin
             let status = if c.as_expected {
                 TestCaseStatus::success()
             } else {
-                let mut st = TestCaseStatus::non_success(if c.outcome == CaseOutcome::Error {
-                    NonSuccessKind::Error
-                } else {
-                    NonSuccessKind::Failure
-                });
+                let mut st =
+                    TestCaseStatus::non_success(if c.result.outcome == CaseOutcome::Error {
+                        NonSuccessKind::Error
+                    } else {
+                        NonSuccessKind::Failure
+                    });
                 st.set_message(c.why());
-                st.set_type(c.outcome.to_string());
+                st.set_type(c.result.outcome.to_string());
                 let mut body = String::new();
-                for x in &c.expectations {
+                for x in &c.result.expectations {
                     body.push_str(&format!(
                         "{} {}  measured {}\n",
                         if x.passed { "pass" } else { "FAIL" },
@@ -355,7 +350,7 @@ pub fn junit(r: &BatchReport, report_path: Option<&str>) -> Result<String, Strin
                             .map_or("—".into(), crate::analysis::eval::fmt_num)
                     ));
                 }
-                body.push_str(&format!("ending: {}\n", c.ending));
+                body.push_str(&format!("ending: {}\n", c.result.ending));
                 body.push_str(&format!("replay: {}\n", replay_command(c, report_path)));
                 if report_path.is_some() {
                     body.push_str(&format!("or: {}\n", c.run_command));
@@ -365,7 +360,9 @@ pub fn junit(r: &BatchReport, report_path: Option<&str>) -> Result<String, Strin
             };
             let mut tc = TestCase::new(c.name(), status);
             tc.set_classname(format!("taskframe.{}", c.task));
-            tc.set_time(std::time::Duration::from_secs_f64(c.wall_time_s.max(0.0)));
+            tc.set_time(std::time::Duration::from_secs_f64(
+                c.result.wall_time_s.max(0.0),
+            ));
             suite.add_test_case(tc);
         }
         report.add_test_suite(suite);
@@ -397,10 +394,8 @@ pub fn merge(shards: &[(String, BatchReport)]) -> Result<BatchReport, String> {
                 return Err(format!("{p}: case {} is not in the batch's plan", c.id));
             }
             if let Some((q, prev)) = by_id.get(c.id.as_str()) {
-                let same = CaseRecord {
-                    wall_time_s: prev.wall_time_s,
-                    ..c.clone()
-                };
+                let mut same = c.clone();
+                same.result.wall_time_s = prev.result.wall_time_s;
                 if same != **prev {
                     return Err(format!(
                         "case {} differs between {q} and {p}: the shards did not run the same thing",

@@ -1,0 +1,965 @@
+//! `taskframe batch` (issue 5): deterministic expansion, isolation of cases,
+//! shards that merge into the single run, JUnit that CI systems read, atomic
+//! reports, located manifest errors, bit-for-bit replay, and the example
+//! sweeps checked against the geometry and the chapter's closed forms.
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+use taskframe::batch::{self, CaseOutcome, Shard, manifest};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn tf() -> Command {
+    let mut c = Command::cargo_bin("taskframe").unwrap();
+    c.current_dir(ROOT).env_remove("SLURM_ARRAY_TASK_ID");
+    c.env_remove("JOB_COMPLETION_INDEX");
+    c
+}
+
+fn run(args: &[&str], code: i32) -> std::process::Output {
+    tf().args(args).assert().code(code).get_output().clone()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn json_file(p: &Path) -> serde_json::Value {
+    let t = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// A report without what only the clock decides (each case's wall time).
+fn without_wall_times(mut v: serde_json::Value) -> serde_json::Value {
+    for c in v["cases"].as_array_mut().unwrap() {
+        c.as_object_mut().unwrap().remove("wall_time_s");
+    }
+    v
+}
+
+fn load(rel: &str) -> manifest::Manifest {
+    match manifest::load(&Path::new(ROOT).join(rel)) {
+        Ok(m) => m,
+        Err((f, es)) => panic!(
+            "{rel}: {}",
+            es.iter()
+                .map(|e| manifest::render(&f, e, false))
+                .collect::<Vec<_>>()
+                .join("\n")
+        ),
+    }
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn path_str(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn expansion_is_deterministic_and_ids_hash_the_content() {
+    let a = batch::expand(&load("tasks/peg_sweep.yaml")).unwrap();
+    let b = batch::expand(&load("tasks/peg_sweep.yaml")).unwrap();
+    assert_eq!(a.len(), 200);
+    let key = |cs: &[batch::Case]| -> Vec<(String, u64, Vec<String>)> {
+        cs.iter()
+            .map(|c| {
+                (
+                    c.id.clone(),
+                    c.seed,
+                    c.params.iter().map(|p| p.value.clone()).collect(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(key(&a), key(&b));
+    let ids: std::collections::HashSet<&str> = a.iter().map(|c| c.id.as_str()).collect();
+    assert_eq!(ids.len(), 200, "ids are distinct");
+    for c in &a {
+        let ovs: Vec<(String, String)> = c
+            .params
+            .iter()
+            .map(|p| (p.path.clone(), p.value.clone()))
+            .collect();
+        assert_eq!(
+            c.id,
+            batch::case_id(&c.file.text, &c.task, &ovs, c.entry_seed)
+        );
+        assert_eq!(c.seed, batch::run_seed(2026, &c.id));
+        // the swept values lie in their declared ranges
+        let v = |path: &str| c.params.iter().find(|p| p.path == path).unwrap().number;
+        assert!((-1.5..=1.5).contains(&v("tool.peg.start[0]")));
+        assert!((0.1..=0.6).contains(&v("environment.hole.friction")));
+        assert!((10.02..=10.3).contains(&v("environment.hole.diameter")));
+    }
+    // another master seed draws other points and other run seeds
+    let mut m = load("tasks/peg_sweep.yaml");
+    m.seed = 7;
+    let c = batch::expand(&m).unwrap();
+    assert_ne!(key(&a), key(&c));
+    // a case without a sweep keeps its id (it hashes content, not the master
+    // seed), but its run seed follows the master seed
+    let mut s1 = load("tasks/suite.yaml");
+    let one = batch::expand(&s1).unwrap();
+    s1.seed = 99;
+    let two = batch::expand(&s1).unwrap();
+    assert_eq!(one[0].id, two[0].id);
+    assert_ne!(one[0].seed, two[0].seed);
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_jobs() {
+    let d = tmp();
+    let (a, b) = (d.path().join("a.json"), d.path().join("b.json"));
+    let m = "tasks/force_robustness.yaml";
+    run(&["batch", m, "--jobs", "1", "--json", path_str(&a)], 0);
+    run(&["batch", m, "--jobs", "2", "--json", path_str(&b)], 0);
+    let (a, b) = (json_file(&a), json_file(&b));
+    assert_eq!(a["cases"].as_array().unwrap().len(), 235);
+    assert_eq!(without_wall_times(a), without_wall_times(b));
+}
+
+#[test]
+fn shards_merge_into_the_single_run() {
+    let d = tmp();
+    let p = |n: &str| d.path().join(n);
+    let m = "tasks/force_robustness.yaml";
+    run(
+        &[
+            "batch",
+            m,
+            "--json",
+            path_str(&p("all.json")),
+            "--junit",
+            path_str(&p("all.xml")),
+        ],
+        0,
+    );
+    for k in 1..=3 {
+        let out = run(
+            &[
+                "batch",
+                m,
+                "--shard",
+                &format!("{k}/3"),
+                "--json",
+                path_str(&p(&format!("s{k}.json"))),
+            ],
+            0,
+        );
+        assert!(text(&out.stdout).contains(&format!("(shard {k}/3 of 235 cases)")));
+    }
+    let shard1 = json_file(&p("s1.json"));
+    assert_eq!(shard1["cases"].as_array().unwrap().len(), 79); // ⌈235/3⌉
+    assert_eq!(shard1["plan"].as_array().unwrap().len(), 235);
+    // the shards in any order, one of them twice: the same report as one machine's
+    run(
+        &[
+            "batch",
+            "merge",
+            path_str(&p("s3.json")),
+            path_str(&p("s1.json")),
+            path_str(&p("s2.json")),
+            path_str(&p("s1.json")),
+            "--json",
+            path_str(&p("merged.json")),
+            "--junit",
+            path_str(&p("merged.xml")),
+        ],
+        0,
+    );
+    assert_eq!(
+        without_wall_times(json_file(&p("merged.json"))),
+        without_wall_times(json_file(&p("all.json")))
+    );
+    let junit = |n: &str| {
+        let t = std::fs::read_to_string(p(n)).unwrap();
+        strip_times(&t)
+    };
+    assert_eq!(junit("merged.xml"), junit("all.xml"));
+
+    // a shard missing
+    let out = run(
+        &[
+            "batch",
+            "merge",
+            path_str(&p("s1.json")),
+            path_str(&p("s3.json")),
+            "--json",
+            path_str(&p("bad.json")),
+        ],
+        2,
+    );
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("78 of 235 cases are in no shard report"),
+        "{err}"
+    );
+    assert!(err.contains("(the batch has 3 shards; 2 given)"), "{err}");
+    assert!(!p("bad.json").exists(), "no report from a failed merge");
+    // a shard that ran something else for a case
+    let mut v = json_file(&p("s2.json"));
+    let dup = shard1["cases"][0].clone();
+    let mut changed = dup.clone();
+    changed["outcome"] = "diverged".into();
+    v["cases"].as_array_mut().unwrap().push(changed);
+    std::fs::write(p("s2x.json"), v.to_string()).unwrap();
+    let out = run(
+        &[
+            "batch",
+            "merge",
+            path_str(&p("s1.json")),
+            path_str(&p("s2x.json")),
+            path_str(&p("s3.json")),
+        ],
+        2,
+    );
+    assert!(
+        text(&out.stderr).contains(&format!(
+            "case {} differs between",
+            dup["id"].as_str().unwrap()
+        )),
+        "{}",
+        text(&out.stderr)
+    );
+    // a shard of another batch
+    let other = p("other.json");
+    run(
+        &[
+            "batch",
+            m,
+            "--seed",
+            "5",
+            "--shard",
+            "2/3",
+            "--json",
+            path_str(&other),
+        ],
+        0,
+    );
+    let out = run(
+        &[
+            "batch",
+            "merge",
+            path_str(&p("s1.json")),
+            path_str(&other),
+            path_str(&p("s3.json")),
+        ],
+        2,
+    );
+    assert!(text(&out.stderr).contains("comes from a different batch"));
+    // not a report
+    std::fs::write(p("junk.json"), "{\"schema\": 3}").unwrap();
+    let out = run(&["batch", "merge", path_str(&p("junk.json"))], 2);
+    assert!(text(&out.stderr).contains("not a batch report"));
+}
+
+/// JUnit without its `time` attributes (the only thing two runs may differ in).
+fn strip_times(xml: &str) -> String {
+    let mut out = String::new();
+    let mut rest = xml;
+    while let Some(i) = rest.find(" time=\"") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 7..];
+        let j = after.find('"').unwrap();
+        rest = &after[j + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
+#[test]
+fn shard_auto_reads_slurm_and_kubernetes() {
+    let env = |pairs: &'static [(&'static str, &'static str)]| {
+        move |k: &str| {
+            pairs
+                .iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v.to_string())
+        }
+    };
+    let slurm = env(&[
+        ("SLURM_ARRAY_TASK_ID", "3"),
+        ("SLURM_ARRAY_TASK_COUNT", "4"),
+    ]);
+    assert_eq!(
+        Shard::from_env(slurm, None),
+        Ok(Shard { index: 4, count: 4 })
+    );
+    // `--array=1-4`: ids 1..4 are shards 1..4
+    let from_one = env(&[
+        ("SLURM_ARRAY_TASK_ID", "1"),
+        ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ("SLURM_ARRAY_TASK_MIN", "1"),
+    ]);
+    assert_eq!(
+        Shard::from_env(from_one, None),
+        Ok(Shard { index: 1, count: 4 })
+    );
+    let k8s = env(&[("JOB_COMPLETION_INDEX", "0")]);
+    assert_eq!(
+        Shard::from_env(k8s, Some(5)),
+        Ok(Shard { index: 1, count: 5 })
+    );
+    assert!(
+        Shard::from_env(env(&[("JOB_COMPLETION_INDEX", "0")]), None)
+            .unwrap_err()
+            .contains("--shard-count")
+    );
+    assert!(
+        Shard::from_env(env(&[("JOB_COMPLETION_INDEX", "5")]), Some(5))
+            .unwrap_err()
+            .contains("1 ≤ K ≤ N")
+    );
+    assert!(Shard::from_env(env(&[]), None).is_err());
+    assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
+    assert!("2-3".parse::<Shard>().unwrap_err().contains("K/N"));
+    // every case in exactly one shard
+    let s: Vec<Shard> = (1..=3).map(|k| Shard { index: k, count: 3 }).collect();
+    for i in 0..20 {
+        assert_eq!(s.iter().filter(|sh| sh.owns(i)).count(), 1);
+    }
+
+    // and the CLI: shard 2/3 from a Kubernetes index equals `--shard 2/3`
+    let d = tmp();
+    let (a, b) = (d.path().join("a.json"), d.path().join("b.json"));
+    let m = "tasks/force_robustness.yaml";
+    run(&["batch", m, "--shard", "2/3", "--json", path_str(&a)], 0);
+    tf().args([
+        "batch",
+        m,
+        "--shard",
+        "auto",
+        "--shard-count",
+        "3",
+        "--json",
+        path_str(&b),
+    ])
+    .env("JOB_COMPLETION_INDEX", "1")
+    .assert()
+    .code(0);
+    assert_eq!(
+        without_wall_times(json_file(&a)),
+        without_wall_times(json_file(&b))
+    );
+    let out = run(&["batch", m, "--shard", "auto"], 2);
+    assert!(text(&out.stderr).contains("neither SLURM_ARRAY_TASK_ID"));
+}
+
+#[test]
+fn a_panicking_case_is_recorded_and_the_batch_goes_on() {
+    let cases: Vec<batch::Case> = batch::expand(&load("tasks/force_robustness.yaml"))
+        .unwrap()
+        .into_iter()
+        .take(6)
+        .collect();
+    let bad = cases[2].id.clone();
+    let opts = batch::RunOptions::default();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = batch::execute(
+        &cases,
+        2,
+        |c| {
+            if c.id == bad {
+                panic!("a bug in case {}", c.id);
+            }
+            batch::run_case(c, &opts)
+        },
+        |_, _| {
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        },
+    )
+    .unwrap();
+    assert_eq!(done.into_inner(), 6, "progress sees every case");
+    assert_eq!(results.len(), 6);
+    for (c, r) in cases.iter().zip(&results) {
+        if c.id == bad {
+            assert_eq!(r.outcome, CaseOutcome::Error);
+            assert_eq!(r.ending, format!("panicked: a bug in case {bad}"));
+        } else {
+            assert_ne!(r.outcome, CaseOutcome::Error, "{}", r.ending);
+            assert!(r.sim_time_s > 0.3);
+        }
+    }
+    // a panic is not what any case expects: the record says so
+    let rec = batch::CaseRecord::new(&cases[2], results[2].clone());
+    assert!(!rec.as_expected);
+}
+
+#[test]
+fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
+    let cases: Vec<batch::Case> = batch::expand(&load("tasks/suite.yaml"))
+        .unwrap()
+        .into_iter()
+        .take(4)
+        .collect();
+    let slow = cases[1].id.clone();
+    let results = batch::execute(
+        &cases,
+        2,
+        |c| {
+            let opts = batch::RunOptions {
+                case_timeout: (c.id == slow).then_some(1e-9),
+            };
+            batch::run_case(c, &opts)
+        },
+        |_, _| {},
+    )
+    .unwrap();
+    for (c, r) in cases.iter().zip(&results) {
+        if c.id == slow {
+            assert_eq!(r.outcome, CaseOutcome::CaseTimeout);
+            assert!(r.ending.contains("wall-clock limit"), "{}", r.ending);
+        } else {
+            assert_eq!(r.outcome, CaseOutcome::Pass, "{}: {}", c.task, r.ending);
+        }
+    }
+    // through the CLI: every case times out, the report still has them all, exit 1
+    let d = tmp();
+    let j = d.path().join("t.json");
+    let out = run(
+        &[
+            "batch",
+            "tasks/suite.yaml",
+            "--case-timeout",
+            "1e-9",
+            "--json",
+            path_str(&j),
+        ],
+        1,
+    );
+    assert!(text(&out.stdout).contains("14 cases, 0 as expected"));
+    let v = json_file(&j);
+    assert!(
+        v["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["outcome"] == "case_timeout")
+    );
+    run(&["batch", "tasks/suite.yaml", "--case-timeout", "-1"], 2);
+}
+
+/// The elements and attributes of the JUnit schema Jenkins, GitLab and
+/// GitHub's test reporters read (jenkins-junit.xsd), as far as a report uses them.
+fn junit_allowed(element: &str) -> Option<(&'static [&'static str], &'static [&'static str])> {
+    Some(match element {
+        "testsuites" => (
+            &["name", "time", "tests", "failures", "disabled", "errors"],
+            &["testsuite"],
+        ),
+        "testsuite" => (
+            &[
+                "name",
+                "tests",
+                "failures",
+                "errors",
+                "group",
+                "time",
+                "disabled",
+                "skipped",
+                "timestamp",
+                "hostname",
+                "id",
+                "package",
+                "file",
+                "log",
+                "url",
+                "version",
+            ],
+            &["properties", "testcase", "system-out", "system-err"],
+        ),
+        "testcase" => (
+            &[
+                "name",
+                "classname",
+                "assertions",
+                "time",
+                "status",
+                "class",
+                "file",
+                "line",
+                "log",
+                "group",
+                "url",
+            ],
+            &["skipped", "error", "failure", "system-out", "system-err"],
+        ),
+        "failure" | "error" => (&["message", "type"], &[]),
+        _ => return None,
+    })
+}
+
+fn check_junit(node: roxmltree::Node) {
+    let name = node.tag_name().name();
+    let (attrs, children) =
+        junit_allowed(name).unwrap_or_else(|| panic!("<{name}> is not in the JUnit schema"));
+    for a in node.attributes() {
+        assert!(attrs.contains(&a.name()), "<{name} {}=…>", a.name());
+    }
+    for c in node.children().filter(|c| c.is_element()) {
+        assert!(
+            children.contains(&c.tag_name().name()),
+            "<{}> in <{name}>",
+            c.tag_name().name()
+        );
+        check_junit(c);
+    }
+}
+
+#[test]
+fn junit_has_the_structure_ci_systems_read() {
+    let d = tmp();
+    let (x, j) = (d.path().join("r.xml"), d.path().join("r.json"));
+    let out = run(
+        &[
+            "batch",
+            "tests/fixtures/batch/not_as_expected.yaml",
+            "--junit",
+            path_str(&x),
+            "--json",
+            path_str(&j),
+        ],
+        1,
+    );
+    let summary = text(&out.stdout);
+    assert!(
+        summary.contains("3 cases, 1 as expected, 2 not"),
+        "{summary}"
+    );
+    assert!(summary.contains(&format!("replay: taskframe run --replay {}", j.display())));
+    let xml = std::fs::read_to_string(&x).unwrap();
+    let doc = roxmltree::Document::parse(&xml).unwrap();
+    let root = doc.root_element();
+    assert_eq!(root.tag_name().name(), "testsuites");
+    check_junit(root);
+    assert_eq!(root.attribute("tests"), Some("3"));
+    assert_eq!(root.attribute("failures"), Some("2"));
+    let suites: Vec<_> = root.children().filter(|c| c.is_element()).collect();
+    assert_eq!(suites.len(), 3, "a suite per group");
+    let mut failures = 0;
+    for s in &suites {
+        let cases: Vec<_> = s
+            .children()
+            .filter(|c| c.has_tag_name("testcase"))
+            .collect();
+        assert_eq!(s.attribute("tests"), Some(cases.len().to_string().as_str()));
+        for c in cases {
+            let class = c.attribute("classname").unwrap();
+            let name = c.attribute("name").unwrap();
+            assert!(class.starts_with("taskframe."), "{class}");
+            assert!(name.starts_with(&class["taskframe.".len()..]), "{name}");
+            c.attribute("time").unwrap().parse::<f64>().unwrap();
+            if let Some(f) = c.children().find(|n| n.has_tag_name("failure")) {
+                failures += 1;
+                let body = f.text().unwrap();
+                assert!(f.attribute("message").unwrap().starts_with("expected "));
+                assert!(body.contains("replay: taskframe run --replay"), "{body}");
+                assert!(body.contains("FAIL "), "the failed expectations: {body}");
+                assert!(body.contains("or: taskframe run tests/negative/"), "{body}");
+            }
+        }
+    }
+    assert_eq!(failures, 2);
+    let screw = doc
+        .descendants()
+        .find(|n| n.attribute("classname") == Some("taskframe.screw_no_bias"))
+        .unwrap();
+    let f = screw
+        .children()
+        .find(|n| n.has_tag_name("failure"))
+        .unwrap();
+    assert!(
+        f.attribute("message")
+            .unwrap()
+            .contains("`final z < -5.5 mm` measured"),
+        "{:?}",
+        f.attribute("message")
+    );
+}
+
+#[test]
+fn reports_are_written_atomically_and_a_failure_keeps_the_old_file() {
+    let d = tmp();
+    let j = d.path().join("r.json");
+    std::fs::write(&j, "the previous report").unwrap();
+    // a bad manifest: nothing runs, nothing is written
+    run(
+        &[
+            "batch",
+            "tests/fixtures/batch/bad_many.yaml",
+            "--json",
+            path_str(&j),
+        ],
+        2,
+    );
+    assert_eq!(std::fs::read_to_string(&j).unwrap(), "the previous report");
+    // an output directory that does not exist: refused before the batch runs
+    let nowhere = d.path().join("no/such/dir/r.xml");
+    let out = run(
+        &["batch", "tasks/suite.yaml", "--junit", path_str(&nowhere)],
+        2,
+    );
+    assert!(text(&out.stderr).contains("does not exist"));
+    assert!(text(&out.stdout).is_empty(), "nothing ran");
+    // a good run replaces the file whole and leaves no temporary file
+    run(
+        &[
+            "batch",
+            "tasks/suite.yaml",
+            "--json",
+            path_str(&j),
+            "--html",
+            path_str(&d.path().join("r.html")),
+        ],
+        0,
+    );
+    assert_eq!(json_file(&j)["schema"], "taskframe/batch/1");
+    let mut names: Vec<String> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["r.html", "r.json"]);
+}
+
+#[test]
+fn bad_manifests_are_located_errors_before_anything_runs() {
+    insta::glob!("fixtures/batch/bad_*.yaml", |path| {
+        let rel = path.strip_prefix(ROOT).unwrap();
+        let (file, errors) = match manifest::load(rel) {
+            Ok(_) => panic!("{} loads", rel.display()),
+            Err(x) => x,
+        };
+        for e in &errors {
+            assert!(
+                e.span.is_some(),
+                "{}: `{}` has no location",
+                rel.display(),
+                e.message
+            );
+        }
+        let rendered: Vec<String> = errors
+            .iter()
+            .map(|e| manifest::render(&file, e, false))
+            .collect();
+        insta::assert_snapshot!(rendered.join("\n\n"));
+    });
+    // and the CLI: exit 2, nothing on stdout
+    let out = run(
+        &[
+            "batch",
+            "--color",
+            "never",
+            "tests/fixtures/batch/bad_unknown_path.yaml",
+        ],
+        2,
+    );
+    assert!(text(&out.stdout).is_empty());
+    assert!(text(&out.stderr).contains("bad_unknown_path.yaml:3:12"));
+    let out = run(&["batch", "tests/fixtures/batch/no_such.yaml"], 2);
+    assert!(text(&out.stderr).contains("cannot read tests/fixtures/batch/no_such.yaml"));
+}
+
+/// Copy the peg task and the replay manifest into `dir`, for tests that edit them.
+fn replay_fixture(dir: &Path) -> PathBuf {
+    let task = std::fs::read_to_string(Path::new(ROOT).join("tasks/peg_insertion.task")).unwrap();
+    std::fs::write(dir.join("peg.task"), task).unwrap();
+    let m = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/batch/replay.yaml"))
+        .unwrap()
+        .replace("../../../tasks/peg_insertion.task", "peg.task");
+    let p = dir.join("replay.yaml");
+    std::fs::write(&p, m).unwrap();
+    p
+}
+
+#[test]
+fn replay_reruns_a_case_bit_for_bit() {
+    let d = tmp();
+    let m = replay_fixture(d.path());
+    let in_dir = |args: &[&str], code: i32| {
+        Command::cargo_bin("taskframe")
+            .unwrap()
+            .current_dir(d.path())
+            .args(args)
+            .assert()
+            .code(code)
+            .get_output()
+            .clone()
+    };
+    in_dir(&["batch", path_str(&m), "--json", "r.json"], 0);
+    let report = json_file(&d.path().join("r.json"));
+    let cases = report["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 4);
+    for rec in cases {
+        let id = rec["id"].as_str().unwrap();
+        // a unique prefix of the id will do
+        let out = in_dir(
+            &[
+                "run",
+                "--replay",
+                "r.json",
+                &id[..8],
+                "--format",
+                "json",
+                "--trace",
+                "a.csv",
+            ],
+            if rec["outcome"] == "pass" { 0 } else { 1 },
+        );
+        assert!(text(&out.stderr).contains(&format!("replaying case {id}")));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        // the measured values are the report's, to the last bit
+        let measured = |v: &serde_json::Value| -> Vec<(String, Option<f64>)> {
+            v["expectations"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|e| (e["text"].to_string(), e["measured"].as_f64()))
+                .collect()
+        };
+        assert_eq!(measured(&v), measured(rec), "{id}");
+        assert_eq!(v["verdict"], rec["outcome"]);
+        assert_eq!(v["sim_time_s"], rec["sim_time_s"]);
+        // and the trace is the trace of the plain run command the report gives
+        let mut args: Vec<String> = vec![
+            "run".into(),
+            rec["file"].as_str().unwrap().into(),
+            "--task".into(),
+            rec["task"].as_str().unwrap().into(),
+            "--seed".into(),
+            rec["seed"].to_string(),
+            "--trace".into(),
+            "b.csv".into(),
+        ];
+        for p in rec["params"].as_array().unwrap() {
+            args.push("--set".into());
+            args.push(format!(
+                "{}={}",
+                p["path"].as_str().unwrap(),
+                p["value"].as_str().unwrap()
+            ));
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        in_dir(&args, if rec["outcome"] == "pass" { 0 } else { 1 });
+        let (a, b) = (
+            std::fs::read(d.path().join("a.csv")).unwrap(),
+            std::fs::read(d.path().join("b.csv")).unwrap(),
+        );
+        assert!(a.len() > 1000);
+        assert!(
+            a == b,
+            "{id}: the replayed trace differs from the run command's"
+        );
+    }
+    // a prefix of several ids, or of none
+    let out = in_dir(&["run", "--replay", "r.json", "zz"], 2);
+    assert!(text(&out.stderr).contains("no case `zz` among its 4 cases"));
+    // the replay takes everything from the report
+    let id = cases[0]["id"].as_str().unwrap();
+    let out = in_dir(&["run", "--replay", "r.json", id, "--seed", "3"], 2);
+    assert!(text(&out.stderr).contains("drop --seed"));
+    // the task file changed since: refused, it would not be the same run
+    let task = d.path().join("peg.task");
+    let t = std::fs::read_to_string(&task).unwrap();
+    std::fs::write(&task, t.replace("friction 0.2", "friction 0.25")).unwrap();
+    let out = in_dir(&["run", "--replay", "r.json", id], 2);
+    assert!(
+        text(&out.stderr).contains("changed since the report was written"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn the_suite_is_as_expected_with_every_report() {
+    let d = tmp();
+    let p = |n: &str| d.path().join(n);
+    let out = run(
+        &[
+            "batch",
+            "tasks/suite.yaml",
+            "--junit",
+            path_str(&p("r.xml")),
+            "--json",
+            path_str(&p("r.json")),
+            "--html",
+            path_str(&p("r.html")),
+        ],
+        0,
+    );
+    let s = text(&out.stdout);
+    assert!(s.contains("14 cases, 14 as expected, 0 not"), "{s}");
+    assert!(s.contains("negative controls      3      0      3"), "{s}");
+    let v = json_file(&p("r.json"));
+    let cases = v["cases"].as_array().unwrap();
+    assert!(cases.iter().all(|c| c["as_expected"] == true));
+    // every example once: each task of tasks/ appears
+    for f in manifest::task_files(&Path::new(ROOT).join("tasks")).unwrap() {
+        let name = f.file_stem().unwrap().to_str().unwrap();
+        assert!(
+            cases
+                .iter()
+                .any(|c| c["file"] == format!("tasks/{name}.task")),
+            "{name}"
+        );
+    }
+    // each expectation carries its measured value; each case its phases and times
+    let screw = cases.iter().find(|c| c["task"] == "screw_driving").unwrap();
+    assert!(screw["expectations"][0]["measured"].as_f64().unwrap() > 0.0);
+    assert_eq!(screw["phases"][0]["name"], "engage");
+    assert!(screw["sim_time_s"].as_f64().unwrap() > 1.0);
+    assert!(screw["wall_time_s"].as_f64().unwrap() > 0.0);
+    // the HTML page is self-contained: inline SVG, no scripts, nothing fetched
+    let html = std::fs::read_to_string(p("r.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    assert!(html.matches("<svg").count() >= 3, "the worst cases' traces");
+    for bad in ["<script", "<link", "src=", "href=", "<img"] {
+        assert!(!html.contains(bad), "{bad}");
+    }
+    assert!(html.contains("Worst cases") && html.contains("peg_position_control"));
+}
+
+#[test]
+fn a_directory_runs_every_task_once_expecting_pass() {
+    let out = run(&["batch", "tasks"], 0);
+    let s = text(&out.stdout);
+    assert!(s.contains("batch tasks: 11 cases, 11 as expected"), "{s}");
+    let out = run(&["batch", "tasks/two_link_stall.task"], 0);
+    assert!(text(&out.stdout).contains("2 cases, 2 as expected"));
+    let out = run(&["batch", "tests/negative"], 1);
+    assert!(text(&out.stdout).contains("3 cases, 0 as expected, 3 not"));
+    let d = tmp();
+    let out = run(&["batch", path_str(d.path())], 2);
+    assert!(text(&out.stderr).contains("no *.task files"));
+}
+
+#[test]
+fn the_peg_sweep_succeeds_exactly_where_the_chamfer_catches_the_peg() {
+    // a 10 mm peg meets the 1 mm chamfer of a hole of diameter D (or drops
+    // into the bore) only if |x0| < 1 mm + (D − 10 mm)/2; beyond, it lands on
+    // the part's top face and the lateral force aborts the insertion
+    let cases = batch::expand(&load("tasks/peg_sweep.yaml")).unwrap();
+    let results = batch::execute(
+        &cases,
+        0,
+        |c| batch::run_case(c, &batch::RunOptions::default()),
+        |_, _| {},
+    )
+    .unwrap();
+    let (mut inside, mut outside) = (0, 0);
+    for (c, r) in cases.iter().zip(&results) {
+        let v = |path: &str| c.params.iter().find(|p| p.path == path).unwrap().number;
+        let (x0, d) = (v("tool.peg.start[0]"), v("environment.hole.diameter"));
+        let edge = 1.0 + (d - 10.0) / 2.0;
+        let margin = x0.abs() - edge;
+        if margin.abs() < 0.05 {
+            continue; // within 50 µm of the edge, where the rim rides the corner
+        }
+        if margin < 0.0 {
+            inside += 1;
+            assert_eq!(
+                r.outcome,
+                CaseOutcome::Pass,
+                "x0 {x0} mm, D {d} mm: {}",
+                r.ending
+            );
+        } else {
+            outside += 1;
+            assert_eq!(r.outcome, CaseOutcome::Fail, "x0 {x0} mm, D {d} mm");
+        }
+    }
+    assert!(
+        inside > 100 && outside > 25,
+        "{inside} inside, {outside} outside"
+    );
+}
+
+#[test]
+fn the_force_robustness_grid_has_the_chapters_two_edges() {
+    // the grid entry of tasks/force_robustness.yaml: k^/k over 1/4..4, m^/m over 2/3..3/2
+    let m = load("tasks/force_robustness.yaml");
+    let cases: Vec<batch::Case> = batch::expand(&m)
+        .unwrap()
+        .into_iter()
+        .filter(|c| c.group == "robustness (grid)")
+        .collect();
+    assert_eq!(cases.len(), 35);
+    let results = batch::execute(
+        &cases,
+        0,
+        |c| batch::run_case(c, &batch::RunOptions::default()),
+        |_, _| {},
+    )
+    .unwrap();
+    let lambda = 2.0 * std::f64::consts::PI * 60.0;
+    let measured = |r: &batch::CaseResult, prefix: &str| {
+        r.expectations
+            .iter()
+            .find(|x| x.text.starts_with(prefix))
+            .and_then(|x| x.measured)
+            .unwrap()
+    };
+    let mut peaks_at_unit_mass = Vec::new();
+    for (c, r) in cases.iter().zip(&results) {
+        let v = |path: &str| c.params.iter().find(|p| p.path == path).unwrap().number;
+        let (k_ratio, m_ratio) = (
+            v("environment.wall.stiffness.estimate") / 1e4,
+            v("plant.model.mass"),
+        );
+        let peak = measured(r, "max fz");
+        if (m_ratio - 1.0).abs() < 1e-9 {
+            peaks_at_unit_mass.push((k_ratio, peak));
+        }
+        if (k_ratio - 1.0).abs() < 1e-9 {
+            // exact k^: critically damped whatever m^ (ζ = √(m^/m) ≥ 0.8 … ≤ 1.22 barely rings)
+            assert_eq!(r.outcome, CaseOutcome::Pass, "m^/m {m_ratio}");
+        }
+        if k_ratio < 0.3 {
+            // underestimated fourfold: the stiffness term ×4, the loop rings past 12 N
+            assert!(peak > 12.0, "k^/k {k_ratio}, m^/m {m_ratio}: peak {peak}");
+        }
+        if k_ratio > 3.9 {
+            // overestimated fourfold: F~'' + (m^/m)2λ F~' + (m^/m)(λ²/4) F~ = 0,
+            // overdamped; from F~(0) = −10 N, F~'(0) = 0 the force when `hold`
+            // begins (t = 0.04 s) is the closed form, and below 9 N
+            let (c1, w2) = (m_ratio * 2.0 * lambda, m_ratio * lambda * lambda / 4.0);
+            let disc = (c1 * c1 / 4.0 - w2).sqrt();
+            let (p1, p2) = (c1 / 2.0 - disc, c1 / 2.0 + disc);
+            let t = 0.04;
+            let f = 10.0 - 10.0 * (p2 * (-p1 * t).exp() - p1 * (-p2 * t).exp()) / (p2 - p1);
+            let hold_min = measured(r, "min fz");
+            assert!(
+                (hold_min - f).abs() < 0.05,
+                "m^/m {m_ratio}: measured {hold_min} N, closed form {f} N"
+            );
+            assert!(hold_min < 9.0 && r.outcome == CaseOutcome::Fail);
+        }
+    }
+    // lowering k^ raises the effective bandwidth: the peak grows monotonically
+    peaks_at_unit_mass.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert_eq!(peaks_at_unit_mass.len(), 7);
+    for w in peaks_at_unit_mass.windows(2) {
+        assert!(w[0].1 >= w[1].1 - 1e-9, "{peaks_at_unit_mass:?}");
+    }
+}
+
+#[test]
+fn the_readme_manifest_is_valid() {
+    let readme = std::fs::read_to_string(Path::new(ROOT).join("README.md")).unwrap();
+    let start = readme
+        .find("```yaml\nseed: 2026")
+        .expect("the manifest example")
+        + 8;
+    let end = start + readme[start..].find("```").unwrap();
+    let file = taskframe::source::SourceFile::new("README.md", &readme[start..end]);
+    let m = match manifest::parse(&file, &Path::new(ROOT).join("tasks")) {
+        Ok(m) => m,
+        Err(es) => panic!("{:?}", es),
+    };
+    let cases = batch::expand(&m).unwrap();
+    assert_eq!(cases.len(), 200);
+    assert_eq!(cases[0].params.len(), 4, "one fixed, three swept");
+}
