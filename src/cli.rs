@@ -202,7 +202,7 @@ pub fn main() -> ExitCode {
         Cmd::Explain { code } => explain(code),
         Cmd::Run {
             file,
-            replay: Some(report),
+            replay,
             seed,
             task,
             trace,
@@ -210,39 +210,27 @@ pub fn main() -> ExitCode {
             set,
             format,
             color,
-        } => {
-            if seed.is_some() || task.is_some() || !set.is_empty() {
-                return io_error(
-                    "--replay takes the case's seed, task and overrides from the report: drop --seed, --task and --set",
-                );
-            }
-            replay_cmd(
+        } => match replay {
+            Some(_) if seed.is_some() || task.is_some() || !set.is_empty() => io_error(
+                "--replay takes the case's seed, task and overrides from the report: drop --seed, --task and --set",
+            ),
+            Some(report) => replay_cmd(
                 &report,
                 &file.to_string_lossy(),
                 (trace, plot),
                 format,
                 use_color(color),
-            )
-        }
-        Cmd::Run {
-            file,
-            replay: None,
-            seed,
-            task,
-            trace,
-            plot,
-            set,
-            format,
-            color,
-        } => run_cmd(
-            &file,
-            seed.unwrap_or(0),
-            task,
-            (trace, plot),
-            &set,
-            format,
-            use_color(color),
-        ),
+            ),
+            None => run_cmd(
+                &file,
+                seed.unwrap_or(0),
+                task,
+                (trace, plot),
+                &set,
+                format,
+                use_color(color),
+            ),
+        },
         Cmd::Batch {
             sub: Some(BatchCmd::Merge { shards, out }),
             ..
