@@ -631,8 +631,8 @@ fn replay_cmd(
             ));
         }
     };
-    let case = match crate::batch::Case::from_record(rec) {
-        Ok(c) => c,
+    let overrides = match crate::batch::Case::from_record(rec).and_then(|c| c.overrides()) {
+        Ok(o) => o,
         Err(e) => return io_error(e),
     };
     eprintln!("replaying case {}: {}", rec.id, rec.run_command);
@@ -641,7 +641,7 @@ fn replay_cmd(
         rec.seed,
         Some(rec.task.clone()),
         outputs,
-        &case.overrides(),
+        &overrides,
         format,
         color,
     )

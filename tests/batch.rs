@@ -869,6 +869,13 @@ fn the_peg_sweep_succeeds_exactly_where_the_chamfer_catches_the_peg() {
         } else {
             outside += 1;
             assert_eq!(r.outcome, CaseOutcome::Fail, "x0 {x0} mm, D {d} mm");
+            // on the top face the lateral force trips the insert phase's abort
+            let abort = batch::Expected::Fail(Some(batch::FailReason::Abort));
+            assert!(
+                batch::meets(&abort, r),
+                "x0 {x0} mm, D {d} mm: {}",
+                r.ending
+            );
         }
     }
     assert!(

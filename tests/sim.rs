@@ -438,7 +438,9 @@ fn without_axial_bias_the_bit_cams_out() {
     assert_eq!(d.iter().map(|d| d.code.0).collect::<Vec<_>>(), ["TF0504"]);
     let (trace, v) = run(&c, 0);
     assert_eq!(v.verdict, verdict::Outcome::Fail);
-    assert!(matches!(&trace.ending, Ending::Failed { reason } if reason.contains("timeout")));
+    assert!(
+        matches!(&trace.ending, Ending::Failed { reason, by: taskframe::sim::FailedBy::Timeout } if reason.contains("timeout"))
+    );
     assert_eq!(v.events.len(), 1, "{:?}", v.events);
     assert!(
         v.events[0].what.contains("cammed out"),

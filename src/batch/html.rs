@@ -273,7 +273,8 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
             .unwrap_or_default()
     ));
     h.push_str("<h2>Summary</h2>\n<table><tr><th>group</th><th>cases</th><th>pass</th><th>fail</th><th>error</th><th>pass rate</th><th>95% CI (Wilson)</th><th>as expected</th></tr>\n");
-    for g in groups(r) {
+    let gs = groups(r);
+    for g in &gs {
         let (rate, lo, hi) = g.pass_rate();
         h.push_str(&format!(
             "<tr{}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate:.1} %</td><td>[{lo:.1}, {hi:.1}] %</td><td>{}/{}</td></tr>\n",
@@ -289,7 +290,7 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
     }
     h.push_str("</table>\n");
     let mut swept_any = false;
-    for g in groups(r) {
+    for g in &gs {
         let cases: Vec<&CaseRecord> = r.cases.iter().filter(|c| c.group == g.name).collect();
         let plots = sweep_plots(&cases)?;
         if plots.is_empty() {
@@ -348,14 +349,15 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
     Ok(h)
 }
 
-/// The worst cases to show traces of: not as expected first, then the
-/// failures, most failed expectations first; ties by plan order.
+/// The worst cases to show traces of (those that ran to an ending: no
+/// errors or case timeouts, which have no trace to show): not as expected
+/// first, then divergences, then failures, most failed expectations first;
+/// ties by plan order.
 pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
     let rank = |c: &CaseRecord| match c.result.outcome {
         CaseOutcome::Diverged => 0,
         CaseOutcome::Fail => 1,
-        CaseOutcome::CaseTimeout | CaseOutcome::Error => 3,
-        CaseOutcome::Pass => 4,
+        _ => 2,
     };
     let mut v: Vec<(usize, &CaseRecord)> = r
         .cases

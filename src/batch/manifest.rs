@@ -205,6 +205,19 @@ pub enum Sweep {
     },
 }
 
+impl Sweep {
+    /// How many points the sweep makes (saturating: a huge grid stays huge).
+    pub fn point_count(&self) -> usize {
+        match self {
+            Sweep::None => 1,
+            Sweep::Grid(params) => params
+                .iter()
+                .fold(1usize, |n, (_, v)| n.saturating_mul(v.len())),
+            Sweep::Random { samples, .. } => *samples,
+        }
+    }
+}
+
 /// One entry of the manifest, resolved: the task files it names and what to do with them.
 #[derive(Clone, Debug)]
 pub struct Entry {
@@ -622,11 +635,8 @@ fn entry(
                     }
                     params.push((k.value, out));
                 }
-                let size = params
-                    .iter()
-                    .fold(1usize, |n, (_, v): &(String, Vec<Value>)| {
-                        n.saturating_mul(v.len())
-                    });
+                let grid = Sweep::Grid(params);
+                let size = grid.point_count();
                 if size > MAX_CASES {
                     errors.push(
                         ManifestError::at(sw.pos, file, "the grid is too large")
@@ -636,7 +646,7 @@ fn entry(
                             .help("use fewer values per parameter, or a random sweep"),
                     );
                 }
-                Sweep::Grid(params)
+                grid
             }
             RawSweep::Random(r) => {
                 if r.samples.value == 0 {

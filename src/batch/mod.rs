@@ -25,6 +25,7 @@ pub mod manifest;
 pub mod report;
 
 use crate::overrides::Override;
+use crate::sim::FailedBy;
 use crate::sim::verdict::{Judge, Outcome};
 use crate::source::SourceFile;
 use manifest::{Dist, Sweep, Value, number_text};
@@ -65,10 +66,12 @@ pub struct Case {
 }
 
 impl Case {
-    pub fn overrides(&self) -> Vec<Override> {
+    /// The case's parameters as `run --set` overrides. A parameter that does
+    /// not parse is an error, never dropped: the case would run without it.
+    pub fn overrides(&self) -> Result<Vec<Override>, String> {
         self.params
             .iter()
-            .filter_map(|p| format!("{}={}", p.path, p.value).parse().ok())
+            .map(|p| format!("{}={}", p.path, p.value).parse())
             .collect()
     }
 
@@ -196,13 +199,7 @@ pub fn expand(m: &Manifest) -> Result<Vec<Case>, String> {
     let mut seen = std::collections::HashMap::new();
     for e in &m.entries {
         let per_point: usize = e.targets.iter().map(|(_, names)| names.len()).sum();
-        let planned = match &e.sweep {
-            Sweep::None => 1,
-            Sweep::Grid(params) => params
-                .iter()
-                .fold(1usize, |n, (_, v)| n.saturating_mul(v.len())),
-            Sweep::Random { samples, .. } => *samples,
-        };
+        let planned = e.sweep.point_count();
         if cases
             .len()
             .saturating_add(planned.saturating_mul(per_point))
@@ -396,6 +393,8 @@ pub struct CaseResult {
     /// How the run ended: `done`, `fail: REASON`, `diverged: REASON`,
     /// `time limit`, or the error.
     pub ending: String,
+    /// What sent the run to `fail` (a time limit counts as a timeout).
+    pub failed_by: Option<FailedBy>,
     pub expectations: Vec<CheckRecord>,
     pub phases: Vec<PhaseRecord>,
     pub events: Vec<String>,
@@ -408,6 +407,7 @@ impl CaseResult {
         CaseResult {
             outcome: CaseOutcome::Error,
             ending: message.into(),
+            failed_by: None,
             expectations: Vec::new(),
             phases: Vec::new(),
             events: Vec::new(),
@@ -426,7 +426,7 @@ pub struct RunOptions {
 
 /// Compile a case (its file with its overrides) into the artifact the runtime executes.
 pub fn compile_case(case: &Case) -> Result<crate::compile::CompiledTask, String> {
-    let file = crate::overrides::apply(&case.file, Some(&case.task), &case.overrides())?;
+    let file = crate::overrides::apply(&case.file, Some(&case.task), &case.overrides()?)?;
     let a = crate::analysis::check(&file);
     if let Some(d) = a.diagnostics.iter().find(|d| d.is_structural()) {
         return Err(d.one_line(&file));
@@ -439,13 +439,9 @@ pub fn compile_case(case: &Case) -> Result<crate::compile::CompiledTask, String>
     Ok(crate::compile::compile(t, &file).0)
 }
 
-/// Run one case: compile, simulate with the online judge, record. `sink`
-/// sees every sample (the HTML report keeps the worst cases' traces this way).
-pub fn run_case_with(
-    case: &Case,
-    opts: &RunOptions,
-    sink: &mut dyn FnMut(&crate::sim::Sample),
-) -> CaseResult {
+/// Run one case: compile, simulate with the online judge (nothing keeps the
+/// trace), record.
+pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
     let wall = std::time::Instant::now();
     let artifact = match compile_case(case) {
         Ok(a) => a,
@@ -460,10 +456,7 @@ pub fn run_case_with(
             .case_timeout
             .map(|s| wall + std::time::Duration::from_secs_f64(s.max(0.0))),
     };
-    let run = crate::sim::run_with(&artifact, &sim_opts, &mut |s| {
-        judge.push(s);
-        sink(s);
-    });
+    let run = crate::sim::run_with(&artifact, &sim_opts, &mut |s| judge.push(s));
     let trace = match run {
         Ok(t) => t,
         Err(crate::sim::SimError::Deadline { sim_time }) => {
@@ -481,9 +474,15 @@ pub fn run_case_with(
         Err(e) => return CaseResult::error(e.to_string(), wall.elapsed().as_secs_f64()),
     };
     let v = judge.finish(&trace);
+    // the run's time limit counts as a timeout, as `expect: { fail: timeout }` reads it
+    let failed_by = match &v.ending {
+        crate::sim::Ending::Failed { by, .. } => Some(*by),
+        crate::sim::Ending::TimeLimit => Some(FailedBy::Timeout),
+        _ => None,
+    };
     let ending = match &v.ending {
         crate::sim::Ending::Done => "done".to_string(),
-        crate::sim::Ending::Failed { reason } => format!("fail: {reason}"),
+        crate::sim::Ending::Failed { reason, .. } => format!("fail: {reason}"),
         crate::sim::Ending::Diverged { reason } => format!("diverged: {reason}"),
         crate::sim::Ending::TimeLimit => "time limit".to_string(),
     };
@@ -494,6 +493,7 @@ pub fn run_case_with(
             Outcome::Diverged => CaseOutcome::Diverged,
         },
         ending,
+        failed_by,
         expectations: v
             .expectations
             .iter()
@@ -521,10 +521,6 @@ pub fn run_case_with(
     }
 }
 
-pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
-    run_case_with(case, opts, &mut |_| {})
-}
-
 /// Whether a result is the outcome the case must have.
 pub fn meets(expected: &Expected, r: &CaseResult) -> bool {
     match expected {
@@ -539,10 +535,8 @@ pub fn meets(expected: &Expected, r: &CaseResult) -> bool {
                 && match reason {
                     None => true,
                     Some(FailReason::Diverged) => r.outcome == CaseOutcome::Diverged,
-                    Some(FailReason::Timeout) => {
-                        r.ending.starts_with("fail: timeout") || r.ending == "time limit"
-                    }
-                    Some(FailReason::Abort) => r.ending.starts_with("fail: abort"),
+                    Some(FailReason::Timeout) => r.failed_by == Some(FailedBy::Timeout),
+                    Some(FailReason::Abort) => r.failed_by == Some(FailedBy::Abort),
                     Some(FailReason::Expectation(text)) => r
                         .expectations
                         .iter()

@@ -266,18 +266,14 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
         r.manifest,
         n - ok
     );
-    let width = groups(r)
-        .iter()
-        .map(|g| g.name.len())
-        .max()
-        .unwrap_or(5)
-        .max(5);
+    let gs = groups(r);
+    let width = gs.iter().map(|g| g.name.len()).max().unwrap_or(5).max(5);
     let _ = writeln!(
         s,
         "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {:>9}  {:<15}  as expected",
         "group", "cases", "pass", "fail", "error", "pass rate", "95% CI"
     );
-    for g in groups(r) {
+    for g in &gs {
         let (rate, lo, hi) = g.pass_rate();
         let _ = writeln!(
             s,
@@ -387,10 +383,11 @@ pub fn merge(shards: &[(String, BatchReport)]) -> Result<BatchReport, String> {
             ));
         }
     }
+    let plan: std::collections::HashSet<&str> = first.plan.iter().map(String::as_str).collect();
     let mut by_id: std::collections::HashMap<&str, (&str, &CaseRecord)> = Default::default();
     for (p, s) in shards {
         for c in &s.cases {
-            if !first.plan.contains(&c.id) {
+            if !plan.contains(c.id.as_str()) {
                 return Err(format!("{p}: case {} is not in the batch's plan", c.id));
             }
             if let Some((q, prev)) = by_id.get(c.id.as_str()) {

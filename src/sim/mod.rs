@@ -116,6 +116,18 @@ pub struct Sample {
     pub contact: bool,
 }
 
+/// What sent a run to `fail` (the batch's `expect: { fail: timeout | abort }`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailedBy {
+    /// A phase's `timeout … -> fail`.
+    Timeout,
+    /// An `abort when … -> fail`.
+    Abort,
+    /// An `until … -> fail` guard, or guards that cycle or name no phase.
+    Guard,
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -124,6 +136,7 @@ pub enum Ending {
     /// The `fail` phase was entered: by a timeout, an abort, or a transition.
     Failed {
         reason: String,
+        by: FailedBy,
     },
     Diverged {
         reason: String,
@@ -398,28 +411,41 @@ pub fn run_with(
             .aborts
             .iter()
             .find(|a| holds(&a.when, &sig))
-            .map(|a| (a.target.clone(), format!("abort `{}`", a.text)))
+            .map(|a| {
+                (
+                    a.target.clone(),
+                    format!("abort `{}`", a.text),
+                    FailedBy::Abort,
+                )
+            })
             .or_else(|| {
                 p.transitions
                     .iter()
                     .find(|tr| holds(&tr.when, &sig))
-                    .map(|tr| (tr.target.clone(), format!("`{}`", tr.text)))
+                    .map(|tr| (tr.target.clone(), format!("`{}`", tr.text), FailedBy::Guard))
             })
             .or_else(|| {
                 p.timeout
                     .as_ref()
                     .filter(|to| t - t_enter >= to.after - 1e-12)
-                    .map(|to| (to.target.clone(), format!("timeout of phase `{}`", p.name)))
+                    .map(|to| {
+                        (
+                            to.target.clone(),
+                            format!("timeout of phase `{}`", p.name),
+                            FailedBy::Timeout,
+                        )
+                    })
             });
-        if let Some((target, why)) = next {
+        if let Some((target, why, by)) = next {
             match target.as_str() {
                 "done" => break Ending::Done,
-                "fail" => break Ending::Failed { reason: why },
+                "fail" => break Ending::Failed { reason: why, by },
                 name => {
                     let same_instant = entries.iter().rev().take_while(|e| e.1 == t).count();
                     if same_instant > names.len() {
                         break Ending::Failed {
                             reason: format!("the phases' guards cycle at t = {t} s"),
+                            by: FailedBy::Guard,
                         };
                     }
                     if let Some(i) = names.iter().position(|n| n == name) {
@@ -432,6 +458,7 @@ pub fn run_with(
                     }
                     break Ending::Failed {
                         reason: format!("unknown phase `{name}`"),
+                        by: FailedBy::Guard,
                     };
                 }
             }

@@ -305,7 +305,7 @@ pub fn table(v: &Verdict, wall_s: f64) -> String {
     let _ = writeln!(s, "task `{}`: {word}", v.task);
     let ending = match &v.ending {
         Ending::Done => "reached `done`".to_string(),
-        Ending::Failed { reason } => format!("failed: {reason}"),
+        Ending::Failed { reason, .. } => format!("failed: {reason}"),
         Ending::Diverged { reason } => format!("diverged: {reason}"),
         Ending::TimeLimit => "stopped at the time limit".to_string(),
     };
