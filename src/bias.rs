@@ -72,7 +72,7 @@
 //! bound and damage limits apply to every force-controlled phase (the worst
 //! one sets the bound), as in TF0503. Frames are taken at their start pose.
 
-use crate::analysis::eval::fmt_num;
+use crate::model::text::fmt_num;
 use crate::checked::*;
 use crate::diagnostic::Diagnostic;
 use crate::qp::{self, Block, Cone, Problem, Status};

@@ -1,7 +1,7 @@
 //! `CheckedTask`: the analysed task, every value in SI, spans kept for later
 //! phases' diagnostics (the bias QP names the lines that conflict).
 
-use crate::analysis::eval::VarKind;
+use crate::model::axis::VarKind;
 use crate::source::Span;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -8,7 +8,8 @@
 //! matrices and resolved transitions. Matrices are row-major `[[f64; 6]; 6]`.
 
 use crate::algebra;
-use crate::analysis::eval;
+use crate::model::axis;
+use crate::model::text::fmt_num;
 use crate::bias::{self, Bias, BiasStatus};
 use crate::checked::*;
 use crate::diagnostic::Diagnostic;
@@ -192,7 +193,7 @@ pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diag
         task: task.name.clone(),
         doc: task.doc.clone(),
         source: file.path.clone(),
-        axes: eval::AXES.map(String::from),
+        axes: axis::AXES.map(String::from),
         plant: task.plant.clone(),
         control: task.control.clone(),
         sensor: task.sensor.clone(),
@@ -242,7 +243,7 @@ fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase {
                 .map(|(_, w)| w.text.clone())
                 .unwrap_or_default();
             Slot {
-                axis: eval::AXES[i].to_string(),
+                axis: axis::AXES[i].to_string(),
                 mode: modes[i],
                 row: p.motion[slot_of[i]].clone(),
                 dual,
@@ -338,7 +339,7 @@ pub fn explain(c: &CompiledTask) -> String {
             for row in m {
                 let cells: Vec<String> = row
                     .iter()
-                    .map(|x| format!("{:>10}", eval::fmt_num(*x)))
+                    .map(|x| format!("{:>10}", fmt_num(*x)))
                     .collect();
                 let _ = writeln!(s, "    [{}]", cells.join(" "));
             }
@@ -348,7 +349,7 @@ pub fn explain(c: &CompiledTask) -> String {
             "  setpoint wrench (frame) = [{}]",
             p.setpoint_wrench
                 .iter()
-                .map(|x| eval::fmt_num(*x))
+                .map(|x| fmt_num(*x))
                 .collect::<Vec<_>>()
                 .join(", ")
         );
@@ -359,18 +360,18 @@ pub fn explain(c: &CompiledTask) -> String {
             let _ = writeln!(
                 s,
                 "  bias wrench (frame) = [{}]",
-                b.wrench.map(eval::fmt_num).join(", ")
+                b.wrench.map(fmt_num).join(", ")
             );
             for m in &b.min_bias {
                 let _ = writeln!(
                     s,
                     "    minimum bias on `{}`: {} N ({}, β = {}, λ = {} rad/s, |ẋ| = {} m/s)",
                     m.row,
-                    eval::fmt_num(m.value),
+                    fmt_num(m.value),
                     m.bound,
-                    eval::fmt_num(m.beta),
-                    eval::fmt_num(m.lambda),
-                    eval::fmt_num(m.speed)
+                    fmt_num(m.beta),
+                    fmt_num(m.lambda),
+                    fmt_num(m.speed)
                 );
             }
             for c in &b.constraints {
@@ -380,8 +381,8 @@ pub fn explain(c: &CompiledTask) -> String {
                     if c.active { "active  " } else { "inactive" },
                     c.text,
                     c.line,
-                    eval::fmt_num(c.value),
-                    eval::fmt_num(c.limit)
+                    fmt_num(c.value),
+                    fmt_num(c.limit)
                 );
             }
             for v in b.max_safe_speeds.iter().filter(|v| v.max.is_finite()) {
@@ -389,18 +390,18 @@ pub fn explain(c: &CompiledTask) -> String {
                     s,
                     "    max safe speed of `{}`: {} (commanded {})",
                     v.motion,
-                    eval::fmt_num(v.max),
-                    eval::fmt_num(v.commanded)
+                    fmt_num(v.max),
+                    fmt_num(v.commanded)
                 );
             }
         }
         let _ = writeln!(
             s,
             "  gains: K_P = {} 1/s², K_D = {} 1/s, α_P = {} 1/s², α_D = {} 1/s",
-            eval::fmt_num(p.gains.K_P[0][0]),
-            eval::fmt_num(p.gains.K_D[0][0]),
-            eval::fmt_num(p.gains.alpha_P),
-            eval::fmt_num(p.gains.alpha_D)
+            fmt_num(p.gains.K_P[0][0]),
+            fmt_num(p.gains.K_D[0][0]),
+            fmt_num(p.gains.alpha_P),
+            fmt_num(p.gains.alpha_D)
         );
     }
     s

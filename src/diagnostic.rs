@@ -2,17 +2,11 @@
 //! labelled secondary spans and a `help` line. Rendering (rustc-style text or
 //! JSON) is separate, so the CLI is the only place that prints.
 
+pub use crate::rules::Severity;
 use crate::rules::Code;
 use crate::source::{SourceFile, Span};
 use annotate_snippets::{AnnotationKind, Group, Level, Renderer, Snippet};
 use serde::Serialize;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Severity {
-    Warning,
-    Error,
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Label {

@@ -4,6 +4,7 @@
 //! CheckedTask → compile → CompiledTask`. See ARCHITECTURE.md.
 
 pub mod algebra;
+pub mod model;
 pub mod analysis;
 pub mod batch;
 pub mod bias;
@@ -18,5 +19,4 @@ pub mod rules;
 pub mod sim;
 pub mod source;
 pub mod syntax;
-pub mod units;
 pub mod yaml;

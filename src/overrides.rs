@@ -114,11 +114,11 @@ fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Ed
     // a plain quantity is checked here, so the message names the component;
     // an expression is left to the analysis of the edited file
     if let Some(u) = unit
-        && let Ok((_, vu, _, vdim)) = crate::units::quantity(value)
-        && let Ok((_, udim)) = crate::units::parse_unit(&u.text)
+        && let Ok((_, vu, _, vdim)) = crate::model::units::quantity(value)
+        && let Ok((_, udim)) = crate::model::units::parse_unit(&u.text)
         && vdim != udim
     {
-        let dim_name = |d: crate::units::Dim| {
+        let dim_name = |d: crate::model::units::Dim| {
             d.name()
                 .map_or_else(|| d.si_unit(), |n| format!("{n} ({})", d.si_unit()))
         };

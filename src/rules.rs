@@ -2,7 +2,15 @@
 //! descriptions `taskframe explain CODE` prints. One entry per rule; the
 //! README's rule list is this table.
 
-use crate::diagnostic::Severity;
+use serde::Serialize;
+
+/// How serious a rule's finding is by default (`--deny warnings` raises warnings).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Warning,
+    Error,
+}
 
 /// A stable diagnostic code such as `TF0201`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

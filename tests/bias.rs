@@ -273,7 +273,7 @@ fn minimum_bias_above_the_force_limit_names_both_and_the_fix() {
             .any(|l| line_of(l.span) == 2 && l.text.contains("force limit"))
     );
     let help = d.help.as_deref().unwrap();
-    let fix = format!("at least {} N", taskframe::analysis::eval::fmt_num(need));
+    let fix = format!("at least {} N", taskframe::model::text::fmt_num(need));
     assert!(help.contains(&fix), "{help} lacks {fix}");
 }
 
@@ -322,7 +322,7 @@ fn a_slow_force_loop_on_a_stiff_contact_has_no_bias() {
     let f = (12.0f64 * 5e5).sqrt() / (2.0 * PI);
     let help = d[0].help.as_deref().unwrap();
     assert!(
-        help.contains(&taskframe::analysis::eval::fmt_num(f)),
+        help.contains(&taskframe::model::text::fmt_num(f)),
         "{help} vs {f}"
     );
 }
@@ -341,7 +341,7 @@ fn driving_in_too_fast_warns_with_the_safe_speed() {
     assert!(
         d[0].message.contains(&format!(
             "{} mm/s",
-            taskframe::analysis::eval::fmt_num(v * 1e3)
+            taskframe::model::text::fmt_num(v * 1e3)
         )),
         "{} vs {v}",
         d[0].message

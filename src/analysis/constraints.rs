@@ -11,14 +11,16 @@
 //! - TF0204 reciprocity: A_n B_nᵀ = 0 for ideal contact (friction rows exempt).
 
 use super::Ctx;
-use super::eval::{self, Lv, Val, VarKind, axis_var, fmt_num, var_name, vector_var};
+use super::eval::{self, Lv, Val};
+use crate::model::axis::{self, VarKind, axis_var, var_name, vector_var};
+use crate::model::text::fmt_num;
 use crate::algebra::{self, RowStatus};
 use crate::checked::*;
 use crate::diagnostic::Diagnostic;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{self, ConstraintBlock, Expr, ExprKind, PhaseDecl};
-use crate::units::Dim;
+use crate::model::units::Dim;
 
 fn unit_row(axis: usize) -> [f64; 6] {
     let mut r = [0.0; 6];
@@ -33,9 +35,9 @@ fn is_motion(k: VarKind) -> bool {
 /// A direction as text: `vz`, or `vz - 7.958e-5 * wz` (SI coefficients).
 pub fn describe(coef: &[f64; 6], motion: bool) -> String {
     let names = if motion {
-        eval::VELOCITY_VARS
+        axis::VELOCITY_VARS
     } else {
-        eval::WRENCH_VARS
+        axis::WRENCH_VARS
     };
     let max = coef.iter().fold(0.0f64, |m, c| m.max(c.abs()));
     let nz: Vec<usize> = (0..6).filter(|i| coef[*i].abs() > 1e-9 * max).collect();
@@ -168,7 +170,7 @@ fn push(
 fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows) {
     if let Some(free) = b.free {
         for axis in 0..6 {
-            let text = format!("natural free ({} = 0)", eval::WRENCH_VARS[axis]);
+            let text = format!("natural free ({} = 0)", axis::WRENCH_VARS[axis]);
             push(
                 out,
                 VarKind::Wrench,
@@ -294,12 +296,12 @@ fn wrong_block(ctx: &mut Ctx, span: Span, message: &str, help: &str) {
 }
 
 fn unknown_var(ctx: &mut Ctx, name: &str, span: Span) {
-    let all = eval::POSITION_VARS
+    let all = axis::POSITION_VARS
         .iter()
-        .chain(&eval::VELOCITY_VARS)
-        .chain(&eval::WRENCH_VARS)
+        .chain(&axis::VELOCITY_VARS)
+        .chain(&axis::WRENCH_VARS)
         .copied();
-    let help = crate::units::did_you_mean(name, all, || {
+    let help = crate::model::text::did_you_mean(name, all, || {
         "axis variables: x y z rx ry rz (position), vx vy vz wx wy wz (velocity), fx fy fz tx ty tz (wrench); vectors p, v, w, f, tau".into()
     });
     ctx.diags.push(

@@ -9,7 +9,7 @@ use crate::diagnostic::Diagnostic;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{self, Expr, ExprKind, PropEntry, Props, Within};
-use crate::units::{self, Dim};
+use crate::model::units::Dim;
 use std::collections::BTreeMap;
 
 #[derive(Clone, Copy)]
@@ -661,7 +661,7 @@ fn unknown(
         .map(|s| s.key)
         .chain(blocks.iter().map(|b| b.0))
         .collect();
-    let suggestion = units::suggest(key, names.iter().copied());
+    let suggestion = crate::model::text::suggest(key, names.iter().copied());
     let help = match suggestion {
         Some(s) => format!("did you mean `{s}`?"),
         None => format!("{what} takes: {}", names.join(", ")),
@@ -1002,9 +1002,9 @@ pub fn uncertain(
                 span,
                 format!(
                     "the true `{key}` is outside the declared bound: estimate/true = {} is not in [{}, {}]",
-                    super::eval::fmt_num(ratio),
-                    super::eval::fmt_num(bounds[0]),
-                    super::eval::fmt_num(bounds[1])
+                    crate::model::text::fmt_num(ratio),
+                    crate::model::text::fmt_num(bounds[0]),
+                    crate::model::text::fmt_num(bounds[1])
                 ),
             )
             .help("widen the bound or correct the estimate: the robustness checks (TF0503, TF0504) hold only within it"),

@@ -11,7 +11,9 @@ use crate::diagnostic::Diagnostic;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{BinOp, Expr, ExprKind, UnitText};
-use crate::units::{self, Dim, Quantity};
+use crate::model::axis::{VarKind, axis_var, vector_var};
+use crate::model::text::fmt_num;
+use crate::model::units::{self, Dim, Quantity};
 
 /// A constant value: a quantity or a list of values (vectors, point lists).
 #[derive(Clone, Debug, PartialEq)]
@@ -53,73 +55,6 @@ fn dim_of(q: Quantity) -> Option<Dim> {
     }
 }
 
-/// What kind of axis variable: motion at position or velocity level, or wrench.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum VarKind {
-    Position,
-    Velocity,
-    Wrench,
-}
-
-pub const AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
-pub const POSITION_VARS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
-pub const VELOCITY_VARS: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
-pub const WRENCH_VARS: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
-
-/// An axis variable by name: its kind, axis index (x, y, z, rx, ry, rz) and dimension.
-pub fn axis_var(name: &str) -> Option<(VarKind, usize, Dim)> {
-    let find = |set: [&str; 6]| set.iter().position(|v| *v == name);
-    if let Some(i) = find(POSITION_VARS) {
-        return Some((
-            VarKind::Position,
-            i,
-            if i < 3 { Dim::LENGTH } else { Dim::ANGLE },
-        ));
-    }
-    if let Some(i) = find(VELOCITY_VARS) {
-        return Some((
-            VarKind::Velocity,
-            i,
-            if i < 3 {
-                Dim::VELOCITY
-            } else {
-                Dim::ANGULAR_VELOCITY
-            },
-        ));
-    }
-    if let Some(i) = find(WRENCH_VARS) {
-        return Some((
-            VarKind::Wrench,
-            i,
-            if i < 3 { Dim::FORCE } else { Dim::TORQUE },
-        ));
-    }
-    None
-}
-
-/// The variable name of a kind and axis.
-pub fn var_name(kind: VarKind, axis: usize) -> &'static str {
-    match kind {
-        VarKind::Position => POSITION_VARS[axis],
-        VarKind::Velocity => VELOCITY_VARS[axis],
-        VarKind::Wrench => WRENCH_VARS[axis],
-    }
-}
-
-/// Vector shorthands: `v`, `w` (velocity), `f`, `tau` (wrench), `p` (position)
-/// → kind and first axis.
-pub fn vector_var(name: &str) -> Option<(VarKind, usize)> {
-    Some(match name {
-        "p" => (VarKind::Position, 0),
-        "v" => (VarKind::Velocity, 0),
-        "w" => (VarKind::Velocity, 3),
-        "f" => (VarKind::Wrench, 0),
-        "tau" => (VarKind::Wrench, 3),
-        _ => return None,
-    })
-}
-
 /// A linear form Σ coef[i]·var[i] + constant over one kind of variable.
 /// `dim` is the dimension of every term (the equation's dimension).
 #[derive(Clone, Debug, PartialEq)]
@@ -154,7 +89,7 @@ fn unit_of(u: &UnitText, diags: &mut Vec<Diagnostic>) -> Option<(f64, Dim)> {
             d.help(format!(
                 "to multiply by the axis variable `{word}`, write `* {word}`"
             ))
-        } else if let Some(s) = units::suggest(word, units::ATOMS.iter().copied()) {
+        } else if let Some(s) = crate::model::text::suggest(word, units::ATOMS.iter().copied()) {
             d.help(format!(
                 "did you mean `{s}`? units are built from {}",
                 units::ATOMS.join(", ")
@@ -680,25 +615,6 @@ fn scale_lin(mut l: Lin, k: f64, d: Dim) -> Lin {
     l
 }
 
-/// A short number for messages: up to 4 significant digits.
-pub fn fmt_num(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    let a = x.abs();
-    if !(1e-3..1e5).contains(&a) {
-        return format!("{x:.3e}");
-    }
-    // 4 significant digits, trailing zeros dropped
-    let digits = (3 - a.log10().floor() as i32).max(0) as usize;
-    let s = format!("{x:.digits$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -794,16 +710,5 @@ mod tests {
             "{}",
             diags[0].message
         );
-    }
-
-    #[test]
-    fn formats_numbers_briefly() {
-        assert_eq!(fmt_num(0.005), "0.005");
-        assert_eq!(fmt_num(12.3456), "12.35");
-        assert_eq!(fmt_num(1e6), "1.000e6");
-        assert_eq!(fmt_num(-20.0), "-20");
-        assert_eq!(fmt_num(0.001234), "0.001234");
-        assert_eq!(fmt_num(1027.0), "1027");
-        assert_eq!(fmt_num(7.957747e-5), "7.958e-5");
     }
 }

@@ -13,7 +13,7 @@ use crate::diagnostic::Diagnostic;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{Expr, ExprKind, FrameDecl};
-use crate::units::Dim;
+use crate::model::units::Dim;
 use nalgebra::{Matrix3, Vector3};
 
 /// What a feature moves with.
@@ -132,7 +132,7 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         }
         let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
         names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
-        let help = crate::units::did_you_mean(owner, names.iter().copied(), || {
+        let help = crate::model::text::did_you_mean(owner, names.iter().copied(), || {
             let list = if names.is_empty() {
                 "none".to_string()
             } else {
@@ -217,7 +217,7 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
 }
 
 fn bad_feature(ctx: &mut Ctx, span: Span, owner: &str, feat: &str, names: &[&str]) {
-    let help = match crate::units::suggest(feat, names.iter().copied()) {
+    let help = match crate::model::text::suggest(feat, names.iter().copied()) {
         Some(s) => format!("did you mean `{owner}.{s}`?"),
         None => format!("`{owner}` has: {}", names.join(", ")),
     };
@@ -277,7 +277,7 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
             "origin" => origin = point(ctx, e, used),
             "reference" => reference = point(ctx, e, used).map(|(p, _)| p),
             other => {
-                let help = crate::units::did_you_mean(other, ["origin", "reference"], || {
+                let help = crate::model::text::did_you_mean(other, ["origin", "reference"], || {
                     "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into()
                 });
                 ctx.diags.push(

@@ -9,12 +9,12 @@
 
 use super::Ctx;
 use super::decls::{self, Range, Shape, Spec};
-use super::eval::fmt_num;
+use crate::model::text::fmt_num;
 use crate::checked::*;
 use crate::diagnostic::Diagnostic;
 use crate::rules;
 use crate::syntax::ast::{self, PropEntry};
-use crate::units::Dim;
+use crate::model::units::Dim;
 use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::PI;
 
@@ -136,7 +136,7 @@ pub fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
         Some((_, "sliding")) => ControllerKind::Sliding,
         Some((_, "dynamic_impedance")) => ControllerKind::DynamicImpedance,
         Some((c, other)) => {
-            let help = crate::units::did_you_mean(
+            let help = crate::model::text::did_you_mean(
                 other,
                 ["hybrid", "impedance", "sliding", "dynamic_impedance"],
                 || "controllers: hybrid (default), impedance, sliding, dynamic_impedance".into(),
@@ -222,7 +222,7 @@ pub fn gains(
             ctx.diags.push(
                 Diagnostic::new(rules::DAMPING, span_of("kd"), format!(
                     "trajectory gains are not critically damped on axis {}: K_D = {} but 2√K_P = {}",
-                    super::eval::AXES[i],
+                    crate::model::axis::AXES[i],
                     fmt_num(kd[i]),
                     fmt_num(2.0 * kp[i].sqrt())
                 ))

@@ -151,7 +151,7 @@ fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
         ),
         other => {
             let span = d.name.as_ref().map(|n| n.span).unwrap_or(d.kind_span);
-            let help = crate::units::did_you_mean(other, ["cartesian", "two_link"], || {
+            let help = crate::model::text::did_you_mean(other, ["cartesian", "two_link"], || {
                 "plants: `cartesian` (6-DOF rigid body) and `two_link` (planar arm of Fig. 7-3)"
                     .into()
             });
@@ -232,7 +232,7 @@ fn environment(ctx: &mut Ctx, d: &ast::Decl) -> Option<Environment> {
         let kinds: Vec<&str> = decls::ENV_KINDS.iter().map(|k| k.0).collect();
         let help = match (
             d.type_name.is_some(),
-            crate::units::suggest(&ty.name, kinds.iter().copied()),
+            crate::model::text::suggest(&ty.name, kinds.iter().copied()),
         ) {
             (_, Some(s)) => format!("did you mean `{s}`?"),
             (false, None) => format!(
@@ -491,7 +491,7 @@ fn analyze_task(file: &SourceFile, t: &ast::Task) -> (Option<CheckedTask>, Vec<D
                 Some(i) => Some(i),
                 None => {
                     let names: Vec<&str> = t.frames.iter().map(|f| f.name.name.as_str()).collect();
-                    let help = crate::units::did_you_mean(&id.name, names.iter().copied(), || {
+                    let help = crate::model::text::did_you_mean(&id.name, names.iter().copied(), || {
                         format!("frames: {}", names.join(", "))
                     });
                     ctx.diags.push(
@@ -661,10 +661,10 @@ fn signal_is_wrench(s: &Signal) -> bool {
     matches!(
         s,
         Signal::Axis {
-            var: eval::VarKind::Wrench,
+            var: crate::model::axis::VarKind::Wrench,
             ..
         } | Signal::Norm {
-            var: eval::VarKind::Wrench,
+            var: crate::model::axis::VarKind::Wrench,
             ..
         }
     )

@@ -7,12 +7,13 @@
 //! limit, beyond the timeout, or of a sign the contact cannot produce).
 
 use super::Ctx;
-use super::eval::{VarKind, axis_var, fmt_num, vector_var};
+use crate::model::axis::{VarKind, axis_var, vector_var};
+use crate::model::text::fmt_num;
 use crate::checked::*;
 use crate::diagnostic::Diagnostic;
 use crate::rules;
 use crate::syntax::ast::{self, CmpOp, Cond, Expr, ExprKind};
-use crate::units::Dim;
+use crate::model::units::Dim;
 use std::collections::{BTreeSet, VecDeque};
 
 pub const TERMINAL: [&str; 2] = ["done", "fail"];
@@ -46,7 +47,7 @@ pub fn signal(e: &Expr) -> Option<(Signal, Dim)> {
         return Some((Signal::Axis { var, axis, abs }, dim));
     }
     if abs && let Some((var, first_axis)) = vector_var(name) {
-        let dim = axis_var(super::eval::var_name(var, first_axis))?.2;
+        let dim = axis_var(crate::model::axis::var_name(var, first_axis))?.2;
         return Some((Signal::Norm { var, first_axis }, dim));
     }
     match (name.as_str(), abs) {
@@ -375,7 +376,7 @@ fn never_fires(
         let wants_positive = is_upper(c) && v >= 0.0;
         let wants_negative = !is_upper(c) && v <= 0.0;
         if (wants_positive && sign < 0.0) || (wants_negative && sign > 0.0) {
-            let name = super::eval::WRENCH_VARS[*axis];
+            let name = crate::model::axis::WRENCH_VARS[*axis];
             let can = if sign > 0.0 { "positive" } else { "negative" };
             let flipped = format!(
                 "{name} {} {} N",
@@ -395,7 +396,7 @@ fn never_fires(
 
 /// TF0401 for a name that is neither a declared phase nor `done` / `fail`.
 fn unknown_phase(ctx: &mut Ctx, id: &ast::Ident, names: &[&str]) {
-    let help = crate::units::did_you_mean(&id.name, names.iter().copied().chain(TERMINAL), || {
+    let help = crate::model::text::did_you_mean(&id.name, names.iter().copied().chain(TERMINAL), || {
         format!("phases: {}, done, fail", names.join(", "))
     });
     ctx.diags.push(

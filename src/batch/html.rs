@@ -74,11 +74,11 @@ fn log_axis(cases: &[&CaseRecord], path: &str) -> bool {
 
 /// Tick labels of a log axis (plotted as log10) in the written unit.
 fn log_label(v: &f64) -> String {
-    crate::analysis::eval::fmt_num(10f64.powf(*v))
+    crate::model::text::fmt_num(10f64.powf(*v))
 }
 
 fn lin_label(v: &f64) -> String {
-    crate::analysis::eval::fmt_num(*v)
+    crate::model::text::fmt_num(*v)
 }
 
 fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String, String> {

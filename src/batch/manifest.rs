@@ -28,7 +28,7 @@
 
 use crate::overrides::Override;
 use crate::source::{SourceFile, Span};
-use crate::units::{self, Dim};
+use crate::model::units::{self, Dim};
 use crate::yaml::{self, Located, Pos};
 use serde::Deserialize;
 use serde::de::{Deserializer, MapAccess, Visitor};

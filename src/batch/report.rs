@@ -96,7 +96,7 @@ impl CaseRecord {
                 Some(m) => format!(
                     "`{}` measured {}",
                     c.text,
-                    crate::analysis::eval::fmt_num(m)
+                    crate::model::text::fmt_num(m)
                 ),
                 None => format!("`{}` (nothing measured)", c.text),
             })
@@ -343,7 +343,7 @@ pub fn junit(r: &BatchReport, report_path: Option<&str>) -> Result<String, Strin
                         if x.passed { "pass" } else { "FAIL" },
                         x.text,
                         x.measured
-                            .map_or("—".into(), crate::analysis::eval::fmt_num)
+                            .map_or("—".into(), crate::model::text::fmt_num)
                     ));
                 }
                 body.push_str(&format!("ending: {}\n", c.result.ending));

@@ -39,7 +39,7 @@ pub mod rigid;
 pub mod screw;
 pub mod verdict;
 
-use crate::analysis::eval::VarKind;
+use crate::model::axis::VarKind;
 use crate::checked::{AxesRule, Condition, OriginRule, PlantKind, Signal};
 use crate::compile::CompiledTask;
 use control::{Model, PhaseController};

@@ -10,7 +10,7 @@
 //! after the first one in contact, has no environment touching the tool.
 
 use super::{Ending, Sample, Signals, Trace, compare};
-use crate::analysis::eval::VarKind;
+use crate::model::axis::VarKind;
 use crate::checked::{ExpectKind, Expectation, Signal, Stat};
 use serde::Serialize;
 
@@ -295,7 +295,7 @@ pub fn judge(trace: &Trace, expectations: &[Expectation]) -> Verdict {
 /// The verdict as a table for people.
 pub fn table(v: &Verdict, wall_s: f64) -> String {
     use std::fmt::Write;
-    let fmt = |x: Option<f64>| x.map_or("—".to_string(), crate::analysis::eval::fmt_num);
+    let fmt = |x: Option<f64>| x.map_or("—".to_string(), crate::model::text::fmt_num);
     let mut s = String::new();
     let word = match v.verdict {
         Outcome::Pass => "PASS",
@@ -312,15 +312,15 @@ pub fn table(v: &Verdict, wall_s: f64) -> String {
     let _ = writeln!(
         s,
         "  {ending} after {} s simulated ({} s wall)",
-        crate::analysis::eval::fmt_num(v.sim_time_s),
-        crate::analysis::eval::fmt_num(wall_s)
+        crate::model::text::fmt_num(v.sim_time_s),
+        crate::model::text::fmt_num(wall_s)
     );
     let _ = writeln!(s, "  phases:");
     for p in &v.phases {
         let _ = writeln!(
             s,
             "    {:>9} s  {}",
-            crate::analysis::eval::fmt_num(p.t_enter),
+            crate::model::text::fmt_num(p.t_enter),
             p.name
         );
     }
@@ -328,7 +328,7 @@ pub fn table(v: &Verdict, wall_s: f64) -> String {
         let _ = writeln!(
             s,
             "  at {} s: {}",
-            crate::analysis::eval::fmt_num(e.t),
+            crate::model::text::fmt_num(e.t),
             e.what
         );
     }

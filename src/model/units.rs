@@ -243,52 +243,6 @@ pub fn frequency_hz(q: Quantity) -> Option<f64> {
     }
 }
 
-/// Edit distance, for "did you mean" suggestions.
-pub fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur.push(
-                (prev[j] + usize::from(ca != *cb))
-                    .min(prev[j + 1] + 1)
-                    .min(cur[j] + 1),
-            );
-        }
-        prev = cur;
-    }
-    prev[b.len()]
-}
-
-/// "did you mean `X`?" for the closest candidate, else `otherwise()` (usually the list
-/// of what exists).
-pub fn did_you_mean<'a>(
-    word: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-    otherwise: impl FnOnce() -> String,
-) -> String {
-    match suggest(word, candidates) {
-        Some(s) => format!("did you mean `{s}`?"),
-        None => otherwise(),
-    }
-}
-
-/// The closest candidate within a small edit distance.
-pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    candidates
-        .into_iter()
-        .map(|c| {
-            (
-                levenshtein(&word.to_ascii_lowercase(), &c.to_ascii_lowercase()),
-                c,
-            )
-        })
-        .filter(|(d, c)| *d <= 2.max(c.len() / 3) && *d < word.len().max(1))
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, c)| c)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -319,7 +273,5 @@ mod tests {
             "rotational stiffness (N*m/rad)"
         );
         assert_eq!(Dim([1, 0, -3, 0]).to_string(), "m/s^3");
-        assert_eq!(suggest("mas", ["mass", "inertia"]), Some("mass"));
-        assert_eq!(suggest("zzzz", ["mass"]), None);
     }
 }

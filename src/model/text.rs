@@ -1,0 +1,89 @@
+//! Text shared by every phase's messages: short numbers and "did you mean"
+//! suggestions.
+
+/// A short number for messages: up to 4 significant digits.
+pub fn fmt_num(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    let a = x.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{x:.3e}");
+    }
+    // 4 significant digits, trailing zeros dropped
+    let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Edit distance, for "did you mean" suggestions.
+pub fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur.push(
+                (prev[j] + usize::from(ca != *cb))
+                    .min(prev[j + 1] + 1)
+                    .min(cur[j] + 1),
+            );
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// "did you mean `X`?" for the closest candidate, else `otherwise()` (usually the list
+/// of what exists).
+pub fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+    otherwise: impl FnOnce() -> String,
+) -> String {
+    match suggest(word, candidates) {
+        Some(s) => format!("did you mean `{s}`?"),
+        None => otherwise(),
+    }
+}
+
+/// The closest candidate within a small edit distance.
+pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    candidates
+        .into_iter()
+        .map(|c| {
+            (
+                levenshtein(&word.to_ascii_lowercase(), &c.to_ascii_lowercase()),
+                c,
+            )
+        })
+        .filter(|(d, c)| *d <= 2.max(c.len() / 3) && *d < word.len().max(1))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats_numbers_briefly() {
+        assert_eq!(fmt_num(0.005), "0.005");
+        assert_eq!(fmt_num(12.3456), "12.35");
+        assert_eq!(fmt_num(1e6), "1.000e6");
+        assert_eq!(fmt_num(-20.0), "-20");
+        assert_eq!(fmt_num(0.001234), "0.001234");
+        assert_eq!(fmt_num(1027.0), "1027");
+        assert_eq!(fmt_num(7.957747e-5), "7.958e-5");
+    }
+
+    #[test]
+    fn suggestions_are_close_words() {
+        assert_eq!(suggest("mas", ["mass", "inertia"]), Some("mass"));
+        assert_eq!(suggest("zzzz", ["mass"]), None);
+    }
+}
