@@ -12,7 +12,7 @@
 
 use std::path::Path;
 use std::time::Instant;
-use taskframe::batch::{self, manifest, report};
+use taskframe::batch::{self, manifest};
 
 /// The fastest of `n` repetitions, the three measurements interleaved so a
 /// busy spell of the machine does not fall on one of them only.
@@ -63,7 +63,7 @@ fn whole_batch(m: &manifest::Manifest, jobs: usize) -> usize {
     let results = execute(&cases, jobs);
     let r = report_of(m, &cases, results);
     let json = r.to_json();
-    let junit = report::junit(&r, Some("r.json")).unwrap();
+    let junit = batch::junit(&r, Some("r.json")).unwrap();
     std::hint::black_box((json.len(), junit.len()));
     r.cases.len()
 }
@@ -72,15 +72,12 @@ fn whole_batch(m: &manifest::Manifest, jobs: usize) -> usize {
 fn runs_alone(m: &manifest::Manifest) {
     for c in batch::expand(m).unwrap() {
         let a = batch::compile_case(&c).unwrap();
-        let phases: Vec<String> = a.phases.iter().map(|p| p.name.clone()).collect();
-        let mut judge = taskframe::sim::verdict::Judge::new(&phases, &a.expectations);
         let opts = taskframe::sim::Options {
             seed: c.seed,
-            max_time: None,
-            deadline: None,
+            ..Default::default()
         };
-        let t = taskframe::sim::run_with(&a, &opts, &mut |s| judge.push(s)).unwrap();
-        std::hint::black_box(judge.finish(&t));
+        let run = taskframe::driver::simulate(&a, &opts, &mut |_| {}).unwrap();
+        std::hint::black_box(run.verdict);
     }
 }
 
@@ -99,7 +96,7 @@ fn parts(m: &manifest::Manifest) {
     let json = r.to_json();
     let t_json = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let junit = report::junit(&r, Some("r.json")).unwrap();
+    let junit = batch::junit(&r, Some("r.json")).unwrap();
     let t_junit = t.elapsed().as_secs_f64();
     std::hint::black_box((json.len(), junit.len()));
     println!(

@@ -7,8 +7,9 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, Supporte
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use taskframe::bias::OnlineBias;
-use taskframe::qp::{self, Cone, Problem};
-use taskframe::{analysis, compile, source::SourceFile};
+use taskframe::model::bias::{BiasProblem, Cone, Problem};
+use taskframe::qp;
+use taskframe::{driver, source::SourceFile};
 
 fn load(name: &str) -> SourceFile {
     let rel = format!("tasks/{name}.task");
@@ -18,10 +19,10 @@ fn load(name: &str) -> SourceFile {
 
 /// The screw's drive phase: 5 variables, 16 constraint rows (4 exact, 2 range,
 /// 1 minimum bias, cam-out, two 4-row second-order cones).
-fn screw_problem() -> taskframe::bias::BiasProblem {
-    let file = load("screw_driving");
-    let a = analysis::check(&file);
-    let (c, _) = compile::compile(&a.tasks[0], &file);
+fn screw_problem() -> BiasProblem {
+    let c = driver::prepare(&load("screw_driving"), None, &[])
+        .unwrap()
+        .artifact;
     c.phases[1].bias.problem.clone().unwrap()
 }
 
@@ -80,10 +81,10 @@ fn bench(c: &mut Criterion) {
         "surface_following",
     ] {
         let file = load(name);
-        let a = analysis::check(&file);
+        let a = driver::analyse(&file);
         let task = &a.tasks[0];
         c.bench_function(&format!("compile_with_qps/{name}"), |b| {
-            b.iter(|| compile::compile(black_box(task), &file))
+            b.iter(|| driver::compile(black_box(task), &file))
         });
     }
 }

@@ -8,7 +8,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use taskframe::{analysis, compile, source::SourceFile, syntax};
+use taskframe::{driver, source::SourceFile, syntax};
 
 fn files(sub: &str) -> Vec<(String, String)> {
     let dir = format!("{}/{sub}", env!("CARGO_MANIFEST_DIR"));
@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
                 files
                     .iter()
                     .map(|(n, t)| {
-                        compile::lint(&SourceFile::new(n.as_str(), black_box(t.as_str())))
+                        driver::lint(&SourceFile::new(n.as_str(), black_box(t.as_str())))
                             .diagnostics
                             .len()
                     })
@@ -66,7 +66,7 @@ fn bench(c: &mut Criterion) {
                 files
                     .iter()
                     .map(|(n, t)| {
-                        analysis::check(&SourceFile::new(n.as_str(), black_box(t.as_str())))
+                        driver::analyse(&SourceFile::new(n.as_str(), black_box(t.as_str())))
                             .diagnostics
                             .len()
                     })
@@ -78,10 +78,10 @@ fn bench(c: &mut Criterion) {
     let files = files("tasks");
     for (name, text) in &files {
         let file = SourceFile::new(name.as_str(), text.as_str());
-        let a = analysis::check(&file);
+        let a = driver::analyse(&file);
         let task = &a.tasks[0];
         c.bench_function(&format!("compile/{name}"), |b| {
-            b.iter(|| compile::compile(black_box(task), &file))
+            b.iter(|| driver::compile(black_box(task), &file))
         });
     }
 }

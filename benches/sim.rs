@@ -6,19 +6,19 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector6;
 use std::hint::black_box;
-use taskframe::compile::{self, CompiledTask};
+use taskframe::driver;
+use taskframe::model::artifact::CompiledTask;
 use taskframe::sim::{self, control};
-use taskframe::{analysis, source::SourceFile};
 
 fn artifact(rel: &str) -> CompiledTask {
     task_of(rel, 0)
 }
 
-/// The `index`-th task of a file.
+/// The `index`-th task of a file, through the front door.
 fn task_of(rel: &str, index: usize) -> CompiledTask {
-    let file = SourceFile::new(rel, std::fs::read_to_string(rel).unwrap());
-    let a = analysis::check(&file);
-    compile::compile(&a.tasks[index], &file).0
+    let file = driver::read(std::path::Path::new(rel)).unwrap();
+    let name = driver::analyse(&file).tasks[index].name.clone();
+    driver::prepare(&file, Some(&name), &[]).unwrap().artifact
 }
 
 fn bench(c: &mut Criterion) {
@@ -72,15 +72,13 @@ fn bench(c: &mut Criterion) {
             })
         });
         // what `taskframe run` does: stream into the online judge, keep nothing
-        let phases: Vec<String> = a.phases.iter().map(|p| p.name.clone()).collect();
         g.bench_function(format!("{name}/{sim_time:.3}s_streamed"), |b| {
             b.iter(|| {
-                let mut judge = taskframe::sim::verdict::Judge::new(&phases, &a.expectations);
-                let t = sim::run_with(black_box(&a), &sim::Options::default(), &mut |s| {
-                    judge.push(s)
-                })
-                .unwrap();
-                judge.finish(&t).expectations.len()
+                driver::simulate(black_box(&a), &sim::Options::default(), &mut |_| {})
+                    .unwrap()
+                    .verdict
+                    .expectations
+                    .len()
             })
         });
     }

@@ -2,8 +2,8 @@
 //! labelled secondary spans and a `help` line. Rendering (rustc-style text or
 //! JSON) is separate, so the CLI is the only place that prints.
 
-pub use crate::rules::Severity;
 use crate::rules::Code;
+pub use crate::rules::Severity;
 use crate::source::{SourceFile, Span};
 use annotate_snippets::{AnnotationKind, Group, Level, Renderer, Snippet};
 use serde::Serialize;
@@ -91,9 +91,22 @@ pub fn sort(diags: &mut [Diagnostic]) {
     });
 }
 
-/// Render one diagnostic rustc-style. `color` selects ANSI styling.
-pub fn render(file: &SourceFile, d: &Diagnostic, color: bool) -> String {
-    let level = match d.severity {
+/// What the renderer needs of a finding: a task's diagnostic and a
+/// manifest's error alike.
+pub(crate) struct View<'a> {
+    pub(crate) severity: Severity,
+    pub(crate) code: Option<&'a str>,
+    pub(crate) message: &'a str,
+    /// `None`: the finding has no position in the file.
+    pub(crate) span: Option<Span>,
+    pub(crate) primary: Option<&'a str>,
+    pub(crate) labels: &'a [Label],
+    pub(crate) help: Option<&'a str>,
+}
+
+/// Render a finding rustc-style (annotate-snippets). `color` selects ANSI styling.
+pub(crate) fn render_view(file: &SourceFile, v: &View, color: bool) -> String {
+    let level = match v.severity {
         Severity::Error => Level::ERROR,
         Severity::Warning => Level::WARNING,
     };
@@ -102,26 +115,32 @@ pub fn render(file: &SourceFile, d: &Diagnostic, color: bool) -> String {
         let start = s.start.min(end);
         start..end
     };
-    let mut primary = AnnotationKind::Primary.span(clamp(d.span));
-    if let Some(text) = &d.primary_label {
-        primary = primary.label(text.as_str());
+    let mut title = level.primary_title(v.message);
+    if let Some(code) = v.code {
+        title = title.id(code);
     }
-    let mut snippet = Snippet::source(file.text.as_str())
-        .path(file.path.as_str())
-        .annotation(primary);
-    for l in &d.labels {
-        snippet = snippet.annotation(
-            AnnotationKind::Context
-                .span(clamp(l.span))
-                .label(l.text.as_str()),
-        );
-    }
-    let mut group: Group = level
-        .primary_title(d.message.as_str())
-        .id(d.code.0)
-        .element(snippet);
-    if let Some(help) = &d.help {
-        group = group.element(Level::HELP.message(help.as_str()));
+    let mut group: Group = match v.span {
+        Some(span) => {
+            let mut primary = AnnotationKind::Primary.span(clamp(span));
+            if let Some(text) = v.primary {
+                primary = primary.label(text);
+            }
+            let mut snippet = Snippet::source(file.text.as_str())
+                .path(file.path.as_str())
+                .annotation(primary);
+            for l in v.labels {
+                snippet = snippet.annotation(
+                    AnnotationKind::Context
+                        .span(clamp(l.span))
+                        .label(l.text.as_str()),
+                );
+            }
+            title.element(snippet)
+        }
+        None => title.element(Level::NOTE.message(format!("in {}", file.path))),
+    };
+    if let Some(help) = v.help {
+        group = group.element(Level::HELP.message(help));
     }
     let renderer = if color {
         Renderer::styled()
@@ -129,6 +148,23 @@ pub fn render(file: &SourceFile, d: &Diagnostic, color: bool) -> String {
         Renderer::plain()
     };
     renderer.render(&[group])
+}
+
+/// Render one diagnostic rustc-style. `color` selects ANSI styling.
+pub fn render(file: &SourceFile, d: &Diagnostic, color: bool) -> String {
+    render_view(
+        file,
+        &View {
+            severity: d.severity,
+            code: Some(d.code.0),
+            message: &d.message,
+            span: Some(d.span),
+            primary: d.primary_label.as_deref(),
+            labels: &d.labels,
+            help: d.help.as_deref(),
+        },
+        color,
+    )
 }
 
 /// The JSON form of one diagnostic (`lint --format json`), positions 1-based.

@@ -1,29 +1,7 @@
 //! Reading task files and writing outputs without losing anything.
 
-use crate::diagnostic::Diagnostic;
-use crate::rules;
-use crate::source::{SourceFile, Span};
 use std::io;
 use std::path::{Path, PathBuf};
-
-/// Turn bytes into a source file. Bytes that are not UTF-8 become a `TF0001`
-/// diagnostic at the first bad byte (the text is kept, lossily, for display).
-pub fn source_from_bytes(path: &str, bytes: &[u8]) -> (SourceFile, Option<Diagnostic>) {
-    match std::str::from_utf8(bytes) {
-        Ok(text) => (SourceFile::new(path, text), None),
-        Err(e) => {
-            let at = e.valid_up_to();
-            let text = String::from_utf8_lossy(bytes).into_owned();
-            let d = Diagnostic::new(
-                rules::SYNTAX,
-                Span::new(at, at),
-                format!("the file is not valid UTF-8 (byte {at})"),
-            )
-            .help("a .task file is UTF-8 text");
-            (SourceFile::new(path, text), Some(d))
-        }
-    }
-}
 
 /// Expand files and directories (recursively, `*.task`, sorted) into files.
 pub fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {

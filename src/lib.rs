@@ -3,16 +3,16 @@
 //! Data flows one way: `SourceFile → syntax::parse → Ast → analysis →
 //! CheckedTask → compile → CompiledTask`. See ARCHITECTURE.md.
 
-pub mod algebra;
-pub mod model;
 pub mod analysis;
 pub mod batch;
 pub mod bias;
-pub mod checked;
 pub mod cli;
 pub mod compile;
 pub mod diagnostic;
+pub mod driver;
 pub mod files;
+pub mod kernel;
+pub mod model;
 pub mod overrides;
 pub mod qp;
 pub mod rules;

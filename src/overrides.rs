@@ -16,6 +16,42 @@
 use crate::source::{SourceFile, Span};
 use crate::syntax::ast::{self, DeclKind, PropEntry, Props};
 
+/// Why an override cannot be applied.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OverrideError {
+    /// Text that is not `PATH=VALUE` with a one-line value.
+    Malformed(String),
+    /// A path the task does not have, or a component or estimate it cannot
+    /// take (the message says what exists).
+    Path(String),
+    /// The file does not parse, so nothing can be set in it.
+    NotParsed { file: String },
+    /// The file declares several tasks and none was chosen.
+    NeedsTask { file: String },
+    /// Two overrides change the same property.
+    Conflict,
+}
+
+impl std::fmt::Display for OverrideError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OverrideError::Malformed(m) | OverrideError::Path(m) => f.write_str(m),
+            OverrideError::NotParsed { file } => {
+                write!(
+                    f,
+                    "{file}: cannot apply --set to a file that does not parse"
+                )
+            }
+            OverrideError::NeedsTask { file } => {
+                write!(f, "{file}: --set needs one task (use --task)")
+            }
+            OverrideError::Conflict => f.write_str("two --set overrides change the same property"),
+        }
+    }
+}
+
+impl std::error::Error for OverrideError {}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
     pub path: Vec<String>,
@@ -23,10 +59,12 @@ pub struct Override {
 }
 
 impl std::str::FromStr for Override {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Override, String> {
+    type Err = OverrideError;
+    fn from_str(s: &str) -> Result<Override, OverrideError> {
         let (path, value) = s.split_once('=').ok_or_else(|| {
-            format!("`{s}`: expected PATH=VALUE, e.g. environment.hole.friction=0.4")
+            OverrideError::Malformed(format!(
+                "`{s}`: expected PATH=VALUE, e.g. environment.hole.friction=0.4"
+            ))
         })?;
         let path: Vec<String> = path
             .trim()
@@ -34,15 +72,15 @@ impl std::str::FromStr for Override {
             .map(|p| p.trim().to_string())
             .collect();
         if path.len() < 2 || path.iter().any(|p| p.is_empty()) {
-            return Err(format!(
+            return Err(OverrideError::Malformed(format!(
                 "`{s}`: the path needs a block and a key, e.g. plant.mass"
-            ));
+            )));
         }
         let value = value.trim();
         if value.is_empty() || value.contains(['\n', '\r', ';', '{', '}', '#']) {
-            return Err(format!(
+            return Err(OverrideError::Malformed(format!(
                 "`{s}`: the value must be one expression on one line"
-            ));
+            )));
         }
         Ok(Override {
             path,
@@ -55,6 +93,13 @@ impl std::fmt::Display for Override {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}={}", self.path.join("."), self.value)
     }
+}
+
+/// An [`OverrideError::Path`] with a formatted message.
+macro_rules! path {
+    ($($t:tt)*) => {
+        OverrideError::Path(format!($($t)*))
+    };
 }
 
 /// One text edit: replace `span` with `text`.
@@ -75,14 +120,14 @@ fn kind_of(word: &str) -> Option<DeclKind> {
 }
 
 /// `start[0]` → (`start`, Some(0)); `start` → (`start`, None).
-fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
+fn split_index(key: &str) -> Result<(&str, Option<usize>), OverrideError> {
     match key.split_once('[') {
         None => Ok((key, None)),
         Some((name, rest)) => {
             let i = rest
                 .strip_suffix(']')
                 .and_then(|i| i.trim().parse::<usize>().ok())
-                .ok_or_else(|| format!("`{key}`: a component is written `{name}[0]`"))?;
+                .ok_or_else(|| path!("`{key}`: a component is written `{name}[0]`"))?;
             Ok((name, Some(i)))
         }
     }
@@ -92,20 +137,20 @@ fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
 /// replaced, divided by the vector's unit when it has one, so that a value
 /// with its own unit (`1.2 mm` in `[0.8, 0, 6] mm`) is unit-checked like the
 /// rest: `[(1.2 mm) / (1 mm), 0, 6] mm`.
-fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Edit, String> {
+fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Edit, OverrideError> {
     let key = &p.key.name;
     let [v] = p.values.as_slice() else {
-        return Err(format!(
+        return Err(path!(
             "{what}.{key} is not one vector, so `{key}[{i}]` has no meaning"
         ));
     };
     let ast::ExprKind::Vector { items, unit } = &v.kind else {
-        return Err(format!(
+        return Err(path!(
             "{what}.{key} is not a vector, so `{key}[{i}]` has no meaning"
         ));
     };
     let item = items.get(i).ok_or_else(|| {
-        format!(
+        path!(
             "{what}.{key} has {} components (`{key}[0]` to `{key}[{}]`)",
             items.len(),
             items.len().saturating_sub(1)
@@ -123,13 +168,13 @@ fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Ed
                 .map_or_else(|| d.si_unit(), |n| format!("{n} ({})", d.si_unit()))
         };
         return Err(if vu.is_empty() {
-            format!(
+            path!(
                 "`{key}[{i}]` is a {} like the rest of `{key}`: write the unit, e.g. `{value} {}`",
                 dim_name(udim),
                 u.text
             )
         } else {
-            format!(
+            path!(
                 "`{key}[{i}]` is a {} (the vector is in {}), but `{value}` is a {}",
                 dim_name(udim),
                 u.text,
@@ -166,7 +211,12 @@ fn edit_estimate(p: &ast::Prop, value: &str) -> Edit {
 
 /// The edit that sets `key` (possibly `block.key`, `key[i]` or `key.estimate`)
 /// in a props block.
-fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result<Edit, String> {
+fn edit_props(
+    props: &Props,
+    keys: &[String],
+    value: &str,
+    what: &str,
+) -> Result<Edit, OverrideError> {
     match keys {
         [key] => {
             let (key, index) = split_index(key)?;
@@ -190,7 +240,7 @@ fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result
                 }
             }
             if index.is_some() {
-                return Err(format!("{what} has no `{key}` to set a component of"));
+                return Err(path!("{what} has no `{key}` to set a component of"));
             }
             // absent: add it right after the opening brace
             let at = props.span.start + 1;
@@ -207,7 +257,7 @@ fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result
                     return Ok(edit_estimate(p, value));
                 }
             }
-            Err(format!("{what} has no `{key}` to set the estimate of"))
+            Err(path!("{what} has no `{key}` to set the estimate of"))
         }
         [block, rest @ ..] => {
             for e in &props.entries {
@@ -217,30 +267,30 @@ fn edit_props(props: &Props, keys: &[String], value: &str, what: &str) -> Result
                     return edit_props(props, rest, value, &format!("{what}.{block}"));
                 }
             }
-            Err(format!("{what} has no block `{block}`"))
+            Err(path!("{what} has no block `{block}`"))
         }
-        [] => Err(format!("{what}: the path has no key")),
+        [] => Err(path!("{what}: the path has no key")),
     }
 }
 
-fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, String> {
+fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, OverrideError> {
     let p = &ov.path;
     if p[0] == "phase" {
         let [_, name, gains, key] = p.as_slice() else {
-            return Err(format!("`{ov}`: phase paths are phase.NAME.gains.KEY"));
+            return Err(path!("`{ov}`: phase paths are phase.NAME.gains.KEY"));
         };
         if gains != "gains" {
-            return Err(format!("`{ov}`: only a phase's gains can be set"));
+            return Err(path!("`{ov}`: only a phase's gains can be set"));
         }
         let ph = task
             .phases
             .iter()
             .find(|ph| ph.name.name == *name)
-            .ok_or_else(|| format!("`{ov}`: no phase `{name}`"))?;
+            .ok_or_else(|| path!("`{ov}`: no phase `{name}`"))?;
         let g = ph
             .gains
             .first()
-            .ok_or_else(|| format!("`{ov}`: phase `{name}` has no gains block to set in"))?;
+            .ok_or_else(|| path!("`{ov}`: phase `{name}` has no gains block to set in"))?;
         return edit_props(
             g,
             std::slice::from_ref(key),
@@ -249,7 +299,7 @@ fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, String> {
         );
     }
     let kind = kind_of(&p[0]).ok_or_else(|| {
-        format!(
+        path!(
             "`{ov}`: `{}` is not plant, control, sensor, environment, tool or phase",
             p[0]
         )
@@ -266,7 +316,7 @@ fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, String> {
                     .iter()
                     .filter_map(|d| d.name.as_ref().map(|n| n.name.as_str()))
                     .collect();
-                format!(
+                path!(
                     "`{ov}`: no {} `{name}` (declared: {})",
                     p[0],
                     if names.is_empty() {
@@ -280,11 +330,11 @@ fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, String> {
     } else {
         let d = decls
             .first()
-            .ok_or_else(|| format!("`{ov}`: the task declares no {}", p[0]))?;
+            .ok_or_else(|| path!("`{ov}`: the task declares no {}", p[0]))?;
         (*d, &p[1..])
     };
     if keys.is_empty() {
-        return Err(format!("`{ov}`: the path has no key"));
+        return Err(path!("`{ov}`: the path has no key"));
     }
     edit_props(&decl.props, keys, &ov.value, &p[0])
 }
@@ -294,23 +344,24 @@ pub fn apply(
     file: &SourceFile,
     task: Option<&str>,
     ovs: &[Override],
-) -> Result<SourceFile, String> {
+) -> Result<SourceFile, OverrideError> {
     if ovs.is_empty() {
         return Ok(file.clone());
     }
     let (ast, diags) = crate::syntax::parse(file);
     if !diags.is_empty() {
-        return Err(format!(
-            "{}: cannot apply --set to a file that does not parse",
-            file.path
-        ));
+        return Err(OverrideError::NotParsed {
+            file: file.path.clone(),
+        });
     }
     let t = match task {
         Some(name) => ast.tasks.iter().find(|t| t.name.name == name),
         None if ast.tasks.len() == 1 => ast.tasks.first(),
         None => None,
     }
-    .ok_or_else(|| format!("{}: --set needs one task (use --task)", file.path))?;
+    .ok_or_else(|| OverrideError::NeedsTask {
+        file: file.path.clone(),
+    })?;
     let mut edits = ovs
         .iter()
         .map(|o| edit_for(t, o))
@@ -318,7 +369,7 @@ pub fn apply(
     edits.sort_by_key(|e| std::cmp::Reverse(e.span.start));
     for w in edits.windows(2) {
         if w[1].span.end > w[0].span.start {
-            return Err("two --set overrides change the same property".into());
+            return Err(OverrideError::Conflict);
         }
     }
     let mut text = file.text.clone();
@@ -340,9 +391,16 @@ mod tests {
 }
 ";
 
+    /// The text with the overrides applied, or the error's message.
     fn set(args: &[&str]) -> Result<String, String> {
-        let ovs: Vec<Override> = args.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
-        apply(&SourceFile::new("t.task", TASK), None, &ovs).map(|f| f.text)
+        let ovs: Vec<Override> = args
+            .iter()
+            .map(|a| a.parse())
+            .collect::<Result<_, OverrideError>>()
+            .map_err(|e| e.to_string())?;
+        apply(&SourceFile::new("t.task", TASK), None, &ovs)
+            .map(|f| f.text)
+            .map_err(|e| e.to_string())
     }
 
     #[test]

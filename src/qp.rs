@@ -12,87 +12,38 @@
 //! [`Solver::update_q`] change the data in place (presolve is off: clarabel
 //! refuses data updates after presolving).
 
+pub use crate::model::bias::{Block, Cone, Problem};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Cone {
-    /// a·x = b.
-    Zero,
-    /// a·x ≤ b.
-    Nonneg,
-    /// ‖(b − A x)₁…‖ ≤ (b − A x)₀.
-    Soc,
-}
-
-/// A block of rows of A and b that share one cone.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Block {
-    pub cone: Cone,
-    /// Dense rows of A, each of length n.
-    pub a: Vec<Vec<f64>>,
-    pub b: Vec<f64>,
-}
-
-/// The problem data: P (dense n×n, symmetric), q, and the constraint blocks.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
-pub struct Problem {
-    pub P: Vec<Vec<f64>>,
-    pub q: Vec<f64>,
-    pub blocks: Vec<Block>,
-}
-
-impl Problem {
-    pub fn n(&self) -> usize {
-        self.q.len()
+/// Dimension errors are programming errors of the caller, reported as text.
+fn validate(p: &Problem) -> Result<(), String> {
+    let n = p.n();
+    if p.P.len() != n || p.P.iter().any(|r| r.len() != n) {
+        return Err(format!("P must be {n}×{n}"));
     }
-
-    /// Number of rows of A.
-    pub fn m(&self) -> usize {
-        self.blocks.iter().map(|b| b.b.len()).sum()
+    for (i, blk) in p.blocks.iter().enumerate() {
+        if blk.a.len() != blk.b.len() || blk.a.iter().any(|r| r.len() != n) {
+            return Err(format!(
+                "block {i}: rows of A must have length {n}, one per b"
+            ));
+        }
+        if blk.b.is_empty() || (blk.cone == Cone::Soc && blk.b.len() < 2) {
+            return Err(format!("block {i}: too few rows for its cone"));
+        }
     }
-
-    /// The stacked b vector.
-    pub fn b(&self) -> Vec<f64> {
-        self.blocks
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !finite(&p.q)
+        || p.P.iter().any(|r| !finite(r))
+        || p.blocks
             .iter()
-            .flat_map(|b| b.b.iter().copied())
-            .collect()
+            .any(|b| !finite(&b.b) || b.a.iter().any(|r| !finite(r)))
+    {
+        return Err("the problem data must be finite".into());
     }
-
-    /// Dimension errors are programming errors of the caller, reported as text.
-    fn validate(&self) -> Result<(), String> {
-        let n = self.n();
-        if self.P.len() != n || self.P.iter().any(|r| r.len() != n) {
-            return Err(format!("P must be {n}×{n}"));
-        }
-        for (i, blk) in self.blocks.iter().enumerate() {
-            if blk.a.len() != blk.b.len() || blk.a.iter().any(|r| r.len() != n) {
-                return Err(format!(
-                    "block {i}: rows of A must have length {n}, one per b"
-                ));
-            }
-            if blk.b.is_empty() || (blk.cone == Cone::Soc && blk.b.len() < 2) {
-                return Err(format!("block {i}: too few rows for its cone"));
-            }
-        }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !finite(&self.q)
-            || self.P.iter().any(|r| !finite(r))
-            || self
-                .blocks
-                .iter()
-                .any(|b| !finite(&b.b) || b.a.iter().any(|r| !finite(r)))
-        {
-            return Err("the problem data must be finite".into());
-        }
-        Ok(())
-    }
+    Ok(())
 }
 
 /// The outcome of a solve. Never an error: an infeasible problem is an answer.
@@ -146,7 +97,7 @@ pub struct Solver {
 
 impl Solver {
     pub fn new(p: &Problem) -> Result<Solver, String> {
-        p.validate()?;
+        validate(p)?;
         let n = p.n();
         let a_rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.iter().cloned()).collect();
         let a = csc(&a_rows, n, false);

@@ -33,6 +33,9 @@ pub struct SourceFile {
     pub path: String,
     pub text: String,
     line_starts: Vec<usize>,
+    /// The offset of the first byte that was not UTF-8, when the file was read
+    /// from bytes that are not (the text is then a lossy copy, for display).
+    not_utf8: Option<usize>,
 }
 
 impl SourceFile {
@@ -44,7 +47,25 @@ impl SourceFile {
             path: path.into(),
             text,
             line_starts,
+            not_utf8: None,
         }
+    }
+
+    /// A file from bytes: bytes that are not UTF-8 are kept lossily for display,
+    /// and the parser reports where they start (TF0001).
+    pub fn from_bytes(path: impl Into<String>, bytes: &[u8]) -> SourceFile {
+        match std::str::from_utf8(bytes) {
+            Ok(text) => SourceFile::new(path, text),
+            Err(e) => SourceFile {
+                not_utf8: Some(e.valid_up_to()),
+                ..SourceFile::new(path, String::from_utf8_lossy(bytes).into_owned())
+            },
+        }
+    }
+
+    /// Where the bytes stopped being UTF-8, for a file read from bytes.
+    pub fn not_utf8(&self) -> Option<usize> {
+        self.not_utf8
     }
 
     /// Line and column of a byte offset (clamped to the text, snapped to a char boundary).

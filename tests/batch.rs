@@ -5,7 +5,8 @@
 
 use assert_cmd::Command;
 use std::path::{Path, PathBuf};
-use taskframe::batch::{self, CaseOutcome, Shard, manifest};
+use taskframe::batch::{self, Shard, manifest};
+use taskframe::model::outcome::{Expected, FailReason, Outcome as CaseOutcome};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -306,16 +307,24 @@ fn shard_auto_reads_slurm_and_kubernetes() {
     assert!(
         Shard::from_env(env(&[("JOB_COMPLETION_INDEX", "0")]), None)
             .unwrap_err()
+            .to_string()
             .contains("--shard-count")
     );
     assert!(
         Shard::from_env(env(&[("JOB_COMPLETION_INDEX", "5")]), Some(5))
             .unwrap_err()
+            .to_string()
             .contains("1 ≤ K ≤ N")
     );
     assert!(Shard::from_env(env(&[]), None).is_err());
     assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
-    assert!("2-3".parse::<Shard>().unwrap_err().contains("K/N"));
+    assert!(
+        "2-3"
+            .parse::<Shard>()
+            .unwrap_err()
+            .to_string()
+            .contains("K/N")
+    );
     // every case in exactly one shard
     let s: Vec<Shard> = (1..=3).map(|k| Shard { index: k, count: 3 }).collect();
     for i in 0..20 {
@@ -377,10 +386,10 @@ fn a_panicking_case_is_recorded_and_the_batch_goes_on() {
     for (c, r) in cases.iter().zip(&results) {
         if c.id == bad {
             assert_eq!(r.outcome, CaseOutcome::Error);
-            assert_eq!(r.ending, format!("panicked: a bug in case {bad}"));
+            assert_eq!(r.ending_text(), format!("panicked: a bug in case {bad}"));
         } else {
-            assert_ne!(r.outcome, CaseOutcome::Error, "{}", r.ending);
-            assert!(r.sim_time_s > 0.3);
+            assert_ne!(r.outcome, CaseOutcome::Error, "{}", r.ending_text());
+            assert!(r.sim_time_s() > 0.3);
         }
     }
     // a panic is not what any case expects: the record says so
@@ -411,9 +420,19 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
     for (c, r) in cases.iter().zip(&results) {
         if c.id == slow {
             assert_eq!(r.outcome, CaseOutcome::CaseTimeout);
-            assert!(r.ending.contains("wall-clock limit"), "{}", r.ending);
+            assert!(
+                r.ending_text().contains("wall-clock limit"),
+                "{}",
+                r.ending_text()
+            );
         } else {
-            assert_eq!(r.outcome, CaseOutcome::Pass, "{}: {}", c.task, r.ending);
+            assert_eq!(
+                r.outcome,
+                CaseOutcome::Pass,
+                "{}: {}",
+                c.task,
+                r.ending_text()
+            );
         }
     }
     // through the CLI: every case times out, the report still has them all, exit 1
@@ -616,7 +635,7 @@ fn reports_are_written_atomically_and_a_failure_keeps_the_old_file() {
         ],
         0,
     );
-    assert_eq!(json_file(&j)["schema"], "taskframe/batch/1");
+    assert_eq!(json_file(&j)["schema"], "taskframe/batch/2");
     let mut names: Vec<String> = std::fs::read_dir(d.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -720,9 +739,9 @@ fn replay_reruns_a_case_bit_for_bit() {
                 .map(|e| (e["text"].to_string(), e["measured"].as_f64()))
                 .collect()
         };
-        assert_eq!(measured(&v), measured(rec), "{id}");
+        assert_eq!(measured(&v), measured(&rec["verdict"]), "{id}");
         assert_eq!(v["verdict"], rec["outcome"]);
-        assert_eq!(v["sim_time_s"], rec["sim_time_s"]);
+        assert_eq!(v["sim_time_s"], rec["verdict"]["sim_time_s"]);
         // and the trace is the trace of the plain run command the report gives
         let mut args: Vec<String> = vec![
             "run".into(),
@@ -808,9 +827,14 @@ fn the_suite_is_as_expected_with_every_report() {
     }
     // each expectation carries its measured value; each case its phases and times
     let screw = cases.iter().find(|c| c["task"] == "screw_driving").unwrap();
-    assert!(screw["expectations"][0]["measured"].as_f64().unwrap() > 0.0);
-    assert_eq!(screw["phases"][0]["name"], "engage");
-    assert!(screw["sim_time_s"].as_f64().unwrap() > 1.0);
+    assert!(
+        screw["verdict"]["expectations"][0]["measured"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert_eq!(screw["verdict"]["phases"][0]["name"], "engage");
+    assert!(screw["verdict"]["sim_time_s"].as_f64().unwrap() > 1.0);
     assert!(screw["wall_time_s"].as_f64().unwrap() > 0.0);
     // the HTML page is self-contained: inline SVG, no scripts, nothing fetched
     let html = std::fs::read_to_string(p("r.html")).unwrap();
@@ -864,17 +888,17 @@ fn the_peg_sweep_succeeds_exactly_where_the_chamfer_catches_the_peg() {
                 r.outcome,
                 CaseOutcome::Pass,
                 "x0 {x0} mm, D {d} mm: {}",
-                r.ending
+                r.ending_text()
             );
         } else {
             outside += 1;
             assert_eq!(r.outcome, CaseOutcome::Fail, "x0 {x0} mm, D {d} mm");
             // on the top face the lateral force trips the insert phase's abort
-            let abort = batch::Expected::Fail(Some(batch::FailReason::Abort));
+            let abort = Expected::Fail(Some(FailReason::Abort));
             assert!(
                 batch::meets(&abort, r),
                 "x0 {x0} mm, D {d} mm: {}",
-                r.ending
+                r.ending_text()
             );
         }
     }
@@ -903,7 +927,7 @@ fn the_force_robustness_grid_has_the_chapters_two_edges() {
     .unwrap();
     let lambda = 2.0 * std::f64::consts::PI * 60.0;
     let measured = |r: &batch::CaseResult, prefix: &str| {
-        r.expectations
+        r.expectations()
             .iter()
             .find(|x| x.text.starts_with(prefix))
             .and_then(|x| x.measured)

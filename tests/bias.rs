@@ -3,25 +3,28 @@
 //! infeasible tasks whose diagnostics name both constraints in conflict, and
 //! the example tasks' chosen forces.
 
-use std::f64::consts::PI;
-use std::path::Path;
-use taskframe::bias::{BiasStatus, Kind, OnlineBias};
-use taskframe::compile::{self, CompiledTask};
-use taskframe::diagnostic::Diagnostic;
-use taskframe::{analysis, rules, source::SourceFile};
+mod support;
 
+use std::f64::consts::PI;
+use taskframe::bias::OnlineBias;
+use taskframe::diagnostic::Diagnostic;
+use taskframe::driver;
+use taskframe::model::artifact::{BiasStatus, CompiledTask, Kind};
+use taskframe::{rules, source::SourceFile};
+
+/// Analyse and compile a task text without analysis errors: the artifact and
+/// its bias QPs' diagnostics.
 fn build(name: &str, text: &str) -> (CompiledTask, Vec<Diagnostic>, SourceFile) {
     let file = SourceFile::new(name, text);
-    let a = analysis::check(&file);
+    let a = driver::analyse(&file);
     assert!(!a.has_errors(), "{name}: {:?}", a.diagnostics);
-    let (c, d) = compile::compile(&a.tasks[0], &file);
+    let (c, d) = driver::compile(&a.tasks[0], &file);
     (c, d, file)
 }
 
 fn example(name: &str) -> (CompiledTask, Vec<Diagnostic>) {
     let rel = format!("tasks/{name}.task");
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel)).unwrap();
-    let (c, d, _) = build(&rel, &text);
+    let (c, d, _) = build(&rel, &support::read(&rel).text);
     (c, d)
 }
 
@@ -125,12 +128,7 @@ fn the_examples_choose_feasible_contact_forces() {
             assert_eq!(p.bias.status, BiasStatus::Solved, "{name}/{}", p.name);
             // zero on motion axes: in world axes (Σ_force acts on world wrenches at the
             // frame origin), the bias is its own projection Σ_force w
-            let rc = &c
-                .frames
-                .iter()
-                .find(|f| f.name == p.frame)
-                .unwrap()
-                .rotation;
+            let rc = &c.frames[p.frame.0].rotation;
             let w = &p.bias.wrench;
             let world: Vec<f64> = (0..6)
                 .map(|i| {
@@ -182,9 +180,7 @@ fn the_examples_choose_feasible_contact_forces() {
 #[test]
 fn a_preferred_value_below_cam_out_is_raised_onto_it() {
     let rel = "tasks/screw_driving.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel))
-        .unwrap()
-        .replace("prefer 12 N", "prefer 8 N");
+    let text = support::read(rel).text.replace("prefer 12 N", "prefer 8 N");
     let (c, d, _) = build(rel, &text);
     assert!(d.is_empty());
     let b = &c.phases[1].bias;
@@ -201,7 +197,7 @@ fn a_friction_cone_puts_the_solution_on_its_surface() {
     // pull fx = 3 N without slipping, μ = 0.5: fz ≥ 3/0.5 = 6 N, above the preferred 4 N;
     // the projection of 4 onto [6, 20] is 6
     let rel = "tests/fixtures/ok/hold_against_slip.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let text = support::read(rel).text;
     let (c, d, _) = build(rel, &text);
     assert!(d.is_empty(), "{d:?}");
     let b = &c.phases[0].bias;
@@ -330,7 +326,7 @@ fn a_slow_force_loop_on_a_stiff_contact_has_no_bias() {
 #[test]
 fn driving_in_too_fast_warns_with_the_safe_speed() {
     let rel = "tests/fixtures/lint/tf0505_entry_speed.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let text = support::read(rel).text;
     let (_, d, _) = build(rel, &text);
     assert_eq!(codes(&d), ["TF0505"]);
     // m̂ exact (β_m = 1), k̂ within x2 (β = 2): a = 4k̂/(m̂λ²), e₁ = 10k̂/λ, no D:

@@ -1,23 +1,10 @@
 //! The `taskframe` binary: exit codes, the JSON diagnostic schema, `explain`,
 //! `compile -o` and bad input of every kind.
 
-use assert_cmd::Command;
+mod support;
+
 use std::path::Path;
-
-fn tf() -> Command {
-    let mut c = Command::cargo_bin("taskframe").unwrap();
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-/// Run `taskframe ARGS` in the crate root, assert its exit code, return its output.
-fn run(args: &[&str], code: i32) -> std::process::Output {
-    tf().args(args).assert().code(code).get_output().clone()
-}
-
-fn json(out: &[u8]) -> serde_json::Value {
-    serde_json::from_slice(out).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(out)))
-}
+use support::{cli as run, json, tf};
 
 #[test]
 fn lint_examples_exits_zero() {
@@ -175,7 +162,7 @@ fn compile_writes_json_and_yaml_artifacts() {
         .success();
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    assert_eq!(v["schema"], "taskframe/compiled/1");
+    assert_eq!(v["schema"], "taskframe/compiled/2");
     let insert = v["phases"]
         .as_array()
         .unwrap()
@@ -186,7 +173,7 @@ fn compile_writes_json_and_yaml_artifacts() {
     assert_eq!(insert["modes"][2], "motion");
     assert_eq!(insert["R"].as_array().unwrap().len(), 6);
     // the artifact deserializes into the runtime's type
-    let _: taskframe::compile::CompiledTask = serde_json::from_value(v).unwrap();
+    let _: taskframe::model::artifact::CompiledTask = serde_json::from_value(v).unwrap();
     // no temporary file is left behind
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     let out = run(
@@ -196,7 +183,7 @@ fn compile_writes_json_and_yaml_artifacts() {
     .stdout;
     let text = String::from_utf8(out).unwrap();
     assert!(
-        text.contains("schema: taskframe/compiled/1"),
+        text.contains("schema: taskframe/compiled/2"),
         "{}",
         &text[..200.min(text.len())]
     );

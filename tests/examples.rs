@@ -2,26 +2,13 @@
 //! artifacts are snapshots, and the matrices are checked against the algebra
 //! of sections 7.3.2–7.3.3.
 
+mod support;
+
 use nalgebra::Matrix6;
-use std::path::Path;
-use taskframe::{analysis, compile, source::SourceFile};
+use support::{artifact as compiled_at, example as compiled};
+use taskframe::model::artifact::{AxesRule, CompiledTask, M6, PlantSpec};
 
-fn compiled(name: &str) -> compile::CompiledTask {
-    compiled_at(&format!("tasks/{name}.task"))
-}
-
-/// The first task of a file that analyses and compiles without any diagnostic.
-fn compiled_at(rel: &str) -> compile::CompiledTask {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{rel}: {:?}", a.diagnostics);
-    let (c, diags) = compile::compile(&a.tasks[0], &file);
-    assert!(diags.is_empty(), "{rel}: {diags:?}");
-    c
-}
-
-fn m(a: &compile::M6) -> Matrix6<f64> {
+fn m(a: &M6) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[i][j])
 }
 
@@ -41,7 +28,7 @@ const EXAMPLES: [&str; 9] = [
 fn artifacts_are_snapshots() {
     for name in EXAMPLES {
         let c = compiled(name);
-        assert_eq!(c.schema, "taskframe/compiled/1");
+        assert_eq!(c.schema, "taskframe/compiled/2");
         insta::assert_json_snapshot!(name, c);
     }
 }
@@ -152,16 +139,10 @@ fn blackboard_stroke_and_surface_frame() {
         (z_axis[0] + d / n).abs() < 1e-12 && (z_axis[2] - 1.0 / n).abs() < 1e-12,
         "{z_axis:?}"
     );
-    assert!(matches!(
-        f.axes_rule,
-        taskframe::checked::AxesRule::Surface { .. }
-    ));
+    assert!(matches!(f.axes_rule, AxesRule::Surface { .. }));
     // crank: the frame rides the handle
     let k = compiled("crank");
-    assert!(matches!(
-        k.frames[0].axes_rule,
-        taskframe::checked::AxesRule::Crank { .. }
-    ));
+    assert!(matches!(k.frames[0].axes_rule, AxesRule::Crank { .. }));
     assert_eq!(k.frames[0].origin, [0.6, 0.0, 0.2]);
 }
 
@@ -172,22 +153,17 @@ fn artifacts_round_trip_through_json() {
         .copied()
         .chain(["../tests/fixtures/ok/plane_press"])
     {
-        let rel = format!("tasks/{name}.task");
-        let text =
-            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel)).unwrap();
-        let file = SourceFile::new(rel.clone(), text);
-        let a = analysis::check(&file);
-        let mut c = compile::compile(&a.tasks[0], &file).0;
+        let mut c = compiled_at(&format!("tasks/{name}.task"));
         if name.ends_with("plane_press") {
-            // a plant without torque limit: infinity survives as null
-            c.plant.torque_limit = f64::INFINITY;
+            // a plant without torque limit: unlimited survives as null
+            c.plant.limits.torque = None;
         }
         let json = serde_json::to_string(&c).unwrap();
-        let back: compile::CompiledTask = serde_json::from_str(&json).unwrap();
+        let back: CompiledTask = serde_json::from_str(&json).unwrap();
         assert_eq!(serde_json::to_string(&back).unwrap(), json, "{name}");
         assert_eq!(
-            back.plant.torque_limit.is_infinite(),
-            c.plant.torque_limit.is_infinite()
+            back.plant.limits.torque().is_infinite(),
+            c.plant.limits.torque().is_infinite()
         );
     }
 }
@@ -231,9 +207,13 @@ fn impedance_and_sliding_gains_follow_their_definitions() {
 #[test]
 fn two_link_joint_torques_are_not_an_end_effector_limit() {
     let c = compiled_at("tasks/two_link_surface.task");
-    assert_eq!(c.plant.params.get("limits.torque"), Some(&[30.0, 20.0][..]));
-    assert!(c.plant.torque_limit.is_infinite());
+    let PlantSpec::TwoLink(arm) = &c.plant.spec else {
+        panic!("a two-link plant")
+    };
+    assert_eq!(arm.joint_torque_limits, [30.0, 20.0]);
+    assert!(c.plant.limits.torque().is_infinite());
     // link masses 2 + 1.5 kg, estimates 2.2 + 1.4 kg
-    assert_eq!((c.plant.mass.value, c.plant.mass.estimate), (3.5, 3.6));
+    let mass = c.plant.mass();
+    assert_eq!((mass.value, mass.estimate), (3.5, 3.6));
     assert_eq!(c.phases[1].sigma, [1, 0, 1, 1, 1, 1]);
 }

@@ -1,23 +1,25 @@
 //! Every lint rule fires on its fixture (`tests/fixtures/lint/tfNNNN_*.task`)
 //! with a span and a help line; the full rendered output is a snapshot.
 
-use std::path::Path;
-use taskframe::{analysis, compile, diagnostic, rules, source::SourceFile};
+mod support;
 
-fn check(path: &Path) -> (SourceFile, analysis::Analysis) {
-    let text = std::fs::read_to_string(path).unwrap();
+use std::path::Path;
+use taskframe::analysis::Analysis;
+use taskframe::{diagnostic, driver, rules, source::SourceFile};
+
+fn check(path: &Path) -> (SourceFile, Analysis) {
     let rel = path
-        .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+        .strip_prefix(support::root())
         .unwrap_or(path)
         .display()
         .to_string();
-    let file = SourceFile::new(rel, text);
-    let a = compile::lint(&file);
+    let file = support::read(&rel);
+    let a = driver::lint(&file);
     (file, a)
 }
 
 /// Every diagnostic rendered as a person sees it (no colour).
-fn rendered(file: &SourceFile, a: &analysis::Analysis) -> String {
+fn rendered(file: &SourceFile, a: &Analysis) -> String {
     let all: Vec<String> = a
         .diagnostics
         .iter()
@@ -36,7 +38,7 @@ fn fixtures_render_as_snapshots() {
 
 #[test]
 fn each_fixture_triggers_the_rule_it_is_named_after() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lint");
+    let dir = support::root().join("tests/fixtures/lint");
     let mut covered = std::collections::BTreeSet::new();
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -70,10 +72,7 @@ fn each_fixture_triggers_the_rule_it_is_named_after() {
 
 #[test]
 fn analysis_reports_every_error_in_one_pass() {
-    let (_, a) = check(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/lint/many_errors_in_one_pass.task"),
-    );
+    let (_, a) = check(&support::root().join("tests/fixtures/lint/many_errors_in_one_pass.task"));
     let codes: Vec<&str> = a.diagnostics.iter().map(|d| d.code.0).collect();
     for c in ["TF0101", "TF0401", "TF0201"] {
         assert!(codes.contains(&c), "{codes:?}");
@@ -91,8 +90,7 @@ fn clean_fixtures_have_no_diagnostics() {
 
 #[test]
 fn readme_lists_every_rule() {
-    let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(support::root().join("README.md")).unwrap();
     for r in rules::RULES {
         let row = format!("| {} | {} |", r.code.0, r.name);
         assert!(readme.contains(&row), "README's rule table lacks `{row}`");
@@ -102,16 +100,13 @@ fn readme_lists_every_rule() {
 #[test]
 fn a_conjunctive_abort_is_not_a_force_limit() {
     // `|fx| > 15 N and t > 1 s` aborts only after 1 s, so a 20 N guard can fire first
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/lint/tf0405_guard_above_abort.task"),
-    )
-    .unwrap()
-    .replace(
-        "abort when |fx| > 15 N",
-        "abort when |fx| > 15 N and t > 1 s",
-    );
-    let a = analysis::check(&SourceFile::new("conjunctive.task", text.clone()));
+    let text = support::read("tests/fixtures/lint/tf0405_guard_above_abort.task")
+        .text
+        .replace(
+            "abort when |fx| > 15 N",
+            "abort when |fx| > 15 N and t > 1 s",
+        );
+    let a = driver::analyse(&SourceFile::new("conjunctive.task", text.clone()));
     assert!(
         a.diagnostics
             .iter()
@@ -124,7 +119,7 @@ fn a_conjunctive_abort_is_not_a_force_limit() {
         "abort when |fx| > 15 N and t > 1 s",
         "abort when t > 9 s or |fx| > 15 N",
     );
-    let a = analysis::check(&SourceFile::new("disjunctive.task", text));
+    let a = driver::analyse(&SourceFile::new("disjunctive.task", text));
     assert!(
         a.diagnostics
             .iter()

@@ -3,7 +3,8 @@
 //! lines, byte flips) and run through parse + analysis (+ compile when clean).
 
 use proptest::prelude::*;
-use taskframe::{analysis, compile, files};
+use taskframe::driver;
+use taskframe::source::SourceFile;
 
 const TOKENS: &[&str] = &[
     "{",
@@ -132,11 +133,11 @@ proptest! {
     fn mutated_tasks_never_panic(which in 0..5usize, muts in proptest::collection::vec(mutation(), 1..6)) {
         let ex = examples();
         let bytes = apply(&ex[which % ex.len()], &muts);
-        let (file, bad) = files::source_from_bytes("mutated.task", &bytes);
-        if bad.is_some() {
+        let file = SourceFile::from_bytes("mutated.task", &bytes);
+        if file.not_utf8().is_some() {
             return Ok(());
         }
-        let a = analysis::check(&file);
+        let a = driver::analyse(&file);
         for d in &a.diagnostics {
             prop_assert!(d.span.start <= d.span.end && d.span.end <= file.text.len() + 1);
             let _ = taskframe::diagnostic::render(&file, d, false);
@@ -144,7 +145,7 @@ proptest! {
         }
         if !a.has_errors() {
             for t in &a.tasks {
-                let (c, diags) = compile::compile(t, &file);
+                let (c, diags) = driver::compile(t, &file);
                 prop_assert!(serde_json::to_string(&c).is_ok());
                 for d in &diags {
                     prop_assert!(d.span.start <= d.span.end && d.span.end <= file.text.len() + 1);
@@ -156,8 +157,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let (file, _) = files::source_from_bytes("noise.task", &bytes);
-        let _ = analysis::check(&file);
+        let _ = driver::analyse(&SourceFile::from_bytes("noise.task", &bytes));
     }
 }
 
@@ -184,11 +184,11 @@ fn seeded_mutations_reach_every_phase() {
             _ => Mutation::Flip(next(), b"0123456789 .-"[next() % 13]),
         };
         let bytes = apply(&ex[which], &[m]);
-        let (file, bad) = files::source_from_bytes("m.task", &bytes);
-        if bad.is_some() {
+        let file = SourceFile::from_bytes("m.task", &bytes);
+        if file.not_utf8().is_some() {
             continue;
         }
-        let a = analysis::check(&file);
+        let a = driver::analyse(&file);
         if !a
             .diagnostics
             .iter()
@@ -198,7 +198,7 @@ fn seeded_mutations_reach_every_phase() {
         }
         if !a.has_errors() {
             for t in &a.tasks {
-                serde_json::to_string(&compile::compile(t, &file).0).unwrap();
+                serde_json::to_string(&driver::compile(t, &file).0).unwrap();
                 compiled += 1;
             }
         }
@@ -222,12 +222,12 @@ fn deep_nesting_and_long_chains_are_diagnostics() {
         wrap(format!("{}1 kg", "-".repeat(n))),
     ];
     for text in cases {
-        let a = analysis::check(&taskframe::source::SourceFile::new("deep.task", text));
+        let a = driver::analyse(&SourceFile::new("deep.task", text));
         assert_eq!(a.diagnostics[0].code, taskframe::rules::SYNTAX);
     }
     // within the limits, nesting works
     let ok = wrap(format!("{}1 kg{}", "(".repeat(40), ")".repeat(40)));
-    let a = analysis::check(&taskframe::source::SourceFile::new("ok.task", ok));
+    let a = driver::analyse(&SourceFile::new("ok.task", ok));
     assert!(
         a.diagnostics
             .iter()

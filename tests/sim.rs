@@ -3,58 +3,26 @@
 //! (7-12), the ringing of an underestimated stiffness (section 7.3.1), and
 //! determinism for a seed.
 
+mod support;
+
 use nalgebra::Vector2;
 use std::f64::consts::PI;
-use std::path::Path;
-use taskframe::analysis::gains;
-use taskframe::compile::{self, CompiledTask};
-use taskframe::sim::{self, Ending, Options, verdict};
-use taskframe::{analysis, source::SourceFile};
+use support::{artifact, artifact_of, failed, phase_samples, prepare, read, run};
+use taskframe::kernel::force_loop as gains;
+use taskframe::model::artifact::{CompiledTask, ControllerKind};
+use taskframe::model::outcome::{Ending, FailedBy, Outcome};
+use taskframe::sim::{self, Options, verdict};
 
-fn artifact(rel: &str) -> CompiledTask {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{rel}: {:?}", a.diagnostics);
-    let (c, d) = compile::compile(&a.tasks[0], &file);
-    assert!(d.is_empty(), "{rel}: {d:?}");
-    c
-}
-
-/// The texts of the expectations a run failed.
-fn failed(v: &verdict::Verdict) -> Vec<&str> {
-    v.expectations
-        .iter()
-        .filter(|e| !e.passed)
-        .map(|e| e.text.as_str())
-        .collect()
-}
-
-/// The samples of one phase of a run.
-fn phase_samples<'a>(trace: &'a sim::Trace, phase: &str) -> Vec<&'a sim::Sample> {
-    let i = trace.phases.iter().position(|p| p == phase).unwrap();
-    trace.samples.iter().filter(|s| s.phase == i).collect()
-}
-
-fn run(c: &CompiledTask, seed: u64) -> (sim::Trace, verdict::Verdict) {
-    let t = sim::run(
-        c,
-        &Options {
-            seed,
-            max_time: None,
-            deadline: None,
-        },
-    )
-    .expect("simulates");
-    let v = verdict::judge(&t, &c.expectations);
-    (t, v)
+/// Set the true contact stiffness of the first environment.
+fn set_k(c: &mut CompiledTask, k: f64) {
+    c.environments[0].contact.stiffness.value.value = k;
 }
 
 #[test]
 fn the_force_loop_follows_7_18_and_its_sampled_model() {
     let c = artifact("tasks/force_1dof.task");
     let (trace, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     // (7-18) with α_P = λ², α_D = 2λ, exact estimates: F̃ = F̃₀(1 + λt)e^{−λt}, F̃₀ = −10 N
     let lam = 2.0 * PI * 10.0;
     let (k, m, fd, period) = (1e4, 1.0, 10.0, 1e-3);
@@ -82,7 +50,7 @@ fn underestimating_the_stiffness_four_times_rings_with_the_predicted_overshoot()
     // section 7.3.1: k_E = 4 k̂ doubles the bandwidth and halves the damping ratio:
     // ω_n = 2λ, ζ = ½, so the step overshoots by e^{−πζ/√(1−ζ²)} = 16.3 %
     let mut c = artifact("tasks/force_1dof.task");
-    c.environments[0].stiffness.value = 4e4;
+    set_k(&mut c, 4e4);
     let (trace, _) = run(&c, 0);
     let peak = trace
         .samples
@@ -130,12 +98,12 @@ fn an_unstable_sampled_force_loop_diverges_or_fails() {
     let lam = 2.0 * PI * f;
     c.phases[0].gains.alpha_P = lam * lam;
     c.phases[0].gains.alpha_D = 2.0 * lam;
-    c.environments[0].stiffness.value = k;
+    set_k(&mut c, k);
     // without the plant's force limit the loop is the linear one TF0503 models
     // (saturation at 100 N would turn the growth into a slower, nonlinear one)
-    c.plant.force_limit = f64::INFINITY;
+    c.plant.limits.force = None;
     let (trace, v) = run(&c, 0);
-    assert_ne!(v.verdict, verdict::Outcome::Pass, "{f} Hz: {v:?}");
+    assert_ne!(v.outcome, Outcome::Pass, "{f} Hz: {v:?}");
     // the growing oscillation loses contact, diverges, or rings out of bounds
     let lost = trace.samples.iter().skip(5).any(|s| !s.contact);
     let peak = trace
@@ -164,7 +132,7 @@ fn an_unstable_sampled_force_loop_diverges_or_fails() {
 fn impedance_control_settles_at_7_12() {
     let c = artifact("tasks/impedance_wall.task");
     let (trace, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     // x = (K_P + K_E)⁻¹(K_P x_d + K_E x_E): x_d = −5 mm, x_E = 0, K_P = 400, K_E = 2e4
     let (kp, ke, xd) = (400.0, 2e4, -5e-3);
     let x = kp * xd / (kp + ke);
@@ -181,7 +149,7 @@ fn impedance_control_settles_at_7_12() {
 fn the_blackboard_writes_its_stroke_at_the_chosen_force() {
     let c = artifact("tasks/blackboard.task");
     let (trace, v) = run(&c, 7);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let names: Vec<&str> = v.phases.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["approach", "write", "lift"]);
     // the stroke: 40 mm, 30 mm, then a half circle of 20 mm ending at (0, 30) mm
@@ -224,10 +192,7 @@ fn runs_are_deterministic_for_a_seed() {
 #[test]
 fn a_peg_that_does_not_fit_is_refused_not_faked() {
     let mut c = artifact("tasks/peg_insertion.task");
-    c.tools[0]
-        .params
-        .values
-        .insert("diameter".into(), vec![0.011]);
+    c.tools[0].diameter = 0.011;
     let e = sim::run(&c, &Options::default()).unwrap_err();
     assert!(e.to_string().contains("does not fit"), "{e}");
 }
@@ -238,13 +203,12 @@ fn sliding_force_control_holds_the_force_despite_a_wrong_model() {
     // the force error settles inside the boundary layer's precision
     let mut c = artifact("tasks/force_1dof.task");
     let p = &mut c.phases[0];
-    p.controller = taskframe::checked::ControllerKind::Sliding;
+    p.controller = ControllerKind::Sliding;
     p.gains.params.boundary_layer = Some(0.2);
     p.gains.params.disturbance = 0.1;
-    c.environments[0].stiffness.value = 2e4;
-    c.environments[0].stiffness.ratio_bounds = [0.5, 2.0];
-    c.plant.mass.value = 1.5;
-    c.plant.mass.ratio_bounds = [2.0 / 3.0, 1.5];
+    set_k(&mut c, 2e4);
+    c.environments[0].contact.stiffness.value.ratio_bounds = [0.5, 2.0];
+    set_mass(&mut c, 1.5, [2.0 / 3.0, 1.5]);
     let (trace, _) = run(&c, 0);
     assert_eq!(trace.ending, Ending::Done);
     let tail: Vec<f64> = trace
@@ -265,18 +229,16 @@ fn the_online_bias_holds_the_minimum_bias_at_the_commanded_speed() {
     // a press whose range lets the QP pick the minimum bias, re-solved every 5 ticks with
     // the commanded twist (zero along the normal here): steady at the compiled value
     let rel = "tests/fixtures/ok/plane_press.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel))
-        .unwrap()
+    let text = read(rel)
+        .text
         .replace("fz = 5 N", "fz in [0.2 N, 20 N]")
         .replace(
             "gains { force_bandwidth 60 Hz }",
             "gains { force_bandwidth 60 Hz; disturbance 0.5 N; bias_every 5 }",
         );
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
-    let (c, d) = compile::compile(&a.tasks[0], &file);
-    assert!(d.is_empty(), "{d:?}");
+    let p = prepare(&taskframe::source::SourceFile::new(rel, text), None, &[]);
+    assert!(p.diagnostics.is_empty(), "{:?}", p.diagnostics);
+    let c = p.artifact;
     // the compiled choice: the larger of the minimum bias and the range's 0.2 N
     let chosen = c.phases[1].bias.wrench[2];
     let mb = c.phases[1].bias.min_bias[0].value;
@@ -299,30 +261,19 @@ fn the_online_bias_holds_the_minimum_bias_at_the_commanded_speed() {
     );
 }
 
-fn artifact_of(rel: &str, task: &str) -> CompiledTask {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{rel}: {:?}", a.diagnostics);
-    let t = a.tasks.iter().find(|t| t.name == task).unwrap();
-    let (c, d) = compile::compile(t, &file);
-    assert!(d.is_empty(), "{d:?}");
-    c
-}
-
 #[test]
 fn impedance_stalls_at_the_stretched_singularity_and_k_a_frees_it() {
     // Fig. 7-4: stretched along x, x_d pulled back along the arm: Jᵀ K_P x̃ = 0
-    let c = artifact_of("tasks/two_link_stall.task", "two_link_stall");
+    let c = artifact_of("tasks/two_link_stall.task", Some("two_link_stall"));
     let (trace, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let last = trace.samples.last().unwrap();
     assert!((last.position[0] - 0.9).abs() < 1e-9 && last.position[1].abs() < 1e-9);
     // the reference did move 0.4 m: the error is what the arm cannot act on
     assert!((last.error[0] + 0.4).abs() < 1e-6, "{}", last.error[0]);
-    let c = artifact_of("tasks/two_link_stall.task", "two_link_unstall");
+    let c = artifact_of("tasks/two_link_stall.task", Some("two_link_unstall"));
     let (trace, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let last = trace.samples.last().unwrap();
     let dist = ((last.position[0] - 0.5).powi(2) + last.position[1].powi(2)).sqrt();
     assert!(dist < 0.02, "the tip ends {dist} m from x_d");
@@ -333,7 +284,7 @@ fn the_two_link_arm_presses_and_slides_in_end_effector_space() {
     // (7-34) with the estimated masses; the force loop scaled by Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹
     let c = artifact("tasks/two_link_surface.task");
     let (trace, v) = run(&c, 1);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let xs = phase_samples(&trace, "press");
     // slid 50 mm/s × 2 s along the wall (frame x is world −x)
     let moved = xs[0].position[0] - xs[xs.len() - 1].position[0];
@@ -346,15 +297,18 @@ fn the_two_link_arm_presses_and_slides_in_end_effector_space() {
 #[test]
 fn the_underestimated_stiffness_negative_control_fails_on_its_force_bound() {
     // compiled despite TF0504 (a predictive error): the run shows the failure
-    let rel = "tests/negative/force_loop_underestimated.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
-    let (c, d) = compile::compile(&a.tasks[0], &file);
-    assert_eq!(d.iter().map(|d| d.code.0).collect::<Vec<_>>(), ["TF0504"]);
+    let p = prepare(
+        &read("tests/negative/force_loop_underestimated.task"),
+        None,
+        &[],
+    );
+    assert_eq!(
+        p.diagnostics.iter().map(|d| d.code.0).collect::<Vec<_>>(),
+        ["TF0504"]
+    );
+    let c = p.artifact;
     let (_, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Fail);
+    assert_eq!(v.outcome, Outcome::Fail);
     let failed = failed(&v);
     assert_eq!(failed, ["max fz < 12 N"]);
     // ζ = ½ rings about 16 % over in continuous time; sampled at 200 Hz a little more
@@ -366,7 +320,7 @@ fn the_underestimated_stiffness_negative_control_fails_on_its_force_bound() {
 fn surface_following_tracks_the_curve_of_example_7_1() {
     let c = artifact("tasks/surface_following.task");
     let (trace, v) = run(&c, 2);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let xs = phase_samples(&trace, "follow");
     // after the first second: on the curve z = 100 mm + 5 mm·sin(2πs/100 mm), s = x − 400 mm,
     // pushed in along the normal by F/k = 10 N / 1e4 N/m = 1 mm
@@ -404,7 +358,7 @@ fn surface_following_tracks_the_curve_of_example_7_1() {
 fn the_screw_is_driven_to_its_seat_along_the_thread() {
     let c = artifact("tasks/screw_driving.task");
     let (trace, v) = run(&c, 5);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     assert!(trace.events.is_empty(), "{:?}", trace.events);
     let xs = phase_samples(&trace, "drive");
     let (first, last) = (xs[0], xs[xs.len() - 1]);
@@ -430,16 +384,16 @@ fn the_screw_is_driven_to_its_seat_along_the_thread() {
 
 #[test]
 fn without_axial_bias_the_bit_cams_out() {
-    let rel = "tests/negative/screw_no_bias.task";
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let file = SourceFile::new(rel, text);
-    let a = analysis::check(&file);
-    let (c, d) = compile::compile(&a.tasks[0], &file);
-    assert_eq!(d.iter().map(|d| d.code.0).collect::<Vec<_>>(), ["TF0504"]);
+    let p = prepare(&read("tests/negative/screw_no_bias.task"), None, &[]);
+    assert_eq!(
+        p.diagnostics.iter().map(|d| d.code.0).collect::<Vec<_>>(),
+        ["TF0504"]
+    );
+    let c = p.artifact;
     let (trace, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Fail);
+    assert_eq!(v.outcome, Outcome::Fail);
     assert!(
-        matches!(&trace.ending, Ending::Failed { reason, by: taskframe::sim::FailedBy::Timeout } if reason.contains("timeout"))
+        matches!(&trace.ending, Ending::Failed { reason, by: FailedBy::Timeout } if reason.contains("timeout"))
     );
     assert_eq!(v.events.len(), 1, "{:?}", v.events);
     assert!(
@@ -453,7 +407,7 @@ fn without_axial_bias_the_bit_cams_out() {
 fn the_crank_turns_once_with_the_predicted_radial_error_and_drag() {
     let c = artifact("tasks/crank.task");
     let (trace, v) = run(&c, 3);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     // one revolution: 6.3 s at 1 rad/s brings the handle back near (600, 0) mm
     let last = trace.samples.last().unwrap();
     let angle = last.position[1].atan2(last.position[0] - 0.5);
@@ -483,7 +437,7 @@ fn stiffness_estimates_order_the_rise_times_as_the_chapter_says() {
     // overestimating slows it; the true wall is 1e4 N/m
     let rise = |k_true: f64| {
         let mut c = artifact("tasks/force_1dof.task");
-        c.environments[0].stiffness.value = k_true;
+        set_k(&mut c, k_true);
         let (trace, _) = run(&c, 0);
         trace
             .samples
@@ -556,7 +510,7 @@ fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
 fn the_peg_finds_the_hole_from_its_misalignment() {
     let c = artifact("tasks/peg_insertion.task");
     let (trace, v) = run(&c, 11);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let last = trace.samples.last().unwrap();
     // centred within the 0.05 mm radial clearance, 20 mm deep
     let off = (last.position[0].powi(2) + last.position[1].powi(2)).sqrt();
@@ -575,10 +529,9 @@ fn the_peg_finds_the_hole_from_its_misalignment() {
 
 #[test]
 fn under_pure_position_control_the_peg_exceeds_its_force_bound() {
-    let rel = "tests/negative/peg_position_control.task";
-    let c = artifact(rel);
+    let c = artifact("tests/negative/peg_position_control.task");
     let (_, v) = run(&c, 11);
-    assert_eq!(v.verdict, verdict::Outcome::Fail);
+    assert_eq!(v.outcome, Outcome::Fail);
     let failed = failed(&v);
     assert_eq!(failed, ["max |fx| < 10 N during insert"], "{v:?}");
 }
@@ -620,10 +573,11 @@ fn dynamic_impedance_sliding_control_reaches_the_target_impedance() {
     // sign): it rests at (7-12), F_E = K_P K_E (x_E − x_d)/(K_P + K_E), here with the true
     // mass 36 % above the estimate
     let mut c = artifact("tasks/impedance_wall.task");
-    c.phases[0].controller = taskframe::checked::ControllerKind::DynamicImpedance;
-    c.plant.mass.value = 1.5;
+    c.phases[0].controller = ControllerKind::DynamicImpedance;
+    let bounds = c.plant.mass().ratio_bounds;
+    set_mass(&mut c, 1.5, bounds);
     let (trace, v) = run(&c, 0);
-    assert_eq!(v.verdict, verdict::Outcome::Pass, "{v:?}");
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let (kp, ke, xd) = (400.0, 2e4, -5e-3);
     let f = -kp * ke * xd / (kp + ke);
     let last = trace.samples.last().unwrap();
@@ -649,7 +603,7 @@ fn a_streamed_run_keeps_nothing_and_writes_the_same_trace() {
     let full = sim::run(&c, &opts).unwrap();
     let mut rows: Vec<u8> = Vec::new();
     sim::csv_header(&mut rows).unwrap();
-    let mut judge = verdict::Judge::new(&full.phases, &c.expectations);
+    let mut judge = verdict::Judge::new(&c.expectations);
     let mut n = 0;
     let streamed = sim::run_with(&c, &opts, &mut |s| {
         sim::csv_row(&mut rows, &full.phases, s).unwrap();
@@ -666,4 +620,13 @@ fn a_streamed_run_keeps_nothing_and_writes_the_same_trace() {
         serde_json::to_string(&online).unwrap(),
         serde_json::to_string(&offline).unwrap()
     );
+}
+
+/// Set the true mass of a Cartesian plant and the bound on m̂/m.
+fn set_mass(c: &mut CompiledTask, value: f64, bounds: [f64; 2]) {
+    let taskframe::model::artifact::PlantSpec::Cartesian(p) = &mut c.plant.spec else {
+        panic!("a Cartesian plant")
+    };
+    p.mass.value = value;
+    p.mass.ratio_bounds = bounds;
 }

@@ -1,26 +1,19 @@
 //! A phase's natural and artificial constraints → six motion rows and six
-//! wrench rows, and the well-posedness rules of section 7.1:
-//!
-//! - TF0201 overspecified: a row in the span of the rows before it
-//!   (natural rows first, then artificial, in source order);
-//! - TF0202 underspecified: fewer than six independent rows of a kind; the
-//!   free directions are the null space of the rows;
-//! - TF0203 duality: the natural motion rows A_n and natural wrench rows B_n
-//!   together must be six independent rows (each direction has exactly one
-//!   natural constraint, motion or force);
-//! - TF0204 reciprocity: A_n B_nᵀ = 0 for ideal contact (friction rows exempt).
+//! wrench rows (compliance frame, SI), its paths and its sticking contacts.
+//! This is resolution only: whether the rows are well posed (section 7.1,
+//! TF0201–TF0204) is decided on them by [`super::facts`] and reported by the
+//! lints.
 
 use super::Ctx;
 use super::eval::{self, Lv, Val};
-use crate::model::axis::{self, VarKind, axis_var, var_name, vector_var};
-use crate::model::text::fmt_num;
-use crate::algebra::{self, RowStatus};
-use crate::checked::*;
 use crate::diagnostic::Diagnostic;
+use crate::model::axis::{self, VarKind, axis_var, var_name, vector_var};
+use crate::model::task::*;
+use crate::model::text::fmt_num;
+use crate::model::units::Dim;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{self, ConstraintBlock, Expr, ExprKind, PhaseDecl};
-use crate::model::units::Dim;
 
 fn unit_row(axis: usize) -> [f64; 6] {
     let mut r = [0.0; 6];
@@ -33,7 +26,7 @@ fn is_motion(k: VarKind) -> bool {
 }
 
 /// A direction as text: `vz`, or `vz - 7.958e-5 * wz` (SI coefficients).
-pub fn describe(coef: &[f64; 6], motion: bool) -> String {
+pub(super) fn describe(coef: &[f64; 6], motion: bool) -> String {
     let names = if motion {
         axis::VELOCITY_VARS
     } else {
@@ -68,23 +61,25 @@ pub fn describe(coef: &[f64; 6], motion: bool) -> String {
     s
 }
 
-pub struct PhaseRows {
-    pub motion: Vec<ConstraintRow>,
-    pub wrench: Vec<ConstraintRow>,
-    pub paths: Vec<Path>,
-    pub sticks: Vec<Stick>,
-    /// False when any of the phase's constraint checks reported an error.
-    pub ok: bool,
+pub(super) struct PhaseRows {
+    pub(super) motion: Vec<ConstraintRow>,
+    pub(super) wrench: Vec<ConstraintRow>,
+    pub(super) paths: Vec<Path>,
+    pub(super) sticks: Vec<Stick>,
+    /// Both blocks are present and every constraint resolved: the rows are
+    /// what the user wrote, and the algebra can judge them.
+    pub(super) resolved: bool,
 }
 
-/// Build and check a phase's rows.
-pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
+/// Resolve a phase's rows. A missing block is TF0202's to report (the lint
+/// reads the phase); it leaves the rows unresolved.
+pub(super) fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
     let mut out = PhaseRows {
         motion: vec![],
         wrench: vec![],
         paths: vec![],
         sticks: vec![],
-        ok: true,
+        resolved: !ph.natural.is_empty() && !ph.artificial.is_empty(),
     };
     let before = ctx.diags.len();
     for (blocks, origin) in [
@@ -96,17 +91,6 @@ pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
         } else {
             "artificial"
         };
-        if blocks.is_empty() {
-            ctx.diags.push(
-                Diagnostic::new(rules::UNDERSPECIFIED, ph.name.span, format!("phase `{}` has no {word} constraints", ph.name.name))
-                    .help(if origin == Origin::Natural {
-                        "say what the contact fixes: `natural free` in free space, or `natural { vz = 0; fx = 0; ... }`"
-                    } else {
-                        "say what to command along each free direction: `artificial { v = [0, 0, -10] mm/s; w = 0 }`"
-                    }),
-            );
-            out.ok = false;
-        }
         for (i, b) in blocks.iter().enumerate() {
             if i > 0 {
                 ctx.diags.push(
@@ -118,28 +102,12 @@ pub fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
                     .label(blocks[0].span, "first one here")
                     .help(format!("put all {word} constraints in one block")),
                 );
-                out.ok = false;
                 continue;
             }
             block(ctx, b, origin, &mut out);
         }
     }
-    if ctx.diags.len() > before {
-        out.ok = false;
-        return out; // rows incomplete: the algebra would only echo the errors
-    }
-    let over_m = overspecified(ctx, &out.motion, true);
-    let over_w = overspecified(ctx, &out.wrench, false);
-    if over_m || over_w {
-        // the other kind's missing directions are this error's echo
-        out.ok = false;
-        return out;
-    }
-    out.ok &= underspecified(ctx, ph, &out.motion, true);
-    out.ok &= underspecified(ctx, ph, &out.wrench, false);
-    if out.ok {
-        out.ok &= duality(ctx, ph, &out);
-    }
+    out.resolved &= ctx.diags.len() == before;
     out
 }
 
@@ -721,205 +689,6 @@ fn path(ctx: &mut Ctx, plane: &ast::Ident, shapes: &[ast::Shape], speed: &Expr) 
         speed: speed_v,
         length,
     })
-}
-
-fn origin_word(o: Origin) -> &'static str {
-    match o {
-        Origin::Natural => "natural constraint",
-        Origin::Artificial => "commanded",
-    }
-}
-
-/// Natural rows first, then artificial, each in source order.
-fn ordered(rows: &[ConstraintRow]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..rows.len())
-        .filter(|i| rows[*i].origin == Origin::Natural)
-        .collect();
-    order.extend((0..rows.len()).filter(|i| rows[*i].origin == Origin::Artificial));
-    order
-}
-
-/// TF0201; true when some row repeats earlier ones.
-fn overspecified(ctx: &mut Ctx, rows: &[ConstraintRow], motion: bool) -> bool {
-    let what = if motion { "motion" } else { "force" };
-    let order = ordered(rows);
-    let coefs: Vec<[f64; 6]> = order.iter().map(|i| rows[*i].coef).collect();
-    let mut found = false;
-    for (k, st) in algebra::classify(&coefs).into_iter().enumerate() {
-        let RowStatus::Dependent { on } = st else {
-            continue;
-        };
-        found = true;
-        let row = &rows[order[k]];
-        let dir = describe(&row.coef, motion);
-        let mut d = Diagnostic::new(
-            rules::OVERSPECIFIED,
-            row.span,
-            format!("{what} along `{dir}` is fixed twice"),
-        )
-        .primary(format!(
-            "{} here",
-            if row.origin == Origin::Natural {
-                "natural constraint again"
-            } else {
-                "commanded again"
-            }
-        ));
-        for j in &on {
-            let other = &rows[order[*j]];
-            d = d.label(
-                other.span,
-                format!("{} here: `{}`", origin_word(other.origin), other.text),
-            );
-        }
-        let dual = |c: &[f64; 6]| describe(c, !motion);
-        let coupled = on.iter().any(|j| {
-            rows[order[*j]]
-                .coef
-                .iter()
-                .filter(|c| c.abs() > 0.0)
-                .count()
-                > 1
-        });
-        let other_cmd = on
-            .iter()
-            .map(|j| &rows[order[*j]])
-            .find(|r| r.origin == Origin::Artificial);
-        let help = match (
-            row.origin,
-            on.iter().any(|j| rows[order[*j]].origin == Origin::Natural),
-        ) {
-            (Origin::Artificial, true) if coupled => match other_cmd {
-                Some(o) => format!(
-                    "the natural constraint couples these axes, so they leave one free direction, not two: keep `{}` and replace `{}` with a {} constraint (`{} = ...`)",
-                    row.text,
-                    o.text,
-                    if motion { "force" } else { "motion" },
-                    dual(&o.coef)
-                ),
-                None => format!(
-                    "the natural constraint already fixes this combination: command the {} `{}` instead",
-                    if motion { "force" } else { "motion" },
-                    dual(&row.coef)
-                ),
-            },
-            (Origin::Artificial, true) => format!(
-                "the contact already fixes {what} along `{dir}`: command the {} `{}` instead",
-                if motion { "force" } else { "motion" },
-                dual(&row.coef)
-            ),
-            (Origin::Artificial, false) => format!("remove one of the commands on `{dir}`"),
-            (Origin::Natural, _) => "remove the repeated natural constraint".to_string(),
-        };
-        ctx.diags.push(d.help(help));
-    }
-    found
-}
-
-/// TF0202; true when every direction is fixed.
-fn underspecified(ctx: &mut Ctx, ph: &PhaseDecl, rows: &[ConstraintRow], motion: bool) -> bool {
-    let what = if motion { "motion" } else { "force" };
-    let coefs: Vec<[f64; 6]> = ordered(rows).iter().map(|i| rows[*i].coef).collect();
-    let mut ok = true;
-    {
-        for free in algebra::null_space(&coefs) {
-            let dir = describe(&free, motion);
-            let dual = describe(&free, !motion);
-            ctx.diags.push(
-                Diagnostic::new(rules::UNDERSPECIFIED, ph.name.span, format!("{what} along `{dir}` is not specified in phase `{}`", ph.name.name))
-                    .primary("in this phase")
-                    .help(format!(
-                        "add an artificial constraint on `{dir}` (e.g. `{dir} = 0`), or a natural one if the contact fixes it{}",
-                        if motion { format!(" (then command `{dual}`)") } else { String::new() }
-                    )),
-            );
-            ok = false;
-        }
-    }
-    ok
-}
-
-fn duality(ctx: &mut Ctx, ph: &PhaseDecl, rows: &PhaseRows) -> bool {
-    let nat = |rs: &[ConstraintRow]| -> Vec<ConstraintRow> {
-        rs.iter()
-            .filter(|r| r.origin == Origin::Natural)
-            .cloned()
-            .collect()
-    };
-    let (an, bn) = (nat(&rows.motion), nat(&rows.wrench));
-    let stacked: Vec<[f64; 6]> = an.iter().chain(bn.iter()).map(|r| r.coef).collect();
-    let mut ok = true;
-    for (k, st) in algebra::classify(&stacked).into_iter().enumerate() {
-        let RowStatus::Dependent { on } = st else {
-            continue;
-        };
-        if k < an.len() {
-            continue; // repeated natural motion rows are TF0201's
-        }
-        let row = &bn[k - an.len()];
-        let motions: Vec<&ConstraintRow> = on
-            .iter()
-            .filter(|j| **j < an.len())
-            .map(|j| &an[*j])
-            .collect();
-        if motions.is_empty() {
-            continue; // repeated natural force rows are TF0201's
-        }
-        ok = false;
-        let dir = describe(&row.coef, false);
-        let mut d = Diagnostic::new(
-            rules::DUALITY,
-            row.span,
-            format!(
-                "the contact is said to fix both motion and force along `{}`",
-                describe(&row.coef, true)
-            ),
-        )
-        .primary(format!("natural force constraint on `{dir}`"));
-        for m in motions {
-            d = d.label(m.span, format!("natural motion constraint: `{}`", m.text));
-        }
-        ctx.diags.push(d.help(format!(
-            "along each direction the contact fixes motion or force, not both: drop `{}` from `natural` and command it in `artificial`",
-            row.text
-        )));
-    }
-    if ok {
-        for free in algebra::null_space(&stacked) {
-            ok = false;
-            let (m, f) = (describe(&free, true), describe(&free, false));
-            ctx.diags.push(
-                Diagnostic::new(rules::DUALITY, ph.name.span, format!("along `{m}`/`{f}` the contact fixes neither motion nor force in phase `{}`", ph.name.name))
-                    .primary("in this phase")
-                    .help(format!(
-                        "add the natural constraint this contact imposes: `{m} = 0` if it blocks the motion, `{f} = 0` if it cannot push back; then command the other one"
-                    )),
-            );
-        }
-    }
-    if !ok {
-        return false;
-    }
-    let ideal: Vec<&ConstraintRow> = bn
-        .iter()
-        .filter(|r| !matches!(r.setpoint, Setpoint::Friction { .. }))
-        .collect();
-    let a: Vec<[f64; 6]> = an.iter().map(|r| r.coef).collect();
-    let b: Vec<[f64; 6]> = ideal.iter().map(|r| r.coef).collect();
-    for (i, j, _) in algebra::reciprocity_defect(&a, &b) {
-        ok = false;
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::RECIPROCITY,
-                ideal[j].span,
-                format!("natural force constraint `{}` does work along a motion the contact allows", ideal[j].text),
-            )
-            .primary("not reciprocal")
-            .label(an[i].span, format!("to this natural motion constraint: `{}`", an[i].text))
-            .help("an ideal contact's reaction does no work on the motion it allows (v·f + w·tau = 0): check the sign and the coefficient; for Coulomb friction write `friction fx, fy = MU * |fz|`"),
-        );
-    }
-    ok
 }
 
 #[cfg(test)]

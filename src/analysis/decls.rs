@@ -1,591 +1,66 @@
-//! Declarations (`plant`, `control`, `sensor`, `environment`, `tool`) are
-//! checked against declarative schemas: each property's dimension, arity,
-//! physical range and whether it may carry `estimate` / `within`. The README's
-//! language reference lists these tables.
+//! The declaration checker: a props block against its [`schema`](super::schema),
+//! every property's dimension, arity and physical range, and `estimate` /
+//! `within` where allowed. The result is keyed by property name; the keys
+//! never leave analysis (the resolver turns them into typed specs).
 
 use super::eval::Eval;
-use crate::checked::*;
+use super::schema::{Range, Shape, Spec};
 use crate::diagnostic::Diagnostic;
+use crate::model::formula::Formula;
+use crate::model::spec::Uncertain;
+use crate::model::units::Dim;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{self, Expr, ExprKind, PropEntry, Props, Within};
-use crate::model::units::Dim;
 use std::collections::BTreeMap;
-
-#[derive(Clone, Copy)]
-pub enum Shape {
-    Scalar(Dim),
-    Vector(Dim, usize),
-    /// Comma-separated scalars of these dimensions (`noise 0.05 N, 0.002 N*m`).
-    Values(&'static [Dim]),
-    /// A formula in the curve parameter `s` (a length).
-    Formula,
-}
-
-#[derive(Clone, Copy)]
-pub enum Range {
-    Any,
-    Positive,
-    NonNegative,
-    /// A unit direction is normalized; only zero is rejected.
-    Direction,
-}
-
-pub struct Spec {
-    pub key: &'static str,
-    pub shape: Shape,
-    pub range: Range,
-    pub required: bool,
-    /// May carry `estimate` and `within`.
-    pub uncertain: bool,
-    pub doc: &'static str,
-}
-
-const fn p(
-    key: &'static str,
-    shape: Shape,
-    range: Range,
-    required: bool,
-    uncertain: bool,
-    doc: &'static str,
-) -> Spec {
-    Spec {
-        key,
-        shape,
-        range,
-        required,
-        uncertain,
-        doc,
-    }
-}
 
 use Range::*;
 use Shape::*;
 
-const V3L: Shape = Vector(Dim::LENGTH, 3);
-const DIR: Shape = Vector(Dim::NONE, 3);
+/// SI values of a block's properties by key, and where each was written.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Params {
+    pub(super) values: BTreeMap<String, Vec<f64>>,
+    pub(super) spans: BTreeMap<String, Span>,
+}
 
-pub static CARTESIAN: &[Spec] = &[
-    p(
-        "mass",
-        Scalar(Dim::MASS),
-        Positive,
-        true,
-        true,
-        "true body mass m [kg], typical 1–20",
-    ),
-    p(
-        "inertia",
-        Vector(Dim::INERTIA, 3),
-        Positive,
-        true,
-        true,
-        "principal inertia [kg·m²], typical 1e-3–1",
-    ),
-];
-pub static TWO_LINK: &[Spec] = &[
-    p(
-        "link_lengths",
-        Vector(Dim::LENGTH, 2),
-        Positive,
-        true,
-        false,
-        "l₁, l₂ [m] (Fig. 7-3)",
-    ),
-    p(
-        "link_masses",
-        Vector(Dim::MASS, 2),
-        Positive,
-        true,
-        true,
-        "m₁, m₂ [kg], mass at each link's midpoint",
-    ),
-    p(
-        "joint_friction",
-        Scalar(Dim::ROT_DAMPING),
-        NonNegative,
-        false,
-        false,
-        "viscous joint friction D [N·m·s/rad]",
-    ),
-    p(
-        "start_angles",
-        Vector(Dim::ANGLE, 2),
-        Any,
-        true,
-        false,
-        "q₁, q₂ at start",
-    ),
-    p(
-        "base",
-        V3L,
-        Any,
-        false,
-        false,
-        "shoulder position in the world [m]",
-    ),
-];
-pub static MODEL_CARTESIAN: &[Spec] = &[
-    p(
-        "mass",
-        Scalar(Dim::MASS),
-        Positive,
-        false,
-        true,
-        "controller's mass estimate m̂ [kg]",
-    ),
-    p(
-        "inertia",
-        Vector(Dim::INERTIA, 3),
-        Positive,
-        false,
-        true,
-        "controller's inertia estimate [kg·m²]",
-    ),
-];
-pub static MODEL_TWO_LINK: &[Spec] = &[p(
-    "link_masses",
-    Vector(Dim::MASS, 2),
-    Positive,
-    false,
-    true,
-    "estimated link masses [kg]",
-)];
-pub static LIMITS_CARTESIAN: &[Spec] = &[
-    p(
-        "force",
-        Scalar(Dim::FORCE),
-        Positive,
-        false,
-        false,
-        "largest force the plant may apply [N]",
-    ),
-    p(
-        "torque",
-        Scalar(Dim::TORQUE),
-        Positive,
-        false,
-        false,
-        "largest torque the plant may apply [N·m]",
-    ),
-];
-pub static LIMITS_TWO_LINK: &[Spec] = &[
-    p(
-        "torque",
-        Vector(Dim::TORQUE, 2),
-        Positive,
-        false,
-        false,
-        "joint torque limits [N·m]",
-    ),
-    p(
-        "force",
-        Scalar(Dim::FORCE),
-        Positive,
-        false,
-        false,
-        "largest end-effector force [N]",
-    ),
-];
-pub static CONTROL: &[Spec] = &[p(
-    "rate",
-    Scalar(Dim::FREQUENCY),
-    Positive,
-    true,
-    false,
-    "control rate [Hz], typical 500 Hz–4 kHz",
-)];
-pub static SENSOR: &[Spec] = &[
-    p(
-        "noise",
-        Values(&[Dim::FORCE, Dim::TORQUE]),
-        NonNegative,
-        false,
-        false,
-        "white noise σ on force [N] and torque [N·m]",
-    ),
-    p(
-        "filter",
-        Scalar(Dim::FREQUENCY),
-        Positive,
-        false,
-        false,
-        "first-order low-pass cut-off [Hz]",
-    ),
-    p(
-        "bias",
-        Values(&[Dim::FORCE, Dim::TORQUE]),
-        Any,
-        false,
-        false,
-        "constant offset on force [N] and torque [N·m]",
-    ),
-];
-pub static TOOL: &[Spec] = &[
-    p(
-        "start",
-        V3L,
-        Any,
-        true,
-        false,
-        "tool tip position at start, world [m]",
-    ),
-    p(
-        "orientation",
-        Vector(Dim::ANGLE, 3),
-        Any,
-        false,
-        false,
-        "roll, pitch, yaw at start (R = Rz·Ry·Rx, REP 103)",
-    ),
-    p(
-        "diameter",
-        Scalar(Dim::LENGTH),
-        Positive,
-        false,
-        false,
-        "tool diameter [m]",
-    ),
-    p(
-        "length",
-        Scalar(Dim::LENGTH),
-        Positive,
-        false,
-        false,
-        "tool length [m]",
-    ),
-    p(
-        "mass",
-        Scalar(Dim::MASS),
-        NonNegative,
-        false,
-        false,
-        "payload mass beyond the plant [kg]",
-    ),
-];
-
-const STIFF: Spec = p(
-    "stiffness",
-    Scalar(Dim::STIFFNESS),
-    Positive,
-    true,
-    true,
-    "contact stiffness k_E [N/m], typical 1e4–1e7 (7-14)",
-);
-const DAMP: Spec = p(
-    "damping",
-    Scalar(Dim::DAMPING),
-    NonNegative,
-    false,
-    false,
-    "contact damping [N·s/m]",
-);
-const FRIC: Spec = p(
-    "friction",
-    Scalar(Dim::NONE),
-    NonNegative,
-    false,
-    false,
-    "Coulomb friction coefficient μ, typical 0.1–0.6",
-);
-
-const MAX_F: Spec = p(
-    "max_force",
-    Scalar(Dim::FORCE),
-    Positive,
-    false,
-    false,
-    "damage limit: the largest contact force the part tolerates [N]; the bias QP keeps |f| below it",
-);
-const MAX_T: Spec = p(
-    "max_torque",
-    Scalar(Dim::TORQUE),
-    Positive,
-    false,
-    false,
-    "damage limit: the largest contact torque the part tolerates [N·m]",
-);
-
-pub static WALL: &[Spec] = &[
-    p("position", V3L, Any, true, false, "a point on the wall [m]"),
-    p(
-        "normal",
-        DIR,
-        Direction,
-        true,
-        false,
-        "outward normal (towards the tool)",
-    ),
-    STIFF,
-    DAMP,
-    FRIC,
-    MAX_F,
-    MAX_T,
-];
-pub static PLANE: &[Spec] = &[
-    p("point", V3L, Any, true, false, "a point on the plane [m]"),
-    p(
-        "normal",
-        DIR,
-        Direction,
-        true,
-        false,
-        "outward normal (towards the tool)",
-    ),
-    STIFF,
-    DAMP,
-    FRIC,
-    MAX_F,
-    MAX_T,
-];
-pub static HOLE: &[Spec] = &[
-    p(
-        "position",
-        V3L,
-        Any,
-        true,
-        false,
-        "centre of the hole's mouth [m]",
-    ),
-    p(
-        "axis",
-        DIR,
-        Direction,
-        true,
-        false,
-        "hole axis, pointing out of the hole",
-    ),
-    p(
-        "diameter",
-        Scalar(Dim::LENGTH),
-        Positive,
-        true,
-        false,
-        "hole diameter [m]",
-    ),
-    p(
-        "chamfer",
-        Scalar(Dim::LENGTH),
-        NonNegative,
-        false,
-        false,
-        "chamfer width [m]",
-    ),
-    p(
-        "depth",
-        Scalar(Dim::LENGTH),
-        Positive,
-        true,
-        false,
-        "hole depth [m]",
-    ),
-    STIFF,
-    DAMP,
-    FRIC,
-    MAX_F,
-    MAX_T,
-];
-pub static SCREW: &[Spec] = &[
-    p("position", V3L, Any, true, false, "screw head position [m]"),
-    p(
-        "axis",
-        DIR,
-        Direction,
-        true,
-        false,
-        "screw axis, pointing out of the part",
-    ),
-    p(
-        "pitch",
-        Scalar(Dim::PITCH),
-        Positive,
-        true,
-        false,
-        "thread pitch [m/rad], e.g. 0.5 mm/rev for M3",
-    ),
-    p(
-        "length",
-        Scalar(Dim::LENGTH),
-        Positive,
-        true,
-        false,
-        "thread length to seat [m]",
-    ),
-    p(
-        "thread_friction",
-        Scalar(Dim::TORQUE),
-        NonNegative,
-        false,
-        false,
-        "thread friction torque [N·m]",
-    ),
-    p(
-        "seating_torque",
-        Scalar(Dim::TORQUE),
-        Positive,
-        false,
-        false,
-        "torque rise at full depth [N·m]",
-    ),
-    p(
-        "cam_out",
-        Scalar(Dim::LENGTH),
-        Positive,
-        false,
-        false,
-        "torque per newton of axial force the bit transmits before it cams out (|τ| ≤ F·cam_out) [m]",
-    ),
-    STIFF,
-    DAMP,
-    FRIC,
-    MAX_F,
-    MAX_T,
-];
-pub static CRANK: &[Spec] = &[
-    p("position", V3L, Any, true, false, "pivot position [m]"),
-    p("axis", DIR, Direction, true, false, "crank axis"),
-    p(
-        "radius",
-        Scalar(Dim::LENGTH),
-        Positive,
-        true,
-        false,
-        "handle radius [m]",
-    ),
-    p(
-        "angle",
-        Scalar(Dim::ANGLE),
-        Any,
-        false,
-        false,
-        "handle angle at start",
-    ),
-    p(
-        "zero",
-        DIR,
-        Direction,
-        false,
-        false,
-        "direction of angle 0, perpendicular to the axis",
-    ),
-    p(
-        "inertia",
-        Scalar(Dim::INERTIA),
-        NonNegative,
-        false,
-        false,
-        "crank inertia about its axis [kg·m²]",
-    ),
-    p(
-        "joint_friction",
-        Scalar(Dim::TORQUE),
-        NonNegative,
-        false,
-        false,
-        "Coulomb friction torque at the pivot [N·m]",
-    ),
-    STIFF,
-    DAMP,
-    FRIC,
-    MAX_F,
-    MAX_T,
-];
-pub static SURFACE: &[Spec] = &[
-    p(
-        "origin",
-        V3L,
-        Any,
-        true,
-        false,
-        "origin of the curve's plane [m]",
-    ),
-    p(
-        "x_axis",
-        DIR,
-        Direction,
-        false,
-        false,
-        "the plane's first axis in the world (default [1, 0, 0])",
-    ),
-    p(
-        "y_axis",
-        DIR,
-        Direction,
-        false,
-        false,
-        "the plane's second axis in the world (default [0, 0, 1])",
-    ),
-    p(
-        "curve_x",
-        Formula,
-        Any,
-        true,
-        false,
-        "x_Σ(s), s a length (Example 7-1)",
-    ),
-    p("curve_y", Formula, Any, true, false, "y_Σ(s)"),
-    p(
-        "range",
-        Vector(Dim::LENGTH, 2),
-        Any,
-        true,
-        false,
-        "range of s [m]",
-    ),
-    p(
-        "start",
-        Scalar(Dim::LENGTH),
-        Any,
-        false,
-        false,
-        "s at start [m]",
-    ),
-    STIFF,
-    DAMP,
-    FRIC,
-    MAX_F,
-    MAX_T,
-];
-
-pub fn env_schema(kind: EnvKind) -> &'static [Spec] {
-    match kind {
-        EnvKind::Wall => WALL,
-        EnvKind::Plane => PLANE,
-        EnvKind::Hole => HOLE,
-        EnvKind::Screw => SCREW,
-        EnvKind::Crank => CRANK,
-        EnvKind::Surface => SURFACE,
+impl Params {
+    pub(super) fn get(&self, key: &str) -> Option<&[f64]> {
+        self.values.get(key).map(|v| v.as_slice())
+    }
+    pub(super) fn scalar(&self, key: &str) -> Option<f64> {
+        self.get(key).and_then(|v| v.first().copied())
+    }
+    pub(super) fn vec3(&self, key: &str) -> Option<[f64; 3]> {
+        self.get(key).and_then(|v| v.try_into().ok())
+    }
+    pub(super) fn vec2(&self, key: &str) -> Option<[f64; 2]> {
+        self.get(key).and_then(|v| v.try_into().ok())
+    }
+    pub(super) fn span(&self, key: &str) -> Option<Span> {
+        self.spans.get(key).copied()
     }
 }
 
-pub const ENV_KINDS: &[(&str, EnvKind)] = &[
-    ("wall", EnvKind::Wall),
-    ("plane", EnvKind::Plane),
-    ("hole", EnvKind::Hole),
-    ("screw", EnvKind::Screw),
-    ("crank", EnvKind::Crank),
-    ("surface", EnvKind::Surface),
-];
-
 /// An uncertain parameter's `estimate` and `within` bound (estimate / true), as written.
-pub struct Estimate {
-    pub estimate: Option<Vec<f64>>,
-    pub bounds: Option<[f64; 2]>,
-    pub span: Span,
+pub(super) struct Estimate {
+    pub(super) estimate: Option<Vec<f64>>,
+    pub(super) bounds: Option<[f64; 2]>,
+    pub(super) span: Span,
 }
 
 /// Checked values of one props block.
 #[derive(Default)]
-pub struct Checked {
-    pub params: Params,
+pub(super) struct Checked {
+    pub(super) params: Params,
     /// key → (estimate, ratio bounds estimate/true)
-    pub estimates: BTreeMap<String, Estimate>,
-    pub curves: BTreeMap<String, crate::checked::Formula>,
-    pub blocks: BTreeMap<String, Checked>,
+    pub(super) estimates: BTreeMap<String, Estimate>,
+    pub(super) curves: BTreeMap<String, Formula>,
+    pub(super) blocks: BTreeMap<String, Checked>,
 }
 
 /// Check a props block against a schema and the allowed sub-blocks.
-pub fn check(
+pub(super) fn check(
     props: &Props,
     schema: &[Spec],
     blocks: &[(&'static str, &[Spec])],
@@ -734,12 +209,12 @@ fn values(pr: &ast::Prop, exprs: &[Expr], spec: &Spec, ev: &mut Eval) -> Option<
             }
             Some(out)
         }
-        Formula => None,
+        Curve => None,
     }
 }
 
 fn prop(pr: &ast::Prop, spec: &Spec, out: &mut Checked, ev: &mut Eval) {
-    if let Formula = spec.shape {
+    if let Curve = spec.shape {
         if let Some(f) = pr.values.first().and_then(|e| formula(e, ev)) {
             out.curves.insert(spec.key.to_string(), f);
             out.params.spans.insert(spec.key.to_string(), pr.span);
@@ -851,9 +326,9 @@ fn normalize(v: Vec<f64>) -> Vec<f64> {
 }
 
 /// Build a formula in `s` (a length) whose value is a length.
-fn formula(e: &Expr, ev: &mut Eval) -> Option<crate::checked::Formula> {
+fn formula(e: &Expr, ev: &mut Eval) -> Option<Formula> {
     let (f, d) = formula_dim(e, ev)?;
-    if d != Dim::LENGTH && !(d.is_none() && f == crate::checked::Formula::Const(0.0)) {
+    if d != Dim::LENGTH && !(d.is_none() && f == Formula::Const(0.0)) {
         ev.diags.push(
             Diagnostic::new(rules::DIMENSION, e.span, format!("a curve coordinate must be a length, found {d}"))
                 .help("write the curve in terms of `s` (a length), e.g. `curve_y 5 mm * sin(2 * pi * s / 100 mm)`"),
@@ -863,8 +338,8 @@ fn formula(e: &Expr, ev: &mut Eval) -> Option<crate::checked::Formula> {
     Some(f)
 }
 
-fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(crate::checked::Formula, Dim)> {
-    use crate::checked::Formula as F;
+fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(Formula, Dim)> {
+    use Formula as F;
     let b = Box::new;
     Some(match &e.kind {
         ExprKind::Path(p) if p.len() == 1 && p[0].name == "s" => (F::Param, Dim::LENGTH),
@@ -960,23 +435,23 @@ fn formula_dim(e: &Expr, ev: &mut Eval) -> Option<(crate::checked::Formula, Dim)
     })
 }
 
-/// Combine a true value with its estimate and bound from the same prop or a `model` block.
-/// Reports a true value outside the declared bound.
-pub fn uncertain(
+/// Combine a true value with its estimate and bound from the same prop or a
+/// `model` block; the span is where the estimate or bound was written (the
+/// value's own when neither was), which TF0506 points at.
+pub(super) fn uncertain(
     key: &str,
     main: &Checked,
     model: Option<&Checked>,
-    ev: &mut Eval,
-) -> Option<Uncertain> {
+) -> Option<(Uncertain, Span)> {
     let value = main.params.scalar(key)?;
     let mut estimate = value;
     let mut bounds = [1.0, 1.0];
-    let mut span = main.params.spans.get(key).copied().unwrap_or_default();
+    let mut span = main.params.span(key).unwrap_or_default();
     if let Some(model) = model
         && let Some(v) = model.params.scalar(key)
     {
         estimate = v;
-        span = model.params.spans.get(key).copied().unwrap_or(span);
+        span = model.params.span(key).unwrap_or(span);
     }
     for c in [Some(main), model].into_iter().flatten() {
         if let Some(Estimate {
@@ -994,25 +469,12 @@ pub fn uncertain(
             span = *s;
         }
     }
-    let ratio = estimate / value;
-    if ratio < bounds[0] * (1.0 - 1e-9) || ratio > bounds[1] * (1.0 + 1e-9) {
-        ev.diags.push(
-            Diagnostic::new(
-                rules::OUTSIDE_BOUND,
-                span,
-                format!(
-                    "the true `{key}` is outside the declared bound: estimate/true = {} is not in [{}, {}]",
-                    crate::model::text::fmt_num(ratio),
-                    crate::model::text::fmt_num(bounds[0]),
-                    crate::model::text::fmt_num(bounds[1])
-                ),
-            )
-            .help("widen the bound or correct the estimate: the robustness checks (TF0503, TF0504) hold only within it"),
-        );
-    }
-    Some(Uncertain {
-        value,
-        estimate,
-        ratio_bounds: bounds,
-    })
+    Some((
+        Uncertain {
+            value,
+            estimate,
+            ratio_bounds: bounds,
+        },
+        span,
+    ))
 }

@@ -8,12 +8,12 @@
 //! Zero needs no unit (`w = 0`, `position [0, 0, 0]`): zero is zero in every unit.
 
 use crate::diagnostic::Diagnostic;
-use crate::rules;
-use crate::source::Span;
-use crate::syntax::ast::{BinOp, Expr, ExprKind, UnitText};
 use crate::model::axis::{VarKind, axis_var, vector_var};
 use crate::model::text::fmt_num;
 use crate::model::units::{self, Dim, Quantity};
+use crate::rules;
+use crate::source::Span;
+use crate::syntax::ast::{BinOp, Expr, ExprKind, UnitText};
 
 /// A constant value: a quantity or a list of values (vectors, point lists).
 #[derive(Clone, Debug, PartialEq)]

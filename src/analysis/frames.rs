@@ -8,24 +8,25 @@
 //! the start rotation plus the rule to update it.
 
 use super::Ctx;
-use crate::checked::*;
 use crate::diagnostic::Diagnostic;
+use crate::model::spec::perpendicular;
+use crate::model::task::*;
+use crate::model::units::Dim;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{Expr, ExprKind, FrameDecl};
-use crate::model::units::Dim;
 use nalgebra::{Matrix3, Vector3};
 
 /// What a feature moves with.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Source {
+pub(super) enum Source {
     Fixed,
-    Tool(String),
-    Crank(String),
-    Surface(String),
+    Tool(ToolId),
+    Crank(EnvId),
+    Surface(EnvId),
 }
 
-pub enum Feature {
+pub(super) enum Feature {
     Point(Vector3<f64>, Source),
     Dir(Vector3<f64>, Source),
 }
@@ -34,69 +35,8 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
 
-/// The crank's radial direction, handle point and tangent at start.
-pub fn crank_geometry(env: &Environment) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let p = &env.params;
-    let axis = v3(p.vec3("axis").unwrap_or([0.0, 0.0, 1.0]));
-    let zero = p
-        .vec3("zero")
-        .map(v3)
-        .unwrap_or_else(|| perpendicular(&axis));
-    let zero = (zero - axis * zero.dot(&axis)).normalize();
-    let theta = p.scalar("angle").unwrap_or(0.0);
-    let radial = zero * theta.cos() + axis.cross(&zero) * theta.sin();
-    let pivot = v3(p.vec3("position").unwrap_or_default());
-    let handle = pivot + radial * p.scalar("radius").unwrap_or(0.0);
-    (radial, handle, axis.cross(&radial))
-}
-
-/// The surface curve's point, unit tangent and unit normal at start (Example 7-1:
-/// R = (x'² + y'²)^(-1/2) [x' −y'; y' x']).
-pub fn surface_geometry(env: &Environment) -> Option<SurfacePoint> {
-    let c = env.curve.as_ref()?;
-    let p = &env.params;
-    let ex = v3(p.vec3("x_axis").unwrap_or([1.0, 0.0, 0.0]));
-    let ey = v3(p.vec3("y_axis").unwrap_or([0.0, 0.0, 1.0]));
-    let s0 = p
-        .scalar("start")
-        .or_else(|| p.get("range").map(|r| r[0]))
-        .unwrap_or(0.0);
-    let (x, dx) = c.x.eval(s0);
-    let (y, dy) = c.y.eval(s0);
-    let n = (dx * dx + dy * dy).sqrt();
-    if !(n.is_finite() && n > 0.0) {
-        return None;
-    }
-    let origin = v3(p.vec3("origin").unwrap_or_default());
-    Some(SurfacePoint {
-        point: origin + ex * x + ey * y,
-        tangent: (ex * dx + ey * dy) / n,
-        normal: (ey * dx - ex * dy) / n,
-        plane_normal: ex.cross(&ey),
-    })
-}
-
-/// A point of a surface's curve with its frame (world coordinates).
-pub struct SurfacePoint {
-    pub point: Vector3<f64>,
-    pub tangent: Vector3<f64>,
-    pub normal: Vector3<f64>,
-    /// Normal of the curve's plane, x_axis × y_axis: the axis the frame turns about.
-    pub plane_normal: Vector3<f64>,
-}
-
-fn perpendicular(a: &Vector3<f64>) -> Vector3<f64> {
-    for e in [Vector3::x(), Vector3::y(), Vector3::z()] {
-        let r = e - a * e.dot(a);
-        if r.norm() > 0.1 {
-            return r.normalize();
-        }
-    }
-    Vector3::x()
-}
-
 /// Resolve `name.feature` against environments and tools.
-pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Feature> {
+pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Feature> {
     let ExprKind::Path(parts) = &e.kind else {
         return None;
     };
@@ -104,10 +44,10 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         return None;
     }
     let (owner, feat) = (&parts[0].name, &parts[1].name);
-    if let Some(t) = ctx.tools.iter().find(|t| &t.name == owner) {
+    if let Some((ti, t)) = ctx.tools.iter().enumerate().find(|(_, t)| &t.name == owner) {
         used.push(t.name.clone());
         let r = Matrix3::from_fn(|i, j| t.rotation[j][i]);
-        let src = Source::Tool(t.name.clone());
+        let src = Source::Tool(ToolId(ti));
         let out = match feat.as_str() {
             "tip" => Some(Feature::Point(v3(t.start), src)),
             "axis" | "z_axis" => Some(Feature::Dir(r.column(2).into(), src)),
@@ -126,7 +66,13 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         }
         return out;
     }
-    let Some(env) = ctx.envs.iter().find(|x| &x.name == owner).cloned() else {
+    let Some((ei, env)) = ctx
+        .envs
+        .iter()
+        .enumerate()
+        .find(|(_, x)| &x.name == owner)
+        .map(|(i, e)| (EnvId(i), e.clone()))
+    else {
         if ctx.failed.contains(owner) {
             return None; // already reported at its declaration
         }
@@ -151,42 +97,42 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
         return None;
     };
     used.push(env.name.clone());
-    let p = &env.params;
-    let fixed_pt = |k: &str| p.vec3(k).map(|v| Feature::Point(v3(v), Source::Fixed));
-    let fixed_dir = |k: &str| p.vec3(k).map(|v| Feature::Dir(v3(v), Source::Fixed));
-    let (names, out): (&[&str], Option<Feature>) = match env.kind {
-        EnvKind::Wall => (
+    let fixed_pt = |v: [f64; 3]| Some(Feature::Point(v3(v), Source::Fixed));
+    let fixed_dir = |v: [f64; 3]| Some(Feature::Dir(v3(v), Source::Fixed));
+    let (names, out): (&[&str], Option<Feature>) = match &env.spec {
+        EnvSpec::Wall(h) => (
             &["position", "normal"],
             match feat.as_str() {
-                "position" => fixed_pt("position"),
-                "normal" => fixed_dir("normal"),
+                "position" => fixed_pt(h.point),
+                "normal" => fixed_dir(h.normal),
                 _ => None,
             },
         ),
-        EnvKind::Plane => (
+        EnvSpec::Plane(h) => (
             &["point", "normal"],
             match feat.as_str() {
-                "point" => fixed_pt("point"),
-                "normal" => fixed_dir("normal"),
+                "point" => fixed_pt(h.point),
+                "normal" => fixed_dir(h.normal),
                 _ => None,
             },
         ),
-        EnvKind::Hole | EnvKind::Screw => (
+        EnvSpec::Hole(HoleSpec { position, axis, .. })
+        | EnvSpec::Screw(ScrewSpec { position, axis, .. }) => (
             &["position", "axis"],
             match feat.as_str() {
-                "position" => fixed_pt("position"),
-                "axis" => fixed_dir("axis"),
+                "position" => fixed_pt(*position),
+                "axis" => fixed_dir(*axis),
                 _ => None,
             },
         ),
-        EnvKind::Crank => {
-            let (radial, handle, tangent) = crank_geometry(&env);
-            let src = Source::Crank(env.name.clone());
+        EnvSpec::Crank(k) => {
+            let (radial, handle, tangent) = k.handle_at(k.angle);
+            let src = Source::Crank(ei);
             (
                 &["position", "axis", "handle", "radial", "tangent"],
                 match feat.as_str() {
-                    "position" => fixed_pt("position"),
-                    "axis" => fixed_dir("axis"),
+                    "position" => fixed_pt(k.position),
+                    "axis" => fixed_dir(k.axis),
                     "handle" => Some(Feature::Point(handle, src)),
                     "radial" => Some(Feature::Dir(radial, src)),
                     "tangent" => Some(Feature::Dir(tangent, src)),
@@ -194,17 +140,19 @@ pub fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<Featur
                 },
             )
         }
-        EnvKind::Surface => {
-            let src = Source::Surface(env.name.clone());
-            let g = surface_geometry(&env);
+        EnvSpec::Surface(sf) => {
+            let src = Source::Surface(ei);
+            let g = sf.at(sf.start);
             (
                 &["origin", "point", "tangent", "normal", "plane_normal"],
                 match (feat.as_str(), g) {
-                    ("origin", _) => fixed_pt("origin"),
+                    ("origin", _) => fixed_pt(sf.origin),
                     ("point", Some(g)) => Some(Feature::Point(g.point, src)),
                     ("tangent", Some(g)) => Some(Feature::Dir(g.tangent, src)),
                     ("normal", Some(g)) => Some(Feature::Dir(g.normal, src)),
-                    ("plane_normal", Some(g)) => Some(Feature::Dir(g.plane_normal, Source::Fixed)),
+                    ("plane_normal", Some(_)) => {
+                        Some(Feature::Dir(sf.plane_normal().into_inner(), Source::Fixed))
+                    }
                     _ => None,
                 },
             )
@@ -268,7 +216,7 @@ fn direction(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<(Vector3
 
 const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
 
-pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Frame> {
+pub(super) fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Frame> {
     let mut origin = None;
     let mut reference = None;
     for p in &f.props {
@@ -338,9 +286,9 @@ pub fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Option<Fra
     let axes_rule = axes_rule(ctx, f, &given)?;
     let origin_rule = match origin_src {
         Source::Fixed => OriginRule::Fixed,
-        Source::Tool(t) => OriginRule::Tool { tool: t },
-        Source::Crank(e) => OriginRule::Crank { environment: e },
-        Source::Surface(e) => OriginRule::Surface { environment: e },
+        Source::Tool(tool) => OriginRule::Tool { tool },
+        Source::Crank(environment) => OriginRule::Crank { environment },
+        Source::Surface(environment) => OriginRule::Surface { environment },
     };
     Some(Frame {
         name: f.name.name.clone(),
@@ -441,24 +389,28 @@ fn axes_rule(
         return None;
     }
     let (rule, spin) = match &first.1 {
-        Source::Tool(t) => (AxesRule::Tool { tool: t.clone() }, None),
+        Source::Tool(t) => (AxesRule::Tool { tool: *t }, None),
         Source::Crank(e) => {
-            let env = ctx.envs.iter().find(|x| &x.name == e)?;
-            let a = v3(env.params.vec3("axis").unwrap_or([0.0, 0.0, 1.0]));
+            let EnvSpec::Crank(k) = &ctx.envs.get(e.0)?.spec else {
+                return None;
+            };
+            let a = v3(k.axis);
             (
                 AxesRule::Crank {
-                    environment: e.clone(),
+                    environment: *e,
                     axis: a.into(),
                 },
                 Some(a),
             )
         }
         Source::Surface(e) => {
-            let env = ctx.envs.iter().find(|x| &x.name == e)?;
-            let pn = surface_geometry(env)?.plane_normal;
+            let EnvSpec::Surface(sf) = &ctx.envs.get(e.0)?.spec else {
+                return None;
+            };
+            let pn = sf.plane_normal().into_inner();
             (
                 AxesRule::Surface {
-                    environment: e.clone(),
+                    environment: *e,
                     axis: pn.into(),
                 },
                 Some(pn),

@@ -4,8 +4,10 @@
 //! the pairs of the first three parameters when there are more); and the
 //! force and position traces of the worst cases, all as inline SVG.
 
-use super::report::{BatchReport, CaseRecord, groups};
-use super::{CaseOutcome, Param};
+use super::Param;
+use super::report::{BatchReport, CaseRecord};
+use super::summary::groups;
+use crate::model::outcome::Outcome;
 use plotters::prelude::*;
 
 const PASS: RGBColor = RGBColor(30, 150, 60);
@@ -21,8 +23,8 @@ fn esc(s: &str) -> String {
 
 fn color(c: &CaseRecord) -> RGBColor {
     match c.result.outcome {
-        CaseOutcome::Pass => PASS,
-        CaseOutcome::Fail | CaseOutcome::Diverged => FAIL,
+        Outcome::Pass => PASS,
+        Outcome::Fail | Outcome::Diverged => FAIL,
         _ => OTHER,
     }
 }
@@ -126,7 +128,7 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
             let py = match y {
                 Some(y) => at(c, y, ylog)?,
                 None => {
-                    let band = if c.result.outcome == CaseOutcome::Pass {
+                    let band = if c.result.outcome == Outcome::Pass {
                         1.0
                     } else {
                         0.0
@@ -194,7 +196,7 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, Strin
                 }
                 let rate = here
                     .iter()
-                    .filter(|c| c.result.outcome == CaseOutcome::Pass)
+                    .filter(|c| c.result.outcome == Outcome::Pass)
                     .count() as f64
                     / here.len() as f64;
                 let mix = |a: u8, b: u8| (a as f64 * (1.0 - rate) + b as f64 * rate) as u8;
@@ -355,8 +357,8 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
 /// ties by plan order.
 pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
     let rank = |c: &CaseRecord| match c.result.outcome {
-        CaseOutcome::Diverged => 0,
-        CaseOutcome::Fail => 1,
+        Outcome::Diverged => 0,
+        Outcome::Fail => 1,
         _ => 2,
     };
     let mut v: Vec<(usize, &CaseRecord)> = r
@@ -364,20 +366,15 @@ pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
         .iter()
         .enumerate()
         .filter(|(_, c)| {
-            !c.as_expected || matches!(c.result.outcome, CaseOutcome::Fail | CaseOutcome::Diverged)
+            !c.as_expected || matches!(c.result.outcome, Outcome::Fail | Outcome::Diverged)
         })
-        .filter(|(_, c)| {
-            !matches!(
-                c.result.outcome,
-                CaseOutcome::Error | CaseOutcome::CaseTimeout
-            )
-        })
+        .filter(|(_, c)| !matches!(c.result.outcome, Outcome::Error | Outcome::CaseTimeout))
         .collect();
     v.sort_by_key(|(i, c)| {
         (
             c.as_expected,
             rank(c),
-            std::cmp::Reverse(c.result.expectations.iter().filter(|x| !x.passed).count()),
+            std::cmp::Reverse(c.result.expectations().iter().filter(|x| !x.passed).count()),
             *i,
         )
     });

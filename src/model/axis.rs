@@ -71,4 +71,3 @@ pub fn vector_var(name: &str) -> Option<(VarKind, usize)> {
         _ => return None,
     })
 }
-

@@ -1,7 +1,22 @@
 //! The shared model: the vocabulary every phase speaks and the types that
 //! flow between them. Architecture Invariant: `model` imports no phase
 //! (syntax, analysis, compile, bias, sim, batch, cli); every phase imports it.
+//!
+//! - [`axis`], [`units`], [`text`]: the axis vocabulary, dimensions and units,
+//!   short numbers and suggestions for messages;
+//! - [`spec`]: typed plant, sensor, tool and environment specifications with
+//!   their defaults;
+//! - [`task`]: the checked task (analysis's output), references as indices;
+//! - [`artifact`], [`bias`]: the compiled artifact the runtime executes;
+//! - [`outcome`]: how runs and batch cases end and what they must show;
+//! - [`formula`]: a surface's curve.
 
+pub mod artifact;
 pub mod axis;
+pub mod bias;
+pub mod formula;
+pub mod outcome;
+pub mod spec;
+pub mod task;
 pub mod text;
 pub mod units;

@@ -25,8 +25,9 @@
 //! Rows on torques only (the screw's `tx = 0`) have no declared rotational
 //! contact stiffness; they use the stiff limit of (7-19): c = −τ_d − Î α_D ω.
 
-use crate::checked::{ControllerKind, Path, Segment, Setpoint};
-use crate::compile::{CompiledPhase, Mode};
+use crate::model::artifact::{
+    CompiledPhase, ControllerKind, M6, Mode, Origin, Path, Segment, Setpoint,
+};
 use nalgebra::{Matrix6, Vector2, Vector6};
 
 /// How one motion coordinate's setpoint evolves.
@@ -138,7 +139,7 @@ pub struct Command {
     pub error: Vector6<f64>,
 }
 
-fn m6(a: &crate::compile::M6) -> Matrix6<f64> {
+fn m6(a: &M6) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[i][j])
 }
 
@@ -179,7 +180,7 @@ impl PhaseController {
         let mut forces = Vec::new();
         let mut var = 0;
         for (i, row) in p.wrench_rows.iter().enumerate() {
-            if row.origin != crate::checked::Origin::Artificial {
+            if row.origin != Origin::Artificial {
                 continue;
             }
             let chosen = p.bias.coordinates.get(var).map(|c| c.value);

@@ -8,7 +8,7 @@
 //! force the tool exerts turns the crank: τ = ((h − pivot) × F_tool)·a.
 
 use super::env::{ContactForce, Tip};
-use crate::checked::Environment;
+use crate::model::spec::{CrankSpec, Environment};
 use nalgebra::Vector3;
 
 const OMEGA_EPS: f64 = 0.1;
@@ -31,33 +31,20 @@ pub struct Crank {
 }
 
 impl Crank {
-    pub fn from_checked(e: &Environment, tool_mass: f64) -> Result<Crank, String> {
-        let p = &e.params;
-        let axis = Vector3::from(p.vec3("axis").ok_or("crank without axis")?).normalize();
-        let zero = p.vec3("zero").map(Vector3::from).unwrap_or_else(|| {
-            let t = if axis.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            t - axis * t.dot(&axis)
-        });
-        let zero = (zero - axis * zero.dot(&axis)).normalize();
-        let k = e.stiffness.value;
-        Ok(Crank {
+    pub fn new(e: &Environment, spec: &CrankSpec) -> Crank {
+        Crank {
             name: e.name.clone(),
-            pivot: Vector3::from(p.vec3("position").ok_or("crank without position")?),
-            axis,
-            zero,
-            radius: p.scalar("radius").ok_or("crank without radius")?,
-            inertia: p.scalar("inertia").unwrap_or(0.01),
-            friction: p.scalar("joint_friction").unwrap_or(0.0),
-            k,
-            c: p.scalar("damping")
-                .unwrap_or_else(|| 2.0 * (k * tool_mass).sqrt()),
-            theta: p.scalar("angle").unwrap_or(0.0),
+            pivot: Vector3::from(spec.position),
+            axis: Vector3::from(spec.axis).normalize(),
+            zero: Vector3::from(spec.zero),
+            radius: spec.radius,
+            inertia: spec.inertia,
+            friction: spec.joint_friction,
+            k: e.contact.stiffness.value.value,
+            c: e.contact.damping,
+            theta: spec.angle,
             theta_dot: 0.0,
-        })
+        }
     }
 
     /// Handle point and its velocity.

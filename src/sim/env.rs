@@ -9,7 +9,8 @@
 //! μ f_n/v_ε below it. The simulator accounts for that viscous rate when it
 //! chooses its step, so the regularization stays stable.
 
-use crate::checked::{Curve, EnvKind, Environment};
+use crate::model::formula::Curve;
+use crate::model::spec::{EnvSpec, Environment, HalfSpaceSpec, SurfaceSpec};
 use nalgebra::Vector3;
 use std::cell::Cell;
 
@@ -50,25 +51,15 @@ pub struct Tip {
 }
 
 impl HalfSpace {
-    pub fn from_checked(e: &Environment) -> Result<HalfSpace, String> {
-        let point = match e.kind {
-            EnvKind::Wall => e.params.vec3("position"),
-            EnvKind::Plane => e.params.vec3("point"),
-            _ => None,
-        }
-        .ok_or_else(|| format!("`{}` is not a wall or plane", e.name))?;
-        let normal = e
-            .params
-            .vec3("normal")
-            .ok_or_else(|| format!("`{}` has no normal", e.name))?;
-        Ok(HalfSpace {
+    pub fn new(e: &Environment, h: &HalfSpaceSpec) -> HalfSpace {
+        HalfSpace {
             name: e.name.clone(),
-            point: Vector3::from(point),
-            normal: Vector3::from(normal).normalize(),
-            k: e.stiffness.value,
-            c: e.params.scalar("damping").unwrap_or(0.0),
-            mu: e.params.scalar("friction").unwrap_or(0.0),
-        })
+            point: Vector3::from(h.point),
+            normal: Vector3::from(h.normal).normalize(),
+            k: e.contact.stiffness.value.value,
+            c: e.contact.damping,
+            mu: e.contact.friction,
+        }
     }
 
     #[inline]
@@ -121,34 +112,23 @@ pub struct Surface {
 }
 
 impl Surface {
-    pub fn from_checked(e: &Environment) -> Result<Surface, String> {
-        let curve = e
-            .curve
-            .clone()
-            .ok_or_else(|| format!("`{}` has no curve", e.name))?;
-        let p = &e.params;
-        let v = |k: &str, d: [f64; 3]| Vector3::from(p.vec3(k).unwrap_or(d));
-        let range = p
-            .get("range")
-            .and_then(|r| r.try_into().ok())
-            .unwrap_or([0.0, 1.0]);
-        let s0 = p.scalar("start").unwrap_or(range[0]);
-        Ok(Surface {
+    pub fn new(e: &Environment, sf: &SurfaceSpec) -> Surface {
+        Surface {
             plane: HalfSpace {
                 name: e.name.clone(),
                 point: Vector3::zeros(),
                 normal: Vector3::z(),
-                k: e.stiffness.value,
-                c: p.scalar("damping").unwrap_or(0.0),
-                mu: p.scalar("friction").unwrap_or(0.0),
+                k: e.contact.stiffness.value.value,
+                c: e.contact.damping,
+                mu: e.contact.friction,
             },
-            curve,
-            origin: v("origin", [0.0; 3]),
-            ex: v("x_axis", [1.0, 0.0, 0.0]).normalize(),
-            ey: v("y_axis", [0.0, 0.0, 1.0]).normalize(),
-            range,
-            s: Cell::new(s0),
-        })
+            curve: sf.curve.clone(),
+            origin: Vector3::from(sf.origin),
+            ex: Vector3::from(sf.x_axis).normalize(),
+            ey: Vector3::from(sf.y_axis).normalize(),
+            range: sf.range,
+            s: Cell::new(sf.start),
+        }
     }
 
     /// Point, unit tangent and unit normal of the curve at s (world).
@@ -212,18 +192,16 @@ pub enum Env {
 }
 
 impl Env {
-    /// `tool_radius` [m]: the bit's radius, for the screw's tilt stiffness;
-    /// `tool_mass` [kg] for the crank grip's damping.
-    pub fn from_checked(e: &Environment, tool_radius: f64, tool_mass: f64) -> Result<Env, String> {
-        match e.kind {
-            EnvKind::Wall | EnvKind::Plane => HalfSpace::from_checked(e).map(Env::HalfSpace),
-            EnvKind::Surface => Surface::from_checked(e).map(Env::Surface),
-            EnvKind::Screw => super::screw::Screw::from_checked(e, tool_radius).map(Env::Screw),
-            EnvKind::Crank => super::crank::Crank::from_checked(e, tool_mass).map(Env::Crank),
-            EnvKind::Hole => super::hole::Hole::from_checked(e, tool_radius).map(Env::Hole),
-            #[allow(unreachable_patterns)]
-            other => Err(format!("`{}` ({other:?}) is not simulated yet", e.name)),
-        }
+    /// `tool_radius` [m]: the bit's (or peg's) radius. A peg that does not fit
+    /// its hole is refused.
+    pub fn new(e: &Environment, tool_radius: f64) -> Result<Env, String> {
+        Ok(match &e.spec {
+            EnvSpec::Wall(h) | EnvSpec::Plane(h) => Env::HalfSpace(HalfSpace::new(e, h)),
+            EnvSpec::Surface(sf) => Env::Surface(Surface::new(e, sf)),
+            EnvSpec::Screw(s) => Env::Screw(super::screw::Screw::new(e, s, tool_radius)),
+            EnvSpec::Crank(k) => Env::Crank(super::crank::Crank::new(e, k)),
+            EnvSpec::Hole(h) => Env::Hole(super::hole::Hole::new(e, h, tool_radius)?),
+        })
     }
 
     pub fn name(&self) -> &str {

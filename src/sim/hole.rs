@@ -21,7 +21,7 @@
 //! the tip: the tilting moments the task regulates with `tx = 0; ty = 0`.
 
 use super::env::{ContactForce, Tip, V_EPS};
-use crate::checked::Environment;
+use crate::model::spec::{Environment, HoleSpec};
 use nalgebra::Vector3;
 
 #[derive(Clone, Debug)]
@@ -40,13 +40,8 @@ pub struct Hole {
 }
 
 impl Hole {
-    pub fn from_checked(e: &Environment, peg_radius: f64) -> Result<Hole, String> {
-        let p = &e.params;
-        let need = |k: &str| {
-            p.scalar(k)
-                .ok_or_else(|| format!("`{}` has no `{k}`", e.name))
-        };
-        let radius = need("diameter")? / 2.0;
+    pub fn new(e: &Environment, spec: &HoleSpec, peg_radius: f64) -> Result<Hole, String> {
+        let radius = spec.diameter / 2.0;
         if peg_radius >= radius {
             return Err(format!(
                 "the peg ({:.3} mm) does not fit `{}` ({:.3} mm)",
@@ -55,18 +50,17 @@ impl Hole {
                 2e3 * radius
             ));
         }
-        let k = e.stiffness.value;
         Ok(Hole {
             name: e.name.clone(),
-            origin: Vector3::from(p.vec3("position").ok_or("hole without position")?),
-            axis: Vector3::from(p.vec3("axis").ok_or("hole without axis")?).normalize(),
+            origin: Vector3::from(spec.position),
+            axis: Vector3::from(spec.axis).normalize(),
             radius,
-            chamfer: p.scalar("chamfer").unwrap_or(0.0),
-            depth: need("depth")?,
+            chamfer: spec.chamfer,
+            depth: spec.depth,
             peg_radius,
-            k,
-            c: p.scalar("damping").unwrap_or(0.0),
-            mu: p.scalar("friction").unwrap_or(0.0),
+            k: e.contact.stiffness.value.value,
+            c: e.contact.damping,
+            mu: e.contact.friction,
         })
     }
 

@@ -39,9 +39,11 @@ pub mod rigid;
 pub mod screw;
 pub mod verdict;
 
+use crate::model::artifact::{
+    AxesRule, CompiledTask, Condition, FrameId, PhaseRef, PlantSpec, Signal,
+};
 use crate::model::axis::VarKind;
-use crate::checked::{AxesRule, Condition, OriginRule, PlantKind, Signal};
-use crate::compile::CompiledTask;
+pub use crate::model::outcome::{Ending, FailedBy};
 use control::{Model, PhaseController};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
@@ -65,6 +67,14 @@ impl std::fmt::Display for SimError {
                 "the wall-clock limit passed after {sim_time:.3} s simulated"
             ),
         }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+impl crate::model::outcome::ExitStatus for SimError {
+    fn exit_code(&self) -> u8 {
+        2
     }
 }
 
@@ -116,35 +126,6 @@ pub struct Sample {
     pub contact: bool,
 }
 
-/// What sent a run to `fail` (the batch's `expect: { fail: timeout | abort }`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FailedBy {
-    /// A phase's `timeout … -> fail`.
-    Timeout,
-    /// An `abort when … -> fail`.
-    Abort,
-    /// An `until … -> fail` guard, or guards that cycle or name no phase.
-    Guard,
-}
-
-/// How a run ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Ending {
-    Done,
-    /// The `fail` phase was entered: by a timeout, an abort, or a transition.
-    Failed {
-        reason: String,
-        by: FailedBy,
-    },
-    Diverged {
-        reason: String,
-    },
-    /// The run's time limit passed before `done` or `fail`.
-    TimeLimit,
-}
-
 #[derive(Clone, Debug, Serialize)]
 pub struct Trace {
     pub task: String,
@@ -185,81 +166,49 @@ pub fn run_with(
     opts: &Options,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<Trace, SimError> {
-    let unsupported = |s: String| Err(SimError::Unsupported(s));
     let tool = task
         .tools
         .first()
         .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
-    let tool_radius = tool.params.scalar("diameter").map_or(1.5e-3, |d| d / 2.0);
+    let tool_radius = tool.diameter / 2.0;
     let mut envs = Vec::new();
     for e in &task.environments {
-        envs.push(
-            env::Env::from_checked(e, tool_radius, task.plant.mass.value)
-                .map_err(SimError::Unsupported)?,
-        );
+        envs.push(env::Env::new(e, tool_radius).map_err(SimError::Unsupported)?);
     }
-    let params = &task.plant.params;
-    let inertia3 = |key: &str| params.vec3(key);
-    let inertia = inertia3("inertia").unwrap_or([1e-3; 3]);
-    let i_hat = inertia3("model.inertia").unwrap_or(inertia);
-    let beta_of = |b: [f64; 2]| {
-        if b[0] > 0.0 && b[1] >= b[0] {
-            (b[1] / b[0]).sqrt()
-        } else {
-            1.0
-        }
+    let (inertia, i_hat) = match &task.plant.spec {
+        PlantSpec::Cartesian(c) => (c.inertia, c.inertia_estimate),
+        PlantSpec::TwoLink(_) => ([1e-3; 3], [1e-3; 3]),
     };
+    let mass = task.plant.mass();
     let k_hat = task
         .environments
         .iter()
-        .map(|e| e.stiffness.estimate)
+        .map(|e| e.contact.stiffness.value.estimate)
         .fold(0.0, f64::max);
     let beta_k = task
         .environments
         .iter()
-        .map(|e| beta_of(e.stiffness.ratio_bounds))
+        .map(|e| e.contact.stiffness.value.gain_margin())
         .fold(1.0, f64::max);
     let model = Model {
         // the arm's hybrid law uses Ĥ(q) through (7-34); m̂ is its (7-19) scale
-        mass: task.plant.mass.estimate,
+        mass: mass.estimate,
         inertia: i_hat,
         k_hat: if k_hat > 0.0 { k_hat } else { 1.0 },
-        beta: beta_k * beta_of(task.plant.mass.ratio_bounds),
-        beta_m: beta_of(task.plant.mass.ratio_bounds),
+        beta: beta_k * mass.gain_margin(),
+        beta_m: mass.gain_margin(),
         delta_k: task
             .environments
             .iter()
-            .map(|e| {
-                let [lo, hi] = e.stiffness.ratio_bounds;
-                (1.0 / lo - 1.0).max(1.0 - 1.0 / hi).max(0.0)
-            })
+            .map(|e| e.contact.stiffness.value.relative_error())
             .fold(0.0, f64::max),
         tip_inertia: None,
     };
     let mut controllers = Vec::new();
     let mut phase_frames = Vec::new();
     for p in &task.phases {
-        let frame = task.frames.iter().find(|f| f.name == p.frame);
-        match frame.map(|f| (&f.origin_rule, &f.axes_rule)) {
-            Some((
-                OriginRule::Fixed
-                | OriginRule::Tool { .. }
-                | OriginRule::Surface { .. }
-                | OriginRule::Crank { .. },
-                AxesRule::Fixed
-                | AxesRule::Tool { .. }
-                | AxesRule::Surface { .. }
-                | AxesRule::Crank { .. },
-            )) => {}
-            _ => {
-                return unsupported(format!(
-                    "frame `{}` moves with an environment, which is not simulated yet",
-                    p.frame
-                ));
-            }
-        }
         controllers.push(PhaseController::new(p).map_err(SimError::Unsupported)?);
-        phase_frames.push(phase_frame(task, &envs, &p.frame));
+        phase_frames.push(phase_frame(task, p.frame));
     }
     let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
         Matrix3::from_fn(|i, j| tool.rotation[j][i]),
@@ -267,8 +216,9 @@ pub fn run_with(
     let mut body = initial_plant(task, tool, q0, inertia)?;
     let start = body.p();
     let period = 1.0 / task.control.rate_hz;
-    let f_limit = if task.plant.force_limit.is_finite() {
-        task.plant.force_limit
+    let (force_limit, torque_limit) = (task.plant.limits.force(), task.plant.limits.torque());
+    let f_limit = if force_limit.is_finite() {
+        force_limit
     } else {
         1e3
     };
@@ -294,17 +244,11 @@ pub fn run_with(
 
     // sensor: noise [N, N·m], bias, first-order filter
     let sensor = task.sensor.as_ref();
-    let noise = sensor
-        .and_then(|s| s.params.get("noise"))
-        .map_or([0.0, 0.0], |v| [v[0], *v.get(1).unwrap_or(&v[0])]);
-    let bias = sensor
-        .and_then(|s| s.params.get("bias"))
-        .map_or([0.0, 0.0], |v| [v[0], *v.get(1).unwrap_or(&v[0])]);
-    let alpha = sensor
-        .and_then(|s| s.params.scalar("filter"))
-        .map_or(1.0, |fc| {
-            1.0 - (-2.0 * std::f64::consts::PI * fc * period).exp()
-        });
+    let noise = sensor.map_or([0.0, 0.0], |s| s.noise);
+    let bias = sensor.map_or([0.0, 0.0], |s| s.bias);
+    let alpha = sensor.and_then(|s| s.filter_hz).map_or(1.0, |fc| {
+        1.0 - (-2.0 * std::f64::consts::PI * fc * period).exp()
+    });
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
     let unit = Normal::new(0.0, 1.0).expect("a unit normal");
     // disturbance waves per frame axis: frequencies in [1, 10] Hz, phases, from the seed
@@ -341,7 +285,7 @@ pub fn run_with(
     let ending = loop {
         let p = &task.phases[phase];
         let pf = &phase_frames[phase];
-        let frame = &task.frames[pf.frame];
+        let frame = &task.frames[pf.frame.0];
         let rc0 = pf.rc0;
         let rc = match pf.turn {
             Turn::Fixed => rc0,
@@ -411,18 +355,12 @@ pub fn run_with(
             .aborts
             .iter()
             .find(|a| holds(&a.when, &sig))
-            .map(|a| {
-                (
-                    a.target.clone(),
-                    format!("abort `{}`", a.text),
-                    FailedBy::Abort,
-                )
-            })
+            .map(|a| (a.target, format!("abort `{}`", a.text), FailedBy::Abort))
             .or_else(|| {
                 p.transitions
                     .iter()
                     .find(|tr| holds(&tr.when, &sig))
-                    .map(|tr| (tr.target.clone(), format!("`{}`", tr.text), FailedBy::Guard))
+                    .map(|tr| (tr.target, format!("`{}`", tr.text), FailedBy::Guard))
             })
             .or_else(|| {
                 p.timeout
@@ -430,17 +368,17 @@ pub fn run_with(
                     .filter(|to| t - t_enter >= to.after - 1e-12)
                     .map(|to| {
                         (
-                            to.target.clone(),
+                            to.target,
                             format!("timeout of phase `{}`", p.name),
                             FailedBy::Timeout,
                         )
                     })
             });
         if let Some((target, why, by)) = next {
-            match target.as_str() {
-                "done" => break Ending::Done,
-                "fail" => break Ending::Failed { reason: why, by },
-                name => {
+            match target {
+                PhaseRef::Done => break Ending::Done,
+                PhaseRef::Fail => break Ending::Failed { reason: why, by },
+                PhaseRef::Phase(i) => {
                     let same_instant = entries.iter().rev().take_while(|e| e.1 == t).count();
                     if same_instant > names.len() {
                         break Ending::Failed {
@@ -448,18 +386,12 @@ pub fn run_with(
                             by: FailedBy::Guard,
                         };
                     }
-                    if let Some(i) = names.iter().position(|n| n == name) {
-                        phase = i;
-                        t_enter = t;
-                        entries.push((i, t));
-                        controllers[i] =
-                            PhaseController::new(&task.phases[i]).map_err(SimError::Unsupported)?;
-                        continue;
-                    }
-                    break Ending::Failed {
-                        reason: format!("unknown phase `{name}`"),
-                        by: FailedBy::Guard,
-                    };
+                    phase = i.0;
+                    t_enter = t;
+                    entries.push((phase, t));
+                    controllers[phase] =
+                        PhaseController::new(&task.phases[phase]).map_err(SimError::Unsupported)?;
+                    continue;
                 }
             }
         }
@@ -480,7 +412,7 @@ pub fn run_with(
         };
         let cmd = controllers[phase].command(t - t_enter, period, &twist, &w_frame, &tick_model);
         // saturated at the plant's limits, held over the tick
-        let (held, wc) = body.actuate(&cmd, &rc, task.plant.force_limit, task.plant.torque_limit);
+        let (held, wc) = body.actuate(&cmd, &rc, force_limit, torque_limit);
         let mut sample = Sample {
             t,
             phase,
@@ -564,51 +496,34 @@ enum Turn {
 
 /// A phase's frame: its index, start rotation (columns: frame axes in world) and turn.
 struct PhaseFrame {
-    frame: usize,
+    frame: FrameId,
     rc0: Matrix3<f64>,
     turn: Turn,
 }
 
-/// Resolve a phase's frame by name (analysis guarantees it exists).
-fn phase_frame(task: &CompiledTask, envs: &[env::Env], name: &str) -> PhaseFrame {
-    let frame = task.frames.iter().position(|f| f.name == name).unwrap_or(0);
-    let f = &task.frames[frame];
-    let env_of = |env_name: &str| envs.iter().position(|e| e.name() == env_name);
-    let start = |env_name: &str, key: &str| {
-        task.environments
-            .iter()
-            .find(|e| e.name == env_name)
-            .and_then(|e| {
-                e.params
-                    .scalar(key)
-                    .or_else(|| e.params.get("range").map(|r| r[0]))
-            })
-            .unwrap_or(0.0)
-    };
+/// How a phase's frame turns, resolved once before the run.
+fn phase_frame(task: &CompiledTask, frame: FrameId) -> PhaseFrame {
+    let f = &task.frames[frame.0];
+    let env = |e: &crate::model::task::EnvId| &task.environments[e.0].spec;
     let unit = |a: &[f64; 3]| nalgebra::Unit::new_normalize(Vector3::from(*a));
     let turn = match &f.axes_rule {
         AxesRule::Fixed => Turn::Fixed,
         AxesRule::Tool { .. } => Turn::Tool,
-        AxesRule::Surface { environment, axis } => match env_of(environment) {
-            Some(env) => Turn::Surface {
-                env,
-                s0: start(environment, "start"),
+        AxesRule::Surface { environment, axis } => match env(environment) {
+            crate::model::spec::EnvSpec::Surface(sf) => Turn::Surface {
+                env: environment.0,
+                s0: sf.start,
                 axis: unit(axis),
             },
-            None => Turn::Fixed,
+            _ => Turn::Fixed,
         },
-        AxesRule::Crank { environment, axis } => match env_of(environment) {
-            Some(env) => Turn::Crank {
-                env,
-                theta0: task
-                    .environments
-                    .iter()
-                    .find(|e| e.name == *environment)
-                    .and_then(|e| e.params.scalar("angle"))
-                    .unwrap_or(0.0),
+        AxesRule::Crank { environment, axis } => match env(environment) {
+            crate::model::spec::EnvSpec::Crank(k) => Turn::Crank {
+                env: environment.0,
+                theta0: k.angle,
                 axis: unit(axis),
             },
-            None => Turn::Fixed,
+            _ => Turn::Fixed,
         },
     };
     PhaseFrame {
@@ -622,39 +537,28 @@ fn phase_frame(task: &CompiledTask, envs: &[env::Env], name: &str) -> PhaseFrame
 /// at its start angles (whose tip must be where the tool starts).
 fn initial_plant(
     task: &CompiledTask,
-    tool: &crate::checked::Tool,
+    tool: &crate::model::spec::Tool,
     q0: UnitQuaternion<f64>,
     inertia: [f64; 3],
 ) -> Result<plant::Plant, SimError> {
-    let params = &task.plant.params;
-    match task.plant.kind {
-        PlantKind::Cartesian => Ok(plant::Plant::Rigid {
+    match &task.plant.spec {
+        PlantSpec::Cartesian(c) => Ok(plant::Plant::Rigid {
             body: rigid::Body::at_rest(Vector3::from(tool.start), q0),
             inertial: rigid::Inertial {
-                mass: task.plant.mass.value,
+                mass: c.mass.value,
                 inertia: Matrix3::from_diagonal(&Vector3::from(inertia)),
             },
         }),
-        PlantKind::TwoLink => {
-            let two = |k: &str| -> Result<[f64; 2], SimError> {
-                params
-                    .get(k)
-                    .and_then(|v| v.try_into().ok())
-                    .ok_or_else(|| SimError::Unsupported(format!("the arm has no `{k}`")))
-            };
-            let l = two("link_lengths")?;
-            let m = two("link_masses")?;
-            let m_hat = two("model.link_masses").unwrap_or(m);
-            let q = two("start_angles")?;
-            let base = params.vec3("base").unwrap_or([0.0; 3]);
-            let tau_max = two("limits.torque").unwrap_or([f64::INFINITY; 2]);
+        PlantSpec::TwoLink(a) => {
+            let q = a.start_angles;
+            let base = a.base;
             let arm = arm::TwoLink {
-                l,
-                m,
-                m_hat,
-                d: params.scalar("joint_friction").unwrap_or(0.0),
+                l: a.link_lengths,
+                m: a.link_masses,
+                m_hat: a.link_masses_estimate,
+                d: a.joint_friction,
                 base: nalgebra::Vector2::new(base[0], base[1]),
-                tau_max,
+                tau_max: a.joint_torque_limits,
                 q: nalgebra::Vector2::from(q),
                 qd: nalgebra::Vector2::zeros(),
                 trig_cache: std::cell::Cell::new(None),
@@ -727,8 +631,8 @@ impl Signals {
     }
 }
 
-pub fn compare(x: f64, cmp: crate::checked::Cmp, v: f64) -> bool {
-    use crate::checked::Cmp::*;
+pub fn compare(x: f64, cmp: crate::model::task::Cmp, v: f64) -> bool {
+    use crate::model::task::Cmp::*;
     match cmp {
         Lt => x < v,
         Le => x <= v,

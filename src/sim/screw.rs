@@ -19,7 +19,7 @@
 //!   the recess and stays out: no torsion, lateral or tilt coupling from then on.
 
 use super::env::{ContactForce, Tip};
-use crate::checked::Environment;
+use crate::model::spec::{Environment, ScrewSpec};
 use nalgebra::Vector3;
 
 const J_SCREW: f64 = 1e-4;
@@ -52,31 +52,26 @@ pub struct Screw {
 }
 
 impl Screw {
-    pub fn from_checked(e: &Environment, bit_radius: f64) -> Result<Screw, String> {
-        let p = &e.params;
-        let need = |k: &str| {
-            p.scalar(k)
-                .ok_or_else(|| format!("`{}` has no `{k}`", e.name))
-        };
-        let k = e.stiffness.value;
-        Ok(Screw {
+    pub fn new(e: &Environment, spec: &ScrewSpec, bit_radius: f64) -> Screw {
+        let k = e.contact.stiffness.value.value;
+        Screw {
             name: e.name.clone(),
-            axis: Vector3::from(p.vec3("axis").ok_or("screw without axis")?).normalize(),
-            position: Vector3::from(p.vec3("position").ok_or("screw without position")?),
-            pitch: need("pitch")?,
-            length: need("length")?,
+            axis: Vector3::from(spec.axis).normalize(),
+            position: Vector3::from(spec.position),
+            pitch: spec.pitch,
+            length: spec.length,
             k,
-            c: p.scalar("damping").unwrap_or(0.0),
-            thread_friction: p.scalar("thread_friction").unwrap_or(0.0),
-            seating_torque: p.scalar("seating_torque").unwrap_or(1.0),
-            cam_out: p.scalar("cam_out").unwrap_or(f64::INFINITY),
+            c: e.contact.damping,
+            thread_friction: spec.thread_friction,
+            seating_torque: spec.seating_torque,
+            cam_out: spec.cam_out.map_or(f64::INFINITY, |c| c.value),
             tilt_k: k * bit_radius * bit_radius,
             phi: 0.0,
             phi_dot: 0.0,
             bit_angle: 0.0,
             cammed_out: false,
             event: None,
-        })
+        }
     }
 
     /// Depth the screw has gone in [m].

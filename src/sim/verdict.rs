@@ -11,24 +11,17 @@
 
 use super::{Ending, Sample, Signals, Trace, compare};
 use crate::model::axis::VarKind;
-use crate::checked::{ExpectKind, Expectation, Signal, Stat};
-use serde::Serialize;
+pub use crate::model::outcome::Outcome;
+use crate::model::task::{ExpectKind, Expectation, PhaseRef, Signal, Stat};
+use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    Pass,
-    Fail,
-    Diverged,
-}
-
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhaseVisit {
     pub name: String,
     pub t_enter: f64,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Checked {
     pub text: String,
     /// The measured value (`null` when there was nothing to measure).
@@ -36,16 +29,18 @@ pub struct Checked {
     pub passed: bool,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     pub t: f64,
     pub what: String,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Verdict {
     pub task: String,
-    pub verdict: Outcome,
+    /// Pass, fail or diverged.
+    #[serde(rename = "verdict")]
+    pub outcome: Outcome,
     pub phases: Vec<PhaseVisit>,
     pub expectations: Vec<Checked>,
     /// How the run ended (done, fail with its reason, diverged, time limit).
@@ -95,23 +90,26 @@ struct Acc {
 pub struct Judge<'a> {
     expectations: &'a [Expectation],
     /// Phase index each expectation's `during` names (`None`: the whole run;
-    /// `Some(None)`: a phase that does not exist, never matched).
+    /// `Some(None)`: a terminal phase, which no sample is in).
     during: Vec<Option<Option<usize>>>,
     acc: Vec<Acc>,
 }
 
 impl<'a> Judge<'a> {
-    pub fn new(phases: &[String], expectations: &'a [Expectation]) -> Judge<'a> {
+    pub fn new(expectations: &'a [Expectation]) -> Judge<'a> {
         let during = expectations
             .iter()
             .map(|e| {
                 let d = match &e.kind {
                     ExpectKind::Stat { during, .. } | ExpectKind::NoContactLoss { during } => {
-                        during.as_ref()
+                        *during
                     }
                     _ => None,
                 };
-                d.map(|d| phases.iter().position(|p| p == d))
+                d.map(|d| match d {
+                    PhaseRef::Phase(i) => Some(i.0),
+                    PhaseRef::Done | PhaseRef::Fail => None,
+                })
             })
             .collect();
         Judge {
@@ -202,15 +200,16 @@ impl<'a> Judge<'a> {
             .map(|(e, a)| {
                 let (measured, passed) = match &e.kind {
                     ExpectKind::Reach { phase, within } => {
-                        let t = if phase == "done" {
-                            (trace.ending == Ending::Done).then_some(trace.sim_time)
-                        } else {
-                            trace
-                                .phases
+                        let t = match phase {
+                            PhaseRef::Done => {
+                                (trace.ending == Ending::Done).then_some(trace.sim_time)
+                            }
+                            PhaseRef::Phase(i) => trace
+                                .entries
                                 .iter()
-                                .position(|p| p == phase)
-                                .and_then(|i| trace.entries.iter().find(|(k, _)| *k == i))
-                                .map(|(_, t)| *t)
+                                .find(|(k, _)| *k == i.0)
+                                .map(|(_, t)| *t),
+                            PhaseRef::Fail => None,
                         };
                         (t, t.is_some_and(|t| within.is_none_or(|w| t <= w)))
                     }
@@ -259,7 +258,7 @@ impl<'a> Judge<'a> {
         };
         Verdict {
             task: trace.task.clone(),
-            verdict,
+            outcome: verdict,
             phases: trace
                 .entries
                 .iter()
@@ -285,7 +284,7 @@ impl<'a> Judge<'a> {
 
 /// Judge a run that kept its samples against the task's expectations.
 pub fn judge(trace: &Trace, expectations: &[Expectation]) -> Verdict {
-    let mut j = Judge::new(&trace.phases, expectations);
+    let mut j = Judge::new(expectations);
     for s in &trace.samples {
         j.push(s);
     }
@@ -294,43 +293,24 @@ pub fn judge(trace: &Trace, expectations: &[Expectation]) -> Verdict {
 
 /// The verdict as a table for people.
 pub fn table(v: &Verdict, wall_s: f64) -> String {
+    use crate::model::text::fmt_num;
     use std::fmt::Write;
-    let fmt = |x: Option<f64>| x.map_or("—".to_string(), crate::model::text::fmt_num);
+    let fmt = |x: Option<f64>| x.map_or("—".to_string(), fmt_num);
     let mut s = String::new();
-    let word = match v.verdict {
-        Outcome::Pass => "PASS",
-        Outcome::Fail => "FAIL",
-        Outcome::Diverged => "DIVERGED",
-    };
-    let _ = writeln!(s, "task `{}`: {word}", v.task);
-    let ending = match &v.ending {
-        Ending::Done => "reached `done`".to_string(),
-        Ending::Failed { reason, .. } => format!("failed: {reason}"),
-        Ending::Diverged { reason } => format!("diverged: {reason}"),
-        Ending::TimeLimit => "stopped at the time limit".to_string(),
-    };
+    let _ = writeln!(s, "task `{}`: {}", v.task, v.outcome.word());
     let _ = writeln!(
         s,
-        "  {ending} after {} s simulated ({} s wall)",
-        crate::model::text::fmt_num(v.sim_time_s),
-        crate::model::text::fmt_num(wall_s)
+        "  {} after {} s simulated ({} s wall)",
+        v.ending,
+        fmt_num(v.sim_time_s),
+        fmt_num(wall_s)
     );
     let _ = writeln!(s, "  phases:");
     for p in &v.phases {
-        let _ = writeln!(
-            s,
-            "    {:>9} s  {}",
-            crate::model::text::fmt_num(p.t_enter),
-            p.name
-        );
+        let _ = writeln!(s, "    {:>9} s  {}", fmt_num(p.t_enter), p.name);
     }
     for e in &v.events {
-        let _ = writeln!(
-            s,
-            "  at {} s: {}",
-            crate::model::text::fmt_num(e.t),
-            e.what
-        );
+        let _ = writeln!(s, "  at {} s: {}", fmt_num(e.t), e.what);
     }
     let _ = writeln!(s, "  expectations:");
     for e in &v.expectations {

@@ -30,6 +30,15 @@ pub const MAX_OPERATORS_PER_LINE: usize = 1024;
 
 /// Parse a whole file. On a syntax error the AST is empty and the diagnostic says why.
 pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
+    if let Some(at) = file.not_utf8() {
+        let d = Diagnostic::new(
+            rules::SYNTAX,
+            Span::new(at, at),
+            format!("the file is not valid UTF-8 (byte {at})"),
+        )
+        .help("a .task file is UTF-8 text");
+        return (Ast::default(), vec![d]);
+    }
     if let Some(d) = check_limits(&file.text) {
         return (Ast::default(), vec![d]);
     }

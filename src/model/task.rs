@@ -1,10 +1,47 @@
-//! `CheckedTask`: the analysed task, every value in SI, spans kept for later
-//! phases' diagnostics (the bias QP names the lines that conflict).
+//! `CheckedTask`: the analysed task, every value in SI, every reference
+//! resolved to an index ([`PhaseRef`], [`FrameId`], [`EnvId`], [`ToolId`]),
+//! spans kept for later phases' diagnostics (the bias QP names the lines that
+//! conflict). The compiled artifact reuses these types.
 
-use crate::model::axis::VarKind;
+use super::axis::VarKind;
+pub use super::spec::*;
 use crate::source::Span;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+
+macro_rules! id {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+        #[serde(transparent)]
+        pub struct $name(pub usize);
+    };
+}
+
+id!(
+    /// A phase, by its index in the task (declaration order).
+    PhaseId
+);
+id!(
+    /// A compliance frame, by its index in the task.
+    FrameId
+);
+id!(
+    /// An environment, by its index in the task.
+    EnvId
+);
+id!(
+    /// A tool, by its index in the task.
+    ToolId
+);
+
+/// Where a transition goes: a phase, or one of the terminal phases.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseRef {
+    Phase(PhaseId),
+    Done,
+    Fail,
+}
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CheckedTask {
@@ -22,212 +59,15 @@ pub struct CheckedTask {
     pub expectations: Vec<Expectation>,
 }
 
-/// A parameter with a true value, the controller's estimate, and the declared
-/// bound on estimate / true (e.g. 2/3 ≤ m̂/m ≤ 3/2, or ½ ≤ k̂_E/k_E ≤ 2 for `within x2`, (7-36)).
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-pub struct Uncertain {
-    pub value: f64,
-    pub estimate: f64,
-    pub ratio_bounds: [f64; 2],
-}
-
-impl Uncertain {
-    /// The range of true values the bound allows given the estimate.
-    pub fn true_range(&self) -> [f64; 2] {
-        [
-            self.estimate / self.ratio_bounds[1],
-            self.estimate / self.ratio_bounds[0],
-        ]
-    }
-}
-
-/// SI values of a declaration's parameters by key, and spans for diagnostics.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct Params {
-    pub values: BTreeMap<String, Vec<f64>>,
-    #[serde(skip)]
-    pub spans: BTreeMap<String, Span>,
-}
-
-impl Params {
-    pub fn get(&self, key: &str) -> Option<&[f64]> {
-        self.values.get(key).map(|v| v.as_slice())
-    }
-    pub fn scalar(&self, key: &str) -> Option<f64> {
-        self.get(key).and_then(|v| v.first().copied())
-    }
-    pub fn vec3(&self, key: &str) -> Option<[f64; 3]> {
-        self.get(key).and_then(|v| v.try_into().ok())
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlantKind {
-    Cartesian,
-    TwoLink,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Plant {
-    pub kind: PlantKind,
-    /// Cartesian: body mass [kg]; two-link: total link mass.
-    pub mass: Uncertain,
-    pub params: Params,
-    /// Plant force limit [N] (infinite when undeclared; `null` in the artifact).
-    #[serde(with = "inf_as_null")]
-    pub force_limit: f64,
-    /// Plant end-effector torque limit [N·m] (infinite when undeclared, and for the
-    /// two-link arm, whose `limits.torque` are joint torques in `params`; `null` in the artifact).
-    #[serde(with = "inf_as_null")]
-    pub torque_limit: f64,
-    #[serde(skip)]
-    pub span: Span,
-}
-
-/// An optional limit: infinity is written `null` (JSON has no infinity) and read back.
-pub(crate) mod inf_as_null {
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if v.is_finite() {
-            s.serialize_some(v)
-        } else {
-            s.serialize_none()
+impl CheckedTask {
+    /// The name of a phase reference as the language writes it.
+    pub fn phase_name(&self, r: PhaseRef) -> &str {
+        match r {
+            PhaseRef::Phase(i) => &self.phases[i.0].name,
+            PhaseRef::Done => "done",
+            PhaseRef::Fail => "fail",
         }
     }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
-    }
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Control {
-    /// Control rate [Hz].
-    pub rate_hz: f64,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Sensor {
-    pub name: String,
-    pub params: Params,
-    #[serde(skip)]
-    pub span: Span,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EnvKind {
-    Wall,
-    Plane,
-    Hole,
-    Screw,
-    Crank,
-    Surface,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Environment {
-    pub name: String,
-    pub kind: EnvKind,
-    /// Contact stiffness k_E [N/m], its estimate k̂_E and bound (7-36).
-    pub stiffness: Uncertain,
-    pub params: Params,
-    /// Parametric curve of a `surface` (Example 7-1), in its plane's coordinates.
-    pub curve: Option<Curve>,
-    #[serde(skip)]
-    pub span: Span,
-}
-
-/// A planar parametric curve (x_Σ(s), y_Σ(s)), s in metres (Example 7-1).
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Curve {
-    pub x: Formula,
-    pub y: Formula,
-}
-
-/// A formula in one parameter `s`, SI constants folded. Evaluates with its
-/// derivative (forward-mode dual numbers) for the tangent of Example 7-1.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Formula {
-    Const(f64),
-    Param,
-    Add(Box<Formula>, Box<Formula>),
-    Sub(Box<Formula>, Box<Formula>),
-    Mul(Box<Formula>, Box<Formula>),
-    Div(Box<Formula>, Box<Formula>),
-    Neg(Box<Formula>),
-    Powi(Box<Formula>, i32),
-    Sin(Box<Formula>),
-    Cos(Box<Formula>),
-    Sqrt(Box<Formula>),
-    Exp(Box<Formula>),
-}
-
-impl Formula {
-    /// (value, d value / d s) at s.
-    pub fn eval(&self, s: f64) -> (f64, f64) {
-        use Formula::*;
-        match self {
-            Const(c) => (*c, 0.0),
-            Param => (s, 1.0),
-            Add(a, b) => {
-                let ((x, dx), (y, dy)) = (a.eval(s), b.eval(s));
-                (x + y, dx + dy)
-            }
-            Sub(a, b) => {
-                let ((x, dx), (y, dy)) = (a.eval(s), b.eval(s));
-                (x - y, dx - dy)
-            }
-            Mul(a, b) => {
-                let ((x, dx), (y, dy)) = (a.eval(s), b.eval(s));
-                (x * y, dx * y + x * dy)
-            }
-            Div(a, b) => {
-                let ((x, dx), (y, dy)) = (a.eval(s), b.eval(s));
-                (x / y, (dx * y - x * dy) / (y * y))
-            }
-            Neg(a) => {
-                let (x, dx) = a.eval(s);
-                (-x, -dx)
-            }
-            Powi(a, n) => {
-                let (x, dx) = a.eval(s);
-                (x.powi(*n), f64::from(*n) * x.powi(n - 1) * dx)
-            }
-            Sin(a) => {
-                let (x, dx) = a.eval(s);
-                (x.sin(), x.cos() * dx)
-            }
-            Cos(a) => {
-                let (x, dx) = a.eval(s);
-                (x.cos(), -x.sin() * dx)
-            }
-            Sqrt(a) => {
-                let (x, dx) = a.eval(s);
-                let r = x.sqrt();
-                (r, dx / (2.0 * r))
-            }
-            Exp(a) => {
-                let (x, dx) = a.eval(s);
-                (x.exp(), x.exp() * dx)
-            }
-        }
-    }
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Tool {
-    pub name: String,
-    pub params: Params,
-    /// Tool tip position at start [m], world frame.
-    pub start: [f64; 3],
-    /// Tool orientation at start (columns: tool x, y, z axes in world).
-    pub rotation: [[f64; 3]; 3],
-    #[serde(skip)]
-    pub span: Span,
 }
 
 /// Where the compliance frame's origin is, over time.
@@ -237,11 +77,11 @@ pub enum OriginRule {
     /// Fixed in the world.
     Fixed,
     /// At a tool point; moves with the tool.
-    Tool { tool: String },
+    Tool { tool: ToolId },
     /// At a crank's handle; turns with the crank.
-    Crank { environment: String },
+    Crank { environment: EnvId },
     /// At the point of a surface's curve nearest the tool.
-    Surface { environment: String },
+    Surface { environment: EnvId },
 }
 
 /// How the compliance frame's axes move.
@@ -251,12 +91,12 @@ pub enum AxesRule {
     /// Fixed in the world.
     Fixed,
     /// Rotate with the tool.
-    Tool { tool: String },
+    Tool { tool: ToolId },
     /// Rotate about the crank axis by the crank angle: R(θ) = Rot(axis, θ − θ₀) R₀.
-    Crank { environment: String, axis: [f64; 3] },
+    Crank { environment: EnvId, axis: [f64; 3] },
     /// Tangent/normal of a surface's curve at the contact (Example 7-1): rotate about
     /// the curve plane's normal `axis` by the change of the tangent angle atan2(y', x').
-    Surface { environment: String, axis: [f64; 3] },
+    Surface { environment: EnvId, axis: [f64; 3] },
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -440,9 +280,21 @@ pub struct Gains {
     /// Re-solve the bias QP every this many control ticks (online use), if set.
     #[serde(default)]
     pub bias_every: Option<u32>,
-    /// Where each gain was written, for diagnostics.
+    /// Where the gains were written, for diagnostics.
     #[serde(skip)]
-    pub spans: BTreeMap<String, Span>,
+    pub spans: GainSpans,
+}
+
+/// Where a phase's gains block and its gains were written (`None`: not given).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GainSpans {
+    /// The `gains { }` block, or the phase's name when it has none.
+    pub block: Span,
+    pub bandwidth: Option<Span>,
+    pub damping: Option<Span>,
+    pub kp: Option<Span>,
+    pub kd: Option<Span>,
+    pub force_bandwidth: Option<Span>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -491,8 +343,22 @@ pub enum Condition {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Transition {
     pub when: Condition,
-    pub target: String,
+    pub target: PhaseRef,
+    /// The statement as written.
     pub text: String,
+    #[serde(skip)]
+    pub span: Span,
+    /// The condition alone.
+    #[serde(skip)]
+    pub cond_span: Span,
+}
+
+/// `timeout DURATION -> TARGET`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Timeout {
+    /// [s] after the phase was entered.
+    pub after: f64,
+    pub target: PhaseRef,
     #[serde(skip)]
     pub span: Span,
 }
@@ -501,8 +367,7 @@ pub struct Transition {
 pub struct Phase {
     pub name: String,
     pub doc: Option<String>,
-    /// Index into `CheckedTask::frames`.
-    pub frame: usize,
+    pub frame: FrameId,
     pub controller: ControllerKind,
     /// Six motion rows (natural then artificial, in source order).
     pub motion: Vec<ConstraintRow>,
@@ -514,7 +379,7 @@ pub struct Phase {
     pub sticks: Vec<Stick>,
     pub gains: Gains,
     pub transitions: Vec<Transition>,
-    pub timeout: Option<(f64, String)>,
+    pub timeout: Option<Timeout>,
     pub aborts: Vec<Transition>,
     #[serde(skip)]
     pub span: Span,
@@ -535,11 +400,12 @@ pub enum Stat {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ExpectKind {
     Reach {
-        phase: String,
+        phase: PhaseRef,
         within: Option<f64>,
     },
+    /// `during` a phase (`None`: the whole run; a terminal phase has no samples).
     NoContactLoss {
-        during: Option<String>,
+        during: Option<PhaseRef>,
     },
     NoDivergence,
     Stat {
@@ -547,7 +413,7 @@ pub enum ExpectKind {
         signal: Signal,
         cmp: Cmp,
         value: f64,
-        during: Option<String>,
+        during: Option<PhaseRef>,
         world: bool,
     },
 }

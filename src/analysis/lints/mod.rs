@@ -1,0 +1,198 @@
+//! The semantic lint rules, one per file (as ruff keeps them): each file
+//! holds its check and its messages, and its doc comment names its code. The
+//! registry lists them in code order; the rule's name, severity and long
+//! explanation are its row of [`crate::rules::RULES`].
+//!
+//! Task rules read the resolved task ([`Resolved`]); bias rules read what
+//! the bias QP found when the task was compiled ([`crate::bias::Findings`]).
+//! Resolution errors (syntax, units, names, schemas, duplicates, frames that
+//! cannot be built) are the resolver's ([`super::RESOLVER_CODES`]).
+//!
+//! Adding a rule: one file here, one registry line, one fixture
+//! `tests/fixtures/lint/tfNNNN_*.task`, one row of `RULES`.
+
+use super::resolve::Resolved;
+use crate::bias::Findings;
+use crate::diagnostic::Diagnostic;
+use crate::model::task::{PhaseId, PhaseRef};
+use crate::rules::{self, Code};
+use std::collections::{BTreeSet, VecDeque};
+
+mod tf0201_overspecified;
+mod tf0202_underspecified;
+mod tf0203_duality;
+mod tf0204_reciprocity;
+mod tf0402_unreachable;
+mod tf0403_no_path_to_done;
+mod tf0404_stall;
+mod tf0405_guard_never_fires;
+mod tf0501_damping;
+mod tf0502_bandwidth;
+mod tf0503_force_loop;
+mod tf0504_bias_infeasible;
+mod tf0505_entry_speed;
+mod tf0506_outside_bound;
+mod tf0601_unused;
+
+/// What a task rule reads: the resolved task.
+pub(super) struct Cx<'a> {
+    pub(super) task: &'a Resolved<'a>,
+}
+
+/// What a bias rule reads: the bias QPs' findings.
+pub(crate) struct BiasCx<'a> {
+    pub(crate) findings: &'a Findings,
+}
+
+/// What the phase graph reaches from the first phase, following every
+/// transition, timeout and abort: `None` when the graph is incomplete (a
+/// target names no phase: TF0401 said so, and reachability would only echo it).
+fn reachable(cx: &Cx) -> Option<(BTreeSet<PhaseId>, bool)> {
+    let phases = &cx.task.phases;
+    if phases.is_empty() || phases.iter().any(|p| !p.guards.targets_known) {
+        return None;
+    }
+    let mut seen = BTreeSet::new();
+    let mut done = false;
+    let mut queue = VecDeque::from([PhaseId(0)]);
+    while let Some(p) = queue.pop_front() {
+        if !seen.insert(p) {
+            continue;
+        }
+        for e in &phases[p.0].guards.edges {
+            match e {
+                PhaseRef::Phase(q) => queue.push_back(*q),
+                PhaseRef::Done => done = true,
+                PhaseRef::Fail => {}
+            }
+        }
+    }
+    Some((seen, done))
+}
+
+/// A rule's check: over the resolved task, or over the bias QP's findings.
+#[derive(Clone, Copy)]
+enum Check {
+    Task(fn(&Cx, &mut Vec<Diagnostic>)),
+    Bias(fn(&BiasCx, &mut Vec<Diagnostic>)),
+}
+
+/// Every lint rule, in code order.
+const REGISTRY: &[(Code, Check)] = &[
+    (
+        rules::OVERSPECIFIED,
+        Check::Task(tf0201_overspecified::check),
+    ),
+    (
+        rules::UNDERSPECIFIED,
+        Check::Task(tf0202_underspecified::check),
+    ),
+    (rules::DUALITY, Check::Task(tf0203_duality::check)),
+    (rules::RECIPROCITY, Check::Task(tf0204_reciprocity::check)),
+    (rules::UNREACHABLE, Check::Task(tf0402_unreachable::check)),
+    (
+        rules::NO_PATH_TO_DONE,
+        Check::Task(tf0403_no_path_to_done::check),
+    ),
+    (rules::STALL, Check::Task(tf0404_stall::check)),
+    (
+        rules::GUARD_NEVER_FIRES,
+        Check::Task(tf0405_guard_never_fires::check),
+    ),
+    (rules::DAMPING, Check::Task(tf0501_damping::check)),
+    (rules::BANDWIDTH, Check::Task(tf0502_bandwidth::check)),
+    (
+        rules::FORCE_LOOP_UNSTABLE,
+        Check::Task(tf0503_force_loop::check),
+    ),
+    (
+        rules::BIAS_INFEASIBLE,
+        Check::Bias(tf0504_bias_infeasible::check),
+    ),
+    (rules::ENTRY_SPEED, Check::Bias(tf0505_entry_speed::check)),
+    (
+        rules::OUTSIDE_BOUND,
+        Check::Task(tf0506_outside_bound::check),
+    ),
+    (rules::UNUSED, Check::Task(tf0601_unused::check)),
+];
+
+/// Run every task rule.
+pub(super) fn task(cx: &Cx) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for (_, check) in REGISTRY {
+        if let Check::Task(f) = check {
+            f(cx, &mut out);
+        }
+    }
+    out
+}
+
+/// Run every bias rule.
+pub(crate) fn bias(cx: &BiasCx) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for (_, check) in REGISTRY {
+        if let Check::Bias(f) = check {
+            f(cx, &mut out);
+        }
+    }
+    out
+}
+
+/// Every lint rule's code, in order.
+#[cfg(test)]
+fn codes() -> impl Iterator<Item = Code> {
+    REGISTRY.iter().map(|r| r.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn names(dir: &str) -> Vec<String> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    }
+
+    /// Every rule of `RULES` lives in one place: a file here named after its
+    /// code (and registered), or the resolver; and has a fixture.
+    #[test]
+    fn every_rule_has_a_home_and_a_fixture() {
+        let files = names("src/analysis/lints");
+        let fixtures = names("tests/fixtures/lint");
+        let registered: Vec<Code> = codes().collect();
+        for r in rules::RULES {
+            let prefix = format!("{}_", r.code.0.to_ascii_lowercase());
+            let file = files.iter().find(|f| f.starts_with(&prefix));
+            match (file, crate::analysis::RESOLVER_CODES.contains(&r.code)) {
+                (Some(f), false) => assert!(
+                    registered.contains(&r.code),
+                    "{f} is not in the lint registry"
+                ),
+                (None, true) => {}
+                (Some(f), true) => panic!("{} is both the resolver's and {f}'s", r.code.0),
+                (None, false) => panic!(
+                    "rule {} ({}) has no file in src/analysis/lints and is not the resolver's",
+                    r.code.0, r.name
+                ),
+            }
+            assert!(
+                fixtures.iter().any(|f| f.starts_with(&prefix)),
+                "rule {} has no fixture tests/fixtures/lint/{prefix}*.task",
+                r.code.0
+            );
+        }
+        assert_eq!(
+            registered.len(),
+            files.iter().filter(|f| f.starts_with("tf")).count(),
+            "every lint file is registered once"
+        );
+        let mut sorted = registered.clone();
+        sorted.sort();
+        assert_eq!(registered, sorted, "the registry is in code order");
+    }
+}

@@ -1,0 +1,228 @@
+//! TF0405 guard-never-fires: a guard whose condition cannot become true
+//! first. A force guard at or above an abort threshold on the same signal, or
+//! the plant's limit, is pre-empted; a time guard at or beyond the timeout
+//! too; a force guard of a sign the contact cannot produce (the environment
+//! on a unilateral contact only pushes, along its normal) never fires at all.
+//! Forces are the wrench the environment exerts on the tool, in the
+//! compliance frame.
+
+use super::Cx;
+use crate::diagnostic::Diagnostic;
+use crate::model::axis::{VarKind, WRENCH_VARS};
+use crate::model::task::*;
+use crate::model::text::fmt_num;
+use crate::rules;
+use crate::source::Span;
+
+pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
+    let r = cx.task;
+    for p in &r.phases {
+        let g = &p.guards;
+        // an abort's comparisons that fire it on their own, as upper limits
+        let mut limits: Vec<(Signal, f64, Span)> = Vec::new();
+        for a in &g.aborts {
+            for (s, c, v) in sufficient(&a.when) {
+                if is_upper(c) && v >= 0.0 {
+                    limits.push((s, v, a.span));
+                }
+            }
+        }
+        let frame = r.frame_of(p);
+        for u in &g.transitions {
+            for (s, c, v) in required(&u.when) {
+                if let Some(d) = never_fires(cx, u, &s, c, v, &limits, g.timeout.as_ref(), frame) {
+                    out.push(d);
+                }
+            }
+        }
+    }
+}
+
+fn compares(c: &Condition, out: &mut Vec<(Signal, Cmp, f64)>) {
+    match c {
+        Condition::Compare { signal, cmp, value } => out.push((signal.clone(), *cmp, *value)),
+        Condition::And { all } => all.iter().for_each(|x| compares(x, out)),
+        Condition::Or { any } => any.iter().for_each(|x| compares(x, out)),
+    }
+}
+
+/// Single comparisons that must all hold for the condition (a conjunction's
+/// terms, or the comparison itself); empty for a disjunction.
+fn required(c: &Condition) -> Vec<(Signal, Cmp, f64)> {
+    let mut out = Vec::new();
+    match c {
+        Condition::Or { .. } => {}
+        _ => compares(c, &mut out),
+    }
+    out
+}
+
+/// Comparisons that make the condition true on their own: the comparison
+/// itself, or any branch of an `or` (not the terms of an `and`).
+fn sufficient(c: &Condition) -> Vec<(Signal, Cmp, f64)> {
+    match c {
+        Condition::Compare { signal, cmp, value } => vec![(signal.clone(), *cmp, *value)],
+        Condition::Or { any } => any.iter().flat_map(sufficient).collect(),
+        Condition::And { .. } => vec![],
+    }
+}
+
+fn is_upper(c: Cmp) -> bool {
+    matches!(c, Cmp::Gt | Cmp::Ge)
+}
+
+/// The sign of the reaction force along frame axis `axis` (0..3) if every
+/// environment is a unilateral contact whose normal lies along that axis with
+/// the same sign; None when the geometry does not tell.
+fn reaction_sign(envs: &[Environment], frame: &Frame, axis: usize) -> Option<f64> {
+    if frame.axes_rule != AxesRule::Fixed || envs.is_empty() {
+        return None;
+    }
+    let col = |j: usize| frame.rotation[j];
+    let mut sign = None;
+    for env in envs {
+        let n = match &env.spec {
+            EnvSpec::Wall(h) | EnvSpec::Plane(h) => h.normal,
+            EnvSpec::Hole(h) => h.axis,
+            EnvSpec::Screw(s) => s.axis,
+            EnvSpec::Crank(_) | EnvSpec::Surface(_) => return None,
+        };
+        let comps: Vec<f64> = (0..3)
+            .map(|j| (0..3).map(|i| col(j)[i] * n[i]).sum())
+            .collect();
+        if comps[axis].abs() < 0.999 {
+            return None;
+        }
+        let s = comps[axis].signum();
+        if sign.is_some_and(|x| x != s) {
+            return None;
+        }
+        sign = Some(s);
+    }
+    sign
+}
+
+#[allow(clippy::too_many_arguments)]
+fn never_fires(
+    cx: &Cx,
+    u: &Transition,
+    s: &Signal,
+    c: Cmp,
+    v: f64,
+    aborts: &[(Signal, f64, Span)],
+    timeout: Option<&Timeout>,
+    frame: Option<&Frame>,
+) -> Option<Diagnostic> {
+    let span = u.cond_span;
+    // magnitude of the threshold the signal must exceed
+    let exceeds = match s {
+        Signal::Axis { abs: true, .. } | Signal::Norm { .. } if is_upper(c) => Some(v),
+        Signal::Axis { abs: false, .. } if is_upper(c) && v > 0.0 => Some(v),
+        Signal::Axis { abs: false, .. } if !is_upper(c) && v < 0.0 => Some(-v),
+        _ => None,
+    };
+    if let Some(th) = exceeds {
+        // an abort on the same signal's magnitude at or below the threshold fires first
+        let axis_of = |x: &Signal| match x {
+            Signal::Axis { var, axis, .. } => Some((*var, *axis)),
+            _ => None,
+        };
+        for (a_sig, limit, ab) in aborts {
+            let same = match (a_sig, s) {
+                (Signal::Axis { abs: true, .. }, _) => {
+                    axis_of(a_sig) == axis_of(s) && axis_of(s).is_some()
+                }
+                (Signal::Norm { .. }, Signal::Norm { .. }) => a_sig == s,
+                _ => false,
+            };
+            if same && *limit <= th {
+                return Some(
+                    Diagnostic::new(rules::GUARD_NEVER_FIRES, span, "this guard can never fire: the abort fires first".to_string())
+                        .primary(format!("needs {}", fmt_num(th)))
+                        .label(*ab, format!("aborts at {}", fmt_num(*limit)))
+                        .help("lower the guard's threshold below the abort limit, or raise the abort limit"),
+                );
+            }
+        }
+        if let (
+            Some(p),
+            Signal::Axis {
+                var: VarKind::Wrench,
+                axis,
+                ..
+            }
+            | Signal::Norm {
+                var: VarKind::Wrench,
+                first_axis: axis,
+            },
+        ) = (cx.task.plant.as_ref(), s)
+        {
+            let (limit, word) = if *axis < 3 {
+                (p.limits.force(), "force")
+            } else {
+                (p.limits.torque(), "torque")
+            };
+            if limit.is_finite() && th >= limit {
+                return Some(
+                    Diagnostic::new(
+                        rules::GUARD_NEVER_FIRES,
+                        span,
+                        format!(
+                            "this guard can never fire: the plant's {word} limit is {}",
+                            fmt_num(limit)
+                        ),
+                    )
+                    .primary(format!("needs {}", fmt_num(th)))
+                    .label(p.span, "plant limits declared here")
+                    .help(format!(
+                        "lower the threshold below the plant's {word} limit"
+                    )),
+                );
+            }
+        }
+    }
+    if let (Signal::PhaseTime, true, Some(t)) = (s, is_upper(c), timeout)
+        && v >= t.after
+    {
+        return Some(
+            Diagnostic::new(
+                rules::GUARD_NEVER_FIRES,
+                span,
+                "this guard can never fire: the timeout comes first".to_string(),
+            )
+            .label(t.span, format!("times out at {} s", fmt_num(t.after)))
+            .help("make the timeout longer than the guard's time"),
+        );
+    }
+    if let (
+        Some(f),
+        Signal::Axis {
+            var: VarKind::Wrench,
+            axis,
+            abs: false,
+        },
+    ) = (frame, s)
+        && *axis < 3
+        && let Some(sign) = reaction_sign(&cx.task.envs, f, *axis)
+    {
+        let wants_positive = is_upper(c) && v >= 0.0;
+        let wants_negative = !is_upper(c) && v <= 0.0;
+        if (wants_positive && sign < 0.0) || (wants_negative && sign > 0.0) {
+            let name = WRENCH_VARS[*axis];
+            let can = if sign > 0.0 { "positive" } else { "negative" };
+            let flipped = format!(
+                "{name} {} {} N",
+                if sign > 0.0 { ">" } else { "<" },
+                fmt_num(-v)
+            );
+            return Some(
+                Diagnostic::new(rules::GUARD_NEVER_FIRES, span, format!("this guard can never fire: the contact can only push `{name}` {can}"))
+                    .label(f.span, format!("`{name}` is along the contact normal in frame `{}`", f.name))
+                    .help(format!(
+                        "forces are what the environment exerts on the tool, in the compliance frame; did you mean `{flipped}`?"
+                    )),
+            );
+        }
+    }
+    None
+}

@@ -1,0 +1,311 @@
+//! The resolver: one task's AST → its declarations as typed specs, its frames,
+//! and per phase the constraint rows, gains and guards, all in SI with every
+//! name resolved. Resolution errors (syntax of values, units, unknown names,
+//! schemas, duplicates, frames that cannot be built) are reported here, each
+//! once; what is sound about the resolved task is the lints' to say.
+
+use super::constraints::{self, PhaseRows};
+use super::guards::{self, Names, PhaseGuards, TERMINAL};
+use super::{Ctx, expect, facts, frames, gains, specs};
+use crate::diagnostic::Diagnostic;
+use crate::model::spec::Uncertain;
+use crate::model::task::*;
+use crate::model::text::did_you_mean;
+use crate::rules;
+use crate::source::Span;
+use crate::syntax::ast;
+use std::collections::BTreeMap;
+
+/// A task as the resolver leaves it: every part that resolved, aligned with
+/// the AST (frames and phases by declaration index), for the lints to read.
+pub(super) struct Resolved<'a> {
+    pub(super) ast: &'a ast::Task,
+    pub(super) doc: Option<String>,
+    pub(super) plant: Option<Plant>,
+    pub(super) control: Option<Control>,
+    pub(super) sensor: Option<Sensor>,
+    pub(super) envs: Vec<Environment>,
+    pub(super) tools: Vec<Tool>,
+    /// Per declared frame; `None` where it could not be built.
+    pub(super) frames: Vec<Option<Frame>>,
+    pub(super) phases: Vec<ResolvedPhase<'a>>,
+    pub(super) expectations: Vec<Expectation>,
+    /// Tools a frame refers to.
+    pub(super) referenced_tools: Vec<String>,
+    /// Uncertain values with a declared bound, and where the bound was written (TF0506).
+    pub(super) bounded: Vec<(&'static str, Uncertain, Span)>,
+}
+
+pub(super) struct ResolvedPhase<'a> {
+    pub(super) ast: &'a ast::PhaseDecl,
+    /// The phase's frame (by declaration index), when it names one that exists.
+    pub(super) frame: Option<FrameId>,
+    pub(super) controller: ControllerKind,
+    pub(super) rows: PhaseRows,
+    /// The algebra of the rows, when they resolved.
+    pub(super) algebra: Option<facts::Algebra>,
+    pub(super) gains: Gains,
+    pub(super) guards: PhaseGuards,
+}
+
+impl ResolvedPhase<'_> {
+    /// Six well-posed motion and wrench rows.
+    pub(super) fn rows_ok(&self) -> bool {
+        self.algebra.as_ref().is_some_and(facts::Algebra::is_clean)
+    }
+
+    /// The phase commands a force (an artificial row on forces).
+    pub(super) fn force_controlled(&self) -> bool {
+        self.rows
+            .wrench
+            .iter()
+            .any(|r| r.origin == Origin::Artificial && r.coef[..3].iter().any(|c| *c != 0.0))
+    }
+}
+
+impl Resolved<'_> {
+    /// The frame a phase uses, when it was built.
+    pub(super) fn frame_of(&self, p: &ResolvedPhase) -> Option<&Frame> {
+        p.frame.and_then(|f| self.frames[f.0].as_ref())
+    }
+
+    /// The checked task, when everything resolved (the lints' errors decide
+    /// separately whether it may be compiled).
+    pub(super) fn into_task(self) -> Option<CheckedTask> {
+        let frames: Option<Vec<Frame>> = self.frames.into_iter().collect();
+        let phases: Option<Vec<Phase>> = self
+            .phases
+            .into_iter()
+            .map(|p| {
+                Some(Phase {
+                    name: p.ast.name.name.clone(),
+                    doc: docs(&p.ast.docs),
+                    frame: p.frame?,
+                    controller: p.controller,
+                    motion: p.rows.motion,
+                    wrench: p.rows.wrench,
+                    paths: p.rows.paths,
+                    sticks: p.rows.sticks,
+                    gains: p.gains,
+                    transitions: p.guards.transitions,
+                    timeout: p.guards.timeout,
+                    aborts: p.guards.aborts,
+                    span: p.ast.span,
+                })
+            })
+            .collect();
+        Some(CheckedTask {
+            name: self.ast.name.name.clone(),
+            doc: self.doc,
+            span: self.ast.span,
+            plant: self.plant?,
+            control: self.control?,
+            sensor: self.sensor,
+            environments: self.envs,
+            tools: self.tools,
+            frames: frames?,
+            phases: phases?,
+            expectations: self.expectations,
+        })
+    }
+}
+
+fn docs(d: &[ast::StrLit]) -> Option<String> {
+    (!d.is_empty()).then(|| {
+        d.iter()
+            .map(|d| d.value.as_str())
+            .collect::<Vec<_>>()
+            .join("\n")
+    })
+}
+
+fn duplicate_names<'a>(ctx: &mut Ctx, what: &str, items: impl Iterator<Item = &'a ast::Ident>) {
+    let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
+    for id in items {
+        if let Some(prev) = seen.insert(&id.name, id.span) {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::DUPLICATE,
+                    id.span,
+                    format!("{what} `{}` is declared twice", id.name),
+                )
+                .primary("declared again here")
+                .label(prev, "first declared here")
+                .help(format!("rename one of the two {what}s")),
+            );
+        }
+    }
+}
+
+/// The one block of a kind (later ones are duplicates); a missing required one
+/// is reported.
+fn single<'a>(
+    ctx: &mut Ctx,
+    t: &'a ast::Task,
+    k: ast::DeclKind,
+    required: bool,
+) -> Option<&'a ast::Decl> {
+    let all: Vec<&ast::Decl> = t.decls.iter().filter(|d| d.kind == k).collect();
+    for extra in all.iter().skip(1) {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::DUPLICATE,
+                extra.kind_span,
+                format!("a second `{}` block", k.keyword()),
+            )
+            .label(all[0].kind_span, "first one here")
+            .help(format!("a task has one `{}`", k.keyword())),
+        );
+    }
+    if all.is_empty() && required {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::MISSING,
+                t.name.span,
+                format!("task `{}` has no `{}` block", t.name.name, k.keyword()),
+            )
+            .help(match k {
+                ast::DeclKind::Plant => {
+                    "add `plant cartesian { mass 1 kg; inertia [0.01, 0.01, 0.01] kg*m^2 }`"
+                }
+                _ => "add `control { rate 1 kHz }`",
+            }),
+        );
+    }
+    all.first().copied()
+}
+
+/// Resolve one task.
+pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
+    let of = |k: ast::DeclKind| t.decls.iter().filter(move |d| d.kind == k);
+    let plant = single(ctx, t, ast::DeclKind::Plant, true).and_then(|d| specs::plant(ctx, d));
+    let control = single(ctx, t, ast::DeclKind::Control, true).and_then(|d| specs::control(ctx, d));
+    let sensor = single(ctx, t, ast::DeclKind::Sensor, false).map(|d| specs::sensor(ctx, d));
+    duplicate_names(
+        ctx,
+        "environment",
+        of(ast::DeclKind::Environment).filter_map(|d| d.name.as_ref()),
+    );
+    duplicate_names(
+        ctx,
+        "tool",
+        of(ast::DeclKind::Tool).filter_map(|d| d.name.as_ref()),
+    );
+    let plant_mass = plant.as_ref().map_or(1.0, |p| p.mass().value);
+    for d in of(ast::DeclKind::Environment) {
+        match specs::environment(ctx, d, plant_mass) {
+            Some(e) => ctx.envs.push(e),
+            None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
+        }
+    }
+    for d in of(ast::DeclKind::Tool) {
+        match specs::tool(ctx, d) {
+            Some(x) => ctx.tools.push(x),
+            None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
+        }
+    }
+
+    duplicate_names(ctx, "frame", t.frames.iter().map(|f| &f.name));
+    let mut referenced_tools = Vec::new();
+    let frames: Vec<Option<Frame>> = t
+        .frames
+        .iter()
+        .map(|f| frames::frame(ctx, f, &mut referenced_tools))
+        .collect();
+    if t.frames.is_empty() {
+        ctx.diags.push(
+            Diagnostic::new(rules::MISSING, t.name.span, format!("task `{}` has no compliance frame", t.name.name))
+                .help("add `frame task { origin TOOL.tip; z along ENV.axis }`: the frame in which each axis is a pure motion or force problem (section 7.1)"),
+        );
+    }
+
+    duplicate_names(ctx, "phase", t.phases.iter().map(|p| &p.name));
+    if t.phases.is_empty() {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::MISSING,
+                t.name.span,
+                "the task has no phases".to_string(),
+            )
+            .help("add `phase NAME { natural ...; artificial ...; until ... -> done }`"),
+        );
+    }
+    let names = Names {
+        phases: t.phases.iter().map(|p| p.name.name.as_str()).collect(),
+    };
+    let inertia_hat = plant.as_ref().map_or([1.0; 6], gains::inertia_estimate);
+    let phases = t
+        .phases
+        .iter()
+        .map(|ph| phase(ctx, t, ph, &names, inertia_hat))
+        .collect();
+    let expectations = expect::expectations(ctx, &t.expects, &names);
+    Resolved {
+        ast: t,
+        doc: docs(&t.docs),
+        plant,
+        control,
+        sensor,
+        envs: std::mem::take(&mut ctx.envs),
+        tools: std::mem::take(&mut ctx.tools),
+        frames,
+        phases,
+        expectations,
+        referenced_tools,
+        bounded: std::mem::take(&mut ctx.bounded),
+    }
+}
+
+fn phase<'a>(
+    ctx: &mut Ctx,
+    t: &ast::Task,
+    ph: &'a ast::PhaseDecl,
+    names: &Names,
+    inertia_hat: [f64; 6],
+) -> ResolvedPhase<'a> {
+    if TERMINAL.contains(&ph.name.name.as_str()) {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::DUPLICATE,
+                ph.name.span,
+                format!("`{}` is a built-in terminal phase", ph.name.name),
+            )
+            .help("choose another name; transitions go to `done` or `fail` without declaring them"),
+        );
+    }
+    let frame = match ph.frames.first() {
+        Some(id) => match t.frames.iter().position(|f| f.name.name == id.name) {
+            Some(i) => Some(FrameId(i)),
+            None => {
+                let names: Vec<&str> = t.frames.iter().map(|f| f.name.name.as_str()).collect();
+                let help = did_you_mean(&id.name, names.iter().copied(), || {
+                    format!("frames: {}", names.join(", "))
+                });
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::UNRESOLVED,
+                        id.span,
+                        format!("no frame named `{}`", id.name),
+                    )
+                    .help(help),
+                );
+                None
+            }
+        },
+        None => (!t.frames.is_empty()).then_some(FrameId(0)),
+    };
+    let controller = gains::controller(ctx, ph);
+    let rows = constraints::phase_rows(ctx, ph);
+    let algebra = rows.resolved.then(|| facts::of(&rows.motion, &rows.wrench));
+    let gains = gains::gains(ctx, ph, inertia_hat);
+    let guards = guards::guards(ctx, ph, names);
+    ResolvedPhase {
+        ast: ph,
+        frame,
+        controller,
+        rows,
+        algebra,
+        gains,
+        guards,
+    }
+}

@@ -1,0 +1,362 @@
+//! Declarations → typed specs: `plant`, `control`, `sensor`, `environment`
+//! and `tool` blocks are checked against their schemas, then every property
+//! (or its default) is written into the typed field the later phases read.
+//! Geometry that cannot be built (a surface without a tangent at its start, a
+//! crank whose zero lies along its axis) is a TF0301 here.
+
+use super::Ctx;
+use super::decls::{self, Checked};
+use super::schema::{self, EnvKind};
+use crate::diagnostic::Diagnostic;
+use crate::model::formula::Curve;
+use crate::model::spec::*;
+use crate::model::text::{did_you_mean, suggest};
+use crate::rules;
+use crate::syntax::ast;
+use nalgebra::Vector3;
+
+fn spanned(c: &Checked, key: &str) -> Option<Spanned<f64>> {
+    Some(Spanned::new(
+        c.params.scalar(key)?,
+        c.params.span(key).unwrap_or_default(),
+    ))
+}
+
+pub(super) fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
+    let kind_name = d.name.as_ref().map(|n| n.name.as_str()).unwrap_or("");
+    let (schema, model, limits) = match kind_name {
+        "cartesian" => (
+            schema::CARTESIAN,
+            schema::MODEL_CARTESIAN,
+            schema::LIMITS_CARTESIAN,
+        ),
+        "two_link" => (
+            schema::TWO_LINK,
+            schema::MODEL_TWO_LINK,
+            schema::LIMITS_TWO_LINK,
+        ),
+        other => {
+            let span = d.name.as_ref().map(|n| n.span).unwrap_or(d.kind_span);
+            let help = did_you_mean(other, ["cartesian", "two_link"], || {
+                "plants: `cartesian` (6-DOF rigid body) and `two_link` (planar arm of Fig. 7-3)"
+                    .into()
+            });
+            ctx.diags.push(
+                Diagnostic::new(rules::UNRESOLVED, span, format!("unknown plant `{other}`"))
+                    .help(help),
+            );
+            return None;
+        }
+    };
+    let c = decls::check(
+        &d.props,
+        schema,
+        &[("model", model), ("limits", limits)],
+        &format!("plant {kind_name}"),
+        d.kind_span
+            .to(d.name.as_ref().map(|n| n.span).unwrap_or(d.kind_span)),
+        &mut ctx.ev(),
+    );
+    let model = c.blocks.get("model");
+    let lim = c.blocks.get("limits");
+    let spec = if kind_name == "cartesian" {
+        let (mass, span) = decls::uncertain("mass", &c, model)?;
+        ctx.bounded.push(("mass", mass, span));
+        let inertia = c.params.vec3("inertia")?;
+        PlantSpec::Cartesian(CartesianSpec {
+            mass,
+            inertia,
+            inertia_estimate: model
+                .and_then(|m| m.params.vec3("inertia"))
+                .unwrap_or(inertia),
+        })
+    } else {
+        let link_masses = c.params.vec2("link_masses")?;
+        PlantSpec::TwoLink(TwoLinkSpec {
+            link_lengths: c.params.vec2("link_lengths")?,
+            link_masses,
+            link_masses_estimate: model
+                .and_then(|m| m.params.vec2("link_masses"))
+                .unwrap_or(link_masses),
+            mass_ratio_bounds: [Some(&c), model]
+                .into_iter()
+                .flatten()
+                .find_map(|x| x.estimates.get("link_masses").and_then(|e| e.bounds))
+                .unwrap_or([1.0, 1.0]),
+            joint_friction: c.params.scalar("joint_friction").unwrap_or(0.0),
+            start_angles: c.params.vec2("start_angles")?,
+            base: c.params.vec3("base").unwrap_or([0.0; 3]),
+            joint_torque_limits: lim
+                .and_then(|l| l.params.vec2("torque"))
+                .unwrap_or([f64::INFINITY; 2]),
+        })
+    };
+    // a two-link arm's `limits.torque` are joint torques (in its spec), not an
+    // end-effector torque limit
+    let torque = match spec {
+        PlantSpec::Cartesian(_) => lim.and_then(|l| spanned(l, "torque")),
+        PlantSpec::TwoLink(_) => None,
+    };
+    Some(Plant {
+        spec,
+        limits: Limits {
+            force: lim.and_then(|l| spanned(l, "force")),
+            torque,
+        },
+        span: d.span,
+    })
+}
+
+pub(super) fn control(ctx: &mut Ctx, d: &ast::Decl) -> Option<Control> {
+    if let Some(n) = &d.name {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNKNOWN_PROPERTY,
+                n.span,
+                "`control` takes no name".to_string(),
+            )
+            .help("write `control { rate 1 kHz }`"),
+        );
+    }
+    let c = decls::check(
+        &d.props,
+        schema::CONTROL,
+        &[],
+        "control",
+        d.kind_span,
+        &mut ctx.ev(),
+    );
+    c.params.scalar("rate").map(|rate_hz| Control { rate_hz })
+}
+
+pub(super) fn sensor(ctx: &mut Ctx, d: &ast::Decl) -> Sensor {
+    if let Some(n) = d.name.as_ref().filter(|n| n.name != "wrench") {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                n.span,
+                format!("unknown sensor `{}`", n.name),
+            )
+            .help("the sensor is `sensor wrench { ... }` (a wrist force/torque sensor)"),
+        );
+    }
+    let c = decls::check(
+        &d.props,
+        schema::SENSOR,
+        &[],
+        "sensor wrench",
+        d.kind_span,
+        &mut ctx.ev(),
+    );
+    let pair = |k: &str| {
+        c.params
+            .get(k)
+            .map_or([0.0, 0.0], |v| [v[0], *v.get(1).unwrap_or(&v[0])])
+    };
+    Sensor {
+        noise: pair("noise"),
+        bias: pair("bias"),
+        filter_hz: c.params.scalar("filter"),
+        span: d.span,
+    }
+}
+
+pub(super) fn tool(ctx: &mut Ctx, d: &ast::Decl) -> Option<Tool> {
+    let Some(name) = &d.name else {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::MISSING,
+                d.kind_span,
+                "a tool needs a name".to_string(),
+            )
+            .help("write `tool peg { start [0, 0, 10] mm }`"),
+        );
+        return None;
+    };
+    let c = decls::check(
+        &d.props,
+        schema::TOOL,
+        &[],
+        &format!("tool `{}`", name.name),
+        name.span,
+        &mut ctx.ev(),
+    );
+    let start = c.params.vec3("start")?;
+    let [roll, pitch, yaw] = c.params.vec3("orientation").unwrap_or([0.0; 3]);
+    let r = nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw);
+    let m = r.matrix();
+    Some(Tool {
+        name: name.name.clone(),
+        start,
+        rotation: std::array::from_fn(|j| std::array::from_fn(|i| m[(i, j)])),
+        diameter: c.params.scalar("diameter").unwrap_or(3e-3),
+        length: c.params.scalar("length"),
+        mass: c.params.scalar("mass").unwrap_or(0.0),
+        span: d.span,
+    })
+}
+
+/// An environment declaration; `plant_mass` [kg] sets a crank grip's default
+/// damping (critical against the plant).
+pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, plant_mass: f64) -> Option<Environment> {
+    let Some(name) = &d.name else {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::MISSING,
+                d.kind_span,
+                "an environment needs a name".to_string(),
+            )
+            .help("write `environment hole { ... }` or `environment board: plane { ... }`"),
+        );
+        return None;
+    };
+    let ty = d.type_name.as_ref().unwrap_or(name);
+    let Some((_, kind)) = schema::ENV_KINDS.iter().find(|(n, _)| *n == ty.name) else {
+        let kinds: Vec<&str> = schema::ENV_KINDS.iter().map(|k| k.0).collect();
+        let help = match (
+            d.type_name.is_some(),
+            suggest(&ty.name, kinds.iter().copied()),
+        ) {
+            (_, Some(s)) => format!("did you mean `{s}`?"),
+            (false, None) => format!(
+                "give the kind after a colon: `environment {}: plane {{ ... }}`; kinds: {}",
+                name.name,
+                kinds.join(", ")
+            ),
+            (true, None) => format!("kinds: {}", kinds.join(", ")),
+        };
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                ty.span,
+                format!("unknown environment kind `{}`", ty.name),
+            )
+            .help(help),
+        );
+        return None;
+    };
+    let c = decls::check(
+        &d.props,
+        schema::env_schema(*kind),
+        &[],
+        &format!("environment `{}`", name.name),
+        name.span,
+        &mut ctx.ev(),
+    );
+    let (stiffness, span) = decls::uncertain("stiffness", &c, None)?;
+    ctx.bounded.push(("stiffness", stiffness, span));
+    let k_span = c.params.span("stiffness").unwrap_or(d.span);
+    let spec = env_spec(ctx, *kind, &c, name)?;
+    let damping = c.params.scalar("damping").unwrap_or(match spec {
+        EnvSpec::Crank(_) => 2.0 * (stiffness.value * plant_mass).sqrt(),
+        _ => 0.0,
+    });
+    Some(Environment {
+        name: name.name.clone(),
+        contact: Contact {
+            stiffness: Spanned::new(stiffness, k_span),
+            damping,
+            friction: c.params.scalar("friction").unwrap_or(0.0),
+            max_force: spanned(&c, "max_force"),
+            max_torque: spanned(&c, "max_torque"),
+        },
+        spec,
+        span: d.span,
+    })
+}
+
+fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Option<EnvSpec> {
+    let p = &c.params;
+    Some(match kind {
+        EnvKind::Wall | EnvKind::Plane => {
+            let half = HalfSpaceSpec {
+                point: p.vec3(if kind == EnvKind::Wall {
+                    "position"
+                } else {
+                    "point"
+                })?,
+                normal: p.vec3("normal")?,
+            };
+            if kind == EnvKind::Wall {
+                EnvSpec::Wall(half)
+            } else {
+                EnvSpec::Plane(half)
+            }
+        }
+        EnvKind::Hole => EnvSpec::Hole(HoleSpec {
+            position: p.vec3("position")?,
+            axis: p.vec3("axis")?,
+            diameter: p.scalar("diameter")?,
+            chamfer: p.scalar("chamfer").unwrap_or(0.0),
+            depth: p.scalar("depth")?,
+        }),
+        EnvKind::Screw => EnvSpec::Screw(ScrewSpec {
+            position: p.vec3("position")?,
+            axis: p.vec3("axis")?,
+            pitch: p.scalar("pitch")?,
+            length: p.scalar("length")?,
+            thread_friction: p.scalar("thread_friction").unwrap_or(0.0),
+            seating_torque: p.scalar("seating_torque").unwrap_or(DEFAULT_SEATING_TORQUE),
+            cam_out: spanned(c, "cam_out"),
+        }),
+        EnvKind::Crank => {
+            let axis = p.vec3("axis")?;
+            let a = Vector3::from(axis);
+            let zero = match p.vec3("zero") {
+                Some(z) => {
+                    if a.dot(&Vector3::from(z)).abs() > 0.999 {
+                        ctx.diags.push(
+                            Diagnostic::new(
+                                rules::FRAME,
+                                p.span("zero").unwrap_or(name.span),
+                                "the crank's `zero` direction is along its axis".to_string(),
+                            )
+                            .help("give a direction perpendicular to the axis"),
+                        );
+                        return None;
+                    }
+                    let z = Vector3::from(z);
+                    (z - a * z.dot(&a)).normalize()
+                }
+                None => perpendicular(&a),
+            };
+            EnvSpec::Crank(CrankSpec {
+                position: p.vec3("position")?,
+                axis,
+                radius: p.scalar("radius")?,
+                angle: p.scalar("angle").unwrap_or(0.0),
+                zero: zero.into(),
+                inertia: p.scalar("inertia").unwrap_or(DEFAULT_CRANK_INERTIA),
+                joint_friction: p.scalar("joint_friction").unwrap_or(0.0),
+            })
+        }
+        EnvKind::Surface => {
+            let range = p.vec2("range")?;
+            let spec = SurfaceSpec {
+                origin: p.vec3("origin")?,
+                x_axis: p.vec3("x_axis").unwrap_or([1.0, 0.0, 0.0]),
+                y_axis: p.vec3("y_axis").unwrap_or([0.0, 0.0, 1.0]),
+                curve: Curve {
+                    x: c.curves.get("curve_x")?.clone(),
+                    y: c.curves.get("curve_y")?.clone(),
+                },
+                range,
+                start: p.scalar("start").unwrap_or(range[0]),
+            };
+            if spec.at(spec.start).is_none() {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::FRAME,
+                        name.span,
+                        format!("the curve of `{}` has no tangent at its start", name.name),
+                    )
+                    .help(
+                        "the curve's derivative (x'(s), y'(s)) must be non-zero where the task starts",
+                    ),
+                );
+                return None;
+            }
+            EnvSpec::Surface(spec)
+        }
+    })
+}

@@ -1,0 +1,171 @@
+//! A case: one run of a batch, with its content-hashed id, its run seed, its
+//! overrides and what it must show.
+
+use super::report::CaseRecord;
+use crate::driver::{Override, OverrideError};
+use crate::model::outcome::{ExitStatus, Expected};
+use crate::source::SourceFile;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// A parameter of a case: the override path, its value as the task reads it,
+/// and the number in the written unit (for plots).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Param {
+    pub path: String,
+    pub value: String,
+    pub number: f64,
+    pub unit: String,
+    /// Whether a sweep chose it (else a fixed `set`).
+    pub swept: bool,
+}
+
+/// One run to make.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub id: String,
+    /// The entry of the manifest it comes from, and the report group.
+    pub entry: usize,
+    pub group: String,
+    pub file: Arc<SourceFile>,
+    pub task: String,
+    pub params: Vec<Param>,
+    /// The parameters as `run --set` overrides (parsed once, when the case is made).
+    pub overrides: Vec<Override>,
+    /// The run's seed, from the master seed and the id.
+    pub seed: u64,
+    /// The entry's `seed` (part of the id).
+    pub entry_seed: u64,
+    pub expected: Expected,
+}
+
+/// Why a case cannot be made or replayed.
+#[derive(Debug)]
+pub enum CaseError {
+    /// A parameter that is not an override (the manifest checks prevent it;
+    /// a hand-edited report does not).
+    Override(OverrideError),
+    /// The task file a record names cannot be read.
+    Read { file: String, error: std::io::Error },
+    /// The task file changed since the case ran: its content hashes to another id.
+    Changed {
+        file: String,
+        id: String,
+        hashes_to: String,
+    },
+}
+
+impl std::fmt::Display for CaseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CaseError::Override(e) => write!(f, "a case parameter is not an override: {e}"),
+            CaseError::Read { file, error } => write!(f, "cannot read {file}: {error}"),
+            CaseError::Changed {
+                file,
+                id,
+                hashes_to,
+            } => write!(
+                f,
+                "{file} changed since the report was written (the case hashes to {hashes_to}, not {id}): the replay would not be the same run"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+impl ExitStatus for CaseError {
+    fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
+/// The `run --set` overrides of some parameters.
+pub(super) fn overrides_of(params: &[Param]) -> Result<Vec<Override>, CaseError> {
+    params
+        .iter()
+        .map(|p| format!("{}={}", p.path, p.value).parse())
+        .collect::<Result<_, _>>()
+        .map_err(CaseError::Override)
+}
+
+impl Case {
+    /// The `taskframe run` command that replays this case bit for bit.
+    pub fn run_command(&self) -> String {
+        let mut s = format!(
+            "taskframe run {} --task {} --seed {}",
+            shell_word(&self.file.path),
+            self.task,
+            self.seed
+        );
+        for p in &self.params {
+            s.push_str(&format!(
+                " --set {}",
+                shell_word(&format!("{}={}", p.path, p.value))
+            ));
+        }
+        s
+    }
+
+    /// The case a report record ran, with its task file read again and checked
+    /// against the id (the file must hash to it): what `run --replay` and the
+    /// HTML report's traces re-run.
+    pub fn from_record(rec: &CaseRecord) -> Result<Case, CaseError> {
+        let text = std::fs::read_to_string(&rec.file).map_err(|error| CaseError::Read {
+            file: rec.file.clone(),
+            error,
+        })?;
+        rec.verify(&text)?;
+        Ok(Case {
+            id: rec.id.clone(),
+            entry: rec.entry,
+            group: rec.group.clone(),
+            file: Arc::new(SourceFile::new(rec.file.clone(), text)),
+            task: rec.task.clone(),
+            overrides: overrides_of(&rec.params)?,
+            params: rec.params.clone(),
+            seed: rec.seed,
+            entry_seed: rec.entry_seed,
+            expected: rec.expected.clone(),
+        })
+    }
+}
+
+/// Quote a word for a POSIX shell when it needs it.
+pub fn shell_word(w: &str) -> String {
+    if w.chars()
+        .all(|c| c.is_ascii_alphanumeric() || "-_./=:@%+,".contains(c))
+    {
+        w.to_string()
+    } else {
+        format!("'{}'", w.replace('\'', r"'\''"))
+    }
+}
+
+/// The stable id of a case (16 hex digits of BLAKE3).
+pub fn case_id(text: &str, task: &str, overrides: &[(String, String)], seed: u64) -> String {
+    let mut h = blake3::Hasher::new();
+    h.update(b"taskframe-case/1\0");
+    h.update(text.as_bytes());
+    h.update(b"\0");
+    h.update(task.as_bytes());
+    h.update(b"\0");
+    for (p, v) in overrides {
+        h.update(p.as_bytes());
+        h.update(b"=");
+        h.update(v.as_bytes());
+        h.update(b"\0");
+    }
+    h.update(&seed.to_le_bytes());
+    h.finalize().to_hex()[..16].to_string()
+}
+
+/// The run seed of a case: from the master seed and its id.
+pub fn run_seed(master: u64, id: &str) -> u64 {
+    let mut h = blake3::Hasher::new();
+    h.update(b"taskframe-seed/1\0");
+    h.update(&master.to_le_bytes());
+    h.update(id.as_bytes());
+    let b = h.finalize();
+    u64::from_le_bytes(b.as_bytes()[..8].try_into().unwrap_or([0; 8]))
+}

@@ -1,0 +1,259 @@
+//! `taskframe batch MANIFEST|DIR` and `batch merge SHARD.json...`: expand,
+//! run in parallel with progress on stderr, summarize on stdout, write the
+//! reports; exit 0 when every case is as expected, 1 when any is not.
+
+use super::progress::Progress;
+use super::{Color, Usage, fail, write};
+use crate::batch::{self, BatchReport, html, manifest};
+use crate::model::outcome::ExitStatus;
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args)]
+pub(super) struct ReportArgs {
+    /// Write every case (parameters, seed, outcome, measured values) as JSON (atomically).
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write JUnit XML, one testcase per case (atomically).
+    #[arg(long, value_name = "FILE")]
+    junit: Option<PathBuf>,
+    /// Write a self-contained HTML report with sweep plots and the worst traces (atomically).
+    #[arg(long, value_name = "FILE")]
+    html: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub(super) struct BatchArgs {
+    /// A batch manifest (YAML), or a directory whose `*.task` files (or a `.task` file whose
+    /// tasks) run once each, expecting pass.
+    #[arg(required = true, value_name = "MANIFEST|DIR")]
+    path: Option<PathBuf>,
+    /// Worker threads (0: one per core).
+    #[arg(long, short, default_value_t = 0)]
+    jobs: usize,
+    #[command(flatten)]
+    out: ReportArgs,
+    /// Run only the slice K of N of the case list (`2/4`), or `auto` from a
+    /// Slurm array or Kubernetes Indexed Job.
+    #[arg(long, value_name = "K/N|auto")]
+    shard: Option<String>,
+    /// The number of shards for `--shard auto` in a Kubernetes Indexed Job (its `completions`).
+    #[arg(long, value_name = "N")]
+    shard_count: Option<usize>,
+    /// Give up on a case after this many seconds of wall clock (recorded as `case_timeout`).
+    #[arg(long, value_name = "SECONDS")]
+    case_timeout: Option<f64>,
+    /// The master seed (default: the manifest's `seed`, else 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    #[arg(long, value_enum, default_value = "auto")]
+    color: Color,
+}
+
+/// Fail before a long batch runs, not after, when a report could not be written.
+fn check_outputs(out: &ReportArgs) -> Result<(), Usage> {
+    for p in [&out.json, &out.junit, &out.html].into_iter().flatten() {
+        let dir = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            return Err(Usage(format!(
+                "{}: the directory {} does not exist",
+                p.display(),
+                dir.display()
+            )));
+        }
+        if p.is_dir() {
+            return Err(Usage(format!("{}: is a directory", p.display())));
+        }
+    }
+    Ok(())
+}
+
+/// Write the reports asked for (each atomically); the first error, if any.
+fn write_reports(r: &BatchReport, out: &ReportArgs) -> Result<(), Box<dyn Failure>> {
+    let json_path = out.json.as_ref().map(|p| p.display().to_string());
+    let mut first: Option<Box<dyn Failure>> = None;
+    let mut put = |p: &PathBuf, text: Result<String, Box<dyn Failure>>| {
+        if let Err(e) = text.and_then(|t| write(p, t.as_bytes()).map_err(|e| Box::new(e) as _)) {
+            first.get_or_insert(e);
+        }
+    };
+    if let Some(p) = &out.json {
+        put(p, Ok(r.to_json()));
+    }
+    if let Some(p) = &out.junit {
+        put(
+            p,
+            batch::junit(r, json_path.as_deref()).map_err(|e| Box::new(e) as _),
+        );
+    }
+    if let Some(p) = &out.html {
+        // the worst cases run again for their traces
+        let traces: Vec<(String, String)> = html::worst(r, 3)
+            .into_iter()
+            .filter_map(|rec| {
+                let svg = batch::Case::from_record(rec)
+                    .map_err(|e| e.to_string())
+                    .and_then(|c| batch::trace_svg(&c).map_err(|e| e.to_string()));
+                match svg {
+                    Ok(svg) => Some((rec.id.clone(), svg)),
+                    Err(e) => {
+                        eprintln!(
+                            "warning: no trace of case {} in the HTML report: {e}",
+                            rec.id
+                        );
+                        None
+                    }
+                }
+            })
+            .collect();
+        put(
+            p,
+            html::render(r, &traces).map_err(|e| Box::new(Usage(e)) as _),
+        );
+    }
+    first.map_or(Ok(()), Err)
+}
+
+/// An error the command prints and exits with.
+trait Failure: std::fmt::Display + ExitStatus {}
+
+impl<T: std::fmt::Display + ExitStatus> Failure for T {}
+
+fn batch_exit(r: &BatchReport, written: Result<(), Box<dyn Failure>>) -> ExitCode {
+    match written {
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+        Ok(()) if r.all_as_expected() => ExitCode::SUCCESS,
+        Ok(()) => ExitCode::from(1),
+    }
+}
+
+pub(super) fn merge(paths: &[PathBuf], out: &ReportArgs) -> ExitCode {
+    if let Err(e) = check_outputs(out) {
+        return fail(&e);
+    }
+    let mut shards = Vec::new();
+    for p in paths {
+        match BatchReport::read(p) {
+            Ok(r) => shards.push((p.display().to_string(), r)),
+            Err(e) => return fail(&e),
+        }
+    }
+    let merged = match batch::merge(&shards) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let json_path = out.json.as_ref().map(|p| p.display().to_string());
+    print!("{}", batch::summary(&merged, None, json_path.as_deref()));
+    batch_exit(&merged, write_reports(&merged, out))
+}
+
+pub(super) fn batch(args: &BatchArgs) -> ExitCode {
+    let color = args.color.enabled();
+    let Some(path) = &args.path else {
+        return fail(&Usage("batch needs a manifest or a directory".into()));
+    };
+    if let Err(e) = check_outputs(&args.out) {
+        return fail(&e);
+    }
+    if args
+        .case_timeout
+        .is_some_and(|t| !(t > 0.0 && t.is_finite()))
+    {
+        return fail(&Usage(
+            "--case-timeout takes a positive number of seconds".into(),
+        ));
+    }
+    let mut m = if path.is_dir() || path.extension().is_some_and(|e| e == "task") {
+        match manifest::of_directory(path) {
+            Ok(m) => m,
+            Err(e) => return fail(&e),
+        }
+    } else {
+        match manifest::load(path) {
+            Ok(m) => m,
+            Err((file, errors)) => {
+                for e in &errors {
+                    eprintln!("{}\n", manifest::render(&file, e, color));
+                }
+                eprintln!(
+                    "error: {} is not a valid batch manifest ({} error{}); nothing ran",
+                    path.display(),
+                    errors.len(),
+                    if errors.len() == 1 { "" } else { "s" }
+                );
+                return ExitCode::from(2);
+            }
+        }
+    };
+    if let Some(s) = args.seed {
+        m.seed = s;
+    }
+    let all = match batch::expand(&m) {
+        Ok(c) => c,
+        Err(e) => return fail(&Usage(format!("{}: {e}", path.display()))),
+    };
+    let shard = match args.shard.as_deref() {
+        None => None,
+        Some("auto") => match batch::Shard::from_env(|k| std::env::var(k).ok(), args.shard_count) {
+            Ok(s) => Some(s),
+            Err(e) => return fail(&e),
+        },
+        Some(s) => match s.parse::<batch::Shard>() {
+            Ok(s) => Some(s),
+            Err(e) => return fail(&Usage(format!("--shard {e}"))),
+        },
+    };
+    let plan: Vec<String> = all.iter().map(|c| c.id.clone()).collect();
+    let cases: Vec<batch::Case> = all
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, c)| c)
+        .collect();
+    let jobs = if args.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        args.jobs
+    };
+    let opts = batch::RunOptions {
+        case_timeout: args.case_timeout,
+    };
+    let progress = Progress::new(cases.len());
+    // a panicking case is recorded as that case's error; its message is in
+    // the report, so the default hook's print would only scramble the output
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let wall = std::time::Instant::now();
+    let results = batch::execute(
+        &cases,
+        jobs,
+        |c| batch::run_case(c, &opts),
+        |c, r| progress.done(c, r),
+    );
+    let wall_s = wall.elapsed().as_secs_f64();
+    std::panic::set_hook(hook);
+    progress.finish();
+    let results = match results {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let records = cases
+        .iter()
+        .zip(results)
+        .map(|(c, r)| batch::CaseRecord::new(c, r))
+        .collect();
+    let report = batch::BatchReport::new(&m.path, m.seed, plan, shard, records);
+    let json_path = args.out.json.as_ref().map(|p| p.display().to_string());
+    print!(
+        "{}",
+        batch::summary(&report, Some((wall_s, jobs)), json_path.as_deref())
+    );
+    batch_exit(&report, write_reports(&report, &args.out))
+}

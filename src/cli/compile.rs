@@ -1,0 +1,81 @@
+//! `taskframe compile FILE`: the artifact (JSON or YAML) to stdout or a file,
+//! or with `--explain` a readable table; exit 1 when the task has errors
+//! (the output is then left untouched).
+
+use super::{ArtifactFormat, fail, write};
+use crate::diagnostic::{self, Diagnostic};
+use crate::driver;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+pub(super) fn compile(
+    path: &Path,
+    format: ArtifactFormat,
+    output: Option<PathBuf>,
+    task: Option<String>,
+    explain: bool,
+    color: bool,
+) -> ExitCode {
+    let file = match driver::read(path) {
+        Ok(f) => f,
+        Err(e) => return fail(&e),
+    };
+    let mut stderr = std::io::stderr().lock();
+    let mut render = |file: &crate::source::SourceFile, diags: &[Diagnostic]| {
+        for d in diags {
+            let _ = writeln!(stderr, "{}\n", diagnostic::render(file, d, color));
+        }
+        let n = diags.iter().filter(|d| d.is_error()).count();
+        if n > 0 {
+            let _ = writeln!(
+                stderr,
+                "error: could not compile `{}` ({n} error{})",
+                path.display(),
+                if n == 1 { "" } else { "s" }
+            );
+        }
+        n > 0
+    };
+    let a = driver::analyse(&file);
+    if a.has_errors() {
+        render(&file, &a.diagnostics);
+        return ExitCode::from(1);
+    }
+    let chosen = match driver::choose(&a, &file, task.as_deref()) {
+        Ok(t) => t,
+        Err(e) => return fail(&e),
+    };
+    let (artifact, bias) = driver::compile(chosen, &file);
+    let mut diags = a.diagnostics;
+    diags.extend(bias);
+    diagnostic::sort(&mut diags);
+    if render(&file, &diags) {
+        return ExitCode::from(1);
+    }
+    let artifact = &artifact;
+    let text = if explain {
+        crate::compile::explain(artifact)
+    } else {
+        let text = match format {
+            ArtifactFormat::Json => serde_json::to_string_pretty(artifact)
+                .map(|s| s + "\n")
+                .map_err(|e| e.to_string()),
+            ArtifactFormat::Yaml => crate::yaml::to_string(artifact).map_err(|e| e.to_string()),
+        };
+        match text {
+            Ok(t) => t,
+            Err(e) => return fail(&super::Usage(format!("cannot write the artifact: {e}"))),
+        }
+    };
+    match output {
+        Some(out) => match write(&out, text.as_bytes()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => fail(&e),
+        },
+        None => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+    }
+}

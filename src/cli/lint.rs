@@ -1,0 +1,63 @@
+//! `taskframe lint PATH...`: every diagnostic of every file, rustc-style on
+//! stderr or as one JSON array on stdout; exit 1 on any error.
+
+use super::{Format, fail};
+use crate::diagnostic::{self, Severity};
+use crate::driver;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+pub(super) fn lint(
+    paths: &[PathBuf],
+    format: Format,
+    deny_warnings: bool,
+    color: bool,
+) -> ExitCode {
+    let files = match crate::files::collect(paths) {
+        Ok(f) => f,
+        Err(e) => return fail(&super::Usage(e.to_string())),
+    };
+    let mut json = Vec::new();
+    let (mut errors, mut warnings) = (0usize, 0usize);
+    let mut stderr = std::io::stderr().lock();
+    for path in &files {
+        let file = match driver::read(path) {
+            Ok(f) => f,
+            Err(e) => return fail(&e),
+        };
+        for mut d in driver::lint(&file).diagnostics {
+            if deny_warnings {
+                d.severity = Severity::Error;
+            }
+            match d.severity {
+                Severity::Error => errors += 1,
+                Severity::Warning => warnings += 1,
+            }
+            match format {
+                Format::Human => {
+                    let _ = writeln!(stderr, "{}\n", diagnostic::render(&file, &d, color));
+                }
+                Format::Json => json.push(diagnostic::to_json(&file, &d)),
+            }
+        }
+    }
+    match format {
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&json).unwrap_or_else(|_| "[]".into())
+        ),
+        Format::Human => {
+            let plural = |n: usize| if n == 1 { "" } else { "s" };
+            let _ = writeln!(
+                stderr,
+                "{} file{} checked: {errors} error{}, {warnings} warning{}",
+                files.len(),
+                plural(files.len()),
+                plural(errors),
+                plural(warnings)
+            );
+        }
+    }
+    ExitCode::from(u8::from(errors > 0))
+}

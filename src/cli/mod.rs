@@ -1,0 +1,202 @@
+//! The command line: argument parsing, rendering and exit codes only, one
+//! file per command. The only module that prints (Architecture Invariant);
+//! everything it does goes through [`crate::driver`] and [`crate::batch`].
+
+mod batch;
+mod compile;
+mod explain;
+mod lint;
+mod progress;
+mod run;
+
+use crate::model::outcome::ExitStatus;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "taskframe",
+    version,
+    about = "Compile, check and run compliant-motion robot tasks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Human,
+    Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ArtifactFormat {
+    Json,
+    Yaml,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum Deny {
+    Warnings,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+impl Color {
+    /// Whether to colour what goes to stderr.
+    fn enabled(self) -> bool {
+        match self {
+            Color::Always => true,
+            Color::Never => false,
+            Color::Auto => {
+                std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+            }
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Check task files (and directories of `*.task`) for errors and warnings.
+    Lint {
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// `--deny warnings` makes warnings fail the lint.
+        #[arg(long, value_enum)]
+        deny: Vec<Deny>,
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
+    /// Compile a task into the runtime's artifact (schema taskframe/compiled/2).
+    Compile {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value = "json")]
+        format: ArtifactFormat,
+        /// Write the artifact here (atomically) instead of to stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The task to compile when the file declares several.
+        #[arg(long)]
+        task: Option<String>,
+        /// Print a readable table per phase instead of the artifact.
+        #[arg(long)]
+        explain: bool,
+        #[arg(long, value_enum, default_value = "auto")]
+        color: Color,
+    },
+    /// Explain a lint rule (`taskframe explain TF0201`), or list them all.
+    Explain { code: Option<String> },
+    /// Simulate a task (a `.task` file or a compiled artifact) and judge it against its `expect` block.
+    Run(run::RunArgs),
+    /// Run a batch: a manifest of tasks, overrides and sweeps (or every `*.task`
+    /// below a directory, expecting pass), in parallel, with reports.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Batch {
+        #[command(subcommand)]
+        sub: Option<BatchCmd>,
+        #[command(flatten)]
+        args: batch::BatchArgs,
+    },
+}
+
+#[derive(Subcommand)]
+enum BatchCmd {
+    /// Merge shard reports (`--json` of `batch --shard K/N`) into the report of one run.
+    Merge {
+        #[arg(required = true, value_name = "SHARD.json")]
+        shards: Vec<PathBuf>,
+        #[command(flatten)]
+        out: batch::ReportArgs,
+    },
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Lint {
+            paths,
+            format,
+            deny,
+            color,
+        } => lint::lint(
+            &paths,
+            format,
+            deny.contains(&Deny::Warnings),
+            color.enabled(),
+        ),
+        Cmd::Compile {
+            file,
+            format,
+            output,
+            task,
+            explain,
+            color,
+        } => compile::compile(&file, format, output, task, explain, color.enabled()),
+        Cmd::Explain { code } => explain::explain(code),
+        Cmd::Run(args) => run::run(args),
+        Cmd::Batch {
+            sub: Some(BatchCmd::Merge { shards, out }),
+            ..
+        } => batch::merge(&shards, &out),
+        Cmd::Batch { sub: None, args } => batch::batch(&args),
+    }
+}
+
+/// Print an error and give its exit status.
+fn fail(e: &(impl std::fmt::Display + ExitStatus)) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(e.exit_code())
+}
+
+/// An error of use the command line finds itself (exit status 2).
+#[derive(Debug)]
+struct Usage(String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl ExitStatus for Usage {
+    fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
+/// An output that could not be written (exit status 2).
+#[derive(Debug)]
+struct WriteError {
+    path: PathBuf,
+    error: String,
+}
+
+impl std::fmt::Display for WriteError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.error)
+    }
+}
+
+impl ExitStatus for WriteError {
+    fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
+/// Write an output atomically.
+fn write(path: &std::path::Path, contents: &[u8]) -> Result<(), WriteError> {
+    crate::files::write_atomic(path, contents).map_err(|e| WriteError {
+        path: path.to_path_buf(),
+        error: e.to_string(),
+    })
+}

@@ -1,0 +1,213 @@
+//! `taskframe run FILE` and `run --replay REPORT ID`: simulate a task (a
+//! `.task`, compiled now, or a compiled artifact) and judge it; stream the
+//! trace CSV, keep a decimated copy for the plot; exit 0 pass, 1 fail.
+
+use super::{Color, Format, Usage, fail, write};
+use crate::diagnostic;
+use crate::driver::{self, Override, PrepareError};
+use crate::model::artifact::CompiledTask;
+use crate::model::outcome::ExitStatus;
+use crate::sim;
+use clap::Args;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Args)]
+pub(super) struct RunArgs {
+    /// The task file or artifact; with `--replay`, the case id (a unique prefix will do).
+    #[arg(value_name = "FILE|CASE_ID")]
+    file: PathBuf,
+    /// Re-run one case of a batch report bit for bit: `run --replay r.json 3f9c…`.
+    #[arg(long, value_name = "REPORT.json")]
+    replay: Option<PathBuf>,
+    /// Seed of the sensor noise (runs are deterministic for a seed; default 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// The task to run when the file declares several.
+    #[arg(long)]
+    task: Option<String>,
+    /// Write the trace here as CSV (atomically).
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Write force and position plots per axis here as SVG (atomically).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Override a parameter by its path, with the file's units: `--set environment.hole.friction=0.4`.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<Override>,
+    #[arg(long, value_enum, default_value = "human")]
+    format: Format,
+    #[arg(long, value_enum, default_value = "auto")]
+    color: Color,
+}
+
+/// Where a run's outputs go.
+struct Outputs {
+    trace: Option<PathBuf>,
+    plot: Option<PathBuf>,
+    format: Format,
+}
+
+pub(super) fn run(a: RunArgs) -> ExitCode {
+    let color = a.color.enabled();
+    let out = Outputs {
+        trace: a.trace,
+        plot: a.plot,
+        format: a.format,
+    };
+    match a.replay {
+        Some(_) if a.seed.is_some() || a.task.is_some() || !a.set.is_empty() => fail(&Usage(
+            "--replay takes the case's seed, task and overrides from the report: drop --seed, --task and --set".into(),
+        )),
+        Some(report) => replay(&report, &a.file.to_string_lossy(), &out, color),
+        None => match artifact(&a.file, a.task.as_deref(), &a.set, color) {
+            Ok(artifact) => simulate(&a.file, &artifact, a.seed.unwrap_or(0), &out),
+            Err(code) => code,
+        },
+    }
+}
+
+/// The artifact to run: a compiled JSON artifact as is, or a `.task` compiled
+/// now (its diagnostics rendered; predictive errors noted, not fatal).
+fn artifact(
+    path: &Path,
+    task: Option<&str>,
+    set: &[Override],
+    color: bool,
+) -> Result<CompiledTask, ExitCode> {
+    let bytes = std::fs::read(path).map_err(|error| {
+        fail(&driver::ReadError {
+            path: path.display().to_string(),
+            error,
+        })
+    })?;
+    if driver::is_artifact(path, &bytes) {
+        if !set.is_empty() {
+            return Err(fail(&Usage(format!(
+                "{}: --set needs a .task file (an artifact's values are already compiled)",
+                path.display()
+            ))));
+        }
+        return driver::load_artifact(&path.display().to_string(), &bytes).map_err(|e| fail(&e));
+    }
+    let file = crate::source::SourceFile::from_bytes(path.display().to_string(), &bytes);
+    let mut stderr = std::io::stderr().lock();
+    let mut render = |file: &crate::source::SourceFile, diags: &[diagnostic::Diagnostic]| {
+        for d in diags {
+            let _ = writeln!(stderr, "{}\n", diagnostic::render(file, d, color));
+        }
+    };
+    match driver::prepare(&file, task, set) {
+        Ok(p) => {
+            render(&p.file, &p.diagnostics);
+            if p.predicts_failure() {
+                eprintln!("note: lint predicts that this task fails; simulating it anyway");
+            }
+            Ok(p.artifact)
+        }
+        Err(PrepareError::Structural { file, diagnostics }) => {
+            render(&file, &diagnostics);
+            Err(ExitCode::from(2))
+        }
+        Err(PrepareError::Override(e)) => Err(fail(&Usage(format!("--set: {e}")))),
+        Err(e) => Err(fail(&e)),
+    }
+}
+
+/// Simulate, stream the outputs, print the verdict.
+fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> ExitCode {
+    let phases: Vec<String> = artifact.phases.iter().map(|p| p.name.clone()).collect();
+    let mut csv = match &out.trace {
+        Some(p) => match crate::files::AtomicFile::create(p) {
+            Ok(mut f) => match sim::csv_header(f.writer()) {
+                Ok(()) => Some(f),
+                Err(e) => return fail(&Usage(format!("{}: {e}", p.display()))),
+            },
+            Err(e) => return fail(&Usage(format!("{}: {e}", p.display()))),
+        },
+        None => None,
+    };
+    let mut csv_error = None;
+    // the plot keeps a decimated copy (at most 4,096 samples); nothing else keeps the trace
+    let mut kept = out.plot.as_ref().map(|_| sim::Decimator::new(4096));
+    let wall = std::time::Instant::now();
+    let opts = sim::Options {
+        seed,
+        ..sim::Options::default()
+    };
+    let run = driver::simulate(artifact, &opts, &mut |s| {
+        if let Some(f) = csv.as_mut()
+            && csv_error.is_none()
+            && let Err(e) = sim::csv_row(f.writer(), &phases, s)
+        {
+            csv_error = Some(e);
+        }
+        if let Some(k) = kept.as_mut() {
+            k.push(s);
+        }
+    });
+    let mut run = match run {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return ExitCode::from(e.exit_code());
+        }
+    };
+    let wall_s = wall.elapsed().as_secs_f64();
+    if let (Some(f), Some(p)) = (csv, &out.trace) {
+        if let Some(e) = csv_error {
+            return fail(&Usage(format!("{}: {e}", p.display())));
+        }
+        if let Err(e) = f.commit() {
+            return fail(&Usage(format!("{}: {e}", p.display())));
+        }
+    }
+    if let Some(p) = &out.plot {
+        run.trace.samples = kept.map(sim::Decimator::into_samples).unwrap_or_default();
+        let svg = match sim::plot::svg(&run.trace, artifact.plant.limits.force()) {
+            Ok(s) => s,
+            Err(e) => return fail(&Usage(format!("plot: {e}"))),
+        };
+        if let Err(e) = write(p, svg.as_bytes()) {
+            return fail(&e);
+        }
+    }
+    let v = &run.verdict;
+    match out.format {
+        Format::Json => {
+            let mut j = serde_json::to_value(v).unwrap_or_default();
+            j["wall_time_s"] = serde_json::json!(wall_s);
+            println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
+        }
+        Format::Human => print!("{}", sim::verdict::table(v, wall_s)),
+    }
+    ExitCode::from(v.outcome.exit_code())
+}
+
+/// `run --replay REPORT ID`: the case's file (checked against its id), task,
+/// seed and overrides from the report, then exactly `run`.
+fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
+    let r = match crate::batch::BatchReport::read(report) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let rec = match r.find(id) {
+        Ok(c) => c,
+        Err(e) => return fail(&e),
+    };
+    let case = match crate::batch::Case::from_record(rec) {
+        Ok(c) => c,
+        Err(e) => return fail(&e),
+    };
+    eprintln!("replaying case {}: {}", rec.id, rec.run_command);
+    match artifact(
+        Path::new(&rec.file),
+        Some(&rec.task),
+        &case.overrides,
+        color,
+    ) {
+        Ok(artifact) => simulate(Path::new(&rec.file), &artifact, rec.seed, out),
+        Err(code) => code,
+    }
+}

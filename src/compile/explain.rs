@@ -1,0 +1,124 @@
+//! `compile --explain`: a readable table per phase.
+
+use crate::model::artifact::*;
+use crate::model::text::fmt_num;
+
+/// The readable per-phase table of `compile --explain`.
+pub fn explain(c: &CompiledTask) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "task `{}` ({} phases, control at {} Hz)",
+        c.task,
+        c.phases.len(),
+        c.control.rate_hz
+    );
+    for p in &c.phases {
+        let _ = writeln!(
+            s,
+            "\nphase `{}` — {:?} controller, frame `{}`",
+            p.name, p.controller, c.frames[p.frame.0].name
+        );
+        let _ = writeln!(
+            s,
+            "  {:<4} {:<7} {:<2}  {:<34} dual force constraint",
+            "axis", "mode", "σ", "motion constraint (defines the coordinate)"
+        );
+        for (i, slot) in p.slots.iter().enumerate() {
+            let dual = &slot.dual;
+            let _ = writeln!(
+                s,
+                "  {:<4} {:<7} {:<2}  {:<34} {}",
+                slot.axis,
+                if slot.mode == Mode::Motion {
+                    "motion"
+                } else {
+                    "force"
+                },
+                p.sigma[i],
+                format!("{} ({})", slot.row.text, origin(slot.row.origin)),
+                dual
+            );
+        }
+        for (name, m) in [
+            ("R", &p.R),
+            ("Σ_traject", &p.sigma_traject),
+            ("Σ_force", &p.sigma_force),
+        ] {
+            let _ = writeln!(s, "  {name} =");
+            for row in m {
+                let cells: Vec<String> =
+                    row.iter().map(|x| format!("{:>10}", fmt_num(*x))).collect();
+                let _ = writeln!(s, "    [{}]", cells.join(" "));
+            }
+        }
+        let _ = writeln!(
+            s,
+            "  setpoint wrench (frame) = [{}]",
+            p.setpoint_wrench
+                .iter()
+                .map(|x| fmt_num(*x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let b = &p.bias;
+        if b.status != BiasStatus::Solved {
+            let _ = writeln!(s, "  bias: {:?} (see the TF0504 diagnostic)", b.status);
+        } else if !b.coordinates.is_empty() {
+            let _ = writeln!(
+                s,
+                "  bias wrench (frame) = [{}]",
+                b.wrench.map(fmt_num).join(", ")
+            );
+            for m in &b.min_bias {
+                let _ = writeln!(
+                    s,
+                    "    minimum bias on `{}`: {} N ({}, β = {}, λ = {} rad/s, |ẋ| = {} m/s)",
+                    m.row,
+                    fmt_num(m.value),
+                    m.bound,
+                    fmt_num(m.beta),
+                    fmt_num(m.lambda),
+                    fmt_num(m.speed)
+                );
+            }
+            for c in &b.constraints {
+                let _ = writeln!(
+                    s,
+                    "    {} {} (line {}: value {}, limit {})",
+                    if c.active { "active  " } else { "inactive" },
+                    c.text,
+                    c.line,
+                    fmt_num(c.value),
+                    fmt_num(c.limit)
+                );
+            }
+            for v in b.max_safe_speeds.iter().filter(|v| v.max.is_finite()) {
+                let _ = writeln!(
+                    s,
+                    "    max safe speed of `{}`: {} (commanded {})",
+                    v.motion,
+                    fmt_num(v.max),
+                    fmt_num(v.commanded)
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            "  gains: K_P = {} 1/s², K_D = {} 1/s, α_P = {} 1/s², α_D = {} 1/s",
+            fmt_num(p.gains.K_P[0][0]),
+            fmt_num(p.gains.K_D[0][0]),
+            fmt_num(p.gains.alpha_P),
+            fmt_num(p.gains.alpha_D)
+        );
+    }
+    s
+}
+
+fn origin(o: Origin) -> &'static str {
+    match o {
+        Origin::Natural => "natural",
+        Origin::Artificial => "artificial",
+    }
+}

@@ -1,0 +1,123 @@
+//! One phase compiled (sections 7.3.2–7.3.3): the selection vector σ
+//! (1 = motion/trajectory-controlled, 0 = force-controlled), R (Cartesian
+//! twist at the frame origin, world axes → task coordinates), Σ_traject =
+//! R⁻¹ diag(σ) R on twists and Σ_force = Rᵀ (I − diag(σ)) R⁻ᵀ on wrenches
+//! (see [`crate::kernel::algebra`]), and the gain matrices.
+
+use crate::kernel::algebra;
+use crate::model::artifact::*;
+use crate::model::axis;
+use nalgebra::{Matrix3, Matrix6};
+
+fn arr(m: &Matrix6<f64>) -> M6 {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
+fn clean(m: M6) -> M6 {
+    m.map(|r| r.map(|x| if x.abs() < 1e-15 { 0.0 } else { x }))
+}
+
+fn diag(d: &[f64; 6]) -> M6 {
+    std::array::from_fn(|i| std::array::from_fn(|j| if i == j { d[i] } else { 0.0 }))
+}
+
+fn gains(p: &Phase) -> CompiledGains {
+    let g = &p.gains;
+    let impedance = g.impedance_stiffness.map(|k| Impedance {
+        K_P: diag(&k),
+        K_D: diag(&g.impedance_damping.unwrap_or([0.0; 6])),
+        K_A: g.antisymmetric.map(|a| {
+            let mut m = [[0.0; 6]; 6];
+            m[0][1] = a;
+            m[1][0] = -a;
+            m
+        }),
+    });
+    let sliding = (p.controller == ControllerKind::Sliding).then_some(Sliding {
+        lambda: 2.0 * std::f64::consts::PI * g.force_bandwidth_hz,
+        boundary_layer: g.boundary_layer,
+        disturbance: g.disturbance,
+        eta: g.eta,
+    });
+    CompiledGains {
+        K_P: diag(&g.kp),
+        K_D: diag(&g.kd),
+        alpha_P: g.alpha_p,
+        alpha_D: g.alpha_d,
+        impedance,
+        sliding,
+        params: g.clone(),
+    }
+}
+
+pub(super) fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase {
+    let frame = &task.frames[p.frame.0];
+    let rc = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
+    // rows to slots
+    let rows: [[f64; 6]; 6] = std::array::from_fn(|i| p.motion[i].coef);
+    let slot_of = algebra::assign_slots(&rows);
+    let r_task = Matrix6::from_fn(|i, j| rows[slot_of[i]][j]);
+    let sigma: [u8; 6] =
+        std::array::from_fn(|i| u8::from(p.motion[slot_of[i]].origin == Origin::Artificial));
+    let r = r_task * algebra::frame_transform(&rc);
+    let r_inv = r.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let sig_f = sigma.map(f64::from);
+    let (st, sf) = algebra::projections(&r, &r_inv, &sig_f);
+    let modes = sigma.map(|s| if s == 1 { Mode::Motion } else { Mode::Force });
+    let r_task_inv = r_task.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let slots = (0..6)
+        .map(|i| {
+            // dual basis twist b_i (column i of R_task⁻¹); its wrench partner is the
+            // opposite-origin wrench row most aligned with it
+            let b = r_task_inv.column(i);
+            let want = if sigma[i] == 1 {
+                Origin::Natural
+            } else {
+                Origin::Artificial
+            };
+            let dual = p
+                .wrench
+                .iter()
+                .filter(|w| w.origin == want)
+                .map(|w| {
+                    let n = w.coef.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    ((0..6).map(|k| w.coef[k] * b[k]).sum::<f64>().abs() / n, w)
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, w)| w.text.clone())
+                .unwrap_or_default();
+            Slot {
+                axis: axis::AXES[i].to_string(),
+                mode: modes[i],
+                row: p.motion[slot_of[i]].clone(),
+                dual,
+            }
+        })
+        .collect();
+    let b = Matrix6::from_fn(|i, j| p.wrench[i].coef[j]);
+    let b_inv = b.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let nominal = nalgebra::Vector6::from_fn(|i, _| p.wrench[i].setpoint.nominal());
+    let w = b_inv * nominal;
+    CompiledPhase {
+        name: p.name.clone(),
+        doc: p.doc.clone(),
+        frame: p.frame,
+        controller: p.controller,
+        modes,
+        sigma,
+        R: clean(arr(&r)),
+        R_inv: clean(arr(&r_inv)),
+        sigma_traject: clean(arr(&st)),
+        sigma_force: clean(arr(&sf)),
+        slots,
+        wrench_rows: p.wrench.clone(),
+        wrench_rows_inv: clean(arr(&b_inv)),
+        setpoint_wrench: std::array::from_fn(|i| if w[i].abs() < 1e-15 { 0.0 } else { w[i] }),
+        paths: p.paths.clone(),
+        gains: gains(p),
+        transitions: p.transitions.clone(),
+        timeout: p.timeout.clone(),
+        aborts: p.aborts.clone(),
+        bias,
+    }
+}

@@ -1,0 +1,304 @@
+//! The front door: the one path from a file to a verdict that the command
+//! line, the batch runner, the benchmarks and the tests all take.
+//!
+//! ```text
+//! read ─▶ SourceFile ─▶ lint | analyse ─▶ Analysis ─▶ choose ─▶ CheckedTask ─▶ compile ─▶ CompiledTask ─▶ simulate ─▶ Run
+//!                          └──────────── prepare (overrides, analyse, choose, compile) ──────────────┘
+//! ```
+//!
+//! [`prepare`] is what `run`, a batch case and a test need: the file with its
+//! overrides applied, analysed, one task chosen and compiled, with every
+//! diagnostic. A structural error stops it ([`PrepareError::Structural`]);
+//! predictive ones (TF0503, TF0504, TF0506) do not: the artifact shows the
+//! failure when simulated. [`simulate`] runs an artifact with the online
+//! judge, handing each sample to a sink.
+
+use crate::analysis::{self, Analysis};
+use crate::diagnostic::{self, Diagnostic};
+use crate::model::artifact::{CheckedTask, CompiledTask, SCHEMA};
+use crate::model::outcome::ExitStatus;
+use crate::sim::verdict::{Judge, Verdict};
+use crate::sim::{self, Options, Sample, SimError, Trace};
+use crate::source::SourceFile;
+use std::path::Path;
+
+pub use crate::overrides::{Override, OverrideError};
+
+/// A file that could not be read.
+#[derive(Debug)]
+pub struct ReadError {
+    pub path: String,
+    pub error: std::io::Error,
+}
+
+impl std::fmt::Display for ReadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path, self.error)
+    }
+}
+
+impl std::error::Error for ReadError {}
+
+/// Read a task file. Bytes that are not UTF-8 are the parser's TF0001, not an
+/// error here.
+pub fn read(path: &Path) -> Result<SourceFile, ReadError> {
+    let bytes = std::fs::read(path).map_err(|error| ReadError {
+        path: path.display().to_string(),
+        error,
+    })?;
+    Ok(SourceFile::from_bytes(path.display().to_string(), &bytes))
+}
+
+/// Parse and analyse a file: every task that resolves, and every diagnostic.
+pub fn analyse(file: &SourceFile) -> Analysis {
+    analysis::check(file)
+}
+
+/// Everything `taskframe lint` reports for a file: the analysis, then the bias
+/// QPs of the tasks it yields (TF0504, TF0505), sorted by position.
+pub fn lint(file: &SourceFile) -> Analysis {
+    crate::compile::lint(file)
+}
+
+/// Which task of a file to use.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ChooseError {
+    /// `--task NAME` names no task of the file.
+    NoSuch { file: String, name: String },
+    /// The file declares several tasks and none was named.
+    Several { file: String, names: Vec<String> },
+    /// The file yields no task (its errors say why).
+    None { file: String },
+}
+
+impl std::fmt::Display for ChooseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ChooseError::NoSuch { file, name } => write!(f, "no task `{name}` in {file}"),
+            ChooseError::Several { file, names } => write!(
+                f,
+                "{file} declares several tasks ({}): choose one with --task",
+                names.join(", ")
+            ),
+            ChooseError::None { file } => write!(f, "{file} declares no task that analyses"),
+        }
+    }
+}
+
+impl std::error::Error for ChooseError {}
+
+/// The task `name` of an analysis, or its only task.
+pub fn choose<'a>(
+    a: &'a Analysis,
+    file: &SourceFile,
+    name: Option<&str>,
+) -> Result<&'a CheckedTask, ChooseError> {
+    match (name, a.tasks.as_slice()) {
+        (Some(n), tasks) => tasks
+            .iter()
+            .find(|t| t.name == n)
+            .ok_or_else(|| ChooseError::NoSuch {
+                file: file.path.clone(),
+                name: n.to_string(),
+            }),
+        (None, [one]) => Ok(one),
+        (None, []) => Err(ChooseError::None {
+            file: file.path.clone(),
+        }),
+        (None, many) => Err(ChooseError::Several {
+            file: file.path.clone(),
+            names: many.iter().map(|t| t.name.clone()).collect(),
+        }),
+    }
+}
+
+/// Compile a checked task: the artifact, and the diagnostics of its bias QPs.
+pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diagnostic>) {
+    crate::compile::compile(task, file)
+}
+
+/// A task ready to run.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// The file as analysed, with the overrides applied.
+    pub file: SourceFile,
+    /// Every diagnostic (the file's analysis and the chosen task's bias QPs),
+    /// sorted; errors among them are predictive.
+    pub diagnostics: Vec<Diagnostic>,
+    pub artifact: CompiledTask,
+}
+
+impl Prepared {
+    /// Lint predicts that the task fails (a predictive error).
+    pub fn predicts_failure(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Why a task could not be prepared.
+#[derive(Debug)]
+pub enum PrepareError {
+    Override(OverrideError),
+    /// The task has structural errors: it cannot be compiled.
+    Structural {
+        file: SourceFile,
+        diagnostics: Vec<Diagnostic>,
+    },
+    Choose(ChooseError),
+}
+
+impl std::fmt::Display for PrepareError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PrepareError::Override(e) => e.fmt(f),
+            PrepareError::Structural { file, diagnostics } => {
+                match diagnostics.iter().find(|d| d.is_structural()) {
+                    Some(d) => f.write_str(&d.one_line(file)),
+                    None => write!(f, "{}: the task has errors", file.path),
+                }
+            }
+            PrepareError::Choose(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for PrepareError {}
+
+/// Apply overrides to a file, analyse it, choose a task and compile it.
+pub fn prepare(
+    file: &SourceFile,
+    task: Option<&str>,
+    overrides: &[Override],
+) -> Result<Prepared, PrepareError> {
+    let file = match crate::overrides::apply(file, task, overrides) {
+        Ok(f) => f,
+        // the file's own errors say more than "cannot apply --set"
+        Err(OverrideError::NotParsed { .. }) => {
+            return Err(PrepareError::Structural {
+                diagnostics: analyse(file).diagnostics,
+                file: file.clone(),
+            });
+        }
+        Err(e) => return Err(PrepareError::Override(e)),
+    };
+    let a = analyse(&file);
+    if a.diagnostics.iter().any(Diagnostic::is_structural) || a.tasks.is_empty() {
+        return Err(PrepareError::Structural {
+            diagnostics: a.diagnostics,
+            file,
+        });
+    }
+    let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
+    let (artifact, bias) = compile(chosen, &file);
+    let mut diagnostics = a.diagnostics;
+    diagnostics.extend(bias);
+    diagnostic::sort(&mut diagnostics);
+    Ok(Prepared {
+        file,
+        diagnostics,
+        artifact,
+    })
+}
+
+/// A JSON text that is not a compiled artifact of this version.
+#[derive(Debug)]
+pub enum ArtifactError {
+    Json {
+        path: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    Schema {
+        path: String,
+        found: String,
+    },
+}
+
+impl std::fmt::Display for ArtifactError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ArtifactError::Json {
+                path,
+                line,
+                column,
+                message,
+            } => write!(
+                f,
+                "{path}:{line}:{column}: not a compiled artifact: {message}"
+            ),
+            ArtifactError::Schema { path, found } => {
+                write!(f, "{path}: schema `{found}`, expected `{SCHEMA}`")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ArtifactError {}
+
+/// Whether a file's bytes are a JSON artifact rather than task text.
+pub fn is_artifact(path: &Path, bytes: &[u8]) -> bool {
+    path.extension().is_some_and(|e| e == "json")
+        || bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{')
+}
+
+/// Read a compiled artifact (JSON).
+pub fn load_artifact(path: &str, bytes: &[u8]) -> Result<CompiledTask, ArtifactError> {
+    let a: CompiledTask = serde_json::from_slice(bytes).map_err(|e| ArtifactError::Json {
+        path: path.to_string(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    if a.schema != SCHEMA {
+        return Err(ArtifactError::Schema {
+            path: path.to_string(),
+            found: a.schema,
+        });
+    }
+    Ok(a)
+}
+
+/// A finished run: how it went (the trace without its samples, which went to
+/// the sink) and the verdict on it.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub trace: Trace,
+    pub verdict: Verdict,
+}
+
+/// Simulate an artifact, judging it online and handing each sample to `sink`.
+pub fn simulate(
+    artifact: &CompiledTask,
+    opts: &Options,
+    sink: &mut dyn FnMut(&Sample),
+) -> Result<Run, SimError> {
+    let mut judge = Judge::new(&artifact.expectations);
+    let trace = sim::run_with(artifact, opts, &mut |s| {
+        judge.push(s);
+        sink(s);
+    })?;
+    Ok(Run {
+        verdict: judge.finish(&trace),
+        trace,
+    })
+}
+
+macro_rules! usage_or_input_error {
+    ($($t:ty),*) => {
+        $(impl ExitStatus for $t {
+            /// An error of use or input: exit status 2.
+            fn exit_code(&self) -> u8 {
+                2
+            }
+        })*
+    };
+}
+
+usage_or_input_error!(
+    ReadError,
+    ChooseError,
+    PrepareError,
+    ArtifactError,
+    OverrideError
+);

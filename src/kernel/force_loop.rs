@@ -1,0 +1,231 @@
+//! The sampled 1-DOF force loop of (7-13), (7-14) and (7-19) with the
+//! derivative estimate (7-17): its exact zero-order-hold discretization at the
+//! control rate, and the stability check across the declared stiffness and
+//! mass bounds that TF0503 reports. The simulator holds its command over the
+//! tick without delay, which is this model, so the lint's verdict predicts
+//! the run's.
+
+use crate::model::task::{Gains, Uncertain};
+use nalgebra::{Matrix2, Vector2};
+use std::f64::consts::PI;
+
+/// Spectral radius of the sampled 1-DOF force loop: plant m ẍ = F + F_E,
+/// F_E = −k x (7-13), (7-14), zero-order hold at period T, exact
+/// discretization; control (7-19) with F̃ = F_E − F_d measured and the
+/// derivative from (7-17), Ḟ_E ≈ −k̂ ẋ:
+///
+/// F = −F_E + (m̂/k̂)(α_D·(−k̂ ẋ) + α_P F̃)  ⇒  F = K·[x, ẋ] + const,
+/// K = [k − m̂ α_P k / k̂, −m̂ α_D].
+///
+/// The continuous closed loop is ẍ + (m̂/m) α_D ẋ + (m̂ k)/(m k̂) α_P x = 0:
+/// underestimating k_E raises the effective bandwidth (section 7.3.1). No
+/// computation delay is modelled: the measurement at tick n drives the output
+/// held over [n, n+1).
+pub fn force_loop_radius(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+) -> f64 {
+    spectral_radius(&force_loop_matrix(
+        m, m_hat, k, k_hat, alpha_p, alpha_d, period,
+    ))
+}
+
+/// The sampled closed-loop matrix Φ + Γ K of [`force_loop_radius`], on the state [x, ẋ].
+pub fn force_loop_matrix(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+) -> Matrix2<f64> {
+    let om = (k / m).sqrt();
+    let (c, s) = ((om * period).cos(), (om * period).sin());
+    let phi = Matrix2::new(c, s / om, -om * s, c);
+    let gamma = Vector2::new((1.0 - c) / k, s / (m * om));
+    phi + gamma * force_loop_gain(m_hat, k, k_hat, alpha_p, alpha_d)
+}
+
+/// K with F = K·[x, ẋ] + const for the law (7-19) with (7-17).
+pub fn force_loop_gain(
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+) -> nalgebra::RowVector2<f64> {
+    nalgebra::RowVector2::new(k - m_hat * alpha_p * k / k_hat, -m_hat * alpha_d)
+}
+
+/// Eigenvalues of a 2×2 matrix as (re, im) pairs.
+pub fn eigen2(a: &Matrix2<f64>) -> [(f64, f64); 2] {
+    let (tr, det) = (a.trace(), a.determinant());
+    let disc = tr * tr - 4.0 * det;
+    if disc >= 0.0 {
+        let r = disc.sqrt();
+        [((tr + r) / 2.0, 0.0), ((tr - r) / 2.0, 0.0)]
+    } else {
+        let i = (-disc).sqrt() / 2.0;
+        [(tr / 2.0, i), (tr / 2.0, -i)]
+    }
+}
+
+fn spectral_radius(a: &Matrix2<f64>) -> f64 {
+    eigen2(a)
+        .iter()
+        .map(|(re, im)| re.hypot(*im))
+        .fold(0.0, f64::max)
+}
+
+/// Check the force loop across the declared stiffness and mass bounds.
+/// Returns the smallest failing stiffness, its spectral radius, and the
+/// largest force bandwidth that is stable across the bounds.
+pub fn force_loop_check(
+    mass: &Uncertain,
+    stiffness: &Uncertain,
+    gains: &Gains,
+    rate_hz: f64,
+) -> Option<(f64, f64, f64)> {
+    let [k_lo, k_hi] = stiffness.true_range();
+    let [m_lo, m_hi] = mass.true_range();
+    let (m_hat, k_hat) = (mass.estimate, stiffness.estimate);
+    let period = 1.0 / rate_hz;
+    let worst = |ap: f64, ad: f64| -> Option<(f64, f64)> {
+        const N: usize = 48;
+        for i in 0..=N {
+            let k = k_lo * (k_hi / k_lo).powf(i as f64 / N as f64);
+            for m in [m_lo, m_hi, mass.value] {
+                let r = force_loop_radius(m, m_hat, k, k_hat, ap, ad, period);
+                if r.is_nan() || r >= 1.0 {
+                    return Some((k, r));
+                }
+            }
+        }
+        None
+    };
+    let (k_fail, r) = worst(gains.alpha_p, gains.alpha_d)?;
+    // largest stable bandwidth by bisection on λ at the same damping ratio
+    let zeta = gains.force_damping;
+    let (mut lo, mut hi) = (0.0, gains.force_bandwidth_hz);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        let lam = 2.0 * PI * mid;
+        if worst(lam * lam, 2.0 * zeta * lam).is_some() {
+            hi = mid
+        } else {
+            lo = mid
+        }
+    }
+    Some((k_fail, r, lo))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Integrate m ẍ = F − k x with RK4 at a fine step, F held over each sample.
+    fn simulate(
+        m: f64,
+        k: f64,
+        gain: nalgebra::RowVector2<f64>,
+        period: f64,
+        samples: usize,
+        x0: Vector2<f64>,
+    ) -> Vector2<f64> {
+        let mut x = x0;
+        let sub = 2000;
+        let h = period / sub as f64;
+        for _ in 0..samples {
+            let f = (gain * x)[0];
+            let d = |s: Vector2<f64>| Vector2::new(s[1], (f - k * s[0]) / m);
+            for _ in 0..sub {
+                let k1 = d(x);
+                let k2 = d(x + k1 * (h / 2.0));
+                let k3 = d(x + k2 * (h / 2.0));
+                let k4 = d(x + k3 * h);
+                x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            }
+        }
+        x
+    }
+
+    #[test]
+    fn exact_discretization_matches_a_fine_simulation() {
+        // stiff contact, ωT ≈ 0.91 at 1 kHz: far from the continuous limit
+        let (m, m_hat, k, k_hat, t) = (1.2, 1.0, 1e6, 8e5, 1e-3);
+        let lam = 2.0 * PI * 8.0;
+        let a = force_loop_matrix(m, m_hat, k, k_hat, lam * lam, 2.0 * lam, t);
+        let x0 = Vector2::new(1e-5, 0.0);
+        let predicted = a.pow(20) * x0;
+        let simulated = simulate(
+            m,
+            k,
+            force_loop_gain(m_hat, k, k_hat, lam * lam, 2.0 * lam),
+            t,
+            20,
+            x0,
+        );
+        assert!(
+            (predicted - simulated).norm() < 1e-9 * x0.norm(),
+            "{predicted} vs {simulated}"
+        );
+    }
+
+    #[test]
+    fn near_the_continuous_limit_exact_estimates_put_a_double_pole_at_exp_minus_lambda_t() {
+        // (7-18) with α_P = λ², α_D = 2λ: (s + λ)², sampled at e^{−λT}; soft contact so ωT ≪ 1
+        let lam = 2.0 * PI * 8.0;
+        let t = 1e-4;
+        let r = force_loop_radius(1.0, 1.0, 1e3, 1e3, lam * lam, 2.0 * lam, t);
+        assert!(
+            (r - (-lam * t).exp()).abs() < 2e-3,
+            "r = {r}, e^(-λT) = {}",
+            (-lam * t).exp()
+        );
+    }
+
+    #[test]
+    fn underestimating_stiffness_raises_the_effective_bandwidth() {
+        // k = 4 k̂: F̃'' + α_D F̃' + 4 α_P F̃ = 0 ⇒ ω_n = 2λ, ζ = ½, poles −λ ± j√3 λ;
+        // sampled, the eigenvalue angle is √3 λ T (section 7.3.1)
+        let lam = 2.0 * PI * 8.0;
+        let t = 1e-4;
+        let a = force_loop_matrix(1.0, 1.0, 4e3, 1e3, lam * lam, 2.0 * lam, t);
+        let [(re, im), _] = eigen2(&a);
+        let angle = im.abs().atan2(re);
+        assert!(
+            (angle - 3f64.sqrt() * lam * t).abs() < 0.02 * 3f64.sqrt() * lam * t,
+            "angle {angle}"
+        );
+        // overestimating (k = k̂/4) slows it: poles −λ ± λ√(3/4)… real, the slow one at −λ(1 − √(3/4))
+        let slow = force_loop_radius(1.0, 1.0, 0.25e3, 1e3, lam * lam, 2.0 * lam, t);
+        let expected = (-lam * (1.0 - 0.75f64.sqrt()) * t).exp();
+        assert!((slow - expected).abs() < 1e-4, "slow {slow} vs {expected}");
+    }
+
+    #[test]
+    fn spectral_radius_agrees_with_jury_on_a_stable_and_an_unstable_loop() {
+        // Jury for z² − tr z + det: stable iff |det| < 1 and |tr| < 1 + det,
+        // a criterion independent of the eigenvalue code
+        let jury = |a: &Matrix2<f64>| {
+            let (tr, det) = (a.trace(), a.determinant());
+            det.abs() < 1.0 && tr.abs() < 1.0 + det
+        };
+        // the TF0503 fixture: 15 Hz force bandwidth at 200 Hz, k_E a quarter of k̂
+        let lam = 2.0 * PI * 15.0;
+        let bad = force_loop_matrix(1.0, 1.0, 2.5e5, 1e6, lam * lam, 2.0 * lam, 1.0 / 200.0);
+        assert!(!jury(&bad), "Jury: unstable");
+        assert!(spectral_radius(&bad) > 1.0);
+        // the peg's insert phase at its worst corner: k_E = 2 k̂, m = m̂/(2/3), 8 Hz at 1 kHz
+        let lam = 2.0 * PI * 8.0;
+        let good = force_loop_matrix(1.5, 1.0, 1.6e6, 8e5, lam * lam, 2.0 * lam, 1e-3);
+        assert!(jury(&good), "Jury: stable");
+        assert!(spectral_radius(&good) < 1.0);
+    }
+}
