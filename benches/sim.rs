@@ -24,7 +24,7 @@ fn task_of(rel: &str, index: usize) -> CompiledTask {
 fn bench(c: &mut Criterion) {
     let bb = artifact("tasks/blackboard.task");
     let write = bb.phases.iter().find(|p| p.name == "write").unwrap();
-    let mut ctl = control::PhaseController::new(write).unwrap();
+    let mut ctl = control::Controller::new(write).unwrap();
     let model = control::Model {
         mass: 2.2,
         inertia: [0.01, 0.01, 0.005],

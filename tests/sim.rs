@@ -459,54 +459,6 @@ fn stiffness_estimates_order_the_rise_times_as_the_chapter_says() {
 }
 
 #[test]
-fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
-    // a 0.1 kg body bouncing on a 1e7 N/m wall (the stiffest case) with leapfrog at ω·dt = 0.2
-    use taskframe::sim::env::HalfSpace;
-    use taskframe::sim::plant::{Actuation, Plant};
-    use taskframe::sim::rigid::{Body, Inertial};
-    let wall = HalfSpace {
-        name: "w".into(),
-        point: nalgebra::Vector3::zeros(),
-        normal: nalgebra::Vector3::z(),
-        k: 1e7,
-        c: 0.0,
-        mu: 0.0,
-    };
-    let mut plant = Plant::Rigid {
-        body: Body::at_rest(
-            nalgebra::Vector3::new(0.0, 0.0, 1e-4),
-            nalgebra::UnitQuaternion::identity(),
-        ),
-        inertial: Inertial {
-            mass: 0.1,
-            inertia: nalgebra::Matrix3::identity() * 1e-5,
-        },
-    };
-    if let Plant::Rigid { body, .. } = &mut plant {
-        body.v = nalgebra::Vector3::new(0.0, 0.0, -0.1);
-    }
-    let energy = |p: &Plant| {
-        let depth = (-p.p().z).max(0.0);
-        p.energy() + 0.5 * wall.k * depth * depth
-    };
-    let e0 = energy(&plant);
-    let dt = 0.2 / (1e7f64 / 0.1).sqrt();
-    let held = Actuation::Wrench(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
-    let mut worst: f64 = 0.0;
-    for _ in 0..200_000 {
-        plant.leapfrog(&held, dt, |tip| {
-            (
-                wall.contact(&tip.p, &tip.v).force,
-                nalgebra::Vector3::zeros(),
-            )
-        });
-        worst = worst.max((energy(&plant) - e0).abs());
-    }
-    // second order: the energy error stays bounded at O((ω dt)²), it does not drift
-    assert!(worst < 0.02 * e0, "energy error {worst} of {e0}");
-}
-
-#[test]
 fn the_peg_finds_the_hole_from_its_misalignment() {
     let c = artifact("tasks/peg_insertion.task");
     let (trace, v) = run(&c, 11);

@@ -7,7 +7,7 @@
 //! and the handle spins freely about its own axis (no torque about a). The
 //! force the tool exerts turns the crank: τ = ((h − pivot) × F_tool)·a.
 
-use super::env::{ContactForce, Tip};
+use super::{ContactForce, Tip};
 use crate::model::spec::{CrankSpec, Environment};
 use nalgebra::Vector3;
 

@@ -20,7 +20,7 @@
 //! Forces act at the contact points, so the contact also produces torques about
 //! the tip: the tilting moments the task regulates with `tx = 0; ty = 0`.
 
-use super::env::{ContactForce, Tip, V_EPS};
+use super::{ContactForce, Tip, V_EPS};
 use crate::model::spec::{Environment, HoleSpec};
 use nalgebra::Vector3;
 

@@ -18,7 +18,7 @@
 //! * cam-out: the bit holds |τ| ≤ f_a·`cam_out`; beyond it, the bit rides out of
 //!   the recess and stays out: no torsion, lateral or tilt coupling from then on.
 
-use super::env::{ContactForce, Tip};
+use super::{ContactForce, Tip};
 use crate::model::spec::{Environment, ScrewSpec};
 use nalgebra::Vector3;
 

@@ -4,12 +4,11 @@
 //!
 //! Choices: the body's reference point is the tool tip and its centre of mass
 //! (so a force at the tip produces no torque); gravity is compensated exactly
-//! and left out. [`Body::step`] is semi-implicit (symplectic) Euler; the
-//! simulator uses [`Body::kick`] and [`Body::drift`] as leapfrog
-//! (kick ½dt, drift dt, kick ½dt, second order), the orientation by the
-//! exponential map q ← exp(ω dt) q, which keeps q a unit quaternion. For a
-//! spring of frequency ω both are stable for ω·dt < 2; the simulator keeps
-//! ω·dt ≤ 0.2 (leapfrog's frequency error (ωdt)²/24 < 0.2 %).
+//! and left out. The simulator steps it by leapfrog with [`Body::kick`] and
+//! [`Body::drift`] (kick ½dt, drift dt, kick ½dt, second order), the
+//! orientation by the exponential map q ← exp(ω dt) q, which keeps q a unit
+//! quaternion. For a spring of frequency ω it is stable for ω·dt < 2; the
+//! simulator keeps ω·dt ≤ 0.2 (leapfrog's frequency error (ωdt)²/24 < 0.2 %).
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
@@ -38,22 +37,6 @@ impl Body {
             v: Vector3::zeros(),
             w: Vector3::zeros(),
         }
-    }
-
-    /// One step of length dt under a world force and torque at the tip.
-    pub fn step(&mut self, m: &Inertial, force: &Vector3<f64>, torque: &Vector3<f64>, dt: f64) {
-        self.v += force * (dt / m.mass);
-        let r = self.q.to_rotation_matrix();
-        let wb = r.inverse() * self.w;
-        let tb = r.inverse() * torque;
-        let iw = m.inertia * wb;
-        let dwb = m
-            .inertia
-            .try_inverse()
-            .map_or(Vector3::zeros(), |inv| inv * (tb - wb.cross(&iw)));
-        self.w = r * (wb + dwb * dt);
-        self.p += self.v * dt;
-        self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
     }
 
     /// Velocity update over h under a world force and torque at the tip (a "kick").
@@ -128,12 +111,14 @@ mod tests {
         let period = 2.0 * std::f64::consts::PI / w;
         let steps = (10.0 * period / dt).round() as usize;
         let mut max_x: f64 = 0.0;
+        let force = |b: &Body| Vector3::new(-k * b.p.x, 0.0, 0.0);
         for _ in 0..steps {
-            let f = Vector3::new(-k * b.p.x, 0.0, 0.0);
-            b.step(&m, &f, &Vector3::zeros(), dt);
+            b.kick(&m, &force(&b), &Vector3::zeros(), 0.5 * dt);
+            b.drift(dt);
+            b.kick(&m, &force(&b), &Vector3::zeros(), 0.5 * dt);
             max_x = max_x.max(b.p.x.abs());
         }
-        // symplectic Euler: bounded amplitude, no energy drift after ten periods
+        // leapfrog (symplectic): bounded amplitude, no energy drift after ten periods
         assert!(max_x < 1.02e-3, "{max_x}");
         let e = 0.5 * k * b.p.x * b.p.x + b.energy(&m);
         assert!(
@@ -153,7 +138,9 @@ mod tests {
         let mut b = Body::at_rest(Vector3::zeros(), UnitQuaternion::identity());
         b.w = Vector3::new(0.0, 0.0, 5.0);
         for _ in 0..10_000 {
-            b.step(&m, &Vector3::zeros(), &Vector3::zeros(), 1e-4);
+            b.kick(&m, &Vector3::zeros(), &Vector3::zeros(), 0.5e-4);
+            b.drift(1e-4);
+            b.kick(&m, &Vector3::zeros(), &Vector3::zeros(), 0.5e-4);
         }
         // one second at 5 rad/s: turned 5 rad about z
         let angle = b.q.scaled_axis().z;

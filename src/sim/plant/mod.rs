@@ -3,10 +3,14 @@
 //! actuation (a world wrench, or joint torques by (7-34)) and saturated at the
 //! plant's limits; the plant is then stepped under it and the contact force.
 
-use super::arm::{Trig, TwoLink};
+mod rigid;
+mod two_link;
+
+pub use rigid::{Body, Inertial};
+pub use two_link::{Trig, TwoLink};
+
 use super::control::Command;
 use super::env::Tip;
-use super::rigid::{Body, Inertial};
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3, Vector6};
 
 pub enum Plant {
@@ -246,19 +250,55 @@ impl Plant {
         }
         start.unwrap_or_else(|| self.tip())
     }
+}
 
-    /// Step under the held actuation and the contact force and torque (world, at the tip).
-    pub fn step(&mut self, a: &Actuation, force: &Vector3<f64>, torque: &Vector3<f64>, dt: f64) {
-        match (self, a) {
-            (Plant::Rigid { body, inertial }, Actuation::Wrench(f, t)) => {
-                body.step(inertial, &(f + force), &(t + torque), dt)
-            }
-            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
-                // a torque about z at the tip loads both joints
-                let tz = Vector2::new(torque.z, torque.z);
-                arm.step(&(tau + tz), &force.xy(), dt)
-            }
-            _ => {}
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
+        // a 0.1 kg body bouncing on a 1e7 N/m wall (the stiffest case) with leapfrog at ω·dt = 0.2
+        use crate::sim::env::HalfSpace;
+        let wall = HalfSpace {
+            name: "w".into(),
+            point: nalgebra::Vector3::zeros(),
+            normal: nalgebra::Vector3::z(),
+            k: 1e7,
+            c: 0.0,
+            mu: 0.0,
+        };
+        let mut plant = Plant::Rigid {
+            body: Body::at_rest(
+                nalgebra::Vector3::new(0.0, 0.0, 1e-4),
+                nalgebra::UnitQuaternion::identity(),
+            ),
+            inertial: Inertial {
+                mass: 0.1,
+                inertia: nalgebra::Matrix3::identity() * 1e-5,
+            },
+        };
+        if let Plant::Rigid { body, .. } = &mut plant {
+            body.v = nalgebra::Vector3::new(0.0, 0.0, -0.1);
         }
+        let energy = |p: &Plant| {
+            let depth = (-p.p().z).max(0.0);
+            p.energy() + 0.5 * wall.k * depth * depth
+        };
+        let e0 = energy(&plant);
+        let dt = 0.2 / (1e7f64 / 0.1).sqrt();
+        let held = Actuation::Wrench(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+        let mut worst: f64 = 0.0;
+        for _ in 0..200_000 {
+            plant.leapfrog(&held, dt, |tip| {
+                (
+                    wall.contact(&tip.p, &tip.v).force,
+                    nalgebra::Vector3::zeros(),
+                )
+            });
+            worst = worst.max((energy(&plant) - e0).abs());
+        }
+        // second order: the energy error stays bounded at O((ω dt)²), it does not drift
+        assert!(worst < 0.02 * e0, "energy error {worst} of {e0}");
     }
 }

@@ -154,16 +154,6 @@ impl TwoLink {
         )
     }
 
-    /// One semi-implicit Euler step under joint torques and a tip force (world xy).
-    pub fn step(&mut self, tau: &Vector2<f64>, f_tip: &Vector2<f64>, dt: f64) {
-        let h = self.inertia(self.m);
-        let rhs =
-            tau + self.jacobian().transpose() * f_tip - self.coriolis(self.m) - self.qd * self.d;
-        let qdd = h.try_inverse().map_or(Vector2::zeros(), |inv| inv * rhs);
-        self.qd += qdd * dt;
-        self.q += self.qd * dt;
-    }
-
     /// Joint velocity update over h under joint torques and a tip force (a "kick").
     pub fn kick(&mut self, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
         self.kick_at(&self.trig(), tau, f_tip, h)
@@ -221,6 +211,13 @@ mod tests {
         }
     }
 
+    /// One leapfrog step under held joint torques, no contact.
+    fn leapfrog(a: &mut TwoLink, tau: &Vector2<f64>, dt: f64) {
+        a.kick(tau, &Vector2::zeros(), 0.5 * dt);
+        a.drift(dt);
+        a.kick(tau, &Vector2::zeros(), 0.5 * dt);
+    }
+
     #[test]
     fn the_jacobian_is_the_derivative_of_the_tip() {
         let mut a = arm([0.3, 1.1]);
@@ -268,7 +265,7 @@ mod tests {
         a.qd = Vector2::new(1.0, -2.0);
         let e0 = a.energy();
         for _ in 0..20_000 {
-            a.step(&Vector2::zeros(), &Vector2::zeros(), 5e-5);
+            leapfrog(&mut a, &Vector2::zeros(), 5e-5);
         }
         assert!(
             (a.energy() - e0).abs() < 1e-3 * e0,
@@ -286,7 +283,7 @@ mod tests {
         let tau = a.torque(&u, &Vector2::zeros());
         let v0 = a.tip_velocity();
         let dt = 1e-7;
-        a.step(&tau, &Vector2::zeros(), dt);
+        leapfrog(&mut a, &tau, dt);
         let acc = (a.tip_velocity() - v0) / dt;
         assert!((acc - u).norm() < 1e-4, "{acc} vs {u}");
     }

@@ -1,0 +1,447 @@
+//! The runtime: a compiled task's plant, environments, sensor, disturbance,
+//! phase machine, moving frames and the current phase's controller, advanced
+//! one control tick at a time. [`Runtime::new`] validates the artifact and
+//! builds every part (as Clarabel's solver validates at construction);
+//! [`Runtime::step`] cannot meet a malformed task.
+//!
+//! One tick at t: the frame's axes now; the contact wrench at the tip, sampled
+//! by the sensor; the signals (frame positions, twist, wrench, times); the
+//! divergence check; the phase machine (aborts, then guards, then the
+//! timeout; a new phase is entered at the same t and the tick starts over);
+//! the time limit and the wall-clock deadline; the controller's command,
+//! saturated and held (zero-order hold, no delay: TF0503's model) while the
+//! plant is sub-stepped by leapfrog under the contact and the disturbance.
+
+use super::control::{Controller, Model};
+use super::disturbance::Disturbance;
+use super::env::{Env, Tip};
+use super::frames::MovingFrame;
+use super::machine::{Next, PhaseMachine};
+use super::plant::{self, Plant};
+use super::sensor::Sensor;
+use super::signals::Signals;
+use super::trace::{Sample, Trace};
+use super::{MIN_SUBSTEPS, Options, RUNAWAY_DEPTH, SimError};
+use crate::model::artifact::{
+    AxesRule, CompiledPhase, CompiledTask, OriginRule, PhaseRef, PlantSpec, Tool,
+};
+use crate::model::outcome::Ending;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
+use rand::SeedableRng;
+
+/// Where the run is after a call of [`Runtime::step`].
+pub enum Step {
+    /// A control tick ran (its sample went to the sink), or a new phase was
+    /// entered at the same instant and the tick starts over.
+    Running,
+    /// The run is over.
+    Ended(Ending),
+}
+
+pub struct Runtime<'a> {
+    task: &'a CompiledTask,
+    opts: Options,
+    plant: Plant,
+    envs: Vec<Env>,
+    sensor: Sensor,
+    disturbance: Disturbance,
+    machine: PhaseMachine,
+    /// Each phase's frame, resolved once.
+    frames: Vec<MovingFrame>,
+    controller: Controller,
+    model: Model,
+    /// The tool's orientation and position at the start.
+    q0: UnitQuaternion<f64>,
+    start: Vector3<f64>,
+    period: f64,
+    force_limit: f64,
+    torque_limit: f64,
+    /// The contact force the step size allows for at most [N], and the
+    /// lightest effective mass at the tip [kg].
+    step_force_cap: f64,
+    m_light: f64,
+    max_time: f64,
+    t: f64,
+    ticks: u64,
+    /// What happened in the environments (a cam-out), with its time [s].
+    events: Vec<(f64, String)>,
+}
+
+fn v6(v: &Vector6<f64>) -> [f64; 6] {
+    std::array::from_fn(|i| v[i])
+}
+
+/// blockdiag(Rᵀ, Rᵀ) · w: world → frame.
+fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
+    let f = r.transpose() * w.fixed_rows::<3>(0);
+    let t = r.transpose() * w.fixed_rows::<3>(3);
+    Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
+}
+
+/// The contact wrench on the tool (world, at the tip) and the deepest penetration [m].
+fn contact(envs: &[Env], tip: &Tip) -> (Vector6<f64>, f64) {
+    let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
+    let mut depth = f64::NEG_INFINITY;
+    for e in envs {
+        let c = e.contact(tip);
+        f += c.force;
+        m += c.torque;
+        depth = depth.max(c.depth);
+    }
+    (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), depth)
+}
+
+/// An artifact whose parts do not fit together (an edited or corrupted file).
+fn invalid(what: impl Into<String>) -> SimError {
+    SimError::Invalid(what.into())
+}
+
+/// Check the references and numbers `step` relies on.
+fn validate(task: &CompiledTask) -> Result<(), SimError> {
+    let rate = task.control.rate_hz;
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(invalid(format!(
+            "the control rate {rate} Hz is not positive"
+        )));
+    }
+    if task.phases.is_empty() {
+        return Err(invalid("the task has no phases"));
+    }
+    let (n_phases, n_frames, n_envs, n_tools) = (
+        task.phases.len(),
+        task.frames.len(),
+        task.environments.len(),
+        task.tools.len(),
+    );
+    let phase_ok = |r: &PhaseRef| !matches!(r, PhaseRef::Phase(i) if i.0 >= n_phases);
+    for p in &task.phases {
+        if p.frame.0 >= n_frames {
+            return Err(invalid(format!("phase `{}` names no frame", p.name)));
+        }
+        let targets = p
+            .transitions
+            .iter()
+            .chain(&p.aborts)
+            .map(|t| &t.target)
+            .chain(p.timeout.as_ref().map(|t| &t.target));
+        if !targets.into_iter().all(phase_ok) {
+            return Err(invalid(format!(
+                "phase `{}` goes to a phase that does not exist",
+                p.name
+            )));
+        }
+    }
+    for f in &task.frames {
+        let env = match (&f.origin_rule, &f.axes_rule) {
+            (OriginRule::Crank { environment } | OriginRule::Surface { environment }, _)
+            | (_, AxesRule::Crank { environment, .. } | AxesRule::Surface { environment, .. }) => {
+                Some(environment.0)
+            }
+            _ => None,
+        };
+        let tool = match (&f.origin_rule, &f.axes_rule) {
+            (OriginRule::Tool { tool }, _) | (_, AxesRule::Tool { tool }) => Some(tool.0),
+            _ => None,
+        };
+        if env.is_some_and(|e| e >= n_envs) || tool.is_some_and(|t| t >= n_tools) {
+            return Err(invalid(format!(
+                "frame `{}` follows something the task does not declare",
+                f.name
+            )));
+        }
+    }
+    Ok(())
+}
+
+impl<'a> Runtime<'a> {
+    /// Validate the artifact and build every part of the run.
+    pub fn new(task: &'a CompiledTask, opts: &Options) -> Result<Runtime<'a>, SimError> {
+        validate(task)?;
+        let tool = task
+            .tools
+            .first()
+            .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
+        let tool_radius = tool.diameter / 2.0;
+        let envs = task
+            .environments
+            .iter()
+            .map(|e| Env::new(e, tool_radius).map_err(SimError::Unsupported))
+            .collect::<Result<Vec<_>, _>>()?;
+        // every phase's controller builds: a phase entered later cannot fail
+        for p in &task.phases {
+            Controller::new(p).map_err(SimError::Unsupported)?;
+        }
+        let controller = Controller::new(&task.phases[0]).map_err(SimError::Unsupported)?;
+        let frames = task
+            .phases
+            .iter()
+            .map(|p| MovingFrame::new(task, p.frame))
+            .collect();
+        let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            Matrix3::from_fn(|i, j| tool.rotation[j][i]),
+        ));
+        let plant = initial_plant(task, tool, q0)?;
+        let period = 1.0 / task.control.rate_hz;
+        let (force_limit, torque_limit) = (task.plant.limits.force(), task.plant.limits.torque());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+        let disturbance = Disturbance::new(&mut rng);
+        let max_time = opts.max_time.unwrap_or_else(|| {
+            1.0 + task
+                .phases
+                .iter()
+                .map(|p| p.timeout.as_ref().map_or(10.0, |t| t.after))
+                .sum::<f64>()
+        });
+        Ok(Runtime {
+            task,
+            opts: opts.clone(),
+            start: plant.p(),
+            m_light: plant.lightest_mass(),
+            plant,
+            envs,
+            sensor: Sensor::new(task.sensor.as_ref(), period, rng),
+            disturbance,
+            machine: PhaseMachine::new(task),
+            frames,
+            controller,
+            model: model(task),
+            q0,
+            period,
+            force_limit,
+            torque_limit,
+            step_force_cap: if force_limit.is_finite() {
+                force_limit
+            } else {
+                1e3
+            },
+            max_time,
+            t: 0.0,
+            ticks: 0,
+            events: Vec::new(),
+        })
+    }
+
+    /// Plant steps for this tick: stability needs ω·dt ≤ 0.2 for the stiffest
+    /// rate, the contact springs and the viscous rate μ f_n/(v_ε m) of
+    /// regularized friction, which grows with the normal force. That one is
+    /// re-evaluated every tick from the contact force now (twice it, at least
+    /// 1 N, at most the plant's limit), so that light contact is not stepped
+    /// as finely as the heaviest push the plant could make.
+    fn substeps(&self, f_now: f64) -> usize {
+        let f = (2.0 * f_now).clamp(1.0, self.step_force_cap);
+        let rate = self
+            .envs
+            .iter()
+            .map(|e| e.rate(self.m_light, f))
+            .fold(0.0, f64::max);
+        ((self.period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS)
+    }
+
+    /// Advance one control tick, handing its sample to `sink` (or enter a
+    /// phase, or end the run).
+    pub fn step(&mut self, sink: &mut dyn FnMut(&Sample)) -> Result<Step, SimError> {
+        let t = self.t;
+        let phase = self.machine.phase;
+        let p = &self.task.phases[phase.0];
+        let mf = &self.frames[phase.0];
+        let frame = &self.task.frames[mf.frame.0];
+        let rc = mf.rotation(self.plant.q(), self.q0, &self.envs);
+        let tip_now = self.plant.tip();
+        let (true_w, depth) = contact(&self.envs, &tip_now);
+        let w_frame = to_frame(&rc, &self.sensor.sample(&true_w));
+        let (bv, bw) = (tip_now.v, tip_now.w);
+        let twist = to_frame(&rc, &Vector6::new(bv.x, bv.y, bv.z, bw.x, bw.y, bw.z));
+        let rot = (self.plant.q() * self.q0.inverse()).scaled_axis();
+        let bp = tip_now.p;
+        let rel = rc.transpose() * (bp - Vector3::from(frame.reference));
+        let rrel = rc.transpose() * rot;
+        let frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
+        let phase_time = t - self.machine.t_enter;
+        let sig = Signals {
+            position: frame_position,
+            twist: v6(&twist),
+            wrench: v6(&w_frame),
+            phase_time,
+            time: t,
+        };
+        if !self.plant.is_finite()
+            || self.plant.energy() > 1e6
+            || (bp - self.start).norm() > 10.0
+            || depth > RUNAWAY_DEPTH
+        {
+            return Ok(Step::Ended(Ending::Diverged {
+                reason: format!("the plant state left bounds at t = {t:.4} s"),
+            }));
+        }
+        match self.machine.next(p, &sig, t) {
+            Next::Stay => {}
+            Next::Ended(e) => return Ok(Step::Ended(e)),
+            Next::Entered(i) => {
+                self.controller =
+                    Controller::new(&self.task.phases[i.0]).map_err(SimError::Unsupported)?;
+                return Ok(Step::Running);
+            }
+        }
+        if t >= self.max_time {
+            return Ok(Step::Ended(Ending::TimeLimit));
+        }
+        self.ticks += 1;
+        if let Some(deadline) = self.opts.deadline
+            && self.ticks.is_multiple_of(64)
+            && std::time::Instant::now() >= deadline
+        {
+            return Err(SimError::Deadline { sim_time: t });
+        }
+        // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29)
+        self.model.tip_inertia = self.plant.tip_inertia().map(|l| rc.transpose() * l * rc);
+        let cmd = self
+            .controller
+            .command(phase_time, self.period, &twist, &w_frame, &self.model);
+        // saturated at the plant's limits, held over the tick
+        let (held, wc) = self
+            .plant
+            .actuate(&cmd, &rc, self.force_limit, self.torque_limit);
+        let mut sample = Sample {
+            t,
+            phase: phase.0,
+            phase_time,
+            position: [bp.x, bp.y, bp.z],
+            rotation: [rot.x, rot.y, rot.z],
+            frame_position,
+            twist: v6(&twist),
+            wrench: v6(&w_frame),
+            wrench_true: v6(&to_frame(&rc, &true_w)),
+            command: v6(&wc),
+            setpoint_wrench: v6(&cmd.setpoint_wrench),
+            setpoint_twist: v6(&cmd.desired_twist),
+            error: v6(&cmd.error),
+            contact: depth > 0.0,
+        };
+        sample.contact &= self.advance(&held, &rc, true_w.fixed_rows::<3>(0).norm(), p);
+        sink(&sample);
+        self.t += self.period;
+        Ok(Step::Running)
+    }
+
+    /// Sub-step the plant over the tick under the held actuation, the contact
+    /// and the bounded disturbance d of (7-35) (the phase's `disturbance`, held
+    /// over the tick); true when contact held at every plant step (a bounce
+    /// between two samples is a loss too).
+    fn advance(
+        &mut self,
+        held: &plant::Actuation,
+        rc: &Matrix3<f64>,
+        f_now: f64,
+        p: &CompiledPhase,
+    ) -> bool {
+        let substeps = self.substeps(f_now);
+        let dt = self.period / substeps as f64;
+        let dist = self.disturbance.at(self.t, p.gains.params.disturbance, rc);
+        let mut lost = false;
+        for _ in 0..substeps {
+            let envs = &self.envs;
+            let tip = self.plant.leapfrog(held, dt, |tip| {
+                let (cw, depth) = contact(envs, tip);
+                lost |= depth <= 0.0;
+                (
+                    Vector3::new(cw[0], cw[1], cw[2]) + dist,
+                    Vector3::new(cw[3], cw[4], cw[5]),
+                )
+            });
+            for e in self.envs.iter_mut() {
+                e.advance(&tip, dt);
+                if let Some(ev) = e.take_event() {
+                    self.events.push((self.t, ev));
+                }
+            }
+        }
+        !lost
+    }
+
+    /// The trace of the run (without samples: they went to the caller).
+    pub fn into_trace(self, ending: Ending) -> Trace {
+        Trace {
+            task: self.task.task.clone(),
+            phases: self.task.phases.iter().map(|p| p.name.clone()).collect(),
+            entries: self.machine.entries,
+            samples: Vec::new(),
+            events: self.events,
+            ending,
+            sim_time: self.t,
+        }
+    }
+}
+
+/// The estimates the controllers use: m̂ and Î, the largest k̂_E among the
+/// environments with its gain margin β = α_k·α_m (7-39), and δ_k.
+fn model(task: &CompiledTask) -> Model {
+    let mass = task.plant.mass();
+    let stiffness = || task.environments.iter().map(|e| e.contact.stiffness.value);
+    let k_hat = stiffness().map(|k| k.estimate).fold(0.0, f64::max);
+    let beta_k = stiffness().map(|k| k.gain_margin()).fold(1.0, f64::max);
+    Model {
+        // the arm's hybrid law uses Ĥ(q) through (7-34); m̂ is its (7-19) scale
+        mass: mass.estimate,
+        inertia: match &task.plant.spec {
+            PlantSpec::Cartesian(c) => c.inertia_estimate,
+            PlantSpec::TwoLink(_) => [1e-3; 3],
+        },
+        k_hat: if k_hat > 0.0 { k_hat } else { 1.0 },
+        beta: beta_k * mass.gain_margin(),
+        beta_m: mass.gain_margin(),
+        delta_k: stiffness().map(|k| k.relative_error()).fold(0.0, f64::max),
+        tip_inertia: None,
+    }
+}
+
+/// The plant at the start: the rigid body at the tool's start pose, or the arm
+/// at its start angles (whose tip must be where the tool starts).
+fn initial_plant(
+    task: &CompiledTask,
+    tool: &Tool,
+    q0: UnitQuaternion<f64>,
+) -> Result<Plant, SimError> {
+    match &task.plant.spec {
+        PlantSpec::Cartesian(c) => Ok(Plant::Rigid {
+            body: plant::Body::at_rest(Vector3::from(tool.start), q0),
+            inertial: plant::Inertial {
+                mass: c.mass.value,
+                inertia: Matrix3::from_diagonal(&Vector3::from(c.inertia)),
+            },
+        }),
+        PlantSpec::TwoLink(a) => {
+            let q = a.start_angles;
+            let base = a.base;
+            let arm = plant::TwoLink {
+                l: a.link_lengths,
+                m: a.link_masses,
+                m_hat: a.link_masses_estimate,
+                d: a.joint_friction,
+                base: nalgebra::Vector2::new(base[0], base[1]),
+                tau_max: a.joint_torque_limits,
+                q: nalgebra::Vector2::from(q),
+                qd: nalgebra::Vector2::zeros(),
+                trig_cache: std::cell::Cell::new(None),
+            };
+            let tip = arm.tip();
+            let gap = ((tip.x - tool.start[0]).powi(2)
+                + (tip.y - tool.start[1]).powi(2)
+                + (base[2] - tool.start[2]).powi(2))
+            .sqrt();
+            if gap > 1e-3 {
+                return Err(SimError::Unsupported(format!(
+                    "the arm's start angles put its tip at ({:.4}, {:.4}, {:.4}) m, but tool `{}` starts at ({:.4}, {:.4}, {:.4}) m",
+                    tip.x, tip.y, base[2], tool.name, tool.start[0], tool.start[1], tool.start[2]
+                )));
+            }
+            Ok(Plant::Arm {
+                angle0: q[0] + q[1],
+                angle0_sc: (q[0] + q[1]).sin_cos(),
+                axis0: q0 * Vector3::z(),
+                arm,
+                z: base[2],
+                q0,
+            })
+        }
+    }
+}

@@ -1,0 +1,69 @@
+//! The signals guards, aborts and expectations read, and how a condition is
+//! decided on them.
+
+use super::trace::Sample;
+use crate::model::axis::VarKind;
+use crate::model::task::{Cmp, Condition, Signal};
+
+/// The signals conditions and expectations read, at one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Signals {
+    pub position: [f64; 6],
+    pub twist: [f64; 6],
+    pub wrench: [f64; 6],
+    pub phase_time: f64,
+    pub time: f64,
+}
+
+impl Signals {
+    pub fn of(s: &Sample) -> Signals {
+        Signals {
+            position: s.frame_position,
+            twist: s.twist,
+            wrench: s.wrench,
+            phase_time: s.phase_time,
+            time: s.t,
+        }
+    }
+
+    pub fn value(&self, sig: &Signal) -> f64 {
+        let pick = |var: &VarKind| match var {
+            VarKind::Position => &self.position,
+            VarKind::Velocity => &self.twist,
+            VarKind::Wrench => &self.wrench,
+        };
+        match sig {
+            Signal::Axis { var, axis, abs } => {
+                let v = pick(var)[*axis];
+                if *abs { v.abs() } else { v }
+            }
+            Signal::Norm { var, first_axis } => {
+                let v = pick(var);
+                (0..3)
+                    .map(|k| v[first_axis + k].powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            }
+            Signal::PhaseTime => self.phase_time,
+            Signal::Time => self.time,
+        }
+    }
+}
+
+pub fn compare(x: f64, cmp: Cmp, v: f64) -> bool {
+    use Cmp::*;
+    match cmp {
+        Lt => x < v,
+        Le => x <= v,
+        Gt => x > v,
+        Ge => x >= v,
+    }
+}
+
+pub(crate) fn holds(c: &Condition, s: &Signals) -> bool {
+    match c {
+        Condition::Compare { signal, cmp, value } => compare(s.value(signal), *cmp, *value),
+        Condition::And { all } => all.iter().all(|c| holds(c, s)),
+        Condition::Or { any } => any.iter().any(|c| holds(c, s)),
+    }
+}

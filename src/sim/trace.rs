@@ -1,0 +1,144 @@
+//! What a run leaves: a [`Sample`] per control tick (streamed to a sink, or
+//! kept), the [`Trace`] of the run, the CSV form of both, and the
+//! [`Decimator`] that keeps a bounded copy for plots.
+
+use super::Ending;
+use serde::Serialize;
+
+/// One control tick, compliance frame of the phase unless noted.
+#[derive(Clone, Debug, Serialize)]
+pub struct Sample {
+    /// Time since the start [s].
+    pub t: f64,
+    /// Index of the phase, and the time since it was entered [s].
+    pub phase: usize,
+    pub phase_time: f64,
+    /// Tool tip position, world [m]; tool rotation vector since the start, world [rad].
+    pub position: [f64; 3],
+    pub rotation: [f64; 3],
+    /// The phase's signal values: positions relative to the frame's reference, in frame axes.
+    pub frame_position: [f64; 6],
+    pub twist: [f64; 6],
+    /// Measured (noisy, filtered) and true contact wrench.
+    pub wrench: [f64; 6],
+    pub wrench_true: [f64; 6],
+    /// Actuator wrench commanded.
+    pub command: [f64; 6],
+    /// Desired contact wrench and twist.
+    pub setpoint_wrench: [f64; 6],
+    pub setpoint_twist: [f64; 6],
+    /// Motion errors X_d − X of the motion coordinates.
+    pub error: [f64; 6],
+    /// Whether an environment touched the tool at the sample and at every
+    /// plant step until the next one (a bounce between samples counts as a loss).
+    pub contact: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Trace {
+    pub task: String,
+    pub phases: Vec<String>,
+    /// (phase index, entry time) in order of visit.
+    pub entries: Vec<(usize, f64)>,
+    pub samples: Vec<Sample>,
+    /// What happened in the environments (a cam-out), with its time [s].
+    pub events: Vec<(f64, String)>,
+    pub ending: Ending,
+    pub sim_time: f64,
+}
+
+/// The trace as CSV. Columns: `t` [s], `phase` (name), tool tip `x y z` [m, world],
+/// rotation vector `rx ry rz` [rad, world], then in the phase's compliance frame:
+/// twist `vx vy vz wx wy wz`, measured wrench `fx fy fz tx ty tz`, true wrench
+/// `true_fx …`, actuator command `cmd_fx …`, desired wrench `sp_fx …`, desired
+/// twist `sp_vx …`, motion errors `e_x … e_rz` (X_d − X per task coordinate),
+/// and `contact` (0/1).
+pub fn trace_csv(trace: &Trace) -> String {
+    let mut out = Vec::new();
+    let _ = csv_header(&mut out);
+    for x in &trace.samples {
+        let _ = csv_row(&mut out, &trace.phases, x);
+    }
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// The CSV header line of [`trace_csv`].
+pub fn csv_header(w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let groups: [(&str, [&str; 6]); 7] = [
+        ("", ["vx", "vy", "vz", "wx", "wy", "wz"]),
+        ("", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("true_", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("cmd_", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("sp_", ["fx", "fy", "fz", "tx", "ty", "tz"]),
+        ("sp_", ["vx", "vy", "vz", "wx", "wy", "wz"]),
+        ("e_", ["x", "y", "z", "rx", "ry", "rz"]),
+    ];
+    write!(w, "t,phase,x,y,z,rx,ry,rz")?;
+    for (pre, names) in groups {
+        for n in names {
+            write!(w, ",{pre}{n}")?;
+        }
+    }
+    writeln!(w, ",contact")
+}
+
+/// One CSV row of [`trace_csv`], written without allocating.
+pub fn csv_row(w: &mut dyn std::io::Write, phases: &[String], x: &Sample) -> std::io::Result<()> {
+    write!(w, "{},{}", x.t, phases[x.phase])?;
+    for v in x
+        .position
+        .iter()
+        .chain(&x.rotation)
+        .chain(&x.twist)
+        .chain(&x.wrench)
+        .chain(&x.wrench_true)
+        .chain(&x.command)
+        .chain(&x.setpoint_wrench)
+        .chain(&x.setpoint_twist)
+        .chain(&x.error)
+    {
+        write!(w, ",{v}")?;
+    }
+    writeln!(w, ",{}", u8::from(x.contact))
+}
+
+/// A decimated copy of a streamed trace, for plots: every `stride`-th sample,
+/// the stride doubling (and every other kept sample dropped) whenever `cap`
+/// samples are kept, so a run of any length keeps between cap/2 and cap.
+pub struct Decimator {
+    kept: Vec<Sample>,
+    stride: usize,
+    seen: usize,
+    cap: usize,
+}
+
+impl Decimator {
+    /// Keep at most `cap` samples (the plots use 4,096).
+    pub fn new(cap: usize) -> Decimator {
+        Decimator {
+            kept: Vec::new(),
+            stride: 1,
+            seen: 0,
+            cap: cap.max(2),
+        }
+    }
+
+    pub fn push(&mut self, s: &Sample) {
+        if self.seen.is_multiple_of(self.stride) {
+            self.kept.push(s.clone());
+            if self.kept.len() >= self.cap {
+                let mut i = 0;
+                self.kept.retain(|_| {
+                    i += 1;
+                    i % 2 == 1
+                });
+                self.stride *= 2;
+            }
+        }
+        self.seen += 1;
+    }
+
+    pub fn into_samples(self) -> Vec<Sample> {
+        self.kept
+    }
+}
