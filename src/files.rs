@@ -4,7 +4,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 /// Expand files and directories (recursively, `*.task`, sorted) into files.
-pub fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {
+pub(crate) fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
@@ -38,7 +38,7 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> io::Result<()> {
 
 /// Write a file atomically: a temporary file beside it, then a rename, so a
 /// reader never sees a partial file and a failed write leaves the old one.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.writer().write_all(contents)?;
     f.commit()
@@ -48,14 +48,14 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
 /// temporary file beside the target, [`AtomicFile::commit`] renames it over the
 /// target; dropped without a commit, the temporary file is removed and the
 /// target is untouched.
-pub struct AtomicFile {
+pub(crate) struct AtomicFile {
     tmp: std::path::PathBuf,
     path: std::path::PathBuf,
     file: Option<io::BufWriter<std::fs::File>>,
 }
 
 impl AtomicFile {
-    pub fn create(path: &Path) -> io::Result<AtomicFile> {
+    pub(crate) fn create(path: &Path) -> io::Result<AtomicFile> {
         let dir = path
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
@@ -76,11 +76,11 @@ impl AtomicFile {
         })
     }
 
-    pub fn writer(&mut self) -> &mut dyn io::Write {
+    pub(crate) fn writer(&mut self) -> &mut dyn io::Write {
         self.file.as_mut().expect("open until committed")
     }
 
-    pub fn commit(mut self) -> io::Result<()> {
+    pub(crate) fn commit(mut self) -> io::Result<()> {
         use io::Write;
         let mut f = self.file.take().expect("open until committed");
         f.flush()?;

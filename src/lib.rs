@@ -1,22 +1,26 @@
 //! taskframe: a compiler and runner for compliant-motion robot tasks.
 //!
 //! Data flows one way: `SourceFile → syntax::parse → Ast → analysis →
-//! CheckedTask → compile → CompiledTask`. See ARCHITECTURE.md.
+//! CheckedTask → compile → CompiledTask → sim → Trace → verdict → Verdict →
+//! batch → BatchReport`. [`driver`] is the front door every caller takes;
+//! [`model`] the vocabulary and types every phase shares. See ARCHITECTURE.md.
+
+#![warn(unreachable_pub)]
 
 pub mod analysis;
 pub mod batch;
 pub mod bias;
 pub mod cli;
-pub mod compile;
+mod compile;
 pub mod diagnostic;
 pub mod driver;
-pub mod files;
+mod files;
 pub mod kernel;
 pub mod model;
-pub mod overrides;
+mod overrides;
 pub mod qp;
 pub mod rules;
 pub mod sim;
 pub mod source;
 pub mod syntax;
-pub mod yaml;
+mod yaml;

@@ -340,7 +340,7 @@ fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, OverrideError> {
 }
 
 /// The source with the overrides applied to task `task` (the only task when `None`).
-pub fn apply(
+pub(crate) fn apply(
     file: &SourceFile,
     task: Option<&str>,
     ovs: &[Override],

@@ -8,9 +8,8 @@
 //!
 //! where K is a product of cones, one per [`Block`]: `Zero` (equalities
 //! a·x = b), `Nonneg` (a·x ≤ b) and `Soc` (second-order cone: for rows
-//! r₀, r₁…, ‖b₁ − r₁·x, …‖ ≤ b₀ − r₀·x). [`Solver::update_b`] and
-//! [`Solver::update_q`] change the data in place (presolve is off: clarabel
-//! refuses data updates after presolving).
+//! r₀, r₁…, ‖b₁ − r₁·x, …‖ ≤ b₀ − r₀·x). [`Solver::update_b`] changes b
+//! in place (presolve is off: clarabel refuses data updates after presolving).
 
 pub use crate::model::bias::{Block, Cone, Problem};
 use clarabel::algebra::CscMatrix;
@@ -18,20 +17,33 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-/// Dimension errors are programming errors of the caller, reported as text.
-fn validate(p: &Problem) -> Result<(), String> {
+/// A problem the solver cannot take: wrong dimensions or non-finite data
+/// (the caller's mistake), or clarabel's refusal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverError(pub String);
+
+impl std::fmt::Display for SolverError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the QP solver: {}", self.0)
+    }
+}
+
+impl std::error::Error for SolverError {}
+
+/// Dimension errors are programming errors of the caller.
+fn validate(p: &Problem) -> Result<(), SolverError> {
     let n = p.n();
     if p.P.len() != n || p.P.iter().any(|r| r.len() != n) {
-        return Err(format!("P must be {n}×{n}"));
+        return Err(SolverError(format!("P must be {n}×{n}")));
     }
     for (i, blk) in p.blocks.iter().enumerate() {
         if blk.a.len() != blk.b.len() || blk.a.iter().any(|r| r.len() != n) {
-            return Err(format!(
+            return Err(SolverError(format!(
                 "block {i}: rows of A must have length {n}, one per b"
-            ));
+            )));
         }
         if blk.b.is_empty() || (blk.cone == Cone::Soc && blk.b.len() < 2) {
-            return Err(format!("block {i}: too few rows for its cone"));
+            return Err(SolverError(format!("block {i}: too few rows for its cone")));
         }
     }
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
@@ -41,7 +53,7 @@ fn validate(p: &Problem) -> Result<(), String> {
             .iter()
             .any(|b| !finite(&b.b) || b.a.iter().any(|r| !finite(r)))
     {
-        return Err("the problem data must be finite".into());
+        return Err(SolverError("the problem data must be finite".into()));
     }
     Ok(())
 }
@@ -91,12 +103,11 @@ fn csc(rows: &[Vec<f64>], ncols: usize, upper: bool) -> CscMatrix<f64> {
 /// updated and the problem re-solved (the runtime's online bias re-solve).
 pub struct Solver {
     inner: DefaultSolver<f64>,
-    n: usize,
     m: usize,
 }
 
 impl Solver {
-    pub fn new(p: &Problem) -> Result<Solver, String> {
+    pub fn new(p: &Problem) -> Result<Solver, SolverError> {
         validate(p)?;
         let n = p.n();
         let a_rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.iter().cloned()).collect();
@@ -123,34 +134,23 @@ impl Solver {
             // costs a third of the iterations here and buys nothing
             .equilibrate_enable(false)
             .build()
-            .map_err(|e| format!("solver settings: {e:?}"))?;
+            .map_err(|e| SolverError(format!("settings: {e:?}")))?;
         let inner = DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings)
-            .map_err(|e| format!("solver setup: {e}"))?;
+            .map_err(|e| SolverError(format!("setup: {e}")))?;
         Ok(Solver {
             inner,
-            n,
             m: a_rows.len(),
         })
     }
 
     /// Replace b (length m, same block order). Finite values only.
-    pub fn update_b(&mut self, b: &[f64]) -> Result<(), String> {
+    pub fn update_b(&mut self, b: &[f64]) -> Result<(), SolverError> {
         if b.len() != self.m || b.iter().any(|x| !x.is_finite()) {
-            return Err(format!("b must be {} finite values", self.m));
+            return Err(SolverError(format!("b must be {} finite values", self.m)));
         }
         self.inner
             .update_b(&b.to_vec())
-            .map_err(|e| format!("{e:?}"))
-    }
-
-    /// Replace q (length n).
-    pub fn update_q(&mut self, q: &[f64]) -> Result<(), String> {
-        if q.len() != self.n || q.iter().any(|x| !x.is_finite()) {
-            return Err(format!("q must be {} finite values", self.n));
-        }
-        self.inner
-            .update_q(&q.to_vec())
-            .map_err(|e| format!("{e:?}"))
+            .map_err(|e| SolverError(format!("{e:?}")))
     }
 
     pub fn solve(&mut self) -> Status {
@@ -223,7 +223,7 @@ pub fn conflict(p: &Problem, certificate: &[f64]) -> Vec<usize> {
 pub fn solve(p: &Problem) -> Status {
     match Solver::new(p) {
         Ok(mut s) => s.solve(),
-        Err(e) => Status::Failed(e),
+        Err(e) => Status::Failed(e.0),
     }
 }
 

@@ -5,15 +5,25 @@
 use serde::Serialize;
 use serde::de::{Deserialize, DeserializeOwned, Deserializer};
 
-/// Serialize a value to YAML; errors come back as text.
-pub fn to_string<T: Serialize>(value: &T) -> Result<String, String> {
-    serde_saphyr::to_string(value).map_err(|e| e.to_string())
+/// A value serde-saphyr could not write.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct WriteError(pub(crate) String);
+
+impl std::fmt::Display for WriteError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "YAML: {}", self.0)
+    }
+}
+
+/// Serialize a value to YAML.
+pub(crate) fn to_string<T: Serialize>(value: &T) -> Result<String, WriteError> {
+    serde_saphyr::to_string(value).map_err(|e| WriteError(e.to_string()))
 }
 
 /// Where a YAML value was written: 1-based line and column, and the byte
 /// offset and length when known.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Pos {
+pub(crate) struct Pos {
     pub line: usize,
     pub column: usize,
     pub offset: Option<usize>,
@@ -22,7 +32,7 @@ pub struct Pos {
 
 /// A value read from YAML with the position of its text.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Located<T> {
+pub(crate) struct Located<T> {
     pub value: T,
     pub pos: Pos,
 }
@@ -46,14 +56,14 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Located<T> {
 
 /// A YAML error: its message (without the position) and where it is.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Error {
+pub(crate) struct Error {
     pub message: String,
     pub pos: Option<Pos>,
 }
 
 /// Parse a whole document. The parser is panic-free and bounded (its
 /// default budget limits nesting, aliases and sizes).
-pub fn from_str<T: DeserializeOwned>(text: &str) -> Result<T, Error> {
+pub(crate) fn from_str<T: DeserializeOwned>(text: &str) -> Result<T, Error> {
     serde_saphyr::from_str::<T>(text).map_err(|e| {
         let pos = e.location().map(|loc| {
             let span = loc.span();

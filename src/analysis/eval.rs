@@ -17,7 +17,7 @@ use crate::syntax::ast::{BinOp, Expr, ExprKind, UnitText};
 
 /// A constant value: a quantity or a list of values (vectors, point lists).
 #[derive(Clone, Debug, PartialEq)]
-pub enum Val {
+pub(super) enum Val {
     Q(Quantity),
     List(Vec<Val>, Span),
 }
@@ -25,7 +25,7 @@ pub enum Val {
 impl Val {
     /// The flat numbers and their common dimension if this is a list of scalars
     /// (or a scalar) of one dimension, else None. Zeros fit any dimension.
-    pub fn scalars(&self) -> Option<(Vec<f64>, Option<Dim>)> {
+    pub(super) fn scalars(&self) -> Option<(Vec<f64>, Option<Dim>)> {
         match self {
             Val::Q(q) => Some((vec![q.value], dim_of(*q))),
             Val::List(items, _) => {
@@ -58,7 +58,7 @@ fn dim_of(q: Quantity) -> Option<Dim> {
 /// A linear form Σ coef[i]·var[i] + constant over one kind of variable.
 /// `dim` is the dimension of every term (the equation's dimension).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Lin {
+pub(super) struct Lin {
     pub coef: [f64; 6],
     pub kind: Option<VarKind>,
     pub constant: f64,
@@ -67,12 +67,12 @@ pub struct Lin {
 
 /// An evaluated expression in a constraint: a constant or a linear form.
 #[derive(Clone, Debug)]
-pub enum Lv {
+pub(super) enum Lv {
     C(Val),
     L(Lin),
 }
 
-pub struct Eval<'d> {
+pub(super) struct Eval<'d> {
     pub diags: &'d mut Vec<Diagnostic>,
 }
 
@@ -108,7 +108,7 @@ fn unit_of(u: &UnitText, diags: &mut Vec<Diagnostic>) -> Option<(f64, Dim)> {
     match units::parse_unit(&u.text) {
         Ok(v) => Some(v),
         Err(msg) => {
-            diags.push(Diagnostic::new(rules::UNKNOWN_UNIT, u.span, msg).primary("in this unit"));
+            diags.push(Diagnostic::new(rules::UNKNOWN_UNIT, u.span, msg.0).primary("in this unit"));
             None
         }
     }
@@ -133,7 +133,7 @@ impl Eval<'_> {
     }
 
     /// Evaluate a constant expression. Reports and returns None on error.
-    pub fn constant(&mut self, e: &Expr) -> Option<Val> {
+    pub(super) fn constant(&mut self, e: &Expr) -> Option<Val> {
         match self.walk(e, false)? {
             Lv::C(v) => Some(v),
             Lv::L(_) => {
@@ -150,7 +150,7 @@ impl Eval<'_> {
 
     /// Evaluate a constant scalar of the expected dimension.
     /// Bare numbers are accepted only for dimensionless quantities or zero.
-    pub fn scalar(&mut self, e: &Expr, want: Dim, what: &str) -> Option<f64> {
+    pub(super) fn scalar(&mut self, e: &Expr, want: Dim, what: &str) -> Option<f64> {
         match self.constant(e)? {
             Val::Q(q) => self.check_dim(q, want, e.span, what),
             Val::List(..) => {
@@ -166,7 +166,13 @@ impl Eval<'_> {
     }
 
     /// Check a quantity's dimension, reporting TF0102/TF0103.
-    pub fn check_dim(&mut self, q: Quantity, want: Dim, span: Span, what: &str) -> Option<f64> {
+    pub(super) fn check_dim(
+        &mut self,
+        q: Quantity,
+        want: Dim,
+        span: Span,
+        what: &str,
+    ) -> Option<f64> {
         if q.dim == want || (q.value == 0.0 && q.dim.is_none()) {
             return Some(q.value);
         }
@@ -202,7 +208,7 @@ impl Eval<'_> {
     }
 
     /// Evaluate a list of `n` scalars (or a scalar 0, broadcast) of one dimension.
-    pub fn vector(&mut self, e: &Expr, n: usize, want: Dim, what: &str) -> Option<Vec<f64>> {
+    pub(super) fn vector(&mut self, e: &Expr, n: usize, want: Dim, what: &str) -> Option<Vec<f64>> {
         let v = self.constant(e)?;
         if let Val::Q(q) = v
             && q.value == 0.0
@@ -240,7 +246,7 @@ impl Eval<'_> {
     }
 
     /// Evaluate an expression that may contain axis variables.
-    pub fn linear(&mut self, e: &Expr) -> Option<Lv> {
+    pub(super) fn linear(&mut self, e: &Expr) -> Option<Lv> {
         self.walk(e, true)
     }
 

@@ -20,7 +20,6 @@ pub(super) fn expectations(
     for b in blocks {
         for e in &b.items {
             let text = ctx.file.slice(e.span()).to_string();
-            let span = e.span();
             let kind = match e {
                 ast::Expectation::Reach { phase, within, .. } => {
                     let Some(phase) = names.resolve(ctx, phase) else {
@@ -138,7 +137,7 @@ pub(super) fn expectations(
                     }
                 }
             };
-            out.push(Expectation { text, kind, span });
+            out.push(Expectation { text, kind });
         }
     }
     out

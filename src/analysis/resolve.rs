@@ -97,7 +97,6 @@ impl Resolved<'_> {
         Some(CheckedTask {
             name: self.ast.name.name.clone(),
             doc: self.doc,
-            span: self.ast.span,
             plant: self.plant?,
             control: self.control?,
             sensor: self.sensor,

@@ -6,7 +6,7 @@
 use crate::model::units::Dim;
 
 #[derive(Clone, Copy)]
-pub enum Shape {
+pub(super) enum Shape {
     Scalar(Dim),
     Vector(Dim, usize),
     /// Comma-separated scalars of these dimensions (`noise 0.05 N, 0.002 N*m`).
@@ -16,7 +16,7 @@ pub enum Shape {
 }
 
 #[derive(Clone, Copy)]
-pub enum Range {
+pub(super) enum Range {
     Any,
     Positive,
     NonNegative,
@@ -24,7 +24,7 @@ pub enum Range {
     Direction,
 }
 
-pub struct Spec {
+pub(super) struct Spec {
     pub key: &'static str,
     pub shape: Shape,
     pub range: Range,
@@ -58,7 +58,7 @@ use Shape::*;
 const V3L: Shape = Vector(Dim::LENGTH, 3);
 const DIR: Shape = Vector(Dim::NONE, 3);
 
-pub static CARTESIAN: &[Spec] = &[
+pub(super) static CARTESIAN: &[Spec] = &[
     p(
         "mass",
         Scalar(Dim::MASS),
@@ -76,7 +76,7 @@ pub static CARTESIAN: &[Spec] = &[
         "principal inertia [kg·m²], typical 1e-3–1",
     ),
 ];
-pub static TWO_LINK: &[Spec] = &[
+pub(super) static TWO_LINK: &[Spec] = &[
     p(
         "link_lengths",
         Vector(Dim::LENGTH, 2),
@@ -118,7 +118,7 @@ pub static TWO_LINK: &[Spec] = &[
         "shoulder position in the world [m]",
     ),
 ];
-pub static MODEL_CARTESIAN: &[Spec] = &[
+pub(super) static MODEL_CARTESIAN: &[Spec] = &[
     p(
         "mass",
         Scalar(Dim::MASS),
@@ -136,7 +136,7 @@ pub static MODEL_CARTESIAN: &[Spec] = &[
         "controller's inertia estimate [kg·m²]",
     ),
 ];
-pub static MODEL_TWO_LINK: &[Spec] = &[p(
+pub(super) static MODEL_TWO_LINK: &[Spec] = &[p(
     "link_masses",
     Vector(Dim::MASS, 2),
     Positive,
@@ -144,7 +144,7 @@ pub static MODEL_TWO_LINK: &[Spec] = &[p(
     true,
     "estimated link masses [kg]",
 )];
-pub static LIMITS_CARTESIAN: &[Spec] = &[
+pub(super) static LIMITS_CARTESIAN: &[Spec] = &[
     p(
         "force",
         Scalar(Dim::FORCE),
@@ -162,7 +162,7 @@ pub static LIMITS_CARTESIAN: &[Spec] = &[
         "largest torque the plant may apply [N·m]",
     ),
 ];
-pub static LIMITS_TWO_LINK: &[Spec] = &[
+pub(super) static LIMITS_TWO_LINK: &[Spec] = &[
     p(
         "torque",
         Vector(Dim::TORQUE, 2),
@@ -180,7 +180,7 @@ pub static LIMITS_TWO_LINK: &[Spec] = &[
         "largest end-effector force [N]",
     ),
 ];
-pub static CONTROL: &[Spec] = &[p(
+pub(super) static CONTROL: &[Spec] = &[p(
     "rate",
     Scalar(Dim::FREQUENCY),
     Positive,
@@ -188,7 +188,7 @@ pub static CONTROL: &[Spec] = &[p(
     false,
     "control rate [Hz], typical 500 Hz–4 kHz",
 )];
-pub static SENSOR: &[Spec] = &[
+pub(super) static SENSOR: &[Spec] = &[
     p(
         "noise",
         Values(&[Dim::FORCE, Dim::TORQUE]),
@@ -214,7 +214,7 @@ pub static SENSOR: &[Spec] = &[
         "constant offset on force [N] and torque [N·m]",
     ),
 ];
-pub static TOOL: &[Spec] = &[
+pub(super) static TOOL: &[Spec] = &[
     p(
         "start",
         V3L,
@@ -299,7 +299,7 @@ const MAX_T: Spec = p(
     "damage limit: the largest contact torque the part tolerates [N·m]",
 );
 
-pub static WALL: &[Spec] = &[
+pub(super) static WALL: &[Spec] = &[
     p("position", V3L, Any, true, false, "a point on the wall [m]"),
     p(
         "normal",
@@ -315,7 +315,7 @@ pub static WALL: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub static PLANE: &[Spec] = &[
+pub(super) static PLANE: &[Spec] = &[
     p("point", V3L, Any, true, false, "a point on the plane [m]"),
     p(
         "normal",
@@ -331,7 +331,7 @@ pub static PLANE: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub static HOLE: &[Spec] = &[
+pub(super) static HOLE: &[Spec] = &[
     p(
         "position",
         V3L,
@@ -378,7 +378,7 @@ pub static HOLE: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub static SCREW: &[Spec] = &[
+pub(super) static SCREW: &[Spec] = &[
     p("position", V3L, Any, true, false, "screw head position [m]"),
     p(
         "axis",
@@ -434,7 +434,7 @@ pub static SCREW: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub static CRANK: &[Spec] = &[
+pub(super) static CRANK: &[Spec] = &[
     p("position", V3L, Any, true, false, "pivot position [m]"),
     p("axis", DIR, Direction, true, false, "crank axis"),
     p(
@@ -483,7 +483,7 @@ pub static CRANK: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub static SURFACE: &[Spec] = &[
+pub(super) static SURFACE: &[Spec] = &[
     p(
         "origin",
         V3L,
@@ -543,7 +543,7 @@ pub static SURFACE: &[Spec] = &[
 /// The kind of an environment declaration, before it is resolved into an
 /// [`crate::model::spec::EnvSpec`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum EnvKind {
+pub(super) enum EnvKind {
     Wall,
     Plane,
     Hole,
@@ -552,7 +552,7 @@ pub enum EnvKind {
     Surface,
 }
 
-pub fn env_schema(kind: EnvKind) -> &'static [Spec] {
+pub(super) fn env_schema(kind: EnvKind) -> &'static [Spec] {
     match kind {
         EnvKind::Wall => WALL,
         EnvKind::Plane => PLANE,
@@ -563,7 +563,7 @@ pub fn env_schema(kind: EnvKind) -> &'static [Spec] {
     }
 }
 
-pub const ENV_KINDS: &[(&str, EnvKind)] = &[
+pub(super) const ENV_KINDS: &[(&str, EnvKind)] = &[
     ("wall", EnvKind::Wall),
     ("plane", EnvKind::Plane),
     ("hole", EnvKind::Hole),
@@ -583,7 +583,7 @@ const fn g(key: &'static str, shape: Shape, range: Range, doc: &'static str) -> 
     }
 }
 
-pub static GAINS: &[Spec] = &[
+pub(super) static GAINS: &[Spec] = &[
     g(
         "bandwidth",
         Shape::Scalar(Dim::FREQUENCY),

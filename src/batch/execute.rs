@@ -197,7 +197,7 @@ where
 pub enum TraceError {
     Prepare(driver::PrepareError),
     Sim(SimError),
-    Plot(String),
+    Plot(crate::sim::DrawError),
 }
 
 impl std::fmt::Display for TraceError {
@@ -205,7 +205,7 @@ impl std::fmt::Display for TraceError {
         match self {
             TraceError::Prepare(e) => e.fmt(f),
             TraceError::Sim(e) => e.fmt(f),
-            TraceError::Plot(e) => write!(f, "plot: {e}"),
+            TraceError::Plot(e) => e.fmt(f),
         }
     }
 }

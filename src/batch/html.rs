@@ -8,6 +8,7 @@ use super::Param;
 use super::report::{BatchReport, CaseRecord};
 use super::summary::groups;
 use crate::model::outcome::Outcome;
+use crate::sim::plot::{DrawError, draw_error};
 use plotters::prelude::*;
 
 const PASS: RGBColor = RGBColor(30, 150, 60);
@@ -83,7 +84,7 @@ fn lin_label(v: &f64) -> String {
     crate::model::text::fmt_num(*v)
 }
 
-fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String, String> {
+fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String, DrawError> {
     let xlog = log_axis(cases, &x.path);
     let ylog = y.is_some_and(|y| log_axis(cases, &y.path));
     let at = |c: &CaseRecord, p: &Param, log: bool| {
@@ -99,7 +100,7 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, (520, 400)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(draw_error)?;
         let xs = range(cases.iter().filter_map(|c| at(c, x, xlog)));
         let (ys, y_desc) = match y {
             Some(y) => (
@@ -113,7 +114,7 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_error)?;
         chart
             .configure_mesh()
             .x_desc(desc(x, xlog))
@@ -122,7 +123,7 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
             .y_label_formatter(if ylog { &log_label } else { &lin_label })
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_error)?;
         let pts = cases.iter().filter_map(|c| {
             let px = at(c, x, xlog)?;
             let py = match y {
@@ -138,14 +139,14 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
             };
             Some(Circle::new((px, py), 4, color(c).filled()))
         });
-        chart.draw_series(pts).map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
+        chart.draw_series(pts).map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
     }
     Ok(out)
 }
 
 /// The pass rate over a 2-D grid: one cell per pair of values.
-fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, String> {
+fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, DrawError> {
     let uniq = |path: &str| {
         let mut v: Vec<f64> = cases.iter().filter_map(|c| value(c, path)).collect();
         v.sort_by(f64::total_cmp);
@@ -156,13 +157,13 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, Strin
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, (520, 400)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(draw_error)?;
         let mut chart = ChartBuilder::on(&root)
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..xv.len() as f64, 0.0..yv.len() as f64)
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_error)?;
         let xl = |v: &f64| {
             xv.get(v.floor() as usize)
                 .filter(|_| (v.fract() - 0.5).abs() < 0.01)
@@ -183,7 +184,7 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, Strin
             .x_desc(axis_name(x))
             .y_desc(axis_name(y))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_error)?;
         let mut cells = Vec::new();
         for (i, xa) in xv.iter().enumerate() {
             for (j, ya) in yv.iter().enumerate() {
@@ -214,14 +215,14 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, Strin
                 ));
             }
         }
-        chart.draw_series(cells).map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
+        chart.draw_series(cells).map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
     }
     Ok(out)
 }
 
 /// The plots of one group's sweep.
-fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, String> {
+fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, DrawError> {
     let Some(first) = cases.first() else {
         return Ok(Vec::new());
     };
@@ -250,7 +251,7 @@ fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, String> {
 }
 
 /// The page. `traces` are (case id, SVG) of the worst cases.
-pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, String> {
+pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, DrawError> {
     let mut h = String::new();
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
     h.push_str(&format!(
@@ -355,7 +356,7 @@ pub fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, St
 /// errors or case timeouts, which have no trace to show): not as expected
 /// first, then divergences, then failures, most failed expectations first;
 /// ties by plan order.
-pub fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
+pub(crate) fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
     let rank = |c: &CaseRecord| match c.result.outcome {
         Outcome::Diverged => 0,
         Outcome::Fail => 1,

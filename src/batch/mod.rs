@@ -22,7 +22,7 @@
 mod case;
 mod execute;
 mod expand;
-pub mod html;
+pub(crate) mod html;
 mod junit;
 pub mod manifest;
 mod merge;

@@ -3,7 +3,7 @@
 
 use super::inputs::dot6;
 use crate::model::bias::{BiasProblem, VelocityRow};
-use crate::qp::{self, Status};
+use crate::qp::{self, SolverError, Status};
 
 /// The bias problem of one phase, built once, re-solved as the speed changes.
 pub struct OnlineBias {
@@ -15,7 +15,7 @@ pub struct OnlineBias {
 }
 
 impl OnlineBias {
-    pub fn new(problem: &BiasProblem) -> Result<OnlineBias, String> {
+    pub fn new(problem: &BiasProblem) -> Result<OnlineBias, SolverError> {
         Ok(OnlineBias {
             solver: qp::Solver::new(&problem.qp)?,
             b: problem.qp.b(),

@@ -193,10 +193,16 @@ impl ExitStatus for WriteError {
     }
 }
 
+impl WriteError {
+    fn new(path: &std::path::Path, error: impl std::fmt::Display) -> WriteError {
+        WriteError {
+            path: path.to_path_buf(),
+            error: error.to_string(),
+        }
+    }
+}
+
 /// Write an output atomically.
 fn write(path: &std::path::Path, contents: &[u8]) -> Result<(), WriteError> {
-    crate::files::write_atomic(path, contents).map_err(|e| WriteError {
-        path: path.to_path_buf(),
-        error: e.to_string(),
-    })
+    crate::files::write_atomic(path, contents).map_err(|e| WriteError::new(path, e))
 }

@@ -2,7 +2,7 @@
 //! `.task`, compiled now, or a compiled artifact) and judge it; stream the
 //! trace CSV, keep a decimated copy for the plot; exit 0 pass, 1 fail.
 
-use super::{Color, Format, Usage, fail, write};
+use super::{Color, Format, Usage, WriteError, fail, write};
 use crate::diagnostic;
 use crate::driver::{self, Override, PrepareError};
 use crate::model::artifact::CompiledTask;
@@ -122,9 +122,9 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
         Some(p) => match crate::files::AtomicFile::create(p) {
             Ok(mut f) => match sim::csv_header(f.writer()) {
                 Ok(()) => Some(f),
-                Err(e) => return fail(&Usage(format!("{}: {e}", p.display()))),
+                Err(e) => return fail(&WriteError::new(p, e)),
             },
-            Err(e) => return fail(&Usage(format!("{}: {e}", p.display()))),
+            Err(e) => return fail(&WriteError::new(p, e)),
         },
         None => None,
     };
@@ -157,17 +157,17 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
     let wall_s = wall.elapsed().as_secs_f64();
     if let (Some(f), Some(p)) = (csv, &out.trace) {
         if let Some(e) = csv_error {
-            return fail(&Usage(format!("{}: {e}", p.display())));
+            return fail(&WriteError::new(p, e));
         }
         if let Err(e) = f.commit() {
-            return fail(&Usage(format!("{}: {e}", p.display())));
+            return fail(&WriteError::new(p, e));
         }
     }
     if let Some(p) = &out.plot {
         run.trace.samples = kept.map(sim::Decimator::into_samples).unwrap_or_default();
         let svg = match sim::plot::svg(&run.trace, artifact.plant.limits.force()) {
             Ok(s) => s,
-            Err(e) => return fail(&Usage(format!("plot: {e}"))),
+            Err(e) => return fail(&e),
         };
         if let Err(e) = write(p, svg.as_bytes()) {
             return fail(&e);

@@ -4,7 +4,7 @@ use crate::model::artifact::*;
 use crate::model::text::fmt_num;
 
 /// The readable per-phase table of `compile --explain`.
-pub fn explain(c: &CompiledTask) -> String {
+pub(crate) fn explain(c: &CompiledTask) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let _ = writeln!(

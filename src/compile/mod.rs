@@ -6,7 +6,7 @@
 mod explain;
 mod phase;
 
-pub use explain::explain;
+pub(crate) use explain::explain;
 
 use crate::analysis::lints;
 use crate::bias;
@@ -19,7 +19,7 @@ use crate::source::SourceFile;
 /// every phase has six independent motion rows and six independent wrench
 /// rows, so the inverses exist. The diagnostics are the bias QP's (TF0504,
 /// TF0505); an artifact with an infeasible bias records it in its `bias.status`.
-pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diagnostic>) {
+pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diagnostic>) {
     let tb = bias::solve(task, file);
     let phases = task
         .phases
@@ -50,7 +50,7 @@ pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diag
 
 /// Everything `taskframe lint` reports for a file: analysis diagnostics, then
 /// (for tasks that analyse clean of errors) the bias QP's, sorted by position.
-pub fn lint(file: &SourceFile) -> crate::analysis::Analysis {
+pub(crate) fn lint(file: &SourceFile) -> crate::analysis::Analysis {
     let mut a = crate::analysis::check(file);
     for t in &a.tasks {
         let tb = bias::solve(t, file);

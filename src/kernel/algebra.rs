@@ -22,14 +22,14 @@
 use nalgebra::{Matrix3, Matrix6, Vector6};
 
 /// Relative tolerance for rank decisions.
-pub const TOL: f64 = 1e-9;
+pub(crate) const TOL: f64 = 1e-9;
 
-pub type Row = [f64; 6];
+pub(crate) type Row = [f64; 6];
 
 /// Whether each row, taken in order, adds a new direction or repeats the span
 /// of earlier independent rows (then `on` lists those rows, by index).
 #[derive(Clone, Debug, PartialEq)]
-pub enum RowStatus {
+pub(crate) enum RowStatus {
     Independent,
     Dependent { on: Vec<usize> },
 }
@@ -55,7 +55,7 @@ fn reject(mut v: Row, basis: &[Row]) -> Row {
 
 /// Classify rows in order: each is independent of the earlier independent
 /// rows, or a combination of them (with the rows it combines).
-pub fn classify(rows: &[Row]) -> Vec<RowStatus> {
+pub(crate) fn classify(rows: &[Row]) -> Vec<RowStatus> {
     let mut basis: Vec<Row> = Vec::new();
     let mut indep: Vec<usize> = Vec::new();
     rows.iter()
@@ -101,7 +101,8 @@ fn combination(rows: &[Row], candidates: &[usize], r: &Row) -> Vec<usize> {
 }
 
 /// Number of independent rows.
-pub fn rank(rows: &[Row]) -> usize {
+#[cfg(test)]
+pub(crate) fn rank(rows: &[Row]) -> usize {
     classify(rows)
         .iter()
         .filter(|s| **s == RowStatus::Independent)
@@ -110,7 +111,7 @@ pub fn rank(rows: &[Row]) -> usize {
 
 /// An orthonormal basis of {x : a·x = 0 for every row a}, built from the
 /// coordinate axes first so that free directions read as axes when they are.
-pub fn null_space(rows: &[Row]) -> Vec<Row> {
+pub(crate) fn null_space(rows: &[Row]) -> Vec<Row> {
     let mut basis: Vec<Row> = Vec::new();
     for r in rows {
         let res = reject(*r, &basis);
@@ -135,7 +136,7 @@ pub fn null_space(rows: &[Row]) -> Vec<Row> {
 
 /// Largest |a·b| / (|a||b|) over pairs: 0 when every row of `a` is reciprocal
 /// to every row of `b` (t·w = 0).
-pub fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64)> {
+pub(crate) fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64)> {
     let mut out = Vec::new();
     for (i, x) in a.iter().enumerate() {
         for (j, y) in b.iter().enumerate() {
@@ -151,7 +152,7 @@ pub fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64)> {
 /// Assign six independent rows to axis slots: the permutation that maximizes
 /// the product of |R[slot][slot]|, so a row lands on the axis it mostly
 /// constrains (ties broken by the first permutation in lexicographic order).
-pub fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
+pub(crate) fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
     let mut best = [0, 1, 2, 3, 4, 5];
     let mut best_score = f64::NEG_INFINITY;
     permutations(&mut |p| {
@@ -183,7 +184,7 @@ fn permutations(f: &mut impl FnMut(&[usize; 6])) {
 }
 
 /// blockdiag(Rcᵀ, Rcᵀ): world twist (at the frame origin) → compliance-frame coordinates.
-pub fn frame_transform(rc: &Matrix3<f64>) -> Matrix6<f64> {
+pub(crate) fn frame_transform(rc: &Matrix3<f64>) -> Matrix6<f64> {
     let mut m = Matrix6::zeros();
     let t = rc.transpose();
     m.fixed_view_mut::<3, 3>(0, 0).copy_from(&t);
@@ -192,7 +193,7 @@ pub fn frame_transform(rc: &Matrix3<f64>) -> Matrix6<f64> {
 }
 
 /// Σ_traject = R⁻¹ diag(σ) R and Σ_force = Rᵀ (I − diag(σ)) R⁻ᵀ.
-pub fn projections(
+pub(crate) fn projections(
     r: &Matrix6<f64>,
     r_inv: &Matrix6<f64>,
     sigma: &[f64; 6],

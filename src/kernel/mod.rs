@@ -2,5 +2,5 @@
 //! constraint algebra of sections 7.1–7.3 and the sampled force loop of
 //! section 7.3.1.
 
-pub mod algebra;
+pub(crate) mod algebra;
 pub mod force_loop;

@@ -54,15 +54,6 @@ pub struct Uncertain {
 }
 
 impl Uncertain {
-    /// A value the controller knows exactly.
-    pub fn exact(value: f64) -> Uncertain {
-        Uncertain {
-            value,
-            estimate: value,
-            ratio_bounds: [1.0, 1.0],
-        }
-    }
-
     /// The range of true values the bound allows given the estimate.
     pub fn true_range(&self) -> [f64; 2] {
         [
@@ -301,19 +292,7 @@ pub enum EnvSpec {
     Surface(SurfaceSpec),
 }
 
-impl EnvSpec {
-    /// The kind's name as the language writes it (`environment board: plane`).
-    pub fn kind_name(&self) -> &'static str {
-        match self {
-            EnvSpec::Wall(_) => "wall",
-            EnvSpec::Plane(_) => "plane",
-            EnvSpec::Hole(_) => "hole",
-            EnvSpec::Screw(_) => "screw",
-            EnvSpec::Crank(_) => "crank",
-            EnvSpec::Surface(_) => "surface",
-        }
-    }
-}
+impl EnvSpec {}
 
 /// A wall or a plane: the tool touches it from the side its normal points to.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -438,18 +417,23 @@ impl SurfaceSpec {
     /// Point, unit tangent and unit normal at s (Example 7-1:
     /// R = (x'² + y'²)^(-1/2) [x' −y'; y' x']); `None` where the tangent vanishes.
     pub fn at(&self, s: f64) -> Option<SurfacePoint> {
+        let (dx, dy) = (self.curve.x.eval(s).1, self.curve.y.eval(s).1);
+        let n = (dx * dx + dy * dy).sqrt();
+        (n.is_finite() && n > 0.0).then(|| self.point(s))
+    }
+
+    /// [`SurfaceSpec::at`] everywhere: where the tangent vanishes, the frame of
+    /// a tangent of length 1e-12 (what the simulator's projection may visit).
+    pub fn point(&self, s: f64) -> SurfacePoint {
         let (x, dx) = self.curve.x.eval(s);
         let (y, dy) = self.curve.y.eval(s);
-        let n = (dx * dx + dy * dy).sqrt();
-        if !(n.is_finite() && n > 0.0) {
-            return None;
-        }
+        let n = (dx * dx + dy * dy).sqrt().max(1e-12);
         let (ex, ey) = (Vector3::from(self.x_axis), Vector3::from(self.y_axis));
-        Some(SurfacePoint {
+        SurfacePoint {
             point: Vector3::from(self.origin) + ex * x + ey * y,
             tangent: (ex * dx + ey * dy) / n,
             normal: (ey * dx - ex * dy) / n,
-        })
+        }
     }
 
     /// The normal of the curve's plane, x_axis × y_axis: the axis frames on the

@@ -47,8 +47,6 @@ pub enum PhaseRef {
 pub struct CheckedTask {
     pub name: String,
     pub doc: Option<String>,
-    #[serde(skip)]
-    pub span: Span,
     pub plant: Plant,
     pub control: Control,
     pub sensor: Option<Sensor>,
@@ -57,17 +55,6 @@ pub struct CheckedTask {
     pub frames: Vec<Frame>,
     pub phases: Vec<Phase>,
     pub expectations: Vec<Expectation>,
-}
-
-impl CheckedTask {
-    /// The name of a phase reference as the language writes it.
-    pub fn phase_name(&self, r: PhaseRef) -> &str {
-        match r {
-            PhaseRef::Phase(i) => &self.phases[i.0].name,
-            PhaseRef::Done => "done",
-            PhaseRef::Fail => "fail",
-        }
-    }
 }
 
 /// Where the compliance frame's origin is, over time.
@@ -423,6 +410,4 @@ pub struct Expectation {
     pub text: String,
     #[serde(flatten)]
     pub kind: ExpectKind,
-    #[serde(skip)]
-    pub span: Span,
 }

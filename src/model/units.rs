@@ -177,30 +177,43 @@ pub const ATOMS: &[&str] = &[
     "kHz", "N", "kN", "mN",
 ];
 
+/// Text that is not a unit, or not a number with one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnitError(pub String);
+
+impl fmt::Display for UnitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
 /// `-1.5 mm` → (−1.5, "mm", scale to SI, dimension); `0.3` → dimensionless.
-pub fn quantity(text: &str) -> Result<(f64, String, f64, Dim), String> {
+pub fn quantity(text: &str) -> Result<(f64, String, f64, Dim), UnitError> {
     let t = text.trim();
     // the longest prefix that is a number
     let split = (1..=t.len())
         .rev()
         .filter(|&i| t.is_char_boundary(i))
         .find(|&i| t[..i].trim().parse::<f64>().is_ok())
-        .ok_or_else(|| format!("`{t}` is not a number with an optional unit"))?;
-    let number: f64 = t[..split].trim().parse().map_err(|_| format!("`{t}`"))?;
+        .ok_or_else(|| UnitError(format!("`{t}` is not a number with an optional unit")))?;
+    let number: f64 = t[..split]
+        .trim()
+        .parse()
+        .map_err(|_| UnitError(format!("`{t}`")))?;
     if !number.is_finite() {
-        return Err(format!("`{t}` is not a finite number"));
+        return Err(UnitError(format!("`{t}` is not a finite number")));
     }
     let unit = t[split..].trim();
     if unit.is_empty() {
         return Ok((number, String::new(), 1.0, Dim::NONE));
     }
-    let (scale, dim) = parse_unit(unit).map_err(|e| format!("`{t}`: {e}"))?;
+    let (scale, dim) = parse_unit(unit).map_err(|e| UnitError(format!("`{t}`: {e}")))?;
     Ok((number, unit.to_string(), scale, dim))
 }
 
 /// Parse a unit text such as `N*m/rad`, `kg*m^2`, `mm/rev` into scale and dimension.
 /// `*` and `/` associate left to right (`N/m*s` is (N/m)*s). Errors name the bad atom.
-pub fn parse_unit(text: &str) -> Result<(f64, Dim), String> {
+pub fn parse_unit(text: &str) -> Result<(f64, Dim), UnitError> {
     let mut scale = 1.0;
     let mut dim = Dim::NONE;
     let mut op = '*';
@@ -213,11 +226,11 @@ pub fn parse_unit(text: &str) -> Result<(f64, Dim), String> {
                 n.trim(),
                 e.trim()
                     .parse::<i8>()
-                    .map_err(|_| format!("bad exponent in `{term}`"))?,
+                    .map_err(|_| UnitError(format!("bad exponent in `{term}`")))?,
             ),
             None => (term, 1),
         };
-        let (s, d) = atom(name).ok_or_else(|| format!("unknown unit `{name}`"))?;
+        let (s, d) = atom(name).ok_or_else(|| UnitError(format!("unknown unit `{name}`")))?;
         let (s, d) = (s.powi(exp as i32), d.powi(exp));
         if op == '*' {
             scale *= s;
@@ -261,7 +274,7 @@ mod tests {
         assert_eq!(d.times(Dim::ANGULAR_VELOCITY), Dim::VELOCITY);
         assert_eq!(parse_unit("N*s/m").unwrap().1, Dim::DAMPING);
         assert_eq!(parse_unit("deg/s").unwrap().1, Dim::ANGULAR_VELOCITY);
-        assert!(parse_unit("N*furlong").unwrap_err().contains("furlong"));
+        assert!(parse_unit("N*furlong").unwrap_err().0.contains("furlong"));
         assert_ne!(Dim::TORQUE, Dim::ROT_STIFFNESS);
     }
 

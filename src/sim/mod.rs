@@ -25,11 +25,11 @@
 
 pub mod control;
 mod disturbance;
-pub mod env;
+mod env;
 mod frames;
 mod machine;
-pub mod plant;
-pub mod plot;
+mod plant;
+pub(crate) mod plot;
 mod runtime;
 mod sensor;
 mod signals;
@@ -38,6 +38,7 @@ pub mod verdict;
 
 use crate::model::artifact::CompiledTask;
 pub use crate::model::outcome::{Ending, FailedBy};
+pub use plot::DrawError;
 pub use runtime::{Runtime, Step};
 pub use signals::{Signals, compare};
 pub use trace::{Decimator, Sample, Trace, csv_header, csv_row, trace_csv};

@@ -8,17 +8,38 @@
 use super::Trace;
 use plotters::prelude::*;
 
+/// A drawing that plotters could not make.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawError(pub String);
+
+impl std::fmt::Display for DrawError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "drawing: {}", self.0)
+    }
+}
+
+impl crate::model::outcome::ExitStatus for DrawError {
+    fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
+/// Turn plotters' error into ours.
+pub(crate) fn draw_error(e: impl std::fmt::Display) -> DrawError {
+    DrawError(e.to_string())
+}
+
 const PHASE_COLORS: [RGBColor; 2] = [RGBColor(240, 240, 250), RGBColor(250, 245, 235)];
 
 /// Render the trace as SVG text.
-pub fn svg(trace: &Trace, force_limit: f64) -> Result<String, String> {
+pub(crate) fn svg(trace: &Trace, force_limit: f64) -> Result<String, DrawError> {
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, (1000, 900)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(draw_error)?;
         let root = root
             .titled(&format!("task `{}`", trace.task), ("sans-serif", 20))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_error)?;
         let panels = root.split_evenly((3, 2));
         let t_end = trace.samples.last().map_or(1.0, |s| s.t).max(1e-3);
         // at most ~2000 points a series: a long run stays a small file
@@ -60,13 +81,13 @@ pub fn svg(trace: &Trace, force_limit: f64) -> Result<String, String> {
                 .x_label_area_size(24)
                 .y_label_area_size(48)
                 .build_cartesian_2d(0.0..t_end, lo..hi)
-                .map_err(|e| e.to_string())?;
+                .map_err(draw_error)?;
             chart
                 .configure_mesh()
                 .x_desc("t [s]")
                 .light_line_style(WHITE)
                 .draw()
-                .map_err(|e| e.to_string())?;
+                .map_err(draw_error)?;
             // phase bands
             for (i, (_, t0)) in trace.entries.iter().enumerate() {
                 let t1 = trace.entries.get(i + 1).map_or(t_end, |e| e.1);
@@ -75,28 +96,28 @@ pub fn svg(trace: &Trace, force_limit: f64) -> Result<String, String> {
                         [(*t0, lo), (t1, hi)],
                         PHASE_COLORS[i % 2].filled(),
                     )))
-                    .map_err(|e| e.to_string())?;
+                    .map_err(draw_error)?;
             }
             chart
                 .draw_series(LineSeries::new(points().map(|s| (s.t, value(s))), &BLUE))
-                .map_err(|e| e.to_string())?;
+                .map_err(draw_error)?;
             if force {
                 chart
                     .draw_series(LineSeries::new(
                         points().map(|s| (s.t, s.setpoint_wrench[axis])),
                         &RED,
                     ))
-                    .map_err(|e| e.to_string())?;
+                    .map_err(draw_error)?;
                 for lim in [force_limit, -force_limit] {
                     if lim.is_finite() && lim > lo && lim < hi {
                         chart
                             .draw_series(LineSeries::new([(0.0, lim), (t_end, lim)], &BLACK))
-                            .map_err(|e| e.to_string())?;
+                            .map_err(draw_error)?;
                     }
                 }
             }
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present().map_err(draw_error)?;
     }
     Ok(out)
 }

@@ -165,13 +165,13 @@ impl<'a> Runtime<'a> {
         let envs = task
             .environments
             .iter()
-            .map(|e| Env::new(e, tool_radius).map_err(SimError::Unsupported))
+            .map(|e| Env::new(e, tool_radius))
             .collect::<Result<Vec<_>, _>>()?;
         // every phase's controller builds: a phase entered later cannot fail
         for p in &task.phases {
-            Controller::new(p).map_err(SimError::Unsupported)?;
+            Controller::new(p)?;
         }
-        let controller = Controller::new(&task.phases[0]).map_err(SimError::Unsupported)?;
+        let controller = Controller::new(&task.phases[0])?;
         let frames = task
             .phases
             .iter()
@@ -277,8 +277,7 @@ impl<'a> Runtime<'a> {
             Next::Stay => {}
             Next::Ended(e) => return Ok(Step::Ended(e)),
             Next::Entered(i) => {
-                self.controller =
-                    Controller::new(&self.task.phases[i.0]).map_err(SimError::Unsupported)?;
+                self.controller = Controller::new(&self.task.phases[i.0])?;
                 return Ok(Step::Running);
             }
         }

@@ -218,17 +218,6 @@ pub enum CmpOp {
     Ge,
 }
 
-impl CmpOp {
-    pub fn symbol(self) -> &'static str {
-        match self {
-            CmpOp::Lt => "<",
-            CmpOp::Le => "<=",
-            CmpOp::Gt => ">",
-            CmpOp::Ge => ">=",
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub enum Cond {
     Or(Vec<Cond>, Span),

@@ -120,11 +120,12 @@ pub(super) fn value_of(
     file: &SourceFile,
 ) -> Result<(Value, f64, Dim), ManifestError> {
     let text = s.value.text();
-    let (number, unit, scale, dim) = units::quantity(&text).map_err(|e| {
-        ManifestError::at(s.pos, file, "not a value").label(e).help(
+    let (number, unit, scale, dim) =
+        units::quantity(&text).map_err(|e| {
+            ManifestError::at(s.pos, file, "not a value").label(e.0).help(
             "write a number with an optional unit, as in the task: `0.4`, `1.5 mm`, `2e4 N/m`",
         )
-    })?;
+        })?;
     Ok((Value { text, number, unit }, scale, dim))
 }
 

@@ -8,14 +8,14 @@ use serde::de::{Deserializer, MapAccess, Visitor};
 /// A scalar as written: a YAML number, or text such as `-1.5 mm`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged)]
-pub enum Scalar {
+pub(crate) enum Scalar {
     Int(i64),
     Num(f64),
     Text(String),
 }
 
 impl Scalar {
-    pub fn text(&self) -> String {
+    pub(crate) fn text(&self) -> String {
         match self {
             Scalar::Int(i) => i.to_string(),
             Scalar::Num(x) => x.to_string(),
@@ -26,7 +26,7 @@ impl Scalar {
 
 /// A YAML mapping read in the order written (serde maps would sort it).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Ordered<V>(pub Vec<(Located<String>, V)>);
+pub(super) struct Ordered<V>(pub Vec<(Located<String>, V)>);
 
 impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {

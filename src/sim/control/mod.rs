@@ -24,6 +24,7 @@ mod sliding;
 
 pub use path::path_point;
 
+use super::SimError;
 use crate::bias::OnlineBias;
 use crate::model::artifact::{
     CompiledPhase, ControllerKind, M6, Mode, Origin, Path as PathSpec, Setpoint,
@@ -191,7 +192,7 @@ fn m6(a: &M6) -> Matrix6<f64> {
 }
 
 impl Controller {
-    pub fn new(p: &CompiledPhase) -> Result<Controller, String> {
+    pub fn new(p: &CompiledPhase) -> Result<Controller, SimError> {
         let coords = Coordinates::new(p)?;
         let law = match p.controller {
             ControllerKind::Hybrid => Law::Hybrid(hybrid::Hybrid::new(p)),
@@ -233,11 +234,11 @@ impl Controller {
 }
 
 impl Coordinates {
-    fn new(p: &CompiledPhase) -> Result<Coordinates, String> {
+    fn new(p: &CompiledPhase) -> Result<Coordinates, SimError> {
         let r_task = Matrix6::from_fn(|i, j| p.slots[i].row.coef[j]);
-        let r_task_inv = r_task
-            .try_inverse()
-            .ok_or_else(|| format!("phase `{}`: singular task coordinates", p.name))?;
+        let r_task_inv = r_task.try_inverse().ok_or_else(|| {
+            SimError::Invalid(format!("phase `{}`: singular task coordinates", p.name))
+        })?;
         let refs = p
             .slots
             .iter()
@@ -259,10 +260,10 @@ impl Coordinates {
                     path: *path,
                     component: *component,
                 })),
-                (Mode::Motion, other) => Err(format!(
+                (Mode::Motion, other) => Err(SimError::Invalid(format!(
                     "phase `{}`: a motion coordinate with setpoint {other:?}",
                     p.name
-                )),
+                ))),
             })
             .collect::<Result<Vec<_>, _>>()?;
         let g = &p.gains;
@@ -277,7 +278,10 @@ impl Coordinates {
             kd: std::array::from_fn(|i| g.K_D[i][i]),
             forces: force_rows(p),
             online: match (&p.bias.problem, p.bias.resolve_every) {
-                (Some(problem), Some(n)) => Some((OnlineBias::new(problem)?, n)),
+                (Some(problem), Some(n)) => Some((
+                    OnlineBias::new(problem).map_err(|e| SimError::Invalid(e.to_string()))?,
+                    n,
+                )),
                 _ => None,
             },
             ticks: 0,

@@ -14,8 +14,7 @@ use nalgebra::Vector3;
 const OMEGA_EPS: f64 = 0.1;
 
 #[derive(Clone, Debug)]
-pub struct Crank {
-    pub name: String,
+pub(crate) struct Crank {
     pub pivot: Vector3<f64>,
     pub axis: Vector3<f64>,
     /// Direction of angle 0 (⟂ axis).
@@ -31,9 +30,8 @@ pub struct Crank {
 }
 
 impl Crank {
-    pub fn new(e: &Environment, spec: &CrankSpec) -> Crank {
+    pub(crate) fn new(e: &Environment, spec: &CrankSpec) -> Crank {
         Crank {
-            name: e.name.clone(),
             pivot: Vector3::from(spec.position),
             axis: Vector3::from(spec.axis).normalize(),
             zero: Vector3::from(spec.zero),
@@ -48,7 +46,7 @@ impl Crank {
     }
 
     /// Handle point and its velocity.
-    pub fn handle(&self) -> (Vector3<f64>, Vector3<f64>) {
+    pub(crate) fn handle(&self) -> (Vector3<f64>, Vector3<f64>) {
         let radial = self.zero * self.theta.cos() + self.axis.cross(&self.zero) * self.theta.sin();
         let tangent = self.axis.cross(&radial);
         (
@@ -57,7 +55,7 @@ impl Crank {
         )
     }
 
-    pub fn contact(&self, tip: &Tip) -> ContactForce {
+    pub(crate) fn contact(&self, tip: &Tip) -> ContactForce {
         let (h, hv) = self.handle();
         let force = -(tip.p - h) * self.k - (tip.v - hv) * self.c;
         ContactForce {
@@ -68,7 +66,7 @@ impl Crank {
         }
     }
 
-    pub fn advance(&mut self, tip: &Tip, dt: f64) {
+    pub(crate) fn advance(&mut self, tip: &Tip, dt: f64) {
         let (h, _) = self.handle();
         // the tool pushes the handle with −(force on the tool)
         let on_handle = -self.contact(tip).force;
@@ -81,7 +79,7 @@ impl Crank {
 
     /// Stiffest rate [1/s]: the grip on the tool, the grip on the crank's inertia
     /// at the handle, and the regularized joint friction.
-    pub fn rate(&self, m: f64) -> f64 {
+    pub(crate) fn rate(&self, m: f64) -> f64 {
         let m_handle = self.inertia / (self.radius * self.radius);
         (self.k / m)
             .sqrt()

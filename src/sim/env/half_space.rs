@@ -8,8 +8,7 @@ use crate::model::spec::{Environment, HalfSpaceSpec};
 use nalgebra::Vector3;
 
 #[derive(Clone, Debug)]
-pub struct HalfSpace {
-    pub name: String,
+pub(crate) struct HalfSpace {
     /// A point of the surface and its outward normal (towards the tool), world.
     pub point: Vector3<f64>,
     pub normal: Vector3<f64>,
@@ -20,9 +19,8 @@ pub struct HalfSpace {
 }
 
 impl HalfSpace {
-    pub fn new(e: &Environment, h: &HalfSpaceSpec) -> HalfSpace {
+    pub(crate) fn new(e: &Environment, h: &HalfSpaceSpec) -> HalfSpace {
         HalfSpace {
-            name: e.name.clone(),
             point: Vector3::from(h.point),
             normal: Vector3::from(h.normal).normalize(),
             k: e.contact.stiffness.value.value,
@@ -32,7 +30,7 @@ impl HalfSpace {
     }
 
     #[inline]
-    pub fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
+    pub(crate) fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
         let depth = (self.point - p).dot(&self.normal);
         if depth <= 0.0 {
             return ContactForce {
@@ -56,7 +54,7 @@ impl HalfSpace {
 
     /// Stiffest rate this contact adds to the dynamics of a body of mass m
     /// pushed with at most `f_max`: √(k/m), (c + μ f_max/v_ε)/m [1/s].
-    pub fn rate(&self, m: f64, f_max: f64) -> f64 {
+    pub(crate) fn rate(&self, m: f64, f_max: f64) -> f64 {
         (self.k / m)
             .sqrt()
             .max((self.c + self.mu * f_max / V_EPS) / m)
@@ -69,7 +67,6 @@ mod tests {
 
     fn plane(mu: f64) -> HalfSpace {
         HalfSpace {
-            name: "p".into(),
             point: Vector3::zeros(),
             normal: Vector3::z(),
             k: 1e4,

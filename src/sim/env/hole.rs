@@ -22,11 +22,11 @@
 
 use super::{ContactForce, Tip, V_EPS};
 use crate::model::spec::{Environment, HoleSpec};
+use crate::sim::SimError;
 use nalgebra::Vector3;
 
 #[derive(Clone, Debug)]
-pub struct Hole {
-    pub name: String,
+pub(crate) struct Hole {
     pub origin: Vector3<f64>,
     pub axis: Vector3<f64>,
     /// Hole radius D/2, chamfer width c, depth L, peg radius d/2 [m].
@@ -40,18 +40,17 @@ pub struct Hole {
 }
 
 impl Hole {
-    pub fn new(e: &Environment, spec: &HoleSpec, peg_radius: f64) -> Result<Hole, String> {
+    pub(crate) fn new(e: &Environment, spec: &HoleSpec, peg_radius: f64) -> Result<Hole, SimError> {
         let radius = spec.diameter / 2.0;
         if peg_radius >= radius {
-            return Err(format!(
+            return Err(SimError::Unsupported(format!(
                 "the peg ({:.3} mm) does not fit `{}` ({:.3} mm)",
                 2e3 * peg_radius,
                 e.name,
                 2e3 * radius
-            ));
+            )));
         }
         Ok(Hole {
-            name: e.name.clone(),
             origin: Vector3::from(spec.position),
             axis: Vector3::from(spec.axis).normalize(),
             radius,
@@ -88,7 +87,7 @@ impl Hole {
         out.depth = out.depth.max(delta);
     }
 
-    pub fn contact(&self, tip: &Tip) -> ContactForce {
+    pub(crate) fn contact(&self, tip: &Tip) -> ContactForce {
         let a = self.axis;
         let mut out = ContactForce {
             depth: f64::NEG_INFINITY,
@@ -161,7 +160,7 @@ impl Hole {
     }
 
     /// Stiffest rate [1/s] for a tool of mass m pushed with ≤ f_max.
-    pub fn rate(&self, m: f64, f_max: f64) -> f64 {
+    pub(crate) fn rate(&self, m: f64, f_max: f64) -> f64 {
         (self.k / m)
             .sqrt()
             .max((self.c + self.mu * f_max / V_EPS) / m)

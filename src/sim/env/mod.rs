@@ -15,21 +15,22 @@ mod hole;
 mod screw;
 mod surface;
 
-pub use crank::Crank;
-pub use half_space::HalfSpace;
-pub use hole::Hole;
-pub use screw::Screw;
-pub use surface::Surface;
+pub(super) use crank::Crank;
+pub(super) use half_space::HalfSpace;
+pub(super) use hole::Hole;
+pub(super) use screw::Screw;
+pub(super) use surface::Surface;
 
+use super::SimError;
 use crate::model::spec::{EnvSpec, Environment};
 use nalgebra::Vector3;
 
 /// Regularization speed of Coulomb friction [m/s].
-pub const V_EPS: f64 = 1e-3;
+pub(super) const V_EPS: f64 = 1e-3;
 
 /// What one environment does to the tool at one instant.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct ContactForce {
+pub(super) struct ContactForce {
     /// Force on the tool at its tip, world [N].
     pub force: Vector3<f64>,
     /// Torque on the tool, world [N·m] (zero for point contacts).
@@ -41,7 +42,7 @@ pub struct ContactForce {
 /// The tool as the environments see it: tip position and velocity, angular
 /// velocity, and the tool's own axis (its z), world.
 #[derive(Clone, Copy, Debug)]
-pub struct Tip {
+pub(super) struct Tip {
     pub p: Vector3<f64>,
     pub v: Vector3<f64>,
     pub w: Vector3<f64>,
@@ -50,7 +51,7 @@ pub struct Tip {
 
 /// Any simulated environment.
 #[derive(Clone, Debug)]
-pub enum Env {
+pub(super) enum Env {
     HalfSpace(HalfSpace),
     Surface(Surface),
     Screw(Screw),
@@ -61,7 +62,7 @@ pub enum Env {
 impl Env {
     /// `tool_radius` [m]: the bit's (or peg's) radius. A peg that does not fit
     /// its hole is refused.
-    pub fn new(e: &Environment, tool_radius: f64) -> Result<Env, String> {
+    pub(super) fn new(e: &Environment, tool_radius: f64) -> Result<Env, SimError> {
         Ok(match &e.spec {
             EnvSpec::Wall(h) | EnvSpec::Plane(h) => Env::HalfSpace(HalfSpace::new(e, h)),
             EnvSpec::Surface(sf) => Env::Surface(Surface::new(e, sf)),
@@ -71,18 +72,8 @@ impl Env {
         })
     }
 
-    pub fn name(&self) -> &str {
-        match self {
-            Env::HalfSpace(h) => &h.name,
-            Env::Surface(s) => &s.plane.name,
-            Env::Screw(s) => &s.name,
-            Env::Crank(c) => &c.name,
-            Env::Hole(h) => &h.name,
-        }
-    }
-
     #[inline]
-    pub fn contact(&self, tip: &Tip) -> ContactForce {
+    pub(super) fn contact(&self, tip: &Tip) -> ContactForce {
         match self {
             Env::HalfSpace(h) => h.contact(&tip.p, &tip.v),
             Env::Surface(s) => s.contact(&tip.p, &tip.v),
@@ -93,7 +84,7 @@ impl Env {
     }
 
     /// Advance the environment's own state (the screw's angle) by dt.
-    pub fn advance(&mut self, tip: &Tip, dt: f64) {
+    pub(super) fn advance(&mut self, tip: &Tip, dt: f64) {
         match self {
             Env::Screw(s) => s.advance(tip, dt),
             Env::Crank(c) => c.advance(tip, dt),
@@ -102,7 +93,7 @@ impl Env {
     }
 
     /// Something that happened to the environment (a cam-out), once.
-    pub fn take_event(&mut self) -> Option<String> {
+    pub(super) fn take_event(&mut self) -> Option<String> {
         match self {
             Env::Screw(s) => s.take_event(),
             _ => None,
@@ -110,10 +101,10 @@ impl Env {
     }
 
     /// Stiffest rate [1/s] this environment adds for a tool of mass m pushed with ≤ f_max.
-    pub fn rate(&self, m: f64, f_max: f64) -> f64 {
+    pub(super) fn rate(&self, m: f64, f_max: f64) -> f64 {
         match self {
             Env::HalfSpace(h) => h.rate(m, f_max),
-            Env::Surface(s) => s.plane.rate(m, f_max),
+            Env::Surface(s) => s.rate(m, f_max),
             Env::Screw(s) => s.rate(m),
             Env::Crank(c) => c.rate(m),
             Env::Hole(h) => h.rate(m, f_max),

@@ -28,7 +28,7 @@ const OMEGA_EPS: f64 = 0.5;
 const SEAT_ANGLE: f64 = 0.2;
 
 #[derive(Clone, Debug)]
-pub struct Screw {
+pub(crate) struct Screw {
     pub name: String,
     pub axis: Vector3<f64>,
     pub position: Vector3<f64>,
@@ -52,7 +52,7 @@ pub struct Screw {
 }
 
 impl Screw {
-    pub fn new(e: &Environment, spec: &ScrewSpec, bit_radius: f64) -> Screw {
+    pub(crate) fn new(e: &Environment, spec: &ScrewSpec, bit_radius: f64) -> Screw {
         let k = e.contact.stiffness.value.value;
         Screw {
             name: e.name.clone(),
@@ -75,7 +75,7 @@ impl Screw {
     }
 
     /// Depth the screw has gone in [m].
-    pub fn depth(&self) -> f64 {
+    pub(crate) fn depth(&self) -> f64 {
         -self.pitch * self.phi
     }
 
@@ -101,7 +101,7 @@ impl Screw {
         (fa, twist)
     }
 
-    pub fn contact(&self, tip: &Tip) -> ContactForce {
+    pub(crate) fn contact(&self, tip: &Tip) -> ContactForce {
         let delta = self.delta(tip);
         let (fa, twist) = self.coupling(tip);
         if delta <= 0.0 {
@@ -125,7 +125,7 @@ impl Screw {
         }
     }
 
-    pub fn advance(&mut self, tip: &Tip, dt: f64) {
+    pub(crate) fn advance(&mut self, tip: &Tip, dt: f64) {
         let (fa, twist) = self.coupling(tip);
         if !self.cammed_out && twist.abs() > fa * self.cam_out {
             self.cammed_out = true;
@@ -155,13 +155,13 @@ impl Screw {
     }
 
     /// The event since the last call, if any.
-    pub fn take_event(&mut self) -> Option<String> {
+    pub(crate) fn take_event(&mut self) -> Option<String> {
         self.event.take()
     }
 
     /// Stiffest rate [1/s]: the bit's spring on the tool, the recess in torsion,
     /// and the regularized thread friction.
-    pub fn rate(&self, m: f64) -> f64 {
+    pub(crate) fn rate(&self, m: f64) -> f64 {
         (self.k / m)
             .sqrt()
             .max((K_TWIST / J_SCREW).sqrt())

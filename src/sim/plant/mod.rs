@@ -6,14 +6,14 @@
 mod rigid;
 mod two_link;
 
-pub use rigid::{Body, Inertial};
-pub use two_link::{Trig, TwoLink};
+pub(super) use rigid::{Body, Inertial};
+pub(super) use two_link::{Trig, TwoLink};
 
 use super::control::Command;
 use super::env::Tip;
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3, Vector6};
 
-pub enum Plant {
+pub(super) enum Plant {
     Rigid {
         body: Body,
         inertial: Inertial,
@@ -32,7 +32,7 @@ pub enum Plant {
 
 /// What is held over a control tick.
 #[derive(Clone, Copy, Debug)]
-pub enum Actuation {
+pub(super) enum Actuation {
     /// World force and torque at the tip.
     Wrench(Vector3<f64>, Vector3<f64>),
     /// Joint torques.
@@ -52,7 +52,7 @@ fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
 impl Plant {
     /// The tool as the environments see it (one evaluation of the arm's
     /// kinematics).
-    pub fn tip(&self) -> Tip {
+    pub(super) fn tip(&self) -> Tip {
         match self {
             Plant::Rigid { body, .. } => Tip {
                 p: body.p,
@@ -87,7 +87,7 @@ impl Plant {
         }
     }
 
-    pub fn p(&self) -> Vector3<f64> {
+    pub(super) fn p(&self) -> Vector3<f64> {
         match self {
             Plant::Rigid { body, .. } => body.p,
             Plant::Arm { arm, z, .. } => {
@@ -97,24 +97,7 @@ impl Plant {
         }
     }
 
-    pub fn v(&self) -> Vector3<f64> {
-        match self {
-            Plant::Rigid { body, .. } => body.v,
-            Plant::Arm { arm, .. } => {
-                let v = arm.tip_velocity();
-                Vector3::new(v.x, v.y, 0.0)
-            }
-        }
-    }
-
-    pub fn w(&self) -> Vector3<f64> {
-        match self {
-            Plant::Rigid { body, .. } => body.w,
-            Plant::Arm { arm, .. } => Vector3::new(0.0, 0.0, arm.qd[0] + arm.qd[1]),
-        }
-    }
-
-    pub fn q(&self) -> UnitQuaternion<f64> {
+    pub(super) fn q(&self) -> UnitQuaternion<f64> {
         match self {
             Plant::Rigid { body, .. } => body.q,
             Plant::Arm {
@@ -126,14 +109,14 @@ impl Plant {
         }
     }
 
-    pub fn energy(&self) -> f64 {
+    pub(super) fn energy(&self) -> f64 {
         match self {
             Plant::Rigid { body, inertial } => body.energy(inertial),
             Plant::Arm { arm, .. } => arm.energy(),
         }
     }
 
-    pub fn is_finite(&self) -> bool {
+    pub(super) fn is_finite(&self) -> bool {
         match self {
             Plant::Rigid { body, .. } => body.is_finite(),
             Plant::Arm { arm, .. } => arm.is_finite(),
@@ -143,7 +126,7 @@ impl Plant {
     /// The estimated inertia at the tip for forces, world axes: (J Ĥ⁻¹ Jᵀ)⁻¹ of
     /// the arm in its plane (7-29), with the total estimated mass out of it;
     /// `None` for the rigid body (its m̂ applies) and at a singularity.
-    pub fn tip_inertia(&self) -> Option<Matrix3<f64>> {
+    pub(super) fn tip_inertia(&self) -> Option<Matrix3<f64>> {
         let Plant::Arm { arm, .. } = self else {
             return None;
         };
@@ -171,7 +154,7 @@ impl Plant {
     /// The lightest effective mass at the tip [kg], for the step size: the
     /// body's mass, or for the arm m₂/4 (link 2 turning about joint 2 moves its
     /// midpoint mass at half the tip's speed).
-    pub fn lightest_mass(&self) -> f64 {
+    pub(super) fn lightest_mass(&self) -> f64 {
         match self {
             Plant::Rigid { inertial, .. } => inertial.mass,
             Plant::Arm { arm, .. } => arm.m[1] / 4.0,
@@ -180,7 +163,7 @@ impl Plant {
 
     /// Turn a command (compliance frame, axes `rc`) into what is held over the
     /// tick, saturated; and the Cartesian wrench that stands for it (frame).
-    pub fn actuate(
+    pub(super) fn actuate(
         &self,
         cmd: &Command,
         rc: &Matrix3<f64>,
@@ -212,7 +195,7 @@ impl Plant {
     /// `contact` evaluates (world force and torque at the tip) at the start and
     /// after the drift: kick ½dt, drift dt, kick ½dt. Returns the tip at the
     /// start of the step (what the environments advance from).
-    pub fn leapfrog(
+    pub(super) fn leapfrog(
         &mut self,
         a: &Actuation,
         dt: f64,
@@ -261,7 +244,6 @@ mod tests {
         // a 0.1 kg body bouncing on a 1e7 N/m wall (the stiffest case) with leapfrog at ω·dt = 0.2
         use crate::sim::env::HalfSpace;
         let wall = HalfSpace {
-            name: "w".into(),
             point: nalgebra::Vector3::zeros(),
             normal: nalgebra::Vector3::z(),
             k: 1e7,

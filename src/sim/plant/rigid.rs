@@ -14,7 +14,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Mass [kg] and body-frame inertia tensor [kg·m²].
 #[derive(Clone, Debug)]
-pub struct Inertial {
+pub(crate) struct Inertial {
     pub mass: f64,
     pub inertia: Matrix3<f64>,
 }
@@ -22,7 +22,7 @@ pub struct Inertial {
 /// Pose and twist of the body, world frame: tip position [m], orientation,
 /// linear velocity [m/s], angular velocity [rad/s].
 #[derive(Clone, Debug)]
-pub struct Body {
+pub(crate) struct Body {
     pub p: Vector3<f64>,
     pub q: UnitQuaternion<f64>,
     pub v: Vector3<f64>,
@@ -30,7 +30,7 @@ pub struct Body {
 }
 
 impl Body {
-    pub fn at_rest(p: Vector3<f64>, q: UnitQuaternion<f64>) -> Body {
+    pub(crate) fn at_rest(p: Vector3<f64>, q: UnitQuaternion<f64>) -> Body {
         Body {
             p,
             q,
@@ -40,7 +40,13 @@ impl Body {
     }
 
     /// Velocity update over h under a world force and torque at the tip (a "kick").
-    pub fn kick(&mut self, m: &Inertial, force: &Vector3<f64>, torque: &Vector3<f64>, h: f64) {
+    pub(crate) fn kick(
+        &mut self,
+        m: &Inertial,
+        force: &Vector3<f64>,
+        torque: &Vector3<f64>,
+        h: f64,
+    ) {
         self.v += force * (h / m.mass);
         if *torque == Vector3::zeros() && self.w == Vector3::zeros() {
             // no torque on a body at rest in rotation: ω stays zero (exactly)
@@ -73,7 +79,7 @@ impl Body {
     }
 
     /// Position and orientation update over dt with the current velocities (a "drift").
-    pub fn drift(&mut self, dt: f64) {
+    pub(crate) fn drift(&mut self, dt: f64) {
         self.p += self.v * dt;
         if self.w != Vector3::zeros() {
             self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
@@ -81,12 +87,12 @@ impl Body {
     }
 
     /// Kinetic energy [J].
-    pub fn energy(&self, m: &Inertial) -> f64 {
+    pub(crate) fn energy(&self, m: &Inertial) -> f64 {
         let wb = self.q.inverse_transform_vector(&self.w);
         0.5 * m.mass * self.v.norm_squared() + 0.5 * wb.dot(&(m.inertia * wb))
     }
 
-    pub fn is_finite(&self) -> bool {
+    pub(crate) fn is_finite(&self) -> bool {
         // a NaN or an infinity anywhere makes the sum non-finite (so would an
         // overflow of the sum, at magnitudes that are a divergence anyway)
         (self.p.sum() + self.v.sum() + self.w.sum() + self.q.coords.sum()).is_finite()

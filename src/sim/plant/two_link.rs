@@ -18,7 +18,7 @@ use nalgebra::{Matrix2, Vector2};
 use std::cell::Cell;
 
 #[derive(Clone, Debug)]
-pub struct TwoLink {
+pub(crate) struct TwoLink {
     pub l: [f64; 2],
     /// True and estimated link masses [kg].
     pub m: [f64; 2],
@@ -40,7 +40,7 @@ pub struct TwoLink {
 /// the kinematics and the dynamics of that configuration (a leapfrog half
 /// step needs the tip, J, H and C at the same q).
 #[derive(Clone, Copy, Debug)]
-pub struct Trig {
+pub(crate) struct Trig {
     pub s1: f64,
     pub c1: f64,
     pub s12: f64,
@@ -50,7 +50,7 @@ pub struct Trig {
 }
 
 impl TwoLink {
-    pub fn trig(&self) -> Trig {
+    pub(crate) fn trig(&self) -> Trig {
         if let Some((q, t)) = self.trig_cache.get()
             && q == self.q
         {
@@ -76,20 +76,16 @@ impl TwoLink {
         }
     }
 
-    pub fn tip(&self) -> Vector2<f64> {
+    pub(crate) fn tip(&self) -> Vector2<f64> {
         self.tip_at(&self.trig())
     }
 
-    pub fn tip_at(&self, t: &Trig) -> Vector2<f64> {
+    pub(crate) fn tip_at(&self, t: &Trig) -> Vector2<f64> {
         let [l1, l2] = self.l;
         self.base + Vector2::new(l1 * t.c1 + l2 * t.c12, l1 * t.s1 + l2 * t.s12)
     }
 
-    pub fn jacobian(&self) -> Matrix2<f64> {
-        self.jacobian_at(&self.trig())
-    }
-
-    pub fn jacobian_at(&self, t: &Trig) -> Matrix2<f64> {
+    pub(crate) fn jacobian_at(&self, t: &Trig) -> Matrix2<f64> {
         let [l1, l2] = self.l;
         Matrix2::new(
             -l1 * t.s1 - l2 * t.s12,
@@ -100,11 +96,7 @@ impl TwoLink {
     }
 
     /// J̇ q̇.
-    pub fn jdot_qd(&self) -> Vector2<f64> {
-        self.jdot_qd_at(&self.trig())
-    }
-
-    pub fn jdot_qd_at(&self, t: &Trig) -> Vector2<f64> {
+    pub(crate) fn jdot_qd_at(&self, t: &Trig) -> Vector2<f64> {
         let (w1, w12) = (self.qd[0], self.qd[0] + self.qd[1]);
         let [l1, l2] = self.l;
         Vector2::new(
@@ -113,16 +105,12 @@ impl TwoLink {
         )
     }
 
-    pub fn tip_velocity(&self) -> Vector2<f64> {
-        self.jacobian() * self.qd
-    }
-
     /// H(q) for link masses `m`.
-    pub fn inertia(&self, m: [f64; 2]) -> Matrix2<f64> {
+    pub(crate) fn inertia(&self, m: [f64; 2]) -> Matrix2<f64> {
         self.inertia_at(m, &self.trig())
     }
 
-    pub fn inertia_at(&self, m: [f64; 2], t: &Trig) -> Matrix2<f64> {
+    pub(crate) fn inertia_at(&self, m: [f64; 2], t: &Trig) -> Matrix2<f64> {
         let [l1, l2] = self.l;
         let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
         let h11 = m[0] * lc1 * lc1 + m[1] * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * t.c2);
@@ -131,36 +119,28 @@ impl TwoLink {
     }
 
     /// C(q, q̇) q̇ for link masses `m`.
-    pub fn coriolis(&self, m: [f64; 2]) -> Vector2<f64> {
-        self.coriolis_at(m, &self.trig())
-    }
-
-    pub fn coriolis_at(&self, m: [f64; 2], t: &Trig) -> Vector2<f64> {
+    pub(crate) fn coriolis_at(&self, m: [f64; 2], t: &Trig) -> Vector2<f64> {
         let h = m[1] * self.l[0] * self.l[1] / 2.0 * t.s2;
         let (w1, w2) = (self.qd[0], self.qd[1]);
         Vector2::new(-h * w2 * (2.0 * w1 + w2), h * w1 * w1)
     }
 
     /// Kinetic energy ½ q̇ᵀHq̇ [J].
-    pub fn energy(&self) -> f64 {
+    pub(crate) fn energy(&self) -> f64 {
         0.5 * self.qd.dot(&(self.inertia(self.m) * self.qd))
     }
 
     /// Saturate at the joint torque limits.
-    pub fn clamp(&self, tau: Vector2<f64>) -> Vector2<f64> {
+    pub(crate) fn clamp(&self, tau: Vector2<f64>) -> Vector2<f64> {
         Vector2::new(
             tau[0].clamp(-self.tau_max[0], self.tau_max[0]),
             tau[1].clamp(-self.tau_max[1], self.tau_max[1]),
         )
     }
 
-    /// Joint velocity update over h under joint torques and a tip force (a "kick").
-    pub fn kick(&mut self, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
-        self.kick_at(&self.trig(), tau, f_tip, h)
-    }
-
-    /// [`TwoLink::kick`] at the configuration whose [`Trig`] is `t`.
-    pub fn kick_at(&mut self, t: &Trig, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
+    /// Joint velocity update over h under joint torques and a tip force (a
+    /// "kick"), at the configuration whose [`Trig`] is `t`.
+    pub(crate) fn kick_at(&mut self, t: &Trig, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
         let m = self.inertia_at(self.m, t);
         let rhs = tau + self.jacobian_at(t).transpose() * f_tip
             - self.coriolis_at(self.m, t)
@@ -169,13 +149,13 @@ impl TwoLink {
     }
 
     /// Joint angle update over dt (a "drift").
-    pub fn drift(&mut self, dt: f64) {
+    pub(crate) fn drift(&mut self, dt: f64) {
         self.q += self.qd * dt;
     }
 
     /// (7-34): τ = Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + Jᵀ F for a tip acceleration u and a tip
     /// force F (world xy). Near a singularity only Jᵀ F acts.
-    pub fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {
+    pub(crate) fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {
         let t = self.trig();
         let j = self.jacobian_at(&t);
         let motion = if j.determinant().abs() > 1e-6 {
@@ -188,7 +168,7 @@ impl TwoLink {
         motion + self.coriolis_at(self.m_hat, &t) + j.transpose() * f
     }
 
-    pub fn is_finite(&self) -> bool {
+    pub(crate) fn is_finite(&self) -> bool {
         self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())
     }
 }
@@ -213,15 +193,15 @@ mod tests {
 
     /// One leapfrog step under held joint torques, no contact.
     fn leapfrog(a: &mut TwoLink, tau: &Vector2<f64>, dt: f64) {
-        a.kick(tau, &Vector2::zeros(), 0.5 * dt);
+        a.kick_at(&a.trig(), tau, &Vector2::zeros(), 0.5 * dt);
         a.drift(dt);
-        a.kick(tau, &Vector2::zeros(), 0.5 * dt);
+        a.kick_at(&a.trig(), tau, &Vector2::zeros(), 0.5 * dt);
     }
 
     #[test]
     fn the_jacobian_is_the_derivative_of_the_tip() {
         let mut a = arm([0.3, 1.1]);
-        let j = a.jacobian();
+        let j = a.jacobian_at(&a.trig());
         let x0 = a.tip();
         let h = 1e-7;
         for k in 0..2 {
@@ -235,14 +215,9 @@ mod tests {
             );
         }
         // singular stretched and folded (section 7.2.2.1)
-        assert!(arm([0.4, 0.0]).jacobian().determinant().abs() < 1e-12);
-        assert!(
-            arm([0.4, std::f64::consts::PI])
-                .jacobian()
-                .determinant()
-                .abs()
-                < 1e-12
-        );
+        let det = |a: TwoLink| a.jacobian_at(&a.trig()).determinant();
+        assert!(det(arm([0.4, 0.0])).abs() < 1e-12);
+        assert!(det(arm([0.4, std::f64::consts::PI])).abs() < 1e-12);
     }
 
     #[test]
@@ -252,7 +227,7 @@ mod tests {
         a.q = Vector2::new(-0.7, 2.0);
         let fresh = arm([-0.7, 2.0]);
         assert_eq!(a.tip(), fresh.tip());
-        assert_eq!(a.jacobian(), fresh.jacobian());
+        assert_eq!(a.jacobian_at(&a.trig()), fresh.jacobian_at(&fresh.trig()));
         // the addition formulas for q₁ + q₂ agree with sin and cos of the sum
         let t = a.trig();
         assert!((t.s12 - 1.3f64.sin()).abs() < 1e-15 && (t.c12 - 1.3f64.cos()).abs() < 1e-15);
@@ -281,10 +256,10 @@ mod tests {
         a.qd = Vector2::new(0.5, -0.7);
         let u = Vector2::new(0.3, -1.1);
         let tau = a.torque(&u, &Vector2::zeros());
-        let v0 = a.tip_velocity();
+        let v0 = a.jacobian_at(&a.trig()) * a.qd;
         let dt = 1e-7;
         leapfrog(&mut a, &tau, dt);
-        let acc = (a.tip_velocity() - v0) / dt;
+        let acc = ((a.jacobian_at(&a.trig()) * a.qd) - v0) / dt;
         assert!((acc - u).norm() < 1e-4, "{acc} vs {u}");
     }
 }
