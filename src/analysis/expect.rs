@@ -15,130 +15,169 @@ pub(super) fn expectations(
     names: &Names,
 ) -> Vec<Expectation> {
     let mut out = Vec::new();
-    // `during done` resolves, and never matches a sample
-    let during_of = |ctx: &mut Ctx, id: &ast::Ident| names.resolve(ctx, id).map(Some);
     for b in blocks {
         for e in &b.items {
             let text = ctx.file.slice(e.span()).to_string();
             let kind = match e {
-                ast::Expectation::Reach { phase, within, .. } => {
-                    let Some(phase) = names.resolve(ctx, phase) else {
-                        continue;
-                    };
-                    let w = match within {
-                        Some(x) => match ctx.ev().scalar(x, Dim::TIME, "within") {
-                            Some(v) => Some(v),
-                            None => continue,
-                        },
-                        None => None,
-                    };
-                    ExpectKind::Reach { phase, within: w }
-                }
-                ast::Expectation::No { what, scopes, .. } => {
-                    let mut during = None;
-                    for s in scopes {
-                        match s {
-                            ast::Scope::During(p) => {
-                                if let Some(d) = during_of(ctx, p) {
-                                    during = d;
-                                }
-                            }
-                            ast::Scope::In(i) => ctx.diags.push(
-                                Diagnostic::new(
-                                    rules::UNRESOLVED,
-                                    i.span,
-                                    "`in ...` does not apply here".to_string(),
-                                )
-                                .help("write `no contact_loss during PHASE`"),
-                            ),
-                        }
-                    }
-                    match what.name.as_str() {
-                        "contact_loss" => ExpectKind::NoContactLoss { during },
-                        "divergence" => ExpectKind::NoDivergence,
-                        other => {
-                            ctx.diags.push(
-                                Diagnostic::new(
-                                    rules::UNRESOLVED,
-                                    what.span,
-                                    format!("unknown event `{other}`"),
-                                )
-                                .help("write `no contact_loss [during PHASE]` or `no divergence`"),
-                            );
-                            continue;
-                        }
-                    }
-                }
+                ast::Expectation::Reach { phase, within, .. } => reach(ctx, phase, within, names),
+                ast::Expectation::No { what, scopes, .. } => no(ctx, what, scopes, names),
                 ast::Expectation::Stat {
                     stat,
-                    signal: sig,
+                    signal,
                     op,
                     value,
                     scopes,
                     ..
                 } => {
-                    let st = match stat.name.as_str() {
-                        "max" => Stat::Max,
-                        "min" => Stat::Min,
-                        "mean" => Stat::Mean,
-                        "final" => Stat::Final,
-                        "rms" => Stat::Rms,
-                        _ => Stat::SteadyError,
-                    };
-                    let Some((s, dim)) = signal(sig) else {
-                        bad_signal(ctx, sig);
-                        continue;
-                    };
-                    let what = ctx.file.slice(sig.span).to_string();
-                    let Some(v) = ctx.ev().scalar(value, dim, &what) else {
-                        continue;
-                    };
-                    let mut during = None;
-                    let mut world = false;
-                    for sc in scopes {
-                        match sc {
-                            ast::Scope::During(p) => {
-                                if let Some(d) = during_of(ctx, p) {
-                                    during = d;
-                                }
-                            }
-                            ast::Scope::In(i) => match i.name.as_str() {
-                                "world" => world = true,
-                                "frame" => world = false,
-                                other => ctx.diags.push(
-                                    Diagnostic::new(
-                                        rules::UNRESOLVED,
-                                        i.span,
-                                        format!("unknown coordinates `{other}`"),
-                                    )
-                                    .help("write `in world` or `in frame` (the default)"),
-                                ),
-                            },
-                        }
-                    }
-                    if st == Stat::SteadyError && !matches!(s, Signal::Axis { .. }) {
-                        ctx.diags.push(
-                            Diagnostic::new(
-                                rules::SIGNAL,
-                                sig.span,
-                                "`steady_error` needs an axis signal with a setpoint".to_string(),
-                            )
-                            .help("write e.g. `steady_error fz < 0.5 N during write`"),
-                        );
-                        continue;
-                    }
-                    ExpectKind::Stat {
-                        stat: st,
-                        signal: s,
-                        cmp: cmp(*op),
-                        value: v,
-                        during,
-                        world,
-                    }
+                    let (s, v) = (
+                        Written {
+                            signal,
+                            op: *op,
+                            value,
+                        },
+                        scopes.as_slice(),
+                    );
+                    statistic(ctx, stat, s, v, names)
                 }
             };
-            out.push(Expectation { text, kind });
+            if let Some(kind) = kind {
+                out.push(Expectation { text, kind });
+            }
         }
     }
     out
+}
+
+/// `reach PHASE [within T]`
+fn reach(
+    ctx: &mut Ctx,
+    phase: &ast::Ident,
+    within: &Option<ast::Expr>,
+    names: &Names,
+) -> Option<ExpectKind> {
+    let phase = names.resolve(ctx, phase)?;
+    let within = match within {
+        Some(x) => Some(ctx.ev().scalar(x, Dim::TIME, "within")?),
+        None => None,
+    };
+    Some(ExpectKind::Reach { phase, within })
+}
+
+/// `no contact_loss [during PHASE]`, `no divergence`
+fn no(
+    ctx: &mut Ctx,
+    what: &ast::Ident,
+    scopes: &[ast::Scope],
+    names: &Names,
+) -> Option<ExpectKind> {
+    let (during, _) = scope(ctx, scopes, names, false);
+    match what.name.as_str() {
+        "contact_loss" => Some(ExpectKind::NoContactLoss { during }),
+        "divergence" => Some(ExpectKind::NoDivergence),
+        other => {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::UNRESOLVED,
+                    what.span,
+                    format!("unknown event `{other}`"),
+                )
+                .help("write `no contact_loss [during PHASE]` or `no divergence`"),
+            );
+            None
+        }
+    }
+}
+
+/// `SIGNAL OP VALUE` of a statistic.
+struct Written<'a> {
+    signal: &'a ast::Expr,
+    op: ast::CmpOp,
+    value: &'a ast::Expr,
+}
+
+/// `STAT SIGNAL OP VALUE [during PHASE] [in world|frame]`
+fn statistic(
+    ctx: &mut Ctx,
+    stat: &ast::Ident,
+    w: Written<'_>,
+    scopes: &[ast::Scope],
+    names: &Names,
+) -> Option<ExpectKind> {
+    let st = match stat.name.as_str() {
+        "max" => Stat::Max,
+        "min" => Stat::Min,
+        "mean" => Stat::Mean,
+        "final" => Stat::Final,
+        "rms" => Stat::Rms,
+        _ => Stat::SteadyError,
+    };
+    let Some((s, dim)) = signal(w.signal) else {
+        bad_signal(ctx, w.signal);
+        return None;
+    };
+    let what = ctx.file.slice(w.signal.span).to_string();
+    let v = ctx.ev().scalar(w.value, dim, &what)?;
+    let (during, world) = scope(ctx, scopes, names, true);
+    if st == Stat::SteadyError && !matches!(s, Signal::Axis { .. }) {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::SIGNAL,
+                w.signal.span,
+                "`steady_error` needs an axis signal with a setpoint".to_string(),
+            )
+            .help("write e.g. `steady_error fz < 0.5 N during write`"),
+        );
+        return None;
+    }
+    Some(ExpectKind::Stat {
+        stat: st,
+        signal: s,
+        cmp: cmp(w.op),
+        value: v,
+        during,
+        world,
+    })
+}
+
+/// `during PHASE` (the last one written wins; `during done` resolves, and
+/// never matches a sample) and, where `coordinates` allows it, `in world` /
+/// `in frame` (the default).
+fn scope(
+    ctx: &mut Ctx,
+    scopes: &[ast::Scope],
+    names: &Names,
+    coordinates: bool,
+) -> (Option<PhaseRef>, bool) {
+    let mut during = None;
+    let mut world = false;
+    for sc in scopes {
+        match sc {
+            ast::Scope::During(p) => {
+                if let Some(d) = names.resolve(ctx, p) {
+                    during = Some(d);
+                }
+            }
+            ast::Scope::In(i) if !coordinates => ctx.diags.push(
+                Diagnostic::new(
+                    rules::UNRESOLVED,
+                    i.span,
+                    "`in ...` does not apply here".to_string(),
+                )
+                .help("write `no contact_loss during PHASE`"),
+            ),
+            ast::Scope::In(i) => match i.name.as_str() {
+                "world" => world = true,
+                "frame" => world = false,
+                other => ctx.diags.push(
+                    Diagnostic::new(
+                        rules::UNRESOLVED,
+                        i.span,
+                        format!("unknown coordinates `{other}`"),
+                    )
+                    .help("write `in world` or `in frame` (the default)"),
+                ),
+            },
+        }
+    }
+    (during, world)
 }

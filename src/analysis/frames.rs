@@ -46,23 +46,10 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
     let (owner, feat) = (&parts[0].name, &parts[1].name);
     if let Some((ti, t)) = ctx.tools.iter().enumerate().find(|(_, t)| &t.name == owner) {
         used.push(t.name.clone());
-        let r = Matrix3::from_fn(|i, j| t.rotation[j][i]);
-        let src = Source::Tool(ToolId(ti));
-        let out = match feat.as_str() {
-            "tip" => Some(Feature::Point(v3(t.start), src)),
-            "axis" | "z_axis" => Some(Feature::Dir(r.column(2).into(), src)),
-            "x_axis" => Some(Feature::Dir(r.column(0).into(), src)),
-            "y_axis" => Some(Feature::Dir(r.column(1).into(), src)),
-            _ => None,
-        };
+        let out = tool_feature(t, ToolId(ti), feat);
         if out.is_none() {
-            bad_feature(
-                ctx,
-                parts[1].span,
-                owner,
-                feat,
-                &["tip", "axis", "x_axis", "y_axis"],
-            );
+            let names = &["tip", "axis", "x_axis", "y_axis"];
+            bad_feature(ctx, parts[1].span, owner, feat, names);
         }
         return out;
     }
@@ -73,36 +60,46 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
         .find(|(_, x)| &x.name == owner)
         .map(|(i, e)| (EnvId(i), e.clone()))
     else {
-        if ctx.failed.contains(owner) {
-            return None; // already reported at its declaration
+        if !ctx.failed.contains(owner) {
+            // else already reported at its declaration
+            unknown_owner(ctx, owner, parts[0].span);
         }
-        let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
-        names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
-        let help = crate::model::text::did_you_mean(owner, names.iter().copied(), || {
-            let list = if names.is_empty() {
-                "none".to_string()
-            } else {
-                names.join(", ")
-            };
-            format!("declared environments and tools: {list}")
-        });
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::UNRESOLVED,
-                parts[0].span,
-                format!("no environment or tool named `{owner}`"),
-            )
-            .help(help),
-        );
         return None;
     };
     used.push(env.name.clone());
+    let (names, out) = env_feature(&env.spec, ei, feat);
+    if out.is_none() && !names.contains(&feat.as_str()) {
+        bad_feature(ctx, parts[1].span, owner, feat, names);
+    }
+    out
+}
+
+/// A tool's features: its tip at the start, and the axes of its rotation.
+fn tool_feature(t: &Tool, id: ToolId, feat: &str) -> Option<Feature> {
+    let r = Matrix3::from_fn(|i, j| t.rotation[j][i]);
+    let src = Source::Tool(id);
+    match feat {
+        "tip" => Some(Feature::Point(v3(t.start), src)),
+        "axis" | "z_axis" => Some(Feature::Dir(r.column(2).into(), src)),
+        "x_axis" => Some(Feature::Dir(r.column(0).into(), src)),
+        "y_axis" => Some(Feature::Dir(r.column(1).into(), src)),
+        _ => None,
+    }
+}
+
+/// An environment's feature names, and the one asked for if it has it (a
+/// surface's moving features need its start point on the surface).
+fn env_feature(
+    spec: &EnvSpec,
+    ei: EnvId,
+    feat: &str,
+) -> (&'static [&'static str], Option<Feature>) {
     let fixed_pt = |v: [f64; 3]| Some(Feature::Point(v3(v), Source::Fixed));
     let fixed_dir = |v: [f64; 3]| Some(Feature::Dir(v3(v), Source::Fixed));
-    let (names, out): (&[&str], Option<Feature>) = match &env.spec {
+    match spec {
         EnvSpec::Wall(h) => (
             &["position", "normal"],
-            match feat.as_str() {
+            match feat {
                 "position" => fixed_pt(h.point),
                 "normal" => fixed_dir(h.normal),
                 _ => None,
@@ -110,7 +107,7 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
         ),
         EnvSpec::Plane(h) => (
             &["point", "normal"],
-            match feat.as_str() {
+            match feat {
                 "point" => fixed_pt(h.point),
                 "normal" => fixed_dir(h.normal),
                 _ => None,
@@ -119,7 +116,7 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
         EnvSpec::Hole(HoleSpec { position, axis, .. })
         | EnvSpec::Screw(ScrewSpec { position, axis, .. }) => (
             &["position", "axis"],
-            match feat.as_str() {
+            match feat {
                 "position" => fixed_pt(*position),
                 "axis" => fixed_dir(*axis),
                 _ => None,
@@ -130,7 +127,7 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
             let src = Source::Crank(ei);
             (
                 &["position", "axis", "handle", "radial", "tangent"],
-                match feat.as_str() {
+                match feat {
                     "position" => fixed_pt(k.position),
                     "axis" => fixed_dir(k.axis),
                     "handle" => Some(Feature::Point(handle, src)),
@@ -145,7 +142,7 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
             let g = sf.at(sf.start);
             (
                 &["origin", "point", "tangent", "normal", "plane_normal"],
-                match (feat.as_str(), g) {
+                match (feat, g) {
                     ("origin", _) => fixed_pt(sf.origin),
                     ("point", Some(g)) => Some(Feature::Point(g.point, src)),
                     ("tangent", Some(g)) => Some(Feature::Dir(g.tangent, src)),
@@ -157,11 +154,28 @@ pub(super) fn feature(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option
                 },
             )
         }
-    };
-    if out.is_none() && !names.contains(&feat.as_str()) {
-        bad_feature(ctx, parts[1].span, owner, feat, names);
     }
-    out
+}
+
+fn unknown_owner(ctx: &mut Ctx, owner: &str, span: Span) {
+    let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
+    names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
+    let help = crate::model::text::did_you_mean(owner, names.iter().copied(), || {
+        let list = if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        };
+        format!("declared environments and tools: {list}")
+    });
+    ctx.diags.push(
+        Diagnostic::new(
+            rules::UNRESOLVED,
+            span,
+            format!("no environment or tool named `{owner}`"),
+        )
+        .help(help),
+    );
 }
 
 fn bad_feature(ctx: &mut Ctx, span: Span, owner: &str, feat: &str, names: &[&str]) {

@@ -6,7 +6,7 @@
 
 use super::Param;
 use super::report::{BatchReport, CaseRecord};
-use super::summary::groups;
+use super::summary::{Group, groups};
 use crate::model::outcome::Outcome;
 use crate::sim::plot::{DrawError, draw_error};
 use plotters::prelude::*;
@@ -253,6 +253,17 @@ fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, DrawError> {
 /// The page. `traces` are (case id, SVG) of the worst cases.
 pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, DrawError> {
     let mut h = String::new();
+    let gs = groups(r);
+    summary(&mut h, r, &gs);
+    sweeps(&mut h, r, &gs)?;
+    not_as_expected(&mut h, r);
+    worst_traces(&mut h, r, traces);
+    h.push_str("</body></html>\n");
+    Ok(h)
+}
+
+/// The head, the title and the summary table per group.
+fn summary(h: &mut String, r: &BatchReport, gs: &[Group]) {
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
     h.push_str(&format!(
         "<title>taskframe batch {}</title>\n",
@@ -276,8 +287,7 @@ pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<Str
             .unwrap_or_default()
     ));
     h.push_str("<h2>Summary</h2>\n<table><tr><th>group</th><th>cases</th><th>pass</th><th>fail</th><th>error</th><th>pass rate</th><th>95% CI (Wilson)</th><th>as expected</th></tr>\n");
-    let gs = groups(r);
-    for g in &gs {
+    for g in gs {
         let (rate, lo, hi) = g.pass_rate();
         h.push_str(&format!(
             "<tr{}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate:.1} %</td><td>[{lo:.1}, {hi:.1}] %</td><td>{}/{}</td></tr>\n",
@@ -292,8 +302,12 @@ pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<Str
         ));
     }
     h.push_str("</table>\n");
+}
+
+/// The sweep plots of each group that swept a parameter.
+fn sweeps(h: &mut String, r: &BatchReport, gs: &[Group]) -> Result<(), DrawError> {
     let mut swept_any = false;
-    for g in &gs {
+    for g in gs {
         let cases: Vec<&CaseRecord> = r.cases.iter().filter(|c| c.group == g.name).collect();
         let plots = sweep_plots(&cases)?;
         if plots.is_empty() {
@@ -319,6 +333,11 @@ pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<Str
             h.push_str("</figure>\n");
         }
     }
+    Ok(())
+}
+
+/// The cases whose outcome was not the one expected, with how to replay them.
+fn not_as_expected(h: &mut String, r: &BatchReport) {
     let bad: Vec<&CaseRecord> = r.cases.iter().filter(|c| !c.as_expected).collect();
     if !bad.is_empty() {
         h.push_str(
@@ -334,6 +353,10 @@ pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<Str
         }
         h.push_str("</table>\n");
     }
+}
+
+/// The traces of the worst cases.
+fn worst_traces(h: &mut String, r: &BatchReport, traces: &[(String, String)]) {
     if !traces.is_empty() {
         h.push_str("<h2>Worst cases</h2>\n");
         for (id, svg) in traces {
@@ -348,8 +371,6 @@ pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<Str
             }
         }
     }
-    h.push_str("</body></html>\n");
-    Ok(h)
 }
 
 /// The worst cases to show traces of (those that ran to an ending: no

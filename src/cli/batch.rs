@@ -152,7 +152,6 @@ pub(super) fn merge(paths: &[PathBuf], out: &ReportArgs) -> ExitCode {
 }
 
 pub(super) fn batch(args: &BatchArgs) -> ExitCode {
-    let color = args.color.enabled();
     let Some(path) = &args.path else {
         return fail(&Usage("batch needs a manifest or a directory".into()));
     };
@@ -167,27 +166,9 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
             "--case-timeout takes a positive number of seconds".into(),
         ));
     }
-    let mut m = if path.is_dir() || path.extension().is_some_and(|e| e == "task") {
-        match manifest::of_directory(path) {
-            Ok(m) => m,
-            Err(e) => return fail(&e),
-        }
-    } else {
-        match manifest::load(path) {
-            Ok(m) => m,
-            Err((file, errors)) => {
-                for e in &errors {
-                    eprintln!("{}\n", manifest::render(&file, e, color));
-                }
-                eprintln!(
-                    "error: {} is not a valid batch manifest ({} error{}); nothing ran",
-                    path.display(),
-                    errors.len(),
-                    if errors.len() == 1 { "" } else { "s" }
-                );
-                return ExitCode::from(2);
-            }
-        }
+    let mut m = match load(path, args.color.enabled()) {
+        Ok(m) => m,
+        Err(code) => return code,
     };
     if let Some(s) = args.seed {
         m.seed = s;
@@ -196,16 +177,9 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(&Usage(format!("{}: {e}", path.display()))),
     };
-    let shard = match args.shard.as_deref() {
-        None => None,
-        Some("auto") => match batch::Shard::from_env(|k| std::env::var(k).ok(), args.shard_count) {
-            Ok(s) => Some(s),
-            Err(e) => return fail(&e),
-        },
-        Some(s) => match s.parse::<batch::Shard>() {
-            Ok(s) => Some(s),
-            Err(e) => return fail(&Usage(format!("--shard {e}"))),
-        },
+    let shard = match shard(args) {
+        Ok(s) => s,
+        Err(code) => return code,
     };
     let plan: Vec<String> = all.iter().map(|c| c.id.clone()).collect();
     let cases: Vec<batch::Case> = all
@@ -219,24 +193,7 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
     } else {
         args.jobs
     };
-    let opts = batch::RunOptions {
-        case_timeout: args.case_timeout,
-    };
-    let progress = Progress::new(cases.len());
-    // a panicking case is recorded as that case's error; its message is in
-    // the report, so the default hook's print would only scramble the output
-    let hook = std::panic::take_hook();
-    std::panic::set_hook(Box::new(|_| {}));
-    let wall = std::time::Instant::now();
-    let results = batch::execute(
-        &cases,
-        jobs,
-        |c| batch::run_case(c, &opts),
-        |c, r| progress.done(c, r),
-    );
-    let wall_s = wall.elapsed().as_secs_f64();
-    std::panic::set_hook(hook);
-    progress.finish();
+    let (results, wall_s) = run_cases(&cases, jobs, args.case_timeout);
     let results = match results {
         Ok(r) => r,
         Err(e) => return fail(&e),
@@ -253,4 +210,63 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         batch::summary(&report, Some((wall_s, jobs)), json_path.as_deref())
     );
     batch_exit(&report, write_reports(&report, &args.out))
+}
+
+/// A manifest, or a directory (or one task file) run as one.
+fn load(path: &std::path::Path, color: bool) -> Result<manifest::Manifest, ExitCode> {
+    if path.is_dir() || path.extension().is_some_and(|e| e == "task") {
+        return manifest::of_directory(path).map_err(|e| fail(&e));
+    }
+    manifest::load(path).map_err(|(file, errors)| {
+        for e in &errors {
+            eprintln!("{}\n", manifest::render(&file, e, color));
+        }
+        eprintln!(
+            "error: {} is not a valid batch manifest ({} error{}); nothing ran",
+            path.display(),
+            errors.len(),
+            if errors.len() == 1 { "" } else { "s" }
+        );
+        ExitCode::from(2)
+    })
+}
+
+/// `--shard K/N`, or `--shard auto` from the CI's environment.
+fn shard(args: &BatchArgs) -> Result<Option<batch::Shard>, ExitCode> {
+    match args.shard.as_deref() {
+        None => Ok(None),
+        Some("auto") => batch::Shard::from_env(|k| std::env::var(k).ok(), args.shard_count)
+            .map(Some)
+            .map_err(|e| fail(&e)),
+        Some(s) => s
+            .parse::<batch::Shard>()
+            .map(Some)
+            .map_err(|e| fail(&Usage(format!("--shard {e}")))),
+    }
+}
+
+/// Run the cases on `jobs` threads with a progress bar; the results and the
+/// wall time in seconds.
+fn run_cases(
+    cases: &[batch::Case],
+    jobs: usize,
+    case_timeout: Option<f64>,
+) -> (Result<Vec<batch::CaseResult>, batch::PoolError>, f64) {
+    let opts = batch::RunOptions { case_timeout };
+    let progress = Progress::new(cases.len());
+    // a panicking case is recorded as that case's error; its message is in
+    // the report, so the default hook's print would only scramble the output
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let wall = std::time::Instant::now();
+    let results = batch::execute(
+        cases,
+        jobs,
+        |c| batch::run_case(c, &opts),
+        |c, r| progress.done(c, r),
+    );
+    let wall_s = wall.elapsed().as_secs_f64();
+    std::panic::set_hook(hook);
+    progress.finish();
+    (results, wall_s)
 }

@@ -2,10 +2,10 @@
 
 use crate::model::artifact::*;
 use crate::model::text::fmt_num;
+use std::fmt::Write;
 
 /// The readable per-phase table of `compile --explain`.
 pub(crate) fn explain(c: &CompiledTask) -> String {
-    use std::fmt::Write;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -20,27 +20,7 @@ pub(crate) fn explain(c: &CompiledTask) -> String {
             "\nphase `{}` — {:?} controller, frame `{}`",
             p.name, p.controller, c.frames[p.frame.0].name
         );
-        let _ = writeln!(
-            s,
-            "  {:<4} {:<7} {:<2}  {:<34} dual force constraint",
-            "axis", "mode", "σ", "motion constraint (defines the coordinate)"
-        );
-        for (i, slot) in p.slots.iter().enumerate() {
-            let dual = &slot.dual;
-            let _ = writeln!(
-                s,
-                "  {:<4} {:<7} {:<2}  {:<34} {}",
-                slot.axis,
-                if slot.mode == Mode::Motion {
-                    "motion"
-                } else {
-                    "force"
-                },
-                p.sigma[i],
-                format!("{} ({})", slot.row.text, origin(slot.row.origin)),
-                dual
-            );
-        }
+        slots(&mut s, p);
         for (name, m) in [
             ("R", &p.R),
             ("Σ_traject", &p.sigma_traject),
@@ -56,54 +36,9 @@ pub(crate) fn explain(c: &CompiledTask) -> String {
         let _ = writeln!(
             s,
             "  setpoint wrench (frame) = [{}]",
-            p.setpoint_wrench
-                .iter()
-                .map(|x| fmt_num(*x))
-                .collect::<Vec<_>>()
-                .join(", ")
+            p.setpoint_wrench.map(fmt_num).join(", ")
         );
-        let b = &p.bias;
-        if b.status != BiasStatus::Solved {
-            let _ = writeln!(s, "  bias: {:?} (see the TF0504 diagnostic)", b.status);
-        } else if !b.coordinates.is_empty() {
-            let _ = writeln!(
-                s,
-                "  bias wrench (frame) = [{}]",
-                b.wrench.map(fmt_num).join(", ")
-            );
-            for m in &b.min_bias {
-                let _ = writeln!(
-                    s,
-                    "    minimum bias on `{}`: {} N ({}, β = {}, λ = {} rad/s, |ẋ| = {} m/s)",
-                    m.row,
-                    fmt_num(m.value),
-                    m.bound,
-                    fmt_num(m.beta),
-                    fmt_num(m.lambda),
-                    fmt_num(m.speed)
-                );
-            }
-            for c in &b.constraints {
-                let _ = writeln!(
-                    s,
-                    "    {} {} (line {}: value {}, limit {})",
-                    if c.active { "active  " } else { "inactive" },
-                    c.text,
-                    c.line,
-                    fmt_num(c.value),
-                    fmt_num(c.limit)
-                );
-            }
-            for v in b.max_safe_speeds.iter().filter(|v| v.max.is_finite()) {
-                let _ = writeln!(
-                    s,
-                    "    max safe speed of `{}`: {} (commanded {})",
-                    v.motion,
-                    fmt_num(v.max),
-                    fmt_num(v.commanded)
-                );
-            }
-        }
+        bias(&mut s, &p.bias);
         let _ = writeln!(
             s,
             "  gains: K_P = {} 1/s², K_D = {} 1/s, α_P = {} 1/s², α_D = {} 1/s",
@@ -114,6 +49,80 @@ pub(crate) fn explain(c: &CompiledTask) -> String {
         );
     }
     s
+}
+
+/// One line per axis: its mode, σ, the constraint that defines it and its dual.
+fn slots(s: &mut String, p: &CompiledPhase) {
+    let _ = writeln!(
+        s,
+        "  {:<4} {:<7} {:<2}  {:<34} dual force constraint",
+        "axis", "mode", "σ", "motion constraint (defines the coordinate)"
+    );
+    for (i, slot) in p.slots.iter().enumerate() {
+        let mode = if slot.mode == Mode::Motion {
+            "motion"
+        } else {
+            "force"
+        };
+        let _ = writeln!(
+            s,
+            "  {:<4} {:<7} {:<2}  {:<34} {}",
+            slot.axis,
+            mode,
+            p.sigma[i],
+            format!("{} ({})", slot.row.text, origin(slot.row.origin)),
+            slot.dual
+        );
+    }
+}
+
+/// The bias wrench the QP chose and why (section 7.5): minimum biases, the
+/// constraints and whether they bind, the safe speeds.
+fn bias(s: &mut String, b: &Bias) {
+    if b.status != BiasStatus::Solved {
+        let _ = writeln!(s, "  bias: {:?} (see the TF0504 diagnostic)", b.status);
+        return;
+    }
+    if b.coordinates.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "  bias wrench (frame) = [{}]",
+        b.wrench.map(fmt_num).join(", ")
+    );
+    for m in &b.min_bias {
+        let _ = writeln!(
+            s,
+            "    minimum bias on `{}`: {} N ({}, β = {}, λ = {} rad/s, |ẋ| = {} m/s)",
+            m.row,
+            fmt_num(m.value),
+            m.bound,
+            fmt_num(m.beta),
+            fmt_num(m.lambda),
+            fmt_num(m.speed)
+        );
+    }
+    for c in &b.constraints {
+        let _ = writeln!(
+            s,
+            "    {} {} (line {}: value {}, limit {})",
+            if c.active { "active  " } else { "inactive" },
+            c.text,
+            c.line,
+            fmt_num(c.value),
+            fmt_num(c.limit)
+        );
+    }
+    for v in b.max_safe_speeds.iter().filter(|v| v.max.is_finite()) {
+        let _ = writeln!(
+            s,
+            "    max safe speed of `{}`: {} (commanded {})",
+            v.motion,
+            fmt_num(v.max),
+            fmt_num(v.commanded)
+        );
+    }
 }
 
 fn origin(o: Origin) -> &'static str {

@@ -27,12 +27,21 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 }
             }
         }
-        let frame = r.frame_of(p);
+        let rivals = Rivals {
+            aborts: &limits,
+            timeout: g.timeout.as_ref(),
+            frame: r.frame_of(p),
+        };
         for u in &g.transitions {
-            for (s, c, v) in required(&u.when) {
-                if let Some(d) = never_fires(cx, u, &s, c, v, &limits, g.timeout.as_ref(), frame) {
-                    out.push(d);
-                }
+            for (signal, cmp, value) in required(&u.when) {
+                let span = u.cond_span;
+                let term = Term {
+                    span,
+                    signal: &signal,
+                    cmp,
+                    value,
+                };
+                out.extend(never_fires(cx, &term, &rivals));
             }
         }
     }
@@ -102,127 +111,151 @@ fn reaction_sign(envs: &[Environment], frame: &Frame, axis: usize) -> Option<f64
     sign
 }
 
-#[allow(clippy::too_many_arguments)]
-fn never_fires(
-    cx: &Cx,
-    u: &Transition,
-    s: &Signal,
-    c: Cmp,
-    v: f64,
-    aborts: &[(Signal, f64, Span)],
-    timeout: Option<&Timeout>,
-    frame: Option<&Frame>,
-) -> Option<Diagnostic> {
-    let span = u.cond_span;
+/// One required comparison of a transition's condition.
+struct Term<'a> {
+    span: Span,
+    signal: &'a Signal,
+    cmp: Cmp,
+    value: f64,
+}
+
+/// What may keep a guard from firing: the phase's aborts (as upper limits),
+/// its timeout and its frame.
+struct Rivals<'a> {
+    aborts: &'a [(Signal, f64, Span)],
+    timeout: Option<&'a Timeout>,
+    frame: Option<&'a Frame>,
+}
+
+fn never_fires(cx: &Cx, g: &Term<'_>, rivals: &Rivals<'_>) -> Option<Diagnostic> {
     // magnitude of the threshold the signal must exceed
-    let exceeds = match s {
-        Signal::Axis { abs: true, .. } | Signal::Norm { .. } if is_upper(c) => Some(v),
-        Signal::Axis { abs: false, .. } if is_upper(c) && v > 0.0 => Some(v),
-        Signal::Axis { abs: false, .. } if !is_upper(c) && v < 0.0 => Some(-v),
+    let exceeds = match g.signal {
+        Signal::Axis { abs: true, .. } | Signal::Norm { .. } if is_upper(g.cmp) => Some(g.value),
+        Signal::Axis { abs: false, .. } if is_upper(g.cmp) && g.value > 0.0 => Some(g.value),
+        Signal::Axis { abs: false, .. } if !is_upper(g.cmp) && g.value < 0.0 => Some(-g.value),
         _ => None,
     };
-    if let Some(th) = exceeds {
-        // an abort on the same signal's magnitude at or below the threshold fires first
-        let axis_of = |x: &Signal| match x {
-            Signal::Axis { var, axis, .. } => Some((*var, *axis)),
-            _ => None,
+    exceeds
+        .and_then(|th| abort_first(g, th, rivals.aborts).or_else(|| beyond_limit(cx, g, th)))
+        .or_else(|| timeout_first(g, rivals.timeout))
+        .or_else(|| wrong_sign(cx, g, rivals.frame?))
+}
+
+/// An abort on the same signal's magnitude at or below the threshold fires first.
+fn abort_first(g: &Term<'_>, th: f64, aborts: &[(Signal, f64, Span)]) -> Option<Diagnostic> {
+    let axis_of = |x: &Signal| match x {
+        Signal::Axis { var, axis, .. } => Some((*var, *axis)),
+        _ => None,
+    };
+    let s = g.signal;
+    let (_, limit, ab) = aborts.iter().find(|(a_sig, limit, _)| {
+        let same = match (a_sig, s) {
+            (Signal::Axis { abs: true, .. }, _) => {
+                axis_of(a_sig) == axis_of(s) && axis_of(s).is_some()
+            }
+            (Signal::Norm { .. }, Signal::Norm { .. }) => a_sig == s,
+            _ => false,
         };
-        for (a_sig, limit, ab) in aborts {
-            let same = match (a_sig, s) {
-                (Signal::Axis { abs: true, .. }, _) => {
-                    axis_of(a_sig) == axis_of(s) && axis_of(s).is_some()
-                }
-                (Signal::Norm { .. }, Signal::Norm { .. }) => a_sig == s,
-                _ => false,
-            };
-            if same && *limit <= th {
-                return Some(
-                    Diagnostic::new(rules::GUARD_NEVER_FIRES, span, "this guard can never fire: the abort fires first".to_string())
-                        .primary(format!("needs {}", fmt_num(th)))
-                        .label(*ab, format!("aborts at {}", fmt_num(*limit)))
-                        .help("lower the guard's threshold below the abort limit, or raise the abort limit"),
-                );
-            }
-        }
-        if let (
-            Some(p),
-            Signal::Axis {
-                var: VarKind::Wrench,
-                axis,
-                ..
-            }
-            | Signal::Norm {
-                var: VarKind::Wrench,
-                first_axis: axis,
-            },
-        ) = (cx.task.plant.as_ref(), s)
-        {
-            let (limit, word) = if *axis < 3 {
-                (p.limits.force(), "force")
-            } else {
-                (p.limits.torque(), "torque")
-            };
-            if limit.is_finite() && th >= limit {
-                return Some(
-                    Diagnostic::new(
-                        rules::GUARD_NEVER_FIRES,
-                        span,
-                        format!(
-                            "this guard can never fire: the plant's {word} limit is {}",
-                            fmt_num(limit)
-                        ),
-                    )
-                    .primary(format!("needs {}", fmt_num(th)))
-                    .label(p.span, "plant limits declared here")
-                    .help(format!(
-                        "lower the threshold below the plant's {word} limit"
-                    )),
-                );
-            }
-        }
+        same && *limit <= th
+    })?;
+    Some(
+        Diagnostic::new(
+            rules::GUARD_NEVER_FIRES,
+            g.span,
+            "this guard can never fire: the abort fires first".to_string(),
+        )
+        .primary(format!("needs {}", fmt_num(th)))
+        .label(*ab, format!("aborts at {}", fmt_num(*limit)))
+        .help("lower the guard's threshold below the abort limit, or raise the abort limit"),
+    )
+}
+
+/// A wrench threshold at or above the plant's force or torque limit.
+fn beyond_limit(cx: &Cx, g: &Term<'_>, th: f64) -> Option<Diagnostic> {
+    let p = cx.task.plant.as_ref()?;
+    let (Signal::Axis {
+        var: VarKind::Wrench,
+        axis,
+        ..
     }
-    if let (Signal::PhaseTime, true, Some(t)) = (s, is_upper(c), timeout)
-        && v >= t.after
-    {
-        return Some(
-            Diagnostic::new(
-                rules::GUARD_NEVER_FIRES,
-                span,
-                "this guard can never fire: the timeout comes first".to_string(),
-            )
-            .label(t.span, format!("times out at {} s", fmt_num(t.after)))
-            .help("make the timeout longer than the guard's time"),
-        );
+    | Signal::Norm {
+        var: VarKind::Wrench,
+        first_axis: axis,
+    }) = g.signal
+    else {
+        return None;
+    };
+    let (limit, word) = if *axis < 3 {
+        (p.limits.force(), "force")
+    } else {
+        (p.limits.torque(), "torque")
+    };
+    if !(limit.is_finite() && th >= limit) {
+        return None;
     }
-    if let (
-        Some(f),
-        Signal::Axis {
-            var: VarKind::Wrench,
-            axis,
-            abs: false,
-        },
-    ) = (frame, s)
-        && *axis < 3
-        && let Some(sign) = reaction_sign(&cx.task.envs, f, *axis)
-    {
-        let wants_positive = is_upper(c) && v >= 0.0;
-        let wants_negative = !is_upper(c) && v <= 0.0;
-        if (wants_positive && sign < 0.0) || (wants_negative && sign > 0.0) {
-            let name = WRENCH_VARS[*axis];
-            let can = if sign > 0.0 { "positive" } else { "negative" };
-            let flipped = format!(
-                "{name} {} {} N",
-                if sign > 0.0 { ">" } else { "<" },
-                fmt_num(-v)
-            );
-            return Some(
-                Diagnostic::new(rules::GUARD_NEVER_FIRES, span, format!("this guard can never fire: the contact can only push `{name}` {can}"))
-                    .label(f.span, format!("`{name}` is along the contact normal in frame `{}`", f.name))
-                    .help(format!(
-                        "forces are what the environment exerts on the tool, in the compliance frame; did you mean `{flipped}`?"
-                    )),
-            );
-        }
+    let message = format!(
+        "this guard can never fire: the plant's {word} limit is {}",
+        fmt_num(limit)
+    );
+    Some(
+        Diagnostic::new(rules::GUARD_NEVER_FIRES, g.span, message)
+            .primary(format!("needs {}", fmt_num(th)))
+            .label(p.span, "plant limits declared here")
+            .help(format!(
+                "lower the threshold below the plant's {word} limit"
+            )),
+    )
+}
+
+/// A phase-time guard at or beyond the phase's timeout.
+fn timeout_first(g: &Term<'_>, timeout: Option<&Timeout>) -> Option<Diagnostic> {
+    let t = timeout?;
+    if !(*g.signal == Signal::PhaseTime && is_upper(g.cmp) && g.value >= t.after) {
+        return None;
     }
-    None
+    Some(
+        Diagnostic::new(
+            rules::GUARD_NEVER_FIRES,
+            g.span,
+            "this guard can never fire: the timeout comes first".to_string(),
+        )
+        .label(t.span, format!("times out at {} s", fmt_num(t.after)))
+        .help("make the timeout longer than the guard's time"),
+    )
+}
+
+/// A signed force guard of the sign a unilateral contact cannot produce.
+fn wrong_sign(cx: &Cx, g: &Term<'_>, f: &Frame) -> Option<Diagnostic> {
+    let Signal::Axis {
+        var: VarKind::Wrench,
+        axis,
+        abs: false,
+    } = g.signal
+    else {
+        return None;
+    };
+    if *axis >= 3 {
+        return None;
+    }
+    let sign = reaction_sign(&cx.task.envs, f, *axis)?;
+    let (c, v) = (g.cmp, g.value);
+    let wants_positive = is_upper(c) && v >= 0.0;
+    let wants_negative = !is_upper(c) && v <= 0.0;
+    if !((wants_positive && sign < 0.0) || (wants_negative && sign > 0.0)) {
+        return None;
+    }
+    let name = WRENCH_VARS[*axis];
+    let can = if sign > 0.0 { "positive" } else { "negative" };
+    let flipped = format!(
+        "{name} {} {} N",
+        if sign > 0.0 { ">" } else { "<" },
+        fmt_num(-v)
+    );
+    Some(
+        Diagnostic::new(rules::GUARD_NEVER_FIRES, g.span, format!("this guard can never fire: the contact can only push `{name}` {can}"))
+            .label(f.span, format!("`{name}` is along the contact normal in frame `{}`", f.name))
+            .help(format!(
+                "forces are what the environment exerts on the tool, in the compliance frame; did you mean `{flipped}`?"
+            )),
+    )
 }

@@ -3,7 +3,7 @@
 //! applied to every task it names and analysed, as `run --set` would.
 
 use super::error::ManifestError;
-use super::raw::{RawDist, RawEntry, RawExpect, RawSweep};
+use super::raw::{Ordered, RawDist, RawEntry, RawExpect, RawRandom, RawSweep, Scalar};
 use super::{
     Dist, Entry, MAX_CASES, Sweep, clean, lint_names, number_text, read_task, task_files, value_of,
 };
@@ -14,283 +14,310 @@ use crate::yaml::{Located, Pos};
 use std::path::Path;
 use std::sync::Arc;
 
+/// (file, task names to run).
+type Target = (Arc<SourceFile>, Vec<String>);
+
+/// An entry being checked: every error found, and every override path with
+/// a representative value, to be applied to every target afterwards.
+struct Check<'a> {
+    file: &'a SourceFile,
+    errors: Vec<ManifestError>,
+    overrides: Vec<(String, String, Pos)>,
+}
+
 pub(super) fn entry(
     index: usize,
     e: RawEntry,
     file: &SourceFile,
     base: &Path,
 ) -> Result<Entry, Vec<ManifestError>> {
-    let mut errors = Vec::new();
-    let path = clean(&base.join(&e.task.value));
-    let files = if path.is_dir() {
-        match task_files(&path) {
-            Ok(f) if !f.is_empty() => f,
-            Ok(_) => {
-                return Err(vec![ManifestError::at(
-                    e.task.pos,
-                    file,
-                    "no *.task files below this directory",
-                )]);
-            }
-            Err(err) => {
-                return Err(vec![ManifestError::at(
-                    e.task.pos,
-                    file,
-                    format!("cannot read this directory: {err}"),
-                )]);
-            }
-        }
-    } else if path.is_file() {
-        vec![path.clone()]
-    } else {
-        return Err(vec![
-            ManifestError::at(
-                e.task.pos,
-                file,
-                format!("no file or directory {}", path.display()),
-            )
-            .label("not found")
-            .help("task paths are relative to the manifest's directory"),
-        ]);
+    let mut c = Check {
+        file,
+        errors: Vec::new(),
+        overrides: Vec::new(),
     };
-    let mut targets = Vec::new();
-    for f in &files {
-        let sf = match read_task(f) {
-            Ok(sf) => sf,
-            Err(m) => {
-                errors.push(ManifestError::at(e.task.pos, file, m.to_string()));
-                continue;
-            }
-        };
-        let names = match lint_names(&sf) {
-            Ok(n) => n,
-            Err(m) => {
-                errors.push(
-                    ManifestError::at(e.task.pos, file, "this task does not compile")
-                        .label(m.to_string())
-                        .help(format!("`taskframe lint {}` shows every error", sf.path)),
-                );
-                continue;
-            }
-        };
-        let names = match &e.name {
-            Some(n) if names.contains(&n.value) => vec![n.value.clone()],
-            Some(n) => {
-                if files.len() == 1 {
-                    errors.push(
-                        ManifestError::at(
-                            n.pos,
-                            file,
-                            format!("{} has no task `{}`", sf.path, n.value),
-                        )
-                        .help(format!("it declares {}", names.join(", "))),
-                    );
-                }
-                continue;
-            }
-            None => names,
-        };
-        targets.push((Arc::new(sf), names));
-    }
-    if targets.is_empty()
-        && errors.is_empty()
-        && let Some(n) = &e.name
-    {
-        errors.push(ManifestError::at(
-            n.pos,
-            file,
-            format!("no file below {} has a task `{}`", path.display(), n.value),
-        ));
-    }
-    // fixed overrides
+    let targets = c.targets(&e, base)?;
     let mut set = Vec::new();
-    let mut checks: Vec<(String, String, Pos)> = Vec::new();
     if let Some(s) = &e.set {
         for (k, v) in &s.0 {
             match value_of(v, file) {
                 Ok((val, _, _)) => {
-                    checks.push((k.value.clone(), val.text.clone(), k.pos));
+                    c.overrides.push((k.value.clone(), val.text.clone(), k.pos));
                     set.push((k.value.clone(), val));
                 }
-                Err(err) => errors.push(err),
+                Err(err) => c.errors.push(err),
             }
         }
     }
     let sweep = match e.sweep {
         None => Sweep::None,
         Some(sw) => match sw.value {
-            RawSweep::Grid(g) => {
-                let mut params = Vec::new();
-                for (k, vals) in g.0 {
-                    if vals.is_empty() {
-                        errors.push(ManifestError::at(
-                            k.pos,
-                            file,
-                            "this grid parameter lists no values",
-                        ));
-                        continue;
-                    }
-                    let mut out = Vec::new();
-                    let mut dim0 = None;
-                    for v in &vals {
-                        match value_of(v, file) {
-                            Ok((val, _, dim)) => {
-                                match dim0 {
-                                    None => dim0 = Some(dim),
-                                    Some(d0) if d0 != dim => errors.push(
-                                        ManifestError::at(
-                                            v.pos,
-                                            file,
-                                            "the grid's values differ in dimension",
-                                        )
-                                        .label(format!(
-                                            "{} where the first value is {}",
-                                            dim.si_unit(),
-                                            d0.si_unit()
-                                        )),
-                                    ),
-                                    _ => {}
-                                }
-                                out.push(val);
-                            }
-                            Err(err) => errors.push(err),
-                        }
-                    }
-                    if let Some(first) = out.first() {
-                        checks.push((k.value.clone(), first.text.clone(), k.pos));
-                    }
-                    params.push((k.value, out));
-                }
-                let grid = Sweep::Grid(params);
-                let size = grid.point_count();
-                if size > MAX_CASES {
-                    errors.push(
-                        ManifestError::at(sw.pos, file, "the grid is too large")
-                            .label(format!(
-                                "{size} points; a batch runs at most {MAX_CASES} cases"
-                            ))
-                            .help("use fewer values per parameter, or a random sweep"),
-                    );
-                }
-                grid
-            }
-            RawSweep::Random(r) => {
-                if r.samples.value == 0 {
-                    errors.push(ManifestError::at(
-                        r.samples.pos,
-                        file,
-                        "a random sweep needs at least one sample",
-                    ));
-                }
-                if r.samples.value > MAX_CASES {
-                    errors.push(
-                        ManifestError::at(r.samples.pos, file, "too many samples")
-                            .label(format!("a batch runs at most {MAX_CASES} cases"))
-                            .help("split the sweep over several manifests, or run it in shards of smaller batches"),
-                    );
-                }
-                let mut params = Vec::new();
-                let errors_before = errors.len();
-                for (k, d) in r.params.0 {
-                    match dist(&d, file) {
-                        Ok((dist, unit, rep)) => {
-                            checks.push((k.value.clone(), rep, k.pos));
-                            params.push((k.value, dist, unit));
-                        }
-                        Err(err) => errors.push(err),
-                    }
-                }
-                if params.is_empty() && errors.len() == errors_before {
-                    errors.push(ManifestError::at(
-                        sw.pos,
-                        file,
-                        "a random sweep needs `params`",
-                    ));
-                }
-                Sweep::Random {
-                    samples: r.samples.value,
-                    params,
-                }
-            }
+            RawSweep::Grid(g) => c.grid(g, sw.pos),
+            RawSweep::Random(r) => c.random(r, sw.pos),
         },
     };
     let expect_pos = e.expect.as_ref().map_or(e.task.pos, |x| x.pos);
     let expected = match e.expect {
         None => Expected::Pass,
-        Some(x) => match expected(&x.value) {
-            Ok(x) => x,
-            Err(m) => {
-                errors.push(
-                    ManifestError::at(x.pos, file, "not an expected outcome").label(m.0).help(
-                        "write `pass`, `fail`, `any`, or `fail: diverged`, `fail: timeout`, `fail: abort`, `fail: expectation \"TEXT\"`",
-                    ),
-                );
-                Expected::Pass
-            }
-        },
+        Some(x) => c.expected(&x),
     };
-    // every override, applied alone with a representative value, must lint as the file does
-    for (path, value, pos) in &checks {
-        let ov: Override = match format!("{path}={value}").parse() {
-            Ok(o) => o,
+    c.apply_overrides(&targets);
+    if let Expected::Fail(Some(FailReason::Expectation(text))) = &expected {
+        c.expectation_exists(&targets, text, expect_pos);
+    }
+    if !c.errors.is_empty() {
+        return Err(c.errors);
+    }
+    Ok(Entry {
+        index,
+        targets,
+        label: e.label,
+        seed: e.seed.unwrap_or(0),
+        set,
+        sweep,
+        expected,
+    })
+}
+
+impl Check<'_> {
+    fn at(&self, pos: Pos, message: impl Into<String>) -> ManifestError {
+        ManifestError::at(pos, self.file, message)
+    }
+
+    /// The task files an entry's `task:` names (a file, or every `*.task`
+    /// below a directory) and the tasks of each to run. A path that names
+    /// nothing is fatal for the entry.
+    fn targets(&mut self, e: &RawEntry, base: &Path) -> Result<Vec<Target>, Vec<ManifestError>> {
+        let path = clean(&base.join(&e.task.value));
+        let files = if path.is_dir() {
+            match task_files(&path) {
+                Ok(f) if !f.is_empty() => f,
+                Ok(_) => {
+                    return Err(vec![
+                        self.at(e.task.pos, "no *.task files below this directory"),
+                    ]);
+                }
+                Err(err) => {
+                    let m = format!("cannot read this directory: {err}");
+                    return Err(vec![self.at(e.task.pos, m)]);
+                }
+            }
+        } else if path.is_file() {
+            vec![path.clone()]
+        } else {
+            let m = format!("no file or directory {}", path.display());
+            return Err(vec![
+                self.at(e.task.pos, m)
+                    .label("not found")
+                    .help("task paths are relative to the manifest's directory"),
+            ]);
+        };
+        let mut targets = Vec::new();
+        for f in &files {
+            if let Some(t) = self.target(e, f, files.len() == 1) {
+                targets.push(t);
+            }
+        }
+        if targets.is_empty()
+            && self.errors.is_empty()
+            && let Some(n) = &e.name
+        {
+            let m = format!("no file below {} has a task `{}`", path.display(), n.value);
+            self.errors.push(self.at(n.pos, m));
+        }
+        Ok(targets)
+    }
+
+    /// One task file: it must read and lint; `name:` picks one of its tasks
+    /// (a file of a directory without that task is skipped).
+    fn target(&mut self, e: &RawEntry, f: &Path, only_file: bool) -> Option<Target> {
+        let sf = match read_task(f) {
+            Ok(sf) => sf,
             Err(m) => {
-                errors.push(ManifestError::at(*pos, file, "not an override").label(m.to_string()));
-                continue;
+                self.errors.push(self.at(e.task.pos, m.to_string()));
+                return None;
             }
         };
-        for (sf, names) in &targets {
-            for name in names {
-                if let Some(m) = check_override(sf, name, &ov) {
-                    errors.push(
-                        ManifestError::at(*pos, file, format!("`{path}` cannot be set in task `{name}`"))
-                            .label(m)
-                            .help("paths and units are those of `taskframe run --set` (README: Overrides)"),
-                    );
+        let names = match lint_names(&sf) {
+            Ok(n) => n,
+            Err(m) => {
+                let err = self
+                    .at(e.task.pos, "this task does not compile")
+                    .label(m.to_string())
+                    .help(format!("`taskframe lint {}` shows every error", sf.path));
+                self.errors.push(err);
+                return None;
+            }
+        };
+        let names = match &e.name {
+            Some(n) if names.contains(&n.value) => vec![n.value.clone()],
+            Some(n) => {
+                if only_file {
+                    let m = format!("{} has no task `{}`", sf.path, n.value);
+                    let err = self
+                        .at(n.pos, m)
+                        .help(format!("it declares {}", names.join(", ")));
+                    self.errors.push(err);
                 }
+                return None;
+            }
+            None => names,
+        };
+        Some((Arc::new(sf), names))
+    }
+
+    /// `grid:` every parameter lists values of one dimension; the product
+    /// stays within [`MAX_CASES`].
+    fn grid(&mut self, g: Ordered<Vec<Located<Scalar>>>, pos: Pos) -> Sweep {
+        let mut params = Vec::new();
+        for (k, vals) in g.0 {
+            if vals.is_empty() {
+                self.errors
+                    .push(self.at(k.pos, "this grid parameter lists no values"));
+                continue;
+            }
+            let mut out = Vec::new();
+            let mut dim0 = None;
+            for v in &vals {
+                let (val, _, dim) = match value_of(v, self.file) {
+                    Ok(x) => x,
+                    Err(err) => {
+                        self.errors.push(err);
+                        continue;
+                    }
+                };
+                match dim0 {
+                    None => dim0 = Some(dim),
+                    Some(d0) if d0 != dim => {
+                        let why = format!(
+                            "{} where the first value is {}",
+                            dim.si_unit(),
+                            d0.si_unit()
+                        );
+                        let err = self
+                            .at(v.pos, "the grid's values differ in dimension")
+                            .label(why);
+                        self.errors.push(err);
+                    }
+                    _ => {}
+                }
+                out.push(val);
+            }
+            if let Some(first) = out.first() {
+                self.overrides
+                    .push((k.value.clone(), first.text.clone(), k.pos));
+            }
+            params.push((k.value, out));
+        }
+        let grid = Sweep::Grid(params);
+        let size = grid.point_count();
+        if size > MAX_CASES {
+            let err = self
+                .at(pos, "the grid is too large")
+                .label(format!(
+                    "{size} points; a batch runs at most {MAX_CASES} cases"
+                ))
+                .help("use fewer values per parameter, or a random sweep");
+            self.errors.push(err);
+        }
+        grid
+    }
+
+    /// `random:` between one and [`MAX_CASES`] samples of at least one
+    /// distribution.
+    fn random(&mut self, r: RawRandom, pos: Pos) -> Sweep {
+        if r.samples.value == 0 {
+            let err = self.at(r.samples.pos, "a random sweep needs at least one sample");
+            self.errors.push(err);
+        }
+        if r.samples.value > MAX_CASES {
+            let err = self.at(r.samples.pos, "too many samples")
+                .label(format!("a batch runs at most {MAX_CASES} cases"))
+                .help("split the sweep over several manifests, or run it in shards of smaller batches");
+            self.errors.push(err);
+        }
+        let mut params = Vec::new();
+        let errors_before = self.errors.len();
+        for (k, d) in r.params.0 {
+            match dist(&d, self.file) {
+                Ok((dist, unit, rep)) => {
+                    self.overrides.push((k.value.clone(), rep, k.pos));
+                    params.push((k.value, dist, unit));
+                }
+                Err(err) => self.errors.push(err),
             }
         }
-    }
-    if let Expected::Fail(Some(FailReason::Expectation(text))) = &expected {
-        for (sf, names) in &targets {
-            for name in names {
-                let a = driver::analyse(sf);
-                if let Some(t) = a.tasks.iter().find(|t| &t.name == name)
-                    && !t
-                        .expectations
-                        .iter()
-                        .any(|x| expectation_matches(&x.text, text))
-                {
-                    errors.push(
-                        ManifestError::at(
-                            expect_pos,
-                            file,
-                            format!("task `{name}` has no expectation \"{text}\""),
-                        )
-                        .help(format!(
-                            "its expectations: {}",
-                            t.expectations
-                                .iter()
-                                .map(|x| format!("\"{}\"", x.text))
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        )),
-                    );
-                }
-            }
+        if params.is_empty() && self.errors.len() == errors_before {
+            self.errors
+                .push(self.at(pos, "a random sweep needs `params`"));
+        }
+        Sweep::Random {
+            samples: r.samples.value,
+            params,
         }
     }
-    if errors.is_empty() {
-        Ok(Entry {
-            index,
-            targets,
-            label: e.label,
-            seed: e.seed.unwrap_or(0),
-            set,
-            sweep,
-            expected,
+
+    fn expected(&mut self, x: &Located<RawExpect>) -> Expected {
+        expected(&x.value).unwrap_or_else(|m| {
+            let err = self.at(x.pos, "not an expected outcome").label(m.0).help(
+                "write `pass`, `fail`, `any`, or `fail: diverged`, `fail: timeout`, `fail: abort`, `fail: expectation \"TEXT\"`",
+            );
+            self.errors.push(err);
+            Expected::Pass
         })
-    } else {
-        Err(errors)
+    }
+
+    /// Every override, applied alone with a representative value, must lint
+    /// as the file does.
+    fn apply_overrides(&mut self, targets: &[Target]) {
+        for (path, value, pos) in std::mem::take(&mut self.overrides) {
+            let ov: Override = match format!("{path}={value}").parse() {
+                Ok(o) => o,
+                Err(m) => {
+                    let err = self.at(pos, "not an override").label(m.to_string());
+                    self.errors.push(err);
+                    continue;
+                }
+            };
+            for (sf, names) in targets {
+                for name in names {
+                    if let Some(m) = check_override(sf, name, &ov) {
+                        let err = self.at(pos, format!("`{path}` cannot be set in task `{name}`"))
+                            .label(m)
+                            .help("paths and units are those of `taskframe run --set` (README: Overrides)");
+                        self.errors.push(err);
+                    }
+                }
+            }
+        }
+    }
+
+    /// `expect: fail: expectation "TEXT"` names an expectation every target
+    /// task declares.
+    fn expectation_exists(&mut self, targets: &[Target], text: &str, pos: Pos) {
+        for (sf, names) in targets {
+            let a = driver::analyse(sf);
+            for name in names {
+                let Some(t) = a.tasks.iter().find(|t| &t.name == name) else {
+                    continue;
+                };
+                if t.expectations
+                    .iter()
+                    .any(|x| expectation_matches(&x.text, text))
+                {
+                    continue;
+                }
+                let theirs: Vec<String> = t
+                    .expectations
+                    .iter()
+                    .map(|x| format!("\"{}\"", x.text))
+                    .collect();
+                let err = self
+                    .at(pos, format!("task `{name}` has no expectation \"{text}\""))
+                    .help(format!("its expectations: {}", theirs.join(", ")));
+                self.errors.push(err);
+            }
+        }
     }
 }
 
