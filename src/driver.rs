@@ -15,7 +15,7 @@
 
 use crate::analysis::{self, Analysis};
 use crate::diagnostic::{self, Diagnostic};
-use crate::model::artifact::{CheckedTask, CompiledTask, SCHEMA};
+use crate::model::artifact::{CheckedTask, CompiledTask};
 use crate::model::outcome::ExitStatus;
 use crate::sim::verdict::{Judge, Verdict};
 use crate::sim::{self, Options, Sample, SimError, Trace};
@@ -200,41 +200,8 @@ pub fn prepare(
     })
 }
 
-/// A JSON text that is not a compiled artifact of this version.
-#[derive(Debug)]
-pub enum ArtifactError {
-    Json {
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    Schema {
-        path: String,
-        found: String,
-    },
-}
-
-impl std::fmt::Display for ArtifactError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ArtifactError::Json {
-                path,
-                line,
-                column,
-                message,
-            } => write!(
-                f,
-                "{path}:{line}:{column}: not a compiled artifact: {message}"
-            ),
-            ArtifactError::Schema { path, found } => {
-                write!(f, "{path}: schema `{found}`, expected `{SCHEMA}`")
-            }
-        }
-    }
-}
-
-impl std::error::Error for ArtifactError {}
+/// A compiled artifact that did not read.
+pub type ArtifactError = crate::model::document::DocumentError;
 
 /// Whether a file's bytes are a JSON artifact rather than task text.
 pub fn is_artifact(path: &Path, bytes: &[u8]) -> bool {
@@ -244,19 +211,7 @@ pub fn is_artifact(path: &Path, bytes: &[u8]) -> bool {
 
 /// Read a compiled artifact (JSON).
 pub fn load_artifact(path: &str, bytes: &[u8]) -> Result<CompiledTask, ArtifactError> {
-    let a: CompiledTask = serde_json::from_slice(bytes).map_err(|e| ArtifactError::Json {
-        path: path.to_string(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
-    if a.schema != SCHEMA {
-        return Err(ArtifactError::Schema {
-            path: path.to_string(),
-            found: a.schema,
-        });
-    }
-    Ok(a)
+    crate::model::document::from_json(path, bytes)
 }
 
 /// A finished run: how it went (the trace without its samples, which went to

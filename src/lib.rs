@@ -6,6 +6,8 @@
 //! [`model`] the vocabulary and types every phase shares. See ARCHITECTURE.md.
 
 #![warn(unreachable_pub)]
+// module docs name their private parts; `cargo doc --document-private-items` resolves them
+#![allow(rustdoc::private_intra_doc_links)]
 
 pub mod analysis;
 pub mod batch;

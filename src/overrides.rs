@@ -5,7 +5,7 @@
 //! Paths: `plant.KEY`, `plant.BLOCK.KEY` (`plant.model.mass`,
 //! `plant.limits.force`), `control.KEY`, `sensor.KEY`,
 //! `environment.NAME.KEY`, `tool.NAME.KEY`, `phase.NAME.gains.KEY`; a
-//! component of a vector as `KEY[i]` (`tool.peg.start[0]=1.2 mm`), and a
+//! component of a vector as `KEY\[i\]` (`tool.peg.start[0]=1.2 mm`), and a
 //! property's estimate as `KEY.estimate` (`environment.wall.stiffness.estimate=
 //! 2.5e3 N/m`). The value
 //! is written as in the file: `0.4`, `1e6 N/m`, `[1.2, 0, 6] mm`. An existing
@@ -209,7 +209,7 @@ fn edit_estimate(p: &ast::Prop, value: &str) -> Edit {
     }
 }
 
-/// The edit that sets `key` (possibly `block.key`, `key[i]` or `key.estimate`)
+/// The edit that sets `key` (possibly `block.key`, `key\[i\]` or `key.estimate`)
 /// in a props block.
 fn edit_props(
     props: &Props,

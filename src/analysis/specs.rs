@@ -196,7 +196,7 @@ pub(super) fn tool(ctx: &mut Ctx, d: &ast::Decl) -> Option<Tool> {
     })
 }
 
-/// An environment declaration; `plant_mass` [kg] sets a crank grip's default
+/// An environment declaration; `plant_mass` \[kg\] sets a crank grip's default
 /// damping (critical against the plant).
 pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, plant_mass: f64) -> Option<Environment> {
     let Some(name) = &d.name else {

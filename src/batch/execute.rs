@@ -81,7 +81,7 @@ pub fn meets(expected: &Expected, r: &CaseResult) -> bool {
 /// Per-case run options.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RunOptions {
-    /// Wall-clock limit per case [s].
+    /// Wall-clock limit per case \[s\].
     pub case_timeout: Option<f64>,
 }
 

@@ -5,7 +5,7 @@
 //! Invariants (tested in `tests/batch.rs`):
 //! - **Expansion is deterministic.** The case list depends only on the
 //!   manifest, the task files' contents and the master seed: never on threads,
-//!   order of completion or the clock ([`expand`]).
+//!   order of completion or the clock ([`expand()`]).
 //! - **A case id is a content hash**: BLAKE3 of the task file's text, the task
 //!   name, the overrides (path=value, in order) and the entry's seed; 16 hex
 //!   digits. The case's run seed is BLAKE3(master seed, id): so results do not
@@ -16,7 +16,7 @@
 //!   `error`; a wall-clock limit (`--case-timeout`) ends the simulation
 //!   cooperatively (checked every 64 ticks) as `case_timeout`; the batch goes on.
 //! - **Shards are a deterministic slice** ([`Shard`]). Every shard report
-//!   carries the whole plan (the ids in order), so [`merge`] can tell a
+//!   carries the whole plan (the ids in order), so [`merge()`] can tell a
 //!   missing case from a smaller batch.
 
 mod case;

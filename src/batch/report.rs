@@ -7,6 +7,7 @@
 use super::case::{Case, CaseError, Param, case_id};
 use super::execute::{CaseResult, meets};
 use super::shard::Shard;
+use crate::model::document::{self, DocumentError, Versioned};
 use crate::model::outcome::{ExitStatus, Expected};
 use crate::model::text::fmt_num;
 use serde::{Deserialize, Serialize};
@@ -20,16 +21,8 @@ pub enum ReportError {
         path: String,
         error: std::io::Error,
     },
-    Json {
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    Schema {
-        path: String,
-        found: String,
-    },
+    /// Not a report of this schema.
+    Document(DocumentError),
     /// No case, or several, has an id starting with this.
     NoCase {
         path: String,
@@ -48,15 +41,7 @@ impl std::fmt::Display for ReportError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ReportError::Read { path, error } => write!(f, "{path}: {error}"),
-            ReportError::Json {
-                path,
-                line,
-                column,
-                message,
-            } => write!(f, "{path}:{line}:{column}: not a batch report: {message}"),
-            ReportError::Schema { path, found } => {
-                write!(f, "{path}: schema `{found}`, expected `{SCHEMA}`")
-            }
+            ReportError::Document(e) => e.fmt(f),
             ReportError::NoCase { path, id, cases } => {
                 write!(f, "{path}: no case `{id}` among its {cases} cases")
             }
@@ -77,6 +62,14 @@ impl std::fmt::Display for ReportError {
 }
 
 impl std::error::Error for ReportError {}
+
+impl Versioned for BatchReport {
+    const SCHEMA: &'static str = SCHEMA;
+    const WHAT: &'static str = "a batch report";
+    fn schema(&self) -> &str {
+        &self.schema
+    }
+}
 
 impl ExitStatus for ReportError {
     fn exit_code(&self) -> u8 {
@@ -218,19 +211,7 @@ impl BatchReport {
     }
 
     pub fn from_json(text: &str, path: &str) -> Result<BatchReport, ReportError> {
-        let r: BatchReport = serde_json::from_str(text).map_err(|e| ReportError::Json {
-            path: path.to_string(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
-        if r.schema != SCHEMA {
-            return Err(ReportError::Schema {
-                path: path.to_string(),
-                found: r.schema,
-            });
-        }
-        Ok(r)
+        document::from_json(path, text.as_bytes()).map_err(ReportError::Document)
     }
 
     /// Read a report file.

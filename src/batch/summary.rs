@@ -70,7 +70,7 @@ pub fn groups(r: &BatchReport) -> Vec<Group> {
     out
 }
 
-/// The terminal summary. `timing` is the batch's (wall time [s], jobs) when
+/// The terminal summary. `timing` is the batch's (wall time \[s\], jobs) when
 /// it ran here (a merge has none); `report_path` (the `--json` file) goes
 /// into the replay commands.
 pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Option<&str>) -> String {

@@ -132,7 +132,7 @@ pub(super) struct CamOut {
     pub(super) span: Span,
     pub(super) axis: usize,
     pub(super) sign: f64,
-    /// τ_drive / cam_out [N].
+    /// τ_drive / cam_out \[N\].
     pub(super) min_axial: f64,
     pub(super) torque: f64,
     pub(super) radius: f64,

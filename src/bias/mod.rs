@@ -110,7 +110,7 @@ pub(crate) struct Infeasible {
     /// An irreducible set of constraints in conflict, the requirements (a
     /// minimum bias, a cam-out) first.
     pub(crate) conflict: Vec<Conflicting>,
-    /// λ/2π [Hz] of the bound, and where it was written (when it was).
+    /// λ/2π \[Hz\] of the bound, and where it was written (when it was).
     pub(crate) bandwidth: (f64, Option<Span>),
     /// The friction drag the motion axes overcome (its row text and span).
     pub(crate) drag: Option<(String, Span)>,
@@ -158,7 +158,7 @@ pub(crate) struct EntrySpeed {
     pub(crate) speed: f64,
     pub(crate) safe: f64,
     /// The pushing row of the entered phase: its variable, span, the minimum
-    /// bias at that speed [N], its bound's equation and the largest push allowed [N].
+    /// bias at that speed \[N\], its bound's equation and the largest push allowed \[N\].
     pub(crate) var: String,
     pub(crate) var_span: Span,
     pub(crate) need: f64,

@@ -1,7 +1,7 @@
 //! `CheckedTask → CompiledTask`: the serializable artifact the runtime
 //! executes (schema `taskframe/compiled/2`, [`crate::model::artifact`]), with
 //! each phase's bias QP solved. [`phase`] builds σ, R and the projections,
-//! [`explain`] the readable table of `compile --explain`.
+//! [`explain()`] the readable table of `compile --explain`.
 
 mod explain;
 mod phase;

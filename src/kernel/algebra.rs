@@ -150,7 +150,7 @@ pub(crate) fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64
 }
 
 /// Assign six independent rows to axis slots: the permutation that maximizes
-/// the product of |R[slot][slot]|, so a row lands on the axis it mostly
+/// the product of |R\[slot\]\[slot\]|, so a row lands on the axis it mostly
 /// constrains (ties broken by the first permutation in lexicographic order).
 pub(crate) fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
     let mut best = [0, 1, 2, 3, 4, 5];

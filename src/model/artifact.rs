@@ -33,6 +33,14 @@ pub struct CompiledTask {
     pub expectations: Vec<Expectation>,
 }
 
+impl super::document::Versioned for CompiledTask {
+    const SCHEMA: &'static str = SCHEMA;
+    const WHAT: &'static str = "a compiled artifact";
+    fn schema(&self) -> &str {
+        &self.schema
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
@@ -83,7 +91,7 @@ pub struct Impedance {
     pub K_A: Option<M6>,
 }
 
-/// λ = 2π·force_bandwidth [rad/s], Φ [N], D [N], η [N] of (7-37)–(7-40).
+/// λ = 2π·force_bandwidth [rad/s], Φ \[N\], D \[N\], η \[N\] of (7-37)–(7-40).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sliding {
     pub lambda: f64,

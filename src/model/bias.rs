@@ -46,7 +46,7 @@ pub struct MinBias {
     pub bound: String,
     /// +1 when the environment pushes along +axis, −1 along −axis.
     pub sign: f64,
-    /// Minimum |force| [N] at the commanded speed; `null` when none exists (a ≥ 1).
+    /// Minimum |force| \[N\] at the commanded speed; `null` when none exists (a ≥ 1).
     #[serde(with = "super::spec::inf_as_null")]
     pub value: f64,
     /// Speed along the coordinate used [m/s].

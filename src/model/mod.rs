@@ -8,12 +8,14 @@
 //!   their defaults;
 //! - [`task`]: the checked task (analysis's output), references as indices;
 //! - [`artifact`], [`bias`]: the compiled artifact the runtime executes;
+//! - [`document`]: reading versioned JSON (artifact, report);
 //! - [`outcome`]: how runs and batch cases end and what they must show;
 //! - [`formula`]: a surface's curve.
 
 pub mod artifact;
 pub mod axis;
 pub mod bias;
+pub mod document;
 pub mod formula;
 pub mod outcome;
 pub mod spec;

@@ -106,7 +106,7 @@ pub enum PlantSpec {
 /// A rigid body with its reference point at the tool tip, H = diag(m, m, m, I).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CartesianSpec {
-    /// Body mass m [kg] (typical 1–20), with the controller's estimate m̂ and the bound on m̂/m.
+    /// Body mass m \[kg\] (typical 1–20), with the controller's estimate m̂ and the bound on m̂/m.
     pub mass: Uncertain,
     /// Principal moments of inertia [kg·m²] (typical 1e-3–1), true.
     pub inertia: [f64; 3],
@@ -118,19 +118,19 @@ pub struct CartesianSpec {
 /// the base (gravity compensated exactly).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TwoLinkSpec {
-    /// l₁, l₂ [m].
+    /// l₁, l₂ \[m\].
     pub link_lengths: [f64; 2],
-    /// m₁, m₂ [kg], true.
+    /// m₁, m₂ \[kg\], true.
     pub link_masses: [f64; 2],
-    /// m̂₁, m̂₂ [kg] (`model { link_masses }`; default: the true masses).
+    /// m̂₁, m̂₂ \[kg\] (`model { link_masses }`; default: the true masses).
     pub link_masses_estimate: [f64; 2],
     /// The bound on m̂/m of the link masses (`within`; default [1, 1]).
     pub mass_ratio_bounds: [f64; 2],
     /// Viscous joint friction D [N·m·s/rad] (default 0).
     pub joint_friction: f64,
-    /// q₁, q₂ at the start [rad].
+    /// q₁, q₂ at the start \[rad\].
     pub start_angles: [f64; 2],
-    /// Shoulder position in the world [m] (default the origin).
+    /// Shoulder position in the world \[m\] (default the origin).
     pub base: [f64; 3],
     /// Joint torque limits [N·m] (`limits { torque [τ₁, τ₂] }`; `null`: unlimited).
     #[serde(with = "inf_as_null_2")]
@@ -140,7 +140,7 @@ pub struct TwoLinkSpec {
 /// What the plant may apply at the tool, compliance-frame independent norms.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Limits {
-    /// Largest force [N] (`limits { force }`; `null`: unlimited).
+    /// Largest force \[N\] (`limits { force }`; `null`: unlimited).
     pub force: Option<Spanned<f64>>,
     /// Largest end-effector torque [N·m] (`limits { torque }` of a Cartesian plant;
     /// a two-link arm's torque limits are joint torques).
@@ -148,7 +148,7 @@ pub struct Limits {
 }
 
 impl Limits {
-    /// The force limit [N], infinite when undeclared.
+    /// The force limit \[N\], infinite when undeclared.
     pub fn force(&self) -> f64 {
         self.force.map_or(f64::INFINITY, |f| f.value)
     }
@@ -208,7 +208,7 @@ pub mod inf_as_null {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Control {
-    /// Control rate [Hz] (typical 500 Hz–4 kHz).
+    /// Control rate \[Hz\] (typical 500 Hz–4 kHz).
     pub rate_hz: f64,
 }
 
@@ -216,11 +216,11 @@ pub struct Control {
 /// contact wrench plus `bias` plus Gaussian noise, low-pass filtered.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sensor {
-    /// Noise standard deviation on forces [N] and torques [N·m] (default 0).
+    /// Noise standard deviation on forces \[N\] and torques [N·m] (default 0).
     pub noise: [f64; 2],
-    /// Constant offset on forces [N] and torques [N·m] (default 0).
+    /// Constant offset on forces \[N\] and torques [N·m] (default 0).
     pub bias: [f64; 2],
-    /// First-order low-pass cut-off [Hz] (default: no filter).
+    /// First-order low-pass cut-off \[Hz\] (default: no filter).
     pub filter_hz: Option<f64>,
     #[serde(skip)]
     pub span: Span,
@@ -229,17 +229,17 @@ pub struct Sensor {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Tool {
     pub name: String,
-    /// Tool tip position at the start [m], world.
+    /// Tool tip position at the start \[m\], world.
     pub start: [f64; 3],
     /// Tool orientation at the start (columns: tool x, y, z axes in world), from
     /// `orientation` roll, pitch, yaw (R = Rz·Ry·Rx, REP 103; default identity).
     pub rotation: [[f64; 3]; 3],
-    /// Diameter [m] (default 3 mm, a screwdriver bit): the peg's in a hole, the
+    /// Diameter \[m\] (default 3 mm, a screwdriver bit): the peg's in a hole, the
     /// bit's in a screw's recess.
     pub diameter: f64,
-    /// Length [m] (informational; not simulated).
+    /// Length \[m\] (informational; not simulated).
     pub length: Option<f64>,
-    /// Payload mass beyond the plant [kg] (default 0; not simulated).
+    /// Payload mass beyond the plant \[kg\] (default 0; not simulated).
     pub mass: f64,
     #[serde(skip)]
     pub span: Span,
@@ -270,7 +270,7 @@ pub struct Contact {
     pub damping: f64,
     /// Coulomb friction coefficient μ (typical 0.1–0.6; default 0).
     pub friction: f64,
-    /// The largest contact force the part tolerates [N] (default unlimited).
+    /// The largest contact force the part tolerates \[N\] (default unlimited).
     pub max_force: Option<Spanned<f64>>,
     /// The largest contact torque the part tolerates [N·m] (default unlimited).
     pub max_torque: Option<Spanned<f64>>,
@@ -297,7 +297,7 @@ impl EnvSpec {}
 /// A wall or a plane: the tool touches it from the side its normal points to.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HalfSpaceSpec {
-    /// A point of the surface [m], world.
+    /// A point of the surface \[m\], world.
     pub point: [f64; 3],
     /// Unit outward normal (towards the tool), world.
     pub normal: [f64; 3],
@@ -306,35 +306,35 @@ pub struct HalfSpaceSpec {
 /// A cylindrical hole with a 45° chamfer at its mouth.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HoleSpec {
-    /// Centre of the mouth [m], world.
+    /// Centre of the mouth \[m\], world.
     pub position: [f64; 3],
     /// Unit axis pointing out of the hole.
     pub axis: [f64; 3],
-    /// Diameter D [m].
+    /// Diameter D \[m\].
     pub diameter: f64,
-    /// Chamfer width c [m] (default 0).
+    /// Chamfer width c \[m\] (default 0).
     pub chamfer: f64,
-    /// Depth L [m].
+    /// Depth L \[m\].
     pub depth: f64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ScrewSpec {
-    /// Head position [m], world.
+    /// Head position \[m\], world.
     pub position: [f64; 3],
     /// Unit axis pointing out of the part (a right-hand thread advances along −axis
     /// when turned about −axis).
     pub axis: [f64; 3],
     /// Lead p [m/rad] (0.5 mm/rev = 7.96e-5 m/rad for M3).
     pub pitch: f64,
-    /// Thread length to seat [m].
+    /// Thread length to seat \[m\].
     pub length: f64,
     /// Thread friction torque [N·m] (default 0).
     pub thread_friction: f64,
     /// The torque the seating stop rises to at full depth [N·m] (default 1 N·m).
     pub seating_torque: f64,
     /// Torque per newton of axial force the bit transmits before it cams out,
-    /// |τ| ≤ F_axial·cam_out [m] (default: never cams out).
+    /// |τ| ≤ F_axial·cam_out \[m\] (default: never cams out).
     pub cam_out: Option<Spanned<f64>>,
 }
 
@@ -343,13 +343,13 @@ pub const DEFAULT_SEATING_TORQUE: f64 = 1.0;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CrankSpec {
-    /// Pivot [m], world.
+    /// Pivot \[m\], world.
     pub position: [f64; 3],
     /// Unit axis of rotation.
     pub axis: [f64; 3],
-    /// Handle radius r [m].
+    /// Handle radius r \[m\].
     pub radius: f64,
-    /// Handle angle at the start [rad] (default 0).
+    /// Handle angle at the start \[rad\] (default 0).
     pub angle: f64,
     /// Unit direction of angle 0, perpendicular to the axis (default: the first
     /// world axis not within 0.1 of parallel to it, made orthogonal).
@@ -391,17 +391,17 @@ pub fn perpendicular(a: &Vector3<f64>) -> Vector3<f64> {
 /// the side opposite the normal (−y', x')/|·|.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SurfaceSpec {
-    /// Origin of the curve's plane [m], world.
+    /// Origin of the curve's plane \[m\], world.
     pub origin: [f64; 3],
     /// The plane's first axis in the world, unit (default [1, 0, 0]).
     pub x_axis: [f64; 3],
     /// The plane's second axis, unit (default [0, 0, 1]).
     pub y_axis: [f64; 3],
-    /// x_Σ(s), y_Σ(s), s a length [m].
+    /// x_Σ(s), y_Σ(s), s a length \[m\].
     pub curve: Curve,
-    /// The range of s [m].
+    /// The range of s \[m\].
     pub range: [f64; 2],
-    /// s at the start [m] (default the range's start).
+    /// s at the start \[m\] (default the range's start).
     pub start: f64,
 }
 
@@ -442,7 +442,7 @@ impl SurfaceSpec {
         Unit::new_normalize(Vector3::from(self.x_axis).cross(&Vector3::from(self.y_axis)))
     }
 
-    /// Angle of the tangent in the curve's plane at s [rad].
+    /// Angle of the tangent in the curve's plane at s \[rad\].
     pub fn tangent_angle(&self, s: f64) -> f64 {
         let (_, dx) = self.curve.x.eval(s);
         let (_, dy) = self.curve.y.eval(s);

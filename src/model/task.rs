@@ -89,13 +89,13 @@ pub enum AxesRule {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Frame {
     pub name: String,
-    /// Origin at start [m], world.
+    /// Origin at start \[m\], world.
     pub origin: [f64; 3],
     /// Rotation at start: columns are the frame's x, y, z axes in world.
     pub rotation: [[f64; 3]; 3],
     pub origin_rule: OriginRule,
     pub axes_rule: AxesRule,
-    /// Reference point positions are measured from [m], world (default: the world origin).
+    /// Reference point positions are measured from \[m\], world (default: the world origin).
     pub reference: [f64; 3],
     #[serde(skip)]
     pub span: Span,
@@ -184,7 +184,7 @@ pub struct Path {
     pub segments: Vec<Segment>,
     /// Speed along the path [m/s].
     pub speed: f64,
-    /// Total length [m].
+    /// Total length \[m\].
     pub length: f64,
 }
 
@@ -260,7 +260,7 @@ pub struct Gains {
     pub impedance_damping: Option<[f64; 6]>,
     /// Antisymmetric K_A magnitude added to K_P against the stall (section 7.2.2.1) [N/m].
     pub antisymmetric: Option<f64>,
-    /// Sliding-mode boundary layer Φ [N], disturbance bound D [N], η [N].
+    /// Sliding-mode boundary layer Φ \[N\], disturbance bound D \[N\], η \[N\].
     pub boundary_layer: Option<f64>,
     pub disturbance: f64,
     pub eta: f64,
@@ -305,9 +305,9 @@ pub enum Signal {
     },
     /// Magnitude of a 3-vector: |f|, |tau|, |v|, |w|, |p|.
     Norm { var: VarKind, first_axis: usize },
-    /// Time since the phase was entered [s].
+    /// Time since the phase was entered \[s\].
     PhaseTime,
-    /// Time since the run started [s].
+    /// Time since the run started \[s\].
     Time,
 }
 
@@ -343,7 +343,7 @@ pub struct Transition {
 /// `timeout DURATION -> TARGET`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Timeout {
-    /// [s] after the phase was entered.
+    /// \[s\] after the phase was entered.
     pub after: f64,
     pub target: PhaseRef,
     #[serde(skip)]

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 
 pub(crate) struct Disturbance {
-    /// Per frame axis: two frequencies [Hz] and two phases [rad].
+    /// Per frame axis: two frequencies \[Hz\] and two phases \[rad\].
     waves: [(f64, f64, f64, f64); 3],
 }
 
@@ -28,7 +28,7 @@ impl Disturbance {
         }
     }
 
-    /// d at time t [s] for the bound D [N], world axes (frame axes `rc`).
+    /// d at time t \[s\] for the bound D \[N\], world axes (frame axes `rc`).
     pub(crate) fn at(&self, t: f64, bound: f64, rc: &Matrix3<f64>) -> Vector3<f64> {
         if bound <= 0.0 {
             return Vector3::zeros();

@@ -5,7 +5,7 @@
 //! kept ([`run`]).
 //!
 //! Parts: [`runtime`] (the tick), [`plant`] (the rigid body and the two-link
-//! arm, leapfrog-integrated), [`env`] (walls, planes, surfaces, the hole, the
+//! arm, leapfrog-integrated), [`env`](mod@env) (walls, planes, surfaces, the hole, the
 //! screw, the crank), [`control`] (one law per type), the sensor, the
 //! disturbance d of (7-35), the phase machine and the moving frames; [`trace`]
 //! (samples, CSV) and [`plot`].
@@ -49,7 +49,7 @@ pub enum SimError {
     Unsupported(String),
     /// The artifact's parts do not fit together (an edited or corrupted file).
     Invalid(String),
-    /// The wall-clock deadline of [`Options::deadline`] passed at this simulated time [s].
+    /// The wall-clock deadline of [`Options::deadline`] passed at this simulated time \[s\].
     Deadline { sim_time: f64 },
 }
 
@@ -74,7 +74,7 @@ impl crate::model::outcome::ExitStatus for SimError {
     }
 }
 
-/// Penetration beyond which a run has diverged [m]: no compliant contact
+/// Penetration beyond which a run has diverged \[m\]: no compliant contact
 /// deforms 5 cm.
 pub const RUNAWAY_DEPTH: f64 = 0.05;
 
@@ -86,7 +86,7 @@ pub const MIN_SUBSTEPS: usize = 1;
 pub struct Options {
     /// Seed of the sensor noise.
     pub seed: u64,
-    /// Stop after this much simulated time [s] (default: the sum of the phases' timeouts + 1 s).
+    /// Stop after this much simulated time \[s\] (default: the sum of the phases' timeouts + 1 s).
     pub max_time: Option<f64>,
     /// Give up with [`SimError::Deadline`] when the wall clock passes this
     /// instant (checked every 64 ticks): a batch's `--case-timeout`.

@@ -56,14 +56,14 @@ pub struct Runtime<'a> {
     period: f64,
     force_limit: f64,
     torque_limit: f64,
-    /// The contact force the step size allows for at most [N], and the
-    /// lightest effective mass at the tip [kg].
+    /// The contact force the step size allows for at most \[N\], and the
+    /// lightest effective mass at the tip \[kg\].
     step_force_cap: f64,
     m_light: f64,
     max_time: f64,
     t: f64,
     ticks: u64,
-    /// What happened in the environments (a cam-out), with its time [s].
+    /// What happened in the environments (a cam-out), with its time \[s\].
     events: Vec<(f64, String)>,
 }
 
@@ -78,7 +78,7 @@ fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
     Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
 }
 
-/// The contact wrench on the tool (world, at the tip) and the deepest penetration [m].
+/// The contact wrench on the tool (world, at the tip) and the deepest penetration \[m\].
 fn contact(envs: &[Env], tip: &Tip) -> (Vector6<f64>, f64) {
     let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
     let mut depth = f64::NEG_INFINITY;

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 pub(crate) struct Sensor {
-    /// Noise σ and bias on forces [N] and torques [N·m].
+    /// Noise σ and bias on forces \[N\] and torques [N·m].
     noise: [f64; 2],
     bias: [f64; 2],
     alpha: f64,
@@ -19,7 +19,7 @@ pub(crate) struct Sensor {
 }
 
 impl Sensor {
-    /// The sensor a task declares (a perfect one if none), sampled every `period` [s].
+    /// The sensor a task declares (a perfect one if none), sampled every `period` \[s\].
     pub(crate) fn new(spec: Option<&SensorSpec>, period: f64, rng: ChaCha8Rng) -> Sensor {
         Sensor {
             noise: spec.map_or([0.0, 0.0], |s| s.noise),

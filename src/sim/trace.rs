@@ -8,12 +8,12 @@ use serde::Serialize;
 /// One control tick, compliance frame of the phase unless noted.
 #[derive(Clone, Debug, Serialize)]
 pub struct Sample {
-    /// Time since the start [s].
+    /// Time since the start \[s\].
     pub t: f64,
-    /// Index of the phase, and the time since it was entered [s].
+    /// Index of the phase, and the time since it was entered \[s\].
     pub phase: usize,
     pub phase_time: f64,
-    /// Tool tip position, world [m]; tool rotation vector since the start, world [rad].
+    /// Tool tip position, world \[m\]; tool rotation vector since the start, world \[rad\].
     pub position: [f64; 3],
     pub rotation: [f64; 3],
     /// The phase's signal values: positions relative to the frame's reference, in frame axes.
@@ -41,13 +41,13 @@ pub struct Trace {
     /// (phase index, entry time) in order of visit.
     pub entries: Vec<(usize, f64)>,
     pub samples: Vec<Sample>,
-    /// What happened in the environments (a cam-out), with its time [s].
+    /// What happened in the environments (a cam-out), with its time \[s\].
     pub events: Vec<(f64, String)>,
     pub ending: Ending,
     pub sim_time: f64,
 }
 
-/// The trace as CSV. Columns: `t` [s], `phase` (name), tool tip `x y z` [m, world],
+/// The trace as CSV. Columns: `t` \[s\], `phase` (name), tool tip `x y z` [m, world],
 /// rotation vector `rx ry rz` [rad, world], then in the phase's compliance frame:
 /// twist `vx vy vz wx wy wz`, measured wrench `fx fy fz tx ty tz`, true wrench
 /// `true_fx …`, actuator command `cmd_fx …`, desired wrench `sp_fx …`, desired

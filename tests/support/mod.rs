@@ -5,10 +5,10 @@
 #![allow(dead_code)] // each test binary uses a part
 
 use assert_cmd::Command;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use taskframe::driver::{self, Override, Prepared};
 use taskframe::model::artifact::CompiledTask;
-use taskframe::sim::{self, Options, Sample, Trace, verdict::Verdict};
+use taskframe::sim::{Options, Sample, Trace, verdict::Verdict};
 use taskframe::source::SourceFile;
 
 /// The crate's root.
@@ -98,13 +98,4 @@ pub fn json(out: &[u8]) -> serde_json::Value {
 /// A scratch directory.
 pub fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
-}
-
-/// Keep `sim` in use for binaries that need only its types.
-pub fn trace_csv(t: &Trace) -> String {
-    sim::trace_csv(t)
-}
-
-pub fn path_buf(rel: &str) -> PathBuf {
-    root().join(rel)
 }

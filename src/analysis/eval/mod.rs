@@ -57,7 +57,7 @@ fn dim_of(q: Quantity) -> Option<Dim> {
     }
 }
 
-/// A linear form Σ coef[i]·var[i] + constant over one kind of variable.
+/// A linear form Σ coef\[i\]·var\[i\] + constant over one kind of variable.
 /// `dim` is the dimension of every term (the equation's dimension).
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Lin {

@@ -6,7 +6,7 @@
 //! Task rules read the resolved task ([`Resolved`]); bias rules read what
 //! the bias QP found when the task was compiled ([`crate::bias::Findings`]).
 //! Resolution errors (syntax, units, names, schemas, duplicates, frames that
-//! cannot be built) are the resolver's ([`super::RESOLVER_CODES`]).
+//! cannot be built) are the resolver's (`RESOLVER_CODES` in the analysis module, checked by a test).
 //!
 //! Adding a rule: one file here, one registry line, one fixture
 //! `tests/fixtures/lint/tfNNNN_*.task`, one row of `RULES`.

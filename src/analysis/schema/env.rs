@@ -48,7 +48,7 @@ const MAX_T: Spec = p(
     "damage limit: the largest contact torque the part tolerates [N·m]",
 );
 
-pub(in crate::analysis) static WALL: &[Spec] = &[
+static WALL: &[Spec] = &[
     p("position", V3L, Any, true, false, "a point on the wall [m]"),
     p(
         "normal",
@@ -64,7 +64,7 @@ pub(in crate::analysis) static WALL: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub(in crate::analysis) static PLANE: &[Spec] = &[
+static PLANE: &[Spec] = &[
     p("point", V3L, Any, true, false, "a point on the plane [m]"),
     p(
         "normal",
@@ -80,7 +80,7 @@ pub(in crate::analysis) static PLANE: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub(in crate::analysis) static HOLE: &[Spec] = &[
+static HOLE: &[Spec] = &[
     p(
         "position",
         V3L,
@@ -127,7 +127,7 @@ pub(in crate::analysis) static HOLE: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub(in crate::analysis) static SCREW: &[Spec] = &[
+static SCREW: &[Spec] = &[
     p("position", V3L, Any, true, false, "screw head position [m]"),
     p(
         "axis",
@@ -183,7 +183,7 @@ pub(in crate::analysis) static SCREW: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub(in crate::analysis) static CRANK: &[Spec] = &[
+static CRANK: &[Spec] = &[
     p("position", V3L, Any, true, false, "pivot position [m]"),
     p("axis", DIR, Direction, true, false, "crank axis"),
     p(
@@ -232,7 +232,7 @@ pub(in crate::analysis) static CRANK: &[Spec] = &[
     MAX_F,
     MAX_T,
 ];
-pub(in crate::analysis) static SURFACE: &[Spec] = &[
+static SURFACE: &[Spec] = &[
     p(
         "origin",
         V3L,

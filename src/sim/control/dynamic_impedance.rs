@@ -21,7 +21,7 @@ use nalgebra::{Matrix6, Vector6};
 pub(super) struct DynamicImpedance {
     /// k_P, k_D of (7-45), when declared.
     gains: Option<(Matrix6<f64>, Matrix6<f64>)>,
-    /// λ = 2π·`bandwidth` [rad/s], D + η [N].
+    /// λ = 2π·`bandwidth` [rad/s], D + η \[N\].
     lambda: f64,
     disturbance: f64,
 }

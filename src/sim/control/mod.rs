@@ -34,7 +34,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 /// Estimates the controller uses.
 #[derive(Clone, Debug)]
 pub struct Model {
-    /// Estimated mass m̂ [kg] and inertia Î (compliance-frame diagonal) [kg·m²].
+    /// Estimated mass m̂ \[kg\] and inertia Î (compliance-frame diagonal) [kg·m²].
     pub mass: f64,
     pub inertia: [f64; 3],
     /// Estimated contact stiffness k̂_E [N/m].

@@ -13,7 +13,7 @@ use crate::model::artifact::CompiledPhase;
 use nalgebra::Vector6;
 
 pub(super) struct Sliding {
-    /// λ = 2π·`force_bandwidth` [rad/s], the boundary layer [N], D + η [N].
+    /// λ = 2π·`force_bandwidth` [rad/s], the boundary layer \[N\], D + η \[N\].
     lambda: f64,
     boundary_layer: f64,
     disturbance: f64,

@@ -24,7 +24,7 @@ pub(crate) struct Crank {
     pub friction: f64,
     pub k: f64,
     pub c: f64,
-    /// Crank angle [rad] and rate.
+    /// Crank angle \[rad\] and rate.
     pub theta: f64,
     pub theta_dot: f64,
 }

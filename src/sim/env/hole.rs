@@ -29,7 +29,7 @@ use nalgebra::Vector3;
 pub(crate) struct Hole {
     pub origin: Vector3<f64>,
     pub axis: Vector3<f64>,
-    /// Hole radius D/2, chamfer width c, depth L, peg radius d/2 [m].
+    /// Hole radius D/2, chamfer width c, depth L, peg radius d/2 \[m\].
     pub radius: f64,
     pub chamfer: f64,
     pub depth: f64,

@@ -31,11 +31,11 @@ pub(super) const V_EPS: f64 = 1e-3;
 /// What one environment does to the tool at one instant.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct ContactForce {
-    /// Force on the tool at its tip, world [N].
+    /// Force on the tool at its tip, world \[N\].
     pub force: Vector3<f64>,
     /// Torque on the tool, world [N·m] (zero for point contacts).
     pub torque: Vector3<f64>,
-    /// Penetration [m] (> 0 in contact).
+    /// Penetration \[m\] (> 0 in contact).
     pub depth: f64,
 }
 
@@ -60,7 +60,7 @@ pub(super) enum Env {
 }
 
 impl Env {
-    /// `tool_radius` [m]: the bit's (or peg's) radius. A peg that does not fit
+    /// `tool_radius` \[m\]: the bit's (or peg's) radius. A peg that does not fit
     /// its hole is refused.
     pub(super) fn new(e: &Environment, tool_radius: f64) -> Result<Env, SimError> {
         Ok(match &e.spec {

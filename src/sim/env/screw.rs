@@ -32,17 +32,17 @@ pub(crate) struct Screw {
     pub name: String,
     pub axis: Vector3<f64>,
     pub position: Vector3<f64>,
-    /// Pitch p [m/rad], length [m].
+    /// Pitch p [m/rad], length \[m\].
     pub pitch: f64,
     pub length: f64,
     pub k: f64,
     pub c: f64,
     pub thread_friction: f64,
     pub seating_torque: f64,
-    /// Torque per newton of axial force the recess holds [m] (∞ when undeclared).
+    /// Torque per newton of axial force the recess holds \[m\] (∞ when undeclared).
     pub cam_out: f64,
     pub tilt_k: f64,
-    /// Screw angle [rad] and rate, bit angle about the axis [rad].
+    /// Screw angle \[rad\] and rate, bit angle about the axis \[rad\].
     pub phi: f64,
     pub phi_dot: f64,
     pub bit_angle: f64,
@@ -74,7 +74,7 @@ impl Screw {
         }
     }
 
-    /// Depth the screw has gone in [m].
+    /// Depth the screw has gone in \[m\].
     pub(crate) fn depth(&self) -> f64 {
         -self.pitch * self.phi
     }

@@ -17,7 +17,7 @@ use std::cell::Cell;
 pub(crate) struct Surface {
     plane: HalfSpace,
     spec: SurfaceSpec,
-    /// The last nearest parameter (warm start of the projection) [m].
+    /// The last nearest parameter (warm start of the projection) \[m\].
     pub(crate) s: Cell<f64>,
 }
 
@@ -41,7 +41,7 @@ impl Surface {
         self.plane.rate(m, f_max)
     }
 
-    /// Angle of the tangent in the curve's plane [rad].
+    /// Angle of the tangent in the curve's plane \[rad\].
     pub(crate) fn tangent_angle(&self, s: f64) -> f64 {
         self.spec.tangent_angle(s)
     }

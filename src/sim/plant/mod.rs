@@ -1,5 +1,5 @@
 //! The plants behind one interface: the Cartesian rigid body ([`rigid`]) and
-//! the two-link arm ([`arm`]). A tick's command is turned into a held
+//! the two-link arm ([`two_link`]). A tick's command is turned into a held
 //! actuation (a world wrench, or joint torques by (7-34)) and saturated at the
 //! plant's limits; the plant is then stepped under it and the contact force.
 
@@ -151,7 +151,7 @@ impl Plant {
         ))
     }
 
-    /// The lightest effective mass at the tip [kg], for the step size: the
+    /// The lightest effective mass at the tip \[kg\], for the step size: the
     /// body's mass, or for the arm m₂/4 (link 2 turning about joint 2 moves its
     /// midpoint mass at half the tip's speed).
     pub(super) fn lightest_mass(&self) -> f64 {

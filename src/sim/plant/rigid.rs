@@ -12,14 +12,14 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-/// Mass [kg] and body-frame inertia tensor [kg·m²].
+/// Mass \[kg\] and body-frame inertia tensor [kg·m²].
 #[derive(Clone, Debug)]
 pub(crate) struct Inertial {
     pub mass: f64,
     pub inertia: Matrix3<f64>,
 }
 
-/// Pose and twist of the body, world frame: tip position [m], orientation,
+/// Pose and twist of the body, world frame: tip position \[m\], orientation,
 /// linear velocity [m/s], angular velocity [rad/s].
 #[derive(Clone, Debug)]
 pub(crate) struct Body {
@@ -86,7 +86,7 @@ impl Body {
         }
     }
 
-    /// Kinetic energy [J].
+    /// Kinetic energy \[J\].
     pub(crate) fn energy(&self, m: &Inertial) -> f64 {
         let wb = self.q.inverse_transform_vector(&self.w);
         0.5 * m.mass * self.v.norm_squared() + 0.5 * wb.dot(&(m.inertia * wb))
@@ -105,7 +105,7 @@ mod tests {
 
     #[test]
     fn a_mass_on_a_spring_oscillates_at_sqrt_k_over_m() {
-        // k = 1e7 N/m on 0.1 kg (the stiffest case): ω = 1e4 rad/s, dt = 0.2/ω
+        // k = 1e7 N/m on 0.1 kg (a steel-on-steel contact on a light tool): ω = 1e4 rad/s, dt = 0.2/ω
         let (k, mass) = (1e7, 0.1);
         let m = Inertial {
             mass,

@@ -20,7 +20,7 @@ use std::cell::Cell;
 #[derive(Clone, Debug)]
 pub(crate) struct TwoLink {
     pub l: [f64; 2],
-    /// True and estimated link masses [kg].
+    /// True and estimated link masses \[kg\].
     pub m: [f64; 2],
     pub m_hat: [f64; 2],
     /// Viscous joint friction D [N·m·s/rad].
@@ -125,7 +125,7 @@ impl TwoLink {
         Vector2::new(-h * w2 * (2.0 * w1 + w2), h * w1 * w1)
     }
 
-    /// Kinetic energy ½ q̇ᵀHq̇ [J].
+    /// Kinetic energy ½ q̇ᵀHq̇ \[J\].
     pub(crate) fn energy(&self) -> f64 {
         0.5 * self.qd.dot(&(self.inertia(self.m) * self.qd))
     }
