@@ -33,6 +33,7 @@ fn bench(c: &mut Criterion) {
         beta_m: 1.5,
         delta_k: 1.0,
         tip_inertia: None,
+        wrist_compliance: None,
     };
     let twist = Vector6::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.0);
     let wrench = Vector6::new(-1.5, 0.0, 5.0, 0.0, 0.0, 0.0);

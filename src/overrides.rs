@@ -115,6 +115,7 @@ fn kind_of(word: &str) -> Option<DeclKind> {
         "sensor" => DeclKind::Sensor,
         "environment" => DeclKind::Environment,
         "tool" => DeclKind::Tool,
+        "world" => DeclKind::World,
         _ => return None,
     })
 }

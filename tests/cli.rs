@@ -162,7 +162,7 @@ fn compile_writes_json_and_yaml_artifacts() {
         .success();
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    assert_eq!(v["schema"], "taskframe/compiled/2");
+    assert_eq!(v["schema"], "taskframe/compiled/3");
     let insert = v["phases"]
         .as_array()
         .unwrap()
@@ -183,7 +183,7 @@ fn compile_writes_json_and_yaml_artifacts() {
     .stdout;
     let text = String::from_utf8(out).unwrap();
     assert!(
-        text.contains("schema: taskframe/compiled/2"),
+        text.contains("schema: taskframe/compiled/3"),
         "{}",
         &text[..200.min(text.len())]
     );

@@ -28,7 +28,7 @@ const EXAMPLES: [&str; 9] = [
 fn artifacts_are_snapshots() {
     for name in EXAMPLES {
         let c = compiled(name);
-        assert_eq!(c.schema, "taskframe/compiled/2");
+        assert_eq!(c.schema, "taskframe/compiled/3");
         insta::assert_json_snapshot!(name, c);
     }
 }
@@ -142,7 +142,7 @@ fn blackboard_stroke_and_surface_frame() {
     assert!(matches!(f.axes_rule, AxesRule::Surface { .. }));
     // crank: the frame rides the handle
     let k = compiled("crank");
-    assert!(matches!(k.frames[0].axes_rule, AxesRule::Crank { .. }));
+    assert!(matches!(k.frames[0].axes_rule, AxesRule::Revolute { .. }));
     assert_eq!(k.frames[0].origin, [0.6, 0.0, 0.2]);
 }
 

@@ -464,10 +464,20 @@ fn the_peg_finds_the_hole_from_its_misalignment() {
     let (trace, v) = run(&c, 11);
     assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let last = trace.samples.last().unwrap();
-    // centred within the 0.05 mm radial clearance, 20 mm deep
-    let off = (last.position[0].powi(2) + last.position[1].powi(2)).sqrt();
-    assert!(off < 0.05e-3 + 1e-5, "off axis by {off}");
-    assert!(last.position[2] <= -0.0199, "{}", last.position[2]);
+    // the peg (behind its wrist) centred within the 0.05 mm radial clearance
+    // and the part's deformation, 20 mm deep
+    let p = last.tool_position;
+    let off = (p[0].powi(2) + p[1].powi(2)).sqrt();
+    assert!(off < 0.05e-3 + 1e-6, "off axis by {off}");
+    assert!(p[2] <= -0.0199, "{}", p[2]);
+    // rigid part: never deeper into it than 5 % of the clearance
+    let deepest = trace
+        .samples
+        .iter()
+        .filter(|s| s.tool_position[2] < -1.1e-3)
+        .map(|s| ((s.tool_position[0].powi(2) + s.tool_position[1].powi(2)).sqrt() - 0.05e-3).max(0.0))
+        .fold(0.0, f64::max);
+    assert!(deepest < 0.05 * 0.05e-3, "{deepest}");
     // the chamfer did the centring: a lateral force while the tip crossed it
     let insert = trace.phases.iter().position(|p| p == "insert").unwrap();
     let on_chamfer = trace
@@ -486,6 +496,13 @@ fn under_pure_position_control_the_peg_exceeds_its_force_bound() {
     assert_eq!(v.outcome, Outcome::Fail);
     let failed = failed(&v);
     assert_eq!(failed, ["max |fx| < 10 N during insert"], "{v:?}");
+    // the support's stiffness sets the force: the wrist in series with the
+    // servo, m̂ (2π·30 Hz)², times the misalignment less the clearance
+    let servo = 1.0 * (2.0 * std::f64::consts::PI * 30.0).powi(2);
+    let k = 1.0 / (1.0 / 24e3 + 1.0 / servo);
+    let expected = k * (0.8e-3 - 0.05e-3);
+    let measured = v.expectations[1].measured.unwrap();
+    assert!((measured - expected).abs() < 0.05 * expected, "{measured} vs {expected}");
 }
 
 #[test]
@@ -549,16 +566,15 @@ fn a_streamed_run_keeps_nothing_and_writes_the_same_trace() {
     let c = artifact("tasks/blackboard.task");
     let opts = Options {
         seed: 1,
-        max_time: None,
-        deadline: None,
+        ..Options::default()
     };
     let full = sim::run(&c, &opts).unwrap();
     let mut rows: Vec<u8> = Vec::new();
-    sim::csv_header(&mut rows).unwrap();
+    sim::csv_header(&mut rows, &full.joints).unwrap();
     let mut judge = verdict::Judge::new(&c.expectations);
     let mut n = 0;
     let streamed = sim::run_with(&c, &opts, &mut |s| {
-        sim::csv_row(&mut rows, &full.phases, s).unwrap();
+        sim::csv_row(&mut rows, &full.phases, &full.joints, s).unwrap();
         judge.push(s);
         n += 1;
     })

@@ -111,7 +111,7 @@ fn statistic(
         "rms" => Stat::Rms,
         _ => Stat::SteadyError,
     };
-    let Some((s, dim)) = signal(w.signal) else {
+    let Some((s, dim)) = signal(&ctx.envs, w.signal) else {
         bad_signal(ctx, w.signal);
         return None;
     };

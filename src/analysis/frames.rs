@@ -22,7 +22,10 @@ use nalgebra::{Matrix3, Vector3};
 pub(super) enum Source {
     Fixed,
     Tool(ToolId),
-    Crank(EnvId),
+    /// Turns with a crank or a hinge.
+    Revolute(EnvId),
+    /// Slides with a slider's handle.
+    Slider(EnvId),
     Surface(EnvId),
 }
 
@@ -124,7 +127,7 @@ fn env_feature(
         ),
         EnvSpec::Crank(k) => {
             let (radial, handle, tangent) = k.handle_at(k.angle);
-            let src = Source::Crank(ei);
+            let src = Source::Revolute(ei);
             (
                 &["position", "axis", "handle", "radial", "tangent"],
                 match feat {
@@ -133,6 +136,33 @@ fn env_feature(
                     "handle" => Some(Feature::Point(handle, src)),
                     "radial" => Some(Feature::Dir(radial, src)),
                     "tangent" => Some(Feature::Dir(tangent, src)),
+                    _ => None,
+                },
+            )
+        }
+        EnvSpec::Hinge(k) => {
+            let (radial, handle, tangent) = k.handle_at(k.angle);
+            let src = Source::Revolute(ei);
+            (
+                &["position", "axis", "handle", "radial", "tangent"],
+                match feat {
+                    "position" => fixed_pt(k.position),
+                    "axis" => fixed_dir(k.axis),
+                    "handle" => Some(Feature::Point(handle, src)),
+                    "radial" => Some(Feature::Dir(radial, src)),
+                    "tangent" => Some(Feature::Dir(tangent, src)),
+                    _ => None,
+                },
+            )
+        }
+        EnvSpec::Slider(k) => {
+            let handle = v3(k.position) + v3(k.axis).normalize() * k.start;
+            (
+                &["position", "axis", "handle"],
+                match feat {
+                    "position" => fixed_pt(k.position),
+                    "axis" => fixed_dir(k.axis),
+                    "handle" => Some(Feature::Point(handle, Source::Slider(ei))),
                     _ => None,
                 },
             )
@@ -301,7 +331,9 @@ pub(super) fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Opt
     let origin_rule = match origin_src {
         Source::Fixed => OriginRule::Fixed,
         Source::Tool(tool) => OriginRule::Tool { tool },
-        Source::Crank(environment) => OriginRule::Crank { environment },
+        Source::Revolute(environment) | Source::Slider(environment) => {
+            OriginRule::Handle { environment }
+        }
         Source::Surface(environment) => OriginRule::Surface { environment },
     };
     Some(Frame {
@@ -404,13 +436,14 @@ fn axes_rule(
     }
     let (rule, spin) = match &first.1 {
         Source::Tool(t) => (AxesRule::Tool { tool: *t }, None),
-        Source::Crank(e) => {
-            let EnvSpec::Crank(k) = &ctx.envs.get(e.0)?.spec else {
-                return None;
+        Source::Revolute(e) => {
+            let a = match &ctx.envs.get(e.0)?.spec {
+                EnvSpec::Crank(k) => v3(k.axis),
+                EnvSpec::Hinge(h) => v3(h.axis),
+                _ => return None,
             };
-            let a = v3(k.axis);
             (
-                AxesRule::Crank {
+                AxesRule::Revolute {
                     environment: *e,
                     axis: a.into(),
                 },
@@ -430,6 +463,8 @@ fn axes_rule(
                 Some(pn),
             )
         }
+        // a slider's handle translates: its directions do not turn
+        Source::Slider(_) => (AxesRule::Fixed, None),
         Source::Fixed => unreachable!("filtered"),
     };
     // a fixed axis next to a rotating one must lie along the rotation axis, else

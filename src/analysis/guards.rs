@@ -34,11 +34,17 @@ fn flip(c: Cmp) -> Cmp {
 }
 
 /// A signal expression: `fz`, `|fx|`, `|f|`, `t`, `time`, and its dimension.
-pub(super) fn signal(e: &Expr) -> Option<(Signal, Dim)> {
+pub(super) fn signal(envs: &[Environment], e: &Expr) -> Option<(Signal, Dim)> {
     let (inner, abs) = match &e.kind {
         ExprKind::Abs(x) => (x.as_ref(), true),
         _ => (e, false),
     };
+    if let ExprKind::Path(parts) = &inner.kind
+        && let [owner, what] = parts.as_slice()
+        && !abs
+    {
+        return joint_signal(envs, &owner.name, &what.name);
+    }
     let name = &inner.as_ident()?.name;
     if let Some((var, axis, dim)) = axis_var(name) {
         return Some((Signal::Axis { var, axis, abs }, dim));
@@ -54,10 +60,32 @@ pub(super) fn signal(e: &Expr) -> Option<(Signal, Dim)> {
     }
 }
 
+/// `NAME.angle` / `NAME.travel` of a part that moves: a crank's or a hinge's
+/// angle, a slider's travel, a screw's angle or travel (turned and driven in).
+fn joint_signal(envs: &[Environment], owner: &str, what: &str) -> Option<(Signal, Dim)> {
+    let (i, env) = envs.iter().enumerate().find(|(_, e)| e.name == owner)?;
+    let quantity = match (&env.spec, what) {
+        (EnvSpec::Crank(_) | EnvSpec::Hinge(_) | EnvSpec::Screw(_), "angle") => JointQuantity::Angle,
+        (EnvSpec::Slider(_) | EnvSpec::Screw(_), "travel") => JointQuantity::Travel,
+        _ => return None,
+    };
+    let dim = match quantity {
+        JointQuantity::Angle => Dim::ANGLE,
+        JointQuantity::Travel => Dim::LENGTH,
+    };
+    Some((
+        Signal::Joint {
+            environment: EnvId(i),
+            quantity,
+        },
+        dim,
+    ))
+}
+
 pub(super) fn bad_signal(ctx: &mut Ctx, e: &Expr) {
     ctx.diags.push(
         Diagnostic::new(rules::SIGNAL, e.span, format!("`{}` is not a measured signal", ctx.file.slice(e.span)))
-            .help("signals: axis variables (`fz`, `z`, `vz`), magnitudes (`|fx|`, `|f|`, `|tau|`, `|v|`), `t` (time in phase), `time` (time in run)"),
+            .help("signals: axis variables (`fz`, `z`, `vz`), magnitudes (`|fx|`, `|f|`, `|tau|`, `|v|`), `t` (time in phase), `time` (time in run), a part's `NAME.angle` (crank, hinge, screw) or `NAME.travel` (slider, screw)"),
     );
 }
 
@@ -76,7 +104,7 @@ fn condition(ctx: &mut Ctx, c: &Cond) -> Option<Condition> {
                 .collect::<Option<_>>()?,
         },
         Cond::Cmp { lhs, op, rhs, .. } => {
-            let (sig, c, value_e) = match (signal(lhs), signal(rhs)) {
+            let (sig, c, value_e) = match (signal(&ctx.envs, lhs), signal(&ctx.envs, rhs)) {
                 (Some(s), _) => (s, cmp(*op), rhs),
                 (None, Some(s)) => (s, flip(cmp(*op)), lhs),
                 (None, None) => {

@@ -21,6 +21,7 @@ use std::collections::BTreeMap;
 pub(super) struct Resolved<'a> {
     pub(super) ast: &'a ast::Task,
     pub(super) doc: Option<String>,
+    pub(super) world: World,
     pub(super) plant: Option<Plant>,
     pub(super) control: Option<Control>,
     pub(super) sensor: Option<Sensor>,
@@ -97,6 +98,7 @@ impl Resolved<'_> {
         Some(CheckedTask {
             name: self.ast.name.name.clone(),
             doc: self.doc,
+            world: self.world,
             plant: self.plant?,
             control: self.control?,
             sensor: self.sensor,
@@ -180,6 +182,9 @@ pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
     let plant = single(ctx, t, ast::DeclKind::Plant, true).and_then(|d| specs::plant(ctx, d));
     let control = single(ctx, t, ast::DeclKind::Control, true).and_then(|d| specs::control(ctx, d));
     let sensor = single(ctx, t, ast::DeclKind::Sensor, false).map(|d| specs::sensor(ctx, d));
+    let world = single(ctx, t, ast::DeclKind::World, false)
+        .map(|d| specs::world(ctx, d))
+        .unwrap_or_default();
     duplicate_names(
         ctx,
         "environment",
@@ -190,16 +195,21 @@ pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
         "tool",
         of(ast::DeclKind::Tool).filter_map(|d| d.name.as_ref()),
     );
-    let plant_mass = plant.as_ref().map_or(1.0, |p| p.mass().value);
-    for d in of(ast::DeclKind::Environment) {
-        match specs::environment(ctx, d, plant_mass) {
-            Some(e) => ctx.envs.push(e),
-            None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
-        }
-    }
     for d in of(ast::DeclKind::Tool) {
         match specs::tool(ctx, d) {
             Some(x) => ctx.tools.push(x),
+            None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
+        }
+    }
+    // what a grip's default damping is critical against: the tool body behind
+    // a wrist, else the plant
+    let gripping_mass = match ctx.tools.first() {
+        Some(t) if t.wrist.is_some() => t.mass,
+        _ => plant.as_ref().map_or(1.0, |p| p.mass().value),
+    };
+    for d in of(ast::DeclKind::Environment) {
+        match specs::environment(ctx, d, gripping_mass) {
+            Some(e) => ctx.envs.push(e),
             None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
         }
     }
@@ -242,6 +252,7 @@ pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
     Resolved {
         ast: t,
         doc: docs(&t.docs),
+        world,
         plant,
         control,
         sensor,

@@ -161,6 +161,30 @@ pub(super) fn sensor(ctx: &mut Ctx, d: &ast::Decl) -> Sensor {
     }
 }
 
+pub(super) fn world(ctx: &mut Ctx, d: &ast::Decl) -> World {
+    if let Some(n) = &d.name {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNKNOWN_PROPERTY,
+                n.span,
+                "`world` takes no name".to_string(),
+            )
+            .help("write `world { gravity [0, 0, -9.81] m/s^2 }`"),
+        );
+    }
+    let c = decls::check(
+        &d.props,
+        schema::WORLD,
+        &[],
+        "world",
+        d.kind_span,
+        &mut ctx.ev(),
+    );
+    World {
+        gravity: c.params.vec3("gravity").unwrap_or([0.0; 3]),
+    }
+}
+
 pub(super) fn tool(ctx: &mut Ctx, d: &ast::Decl) -> Option<Tool> {
     let Some(name) = &d.name else {
         ctx.diags.push(
@@ -176,7 +200,7 @@ pub(super) fn tool(ctx: &mut Ctx, d: &ast::Decl) -> Option<Tool> {
     let c = decls::check(
         &d.props,
         schema::TOOL,
-        &[],
+        &[("wrist", schema::WRIST)],
         &format!("tool `{}`", name.name),
         name.span,
         &mut ctx.ev(),
@@ -185,20 +209,71 @@ pub(super) fn tool(ctx: &mut Ctx, d: &ast::Decl) -> Option<Tool> {
     let [roll, pitch, yaw] = c.params.vec3("orientation").unwrap_or([0.0; 3]);
     let r = nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw);
     let m = r.matrix();
+    let diameter = c.params.scalar("diameter").unwrap_or(3e-3);
+    let length = c.params.scalar("length");
+    let mass = c.params.scalar("mass").unwrap_or(0.0);
+    let wrist = match c.blocks.get("wrist") {
+        None => None,
+        Some(w) => {
+            if mass <= 0.0 {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::MISSING,
+                        name.span,
+                        format!("tool `{}` has a wrist but no mass", name.name),
+                    )
+                    .help("the body beyond the wrist moves on its own: give its `mass`, e.g. `mass 0.2 kg`"),
+                );
+                return None;
+            }
+            Some(Wrist {
+                lateral: w.params.scalar("lateral")?,
+                axial: w.params.scalar("axial")?,
+                rocking: w.params.scalar("rocking")?,
+                torsion: w.params.scalar("torsion")?,
+                center: w.params.scalar("center").unwrap_or(0.0),
+                damping_ratio: w
+                    .params
+                    .scalar("damping_ratio")
+                    .unwrap_or(DEFAULT_WRIST_DAMPING),
+            })
+        }
+    };
     Some(Tool {
         name: name.name.clone(),
         start,
         rotation: std::array::from_fn(|j| std::array::from_fn(|i| m[(i, j)])),
-        diameter: c.params.scalar("diameter").unwrap_or(3e-3),
-        length: c.params.scalar("length"),
-        mass: c.params.scalar("mass").unwrap_or(0.0),
+        diameter,
+        length,
+        mass,
+        inertia: c
+            .params
+            .vec3("inertia")
+            .unwrap_or_else(|| cylinder_inertia(mass, diameter, length.unwrap_or(diameter))),
+        center_of_mass: c
+            .params
+            .scalar("center_of_mass")
+            .unwrap_or(0.5 * length.unwrap_or(0.0)),
+        wrist,
         span: d.span,
     })
 }
 
-/// An environment declaration; `plant_mass` \[kg\] sets a crank grip's default
-/// damping (critical against the plant).
-pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, plant_mass: f64) -> Option<Environment> {
+/// A solid cylinder's principal inertia about its centre [kg·m²]:
+/// m(3r² + l²)/12 across, m r²/2 about its axis (z).
+fn cylinder_inertia(m: f64, diameter: f64, length: f64) -> [f64; 3] {
+    let r = 0.5 * diameter;
+    let across = m * (3.0 * r * r + length * length) / 12.0;
+    [across, across, 0.5 * m * r * r]
+}
+
+/// An environment declaration; `gripping_mass` \[kg\] sets a grip's default
+/// damping (critical against the body that holds the handle).
+pub(super) fn environment(
+    ctx: &mut Ctx,
+    d: &ast::Decl,
+    gripping_mass: f64,
+) -> Option<Environment> {
     let Some(name) = &d.name else {
         ctx.diags.push(
             Diagnostic::new(
@@ -247,16 +322,36 @@ pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, plant_mass: f64) -> Opti
     ctx.bounded.push(("stiffness", stiffness, span));
     let k_span = c.params.span("stiffness").unwrap_or(d.span);
     let spec = env_spec(ctx, *kind, &c, name)?;
-    let damping = c.params.scalar("damping").unwrap_or(match spec {
-        EnvSpec::Crank(_) => 2.0 * (stiffness.value * plant_mass).sqrt(),
-        _ => 0.0,
+    // a grip is critically damped against the plant (or the tool body behind a wrist)
+    let damping = c.params.scalar("damping").unwrap_or(if spec.is_gripped() {
+        2.0 * (stiffness.value * gripping_mass).sqrt()
+    } else {
+        0.0
     });
+    let friction = c.params.scalar("friction").unwrap_or(0.0);
+    let static_friction = c.params.scalar("static_friction").unwrap_or(friction);
+    if static_friction < friction {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::OUT_OF_RANGE,
+                c.params.span("static_friction").unwrap_or(d.span),
+                format!(
+                    "the static friction of `{}` is below its kinetic friction",
+                    name.name
+                ),
+            )
+            .label(c.params.span("friction").unwrap_or(d.span), "kinetic friction")
+            .help("μ_s ≥ μ_k: it takes more force to start sliding than to keep sliding"),
+        );
+        return None;
+    }
     Some(Environment {
         name: name.name.clone(),
         contact: Contact {
             stiffness: Spanned::new(stiffness, k_span),
             damping,
-            friction: c.params.scalar("friction").unwrap_or(0.0),
+            friction,
+            static_friction,
             max_force: spanned(&c, "max_force"),
             max_torque: spanned(&c, "max_torque"),
         },
@@ -290,36 +385,36 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
             chamfer: p.scalar("chamfer").unwrap_or(0.0),
             depth: p.scalar("depth")?,
         }),
-        EnvKind::Screw => EnvSpec::Screw(ScrewSpec {
-            position: p.vec3("position")?,
-            axis: p.vec3("axis")?,
-            pitch: p.scalar("pitch")?,
-            length: p.scalar("length")?,
-            thread_friction: p.scalar("thread_friction").unwrap_or(0.0),
-            seating_torque: p.scalar("seating_torque").unwrap_or(DEFAULT_SEATING_TORQUE),
-            cam_out: spanned(c, "cam_out"),
-        }),
+        EnvKind::Screw => {
+            let thread_mu = p.scalar("thread_mu").unwrap_or(0.0);
+            let mean_diameter = p.scalar("mean_diameter");
+            if thread_mu > 0.0 && mean_diameter.is_none() {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::MISSING,
+                        p.span("thread_mu").unwrap_or(name.span),
+                        format!("`{}` has a thread friction coefficient but no thread diameter", name.name),
+                    )
+                    .help("the friction torque μ_t·F·(d₂/2)/cos α needs the mean diameter: add `mean_diameter 2.675 mm` (M3)"),
+                );
+                return None;
+            }
+            EnvSpec::Screw(ScrewSpec {
+                position: p.vec3("position")?,
+                axis: p.vec3("axis")?,
+                pitch: p.scalar("pitch")?,
+                length: p.scalar("length")?,
+                thread_friction: p.scalar("thread_friction").unwrap_or(0.0),
+                thread_mu,
+                mean_diameter: mean_diameter.unwrap_or(0.0),
+                flank_angle: p.scalar("flank_angle").unwrap_or(30f64.to_radians()),
+                seating_torque: p.scalar("seating_torque").unwrap_or(DEFAULT_SEATING_TORQUE),
+                cam_out: spanned(c, "cam_out"),
+            })
+        }
         EnvKind::Crank => {
             let axis = p.vec3("axis")?;
-            let a = Vector3::from(axis);
-            let zero = match p.vec3("zero") {
-                Some(z) => {
-                    if a.dot(&Vector3::from(z)).abs() > 0.999 {
-                        ctx.diags.push(
-                            Diagnostic::new(
-                                rules::FRAME,
-                                p.span("zero").unwrap_or(name.span),
-                                "the crank's `zero` direction is along its axis".to_string(),
-                            )
-                            .help("give a direction perpendicular to the axis"),
-                        );
-                        return None;
-                    }
-                    let z = Vector3::from(z);
-                    (z - a * z.dot(&a)).normalize()
-                }
-                None => perpendicular(&a),
-            };
+            let zero = zero_direction(ctx, c, name, axis)?;
             EnvSpec::Crank(CrankSpec {
                 position: p.vec3("position")?,
                 axis,
@@ -328,6 +423,68 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
                 zero: zero.into(),
                 inertia: p.scalar("inertia").unwrap_or(DEFAULT_CRANK_INERTIA),
                 joint_friction: p.scalar("joint_friction").unwrap_or(0.0),
+            })
+        }
+        EnvKind::Slider => {
+            let travel = p.scalar("travel")?;
+            let start = p.scalar("start").unwrap_or(0.0);
+            if start > travel {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        p.span("start").unwrap_or(name.span),
+                        format!("`{}` starts beyond its travel", name.name),
+                    )
+                    .label(p.span("travel").unwrap_or(name.span), "the stroke")
+                    .help("the start is a travel between 0 (closed) and `travel`"),
+                );
+                return None;
+            }
+            EnvSpec::Slider(SliderSpec {
+                position: p.vec3("position")?,
+                axis: p.vec3("axis")?,
+                travel,
+                start,
+                mass: p.scalar("mass").unwrap_or(1.0),
+                joint_friction: p.scalar("joint_friction").unwrap_or(0.0),
+                spring: p.scalar("spring").unwrap_or(0.0),
+                preload: p.scalar("preload").unwrap_or(0.0),
+            })
+        }
+        EnvKind::Hinge => {
+            let axis = p.vec3("axis")?;
+            let zero = zero_direction(ctx, c, name, axis)?;
+            let radius = p.scalar("radius")?;
+            let mass = p.scalar("mass").unwrap_or(0.0);
+            let angle = p.scalar("angle").unwrap_or(0.0);
+            let stops = p.vec2("stops").unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+            if stops[0] >= stops[1] || angle < stops[0] || angle > stops[1] {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        p.span("stops").or(p.span("angle")).unwrap_or(name.span),
+                        format!("the stops of `{}` do not contain its start angle", name.name),
+                    )
+                    .help("write `stops [min, max]` with min < max and the start `angle` between them"),
+                );
+                return None;
+            }
+            EnvSpec::Hinge(HingeSpec {
+                position: p.vec3("position")?,
+                axis,
+                radius,
+                angle,
+                zero: zero.into(),
+                mass,
+                inertia: p.scalar("inertia").unwrap_or(if mass > 0.0 {
+                    mass * radius * radius / 3.0
+                } else {
+                    DEFAULT_CRANK_INERTIA
+                }),
+                joint_friction: p.scalar("joint_friction").unwrap_or(0.0),
+                spring: p.scalar("spring").unwrap_or(0.0),
+                preload: p.scalar("preload").unwrap_or(0.0),
+                stops,
             })
         }
         EnvKind::Surface => {
@@ -359,4 +516,31 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
             EnvSpec::Surface(spec)
         }
     })
+}
+
+/// A revolute joint's `zero` direction: as declared, made perpendicular to
+/// the axis, or by default the first world axis not parallel to it.
+fn zero_direction(
+    ctx: &mut Ctx,
+    c: &Checked,
+    name: &ast::Ident,
+    axis: [f64; 3],
+) -> Option<Vector3<f64>> {
+    let a = Vector3::from(axis);
+    let Some(z) = c.params.vec3("zero") else {
+        return Some(perpendicular(&a));
+    };
+    if a.dot(&Vector3::from(z)).abs() > 0.999 {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::FRAME,
+                c.params.span("zero").unwrap_or(name.span),
+                format!("the `zero` direction of `{}` is along its axis", name.name),
+            )
+            .help("give a direction perpendicular to the axis"),
+        );
+        return None;
+    }
+    let z = Vector3::from(z);
+    Some((z - a * z.dot(&a)).normalize())
 }

@@ -106,6 +106,7 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
         deadline: opts
             .case_timeout
             .map(|s| wall + std::time::Duration::from_secs_f64(s.max(0.0))),
+        refine: 1,
     };
     match driver::simulate(&artifact, &sim_opts, &mut |_| {}) {
         Ok(run) => CaseResult::ran(run.verdict, elapsed()),

@@ -378,15 +378,23 @@ fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<U
     let g = &p.gains;
     let mass = task.plant.mass();
     let (m_hat, beta_m) = (mass.estimate, mass.gain_margin());
-    let d = g.disturbance + g.eta;
+    let dist = g.disturbance + g.eta;
     let mut out = Vec::new();
     for (k, v) in vars.iter().enumerate() {
         if v.sign.is_none() {
             continue;
         }
         let mut best: Option<(f64, Unilateral)> = None;
+        let frame = &task.frames[p.frame.0].rotation;
+        let d = [v.direction[0], v.direction[1], v.direction[2]];
         for env in &task.environments {
-            let stiffness = &env.contact.stiffness.value;
+            // behind a wrist, the part in series with the wrist along the row
+            let stiffness = &effective_stiffness(
+                &env.contact.stiffness.value,
+                task.tools.first(),
+                frame,
+                d,
+            );
             let k_hat = stiffness.estimate;
             let bound = if p.controller.is_impedance() {
                 let kd = g.impedance_damping.unwrap_or_else(|| {
@@ -397,7 +405,7 @@ fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<U
                     beta: beta_m,
                     k_hat,
                     m_hat,
-                    d,
+                    d: dist,
                     delta_k: stiffness.relative_error(),
                     k_d: (0..3).map(|i| v.direction[i].powi(2) * kd[i]).sum(),
                 }
@@ -406,7 +414,7 @@ fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<U
                     beta: stiffness.gain_margin() * beta_m,
                     k_hat,
                     m_hat,
-                    d,
+                    d: dist,
                 }
             };
             let (a, e0, e1) = bound.coefficients(lambda);

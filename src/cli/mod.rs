@@ -77,7 +77,7 @@ enum Cmd {
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
     },
-    /// Compile a task into the runtime's artifact (schema taskframe/compiled/2).
+    /// Compile a task into the runtime's artifact (schema taskframe/compiled/3).
     Compile {
         file: PathBuf,
         #[arg(long, value_enum, default_value = "json")]

@@ -1,5 +1,5 @@
 //! `CheckedTask → CompiledTask`: the serializable artifact the runtime
-//! executes (schema `taskframe/compiled/2`, [`crate::model::artifact`]), with
+//! executes (schema `taskframe/compiled/3`, [`crate::model::artifact`]), with
 //! each phase's bias QP solved. [`phase`] builds σ, R and the projections,
 //! [`explain()`] the readable table of `compile --explain`.
 
@@ -33,6 +33,7 @@ pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, V
         doc: task.doc.clone(),
         source: file.path.clone(),
         axes: axis::AXES.map(String::from),
+        world: task.world.clone(),
         plant: task.plant.clone(),
         control: task.control.clone(),
         sensor: task.sensor.clone(),

@@ -1,4 +1,4 @@
-//! The compiled artifact (schema `taskframe/compiled/2`): what the runtime
+//! The compiled artifact (schema `taskframe/compiled/3`): what the runtime
 //! executes and the exporters translate. Per phase: the selection vector σ
 //! (1 = motion/trajectory-controlled, 0 = force-controlled), R (Cartesian
 //! twist at the frame origin, world axes → task coordinates), Σ_traject =
@@ -10,7 +10,7 @@ pub use super::bias::*;
 pub use super::task::*;
 use serde::{Deserialize, Serialize};
 
-pub const SCHEMA: &str = "taskframe/compiled/2";
+pub const SCHEMA: &str = "taskframe/compiled/3";
 
 pub type M6 = [[f64; 6]; 6];
 
@@ -23,6 +23,7 @@ pub struct CompiledTask {
     pub source: String,
     /// Axis order of every 6-vector and matrix.
     pub axes: [String; 6],
+    pub world: World,
     pub plant: Plant,
     pub control: Control,
     pub sensor: Option<Sensor>,

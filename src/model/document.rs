@@ -6,7 +6,7 @@ use serde::de::DeserializeOwned;
 
 /// A JSON document with a schema version.
 pub trait Versioned: DeserializeOwned {
-    /// The schema this build reads and writes, e.g. `taskframe/compiled/2`.
+    /// The schema this build reads and writes, e.g. `taskframe/compiled/3`.
     const SCHEMA: &'static str;
     /// What the document is, for messages: "a compiled artifact".
     const WHAT: &'static str;

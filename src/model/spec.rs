@@ -1,5 +1,6 @@
-//! Typed specifications of what a task declares: the plant, the controller's
-//! rate, the wrench sensor, the tools and the environments. Every field is
+//! Typed specifications of what a task declares: the world (gravity), the
+//! plant, the controller's rate, the wrench sensor, the tools with their
+//! wrists and the environments. Every field is
 //! SI, documents its unit and typical value, and carries its default: the
 //! analysis fills a default in once, and every later phase (the bias QP, the
 //! simulator, the exporters) reads the same field, so they cannot disagree
@@ -79,6 +80,19 @@ impl Uncertain {
         let [lo, hi] = self.ratio_bounds;
         (1.0 / lo - 1.0).max(1.0 - 1.0 / hi).max(0.0)
     }
+}
+
+// ---------------------------------------------------------------------------
+// The world
+
+/// What acts on everything: gravity. Without a `world` block the plant's,
+/// the tool's and the parts' weights are compensated exactly and left out
+/// (the chapter's setting).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct World {
+    /// Gravitational acceleration g [m/s²], world (default zero; on Earth
+    /// `[0, 0, -9.81]` with z up).
+    pub gravity: [f64; 3],
 }
 
 // ---------------------------------------------------------------------------
@@ -212,8 +226,12 @@ pub struct Control {
     pub rate_hz: f64,
 }
 
-/// The wrist force/torque sensor: what the controller measures is the true
-/// contact wrench plus `bias` plus Gaussian noise, low-pass filtered.
+/// The wrist force/torque sensor, at the flange: it measures the wrench the
+/// tool exerts on the flange (through the compliant wrist when one is
+/// declared), with the tool's weight compensated (the payload setting of a
+/// robot controller) and referred to the tool tip, plus `bias` plus Gaussian
+/// noise, low-pass filtered. Without a wrist the tool is rigid on the flange
+/// and this is the contact wrench at the tip.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sensor {
     /// Noise standard deviation on forces \[N\] and torques [N·m] (default 0).
@@ -237,12 +255,134 @@ pub struct Tool {
     /// Diameter \[m\] (default 3 mm, a screwdriver bit): the peg's in a hole, the
     /// bit's in a screw's recess.
     pub diameter: f64,
-    /// Length \[m\] (informational; not simulated).
+    /// Length \[m\] (the tool body's, for its default inertia and centre of mass).
     pub length: Option<f64>,
-    /// Payload mass beyond the plant \[kg\] (default 0; not simulated).
+    /// Tool body mass \[kg\]: with a wrist, the body beyond it (simulated, with
+    /// `inertia`); without one, a payload rigid on the flange, part of the
+    /// plant's mass (default 0).
     pub mass: f64,
+    /// Principal inertia about the centre of mass, tool axes [kg·m²] (default:
+    /// a solid cylinder of the tool's diameter and length with its mass).
+    pub inertia: [f64; 3],
+    /// Centre of mass: distance from the tip along the tool's z \[m\] (default
+    /// half the length).
+    pub center_of_mass: f64,
+    /// The compliant wrist between the flange and the tool body (default none:
+    /// the tool is rigid on the flange).
+    pub wrist: Option<Wrist>,
     #[serde(skip)]
     pub span: Span,
+}
+
+impl Tool {
+    /// The tool's rotation at the start (columns: tool axes in world).
+    pub fn rotation_matrix(&self) -> nalgebra::Matrix3<f64> {
+        nalgebra::Matrix3::from_fn(|i, j| self.rotation[j][i])
+    }
+
+    /// The wrist's translational compliance along a direction given in world
+    /// axes, at the tool's start orientation \[m/N\] (0 without a wrist).
+    pub fn wrist_compliance_along(&self, d: Vector3<f64>) -> f64 {
+        let (Some(w), n) = (&self.wrist, d.norm()) else {
+            return 0.0;
+        };
+        if n == 0.0 {
+            return 0.0;
+        }
+        let local = self.rotation_matrix().transpose() * (d / n);
+        w.compliance_along(local.into())
+    }
+}
+
+/// The contact stiffness a force loop meets along a direction `d` of a
+/// compliance frame (its rotation `frame`, columns = axes in world) against a
+/// part of stiffness `k`: the part in series with the tool's wrist, (7-14)'s
+/// k_E being every compliance between the actuator and the part (section
+/// 7.3.1). Without a wrist, the part's.
+pub fn effective_stiffness(
+    k: &Uncertain,
+    tool: Option<&Tool>,
+    frame: &[[f64; 3]; 3],
+    d: [f64; 3],
+) -> Uncertain {
+    let Some(tool) = tool else {
+        return *k;
+    };
+    let r = nalgebra::Matrix3::from_fn(|i, j| frame[j][i]);
+    k.in_series(tool.wrist_compliance_along(r * Vector3::from(d)))
+}
+
+/// A passive compliant wrist (a remote-centre-compliance device, a compliant
+/// flange) between the flange and the tool body: a spring-damper at its
+/// compliance centre, diagonal in the tool's axes. A force at the centre
+/// translates the tool, a torque about it rotates the tool (section 7.2.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Wrist {
+    /// Lateral stiffness along the tool's x and y [N/m] (an RCC: 1e4–1e5).
+    pub lateral: f64,
+    /// Axial stiffness along the tool's z [N/m] (an RCC: 1e5–1e6).
+    pub axial: f64,
+    /// Rocking stiffness about the tool's x and y [N·m/rad] (an RCC: 10–200).
+    pub rocking: f64,
+    /// Torsional stiffness about the tool's z [N·m/rad].
+    pub torsion: f64,
+    /// The compliance centre's distance from the tip along the tool's z \[m\]
+    /// (default 0: at the tip, what an RCC is chosen for).
+    pub center: f64,
+    /// Damping ratio ζ of each wrist mode against the tool body (default 0.1).
+    pub damping_ratio: f64,
+}
+
+/// The default damping ratio of a wrist's modes.
+pub const DEFAULT_WRIST_DAMPING: f64 = 0.1;
+
+impl Wrist {
+    /// Translational stiffness along the tool's x, y, z [N/m].
+    pub fn translational(&self) -> [f64; 3] {
+        [self.lateral, self.lateral, self.axial]
+    }
+
+    /// Rotational stiffness about the tool's x, y, z [N·m/rad].
+    pub fn rotational(&self) -> [f64; 3] {
+        [self.rocking, self.rocking, self.torsion]
+    }
+
+    /// The translational compliance dᵀK⁻¹d along a unit direction given in the
+    /// tool's axes [m/N].
+    pub fn compliance_along(&self, d: [f64; 3]) -> f64 {
+        let k = self.translational();
+        (0..3).map(|i| d[i] * d[i] / k[i]).sum()
+    }
+}
+
+/// Stiffnesses in series: 1/(1/k + c) with c the compliance of what is in
+/// series with k [m/N]. The effective k_E of (7-14) behind a wrist.
+pub fn in_series(k: f64, compliance: f64) -> f64 {
+    if compliance <= 0.0 {
+        k
+    } else {
+        1.0 / (1.0 / k + compliance)
+    }
+}
+
+impl Uncertain {
+    /// This stiffness in series with a known compliance \[m/N\]: true value and
+    /// estimate in series, and the bound on estimate / true of the series
+    /// stiffness over the declared true range (series is increasing in k, so
+    /// the extremes map to the extremes).
+    pub fn in_series(&self, compliance: f64) -> Uncertain {
+        if compliance <= 0.0 {
+            return *self;
+        }
+        let est = in_series(self.estimate, compliance);
+        let [lo, hi] = self.true_range();
+        let (s_lo, s_hi) = (in_series(lo, compliance), in_series(hi, compliance));
+        Uncertain {
+            value: in_series(self.value, compliance),
+            estimate: est,
+            ratio_bounds: [est / s_hi, est / s_lo],
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -268,8 +408,11 @@ pub struct Contact {
     /// Contact damping [N·s/m] (default 0; a crank's grip defaults to critical
     /// damping against the plant's mass, 2√(k_E m)).
     pub damping: f64,
-    /// Coulomb friction coefficient μ (typical 0.1–0.6; default 0).
+    /// Kinetic (sliding) friction coefficient μ_k (typical 0.1–0.6; default 0).
     pub friction: f64,
+    /// Static friction coefficient μ_s ≥ μ_k: a contact held by friction
+    /// stays put under a tangential load below μ_s·f_n (default μ_k).
+    pub static_friction: f64,
     /// The largest contact force the part tolerates \[N\] (default unlimited).
     pub max_force: Option<Spanned<f64>>,
     /// The largest contact torque the part tolerates [N·m] (default unlimited).
@@ -290,9 +433,23 @@ pub enum EnvSpec {
     Crank(CrankSpec),
     /// The parametric surface of Example 7-1.
     Surface(SurfaceSpec),
+    /// A prismatic joint gripped at its handle: a drawer, a slider.
+    Slider(SliderSpec),
+    /// A revolute joint with a return spring and end stops, gripped at its
+    /// handle: a door, a lever.
+    Hinge(HingeSpec),
 }
 
-impl EnvSpec {}
+impl EnvSpec {
+    /// Whether the tool holds this environment's handle (a bilateral grip,
+    /// not a unilateral contact).
+    pub fn is_gripped(&self) -> bool {
+        matches!(
+            self,
+            EnvSpec::Crank(_) | EnvSpec::Slider(_) | EnvSpec::Hinge(_)
+        )
+    }
+}
 
 /// A wall or a plane: the tool touches it from the side its normal points to.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -329,8 +486,17 @@ pub struct ScrewSpec {
     pub pitch: f64,
     /// Thread length to seat \[m\].
     pub length: f64,
-    /// Thread friction torque [N·m] (default 0).
+    /// Load-independent thread friction torque [N·m] (a prevailing torque; default 0).
     pub thread_friction: f64,
+    /// Thread (flank) friction coefficient μ_t (default 0): the thread's
+    /// friction torque grows with the axial load F as μ_t·F·(d₂/2)/cos α
+    /// (a power screw's, to first order in the lead).
+    pub thread_mu: f64,
+    /// The thread's mean (pitch) diameter d₂ \[m\] (M3: 2.675 mm; required
+    /// with `thread_mu`, else 0).
+    pub mean_diameter: f64,
+    /// The thread's flank half-angle α \[rad\] (default 30°, ISO metric).
+    pub flank_angle: f64,
     /// The torque the seating stop rises to at full depth [N·m] (default 1 N·m).
     pub seating_torque: f64,
     /// Torque per newton of axial force the bit transmits before it cams out,
@@ -340,6 +506,14 @@ pub struct ScrewSpec {
 
 /// The default seating torque of a screw [N·m].
 pub const DEFAULT_SEATING_TORQUE: f64 = 1.0;
+
+impl ScrewSpec {
+    /// The thread's friction torque at axial load `f_axial` \[N\]: τ₀ + μ_t·|F|·(d₂/2)/cos α.
+    pub fn friction_torque(&self, f_axial: f64) -> f64 {
+        self.thread_friction
+            + self.thread_mu * f_axial.abs() * 0.5 * self.mean_diameter / self.flank_angle.cos()
+    }
+}
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CrankSpec {
@@ -366,11 +540,93 @@ pub const DEFAULT_CRANK_INERTIA: f64 = 0.01;
 impl CrankSpec {
     /// The handle's radial direction, point and tangent at crank angle θ (world).
     pub fn handle_at(&self, theta: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        let axis = Vector3::from(self.axis);
-        let zero = Vector3::from(self.zero);
-        let radial = zero * theta.cos() + axis.cross(&zero) * theta.sin();
-        let handle = Vector3::from(self.position) + radial * self.radius;
-        (radial, handle, axis.cross(&radial))
+        handle_on(self.position, self.axis, self.zero, self.radius, theta)
+    }
+}
+
+/// A drawer or slider: a body on a prismatic joint of axis a, gripped at its
+/// handle h(s) = position + s·a, s ∈ [0, travel] between end stops.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SliderSpec {
+    /// The handle at travel 0 (closed) \[m\], world.
+    pub position: [f64; 3],
+    /// Unit direction of opening.
+    pub axis: [f64; 3],
+    /// Stroke between the end stops \[m\].
+    pub travel: f64,
+    /// Travel at the start \[m\] (default 0).
+    pub start: f64,
+    /// Moving mass \[kg\] (default 1).
+    pub mass: f64,
+    /// Coulomb friction force of the guide \[N\] (default 0; stiction at the same level).
+    pub joint_friction: f64,
+    /// Return spring stiffness [N/m] pulling towards travel 0 (default 0).
+    pub spring: f64,
+    /// Return spring force at travel 0 \[N\] (default 0).
+    pub preload: f64,
+}
+
+/// A door or lever: a body on a revolute joint of axis a, gripped at its
+/// handle at radius r, angle θ from `zero`, between end stops.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct HingeSpec {
+    /// A point of the hinge axis \[m\], world.
+    pub position: [f64; 3],
+    /// Unit axis of rotation (the door opens towards +θ, right-handed about it).
+    pub axis: [f64; 3],
+    /// Handle radius r \[m\].
+    pub radius: f64,
+    /// Angle at the start \[rad\] (default 0).
+    pub angle: f64,
+    /// Unit direction of angle 0, perpendicular to the axis (default as a crank's).
+    pub zero: [f64; 3],
+    /// Moving mass \[kg\] (default 0), its centre at r/2 along the handle's radius.
+    pub mass: f64,
+    /// Inertia about the axis [kg·m²] (default m·r²/3, a uniform panel; 0.01 without a mass).
+    pub inertia: f64,
+    /// Coulomb friction torque of the hinge [N·m] (default 0; stiction at the same level).
+    pub joint_friction: f64,
+    /// Return spring torsional stiffness [N·m/rad] towards angle 0 (default 0).
+    pub spring: f64,
+    /// Return spring torque at angle 0 [N·m] (default 0).
+    pub preload: f64,
+    /// End stops: the angle range [min, max] \[rad\] (default none: `null`).
+    #[serde(with = "inf_as_null_2")]
+    pub stops: [f64; 2],
+}
+
+/// A revolute joint's handle: radial direction, point and tangent at angle θ
+/// (world), for a pivot, unit axis, unit zero direction and radius.
+pub fn handle_on(
+    pivot: [f64; 3],
+    axis: [f64; 3],
+    zero: [f64; 3],
+    radius: f64,
+    theta: f64,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let axis = Vector3::from(axis);
+    let zero = Vector3::from(zero);
+    let radial = zero * theta.cos() + axis.cross(&zero) * theta.sin();
+    let handle = Vector3::from(pivot) + radial * radius;
+    (radial, handle, axis.cross(&radial))
+}
+
+impl HingeSpec {
+    /// The handle's radial direction, point and tangent at angle θ (world).
+    pub fn handle_at(&self, theta: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        handle_on(self.position, self.axis, self.zero, self.radius, theta)
+    }
+
+    /// The return spring's torque at angle θ, towards angle 0 [N·m].
+    pub fn spring_torque(&self, theta: f64) -> f64 {
+        -(self.preload + self.spring * theta)
+    }
+}
+
+impl SliderSpec {
+    /// The return spring's force at travel s, towards travel 0 \[N\].
+    pub fn spring_force(&self, s: f64) -> f64 {
+        -(self.preload + self.spring * s)
     }
 }
 

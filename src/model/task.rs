@@ -47,6 +47,7 @@ pub enum PhaseRef {
 pub struct CheckedTask {
     pub name: String,
     pub doc: Option<String>,
+    pub world: World,
     pub plant: Plant,
     pub control: Control,
     pub sensor: Option<Sensor>,
@@ -65,8 +66,8 @@ pub enum OriginRule {
     Fixed,
     /// At a tool point; moves with the tool.
     Tool { tool: ToolId },
-    /// At a crank's handle; turns with the crank.
-    Crank { environment: EnvId },
+    /// At the handle of a crank, a hinge or a slider; moves with it.
+    Handle { environment: EnvId },
     /// At the point of a surface's curve nearest the tool.
     Surface { environment: EnvId },
 }
@@ -79,8 +80,9 @@ pub enum AxesRule {
     Fixed,
     /// Rotate with the tool.
     Tool { tool: ToolId },
-    /// Rotate about the crank axis by the crank angle: R(θ) = Rot(axis, θ − θ₀) R₀.
-    Crank { environment: EnvId, axis: [f64; 3] },
+    /// Turn with a crank or a hinge, about its axis by its angle:
+    /// R(θ) = Rot(axis, θ − θ₀) R₀.
+    Revolute { environment: EnvId, axis: [f64; 3] },
     /// Tangent/normal of a surface's curve at the contact (Example 7-1): rotate about
     /// the curve plane's normal `axis` by the change of the tangent angle atan2(y', x').
     Surface { environment: EnvId, axis: [f64; 3] },
@@ -309,6 +311,22 @@ pub enum Signal {
     PhaseTime,
     /// Time since the run started \[s\].
     Time,
+    /// The joint coordinate of a part: a crank's, a hinge's or a screw's angle
+    /// \[rad\], a slider's or a screw's travel \[m\] (`door.angle`, `drawer.travel`).
+    Joint {
+        environment: EnvId,
+        quantity: JointQuantity,
+    },
+}
+
+/// What a [`Signal::Joint`] reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointQuantity {
+    /// The angle from the start's zero direction \[rad\] (a screw: turned in, positive).
+    Angle,
+    /// The travel \[m\] (a slider: opened; a screw: driven in).
+    Travel,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -21,6 +21,7 @@ impl Dim {
     pub const ANGLE: Dim = Dim([0, 0, 0, 1]);
     pub const FREQUENCY: Dim = Dim([0, 0, -1, 0]);
     pub const VELOCITY: Dim = Dim([1, 0, -1, 0]);
+    pub const ACCELERATION: Dim = Dim([1, 0, -2, 0]);
     pub const ANGULAR_VELOCITY: Dim = Dim([0, 0, -1, 1]);
     pub const FORCE: Dim = Dim([1, 1, -2, 0]);
     pub const TORQUE: Dim = Dim([2, 1, -2, 0]);
@@ -58,6 +59,7 @@ impl Dim {
             Dim::ANGLE => "angle",
             Dim::FREQUENCY => "frequency",
             Dim::VELOCITY => "velocity",
+            Dim::ACCELERATION => "acceleration",
             Dim::ANGULAR_VELOCITY => "angular velocity",
             Dim::FORCE => "force",
             Dim::TORQUE => "torque",

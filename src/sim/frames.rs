@@ -3,12 +3,12 @@
 //!
 //! - fixed: R = R₀;
 //! - with the tool: R = (q q₀⁻¹) R₀, the tool's rotation since the start;
-//! - with a crank: R(θ) = Rot(axis, θ − θ₀) R₀;
+//! - with a crank or a hinge: R(θ) = Rot(axis, θ − θ₀) R₀;
 //! - on a surface (Example 7-1): about the curve plane's normal by the change
 //!   of the tangent angle atan2(y', x') at the contact.
 
 use super::env::Env;
-use crate::model::artifact::{AxesRule, CompiledTask, EnvSpec, FrameId};
+use crate::model::artifact::{AxesRule, CompiledTask, CrankSpec, EnvSpec, FrameId, HingeSpec};
 use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
 
 enum Turn {
@@ -49,10 +49,10 @@ impl MovingFrame {
                 },
                 _ => Turn::Fixed,
             },
-            AxesRule::Crank { environment, axis } => match &task.environments[environment.0].spec {
-                EnvSpec::Crank(k) => Turn::Crank {
+            AxesRule::Revolute { environment, axis } => match &task.environments[environment.0].spec {
+                EnvSpec::Crank(CrankSpec { angle, .. }) | EnvSpec::Hinge(HingeSpec { angle, .. }) => Turn::Crank {
                     env: environment.0,
-                    theta0: k.angle,
+                    theta0: *angle,
                     axis: unit(axis),
                 },
                 _ => Turn::Fixed,
@@ -85,8 +85,8 @@ impl MovingFrame {
                 _ => rc0,
             },
             Turn::Crank { env, theta0, axis } => match &envs[env] {
-                Env::Crank(ck) => {
-                    Rotation3::from_axis_angle(&axis, ck.theta - theta0).into_inner() * rc0
+                Env::Revolute(r) => {
+                    Rotation3::from_axis_angle(&axis, r.joint.q - theta0).into_inner() * rc0
                 }
                 _ => rc0,
             },

@@ -28,6 +28,7 @@ mod disturbance;
 mod env;
 mod frames;
 mod machine;
+pub(crate) mod mechanism;
 mod plant;
 pub(crate) mod plot;
 mod runtime;
@@ -41,7 +42,10 @@ pub use crate::model::outcome::{Ending, FailedBy};
 pub use plot::DrawError;
 pub use runtime::{Runtime, Step};
 pub use signals::{Signals, compare};
-pub use trace::{Decimator, Sample, Trace, csv_header, csv_row, trace_csv};
+pub use trace::{
+    CONTACT_POINTS, Decimator, JOINT_SIGNALS, Sample, Trace, csv_header, csv_row, joint_columns,
+    trace_csv,
+};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum SimError {
@@ -78,8 +82,12 @@ impl crate::model::outcome::ExitStatus for SimError {
 /// deforms 5 cm.
 pub const RUNAWAY_DEPTH: f64 = 0.05;
 
-/// Fewest plant steps per control tick (the ω·dt ≤ 0.2 rule decides above it).
+/// Fewest plant steps per control tick (the ω·h ≤ [`STEP_RATE`] rule decides above it).
 pub const MIN_SUBSTEPS: usize = 1;
+
+/// The largest ω·h the explicit integrator takes for the stiffest rate ω it
+/// meets: its phase error per radian is (ωh)²/24.
+pub const STEP_RATE: f64 = 0.2;
 
 /// Run options.
 #[derive(Clone, Debug, Default)]
@@ -91,6 +99,9 @@ pub struct Options {
     /// Give up with [`SimError::Deadline`] when the wall clock passes this
     /// instant (checked every 64 ticks): a batch's `--case-timeout`.
     pub deadline: Option<std::time::Instant>,
+    /// Take this many times the plant steps the step rule picks (0 or 1: as
+    /// picked), for convergence studies.
+    pub refine: usize,
 }
 
 /// Simulate a compiled task, keeping every sample in the trace.

@@ -4,28 +4,33 @@
 //! builds every part (as Clarabel's solver validates at construction);
 //! [`Runtime::step`] cannot meet a malformed task.
 //!
-//! One tick at t: the frame's axes now; the contact wrench at the tip, sampled
-//! by the sensor; the signals (frame positions, twist, wrench, times); the
-//! divergence check; the phase machine (aborts, then guards, then the
+//! One tick at t: the frame's axes now; the wrench the sensor reads (the
+//! contact wrench at the tip, or the wrist's reaction at the flange); the
+//! signals (frame positions, twist, wrench, times, the parts' coordinates);
+//! the divergence check; the phase machine (aborts, then guards, then the
 //! timeout; a new phase is entered at the same t and the tick starts over);
 //! the time limit and the wall-clock deadline; the controller's command,
-//! saturated and held (zero-order hold, no delay: TF0503's model) while the
-//! plant is sub-stepped by leapfrog under the contact and the disturbance.
+//! saturated and held (zero-order hold, no delay: TF0503's model) with the
+//! robot's gravity compensation, while the mechanism ([`super::mechanism`])
+//! is sub-stepped under it and the disturbance.
 
 use super::control::{Controller, Model};
 use super::disturbance::Disturbance;
-use super::env::{Env, Tip};
+use super::env::Env;
 use super::frames::MovingFrame;
 use super::machine::{Next, PhaseMachine};
-use super::plant::{self, Plant};
+use super::mechanism::tool_body::{Flange, ToolBody};
+use super::mechanism::{Eval, Mechanism};
+use super::plant::{self, Actuation, Plant};
 use super::sensor::Sensor;
 use super::signals::Signals;
-use super::trace::{Sample, Trace};
-use super::{MIN_SUBSTEPS, Options, RUNAWAY_DEPTH, SimError};
+use super::trace::{CONTACT_POINTS, JOINT_SIGNALS, Sample, Trace};
+use super::{MIN_SUBSTEPS, Options, RUNAWAY_DEPTH, STEP_RATE, SimError};
 use crate::model::artifact::{
-    AxesRule, CompiledPhase, CompiledTask, OriginRule, PhaseRef, PlantSpec, Tool,
+    AxesRule, CompiledPhase, CompiledTask, JointQuantity, OriginRule, PhaseRef, PlantSpec, Tool,
 };
 use crate::model::outcome::Ending;
+use crate::model::spec::Wrist;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
 
@@ -41,8 +46,13 @@ pub enum Step {
 pub struct Runtime<'a> {
     task: &'a CompiledTask,
     opts: Options,
-    plant: Plant,
-    envs: Vec<Env>,
+    mech: Mechanism,
+    /// The last evaluation of the mechanism (at the current state) and the
+    /// actuation it was made under.
+    last: Eval,
+    held: Actuation,
+    /// The robot's gravity compensation: −(m̂ + tool) g at the tip \[N\], world.
+    hold_up: Vector3<f64>,
     sensor: Sensor,
     disturbance: Disturbance,
     machine: PhaseMachine,
@@ -56,10 +66,8 @@ pub struct Runtime<'a> {
     period: f64,
     force_limit: f64,
     torque_limit: f64,
-    /// The contact force the step size allows for at most \[N\], and the
-    /// lightest effective mass at the tip \[kg\].
-    step_force_cap: f64,
-    m_light: f64,
+    /// Plant steps per tick.
+    substeps: usize,
     max_time: f64,
     t: f64,
     ticks: u64,
@@ -76,19 +84,6 @@ fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
     let f = r.transpose() * w.fixed_rows::<3>(0);
     let t = r.transpose() * w.fixed_rows::<3>(3);
     Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
-}
-
-/// The contact wrench on the tool (world, at the tip) and the deepest penetration \[m\].
-fn contact(envs: &[Env], tip: &Tip) -> (Vector6<f64>, f64) {
-    let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
-    let mut depth = f64::NEG_INFINITY;
-    for e in envs {
-        let c = e.contact(tip);
-        f += c.force;
-        m += c.torque;
-        depth = depth.max(c.depth);
-    }
-    (Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z), depth)
 }
 
 /// An artifact whose parts do not fit together (an edited or corrupted file).
@@ -133,8 +128,8 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
     }
     for f in &task.frames {
         let env = match (&f.origin_rule, &f.axes_rule) {
-            (OriginRule::Crank { environment } | OriginRule::Surface { environment }, _)
-            | (_, AxesRule::Crank { environment, .. } | AxesRule::Surface { environment, .. }) => {
+            (OriginRule::Handle { environment } | OriginRule::Surface { environment }, _)
+            | (_, AxesRule::Revolute { environment, .. } | AxesRule::Surface { environment, .. }) => {
                 Some(environment.0)
             }
             _ => None,
@@ -161,11 +156,20 @@ impl<'a> Runtime<'a> {
             .tools
             .first()
             .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
-        let tool_radius = tool.diameter / 2.0;
+        let gravity = Vector3::from(task.world.gravity);
+        let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            tool.rotation_matrix(),
+        ));
+        let plant = initial_plant(task, tool, q0, gravity)?;
+        // the body that touches the parts: the tool body behind a wrist, else the plant
+        let touching = match &tool.wrist {
+            Some(_) => tool.mass,
+            None => plant.lightest_mass(),
+        };
         let envs = task
             .environments
             .iter()
-            .map(|e| Env::new(e, tool_radius))
+            .map(|e| Env::new(e, tool, touching, gravity))
             .collect::<Result<Vec<_>, _>>()?;
         // every phase's controller builds: a phase entered later cannot fail
         for p in &task.phases {
@@ -177,11 +181,29 @@ impl<'a> Runtime<'a> {
             .iter()
             .map(|p| MovingFrame::new(task, p.frame))
             .collect();
-        let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-            Matrix3::from_fn(|i, j| tool.rotation[j][i]),
-        ));
-        let plant = initial_plant(task, tool, q0)?;
+        let start = plant.p();
+        let flange = {
+            let b = plant.tip();
+            Flange {
+                p: b.p,
+                q: b.q,
+                v: b.v,
+                w: b.w,
+            }
+        };
+        let tool_body = ToolBody::new(tool, &flange);
+        // the robot holds up its own mass as its model has it, and the tool's
+        let payload = if tool_body.is_some() { tool.mass } else { 0.0 };
+        let hold_up = -gravity * (task.plant.mass().estimate + payload);
+        let mut mech = Mechanism::new(plant, tool_body, envs, gravity);
         let period = 1.0 / task.control.rate_hz;
+        let substeps = substeps_for(period, mech.rate()) * opts.refine.max(1);
+        let held = Actuation::Wrench(Vector3::zeros(), Vector3::zeros());
+        let held = match &mech.plant {
+            Plant::Arm { .. } => Actuation::Joints(nalgebra::Vector2::zeros()),
+            _ => held,
+        };
+        let last = mech.evaluate(&held);
         let (force_limit, torque_limit) = (task.plant.limits.force(), task.plant.limits.torque());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
         let disturbance = Disturbance::new(&mut rng);
@@ -195,10 +217,11 @@ impl<'a> Runtime<'a> {
         Ok(Runtime {
             task,
             opts: opts.clone(),
-            start: plant.p(),
-            m_light: plant.lightest_mass(),
-            plant,
-            envs,
+            start,
+            mech,
+            last,
+            held,
+            hold_up,
             sensor: Sensor::new(task.sensor.as_ref(), period, rng),
             disturbance,
             machine: PhaseMachine::new(task),
@@ -209,32 +232,12 @@ impl<'a> Runtime<'a> {
             period,
             force_limit,
             torque_limit,
-            step_force_cap: if force_limit.is_finite() {
-                force_limit
-            } else {
-                1e3
-            },
+            substeps,
             max_time,
             t: 0.0,
             ticks: 0,
             events: Vec::new(),
         })
-    }
-
-    /// Plant steps for this tick: stability needs ω·dt ≤ 0.2 for the stiffest
-    /// rate, the contact springs and the viscous rate μ f_n/(v_ε m) of
-    /// regularized friction, which grows with the normal force. That one is
-    /// re-evaluated every tick from the contact force now (twice it, at least
-    /// 1 N, at most the plant's limit), so that light contact is not stepped
-    /// as finely as the heaviest push the plant could make.
-    fn substeps(&self, f_now: f64) -> usize {
-        let f = (2.0 * f_now).clamp(1.0, self.step_force_cap);
-        let rate = self
-            .envs
-            .iter()
-            .map(|e| e.rate(self.m_light, f))
-            .fold(0.0, f64::max);
-        ((self.period * rate / 0.2).ceil() as usize).max(MIN_SUBSTEPS)
     }
 
     /// Advance one control tick, handing its sample to `sink` (or enter a
@@ -245,29 +248,35 @@ impl<'a> Runtime<'a> {
         let p = &self.task.phases[phase.0];
         let mf = &self.frames[phase.0];
         let frame = &self.task.frames[mf.frame.0];
-        let rc = mf.rotation(self.plant.q(), self.q0, &self.envs);
-        let tip_now = self.plant.tip();
-        let (true_w, depth) = contact(&self.envs, &tip_now);
-        let w_frame = to_frame(&rc, &self.sensor.sample(&true_w));
+        let q = self.mech.plant.q();
+        let rc = mf.rotation(q, self.q0, &self.mech.envs);
+        let tip_now = self.mech.plant.tip();
+        let (cf, ct) = self.last.contact;
+        let true_w = Vector6::new(cf.x, cf.y, cf.z, ct.x, ct.y, ct.z);
+        let (sf, st) = self.last.sensed;
+        let sensed = Vector6::new(sf.x, sf.y, sf.z, st.x, st.y, st.z);
+        let w_frame = to_frame(&rc, &self.sensor.sample(&sensed));
         let (bv, bw) = (tip_now.v, tip_now.w);
         let twist = to_frame(&rc, &Vector6::new(bv.x, bv.y, bv.z, bw.x, bw.y, bw.z));
-        let rot = (self.plant.q() * self.q0.inverse()).scaled_axis();
+        let rot = (q * self.q0.inverse()).scaled_axis();
         let bp = tip_now.p;
         let rel = rc.transpose() * (bp - Vector3::from(frame.reference));
         let rrel = rc.transpose() * rot;
         let frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
         let phase_time = t - self.machine.t_enter;
+        let joints = self.joints();
         let sig = Signals {
             position: frame_position,
             twist: v6(&twist),
             wrench: v6(&w_frame),
             phase_time,
             time: t,
+            joints,
         };
-        if !self.plant.is_finite()
-            || self.plant.energy() > 1e6
+        if !self.mech.is_finite()
+            || self.mech.energy() > 1e6
             || (bp - self.start).norm() > 10.0
-            || depth > RUNAWAY_DEPTH
+            || self.last.deepest > RUNAWAY_DEPTH
         {
             return Ok(Step::Ended(Ending::Diverged {
                 reason: format!("the plant state left bounds at t = {t:.4} s"),
@@ -291,15 +300,26 @@ impl<'a> Runtime<'a> {
         {
             return Err(SimError::Deadline { sim_time: t });
         }
-        // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29)
-        self.model.tip_inertia = self.plant.tip_inertia().map(|l| rc.transpose() * l * rc);
+        // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29);
+        // behind a wrist, k̂_E along a row is the part's in series with the wrist's
+        self.model.tip_inertia = self.mech.plant.tip_inertia().map(|l| rc.transpose() * l * rc);
+        if let Some(w) = &self.task.tools[0].wrist {
+            let r = rc.transpose() * q.to_rotation_matrix().into_inner();
+            self.model.wrist_compliance = Some(r * wrist_compliance(w) * r.transpose());
+        }
         let cmd = self
             .controller
             .command(phase_time, self.period, &twist, &w_frame, &self.model);
         // saturated at the plant's limits, held over the tick
-        let (held, wc) = self
-            .plant
-            .actuate(&cmd, &rc, self.force_limit, self.torque_limit);
+        let (held, wc) = self.mech.plant.actuate(
+            &cmd,
+            &rc,
+            self.force_limit,
+            self.torque_limit,
+            &self.hold_up,
+        );
+        let tool_tip = self.mech.tool_tip().p;
+        let (contacts, contact_points) = contact_points(&self.mech.points);
         let mut sample = Sample {
             t,
             phase: phase.0,
@@ -314,47 +334,56 @@ impl<'a> Runtime<'a> {
             setpoint_wrench: v6(&cmd.setpoint_wrench),
             setpoint_twist: v6(&cmd.desired_twist),
             error: v6(&cmd.error),
-            contact: depth > 0.0,
+            contact: self.last.touching,
+            tool_position: [tool_tip.x, tool_tip.y, tool_tip.z],
+            contacts,
+            contact_points,
+            joints,
         };
-        sample.contact &= self.advance(&held, &rc, true_w.fixed_rows::<3>(0).norm(), p);
+        sample.contact &= self.advance(held, &rc, p);
         sink(&sample);
         self.t += self.period;
         Ok(Step::Running)
     }
 
-    /// Sub-step the plant over the tick under the held actuation, the contact
-    /// and the bounded disturbance d of (7-35) (the phase's `disturbance`, held
-    /// over the tick); true when contact held at every plant step (a bounce
-    /// between two samples is a loss too).
-    fn advance(
-        &mut self,
-        held: &plant::Actuation,
-        rc: &Matrix3<f64>,
-        f_now: f64,
-        p: &CompiledPhase,
-    ) -> bool {
-        let substeps = self.substeps(f_now);
-        let dt = self.period / substeps as f64;
-        let dist = self.disturbance.at(self.t, p.gains.params.disturbance, rc);
-        let mut lost = false;
-        for _ in 0..substeps {
-            let envs = &self.envs;
-            let tip = self.plant.leapfrog(held, dt, |tip| {
-                let (cw, depth) = contact(envs, tip);
-                lost |= depth <= 0.0;
-                (
-                    Vector3::new(cw[0], cw[1], cw[2]) + dist,
-                    Vector3::new(cw[3], cw[4], cw[5]),
-                )
-            });
-            for e in self.envs.iter_mut() {
-                e.advance(&tip, dt);
-                if let Some(ev) = e.take_event() {
-                    self.events.push((self.t, ev));
-                }
+    /// The parts' coordinates for the signals: per environment (the first
+    /// [`JOINT_SIGNALS`]), its angle and its travel.
+    fn joints(&self) -> [[f64; 2]; JOINT_SIGNALS] {
+        let mut out = [[0.0; 2]; JOINT_SIGNALS];
+        for (o, e) in out.iter_mut().zip(&self.mech.envs) {
+            if e.joint().is_some() {
+                *o = [
+                    e.joint_value(JointQuantity::Angle),
+                    e.joint_value(JointQuantity::Travel),
+                ];
             }
         }
-        !lost
+        out
+    }
+
+    /// Sub-step the mechanism over the tick under the held actuation and the
+    /// bounded disturbance d of (7-35) (the phase's `disturbance`, held over
+    /// the tick); true when contact held at every plant step (a bounce
+    /// between two samples is a loss too).
+    fn advance(&mut self, held: Actuation, rc: &Matrix3<f64>, p: &CompiledPhase) -> bool {
+        let h = self.period / self.substeps as f64;
+        self.mech.disturbance = self.disturbance.at(self.t, p.gains.params.disturbance, rc);
+        let mut a = self.mech.reactuate(&self.last, &self.held, &held);
+        // the disturbance changes with the tick: evaluate anew when it acts
+        if self.mech.disturbance != Vector3::zeros() {
+            a = self.mech.evaluate(&held);
+        }
+        let mut touching = true;
+        for _ in 0..self.substeps {
+            a = self.mech.step(&held, h, &a);
+            touching &= a.touching;
+        }
+        for ev in self.mech.take_events() {
+            self.events.push((self.t, ev));
+        }
+        self.last = a;
+        self.held = held;
+        touching
     }
 
     /// The trace of the run (without samples: they went to the caller).
@@ -362,6 +391,16 @@ impl<'a> Runtime<'a> {
         Trace {
             task: self.task.task.clone(),
             phases: self.task.phases.iter().map(|p| p.name.clone()).collect(),
+            joints: self
+                .task
+                .environments
+                .iter()
+                .zip(&self.mech.envs)
+                .take(JOINT_SIGNALS)
+                .enumerate()
+                .filter(|(_, (_, e))| e.joint().is_some())
+                .map(|(i, (spec, _))| (i, spec.name.clone()))
+                .collect(),
             entries: self.machine.entries,
             samples: Vec::new(),
             events: self.events,
@@ -369,6 +408,27 @@ impl<'a> Runtime<'a> {
             sim_time: self.t,
         }
     }
+}
+
+/// Plant steps per control period for the stiffest rate the explicit
+/// integrator meets: ω·h ≤ [`STEP_RATE`], at least [`MIN_SUBSTEPS`].
+pub(crate) fn substeps_for(period: f64, rate: f64) -> usize {
+    ((period * rate / STEP_RATE).ceil() as usize).max(MIN_SUBSTEPS)
+}
+
+/// The wrist's translational compliance in the tool's axes \[m/N\].
+fn wrist_compliance(w: &Wrist) -> Matrix3<f64> {
+    let k = w.translational();
+    Matrix3::from_diagonal(&Vector3::new(1.0 / k[0], 1.0 / k[1], 1.0 / k[2]))
+}
+
+/// The first [`CONTACT_POINTS`] contact points, NaN where there are fewer.
+fn contact_points(points: &[Vector3<f64>]) -> (u8, [[f64; 3]; CONTACT_POINTS]) {
+    let mut out = [[f64::NAN; 3]; CONTACT_POINTS];
+    for (o, p) in out.iter_mut().zip(points) {
+        *o = [p.x, p.y, p.z];
+    }
+    (points.len().min(255) as u8, out)
 }
 
 /// The estimates the controllers use: m̂ and Î, the largest k̂_E among the
@@ -390,6 +450,7 @@ fn model(task: &CompiledTask) -> Model {
         beta_m: mass.gain_margin(),
         delta_k: stiffness().map(|k| k.relative_error()).fold(0.0, f64::max),
         tip_inertia: None,
+        wrist_compliance: None,
     }
 }
 
@@ -399,6 +460,7 @@ fn initial_plant(
     task: &CompiledTask,
     tool: &Tool,
     q0: UnitQuaternion<f64>,
+    gravity: Vector3<f64>,
 ) -> Result<Plant, SimError> {
     match &task.plant.spec {
         PlantSpec::Cartesian(c) => Ok(Plant::Rigid {
@@ -418,6 +480,7 @@ fn initial_plant(
                 d: a.joint_friction,
                 base: nalgebra::Vector2::new(base[0], base[1]),
                 tau_max: a.joint_torque_limits,
+                gravity: gravity.xy(),
                 q: nalgebra::Vector2::from(q),
                 qd: nalgebra::Vector2::zeros(),
                 trig_cache: std::cell::Cell::new(None),

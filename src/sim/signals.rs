@@ -1,9 +1,9 @@
 //! The signals guards, aborts and expectations read, and how a condition is
 //! decided on them.
 
-use super::trace::Sample;
+use super::trace::{JOINT_SIGNALS, Sample};
 use crate::model::axis::VarKind;
-use crate::model::task::{Cmp, Condition, Signal};
+use crate::model::task::{Cmp, Condition, JointQuantity, Signal};
 
 /// The signals conditions and expectations read, at one tick.
 #[derive(Clone, Copy, Debug)]
@@ -13,6 +13,8 @@ pub struct Signals {
     pub wrench: [f64; 6],
     pub phase_time: f64,
     pub time: f64,
+    /// Per environment (the first [`JOINT_SIGNALS`]): its angle and travel.
+    pub joints: [[f64; 2]; JOINT_SIGNALS],
 }
 
 impl Signals {
@@ -23,6 +25,7 @@ impl Signals {
             wrench: s.wrench,
             phase_time: s.phase_time,
             time: s.t,
+            joints: s.joints,
         }
     }
 
@@ -46,6 +49,13 @@ impl Signals {
             }
             Signal::PhaseTime => self.phase_time,
             Signal::Time => self.time,
+            Signal::Joint {
+                environment,
+                quantity,
+            } => self.joints.get(environment.0).map_or(f64::NAN, |j| match quantity {
+                JointQuantity::Angle => j[0],
+                JointQuantity::Travel => j[1],
+            }),
         }
     }
 }

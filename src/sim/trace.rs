@@ -3,7 +3,14 @@
 //! [`Decimator`] that keeps a bounded copy for plots.
 
 use super::Ending;
+use crate::model::artifact::{CompiledTask, EnvSpec};
 use serde::Serialize;
+
+/// How many contact points a sample records.
+pub const CONTACT_POINTS: usize = 4;
+/// How many environments' coordinates the signals and samples carry (the
+/// first ones declared).
+pub const JOINT_SIGNALS: usize = 8;
 
 /// One control tick, compliance frame of the phase unless noted.
 #[derive(Clone, Debug, Serialize)]
@@ -32,12 +39,24 @@ pub struct Sample {
     /// Whether an environment touched the tool at the sample and at every
     /// plant step until the next one (a bounce between samples counts as a loss).
     pub contact: bool,
+    /// The tool's tip, world \[m\]: the tool body's behind a wrist (what
+    /// `position` is without one).
+    pub tool_position: [f64; 3],
+    /// How many contacts push the tool, and the first [`CONTACT_POINTS`] of
+    /// their points, world \[m\] (NaN where there are fewer).
+    pub contacts: u8,
+    pub contact_points: [[f64; 3]; CONTACT_POINTS],
+    /// Per environment (the first [`JOINT_SIGNALS`]): its angle \[rad\] and
+    /// travel \[m\] (zero for a fixed part).
+    pub joints: [[f64; 2]; JOINT_SIGNALS],
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Trace {
     pub task: String,
     pub phases: Vec<String>,
+    /// The environments with a coordinate (index, name), as the CSV's columns.
+    pub joints: Vec<(usize, String)>,
     /// (phase index, entry time) in order of visit.
     pub entries: Vec<(usize, f64)>,
     pub samples: Vec<Sample>,
@@ -47,23 +66,43 @@ pub struct Trace {
     pub sim_time: f64,
 }
 
+/// The environments of a task with a coordinate (index, name): the joint
+/// columns of its CSV.
+pub fn joint_columns(task: &CompiledTask) -> Vec<(usize, String)> {
+    task.environments
+        .iter()
+        .enumerate()
+        .take(JOINT_SIGNALS)
+        .filter(|(_, e)| {
+            matches!(
+                e.spec,
+                EnvSpec::Screw(_) | EnvSpec::Crank(_) | EnvSpec::Hinge(_) | EnvSpec::Slider(_)
+            )
+        })
+        .map(|(i, e)| (i, e.name.clone()))
+        .collect()
+}
+
 /// The trace as CSV. Columns: `t` \[s\], `phase` (name), tool tip `x y z` [m, world],
 /// rotation vector `rx ry rz` [rad, world], then in the phase's compliance frame:
 /// twist `vx vy vz wx wy wz`, measured wrench `fx fy fz tx ty tz`, true wrench
 /// `true_fx …`, actuator command `cmd_fx …`, desired wrench `sp_fx …`, desired
 /// twist `sp_vx …`, motion errors `e_x … e_rz` (X_d − X per task coordinate),
-/// and `contact` (0/1).
+/// `contact` (0/1), the tool body's tip `tool_x tool_y tool_z` [m, world], the
+/// number of pushing contacts `contacts` and the first four points
+/// `c1_x … c4_z` [m, world, empty where there are fewer], and per part with a
+/// coordinate `NAME.angle` \[rad\] and `NAME.travel` \[m\].
 pub fn trace_csv(trace: &Trace) -> String {
     let mut out = Vec::new();
-    let _ = csv_header(&mut out);
+    let _ = csv_header(&mut out, &trace.joints);
     for x in &trace.samples {
-        let _ = csv_row(&mut out, &trace.phases, x);
+        let _ = csv_row(&mut out, &trace.phases, &trace.joints, x);
     }
     String::from_utf8(out).unwrap_or_default()
 }
 
-/// The CSV header line of [`trace_csv`].
-pub fn csv_header(w: &mut dyn std::io::Write) -> std::io::Result<()> {
+/// The CSV header line of [`trace_csv`]; `joints` from [`joint_columns`].
+pub fn csv_header(w: &mut dyn std::io::Write, joints: &[(usize, String)]) -> std::io::Result<()> {
     let groups: [(&str, [&str; 6]); 7] = [
         ("", ["vx", "vy", "vz", "wx", "wy", "wz"]),
         ("", ["fx", "fy", "fz", "tx", "ty", "tz"]),
@@ -79,11 +118,23 @@ pub fn csv_header(w: &mut dyn std::io::Write) -> std::io::Result<()> {
             write!(w, ",{pre}{n}")?;
         }
     }
-    writeln!(w, ",contact")
+    write!(w, ",contact,tool_x,tool_y,tool_z,contacts")?;
+    for k in 1..=CONTACT_POINTS {
+        write!(w, ",c{k}_x,c{k}_y,c{k}_z")?;
+    }
+    for (_, name) in joints {
+        write!(w, ",{name}.angle,{name}.travel")?;
+    }
+    writeln!(w)
 }
 
 /// One CSV row of [`trace_csv`], written without allocating.
-pub fn csv_row(w: &mut dyn std::io::Write, phases: &[String], x: &Sample) -> std::io::Result<()> {
+pub fn csv_row(
+    w: &mut dyn std::io::Write,
+    phases: &[String],
+    joints: &[(usize, String)],
+    x: &Sample,
+) -> std::io::Result<()> {
     write!(w, "{},{}", x.t, phases[x.phase])?;
     for v in x
         .position
@@ -99,7 +150,25 @@ pub fn csv_row(w: &mut dyn std::io::Write, phases: &[String], x: &Sample) -> std
     {
         write!(w, ",{v}")?;
     }
-    writeln!(w, ",{}", u8::from(x.contact))
+    write!(w, ",{}", u8::from(x.contact))?;
+    for v in &x.tool_position {
+        write!(w, ",{v}")?;
+    }
+    write!(w, ",{}", x.contacts)?;
+    for p in &x.contact_points {
+        for v in p {
+            if v.is_nan() {
+                write!(w, ",")?;
+            } else {
+                write!(w, ",{v}")?;
+            }
+        }
+    }
+    for (i, _) in joints {
+        let [a, t] = x.joints[*i];
+        write!(w, ",{a},{t}")?;
+    }
+    writeln!(w)
 }
 
 /// A decimated copy of a streamed trace, for plots: every `stride`-th sample,

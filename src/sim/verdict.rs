@@ -66,6 +66,7 @@ fn world_value(s: &Sample, signal: &Signal) -> f64 {
         wrench: s.wrench,
         phase_time: s.phase_time,
         time: s.t,
+        joints: s.joints,
     };
     sig.value(signal)
 }

@@ -39,6 +39,7 @@ pub enum DeclKind {
     Sensor,
     Environment,
     Tool,
+    World,
 }
 
 impl DeclKind {
@@ -49,6 +50,7 @@ impl DeclKind {
             DeclKind::Sensor => "sensor",
             DeclKind::Environment => "environment",
             DeclKind::Tool => "tool",
+            DeclKind::World => "world",
         }
     }
 }

@@ -104,6 +104,7 @@ fn decl(p: P) -> Decl {
         "control" => DeclKind::Control,
         "sensor" => DeclKind::Sensor,
         "environment" => DeclKind::Environment,
+        "world" => DeclKind::World,
         _ => DeclKind::Tool,
     };
     let kind_span = span(&kw);

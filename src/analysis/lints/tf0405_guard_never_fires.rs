@@ -94,7 +94,9 @@ fn reaction_sign(envs: &[Environment], frame: &Frame, axis: usize) -> Option<f64
             EnvSpec::Wall(h) | EnvSpec::Plane(h) => h.normal,
             EnvSpec::Hole(h) => h.axis,
             EnvSpec::Screw(s) => s.axis,
-            EnvSpec::Crank(_) | EnvSpec::Surface(_) => return None,
+            EnvSpec::Crank(_) | EnvSpec::Surface(_) | EnvSpec::Slider(_) | EnvSpec::Hinge(_) => {
+                return None;
+            }
         };
         let comps: Vec<f64> = (0..3)
             .map(|j| (0..3).map(|i| col(j)[i] * n[i]).sum())

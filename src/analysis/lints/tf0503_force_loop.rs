@@ -4,11 +4,14 @@
 //! ([`crate::kernel::force_loop`]) is checked across the declared stiffness
 //! and mass bounds, for each force-controlled phase with well-posed rows
 //! under a (7-19) law; the message names the stiffness where it fails and a
-//! bandwidth that is stable. Predictive: `run` still simulates the task.
+//! bandwidth that is stable. Behind a compliant wrist, k_E along each
+//! commanded force row is the part's in series with the wrist's along it.
+//! Predictive: `run` still simulates the task.
 
 use super::Cx;
 use crate::diagnostic::Diagnostic;
 use crate::kernel::force_loop::force_loop_check;
+use crate::model::spec::effective_stiffness;
 use crate::model::text::fmt_num;
 use crate::rules;
 
@@ -23,11 +26,32 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         }
         let name = &p.ast.name;
         let span = p.gains.spans.force_bandwidth.unwrap_or(name.span);
+        // the directions the phase commands a force along (frame axes)
+        let rows: Vec<[f64; 3]> = p
+            .rows
+            .wrench
+            .iter()
+            .filter(|w| w.origin == crate::model::task::Origin::Artificial)
+            .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
+            .filter(|d| d.iter().any(|c| *c != 0.0))
+            .collect();
+        let frame = r.frame_of(p).map(|f| f.rotation);
         for env in &r.envs {
-            let k = &env.contact.stiffness.value;
-            let Some((k_fail, radius, safe)) = force_loop_check(&plant.mass(), k, &p.gains, rate)
-            else {
+            let declared = &env.contact.stiffness.value;
+            let failing = rows.iter().find_map(|d| {
+                let k = match &frame {
+                    Some(f) => effective_stiffness(declared, r.tools.first(), f, *d),
+                    None => *declared,
+                };
+                force_loop_check(&plant.mass(), &k, &p.gains, rate).map(|f| (f, k))
+            });
+            let Some(((k_fail, radius, safe), k)) = failing else {
                 continue;
+            };
+            let (verb, behind) = if k == *declared {
+                ("declares", "")
+            } else {
+                ("gives", " (the part in series with the wrist)")
             };
             let [lo, hi] = k.true_range();
             out.push(
@@ -39,7 +63,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                     fmt_num(radius)
                 ))
                 .label(env.span, format!(
-                    "`{}` declares k_E in [{}, {}] N/m around the estimate {} N/m",
+                    "`{}` {verb} k_E in [{}, {}] N/m around the estimate {} N/m{behind}",
                     env.name,
                     fmt_num(lo),
                     fmt_num(hi),

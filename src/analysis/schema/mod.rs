@@ -256,9 +256,87 @@ pub(super) static TOOL: &[Spec] = &[
         NonNegative,
         false,
         false,
-        "payload mass beyond the plant [kg]",
+        "tool body mass [kg]: beyond the wrist when one is declared, else a payload rigid on the flange",
+    ),
+    p(
+        "inertia",
+        Vector(Dim::INERTIA, 3),
+        Positive,
+        false,
+        false,
+        "principal inertia about the centre of mass, tool axes [kg·m²] (default: a solid cylinder)",
+    ),
+    p(
+        "center_of_mass",
+        Scalar(Dim::LENGTH),
+        Any,
+        false,
+        false,
+        "centre of mass: distance from the tip along the tool's z [m] (default half the length)",
     ),
 ];
+
+/// The compliant wrist between flange and tool body (`tool NAME { wrist { ... } }`).
+pub(super) static WRIST: &[Spec] = &[
+    p(
+        "lateral",
+        Scalar(Dim::STIFFNESS),
+        Positive,
+        true,
+        false,
+        "lateral stiffness along the tool's x and y at the compliance centre [N/m], an RCC 1e4–1e5",
+    ),
+    p(
+        "axial",
+        Scalar(Dim::STIFFNESS),
+        Positive,
+        true,
+        false,
+        "axial stiffness along the tool's z [N/m], an RCC 1e5–1e6",
+    ),
+    p(
+        "rocking",
+        Scalar(Dim::ROT_STIFFNESS),
+        Positive,
+        true,
+        false,
+        "rocking stiffness about the tool's x and y [N·m/rad], an RCC 10–200",
+    ),
+    p(
+        "torsion",
+        Scalar(Dim::ROT_STIFFNESS),
+        Positive,
+        true,
+        false,
+        "torsional stiffness about the tool's z [N·m/rad]",
+    ),
+    p(
+        "center",
+        Scalar(Dim::LENGTH),
+        Any,
+        false,
+        false,
+        "compliance centre: distance from the tip along the tool's z [m] (default 0, at the tip)",
+    ),
+    p(
+        "damping_ratio",
+        Scalar(Dim::NONE),
+        NonNegative,
+        false,
+        false,
+        "damping ratio ζ of the wrist's modes against the tool body (default 0.1)",
+    ),
+];
+
+/// `world { gravity [0, 0, -9.81] m/s^2 }`.
+pub(super) static WORLD: &[Spec] = &[p(
+    "gravity",
+    Vector(Dim::ACCELERATION, 3),
+    Any,
+    false,
+    false,
+    "gravitational acceleration, world [m/s²] (default none: weights compensated)",
+)];
 
 const fn g(key: &'static str, shape: Shape, range: Range, doc: &'static str) -> Spec {
     Spec {

@@ -64,8 +64,11 @@ impl DynamicImpedance {
                 continue;
             }
             let touching = (wrench[i].abs() / 0.5).min(1.0);
+            let mut axis = Vector6::zeros();
+            axis[i] = 1.0;
+            let k_hat = model.k_hat_along(&axis);
             let fe_dot = if i < 3 {
-                -touching * model.k_hat * twist[i]
+                -touching * k_hat * twist[i]
             } else {
                 0.0
             };
@@ -73,7 +76,7 @@ impl DynamicImpedance {
             let u_hat = acc_d[i] - (kp / kd) * v_err[i] + fe_dot / kd;
             let beta = model.beta_m;
             let dk = if i < 3 {
-                touching * model.delta_k * model.k_hat * twist[i].abs() / kd
+                touching * model.delta_k * k_hat * twist[i].abs() / kd
             } else {
                 0.0
             };

@@ -37,8 +37,8 @@ impl Hybrid {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
             }
-            let m_hat = model.mass_along(row.direction);
-            -s.measured + (m_hat / model.k_hat) * (ad * (-model.k_hat * s.xdot) + ap * s.err)
+            let (m_hat, k_hat) = (model.mass_along(row.direction), model.k_hat_along(row.direction));
+            -s.measured + (m_hat / k_hat) * (ad * (-k_hat * s.xdot) + ap * s.err)
         });
         cmd.force = f;
         cmd.wrench = cmd.accel.component_mul(&model.h()) + f;

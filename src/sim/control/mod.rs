@@ -47,6 +47,11 @@ pub struct Model {
     /// Estimated inertia at the tip for forces (compliance frame), when it is
     /// not m̂·I: the arm's (J Ĥ⁻¹ Jᵀ)⁻¹. The force law scales by dᵀΛ̂d along a row.
     pub tip_inertia: Option<Matrix3<f64>>,
+    /// The wrist's translational compliance (compliance frame) [m/N], when the
+    /// tool sits on one: the contact stiffness the force loop meets along a
+    /// row d is the part's in series with it, 1/(1/k̂ + dᵀCd) (section 7.3.1:
+    /// k_E includes every compliance between actuator and part).
+    pub wrist_compliance: Option<Matrix3<f64>>,
 }
 
 impl Model {
@@ -54,6 +59,14 @@ impl Model {
     fn h(&self) -> Vector6<f64> {
         let (m, i) = (self.mass, self.inertia);
         Vector6::new(m, m, m, i[0], i[1], i[2])
+    }
+
+    /// The estimated contact stiffness along a force row's unit direction d.
+    pub(crate) fn k_hat_along(&self, d: &Vector6<f64>) -> f64 {
+        let d3 = Vector3::new(d[0], d[1], d[2]);
+        self.wrist_compliance.map_or(self.k_hat, |c| {
+            crate::model::spec::in_series(self.k_hat, d3.dot(&(c * d3)))
+        })
     }
 
     /// The estimated mass along a force row's unit direction d.

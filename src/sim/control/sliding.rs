@@ -55,21 +55,21 @@ impl Sliding {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
             }
-            let m_hat = model.mass_along(row.direction);
+            let (m_hat, k_hat) = (model.mass_along(row.direction), model.k_hat_along(row.direction));
             integrals[k] += s.err * dt;
-            let derr = -model.k_hat * s.xdot - s.dfd;
+            let derr = -k_hat * s.xdot - s.dfd;
             let sv = derr + 2.0 * lam * s.err + lam * lam * integrals[k];
             let psi = 2.0 * lam * derr + lam * lam * s.err;
-            let f_hat = -s.measured + (m_hat / model.k_hat) * psi;
+            let f_hat = -s.measured + (m_hat / k_hat) * psi;
             let beta = model.beta;
-            let gain = (model.k_hat / m_hat)
+            let gain = (k_hat / m_hat)
                 * ((beta - 1.0) * (f_hat.abs() + 2.0 * lam * m_hat * s.xdot.abs()) + beta * dist);
             // the balance condition Φ = k/λ (the layer's linear gain k/Φ is the
             // available bandwidth λ, (6-39)–(6-42)); `boundary_layer` [N], the force
             // precision 2Φ/λ of (7-42), can only widen it
             let phi = (0.5 * lam * layer).max(gain / lam).max(1e-9);
             let sat = (sv / phi).clamp(-1.0, 1.0);
-            f_hat + (m_hat / model.k_hat) * gain * sat
+            f_hat + (m_hat / k_hat) * gain * sat
         });
         cmd.force = f;
         cmd.wrench = cmd.accel.component_mul(&model.h()) + f;

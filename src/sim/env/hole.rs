@@ -1,47 +1,150 @@
-//! Peg-in-hole (Fig. 7-2a): a cylindrical peg of diameter d entering a hole of
-//! diameter D > d with a 45° chamfer of width c at its mouth, straight walls
-//! and a bottom at depth L.
+//! Peg-in-hole (Fig. 7-2a; Whitney 1982): a cylindrical peg of diameter d and
+//! length l_p entering a hole of diameter D > d with a 45° chamfer of width c
+//! at its mouth, straight walls and a bottom at depth L.
 //!
-//! Hole frame: origin at the mouth's centre, z along the axis out of the hole.
-//! The peg is the tool: its tip is the centre of its bottom face and its axis
-//! the tool's z. Contacts are penalty spring-dampers (the task's k_E) with
-//! regularized Coulomb friction, each at a point of the peg:
-//! * **rim on the chamfer or the top face**: the bottom rim point farthest from
-//!   the axis; the chamfer's surface is z = −(R_c − r) for D/2 ≤ r ≤ R_c = D/2 + c,
-//!   its normal (−r̂ + ẑ)/√2, the top face z = 0 beyond R_c;
-//! * **wall**: the peg's side against the cylinder r = D/2 below the chamfer.
-//!   The peg's axis is a line, so its distance to the hole's axis over the
-//!   inserted length is largest at an end: the bottom rim, or the peg's side at
-//!   the chamfer's lower edge (z = −c). Both are checked; with a tilt both touch
-//!   on opposite sides (two-point contact), which with friction is how the peg
-//!   wedges and jams;
-//! * **bottom**: the lowest rim point against z = −L.
+//! Hole frame: origin at the mouth's centre, z along the axis out of the hole;
+//! ρ the distance from the axis. The part's material is below the top face
+//! z = 0 for ρ ≥ R_c = D/2 + c, below the chamfer z = ρ − R_c for
+//! D/2 ≤ ρ ≤ R_c, and outside the bore ρ = D/2 down to the bottom z = −L. The
+//! peg is the tool: its tip is the centre of its bottom face, its axis u the
+//! tool's z; its bottom rim is the circle of radius r = d/2 about the tip in
+//! the plane ⟂ u.
 //!
-//! Forces act at the contact points, so the contact also produces torques about
-//! the tip: the tilting moments the task regulates with `tx = 0; ty = 0`.
+//! The contacts are where the rigid geometry puts them, found exactly (Newton
+//! on the rim's angle, or on the edge circle's, from the side the peg leans
+//! to), for any tilt:
+//! * slot 0, **rim on the chamfer**: the rim point deepest below the cone,
+//!   the maximum of ρ − z (normal (ẑ − ρ̂)/√2, depth (ρ − R_c − z)/√2);
+//! * slots 1–3, **rim on the top face**: the rim's lowest point and the points
+//!   ±120° from it, a tripod for a peg landing flat (normal ẑ);
+//! * slot 4, **rim on the bore wall**: the rim point farthest from the axis,
+//!   below the chamfer (normal −ρ̂, depth ρ − D/2);
+//! * slots 5–7, **rim on the bottom**: the tripod again (normal ẑ);
+//! * slots 8 and 9, **an edge on the peg**: the bore's edge circle (ρ = D/2,
+//!   z = −c) and the chamfer's outer edge (ρ = R_c, z = 0) against the peg's
+//!   side, at the edge point nearest the peg's axis (normal ⟂ u from the edge
+//!   to the axis, depth r − distance), or against its bottom face when the
+//!   edge is closer to it (normal u).
+//!
+//! A tilted peg in the bore touches the wall with its rim on one side and the
+//! bore's edge with its side on the other: Whitney's two-point contact, whose
+//! friction cones overlap, and the peg wedges, when the insertion depth is
+//! below μ·d.
 
-use super::{ContactForce, Tip, V_EPS};
-use crate::model::spec::{Environment, HoleSpec};
+use crate::model::spec::{Environment, HoleSpec, Tool, perpendicular};
 use crate::sim::SimError;
+use crate::sim::mechanism::contact::{Law, Touch};
+use crate::sim::mechanism::element::{Body, Element, Joint, Placed};
 use nalgebra::Vector3;
+use std::f64::consts::{FRAC_1_SQRT_2, TAU};
 
 #[derive(Clone, Debug)]
 pub(crate) struct Hole {
     pub origin: Vector3<f64>,
     pub axis: Vector3<f64>,
-    /// Hole radius D/2, chamfer width c, depth L, peg radius d/2 \[m\].
+    e1: Vector3<f64>,
+    /// Hole radius D/2, chamfer width c, depth L, peg radius d/2 and length \[m\].
     pub radius: f64,
     pub chamfer: f64,
     pub depth: f64,
     pub peg_radius: f64,
-    pub k: f64,
-    pub c: f64,
-    pub mu: f64,
+    pub peg_length: f64,
+    pub law: Law,
+}
+
+/// The peg's bottom rim: centre, axis and two unit vectors spanning its plane.
+struct Rim {
+    p: Vector3<f64>,
+    w1: Vector3<f64>,
+    w2: Vector3<f64>,
+    r: f64,
+}
+
+impl Rim {
+    /// The rim point of angle (cos, sin) from `w1`, and its derivative.
+    fn at(&self, c: f64, s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            self.p + (self.w1 * c + self.w2 * s) * self.r,
+            (self.w2 * c - self.w1 * s) * self.r,
+        )
+    }
+
+    /// The rim whose angle 0 points along d (projected on the rim's plane).
+    fn towards(p: Vector3<f64>, u: Vector3<f64>, r: f64, d: &Vector3<f64>) -> Rim {
+        let w = d - u * d.dot(&u);
+        let w1 = if w.norm() > 1e-12 {
+            w.normalize()
+        } else {
+            perpendicular(&u)
+        };
+        Rim {
+            p,
+            w1,
+            w2: u.cross(&w1),
+            r,
+        }
+    }
+}
+
+/// (cos, sin) of a + δ from (cos, sin) of a: a rotation, by its series for
+/// the small steps Newton ends with.
+fn turn(c: f64, s: f64, d: f64) -> (f64, f64) {
+    let (sd, cd) = if d.abs() < 0.05 {
+        let d2 = d * d;
+        (
+            d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0))),
+            1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
+        )
+    } else {
+        d.sin_cos()
+    };
+    (c * cd - s * sd, s * cd + c * sd)
+}
+
+/// Maximize a smooth function of a circle's angle by Newton from angle 0
+/// (the side the peg leans to, where the maximum is for any tilt a peg can
+/// enter with), then from ±90° and 180° only if that does not converge to a
+/// maximum. `f(cos, sin)` returns (value, first, second derivative); the
+/// result is the (cos, sin) of the maximum.
+fn maximize(f: impl Fn(f64, f64) -> (f64, f64, f64)) -> (f64, f64) {
+    let mut best = (1.0, 0.0, f64::NEG_INFINITY);
+    for (c0, s0) in [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-1.0, 0.0)] {
+        let (mut c, mut s) = (c0, s0);
+        let mut converged = false;
+        let (mut v, mut d1, mut d2) = f(c, s);
+        for _ in 0..12 {
+            let step = if d2 < -1e-300 {
+                -d1 / d2
+            } else {
+                0.25 * d1.signum()
+            };
+            let step = step.clamp(-0.5, 0.5);
+            (c, s) = turn(c, s, step);
+            (v, d1, d2) = f(c, s);
+            if step.abs() < 1e-12 {
+                converged = d2 <= 0.0;
+                break;
+            }
+        }
+        if v > best.2 {
+            best = (c, s, v);
+        }
+        if converged {
+            break;
+        }
+    }
+    (best.0, best.1)
 }
 
 impl Hole {
-    pub(crate) fn new(e: &Environment, spec: &HoleSpec, peg_radius: f64) -> Result<Hole, SimError> {
+    pub(crate) fn new(
+        e: &Environment,
+        law: Law,
+        spec: &HoleSpec,
+        tool: &Tool,
+    ) -> Result<Hole, SimError> {
         let radius = spec.diameter / 2.0;
+        let peg_radius = tool.diameter / 2.0;
         if peg_radius >= radius {
             return Err(SimError::Unsupported(format!(
                 "the peg ({:.3} mm) does not fit `{}` ({:.3} mm)",
@@ -50,119 +153,208 @@ impl Hole {
                 2e3 * radius
             )));
         }
+        let axis = Vector3::from(spec.axis).normalize();
+        let e1 = perpendicular(&axis);
         Ok(Hole {
             origin: Vector3::from(spec.position),
-            axis: Vector3::from(spec.axis).normalize(),
+            axis,
+            e1,
             radius,
             chamfer: spec.chamfer,
             depth: spec.depth,
             peg_radius,
-            k: e.contact.stiffness.value.value,
-            c: e.contact.damping,
-            mu: e.contact.friction,
+            peg_length: tool.length.unwrap_or(1.0),
+            law,
         })
     }
 
-    /// The force of one penalty contact at point `at` with outward normal `n`
-    /// and penetration `delta`, and its torque about the tip.
-    fn push(
-        &self,
-        tip: &Tip,
-        at: Vector3<f64>,
-        n: Vector3<f64>,
-        delta: f64,
-        out: &mut ContactForce,
-    ) {
-        if delta <= 0.0 {
-            return;
-        }
-        let v = tip.v + tip.w.cross(&(at - tip.p));
-        let vn = v.dot(&n);
-        let fn_ = (self.k * delta - self.c * vn).max(0.0);
-        let vt = v - n * vn;
-        let ft = -vt * (self.mu * fn_ / (vt.norm_squared() + V_EPS * V_EPS).sqrt());
-        let f = n * fn_ + ft;
-        out.force += f;
-        out.torque += (at - tip.p).cross(&f);
-        out.depth = out.depth.max(delta);
+    /// Radial vector (⟂ axis) and height of a point, hole frame.
+    fn split(&self, x: &Vector3<f64>) -> (Vector3<f64>, f64) {
+        let r = x - self.origin;
+        let z = r.dot(&self.axis);
+        (r - self.axis * z, z)
     }
 
-    pub(crate) fn contact(&self, tip: &Tip) -> ContactForce {
+    fn touch(&self, slot: u8, point: Vector3<f64>, normal: Vector3<f64>, depth: f64) -> Touch {
+        Touch {
+            slot,
+            point,
+            normal,
+            depth,
+            surface_velocity: Vector3::zeros(),
+        }
+    }
+
+    /// The rim point maximizing α·ρ − β·z (the rim's angle 0 on the side the
+    /// peg leans to).
+    fn rim_extreme(&self, rim: &Rim, alpha: f64, beta: f64) -> Vector3<f64> {
         let a = self.axis;
-        let mut out = ContactForce {
-            depth: f64::NEG_INFINITY,
-            ..Default::default()
+        let f = |c: f64, s: f64| {
+            let (x, x1) = rim.at(c, s);
+            let x2 = rim.p - x;
+            let (q, z) = self.split(&x);
+            let (z1, z2) = (a.dot(&x1), a.dot(&x2));
+            let (q1, q2) = (x1 - a * z1, x2 - a * z2);
+            let rho = q.norm().max(1e-300);
+            let rho1 = q.dot(&q1) / rho;
+            let rho2 = (q1.dot(&q1) + q.dot(&q2) - rho1 * rho1) / rho;
+            (
+                alpha * rho - beta * z,
+                alpha * rho1 - beta * z1,
+                alpha * rho2 - beta * z2,
+            )
         };
-        // radial part (⟂ axis) of a point relative to the hole's axis, and its height
-        let split = |x: Vector3<f64>| {
-            let r = x - self.origin;
-            let z = r.dot(&a);
-            (r - a * z, z)
-        };
-        let u = tip.axis.normalize();
-        let (tip_r, tip_z) = split(tip.p);
-        // the bottom rim point farthest out: along the tip's radial direction, in the rim plane
-        let dir = if tip_r.norm() > 1e-12 {
-            tip_r.normalize()
-        } else {
-            let t = if a.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            (t - a * t.dot(&a)).normalize()
-        };
-        let rim_dir = (dir - u * dir.dot(&u)).normalize();
-        let rim = tip.p + rim_dir * self.peg_radius;
-        let (rim_r, rim_z) = split(rim);
-        let r = rim_r.norm();
-        let r_c = self.radius + self.chamfer;
-        let outward = if r > 1e-12 { rim_r / r } else { dir };
-        // rim on the top face or the chamfer
-        if r > r_c {
-            self.push(tip, rim, a, -rim_z, &mut out);
-        } else if r > self.radius && rim_z > -self.chamfer {
-            let surface = -(r_c - r);
-            let n = (a - outward) / 2f64.sqrt();
-            self.push(tip, rim, n, (surface - rim_z) / 2f64.sqrt(), &mut out);
-        }
-        // wall: the rim below the chamfer, and the peg's side at the chamfer's lower edge
-        if rim_z < -self.chamfer && rim_z > -self.depth {
-            self.push(tip, rim, -outward, r - self.radius, &mut out);
-        }
-        let edge_z = -self.chamfer;
-        let along = u.dot(&a);
-        if tip_z < edge_z && along.abs() > 1e-6 {
-            // the peg's axis at the edge's height, and the side point farthest out there
-            let s = (edge_z - tip_z) / along;
-            let c = tip.p + u * s;
-            let (c_r, _) = split(c);
-            if c_r.norm() > 1e-12 {
-                let out_dir = c_r.normalize();
-                let side = c + (out_dir - u * out_dir.dot(&u)).normalize() * self.peg_radius;
-                let (side_r, _) = split(side);
-                self.push(tip, side, -out_dir, side_r.norm() - self.radius, &mut out);
-            }
-        }
-        // bottom: the lowest rim point (the rim tilts down on the side the axis leans from)
-        let low_dir = {
-            let d = -(a - u * a.dot(&u));
-            if d.norm() > 1e-9 {
-                d.normalize()
-            } else {
-                rim_dir
-            }
-        };
-        let low = tip.p + low_dir * self.peg_radius;
-        let (_, low_z) = split(low);
-        self.push(tip, low, a, -self.depth - low_z, &mut out);
-        out
+        let (c, s) = maximize(f);
+        rim.at(c, s).0
     }
 
-    /// Stiffest rate [1/s] for a tool of mass m pushed with ≤ f_max.
-    pub(crate) fn rate(&self, m: f64, f_max: f64) -> f64 {
-        (self.k / m)
-            .sqrt()
-            .max((self.c + self.mu * f_max / V_EPS) / m)
+    /// An edge circle (radius ρ_e at height z_e) against the peg: the edge
+    /// point nearest the peg's axis, and the contact there.
+    fn edge(&self, slot: u8, rho_e: f64, z_e: f64, b: &Body) -> Option<Touch> {
+        let (o, a, u) = (self.origin, self.axis, b.axis);
+        let along = u.dot(&a);
+        if along.abs() < 1e-9 {
+            return None;
+        }
+        // the peg's axis at the edge's height: the side it leans to
+        let (tip_r, tip_z) = self.split(&b.p);
+        let (c_r, _) = self.split(&(b.p + u * ((z_e - tip_z) / along)));
+        let lean = if c_r.norm() > 1e-12 { c_r } else { tip_r };
+        // the edge circle's angle 0 on the side the peg leans to
+        let e1 = if lean.norm() > 1e-12 {
+            lean.normalize()
+        } else {
+            self.e1
+        };
+        let e2 = a.cross(&e1);
+        let point = |c: f64, s: f64| o + (e1 * c + e2 * s) * rho_e + a * z_e;
+        let f = |c: f64, s: f64| {
+            let e = point(c, s);
+            let de = (e2 * c - e1 * s) * rho_e;
+            let dde = -(e1 * c + e2 * s) * rho_e;
+            let w = (e - b.p) - u * (e - b.p).dot(&u);
+            let w1 = de - u * de.dot(&u);
+            let w2 = dde - u * dde.dot(&u);
+            // minimize |w|²: maximize its negative
+            (
+                -w.norm_squared(),
+                -2.0 * w.dot(&w1),
+                -2.0 * (w1.dot(&w1) + w.dot(&w2)),
+            )
+        };
+        let (c, s) = maximize(f);
+        let e = point(c, s);
+        let s = (e - b.p).dot(&u);
+        if s <= 0.0 || s >= self.peg_length {
+            // the edge is below the peg's bottom face or above its top
+            return Some(self.touch(slot, e, u, s.min(self.peg_length - s)));
+        }
+        let w = (e - b.p) - u * s;
+        let dist = w.norm();
+        let side = self.peg_radius - dist;
+        if side > 0.0 && s < side {
+            // closer to the bottom face: the edge pushes the peg up its axis
+            return Some(self.touch(slot, e, u, s));
+        }
+        let n = if dist > 1e-15 {
+            -w / dist
+        } else {
+            -lean.normalize()
+        };
+        Some(self.touch(slot, e, n, side))
+    }
+
+    pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>) {
+        let mut add = |t: Touch| {
+            out.push(Placed {
+                element: Element::Touch { touch: t, law: self.law },
+                joint: Joint::None,
+            })
+        };
+        let (a, u) = (self.axis, b.axis.normalize());
+        let (tip_r, _) = self.split(&b.p);
+        let lean = if tip_r.norm() > 1e-12 {
+            tip_r
+        } else {
+            // centred: lean to where the rim tilts down and out
+            let d = u - a * u.dot(&a);
+            if d.norm() > 1e-12 { -d } else { self.e1 }
+        };
+        let rim = Rim::towards(b.p, u, self.peg_radius, &lean);
+        let r_c = self.radius + self.chamfer;
+        // what the peg can reach: its rim's height range and radial extent,
+        // with a margin no step moves the tool by (a slot out of reach
+        // reports nothing)
+        let margin = 1e-3;
+        let (_, tip_z) = self.split(&b.p);
+        let tilt = u.cross(&a).norm();
+        let (z_lo, z_hi) = (tip_z - rim.r * tilt, tip_z + rim.r * tilt);
+        let reach = tip_r.norm() + rim.r + margin;
+        // slot 0: the rim on the chamfer
+        if self.chamfer > 0.0 && reach >= self.radius && z_lo <= margin && z_hi >= -self.chamfer - margin {
+            let x = self.rim_extreme(&rim, 1.0, 1.0);
+            let (q, z) = self.split(&x);
+            let rho = q.norm();
+            let valid = rho >= self.radius && rho <= r_c && z >= -self.chamfer;
+            let depth = if valid {
+                (rho - r_c - z) * FRAC_1_SQRT_2
+            } else {
+                -1.0
+            };
+            let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
+            add(self.touch(0, x, (a - out_dir) * FRAC_1_SQRT_2, depth));
+        }
+        // the rim's lowest point, and the tripod about it
+        let low = {
+            let d = -(a - u * a.dot(&u));
+            Rim::towards(b.p, u, self.peg_radius, if d.norm() > 1e-9 { &d } else { &lean })
+        };
+        let top = reach >= r_c && z_lo <= margin;
+        let bottom = z_lo <= -self.depth + margin;
+        if top || bottom {
+            for k in 0..3u8 {
+                let (sk, ck) = (f64::from(k) * TAU / 3.0).sin_cos();
+                let (x, _) = low.at(ck, sk);
+                let (q, z) = self.split(&x);
+                let rho = q.norm();
+                if top {
+                    add(self.touch(1 + k, x, a, if rho >= r_c { -z } else { -1.0 }));
+                }
+                if bottom {
+                    let depth = if rho <= self.radius {
+                        -self.depth - z
+                    } else {
+                        -1.0
+                    };
+                    add(self.touch(5 + k, x, a, depth));
+                }
+            }
+        }
+        // slot 4: the rim on the bore wall
+        if z_lo <= -self.chamfer + margin && reach >= self.radius {
+            let x = self.rim_extreme(&rim, 1.0, 0.0);
+            let (q, z) = self.split(&x);
+            let rho = q.norm();
+            let depth = if z < -self.chamfer && z > -self.depth {
+                rho - self.radius
+            } else {
+                -1.0
+            };
+            let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
+            add(self.touch(4, x, -out_dir, depth));
+        }
+        // slots 8, 9: the edges on the peg (reached once the peg is below them)
+        if z_lo <= -self.chamfer + margin
+            && let Some(t) = self.edge(8, self.radius, -self.chamfer, b)
+        {
+            add(t);
+        }
+        if self.chamfer > 0.0
+            && top
+            && let Some(t) = self.edge(9, r_c, 0.0, b)
+        {
+            add(t);
+        }
     }
 }
+

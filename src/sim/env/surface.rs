@@ -1,9 +1,9 @@
 //! The parametric surface of Example 7-1, as a half-space at the curve point
 //! nearest the tool.
 
-use super::ContactForce;
-use super::half_space::HalfSpace;
-use crate::model::spec::{Environment, SurfaceSpec};
+use crate::model::spec::SurfaceSpec;
+use crate::sim::mechanism::contact::{Law, Touch};
+use crate::sim::mechanism::element::{Body, Element, Joint, Placed};
 use nalgebra::Vector3;
 use std::cell::Cell;
 
@@ -15,30 +15,19 @@ use std::cell::Cell;
 /// curvature radius.
 #[derive(Clone, Debug)]
 pub(crate) struct Surface {
-    plane: HalfSpace,
+    pub law: Law,
     spec: SurfaceSpec,
     /// The last nearest parameter (warm start of the projection) \[m\].
     pub(crate) s: Cell<f64>,
 }
 
 impl Surface {
-    pub(crate) fn new(e: &Environment, sf: &SurfaceSpec) -> Surface {
+    pub(crate) fn new(law: Law, sf: &SurfaceSpec) -> Surface {
         Surface {
-            plane: HalfSpace {
-                point: Vector3::zeros(),
-                normal: Vector3::z(),
-                k: e.contact.stiffness.value.value,
-                c: e.contact.damping,
-                mu: e.contact.friction,
-            },
+            law,
             spec: sf.clone(),
             s: Cell::new(sf.start),
         }
-    }
-
-    /// Stiffest rate [1/s] for a tool of mass m pushed with ≤ f_max.
-    pub(crate) fn rate(&self, m: f64, f_max: f64) -> f64 {
-        self.plane.rate(m, f_max)
     }
 
     /// Angle of the tangent in the curve's plane \[rad\].
@@ -65,13 +54,20 @@ impl Surface {
         s
     }
 
-    pub(crate) fn contact(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> ContactForce {
-        let at = self.spec.point(self.nearest(p));
-        let plane = HalfSpace {
-            point: at.point,
-            normal: at.normal,
-            ..self.plane.clone()
-        };
-        plane.contact(p, v)
+    pub(crate) fn element(&self, b: &Body) -> Placed {
+        let at = self.spec.point(self.nearest(&b.p));
+        Placed {
+            element: Element::Touch {
+                touch: Touch {
+                    slot: 0,
+                    point: b.p,
+                    normal: at.normal,
+                    depth: (at.point - b.p).dot(&at.normal),
+                    surface_velocity: Vector3::zeros(),
+                },
+                law: self.law,
+            },
+            joint: Joint::None,
+        }
     }
 }

@@ -1,19 +1,22 @@
 //! The plants behind one interface: the Cartesian rigid body ([`rigid`]) and
 //! the two-link arm ([`two_link`]). A tick's command is turned into a held
 //! actuation (a world wrench, or joint torques by (7-34)) and saturated at the
-//! plant's limits; the plant is then stepped under it and the contact force.
+//! plant's limits, plus the robot's own gravity compensation with its model
+//! (m̂ g, ĝ(q), and the tool's weight); the integrator then asks the plant for
+//! its accelerations under the actuation, the wrench at its tip and gravity.
 
 mod rigid;
 mod two_link;
 
-pub(super) use rigid::{Body, Inertial};
-pub(super) use two_link::{Trig, TwoLink};
+pub(crate) use rigid::{Body, Inertial};
+pub(crate) use two_link::{Trig, TwoLink};
 
 use super::control::Command;
-use super::env::Tip;
+use super::mechanism::element;
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3, Vector6};
 
-pub(super) enum Plant {
+#[derive(Clone, Debug)]
+pub(crate) enum Plant {
     Rigid {
         body: Body,
         inertial: Inertial,
@@ -32,11 +35,40 @@ pub(super) enum Plant {
 
 /// What is held over a control tick.
 #[derive(Clone, Copy, Debug)]
-pub(super) enum Actuation {
+pub(crate) enum Actuation {
     /// World force and torque at the tip.
     Wrench(Vector3<f64>, Vector3<f64>),
     /// Joint torques.
     Joints(Vector2<f64>),
+}
+
+/// The plant's accelerations at one state.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Accel {
+    /// Linear and angular, world.
+    Rigid(Vector3<f64>, Vector3<f64>),
+    /// q̈.
+    Arm(Vector2<f64>),
+}
+
+impl Accel {
+    /// self + a − b.
+    pub(crate) fn swap_actuation(&self, add: &Accel, sub: &Accel) -> Accel {
+        match (self, add, sub) {
+            (Accel::Rigid(l, r), Accel::Rigid(l1, r1), Accel::Rigid(l0, r0)) => {
+                Accel::Rigid(l + l1 - l0, r + r1 - r0)
+            }
+            (Accel::Arm(q), Accel::Arm(q1), Accel::Arm(q0)) => Accel::Arm(q + q1 - q0),
+            _ => *self,
+        }
+    }
+}
+
+/// The plant's velocities (to correct from at a step's end).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Velocity {
+    Rigid(Vector3<f64>, Vector3<f64>),
+    Arm(Vector2<f64>),
 }
 
 fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
@@ -50,21 +82,22 @@ fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
 }
 
 impl Plant {
-    /// The tool as the environments see it (one evaluation of the arm's
-    /// kinematics).
-    pub(super) fn tip(&self) -> Tip {
+    /// The tool as the environments (or the wrist) see it: the tip, one
+    /// evaluation of the arm's kinematics.
+    pub(crate) fn tip(&self) -> element::Body {
         match self {
-            Plant::Rigid { body, .. } => Tip {
+            Plant::Rigid { body, .. } => element::Body {
                 p: body.p,
                 v: body.v,
                 w: body.w,
+                q: body.q,
                 axis: body.q * Vector3::z(),
             },
             Plant::Arm { arm, .. } => self.arm_tip(arm, &arm.trig()),
         }
     }
 
-    fn arm_tip(&self, arm: &TwoLink, t: &Trig) -> Tip {
+    fn arm_tip(&self, arm: &TwoLink, t: &Trig) -> element::Body {
         let Plant::Arm {
             z,
             angle0_sc,
@@ -79,15 +112,16 @@ impl Plant {
         // the tool turns about z with q₁ + q₂ from its start angle0
         let (sa, ca) = *angle0_sc;
         let (s, c) = (t.s12 * ca - t.c12 * sa, t.c12 * ca + t.s12 * sa);
-        Tip {
+        element::Body {
             p: Vector3::new(p.x, p.y, *z),
             v: Vector3::new(v.x, v.y, 0.0),
             w: Vector3::new(0.0, 0.0, arm.qd[0] + arm.qd[1]),
+            q: self.q(),
             axis: Vector3::new(c * a0.x - s * a0.y, s * a0.x + c * a0.y, a0.z),
         }
     }
 
-    pub(super) fn p(&self) -> Vector3<f64> {
+    pub(crate) fn p(&self) -> Vector3<f64> {
         match self {
             Plant::Rigid { body, .. } => body.p,
             Plant::Arm { arm, z, .. } => {
@@ -97,7 +131,7 @@ impl Plant {
         }
     }
 
-    pub(super) fn q(&self) -> UnitQuaternion<f64> {
+    pub(crate) fn q(&self) -> UnitQuaternion<f64> {
         match self {
             Plant::Rigid { body, .. } => body.q,
             Plant::Arm {
@@ -109,14 +143,15 @@ impl Plant {
         }
     }
 
-    pub(super) fn energy(&self) -> f64 {
+    /// Kinetic energy \[J\].
+    pub(crate) fn energy(&self) -> f64 {
         match self {
             Plant::Rigid { body, inertial } => body.energy(inertial),
             Plant::Arm { arm, .. } => arm.energy(),
         }
     }
 
-    pub(super) fn is_finite(&self) -> bool {
+    pub(crate) fn is_finite(&self) -> bool {
         match self {
             Plant::Rigid { body, .. } => body.is_finite(),
             Plant::Arm { arm, .. } => arm.is_finite(),
@@ -126,7 +161,7 @@ impl Plant {
     /// The estimated inertia at the tip for forces, world axes: (J Ĥ⁻¹ Jᵀ)⁻¹ of
     /// the arm in its plane (7-29), with the total estimated mass out of it;
     /// `None` for the rigid body (its m̂ applies) and at a singularity.
-    pub(super) fn tip_inertia(&self) -> Option<Matrix3<f64>> {
+    pub(crate) fn tip_inertia(&self) -> Option<Matrix3<f64>> {
         let Plant::Arm { arm, .. } = self else {
             return None;
         };
@@ -154,21 +189,35 @@ impl Plant {
     /// The lightest effective mass at the tip \[kg\], for the step size: the
     /// body's mass, or for the arm m₂/4 (link 2 turning about joint 2 moves its
     /// midpoint mass at half the tip's speed).
-    pub(super) fn lightest_mass(&self) -> f64 {
+    pub(crate) fn lightest_mass(&self) -> f64 {
         match self {
             Plant::Rigid { inertial, .. } => inertial.mass,
             Plant::Arm { arm, .. } => arm.m[1] / 4.0,
         }
     }
 
+    /// The smallest rotational inertia at the tip [kg·m²] (for the step size).
+    pub(crate) fn smallest_inertia(&self) -> f64 {
+        match self {
+            Plant::Rigid { inertial, .. } => {
+                let i = &inertial.inertia;
+                i[(0, 0)].min(i[(1, 1)]).min(i[(2, 2)])
+            }
+            Plant::Arm { arm, .. } => arm.m[1] * arm.l[1] * arm.l[1] / 4.0,
+        }
+    }
+
     /// Turn a command (compliance frame, axes `rc`) into what is held over the
-    /// tick, saturated; and the Cartesian wrench that stands for it (frame).
-    pub(super) fn actuate(
+    /// tick, saturated, plus the robot's gravity compensation `hold_up` (a
+    /// world force at the tip: −(m̂ + tool) g); and the Cartesian wrench that
+    /// stands for the command (frame).
+    pub(crate) fn actuate(
         &self,
         cmd: &Command,
         rc: &Matrix3<f64>,
         force_limit: f64,
         torque_limit: f64,
+        hold_up: &Vector3<f64>,
     ) -> (Actuation, Vector6<f64>) {
         let world =
             |v: &Vector6<f64>, off: usize| rc * Vector3::new(v[off], v[off + 1], v[off + 2]);
@@ -178,109 +227,95 @@ impl Plant {
                 let t = saturate(world(&cmd.wrench, 3), torque_limit);
                 let (fc, tc) = (rc.transpose() * f, rc.transpose() * t);
                 (
-                    Actuation::Wrench(f, t),
+                    Actuation::Wrench(f + hold_up, t),
                     Vector6::new(fc.x, fc.y, fc.z, tc.x, tc.y, tc.z),
                 )
             }
             Plant::Arm { arm, .. } => {
                 let u = world(&cmd.accel, 0);
-                let f = world(&cmd.force, 0);
+                let f = world(&cmd.force, 0) + hold_up;
                 let tau = arm.clamp(arm.torque(&u.xy(), &f.xy()));
                 (Actuation::Joints(tau), cmd.wrench)
             }
         }
     }
 
-    /// One leapfrog step under the held actuation and the contact wrench, which
-    /// `contact` evaluates (world force and torque at the tip) at the start and
-    /// after the drift: kick ½dt, drift dt, kick ½dt. Returns the tip at the
-    /// start of the step (what the environments advance from).
-    pub(super) fn leapfrog(
-        &mut self,
-        a: &Actuation,
-        dt: f64,
-        mut contact: impl FnMut(&Tip) -> (Vector3<f64>, Vector3<f64>),
-    ) -> Tip {
-        let mut start = None;
-        for half in 0..2 {
-            let trig = match self {
-                Plant::Arm { arm, .. } => Some(arm.trig()),
-                Plant::Rigid { .. } => None,
-            };
-            let tip = match (&*self, &trig) {
-                (Plant::Arm { arm, .. }, Some(t)) => self.arm_tip(arm, t),
-                _ => self.tip(),
-            };
-            let (f, t) = contact(&tip);
-            start.get_or_insert(tip);
-            match (&mut *self, a) {
-                (Plant::Rigid { body, inertial }, Actuation::Wrench(fa, ta)) => {
-                    body.kick(inertial, &(fa + f), &(ta + t), 0.5 * dt);
-                    if half == 0 {
-                        body.drift(dt);
-                    }
-                }
-                (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
-                    // a torque about z at the tip loads both joints
-                    let trig = trig.unwrap_or_else(|| arm.trig());
-                    arm.kick_at(&trig, &(tau + Vector2::new(t.z, t.z)), &f.xy(), 0.5 * dt);
-                    if half == 0 {
-                        arm.drift(dt);
-                    }
-                }
-                _ => {}
+    /// The accelerations under the held actuation, a world force `f` at the tip
+    /// and a torque `t` about it, and gravity `g`.
+    pub(crate) fn accel(
+        &self,
+        held: &Actuation,
+        f: &Vector3<f64>,
+        t: &Vector3<f64>,
+        g: &Vector3<f64>,
+    ) -> Accel {
+        match (self, held) {
+            (Plant::Rigid { body, inertial }, Actuation::Wrench(fa, ta)) => {
+                let (a, alpha) = body.accel(inertial, &(fa + f + g * inertial.mass), &(ta + t));
+                Accel::Rigid(a, alpha)
             }
+            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
+                // a torque about z at the tip loads both joints
+                let trig = arm.trig();
+                Accel::Arm(arm.accel_at(&trig, &(tau + Vector2::new(t.z, t.z)), &f.xy()))
+            }
+            _ => unreachable!("a plant is actuated as it is"),
         }
-        start.unwrap_or_else(|| self.tip())
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+    /// The part of the accelerations that `held` alone gives (they are
+    /// linear in it): a new tick's actuation is added to the last evaluation
+    /// without evaluating the contacts again.
+    pub(crate) fn actuation_accel(&self, held: &Actuation) -> Accel {
+        match (self, held) {
+            (Plant::Rigid { body, inertial }, Actuation::Wrench(f, t)) => {
+                let still = Body { w: Vector3::zeros(), ..body.clone() };
+                let (a, alpha) = still.accel(inertial, f, t);
+                Accel::Rigid(a, alpha)
+            }
+            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
+                let m = arm.inertia_at(arm.m, &arm.trig());
+                Accel::Arm(m.try_inverse().map_or(Vector2::zeros(), |inv| inv * tau))
+            }
+            _ => unreachable!("a plant is actuated as it is"),
+        }
+    }
 
-    #[test]
-    fn with_no_control_and_no_damping_plant_and_contact_energy_is_conserved() {
-        // a 0.1 kg body bouncing on a 1e7 N/m wall (the stiffest case) with leapfrog at ω·dt = 0.2
-        use crate::sim::env::HalfSpace;
-        let wall = HalfSpace {
-            point: nalgebra::Vector3::zeros(),
-            normal: nalgebra::Vector3::z(),
-            k: 1e7,
-            c: 0.0,
-            mu: 0.0,
-        };
-        let mut plant = Plant::Rigid {
-            body: Body::at_rest(
-                nalgebra::Vector3::new(0.0, 0.0, 1e-4),
-                nalgebra::UnitQuaternion::identity(),
-            ),
-            inertial: Inertial {
-                mass: 0.1,
-                inertia: nalgebra::Matrix3::identity() * 1e-5,
-            },
-        };
-        if let Plant::Rigid { body, .. } = &mut plant {
-            body.v = nalgebra::Vector3::new(0.0, 0.0, -0.1);
+    pub(crate) fn velocity(&self) -> Velocity {
+        match self {
+            Plant::Rigid { body, .. } => Velocity::Rigid(body.v, body.w),
+            Plant::Arm { arm, .. } => Velocity::Arm(arm.qd),
         }
-        let energy = |p: &Plant| {
-            let depth = (-p.p().z).max(0.0);
-            p.energy() + 0.5 * wall.k * depth * depth
-        };
-        let e0 = energy(&plant);
-        let dt = 0.2 / (1e7f64 / 0.1).sqrt();
-        let held = Actuation::Wrench(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
-        let mut worst: f64 = 0.0;
-        for _ in 0..200_000 {
-            plant.leapfrog(&held, dt, |tip| {
-                (
-                    wall.contact(&tip.p, &tip.v).force,
-                    nalgebra::Vector3::zeros(),
-                )
-            });
-            worst = worst.max((energy(&plant) - e0).abs());
+    }
+
+    /// Positions to the step's end and velocities predicted there.
+    pub(crate) fn drift(&mut self, h: f64, a: &Accel) {
+        match (self, a) {
+            (Plant::Rigid { body, .. }, Accel::Rigid(lin, ang)) => body.drift(h, lin, ang),
+            (Plant::Arm { arm, .. }, Accel::Arm(qdd)) => {
+                arm.q += arm.qd * h + qdd * (0.5 * h * h);
+                arm.qd += qdd * h;
+            }
+            _ => {}
         }
-        // second order: the energy error stays bounded at O((ω dt)²), it does not drift
-        assert!(worst < 0.02 * e0, "energy error {worst} of {e0}");
+    }
+
+    /// The velocities at the step's end: v₀ + ½h (a₀ + a₁).
+    pub(crate) fn correct(&mut self, v0: &Velocity, h: f64, a0: &Accel, a1: &Accel) {
+        match (self, v0, a0, a1) {
+            (
+                Plant::Rigid { body, .. },
+                Velocity::Rigid(v, w),
+                Accel::Rigid(l0, r0),
+                Accel::Rigid(l1, r1),
+            ) => {
+                body.v = v + (l0 + l1) * (0.5 * h);
+                body.w = w + (r0 + r1) * (0.5 * h);
+            }
+            (Plant::Arm { arm, .. }, Velocity::Arm(qd), Accel::Arm(a0), Accel::Arm(a1)) => {
+                arm.qd = qd + (a0 + a1) * (0.5 * h);
+            }
+            _ => {}
+        }
     }
 }

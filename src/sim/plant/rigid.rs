@@ -1,14 +1,12 @@
 //! The Cartesian manipulator of section 7.3: a free rigid body driven by the
-//! actuator wrench F and the contact wrench F_E, m ẍ = F + F_E (7-13) on
-//! translation and Euler's equations I ω̇ + ω × I ω = τ on rotation.
+//! actuator wrench F and the contact wrench F_E, m ẍ = F + F_E + m g (7-13)
+//! on translation and Euler's equations I ω̇ + ω × I ω = τ on rotation.
 //!
 //! Choices: the body's reference point is the tool tip and its centre of mass
-//! (so a force at the tip produces no torque); gravity is compensated exactly
-//! and left out. The simulator steps it by leapfrog with [`Body::kick`] and
-//! [`Body::drift`] (kick ½dt, drift dt, kick ½dt, second order), the
-//! orientation by the exponential map q ← exp(ω dt) q, which keeps q a unit
-//! quaternion. For a spring of frequency ω it is stable for ω·dt < 2; the
-//! simulator keeps ω·dt ≤ 0.2 (leapfrog's frequency error (ωdt)²/24 < 0.2 %).
+//! (so a force at the tip produces no torque, and gravity none either). The
+//! simulator steps it with the velocity Verlet scheme of
+//! [`crate::sim::mechanism`]: x ← x + h v + ½h² a, ω-rotation by the
+//! exponential map q ← exp(h ω + ½h² ω̇) q, which keeps q a unit quaternion.
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
@@ -39,24 +37,22 @@ impl Body {
         }
     }
 
-    /// Velocity update over h under a world force and torque at the tip (a "kick").
-    pub(crate) fn kick(
-        &mut self,
+    /// The linear and angular acceleration (world) under a world force and a
+    /// torque about the tip.
+    pub(crate) fn accel(
+        &self,
         m: &Inertial,
         force: &Vector3<f64>,
         torque: &Vector3<f64>,
-        h: f64,
-    ) {
-        self.v += force * (h / m.mass);
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let a = force / m.mass;
         if *torque == Vector3::zeros() && self.w == Vector3::zeros() {
             // no torque on a body at rest in rotation: ω stays zero (exactly)
-            return;
+            return (a, Vector3::zeros());
         }
         let wb = self.q.inverse_transform_vector(&self.w);
         let tb = self.q.inverse_transform_vector(torque);
-        let iw = m.inertia * wb;
-        // a diagonal inertia (principal axes, as declared) inverts per element
-        let rhs = tb - wb.cross(&iw);
+        let rhs = tb - wb.cross(&(m.inertia * wb));
         let i = &m.inertia;
         let off = i[(0, 1)].abs()
             + i[(0, 2)].abs()
@@ -64,26 +60,25 @@ impl Body {
             + i[(1, 2)].abs()
             + i[(2, 0)].abs()
             + i[(2, 1)].abs();
+        // a diagonal inertia (principal axes, as declared) inverts per element
         let dwb = if off == 0.0 {
-            Vector3::new(
-                rhs.x / m.inertia[(0, 0)],
-                rhs.y / m.inertia[(1, 1)],
-                rhs.z / m.inertia[(2, 2)],
-            )
+            Vector3::new(rhs.x / i[(0, 0)], rhs.y / i[(1, 1)], rhs.z / i[(2, 2)])
         } else {
-            m.inertia
-                .try_inverse()
-                .map_or(Vector3::zeros(), |inv| inv * rhs)
+            i.try_inverse().map_or(Vector3::zeros(), |inv| inv * rhs)
         };
-        self.w = self.q.transform_vector(&(wb + dwb * h));
+        (a, self.q.transform_vector(&dwb))
     }
 
-    /// Position and orientation update over dt with the current velocities (a "drift").
-    pub(crate) fn drift(&mut self, dt: f64) {
-        self.p += self.v * dt;
-        if self.w != Vector3::zeros() {
-            self.q = UnitQuaternion::from_scaled_axis(self.w * dt) * self.q;
+    /// Positions to the step's end under the accelerations at its start, and
+    /// the velocities predicted there: x ← x + h v + ½h² a, v ← v + h a.
+    pub(crate) fn drift(&mut self, h: f64, a: &Vector3<f64>, alpha: &Vector3<f64>) {
+        self.p += self.v * h + a * (0.5 * h * h);
+        let turn = self.w * h + alpha * (0.5 * h * h);
+        if turn != Vector3::zeros() {
+            self.q = UnitQuaternion::from_scaled_axis(turn) * self.q;
         }
+        self.v += a * h;
+        self.w += alpha * h;
     }
 
     /// Kinetic energy \[J\].
@@ -103,6 +98,16 @@ impl Body {
 mod tests {
     use super::*;
 
+    /// One step of the simulator's scheme under a position-dependent force.
+    fn step(b: &mut Body, m: &Inertial, force: &dyn Fn(&Body) -> Vector3<f64>, dt: f64) {
+        let (v0, w0) = (b.v, b.w);
+        let (a0, al0) = b.accel(m, &force(b), &Vector3::zeros());
+        b.drift(dt, &a0, &al0);
+        let (a1, al1) = b.accel(m, &force(b), &Vector3::zeros());
+        b.v = v0 + (a0 + a1) * (0.5 * dt);
+        b.w = w0 + (al0 + al1) * (0.5 * dt);
+    }
+
     #[test]
     fn a_mass_on_a_spring_oscillates_at_sqrt_k_over_m() {
         // k = 1e7 N/m on 0.1 kg (a steel-on-steel contact on a light tool): ω = 1e4 rad/s, dt = 0.2/ω
@@ -119,12 +124,10 @@ mod tests {
         let mut max_x: f64 = 0.0;
         let force = |b: &Body| Vector3::new(-k * b.p.x, 0.0, 0.0);
         for _ in 0..steps {
-            b.kick(&m, &force(&b), &Vector3::zeros(), 0.5 * dt);
-            b.drift(dt);
-            b.kick(&m, &force(&b), &Vector3::zeros(), 0.5 * dt);
+            step(&mut b, &m, &force, dt);
             max_x = max_x.max(b.p.x.abs());
         }
-        // leapfrog (symplectic): bounded amplitude, no energy drift after ten periods
+        // velocity Verlet (symplectic): bounded amplitude, no energy drift after ten periods
         assert!(max_x < 1.02e-3, "{max_x}");
         let e = 0.5 * k * b.p.x * b.p.x + b.energy(&m);
         assert!(
@@ -144,9 +147,7 @@ mod tests {
         let mut b = Body::at_rest(Vector3::zeros(), UnitQuaternion::identity());
         b.w = Vector3::new(0.0, 0.0, 5.0);
         for _ in 0..10_000 {
-            b.kick(&m, &Vector3::zeros(), &Vector3::zeros(), 0.5e-4);
-            b.drift(1e-4);
-            b.kick(&m, &Vector3::zeros(), &Vector3::zeros(), 0.5e-4);
+            step(&mut b, &m, &|_| Vector3::zeros(), 1e-4);
         }
         // one second at 5 rad/s: turned 5 rad about z
         let angle = b.q.scaled_axis().z;

@@ -1,8 +1,9 @@
 //! The planar two-link arm of Fig. 7-3: H(q) q̈ + C(q, q̇) q̇ + D q̇ = τ + Jᵀ F_E.
 //!
 //! Point masses m₁, m₂ at the links' midpoints (l_c = l/2), as the language's
-//! `link_masses` says, moving in the horizontal plane (or with gravity
-//! compensated exactly, ĝ = g, as (7-5) assumes): g(q) = 0.
+//! `link_masses` says, moving in the plane z = const. Gravity's component in
+//! that plane loads the joints, g(q) = −Σ m_i J_ciᵀ g (none for a horizontal
+//! arm); the controller compensates ĝ(q) with the estimated masses.
 //!
 //!   H₁₁ = m₁l_c1² + m₂(l₁² + l_c2² + 2l₁l_c2 c₂),  H₁₂ = m₂(l_c2² + l₁l_c2 c₂),  H₂₂ = m₂l_c2²,
 //!   C q̇ = h·[−q̇₂(2q̇₁ + q̇₂), q̇₁²]ᵀ with h = m₂l₁l_c2 s₂,
@@ -28,6 +29,8 @@ pub(crate) struct TwoLink {
     pub base: Vector2<f64>,
     /// Joint torque limits [N·m] (∞ when undeclared).
     pub tau_max: [f64; 2],
+    /// Gravity in the arm's plane [m/s²] (x, y of the world's).
+    pub gravity: Vector2<f64>,
     pub q: Vector2<f64>,
     pub qd: Vector2<f64>,
     /// The [`Trig`] of the last q it was computed for: the configuration
@@ -125,6 +128,39 @@ impl TwoLink {
         Vector2::new(-h * w2 * (2.0 * w1 + w2), h * w1 * w1)
     }
 
+    /// g(q) = −Σ m_i J_ciᵀ g for link masses `m`: the joint torques gravity's
+    /// potential asks for (H q̈ + C q̇ + D q̇ + g(q) = τ + JᵀF).
+    pub(crate) fn gravity_at(&self, m: [f64; 2], t: &Trig) -> Vector2<f64> {
+        let [l1, l2] = self.l;
+        let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
+        let g = self.gravity;
+        let c1 = lc1 * (-t.s1 * g.x + t.c1 * g.y);
+        let c2a = (-l1 * t.s1 - lc2 * t.s12) * g.x + (l1 * t.c1 + lc2 * t.c12) * g.y;
+        let c2b = -lc2 * t.s12 * g.x + lc2 * t.c12 * g.y;
+        -Vector2::new(m[0] * c1 + m[1] * c2a, m[1] * c2b)
+    }
+
+    /// q̈ under joint torques and a force at the tip (world xy), at the
+    /// configuration whose [`Trig`] is `t` and the current q̇.
+    pub(crate) fn accel_at(&self, t: &Trig, tau: &Vector2<f64>, f_tip: &Vector2<f64>) -> Vector2<f64> {
+        let m = self.inertia_at(self.m, t);
+        let rhs = tau + self.jacobian_at(t).transpose() * f_tip
+            - self.coriolis_at(self.m, t)
+            - self.qd * self.d
+            - self.gravity_at(self.m, t);
+        m.try_inverse().map_or(Vector2::zeros(), |inv| inv * rhs)
+    }
+
+    /// Potential energy of gravity −Σ m_i g·c_i \[J\] (zero at the base).
+    #[cfg(test)]
+    pub(crate) fn potential(&self) -> f64 {
+        let t = self.trig();
+        let [l1, l2] = self.l;
+        let c1 = Vector2::new(t.c1, t.s1) * (l1 / 2.0);
+        let c2 = Vector2::new(t.c1, t.s1) * l1 + Vector2::new(t.c12, t.s12) * (l2 / 2.0);
+        -(self.m[0] * self.gravity.dot(&c1) + self.m[1] * self.gravity.dot(&c2))
+    }
+
     /// Kinetic energy ½ q̇ᵀHq̇ \[J\].
     pub(crate) fn energy(&self) -> f64 {
         0.5 * self.qd.dot(&(self.inertia(self.m) * self.qd))
@@ -138,23 +174,8 @@ impl TwoLink {
         )
     }
 
-    /// Joint velocity update over h under joint torques and a tip force (a
-    /// "kick"), at the configuration whose [`Trig`] is `t`.
-    pub(crate) fn kick_at(&mut self, t: &Trig, tau: &Vector2<f64>, f_tip: &Vector2<f64>, h: f64) {
-        let m = self.inertia_at(self.m, t);
-        let rhs = tau + self.jacobian_at(t).transpose() * f_tip
-            - self.coriolis_at(self.m, t)
-            - self.qd * self.d;
-        self.qd += m.try_inverse().map_or(Vector2::zeros(), |inv| inv * rhs) * h;
-    }
-
-    /// Joint angle update over dt (a "drift").
-    pub(crate) fn drift(&mut self, dt: f64) {
-        self.q += self.qd * dt;
-    }
-
-    /// (7-34): τ = Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + Jᵀ F for a tip acceleration u and a tip
-    /// force F (world xy). Near a singularity only Jᵀ F acts.
+    /// (7-34): τ = Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + ĝ(q) + Jᵀ F for a tip acceleration u
+    /// and a tip force F (world xy). Near a singularity only Jᵀ F (and ĝ) acts.
     pub(crate) fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {
         let t = self.trig();
         let j = self.jacobian_at(&t);
@@ -165,7 +186,7 @@ impl TwoLink {
         } else {
             Vector2::zeros()
         };
-        motion + self.coriolis_at(self.m_hat, &t) + j.transpose() * f
+        motion + self.coriolis_at(self.m_hat, &t) + self.gravity_at(self.m_hat, &t) + j.transpose() * f
     }
 
     pub(crate) fn is_finite(&self) -> bool {
@@ -185,17 +206,21 @@ mod tests {
             d: 0.0,
             base: Vector2::zeros(),
             tau_max: [f64::INFINITY; 2],
+            gravity: Vector2::zeros(),
             q: Vector2::from(q),
             qd: Vector2::zeros(),
             trig_cache: Cell::new(None),
         }
     }
 
-    /// One leapfrog step under held joint torques, no contact.
+    /// One step of the simulator's scheme (velocity Verlet with a predicted
+    /// velocity) under held joint torques, no contact.
     fn leapfrog(a: &mut TwoLink, tau: &Vector2<f64>, dt: f64) {
-        a.kick_at(&a.trig(), tau, &Vector2::zeros(), 0.5 * dt);
-        a.drift(dt);
-        a.kick_at(&a.trig(), tau, &Vector2::zeros(), 0.5 * dt);
+        let (qd0, acc0) = (a.qd, a.accel_at(&a.trig(), tau, &Vector2::zeros()));
+        a.q += a.qd * dt + acc0 * (0.5 * dt * dt);
+        a.qd += acc0 * dt;
+        let acc1 = a.accel_at(&a.trig(), tau, &Vector2::zeros());
+        a.qd = qd0 + (acc0 + acc1) * (0.5 * dt);
     }
 
     #[test]
@@ -247,6 +272,27 @@ mod tests {
             "{} vs {e0}",
             a.energy()
         );
+    }
+
+    #[test]
+    fn gravity_torques_are_the_gradient_of_the_potential() {
+        let mut a = arm([0.4, -0.9]);
+        a.gravity = Vector2::new(0.0, -9.81);
+        let g = a.gravity_at(a.m, &a.trig());
+        let h = 1e-7;
+        for k in 0..2 {
+            let u0 = a.potential();
+            a.q[k] += h;
+            let du = (a.potential() - u0) / h;
+            a.q[k] -= h;
+            assert!((du - g[k]).abs() < 1e-5, "{du} vs {}", g[k]);
+        }
+        // hanging straight down (q₁ = −90°, q₂ = 0) is an equilibrium
+        let down = TwoLink {
+            gravity: Vector2::new(0.0, -9.81),
+            ..arm([-std::f64::consts::FRAC_PI_2, 0.0])
+        };
+        assert!(down.gravity_at(down.m, &down.trig()).norm() < 1e-12);
     }
 
     #[test]

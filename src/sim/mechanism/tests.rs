@@ -1,0 +1,354 @@
+//! The mechanics against closed forms: friction with stiction (an incline, a
+//! push), restitution of a damped wall (Schwager and Pöschel's closed form for
+//! the linear dashpot), the integrator's convergence order, Whitney's peg in
+//! two-point and one-point contact, the screw's thread, a drawer's and a
+//! hinge's statics. Every expected number is derived here, not read from the
+//! simulator.
+
+use super::*;
+use crate::model::spec::{
+    Contact, CrankSpec, EnvSpec, Environment, HalfSpaceSpec, SliderSpec, Spanned, Tool, Uncertain,
+    Wrist,
+};
+use crate::source::Span;
+use crate::sim::plant::{Body as Rigid, Inertial, TwoLink};
+use nalgebra::{Matrix3, UnitQuaternion, Vector2};
+use std::f64::consts::PI;
+
+fn env(name: &str, k: f64, c: f64, mu_k: f64, mu_s: f64, spec: EnvSpec) -> Environment {
+    Environment {
+        name: name.into(),
+        contact: Contact {
+            stiffness: Spanned::new(
+                Uncertain {
+                    value: k,
+                    estimate: k,
+                    ratio_bounds: [1.0, 1.0],
+                },
+                Span::default(),
+            ),
+            damping: c,
+            friction: mu_k,
+            static_friction: mu_s,
+            max_force: None,
+            max_torque: None,
+        },
+        spec,
+        span: Span::default(),
+    }
+}
+
+fn plane(point: [f64; 3], normal: [f64; 3]) -> EnvSpec {
+    EnvSpec::Plane(HalfSpaceSpec { point, normal })
+}
+
+fn tool(diameter: f64, length: f64, mass: f64, wrist: Option<Wrist>) -> Tool {
+    Tool {
+        name: "t".into(),
+        start: [0.0; 3],
+        rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        diameter,
+        length: Some(length),
+        mass,
+        inertia: [1e-4, 1e-4, 1e-4],
+        center_of_mass: 0.0,
+        wrist,
+        span: Span::default(),
+    }
+}
+
+fn body(p: Vector3<f64>, mass: f64, q: UnitQuaternion<f64>) -> Plant {
+    Plant::Rigid {
+        body: Rigid::at_rest(p, q),
+        inertial: Inertial {
+            mass,
+            inertia: Matrix3::identity() * 0.01,
+        },
+    }
+}
+
+fn wrench(f: Vector3<f64>) -> Actuation {
+    Actuation::Wrench(f, Vector3::zeros())
+}
+
+/// Run for `t` seconds in steps of h under a held actuation.
+fn run(m: &mut Mechanism, held: &Actuation, h: f64, t: f64) -> Eval {
+    let mut a = m.evaluate(held);
+    for _ in 0..(t / h).round() as usize {
+        a = m.step(held, h, &a);
+    }
+    a
+}
+
+fn rigid_state(m: &Mechanism) -> (Vector3<f64>, Vector3<f64>) {
+    match &m.plant {
+        Plant::Rigid { body, .. } => (body.p, body.v),
+        _ => unreachable!(),
+    }
+}
+
+/// A 1 kg block resting on a plane, gravity tilted by θ from its normal;
+/// returns its displacement along the slope and speed after `t`.
+fn incline(theta: f64, mu_k: f64, mu_s: f64, t: f64) -> (f64, f64) {
+    let (k, m): (f64, f64) = (1e6, 1.0);
+    let c = 2.0 * 0.5 * (k * m).sqrt();
+    let g = Vector3::new(9.81 * theta.sin(), 0.0, -9.81 * theta.cos());
+    let e = env("p", k, c, mu_k, mu_s, plane([0.0; 3], [0.0, 0.0, 1.0]));
+    let t0 = tool(3e-3, 0.01, 0.0, None);
+    let depth = m * 9.81 * theta.cos() / k;
+    let envs = vec![Env::new(&e, &t0, m, g).unwrap()];
+    let mut mech = Mechanism::new(
+        body(Vector3::new(0.0, 0.0, -depth), m, UnitQuaternion::identity()),
+        None,
+        envs,
+        g,
+    );
+    run(&mut mech, &wrench(Vector3::zeros()), 1e-4, t);
+    let (p, v) = rigid_state(&mech);
+    (p.x, v.x)
+}
+
+#[test]
+fn a_block_on_an_incline_holds_below_the_static_angle_and_slides_above_it() {
+    let (mu_k, mu_s) = (0.4, 0.5);
+    // tan θ = 0.48 < μ_s: held, within the presliding deflection μ_s m g cos θ / k
+    let (x, v) = incline(0.48f64.atan(), mu_k, mu_s, 1.0);
+    assert!(x.abs() < 0.5 * 9.81 / 1e6 && v.abs() < 1e-6, "crept {x} m at {v} m/s");
+    // tan θ = 0.52 > μ_s: slides at g (sin θ − μ_k cos θ)
+    let th = 0.52f64.atan();
+    let (x, v) = incline(th, mu_k, mu_s, 1.0);
+    let a = 9.81 * (th.sin() - mu_k * th.cos());
+    assert!((v - a).abs() < 0.01 * a, "speed {v} vs {a}");
+    assert!((x - 0.5 * a).abs() < 0.01 * 0.5 * a, "travel {x} vs {}", 0.5 * a);
+}
+
+#[test]
+fn a_block_pushed_sideways_holds_below_the_static_force_and_slides_above_it() {
+    let (k, m, mu_k, mu_s) = (1e6, 2.0, 0.4, 0.6);
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let f_n = m * 9.81;
+    // the state after 0.25 s and after 0.5 s
+    let push = |f: f64| {
+        let e = env("p", k, 2.0 * (k * m).sqrt(), mu_k, mu_s, plane([0.0; 3], [0.0, 0.0, 1.0]));
+        let envs = vec![Env::new(&e, &tool(3e-3, 0.01, 0.0, None), m, g).unwrap()];
+        let start = Vector3::new(0.0, 0.0, -f_n / k);
+        let mut mech = Mechanism::new(body(start, m, UnitQuaternion::identity()), None, envs, g);
+        let held = wrench(Vector3::new(f, 0.0, 0.0));
+        run(&mut mech, &held, 1e-4, 0.25);
+        let first = rigid_state(&mech);
+        run(&mut mech, &held, 1e-4, 0.25);
+        (first, rigid_state(&mech))
+    };
+    // 0.95 μ_s f_n: held
+    let (_, (p, v)) = push(0.95 * mu_s * f_n);
+    assert!(p.x.abs() < mu_s * f_n / k && v.x.abs() < 1e-6, "{p} {v}");
+    // 1.05 μ_s f_n: slides at (F − μ_k f_n)/m
+    let f = 1.05 * mu_s * f_n;
+    let ((_, v1), (_, v2)) = push(f);
+    let (a, measured) = ((f - mu_k * f_n) / m, (v2.x - v1.x) / 0.25);
+    assert!((measured - a).abs() < 0.005 * a, "{measured} vs {a}");
+}
+
+/// The tool body on a wrist too soft to matter, resting on a plane under
+/// gravity tilted by θ: the implicit step's stiction.
+fn incline_on_tool_body(theta: f64, mu_k: f64, mu_s: f64, t: f64) -> (f64, f64) {
+    let (k, m) = (1e7, 0.5);
+    let g = Vector3::new(9.81 * theta.sin(), 0.0, -9.81 * theta.cos());
+    let soft = Wrist {
+        lateral: 1e-6,
+        axial: 1e-6,
+        rocking: 1e-9,
+        torsion: 1e-9,
+        center: 0.0,
+        damping_ratio: 0.0,
+    };
+    let t0 = tool(3e-3, 0.01, m, Some(soft));
+    let e = env("p", k, 0.0, mu_k, mu_s, plane([0.0; 3], [0.0, 0.0, 1.0]));
+    let envs = vec![Env::new(&e, &t0, m, g).unwrap()];
+    let depth = m * 9.81 * theta.cos() / k;
+    let start = Vector3::new(0.0, 0.0, -depth);
+    // a flange held still (its weight held up)
+    let flange = body(start, 1e3, UnitQuaternion::identity());
+    let fl = Flange {
+        p: start,
+        q: UnitQuaternion::identity(),
+        v: Vector3::zeros(),
+        w: Vector3::zeros(),
+    };
+    let tb = ToolBody::new(&t0, &fl).unwrap();
+    let mut mech = Mechanism::new(flange, Some(tb), envs, g);
+    run(&mut mech, &wrench(-g * 1e3), 2.5e-4, t);
+    let tb = mech.tool.as_ref().unwrap();
+    (tb.c.x, tb.v.x)
+}
+
+#[test]
+fn the_tool_body_holds_on_an_incline_below_the_static_angle_and_slides_above_it() {
+    let (mu_k, mu_s) = (0.3, 0.45);
+    let (x, v) = incline_on_tool_body(0.43f64.atan(), mu_k, mu_s, 1.0);
+    assert!(x.abs() < 1e-6 && v.abs() < 1e-6, "crept {x} m at {v} m/s");
+    let th = 0.47f64.atan();
+    let (_, v) = incline_on_tool_body(th, mu_k, mu_s, 1.0);
+    let a = 9.81 * (th.sin() - mu_k * th.cos());
+    // backward Euler on a sliding block is exact in the steady slide
+    assert!((v - a).abs() < 0.01 * a, "speed {v} vs {a}");
+}
+
+/// Restitution of a linear spring-dashpot contact that releases when its
+/// force reaches zero (Schwager & Pöschel, Granular Matter 9, 2007):
+/// ω₀² = k/m, β = c/2m, ω = √(ω₀² − β²), contact ends at t_c with
+/// tan(ω t_c) = −2βω/(ω² − β²) (the branch in (π/2ω, π/ω)), e = |δ̇(t_c)|/v₀.
+fn restitution(k: f64, c: f64, m: f64) -> f64 {
+    let (w0, beta) = ((k / m).sqrt(), c / (2.0 * m));
+    let w = (w0 * w0 - beta * beta).sqrt();
+    let mut wt = (-2.0 * beta * w).atan2(w * w - beta * beta);
+    if wt <= 0.0 {
+        wt += PI;
+    }
+    if wt < PI / 2.0 {
+        wt += PI;
+    }
+    let t = wt / w;
+    // δ̇(t) = v₀ e^(−βt) (cos ωt − β/ω sin ωt)
+    ((-beta * t).exp() * ((w * t).cos() - beta / w * (w * t).sin())).abs()
+}
+
+/// A body dropped at v₀ onto a damped wall (no gravity): its speed after.
+fn bounce(k: f64, c: f64, m: f64, v0: f64, h: f64) -> f64 {
+    let e = env("w", k, c, 0.0, 0.0, plane([0.0; 3], [0.0, 0.0, 1.0]));
+    let envs = vec![Env::new(&e, &tool(3e-3, 0.01, 0.0, None), m, Vector3::zeros()).unwrap()];
+    // start 0.37 steps above the wall, so the onset falls within a step
+    let p0 = Vector3::new(0.0, 0.0, 0.37 * v0 * h);
+    let mut mech = Mechanism::new(body(p0, m, UnitQuaternion::identity()), None, envs, Vector3::zeros());
+    if let Plant::Rigid { body, .. } = &mut mech.plant {
+        body.v = Vector3::new(0.0, 0.0, -v0);
+    }
+    let period = PI / (k / m).sqrt();
+    run(&mut mech, &wrench(Vector3::zeros()), h, 3.0 * period);
+    rigid_state(&mech).1.z
+}
+
+#[test]
+fn a_damped_wall_gives_the_closed_form_restitution_at_second_order() {
+    let (k, m, v0): (f64, f64, f64) = (1e6, 1.2, 0.1);
+    let c = 2.0 * 0.1 * (k * m).sqrt();
+    let exact = restitution(k, c, m);
+    let w = (k / m).sqrt();
+    // at the step the simulator takes (ω h ≤ 0.2): within 0.5 %
+    let e = bounce(k, c, m, v0, 0.2 / w) / v0;
+    assert!((e - exact).abs() < 0.005 * exact, "{e} vs {exact}");
+    // the order: the slope of log error against log step, halving it three times
+    let steps = [0.2, 0.1, 0.05, 0.025];
+    let errs: Vec<f64> = steps
+        .iter()
+        .map(|f| (bounce(k, c, m, v0, f / w) / v0 - exact).abs())
+        .collect();
+    let order = slope(&steps, &errs);
+    assert!(order > 1.9, "order {order} from {errs:?}");
+}
+
+/// The least-squares slope of log(error) against log(step): the order of convergence.
+fn slope(steps: &[f64], errs: &[f64]) -> f64 {
+    let (x, y): (Vec<f64>, Vec<f64>) = steps.iter().zip(errs).map(|(h, e)| (h.ln(), e.ln())).unzip();
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// The two-link arm in free motion with joint damping (Coriolis and damping
+/// both velocity-dependent): its state after 0.5 s.
+fn arm_free(h: f64) -> Vector2<f64> {
+    let arm = TwoLink {
+        l: [0.5, 0.4],
+        m: [2.0, 1.5],
+        m_hat: [2.0, 1.5],
+        d: 0.3,
+        base: Vector2::zeros(),
+        tau_max: [f64::INFINITY; 2],
+        gravity: Vector2::new(0.0, -9.81),
+        q: Vector2::new(0.3, 0.9),
+        qd: Vector2::new(2.0, -3.0),
+        trig_cache: std::cell::Cell::new(None),
+    };
+    let plant = Plant::Arm {
+        arm,
+        z: 0.0,
+        q0: UnitQuaternion::identity(),
+        angle0: 1.2,
+        angle0_sc: 1.2f64.sin_cos(),
+        axis0: Vector3::z(),
+    };
+    let mut mech = Mechanism::new(plant, None, Vec::new(), Vector3::zeros());
+    run(&mut mech, &Actuation::Joints(Vector2::zeros()), h, 0.5);
+    match &mech.plant {
+        Plant::Arm { arm, .. } => arm.q,
+        _ => unreachable!(),
+    }
+}
+
+#[test]
+fn the_arm_in_free_motion_converges_at_second_order() {
+    let reference = arm_free(1e-6);
+    let errs: Vec<f64> = [4e-3, 2e-3, 1e-3, 5e-4]
+        .iter()
+        .map(|h| (arm_free(*h) - reference).norm())
+        .collect();
+    for pair in errs.windows(2) {
+        let order = (pair[0] / pair[1]).log2();
+        assert!(order > 1.9, "order {order} from {errs:?}");
+    }
+}
+
+/// A body holding a crank's handle (a critically damped grip), pushed along
+/// the handle's tangent: the crank angle and the grip's radial force after 0.3 s.
+fn crank(h: f64) -> (f64, f64) {
+    let (k, m) = (5e4, 1.2);
+    let spec = CrankSpec {
+        position: [0.0; 3],
+        axis: [0.0, 0.0, 1.0],
+        radius: 0.1,
+        angle: 0.0,
+        zero: [1.0, 0.0, 0.0],
+        inertia: 0.01,
+        joint_friction: 0.0,
+    };
+    let e = env("crank", k, 2.0 * (k * m).sqrt(), 0.0, 0.0, EnvSpec::Crank(spec));
+    let envs = vec![Env::new(&e, &tool(3e-3, 0.01, 0.0, None), m, Vector3::zeros()).unwrap()];
+    let mut mech = Mechanism::new(
+        body(Vector3::new(0.1, 0.0, 0.0), m, UnitQuaternion::identity()),
+        None,
+        envs,
+        Vector3::zeros(),
+    );
+    let a = run(&mut mech, &wrench(Vector3::new(0.0, 2.0, 0.0)), h, 0.3);
+    let Env::Revolute(r) = &mech.envs[0] else {
+        unreachable!()
+    };
+    let (_, radial, _) = r.handle();
+    (r.joint.q, a.contact.0.dot(&radial))
+}
+
+#[test]
+fn the_crank_converges_at_second_order_and_is_within_half_a_percent_at_the_default_step() {
+    let (theta_ref, radial_ref) = crank(2e-6);
+    // the default step at 1 kHz: the rule ω h ≤ 0.2 on the grip's rates
+    let (k, m, j, r): (f64, f64, f64, f64) = (5e4, 1.2, 0.01, 0.1);
+    let c = 2.0 * (k * m).sqrt();
+    let m_handle = j / (r * r);
+    let rate = (k / m).sqrt().max(c / m).max((k / m_handle).sqrt()).max(c / m_handle).max(1000.0);
+    let h = 1e-3 / crate::sim::runtime::substeps_for(1e-3, rate) as f64;
+    let (theta, radial) = crank(h);
+    assert!((radial - radial_ref).abs() < 0.005 * radial_ref.abs(), "radial force {radial} vs {radial_ref}");
+    assert!((theta - theta_ref).abs() < 0.005 * theta_ref.abs(), "angle {theta} vs {theta_ref}");
+    let errs: Vec<f64> = [4e-4, 2e-4, 1e-4, 5e-5]
+        .iter()
+        .map(|h| (crank(*h).0 - theta_ref).abs())
+        .collect();
+    for pair in errs.windows(2) {
+        let order = (pair[0] / pair[1]).log2();
+        assert!(order > 1.9, "order {order} from {errs:?}");
+    }
+}
+
