@@ -475,7 +475,9 @@ fn the_peg_finds_the_hole_from_its_misalignment() {
         .samples
         .iter()
         .filter(|s| s.tool_position[2] < -1.1e-3)
-        .map(|s| ((s.tool_position[0].powi(2) + s.tool_position[1].powi(2)).sqrt() - 0.05e-3).max(0.0))
+        .map(|s| {
+            ((s.tool_position[0].powi(2) + s.tool_position[1].powi(2)).sqrt() - 0.05e-3).max(0.0)
+        })
         .fold(0.0, f64::max);
     assert!(deepest < 0.05 * 0.05e-3, "{deepest}");
     // the chamfer did the centring: a lateral force while the tip crossed it
@@ -502,7 +504,10 @@ fn under_pure_position_control_the_peg_exceeds_its_force_bound() {
     let k = 1.0 / (1.0 / 24e3 + 1.0 / servo);
     let expected = k * (0.8e-3 - 0.05e-3);
     let measured = v.expectations[1].measured.unwrap();
-    assert!((measured - expected).abs() < 0.05 * expected, "{measured} vs {expected}");
+    assert!(
+        (measured - expected).abs() < 0.05 * expected,
+        "{measured} vs {expected}"
+    );
 }
 
 #[test]

@@ -65,7 +65,9 @@ pub(super) fn signal(envs: &[Environment], e: &Expr) -> Option<(Signal, Dim)> {
 fn joint_signal(envs: &[Environment], owner: &str, what: &str) -> Option<(Signal, Dim)> {
     let (i, env) = envs.iter().enumerate().find(|(_, e)| e.name == owner)?;
     let quantity = match (&env.spec, what) {
-        (EnvSpec::Crank(_) | EnvSpec::Hinge(_) | EnvSpec::Screw(_), "angle") => JointQuantity::Angle,
+        (EnvSpec::Crank(_) | EnvSpec::Hinge(_) | EnvSpec::Screw(_), "angle") => {
+            JointQuantity::Angle
+        }
         (EnvSpec::Slider(_) | EnvSpec::Screw(_), "travel") => JointQuantity::Travel,
         _ => return None,
     };

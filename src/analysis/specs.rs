@@ -269,11 +269,7 @@ fn cylinder_inertia(m: f64, diameter: f64, length: f64) -> [f64; 3] {
 
 /// An environment declaration; `gripping_mass` \[kg\] sets a grip's default
 /// damping (critical against the body that holds the handle).
-pub(super) fn environment(
-    ctx: &mut Ctx,
-    d: &ast::Decl,
-    gripping_mass: f64,
-) -> Option<Environment> {
+pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, gripping_mass: f64) -> Option<Environment> {
     let Some(name) = &d.name else {
         ctx.diags.push(
             Diagnostic::new(
@@ -340,7 +336,10 @@ pub(super) fn environment(
                     name.name
                 ),
             )
-            .label(c.params.span("friction").unwrap_or(d.span), "kinetic friction")
+            .label(
+                c.params.span("friction").unwrap_or(d.span),
+                "kinetic friction",
+            )
             .help("μ_s ≥ μ_k: it takes more force to start sliding than to keep sliding"),
         );
         return None;
@@ -457,7 +456,9 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
             let radius = p.scalar("radius")?;
             let mass = p.scalar("mass").unwrap_or(0.0);
             let angle = p.scalar("angle").unwrap_or(0.0);
-            let stops = p.vec2("stops").unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+            let stops = p
+                .vec2("stops")
+                .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
             if stops[0] >= stops[1] || angle < stops[0] || angle > stops[1] {
                 ctx.diags.push(
                     Diagnostic::new(

@@ -389,12 +389,8 @@ fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<U
         let d = [v.direction[0], v.direction[1], v.direction[2]];
         for env in &task.environments {
             // behind a wrist, the part in series with the wrist along the row
-            let stiffness = &effective_stiffness(
-                &env.contact.stiffness.value,
-                task.tools.first(),
-                frame,
-                d,
-            );
+            let stiffness =
+                &effective_stiffness(&env.contact.stiffness.value, task.tools.first(), frame, d);
             let k_hat = stiffness.estimate;
             let bound = if p.controller.is_impedance() {
                 let kd = g.impedance_damping.unwrap_or_else(|| {

@@ -49,14 +49,17 @@ impl MovingFrame {
                 },
                 _ => Turn::Fixed,
             },
-            AxesRule::Revolute { environment, axis } => match &task.environments[environment.0].spec {
-                EnvSpec::Crank(CrankSpec { angle, .. }) | EnvSpec::Hinge(HingeSpec { angle, .. }) => Turn::Crank {
-                    env: environment.0,
-                    theta0: *angle,
-                    axis: unit(axis),
-                },
-                _ => Turn::Fixed,
-            },
+            AxesRule::Revolute { environment, axis } => {
+                match &task.environments[environment.0].spec {
+                    EnvSpec::Crank(CrankSpec { angle, .. })
+                    | EnvSpec::Hinge(HingeSpec { angle, .. }) => Turn::Crank {
+                        env: environment.0,
+                        theta0: *angle,
+                        axis: unit(axis),
+                    },
+                    _ => Turn::Fixed,
+                }
+            }
         };
         MovingFrame {
             frame,

@@ -68,6 +68,8 @@ pub struct Runtime<'a> {
     torque_limit: f64,
     /// Plant steps per tick.
     substeps: usize,
+    /// The environments with a coordinate (their signals).
+    trace_joints: Vec<(usize, String)>,
     max_time: f64,
     t: f64,
     ticks: u64,
@@ -233,6 +235,7 @@ impl<'a> Runtime<'a> {
             force_limit,
             torque_limit,
             substeps,
+            trace_joints: super::trace::joint_columns(task),
             max_time,
             t: 0.0,
             ticks: 0,
@@ -248,9 +251,9 @@ impl<'a> Runtime<'a> {
         let p = &self.task.phases[phase.0];
         let mf = &self.frames[phase.0];
         let frame = &self.task.frames[mf.frame.0];
-        let q = self.mech.plant.q();
-        let rc = mf.rotation(q, self.q0, &self.mech.envs);
         let tip_now = self.mech.plant.tip();
+        let q = tip_now.q;
+        let rc = mf.rotation(q, self.q0, &self.mech.envs);
         let (cf, ct) = self.last.contact;
         let true_w = Vector6::new(cf.x, cf.y, cf.z, ct.x, ct.y, ct.z);
         let (sf, st) = self.last.sensed;
@@ -302,7 +305,11 @@ impl<'a> Runtime<'a> {
         }
         // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29);
         // behind a wrist, k̂_E along a row is the part's in series with the wrist's
-        self.model.tip_inertia = self.mech.plant.tip_inertia().map(|l| rc.transpose() * l * rc);
+        self.model.tip_inertia = self
+            .mech
+            .plant
+            .tip_inertia()
+            .map(|l| rc.transpose() * l * rc);
         if let Some(w) = &self.task.tools[0].wrist {
             let r = rc.transpose() * q.to_rotation_matrix().into_inner();
             self.model.wrist_compliance = Some(r * wrist_compliance(w) * r.transpose());
@@ -318,7 +325,10 @@ impl<'a> Runtime<'a> {
             self.torque_limit,
             &self.hold_up,
         );
-        let tool_tip = self.mech.tool_tip().p;
+        let tool_tip = match &self.mech.tool {
+            Some(t) => t.tip().p,
+            None => tip_now.p,
+        };
         let (contacts, contact_points) = contact_points(&self.mech.points);
         let mut sample = Sample {
             t,
@@ -350,6 +360,9 @@ impl<'a> Runtime<'a> {
     /// [`JOINT_SIGNALS`]), its angle and its travel.
     fn joints(&self) -> [[f64; 2]; JOINT_SIGNALS] {
         let mut out = [[0.0; 2]; JOINT_SIGNALS];
+        if self.trace_joints.is_empty() {
+            return out;
+        }
         for (o, e) in out.iter_mut().zip(&self.mech.envs) {
             if e.joint().is_some() {
                 *o = [
@@ -391,16 +404,7 @@ impl<'a> Runtime<'a> {
         Trace {
             task: self.task.task.clone(),
             phases: self.task.phases.iter().map(|p| p.name.clone()).collect(),
-            joints: self
-                .task
-                .environments
-                .iter()
-                .zip(&self.mech.envs)
-                .take(JOINT_SIGNALS)
-                .enumerate()
-                .filter(|(_, (_, e))| e.joint().is_some())
-                .map(|(i, (spec, _))| (i, spec.name.clone()))
-                .collect(),
+            joints: self.trace_joints,
             entries: self.machine.entries,
             samples: Vec::new(),
             events: self.events,
@@ -425,6 +429,9 @@ fn wrist_compliance(w: &Wrist) -> Matrix3<f64> {
 /// The first [`CONTACT_POINTS`] contact points, NaN where there are fewer.
 fn contact_points(points: &[Vector3<f64>]) -> (u8, [[f64; 3]; CONTACT_POINTS]) {
     let mut out = [[f64::NAN; 3]; CONTACT_POINTS];
+    if points.is_empty() {
+        return (0, out);
+    }
     for (o, p) in out.iter_mut().zip(points) {
         *o = [p.x, p.y, p.z];
     }

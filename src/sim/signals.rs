@@ -52,10 +52,13 @@ impl Signals {
             Signal::Joint {
                 environment,
                 quantity,
-            } => self.joints.get(environment.0).map_or(f64::NAN, |j| match quantity {
-                JointQuantity::Angle => j[0],
-                JointQuantity::Travel => j[1],
-            }),
+            } => self
+                .joints
+                .get(environment.0)
+                .map_or(f64::NAN, |j| match quantity {
+                    JointQuantity::Angle => j[0],
+                    JointQuantity::Travel => j[1],
+                }),
         }
     }
 }

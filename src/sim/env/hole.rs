@@ -267,7 +267,10 @@ impl Hole {
     pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>) {
         let mut add = |t: Touch| {
             out.push(Placed {
-                element: Element::Touch { touch: t, law: self.law },
+                element: Element::Touch {
+                    touch: t,
+                    law: self.law,
+                },
                 joint: Joint::None,
             })
         };
@@ -283,15 +286,19 @@ impl Hole {
         let rim = Rim::towards(b.p, u, self.peg_radius, &lean);
         let r_c = self.radius + self.chamfer;
         // what the peg can reach: its rim's height range and radial extent,
-        // with a margin no step moves the tool by (a slot out of reach
-        // reports nothing)
-        let margin = 1e-3;
+        // with a margin no step moves the tool by, 1 mm and 10 ms of its
+        // motion (a slot out of reach reports nothing)
+        let margin = 1e-3 + 0.01 * (b.v.norm() + b.w.norm() * (self.peg_radius + self.peg_length));
         let (_, tip_z) = self.split(&b.p);
         let tilt = u.cross(&a).norm();
         let (z_lo, z_hi) = (tip_z - rim.r * tilt, tip_z + rim.r * tilt);
         let reach = tip_r.norm() + rim.r + margin;
         // slot 0: the rim on the chamfer
-        if self.chamfer > 0.0 && reach >= self.radius && z_lo <= margin && z_hi >= -self.chamfer - margin {
+        if self.chamfer > 0.0
+            && reach >= self.radius
+            && z_lo <= margin
+            && z_hi >= -self.chamfer - margin
+        {
             let x = self.rim_extreme(&rim, 1.0, 1.0);
             let (q, z) = self.split(&x);
             let rho = q.norm();
@@ -307,7 +314,12 @@ impl Hole {
         // the rim's lowest point, and the tripod about it
         let low = {
             let d = -(a - u * a.dot(&u));
-            Rim::towards(b.p, u, self.peg_radius, if d.norm() > 1e-9 { &d } else { &lean })
+            Rim::towards(
+                b.p,
+                u,
+                self.peg_radius,
+                if d.norm() > 1e-9 { &d } else { &lean },
+            )
         };
         let top = reach >= r_c && z_lo <= margin;
         let bottom = z_lo <= -self.depth + margin;
@@ -357,4 +369,3 @@ impl Hole {
         }
     }
 }
-

@@ -194,7 +194,9 @@ impl Env {
         let rate = (law.k / m).sqrt().max(law.c / m);
         match self {
             // the recess's tilt and torsion on the tool's rotation
-            Env::Screw(s) => rate.max((s.tilt_k / inertia).sqrt()).max(s.twist_rate(inertia)),
+            Env::Screw(s) => rate
+                .max((s.tilt_k / inertia).sqrt())
+                .max(s.twist_rate(inertia)),
             _ => rate,
         }
     }
@@ -207,7 +209,10 @@ impl Env {
             Env::Screw(s) => s.rate().max(JOINT_RATE),
             Env::Revolute(r) => {
                 let m_handle = r.inertia / (r.radius * r.radius);
-                (law.k / m_handle).sqrt().max(law.c / m_handle).max(JOINT_RATE)
+                (law.k / m_handle)
+                    .sqrt()
+                    .max(law.c / m_handle)
+                    .max(JOINT_RATE)
             }
             Env::Slider(s) => (law.k / s.mass).sqrt().max(law.c / s.mass).max(JOINT_RATE),
             _ => 0.0,

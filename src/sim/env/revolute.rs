@@ -108,7 +108,9 @@ impl Revolute {
         };
         let gravity = self.weight.dot(&tangent) * 0.5 * self.radius;
         JointLoad {
-            force: spring + gravity + stops(&self.joint, self.stops[0], self.stops[1], self.inertia),
+            force: spring
+                + gravity
+                + stops(&self.joint, self.stops[0], self.stops[1], self.inertia),
             friction: self.friction,
         }
     }

@@ -209,7 +209,9 @@ impl Screw {
 
     /// The recess's torsion on a tool of rotational inertia i [1/s].
     pub(crate) fn twist_rate(&self, i: f64) -> f64 {
-        (K_TWIST / i).sqrt().max(2.0 * (K_TWIST * J_SCREW).sqrt() / i)
+        (K_TWIST / i)
+            .sqrt()
+            .max(2.0 * (K_TWIST * J_SCREW).sqrt() / i)
     }
 
     /// Stiffest rate [1/s] of the screw's own coordinate: the recess in

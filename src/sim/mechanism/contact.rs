@@ -23,10 +23,14 @@
 //! and the presliding spring is critically damped against the touching body
 //! (Dupont et al.'s σ₁; Canudas de Wit et al.'s LuGre paper chooses it so).
 //!
-//! Anchors are state: [`Anchors`] keeps one per (environment, contact slot),
-//! updated once per plant step from the state at its end ([`Anchors::commit`]).
+//! An anchor ties two material points: the part's, where the contact stuck
+//! (world), and the tool's (in the tool's frame), so the presliding
+//! deflection is the tool's material motion, not the contact point's (which
+//! a rolling or rotating peg moves along its rim). Anchors are state:
+//! [`Anchors`] keeps one per (environment, contact slot), updated once per
+//! plant step from the state at its end ([`Anchors::commit`]).
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// One contact candidate an environment reports: where the tool touches or
 /// would touch it.
@@ -66,10 +70,29 @@ pub(crate) struct Law {
 /// The friction state of one contact slot.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Anchor {
-    /// Where the contact stuck, world \[m\].
+    /// Where the contact stuck on the part, world \[m\].
     pub point: Vector3<f64>,
+    /// The tool's material point that stuck there, from the tip in the tool's
+    /// frame \[m\].
+    pub on_tool: Vector3<f64>,
     /// Slipping (the kinetic cap applies) or sticking (the static one).
     pub slipping: bool,
+}
+
+impl Anchor {
+    /// A contact that sticks where it is now.
+    pub(crate) fn at(point: Vector3<f64>, tip: &Vector3<f64>, q: &UnitQuaternion<f64>) -> Anchor {
+        Anchor {
+            point,
+            on_tool: q.inverse_transform_vector(&(point - tip)),
+            slipping: false,
+        }
+    }
+
+    /// The tool's stuck material point now.
+    pub(crate) fn material(&self, tip: &Vector3<f64>, q: &UnitQuaternion<f64>) -> Vector3<f64> {
+        tip + q.transform_vector(&self.on_tool)
+    }
 }
 
 /// The force one contact exerts on the tool and the anchor it leaves.
@@ -80,10 +103,17 @@ pub(crate) struct Push {
     pub anchor: Option<Anchor>,
 }
 
-/// The contact force at a touch, for the tool's velocity `v_point` at the
-/// contact point and the slot's anchor (`None`: the contact just began and
-/// sticks where it is).
-pub(crate) fn push(law: &Law, t: &Touch, v_point: &Vector3<f64>, anchor: Option<Anchor>) -> Push {
+/// The contact force at a touch on the tool (tip `tip`, orientation `q`),
+/// for the tool's velocity `v_point` at the contact point and the slot's
+/// anchor (`None`: the contact just began and sticks where it is).
+pub(crate) fn push(
+    law: &Law,
+    t: &Touch,
+    tip: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+    v_point: &Vector3<f64>,
+    anchor: Option<Anchor>,
+) -> Push {
     if t.depth <= 0.0 {
         return Push {
             force: Vector3::zeros(),
@@ -102,15 +132,12 @@ pub(crate) fn push(law: &Law, t: &Touch, v_point: &Vector3<f64>, anchor: Option<
             anchor: None,
         };
     }
-    let a = anchor.unwrap_or(Anchor {
-        point: t.point,
-        slipping: false,
-    });
-    let d = t.point - a.point;
+    let a = anchor.unwrap_or_else(|| Anchor::at(t.point, tip, q));
+    let d = a.material(tip, q) - a.point;
     let d_t = d - n * d.dot(&n);
     let v_t = v - n * vn;
     let elastic = -d_t * law.k;
-    let (f_t, next) = tangential(law, f_n, elastic, -v_t * law.c_t, a, t.point);
+    let (f_t, next) = tangential(law, f_n, elastic, -v_t * law.c_t, a, t.point, tip, q);
     Push {
         force: n * f_n + f_t,
         normal_force: f_n,
@@ -122,6 +149,7 @@ pub(crate) fn push(law: &Law, t: &Touch, v_point: &Vector3<f64>, anchor: Option<
 /// force is inside the cone of the state (static when sticking, kinetic when
 /// slipping), adding the presliding damping; else slip at the kinetic cone
 /// with the anchor dragged behind the point.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn tangential(
     law: &Law,
     f_n: f64,
@@ -129,17 +157,27 @@ pub(crate) fn tangential(
     damping: Vector3<f64>,
     a: Anchor,
     point: Vector3<f64>,
+    tip: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
 ) -> (Vector3<f64>, Anchor) {
     let cap = if a.slipping { law.mu_k } else { law.mu_s } * f_n;
     let size = elastic.norm();
     if size <= cap {
-        return (elastic + damping, Anchor { slipping: false, ..a });
+        return (
+            elastic + damping,
+            Anchor {
+                slipping: false,
+                ..a
+            },
+        );
     }
     let f_t = elastic * (law.mu_k * f_n / size);
-    // the anchor where the spring alone gives the kinetic force: −k (p − a) = f_t
+    // the tool's material at the contact now, and the part's point where the
+    // spring alone gives the kinetic force: −k (p − a) = f_t
     let anchor = Anchor {
         point: point + f_t / law.k,
         slipping: true,
+        ..Anchor::at(point, tip, q)
     };
     (f_t, anchor)
 }
@@ -201,16 +239,30 @@ mod tests {
         }
     }
 
+    /// A touch at the tool's tip (a point contact, as a half-space's).
+    fn pushed(l: &Law, t: &Touch, v: &Vector3<f64>, a: Option<Anchor>) -> Push {
+        push(l, t, &t.point, &UnitQuaternion::identity(), v, a)
+    }
+
+    fn anchor(x: f64, slipping: bool) -> Anchor {
+        // the tool's material point at the tip (where the touches are)
+        Anchor {
+            point: Vector3::new(x, 0.0, 0.0),
+            on_tool: Vector3::zeros(),
+            slipping,
+        }
+    }
+
     #[test]
     fn the_normal_force_is_k_delta_and_never_pulls() {
         let l = Law {
             c: 100.0,
             ..law(0.0, 0.0)
         };
-        let p = push(&l, &touch(0.0, 1e-5), &Vector3::zeros(), None);
+        let p = pushed(&l, &touch(0.0, 1e-5), &Vector3::zeros(), None);
         assert!((p.force.z - 10.0).abs() < 1e-12);
         // leaving fast: the damping would pull, the contact does not
-        let p = push(&l, &touch(0.0, 1e-5), &Vector3::new(0.0, 0.0, 1.0), None);
+        let p = pushed(&l, &touch(0.0, 1e-5), &Vector3::new(0.0, 0.0, 1.0), None);
         assert_eq!(p.force, Vector3::zeros());
     }
 
@@ -219,35 +271,26 @@ mod tests {
         let (mu_k, mu_s) = (0.3, 0.5);
         let l = law(mu_k, mu_s);
         // 10 N normal; an anchor 4 µm behind: 4 N of friction < μ_s·10 N, it sticks
-        let stuck = Anchor {
-            point: Vector3::new(-4e-6, 0.0, 0.0),
-            slipping: false,
-        };
-        let p = push(&l, &touch(0.0, 1e-5), &Vector3::zeros(), Some(stuck));
+        let stuck = anchor(-4e-6, false);
+        let p = pushed(&l, &touch(0.0, 1e-5), &Vector3::zeros(), Some(stuck));
         assert!((p.force.x + 4.0).abs() < 1e-9, "{}", p.force.x);
         assert_eq!(p.anchor, Some(stuck));
         // 6 µm: 6 N > 5 N, it slips, at μ_k f_n, and the anchor follows
-        let far = Anchor {
-            point: Vector3::new(-6e-6, 0.0, 0.0),
-            slipping: false,
-        };
-        let p = push(&l, &touch(0.0, 1e-5), &Vector3::zeros(), Some(far));
+        let far = anchor(-6e-6, false);
+        let p = pushed(&l, &touch(0.0, 1e-5), &Vector3::zeros(), Some(far));
         assert!((p.force.x + 3.0).abs() < 1e-9, "{}", p.force.x);
         let a = p.anchor.unwrap();
         assert!(a.slipping && (a.point.x + 3e-6).abs() < 1e-15);
         // slipping, a pull of 4 N (between the cones) keeps it sliding at 3 N
-        let p = push(
+        let p = pushed(
             &l,
             &touch(1e-6, 1e-5),
             &Vector3::zeros(),
-            Some(Anchor {
-                point: Vector3::new(-3e-6, 0.0, 0.0),
-                slipping: true,
-            }),
+            Some(anchor(-3e-6, true)),
         );
         assert!((p.force.x + 3.0).abs() < 1e-9 && p.anchor.unwrap().slipping);
         // once the spring pulls less than μ_k f_n it sticks again
-        let p = push(&l, &touch(-1e-6, 1e-5), &Vector3::zeros(), Some(a));
+        let p = pushed(&l, &touch(-1e-6, 1e-5), &Vector3::zeros(), Some(a));
         assert!((p.force.x + 2.0).abs() < 1e-9 && !p.anchor.unwrap().slipping);
     }
 
@@ -255,10 +298,7 @@ mod tests {
     fn anchors_are_kept_only_when_committed() {
         let mut a = Anchors::default();
         a.begin();
-        let x = Anchor {
-            point: Vector3::x(),
-            slipping: false,
-        };
+        let x = anchor(1.0, false);
         a.record(2, 1, Some(x));
         assert_eq!(a.get(2, 1), None);
         a.commit();

@@ -116,7 +116,7 @@ pub(crate) fn load(e: &Element, b: &Body, anchor: Option<Anchor>) -> Load {
     };
     match e {
         Element::Touch { touch, law } => {
-            let p = contact::push(law, touch, &b.velocity_at(&touch.point), anchor);
+            let p = contact::push(law, touch, &b.p, &b.q, &b.velocity_at(&touch.point), anchor);
             Load {
                 point: touch.point,
                 force: p.force,

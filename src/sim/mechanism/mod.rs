@@ -46,6 +46,22 @@ struct Depth {
     slot: u8,
     depth: f64,
     force: f64,
+    /// The normal velocity (into the part, positive) and the law's k and c.
+    closing: f64,
+    k: f64,
+    c: f64,
+}
+
+impl Depth {
+    /// Whether the touch can begin or release within a step of h: its depth
+    /// within twice what its closing speed covers, or its force within what
+    /// that changes it by.
+    fn may_change(&self, h: f64) -> bool {
+        let reach = 2.0 * self.closing.abs() * h + 1e-12;
+        self.depth.abs() <= reach
+            || (self.depth > 0.0
+                && self.force <= (self.k * h + self.c) * 2.0 * self.closing.abs() + self.k * reach)
+    }
 }
 
 /// Where in a step a damped touch begins (its force jumps to c·|v_n|) or
@@ -64,6 +80,62 @@ struct Saved {
     joints: Vec<super::env::JointState>,
     anchors: Anchors,
     joint_acc: Vec<f64>,
+}
+
+/// What an evaluation sums over the elements.
+struct Accumulated {
+    f: Vector3<f64>,
+    t: Vector3<f64>,
+    touching: bool,
+    deepest: f64,
+    joints: bool,
+    record_depths: bool,
+    points: Vec<Vector3<f64>>,
+    depths: Vec<Depth>,
+}
+
+impl Accumulated {
+    /// Add one element's load to the wrench on the tool, the parts'
+    /// generalized forces and the contact record.
+    fn tally(
+        &mut self,
+        env: usize,
+        pl: &Placed,
+        l: &Load,
+        b: &Body,
+        q_env: &mut [f64],
+        axial: &mut [f64],
+    ) {
+        self.f += l.force;
+        self.t += (l.point - b.p).cross(&l.force) + l.torque;
+        if self.joints {
+            q_env[env] += l.reaction(&pl.joint);
+        }
+        let Element::Touch { touch, law } = &pl.element else {
+            self.touching = true;
+            return;
+        };
+        if self.joints {
+            axial[env] += l.normal_force;
+        }
+        self.deepest = self.deepest.max(touch.depth);
+        if touch.depth > 0.0 {
+            self.touching = true;
+            self.points.push(touch.point);
+        }
+        if self.record_depths {
+            let vn = (b.velocity_at(&touch.point) - touch.surface_velocity).dot(&touch.normal);
+            self.depths.push(Depth {
+                env,
+                slot: touch.slot,
+                depth: touch.depth,
+                force: law.k * touch.depth - law.c * vn,
+                closing: -vn,
+                k: law.k,
+                c: law.c,
+            });
+        }
+    }
 }
 
 /// How an evaluation treats a touch at its onset.
@@ -107,8 +179,12 @@ pub(crate) struct Mechanism {
     pub disturbance: Vector3<f64>,
     /// The parts' coordinate accelerations at the current state.
     joint_acc: Vec<f64>,
-    /// Whether a part can touch the plant (its contact events are located).
+    /// Whether a part can touch the plant (its contact events are located),
+    /// and whether a part moves.
     touches: bool,
+    joints: bool,
+    /// Whether a part can change on its own after a step (a screw cams out).
+    settles: bool,
     /// The state a step started from, while it may be split at an event.
     saved: Option<Saved>,
     /// Scratch: the elements of the last evaluation (with their environment),
@@ -135,6 +211,8 @@ impl Mechanism {
         gravity: Vector3<f64>,
     ) -> Mechanism {
         let touches = envs.iter().any(Env::has_touches);
+        let joints = envs.iter().any(|e| e.joint().is_some());
+        let settles = envs.iter().any(|e| matches!(e, Env::Screw(_)));
         Mechanism {
             joint_acc: vec![0.0; envs.len()],
             plant,
@@ -144,6 +222,8 @@ impl Mechanism {
             gravity,
             disturbance: Vector3::zeros(),
             touches,
+            joints,
+            settles,
             saved: None,
             elements: Vec::new(),
             placed: Vec::new(),
@@ -213,75 +293,80 @@ impl Mechanism {
     /// begins (left out) or the instant it has (in contact at zero depth).
     fn evaluate_at(&mut self, held: &Actuation, onset: Onset) -> Eval {
         let b = self.tool_tip();
-        if self.tool.is_none() {
-            self.anchors.begin();
-            self.gather(&b);
-            self.loads.clear();
-            for (env, pl) in &self.elements {
-                let anchor = match &pl.element {
-                    Element::Touch { touch, .. } => self.anchors.get(*env, touch.slot),
-                    _ => None,
-                };
-                let l = match (&pl.element, onset) {
-                    (Element::Touch { touch, .. }, Onset::Before(key))
-                        if key == (*env, touch.slot) =>
-                    {
-                        element::load(&Element::Tilt { axis: Vector3::z(), k: 0.0 }, &b, None)
-                    }
-                    (Element::Touch { touch, law }, Onset::At(key)) if key == (*env, touch.slot) => {
-                        let mut touch = *touch;
-                        touch.depth = touch.depth.max(f64::MIN_POSITIVE);
-                        element::load(&Element::Touch { touch, law: *law }, &b, anchor)
-                    }
-                    (e, _) => element::load(e, &b, anchor),
-                };
-                if let Element::Touch { touch, .. } = &pl.element {
-                    self.anchors.record(*env, touch.slot, l.anchor);
-                }
-                self.loads.push(l);
-            }
-        }
-        // what the loads do: the wrench on the tool, the parts' generalized forces
-        let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
-        let n = self.envs.len();
-        let (mut q_env, mut axial) = (std::mem::take(&mut self.q_env), std::mem::take(&mut self.axial));
+        let n = if self.joints { self.envs.len() } else { 0 };
+        let (mut q_env, mut axial) = (
+            std::mem::take(&mut self.q_env),
+            std::mem::take(&mut self.axial),
+        );
         q_env.clear();
         q_env.resize(n, 0.0);
         axial.clear();
         axial.resize(n, 0.0);
-        let (mut touching, mut deepest) = (false, f64::NEG_INFINITY);
         self.points.clear();
         self.depths.clear();
-        for ((env, pl), l) in self.elements.iter().zip(&self.loads) {
-            f += l.force;
-            t += (l.point - b.p).cross(&l.force) + l.torque;
-            q_env[*env] += l.reaction(&pl.joint);
-            match &pl.element {
-                Element::Touch { touch, law } => {
-                    axial[*env] += l.normal_force;
-                    deepest = deepest.max(touch.depth);
-                    if touch.depth > 0.0 {
-                        touching = true;
-                        self.points.push(touch.point);
-                    }
-                    if self.touches && self.tool.is_none() {
-                        let v = b.velocity_at(&touch.point) - touch.surface_velocity;
-                        self.depths.push(Depth {
-                            env: *env,
-                            slot: touch.slot,
-                            depth: touch.depth,
-                            force: law.k * touch.depth - law.c * v.dot(&touch.normal),
-                        });
-                    }
+        let mut acc = Accumulated {
+            f: Vector3::zeros(),
+            t: Vector3::zeros(),
+            touching: false,
+            deepest: f64::NEG_INFINITY,
+            joints: self.joints,
+            record_depths: self.touches && self.tool.is_none(),
+            points: std::mem::take(&mut self.points),
+            depths: std::mem::take(&mut self.depths),
+        };
+        if self.tool.is_none() {
+            // the plant touches the parts: evaluate every element at this state
+            self.anchors.begin();
+            let mut placed = std::mem::take(&mut self.placed);
+            for (env, e) in self.envs.iter().enumerate() {
+                placed.clear();
+                e.elements(&b, &mut placed);
+                for pl in &placed {
+                    let l = match (&pl.element, onset) {
+                        (Element::Touch { touch, .. }, Onset::Before(key))
+                            if key == (env, touch.slot) =>
+                        {
+                            continue;
+                        }
+                        (Element::Touch { touch, law }, _) => {
+                            let mut touch = *touch;
+                            if onset == Onset::At((env, touch.slot)) {
+                                touch.depth = touch.depth.max(f64::MIN_POSITIVE);
+                            }
+                            let anchor = self.anchors.get(env, touch.slot);
+                            let l = element::load(&Element::Touch { touch, law: *law }, &b, anchor);
+                            self.anchors.record(env, touch.slot, l.anchor);
+                            l
+                        }
+                        (e, _) => element::load(e, &b, None),
+                    };
+                    acc.tally(env, pl, &l, &b, &mut q_env, &mut axial);
                 }
-                _ => touching = true,
             }
+            self.placed = placed;
+        } else {
+            // the tool body's step left its loads on its elements
+            let (elements, loads) = (
+                std::mem::take(&mut self.elements),
+                std::mem::take(&mut self.loads),
+            );
+            for ((env, pl), l) in elements.iter().zip(&loads) {
+                acc.tally(*env, pl, l, &b, &mut q_env, &mut axial);
+            }
+            self.elements = elements;
+            self.loads = loads;
         }
-        for (i, e) in self.envs.iter().enumerate() {
-            self.joint_acc[i] = joint_accel(e, i, q_env[i], axial[i], &mut self.anchors);
+        if self.joints {
+            for (i, e) in self.envs.iter().enumerate() {
+                self.joint_acc[i] = joint_accel(e, i, q_env[i], axial[i], &mut self.anchors);
+            }
         }
         self.q_env = q_env;
         self.axial = axial;
+        let (f, t) = (acc.f, acc.t);
+        let (touching, deepest) = (acc.touching, acc.deepest);
+        self.points = acc.points;
+        self.depths = acc.depths;
         let g = self.gravity;
         let d = self.disturbance;
         let (plant, sensed) = match &self.tool {
@@ -306,10 +391,7 @@ impl Mechanism {
     /// accelerations are linear in it; the contacts are not evaluated again).
     pub(crate) fn reactuate(&self, e: &Eval, old: &Actuation, new: &Actuation) -> Eval {
         Eval {
-            plant: e.plant.swap_actuation(
-                &self.plant.actuation_accel(new),
-                &self.plant.actuation_accel(old),
-            ),
+            plant: e.plant.plus(&self.plant.actuation_delta(new, old)),
             ..*e
         }
     }
@@ -327,7 +409,7 @@ impl Mechanism {
     /// evaluation at the step's end. A damped contact that begins within the
     /// step splits it at the onset.
     pub(crate) fn step(&mut self, held: &Actuation, h: f64, a0: &Eval) -> Eval {
-        if !self.touches || self.tool.is_some() {
+        if !self.touches || self.tool.is_some() || !self.depths.iter().any(|d| d.may_change(h)) {
             return self.substep(held, h, a0, Onset::None);
         }
         self.depths_start.clone_from(&self.depths);
@@ -358,9 +440,11 @@ impl Mechanism {
         });
         saved.plant.clone_from(&self.plant);
         saved.joints.clear();
-        saved
-            .joints
-            .extend(self.envs.iter().map(|e| e.joint().copied().unwrap_or_default()));
+        saved.joints.extend(
+            self.envs
+                .iter()
+                .map(|e| e.joint().copied().unwrap_or_default()),
+        );
         saved.anchors.clone_from(&self.anchors);
         saved.joint_acc.clone_from(&self.joint_acc);
         self.saved = Some(saved);
@@ -381,13 +465,7 @@ impl Mechanism {
         self.joint_acc.clone_from(&saved.joint_acc);
     }
 
-    fn substep(
-        &mut self,
-        held: &Actuation,
-        h: f64,
-        a0: &Eval,
-        onset: Onset,
-    ) -> Eval {
+    fn substep(&mut self, held: &Actuation, h: f64, a0: &Eval, onset: Onset) -> Eval {
         let v0: Velocity = self.plant.velocity();
         let mut joint_v0 = std::mem::take(&mut self.joint_v0);
         joint_v0.clear();
@@ -422,7 +500,15 @@ impl Mechanism {
             let g = self.gravity;
             if let Some(tool) = self.tool.as_mut() {
                 self.anchors.begin();
-                tool.step(h, &f0, &f1, &self.elements, &mut self.anchors, &g, &mut self.loads);
+                tool.step(
+                    h,
+                    &f0,
+                    &f1,
+                    &self.elements,
+                    &mut self.anchors,
+                    &g,
+                    &mut self.loads,
+                );
             }
         }
         let a1 = self.evaluate_at(held, onset);
@@ -434,10 +520,12 @@ impl Mechanism {
         }
         self.joint_v0 = joint_v0;
         self.anchors.commit();
-        let b = self.tool_tip();
-        for e in self.envs.iter_mut() {
-            if let Some(ev) = e.settle(&b) {
-                self.events.push(ev);
+        if self.settles {
+            let b = self.tool_tip();
+            for e in self.envs.iter_mut() {
+                if let Some(ev) = e.settle(&b) {
+                    self.events.push(ev);
+                }
             }
         }
         a1
@@ -464,6 +552,7 @@ fn joint_accel(e: &Env, i: usize, q_elements: f64, axial: f64, anchors: &mut Anc
         let c = 2.0 * JOINT_DAMPING * inertia * JOINT_RATE;
         let a = anchors.get(i, JOINT_SLOT).unwrap_or(Anchor {
             point: Vector3::new(j.q, 0.0, 0.0),
+            on_tool: Vector3::zeros(),
             slipping: false,
         });
         let trial = -k * (j.q - a.point.x) - c * j.qd;
@@ -477,6 +566,7 @@ fn joint_accel(e: &Env, i: usize, q_elements: f64, axial: f64, anchors: &mut Anc
             friction = load.friction * trial.signum();
             Anchor {
                 point: Vector3::new(j.q + friction / k, 0.0, 0.0),
+                on_tool: Vector3::zeros(),
                 slipping: true,
             }
         };
@@ -491,10 +581,7 @@ fn joint_accel(e: &Env, i: usize, q_elements: f64, axial: f64, anchors: &mut Anc
 fn event(start: &[Depth], end: &[Depth]) -> Option<Event> {
     let mut first: Option<Event> = None;
     let mut consider = |fraction: f64, onset: Option<(usize, u8)>| {
-        if fraction > 1e-9
-            && fraction < 1.0 - 1e-9
-            && first.is_none_or(|f| fraction < f.fraction)
-        {
+        if fraction > 1e-9 && fraction < 1.0 - 1e-9 && first.is_none_or(|f| fraction < f.fraction) {
             first = Some(Event { fraction, onset });
         }
     };

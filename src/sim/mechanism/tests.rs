@@ -7,11 +7,11 @@
 
 use super::*;
 use crate::model::spec::{
-    Contact, CrankSpec, EnvSpec, Environment, HalfSpaceSpec, SliderSpec, Spanned, Tool, Uncertain,
+    Contact, CrankSpec, EnvSpec, Environment, HalfSpaceSpec, HoleSpec, Spanned, Tool, Uncertain,
     Wrist,
 };
-use crate::source::Span;
 use crate::sim::plant::{Body as Rigid, Inertial, TwoLink};
+use crate::source::Span;
 use nalgebra::{Matrix3, UnitQuaternion, Vector2};
 use std::f64::consts::PI;
 
@@ -98,7 +98,11 @@ fn incline(theta: f64, mu_k: f64, mu_s: f64, t: f64) -> (f64, f64) {
     let depth = m * 9.81 * theta.cos() / k;
     let envs = vec![Env::new(&e, &t0, m, g).unwrap()];
     let mut mech = Mechanism::new(
-        body(Vector3::new(0.0, 0.0, -depth), m, UnitQuaternion::identity()),
+        body(
+            Vector3::new(0.0, 0.0, -depth),
+            m,
+            UnitQuaternion::identity(),
+        ),
         None,
         envs,
         g,
@@ -113,13 +117,20 @@ fn a_block_on_an_incline_holds_below_the_static_angle_and_slides_above_it() {
     let (mu_k, mu_s) = (0.4, 0.5);
     // tan θ = 0.48 < μ_s: held, within the presliding deflection μ_s m g cos θ / k
     let (x, v) = incline(0.48f64.atan(), mu_k, mu_s, 1.0);
-    assert!(x.abs() < 0.5 * 9.81 / 1e6 && v.abs() < 1e-6, "crept {x} m at {v} m/s");
+    assert!(
+        x.abs() < 0.5 * 9.81 / 1e6 && v.abs() < 1e-6,
+        "crept {x} m at {v} m/s"
+    );
     // tan θ = 0.52 > μ_s: slides at g (sin θ − μ_k cos θ)
     let th = 0.52f64.atan();
     let (x, v) = incline(th, mu_k, mu_s, 1.0);
     let a = 9.81 * (th.sin() - mu_k * th.cos());
     assert!((v - a).abs() < 0.01 * a, "speed {v} vs {a}");
-    assert!((x - 0.5 * a).abs() < 0.01 * 0.5 * a, "travel {x} vs {}", 0.5 * a);
+    assert!(
+        (x - 0.5 * a).abs() < 0.01 * 0.5 * a,
+        "travel {x} vs {}",
+        0.5 * a
+    );
 }
 
 #[test]
@@ -129,7 +140,14 @@ fn a_block_pushed_sideways_holds_below_the_static_force_and_slides_above_it() {
     let f_n = m * 9.81;
     // the state after 0.25 s and after 0.5 s
     let push = |f: f64| {
-        let e = env("p", k, 2.0 * (k * m).sqrt(), mu_k, mu_s, plane([0.0; 3], [0.0, 0.0, 1.0]));
+        let e = env(
+            "p",
+            k,
+            2.0 * (k * m).sqrt(),
+            mu_k,
+            mu_s,
+            plane([0.0; 3], [0.0, 0.0, 1.0]),
+        );
         let envs = vec![Env::new(&e, &tool(3e-3, 0.01, 0.0, None), m, g).unwrap()];
         let start = Vector3::new(0.0, 0.0, -f_n / k);
         let mut mech = Mechanism::new(body(start, m, UnitQuaternion::identity()), None, envs, g);
@@ -219,7 +237,12 @@ fn bounce(k: f64, c: f64, m: f64, v0: f64, h: f64) -> f64 {
     let envs = vec![Env::new(&e, &tool(3e-3, 0.01, 0.0, None), m, Vector3::zeros()).unwrap()];
     // start 0.37 steps above the wall, so the onset falls within a step
     let p0 = Vector3::new(0.0, 0.0, 0.37 * v0 * h);
-    let mut mech = Mechanism::new(body(p0, m, UnitQuaternion::identity()), None, envs, Vector3::zeros());
+    let mut mech = Mechanism::new(
+        body(p0, m, UnitQuaternion::identity()),
+        None,
+        envs,
+        Vector3::zeros(),
+    );
     if let Plant::Rigid { body, .. } = &mut mech.plant {
         body.v = Vector3::new(0.0, 0.0, -v0);
     }
@@ -249,7 +272,11 @@ fn a_damped_wall_gives_the_closed_form_restitution_at_second_order() {
 
 /// The least-squares slope of log(error) against log(step): the order of convergence.
 fn slope(steps: &[f64], errs: &[f64]) -> f64 {
-    let (x, y): (Vec<f64>, Vec<f64>) = steps.iter().zip(errs).map(|(h, e)| (h.ln(), e.ln())).unzip();
+    let (x, y): (Vec<f64>, Vec<f64>) = steps
+        .iter()
+        .zip(errs)
+        .map(|(h, e)| (h.ln(), e.ln()))
+        .unzip();
     let n = x.len() as f64;
     let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
     let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
@@ -314,7 +341,14 @@ fn crank(h: f64) -> (f64, f64) {
         inertia: 0.01,
         joint_friction: 0.0,
     };
-    let e = env("crank", k, 2.0 * (k * m).sqrt(), 0.0, 0.0, EnvSpec::Crank(spec));
+    let e = env(
+        "crank",
+        k,
+        2.0 * (k * m).sqrt(),
+        0.0,
+        0.0,
+        EnvSpec::Crank(spec),
+    );
     let envs = vec![Env::new(&e, &tool(3e-3, 0.01, 0.0, None), m, Vector3::zeros()).unwrap()];
     let mut mech = Mechanism::new(
         body(Vector3::new(0.1, 0.0, 0.0), m, UnitQuaternion::identity()),
@@ -337,11 +371,22 @@ fn the_crank_converges_at_second_order_and_is_within_half_a_percent_at_the_defau
     let (k, m, j, r): (f64, f64, f64, f64) = (5e4, 1.2, 0.01, 0.1);
     let c = 2.0 * (k * m).sqrt();
     let m_handle = j / (r * r);
-    let rate = (k / m).sqrt().max(c / m).max((k / m_handle).sqrt()).max(c / m_handle).max(1000.0);
+    let rate = (k / m)
+        .sqrt()
+        .max(c / m)
+        .max((k / m_handle).sqrt())
+        .max(c / m_handle)
+        .max(1000.0);
     let h = 1e-3 / crate::sim::runtime::substeps_for(1e-3, rate) as f64;
     let (theta, radial) = crank(h);
-    assert!((radial - radial_ref).abs() < 0.005 * radial_ref.abs(), "radial force {radial} vs {radial_ref}");
-    assert!((theta - theta_ref).abs() < 0.005 * theta_ref.abs(), "angle {theta} vs {theta_ref}");
+    assert!(
+        (radial - radial_ref).abs() < 0.005 * radial_ref.abs(),
+        "radial force {radial} vs {radial_ref}"
+    );
+    assert!(
+        (theta - theta_ref).abs() < 0.005 * theta_ref.abs(),
+        "angle {theta} vs {theta_ref}"
+    );
     let errs: Vec<f64> = [4e-4, 2e-4, 1e-4, 5e-5]
         .iter()
         .map(|h| (crank(*h).0 - theta_ref).abs())
@@ -352,3 +397,144 @@ fn the_crank_converges_at_second_order_and_is_within_half_a_percent_at_the_defau
     }
 }
 
+// --- Whitney's peg in a hole (1982) -----------------------------------------
+//
+// The hole's frame: axis z, bore radius R, chamfer c; the peg (radius r) tilts
+// by θ in the x–z plane, its axis u = (−sin θ, 0, cos θ): its bottom rim
+// touches the bore on the +x side (contact A, at depth l below the bore's
+// edge) and its side the edge on the −x side (contact B).
+
+const R_BORE: f64 = 5.05e-3;
+const R_PEG: f64 = 5e-3;
+const CHAMFER: f64 = 1e-3;
+
+/// The tip (x, z) and tilt θ of a peg in two-point contact with its rim l
+/// below the edge, in a bore of radius `r_bore` (the peg's rim on the +x wall,
+/// its side on the −x edge), by bisection on θ:
+/// s = 2(R − r cos θ)/sin θ along the side from the rim to the edge, and
+/// l = s cos θ − 2r sin θ.
+fn two_point(l: f64, r_bore: f64) -> (f64, f64, f64) {
+    let depth = |th: f64| {
+        let s = 2.0 * (r_bore - R_PEG * th.cos()) / th.sin();
+        s * th.cos() - 2.0 * R_PEG * th.sin()
+    };
+    let (mut lo, mut hi) = (1e-5, 0.5);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        // depth falls as the tilt grows
+        if depth(mid) > l {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let th = 0.5 * (lo + hi);
+    let s = 2.0 * (r_bore - R_PEG * th.cos()) / th.sin();
+    let tz = -CHAMFER + R_PEG * th.sin() - s * th.cos();
+    (r_bore - R_PEG * th.cos(), tz, th)
+}
+
+/// A free peg (a wrist too soft to matter, on a flange held still) at tip
+/// (x, z) tilted by θ, in the bore, with a load at its tip; its tip after
+/// `t` seconds.
+fn peg_in_bore(
+    x: f64,
+    z: f64,
+    th: f64,
+    k: f64,
+    mu: f64,
+    load: (Vector3<f64>, Vector3<f64>),
+    t: f64,
+) -> Vector3<f64> {
+    let soft = Wrist {
+        lateral: 1e-6,
+        axial: 1e-6,
+        rocking: 1e-9,
+        torsion: 1e-9,
+        center: 0.0,
+        damping_ratio: 0.0,
+    };
+    let mut peg = tool(2.0 * R_PEG, 0.04, 0.2, Some(soft));
+    peg.center_of_mass = 0.02;
+    peg.inertia = [3e-5, 3e-5, 2.5e-6];
+    let spec = EnvSpec::Hole(HoleSpec {
+        position: [0.0; 3],
+        axis: [0.0, 0.0, 1.0],
+        diameter: 2.0 * R_BORE,
+        chamfer: CHAMFER,
+        depth: 0.03,
+    });
+    let e = env("hole", k, 0.0, mu, mu, spec);
+    let envs = vec![Env::new(&e, &peg, peg.mass, Vector3::zeros()).unwrap()];
+    let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -th);
+    let p = Vector3::new(x, 0.0, z);
+    let fl = Flange {
+        p,
+        q,
+        v: Vector3::zeros(),
+        w: Vector3::zeros(),
+    };
+    let mut tb = ToolBody::new(&peg, &fl).unwrap();
+    tb.external = load;
+    let mut mech = Mechanism::new(body(p, 1e3, q), Some(tb), envs, Vector3::zeros());
+    run(&mut mech, &wrench(Vector3::zeros()), 2.5e-4, t);
+    mech.tool.as_ref().unwrap().tip().p
+}
+
+#[test]
+fn the_two_point_contact_geometry_is_what_the_hole_finds() {
+    // placed by the formula above, both contacts are at zero depth (within 1 nm)
+    for l in [1e-3, 3e-3, 6e-3] {
+        let (x, z, th) = two_point(l, R_BORE);
+        let tip = peg_in_bore(
+            x,
+            z,
+            th,
+            1e9,
+            0.3,
+            (Vector3::zeros(), Vector3::zeros()),
+            2.5e-4,
+        );
+        assert!(
+            (tip - Vector3::new(x, 0.0, z)).norm() < 1e-9,
+            "l {l}: moved to {tip}"
+        );
+    }
+}
+
+#[test]
+fn a_wedged_peg_holds_its_push_below_mu_d_and_slides_in_above_it() {
+    // Whitney's wedging: with the two contacts l apart and d across, the
+    // line between them lies inside both friction cones when l < μd, so a
+    // squeeze between them holds itself; pushed with P it holds while
+    // P < 2(μ − l/d)·N₀ (N₀ the squeeze, here ≈ 4 kN from 4 µm of interference
+    // at 1e9 N/m), a band of P/(2N₀)·d = 0.25 mm below μd; above μd nothing
+    // holds and the peg slides in.
+    let (k, mu) = (1e9, 0.3);
+    let d = 2.0 * R_PEG;
+    let push = (Vector3::new(0.0, 0.0, -200.0), Vector3::zeros());
+    for (l, holds) in [
+        (0.6 * mu * d, true),
+        (0.9 * mu * d, true),
+        (1.1 * mu * d, false),
+        (1.5 * mu * d, false),
+    ] {
+        // 4 µm of interference: placed for a bore that much wider
+        let (x, z, th) = two_point(l, R_BORE + 4e-6);
+        let tip = peg_in_bore(x, z, th, k, mu, push, 0.1);
+        let moved = z - tip.z;
+        if holds {
+            assert!(
+                moved.abs() < 5e-6,
+                "l = {:.2} μd: moved {moved} m",
+                l / (mu * d)
+            );
+        } else {
+            assert!(
+                moved > 1e-3,
+                "l = {:.2} μd: moved only {moved} m",
+                l / (mu * d)
+            );
+        }
+    }
+}

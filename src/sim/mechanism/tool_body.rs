@@ -18,7 +18,7 @@
 
 use super::contact::{Anchor, Anchors};
 use super::element::{Body, Element, Load, Placed};
-use crate::model::spec::{Tool, Wrist};
+use crate::model::spec::{Tool, Wrist, perpendicular};
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 /// The wrist's stiffness and damping in the flange's axes, with its centre.
@@ -50,8 +50,10 @@ pub(crate) struct ToolBody {
     /// contact-mechanics tests push with).
     pub external: (Vector3<f64>, Vector3<f64>),
     wrist: WristModel,
-    /// Scratch: how each element is held in the step being solved.
-    holds: Vec<Hold>,
+    /// Scratch: the touches' rows of the step being solved, and the forces of
+    /// the last step by (environment, slot), its warm start.
+    rows: Vec<Row>,
+    warm: Vec<((usize, u8), Vector3<f64>)>,
 }
 
 /// The flange as the wrist sees it: the nominal tool pose (the tool rigid on
@@ -93,20 +95,10 @@ fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
 /// [I, −[r]×]: the velocity of a point at r from the centre of mass for a twist (v, ω).
 fn point_map(r: &Vector3<f64>) -> nalgebra::Matrix3x6<f64> {
     let mut b = nalgebra::Matrix3x6::zeros();
-    b.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+    b.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&Matrix3::identity());
     b.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(r)));
     b
-}
-
-/// How one element's contact is held in this step's linearization.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Hold {
-    /// Not pushing.
-    Free,
-    /// Pushing and sticking (or a tie, twist or tilt).
-    Stick,
-    /// Pushing and slipping along the unit direction (the friction force's).
-    Slip(Vector3<f64>),
 }
 
 impl ToolBody {
@@ -133,7 +125,8 @@ impl ToolBody {
             inertia,
             com: tool.center_of_mass,
             external: (Vector3::zeros(), Vector3::zeros()),
-            holds: Vec::new(),
+            rows: Vec::new(),
+            warm: Vec::new(),
             wrist: WristModel {
                 k_t: Vector3::new(kt, kt, ka),
                 k_r: Vector3::new(kr, kr, kz),
@@ -192,8 +185,10 @@ impl ToolBody {
         let v_ct = self.v + self.w.cross(&(ct - self.c));
         let v_cf = f.v + f.w.cross(&(cf - f.p));
         let local = |x: Vector3<f64>| f.q.inverse_transform_vector(&x);
-        let force = -w.k_t.component_mul(&local(ct - cf)) - w.c_t.component_mul(&local(v_ct - v_cf));
-        let torque = -w.k_r.component_mul(&local(theta)) - w.c_r.component_mul(&local(self.w - f.w));
+        let force =
+            -w.k_t.component_mul(&local(ct - cf)) - w.c_t.component_mul(&local(v_ct - v_cf));
+        let torque =
+            -w.k_r.component_mul(&local(theta)) - w.c_r.component_mul(&local(self.w - f.w));
         WristWrench {
             force: f.q.transform_vector(&force),
             torque: f.q.transform_vector(&torque),
@@ -275,12 +270,16 @@ impl ToolBody {
         let vf = Vector6::new(v_cf.x, v_cf.y, v_cf.z, f.w.x, f.w.y, f.w.z);
         let bc = {
             let mut b = Matrix6::identity();
-            b.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&(ct - self.c))));
+            b.fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(-skew(&(ct - self.c))));
             b
         };
         let mut a0 = m / h + bc.transpose() * (kw * h + dw) * bc;
         let mut rhs0 = m * v / h + bc.transpose() * (-(kw * e0) + dw * vf);
-        { let mut top = rhs0.fixed_rows_mut::<3>(0); top += gravity * self.mass; }
+        {
+            let mut top = rhs0.fixed_rows_mut::<3>(0);
+            top += gravity * self.mass;
+        }
         let gyro = -self.w.cross(&(inertia_w * self.w));
         let (fx, tx) = self.external;
         let tip_arm = -(self.q * Vector3::z()) * self.com;
@@ -289,64 +288,101 @@ impl ToolBody {
             top += fx;
         }
         let gyro = gyro + tx + tip_arm.cross(&fx);
-        { let mut bottom = rhs0.fixed_rows_mut::<3>(3); bottom += gyro; }
+        {
+            let mut bottom = rhs0.fixed_rows_mut::<3>(3);
+            bottom += gyro;
+        }
         // elements that are always held (ties, twists, tilts) go in once
         let tip = self.tip();
         for (_, pl) in elements {
             if !matches!(pl.element, Element::Touch { .. }) {
-                self.hold(&pl.element, None, &tip, h, Hold::Stick, &mut a0, &mut rhs0);
+                self.hold(&pl.element, &tip, h, &mut a0, &mut rhs0);
             }
         }
-        // the active set of the touches: start from the trial at the current twist
-        let mut holds = std::mem::take(&mut self.holds);
-        holds.clear();
-        holds.extend(elements.iter().map(|(env, pl)| match &pl.element {
-            Element::Touch { touch, law } => {
-                let lin = self.touch_forces(touch, law, anchors.get(*env, touch.slot), h, &v);
-                lin.hold(law, anchors.get(*env, touch.slot))
-            }
-            _ => Hold::Stick,
-        }));
-        let mut v_next = v;
-        for _ in 0..8 {
-            let (mut a, mut rhs) = (a0, rhs0);
-            for ((env, pl), hold) in elements.iter().zip(&holds) {
-                if let Element::Touch { touch, .. } = &pl.element
-                    && *hold != Hold::Free
-                {
-                    let anchor = anchors.get(*env, touch.slot);
-                    self.hold(&pl.element, anchor, &tip, h, *hold, &mut a, &mut rhs);
+        // the touches: a soft-constraint complementarity problem on the step's
+        // system, solved by projected Gauss–Seidel (as MuJoCo's and Bullet's
+        // solvers do): normal forces ≥ 0, friction within the cone
+        // the presliding damping of the touches that stick (outside the cone:
+        // it damps the spring, it does not make a sudden load slip)
+        for (env, pl) in elements {
+            if let Element::Touch { touch, law } = &pl.element
+                && touch.depth > 0.0
+                && law.mu_s > 0.0
+            {
+                let anchor = anchors.get(*env, touch.slot);
+                if anchor.is_some_and(|a| a.slipping) {
+                    // a slipping touch's force is the kinetic level, undamped
+                    continue;
                 }
+                let material = anchor.map_or(touch.point, |a| a.material(&tip.p, &tip.q));
+                let bm = point_map(&(material - self.c));
+                let p = Matrix3::identity() - touch.normal * touch.normal.transpose();
+                a0 += bm.transpose() * p * bm * law.c_t;
+                rhs0 += bm.transpose() * (p * touch.surface_velocity * law.c_t);
             }
-            v_next = solve6(a, &rhs).unwrap_or(v);
-            let mut changed = false;
-            for ((env, pl), hold) in elements.iter().zip(holds.iter_mut()) {
-                if let Element::Touch { touch, law } = &pl.element {
-                    let anchor = anchors.get(*env, touch.slot);
-                    let next = self
-                        .touch_forces(touch, law, anchor, h, &v_next)
-                        .hold(law, anchor);
-                    // a slip keeps its direction within the iteration unless it stops
-                    let next = match (*hold, next) {
-                        (Hold::Slip(d), Hold::Slip(_)) => Hold::Slip(d),
-                        _ => next,
-                    };
-                    if next != *hold {
-                        *hold = next;
-                        changed = true;
-                    }
-                }
+        }
+        let Some(a_inv) = invert6(&a0) else {
+            loads.clear();
+            return;
+        };
+        let v_free = a_inv * rhs0;
+        let mut rows = std::mem::take(&mut self.rows);
+        rows.clear();
+        for (env, pl) in elements {
+            if let Element::Touch { touch, law } = &pl.element {
+                rows.push(self.row(
+                    *env,
+                    touch,
+                    law,
+                    anchors.get(*env, touch.slot),
+                    h,
+                    &a_inv,
+                    &tip,
+                ));
             }
-            if !changed {
+        }
+        // warm start from the last step's forces
+        for r in rows.iter_mut() {
+            if let Some((_, l)) = self.warm.iter().find(|(k, _)| *k == (r.env, r.slot)) {
+                r.lambda = *l;
+            }
+        }
+        let mut v_next = v_free;
+        for r in &rows {
+            v_next += r.ainv_gt * r.lambda;
+        }
+        for _ in 0..200 {
+            let mut change: f64 = 0.0;
+            let mut scale: f64 = 1e-9;
+            for r in rows.iter_mut() {
+                let old = r.lambda;
+                r.relax(&v_next);
+                let d = r.lambda - old;
+                v_next += r.ainv_gt * d;
+                change = change.max(d.amax());
+                scale = scale.max(r.lambda.amax());
+            }
+            if change <= 1e-10 * scale {
                 break;
             }
         }
         // the loads over the step, and the anchors they leave
         loads.clear();
-        for ((env, pl), hold) in elements.iter().zip(&holds) {
-            loads.push(self.load_of(&pl.element, *env, *hold, h, &v_next, &tip, anchors));
+        let mut row = rows.iter();
+        for (_, pl) in elements {
+            let l = match &pl.element {
+                Element::Touch { .. } => {
+                    let r = row.next().expect("a row per touch");
+                    r.load(h, &v_next, anchors)
+                }
+                e => self.load_of(e, h, &v_next, &tip),
+            };
+            loads.push(l);
         }
-        self.holds = holds;
+        self.warm.clear();
+        self.warm
+            .extend(rows.iter().map(|r| ((r.env, r.slot), r.lambda)));
+        self.rows = rows;
         self.v = v_next.fixed_rows::<3>(0).into();
         self.w = v_next.fixed_rows::<3>(3).into();
         self.c += self.v * h;
@@ -355,79 +391,70 @@ impl ToolBody {
         }
     }
 
-    /// A touch's normal force and trial sticking force over the step for the
-    /// twist `v` (linearized at the start).
-    fn touch_forces(
+    /// A touch's row in the step's complementarity problem (the step's
+    /// matrix inverted: `a_inv`).
+    #[allow(clippy::too_many_arguments)]
+    fn row(
         &self,
+        env: usize,
         touch: &super::contact::Touch,
         law: &super::contact::Law,
         anchor: Option<Anchor>,
         h: f64,
-        v: &Vector6<f64>,
-    ) -> TouchForces {
-        let r = touch.point - self.c;
+        a_inv: &Matrix6<f64>,
+        tip: &Body,
+    ) -> Row {
         let n = touch.normal;
-        let vp = point_map(&r) * v - touch.surface_velocity;
-        let vn = vp.dot(&n);
-        let kh = h * law.k + law.c;
-        let f_n = law.k * touch.depth - kh * vn;
-        let a = anchor.map_or(touch.point, |a| a.point);
-        let d = touch.point - a;
-        let d_t = d - n * d.dot(&n);
-        let v_t = vp - n * vn;
-        // the spring at the step's end decides sticking; the damping adds to it
-        let elastic = -(d_t + v_t * h) * law.k;
-        let stick = elastic - v_t * law.c_t;
-        TouchForces {
-            f_n,
-            elastic,
-            stick,
+        let t1 = perpendicular(&n);
+        let t2 = n.cross(&t1);
+        let anchor = anchor.unwrap_or_else(|| Anchor::at(touch.point, &tip.p, &tip.q));
+        let material = anchor.material(&tip.p, &tip.q);
+        let bc = point_map(&(touch.point - self.c));
+        let bm = point_map(&(material - self.c));
+        let mut g = nalgebra::Matrix3x6::zeros();
+        g.set_row(0, &(n.transpose() * bc));
+        g.set_row(1, &(t1.transpose() * bm));
+        g.set_row(2, &(t2.transpose() * bm));
+        let ainv_gt = a_inv * g.transpose();
+        let w = g * ainv_gt;
+        // the presliding damping is in the step's matrix, outside the cone
+        let (kh, kh_t) = (h * law.k + law.c, h * law.k);
+        let (r_n, r_t) = (1.0 / kh, 1.0 / kh_t);
+        let d = material - anchor.point;
+        let s = touch.surface_velocity;
+        let w_tt = nalgebra::Matrix2::new(w[(1, 1)] + r_t, w[(1, 2)], w[(2, 1)], w[(2, 2)] + r_t);
+        Row {
+            env,
+            slot: touch.slot,
+            g,
+            ainv_gt,
+            w_nn: w[(0, 0)],
+            w_tt_inv: w_tt.try_inverse().unwrap_or_else(nalgebra::Matrix2::zeros),
+            g_s: Vector3::new(n.dot(&s), t1.dot(&s), t2.dot(&s)),
+            target: Vector3::new(
+                law.k * touch.depth * r_n,
+                -law.k * t1.dot(&d) * r_t,
+                -law.k * t2.dot(&d) * r_t,
+            ),
+            r_n,
+            r_t,
+            mu: if anchor.slipping { law.mu_k } else { law.mu_s },
+            mu_k: law.mu_k,
+            k: law.k,
+            lambda: Vector3::zeros(),
+            point: touch.point,
+            frame: [n, t1, t2],
+            material,
+            bm,
+            anchor,
+            friction: law.mu_s > 0.0,
         }
     }
 
-    /// Add an element's linearized force to the step's system (a touch's
-    /// friction spring from its anchor).
-    #[allow(clippy::too_many_arguments)]
-    fn hold(
-        &self,
-        e: &Element,
-        anchor: Option<Anchor>,
-        tip: &Body,
-        h: f64,
-        hold: Hold,
-        a: &mut Matrix6<f64>,
-        rhs: &mut Vector6<f64>,
-    ) {
+    /// Add a tie's, a twist's or a tilt's linearized force to the step's system.
+    fn hold(&self, e: &Element, tip: &Body, h: f64, a: &mut Matrix6<f64>, rhs: &mut Vector6<f64>) {
         match e {
-            Element::Touch { touch, law } => {
-                let r = touch.point - self.c;
-                let n = touch.normal;
-                let kh = h * law.k + law.c;
-                let j = Vector6::new(n.x, n.y, n.z, 0.0, 0.0, 0.0);
-                let rn = r.cross(&n);
-                let j = Vector6::new(j.x, j.y, j.z, rn.x, rn.y, rn.z);
-                let f0 = law.k * touch.depth + kh * n.dot(&touch.surface_velocity);
-                *a += j * j.transpose() * kh;
-                *rhs += j * f0;
-                let b = point_map(&r);
-                let p = Matrix3::identity() - n * n.transpose();
-                match hold {
-                    Hold::Stick if law.mu_s > 0.0 => {
-                        let at = anchor.map_or(touch.point, |x| x.point);
-                        let kh_t = h * law.k + law.c_t;
-                        *a += b.transpose() * p * b * kh_t;
-                        let s = p * (touch.surface_velocity * kh_t - (touch.point - at) * law.k);
-                        *rhs += b.transpose() * s;
-                    }
-                    Hold::Slip(dir) => {
-                        let t = b.transpose() * dir * law.mu_k;
-                        // f_t = −μ_k dir (f0 − kh J V)
-                        *a -= t * j.transpose() * kh;
-                        *rhs -= t * f0;
-                    }
-                    _ => {}
-                }
-            }
+            Element::Touch { .. } => {}
             Element::Tie {
                 point,
                 target,
@@ -465,23 +492,16 @@ impl ToolBody {
                 blk.fixed_view_mut::<3, 3>(3, 3).copy_from(&lin);
                 *a -= blk;
                 let t = u.cross(axis) * *k;
-                { let mut bottom = rhs.fixed_rows_mut::<3>(3); bottom += t; }
+                {
+                    let mut bottom = rhs.fixed_rows_mut::<3>(3);
+                    bottom += t;
+                }
             }
         }
     }
 
-    /// An element's load at the step's solution `v`, and the anchor it leaves.
-    #[allow(clippy::too_many_arguments)]
-    fn load_of(
-        &self,
-        e: &Element,
-        env: usize,
-        hold: Hold,
-        h: f64,
-        v: &Vector6<f64>,
-        tip: &Body,
-        anchors: &mut Anchors,
-    ) -> Load {
+    /// A tie's, a twist's or a tilt's load at the step's solution `v`.
+    fn load_of(&self, e: &Element, h: f64, v: &Vector6<f64>, tip: &Body) -> Load {
         let zero = Load {
             point: tip.p,
             force: Vector3::zeros(),
@@ -490,56 +510,7 @@ impl ToolBody {
             anchor: None,
         };
         match e {
-            Element::Touch { touch, law } => {
-                if hold == Hold::Free {
-                    return Load {
-                        point: touch.point,
-                        ..zero
-                    };
-                }
-                let anchor = anchors.get(env, touch.slot);
-                let tf = self.touch_forces(touch, law, anchor, h, v);
-                let f_n = tf.f_n.max(0.0);
-                let r = touch.point - self.c;
-                let end = touch.point + point_map(&r) * v * h;
-                let (f_t, next) = match hold {
-                    Hold::Slip(dir) => {
-                        let f_t = -dir * (law.mu_k * f_n);
-                        (
-                            f_t,
-                            Anchor {
-                                point: end + f_t / law.k,
-                                slipping: true,
-                            },
-                        )
-                    }
-                    _ if law.mu_s > 0.0 => (
-                        tf.stick,
-                        anchor.map_or(
-                            Anchor {
-                                point: touch.point,
-                                slipping: false,
-                            },
-                            |a| Anchor {
-                                slipping: false,
-                                ..a
-                            },
-                        ),
-                    ),
-                    _ => (Vector3::zeros(), Anchor {
-                        point: touch.point,
-                        slipping: false,
-                    }),
-                };
-                anchors.record(env, touch.slot, (law.mu_s > 0.0).then_some(next));
-                Load {
-                    point: touch.point,
-                    force: touch.normal * f_n + f_t,
-                    torque: Vector3::zeros(),
-                    normal_force: f_n,
-                    anchor: Some(next),
-                }
-            }
+            Element::Touch { .. } => zero,
             Element::Tie {
                 point,
                 target,
@@ -586,44 +557,106 @@ impl ToolBody {
     }
 }
 
-/// A touch's linearized forces for one twist.
-struct TouchForces {
-    f_n: f64,
-    /// The presliding spring's force at the step's end, and with its damping.
-    elastic: Vector3<f64>,
-    stick: Vector3<f64>,
-}
-
-impl TouchForces {
-    /// Whether the touch pushes, and sticks or slips (the static cone while
-    /// sticking, the kinetic one while slipping).
-    fn hold(&self, law: &super::contact::Law, anchor: Option<Anchor>) -> Hold {
-        if self.f_n <= 0.0 {
-            return Hold::Free;
-        }
-        if law.mu_s <= 0.0 {
-            return Hold::Stick;
-        }
-        let slipping = anchor.is_some_and(|a| a.slipping);
-        let cap = if slipping { law.mu_k } else { law.mu_s } * self.f_n;
-        let s = self.elastic.norm();
-        if s <= cap {
-            Hold::Stick
-        } else {
-            Hold::Slip(-self.elastic / s)
-        }
-    }
-}
-
-/// Solve A x = b for the step's 6×6 system: by Cholesky when A is symmetric
-/// (no slipping contact, no tilt: then it is positive definite), else LU.
-fn solve6(a: Matrix6<f64>, b: &Vector6<f64>) -> Option<Vector6<f64>> {
+/// The inverse of the step's 6×6 matrix: by Cholesky when it is symmetric
+/// (no tilt: then it is positive definite), else LU.
+fn invert6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     // symmetric up to the round-off of its products (Cholesky reads the lower triangle)
     let symmetric = (0..6).all(|i| {
         (0..i).all(|j| (a[(i, j)] - a[(j, i)]).abs() <= 1e-12 * (a[(i, j)].abs() + a[(j, i)].abs()))
     });
     if symmetric && let Some(c) = a.cholesky() {
-        return Some(c.solve(b));
+        return Some(c.inverse());
     }
-    a.lu().solve(b)
+    a.try_inverse()
+}
+
+/// One touch in the step's complementarity problem: the contact velocity
+/// u = G V⁺ − g_s (normal, then two tangents, relative to the part), the
+/// forces λ = (normal, tangents), and the soft laws
+/// λ_n = k δ − (k h + c) u_n ≥ 0 and λ_t = −k d_t − (k h + c_t) u_t inside
+/// the cone |λ_t| ≤ μ λ_n (μ_s while the touch sticks, μ_k once it slips).
+#[derive(Clone, Debug)]
+pub(crate) struct Row {
+    env: usize,
+    slot: u8,
+    g: nalgebra::Matrix3x6<f64>,
+    /// A⁻¹ Gᵀ, and the diagonal block of the Delassus matrix G A⁻¹ Gᵀ plus the
+    /// laws' regularization R, inverted for the tangents.
+    ainv_gt: nalgebra::Matrix6x3<f64>,
+    w_nn: f64,
+    w_tt_inv: nalgebra::Matrix2<f64>,
+    /// u's offset (the part's velocity) and the laws' targets and regularizations.
+    g_s: Vector3<f64>,
+    target: Vector3<f64>,
+    r_n: f64,
+    r_t: f64,
+    mu: f64,
+    mu_k: f64,
+    k: f64,
+    lambda: Vector3<f64>,
+    /// The contact point, its normal and tangents, the anchor's part point and
+    /// the tool's material point, and whether the touch has friction.
+    point: Vector3<f64>,
+    frame: [Vector3<f64>; 3],
+    material: Vector3<f64>,
+    bm: nalgebra::Matrix3x6<f64>,
+    anchor: Anchor,
+    friction: bool,
+}
+
+impl Row {
+    /// Relax this row's forces against the twist `v` (Gauss–Seidel with the
+    /// projections onto λ_n ≥ 0 and the friction cone).
+    fn relax(&mut self, v: &Vector6<f64>) {
+        let u = self.g * v - self.g_s;
+        let res_n = u.x + self.r_n * self.lambda.x - self.target.x;
+        let ln = (self.lambda.x - res_n / (self.w_nn + self.r_n)).max(0.0);
+        self.lambda.x = ln;
+        if !self.friction {
+            return;
+        }
+        let res_t = nalgebra::Vector2::new(
+            u.y + self.r_t * self.lambda.y - self.target.y,
+            u.z + self.r_t * self.lambda.z - self.target.z,
+        );
+        let lt = nalgebra::Vector2::new(self.lambda.y, self.lambda.z) - self.w_tt_inv * res_t;
+        let cap = self.mu * ln;
+        let size = lt.norm();
+        let lt = if size > cap { lt * (cap / size) } else { lt };
+        self.lambda.y = lt.x;
+        self.lambda.z = lt.y;
+    }
+
+    /// The load this row's forces put on the tool, and the anchor they leave.
+    fn load(&self, h: f64, v: &Vector6<f64>, anchors: &mut Anchors) -> Load {
+        let [n, t1, t2] = self.frame;
+        let f_t = t1 * self.lambda.y + t2 * self.lambda.z;
+        if self.friction && self.lambda.x > 0.0 {
+            let slipping = f_t.norm() >= self.mu * self.lambda.x * (1.0 - 1e-9);
+            let anchor = if slipping {
+                // the part's point where the spring gives the kinetic level,
+                // from the tool's material at the step's end
+                let end = self.material + self.bm * v * h;
+                let f_k = f_t * (self.mu_k / self.mu);
+                Anchor {
+                    point: end + f_k / self.k,
+                    slipping: true,
+                    ..self.anchor
+                }
+            } else {
+                Anchor {
+                    slipping: false,
+                    ..self.anchor
+                }
+            };
+            anchors.record(self.env, self.slot, Some(anchor));
+        }
+        Load {
+            point: self.point,
+            force: n * self.lambda.x + f_t,
+            torque: Vector3::zeros(),
+            normal_force: self.lambda.x,
+            anchor: None,
+        }
+    }
 }

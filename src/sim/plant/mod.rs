@@ -52,13 +52,11 @@ pub(crate) enum Accel {
 }
 
 impl Accel {
-    /// self + a − b.
-    pub(crate) fn swap_actuation(&self, add: &Accel, sub: &Accel) -> Accel {
-        match (self, add, sub) {
-            (Accel::Rigid(l, r), Accel::Rigid(l1, r1), Accel::Rigid(l0, r0)) => {
-                Accel::Rigid(l + l1 - l0, r + r1 - r0)
-            }
-            (Accel::Arm(q), Accel::Arm(q1), Accel::Arm(q0)) => Accel::Arm(q + q1 - q0),
+    /// self + d.
+    pub(crate) fn plus(&self, d: &Accel) -> Accel {
+        match (self, d) {
+            (Accel::Rigid(l, r), Accel::Rigid(dl, dr)) => Accel::Rigid(l + dl, r + dr),
+            (Accel::Arm(q), Accel::Arm(dq)) => Accel::Arm(q + dq),
             _ => *self,
         }
     }
@@ -263,19 +261,34 @@ impl Plant {
         }
     }
 
-    /// The part of the accelerations that `held` alone gives (they are
-    /// linear in it): a new tick's actuation is added to the last evaluation
-    /// without evaluating the contacts again.
-    pub(crate) fn actuation_accel(&self, held: &Actuation) -> Accel {
-        match (self, held) {
-            (Plant::Rigid { body, inertial }, Actuation::Wrench(f, t)) => {
-                let still = Body { w: Vector3::zeros(), ..body.clone() };
-                let (a, alpha) = still.accel(inertial, f, t);
-                Accel::Rigid(a, alpha)
+    /// What replacing the held actuation `old` by `new` changes in the
+    /// accelerations (they are linear in it): a new tick's actuation is added
+    /// to the last evaluation without evaluating the contacts again.
+    pub(crate) fn actuation_delta(&self, new: &Actuation, old: &Actuation) -> Accel {
+        match (self, new, old) {
+            (
+                Plant::Rigid { body, inertial },
+                Actuation::Wrench(f1, t1),
+                Actuation::Wrench(f0, t0),
+            ) => {
+                let dt = t1 - t0;
+                let alpha = if dt == Vector3::zeros() {
+                    Vector3::zeros()
+                } else {
+                    let still = Body {
+                        w: Vector3::zeros(),
+                        ..body.clone()
+                    };
+                    still.accel(inertial, &Vector3::zeros(), &dt).1
+                };
+                Accel::Rigid((f1 - f0) / inertial.mass, alpha)
             }
-            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
+            (Plant::Arm { arm, .. }, Actuation::Joints(t1), Actuation::Joints(t0)) => {
                 let m = arm.inertia_at(arm.m, &arm.trig());
-                Accel::Arm(m.try_inverse().map_or(Vector2::zeros(), |inv| inv * tau))
+                Accel::Arm(
+                    m.try_inverse()
+                        .map_or(Vector2::zeros(), |inv| inv * (t1 - t0)),
+                )
             }
             _ => unreachable!("a plant is actuated as it is"),
         }

@@ -83,8 +83,12 @@ impl Body {
 
     /// Kinetic energy \[J\].
     pub(crate) fn energy(&self, m: &Inertial) -> f64 {
+        let linear = 0.5 * m.mass * self.v.norm_squared();
+        if self.w == Vector3::zeros() {
+            return linear;
+        }
         let wb = self.q.inverse_transform_vector(&self.w);
-        0.5 * m.mass * self.v.norm_squared() + 0.5 * wb.dot(&(m.inertia * wb))
+        linear + 0.5 * wb.dot(&(m.inertia * wb))
     }
 
     pub(crate) fn is_finite(&self) -> bool {

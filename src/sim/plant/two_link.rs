@@ -142,7 +142,12 @@ impl TwoLink {
 
     /// q̈ under joint torques and a force at the tip (world xy), at the
     /// configuration whose [`Trig`] is `t` and the current q̇.
-    pub(crate) fn accel_at(&self, t: &Trig, tau: &Vector2<f64>, f_tip: &Vector2<f64>) -> Vector2<f64> {
+    pub(crate) fn accel_at(
+        &self,
+        t: &Trig,
+        tau: &Vector2<f64>,
+        f_tip: &Vector2<f64>,
+    ) -> Vector2<f64> {
         let m = self.inertia_at(self.m, t);
         let rhs = tau + self.jacobian_at(t).transpose() * f_tip
             - self.coriolis_at(self.m, t)
@@ -186,7 +191,10 @@ impl TwoLink {
         } else {
             Vector2::zeros()
         };
-        motion + self.coriolis_at(self.m_hat, &t) + self.gravity_at(self.m_hat, &t) + j.transpose() * f
+        motion
+            + self.coriolis_at(self.m_hat, &t)
+            + self.gravity_at(self.m_hat, &t)
+            + j.transpose() * f
     }
 
     pub(crate) fn is_finite(&self) -> bool {
