@@ -7,9 +7,13 @@
 #
 # What to expect, from the geometry: the 1 mm chamfer of a 10.1 mm hole
 # catches a 10 mm peg only if |x0| < 1.05 mm (half the clearance plus the
-# chamfer); beyond it the peg lands on the part's top face and the insertion
-# fails. Friction and a tight clearance raise the lateral force the hybrid
-# controller has to servo out while sliding in.
+# chamfer); beyond it the peg's bottom face lands on the part's outer edge
+# and the insertion fails. Inside, the peg slides in, except where the hole
+# is tight and rough: on the chamfer the insert phase's torque servo (tx = ty
+# = 0 about the tip, Fig. 7-2a's assignment, right in the bore) rotates the
+# peg to null the chamfer's moment -r fz, and a peg that reaches two-point
+# contact tilted by more than the clearance ratio over mu wedges (Whitney
+# 1982) and the insert phase times out. tests/batch.rs checks both.
 seed: 2026
 cases:
   - task: peg_insertion.task

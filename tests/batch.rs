@@ -861,10 +861,15 @@ fn a_directory_runs_every_task_once_expecting_pass() {
 }
 
 #[test]
-fn the_peg_sweep_succeeds_exactly_where_the_chamfer_catches_the_peg() {
+fn the_peg_sweep_succeeds_where_the_chamfer_catches_the_peg_unless_it_wedges() {
     // a 10 mm peg meets the 1 mm chamfer of a hole of diameter D (or drops
-    // into the bore) only if |x0| < 1 mm + (D − 10 mm)/2; beyond, it lands on
-    // the part's top face and the lateral force aborts the insertion
+    // into the bore) only if |x0| < 1 mm + (D − 10 mm)/2; beyond, its bottom
+    // face lands on the part's outer edge and no insertion can follow the
+    // plan: every such case fails. Inside, the peg slides in, unless the
+    // torque servo, rotating the peg to null the chamfer's moment about its
+    // tip, brings it into two-point contact at a tilt above c/μ, where
+    // Whitney's wedging holds it: such a case times out in the insert phase
+    // (it is neither aborted nor diverged), and it needs a tight, rough hole
     let cases = batch::expand(&load("tasks/peg_sweep.yaml")).unwrap();
     let results = batch::execute(
         &cases,
@@ -873,38 +878,42 @@ fn the_peg_sweep_succeeds_exactly_where_the_chamfer_catches_the_peg() {
         |_, _| {},
     )
     .unwrap();
-    let (mut inside, mut outside) = (0, 0);
+    let (mut inside, mut outside, mut wedged, mut wrong) = (0, 0, 0, Vec::new());
+    let timeout = Expected::Fail(Some(FailReason::Timeout));
     for (c, r) in cases.iter().zip(&results) {
         let v = |path: &str| c.params.iter().find(|p| p.path == path).unwrap().number;
         let (x0, d) = (v("tool.peg.start[0]"), v("environment.hole.diameter"));
+        let mu = v("environment.hole.friction");
         let edge = 1.0 + (d - 10.0) / 2.0;
         let margin = x0.abs() - edge;
         if margin.abs() < 0.05 {
             continue; // within 50 µm of the edge, where the rim rides the corner
         }
-        if margin < 0.0 {
-            inside += 1;
-            assert_eq!(
-                r.outcome,
-                CaseOutcome::Pass,
-                "x0 {x0} mm, D {d} mm: {}",
-                r.ending_text()
-            );
-        } else {
+        // the clearance ratio over μ: the tilt above which two-point contact wedges
+        let wedge_tilt = (d - 10.0) / d / mu;
+        let ok = if margin > 0.0 {
             outside += 1;
-            assert_eq!(r.outcome, CaseOutcome::Fail, "x0 {x0} mm, D {d} mm");
-            // on the top face the lateral force trips the insert phase's abort
-            let abort = Expected::Fail(Some(FailReason::Abort));
-            assert!(
-                batch::meets(&abort, r),
-                "x0 {x0} mm, D {d} mm: {}",
+            r.outcome == CaseOutcome::Fail
+        } else {
+            inside += 1;
+            if r.outcome == CaseOutcome::Pass {
+                true
+            } else {
+                wedged += 1;
+                batch::meets(&timeout, r) && wedge_tilt < 0.02
+            }
+        };
+        if !ok {
+            wrong.push(format!(
+                "x0 {x0:.3} mm, D {d:.3} mm, mu {mu:.2}: {}",
                 r.ending_text()
-            );
+            ));
         }
     }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
     assert!(
-        inside > 100 && outside > 25,
-        "{inside} inside, {outside} outside"
+        inside > 100 && outside > 25 && wedged * 20 < inside,
+        "{inside} inside ({wedged} wedged), {outside} outside"
     );
 }
 

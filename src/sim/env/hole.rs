@@ -108,24 +108,8 @@ fn turn(c: f64, s: f64, d: f64) -> (f64, f64) {
 /// result is the (cos, sin) of the maximum.
 fn maximize(f: impl Fn(f64, f64) -> (f64, f64, f64)) -> (f64, f64) {
     let mut best = (1.0, 0.0, f64::NEG_INFINITY);
-    for (c0, s0) in [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-1.0, 0.0)] {
-        let (mut c, mut s) = (c0, s0);
-        let mut converged = false;
-        let (mut v, mut d1, mut d2) = f(c, s);
-        for _ in 0..12 {
-            let step = if d2 < -1e-300 {
-                -d1 / d2
-            } else {
-                0.25 * d1.signum()
-            };
-            let step = step.clamp(-0.5, 0.5);
-            (c, s) = turn(c, s, step);
-            (v, d1, d2) = f(c, s);
-            if step.abs() < 1e-12 {
-                converged = d2 <= 0.0;
-                break;
-            }
-        }
+    for start in [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-1.0, 0.0)] {
+        let (c, s, v, converged) = local_max(&f, start);
         if v > best.2 {
             best = (c, s, v);
         }
@@ -134,6 +118,27 @@ fn maximize(f: impl Fn(f64, f64) -> (f64, f64, f64)) -> (f64, f64) {
         }
     }
     (best.0, best.1)
+}
+
+/// Newton's local maximum of `f` (as in [`maximize`]) from the angle whose
+/// (cos, sin) is `start`: (cos, sin, value, whether it converged to a maximum).
+fn local_max(f: impl Fn(f64, f64) -> (f64, f64, f64), start: (f64, f64)) -> (f64, f64, f64, bool) {
+    let (mut c, mut s) = start;
+    let (mut v, mut d1, mut d2) = f(c, s);
+    for _ in 0..12 {
+        let step = if d2 < -1e-300 {
+            -d1 / d2
+        } else {
+            0.25 * d1.signum()
+        };
+        let step = step.clamp(-0.5, 0.5);
+        (c, s) = turn(c, s, step);
+        (v, d1, d2) = f(c, s);
+        if step.abs() < 1e-12 {
+            return (c, s, v, d2 <= 0.0);
+        }
+    }
+    (c, s, v, false)
 }
 
 impl Hole {
@@ -242,26 +247,46 @@ impl Hole {
                 -2.0 * (w1.dot(&w1) + w.dot(&w2)),
             )
         };
-        let (c, s) = maximize(f);
-        let e = point(c, s);
+        // the nearest edge point on the side the peg leans to; where that one
+        // lies beyond the peg's ends (its axis line, extended, passes the far
+        // side closer), the other side's local nearest point, and the deeper
+        let (c, s, ..) = local_max(&f, (1.0, 0.0));
+        let first = self.edge_touch(slot, point(c, s), b, &lean);
+        if first.1 {
+            return Some(first.0);
+        }
+        let (c, s, ..) = local_max(&f, (-1.0, 0.0));
+        let second = self.edge_touch(slot, point(c, s), b, &lean);
+        Some(if second.0.depth > first.0.depth {
+            second.0
+        } else {
+            first.0
+        })
+    }
+
+    /// The touch of edge point `e` on the peg: on its side, or its bottom
+    /// face where that is nearer, or (`false`: beyond the peg's ends) a
+    /// separation along its axis.
+    fn edge_touch(&self, slot: u8, e: Vector3<f64>, b: &Body, lean: &Vector3<f64>) -> (Touch, bool) {
+        let u = b.axis;
         let s = (e - b.p).dot(&u);
         if s <= 0.0 || s >= self.peg_length {
             // the edge is below the peg's bottom face or above its top
-            return Some(self.touch(slot, e, u, s.min(self.peg_length - s)));
+            return (self.touch(slot, e, u, s.min(self.peg_length - s)), false);
         }
         let w = (e - b.p) - u * s;
         let dist = w.norm();
         let side = self.peg_radius - dist;
         if side > 0.0 && s < side {
             // closer to the bottom face: the edge pushes the peg up its axis
-            return Some(self.touch(slot, e, u, s));
+            return (self.touch(slot, e, u, s), true);
         }
         let n = if dist > 1e-15 {
             -w / dist
         } else {
             -lean.normalize()
         };
-        Some(self.touch(slot, e, n, side))
+        (self.touch(slot, e, n, side), true)
     }
 
     pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>) {
@@ -366,6 +391,162 @@ impl Hole {
             && let Some(t) = self.edge(9, r_c, 0.0, b)
         {
             add(t);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::spec::{Contact, EnvSpec, Spanned, Uncertain};
+    use crate::sim::mechanism::contact::{self, Anchor};
+    use crate::source::Span;
+    use nalgebra::UnitQuaternion;
+
+    const R: f64 = 5.05e-3;
+    const C: f64 = 1e-3;
+    const RP: f64 = 5e-3;
+
+    fn hole(mu: f64) -> Hole {
+        let spec = HoleSpec {
+            position: [0.0; 3],
+            axis: [0.0, 0.0, 1.0],
+            diameter: 2.0 * R,
+            chamfer: C,
+            depth: 25e-3,
+        };
+        let k = Uncertain {
+            value: 1e7,
+            estimate: 1e7,
+            ratio_bounds: [1.0, 1.0],
+        };
+        let e = Environment {
+            name: "hole".into(),
+            contact: Contact {
+                stiffness: Spanned::new(k, Span::default()),
+                damping: 0.0,
+                friction: mu,
+                static_friction: mu,
+                max_force: None,
+                max_torque: None,
+            },
+            spec: EnvSpec::Hole(spec.clone()),
+            span: Span::default(),
+        };
+        let tool = Tool {
+            name: "peg".into(),
+            start: [0.0; 3],
+            rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            diameter: 2.0 * RP,
+            length: Some(0.04),
+            mass: 0.2,
+            inertia: [1e-5; 3],
+            center_of_mass: 0.02,
+            wrist: None,
+            span: Span::default(),
+        };
+        let law = Law {
+            k: 1e7,
+            c: 0.0,
+            c_t: 0.0,
+            mu_k: mu,
+            mu_s: mu,
+        };
+        Hole::new(&e, law, &spec, &tool).unwrap()
+    }
+
+    fn at(x: f64, z: f64, tilt: f64) -> Body {
+        // tilted about y: the axis leans toward −x for a positive tilt
+        let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -tilt);
+        Body {
+            p: Vector3::new(x, 0.0, z),
+            v: Vector3::zeros(),
+            w: Vector3::zeros(),
+            q,
+            axis: q * Vector3::z(),
+        }
+    }
+
+    fn slot(h: &Hole, b: &Body, slot: u8) -> Option<Touch> {
+        let mut out = Vec::new();
+        h.elements(b, &mut out);
+        out.into_iter().find_map(|p| match p.element {
+            Element::Touch { touch, .. } if touch.slot == slot => Some(touch),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn one_point_chamfer_contact_pushes_at_45_degrees_with_the_moment_minus_r_fz() {
+        // an upright peg 0.5 mm off axis, its rim 10 µm into the chamfer: the
+        // frictionless chamfer pushes along (−x + z)/√2, f_x/f_z = −1, and about
+        // the tip the moment is M_y = −r·f_z
+        let h = hole(0.0);
+        let x0 = 0.5e-3;
+        let rim = x0 + RP;
+        let surface = rim - (R + C); // the chamfer's height under the rim, z = ρ − R_c
+        let b = at(x0, surface - 10e-6 * 2f64.sqrt(), 0.0);
+        let t = slot(&h, &b, 0).expect("a chamfer contact");
+        assert!((t.depth - 10e-6).abs() < 1e-12, "{}", t.depth);
+        let law = h.law;
+        let p = contact::push(&law, &t, &b.p, &b.q, &Vector3::zeros(), None::<Anchor>);
+        let f = p.force;
+        assert!((f.x / f.z + 1.0).abs() < 1e-12 && f.y.abs() < 1e-12, "{f}");
+        let m = (t.point - b.p).cross(&f);
+        assert!((m.y + RP * f.z).abs() < 1e-12 * f.z, "{m} vs {}", -RP * f.z);
+    }
+
+    /// The height of the tip at which a peg tilted by θ (tip x0 off axis)
+    /// first touches the bore's edge with its side, by rigid geometry sampled
+    /// finely: the edge circle's least distance to the peg's axis line reaches r.
+    fn edge_onset(x0: f64, tilt: f64) -> f64 {
+        let u = Vector3::new(-tilt.sin(), 0.0, tilt.cos());
+        let clearance = |z: f64| {
+            let p = Vector3::new(x0, 0.0, z);
+            (0..200_000)
+                .map(|i| {
+                    let phi = std::f64::consts::TAU * f64::from(i) / 200_000.0;
+                    let e = Vector3::new(R * phi.cos(), R * phi.sin(), -C);
+                    let w = (e - p) - u * (e - p).dot(&u);
+                    // only where the edge is beside the peg, above its tip
+                    if (e - p).dot(&u) > 0.0 { w.norm() } else { f64::INFINITY }
+                })
+                .fold(f64::INFINITY, f64::min)
+                - RP
+        };
+        // from above (the tip at the edge: no side there yet) downwards
+        let (mut hi, mut lo) = (-C - 1e-6, -C - 20e-3);
+        for _ in 0..40 {
+            let mid = 0.5 * (hi + lo);
+            if clearance(mid) > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        0.5 * (hi + lo)
+    }
+
+    #[test]
+    fn the_edge_meets_a_tilted_peg_where_rigid_geometry_puts_it() {
+        let h = hole(0.2);
+        for deg in [1.0f64, 5.0, 10.0] {
+            let tilt = deg.to_radians();
+            // the peg leans against the +x wall at its rim, its side nears the −x edge
+            let x0 = R - RP * tilt.cos() - 1e-6;
+            let exact = edge_onset(x0, tilt);
+            let depth = |z: f64| slot(&h, &at(x0, z, tilt), 8).map_or(-1.0, |t| t.depth);
+            let (mut hi, mut lo) = (-C - 1e-6, -C - 20e-3);
+            for _ in 0..60 {
+                let mid = 0.5 * (hi + lo);
+                if depth(mid) <= 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let found = 0.5 * (hi + lo);
+            assert!((found - exact).abs() < 3e-6, "{deg}°: onset at {found} m, rigid geometry {exact} m");
         }
     }
 }

@@ -446,6 +446,19 @@ fn peg_in_bore(
     load: (Vector3<f64>, Vector3<f64>),
     t: f64,
 ) -> Vector3<f64> {
+    peg_in_bore_with(x, z, th, k, mu, load, t).0
+}
+
+/// [`peg_in_bore`], with the deepest penetration at the end.
+fn peg_in_bore_with(
+    x: f64,
+    z: f64,
+    th: f64,
+    k: f64,
+    mu: f64,
+    load: (Vector3<f64>, Vector3<f64>),
+    t: f64,
+) -> (Vector3<f64>, f64) {
     let soft = Wrist {
         lateral: 1e-6,
         axial: 1e-6,
@@ -477,8 +490,8 @@ fn peg_in_bore(
     let mut tb = ToolBody::new(&peg, &fl).unwrap();
     tb.external = load;
     let mut mech = Mechanism::new(body(p, 1e3, q), Some(tb), envs, Vector3::zeros());
-    run(&mut mech, &wrench(Vector3::zeros()), 2.5e-4, t);
-    mech.tool.as_ref().unwrap().tip().p
+    let a = run(&mut mech, &wrench(Vector3::zeros()), 2.5e-4, t);
+    (mech.tool.as_ref().unwrap().tip().p, a.deepest)
 }
 
 #[test]
@@ -537,4 +550,66 @@ fn a_wedged_peg_holds_its_push_below_mu_d_and_slides_in_above_it() {
             );
         }
     }
+}
+
+#[test]
+fn whitneys_one_point_contact_jams_above_one_over_mu_and_slides_below() {
+    // the rim on the +x wall 5 mm down, tilted 0.1° (two-point contact would
+    // need 57 mm): N = F_x, friction f up to μN at the rim point A = r (cos θ,
+    // sin θ) from the tip; the peg does not turn when M = r sin θ·N + r cos θ·f.
+    // Held (f = F_z) it stays iff F_z ≤ μ F_x; sliding (f = μ F_x) it goes in.
+    let (k, mu) = (1e8, 0.3);
+    let th: f64 = 0.1f64.to_radians();
+    let (x, z) = (R_BORE - R_PEG * th.cos(), -CHAMFER - 5e-3 - R_PEG * th.sin());
+    let (ax, az) = (R_PEG * th.cos(), R_PEG * th.sin());
+    let fz = 10.0;
+    let jam = 1.3 / mu * fz;
+    let m = az * jam + ax * fz;
+    let tip = peg_in_bore(x, z, th, k, mu, (Vector3::new(jam, 0.0, -fz), Vector3::new(0.0, m, 0.0)), 0.05);
+    assert!((tip.z - z).abs() < 5e-6, "jammed peg moved {}", tip.z - z);
+    let slide = 0.7 / mu * fz;
+    let m = az * slide + ax * mu * slide;
+    let tip = peg_in_bore(x, z, th, k, mu, (Vector3::new(slide, 0.0, -fz), Vector3::new(0.0, m, 0.0)), 0.05);
+    assert!(z - tip.z > 1e-3, "sliding peg moved only {}", z - tip.z);
+}
+
+#[test]
+fn whitneys_two_point_contact_jams_below_his_line_and_moves_above_it() {
+    // two-point contact, l = 5 mm > μd (no wedging): contact forces N_A at the
+    // rim (on the +x wall), N_B at the −x edge l above, friction up to μN at
+    // each. Holding F_z (down), F_x (toward A) and M (about y at the tip)
+    // needs N_A = F_x + N_B, f_A + f_B = F_z and M = r f_A − r f_B − l N_B;
+    // the largest M is reached at the cones' edges with the least N_B,
+    // Whitney's line M/(r F_z) = μX(1 + λ) − λ, X = F_x/F_z, λ = l/(μd). Below
+    // it the peg jams; above it the contacts cannot hold it and it moves
+    // (tested 0.1·r·F_z either side of the line).
+    let (k, mu, l) = (1e8, 0.3, 5e-3);
+    let (x, z, th) = two_point(l, R_BORE);
+    let (r, d, fz) = (R_PEG, 2.0 * R_PEG, 10.0);
+    let lambda = l / (mu * d);
+    for fx in [0.0, 5.0] {
+        let line = (mu * fx / fz * (1.0 + lambda) - lambda) * r * fz;
+        for (m, holds) in [(line - 0.1 * r * fz, true), (line + 0.1 * r * fz, false)] {
+            let tip = peg_in_bore(x, z, th, k, mu, (Vector3::new(fx, 0.0, -fz), Vector3::new(0.0, m, 0.0)), 0.05);
+            let moved = (tip - Vector3::new(x, 0.0, z)).norm();
+            if holds {
+                assert!(moved < 5e-6, "F_x {fx}, M {m}: moved {moved} below the line {line}");
+            } else {
+                assert!(moved > 5e-5, "F_x {fx}, M {m}: moved only {moved} above the line {line}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_rigid_part_deforms_less_than_five_percent_of_the_clearance_at_the_force_limit() {
+    // the peg pushed sideways into the bore's wall with the plant's 60 N, on
+    // the example's 5e7 N/m part: 1.2 µm, within 5 % of the 50 µm radial clearance
+    let (k, mu) = (5e7, 0.2);
+    let th = 0.0;
+    let (x, z) = (R_BORE - R_PEG, -CHAMFER - 8e-3);
+    let soft = (Vector3::new(60.0, 0.0, 0.0), Vector3::zeros());
+    let (_, penetration) = peg_in_bore_with(x - 1e-6, z, th, k, mu, soft, 0.05);
+    assert!(penetration > 0.0 && penetration < 0.05 * (R_BORE - R_PEG), "{penetration}");
+    assert!((penetration - 60.0 / k).abs() < 0.05 * 60.0 / k, "{penetration} vs {}", 60.0 / k);
 }
