@@ -609,3 +609,5 @@ fn event(start: &[Depth], end: &[Depth]) -> Option<Event> {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod joint_tests;

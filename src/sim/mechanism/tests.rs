@@ -15,7 +15,7 @@ use crate::source::Span;
 use nalgebra::{Matrix3, UnitQuaternion, Vector2};
 use std::f64::consts::PI;
 
-fn env(name: &str, k: f64, c: f64, mu_k: f64, mu_s: f64, spec: EnvSpec) -> Environment {
+pub(super) fn env(name: &str, k: f64, c: f64, mu_k: f64, mu_s: f64, spec: EnvSpec) -> Environment {
     Environment {
         name: name.into(),
         contact: Contact {
@@ -38,11 +38,11 @@ fn env(name: &str, k: f64, c: f64, mu_k: f64, mu_s: f64, spec: EnvSpec) -> Envir
     }
 }
 
-fn plane(point: [f64; 3], normal: [f64; 3]) -> EnvSpec {
+pub(super) fn plane(point: [f64; 3], normal: [f64; 3]) -> EnvSpec {
     EnvSpec::Plane(HalfSpaceSpec { point, normal })
 }
 
-fn tool(diameter: f64, length: f64, mass: f64, wrist: Option<Wrist>) -> Tool {
+pub(super) fn tool(diameter: f64, length: f64, mass: f64, wrist: Option<Wrist>) -> Tool {
     Tool {
         name: "t".into(),
         start: [0.0; 3],
@@ -57,7 +57,7 @@ fn tool(diameter: f64, length: f64, mass: f64, wrist: Option<Wrist>) -> Tool {
     }
 }
 
-fn body(p: Vector3<f64>, mass: f64, q: UnitQuaternion<f64>) -> Plant {
+pub(super) fn body(p: Vector3<f64>, mass: f64, q: UnitQuaternion<f64>) -> Plant {
     Plant::Rigid {
         body: Rigid::at_rest(p, q),
         inertial: Inertial {
@@ -67,12 +67,12 @@ fn body(p: Vector3<f64>, mass: f64, q: UnitQuaternion<f64>) -> Plant {
     }
 }
 
-fn wrench(f: Vector3<f64>) -> Actuation {
+pub(super) fn wrench(f: Vector3<f64>) -> Actuation {
     Actuation::Wrench(f, Vector3::zeros())
 }
 
 /// Run for `t` seconds in steps of h under a held actuation.
-fn run(m: &mut Mechanism, held: &Actuation, h: f64, t: f64) -> Eval {
+pub(super) fn run(m: &mut Mechanism, held: &Actuation, h: f64, t: f64) -> Eval {
     let mut a = m.evaluate(held);
     for _ in 0..(t / h).round() as usize {
         a = m.step(held, h, &a);
