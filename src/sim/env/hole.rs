@@ -250,12 +250,12 @@ impl Hole {
         // the nearest edge point on the side the peg leans to; where that one
         // lies beyond the peg's ends (its axis line, extended, passes the far
         // side closer), the other side's local nearest point, and the deeper
-        let (c, s, ..) = local_max(&f, (1.0, 0.0));
+        let (c, s, ..) = local_max(f, (1.0, 0.0));
         let first = self.edge_touch(slot, point(c, s), b, &lean);
         if first.1 {
             return Some(first.0);
         }
-        let (c, s, ..) = local_max(&f, (-1.0, 0.0));
+        let (c, s, ..) = local_max(f, (-1.0, 0.0));
         let second = self.edge_touch(slot, point(c, s), b, &lean);
         Some(if second.0.depth > first.0.depth {
             second.0
@@ -267,7 +267,13 @@ impl Hole {
     /// The touch of edge point `e` on the peg: on its side, or its bottom
     /// face where that is nearer, or (`false`: beyond the peg's ends) a
     /// separation along its axis.
-    fn edge_touch(&self, slot: u8, e: Vector3<f64>, b: &Body, lean: &Vector3<f64>) -> (Touch, bool) {
+    fn edge_touch(
+        &self,
+        slot: u8,
+        e: Vector3<f64>,
+        b: &Body,
+        lean: &Vector3<f64>,
+    ) -> (Touch, bool) {
         let u = b.axis;
         let s = (e - b.p).dot(&u);
         if s <= 0.0 || s >= self.peg_length {
@@ -509,7 +515,11 @@ mod tests {
                     let e = Vector3::new(R * phi.cos(), R * phi.sin(), -C);
                     let w = (e - p) - u * (e - p).dot(&u);
                     // only where the edge is beside the peg, above its tip
-                    if (e - p).dot(&u) > 0.0 { w.norm() } else { f64::INFINITY }
+                    if (e - p).dot(&u) > 0.0 {
+                        w.norm()
+                    } else {
+                        f64::INFINITY
+                    }
                 })
                 .fold(f64::INFINITY, f64::min)
                 - RP
@@ -546,7 +556,10 @@ mod tests {
                 }
             }
             let found = 0.5 * (hi + lo);
-            assert!((found - exact).abs() < 3e-6, "{deg}°: onset at {found} m, rigid geometry {exact} m");
+            assert!(
+                (found - exact).abs() < 3e-6,
+                "{deg}°: onset at {found} m, rigid geometry {exact} m"
+            );
         }
     }
 }

@@ -21,7 +21,9 @@ mod surface;
 pub(crate) use half_space::HalfSpace;
 pub(crate) use hole::Hole;
 pub(crate) use revolute::Revolute;
-pub(crate) use screw::{J_SCREW, Screw};
+#[cfg(test)]
+pub(crate) use screw::J_SCREW;
+pub(crate) use screw::Screw;
 pub(crate) use slider::Slider;
 pub(crate) use surface::Surface;
 

@@ -17,18 +17,37 @@ const K_BIT: f64 = 1e4;
 /// already carry them (the screw turned back by τ/K_twist). Returns the
 /// screw's turn after `t` from that start \[rad\].
 fn screw_turn(spec: ScrewSpec, push: f64, torque: f64, t: f64) -> f64 {
-    let e = env("screw", K_BIT, 2.0 * (K_BIT * 1.0f64).sqrt(), 0.3, 0.3, EnvSpec::Screw(spec.clone()));
+    let e = env(
+        "screw",
+        K_BIT,
+        2.0 * (K_BIT * 1.0f64).sqrt(),
+        0.3,
+        0.3,
+        EnvSpec::Screw(spec.clone()),
+    );
     let bit = tool(3e-3, 0.06, 0.0, None);
     let mut envs = vec![Env::new(&e, &bit, 1.0, Vector3::zeros()).unwrap()];
     // the recess passes τ from the bit to the screw through its torsion spring
     let phi0 = -torque / 2.0;
-    let Env::Screw(s) = &mut envs[0] else { unreachable!() };
+    let Env::Screw(s) = &mut envs[0] else {
+        unreachable!()
+    };
     s.joint.q = phi0;
     let z = spec.pitch * phi0 - push / K_BIT;
-    let mut m = Mechanism::new(body(Vector3::new(0.0, 0.0, z), 1.0, UnitQuaternion::identity()), None, envs, Vector3::zeros());
-    let held = Actuation::Wrench(Vector3::new(0.0, 0.0, -push), Vector3::new(0.0, 0.0, torque));
+    let mut m = Mechanism::new(
+        body(Vector3::new(0.0, 0.0, z), 1.0, UnitQuaternion::identity()),
+        None,
+        envs,
+        Vector3::zeros(),
+    );
+    let held = Actuation::Wrench(
+        Vector3::new(0.0, 0.0, -push),
+        Vector3::new(0.0, 0.0, torque),
+    );
     run(&mut m, &held, 1e-4, t);
-    let Env::Screw(s) = &m.envs[0] else { unreachable!() };
+    let Env::Screw(s) = &m.envs[0] else {
+        unreachable!()
+    };
     s.joint.q - phi0
 }
 
@@ -60,10 +79,17 @@ fn a_frictionless_steep_thread_reacts_the_reciprocal_torque_within_one_percent()
     let out = screw_turn(spec.clone(), push, 1.01 * hold, 0.5);
     let inwards = screw_turn(spec, push, 0.99 * hold, 0.5);
     assert!(out > 0.0 && inwards < 0.0, "out {out}, in {inwards}");
-    assert!(still.abs() < 0.1 * out.abs().min(inwards.abs()), "held at {still} rad; ±1 % turns {out}, {inwards}");
+    assert!(
+        still.abs() < 0.1 * out.abs().min(inwards.abs()),
+        "held at {still} rad; ±1 % turns {out}, {inwards}"
+    );
     // the 1 % imbalance accelerates plant and screw together: Δτ/(I + J_s + m p²) t²/2
-    let expected = 0.01 * hold / (0.01 + crate::sim::env::J_SCREW + spec_pitch_sq(0.02)) * 0.25 / 2.0;
-    assert!((out - expected).abs() < 0.1 * expected, "out {out} rad vs {expected}");
+    let expected =
+        0.01 * hold / (0.01 + crate::sim::env::J_SCREW + spec_pitch_sq(0.02)) * 0.25 / 2.0;
+    assert!(
+        (out - expected).abs() < 0.1 * expected,
+        "out {out} rad vs {expected}"
+    );
 }
 
 fn spec_pitch_sq(lead_per_rev: f64) -> f64 {
@@ -90,8 +116,16 @@ fn the_thread_friction_torque_grows_with_the_axial_load_as_declared() {
             let held = screw_turn(spec.clone(), push, sign * 0.97 * breakaway, 0.3);
             let turned = screw_turn(spec.clone(), push, sign * 1.03 * breakaway, 0.3);
             let presliding = 1.2 * friction / (crate::sim::env::J_SCREW * JOINT_RATE * JOINT_RATE);
-            assert!(held.abs() < presliding, "F {push} N, {:.4} N·m: turned {held} rad", 0.97 * breakaway);
-            assert!(sign * turned > 5.0 * presliding, "F {push} N, {:.4} N·m: turned only {turned} rad", 1.03 * breakaway);
+            assert!(
+                held.abs() < presliding,
+                "F {push} N, {:.4} N·m: turned {held} rad",
+                0.97 * breakaway
+            );
+            assert!(
+                sign * turned > 5.0 * presliding,
+                "F {push} N, {:.4} N·m: turned only {turned} rad",
+                1.03 * breakaway
+            );
         }
     }
 }
@@ -102,17 +136,36 @@ fn the_thread_friction_torque_grows_with_the_axial_load_as_declared() {
 /// the plant's speed) after `t`.
 fn drawer(spec: SliderSpec, s: f64, pull: Option<f64>, t: f64) -> (f64, f64, f64) {
     let k = 5e4;
-    let e = env("drawer", k, 2.0 * (k * 10.0f64).sqrt(), 0.0, 0.0, EnvSpec::Slider(SliderSpec { start: s, ..spec.clone() }));
+    let e = env(
+        "drawer",
+        k,
+        2.0 * (k * 10.0f64).sqrt(),
+        0.0,
+        0.0,
+        EnvSpec::Slider(SliderSpec {
+            start: s,
+            ..spec.clone()
+        }),
+    );
     let hand = tool(0.02, 0.1, 0.0, None);
     let envs = vec![Env::new(&e, &hand, 1.0, Vector3::zeros()).unwrap()];
     let a = Vector3::from(spec.axis);
     let at = Vector3::from(spec.position) + a * s;
     let mass = if pull.is_some() { 1.0 } else { 1e9 };
-    let mut m = Mechanism::new(body(at, mass, UnitQuaternion::identity()), None, envs, Vector3::zeros());
+    let mut m = Mechanism::new(
+        body(at, mass, UnitQuaternion::identity()),
+        None,
+        envs,
+        Vector3::zeros(),
+    );
     let held = Actuation::Wrench(a * pull.unwrap_or(0.0), Vector3::zeros());
     let ev = run(&mut m, &held, 1e-4, t);
-    let Env::Slider(d) = &m.envs[0] else { unreachable!() };
-    let Plant::Rigid { body, .. } = &m.plant else { unreachable!() };
+    let Env::Slider(d) = &m.envs[0] else {
+        unreachable!()
+    };
+    let Plant::Rigid { body, .. } = &m.plant else {
+        unreachable!()
+    };
     (d.joint.q, ev.contact.0.dot(&a), body.v.norm())
 }
 
@@ -138,7 +191,10 @@ fn a_drawers_return_spring_pulls_back_with_preload_plus_k_times_travel() {
         let (travel, grip, _) = drawer(drawer_spec(), s, None, 0.5);
         // at the travel it rests at: the grip's spring gives a little
         let spring = 5.0 + 200.0 * travel;
-        assert!((grip + spring).abs() < 1e-3 * spring, "travel {s}: grip {grip} N vs {spring}");
+        assert!(
+            (grip + spring).abs() < 1e-3 * spring,
+            "travel {s}: grip {grip} N vs {spring}"
+        );
         // where the grip's spring k_g balances the drawer's: k_g (s − x) = 5 + 200 x
         let rest = (5e4 * s - 5.0) / (5e4 + 200.0);
         assert!((travel - rest).abs() < 1e-6, "{travel} vs {rest}");
@@ -164,7 +220,11 @@ fn hinge_spec(gravity_mass: f64) -> HingeSpec {
         angle: 0.0,
         zero: [1.0, 0.0, 0.0],
         mass: gravity_mass,
-        inertia: if gravity_mass > 0.0 { gravity_mass * 0.16 / 3.0 } else { 0.05 },
+        inertia: if gravity_mass > 0.0 {
+            gravity_mass * 0.16 / 3.0
+        } else {
+            0.05
+        },
         joint_friction: 0.0,
         spring: 2.0,
         preload: 0.5,
@@ -176,18 +236,44 @@ fn hinge_spec(gravity_mass: f64) -> HingeSpec {
 /// with `push` \[N\] along the handle's tangent there by a 1 kg plant), the
 /// hinge under gravity g (the plant feels none); returns (the angle, the
 /// grip's force on the tool, the plant's speed) after `t`.
-fn hinge(spec: HingeSpec, theta: f64, push: Option<f64>, g: Vector3<f64>, t: f64) -> (f64, Vector3<f64>, f64) {
+fn hinge(
+    spec: HingeSpec,
+    theta: f64,
+    push: Option<f64>,
+    g: Vector3<f64>,
+    t: f64,
+) -> (f64, Vector3<f64>, f64) {
     let k = 5e4;
-    let e = env("door", k, 2.0 * (k * 10.0f64).sqrt(), 0.0, 0.0, EnvSpec::Hinge(HingeSpec { angle: theta, ..spec.clone() }));
+    let e = env(
+        "door",
+        k,
+        2.0 * (k * 10.0f64).sqrt(),
+        0.0,
+        0.0,
+        EnvSpec::Hinge(HingeSpec {
+            angle: theta,
+            ..spec.clone()
+        }),
+    );
     let hand = tool(0.02, 0.1, 0.0, None);
     let envs = vec![Env::new(&e, &hand, 1.0, g).unwrap()];
-    let (_, h, tangent) = crate::model::spec::handle_on(spec.position, spec.axis, spec.zero, spec.radius, theta);
+    let (_, h, tangent) =
+        crate::model::spec::handle_on(spec.position, spec.axis, spec.zero, spec.radius, theta);
     let mass = if push.is_some() { 1.0 } else { 1e9 };
-    let mut m = Mechanism::new(body(h, mass, UnitQuaternion::identity()), None, envs, Vector3::zeros());
+    let mut m = Mechanism::new(
+        body(h, mass, UnitQuaternion::identity()),
+        None,
+        envs,
+        Vector3::zeros(),
+    );
     let held = Actuation::Wrench(tangent * push.unwrap_or(0.0), Vector3::zeros());
     let ev = run(&mut m, &held, 1e-4, t);
-    let Env::Revolute(r) = &m.envs[0] else { unreachable!() };
-    let Plant::Rigid { body, .. } = &m.plant else { unreachable!() };
+    let Env::Revolute(r) = &m.envs[0] else {
+        unreachable!()
+    };
+    let Plant::Rigid { body, .. } = &m.plant else {
+        unreachable!()
+    };
     (r.joint.q, ev.contact.0, body.v.norm())
 }
 
@@ -208,11 +294,18 @@ fn a_hinges_return_spring_and_weight_are_what_the_grip_holds() {
         let spring = 0.5 + 2.0 * angle;
         // the handle pulls the tool with −F where F is what turns the hinge
         let turning = (radial * 0.4).cross(&(-grip)).dot(&a);
-        assert!((turning - (spring - weight)).abs() < 1e-3 * spring.abs().max(1.0), "m {mass}, θ {theta}: grip turns {turning} N·m vs {}", spring - weight);
+        assert!(
+            (turning - (spring - weight)).abs() < 1e-3 * spring.abs().max(1.0),
+            "m {mass}, θ {theta}: grip turns {turning} N·m vs {}",
+            spring - weight
+        );
         // and the grip holds it tangentially (along the chord the handle
         // moved on, half its small turn off the tangent): the pivot, not the
         // grip, carries the radial load
-        assert!((grip - tangent * grip.dot(&tangent)).norm() < 1e-3 * grip.norm(), "m {mass}, θ {theta}: {grip} {tangent}");
+        assert!(
+            (grip - tangent * grip.dot(&tangent)).norm() < 1e-3 * grip.norm(),
+            "m {mass}, θ {theta}: {grip} {tangent}"
+        );
         assert!((angle - theta).abs() < 1e-3, "{angle}");
     }
 }

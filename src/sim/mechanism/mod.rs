@@ -502,8 +502,7 @@ impl Mechanism {
                 self.anchors.begin();
                 tool.step(
                     h,
-                    &f0,
-                    &f1,
+                    (&f0, &f1),
                     &self.elements,
                     &mut self.anchors,
                     &g,
@@ -608,6 +607,6 @@ fn event(start: &[Depth], end: &[Depth]) -> Option<Event> {
 }
 
 #[cfg(test)]
-mod tests;
-#[cfg(test)]
 mod joint_tests;
+#[cfg(test)]
+mod tests;

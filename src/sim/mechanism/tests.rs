@@ -560,16 +560,35 @@ fn whitneys_one_point_contact_jams_above_one_over_mu_and_slides_below() {
     // Held (f = F_z) it stays iff F_z ≤ μ F_x; sliding (f = μ F_x) it goes in.
     let (k, mu) = (1e8, 0.3);
     let th: f64 = 0.1f64.to_radians();
-    let (x, z) = (R_BORE - R_PEG * th.cos(), -CHAMFER - 5e-3 - R_PEG * th.sin());
+    let (x, z) = (
+        R_BORE - R_PEG * th.cos(),
+        -CHAMFER - 5e-3 - R_PEG * th.sin(),
+    );
     let (ax, az) = (R_PEG * th.cos(), R_PEG * th.sin());
     let fz = 10.0;
     let jam = 1.3 / mu * fz;
     let m = az * jam + ax * fz;
-    let tip = peg_in_bore(x, z, th, k, mu, (Vector3::new(jam, 0.0, -fz), Vector3::new(0.0, m, 0.0)), 0.05);
+    let tip = peg_in_bore(
+        x,
+        z,
+        th,
+        k,
+        mu,
+        (Vector3::new(jam, 0.0, -fz), Vector3::new(0.0, m, 0.0)),
+        0.05,
+    );
     assert!((tip.z - z).abs() < 5e-6, "jammed peg moved {}", tip.z - z);
     let slide = 0.7 / mu * fz;
     let m = az * slide + ax * mu * slide;
-    let tip = peg_in_bore(x, z, th, k, mu, (Vector3::new(slide, 0.0, -fz), Vector3::new(0.0, m, 0.0)), 0.05);
+    let tip = peg_in_bore(
+        x,
+        z,
+        th,
+        k,
+        mu,
+        (Vector3::new(slide, 0.0, -fz), Vector3::new(0.0, m, 0.0)),
+        0.05,
+    );
     assert!(z - tip.z > 1e-3, "sliding peg moved only {}", z - tip.z);
 }
 
@@ -590,12 +609,26 @@ fn whitneys_two_point_contact_jams_below_his_line_and_moves_above_it() {
     for fx in [0.0, 5.0] {
         let line = (mu * fx / fz * (1.0 + lambda) - lambda) * r * fz;
         for (m, holds) in [(line - 0.1 * r * fz, true), (line + 0.1 * r * fz, false)] {
-            let tip = peg_in_bore(x, z, th, k, mu, (Vector3::new(fx, 0.0, -fz), Vector3::new(0.0, m, 0.0)), 0.05);
+            let tip = peg_in_bore(
+                x,
+                z,
+                th,
+                k,
+                mu,
+                (Vector3::new(fx, 0.0, -fz), Vector3::new(0.0, m, 0.0)),
+                0.05,
+            );
             let moved = (tip - Vector3::new(x, 0.0, z)).norm();
             if holds {
-                assert!(moved < 5e-6, "F_x {fx}, M {m}: moved {moved} below the line {line}");
+                assert!(
+                    moved < 5e-6,
+                    "F_x {fx}, M {m}: moved {moved} below the line {line}"
+                );
             } else {
-                assert!(moved > 5e-5, "F_x {fx}, M {m}: moved only {moved} above the line {line}");
+                assert!(
+                    moved > 5e-5,
+                    "F_x {fx}, M {m}: moved only {moved} above the line {line}"
+                );
             }
         }
     }
@@ -610,6 +643,13 @@ fn a_rigid_part_deforms_less_than_five_percent_of_the_clearance_at_the_force_lim
     let (x, z) = (R_BORE - R_PEG, -CHAMFER - 8e-3);
     let soft = (Vector3::new(60.0, 0.0, 0.0), Vector3::zeros());
     let (_, penetration) = peg_in_bore_with(x - 1e-6, z, th, k, mu, soft, 0.05);
-    assert!(penetration > 0.0 && penetration < 0.05 * (R_BORE - R_PEG), "{penetration}");
-    assert!((penetration - 60.0 / k).abs() < 0.05 * 60.0 / k, "{penetration} vs {}", 60.0 / k);
+    assert!(
+        penetration > 0.0 && penetration < 0.05 * (R_BORE - R_PEG),
+        "{penetration}"
+    );
+    assert!(
+        (penetration - 60.0 / k).abs() < 0.05 * 60.0 / k,
+        "{penetration} vs {}",
+        60.0 / k
+    );
 }

@@ -234,15 +234,14 @@ impl ToolBody {
         (w.k_t.max() / m).sqrt().max((w.k_r.max() / i).sqrt())
     }
 
-    /// One backward-Euler step of h to the flange's pose `f` at the step's end
-    /// (its twist there), under the parts' elements at the start (`elements`,
+    /// One backward-Euler step of h as the flange moves from `f0` to `f` (its
+    /// pose and twist at the step's end), under the parts' elements at the start (`elements`,
     /// with their environments) and gravity. Returns each element's load over
     /// the step, in the order given, and records the friction anchors.
     pub(crate) fn step(
         &mut self,
         h: f64,
-        f0: &Flange,
-        f: &Flange,
+        (f0, f): (&Flange, &Flange),
         elements: &[(usize, Placed)],
         anchors: &mut Anchors,
         gravity: &Vector3<f64>,
