@@ -918,6 +918,76 @@ fn the_peg_sweep_succeeds_where_the_chamfer_catches_the_peg_unless_it_wedges() {
 }
 
 #[test]
+fn the_jamming_sweep_fails_where_whitneys_conditions_put_wedging_and_jamming() {
+    // tasks/peg_jamming.task: a 10 mm peg (d) in a 10.1 mm hole (D), c = (D −
+    // d)/D, an RCC wrist centred at the tip (lateral K_x = 24 N/mm, rocking
+    // K_θ = 30 N·m/rad), driven down by position control, aborting at F = 50 N.
+    // Whitney (1982), quasi-static, each condition derived independently:
+    // - wedging needs the two contacts' friction cones to overlap, l < μ d at
+    //   the first two-point contact l₀ = c D/θ₀: θ₀ > c/μ. It is necessary,
+    //   not sufficient (the peg must be driven into the wedge); we expect
+    //   every case beyond twice that tilt to stick;
+    // - two-point jamming: deeper in, the bore straightens the peg to θ = c D/l
+    //   and the wrist pushes back with M = K_θ (θ₀ − θ); the contacts carry
+    //   N = M/l each and the push needed, 2 μ N, peaks at l = 2 l₀ at
+    //   F₂ = μ K_θ θ₀²/(2 c D);
+    // - chamfer jamming (one-point): the chamfer must push the tip over by s =
+    //   |x₀| − (D − d)/2 against the wrist, F_x = K_x s, which on a 45° face
+    //   with friction takes F₁ = F_x (1 + μ)/(1 − μ).
+    // A case passes where none can happen (θ₀ < 0.8 c/μ, F₂ and F₁ below 0.8
+    // F); fails where any must (θ₀ > 2 c/μ, F₂ > 1.6 F, F₁ > 1.25 F: F₂ is a
+    // peak estimate that neglects the wrist's lateral give); between, either.
+    let cases = batch::expand(&load("tasks/peg_jamming.yaml")).unwrap();
+    assert!(cases.len() >= 200);
+    let results = batch::execute(
+        &cases,
+        0,
+        |c| batch::run_case(c, &batch::RunOptions::default()),
+        |_, _| {},
+    )
+    .unwrap();
+    let (d, big_d, k_theta, k_x, limit) = (10e-3, 10.1e-3, 30.0, 24e3, 50.0);
+    let c = (big_d - d) / big_d;
+    let (mut passes, mut wedges, mut jams, mut wrong) = (0, 0, 0, Vec::new());
+    for (case, r) in cases.iter().zip(&results) {
+        let v = |path: &str| case.params.iter().find(|p| p.path == path).unwrap().number;
+        let mu = v("environment.hole.friction");
+        let theta = v("tool.peg.orientation[1]").to_radians();
+        let x0 = v("tool.peg.start[0]") * 1e-3;
+        let two_point = mu * k_theta * theta * theta / (2.0 * c * big_d);
+        let chamfer = k_x * (x0.abs() - (big_d - d) / 2.0).max(0.0) * (1.0 + mu) / (1.0 - mu);
+        let wedge = theta / (c / mu);
+        let failed = r.outcome == CaseOutcome::Fail;
+        let predicted = if wedge > 2.0 {
+            wedges += 1;
+            Some(true)
+        } else if two_point > 1.6 * limit || chamfer > 1.25 * limit {
+            jams += 1;
+            Some(true)
+        } else if wedge < 0.8 && two_point < 0.8 * limit && chamfer < 0.8 * limit {
+            passes += 1;
+            Some(false)
+        } else {
+            None
+        };
+        if predicted.is_some_and(|p| p != failed) {
+            wrong.push(format!(
+                "mu {mu:.2}, tilt {:.2} deg, x0 {:.2} mm: {} (θ/(c/μ) {wedge:.2}, F2 {two_point:.0} N, F1 {chamfer:.0} N)",
+                theta.to_degrees(),
+                x0 * 1e3,
+                r.ending_text()
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    // each region is mapped, not just one
+    assert!(
+        passes > 40 && wedges > 30 && jams > 20,
+        "{passes} free, {wedges} wedging, {jams} jamming"
+    );
+}
+
+#[test]
 fn the_force_robustness_grid_has_the_chapters_two_edges() {
     // the grid entry of tasks/force_robustness.yaml: k^/k over 1/4..4, m^/m over 2/3..3/2
     let m = load("tasks/force_robustness.yaml");

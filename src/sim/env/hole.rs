@@ -15,6 +15,10 @@
 //! to), for any tilt:
 //! * slot 0, **rim on the chamfer**: the rim point deepest below the cone,
 //!   the maximum of ρ − z (normal (ẑ − ρ̂)/√2, depth (ρ − R_c − z)/√2);
+//!   just below the chamfer's end, outside the bore, the part is the
+//!   intersection of the cone's and the wall's half-spaces (a convex edge),
+//!   and the point is pushed out along the nearer one (the wall's only when
+//!   slot 4 does not already push it);
 //! * slots 1–3, **rim on the top face**: the rim's lowest point and the points
 //!   ±120° from it, a tripod for a peg landing flat (normal ẑ);
 //! * slot 4, **rim on the bore wall**: the rim point farthest from the axis,
@@ -67,6 +71,28 @@ impl Rim {
             self.p + (self.w1 * c + self.w2 * s) * self.r,
             (self.w2 * c - self.w1 * s) * self.r,
         )
+    }
+
+    /// The rim's points at the height `z` along the hole's axis `a` (from the
+    /// hole's origin `o`): none, or the two where the tilted circle crosses
+    /// that plane.
+    fn crossings(&self, o: &Vector3<f64>, a: &Vector3<f64>, z: f64) -> Vec<Vector3<f64>> {
+        // z(φ) = z_0 + A cos φ + B sin φ
+        let (z0, ca, cb) = (
+            (self.p - o).dot(a),
+            self.w1.dot(a) * self.r,
+            self.w2.dot(a) * self.r,
+        );
+        let m = ca.hypot(cb);
+        let k = z - z0;
+        if m < 1e-15 || k.abs() > m {
+            return Vec::new();
+        }
+        let (base, spread) = (cb.atan2(ca), (k / m).acos());
+        [base + spread, base - spread]
+            .into_iter()
+            .map(|phi| self.at(phi.cos(), phi.sin()).0)
+            .collect()
     }
 
     /// The rim whose angle 0 points along d (projected on the rim's plane).
@@ -191,8 +217,14 @@ impl Hole {
     }
 
     /// The rim point maximizing α·ρ − β·z (the rim's angle 0 on the side the
-    /// peg leans to).
-    fn rim_extreme(&self, rim: &Rim, alpha: f64, beta: f64) -> Vector3<f64> {
+    /// peg leans to): the global maximum, or the local one from `start`.
+    fn rim_extreme(
+        &self,
+        rim: &Rim,
+        alpha: f64,
+        beta: f64,
+        start: Option<(f64, f64)>,
+    ) -> Vector3<f64> {
         let a = self.axis;
         let f = |c: f64, s: f64| {
             let (x, x1) = rim.at(c, s);
@@ -209,7 +241,13 @@ impl Hole {
                 alpha * rho2 - beta * z2,
             )
         };
-        let (c, s) = maximize(f);
+        let (c, s) = match start {
+            None => maximize(f),
+            Some(start) => {
+                let (c, s, ..) = local_max(f, start);
+                (c, s)
+            }
+        };
         rim.at(c, s).0
     }
 
@@ -324,23 +362,73 @@ impl Hole {
         let tilt = u.cross(&a).norm();
         let (z_lo, z_hi) = (tip_z - rim.r * tilt, tip_z + rim.r * tilt);
         let reach = tip_r.norm() + rim.r + margin;
-        // slot 0: the rim on the chamfer
+        // slot 4: the rim on the bore wall (its point farthest out, when that
+        // is below the chamfer)
+        let mut wall_holds = false;
+        if z_lo <= -self.chamfer + margin && reach >= self.radius {
+            let x = self.rim_extreme(&rim, 1.0, 0.0, None);
+            let (q, z) = self.split(&x);
+            let rho = q.norm();
+            let depth = if z < -self.chamfer && z > -self.depth {
+                wall_holds = true;
+                rho - self.radius
+            } else {
+                -1.0
+            };
+            let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
+            add(self.touch(4, x, -out_dir, depth));
+        }
+        // slot 0: the rim on the chamfer: its point deepest into the cone.
+        // Below the chamfer's end the part is the intersection of the cone's
+        // and the wall's half-spaces (a convex edge): a point there that is
+        // outside the bore is pushed out along the nearer of the two, the
+        // cone, or the wall where slot 4's point (farthest out) is still
+        // above the edge and so does not push
         if self.chamfer > 0.0
             && reach >= self.radius
             && z_lo <= margin
             && z_hi >= -self.chamfer - margin
         {
-            let x = self.rim_extreme(&rim, 1.0, 1.0);
-            let (q, z) = self.split(&x);
-            let rho = q.norm();
-            let valid = rho >= self.radius && rho <= r_c && z >= -self.chamfer;
-            let depth = if valid {
-                (rho - r_c - z) * FRAC_1_SQRT_2
-            } else {
-                -1.0
+            // a tilted rim has two local maxima of ρ − z, one on each side;
+            // the global one can lie inside the bore (no chamfer there) while
+            // the other cuts the cone: the deepest valid one pushes
+            let candidate = |x: Vector3<f64>| {
+                let (q, z) = self.split(&x);
+                let rho = q.norm();
+                let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
+                let cone = (a - out_dir) * FRAC_1_SQRT_2;
+                let d_cone = (rho - r_c - z) * FRAC_1_SQRT_2;
+                let (normal, depth) =
+                    if rho >= self.radius && rho <= r_c && z >= -self.chamfer {
+                        (cone, d_cone)
+                    } else if z < -self.chamfer && z > -self.depth && rho > self.radius {
+                        let d_wall = rho - self.radius;
+                        if d_cone <= d_wall {
+                            (cone, d_cone)
+                        } else if !wall_holds {
+                            (-out_dir, d_wall)
+                        } else {
+                            (cone, -1.0)
+                        }
+                    } else {
+                        (cone, -1.0)
+                    };
+                (x, normal, depth)
             };
-            let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
-            add(self.touch(0, x, (a - out_dir) * FRAC_1_SQRT_2, depth));
+            // and where the rim passes the chamfer's end outside the bore (a
+            // tilted, offset rim can cut the part's edge there while ρ − z
+            // has no maximum in the chamfer's band)
+            let (x, normal, depth) = [None, Some((1.0, 0.0)), Some((-1.0, 0.0))]
+                .into_iter()
+                .map(|start| self.rim_extreme(&rim, 1.0, 1.0, start))
+                .chain(rim.crossings(&self.origin, &a, -self.chamfer))
+                .map(candidate)
+                .fold(None, |best: Option<(Vector3<f64>, Vector3<f64>, f64)>, c| match best {
+                    Some(b) if b.2 >= c.2 => Some(b),
+                    _ => Some(c),
+                })
+                .expect("three candidates");
+            add(self.touch(0, x, normal, depth));
         }
         // the rim's lowest point, and the tripod about it
         let low = {
@@ -372,19 +460,6 @@ impl Hole {
                     add(self.touch(5 + k, x, a, depth));
                 }
             }
-        }
-        // slot 4: the rim on the bore wall
-        if z_lo <= -self.chamfer + margin && reach >= self.radius {
-            let x = self.rim_extreme(&rim, 1.0, 0.0);
-            let (q, z) = self.split(&x);
-            let rho = q.norm();
-            let depth = if z < -self.chamfer && z > -self.depth {
-                rho - self.radius
-            } else {
-                -1.0
-            };
-            let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
-            add(self.touch(4, x, -out_dir, depth));
         }
         // slots 8, 9: the edges on the peg (reached once the peg is below them)
         if z_lo <= -self.chamfer + margin
@@ -561,5 +636,79 @@ mod tests {
                 "{deg}°: onset at {found} m, rigid geometry {exact} m"
             );
         }
+    }
+
+    #[test]
+    fn a_rim_point_just_below_the_chamfers_end_outside_the_bore_is_pushed_out() {
+        // tilted 1.5° (its −x side high), offset to −x so far that its −x
+        // corner is 0.2 mm outside the bore and 30 µm below the chamfer's end
+        // while the rim's point farthest out (slot 4's) is still above it: the
+        // part's convex edge there must push (before, neither the chamfer nor
+        // the wall did, and the peg sat on the edge with its bottom face)
+        let h = hole(0.3);
+        let tilt = -1.5f64.to_radians(); // the axis leans to +x
+        let corner_z = -C - 30e-6;
+        let x = -(R + 0.2e-3) + RP * tilt.cos();
+        let b = at(x, corner_z - RP * tilt.sin().abs(), tilt);
+        let t = slot(&h, &b, 0).expect("the chamfer slot");
+        assert!(t.depth > 0.0, "no push: depth {}", t.depth);
+        // the nearer of the two half-spaces: the corner's distance out of the
+        // bore (0.2 mm) against its distance below the cone
+        let (q, z) = h.split(&t.point);
+        let rho = q.norm();
+        let expected = (rho - R).min((rho - (R + C) - z) * FRAC_1_SQRT_2);
+        assert!((t.depth - expected).abs() < 1e-9, "{} vs {expected}", t.depth);
+        assert!(t.normal.x > 0.5, "pushes into the bore: {:?}", t.normal);
+    }
+
+    /// The deepest penetration of the peg's rim into the part near the
+    /// chamfer, by brute force: 20,000 rim points, each one's distance out
+    /// of the material (the cone's half-space in the chamfer's band, the
+    /// nearer of the cone's and the wall's below its end).
+    fn sampled_chamfer_depth(b: &Body) -> f64 {
+        let u = b.axis;
+        let w1 = perpendicular(&u);
+        let w2 = u.cross(&w1);
+        (0..20_000)
+            .map(|i| {
+                let phi = f64::from(i) * TAU / 20_000.0;
+                let x = b.p + (w1 * phi.cos() + w2 * phi.sin()) * RP;
+                let (rho, z) = (x.x.hypot(x.y), x.z);
+                let cone = (rho - (R + C) - z) * FRAC_1_SQRT_2;
+                if (-C..=0.0).contains(&z) && (R..=R + C).contains(&rho) {
+                    cone
+                } else if z < -C && rho > R {
+                    cone.min(rho - R)
+                } else {
+                    -1.0
+                }
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn a_tilted_offset_rim_cutting_the_chamfers_end_is_pushed_out() {
+        // a state the insertion reached (tilted 1.85°, 0.126 mm to −x, its −x
+        // corner 2 µm above the chamfer's end and 73 µm outside the bore):
+        // ρ − z has no maximum on the rim inside the chamfer's band, and the
+        // part's edge cuts the rim where it passes the chamfer's end
+        let h = hole(0.12);
+        let axis = Vector3::new(0.032346, 0.000442, 0.999477).normalize();
+        let q = UnitQuaternion::rotation_between(&Vector3::z(), &axis).expect("a rotation");
+        let b = Body {
+            p: Vector3::new(-0.125544e-3, -0.006443e-3, -1.160012e-3),
+            v: Vector3::zeros(),
+            w: Vector3::zeros(),
+            q,
+            axis,
+        };
+        let sampled = sampled_chamfer_depth(&b);
+        assert!(sampled > 40e-6, "the rim is in the part: {sampled:e}");
+        let t = slot(&h, &b, 0).expect("the chamfer slot");
+        assert!(
+            t.depth > 0.5 * sampled && t.depth <= sampled + 1e-9,
+            "depth {:e} against the sampled {sampled:e}",
+            t.depth
+        );
     }
 }

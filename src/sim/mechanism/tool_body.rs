@@ -346,6 +346,7 @@ impl ToolBody {
                 r.lambda = *l;
             }
         }
+        active_set_start(&mut rows, &v_free);
         let mut v_next = v_free;
         for r in &rows {
             v_next += r.ainv_gt * r.lambda;
@@ -563,10 +564,62 @@ fn invert6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     let symmetric = (0..6).all(|i| {
         (0..i).all(|j| (a[(i, j)] - a[(j, i)]).abs() <= 1e-12 * (a[(i, j)].abs() + a[(j, i)].abs()))
     });
-    if symmetric && let Some(c) = a.cholesky() {
-        return Some(c.inverse());
+    if symmetric && let Some(inv) = invert_spd6(a) {
+        return Some(inv);
     }
     a.try_inverse()
+}
+
+/// The inverse of a symmetric positive-definite 6×6 matrix by its Cholesky
+/// factor L (A⁻¹ = L⁻ᵀ L⁻¹), on plain arrays: the tool step's one
+/// factorization, a fifth of a peg step through nalgebra's generic
+/// triangular solves. `None` if A is not positive definite.
+fn invert_spd6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+    const N: usize = 6;
+    let mut l = [[0.0f64; N]; N];
+    for j in 0..N {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return None;
+        }
+        let d = d.sqrt();
+        l[j][j] = d;
+        for i in j + 1..N {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s / d;
+        }
+    }
+    // L⁻¹, lower triangular, column by column
+    let mut li = [[0.0f64; N]; N];
+    for j in 0..N {
+        li[j][j] = 1.0 / l[j][j];
+        for i in j + 1..N {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[i][k] * li[k][j];
+            }
+            li[i][j] = s / l[i][i];
+        }
+    }
+    // A⁻¹ = L⁻ᵀ L⁻¹: (A⁻¹)_ij = Σ_k≥max(i,j) L⁻¹_ki L⁻¹_kj
+    let mut inv = Matrix6::zeros();
+    for i in 0..N {
+        for j in 0..=i {
+            let mut s = 0.0;
+            for row in li.iter().skip(i) {
+                s += row[i] * row[j];
+            }
+            inv[(i, j)] = s;
+            inv[(j, i)] = s;
+        }
+    }
+    Some(inv)
 }
 
 /// One touch in the step's complementarity problem: the contact velocity
@@ -601,6 +654,127 @@ pub(crate) struct Row {
     bm: nalgebra::Matrix3x6<f64>,
     anchor: Anchor,
     friction: bool,
+}
+
+/// The start of the Gauss–Seidel sweeps: the touches' forces solved exactly
+/// as one linear system (G A⁻¹ Gᵀ + R) λ = b for a guessed contact state
+/// (an active-set step), each pressing touch either sticking (three unknowns)
+/// or slipping along its last direction d (λ_t = μ λ_n d: one unknown, as a
+/// frictionless touch), touches whose force would pull dropped and sticking
+/// ones outside their cone turned to slipping, one at a time. It is only a
+/// start: the sweeps that follow solve the complementarity problem from it
+/// and stop after a pass or two when the guess was right. Two stiff touches
+/// coupled through the peg's rotation (a wedged, jammed or two-point sliding
+/// peg) are what projected Gauss–Seidel alone converges on slowly: about 80
+/// sweeps a step there, against one or two from this start.
+fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
+    use nalgebra::{DMatrix, DVector};
+    #[derive(Clone, Copy, PartialEq)]
+    enum Mode {
+        Off,
+        Stick,
+        /// slipping, or frictionless: the force is λ_n times this direction
+        Along(Vector3<f64>),
+    }
+    let mut modes: Vec<Mode> = rows
+        .iter()
+        .map(|r| {
+            let (ln, lt) = (r.lambda.x, (r.lambda.y * r.lambda.y + r.lambda.z * r.lambda.z).sqrt());
+            if !r.friction {
+                Mode::Along(Vector3::x())
+            } else if ln > 0.0 && lt >= r.mu * ln * (1.0 - 1e-6) && lt > 0.0 {
+                Mode::Along(Vector3::new(1.0, r.mu * r.lambda.y / lt, r.mu * r.lambda.z / lt))
+            } else {
+                Mode::Stick
+            }
+        })
+        .collect();
+    for _ in 0..2 * rows.len() {
+        let index: Vec<usize> = (0..rows.len()).filter(|&i| modes[i] != Mode::Off).collect();
+        let dims = |i: usize| if modes[i] == Mode::Stick { 3 } else { 1 };
+        let mut offsets = Vec::with_capacity(index.len());
+        let mut size = 0;
+        for &i in &index {
+            offsets.push(size);
+            size += dims(i);
+        }
+        if size == 0 {
+            return;
+        }
+        // the columns: A⁻¹ Gᵀ times each unknown's direction in the row's frame
+        let column = |i: usize| -> nalgebra::Matrix6x3<f64> {
+            match modes[i] {
+                Mode::Along(d) => {
+                    let mut c = nalgebra::Matrix6x3::zeros();
+                    c.set_column(0, &(rows[i].ainv_gt * d));
+                    c
+                }
+                _ => rows[i].ainv_gt,
+            }
+        };
+        let columns: Vec<_> = index.iter().map(|&i| column(i)).collect();
+        let mut m = DMatrix::<f64>::zeros(size, size);
+        let mut b = DVector::<f64>::zeros(size);
+        for (a, &i) in index.iter().enumerate() {
+            let (ri, oi, di) = (&rows[i], offsets[a], dims(i));
+            let gv = ri.g * v_free;
+            for p in 0..di {
+                b[oi + p] = ri.target[p] + ri.g_s[p] - gv[p];
+            }
+            for (c, &j) in index.iter().enumerate() {
+                let w = ri.g * columns[c];
+                for p in 0..di {
+                    for q in 0..dims(j) {
+                        m[(oi + p, offsets[c] + q)] = w[(p, q)];
+                    }
+                }
+            }
+            match modes[i] {
+                Mode::Along(d) => m[(oi, oi)] += ri.r_n * d.x,
+                _ => {
+                    m[(oi, oi)] += ri.r_n;
+                    m[(oi + 1, oi + 1)] += ri.r_t;
+                    m[(oi + 2, oi + 2)] += ri.r_t;
+                }
+            }
+        }
+        let Some(x) = m.lu().solve(&b) else {
+            return;
+        };
+        let mut lambda = vec![Vector3::zeros(); rows.len()];
+        for (&i, &o) in index.iter().zip(&offsets) {
+            lambda[i] = match modes[i] {
+                Mode::Along(d) => d * x[o],
+                _ => Vector3::new(x[o], x[o + 1], x[o + 2]),
+            };
+        }
+        // one change of guess at a time: a pulling touch dropped (the most
+        // negative first), else a sticking touch outside its cone let slip
+        let worst = index
+            .iter()
+            .map(|&i| (i, lambda[i].x))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, ln)) = worst
+            && ln < 0.0
+        {
+            modes[i] = Mode::Off;
+            continue;
+        }
+        let outside = index.iter().copied().find(|&i| {
+            let l = lambda[i];
+            modes[i] == Mode::Stick && (l.y * l.y + l.z * l.z).sqrt() > rows[i].mu * l.x
+        });
+        if let Some(i) = outside {
+            let l = lambda[i];
+            let lt = (l.y * l.y + l.z * l.z).sqrt();
+            modes[i] = Mode::Along(Vector3::new(1.0, rows[i].mu * l.y / lt, rows[i].mu * l.z / lt));
+            continue;
+        }
+        for (r, l) in rows.iter_mut().zip(lambda) {
+            r.lambda = l;
+        }
+        return;
+    }
 }
 
 impl Row {
@@ -657,5 +831,29 @@ impl Row {
             normal_force: self.lambda.x,
             anchor: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_spd_inverse_is_the_inverse() {
+        // a well-conditioned and a badly scaled SPD matrix (the tool step's
+        // mass block next to a stiff wrist's), B Bᵀ + D
+        for scale in [1.0, 1e6] {
+            let b = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
+            let d = Matrix6::from_diagonal(&Vector6::new(1.0, 2.0, 3.0, scale, scale, 0.5));
+            let a = b * b.transpose() + d;
+            let inv = invert_spd6(&a).expect("positive definite");
+            let err = (a * inv - Matrix6::identity()).amax();
+            assert!(err < 1e-9, "A A⁻¹ − I = {err:e}");
+            let reference = a.try_inverse().expect("invertible");
+            assert!((inv - reference).amax() <= 1e-9 * reference.amax());
+        }
+        let mut indefinite = Matrix6::identity();
+        indefinite[(3, 3)] = -1.0;
+        assert!(invert_spd6(&indefinite).is_none());
     }
 }

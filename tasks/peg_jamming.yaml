@@ -1,0 +1,28 @@
+# Whitney's wedging and jamming (1982) mapped by simulation: the position-
+# driven peg of tasks/peg_jamming.task in its RCC wrist, over the friction
+# between peg and hole, the peg's initial tilt and its lateral offset.
+#
+#   taskframe batch tasks/peg_jamming.yaml --html jam.html --json jam.json
+#
+# What to expect (c = (D - d)/D = 0.0099, d = 10 mm, the wrist's rocking
+# stiffness K = 30 N*m/rad about the peg's tip, the abort at 50 N):
+# - wedging: a peg tilted by theta meets the bore's far wall at the depth
+#   l = c d / theta; the two contacts' friction cones overlap when l < mu d,
+#   i.e. theta > c / mu, and only then can the peg wedge;
+# - jamming: deeper in two-point contact the bore straightens the peg and the
+#   wrist pushes back with M = K (theta - c d / l); the contacts then carry
+#   N = M / (l - mu d) each and the push needed is about 2 mu N, rising
+#   towards the abort at large tilt even where mu is small.
+# tests/batch.rs checks the map against both conditions.
+seed: 1982
+cases:
+  - task: peg_jamming.task
+    label: peg jamming
+    sweep:
+      random:
+        samples: 240
+        params:
+          environment.hole.friction: { uniform: [0.05, 0.6] }
+          tool.peg.orientation[1]: { uniform: [0 deg, 4 deg] }
+          tool.peg.start[0]: { uniform: [-0.8 mm, 0.8 mm] }
+    expect: any            # a map, not a test: every outcome but an error is data
