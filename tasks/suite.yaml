@@ -26,3 +26,15 @@ cases:
   - task: ../tests/negative/force_loop_underestimated.task
     label: negative controls
     expect: { fail: expectation "max fz < 12 N" }
+
+  # a drawer pulled by position control along a path 2° off its guide: the
+  # lateral force grows as K s sin 2° and aborts at 20 N after about 110 mm
+  - task: ../tests/negative/drawer_position_control.task
+    label: negative controls
+    expect: { fail: abort }
+
+  # a door pulled along a straight line: the handle's arc leaves the line by
+  # r (1 − cos θ) and the radial force aborts at 30 N after about 7°
+  - task: ../tests/negative/door_straight_pull.task
+    label: negative controls
+    expect: { fail: abort }

@@ -12,7 +12,7 @@ fn m(a: &M6) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[i][j])
 }
 
-const EXAMPLES: [&str; 9] = [
+const EXAMPLES: [&str; 12] = [
     "force_1dof",
     "impedance_wall",
     "two_link_surface",
@@ -22,6 +22,9 @@ const EXAMPLES: [&str; 9] = [
     "blackboard",
     "crank",
     "surface_following",
+    "peg_jamming",
+    "drawer_opening",
+    "door_opening",
 ];
 
 #[test]

@@ -603,3 +603,96 @@ fn set_mass(c: &mut CompiledTask, value: f64, bounds: [f64; 2]) {
     p.mass.value = value;
     p.mass.ratio_bounds = bounds;
 }
+
+/// The motion loop's stiffness K_P = m̂ (2π·10 Hz)² of the drawer and door
+/// tasks (1.5 kg, a 10 Hz motion bandwidth), and their grip's 50 kN/m.
+const K_P_10HZ: f64 = 1.5 * (2.0 * PI * 10.0) * (2.0 * PI * 10.0);
+const K_GRIP: f64 = 5e4;
+
+#[test]
+fn the_drawer_opens_lagging_by_its_resistance_over_the_loop_and_grip_stiffness() {
+    // at the commanded 100 mm/s the robot leads the handle by what the
+    // drawer resists (guide friction 4 N, soft-close 2 N + 40 N/m·s) over the
+    // motion loop and the grip in series: done when the handle reaches 300 mm
+    let c = artifact("tasks/drawer_opening.task");
+    let (trace, v) = run(&c, 5);
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
+    let resist = 4.0 + 2.0 + 40.0 * 0.3;
+    let lag = resist / K_P_10HZ + resist / K_GRIP;
+    let expected = (0.3 + lag) / 0.1;
+    assert!(
+        (v.sim_time_s - expected).abs() < 1.5e-3,
+        "done at {} s, expected {expected} s",
+        v.sim_time_s
+    );
+    // across the guide the force loops hold zero to the sensor's noise
+    let worst = trace
+        .samples
+        .iter()
+        .map(|s| s.wrench_true[1].abs().max(s.wrench_true[2].abs()))
+        .fold(0.0, f64::max);
+    assert!(worst < 0.5, "lateral force {worst} N");
+}
+
+#[test]
+fn the_drawer_under_position_control_off_its_guide_aborts_where_the_path_error_says() {
+    // the path 2° off the guide: the lateral force K s sin 2° with K the loop
+    // and the grip in series reaches the 20 N abort at s = 20/(K sin 2°)
+    let c = artifact("tests/negative/drawer_position_control.task");
+    let (trace, v) = run(&c, 5);
+    assert_eq!(v.outcome, Outcome::Fail);
+    assert_eq!(v.ending.failed_by(), Some(FailedBy::Abort), "{v:?}");
+    let k = 1.0 / (1.0 / K_P_10HZ + 1.0 / K_GRIP);
+    let expected = 20.0 / (k * 2f64.to_radians().sin());
+    let travel = 0.6 - trace.samples.last().unwrap().position[0];
+    assert!(
+        (travel - expected).abs() < 0.05 * expected,
+        "aborted after {travel} m, expected {expected} m"
+    );
+}
+
+#[test]
+fn the_door_opens_along_its_arc_lagging_by_its_closer() {
+    // 80° at 0.3 rad/s on a 0.75 m radius; the closer (2 N·m + 5 N·m/rad·θ)
+    // and the hinge's friction 0.5 N·m over r at the end, over the loop and
+    // the grip in series, is the lag
+    let c = artifact("tasks/door_opening.task");
+    let (trace, v) = run(&c, 5);
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
+    let (r, theta) = (0.75, 80f64.to_radians());
+    let resist = (2.0 + 5.0 * theta + 0.5) / r;
+    let lag = resist / K_P_10HZ + resist / K_GRIP;
+    let expected = (theta * r + lag) / (0.3 * r);
+    assert!(
+        (v.sim_time_s - expected).abs() < 1.5e-3,
+        "done at {} s, expected {expected} s",
+        v.sim_time_s
+    );
+    // the handle stays on its arc: radial force near zero all the way
+    let worst = trace
+        .samples
+        .iter()
+        .map(|s| s.wrench_true[0].abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1.0, "radial force {worst} N");
+}
+
+#[test]
+fn the_door_pulled_along_a_straight_line_aborts_where_its_arc_leaves_the_line() {
+    // the arc leaves the tangent line by r (1 − cos θ); the radial force K
+    // r (1 − cos θ) reaches the 30 N abort at cos θ = 1 − 30/(K r)
+    let c = artifact("tests/negative/door_straight_pull.task");
+    let (trace, v) = run(&c, 5);
+    assert_eq!(v.ending.failed_by(), Some(FailedBy::Abort), "{v:?}");
+    let k = 1.0 / (1.0 / K_P_10HZ + 1.0 / K_GRIP);
+    let expected = (1.0 - 30.0 / (k * 0.75)).acos();
+    let last = trace.samples.last().unwrap();
+    let angle = last.joints[0][0];
+    // the closer's tangential pull adds to the radial error: within 10 %
+    assert!(
+        (angle - expected).abs() < 0.1 * expected,
+        "aborted at {}°, expected {}°",
+        angle.to_degrees(),
+        expected.to_degrees()
+    );
+}
