@@ -12,7 +12,7 @@ fn lint_examples_exits_zero() {
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "10 files checked: 0 errors, 0 warnings",
+            "13 files checked: 0 errors, 0 warnings",
         ));
 }
 

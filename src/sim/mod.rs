@@ -4,17 +4,19 @@
 //! to a sink ([`run_with`]; the online judge of [`verdict`] takes them), or
 //! kept ([`run`]).
 //!
-//! Parts: [`runtime`] (the tick), [`plant`] (the rigid body and the two-link
-//! arm, leapfrog-integrated), [`env`](mod@env) (walls, planes, surfaces, the hole, the
-//! screw, the crank), [`control`] (one law per type), the sensor, the
+//! Parts: [`runtime`] (the tick), [`mechanism`] (the plant, the tool body
+//! behind a wrist and the parts' coordinates under one integrator), [`plant`]
+//! (the rigid body and the two-link arm), [`env`](mod@env) (walls, planes,
+//! surfaces, the hole, the screw, cranks, hinges and sliders), [`control`]
+//! (one law per type), the sensor, the
 //! disturbance d of (7-35), the phase machine and the moving frames; [`trace`]
 //! (samples, CSV) and [`plot`].
 //!
-//! The plant step is chosen from the stiffest contact rate and the lightest
-//! mass so that ω·dt ≤ 0.2, at least [`MIN_SUBSTEPS`] per tick; at k_E = 1e7
-//! N/m on 0.1 kg and 1 kHz that is 50 sub-steps per tick. The ω·dt rule alone
-//! keeps the sampled loop on the exact zero-order-hold model TF0503 analyses
-//! (leapfrog, second order): force_1dof at ω·T = 0.1 with one step per tick
+//! The plant step is chosen from the stiffest rate the explicit integrator
+//! sees so that ω·dt ≤ 0.2, at least [`MIN_SUBSTEPS`] per tick ([`mechanism`]
+//! states the rule); at k_E = 1e7 N/m on 0.1 kg and 1 kHz that is 50
+//! sub-steps per tick. The ω·dt rule alone keeps the sampled loop on the exact
+//! zero-order-hold model TF0503 analyses (second order): force_1dof at ω·T = 0.1 with one step per tick
 //! stays within 7 mN of it on 10 N (1.8 mN with two steps; the test allows 50
 //! mN). Everything is deterministic for a seed: the only randomness is the
 //! sensor noise and the disturbance's waves, drawn from a ChaCha8 generator

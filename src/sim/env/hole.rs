@@ -398,21 +398,20 @@ impl Hole {
                 let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
                 let cone = (a - out_dir) * FRAC_1_SQRT_2;
                 let d_cone = (rho - r_c - z) * FRAC_1_SQRT_2;
-                let (normal, depth) =
-                    if rho >= self.radius && rho <= r_c && z >= -self.chamfer {
+                let (normal, depth) = if rho >= self.radius && rho <= r_c && z >= -self.chamfer {
+                    (cone, d_cone)
+                } else if z < -self.chamfer && z > -self.depth && rho > self.radius {
+                    let d_wall = rho - self.radius;
+                    if d_cone <= d_wall {
                         (cone, d_cone)
-                    } else if z < -self.chamfer && z > -self.depth && rho > self.radius {
-                        let d_wall = rho - self.radius;
-                        if d_cone <= d_wall {
-                            (cone, d_cone)
-                        } else if !wall_holds {
-                            (-out_dir, d_wall)
-                        } else {
-                            (cone, -1.0)
-                        }
+                    } else if !wall_holds {
+                        (-out_dir, d_wall)
                     } else {
                         (cone, -1.0)
-                    };
+                    }
+                } else {
+                    (cone, -1.0)
+                };
                 (x, normal, depth)
             };
             // and where the rim passes the chamfer's end outside the bore (a
@@ -423,10 +422,13 @@ impl Hole {
                 .map(|start| self.rim_extreme(&rim, 1.0, 1.0, start))
                 .chain(rim.crossings(&self.origin, &a, -self.chamfer))
                 .map(candidate)
-                .fold(None, |best: Option<(Vector3<f64>, Vector3<f64>, f64)>, c| match best {
-                    Some(b) if b.2 >= c.2 => Some(b),
-                    _ => Some(c),
-                })
+                .fold(
+                    None,
+                    |best: Option<(Vector3<f64>, Vector3<f64>, f64)>, c| match best {
+                        Some(b) if b.2 >= c.2 => Some(b),
+                        _ => Some(c),
+                    },
+                )
                 .expect("three candidates");
             add(self.touch(0, x, normal, depth));
         }
@@ -657,7 +659,11 @@ mod tests {
         let (q, z) = h.split(&t.point);
         let rho = q.norm();
         let expected = (rho - R).min((rho - (R + C) - z) * FRAC_1_SQRT_2);
-        assert!((t.depth - expected).abs() < 1e-9, "{} vs {expected}", t.depth);
+        assert!(
+            (t.depth - expected).abs() < 1e-9,
+            "{} vs {expected}",
+            t.depth
+        );
         assert!(t.normal.x > 0.5, "pushes into the bore: {:?}", t.normal);
     }
 

@@ -16,7 +16,7 @@
 //! when the contact begins (c·v_n at zero depth): the step that meets it is
 //! split at the onset (linear interpolation of the depth), so the jump costs
 //! O(h²), not O(h), and the method stays second order through impacts
-//! (`tests/physics.rs` measures the order). The tool body behind a wrist is
+//! (`src/sim/mechanism/tests.rs` measures the order). The tool body behind a wrist is
 //! stepped implicitly within each step ([`tool_body`]): first order, and
 //! stable on rigid parts.
 //!

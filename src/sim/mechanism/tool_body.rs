@@ -679,11 +679,18 @@ fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
     let mut modes: Vec<Mode> = rows
         .iter()
         .map(|r| {
-            let (ln, lt) = (r.lambda.x, (r.lambda.y * r.lambda.y + r.lambda.z * r.lambda.z).sqrt());
+            let (ln, lt) = (
+                r.lambda.x,
+                (r.lambda.y * r.lambda.y + r.lambda.z * r.lambda.z).sqrt(),
+            );
             if !r.friction {
                 Mode::Along(Vector3::x())
             } else if ln > 0.0 && lt >= r.mu * ln * (1.0 - 1e-6) && lt > 0.0 {
-                Mode::Along(Vector3::new(1.0, r.mu * r.lambda.y / lt, r.mu * r.lambda.z / lt))
+                Mode::Along(Vector3::new(
+                    1.0,
+                    r.mu * r.lambda.y / lt,
+                    r.mu * r.lambda.z / lt,
+                ))
             } else {
                 Mode::Stick
             }
@@ -767,7 +774,11 @@ fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
         if let Some(i) = outside {
             let l = lambda[i];
             let lt = (l.y * l.y + l.z * l.z).sqrt();
-            modes[i] = Mode::Along(Vector3::new(1.0, rows[i].mu * l.y / lt, rows[i].mu * l.z / lt));
+            modes[i] = Mode::Along(Vector3::new(
+                1.0,
+                rows[i].mu * l.y / lt,
+                rows[i].mu * l.z / lt,
+            ));
             continue;
         }
         for (r, l) in rows.iter_mut().zip(lambda) {
