@@ -578,21 +578,15 @@ fn invert_spd6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     const N: usize = 6;
     let mut l = [[0.0f64; N]; N];
     for j in 0..N {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
+        let d = a[(j, j)] - l[j][..j].iter().map(|x| x * x).sum::<f64>();
         if d <= 0.0 || !d.is_finite() {
             return None;
         }
         let d = d.sqrt();
         l[j][j] = d;
         for i in j + 1..N {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            l[i][j] = s / d;
+            let dot: f64 = l[i][..j].iter().zip(&l[j][..j]).map(|(x, y)| x * y).sum();
+            l[i][j] = (a[(i, j)] - dot) / d;
         }
     }
     // L⁻¹, lower triangular, column by column
