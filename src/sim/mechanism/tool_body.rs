@@ -92,7 +92,7 @@ fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
     r.cross_matrix()
 }
 
-/// [I, −[r]×]: the velocity of a point at r from the centre of mass for a twist (v, ω).
+/// \[I, −\[r\]×\]: the velocity of a point at r from the centre of mass for a twist (v, ω).
 fn point_map(r: &Vector3<f64>) -> nalgebra::Matrix3x6<f64> {
     let mut b = nalgebra::Matrix3x6::zeros();
     b.fixed_view_mut::<3, 3>(0, 0)
