@@ -659,8 +659,9 @@ pub(crate) struct Row {
 /// start: the sweeps that follow solve the complementarity problem from it
 /// and stop after a pass or two when the guess was right. Two stiff touches
 /// coupled through the peg's rotation (a wedged, jammed or two-point sliding
-/// peg) are what projected Gauss–Seidel alone converges on slowly: about 80
-/// sweeps a step there, against one or two from this start.
+/// peg) are what projected Gauss–Seidel alone converges on slowly: about 84
+/// sweeps a step in the jamming task's two-point sliding, whose run this start
+/// made twice as fast.
 fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
     use nalgebra::{DMatrix, DVector};
     #[derive(Clone, Copy, PartialEq)]
