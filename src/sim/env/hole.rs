@@ -76,7 +76,7 @@ impl Rim {
     /// The rim's points at the height `z` along the hole's axis `a` (from the
     /// hole's origin `o`): none, or the two where the tilted circle crosses
     /// that plane.
-    fn crossings(&self, o: &Vector3<f64>, a: &Vector3<f64>, z: f64) -> Vec<Vector3<f64>> {
+    fn crossings(&self, o: &Vector3<f64>, a: &Vector3<f64>, z: f64) -> Option<[Vector3<f64>; 2]> {
         // z(φ) = z_0 + A cos φ + B sin φ
         let (z0, ca, cb) = (
             (self.p - o).dot(a),
@@ -86,13 +86,10 @@ impl Rim {
         let m = ca.hypot(cb);
         let k = z - z0;
         if m < 1e-15 || k.abs() > m {
-            return Vec::new();
+            return None;
         }
         let (base, spread) = (cb.atan2(ca), (k / m).acos());
-        [base + spread, base - spread]
-            .into_iter()
-            .map(|phi| self.at(phi.cos(), phi.sin()).0)
-            .collect()
+        Some([base + spread, base - spread].map(|phi| self.at(phi.cos(), phi.sin()).0))
     }
 
     /// The rim whose angle 0 points along d (projected on the rim's plane).
@@ -355,9 +352,9 @@ impl Hole {
         let rim = Rim::towards(b.p, u, self.peg_radius, &lean);
         let r_c = self.radius + self.chamfer;
         // what the peg can reach: its rim's height range and radial extent,
-        // with a margin no step moves the tool by, 1 mm and 10 ms of its
+        // with a margin no step moves the tool by, 0.1 mm and 10 ms of its
         // motion (a slot out of reach reports nothing)
-        let margin = 1e-3 + 0.01 * (b.v.norm() + b.w.norm() * (self.peg_radius + self.peg_length));
+        let margin = 1e-4 + 0.01 * (b.v.norm() + b.w.norm() * (self.peg_radius + self.peg_length));
         let (_, tip_z) = self.split(&b.p);
         let tilt = u.cross(&a).norm();
         let (z_lo, z_hi) = (tip_z - rim.r * tilt, tip_z + rim.r * tilt);
@@ -420,7 +417,11 @@ impl Hole {
             let (x, normal, depth) = [None, Some((1.0, 0.0)), Some((-1.0, 0.0))]
                 .into_iter()
                 .map(|start| self.rim_extreme(&rim, 1.0, 1.0, start))
-                .chain(rim.crossings(&self.origin, &a, -self.chamfer))
+                .chain(
+                    rim.crossings(&self.origin, &a, -self.chamfer)
+                        .into_iter()
+                        .flatten(),
+                )
                 .map(candidate)
                 .fold(
                     None,

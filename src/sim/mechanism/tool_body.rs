@@ -161,19 +161,13 @@ impl ToolBody {
         (on_tool, on_flange)
     }
 
-    /// The wrist's stiffness and damping as world 6×6 blocks (flange axes).
-    fn wrist_matrices(&self, f: &Flange) -> (Matrix6<f64>, Matrix6<f64>) {
+    /// The wrist's stiffness and damping in world axes (rotated from the flange's,
+    /// where they are diagonal): k_t, k_r, c_t, c_r.
+    fn wrist_matrices(&self, f: &Flange) -> [Matrix3<f64>; 4] {
         let r = f.q.to_rotation_matrix().into_inner();
         let w = &self.wrist;
-        let block = |t: &Vector3<f64>, rot: &Vector3<f64>| {
-            let mut m = Matrix6::zeros();
-            m.fixed_view_mut::<3, 3>(0, 0)
-                .copy_from(&(r * Matrix3::from_diagonal(t) * r.transpose()));
-            m.fixed_view_mut::<3, 3>(3, 3)
-                .copy_from(&(r * Matrix3::from_diagonal(rot) * r.transpose()));
-            m
-        };
-        (block(&w.k_t, &w.k_r), block(&w.c_t, &w.c_r))
+        let world = |d: &Vector3<f64>| r * Matrix3::from_diagonal(d) * r.transpose();
+        [world(&w.k_t), world(&w.k_r), world(&w.c_t), world(&w.c_r)]
     }
 
     /// The wrench the wrist puts on the tool now (computed in the flange's
@@ -257,7 +251,7 @@ impl ToolBody {
         // the wrist: spring from the start, the flange's motion over the step, damping against its end twist
         let (ct, cf0) = self.centers(f0);
         let (_, cf) = self.centers(f);
-        let (kw, dw) = self.wrist_matrices(f);
+        let [kt, kr, ct_w, cr_w] = self.wrist_matrices(f);
         let theta0 = rotation_vector(&(self.q * f0.q.inverse()));
         let dtheta_f = rotation_vector(&(f.q * f0.q.inverse()));
         let e0 = {
@@ -267,14 +261,35 @@ impl ToolBody {
         };
         let v_cf = f.v + f.w.cross(&(cf - f.p));
         let vf = Vector6::new(v_cf.x, v_cf.y, v_cf.z, f.w.x, f.w.y, f.w.z);
-        let bc = {
-            let mut b = Matrix6::identity();
-            b.fixed_view_mut::<3, 3>(0, 3)
-                .copy_from(&(-skew(&(ct - self.c))));
-            b
-        };
-        let mut a0 = m / h + bc.transpose() * (kw * h + dw) * bc;
-        let mut rhs0 = m * v / h + bc.transpose() * (-(kw * e0) + dw * vf);
+        // the wrist acts at the compliance centre: with B = [I, −S; 0, I], S =
+        // [ct − c]×, and its block-diagonal stiffness K and damping D, the
+        // step's matrix gets Bᵀ (K h + D) B = [A, −A S; S A, B_r − S A S]
+        // (A, B_r its translational and rotational blocks) and the right-hand
+        // side Bᵀ y = [y_t; S y_t + y_r], y = −K e₀ + D v_f
+        let sk = skew(&(ct - self.c));
+        let (ka, kb) = (kt * h + ct_w, kr * h + cr_w);
+        let (ka_s, s_ka) = (ka * sk, sk * ka);
+        let mut a0 = m / h;
+        {
+            let mut blk = a0.fixed_view_mut::<3, 3>(0, 0);
+            blk += ka;
+        }
+        {
+            let mut blk = a0.fixed_view_mut::<3, 3>(0, 3);
+            blk -= ka_s;
+        }
+        {
+            let mut blk = a0.fixed_view_mut::<3, 3>(3, 0);
+            blk += s_ka;
+        }
+        {
+            let mut blk = a0.fixed_view_mut::<3, 3>(3, 3);
+            blk += kb - s_ka * sk;
+        }
+        let y_t = -(kt * e0.fixed_rows::<3>(0)) + ct_w * vf.fixed_rows::<3>(0);
+        let y_r = -(kr * e0.fixed_rows::<3>(3)) + cr_w * vf.fixed_rows::<3>(3);
+        let by_r = sk * y_t + y_r;
+        let mut rhs0 = m * v / h + Vector6::new(y_t.x, y_t.y, y_t.z, by_r.x, by_r.y, by_r.z);
         {
             let mut top = rhs0.fixed_rows_mut::<3>(0);
             top += gravity * self.mass;
@@ -320,11 +335,11 @@ impl ToolBody {
                 rhs0 += bm.transpose() * (p * touch.surface_velocity * law.c_t);
             }
         }
-        let Some(a_inv) = invert6(&a0) else {
+        let Some(factor) = Factor::new(&a0) else {
             loads.clear();
             return;
         };
-        let v_free = a_inv * rhs0;
+        let v_free = factor.solve(&rhs0);
         let mut rows = std::mem::take(&mut self.rows);
         rows.clear();
         for (env, pl) in elements {
@@ -335,7 +350,7 @@ impl ToolBody {
                     law,
                     anchors.get(*env, touch.slot),
                     h,
-                    &a_inv,
+                    &factor,
                     &tip,
                 ));
             }
@@ -392,7 +407,7 @@ impl ToolBody {
     }
 
     /// A touch's row in the step's complementarity problem (the step's
-    /// matrix inverted: `a_inv`).
+    /// matrix factored: `factor`).
     #[allow(clippy::too_many_arguments)]
     fn row(
         &self,
@@ -401,7 +416,7 @@ impl ToolBody {
         law: &super::contact::Law,
         anchor: Option<Anchor>,
         h: f64,
-        a_inv: &Matrix6<f64>,
+        factor: &Factor,
         tip: &Body,
     ) -> Row {
         let n = touch.normal;
@@ -415,7 +430,7 @@ impl ToolBody {
         g.set_row(0, &(n.transpose() * bc));
         g.set_row(1, &(t1.transpose() * bm));
         g.set_row(2, &(t2.transpose() * bm));
-        let ainv_gt = a_inv * g.transpose();
+        let ainv_gt = factor.solve3(&g.transpose());
         let w = g * ainv_gt;
         // the presliding damping is in the step's matrix, outside the cone
         let (kh, kh_t) = (h * law.k + law.c, h * law.k);
@@ -557,63 +572,80 @@ impl ToolBody {
     }
 }
 
-/// The inverse of the step's 6×6 matrix: by Cholesky when it is symmetric
-/// (no tilt: then it is positive definite), else LU.
-fn invert6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
-    // symmetric up to the round-off of its products (Cholesky reads the lower triangle)
-    let symmetric = (0..6).all(|i| {
-        (0..i).all(|j| (a[(i, j)] - a[(j, i)]).abs() <= 1e-12 * (a[(i, j)].abs() + a[(j, i)].abs()))
-    });
-    if symmetric && let Some(inv) = invert_spd6(a) {
-        return Some(inv);
-    }
-    a.try_inverse()
+/// The step's 6×6 matrix, factored once per step: by Cholesky when it is
+/// symmetric (no tilt: then it is positive definite), else by LU. Solving
+/// for the right-hand side and each touch's three columns costs less than
+/// the inverse when few touches press, which is most steps.
+enum Factor {
+    /// The lower-triangular L of A = L Lᵀ, on plain arrays (nalgebra's
+    /// generic triangular solves were a fifth of a peg step).
+    Cholesky([[f64; 6]; 6]),
+    Lu(nalgebra::LU<f64, nalgebra::U6, nalgebra::U6>),
 }
 
-/// The inverse of a symmetric positive-definite 6×6 matrix by its Cholesky
-/// factor L (A⁻¹ = L⁻ᵀ L⁻¹), on plain arrays: the tool step's one
-/// factorization, a fifth of a peg step through nalgebra's generic
-/// triangular solves. `None` if A is not positive definite.
-fn invert_spd6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
-    const N: usize = 6;
-    let mut l = [[0.0f64; N]; N];
-    for j in 0..N {
+impl Factor {
+    /// `None` if A is singular.
+    fn new(a: &Matrix6<f64>) -> Option<Factor> {
+        // symmetric up to the round-off of its products (Cholesky reads the lower triangle)
+        let symmetric = (0..6).all(|i| {
+            (0..i).all(|j| {
+                (a[(i, j)] - a[(j, i)]).abs() <= 1e-12 * (a[(i, j)].abs() + a[(j, i)].abs())
+            })
+        });
+        if symmetric && let Some(l) = cholesky6(a) {
+            return Some(Factor::Cholesky(l));
+        }
+        let lu = a.lu();
+        lu.is_invertible().then_some(Factor::Lu(lu))
+    }
+
+    /// A⁻¹ b.
+    fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
+        match self {
+            Factor::Cholesky(l) => {
+                let mut y = [0.0f64; 6];
+                for i in 0..6 {
+                    let dot: f64 = l[i][..i].iter().zip(&y[..i]).map(|(a, b)| a * b).sum();
+                    y[i] = (b[i] - dot) / l[i][i];
+                }
+                let mut x = [0.0f64; 6];
+                for i in (0..6).rev() {
+                    let dot: f64 = (i + 1..6).map(|k| l[k][i] * x[k]).sum();
+                    x[i] = (y[i] - dot) / l[i][i];
+                }
+                Vector6::from(x)
+            }
+            Factor::Lu(lu) => lu.solve(b).unwrap_or_else(Vector6::zeros),
+        }
+    }
+
+    /// A⁻¹ B for a 6×3 B, column by column.
+    fn solve3(&self, b: &nalgebra::Matrix6x3<f64>) -> nalgebra::Matrix6x3<f64> {
+        let mut out = nalgebra::Matrix6x3::zeros();
+        for c in 0..3 {
+            out.set_column(c, &self.solve(&b.column(c).into_owned()));
+        }
+        out
+    }
+}
+
+/// The Cholesky factor L (A = L Lᵀ) of a symmetric positive-definite 6×6
+/// matrix; `None` if it is not positive definite.
+fn cholesky6(a: &Matrix6<f64>) -> Option<[[f64; 6]; 6]> {
+    let mut l = [[0.0f64; 6]; 6];
+    for j in 0..6 {
         let d = a[(j, j)] - l[j][..j].iter().map(|x| x * x).sum::<f64>();
         if d <= 0.0 || !d.is_finite() {
             return None;
         }
         let d = d.sqrt();
         l[j][j] = d;
-        for i in j + 1..N {
+        for i in j + 1..6 {
             let dot: f64 = l[i][..j].iter().zip(&l[j][..j]).map(|(x, y)| x * y).sum();
             l[i][j] = (a[(i, j)] - dot) / d;
         }
     }
-    // L⁻¹, lower triangular, column by column
-    let mut li = [[0.0f64; N]; N];
-    for j in 0..N {
-        li[j][j] = 1.0 / l[j][j];
-        for i in j + 1..N {
-            let mut s = 0.0;
-            for k in j..i {
-                s -= l[i][k] * li[k][j];
-            }
-            li[i][j] = s / l[i][i];
-        }
-    }
-    // A⁻¹ = L⁻ᵀ L⁻¹: (A⁻¹)_ij = Σ_k≥max(i,j) L⁻¹_ki L⁻¹_kj
-    let mut inv = Matrix6::zeros();
-    for i in 0..N {
-        for j in 0..=i {
-            let mut s = 0.0;
-            for row in li.iter().skip(i) {
-                s += row[i] * row[j];
-            }
-            inv[(i, j)] = s;
-            inv[(j, i)] = s;
-        }
-    }
-    Some(inv)
+    Some(l)
 }
 
 /// One touch in the step's complementarity problem: the contact velocity
@@ -663,7 +695,11 @@ pub(crate) struct Row {
 /// sweeps a step in the jamming task's two-point sliding, whose run this start
 /// made twice as fast.
 fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
-    use nalgebra::{DMatrix, DVector};
+    /// At most this many pressing touches (three unknowns each) among at
+    /// most four times as many get the exact start, solved on the stack; more
+    /// are left to the sweeps alone.
+    const ROWS: usize = 4;
+    const N: usize = 3 * ROWS;
     #[derive(Clone, Copy, PartialEq)]
     enum Mode {
         Off,
@@ -671,80 +707,98 @@ fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
         /// slipping, or frictionless: the force is λ_n times this direction
         Along(Vector3<f64>),
     }
-    let mut modes: Vec<Mode> = rows
-        .iter()
-        .map(|r| {
-            let (ln, lt) = (
-                r.lambda.x,
-                (r.lambda.y * r.lambda.y + r.lambda.z * r.lambda.z).sqrt(),
-            );
-            if !r.friction {
-                Mode::Along(Vector3::x())
-            } else if ln > 0.0 && lt >= r.mu * ln * (1.0 - 1e-6) && lt > 0.0 {
-                Mode::Along(Vector3::new(
-                    1.0,
-                    r.mu * r.lambda.y / lt,
-                    r.mu * r.lambda.z / lt,
-                ))
-            } else {
-                Mode::Stick
+    // a touch apart (negative depth) that did not push at the last step
+    // starts off the guess
+    let apart = |r: &Row| r.target.x <= 0.0 && r.lambda.x <= 0.0;
+    let n = rows.len();
+    if n == 0 || n > 4 * ROWS || rows.iter().filter(|r| !apart(r)).count() > ROWS {
+        return;
+    }
+    let mut modes = [Mode::Off; 4 * ROWS];
+    for (mode, r) in modes.iter_mut().zip(rows.iter()) {
+        let (ln, lt) = (
+            r.lambda.x,
+            (r.lambda.y * r.lambda.y + r.lambda.z * r.lambda.z).sqrt(),
+        );
+        *mode = if apart(r) {
+            Mode::Off
+        } else if !r.friction {
+            Mode::Along(Vector3::x())
+        } else if ln > 0.0 && lt >= r.mu * ln * (1.0 - 1e-6) && lt > 0.0 {
+            Mode::Along(Vector3::new(
+                1.0,
+                r.mu * r.lambda.y / lt,
+                r.mu * r.lambda.z / lt,
+            ))
+        } else {
+            Mode::Stick
+        };
+    }
+    let dims = |m: Mode| match m {
+        Mode::Off => 0,
+        Mode::Stick => 3,
+        Mode::Along(_) => 1,
+    };
+    for _ in 0..2 * n {
+        // the active touches, each one's first unknown, and its columns A⁻¹ Gᵀ
+        // times each unknown's direction in the touch's frame
+        let mut act = [0usize; ROWS];
+        let mut offsets = [0usize; ROWS];
+        let mut columns = [nalgebra::Matrix6x3::zeros(); ROWS];
+        let (mut count, mut size) = (0, 0);
+        for i in (0..n).filter(|&i| modes[i] != Mode::Off) {
+            if count == ROWS {
+                return;
             }
-        })
-        .collect();
-    for _ in 0..2 * rows.len() {
-        let index: Vec<usize> = (0..rows.len()).filter(|&i| modes[i] != Mode::Off).collect();
-        let dims = |i: usize| if modes[i] == Mode::Stick { 3 } else { 1 };
-        let mut offsets = Vec::with_capacity(index.len());
-        let mut size = 0;
-        for &i in &index {
-            offsets.push(size);
-            size += dims(i);
-        }
-        if size == 0 {
-            return;
-        }
-        // the columns: A⁻¹ Gᵀ times each unknown's direction in the row's frame
-        let column = |i: usize| -> nalgebra::Matrix6x3<f64> {
-            match modes[i] {
+            act[count] = i;
+            offsets[count] = size;
+            size += dims(modes[i]);
+            columns[count] = match modes[i] {
                 Mode::Along(d) => {
                     let mut c = nalgebra::Matrix6x3::zeros();
                     c.set_column(0, &(rows[i].ainv_gt * d));
                     c
                 }
                 _ => rows[i].ainv_gt,
-            }
-        };
-        let columns: Vec<_> = index.iter().map(|&i| column(i)).collect();
-        let mut m = DMatrix::<f64>::zeros(size, size);
-        let mut b = DVector::<f64>::zeros(size);
-        for (a, &i) in index.iter().enumerate() {
-            let (ri, oi, di) = (&rows[i], offsets[a], dims(i));
+            };
+            count += 1;
+        }
+        if size == 0 {
+            return;
+        }
+        let mut m = [[0.0f64; N]; N];
+        let mut b = [0.0f64; N];
+        for a in 0..count {
+            let i = act[a];
+            let (ri, oi, di) = (&rows[i], offsets[a], dims(modes[i]));
             let gv = ri.g * v_free;
             for p in 0..di {
                 b[oi + p] = ri.target[p] + ri.g_s[p] - gv[p];
             }
-            for (c, &j) in index.iter().enumerate() {
+            for c in 0..count {
                 let w = ri.g * columns[c];
                 for p in 0..di {
-                    for q in 0..dims(j) {
-                        m[(oi + p, offsets[c] + q)] = w[(p, q)];
+                    for q in 0..dims(modes[act[c]]) {
+                        m[oi + p][offsets[c] + q] = w[(p, q)];
                     }
                 }
             }
             match modes[i] {
-                Mode::Along(d) => m[(oi, oi)] += ri.r_n * d.x,
+                Mode::Along(d) => m[oi][oi] += ri.r_n * d.x,
                 _ => {
-                    m[(oi, oi)] += ri.r_n;
-                    m[(oi + 1, oi + 1)] += ri.r_t;
-                    m[(oi + 2, oi + 2)] += ri.r_t;
+                    m[oi][oi] += ri.r_n;
+                    m[oi + 1][oi + 1] += ri.r_t;
+                    m[oi + 2][oi + 2] += ri.r_t;
                 }
             }
         }
-        let Some(x) = m.lu().solve(&b) else {
+        if !solve_in_place(&mut m, &mut b, size) {
             return;
-        };
-        let mut lambda = vec![Vector3::zeros(); rows.len()];
-        for (&i, &o) in index.iter().zip(&offsets) {
+        }
+        let x = b;
+        let mut lambda = [Vector3::zeros(); 4 * ROWS];
+        for a in 0..count {
+            let (i, o) = (act[a], offsets[a]);
             lambda[i] = match modes[i] {
                 Mode::Along(d) => d * x[o],
                 _ => Vector3::new(x[o], x[o + 1], x[o + 2]),
@@ -752,9 +806,9 @@ fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
         }
         // one change of guess at a time: a pulling touch dropped (the most
         // negative first), else a sticking touch outside its cone let slip
-        let worst = index
-            .iter()
-            .map(|&i| (i, lambda[i].x))
+        let worst = (0..n)
+            .filter(|&i| modes[i] != Mode::Off)
+            .map(|i| (i, lambda[i].x))
             .min_by(|a, b| a.1.total_cmp(&b.1));
         if let Some((i, ln)) = worst
             && ln < 0.0
@@ -762,7 +816,7 @@ fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
             modes[i] = Mode::Off;
             continue;
         }
-        let outside = index.iter().copied().find(|&i| {
+        let outside = (0..n).find(|&i| {
             let l = lambda[i];
             modes[i] == Mode::Stick && (l.y * l.y + l.z * l.z).sqrt() > rows[i].mu * l.x
         });
@@ -781,6 +835,36 @@ fn active_set_start(rows: &mut [Row], v_free: &Vector6<f64>) {
         }
         return;
     }
+}
+
+/// Solve the leading `size` × `size` block of m x = b in place (x in b) by
+/// Gaussian elimination with partial pivoting; false if it is singular.
+fn solve_in_place<const N: usize>(m: &mut [[f64; N]; N], b: &mut [f64; N], size: usize) -> bool {
+    for k in 0..size {
+        let pivot = (k..size)
+            .max_by(|&i, &j| m[i][k].abs().total_cmp(&m[j][k].abs()))
+            .unwrap_or(k);
+        if m[pivot][k].abs() < 1e-300 || !m[pivot][k].is_finite() {
+            return false;
+        }
+        m.swap(k, pivot);
+        b.swap(k, pivot);
+        for i in k + 1..size {
+            let f = m[i][k] / m[k][k];
+            if f != 0.0 {
+                let (top, rest) = m.split_at_mut(i);
+                for (x, y) in rest[0][k..size].iter_mut().zip(&top[k][k..size]) {
+                    *x -= f * y;
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    for k in (0..size).rev() {
+        let tail: f64 = (k + 1..size).map(|j| m[k][j] * b[j]).sum();
+        b[k] = (b[k] - tail) / m[k][k];
+    }
+    true
 }
 
 impl Row {
@@ -845,21 +929,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_spd_inverse_is_the_inverse() {
+    fn the_factored_step_matrix_solves_as_its_inverse_does() {
         // a well-conditioned and a badly scaled SPD matrix (the tool step's
-        // mass block next to a stiff wrist's), B Bᵀ + D
-        for scale in [1.0, 1e6] {
+        // mass block next to a stiff wrist's), B Bᵀ + D, and a non-symmetric
+        // one (a tilt's term): A⁻¹ b against nalgebra's inverse
+        let rhs = Vector6::new(1.0, -2.0, 0.5, 3.0, -1.0, 0.25);
+        for (scale, skew) in [(1.0, 0.0), (1e6, 0.0), (1.0, 0.3)] {
             let b = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
             let d = Matrix6::from_diagonal(&Vector6::new(1.0, 2.0, 3.0, scale, scale, 0.5));
-            let a = b * b.transpose() + d;
-            let inv = invert_spd6(&a).expect("positive definite");
-            let err = (a * inv - Matrix6::identity()).amax();
-            assert!(err < 1e-9, "A A⁻¹ − I = {err:e}");
-            let reference = a.try_inverse().expect("invertible");
-            assert!((inv - reference).amax() <= 1e-9 * reference.amax());
+            let mut a = b * b.transpose() + d;
+            a[(4, 5)] += skew;
+            let f = Factor::new(&a).expect("invertible");
+            assert_eq!(matches!(f, Factor::Cholesky(_)), skew == 0.0);
+            let reference = a.try_inverse().expect("invertible") * rhs;
+            let x = f.solve(&rhs);
+            assert!(
+                (x - reference).amax() <= 1e-9 * reference.amax(),
+                "{x} vs {reference}"
+            );
+            assert!((a * x - rhs).amax() < 1e-9 * scale);
         }
         let mut indefinite = Matrix6::identity();
         indefinite[(3, 3)] = -1.0;
-        assert!(invert_spd6(&indefinite).is_none());
+        assert!(cholesky6(&indefinite).is_none());
     }
 }
