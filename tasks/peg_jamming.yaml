@@ -9,11 +9,17 @@
 # - wedging: a peg tilted by theta meets the bore's far wall at the depth
 #   l = c d / theta; the two contacts' friction cones overlap when l < mu d,
 #   i.e. theta > c / mu, and only then can the peg wedge;
-# - jamming: deeper in two-point contact the bore straightens the peg and the
-#   wrist pushes back with M = K (theta - c d / l); the contacts then carry
-#   N = M / (l - mu d) each and the push needed is about 2 mu N, rising
-#   towards the abort at large tilt even where mu is small.
-# tests/batch.rs checks the map against both conditions.
+# - two-point jamming: deeper in two-point contact the bore straightens the
+#   peg to c D / l and the wrist pushes back with M = K (theta - c D / l);
+#   the contacts then carry N = M / l each and the push needed, about 2 mu N,
+#   peaks at mu K theta^2 / (2 c D), above the abort at a large tilt even
+#   where mu is small;
+# - chamfer jamming: the chamfer must push the tip over by |x0| - (D - d)/2
+#   against the wrist's 24 N/mm, which on a 45 degree face takes (1 + mu) /
+#   (1 - mu) times that lateral force.
+# tests/batch.rs checks the map against all three: every case passes where
+# none can act and fails where one must (beyond twice the wedging tilt, or a
+# jamming push well above the abort).
 seed: 1982
 cases:
   - task: peg_jamming.task

@@ -1073,3 +1073,32 @@ fn the_readme_manifest_is_valid() {
     assert_eq!(cases.len(), 200);
     assert_eq!(cases[0].params.len(), 4, "one fixed, three swept");
 }
+
+#[test]
+fn sweep_scatters_use_a_log_axis_only_for_log_spread_values() {
+    // k̂_E is swept log-uniformly over 16×: a log axis; the jamming sweep's
+    // friction (0.05–0.6) and tilt (0–4°) are uniform: linear axes
+    let d = tmp();
+    let (a, b) = (d.path().join("a.html"), d.path().join("b.html"));
+    run(
+        &[
+            "batch",
+            "tasks/force_robustness.yaml",
+            "--html",
+            path_str(&a),
+        ],
+        0,
+    );
+    run(
+        &["batch", "tasks/peg_jamming.yaml", "--html", path_str(&b)],
+        0,
+    );
+    let a = std::fs::read_to_string(&a).unwrap();
+    let b = std::fs::read_to_string(&b).unwrap();
+    assert!(
+        a.contains("stiffness.estimate [N/m] (log scale)"),
+        "no log axis for k̂_E"
+    );
+    assert!(!b.contains("(log scale)"), "a log axis for a uniform sweep");
+    assert!(b.contains("environment.hole.friction") && b.contains("tool.peg.orientation[1] [deg]"));
+}

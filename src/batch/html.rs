@@ -66,13 +66,21 @@ fn value(c: &CaseRecord, path: &str) -> Option<f64> {
 }
 
 /// Whether an axis reads better on a log scale: positive values spanning
-/// a decade or more (a `log_uniform` sweep, typically).
+/// a decade or more and spread evenly in their logarithm (a `log_uniform`
+/// sweep): their median is nearer the range's geometric mean than its
+/// arithmetic one. A uniform sweep from 0.05 to 0.6 stays linear.
 fn log_axis(cases: &[&CaseRecord], path: &str) -> bool {
-    let (lo, hi) = cases
-        .iter()
-        .filter_map(|c| value(c, path))
-        .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
-    lo > 0.0 && hi / lo >= 10.0
+    let mut values: Vec<f64> = cases.iter().filter_map(|c| value(c, path)).collect();
+    values.sort_by(f64::total_cmp);
+    let (Some(&lo), Some(&hi)) = (values.first(), values.last()) else {
+        return false;
+    };
+    if lo <= 0.0 || hi / lo < 10.0 {
+        return false;
+    }
+    let median = values[values.len() / 2];
+    let (geometric, arithmetic) = ((lo * hi).sqrt(), 0.5 * (lo + hi));
+    (median / geometric).ln().abs() < (median / arithmetic).ln().abs()
 }
 
 /// Tick labels of a log axis (plotted as log10) in the written unit.
