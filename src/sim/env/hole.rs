@@ -157,7 +157,9 @@ fn local_max(f: impl Fn(f64, f64) -> (f64, f64, f64), start: (f64, f64)) -> (f64
         let step = step.clamp(-0.5, 0.5);
         (c, s) = turn(c, s, step);
         (v, d1, d2) = f(c, s);
-        if step.abs() < 1e-12 {
+        // quadratic convergence: the point after a step below 1e-7 rad is
+        // within ~1e-14 rad (5e-17 m on a 5 mm rim) of the extremum
+        if step.abs() < 1e-7 {
             return (c, s, v, d2 <= 0.0);
         }
     }

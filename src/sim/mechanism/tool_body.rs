@@ -243,11 +243,7 @@ impl ToolBody {
     ) {
         let rot = self.q.to_rotation_matrix().into_inner();
         let inertia_w = rot * Matrix3::from_diagonal(&self.inertia) * rot.transpose();
-        let mut m = Matrix6::zeros();
-        m.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() * self.mass));
-        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia_w);
-        let v = Vector6::new(self.v.x, self.v.y, self.v.z, self.w.x, self.w.y, self.w.z);
+        let inv_h = 1.0 / h;
         // the wrist: spring from the start, the flange's motion over the step, damping against its end twist
         let (ct, cf0) = self.centers(f0);
         let (_, cf) = self.centers(f);
@@ -269,27 +265,19 @@ impl ToolBody {
         let sk = skew(&(ct - self.c));
         let (ka, kb) = (kt * h + ct_w, kr * h + cr_w);
         let (ka_s, s_ka) = (ka * sk, sk * ka);
-        let mut a0 = m / h;
-        {
-            let mut blk = a0.fixed_view_mut::<3, 3>(0, 0);
-            blk += ka;
-        }
-        {
-            let mut blk = a0.fixed_view_mut::<3, 3>(0, 3);
-            blk -= ka_s;
-        }
-        {
-            let mut blk = a0.fixed_view_mut::<3, 3>(3, 0);
-            blk += s_ka;
-        }
-        {
-            let mut blk = a0.fixed_view_mut::<3, 3>(3, 3);
-            blk += kb - s_ka * sk;
-        }
+        // and the mass matrix M = diag(m I, I_w) over h
+        let mut a0 = Matrix6::zeros();
+        a0.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * (self.mass * inv_h) + ka));
+        a0.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-ka_s));
+        a0.fixed_view_mut::<3, 3>(3, 0).copy_from(&s_ka);
+        a0.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(inertia_w * inv_h + kb - s_ka * sk));
         let y_t = -(kt * e0.fixed_rows::<3>(0)) + ct_w * vf.fixed_rows::<3>(0);
         let y_r = -(kr * e0.fixed_rows::<3>(3)) + cr_w * vf.fixed_rows::<3>(3);
-        let by_r = sk * y_t + y_r;
-        let mut rhs0 = m * v / h + Vector6::new(y_t.x, y_t.y, y_t.z, by_r.x, by_r.y, by_r.z);
+        let p_t = self.v * (self.mass * inv_h) + y_t;
+        let p_r = inertia_w * self.w * inv_h + sk * y_t + y_r;
+        let mut rhs0 = Vector6::new(p_t.x, p_t.y, p_t.z, p_r.x, p_r.y, p_r.z);
         {
             let mut top = rhs0.fixed_rows_mut::<3>(0);
             top += gravity * self.mass;
