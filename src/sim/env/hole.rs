@@ -15,10 +15,11 @@
 //! to), for any tilt:
 //! * slot 0, **rim on the chamfer**: the rim point deepest below the cone,
 //!   the maximum of ρ − z (normal (ẑ − ρ̂)/√2, depth (ρ − R_c − z)/√2);
-//!   just below the chamfer's end, outside the bore, the part is the
-//!   intersection of the cone's and the wall's half-spaces (a convex edge),
-//!   and the point is pushed out along the nearer one (the wall's only when
-//!   slot 4 does not already push it);
+//!   over both local maxima and the rim's crossings of the chamfer's end
+//!   (where a tilted, offset rim cuts the part's edge); just below that end
+//!   the part is the intersection of the cone's and the wall's half-spaces
+//!   (a convex edge) and a point is the cone's where the cone is the nearer
+//!   face, slot 4's otherwise;
 //! * slots 1–3, **rim on the top face**: the rim's lowest point and the points
 //!   ±120° from it, a tripod for a peg landing flat (normal ẑ);
 //! * slot 4, **rim on the bore wall**: the rim point farthest from the axis,
@@ -215,17 +216,16 @@ impl Hole {
         }
     }
 
-    /// The rim point maximizing α·ρ − β·z (the rim's angle 0 on the side the
-    /// peg leans to): the global maximum, or the local one from `start`.
-    fn rim_extreme(
-        &self,
-        rim: &Rim,
+    /// α·ρ − β·z on the rim at angle (cos, sin), with its first and second
+    /// derivatives in the angle (for Newton).
+    fn rim_objective<'a>(
+        &'a self,
+        rim: &'a Rim,
         alpha: f64,
         beta: f64,
-        start: Option<(f64, f64)>,
-    ) -> Vector3<f64> {
+    ) -> impl Fn(f64, f64) -> (f64, f64, f64) + 'a {
         let a = self.axis;
-        let f = |c: f64, s: f64| {
+        move |c: f64, s: f64| {
             let (x, x1) = rim.at(c, s);
             let x2 = rim.p - x;
             let (q, z) = self.split(&x);
@@ -239,14 +239,13 @@ impl Hole {
                 alpha * rho1 - beta * z1,
                 alpha * rho2 - beta * z2,
             )
-        };
-        let (c, s) = match start {
-            None => maximize(f),
-            Some(start) => {
-                let (c, s, ..) = local_max(f, start);
-                (c, s)
-            }
-        };
+        }
+    }
+
+    /// The rim point maximizing α·ρ − β·z (the rim's angle 0 on the side the
+    /// peg leans to).
+    fn rim_extreme(&self, rim: &Rim, alpha: f64, beta: f64) -> Vector3<f64> {
+        let (c, s) = maximize(self.rim_objective(rim, alpha, beta));
         rim.at(c, s).0
     }
 
@@ -363,13 +362,11 @@ impl Hole {
         let reach = tip_r.norm() + rim.r + margin;
         // slot 4: the rim on the bore wall (its point farthest out, when that
         // is below the chamfer)
-        let mut wall_holds = false;
         if z_lo <= -self.chamfer + margin && reach >= self.radius {
-            let x = self.rim_extreme(&rim, 1.0, 0.0, None);
+            let x = self.rim_extreme(&rim, 1.0, 0.0);
             let (q, z) = self.split(&x);
             let rho = q.norm();
             let depth = if z < -self.chamfer && z > -self.depth {
-                wall_holds = true;
                 rho - self.radius
             } else {
                 -1.0
@@ -379,60 +376,57 @@ impl Hole {
         }
         // slot 0: the rim on the chamfer: its point deepest into the cone.
         // Below the chamfer's end the part is the intersection of the cone's
-        // and the wall's half-spaces (a convex edge): a point there that is
-        // outside the bore is pushed out along the nearer of the two, the
-        // cone, or the wall where slot 4's point (farthest out) is still
-        // above the edge and so does not push
+        // and the wall's half-spaces (a convex edge): a point there is the
+        // cone's where the cone is the nearer face (else slot 4's, the wall's)
         if self.chamfer > 0.0
             && reach >= self.radius
             && z_lo <= margin
             && z_hi >= -self.chamfer - margin
         {
-            // a tilted rim has two local maxima of ρ − z, one on each side;
-            // the global one can lie inside the bore (no chamfer there) while
-            // the other cuts the cone: the deepest valid one pushes
-            let candidate = |x: Vector3<f64>| {
-                let (q, z) = self.split(&x);
+            let depth_at = |x: &Vector3<f64>| {
+                let (q, z) = self.split(x);
                 let rho = q.norm();
-                let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
-                let cone = (a - out_dir) * FRAC_1_SQRT_2;
                 let d_cone = (rho - r_c - z) * FRAC_1_SQRT_2;
-                let (normal, depth) = if rho >= self.radius && rho <= r_c && z >= -self.chamfer {
-                    (cone, d_cone)
-                } else if z < -self.chamfer && z > -self.depth && rho > self.radius {
-                    let d_wall = rho - self.radius;
-                    if d_cone <= d_wall {
-                        (cone, d_cone)
-                    } else if !wall_holds {
-                        (-out_dir, d_wall)
-                    } else {
-                        (cone, -1.0)
-                    }
-                } else {
-                    (cone, -1.0)
-                };
-                (x, normal, depth)
+                let in_band = rho >= self.radius && rho <= r_c && z >= -self.chamfer;
+                let below = z < -self.chamfer
+                    && z > -self.depth
+                    && rho > self.radius
+                    && d_cone <= rho - self.radius;
+                if in_band || below { d_cone } else { -1.0 }
             };
-            // and where the rim passes the chamfer's end outside the bore (a
-            // tilted, offset rim can cut the part's edge there while ρ − z
-            // has no maximum in the chamfer's band)
-            let (x, normal, depth) = [None, Some((1.0, 0.0)), Some((-1.0, 0.0))]
+            // a tilted rim has a local maximum of ρ − z on each side; the
+            // global one can lie inside the bore (no chamfer there) while the
+            // other cuts the cone; and where the rim passes the chamfer's end
+            // outside the bore it cuts the part's edge even where ρ − z has
+            // no maximum in the chamfer's band. The deepest of these pushes
+            let f = self.rim_objective(&rim, 1.0, 1.0);
+            let local = |start| {
+                let (c, s, _, converged) = local_max(&f, start);
+                (rim.at(c, s).0, converged)
+            };
+            let (lean, lean_converged) = local((1.0, 0.0));
+            // the global search starts where `lean` did and stops there when
+            // that converged: only otherwise is it a third candidate
+            let global = (!lean_converged).then(|| {
+                let (c, s) = maximize(&f);
+                rim.at(c, s).0
+            });
+            let best = [Some(lean), Some(local((-1.0, 0.0)).0), global]
                 .into_iter()
-                .map(|start| self.rim_extreme(&rim, 1.0, 1.0, start))
+                .flatten()
                 .chain(
                     rim.crossings(&self.origin, &a, -self.chamfer)
                         .into_iter()
                         .flatten(),
                 )
-                .map(candidate)
-                .fold(
-                    None,
-                    |best: Option<(Vector3<f64>, Vector3<f64>, f64)>, c| match best {
-                        Some(b) if b.2 >= c.2 => Some(b),
-                        _ => Some(c),
-                    },
-                )
-                .expect("three candidates");
+                .map(|x| (x, depth_at(&x)))
+                .reduce(|best, c| if best.1 >= c.1 { best } else { c })
+                .expect("two candidates at least");
+            let (x, depth) = best;
+            let (q, _) = self.split(&x);
+            let rho = q.norm();
+            let out_dir = if rho > 1e-12 { q / rho } else { self.e1 };
+            let normal = (a - out_dir) * FRAC_1_SQRT_2;
             add(self.touch(0, x, normal, depth));
         }
         // the rim's lowest point, and the tripod about it
