@@ -609,6 +609,20 @@ fn set_mass(c: &mut CompiledTask, value: f64, bounds: [f64; 2]) {
 const K_P_10HZ: f64 = 1.5 * (2.0 * PI * 10.0) * (2.0 * PI * 10.0);
 const K_GRIP: f64 = 5e4;
 
+/// The motion loop and the grip in series: what turns a path error into force.
+fn k_series() -> f64 {
+    1.0 / (1.0 / K_P_10HZ + 1.0 / K_GRIP)
+}
+
+/// The largest |f| of `pick` over a run's samples.
+fn peak(trace: &sim::Trace, pick: impl Fn(&sim::Sample) -> f64) -> f64 {
+    trace
+        .samples
+        .iter()
+        .map(|s| pick(s).abs())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn the_drawer_opens_lagging_by_its_resistance_over_the_loop_and_grip_stiffness() {
     // at the commanded 100 mm/s the robot leads the handle by what the
@@ -618,7 +632,7 @@ fn the_drawer_opens_lagging_by_its_resistance_over_the_loop_and_grip_stiffness()
     let (trace, v) = run(&c, 5);
     assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let resist = 4.0 + 2.0 + 40.0 * 0.3;
-    let lag = resist / K_P_10HZ + resist / K_GRIP;
+    let lag = resist / k_series();
     let expected = (0.3 + lag) / 0.1;
     assert!(
         (v.sim_time_s - expected).abs() < 1.5e-3,
@@ -626,11 +640,9 @@ fn the_drawer_opens_lagging_by_its_resistance_over_the_loop_and_grip_stiffness()
         v.sim_time_s
     );
     // across the guide the force loops hold zero to the sensor's noise
-    let worst = trace
-        .samples
-        .iter()
-        .map(|s| s.wrench_true[1].abs().max(s.wrench_true[2].abs()))
-        .fold(0.0, f64::max);
+    let worst = peak(&trace, |s| {
+        s.wrench_true[1].abs().max(s.wrench_true[2].abs())
+    });
     assert!(worst < 0.5, "lateral force {worst} N");
 }
 
@@ -642,7 +654,7 @@ fn the_drawer_under_position_control_off_its_guide_aborts_where_the_path_error_s
     let (trace, v) = run(&c, 5);
     assert_eq!(v.outcome, Outcome::Fail);
     assert_eq!(v.ending.failed_by(), Some(FailedBy::Abort), "{v:?}");
-    let k = 1.0 / (1.0 / K_P_10HZ + 1.0 / K_GRIP);
+    let k = k_series();
     let expected = 20.0 / (k * 2f64.to_radians().sin());
     let travel = 0.6 - trace.samples.last().unwrap().position[0];
     assert!(
@@ -661,7 +673,7 @@ fn the_door_opens_along_its_arc_lagging_by_its_closer() {
     assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
     let (r, theta) = (0.75, 80f64.to_radians());
     let resist = (2.0 + 5.0 * theta + 0.5) / r;
-    let lag = resist / K_P_10HZ + resist / K_GRIP;
+    let lag = resist / k_series();
     let expected = (theta * r + lag) / (0.3 * r);
     assert!(
         (v.sim_time_s - expected).abs() < 1.5e-3,
@@ -669,11 +681,7 @@ fn the_door_opens_along_its_arc_lagging_by_its_closer() {
         v.sim_time_s
     );
     // the handle stays on its arc: radial force near zero all the way
-    let worst = trace
-        .samples
-        .iter()
-        .map(|s| s.wrench_true[0].abs())
-        .fold(0.0, f64::max);
+    let worst = peak(&trace, |s| s.wrench_true[0]);
     assert!(worst < 1.0, "radial force {worst} N");
 }
 
@@ -684,7 +692,7 @@ fn the_door_pulled_along_a_straight_line_aborts_where_its_arc_leaves_the_line() 
     let c = artifact("tests/negative/door_straight_pull.task");
     let (trace, v) = run(&c, 5);
     assert_eq!(v.ending.failed_by(), Some(FailedBy::Abort), "{v:?}");
-    let k = 1.0 / (1.0 / K_P_10HZ + 1.0 / K_GRIP);
+    let k = k_series();
     let expected = (1.0 - 30.0 / (k * 0.75)).acos();
     let last = trace.samples.last().unwrap();
     let angle = last.joints[0][0];

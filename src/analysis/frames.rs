@@ -92,6 +92,31 @@ fn tool_feature(t: &Tool, id: ToolId, feat: &str) -> Option<Feature> {
 
 /// An environment's feature names, and the one asked for if it has it (a
 /// surface's moving features need its start point on the surface).
+/// The features of a revolute joint (a crank's or a hinge's): its fixed
+/// pivot and axis, and its handle's point, radial and tangent at the start
+/// angle (`handle`), which turn with it.
+fn revolute_feature(
+    position: [f64; 3],
+    axis: [f64; 3],
+    handle: (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    ei: EnvId,
+    feat: &str,
+) -> (&'static [&'static str], Option<Feature>) {
+    let (radial, point, tangent) = handle;
+    let src = Source::Revolute(ei);
+    (
+        &["position", "axis", "handle", "radial", "tangent"],
+        match feat {
+            "position" => Some(Feature::Point(v3(position), Source::Fixed)),
+            "axis" => Some(Feature::Dir(v3(axis), Source::Fixed)),
+            "handle" => Some(Feature::Point(point, src)),
+            "radial" => Some(Feature::Dir(radial, src)),
+            "tangent" => Some(Feature::Dir(tangent, src)),
+            _ => None,
+        },
+    )
+}
+
 fn env_feature(
     spec: &EnvSpec,
     ei: EnvId,
@@ -125,36 +150,9 @@ fn env_feature(
                 _ => None,
             },
         ),
-        EnvSpec::Crank(k) => {
-            let (radial, handle, tangent) = k.handle_at(k.angle);
-            let src = Source::Revolute(ei);
-            (
-                &["position", "axis", "handle", "radial", "tangent"],
-                match feat {
-                    "position" => fixed_pt(k.position),
-                    "axis" => fixed_dir(k.axis),
-                    "handle" => Some(Feature::Point(handle, src)),
-                    "radial" => Some(Feature::Dir(radial, src)),
-                    "tangent" => Some(Feature::Dir(tangent, src)),
-                    _ => None,
-                },
-            )
-        }
-        EnvSpec::Hinge(k) => {
-            let (radial, handle, tangent) = k.handle_at(k.angle);
-            let src = Source::Revolute(ei);
-            (
-                &["position", "axis", "handle", "radial", "tangent"],
-                match feat {
-                    "position" => fixed_pt(k.position),
-                    "axis" => fixed_dir(k.axis),
-                    "handle" => Some(Feature::Point(handle, src)),
-                    "radial" => Some(Feature::Dir(radial, src)),
-                    "tangent" => Some(Feature::Dir(tangent, src)),
-                    _ => None,
-                },
-            )
-        }
+        // a crank and a hinge are the same revolute joint to a frame
+        EnvSpec::Crank(k) => revolute_feature(k.position, k.axis, k.handle_at(k.angle), ei, feat),
+        EnvSpec::Hinge(k) => revolute_feature(k.position, k.axis, k.handle_at(k.angle), ei, feat),
         EnvSpec::Slider(k) => {
             let handle = v3(k.position) + v3(k.axis).normalize() * k.start;
             (

@@ -37,32 +37,22 @@ pub(super) fn expr(p: P) -> Expr {
         .map_infix(|lhs, op, rhs| {
             let sp = lhs.span.to(rhs.span);
             let (lhs, rhs) = (Box::new(lhs), Box::new(rhs));
-            let kind = match op.as_rule() {
-                Rule::add => ExprKind::Bin {
-                    op: BinOp::Add,
-                    lhs,
-                    rhs,
-                },
-                Rule::sub => ExprKind::Bin {
-                    op: BinOp::Sub,
-                    lhs,
-                    rhs,
-                },
-                Rule::mul => ExprKind::Bin {
-                    op: BinOp::Mul,
-                    lhs,
-                    rhs,
-                },
-                Rule::div => ExprKind::Bin {
-                    op: BinOp::Div,
-                    lhs,
-                    rhs,
-                },
-                _ => ExprKind::Pow {
-                    base: lhs,
-                    exp: rhs,
-                },
+            let op = match op.as_rule() {
+                Rule::add => BinOp::Add,
+                Rule::sub => BinOp::Sub,
+                Rule::mul => BinOp::Mul,
+                Rule::div => BinOp::Div,
+                _ => {
+                    return Expr {
+                        kind: ExprKind::Pow {
+                            base: lhs,
+                            exp: rhs,
+                        },
+                        span: sp,
+                    };
+                }
             };
+            let kind = ExprKind::Bin { op, lhs, rhs };
             Expr { kind, span: sp }
         })
         .parse(p.into_inner())

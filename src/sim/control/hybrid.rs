@@ -37,10 +37,7 @@ impl Hybrid {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
             }
-            let (m_hat, k_hat) = (
-                model.mass_along(row.direction),
-                model.k_hat_along(row.direction),
-            );
+            let (m_hat, k_hat) = model.estimates_along(row.direction);
             -s.measured + (m_hat / k_hat) * (ad * (-k_hat * s.xdot) + ap * s.err)
         });
         cmd.force = f;

@@ -74,6 +74,12 @@ impl Model {
         let d3 = Vector3::new(d[0], d[1], d[2]);
         self.tip_inertia.map_or(self.mass, |l| d3.dot(&(l * d3)))
     }
+
+    /// (m̂, k̂) along a force row's unit direction d: what (7-19) and its
+    /// sliding form scale by.
+    fn estimates_along(&self, d: &Vector6<f64>) -> (f64, f64) {
+        (self.mass_along(d), self.k_hat_along(d))
+    }
 }
 
 /// The desired wrench and twist of the last command, for the trace.

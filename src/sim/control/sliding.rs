@@ -55,10 +55,7 @@ impl Sliding {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
             }
-            let (m_hat, k_hat) = (
-                model.mass_along(row.direction),
-                model.k_hat_along(row.direction),
-            );
+            let (m_hat, k_hat) = model.estimates_along(row.direction);
             integrals[k] += s.err * dt;
             let derr = -k_hat * s.xdot - s.dfd;
             let sv = derr + 2.0 * lam * s.err + lam * lam * integrals[k];

@@ -167,19 +167,24 @@ fn a_block_pushed_sideways_holds_below_the_static_force_and_slides_above_it() {
     assert!((measured - a).abs() < 0.005 * a, "{measured} vs {a}");
 }
 
-/// The tool body on a wrist too soft to matter, resting on a plane under
-/// gravity tilted by θ: the implicit step's stiction.
-fn incline_on_tool_body(theta: f64, mu_k: f64, mu_s: f64, t: f64) -> (f64, f64) {
-    let (k, m) = (1e7, 0.5);
-    let g = Vector3::new(9.81 * theta.sin(), 0.0, -9.81 * theta.cos());
-    let soft = Wrist {
+/// A wrist too soft to matter: the tool body moves as if free.
+fn soft_wrist() -> Wrist {
+    Wrist {
         lateral: 1e-6,
         axial: 1e-6,
         rocking: 1e-9,
         torsion: 1e-9,
         center: 0.0,
         damping_ratio: 0.0,
-    };
+    }
+}
+
+/// The tool body on a wrist too soft to matter, resting on a plane under
+/// gravity tilted by θ: the implicit step's stiction.
+fn incline_on_tool_body(theta: f64, mu_k: f64, mu_s: f64, t: f64) -> (f64, f64) {
+    let (k, m) = (1e7, 0.5);
+    let g = Vector3::new(9.81 * theta.sin(), 0.0, -9.81 * theta.cos());
+    let soft = soft_wrist();
     let t0 = tool(3e-3, 0.01, m, Some(soft));
     let e = env("p", k, 0.0, mu_k, mu_s, plane([0.0; 3], [0.0, 0.0, 1.0]));
     let envs = vec![Env::new(&e, &t0, m, g).unwrap()];
@@ -459,14 +464,7 @@ fn peg_in_bore_with(
     load: (Vector3<f64>, Vector3<f64>),
     t: f64,
 ) -> (Vector3<f64>, f64) {
-    let soft = Wrist {
-        lateral: 1e-6,
-        axial: 1e-6,
-        rocking: 1e-9,
-        torsion: 1e-9,
-        center: 0.0,
-        damping_ratio: 0.0,
-    };
+    let soft = soft_wrist();
     let mut peg = tool(2.0 * R_PEG, 0.04, 0.2, Some(soft));
     peg.center_of_mass = 0.02;
     peg.inertia = [3e-5, 3e-5, 2.5e-6];
