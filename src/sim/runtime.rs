@@ -60,6 +60,9 @@ pub struct Runtime<'a> {
     frames: Vec<MovingFrame>,
     controller: Controller,
     model: Model,
+    /// The wrist's translational compliance in the flange's axes (diagonal,
+    /// constant), when the tool has a wrist.
+    wrist_compliance: Option<Matrix3<f64>>,
     /// The tool's orientation and position at the start.
     q0: UnitQuaternion<f64>,
     start: Vector3<f64>,
@@ -230,6 +233,7 @@ impl<'a> Runtime<'a> {
             frames,
             controller,
             model: model(task),
+            wrist_compliance: task.tools[0].wrist.as_ref().map(wrist_compliance),
             q0,
             period,
             force_limit,
@@ -310,9 +314,9 @@ impl<'a> Runtime<'a> {
             .plant
             .tip_inertia()
             .map(|l| rc.transpose() * l * rc);
-        if let Some(w) = &self.task.tools[0].wrist {
+        if let Some(c) = &self.wrist_compliance {
             let r = rc.transpose() * q.to_rotation_matrix().into_inner();
-            self.model.wrist_compliance = Some(r * wrist_compliance(w) * r.transpose());
+            self.model.wrist_compliance = Some(r * c * r.transpose());
         }
         let cmd = self
             .controller
