@@ -308,7 +308,7 @@ pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, gripping_mass: f64) -> O
     };
     let c = decls::check(
         &d.props,
-        schema::env_schema(*kind),
+        &schema::env_schema(*kind),
         &[],
         &format!("environment `{}`", name.name),
         name.span,

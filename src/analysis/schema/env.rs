@@ -66,12 +66,6 @@ static WALL: &[Spec] = &[
         false,
         "outward normal (towards the tool)",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 static PLANE: &[Spec] = &[
     p("point", V3L, Any, true, false, "a point on the plane [m]"),
@@ -83,12 +77,6 @@ static PLANE: &[Spec] = &[
         false,
         "outward normal (towards the tool)",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 static HOLE: &[Spec] = &[
     p(
@@ -131,12 +119,6 @@ static HOLE: &[Spec] = &[
         false,
         "hole depth [m]",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 static SCREW: &[Spec] = &[
     p("position", V3L, Any, true, false, "screw head position [m]"),
@@ -212,12 +194,6 @@ static SCREW: &[Spec] = &[
         false,
         "torque per newton of axial force the bit transmits before it cams out (|τ| ≤ F·cam_out) [m]",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 static CRANK: &[Spec] = &[
     p("position", V3L, Any, true, false, "pivot position [m]"),
@@ -262,12 +238,6 @@ static CRANK: &[Spec] = &[
         false,
         "Coulomb friction torque at the pivot [N·m]",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 static SURFACE: &[Spec] = &[
     p(
@@ -319,12 +289,6 @@ static SURFACE: &[Spec] = &[
         false,
         "s at start [m]",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 
 static SLIDER: &[Spec] = &[
@@ -385,12 +349,6 @@ static SLIDER: &[Spec] = &[
         false,
         "return spring force at travel 0 [N]",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 static HINGE: &[Spec] = &[
     p(
@@ -481,12 +439,6 @@ static HINGE: &[Spec] = &[
         false,
         "end stops: the angle range [min, max] (default none)",
     ),
-    STIFF,
-    DAMP,
-    FRIC,
-    STATIC_FRIC,
-    MAX_F,
-    MAX_T,
 ];
 
 /// The kind of an environment declaration, before it is resolved into an
@@ -503,8 +455,12 @@ pub(in crate::analysis) enum EnvKind {
     Hinge,
 }
 
-pub(in crate::analysis) fn env_schema(kind: EnvKind) -> &'static [Spec] {
-    match kind {
+/// The contact's properties, which every environment kind has after its own.
+static CONTACT: &[Spec] = &[STIFF, DAMP, FRIC, STATIC_FRIC, MAX_F, MAX_T];
+
+/// An environment kind's properties: its own, then the contact's.
+pub(in crate::analysis) fn env_schema(kind: EnvKind) -> Vec<Spec> {
+    let own = match kind {
         EnvKind::Wall => WALL,
         EnvKind::Plane => PLANE,
         EnvKind::Hole => HOLE,
@@ -513,7 +469,8 @@ pub(in crate::analysis) fn env_schema(kind: EnvKind) -> &'static [Spec] {
         EnvKind::Surface => SURFACE,
         EnvKind::Slider => SLIDER,
         EnvKind::Hinge => HINGE,
-    }
+    };
+    own.iter().chain(CONTACT).copied().collect()
 }
 
 pub(in crate::analysis) const ENV_KINDS: &[(&str, EnvKind)] = &[

@@ -27,6 +27,7 @@ pub(super) enum Range {
     Direction,
 }
 
+#[derive(Clone, Copy)]
 pub(super) struct Spec {
     pub key: &'static str,
     pub shape: Shape,
