@@ -33,6 +33,7 @@ mod machine;
 pub(crate) mod mechanism;
 mod plant;
 pub(crate) mod plot;
+mod rotation;
 mod runtime;
 mod sensor;
 mod signals;

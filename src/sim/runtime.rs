@@ -85,6 +85,7 @@ fn v6(v: &Vector6<f64>) -> [f64; 6] {
 }
 
 /// blockdiag(Rᵀ, Rᵀ) · w: world → frame.
+#[inline]
 fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
     let f = r.transpose() * w.fixed_rows::<3>(0);
     let t = r.transpose() * w.fixed_rows::<3>(3);
@@ -431,6 +432,7 @@ fn wrist_compliance(w: &Wrist) -> Matrix3<f64> {
 }
 
 /// The first [`CONTACT_POINTS`] contact points, NaN where there are fewer.
+#[inline]
 fn contact_points(points: &[Vector3<f64>]) -> (u8, [[f64; 3]; CONTACT_POINTS]) {
     let mut out = [[f64::NAN; 3]; CONTACT_POINTS];
     if points.is_empty() {

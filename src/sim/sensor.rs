@@ -34,6 +34,7 @@ impl Sensor {
     }
 
     /// One sample of the true wrench `w` (world axes): the filtered measurement.
+    #[inline]
     pub(crate) fn sample(&mut self, w: &Vector6<f64>) -> Vector6<f64> {
         let mut measured = *w;
         for k in 0..6 {

@@ -41,8 +41,8 @@ impl DynamicImpedance {
         c: &mut Coordinates,
         motion: &MotionTick,
         tick: &Tick,
-        mut cmd: Command,
-    ) -> Command {
+        cmd: &mut Command,
+    ) {
         let (t, twist, wrench, model) = (tick.t, tick.twist, tick.wrench, tick.model);
         let h = model.h();
         let acc_d = c.commanded(t, 2);
@@ -87,6 +87,5 @@ impl DynamicImpedance {
         }
         cmd.force = f;
         cmd.wrench = f;
-        cmd
     }
 }

@@ -27,13 +27,13 @@ impl Hybrid {
         c: &mut Coordinates,
         motion: &MotionTick,
         tick: &Tick,
-        mut cmd: Command,
-    ) -> Command {
+        cmd: &mut Command,
+    ) {
         let model = tick.model;
         cmd.accel = c.to_frame(&motion.u);
         let (ap, ad) = (self.alpha_p, self.alpha_d);
         let mut f = Vector6::zeros();
-        c.force_rows(tick, &mut cmd, &mut f, |_, row, s| {
+        c.force_rows(tick, cmd, &mut f, |_, row, s| {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
             }
@@ -42,6 +42,5 @@ impl Hybrid {
         });
         cmd.force = f;
         cmd.wrench = cmd.accel.component_mul(&model.h()) + f;
-        cmd
     }
 }

@@ -29,8 +29,8 @@ impl Impedance {
         c: &mut Coordinates,
         motion: &MotionTick,
         tick: &Tick,
-        mut cmd: Command,
-    ) -> Command {
+        cmd: &mut Command,
+    ) {
         let mut f = match &self.gains {
             Some((kp, kd)) => {
                 let x_err = c.to_frame(&(c.x - motion.x_d));
@@ -42,9 +42,8 @@ impl Impedance {
                 Vector6::zeros()
             }
         };
-        c.force_rows(tick, &mut cmd, &mut f, |_, _, s| -s.fd);
+        c.force_rows(tick, cmd, &mut f, |_, _, s| -s.fd);
         cmd.force = f;
         cmd.wrench = cmd.accel.component_mul(&tick.model.h()) + f;
-        cmd
     }
 }

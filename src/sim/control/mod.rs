@@ -244,11 +244,12 @@ impl Controller {
         };
         let c = &mut self.coords;
         match &mut self.law {
-            Law::Hybrid(l) => l.command(c, &motion, &tick, cmd),
-            Law::Sliding(l) => l.command(c, &motion, &tick, cmd),
-            Law::Impedance(l) => l.command(c, &motion, &tick, cmd),
-            Law::DynamicImpedance(l) => l.command(c, &motion, &tick, cmd),
+            Law::Hybrid(l) => l.command(c, &motion, &tick, &mut cmd),
+            Law::Sliding(l) => l.command(c, &motion, &tick, &mut cmd),
+            Law::Impedance(l) => l.command(c, &motion, &tick, &mut cmd),
+            Law::DynamicImpedance(l) => l.command(c, &motion, &tick, &mut cmd),
         }
+        cmd
     }
 }
 
@@ -427,6 +428,7 @@ impl Coordinates {
     /// Every force row at phase time t: `law` gives each row's command c from
     /// its index and state, and column·c is added to `f` (row by row); the
     /// setpoints go into `cmd`.
+    #[inline]
     fn force_rows(
         &self,
         tick: &Tick,

@@ -39,8 +39,8 @@ impl Sliding {
         c: &mut Coordinates,
         motion: &MotionTick,
         tick: &Tick,
-        mut cmd: Command,
-    ) -> Command {
+        cmd: &mut Command,
+    ) {
         let (model, dt) = (tick.model, tick.dt);
         cmd.accel = c.to_frame(&motion.u);
         let (lam, layer, dist, ad) = (
@@ -51,7 +51,7 @@ impl Sliding {
         );
         let integrals = &mut self.integrals;
         let mut f = Vector6::zeros();
-        c.force_rows(tick, &mut cmd, &mut f, |k, row, s| {
+        c.force_rows(tick, cmd, &mut f, |k, row, s| {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
             }
@@ -73,6 +73,5 @@ impl Sliding {
         });
         cmd.force = f;
         cmd.wrench = cmd.accel.component_mul(&model.h()) + f;
-        cmd
     }
 }

@@ -33,6 +33,7 @@ impl HalfSpace {
         }
     }
 
+    #[inline]
     pub(crate) fn element(&self, b: &Body) -> Placed {
         Placed {
             element: Element::Touch {

@@ -110,6 +110,48 @@ impl Rim {
     }
 }
 
+/// |x(φ)|² for a point moving on an ellipse, x(φ) = x₀ + cos φ·x₁ + sin φ·x₂
+/// (a circle's points, projected on a plane), from its six inner products:
+/// a quadratic form in (cos φ, sin φ), with its derivatives in φ in closed
+/// form (what Newton evaluates a dozen times a step).
+#[derive(Clone, Copy, Debug)]
+struct SquaredNorm {
+    /// |x₀|², |x₁|², |x₂|², x₀·x₁, x₀·x₂, x₁·x₂
+    n0: f64,
+    n1: f64,
+    n2: f64,
+    d01: f64,
+    d02: f64,
+    d12: f64,
+}
+
+impl SquaredNorm {
+    fn new(x0: &Vector3<f64>, x1: &Vector3<f64>, x2: &Vector3<f64>) -> SquaredNorm {
+        SquaredNorm {
+            n0: x0.norm_squared(),
+            n1: x1.norm_squared(),
+            n2: x2.norm_squared(),
+            d01: x0.dot(x1),
+            d02: x0.dot(x2),
+            d12: x1.dot(x2),
+        }
+    }
+
+    /// (|x|², its first and second derivative in φ) at (cos φ, sin φ).
+    fn at(&self, c: f64, s: f64) -> (f64, f64, f64) {
+        let (cs, c2s2) = (c * s, c * c - s * s);
+        let value = self.n0
+            + self.n1 * c * c
+            + self.n2 * s * s
+            + 2.0 * (self.d01 * c + self.d02 * s + self.d12 * cs);
+        let first =
+            2.0 * ((self.n2 - self.n1) * cs - self.d01 * s + self.d02 * c + self.d12 * c2s2);
+        let second =
+            2.0 * ((self.n2 - self.n1) * c2s2 - self.d01 * c - self.d02 * s - 4.0 * self.d12 * cs);
+        (value, first, second)
+    }
+}
+
 /// (cos, sin) of a + δ from (cos, sin) of a: a rotation, by its series for
 /// the small steps Newton ends with.
 fn turn(c: f64, s: f64, d: f64) -> (f64, f64) {
@@ -148,8 +190,8 @@ fn maximize(f: impl Fn(f64, f64) -> (f64, f64, f64)) -> (f64, f64) {
 /// (cos, sin) is `start`: (cos, sin, value, whether it converged to a maximum).
 fn local_max(f: impl Fn(f64, f64) -> (f64, f64, f64), start: (f64, f64)) -> (f64, f64, f64, bool) {
     let (mut c, mut s) = start;
-    let (mut v, mut d1, mut d2) = f(c, s);
     for _ in 0..12 {
+        let (v, d1, d2) = f(c, s);
         let step = if d2 < -1e-300 {
             -d1 / d2
         } else {
@@ -157,13 +199,15 @@ fn local_max(f: impl Fn(f64, f64) -> (f64, f64, f64), start: (f64, f64)) -> (f64
         };
         let step = step.clamp(-0.5, 0.5);
         (c, s) = turn(c, s, step);
-        (v, d1, d2) = f(c, s);
         // quadratic convergence: the point after a step below 1e-7 rad is
-        // within ~1e-14 rad (5e-17 m on a 5 mm rim) of the extremum
+        // within ~1e-14 rad (5e-17 m on a 5 mm rim) of the extremum, and is
+        // not evaluated again (the value is the last point's, within ~1e-14
+        // of the extremum's relative to its curvature)
         if step.abs() < 1e-7 {
-            return (c, s, v, d2 <= 0.0);
+            return (c, s, v, d2 < -1e-300);
         }
     }
+    let (v, _, _) = f(c, s);
     (c, s, v, false)
 }
 
@@ -217,27 +261,31 @@ impl Hole {
     }
 
     /// α·ρ − β·z on the rim at angle (cos, sin), with its first and second
-    /// derivatives in the angle (for Newton).
-    fn rim_objective<'a>(
-        &'a self,
-        rim: &'a Rim,
+    /// derivatives in the angle (for Newton). The rim point is
+    /// p + r (w₁ cos φ + w₂ sin φ): its radial part q and its height z are
+    /// q₀ + cos φ·q₁ + sin φ·q₂ and z₀ + cos φ·z₁ + sin φ·z₂, so ρ² = |q|² is
+    /// a [`SquaredNorm`], ρ' = (ρ²)'/2ρ and ρ'' = ((ρ²)''/2 − ρ'²)/ρ.
+    fn rim_objective(
+        &self,
+        rim: &Rim,
         alpha: f64,
         beta: f64,
-    ) -> impl Fn(f64, f64) -> (f64, f64, f64) + 'a {
+    ) -> impl Fn(f64, f64) -> (f64, f64, f64) {
         let a = self.axis;
+        let (q0, z0) = self.split(&rim.p);
+        let (x1, x2) = (rim.w1 * rim.r, rim.w2 * rim.r);
+        let (z1, z2) = (a.dot(&x1), a.dot(&x2));
+        let rho_sq = SquaredNorm::new(&q0, &(x1 - a * z1), &(x2 - a * z2));
         move |c: f64, s: f64| {
-            let (x, x1) = rim.at(c, s);
-            let x2 = rim.p - x;
-            let (q, z) = self.split(&x);
-            let (z1, z2) = (a.dot(&x1), a.dot(&x2));
-            let (q1, q2) = (x1 - a * z1, x2 - a * z2);
-            let rho = q.norm().max(1e-300);
-            let rho1 = q.dot(&q1) / rho;
-            let rho2 = (q1.dot(&q1) + q.dot(&q2) - rho1 * rho1) / rho;
+            let (v, v1, v2) = rho_sq.at(c, s);
+            let rho = v.max(0.0).sqrt().max(1e-300);
+            let rho1 = 0.5 * v1 / rho;
+            let rho2 = (0.5 * v2 - rho1 * rho1) / rho;
+            let (z, dz, ddz) = (z0 + z1 * c + z2 * s, z2 * c - z1 * s, -(z1 * c + z2 * s));
             (
                 alpha * rho - beta * z,
-                alpha * rho1 - beta * z1,
-                alpha * rho2 - beta * z2,
+                alpha * rho1 - beta * dz,
+                alpha * rho2 - beta * ddz,
             )
         }
     }
@@ -269,19 +317,18 @@ impl Hole {
         };
         let e2 = a.cross(&e1);
         let point = |c: f64, s: f64| o + (e1 * c + e2 * s) * rho_e + a * z_e;
+        // the edge point's offset from the peg's axis, w = P (e − p) with
+        // P = I − u uᵀ: P (o + a z_e − p) + cos·P e₁ ρ_e + sin·P e₂ ρ_e
+        let across = |x: Vector3<f64>| x - u * x.dot(&u);
+        let w_sq = SquaredNorm::new(
+            &across(o + a * z_e - b.p),
+            &across(e1 * rho_e),
+            &across(e2 * rho_e),
+        );
+        // minimize |w|²: maximize its negative
         let f = |c: f64, s: f64| {
-            let e = point(c, s);
-            let de = (e2 * c - e1 * s) * rho_e;
-            let dde = -(e1 * c + e2 * s) * rho_e;
-            let w = (e - b.p) - u * (e - b.p).dot(&u);
-            let w1 = de - u * de.dot(&u);
-            let w2 = dde - u * dde.dot(&u);
-            // minimize |w|²: maximize its negative
-            (
-                -w.norm_squared(),
-                -2.0 * w.dot(&w1),
-                -2.0 * (w1.dot(&w1) + w.dot(&w2)),
-            )
+            let (v, v1, v2) = w_sq.at(c, s);
+            (-v, -v1, -v2)
         };
         // the nearest edge point on the side the peg leans to; where that one
         // lies beyond the peg's ends (its axis line, extended, passes the far
@@ -298,6 +345,28 @@ impl Hole {
         } else {
             first.0
         })
+    }
+
+    /// Whether the edge circle (radius ρ_e at height z_e) is certainly more
+    /// than `d` from the peg: alongside its side (every edge point between
+    /// d above its bottom face and d below its top) and farther than r + d
+    /// from its axis. An edge point e and the axis point c at its height
+    /// differ horizontally, by at least ρ_e − |c_r|, and a horizontal vector
+    /// makes at least 90° − tilt with the axis u: the distance from e to the
+    /// axis is at least (ρ_e − |c_r|)·cos(tilt).
+    fn edge_apart(&self, rho_e: f64, z_e: f64, b: &Body, d: f64) -> bool {
+        let (a, u) = (self.axis, b.axis);
+        let along = u.dot(&a);
+        if along.abs() < 1e-9 {
+            return false;
+        }
+        let (_, tip_z) = self.split(&b.p);
+        let (c_r, _) = self.split(&(b.p + u * ((z_e - tip_z) / along)));
+        let gap = (rho_e - c_r.norm()) * along.abs() - self.peg_radius;
+        // the edge points' heights along u: s₀ ± ρ_e·|u across a|
+        let s0 = (self.origin + a * z_e - b.p).dot(&u);
+        let spread = rho_e * (u - a * along).norm();
+        gap > d && s0 - spread > d && s0 + spread < self.peg_length - d
     }
 
     /// The touch of edge point `e` on the peg: on its side, or its bottom
@@ -331,7 +400,11 @@ impl Hole {
         (self.touch(slot, e, n, side), true)
     }
 
-    pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>) {
+    /// The touches on the peg `b`. `within`: only touches deeper than
+    /// −`within` are needed (the tool body's implicit step drops the rest);
+    /// `None`: every slot the margin below reaches (the explicit integrator
+    /// locates onsets from them).
+    pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>, within: Option<f64>) {
         let mut add = |t: Touch| {
             out.push(Placed {
                 element: Element::Touch {
@@ -360,9 +433,12 @@ impl Hole {
         let tilt = u.cross(&a).norm();
         let (z_lo, z_hi) = (tip_z - rim.r * tilt, tip_z + rim.r * tilt);
         let reach = tip_r.norm() + rim.r + margin;
+        // the rim's radial extent bounds the depth of slots 0–4 (rim points):
+        // with `within`, by twice that (a conservative cut)
+        let rim_reach = tip_r.norm() + rim.r + within.map_or(margin, |d| 2.0 * d);
         // slot 4: the rim on the bore wall (its point farthest out, when that
         // is below the chamfer)
-        if z_lo <= -self.chamfer + margin && reach >= self.radius {
+        if z_lo <= -self.chamfer + margin && rim_reach >= self.radius {
             let x = self.rim_extreme(&rim, 1.0, 0.0);
             let (q, z) = self.split(&x);
             let rho = q.norm();
@@ -379,7 +455,7 @@ impl Hole {
         // and the wall's half-spaces (a convex edge): a point there is the
         // cone's where the cone is the nearer face (else slot 4's, the wall's)
         if self.chamfer > 0.0
-            && reach >= self.radius
+            && rim_reach >= self.radius
             && z_lo <= margin
             && z_hi >= -self.chamfer - margin
         {
@@ -440,14 +516,15 @@ impl Hole {
             )
         };
         let top = reach >= r_c && z_lo <= margin;
+        let top_rim = rim_reach >= r_c && z_lo <= margin;
         let bottom = z_lo <= -self.depth + margin;
-        if top || bottom {
+        if top_rim || bottom {
             for k in 0..3u8 {
                 let (sk, ck) = (f64::from(k) * TAU / 3.0).sin_cos();
                 let (x, _) = low.at(ck, sk);
                 let (q, z) = self.split(&x);
                 let rho = q.norm();
-                if top {
+                if top_rim {
                     add(self.touch(1 + k, x, a, if rho >= r_c { -z } else { -1.0 }));
                 }
                 if bottom {
@@ -461,13 +538,17 @@ impl Hole {
             }
         }
         // slots 8, 9: the edges on the peg (reached once the peg is below them)
+        let needed =
+            |rho_e: f64, z_e: f64| within.is_none_or(|d| !self.edge_apart(rho_e, z_e, b, 2.0 * d));
         if z_lo <= -self.chamfer + margin
+            && needed(self.radius, -self.chamfer)
             && let Some(t) = self.edge(8, self.radius, -self.chamfer, b)
         {
             add(t);
         }
         if self.chamfer > 0.0
             && top
+            && needed(r_c, 0.0)
             && let Some(t) = self.edge(9, r_c, 0.0, b)
         {
             add(t);
@@ -549,7 +630,7 @@ mod tests {
 
     fn slot(h: &Hole, b: &Body, slot: u8) -> Option<Touch> {
         let mut out = Vec::new();
-        h.elements(b, &mut out);
+        h.elements(b, &mut out, None);
         out.into_iter().find_map(|p| match p.element {
             Element::Touch { touch, .. } if touch.slot == slot => Some(touch),
             _ => None,
@@ -712,6 +793,66 @@ mod tests {
             t.depth > 0.5 * sampled && t.depth <= sampled + 1e-9,
             "depth {:e} against the sampled {sampled:e}",
             t.depth
+        );
+    }
+
+    #[test]
+    fn the_ellipses_squared_norm_and_its_derivatives_are_the_direct_ones() {
+        let (x0, x1, x2) = (
+            Vector3::new(1e-3, -2e-3, 0.5e-3),
+            Vector3::new(4e-3, 1e-3, -2e-3),
+            Vector3::new(-1e-3, 3e-3, 1e-3),
+        );
+        let q = SquaredNorm::new(&x0, &x1, &x2);
+        let direct = |phi: f64| (x0 + x1 * phi.cos() + x2 * phi.sin()).norm_squared();
+        for phi in [0.0f64, 0.3, 1.7, -2.9, 4.0] {
+            let (v, d1, d2) = q.at(phi.cos(), phi.sin());
+            let e = 1e-4;
+            let fd1 = (direct(phi + e) - direct(phi - e)) / (2.0 * e);
+            let fd2 = (direct(phi + e) - 2.0 * direct(phi) + direct(phi - e)) / (e * e);
+            let scale = direct(phi).max(1e-12);
+            assert!(
+                (v - direct(phi)).abs() < 1e-15 * scale.max(1.0),
+                "{phi}: {v}"
+            );
+            assert!((d1 - fd1).abs() < 1e-7 * scale, "{phi}: {d1} vs {fd1}");
+            assert!((d2 - fd2).abs() < 1e-5 * scale, "{phi}: {d2} vs {fd2}");
+        }
+    }
+
+    #[test]
+    fn an_edge_said_to_be_apart_is_farther_than_said() {
+        // pegs across the bore, tilted either way, from above the edge to
+        // deep in: wherever the cheap bound says the bore's edge (slot 8) or
+        // the chamfer's outer edge (slot 9) is more than d away, the exact
+        // contact is; and the bound does say so for some of them
+        let h = hole(0.2);
+        let (mut apart, mut cases) = (0, 0);
+        for x in [-0.06e-3, -0.03e-3, 0.0, 0.02e-3, 0.045e-3, 0.8e-3] {
+            for tilt in [-0.02, -0.004, 0.0, 0.003, 0.01] {
+                for z in [1.5e-3, -0.5e-3, -1.2e-3, -5e-3, -15e-3] {
+                    let b = at(x, z, tilt);
+                    for (slot, rho_e, z_e) in [(8, R, -C), (9, R + C, 0.0)] {
+                        for d in [1e-7, 3e-6, 3e-5] {
+                            cases += 1;
+                            if !h.edge_apart(rho_e, z_e, &b, d) {
+                                continue;
+                            }
+                            apart += 1;
+                            let t = h.edge(slot, rho_e, z_e, &b).expect("an edge");
+                            assert!(
+                                t.depth < -d,
+                                "slot {slot} at x {x} z {z} tilt {tilt}: depth {:e} within {d:e}",
+                                t.depth
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            apart > cases / 10 && apart < cases,
+            "{apart} of {cases} apart"
         );
     }
 }

@@ -97,15 +97,18 @@ impl Env {
         })
     }
 
-    /// The part's elements on the tool `b` at the current state.
-    pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>) {
+    /// The part's elements on the tool `b` at the current state. `within`:
+    /// touches farther apart than this may be left out (see [`Hole::elements`];
+    /// the other parts report their few elements always).
+    #[inline]
+    pub(crate) fn elements(&self, b: &Body, out: &mut Vec<Placed>, within: Option<f64>) {
         match self {
             Env::HalfSpace(h) => out.push(h.element(b)),
             Env::Surface(s) => out.push(s.element(b)),
             Env::Screw(s) => s.elements(b, out),
             Env::Revolute(r) => out.push(r.element(b)),
             Env::Slider(s) => out.push(s.element(b)),
-            Env::Hole(h) => h.elements(b, out),
+            Env::Hole(h) => h.elements(b, out, within),
         }
     }
 

@@ -54,6 +54,7 @@ impl Surface {
         s
     }
 
+    #[inline]
     pub(crate) fn element(&self, b: &Body) -> Placed {
         let at = self.spec.point(self.nearest(&b.p));
         Placed {

@@ -106,6 +106,7 @@ pub(crate) struct Push {
 /// The contact force at a touch on the tool (tip `tip`, orientation `q`),
 /// for the tool's velocity `v_point` at the contact point and the slot's
 /// anchor (`None`: the contact just began and sticks where it is).
+#[inline]
 pub(crate) fn push(
     law: &Law,
     t: &Touch,

@@ -104,8 +104,22 @@ impl Load {
     }
 }
 
+/// A touch's load on the tool `b` under its law, its friction anchor being `anchor`.
+#[inline]
+pub(crate) fn touch_load(touch: &Touch, law: &Law, b: &Body, anchor: Option<Anchor>) -> Load {
+    let p = contact::push(law, touch, &b.p, &b.q, &b.velocity_at(&touch.point), anchor);
+    Load {
+        point: touch.point,
+        force: p.force,
+        torque: Vector3::zeros(),
+        normal_force: p.normal_force,
+        anchor: p.anchor,
+    }
+}
+
 /// The load of one element on the tool `b`, the friction anchor of a touch
 /// being `anchor`.
+#[inline]
 pub(crate) fn load(e: &Element, b: &Body, anchor: Option<Anchor>) -> Load {
     let none = |point| Load {
         point,
@@ -115,16 +129,7 @@ pub(crate) fn load(e: &Element, b: &Body, anchor: Option<Anchor>) -> Load {
         anchor: None,
     };
     match e {
-        Element::Touch { touch, law } => {
-            let p = contact::push(law, touch, &b.p, &b.q, &b.velocity_at(&touch.point), anchor);
-            Load {
-                point: touch.point,
-                force: p.force,
-                torque: Vector3::zeros(),
-                normal_force: p.normal_force,
-                anchor: p.anchor,
-            }
-        }
+        Element::Touch { touch, law } => touch_load(touch, law, b, anchor),
         Element::Tie {
             point,
             target,

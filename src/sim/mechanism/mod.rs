@@ -97,6 +97,7 @@ struct Accumulated {
 impl Accumulated {
     /// Add one element's load to the wrench on the tool, the parts'
     /// generalized forces and the contact record.
+    #[inline]
     fn tally(
         &mut self,
         env: usize,
@@ -270,13 +271,14 @@ impl Mechanism {
         }
     }
 
-    /// Gather the parts' elements on `b` (with their environment).
-    fn gather(&mut self, b: &Body) {
+    /// Gather the parts' elements on `b` (with their environment); touches
+    /// farther apart than `within` may be left out.
+    fn gather(&mut self, b: &Body, within: f64) {
         self.elements.clear();
         let mut placed = std::mem::take(&mut self.placed);
         for (i, e) in self.envs.iter().enumerate() {
             placed.clear();
-            e.elements(b, &mut placed);
+            e.elements(b, &mut placed, Some(within));
             self.elements.extend(placed.iter().map(|p| (i, *p)));
         }
         self.placed = placed;
@@ -320,7 +322,7 @@ impl Mechanism {
             let mut placed = std::mem::take(&mut self.placed);
             for (env, e) in self.envs.iter().enumerate() {
                 placed.clear();
-                e.elements(&b, &mut placed);
+                e.elements(&b, &mut placed, None);
                 for pl in &placed {
                     let l = match (&pl.element, onset) {
                         (Element::Touch { touch, .. }, Onset::Before(key))
@@ -329,12 +331,15 @@ impl Mechanism {
                             continue;
                         }
                         (Element::Touch { touch, law }, _) => {
-                            let mut touch = *touch;
-                            if onset == Onset::At((env, touch.slot)) {
-                                touch.depth = touch.depth.max(f64::MIN_POSITIVE);
-                            }
                             let anchor = self.anchors.get(env, touch.slot);
-                            let l = element::load(&Element::Touch { touch, law: *law }, &b, anchor);
+                            let l = if onset == Onset::At((env, touch.slot)) {
+                                // in contact at zero depth
+                                let mut touch = *touch;
+                                touch.depth = touch.depth.max(f64::MIN_POSITIVE);
+                                element::touch_load(&touch, law, &b, anchor)
+                            } else {
+                                element::touch_load(touch, law, &b, anchor)
+                            };
                             self.anchors.record(env, touch.slot, l.anchor);
                             l
                         }
@@ -478,9 +483,9 @@ impl Mechanism {
         // the tool body's elements at the step's start
         let tool_start = self.tool.as_ref().map(|t| (t.tip(), self.flange()));
         if let Some((tip, _)) = &tool_start {
-            self.gather(tip);
             // a touch farther than the tool can move in the step cannot begin in it
             let reach = 2.0 * h * (tip.v.norm() + tip.w.norm() * 0.1) + 1e-7;
+            self.gather(tip, reach);
             self.elements.retain(|(_, pl)| match &pl.element {
                 Element::Touch { touch, .. } => {
                     touch.depth > -(reach + 2.0 * h * touch.surface_velocity.norm())

@@ -651,3 +651,100 @@ fn a_rigid_part_deforms_less_than_five_percent_of_the_clearance_at_the_force_lim
         60.0 / k
     );
 }
+
+/// The tool step's system written out as the plain block products: M/h +
+/// Bᵀ (K h + D) B with K = R diag(k) Rᵀ and D alike in the flange's axes,
+/// B = [I, −S; 0, I], S = [ct − c]×; right-hand side M V/h + Bᵀ y with
+/// y = −K e₀ + D v_f, gravity on the centre of mass, −ω × I ω, and an
+/// external force at the tip and torque. Against the closed forms the step
+/// builds (axisymmetric wrist, body of revolution or not).
+#[test]
+fn the_tool_steps_system_is_the_wrists_block_products() {
+    let wrist = Wrist {
+        lateral: 2.4e4,
+        axial: 5e5,
+        rocking: 30.0,
+        torsion: 50.0,
+        center: 0.012,
+        damping_ratio: 0.3,
+    };
+    let (h, g) = (2.5e-4, Vector3::new(0.3, -0.2, -9.81));
+    for inertia in [[2e-4, 2e-4, 5e-5], [2e-4, 3e-4, 5e-5]] {
+        let mut t = tool(10e-3, 0.04, 0.2, Some(wrist.clone()));
+        t.inertia = inertia;
+        t.center_of_mass = 0.02;
+        let q_f0 = UnitQuaternion::from_euler_angles(0.05, -0.03, 0.4);
+        let f0 = Flange {
+            p: Vector3::new(1e-3, -2e-3, 5e-3),
+            q: q_f0,
+            v: Vector3::new(0.01, 0.0, -0.005),
+            w: Vector3::new(0.1, -0.2, 0.05),
+        };
+        let mut tb = ToolBody::new(&t, &f0).unwrap();
+        // the body off its rest pose and moving, the flange moved over the step
+        tb.c += Vector3::new(2e-5, -1e-5, 3e-5);
+        tb.q = UnitQuaternion::from_euler_angles(0.01, 0.02, -0.01) * tb.q;
+        tb.v = Vector3::new(-0.02, 0.01, 0.03);
+        tb.w = Vector3::new(0.3, 0.1, -0.4);
+        tb.external = (
+            Vector3::new(1.0, -2.0, 0.5),
+            Vector3::new(0.01, 0.02, -0.03),
+        );
+        let f1 = Flange {
+            p: f0.p + f0.v * h,
+            q: UnitQuaternion::from_scaled_axis(f0.w * h) * f0.q,
+            ..f0
+        };
+        let (a, rhs) = tb.free_system(h, (&f0, &f1), &g);
+
+        // the reference, from the declared wrist
+        let m = t.mass;
+        let d = t.center_of_mass - wrist.center;
+        let i = Vector3::from(inertia);
+        let rock = i.x.min(i.y) + m * d * d;
+        let crit = |k: f64, inertia: f64| 2.0 * wrist.damping_ratio * (k * inertia).sqrt();
+        let rf = f1.q.to_rotation_matrix().into_inner();
+        let world =
+            |x: f64, z: f64| rf * Matrix3::from_diagonal(&Vector3::new(x, x, z)) * rf.transpose();
+        let kt = world(wrist.lateral, wrist.axial);
+        let kr = world(wrist.rocking, wrist.torsion);
+        let ct_ = world(crit(wrist.lateral, m), crit(wrist.axial, m));
+        let cr = world(crit(wrist.rocking, rock), crit(wrist.torsion, i.z));
+        let u = tb.q * Vector3::z();
+        let c_tool = tb.c + u * (wrist.center - t.center_of_mass);
+        let c_fl = f1.p + (f1.q * Vector3::z()) * wrist.center;
+        let s = (c_tool - tb.c).cross_matrix();
+        let mut b = nalgebra::Matrix6::identity();
+        b.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-s));
+        let mut kd = nalgebra::Matrix6::zeros();
+        kd.fixed_view_mut::<3, 3>(0, 0).copy_from(&(kt * h + ct_));
+        kd.fixed_view_mut::<3, 3>(3, 3).copy_from(&(kr * h + cr));
+        let rot = tb.q.to_rotation_matrix().into_inner();
+        let i_w = rot * Matrix3::from_diagonal(&i) * rot.transpose();
+        let mut mass = nalgebra::Matrix6::zeros();
+        mass.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * m));
+        mass.fixed_view_mut::<3, 3>(3, 3).copy_from(&i_w);
+        let reference = mass / h + b.transpose() * kd * b;
+        let theta = (tb.q * f0.q.inverse()).scaled_axis() - (f1.q * f0.q.inverse()).scaled_axis();
+        let v_cf = f1.v + f1.w.cross(&(c_fl - f1.p));
+        let y_t = -(kt * (c_tool - c_fl)) + ct_ * v_cf;
+        let y_r = -(kr * theta) + cr * f1.w;
+        let y = nalgebra::Vector6::new(y_t.x, y_t.y, y_t.z, y_r.x, y_r.y, y_r.z);
+        let (fx, tx) = tb.external;
+        let top = m * g + fx;
+        let bottom = -tb.w.cross(&(i_w * tb.w)) + tx + (-u * t.center_of_mass).cross(&fx);
+        let v = nalgebra::Vector6::new(tb.v.x, tb.v.y, tb.v.z, tb.w.x, tb.w.y, tb.w.z);
+        let reference_rhs = mass * v / h
+            + b.transpose() * y
+            + nalgebra::Vector6::new(top.x, top.y, top.z, bottom.x, bottom.y, bottom.z);
+        assert!(
+            (a - reference).amax() <= 1e-12 * reference.amax(),
+            "{inertia:?}: {a} vs {reference}"
+        );
+        assert!(
+            (rhs - reference_rhs).amax() <= 1e-9 * reference_rhs.amax(),
+            "{inertia:?}: {rhs} vs {reference_rhs}"
+        );
+    }
+}

@@ -19,15 +19,43 @@
 use super::contact::{Anchor, Anchors};
 use super::element::{Body, Element, Load, Placed};
 use crate::model::spec::{Tool, Wrist, perpendicular};
+use crate::sim::rotation;
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
-/// The wrist's stiffness and damping in the flange's axes, with its centre.
+/// A wrist's stiffness or damping: symmetric about the tool's axis (a
+/// remote-centre-compliance device is; [`Wrist`] declares one lateral and one
+/// axial value), so in the flange's axes it is diag(across, across, along)
+/// and in the world across·I + (along − across)·a aᵀ, a the flange's axis.
+#[derive(Clone, Copy, Debug)]
+struct Axisymmetric {
+    across: f64,
+    along: f64,
+}
+
+impl Axisymmetric {
+    /// K x for a world vector x.
+    fn apply(&self, a: &Vector3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+        x * self.across + a * ((self.along - self.across) * a.dot(x))
+    }
+
+    /// K in world axes, scaled by s.
+    fn matrix(&self, a: &Vector3<f64>, s: f64) -> Matrix3<f64> {
+        Matrix3::from_diagonal_element(self.across * s)
+            + a * a.transpose() * ((self.along - self.across) * s)
+    }
+
+    fn max(&self) -> f64 {
+        self.across.max(self.along)
+    }
+}
+
+/// The wrist's stiffness and damping about the flange's axis, with its centre.
 #[derive(Clone, Debug)]
 struct WristModel {
-    k_t: Vector3<f64>,
-    k_r: Vector3<f64>,
-    c_t: Vector3<f64>,
-    c_r: Vector3<f64>,
+    k_t: Axisymmetric,
+    k_r: Axisymmetric,
+    c_t: Axisymmetric,
+    c_r: Axisymmetric,
     /// Compliance centre and centre of mass: distances from the tip along the tool's z \[m\].
     center: f64,
 }
@@ -74,20 +102,6 @@ pub(crate) struct WristWrench {
     pub torque: Vector3<f64>,
 }
 
-/// The rotation vector of a unit quaternion, by its series for the small
-/// rotations of a wrist's deflection (no atan2), exactly beyond.
-fn rotation_vector(q: &UnitQuaternion<f64>) -> Vector3<f64> {
-    let (w, v) = (q.w, q.coords.xyz());
-    let (v, w) = if w < 0.0 { (-v, -w) } else { (v, w) };
-    let x2 = v.norm_squared() / (w * w);
-    if x2 < 1e-4 {
-        // 2 atan(x)/x · v/w with x = |v|/w
-        v * (2.0 / w * (1.0 - x2 / 3.0 + x2 * x2 / 5.0))
-    } else {
-        q.scaled_axis()
-    }
-}
-
 fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
     r.cross_matrix()
 }
@@ -128,10 +142,22 @@ impl ToolBody {
             rows: Vec::new(),
             warm: Vec::new(),
             wrist: WristModel {
-                k_t: Vector3::new(kt, kt, ka),
-                k_r: Vector3::new(kr, kr, kz),
-                c_t: Vector3::new(crit(kt, m), crit(kt, m), crit(ka, m)),
-                c_r: Vector3::new(crit(kr, rock), crit(kr, rock), crit(kz, inertia.z)),
+                k_t: Axisymmetric {
+                    across: kt,
+                    along: ka,
+                },
+                k_r: Axisymmetric {
+                    across: kr,
+                    along: kz,
+                },
+                c_t: Axisymmetric {
+                    across: crit(kt, m),
+                    along: crit(ka, m),
+                },
+                c_r: Axisymmetric {
+                    across: crit(kr, rock),
+                    along: crit(kz, inertia.z),
+                },
                 center: w.center,
             },
         })
@@ -154,38 +180,27 @@ impl ToolBody {
         }
     }
 
-    /// The compliance centre on the tool and on the flange (nominal), world.
-    fn centers(&self, f: &Flange) -> (Vector3<f64>, Vector3<f64>) {
-        let on_tool = self.c + self.axis() * (self.wrist.center - self.com);
-        let on_flange = f.p + (f.q * Vector3::z()) * self.wrist.center;
-        (on_tool, on_flange)
+    /// The compliance centre on the tool, world.
+    fn center_on_tool(&self) -> Vector3<f64> {
+        self.c + self.axis() * (self.wrist.center - self.com)
     }
 
-    /// The wrist's stiffness and damping in world axes (rotated from the flange's,
-    /// where they are diagonal): k_t, k_r, c_t, c_r.
-    fn wrist_matrices(&self, f: &Flange) -> [Matrix3<f64>; 4] {
-        let r = f.q.to_rotation_matrix().into_inner();
-        let w = &self.wrist;
-        let world = |d: &Vector3<f64>| r * Matrix3::from_diagonal(d) * r.transpose();
-        [world(&w.k_t), world(&w.k_r), world(&w.c_t), world(&w.c_r)]
+    /// The compliance centre on the flange (nominal), world; `a` the flange's axis.
+    fn center_on_flange(&self, f: &Flange, a: &Vector3<f64>) -> Vector3<f64> {
+        f.p + a * self.wrist.center
     }
 
-    /// The wrench the wrist puts on the tool now (computed in the flange's
-    /// axes, where the wrist's stiffness is diagonal).
+    /// The wrench the wrist puts on the tool now.
     pub(crate) fn wrist_wrench(&self, f: &Flange) -> WristWrench {
-        let (ct, cf) = self.centers(f);
+        let a = f.q * Vector3::z();
+        let (ct, cf) = (self.center_on_tool(), self.center_on_flange(f, &a));
         let w = &self.wrist;
-        let theta = rotation_vector(&(self.q * f.q.inverse()));
+        let theta = rotation::log(&(self.q * f.q.inverse()));
         let v_ct = self.v + self.w.cross(&(ct - self.c));
         let v_cf = f.v + f.w.cross(&(cf - f.p));
-        let local = |x: Vector3<f64>| f.q.inverse_transform_vector(&x);
-        let force =
-            -w.k_t.component_mul(&local(ct - cf)) - w.c_t.component_mul(&local(v_ct - v_cf));
-        let torque =
-            -w.k_r.component_mul(&local(theta)) - w.c_r.component_mul(&local(self.w - f.w));
         WristWrench {
-            force: f.q.transform_vector(&force),
-            torque: f.q.transform_vector(&torque),
+            force: -w.k_t.apply(&a, &(ct - cf)) - w.c_t.apply(&a, &(v_ct - v_cf)),
+            torque: -w.k_r.apply(&a, &theta) - w.c_r.apply(&a, &(self.w - f.w)),
         }
     }
 
@@ -193,8 +208,8 @@ impl ToolBody {
     /// torque about it (what the plant feels).
     pub(crate) fn on_flange(&self, f: &Flange) -> (Vector3<f64>, Vector3<f64>) {
         let w = self.wrist_wrench(f);
-        let cf = f.p + (f.q * Vector3::z()) * self.wrist.center;
-        (-w.force, -w.torque + (cf - f.p).cross(&(-w.force)))
+        let arm = (f.q * Vector3::z()) * self.wrist.center;
+        (-w.force, -w.torque + arm.cross(&(-w.force)))
     }
 
     /// What the flange's sensor reads as the contact wrench at the tip, from
@@ -241,89 +256,19 @@ impl ToolBody {
         gravity: &Vector3<f64>,
         loads: &mut Vec<Load>,
     ) {
-        let rot = self.q.to_rotation_matrix().into_inner();
-        let inertia_w = rot * Matrix3::from_diagonal(&self.inertia) * rot.transpose();
-        let inv_h = 1.0 / h;
-        // the wrist: spring from the start, the flange's motion over the step, damping against its end twist
-        let (ct, cf0) = self.centers(f0);
-        let (_, cf) = self.centers(f);
-        let [kt, kr, ct_w, cr_w] = self.wrist_matrices(f);
-        let theta0 = rotation_vector(&(self.q * f0.q.inverse()));
-        let dtheta_f = rotation_vector(&(f.q * f0.q.inverse()));
-        let e0 = {
-            let dp = (ct - cf0) - (cf - cf0);
-            let dt = theta0 - dtheta_f;
-            Vector6::new(dp.x, dp.y, dp.z, dt.x, dt.y, dt.z)
-        };
-        let v_cf = f.v + f.w.cross(&(cf - f.p));
-        let vf = Vector6::new(v_cf.x, v_cf.y, v_cf.z, f.w.x, f.w.y, f.w.z);
-        // the wrist acts at the compliance centre: with B = [I, −S; 0, I], S =
-        // [ct − c]×, and its block-diagonal stiffness K and damping D, the
-        // step's matrix gets Bᵀ (K h + D) B = [A, −A S; S A, B_r − S A S]
-        // (A, B_r its translational and rotational blocks) and the right-hand
-        // side Bᵀ y = [y_t; S y_t + y_r], y = −K e₀ + D v_f
-        let sk = skew(&(ct - self.c));
-        let (ka, kb) = (kt * h + ct_w, kr * h + cr_w);
-        let (ka_s, s_ka) = (ka * sk, sk * ka);
-        // and the mass matrix M = diag(m I, I_w) over h
-        let mut a0 = Matrix6::zeros();
-        a0.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() * (self.mass * inv_h) + ka));
-        a0.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-ka_s));
-        a0.fixed_view_mut::<3, 3>(3, 0).copy_from(&s_ka);
-        a0.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(inertia_w * inv_h + kb - s_ka * sk));
-        let y_t = -(kt * e0.fixed_rows::<3>(0)) + ct_w * vf.fixed_rows::<3>(0);
-        let y_r = -(kr * e0.fixed_rows::<3>(3)) + cr_w * vf.fixed_rows::<3>(3);
-        let p_t = self.v * (self.mass * inv_h) + y_t;
-        let p_r = inertia_w * self.w * inv_h + sk * y_t + y_r;
-        let mut rhs0 = Vector6::new(p_t.x, p_t.y, p_t.z, p_r.x, p_r.y, p_r.z);
-        {
-            let mut top = rhs0.fixed_rows_mut::<3>(0);
-            top += gravity * self.mass;
-        }
-        let gyro = -self.w.cross(&(inertia_w * self.w));
-        let (fx, tx) = self.external;
-        let tip_arm = -(self.q * Vector3::z()) * self.com;
-        {
-            let mut top = rhs0.fixed_rows_mut::<3>(0);
-            top += fx;
-        }
-        let gyro = gyro + tx + tip_arm.cross(&fx);
-        {
-            let mut bottom = rhs0.fixed_rows_mut::<3>(3);
-            bottom += gyro;
-        }
-        // elements that are always held (ties, twists, tilts) go in once
+        let (mut a0, mut rhs0) = self.free_system(h, (f0, f), gravity);
+        // elements that are always held (ties, twists, tilts) go in once; a
+        // tilt's term is the only one that is not symmetric
         let tip = self.tip();
+        let mut symmetric = true;
         for (_, pl) in elements {
             if !matches!(pl.element, Element::Touch { .. }) {
                 self.hold(&pl.element, &tip, h, &mut a0, &mut rhs0);
+                symmetric &= !matches!(pl.element, Element::Tilt { .. });
             }
         }
-        // the touches: a soft-constraint complementarity problem on the step's
-        // system, solved by projected Gauss–Seidel (as MuJoCo's and Bullet's
-        // solvers do): normal forces ≥ 0, friction within the cone
-        // the presliding damping of the touches that stick (outside the cone:
-        // it damps the spring, it does not make a sudden load slip)
-        for (env, pl) in elements {
-            if let Element::Touch { touch, law } = &pl.element
-                && touch.depth > 0.0
-                && law.mu_s > 0.0
-            {
-                let anchor = anchors.get(*env, touch.slot);
-                if anchor.is_some_and(|a| a.slipping) {
-                    // a slipping touch's force is the kinetic level, undamped
-                    continue;
-                }
-                let material = anchor.map_or(touch.point, |a| a.material(&tip.p, &tip.q));
-                let bm = point_map(&(material - self.c));
-                let p = Matrix3::identity() - touch.normal * touch.normal.transpose();
-                a0 += bm.transpose() * p * bm * law.c_t;
-                rhs0 += bm.transpose() * (p * touch.surface_velocity * law.c_t);
-            }
-        }
-        let Some(factor) = Factor::new(&a0) else {
+        self.presliding(elements, anchors, &tip, &mut a0, &mut rhs0);
+        let Some(factor) = Factor::new(&a0, symmetric) else {
             loads.clear();
             return;
         };
@@ -390,7 +335,113 @@ impl ToolBody {
         self.w = v_next.fixed_rows::<3>(3).into();
         self.c += self.v * h;
         if self.w != Vector3::zeros() {
-            self.q = UnitQuaternion::from_scaled_axis(self.w * h) * self.q;
+            self.q = rotation::exp(&(self.w * h)) * self.q;
+        }
+    }
+
+    /// The step's system without the parts: M/h + the wrist's Bᵀ(K h + D)B,
+    /// and its right-hand side (momentum, the wrist's spring and the
+    /// flange's motion, gravity, the gyroscopic torque, the external load).
+    pub(super) fn free_system(
+        &self,
+        h: f64,
+        (f0, f): (&Flange, &Flange),
+        gravity: &Vector3<f64>,
+    ) -> (Matrix6<f64>, Vector6<f64>) {
+        let inv_h = 1.0 / h;
+        let u = self.axis();
+        let inertia_w = if self.inertia.x == self.inertia.y {
+            // a body of revolution: I_x I + (I_z − I_x) u uᵀ
+            Axisymmetric {
+                across: self.inertia.x,
+                along: self.inertia.z,
+            }
+            .matrix(&u, 1.0)
+        } else {
+            let rot = self.q.to_rotation_matrix().into_inner();
+            rot * Matrix3::from_diagonal(&self.inertia) * rot.transpose()
+        };
+        // the wrist: spring from the start, the flange's motion over the step,
+        // damping against its end twist
+        let a_f = f.q * Vector3::z();
+        let ct = self.c + u * (self.wrist.center - self.com);
+        let cf = self.center_on_flange(f, &a_f);
+        let w = &self.wrist;
+        let theta0 = rotation::log(&(self.q * f0.q.inverse()));
+        let dtheta_f = rotation::log(&(f.q * f0.q.inverse()));
+        let v_cf = f.v + f.w.cross(&(cf - f.p));
+        let y_t = -w.k_t.apply(&a_f, &(ct - cf)) + w.c_t.apply(&a_f, &v_cf);
+        let y_r = -w.k_r.apply(&a_f, &(theta0 - dtheta_f)) + w.c_r.apply(&a_f, &f.w);
+        // the wrist acts at the compliance centre: with B = [I, −S; 0, I],
+        // S = [r]×, r = ct − c, and its block-diagonal stiffness K and damping
+        // D, the step's matrix gets Bᵀ (K h + D) B = [A, (S A)ᵀ; S A, B_r − S A S]
+        // (A, B_r its translational and rotational blocks: A S = −(S A)ᵀ) and
+        // the right-hand side Bᵀ y = [y_t; S y_t + y_r], y = −K e₀ + D v_f.
+        // A = α I + β a aᵀ about the flange's axis a, so with b = r × a:
+        // S A = α S + β b aᵀ and S A S = α (r rᵀ − |r|² I) − β b bᵀ
+        let r = ct - self.c;
+        let ka = Axisymmetric {
+            across: w.k_t.across * h + w.c_t.across,
+            along: w.k_t.along * h + w.c_t.along,
+        };
+        let kb = Axisymmetric {
+            across: w.k_r.across * h + w.c_r.across,
+            along: w.k_r.along * h + w.c_r.along,
+        };
+        let (alpha, beta) = (ka.across, ka.along - ka.across);
+        let b = r.cross(&a_f);
+        let s_a = skew(&r) * alpha + b * a_f.transpose() * beta;
+        let s_a_s = (r * r.transpose() - Matrix3::from_diagonal_element(r.norm_squared())) * alpha
+            - b * b.transpose() * beta;
+        let top_left = Matrix3::from_diagonal_element(self.mass * inv_h) + ka.matrix(&a_f, 1.0);
+        let bottom_right = inertia_w * inv_h + kb.matrix(&a_f, 1.0) - s_a_s;
+        let mut a0 = Matrix6::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                a0[(i, j)] = top_left[(i, j)];
+                a0[(i, j + 3)] = s_a[(j, i)];
+                a0[(i + 3, j)] = s_a[(i, j)];
+                a0[(i + 3, j + 3)] = bottom_right[(i, j)];
+            }
+        }
+        // momentum over h, the wrist, gravity and the external load (a force
+        // at the tip, a torque), and the gyroscopic torque −ω × I ω
+        let (fx, tx) = self.external;
+        let iw = inertia_w * self.w;
+        let p_t = self.v * (self.mass * inv_h) + y_t + gravity * self.mass + fx;
+        let p_r =
+            iw * inv_h + r.cross(&y_t) + y_r - self.w.cross(&iw) + tx + (-u * self.com).cross(&fx);
+        (a0, Vector6::new(p_t.x, p_t.y, p_t.z, p_r.x, p_r.y, p_r.z))
+    }
+
+    /// The presliding damping of the touches that stick, into the step's
+    /// system (outside the cone: it damps the spring, it does not make a
+    /// sudden load slip).
+    fn presliding(
+        &self,
+        elements: &[(usize, Placed)],
+        anchors: &Anchors,
+        tip: &Body,
+        a0: &mut Matrix6<f64>,
+        rhs0: &mut Vector6<f64>,
+    ) {
+        for (env, pl) in elements {
+            if let Element::Touch { touch, law } = &pl.element
+                && touch.depth > 0.0
+                && law.mu_s > 0.0
+            {
+                let anchor = anchors.get(*env, touch.slot);
+                if anchor.is_some_and(|a| a.slipping) {
+                    // a slipping touch's force is the kinetic level, undamped
+                    continue;
+                }
+                let material = anchor.map_or(touch.point, |a| a.material(&tip.p, &tip.q));
+                let bm = point_map(&(material - self.c));
+                // P = I − n nᵀ is a projector: Bᵀ P B = (P B)ᵀ (P B)
+                let pb = bm - touch.normal * (touch.normal.transpose() * bm);
+                *a0 += pb.transpose() * pb * law.c_t;
+                *rhs0 += pb.transpose() * (touch.surface_velocity * law.c_t);
+            }
         }
     }
 
@@ -561,25 +612,21 @@ impl ToolBody {
 }
 
 /// The step's 6×6 matrix, factored once per step: by Cholesky when it is
-/// symmetric (no tilt: then it is positive definite), else by LU. Solving
+/// symmetric by construction (no tilt: then it is positive definite; its
+/// lower triangle is read), else by LU. Solving
 /// for the right-hand side and each touch's three columns costs less than
 /// the inverse when few touches press, which is most steps.
+// one lives on the stack for a step: the variants' sizes do not matter
+#[allow(clippy::large_enum_variant)]
 enum Factor {
-    /// The lower-triangular L of A = L Lᵀ, on plain arrays (nalgebra's
-    /// generic triangular solves were a fifth of a peg step).
-    Cholesky([[f64; 6]; 6]),
+    Cholesky(Cholesky6),
     Lu(nalgebra::LU<f64, nalgebra::U6, nalgebra::U6>),
 }
 
 impl Factor {
-    /// `None` if A is singular.
-    fn new(a: &Matrix6<f64>) -> Option<Factor> {
-        // symmetric up to the round-off of its products (Cholesky reads the lower triangle)
-        let symmetric = (0..6).all(|i| {
-            (0..i).all(|j| {
-                (a[(i, j)] - a[(j, i)]).abs() <= 1e-12 * (a[(i, j)].abs() + a[(j, i)].abs())
-            })
-        });
+    /// `None` if A is singular. `symmetric`: A is, up to the round-off of
+    /// the products that formed it.
+    fn new(a: &Matrix6<f64>, symmetric: bool) -> Option<Factor> {
         if symmetric && let Some(l) = cholesky6(a) {
             return Some(Factor::Cholesky(l));
         }
@@ -590,19 +637,7 @@ impl Factor {
     /// A⁻¹ b.
     fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
         match self {
-            Factor::Cholesky(l) => {
-                let mut y = [0.0f64; 6];
-                for i in 0..6 {
-                    let dot: f64 = l[i][..i].iter().zip(&y[..i]).map(|(a, b)| a * b).sum();
-                    y[i] = (b[i] - dot) / l[i][i];
-                }
-                let mut x = [0.0f64; 6];
-                for i in (0..6).rev() {
-                    let dot: f64 = (i + 1..6).map(|k| l[k][i] * x[k]).sum();
-                    x[i] = (y[i] - dot) / l[i][i];
-                }
-                Vector6::from(x)
-            }
+            Factor::Cholesky(c) => c.solve(b),
             Factor::Lu(lu) => lu.solve(b).unwrap_or_else(Vector6::zeros),
         }
     }
@@ -617,23 +652,92 @@ impl Factor {
     }
 }
 
-/// The Cholesky factor L (A = L Lᵀ) of a symmetric positive-definite 6×6
-/// matrix; `None` if it is not positive definite.
-fn cholesky6(a: &Matrix6<f64>) -> Option<[[f64; 6]; 6]> {
-    let mut l = [[0.0f64; 6]; 6];
-    for j in 0..6 {
-        let d = a[(j, j)] - l[j][..j].iter().map(|x| x * x).sum::<f64>();
-        if d <= 0.0 || !d.is_finite() {
-            return None;
-        }
-        let d = d.sqrt();
-        l[j][j] = d;
-        for i in j + 1..6 {
-            let dot: f64 = l[i][..j].iter().zip(&l[j][..j]).map(|(x, y)| x * y).sum();
-            l[i][j] = (a[(i, j)] - dot) / d;
-        }
+/// The Cholesky factor of a symmetric positive-definite 6×6 matrix,
+/// A = L Lᵀ, by 3×3 blocks (the step's translational and rotational
+/// halves): L₁₁ L₁₁ᵀ = A₁₁, L₂₁ = A₂₁ L₁₁⁻ᵀ, L₂₂ L₂₂ᵀ = A₂₂ − L₂₁ L₂₁ᵀ. Written
+/// out on 3×3 blocks, it is straight-line code: nalgebra's generic factor
+/// and triangular solves, and 6×6 loops, were a fifth of a peg step.
+struct Cholesky6 {
+    l11: Cholesky3,
+    l21: Matrix3<f64>,
+    l22: Cholesky3,
+}
+
+/// A 3×3 Cholesky factor: L's entries below the diagonal, and 1/L_ii.
+#[derive(Clone, Copy)]
+struct Cholesky3 {
+    l10: f64,
+    l20: f64,
+    l21: f64,
+    inv: [f64; 3],
+}
+
+/// 1/√d for a pivot d, `None` unless d is positive and finite (NaN fails too).
+fn inv_sqrt(d: f64) -> Option<f64> {
+    (d > 0.0 && d < f64::INFINITY).then(|| 1.0 / d.sqrt())
+}
+
+impl Cholesky3 {
+    /// From the lower triangle of m.
+    fn new(m: &Matrix3<f64>) -> Option<Cholesky3> {
+        let i0 = inv_sqrt(m[(0, 0)])?;
+        let (l10, l20) = (m[(1, 0)] * i0, m[(2, 0)] * i0);
+        let i1 = inv_sqrt(m[(1, 1)] - l10 * l10)?;
+        let l21 = (m[(2, 1)] - l20 * l10) * i1;
+        let i2 = inv_sqrt(m[(2, 2)] - l20 * l20 - l21 * l21)?;
+        Some(Cholesky3 {
+            l10,
+            l20,
+            l21,
+            inv: [i0, i1, i2],
+        })
     }
-    Some(l)
+
+    /// L⁻¹ b.
+    fn forward(&self, b: &Vector3<f64>) -> Vector3<f64> {
+        let y0 = b.x * self.inv[0];
+        let y1 = (b.y - self.l10 * y0) * self.inv[1];
+        let y2 = (b.z - self.l20 * y0 - self.l21 * y1) * self.inv[2];
+        Vector3::new(y0, y1, y2)
+    }
+
+    /// L⁻ᵀ y.
+    fn back(&self, y: &Vector3<f64>) -> Vector3<f64> {
+        let x2 = y.z * self.inv[2];
+        let x1 = (y.y - self.l21 * x2) * self.inv[1];
+        let x0 = (y.x - self.l10 * x1 - self.l20 * x2) * self.inv[0];
+        Vector3::new(x0, x1, x2)
+    }
+}
+
+/// `None` if A is not positive definite (or not finite). Reads A's lower triangle.
+fn cholesky6(a: &Matrix6<f64>) -> Option<Cholesky6> {
+    let l11 = Cholesky3::new(&a.fixed_view::<3, 3>(0, 0).into_owned())?;
+    let a21 = a.fixed_view::<3, 3>(3, 0);
+    // the rows of L₂₁ solve L₁₁ xᵀ = (a row of A₂₁)ᵀ
+    let mut l21 = Matrix3::zeros();
+    for r in 0..3 {
+        let row = l11.forward(&a21.row(r).transpose());
+        l21.set_row(r, &row.transpose());
+    }
+    let schur = a.fixed_view::<3, 3>(3, 3) - l21 * l21.transpose();
+    let l22 = Cholesky3::new(&schur)?;
+    Some(Cholesky6 { l11, l21, l22 })
+}
+
+impl Cholesky6 {
+    /// A⁻¹ b: forward (L y = b), then back (Lᵀ x = y) substitution.
+    fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
+        let (b1, b2) = (
+            Vector3::new(b[0], b[1], b[2]),
+            Vector3::new(b[3], b[4], b[5]),
+        );
+        let y1 = self.l11.forward(&b1);
+        let y2 = self.l22.forward(&(b2 - self.l21 * y1));
+        let x2 = self.l22.back(&y2);
+        let x1 = self.l11.back(&(y1 - self.l21.tr_mul(&x2)));
+        Vector6::new(x1.x, x1.y, x1.z, x2.x, x2.y, x2.z)
+    }
 }
 
 /// One touch in the step's complementarity problem: the contact velocity
@@ -927,7 +1031,7 @@ mod tests {
             let d = Matrix6::from_diagonal(&Vector6::new(1.0, 2.0, 3.0, scale, scale, 0.5));
             let mut a = b * b.transpose() + d;
             a[(4, 5)] += skew;
-            let f = Factor::new(&a).expect("invertible");
+            let f = Factor::new(&a, skew == 0.0).expect("invertible");
             assert_eq!(matches!(f, Factor::Cholesky(_)), skew == 0.0);
             let reference = a.try_inverse().expect("invertible") * rhs;
             let x = f.solve(&rhs);
@@ -937,8 +1041,40 @@ mod tests {
             );
             assert!((a * x - rhs).amax() < 1e-9 * scale);
         }
+        // pseudo-random SPD matrices of the step's scales (mass over h next
+        // to a stiff wrist, couplings between the halves)
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..50 {
+            let b = Matrix6::from_fn(|_, _| next());
+            let d = Matrix6::from_diagonal(&Vector6::from_fn(|i, _| {
+                if i < 3 {
+                    1e3 * (1.0 + next())
+                } else {
+                    1e-2 * (1.0 + next())
+                }
+            }));
+            let a = b * b.transpose() * 50.0 + d;
+            let f = Factor::new(&a, true).expect("positive definite");
+            assert!(matches!(f, Factor::Cholesky(_)));
+            let x = f.solve(&rhs);
+            let reference = a.try_inverse().expect("invertible") * rhs;
+            assert!(
+                (x - reference).amax() <= 1e-9 * reference.amax(),
+                "{x} vs {reference}"
+            );
+        }
         let mut indefinite = Matrix6::identity();
         indefinite[(3, 3)] = -1.0;
         assert!(cholesky6(&indefinite).is_none());
+        // a matrix said to be symmetric that is not positive definite falls back to LU
+        let f = Factor::new(&indefinite, true).expect("invertible");
+        assert!(matches!(f, Factor::Lu(_)));
+        assert!((indefinite * f.solve(&rhs) - rhs).amax() < 1e-12);
     }
 }

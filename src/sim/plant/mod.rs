@@ -82,6 +82,7 @@ fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
 impl Plant {
     /// The tool as the environments (or the wrist) see it: the tip, one
     /// evaluation of the arm's kinematics.
+    #[inline]
     pub(crate) fn tip(&self) -> element::Body {
         match self {
             Plant::Rigid { body, .. } => element::Body {
@@ -209,6 +210,7 @@ impl Plant {
     /// tick, saturated, plus the robot's gravity compensation `hold_up` (a
     /// world force at the tip: −(m̂ + tool) g); and the Cartesian wrench that
     /// stands for the command (frame).
+    #[inline]
     pub(crate) fn actuate(
         &self,
         cmd: &Command,
@@ -240,6 +242,7 @@ impl Plant {
 
     /// The accelerations under the held actuation, a world force `f` at the tip
     /// and a torque `t` about it, and gravity `g`.
+    #[inline]
     pub(crate) fn accel(
         &self,
         held: &Actuation,
@@ -302,6 +305,7 @@ impl Plant {
     }
 
     /// Positions to the step's end and velocities predicted there.
+    #[inline]
     pub(crate) fn drift(&mut self, h: f64, a: &Accel) {
         match (self, a) {
             (Plant::Rigid { body, .. }, Accel::Rigid(lin, ang)) => body.drift(h, lin, ang),
@@ -314,6 +318,7 @@ impl Plant {
     }
 
     /// The velocities at the step's end: v₀ + ½h (a₀ + a₁).
+    #[inline]
     pub(crate) fn correct(&mut self, v0: &Velocity, h: f64, a0: &Accel, a1: &Accel) {
         match (self, v0, a0, a1) {
             (

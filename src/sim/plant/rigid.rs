@@ -39,6 +39,7 @@ impl Body {
 
     /// The linear and angular acceleration (world) under a world force and a
     /// torque about the tip.
+    #[inline]
     pub(crate) fn accel(
         &self,
         m: &Inertial,
@@ -71,11 +72,12 @@ impl Body {
 
     /// Positions to the step's end under the accelerations at its start, and
     /// the velocities predicted there: x ← x + h v + ½h² a, v ← v + h a.
+    #[inline]
     pub(crate) fn drift(&mut self, h: f64, a: &Vector3<f64>, alpha: &Vector3<f64>) {
         self.p += self.v * h + a * (0.5 * h * h);
         let turn = self.w * h + alpha * (0.5 * h * h);
         if turn != Vector3::zeros() {
-            self.q = UnitQuaternion::from_scaled_axis(turn) * self.q;
+            self.q = crate::sim::rotation::exp(&turn) * self.q;
         }
         self.v += a * h;
         self.w += alpha * h;
