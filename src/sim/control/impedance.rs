@@ -1,7 +1,8 @@
-//! Impedance control (7-5) on a Cartesian plant (J = I): F = −(K_P + K_A) x̃ −
-//! K_D x̃', x̃ = x − x_d with x_d moving with the commanded motion, and the
-//! commanded forces fed forward (−F_d), so that the equilibrium against a
-//! stiff environment is (7-12). The antisymmetric K_A of section 7.2.2.1 frees
+//! Impedance control (7-5): F = −(K_P + K_A) x̃ − K_D x̃', x̃ = x − x_d with
+//! x_d moving with the commanded motion, and the commanded forces fed forward
+//! (−F_d), so that the equilibrium against a stiff environment is (7-12). On
+//! an arm the force is applied as τ = Jᵀ F + ĝ(q) and nothing else (no
+//! inertial or Coriolis compensation: [`Command::force_only`]). The antisymmetric K_A of section 7.2.2.1 frees
 //! the stall at a singularity. A phase without a declared stiffness has no
 //! impedance: its motion coordinates follow the trajectory loop.
 
@@ -33,6 +34,7 @@ impl Impedance {
     ) {
         let mut f = match &self.gains {
             Some((kp, kd)) => {
+                cmd.force_only = true;
                 let x_err = c.to_frame(&(c.x - motion.x_d));
                 let v_err = tick.twist - cmd.desired_twist;
                 -(kp * x_err) - kd * v_err

@@ -45,7 +45,8 @@ pub struct Model {
     /// Largest relative error of k̂_E the bound allows, |k − k̂|/k̂.
     pub delta_k: f64,
     /// Estimated inertia at the tip for forces (compliance frame), when it is
-    /// not m̂·I: the arm's (J Ĥ⁻¹ Jᵀ)⁻¹. The force law scales by dᵀΛ̂d along a row.
+    /// not m̂·I: the arm's (J Ĥ⁻¹ Jᵀ)⁻¹. The force law scales by the effective
+    /// mass 1/(dᵀΛ̂⁻¹d) along a row.
     pub tip_inertia: Option<Matrix3<f64>>,
     /// The wrist's translational compliance (compliance frame) [m/N], when the
     /// tool sits on one: the contact stiffness the force loop meets along a
@@ -69,10 +70,19 @@ impl Model {
         })
     }
 
-    /// The estimated mass along a force row's unit direction d.
-    fn mass_along(&self, d: &Vector6<f64>) -> f64 {
+    /// The estimated mass along a force row's unit direction d: m̂, or on an
+    /// arm the effective mass 1/(dᵀ Λ̂⁻¹ d) (issue 12): a unit force along d
+    /// accelerates the tip by Λ̂⁻¹ d, dᵀ Λ̂⁻¹ d of it along d. (dᵀ Λ̂ d is not
+    /// it, and never less: on the 0.5 m/0.4 m, 2 kg/1.5 kg arm it is 2.75×
+    /// heavier at q = (30°, 30°) and 125× at q₂ = 5°, a loop gain that much
+    /// too high.)
+    pub(crate) fn mass_along(&self, d: &Vector6<f64>) -> f64 {
         let d3 = Vector3::new(d[0], d[1], d[2]);
-        self.tip_inertia.map_or(self.mass, |l| d3.dot(&(l * d3)))
+        self.tip_inertia
+            .and_then(|l| l.try_inverse())
+            .map(|mobility| d3.dot(&(mobility * d3)))
+            .filter(|a| *a > 0.0 && a.is_finite())
+            .map_or(self.mass, |a| 1.0 / a)
     }
 
     /// (m̂, k̂) along a force row's unit direction d: what (7-19) and its
@@ -94,6 +104,11 @@ pub struct Command {
     pub setpoint_wrench: Vector6<f64>,
     pub desired_twist: Vector6<f64>,
     pub error: Vector6<f64>,
+    /// The command is a force alone, (7-5): an arm applies τ = Jᵀ F + ĝ(q),
+    /// without (7-34)'s Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ (model-free, as impedance control
+    /// is chosen for; the computed-torque terms grow as 1/sin q₂ near a
+    /// singularity).
+    pub force_only: bool,
 }
 
 /// How one motion coordinate's setpoint evolves.

@@ -748,3 +748,120 @@ fn the_tool_steps_system_is_the_wrists_block_products() {
         );
     }
 }
+
+/// The force loop's mass along a row on the arm is what a unit tip force
+/// along the row accelerates: m = 1/(dᵀ a), a the tip's acceleration J q̈
+/// under that force from rest (the arm's forward dynamics, no gravity) — the
+/// effective mass 1/(dᵀΛ̂⁻¹d), not dᵀΛ̂d (2.75× heavier at (30°, 30°) on
+/// this arm, 125× at q₂ = 5°).
+#[test]
+fn the_arms_force_loop_mass_is_what_a_unit_tip_force_accelerates() {
+    let deg = PI / 180.0;
+    for (q1, q2) in [(30.0, 30.0), (10.0, 100.0), (60.0, 8.0)] {
+        let arm = TwoLink {
+            l: [0.5, 0.4],
+            m: [2.0, 1.5],
+            m_hat: [2.0, 1.5],
+            d: 0.0,
+            base: Vector2::zeros(),
+            tau_max: [f64::INFINITY; 2],
+            gravity: Vector2::zeros(),
+            q: Vector2::new(q1 * deg, q2 * deg),
+            qd: Vector2::zeros(),
+            trig_cache: std::cell::Cell::new(None),
+        };
+        let t = arm.trig();
+        let plant = Plant::Arm {
+            arm: arm.clone(),
+            z: 0.0,
+            q0: UnitQuaternion::identity(),
+            angle0: 0.0,
+            angle0_sc: (0.0, 1.0),
+            axis0: Vector3::z(),
+        };
+        let model = crate::sim::control::Model {
+            mass: 1.0,
+            inertia: [1e-3; 3],
+            k_hat: 1e4,
+            beta: 1.0,
+            beta_m: 1.0,
+            delta_k: 0.0,
+            tip_inertia: plant.tip_inertia(),
+            wrist_compliance: None,
+        };
+        for angle in [0.0f64, 40.0, 90.0, 135.0] {
+            let d2 = Vector2::new((angle * deg).cos(), (angle * deg).sin());
+            let qdd = arm.accel_at(&t, &Vector2::zeros(), &d2);
+            let a = arm.jacobian_at(&t) * qdd;
+            let probe = 1.0 / d2.dot(&a);
+            let d = nalgebra::Vector6::new(d2.x, d2.y, 0.0, 0.0, 0.0, 0.0);
+            let m = model.mass_along(&d);
+            assert!(
+                (m - probe).abs() < 1e-9 * probe,
+                "q ({q1}°, {q2}°) along {angle}°: {m} kg vs the probe's {probe} kg"
+            );
+        }
+    }
+}
+
+/// `controller impedance` on the arm is (7-5) and nothing else: τ = Jᵀ F +
+/// ĝ(q), the same whatever the joints' speeds (no Ĉq̇, no Ĥ J⁻¹ J̇q̇, which
+/// grow as 1/sin q₂ near the stretched singularity); J and ĝ written out here.
+#[test]
+fn impedance_on_the_arm_applies_the_transpose_jacobian_force_and_gravity_only() {
+    let (l1, l2, m1, m2, g) = (0.5, 0.4, 2.0, 1.5, 9.81);
+    let deg = PI / 180.0;
+    let (q1, q2) = (20.0 * deg, 1.0 * deg);
+    let arm = |qd: Vector2<f64>| Plant::Arm {
+        arm: TwoLink {
+            l: [l1, l2],
+            m: [m1, m2],
+            m_hat: [m1, m2],
+            d: 0.1,
+            base: Vector2::zeros(),
+            tau_max: [f64::INFINITY; 2],
+            gravity: Vector2::new(0.0, -g),
+            q: Vector2::new(q1, q2),
+            qd,
+            trig_cache: std::cell::Cell::new(None),
+        },
+        z: 0.0,
+        q0: UnitQuaternion::identity(),
+        angle0: 0.0,
+        angle0_sc: (0.0, 1.0),
+        axis0: Vector3::z(),
+    };
+    let f = Vector3::new(-3.0, 1.5, 0.0);
+    let cmd = crate::sim::control::Command {
+        force: nalgebra::Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0),
+        force_only: true,
+        ..Default::default()
+    };
+    let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), (q1 + q2).sin(), (q1 + q2).cos());
+    let jt_f = Vector2::new(
+        (-l1 * s1 - l2 * s12) * f.x + (l1 * c1 + l2 * c12) * f.y,
+        -l2 * s12 * f.x + l2 * c12 * f.y,
+    );
+    // holding the links' weight: ∂V/∂q, V = g Σ m_i y_i (centres at mid-link)
+    let grav = Vector2::new(
+        g * (m1 * l1 / 2.0 * c1 + m2 * (l1 * c1 + l2 / 2.0 * c12)),
+        g * m2 * l2 / 2.0 * c12,
+    );
+    for qd in [Vector2::zeros(), Vector2::new(2.0, -3.0)] {
+        let (held, _) = arm(qd).actuate(
+            &cmd,
+            &Matrix3::identity(),
+            f64::INFINITY,
+            f64::INFINITY,
+            &Vector3::zeros(),
+        );
+        let Actuation::Joints(tau) = held else {
+            panic!("an arm is actuated by its joints");
+        };
+        assert!(
+            (tau - (jt_f + grav)).amax() < 1e-12,
+            "q̇ {qd}: {tau} vs {}",
+            jt_f + grav
+        );
+    }
+}

@@ -232,9 +232,13 @@ impl Plant {
                 )
             }
             Plant::Arm { arm, .. } => {
-                let u = world(&cmd.accel, 0);
                 let f = world(&cmd.force, 0) + hold_up;
-                let tau = arm.clamp(arm.torque(&u.xy(), &f.xy()));
+                let tau = if cmd.force_only {
+                    arm.clamp(arm.force_torque(&f.xy()))
+                } else {
+                    let u = world(&cmd.accel, 0);
+                    arm.clamp(arm.torque(&u.xy(), &f.xy()))
+                };
                 (Actuation::Joints(tau), cmd.wrench)
             }
         }

@@ -197,6 +197,12 @@ impl TwoLink {
             + j.transpose() * f
     }
 
+    /// (7-5) on the arm: τ = Jᵀ F + ĝ(q) for a tip force F (world xy).
+    pub(crate) fn force_torque(&self, f: &Vector2<f64>) -> Vector2<f64> {
+        let t = self.trig();
+        self.jacobian_at(&t).transpose() * f + self.gravity_at(self.m_hat, &t)
+    }
+
     pub(crate) fn is_finite(&self) -> bool {
         self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())
     }
