@@ -32,7 +32,7 @@ fn bench(c: &mut Criterion) {
         beta: 3.0,
         beta_m: 1.5,
         delta_k: 1.0,
-        tip_inertia: None,
+        tip_mobility: None,
         wrist_compliance: None,
     };
     let twist = Vector6::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.0);

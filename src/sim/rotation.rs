@@ -4,8 +4,9 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-/// Below this half-angle \[rad\] the series are used: their first omitted
-/// terms are a⁸/8! and a⁸/9! (below 3e-21), far under double precision.
+/// Below this half-angle a \[rad\] the series are used. The first terms
+/// they leave out are a⁸/8! and a⁸/9! in exp (below 3e-21) and x⁸/9 of
+/// atan(x)/x in log (x = tan a, below 2e-17 relative): under double precision.
 const SERIES_HALF_ANGLE: f64 = 0.01;
 
 /// exp: the rotation by the rotation vector θ (angle |θ| about θ/|θ|),
@@ -27,8 +28,9 @@ pub(crate) fn exp(theta: &Vector3<f64>) -> UnitQuaternion<f64> {
 pub(crate) fn log(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     let (w, v) = (q.w, q.coords.xyz());
     let (v, w) = if w < 0.0 { (-v, -w) } else { (v, w) };
+    // x = |v|/w = tan a: the same threshold on tan a as on a, to 3e-5 of it
     let x2 = v.norm_squared() / (w * w);
-    if x2 < 1e-4 {
+    if x2 < SERIES_HALF_ANGLE * SERIES_HALF_ANGLE {
         // 2 atan(x)/x · v/w with x = |v|/w = tan a
         v * (2.0 / w * (1.0 - x2 / 3.0 + x2 * x2 / 5.0 - x2 * x2 * x2 / 7.0))
     } else {

@@ -308,12 +308,13 @@ impl<'a> Runtime<'a> {
         {
             return Err(SimError::Deadline { sim_time: t });
         }
-        // the arm's force loop scales by the estimated tip inertia Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹ (7-29);
-        // behind a wrist, k̂_E along a row is the part's in series with the wrist's
-        self.model.tip_inertia = self
+        // the arm's force loop scales by the effective mass 1/(dᵀ Λ̂⁻¹ d) along a row,
+        // Λ̂⁻¹ = J Ĥ⁻¹ Jᵀ (7-29); behind a wrist, k̂_E along a row is the part's in
+        // series with the wrist's
+        self.model.tip_mobility = self
             .mech
             .plant
-            .tip_inertia()
+            .tip_mobility()
             .map(|l| rc.transpose() * l * rc);
         if let Some(c) = &self.wrist_compliance {
             let r = rc.transpose() * q.to_rotation_matrix().into_inner();
@@ -462,7 +463,7 @@ fn model(task: &CompiledTask) -> Model {
         beta: beta_k * mass.gain_margin(),
         beta_m: mass.gain_margin(),
         delta_k: stiffness().map(|k| k.relative_error()).fold(0.0, f64::max),
-        tip_inertia: None,
+        tip_mobility: None,
         wrist_compliance: None,
     }
 }

@@ -44,10 +44,10 @@ pub struct Model {
     pub beta_m: f64,
     /// Largest relative error of k̂_E the bound allows, |k − k̂|/k̂.
     pub delta_k: f64,
-    /// Estimated inertia at the tip for forces (compliance frame), when it is
-    /// not m̂·I: the arm's (J Ĥ⁻¹ Jᵀ)⁻¹. The force law scales by the effective
-    /// mass 1/(dᵀΛ̂⁻¹d) along a row.
-    pub tip_inertia: Option<Matrix3<f64>>,
+    /// Estimated mobility at the tip for forces (compliance frame), when the
+    /// mass is not m̂·I: the arm's Λ̂⁻¹ = J Ĥ⁻¹ Jᵀ. The force law scales by the
+    /// effective mass 1/(dᵀΛ̂⁻¹d) along a row.
+    pub tip_mobility: Option<Matrix3<f64>>,
     /// The wrist's translational compliance (compliance frame) [m/N], when the
     /// tool sits on one: the contact stiffness the force loop meets along a
     /// row d is the part's in series with it, 1/(1/k̂ + dᵀCd) (section 7.3.1:
@@ -78,8 +78,7 @@ impl Model {
     /// too high.)
     pub(crate) fn mass_along(&self, d: &Vector6<f64>) -> f64 {
         let d3 = Vector3::new(d[0], d[1], d[2]);
-        self.tip_inertia
-            .and_then(|l| l.try_inverse())
+        self.tip_mobility
             .map(|mobility| d3.dot(&(mobility * d3)))
             .filter(|a| *a > 0.0 && a.is_finite())
             .map_or(self.mass, |a| 1.0 / a)

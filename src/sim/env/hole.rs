@@ -66,12 +66,9 @@ struct Rim {
 }
 
 impl Rim {
-    /// The rim point of angle (cos, sin) from `w1`, and its derivative.
-    fn at(&self, c: f64, s: f64) -> (Vector3<f64>, Vector3<f64>) {
-        (
-            self.p + (self.w1 * c + self.w2 * s) * self.r,
-            (self.w2 * c - self.w1 * s) * self.r,
-        )
+    /// The rim point of angle (cos, sin) from `w1`.
+    fn at(&self, c: f64, s: f64) -> Vector3<f64> {
+        self.p + (self.w1 * c + self.w2 * s) * self.r
     }
 
     /// The rim's points at the height `z` along the hole's axis `a` (from the
@@ -90,7 +87,7 @@ impl Rim {
             return None;
         }
         let (base, spread) = (cb.atan2(ca), (k / m).acos());
-        Some([base + spread, base - spread].map(|phi| self.at(phi.cos(), phi.sin()).0))
+        Some([base + spread, base - spread].map(|phi| self.at(phi.cos(), phi.sin())))
     }
 
     /// The rim whose angle 0 points along d (projected on the rim's plane).
@@ -294,20 +291,16 @@ impl Hole {
     /// peg leans to).
     fn rim_extreme(&self, rim: &Rim, alpha: f64, beta: f64) -> Vector3<f64> {
         let (c, s) = maximize(self.rim_objective(rim, alpha, beta));
-        rim.at(c, s).0
+        rim.at(c, s)
     }
 
     /// An edge circle (radius ρ_e at height z_e) against the peg: the edge
     /// point nearest the peg's axis, and the contact there.
     fn edge(&self, slot: u8, rho_e: f64, z_e: f64, b: &Body) -> Option<Touch> {
         let (o, a, u) = (self.origin, self.axis, b.axis);
-        let along = u.dot(&a);
-        if along.abs() < 1e-9 {
-            return None;
-        }
         // the peg's axis at the edge's height: the side it leans to
-        let (tip_r, tip_z) = self.split(&b.p);
-        let (c_r, _) = self.split(&(b.p + u * ((z_e - tip_z) / along)));
+        let (c_r, _) = self.axis_at(z_e, b)?;
+        let (tip_r, _) = self.split(&b.p);
         let lean = if c_r.norm() > 1e-12 { c_r } else { tip_r };
         // the edge circle's angle 0 on the side the peg leans to
         let e1 = if lean.norm() > 1e-12 {
@@ -347,6 +340,18 @@ impl Hole {
         })
     }
 
+    /// The peg's axis at height z_e: its radial vector there, and u·a (`None`
+    /// for an axis across the hole's).
+    fn axis_at(&self, z_e: f64, b: &Body) -> Option<(Vector3<f64>, f64)> {
+        let along = b.axis.dot(&self.axis);
+        if along.abs() < 1e-9 {
+            return None;
+        }
+        let (_, tip_z) = self.split(&b.p);
+        let (c_r, _) = self.split(&(b.p + b.axis * ((z_e - tip_z) / along)));
+        Some((c_r, along))
+    }
+
     /// Whether the edge circle (radius ρ_e at height z_e) is certainly more
     /// than `d` from the peg: alongside its side (every edge point between
     /// d above its bottom face and d below its top) and farther than r + d
@@ -356,12 +361,9 @@ impl Hole {
     /// axis is at least (ρ_e − |c_r|)·cos(tilt).
     fn edge_apart(&self, rho_e: f64, z_e: f64, b: &Body, d: f64) -> bool {
         let (a, u) = (self.axis, b.axis);
-        let along = u.dot(&a);
-        if along.abs() < 1e-9 {
+        let Some((c_r, along)) = self.axis_at(z_e, b) else {
             return false;
-        }
-        let (_, tip_z) = self.split(&b.p);
-        let (c_r, _) = self.split(&(b.p + u * ((z_e - tip_z) / along)));
+        };
         let gap = (rho_e - c_r.norm()) * along.abs() - self.peg_radius;
         // the edge points' heights along u: s₀ ± ρ_e·|u across a|
         let s0 = (self.origin + a * z_e - b.p).dot(&u);
@@ -478,14 +480,14 @@ impl Hole {
             let f = self.rim_objective(&rim, 1.0, 1.0);
             let local = |start| {
                 let (c, s, _, converged) = local_max(&f, start);
-                (rim.at(c, s).0, converged)
+                (rim.at(c, s), converged)
             };
             let (lean, lean_converged) = local((1.0, 0.0));
             // the global search starts where `lean` did and stops there when
             // that converged: only otherwise is it a third candidate
             let global = (!lean_converged).then(|| {
                 let (c, s) = maximize(&f);
-                rim.at(c, s).0
+                rim.at(c, s)
             });
             let best = [Some(lean), Some(local((-1.0, 0.0)).0), global]
                 .into_iter()
@@ -521,7 +523,7 @@ impl Hole {
         if top_rim || bottom {
             for k in 0..3u8 {
                 let (sk, ck) = (f64::from(k) * TAU / 3.0).sin_cos();
-                let (x, _) = low.at(ck, sk);
+                let x = low.at(ck, sk);
                 let (q, z) = self.split(&x);
                 let rho = q.norm();
                 if top_rim {

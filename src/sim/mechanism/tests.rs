@@ -289,30 +289,28 @@ fn slope(steps: &[f64], errs: &[f64]) -> f64 {
     sxy / sxx
 }
 
+/// The arm as the plant, in the plane z = 0, its tool at `angle0` \[rad\].
+fn arm_plant(arm: TwoLink, angle0: f64) -> Plant {
+    Plant::Arm {
+        arm,
+        z: 0.0,
+        q0: UnitQuaternion::identity(),
+        angle0,
+        angle0_sc: angle0.sin_cos(),
+        axis0: Vector3::z(),
+    }
+}
+
 /// The two-link arm in free motion with joint damping (Coriolis and damping
 /// both velocity-dependent): its state after 0.5 s.
 fn arm_free(h: f64) -> Vector2<f64> {
     let arm = TwoLink {
-        l: [0.5, 0.4],
-        m: [2.0, 1.5],
-        m_hat: [2.0, 1.5],
         d: 0.3,
-        base: Vector2::zeros(),
-        tau_max: [f64::INFINITY; 2],
         gravity: Vector2::new(0.0, -9.81),
-        q: Vector2::new(0.3, 0.9),
         qd: Vector2::new(2.0, -3.0),
-        trig_cache: std::cell::Cell::new(None),
+        ..TwoLink::reference([0.3, 0.9])
     };
-    let plant = Plant::Arm {
-        arm,
-        z: 0.0,
-        q0: UnitQuaternion::identity(),
-        angle0: 1.2,
-        angle0_sc: 1.2f64.sin_cos(),
-        axis0: Vector3::z(),
-    };
-    let mut mech = Mechanism::new(plant, None, Vec::new(), Vector3::zeros());
+    let mut mech = Mechanism::new(arm_plant(arm, 1.2), None, Vec::new(), Vector3::zeros());
     run(&mut mech, &Actuation::Joints(Vector2::zeros()), h, 0.5);
     match &mech.plant {
         Plant::Arm { arm, .. } => arm.q,
@@ -758,27 +756,9 @@ fn the_tool_steps_system_is_the_wrists_block_products() {
 fn the_arms_force_loop_mass_is_what_a_unit_tip_force_accelerates() {
     let deg = PI / 180.0;
     for (q1, q2) in [(30.0, 30.0), (10.0, 100.0), (60.0, 8.0)] {
-        let arm = TwoLink {
-            l: [0.5, 0.4],
-            m: [2.0, 1.5],
-            m_hat: [2.0, 1.5],
-            d: 0.0,
-            base: Vector2::zeros(),
-            tau_max: [f64::INFINITY; 2],
-            gravity: Vector2::zeros(),
-            q: Vector2::new(q1 * deg, q2 * deg),
-            qd: Vector2::zeros(),
-            trig_cache: std::cell::Cell::new(None),
-        };
+        let arm = TwoLink::reference([q1 * deg, q2 * deg]);
         let t = arm.trig();
-        let plant = Plant::Arm {
-            arm: arm.clone(),
-            z: 0.0,
-            q0: UnitQuaternion::identity(),
-            angle0: 0.0,
-            angle0_sc: (0.0, 1.0),
-            axis0: Vector3::z(),
-        };
+        let plant = arm_plant(arm.clone(), 0.0);
         let model = crate::sim::control::Model {
             mass: 1.0,
             inertia: [1e-3; 3],
@@ -786,7 +766,7 @@ fn the_arms_force_loop_mass_is_what_a_unit_tip_force_accelerates() {
             beta: 1.0,
             beta_m: 1.0,
             delta_k: 0.0,
-            tip_inertia: plant.tip_inertia(),
+            tip_mobility: plant.tip_mobility(),
             wrist_compliance: None,
         };
         for angle in [0.0f64, 40.0, 90.0, 135.0] {
@@ -812,24 +792,16 @@ fn impedance_on_the_arm_applies_the_transpose_jacobian_force_and_gravity_only() 
     let (l1, l2, m1, m2, g) = (0.5, 0.4, 2.0, 1.5, 9.81);
     let deg = PI / 180.0;
     let (q1, q2) = (20.0 * deg, 1.0 * deg);
-    let arm = |qd: Vector2<f64>| Plant::Arm {
-        arm: TwoLink {
-            l: [l1, l2],
-            m: [m1, m2],
-            m_hat: [m1, m2],
+    // the reference arm's links, written out for J and ĝ below
+    let arm = |qd: Vector2<f64>| {
+        let arm = TwoLink {
             d: 0.1,
-            base: Vector2::zeros(),
-            tau_max: [f64::INFINITY; 2],
             gravity: Vector2::new(0.0, -g),
-            q: Vector2::new(q1, q2),
             qd,
-            trig_cache: std::cell::Cell::new(None),
-        },
-        z: 0.0,
-        q0: UnitQuaternion::identity(),
-        angle0: 0.0,
-        angle0_sc: (0.0, 1.0),
-        axis0: Vector3::z(),
+            ..TwoLink::reference([q1, q2])
+        };
+        assert_eq!((arm.l, arm.m_hat), ([l1, l2], [m1, m2]));
+        arm_plant(arm, 0.0)
     };
     let f = Vector3::new(-3.0, 1.5, 0.0);
     let cmd = crate::sim::control::Command {

@@ -47,6 +47,14 @@ impl Axisymmetric {
     fn max(&self) -> f64 {
         self.across.max(self.along)
     }
+
+    /// A step's K h + D for this stiffness K and the damping D.
+    fn stepped(&self, damping: &Axisymmetric, h: f64) -> Axisymmetric {
+        Axisymmetric {
+            across: self.across * h + damping.across,
+            along: self.along * h + damping.along,
+        }
+    }
 }
 
 /// The wrist's stiffness and damping about the flange's axis, with its centre.
@@ -180,9 +188,9 @@ impl ToolBody {
         }
     }
 
-    /// The compliance centre on the tool, world.
-    fn center_on_tool(&self) -> Vector3<f64> {
-        self.c + self.axis() * (self.wrist.center - self.com)
+    /// The compliance centre on the tool, world; `u` the tool's axis.
+    fn center_on_tool(&self, u: &Vector3<f64>) -> Vector3<f64> {
+        self.c + u * (self.wrist.center - self.com)
     }
 
     /// The compliance centre on the flange (nominal), world; `a` the flange's axis.
@@ -190,25 +198,28 @@ impl ToolBody {
         f.p + a * self.wrist.center
     }
 
-    /// The wrench the wrist puts on the tool now.
-    pub(crate) fn wrist_wrench(&self, f: &Flange) -> WristWrench {
-        let a = f.q * Vector3::z();
-        let (ct, cf) = (self.center_on_tool(), self.center_on_flange(f, &a));
+    /// The wrench the wrist puts on the tool now; `a` the flange's axis.
+    fn wrist_wrench(&self, f: &Flange, a: &Vector3<f64>) -> WristWrench {
+        let (ct, cf) = (
+            self.center_on_tool(&self.axis()),
+            self.center_on_flange(f, a),
+        );
         let w = &self.wrist;
         let theta = rotation::log(&(self.q * f.q.inverse()));
         let v_ct = self.v + self.w.cross(&(ct - self.c));
         let v_cf = f.v + f.w.cross(&(cf - f.p));
         WristWrench {
-            force: -w.k_t.apply(&a, &(ct - cf)) - w.c_t.apply(&a, &(v_ct - v_cf)),
-            torque: -w.k_r.apply(&a, &theta) - w.c_r.apply(&a, &(self.w - f.w)),
+            force: -w.k_t.apply(a, &(ct - cf)) - w.c_t.apply(a, &(v_ct - v_cf)),
+            torque: -w.k_r.apply(a, &theta) - w.c_r.apply(a, &(self.w - f.w)),
         }
     }
 
     /// The wrist's reaction on the flange as a force at the flange's tip and a
     /// torque about it (what the plant feels).
     pub(crate) fn on_flange(&self, f: &Flange) -> (Vector3<f64>, Vector3<f64>) {
-        let w = self.wrist_wrench(f);
-        let arm = (f.q * Vector3::z()) * self.wrist.center;
+        let a = f.q * Vector3::z();
+        let w = self.wrist_wrench(f, &a);
+        let arm = a * self.wrist.center;
         (-w.force, -w.torque + arm.cross(&(-w.force)))
     }
 
@@ -273,6 +284,9 @@ impl ToolBody {
             return;
         };
         let v_free = factor.solve(&rhs0);
+        // the touches: a soft-constraint complementarity problem on the step's
+        // system, solved by projected Gauss–Seidel (as MuJoCo's and Bullet's
+        // solvers do): normal forces ≥ 0, friction within the cone
         let mut rows = std::mem::take(&mut self.rows);
         rows.clear();
         for (env, pl) in elements {
@@ -364,7 +378,7 @@ impl ToolBody {
         // the wrist: spring from the start, the flange's motion over the step,
         // damping against its end twist
         let a_f = f.q * Vector3::z();
-        let ct = self.c + u * (self.wrist.center - self.com);
+        let ct = self.center_on_tool(&u);
         let cf = self.center_on_flange(f, &a_f);
         let w = &self.wrist;
         let theta0 = rotation::log(&(self.q * f0.q.inverse()));
@@ -380,14 +394,7 @@ impl ToolBody {
         // A = α I + β a aᵀ about the flange's axis a, so with b = r × a:
         // S A = α S + β b aᵀ and S A S = α (r rᵀ − |r|² I) − β b bᵀ
         let r = ct - self.c;
-        let ka = Axisymmetric {
-            across: w.k_t.across * h + w.c_t.across,
-            along: w.k_t.along * h + w.c_t.along,
-        };
-        let kb = Axisymmetric {
-            across: w.k_r.across * h + w.c_r.across,
-            along: w.k_r.along * h + w.c_r.along,
-        };
+        let (ka, kb) = (w.k_t.stepped(&w.c_t, h), w.k_r.stepped(&w.c_r, h));
         let (alpha, beta) = (ka.across, ka.along - ka.across);
         let b = r.cross(&a_f);
         let s_a = skew(&r) * alpha + b * a_f.transpose() * beta;

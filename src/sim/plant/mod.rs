@@ -157,31 +157,31 @@ impl Plant {
         }
     }
 
-    /// The estimated inertia at the tip for forces, world axes: (J Ĥ⁻¹ Jᵀ)⁻¹ of
-    /// the arm in its plane (7-29), with the total estimated mass out of it;
-    /// `None` for the rigid body (its m̂ applies) and at a singularity.
-    pub(crate) fn tip_inertia(&self) -> Option<Matrix3<f64>> {
+    /// The estimated mobility at the tip for forces, world axes: Λ̂⁻¹ = J Ĥ⁻¹ Jᵀ
+    /// of the arm in its plane (7-29), with the total estimated mass out of it;
+    /// a unit tip force along d accelerates the tip by Λ̂⁻¹ d. `None` for the
+    /// rigid body (its m̂ applies) and at a singularity.
+    pub(crate) fn tip_mobility(&self) -> Option<Matrix3<f64>> {
         let Plant::Arm { arm, .. } = self else {
             return None;
         };
         let t = arm.trig();
         let j = arm.jacobian_at(&t);
-        let lam =
-            (j * arm.inertia_at(arm.m_hat, &t).try_inverse()? * j.transpose()).try_inverse()?;
         if j.determinant().abs() < 1e-6 {
             return None;
         }
+        let w = j * arm.inertia_at(arm.m_hat, &t).try_inverse()? * j.transpose();
         let total = arm.m_hat[0] + arm.m_hat[1];
         Some(Matrix3::new(
-            lam[(0, 0)],
-            lam[(0, 1)],
+            w[(0, 0)],
+            w[(0, 1)],
             0.0,
-            lam[(1, 0)],
-            lam[(1, 1)],
+            w[(1, 0)],
+            w[(1, 1)],
             0.0,
             0.0,
             0.0,
-            total,
+            1.0 / total,
         ))
     }
 

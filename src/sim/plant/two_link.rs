@@ -209,10 +209,10 @@ impl TwoLink {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn arm(q: [f64; 2]) -> TwoLink {
+impl TwoLink {
+    /// The tests' arm: links of 0.5 m and 0.4 m, 2 kg and 1.5 kg, modelled
+    /// exactly, without friction, gravity or torque limits, at rest at `q`.
+    pub(crate) fn reference(q: [f64; 2]) -> TwoLink {
         TwoLink {
             l: [0.5, 0.4],
             m: [2.0, 1.5],
@@ -225,6 +225,15 @@ mod tests {
             qd: Vector2::zeros(),
             trig_cache: Cell::new(None),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arm(q: [f64; 2]) -> TwoLink {
+        TwoLink::reference(q)
     }
 
     /// One step of the simulator's scheme (velocity Verlet with a predicted
