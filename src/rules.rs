@@ -134,8 +134,8 @@ rules! {
         "control { rate 100 Hz }\n... gains { bandwidth 30 Hz }",
         "control { rate 1 kHz }\n... gains { bandwidth 30 Hz }";
     FORCE_LOOP_UNSTABLE = "TF0503", "force-loop-unstable", Error,
-        "a force loop that is unstable at the control rate for a stiffness within the declared bound",
-        "The force law (7-19) uses the estimate k̂_E; with the true k_E the loop gain scales by k_E/k̂_E (underestimating k_E raises the effective bandwidth, section 7.3.1). taskframe discretizes the closed loop (zero-order hold at the control rate, exact spring-mass plant) at the extremes and across the declared stiffness and mass bounds and reports the stiffness at which the spectral radius reaches 1.",
+        "a force or contact loop that is unstable at the control rate for a stiffness within the declared bound",
+        "The force law (7-19) uses the estimate k̂_E; with the true k_E the loop gain scales by k_E/k̂_E (underestimating k_E raises the effective bandwidth, section 7.3.1). taskframe discretizes the closed loop (zero-order hold at the control rate, exact spring-mass plant) at the extremes and across the declared stiffness and mass bounds and reports the stiffness at which the spectral radius reaches 1. On the two-link arm the mass is the effective mass 1/(dᵀΛ⁻¹d) along the force row at each configuration the phase can visit: a stretched arm is light across itself and heavy along itself. Impedance-type phases are checked the same way on each axis a part's stiffness acts along: dynamic impedance control feeds the part's force back through its target k_D x̃' + k_P x̃ = F_E − F_d, whose rate (k_P + k_E)/k_D on a stiff part can be faster than the sampled loop follows (the tool bounces instead of resting at (7-12)); more k_D slows it.",
         "control { rate 200 Hz }\nenvironment wall { stiffness 1e7 N/m estimate 2e6 N/m within x5 }\n... gains { force_bandwidth 15 Hz }",
         "control { rate 1 kHz }\nenvironment wall { stiffness 1e6 N/m estimate 8e5 N/m within x2 }\n... gains { force_bandwidth 8 Hz }";
     BIAS_INFEASIBLE = "TF0504", "bias-infeasible", Error,

@@ -566,6 +566,76 @@ fn dynamic_impedance_sliding_control_reaches_the_target_impedance() {
     );
 }
 
+/// impedance_wall under dynamic impedance on a part of stiffness `k_e`, with
+/// the exact mass (so that the lint's bound is the plant) and, when given,
+/// the impedance damping ratio `zeta`.
+fn dynamic_wall(k_e: &str, zeta: Option<f64>) -> taskframe::driver::Prepared {
+    let text = read("tasks/impedance_wall.task")
+        .text
+        .replace("controller impedance", "controller dynamic_impedance")
+        .replace(
+            "stiffness 2e4 N/m estimate 2e4 N/m within x2",
+            &format!("stiffness {k_e} N/m"),
+        )
+        .replace("model { mass 1.1 kg within [2/3, 3/2] }", "");
+    let text = match zeta {
+        Some(z) => text.replace(
+            "stiffness [400, 400, 400] N/m",
+            &format!("stiffness [400, 400, 400] N/m; impedance_damping {z}"),
+        ),
+        None => text,
+    };
+    let file = taskframe::source::SourceFile::new("dynamic_wall.task", text);
+    taskframe::driver::prepare(&file, None, &[]).unwrap()
+}
+
+#[test]
+fn dynamic_impedance_rests_at_7_12_exactly_where_tf0503_says_its_sampled_loop_follows() {
+    // K_P = 400 N/m, K_D = 2√(K_P m̂) = 40 N·s/m: the target's rate (K_P + k_E)/K_D
+    // is 1.76 per tick at k_E = 7e4 N/m and 2.26 at 9e4; the sampled loop's
+    // boundary lies between (TF0503's model, independent of the simulator)
+    let rests = |k: f64, p: &taskframe::driver::Prepared| {
+        let (trace, v) = run(&p.artifact, 0);
+        let f = 400.0 * k * 5e-3 / (400.0 + k);
+        let last = trace.samples.last().unwrap().wrench_true[2];
+        let kept = trace.samples.iter().skip(800).all(|s| s.contact);
+        (
+            v.outcome == Outcome::Pass && (last - f).abs() < 5e-3 * f && kept,
+            last,
+        )
+    };
+    let ok = dynamic_wall("7e4", None);
+    assert!(ok.diagnostics.is_empty(), "{:?}", ok.diagnostics);
+    assert!(rests(7e4, &ok).0, "rests at (7-12) on 7e4 N/m");
+
+    let bad = dynamic_wall("9e4", None);
+    let codes: Vec<_> = bad.diagnostics.iter().map(|d| d.code.0).collect();
+    assert_eq!(codes, ["TF0503"]);
+    assert!(
+        bad.diagnostics[0]
+            .message
+            .contains("cannot follow its target")
+    );
+    let (rested, last) = rests(9e4, &bad);
+    assert!(!rested, "bounces on 9e4 N/m (final {last} N)");
+
+    // the stiff part: 1e6 N/m bounces at K_D = 40; the help's k_D rests
+    let stiff = dynamic_wall("1e6", None);
+    let help = stiff.diagnostics[0].help.clone().unwrap();
+    let kd: f64 = help
+        .split("at least ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{help}"));
+    assert!(!rests(1e6, &stiff).0);
+    // K_D = 2ζ√(K_P m̂): the ratio that gives 2 % above the suggested k_D
+    let zeta = 1.02 * kd / (2.0 * (400.0f64 * 1.0).sqrt());
+    let fixed = dynamic_wall("1e6", Some(zeta));
+    assert!(fixed.diagnostics.is_empty(), "{:?}", fixed.diagnostics);
+    assert!(rests(1e6, &fixed).0, "rests with k_D = {kd}");
+}
+
 #[test]
 fn a_streamed_run_keeps_nothing_and_writes_the_same_trace() {
     let c = artifact("tasks/blackboard.task");

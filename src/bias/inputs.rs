@@ -372,12 +372,58 @@ fn motions(p: &Phase) -> Vec<Motion> {
     motions
 }
 
+/// The controller's mass along a force direction `d` (compliance frame):
+/// the body's m̂, or on the two-link arm the least estimated effective mass
+/// 1/(dᵀΛ̂⁻¹d) over the configurations the phase can visit (the bounds of
+/// (7-43) and 7.4.2 fall with m̂, so the lightest is the conservative one).
+fn mass_along(task: &CheckedTask, p: &Phase, configurations: &[[f64; 2]], d: [f64; 3]) -> f64 {
+    let estimate = task.plant.mass().estimate;
+    let PlantSpec::TwoLink(arm) = &task.plant.spec else {
+        return estimate;
+    };
+    if d.iter().all(|c| *c == 0.0) {
+        return estimate;
+    }
+    let frame = &task.frames[p.frame.0].rotation;
+    let w: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| frame[j][i] * d[j]).sum());
+    let n = w.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let w = w.map(|c| c / n);
+    let least = configurations
+        .iter()
+        .map(|q| {
+            crate::kernel::two_link::effective_mass(
+                arm.link_lengths,
+                arm.link_masses_estimate,
+                *q,
+                w,
+            )
+        })
+        .fold(f64::INFINITY, f64::min);
+    if least.is_finite() { least } else { estimate }
+}
+
+/// The arm configurations a phase can visit (none for a free body).
+fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<[f64; 2]> {
+    match (&task.plant.spec, task.tools.first()) {
+        (PlantSpec::TwoLink(arm), Some(tool)) => crate::kernel::two_link::configurations(
+            arm,
+            tool.start,
+            &task.frames[p.frame.0].rotation,
+            &p.motion,
+            &p.paths,
+            p.timeout.as_ref().map_or(0.0, |t| t.after),
+        ),
+        _ => Vec::new(),
+    }
+}
+
 /// Per unilateral variable, the minimum-bias bound of the environment that
 /// demands the most (every environment applies to every phase).
 fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<Unilateral> {
     let g = &p.gains;
     let mass = task.plant.mass();
-    let (m_hat, beta_m) = (mass.estimate, mass.gain_margin());
+    let beta_m = mass.gain_margin();
+    let configurations = arm_configurations(task, p);
     let dist = g.disturbance + g.eta;
     let mut out = Vec::new();
     for (k, v) in vars.iter().enumerate() {
@@ -387,6 +433,7 @@ fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<U
         let mut best: Option<(f64, Unilateral)> = None;
         let frame = &task.frames[p.frame.0].rotation;
         let d = [v.direction[0], v.direction[1], v.direction[2]];
+        let m_hat = mass_along(task, p, &configurations, d);
         for env in &task.environments {
             // behind a wrist, the part in series with the wrist along the row
             let stiffness =

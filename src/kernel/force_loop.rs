@@ -1,9 +1,10 @@
 //! The sampled 1-DOF force loop of (7-13), (7-14) and (7-19) with the
 //! derivative estimate (7-17): its exact zero-order-hold discretization at the
 //! control rate, and the stability check across the declared stiffness and
-//! mass bounds that TF0503 reports. The simulator holds its command over the
-//! tick without delay, which is this model, so the lint's verdict predicts
-//! the run's.
+//! mass bounds that TF0503 reports; and the same sampled contact under the
+//! impedance laws (7-5) and (7-44)–(7-47), whose loop on a stiff part is as
+//! fast as the part. The simulator holds its command over the tick without
+//! delay, which is this model, so the lint's verdict predicts the run's.
 
 use crate::model::task::{Gains, Uncertain};
 use nalgebra::{Matrix2, Vector2};
@@ -45,11 +46,116 @@ pub fn force_loop_matrix(
     alpha_d: f64,
     period: f64,
 ) -> Matrix2<f64> {
+    sampled_matrix(
+        m,
+        k,
+        period,
+        force_loop_gain(m_hat, k, k_hat, alpha_p, alpha_d),
+    )
+}
+
+/// The contact m ẍ = F − k x (k > 0) under a law F = K·[x, ẋ] + const held
+/// over each period: Φ + Γ K, Φ and Γ its exact zero-order-hold
+/// discretization.
+pub fn sampled_matrix(
+    m: f64,
+    k: f64,
+    period: f64,
+    gain: nalgebra::RowVector2<f64>,
+) -> Matrix2<f64> {
     let om = (k / m).sqrt();
     let (c, s) = ((om * period).cos(), (om * period).sin());
     let phi = Matrix2::new(c, s / om, -om * s, c);
     let gamma = Vector2::new((1.0 - c) / k, s / (m * om));
-    phi + gamma * force_loop_gain(m_hat, k, k_hat, alpha_p, alpha_d)
+    phi + gamma * gain
+}
+
+/// K of dynamic impedance sliding control in contact ([`crate::sim`]'s
+/// (7-44)–(7-47) with the target k_D x̃' + k_P x̃ = F_E − F_d), on one axis
+/// at rest in the sliding term (k = 0, the linear λs acting), with the
+/// measured F_E = −k x and its derivative estimate Ḟ_E ≈ −k̂ ẋ (7-17):
+///
+/// F = −F_E + m̂[−(k_P/k_D) ẋ + Ḟ_E/k_D − λ s],  s = ẋ + (k_P/k_D) x − (F_E − F_d)/k_D
+///   ⇒ K = [k − m̂λ(k_P + k)/k_D, −m̂((k_P + k̂)/k_D + λ)].
+///
+/// With exact estimates the continuous loop has its poles at −λ and at
+/// −(k_P + k_E)/k_D, the target's own rate: on a stiff part that rate is
+/// fast, and the sampled loop follows it only while it is slow against the
+/// control rate.
+pub fn dynamic_impedance_gain(
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    k_p: f64,
+    k_d: f64,
+    lambda: f64,
+) -> nalgebra::RowVector2<f64> {
+    nalgebra::RowVector2::new(
+        k - m_hat * lambda * (k_p + k) / k_d,
+        -m_hat * ((k_p + k_hat) / k_d + lambda),
+    )
+}
+
+/// K of impedance control (7-5) in contact, F = −K_P x − K_D ẋ about the
+/// reference: the programmed spring and damper, no force feedback.
+pub fn impedance_gain(k_p: f64, k_d: f64) -> nalgebra::RowVector2<f64> {
+    nalgebra::RowVector2::new(-k_p, -k_d)
+}
+
+/// The sampled contact loop of an impedance law `gain(m̂, k, k̂, k_D)` across
+/// the declared stiffness and mass bounds, as [`force_loop_check`] does for
+/// (7-19): `None` when stable everywhere, else the smallest failing stiffness,
+/// its spectral radius, and the damping k_D nearest the declared one that is
+/// stable across the bounds, searched upwards (`upward`: more damping slows
+/// the dynamic impedance target) or downwards (less damping for (7-5), whose
+/// K_D is a gain on the sampled velocity), within a factor 10⁶; `None` when
+/// none is.
+pub fn impedance_loop_check(
+    mass: &Uncertain,
+    stiffness: &Uncertain,
+    k_d: f64,
+    rate_hz: f64,
+    upward: bool,
+    gain: impl Fn(f64, f64, f64, f64) -> nalgebra::RowVector2<f64>,
+) -> Option<(f64, f64, Option<f64>)> {
+    let [k_lo, k_hi] = stiffness.true_range();
+    let [m_lo, m_hi] = mass.true_range();
+    let (m_hat, k_hat) = (mass.estimate, stiffness.estimate);
+    let period = 1.0 / rate_hz;
+    let worst = |kd: f64| -> Option<(f64, f64)> {
+        const N: usize = 48;
+        for i in 0..=N {
+            let k = k_lo * (k_hi / k_lo).powf(i as f64 / N as f64);
+            for m in [m_lo, m_hi, mass.value] {
+                let r = spectral_radius(&sampled_matrix(m, k, period, gain(m_hat, k, k_hat, kd)));
+                if r.is_nan() || r >= 1.0 {
+                    return Some((k, r));
+                }
+            }
+        }
+        None
+    };
+    let (k_fail, r) = worst(k_d)?;
+    // the stable k_D nearest the declared one: step by 2 to a stable one, then
+    // bisect (geometrically) between it and the last unstable one
+    let step = if upward { 2.0 } else { 0.5 };
+    let mut stable = k_d;
+    while worst(stable).is_some() {
+        stable *= step;
+        if !(1e-6..=1e6).contains(&(stable / k_d)) {
+            return Some((k_fail, r, None));
+        }
+    }
+    let mut unstable = stable / step;
+    for _ in 0..40 {
+        let mid = (stable * unstable).sqrt();
+        if worst(mid).is_some() {
+            unstable = mid
+        } else {
+            stable = mid
+        }
+    }
+    Some((k_fail, r, Some(stable)))
 }
 
 /// K with F = K·[x, ẋ] + const for the law (7-19) with (7-17).
@@ -76,7 +182,7 @@ pub fn eigen2(a: &Matrix2<f64>) -> [(f64, f64); 2] {
     }
 }
 
-fn spectral_radius(a: &Matrix2<f64>) -> f64 {
+pub fn spectral_radius(a: &Matrix2<f64>) -> f64 {
     eigen2(a)
         .iter()
         .map(|(re, im)| re.hypot(*im))

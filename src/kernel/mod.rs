@@ -1,6 +1,8 @@
 //! Numeric kernels shared by the phases, in the chapter's notation: the
-//! constraint algebra of sections 7.1–7.3 and the sampled force loop of
-//! section 7.3.1.
+//! constraint algebra of sections 7.1–7.3, the sampled force loop of
+//! section 7.3.1, and the two-link arm's closed forms (Fig. 7-3) that the
+//! simulator and the lints share.
 
 pub(crate) mod algebra;
 pub mod force_loop;
+pub mod two_link;

@@ -14,7 +14,7 @@
 //! robot's gravity compensation, while the mechanism ([`super::mechanism`])
 //! is sub-stepped under it and the disturbance.
 
-use super::control::{Controller, Model};
+use super::control::{Command, Controller, Model};
 use super::disturbance::Disturbance;
 use super::env::Env;
 use super::frames::MovingFrame;
@@ -78,6 +78,9 @@ pub struct Runtime<'a> {
     ticks: u64,
     /// What happened in the environments (a cam-out), with its time \[s\].
     events: Vec<(f64, String)>,
+    /// The tick's command and sample, rewritten in place every tick.
+    cmd: Command,
+    sample: Sample,
 }
 
 fn v6(v: &Vector6<f64>) -> [f64; 6] {
@@ -87,8 +90,8 @@ fn v6(v: &Vector6<f64>) -> [f64; 6] {
 /// blockdiag(Rᵀ, Rᵀ) · w: world → frame.
 #[inline]
 fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
-    let f = r.transpose() * w.fixed_rows::<3>(0);
-    let t = r.transpose() * w.fixed_rows::<3>(3);
+    let f = r.tr_mul(&w.fixed_rows::<3>(0));
+    let t = r.tr_mul(&w.fixed_rows::<3>(3));
     Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
 }
 
@@ -245,6 +248,8 @@ impl<'a> Runtime<'a> {
             t: 0.0,
             ticks: 0,
             events: Vec::new(),
+            cmd: Command::default(),
+            sample: Sample::default(),
         })
     }
 
@@ -270,17 +275,18 @@ impl<'a> Runtime<'a> {
         let bp = tip_now.p;
         let rel = rc.transpose() * (bp - Vector3::from(frame.reference));
         let rrel = rc.transpose() * rot;
-        let frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
         let phase_time = t - self.machine.t_enter;
-        let joints = self.joints();
-        let sig = Signals {
-            position: frame_position,
-            twist: v6(&twist),
-            wrench: v6(&w_frame),
-            phase_time,
-            time: t,
-            joints,
-        };
+        // the tick's sample is built in place; the signals read its arrays
+        let sample = &mut self.sample;
+        sample.t = t;
+        sample.phase = phase.0;
+        sample.phase_time = phase_time;
+        sample.position = [bp.x, bp.y, bp.z];
+        sample.rotation = [rot.x, rot.y, rot.z];
+        sample.frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
+        sample.twist = v6(&twist);
+        sample.wrench = v6(&w_frame);
+        joints(&self.trace_joints, &self.mech.envs, &mut sample.joints);
         if !self.mech.is_finite()
             || self.mech.energy() > 1e6
             || (bp - self.start).norm() > 10.0
@@ -290,7 +296,7 @@ impl<'a> Runtime<'a> {
                 reason: format!("the plant state left bounds at t = {t:.4} s"),
             }));
         }
-        match self.machine.next(p, &sig, t) {
+        match self.machine.next(p, &Signals::of(&self.sample), t) {
             Next::Stay => {}
             Next::Ended(e) => return Ok(Step::Ended(e)),
             Next::Entered(i) => {
@@ -320,64 +326,32 @@ impl<'a> Runtime<'a> {
             let r = rc.transpose() * q.to_rotation_matrix().into_inner();
             self.model.wrist_compliance = Some(r * c * r.transpose());
         }
-        let cmd = self
-            .controller
-            .command(phase_time, self.period, &twist, &w_frame, &self.model);
+        let cmd = &mut self.cmd;
+        self.controller
+            .command_into(phase_time, self.period, &twist, &w_frame, &self.model, cmd);
         // saturated at the plant's limits, held over the tick
-        let (held, wc) = self.mech.plant.actuate(
-            &cmd,
-            &rc,
-            self.force_limit,
-            self.torque_limit,
-            &self.hold_up,
-        );
+        let (held, wc) =
+            self.mech
+                .plant
+                .actuate(cmd, &rc, self.force_limit, self.torque_limit, &self.hold_up);
         let tool_tip = match &self.mech.tool {
             Some(t) => t.tip().p,
             None => tip_now.p,
         };
-        let (contacts, contact_points) = contact_points(&self.mech.points);
-        let mut sample = Sample {
-            t,
-            phase: phase.0,
-            phase_time,
-            position: [bp.x, bp.y, bp.z],
-            rotation: [rot.x, rot.y, rot.z],
-            frame_position,
-            twist: v6(&twist),
-            wrench: v6(&w_frame),
-            wrench_true: v6(&to_frame(&rc, &true_w)),
-            command: v6(&wc),
-            setpoint_wrench: v6(&cmd.setpoint_wrench),
-            setpoint_twist: v6(&cmd.desired_twist),
-            error: v6(&cmd.error),
-            contact: self.last.touching,
-            tool_position: [tool_tip.x, tool_tip.y, tool_tip.z],
-            contacts,
-            contact_points,
-            joints,
-        };
-        sample.contact &= self.advance(held, &rc, p);
-        sink(&sample);
+        let sample = &mut self.sample;
+        sample.wrench_true = v6(&to_frame(&rc, &true_w));
+        sample.command = v6(&wc);
+        sample.setpoint_wrench = v6(&cmd.setpoint_wrench);
+        sample.setpoint_twist = v6(&cmd.desired_twist);
+        sample.error = v6(&cmd.error);
+        sample.contact = self.last.touching;
+        sample.tool_position = [tool_tip.x, tool_tip.y, tool_tip.z];
+        sample.contacts = contact_points(&self.mech.points, &mut sample.contact_points);
+        let held_on = self.advance(held, &rc, p);
+        self.sample.contact &= held_on;
+        sink(&self.sample);
         self.t += self.period;
         Ok(Step::Running)
-    }
-
-    /// The parts' coordinates for the signals: per environment (the first
-    /// [`JOINT_SIGNALS`]), its angle and its travel.
-    fn joints(&self) -> [[f64; 2]; JOINT_SIGNALS] {
-        let mut out = [[0.0; 2]; JOINT_SIGNALS];
-        if self.trace_joints.is_empty() {
-            return out;
-        }
-        for (o, e) in out.iter_mut().zip(&self.mech.envs) {
-            if e.joint().is_some() {
-                *o = [
-                    e.joint_value(JointQuantity::Angle),
-                    e.joint_value(JointQuantity::Travel),
-                ];
-            }
-        }
-        out
     }
 
     /// Sub-step the mechanism over the tick under the held actuation and the
@@ -387,20 +361,20 @@ impl<'a> Runtime<'a> {
     fn advance(&mut self, held: Actuation, rc: &Matrix3<f64>, p: &CompiledPhase) -> bool {
         let h = self.period / self.substeps as f64;
         self.mech.disturbance = self.disturbance.at(self.t, p.gains.params.disturbance, rc);
-        let mut a = self.mech.reactuate(&self.last, &self.held, &held);
+        self.mech.reactuate(&mut self.last, &self.held, &held);
         // the disturbance changes with the tick: evaluate anew when it acts
         if self.mech.disturbance != Vector3::zeros() {
-            a = self.mech.evaluate(&held);
+            self.last = self.mech.evaluate(&held);
         }
         let mut touching = true;
         for _ in 0..self.substeps {
-            a = self.mech.step(&held, h, &a);
+            let a = self.mech.step(&held, h, &self.last);
             touching &= a.touching;
+            self.last = a;
         }
         for ev in self.mech.take_events() {
             self.events.push((self.t, ev));
         }
-        self.last = a;
         self.held = held;
         touching
     }
@@ -432,17 +406,31 @@ fn wrist_compliance(w: &Wrist) -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0 / k[0], 1.0 / k[1], 1.0 / k[2]))
 }
 
-/// The first [`CONTACT_POINTS`] contact points, NaN where there are fewer.
+/// The first [`CONTACT_POINTS`] contact points into `out`, NaN where there
+/// are fewer; returns how many there are.
 #[inline]
-fn contact_points(points: &[Vector3<f64>]) -> (u8, [[f64; 3]; CONTACT_POINTS]) {
-    let mut out = [[f64::NAN; 3]; CONTACT_POINTS];
-    if points.is_empty() {
-        return (0, out);
+fn contact_points(points: &[Vector3<f64>], out: &mut [[f64; 3]; CONTACT_POINTS]) -> u8 {
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = points.get(k).map_or([f64::NAN; 3], |p| [p.x, p.y, p.z]);
     }
-    for (o, p) in out.iter_mut().zip(points) {
-        *o = [p.x, p.y, p.z];
+    points.len().min(255) as u8
+}
+
+/// The parts' coordinates for the signals into `out`: per environment (the
+/// first [`JOINT_SIGNALS`]), its angle and its travel (zero for a part
+/// without a coordinate).
+fn joints(trace_joints: &[(usize, String)], envs: &[Env], out: &mut [[f64; 2]; JOINT_SIGNALS]) {
+    if trace_joints.is_empty() {
+        return;
     }
-    (points.len().min(255) as u8, out)
+    for (o, e) in out.iter_mut().zip(envs) {
+        if e.joint().is_some() {
+            *o = [
+                e.joint_value(JointQuantity::Angle),
+                e.joint_value(JointQuantity::Travel),
+            ];
+        }
+    }
 }
 
 /// The estimates the controllers use: m̂ and Î, the largest k̂_E among the

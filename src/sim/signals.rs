@@ -5,35 +5,37 @@ use super::trace::{JOINT_SIGNALS, Sample};
 use crate::model::axis::VarKind;
 use crate::model::task::{Cmp, Condition, JointQuantity, Signal};
 
-/// The signals conditions and expectations read, at one tick.
+/// The signals conditions and expectations read, at one tick: a view of
+/// arrays a sample (or the tick being made) holds, copied nowhere.
 #[derive(Clone, Copy, Debug)]
-pub struct Signals {
-    pub position: [f64; 6],
-    pub twist: [f64; 6],
-    pub wrench: [f64; 6],
+pub struct Signals<'a> {
+    pub position: &'a [f64; 6],
+    pub twist: &'a [f64; 6],
+    pub wrench: &'a [f64; 6],
     pub phase_time: f64,
     pub time: f64,
     /// Per environment (the first [`JOINT_SIGNALS`]): its angle and travel.
-    pub joints: [[f64; 2]; JOINT_SIGNALS],
+    pub joints: &'a [[f64; 2]; JOINT_SIGNALS],
 }
 
-impl Signals {
-    pub fn of(s: &Sample) -> Signals {
+impl<'a> Signals<'a> {
+    /// The signals of a sample, in the compliance frame.
+    pub fn of(s: &'a Sample) -> Signals<'a> {
         Signals {
-            position: s.frame_position,
-            twist: s.twist,
-            wrench: s.wrench,
+            position: &s.frame_position,
+            twist: &s.twist,
+            wrench: &s.wrench,
             phase_time: s.phase_time,
             time: s.t,
-            joints: s.joints,
+            joints: &s.joints,
         }
     }
 
     pub fn value(&self, sig: &Signal) -> f64 {
         let pick = |var: &VarKind| match var {
-            VarKind::Position => &self.position,
-            VarKind::Velocity => &self.twist,
-            VarKind::Wrench => &self.wrench,
+            VarKind::Position => self.position,
+            VarKind::Velocity => self.twist,
+            VarKind::Wrench => self.wrench,
         };
         match sig {
             Signal::Axis { var, axis, abs } => {

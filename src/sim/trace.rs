@@ -13,7 +13,7 @@ pub const CONTACT_POINTS: usize = 4;
 pub const JOINT_SIGNALS: usize = 8;
 
 /// One control tick, compliance frame of the phase unless noted.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct Sample {
     /// Time since the start \[s\].
     pub t: f64,

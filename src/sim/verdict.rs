@@ -61,12 +61,8 @@ fn world_value(s: &Sample, signal: &Signal) -> f64 {
         s.rotation[2],
     ];
     let sig = Signals {
-        position: pos,
-        twist: s.twist,
-        wrench: s.wrench,
-        phase_time: s.phase_time,
-        time: s.t,
-        joints: s.joints,
+        position: &pos,
+        ..Signals::of(s)
     };
     sig.value(signal)
 }

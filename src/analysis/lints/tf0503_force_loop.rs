@@ -6,12 +6,30 @@
 //! under a (7-19) law; the message names the stiffness where it fails and a
 //! bandwidth that is stable. Behind a compliant wrist, k_E along each
 //! commanded force row is the part's in series with the wrist's along it.
-//! Predictive: `run` still simulates the task.
+//! On the two-link arm the loop's mass is the effective mass 1/(dᵀΛ⁻¹d)
+//! along the row (what the simulator's law scales by), checked at every
+//! configuration the phase can visit ([`crate::kernel::two_link::configurations`]):
+//! it changes with the configuration, and grows without bound along a
+//! stretched arm.
+//!
+//! Impedance-type phases have a contact loop of their own, checked the same
+//! way ([`crate::kernel::force_loop::impedance_loop_check`]) on each frame
+//! axis a part's stiffness acts along (a wall's normal, an axis whose motion
+//! a natural constraint holds): dynamic impedance sliding control feeds the
+//! part's force back through its target, whose rate (k_P + k_E)/k_D on a
+//! stiff part can be faster than the sampled loop follows (it bounces off
+//! the part instead of resting at (7-12)); (7-5)'s K_D is a gain on the
+//! sampled velocity. Predictive: `run` still simulates the task.
 
+use super::super::resolve::{Resolved, ResolvedPhase};
 use super::Cx;
 use crate::diagnostic::Diagnostic;
-use crate::kernel::force_loop::force_loop_check;
-use crate::model::spec::effective_stiffness;
+use crate::kernel::force_loop::{
+    dynamic_impedance_gain, force_loop_check, impedance_gain, impedance_loop_check,
+};
+use crate::kernel::two_link;
+use crate::model::spec::{EnvSpec, Plant, PlantSpec, Uncertain, effective_stiffness};
+use crate::model::task::{ControllerKind, Origin};
 use crate::model::text::fmt_num;
 use crate::rules;
 
@@ -21,7 +39,11 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         return;
     };
     for p in &r.phases {
-        if !p.rows_ok() || !p.force_controlled() || p.controller.is_impedance() {
+        if p.controller.is_impedance() {
+            impedance_loop(r, plant, rate, p, out);
+            continue;
+        }
+        if !p.rows_ok() || !p.force_controlled() {
             continue;
         }
         let name = &p.ast.name;
@@ -31,11 +53,12 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             .rows
             .wrench
             .iter()
-            .filter(|w| w.origin == crate::model::task::Origin::Artificial)
+            .filter(|w| w.origin == Origin::Artificial)
             .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
             .filter(|d| d.iter().any(|c| *c != 0.0))
             .collect();
         let frame = r.frame_of(p).map(|f| f.rotation);
+        let masses = PhaseMasses::new(r, plant, p);
         for env in &r.envs {
             let declared = &env.contact.stiffness.value;
             let failing = rows.iter().find_map(|d| {
@@ -43,37 +66,240 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                     Some(f) => effective_stiffness(declared, r.tools.first(), f, *d),
                     None => *declared,
                 };
-                force_loop_check(&plant.mass(), &k, &p.gains, rate).map(|f| (f, k))
+                masses.along(*d).into_iter().find_map(|(q, m)| {
+                    force_loop_check(&m, &k, &p.gains, rate).map(|f| (f, k, q, m))
+                })
             });
-            let Some(((k_fail, radius, safe), k)) = failing else {
+            let Some(((k_fail, radius, safe), k, q, m)) = failing else {
                 continue;
             };
-            let (verb, behind) = if k == *declared {
-                ("declares", "")
-            } else {
-                ("gives", " (the part in series with the wrist)")
-            };
-            let [lo, hi] = k.true_range();
-            out.push(
-                Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span, format!(
+            let d = Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span, format!(
                     "the force loop of phase `{}` is unstable at {} Hz for k_E = {} N/m (spectral radius {})",
                     name.name,
                     fmt_num(rate),
                     fmt_num(k_fail),
                     fmt_num(radius)
                 ))
-                .label(env.span, format!(
-                    "`{}` {verb} k_E in [{}, {}] N/m around the estimate {} N/m{behind}",
-                    env.name,
-                    fmt_num(lo),
-                    fmt_num(hi),
-                    fmt_num(k.estimate)
-                ))
+                .label(env.span, stiffness_label(env, declared, &k))
                 .help(format!(
                     "lower `force_bandwidth` below {} Hz, raise the control rate, or tighten the stiffness bound",
                     fmt_num(safe)
-                )),
-            );
+                ));
+            out.push(mass_label(d, plant, q, &m));
+        }
+    }
+}
+
+/// What the label on an environment says of its stiffness along the row.
+fn stiffness_label(
+    env: &crate::model::spec::Environment,
+    declared: &Uncertain,
+    k: &Uncertain,
+) -> String {
+    let (verb, behind) = if k == declared {
+        ("declares", "")
+    } else {
+        ("gives", " (the part in series with the wrist)")
+    };
+    let [lo, hi] = k.true_range();
+    format!(
+        "`{}` {verb} k_E in [{}, {}] N/m around the estimate {} N/m{behind}",
+        env.name,
+        fmt_num(lo),
+        fmt_num(hi),
+        fmt_num(k.estimate)
+    )
+}
+
+/// On the arm, a label saying at which configuration and effective mass the loop fails.
+fn mass_label(d: Diagnostic, plant: &Plant, q: Option<[f64; 2]>, m: &Uncertain) -> Diagnostic {
+    match q {
+        Some(q) => d.label(plant.span, format!(
+            "at q = ({}°, {}°) the arm's effective mass along the row is {} kg (the controller's estimate {} kg)",
+            fmt_num(q[0].to_degrees()),
+            fmt_num(q[1].to_degrees()),
+            fmt_num(m.value),
+            fmt_num(m.estimate)
+        )),
+        None => d,
+    }
+}
+
+/// The masses a phase's loops act on: the body's, or the arm's effective
+/// mass along a direction at each configuration the phase can visit.
+struct PhaseMasses<'a> {
+    plant: &'a Plant,
+    frame: Option<[[f64; 3]; 3]>,
+    configurations: Vec<[f64; 2]>,
+}
+
+impl<'a> PhaseMasses<'a> {
+    fn new(r: &Resolved, plant: &'a Plant, p: &ResolvedPhase) -> PhaseMasses<'a> {
+        let frame = r.frame_of(p).map(|f| f.rotation);
+        let configurations = match (&plant.spec, &frame, r.tools.first()) {
+            (PlantSpec::TwoLink(arm), Some(f), Some(tool)) => two_link::configurations(
+                arm,
+                tool.start,
+                f,
+                &p.rows.motion,
+                &p.rows.paths,
+                p.guards.timeout.as_ref().map_or(0.0, |t| t.after),
+            ),
+            _ => Vec::new(),
+        };
+        PhaseMasses {
+            plant,
+            frame,
+            configurations,
+        }
+    }
+
+    /// Along the frame direction `d`: (configuration, mass) pairs.
+    fn along(&self, d: [f64; 3]) -> Vec<(Option<[f64; 2]>, Uncertain)> {
+        match (&self.plant.spec, &self.frame) {
+            (PlantSpec::TwoLink(arm), Some(f)) => {
+                let w = std::array::from_fn(|i| (0..3).map(|j| f[j][i] * d[j]).sum());
+                two_link::effective_masses(arm, &self.configurations, w)
+                    .into_iter()
+                    .map(|(q, m)| (Some(q), m))
+                    .collect()
+            }
+            _ => vec![(None, self.plant.mass())],
+        }
+    }
+}
+
+/// The contact loop of an impedance-type phase on each frame axis a part's
+/// stiffness acts along.
+fn impedance_loop(
+    r: &Resolved,
+    plant: &Plant,
+    rate: f64,
+    p: &ResolvedPhase,
+    out: &mut Vec<Diagnostic>,
+) {
+    let Some(frame) = r.frame_of(p).map(|f| f.rotation) else {
+        return;
+    };
+    let dynamic = p.controller == ControllerKind::DynamicImpedance;
+    let g = &p.gains;
+    let m_hat = plant.mass().estimate;
+    let masses = PhaseMasses::new(r, plant, p);
+    let lambda = 2.0 * std::f64::consts::PI * g.bandwidth_hz;
+    let span = p
+        .ast
+        .controllers
+        .first()
+        .map_or(p.ast.name.span, |c| c.span);
+    // the axes whose motion a natural constraint holds
+    let held: Vec<usize> = p
+        .rows
+        .motion
+        .iter()
+        .filter(|row| row.origin == Origin::Natural)
+        .filter_map(|row| {
+            let nonzero: Vec<usize> = (0..6).filter(|j| row.coef[*j] != 0.0).collect();
+            (nonzero.len() == 1 && nonzero[0] < 3).then_some(nonzero[0])
+        })
+        .collect();
+    for i in 0..3 {
+        // k_P and k_D on this axis, as the laws take them
+        let (k_p, k_d) = match (g.impedance_stiffness, g.impedance_damping) {
+            (Some(s), d) => (s[i], d.map_or(0.0, |d| d[i])),
+            (None, _) if dynamic => (m_hat * g.kp[i], m_hat * g.kd[i]),
+            // (7-5) without a stiffness is the trajectory loop
+            (None, _) => return,
+        };
+        if dynamic && k_d <= 0.0 {
+            continue;
+        }
+        let mut axis = [0.0; 3];
+        axis[i] = 1.0;
+        for env in &r.envs {
+            // the share of the part's stiffness along this axis
+            let share = match &env.spec {
+                EnvSpec::Wall(h) | EnvSpec::Plane(h) => (0..3)
+                    .map(|j| frame[i][j] * h.normal[j])
+                    .sum::<f64>()
+                    .powi(2),
+                _ if held.contains(&i) => 1.0,
+                _ => 0.0,
+            };
+            if share < 1e-3 {
+                continue;
+            }
+            let declared = &env.contact.stiffness.value;
+            let k_law = effective_stiffness(declared, r.tools.first(), &frame, axis);
+            let k = Uncertain {
+                value: share * k_law.value,
+                estimate: share * k_law.estimate,
+                ..k_law
+            };
+            let failing = masses.along(axis).into_iter().find_map(|(q, m)| {
+                impedance_loop_check(&m, &k, k_d, rate, dynamic, |m_hat, k, _, kd| {
+                    if dynamic {
+                        dynamic_impedance_gain(m_hat, k, k_law.estimate, k_p, kd, lambda)
+                    } else {
+                        impedance_gain(k_p, kd)
+                    }
+                })
+                .map(|f| (f, q, m))
+            });
+            let Some(((k_fail, radius, fix), q, m)) = failing else {
+                continue;
+            };
+            let axis_name = ["x", "y", "z"][i];
+            let message = if dynamic {
+                let rate_target = (k_p + k_fail) / k_d;
+                format!(
+                    "dynamic impedance in phase `{}` cannot follow its target on `{}` at {} Hz: along frame {axis_name} the target's rate (k_P + k_E)/k_D = {} rad/s is {} per control period (spectral radius {} at k_E = {} N/m)",
+                    p.ast.name.name,
+                    env.name,
+                    fmt_num(rate),
+                    fmt_num(rate_target),
+                    fmt_num(rate_target / rate),
+                    fmt_num(radius),
+                    fmt_num(k_fail)
+                )
+            } else {
+                format!(
+                    "impedance control in phase `{}` is unstable on `{}` at {} Hz: along frame {axis_name} its damping K_D = {} N·s/m is too large a gain for the sampled loop (spectral radius {} at k_E = {} N/m)",
+                    p.ast.name.name,
+                    env.name,
+                    fmt_num(rate),
+                    fmt_num(k_d),
+                    fmt_num(radius),
+                    fmt_num(k_fail)
+                )
+            };
+            let help = match (fix, dynamic) {
+                (Some(kd), true) => format!(
+                    "raise the damping k_D along {axis_name} to at least {} N·s/m (`impedance_damping`, or `kd` without a `stiffness`), raise the control rate, or use `controller impedance` (7-5), which does not feed the part's force back",
+                    fmt_num(kd)
+                ),
+                (Some(kd), false) => format!(
+                    "lower the damping K_D along {axis_name} below {} N·s/m (`impedance_damping`), or raise the control rate",
+                    fmt_num(kd)
+                ),
+                (None, _) => {
+                    "raise the control rate, or soften the contact (a compliant wrist)".to_string()
+                }
+            };
+            let d = Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span, message)
+                .label(env.span, stiffness_label(env, declared, &k_law))
+                .help(help);
+            let d = match g.spans.block {
+                b if b != p.ast.name.span => d.label(
+                    b,
+                    format!(
+                        "k_P = {} N/m, k_D = {} N·s/m along {axis_name}",
+                        fmt_num(k_p),
+                        fmt_num(k_d)
+                    ),
+                ),
+                _ => d,
+            };
+            out.push(mass_label(d, plant, q, &m));
         }
     }
 }

@@ -13,6 +13,9 @@
 //! largest relative error; see `crate::bias`), Φ = k/λ, λ = 2π·`bandwidth`, and the
 //! linear λs so that s → 0 at the available bandwidth even when k = 0. k_P, k_D are the
 //! impedance gains, or m̂ K_P and m̂ K_D of the trajectory loop without a `stiffness`.
+//! On an arm, m̂ on a translational axis is the effective mass along it,
+//! 1/(dᵀΛ̂⁻¹d), as in the force loop. TF0503 checks this loop sampled (its
+//! target's rate (k_P + k_E)/k_D on a stiff part can outrun the control rate).
 
 use super::{Command, Coordinates, MotionTick, Tick, m6};
 use crate::model::artifact::CompiledPhase;
@@ -66,6 +69,8 @@ impl DynamicImpedance {
             let touching = (wrench[i].abs() / 0.5).min(1.0);
             let mut axis = Vector6::zeros();
             axis[i] = 1.0;
+            // m̂ along the axis: on an arm its effective mass 1/(dᵀΛ̂⁻¹d)
+            let m_hat = if i < 3 { model.mass_along(&axis) } else { h[i] };
             let k_hat = model.k_hat_along(&axis);
             let fe_dot = if i < 3 {
                 -touching * k_hat * twist[i]
@@ -80,10 +85,10 @@ impl DynamicImpedance {
             } else {
                 0.0
             };
-            let k = beta * (self.disturbance / h[i] + dk) + (beta - 1.0) * u_hat.abs();
+            let k = beta * (self.disturbance / m_hat + dk) + (beta - 1.0) * u_hat.abs();
             let phi = (k / lam).max(1e-9);
             let sat = (s / phi).clamp(-1.0, 1.0);
-            f[i] = -wrench[i] + h[i] * (u_hat - k * sat - lam * s);
+            f[i] = -wrench[i] + m_hat * (u_hat - k * sat - lam * s);
         }
         cmd.force = f;
         cmd.wrench = f;

@@ -248,7 +248,22 @@ impl Controller {
         model: &Model,
     ) -> Command {
         let mut cmd = Command::default();
-        let motion = self.coords.begin(t, dt, twist, &mut cmd);
+        self.command_into(t, dt, twist, wrench, model, &mut cmd);
+        cmd
+    }
+
+    /// [`Controller::command`] into a reused command (every field rewritten).
+    pub fn command_into(
+        &mut self,
+        t: f64,
+        dt: f64,
+        twist: &Vector6<f64>,
+        wrench: &Vector6<f64>,
+        model: &Model,
+        cmd: &mut Command,
+    ) {
+        *cmd = Command::default();
+        let motion = self.coords.begin(t, dt, twist, cmd);
         let tick = Tick {
             t,
             dt,
@@ -258,12 +273,11 @@ impl Controller {
         };
         let c = &mut self.coords;
         match &mut self.law {
-            Law::Hybrid(l) => l.command(c, &motion, &tick, &mut cmd),
-            Law::Sliding(l) => l.command(c, &motion, &tick, &mut cmd),
-            Law::Impedance(l) => l.command(c, &motion, &tick, &mut cmd),
-            Law::DynamicImpedance(l) => l.command(c, &motion, &tick, &mut cmd),
+            Law::Hybrid(l) => l.command(c, &motion, &tick, cmd),
+            Law::Sliding(l) => l.command(c, &motion, &tick, cmd),
+            Law::Impedance(l) => l.command(c, &motion, &tick, cmd),
+            Law::DynamicImpedance(l) => l.command(c, &motion, &tick, cmd),
         }
-        cmd
     }
 }
 

@@ -33,7 +33,7 @@ pub(crate) mod tool_body;
 
 use super::env::{Env, JOINT_DAMPING, JOINT_RATE};
 use super::plant::{Accel, Actuation, Plant, Velocity};
-use contact::{Anchor, Anchors};
+use contact::{Anchor, Anchors, Touch};
 use element::{Body, Element, Load, Placed};
 use nalgebra::Vector3;
 use tool_body::{Flange, ToolBody};
@@ -324,28 +324,30 @@ impl Mechanism {
                 placed.clear();
                 e.elements(&b, &mut placed, None);
                 for pl in &placed {
-                    let l = match (&pl.element, onset) {
+                    match (&pl.element, onset) {
                         (Element::Touch { touch, .. }, Onset::Before(key))
-                            if key == (env, touch.slot) =>
-                        {
-                            continue;
-                        }
+                            if key == (env, touch.slot) => {}
                         (Element::Touch { touch, law }, _) => {
                             let anchor = self.anchors.get(env, touch.slot);
-                            let l = if onset == Onset::At((env, touch.slot)) {
-                                // in contact at zero depth
-                                let mut touch = *touch;
-                                touch.depth = touch.depth.max(f64::MIN_POSITIVE);
-                                element::touch_load(&touch, law, &b, anchor)
-                            } else {
-                                element::touch_load(touch, law, &b, anchor)
+                            // at its onset, in contact at zero depth
+                            let at = onset == Onset::At((env, touch.slot));
+                            let touch = Touch {
+                                depth: if at {
+                                    touch.depth.max(f64::MIN_POSITIVE)
+                                } else {
+                                    touch.depth
+                                },
+                                ..*touch
                             };
+                            let l = element::touch_load(&touch, law, &b, anchor);
                             self.anchors.record(env, touch.slot, l.anchor);
-                            l
+                            acc.tally(env, pl, &l, &b, &mut q_env, &mut axial);
                         }
-                        (e, _) => element::load(e, &b, None),
-                    };
-                    acc.tally(env, pl, &l, &b, &mut q_env, &mut axial);
+                        (e, _) => {
+                            let l = element::load(e, &b, None);
+                            acc.tally(env, pl, &l, &b, &mut q_env, &mut axial);
+                        }
+                    }
                 }
             }
             self.placed = placed;
@@ -392,13 +394,11 @@ impl Mechanism {
         }
     }
 
-    /// The last evaluation with the actuation `old` replaced by `new` (the
-    /// accelerations are linear in it; the contacts are not evaluated again).
-    pub(crate) fn reactuate(&self, e: &Eval, old: &Actuation, new: &Actuation) -> Eval {
-        Eval {
-            plant: e.plant.plus(&self.plant.actuation_delta(new, old)),
-            ..*e
-        }
+    /// The last evaluation with the actuation `old` replaced by `new`, in
+    /// place (the accelerations are linear in it; the contacts are not
+    /// evaluated again).
+    pub(crate) fn reactuate(&self, e: &mut Eval, old: &Actuation, new: &Actuation) {
+        e.plant = e.plant.plus(&self.plant.actuation_delta(new, old));
     }
 
     /// Kinetic energy of the plant and the tool body \[J\].

@@ -165,33 +165,16 @@ impl Plant {
         let Plant::Arm { arm, .. } = self else {
             return None;
         };
-        let t = arm.trig();
-        let j = arm.jacobian_at(&t);
-        if j.determinant().abs() < 1e-6 {
-            return None;
-        }
-        let w = j * arm.inertia_at(arm.m_hat, &t).try_inverse()? * j.transpose();
-        let total = arm.m_hat[0] + arm.m_hat[1];
-        Some(Matrix3::new(
-            w[(0, 0)],
-            w[(0, 1)],
-            0.0,
-            w[(1, 0)],
-            w[(1, 1)],
-            0.0,
-            0.0,
-            0.0,
-            1.0 / total,
-        ))
+        crate::kernel::two_link::mobility(arm.l, arm.m_hat, &arm.trig())
     }
 
     /// The lightest effective mass at the tip \[kg\], for the step size: the
-    /// body's mass, or for the arm m₂/4 (link 2 turning about joint 2 moves its
-    /// midpoint mass at half the tip's speed).
+    /// body's mass, or the arm's lightest over every configuration and
+    /// direction ([`crate::kernel::two_link::lightest_mass`]).
     pub(crate) fn lightest_mass(&self) -> f64 {
         match self {
             Plant::Rigid { inertial, .. } => inertial.mass,
-            Plant::Arm { arm, .. } => arm.m[1] / 4.0,
+            Plant::Arm { arm, .. } => crate::kernel::two_link::lightest_mass(arm.m),
         }
     }
 

@@ -39,18 +39,8 @@ pub(crate) struct TwoLink {
     pub trig_cache: Cell<Option<(Vector2<f64>, Trig)>>,
 }
 
-/// The sines and cosines of one configuration, computed once and shared by
-/// the kinematics and the dynamics of that configuration (a leapfrog half
-/// step needs the tip, J, H and C at the same q).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Trig {
-    pub s1: f64,
-    pub c1: f64,
-    pub s12: f64,
-    pub c12: f64,
-    pub s2: f64,
-    pub c2: f64,
-}
+use crate::kernel::two_link as closed;
+pub(crate) use crate::kernel::two_link::Trig;
 
 impl TwoLink {
     pub(crate) fn trig(&self) -> Trig {
@@ -65,18 +55,7 @@ impl TwoLink {
     }
 
     fn trig_of_q(&self) -> Trig {
-        let (s1, c1) = self.q[0].sin_cos();
-        let (s2, c2) = self.q[1].sin_cos();
-        // q₁ + q₂ by the addition formulas: two sincos instead of three
-        let (s12, c12) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
-        Trig {
-            s1,
-            c1,
-            s12,
-            c12,
-            s2,
-            c2,
-        }
+        Trig::of([self.q[0], self.q[1]])
     }
 
     pub(crate) fn tip(&self) -> Vector2<f64> {
@@ -84,18 +63,11 @@ impl TwoLink {
     }
 
     pub(crate) fn tip_at(&self, t: &Trig) -> Vector2<f64> {
-        let [l1, l2] = self.l;
-        self.base + Vector2::new(l1 * t.c1 + l2 * t.c12, l1 * t.s1 + l2 * t.s12)
+        self.base + closed::tip(self.l, t)
     }
 
     pub(crate) fn jacobian_at(&self, t: &Trig) -> Matrix2<f64> {
-        let [l1, l2] = self.l;
-        Matrix2::new(
-            -l1 * t.s1 - l2 * t.s12,
-            -l2 * t.s12,
-            l1 * t.c1 + l2 * t.c12,
-            l2 * t.c12,
-        )
+        closed::jacobian(self.l, t)
     }
 
     /// J̇ q̇.
@@ -114,11 +86,7 @@ impl TwoLink {
     }
 
     pub(crate) fn inertia_at(&self, m: [f64; 2], t: &Trig) -> Matrix2<f64> {
-        let [l1, l2] = self.l;
-        let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
-        let h11 = m[0] * lc1 * lc1 + m[1] * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * t.c2);
-        let h12 = m[1] * (lc2 * lc2 + l1 * lc2 * t.c2);
-        Matrix2::new(h11, h12, h12, m[1] * lc2 * lc2)
+        closed::inertia(self.l, m, t)
     }
 
     /// C(q, q̇) q̇ for link masses `m`.
@@ -184,7 +152,7 @@ impl TwoLink {
     pub(crate) fn torque(&self, u: &Vector2<f64>, f: &Vector2<f64>) -> Vector2<f64> {
         let t = self.trig();
         let j = self.jacobian_at(&t);
-        let motion = if j.determinant().abs() > 1e-6 {
+        let motion = if j.determinant().abs() > closed::SINGULAR_DET {
             j.try_inverse().map_or(Vector2::zeros(), |ji| {
                 self.inertia_at(self.m_hat, &t) * (ji * (u - self.jdot_qd_at(&t)))
             })
