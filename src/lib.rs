@@ -16,6 +16,7 @@ pub mod cli;
 mod compile;
 pub mod diagnostic;
 pub mod driver;
+pub mod dynamics;
 mod files;
 pub mod kernel;
 pub mod model;

@@ -187,3 +187,49 @@ fn tf0503_puts_the_arms_stability_boundary_where_the_simulation_finds_it() {
     let (_, v) = run(&p.artifact, 0);
     assert_eq!(v.outcome, Outcome::Fail, "{v:?}");
 }
+
+/// two_link_surface with its shoulder's torque limit `limit` N·m.
+fn surface_with_shoulder_limit(limit: f64) -> Prepared {
+    let text = support::read("tasks/two_link_surface.task").text.replace(
+        "limits { torque [30, 20] N*m }",
+        &format!("limits {{ torque [{limit}, 20] N*m }}"),
+    );
+    prepare(text)
+}
+
+/// Holding 5 N along the table's normal (world −y) takes the shoulder
+/// τ₁ = 5 N × (l₁ cos q₁ + l₂ cos(q₁ + q₂)), the tip's x from the shoulder:
+/// 2.165 N·m at the start (30°, 60°), less along the slide (it goes towards
+/// the shoulder). Below that the bias QP has no solution and TF0504 names
+/// the shoulder and the limit that would do; the run misses its force.
+#[test]
+fn a_force_the_arm_cannot_exert_names_the_saturating_joint() {
+    let q = [30f64.to_radians(), 60f64.to_radians()];
+    let need = 5.0 * (L[0] * q[0].cos() + L[1] * (q[0] + q[1]).cos());
+    assert!((need - 2.165).abs() < 1e-3);
+
+    let p = surface_with_shoulder_limit(1.5);
+    assert_eq!(codes(&p), ["TF0504"]);
+    let d = &p.diagnostics[0];
+    assert!(
+        d.labels.iter().any(|l| l
+            .text
+            .contains("the shoulder joint's torque limit is 1.5 N·m")),
+        "{d:?}"
+    );
+    let help = d.help.as_deref().unwrap();
+    let fix: f64 = help
+        .split("to at least ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{help}"));
+    assert!((fix - need).abs() < 2e-3 * need, "{fix} vs {need}");
+    let (_, v) = run(&p.artifact, 0);
+    assert_eq!(v.outcome, Outcome::Fail);
+
+    let p = surface_with_shoulder_limit(1.06 * need);
+    assert!(p.diagnostics.is_empty(), "{:?}", codes(&p));
+    let (_, v) = run(&p.artifact, 0);
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
+}

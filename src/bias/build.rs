@@ -191,6 +191,28 @@ impl Inputs {
             add(Kind::DamageForce, &fm, &fc, d.force, d.span_f, i);
             add(Kind::DamageTorque, &tm, &tc, d.torque, d.span_t, i);
         }
+        // the arm's joints: −L ≤ τ = a·(W y + w₀) + g ≤ L at each configuration
+        for (i, jt) in self.joint_torques.iter().enumerate() {
+            let row: Vec<f64> = self
+                .vars
+                .iter()
+                .map(|v| super::inputs::dot6(&jt.a, &v.w))
+                .collect();
+            let c = super::inputs::dot6(&jt.a, &self.w0) + jt.g;
+            if !jt.limit.is_finite() || !(row.iter().any(|x| x.abs() > 1e-12) || c.abs() > 1e-12) {
+                continue;
+            }
+            cons.push(Con {
+                kind: Kind::JointTorque,
+                block: Block {
+                    cone: Cone::Nonneg,
+                    a: vec![row.clone(), row.iter().map(|x| -x).collect()],
+                    b: vec![jt.limit - c, jt.limit + c],
+                },
+                span: self.plant_span,
+                index: i,
+            });
+        }
     }
 
     /// The screws' cam-out conditions and the sticking contacts' cones.

@@ -23,6 +23,8 @@ enum Knob {
     DamageTorque(usize),
     Speed(usize),
     Bandwidth,
+    /// The arm joint's torque limit (every configuration's row of it).
+    JointTorque(usize),
 }
 
 impl Knob {
@@ -46,6 +48,11 @@ impl Knob {
             Knob::DamageTorque(i) => inp.damage[i].torque,
             Knob::Speed(i) => inp.motions[i].speed,
             Knob::Bandwidth => inp.lambda / (2.0 * PI),
+            Knob::JointTorque(j) => inp
+                .joint_torques
+                .iter()
+                .find(|t| t.joint == j)
+                .map_or(f64::INFINITY, |t| t.limit),
         }
     }
 
@@ -68,6 +75,11 @@ impl Knob {
             Knob::DamageTorque(i) => inp.damage[i].torque = x,
             Knob::Speed(i) => inp.motions[i].speed = x,
             Knob::Bandwidth => inp.lambda = 2.0 * PI * x,
+            Knob::JointTorque(j) => {
+                for t in inp.joint_torques.iter_mut().filter(|t| t.joint == j) {
+                    t.limit = x;
+                }
+            }
         }
     }
 
@@ -132,6 +144,11 @@ impl Knob {
             Knob::Bandwidth => format!(
                 "raise `{}` to at least {} Hz (and check TF0503 at that bandwidth)",
                 inp.lambda_key,
+                n(x)
+            ),
+            Knob::JointTorque(j) => format!(
+                "raise the {} joint's torque limit (`limits {{ torque }}`) to at least {} N*m",
+                super::report::joint_name(j),
                 n(x)
             ),
         }
@@ -207,6 +224,7 @@ fn knobs(inp: &Inputs, c: &Con) -> Vec<Knob> {
             k.push(Knob::Bandwidth);
             k
         }
+        Kind::JointTorque => vec![Knob::JointTorque(inp.joint_torques[c.index].joint)],
         Kind::CamOut | Kind::Stick => vec![],
     }
 }

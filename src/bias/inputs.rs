@@ -138,6 +138,19 @@ pub(super) struct CamOut {
     pub(super) radius: f64,
 }
 
+/// One arm joint's torque at one configuration, affine in the frame wrench w
+/// the environment exerts: τ = a·w + g (holding w takes −Jᵀ of it, gravity
+/// takes g(q) with the true masses), and the joint's limit.
+#[derive(Clone, Debug)]
+pub(super) struct JointTorque {
+    /// 0 the shoulder, 1 the elbow.
+    pub(super) joint: usize,
+    pub(super) configuration: [f64; 2],
+    pub(super) a: [f64; 6],
+    pub(super) g: f64,
+    pub(super) limit: f64,
+}
+
 /// A `friction` row: μ, the normal force's axis, and the row as written.
 #[derive(Clone, Debug)]
 pub(super) struct Drag {
@@ -167,6 +180,10 @@ pub(super) struct Inputs {
     pub(super) cam: Vec<CamOut>,
     /// Friction cones: tangential force axes, μ, normal axis, push sign of the normal.
     pub(super) sticks: Vec<(Vec<usize>, f64, usize, f64, Span)>,
+    /// The arm's joint torques at the configurations the phase visits, and
+    /// where the plant is declared.
+    pub(super) joint_torques: Vec<JointTorque>,
+    pub(super) plant_span: Span,
     pub(super) phase_span: Span,
 }
 
@@ -266,8 +283,54 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
         damage,
         cam,
         sticks,
+        joint_torques: joint_torques(task, p),
+        plant_span: task.plant.span,
         phase_span: p.span,
     }
+}
+
+/// The two-link arm's joint torques at the configurations the phase can
+/// visit ([`crate::kernel::two_link::configurations`]), for the joints with a
+/// finite limit. At equilibrium H q̈ + … = τ + Jᵀ F_xy + [t_z, t_z] − g(q) = 0
+/// (a torque about z at the tip loads both joints), so the torque that holds
+/// the environment's wrench (F, t) is τ = g(q) − Jᵀ F_xy − t_z.
+fn joint_torques(task: &CheckedTask, p: &Phase) -> Vec<JointTorque> {
+    use crate::kernel::two_link as arm;
+    let PlantSpec::TwoLink(spec) = &task.plant.spec else {
+        return Vec::new();
+    };
+    if spec.joint_torque_limits.iter().all(|t| !t.is_finite()) {
+        return Vec::new();
+    }
+    let r = frame_rotation(&task.frames[p.frame.0]);
+    let gravity = nalgebra::Vector2::new(task.world.gravity[0], task.world.gravity[1]);
+    let mut out = Vec::new();
+    for q in arm_configurations(task, p) {
+        let t = arm::Trig::of(q);
+        let j = arm::jacobian(spec.link_lengths, &t);
+        let g = arm::gravity_torques(spec.link_lengths, spec.link_masses, &t, &gravity);
+        for (i, limit) in spec.joint_torque_limits.iter().enumerate() {
+            if !limit.is_finite() {
+                continue;
+            }
+            // −(Jᵀ)_i · (R f)_xy − (R t)_z, as coefficients on the frame wrench
+            let a = std::array::from_fn(|k| {
+                if k < 3 {
+                    -(j[(0, i)] * r[(0, k)] + j[(1, i)] * r[(1, k)])
+                } else {
+                    -r[(2, k - 3)]
+                }
+            });
+            out.push(JointTorque {
+                joint: i,
+                configuration: q,
+                a,
+                g: g[i],
+                limit: *limit,
+            });
+        }
+    }
+    out
 }
 
 /// The variables (the artificial wrench rows), the wrench w₀ of the natural

@@ -58,8 +58,10 @@
 //! exact values, ranges, the minimum biases, the plant's force limit on
 //! ‖(w_f, μ·w_n)‖ (normal force with the Coulomb drag μ|f_n| the motion axes
 //! must overcome), its torque limit on ‖w_τ‖, every environment's damage
-//! limits (`max_force`, `max_torque`), and the screw's cam-out condition
-//! s·f_axial ≥ τ_drive/`cam_out` when the phase drives the screw. Forces and
+//! limits (`max_force`, `max_torque`), the screw's cam-out condition
+//! s·f_axial ≥ τ_drive/`cam_out` when the phase drives the screw, and on the
+//! two-link arm every joint's torque limit |τᵢ| ≤ τ_max,i, τ = g(q) − JᵀF_xy − t_z
+//! (the torque that holds the bias), at each configuration the phase can visit. Forces and
 //! torques are weighted alike (1 N per N·m, a 1 m characteristic length).
 //!
 //! When no y exists, clarabel's certificate marks the constraints in conflict,

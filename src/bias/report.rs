@@ -60,7 +60,8 @@ pub(super) fn phase_bias(
             // to 1 nN (1 nN·m): below the solver's accuracy, so that a bias of 12 N
             // reads as 12 and the artifact does not move with solver round-off
             let x: Vec<f64> = x.iter().map(|v| (v * 1e9).round() / 1e9).collect();
-            let constraints = cons.iter().map(|c| report(inp, c, &x, file)).collect();
+            let constraints =
+                tightest_joints(inp, cons.iter().map(|c| (c, report(inp, c, &x, file))));
             let upper: Vec<f64> = (0..inp.unilateral.len())
                 .map(|i| largest_push(inp, i))
                 .collect();
@@ -171,6 +172,11 @@ fn unit_of(v: &Var) -> &'static str {
     }
 }
 
+/// The two-link arm's joints by index.
+pub(super) fn joint_name(i: usize) -> &'static str {
+    ["shoulder", "elbow"].get(i).copied().unwrap_or("arm")
+}
+
 /// The constrained quantity of a constraint at y, and its limit.
 fn evaluate(inp: &Inputs, c: &Con, y: &[f64]) -> (f64, f64) {
     let lin = |row: &[f64]| row.iter().zip(y).map(|(a, x)| a * x).sum::<f64>();
@@ -212,6 +218,12 @@ fn evaluate(inp: &Inputs, c: &Con, y: &[f64]) -> (f64, f64) {
                     -lin(&c.block.a[0]) + cam.sign * inp.w0[cam.axis],
                     cam.min_axial,
                 )
+            }
+            Kind::JointTorque => {
+                // |τ| from the block's two rows: b₀ = L − c, so τ = lin + c
+                let jt = &inp.joint_torques[c.index];
+                let tau = lin(&c.block.a[0]) + (jt.limit - c.block.b[0]);
+                (tau.abs(), jt.limit)
             }
             _ => (lin(&c.block.a[0]), c.block.b[0]),
         },
@@ -292,6 +304,30 @@ pub(super) fn describe(inp: &Inputs, c: &Con) -> String {
                 ["fx", "fy", "fz"][*normal]
             )
         }
+        Kind::JointTorque => {
+            let jt = &inp.joint_torques[c.index];
+            // the torque per unit of each commanded row
+            let per: Vec<String> = inp
+                .vars
+                .iter()
+                .map(|v| (super::inputs::dot6(&jt.a, &v.w), v))
+                .filter(|(k, _)| k.abs() > 1e-12)
+                .map(|(k, v)| format!("{} N·m per {} of `{}`", n(k.abs()), unit_of(v), var_name(v)))
+                .collect();
+            format!(
+                "the {} joint's torque limit is {} N·m, and at q = ({}°, {}°) holding the bias takes {}{}",
+                joint_name(jt.joint),
+                n(jt.limit),
+                n(jt.configuration[0].to_degrees()),
+                n(jt.configuration[1].to_degrees()),
+                per.join(", "),
+                if jt.g.abs() > 1e-12 {
+                    format!(" plus {} N·m of gravity", n(jt.g))
+                } else {
+                    String::new()
+                }
+            )
+        }
         Kind::CamOut => {
             let cam = &inp.cam[c.index];
             format!(
@@ -303,6 +339,36 @@ pub(super) fn describe(inp: &Inputs, c: &Con) -> String {
             )
         }
     }
+}
+
+/// The reports, with an arm joint's torque rows (one per configuration the
+/// phase visits) reduced to the tightest of each joint, in place of its first.
+fn tightest_joints<'c>(
+    inp: &Inputs,
+    reports: impl Iterator<Item = (&'c Con, ConstraintReport)>,
+) -> Vec<ConstraintReport> {
+    let mut out: Vec<ConstraintReport> = Vec::new();
+    // per joint: where its report is in `out`
+    let mut slot: Vec<Option<usize>> = Vec::new();
+    for (c, r) in reports {
+        if c.kind != Kind::JointTorque {
+            out.push(r);
+            continue;
+        }
+        let j = inp.joint_torques[c.index].joint;
+        if slot.len() <= j {
+            slot.resize(j + 1, None);
+        }
+        match slot[j] {
+            Some(k) if out[k].value / out[k].limit >= r.value / r.limit => {}
+            Some(k) => out[k] = r,
+            None => {
+                slot[j] = Some(out.len());
+                out.push(r);
+            }
+        }
+    }
+    out
 }
 
 fn report(inp: &Inputs, c: &Con, y: &[f64], file: &SourceFile) -> ConstraintReport {

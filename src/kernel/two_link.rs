@@ -80,6 +80,17 @@ pub fn inertia(l: [f64; 2], m: [f64; 2], t: &Trig) -> Matrix2<f64> {
     Matrix2::new(h11, h12, h12, m[1] * lc2 * lc2)
 }
 
+/// g(q) = −Σ mᵢ J_ciᵀ g: the joint torques gravity's potential asks for
+/// (H q̈ + C q̇ + g(q) = τ + JᵀF), gravity `g` in the arm's plane \[m/s²\].
+pub fn gravity_torques(l: [f64; 2], m: [f64; 2], t: &Trig, g: &Vector2<f64>) -> Vector2<f64> {
+    let [l1, l2] = l;
+    let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
+    let c1 = lc1 * (-t.s1 * g.x + t.c1 * g.y);
+    let c2a = (-l1 * t.s1 - lc2 * t.s12) * g.x + (l1 * t.c1 + lc2 * t.c12) * g.y;
+    let c2b = -lc2 * t.s12 * g.x + lc2 * t.c12 * g.y;
+    -Vector2::new(m[0] * c1 + m[1] * c2a, m[1] * c2b)
+}
+
 /// The tip mobility for forces in world axes, Λ⁻¹ = J H⁻¹ Jᵀ in the arm's
 /// plane and 1/(m₁ + m₂) across it: a unit force along d accelerates the tip
 /// by Λ⁻¹ d. `None` at a singularity (|det J| < [`SINGULAR_DET`]).

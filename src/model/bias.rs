@@ -77,6 +77,9 @@ pub enum Kind {
     CamOut,
     /// A sticking contact's friction cone ‖f_t‖ ≤ μ·f_n.
     Stick,
+    /// An arm joint's torque limit at one configuration the phase visits:
+    /// |τᵢ| ≤ τ_max with τ = g(q) − Jᵀ(q)F the torque that holds the bias.
+    JointTorque,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

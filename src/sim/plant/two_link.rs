@@ -99,13 +99,7 @@ impl TwoLink {
     /// g(q) = −Σ m_i J_ciᵀ g for link masses `m`: the joint torques gravity's
     /// potential asks for (H q̈ + C q̇ + D q̇ + g(q) = τ + JᵀF).
     pub(crate) fn gravity_at(&self, m: [f64; 2], t: &Trig) -> Vector2<f64> {
-        let [l1, l2] = self.l;
-        let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
-        let g = self.gravity;
-        let c1 = lc1 * (-t.s1 * g.x + t.c1 * g.y);
-        let c2a = (-l1 * t.s1 - lc2 * t.s12) * g.x + (l1 * t.c1 + lc2 * t.c12) * g.y;
-        let c2b = -lc2 * t.s12 * g.x + lc2 * t.c12 * g.y;
-        -Vector2::new(m[0] * c1 + m[1] * c2a, m[1] * c2b)
+        closed::gravity_torques(self.l, m, t, &self.gravity)
     }
 
     /// q̈ under joint torques and a force at the tip (world xy), at the

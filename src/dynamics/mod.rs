@@ -1,0 +1,415 @@
+//! Rigid-body dynamics of serial arms (issue 12): forward kinematics, the
+//! geometric Jacobian at the tip, J̇q̇, the joint-space inertia H(q) by the
+//! composite-rigid-body algorithm (CRBA), the inverse dynamics
+//! τ = H(q)q̈ + C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm
+//! (RNEA), and the end-effector inertia Λ = (J H⁻¹ Jᵀ)⁻¹ of (7-29). Written
+//! after Featherstone, *Rigid Body Dynamics Algorithms* (2008), §3.5 (RNEA,
+//! Table 5.1) and §6.2 (CRBA, Table 6.2), in spatial vectors on nalgebra.
+//!
+//! **Conventions.** Spatial motion vectors are (ω, v_O), angular first, v_O
+//! the velocity of the body point at the frame's origin; force vectors
+//! (n_O, f). Body i's frame is its joint's frame: the parent's frame moved by
+//! the joint's fixed origin (URDF `<origin>`), then by the joint's motion
+//! about (revolute) or along (prismatic) its unit axis. ᶦX_λ(i) maps the
+//! parent's motion coordinates to body i's: X m = (E ω, E (v − r × ω)), E
+//! the rotation from parent to body coordinates, r the body's origin in the
+//! parent's. Gravity enters as the base accelerating at −g (Featherstone
+//! §5.3). The Jacobian and J̇q̇ are the tip point's, world axes, rows
+//! [v; ω] (linear first, as the compliance frame's twists).
+
+pub mod urdf;
+
+#[cfg(test)]
+mod tests;
+
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Unit, Vector3, Vector6};
+
+/// How a joint moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// About its axis (URDF `revolute`, or `continuous` without position limits).
+    Revolute,
+    /// Along its axis.
+    Prismatic,
+}
+
+/// A joint's limits, as URDF `<limit>` declares them: position \[rad or m\]
+/// (infinite for a continuous joint), velocity [rad/s or m/s], effort [N·m or N].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    pub lower: f64,
+    pub upper: f64,
+    pub velocity: f64,
+    pub effort: f64,
+}
+
+/// One moving joint and the rigid body it carries (with every link fixed
+/// to it merged in).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// The joint's name (URDF).
+    pub joint: String,
+    pub kind: JointKind,
+    /// The joint's frame at q = 0 in the parent body's frame: rotation
+    /// (columns: the joint frame's axes in the parent's) and origin \[m\].
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+    /// Unit axis in the joint's frame.
+    pub axis: Vector3<f64>,
+    /// Mass \[kg\], centre of mass \[m\] and rotational inertia about the
+    /// centre of mass [kg·m²], in the joint's frame.
+    pub mass: f64,
+    pub com: Vector3<f64>,
+    pub inertia: Matrix3<f64>,
+    pub limits: JointLimits,
+    /// Viscous [N·m·s/rad] and Coulomb [N·m] friction (URDF `<dynamics>`).
+    pub damping: f64,
+    pub friction: f64,
+}
+
+/// A serial chain from a base fixed in the world to a tip.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    pub bodies: Vec<Body>,
+    /// The tip's frame in the last body's frame (the fixed joints after the
+    /// last moving one): rotation and origin.
+    pub tip_rotation: Matrix3<f64>,
+    pub tip_translation: Vector3<f64>,
+}
+
+/// A body's spatial inertia about its frame's origin: mass m, first moment
+/// h = m c, rotational inertia I_O about the origin.
+#[derive(Clone, Copy, Debug)]
+struct Inertia {
+    m: f64,
+    h: Vector3<f64>,
+    i: Matrix3<f64>,
+}
+
+impl Inertia {
+    fn of(b: &Body) -> Inertia {
+        let c = b.com;
+        Inertia {
+            m: b.mass,
+            h: c * b.mass,
+            i: b.inertia + shift(b.mass, &c),
+        }
+    }
+
+    /// I·(ω, v) = (I_O ω + h × v, m v − h × ω): the body's momentum.
+    fn apply(&self, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        (self.i * w + self.h.cross(v), v * self.m - self.h.cross(w))
+    }
+
+    /// In the parent's coordinates: Xᵀ I X (E the rotation parent → body, r
+    /// the body's origin in the parent).
+    fn in_parent(&self, e: &Matrix3<f64>, r: &Vector3<f64>) -> Inertia {
+        let et = e.transpose();
+        if self.m == 0.0 {
+            return Inertia {
+                m: 0.0,
+                h: Vector3::zeros(),
+                i: et * self.i * e,
+            };
+        }
+        let c_b = self.h / self.m;
+        let i_c = self.i - shift(self.m, &c_b);
+        let c_a = r + et * c_b;
+        Inertia {
+            m: self.m,
+            h: c_a * self.m,
+            i: et * i_c * e + shift(self.m, &c_a),
+        }
+    }
+
+    fn add(&mut self, o: &Inertia) {
+        self.m += o.m;
+        self.h += o.h;
+        self.i += o.i;
+    }
+}
+
+/// The parallel-axis term m(|c|²1 − c cᵀ).
+fn shift(m: f64, c: &Vector3<f64>) -> Matrix3<f64> {
+    (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m
+}
+
+/// One body's joint transform at q: E (parent → body coordinates) and r
+/// (the body's origin in the parent's frame).
+#[derive(Clone, Copy, Debug)]
+struct Link {
+    e: Matrix3<f64>,
+    r: Vector3<f64>,
+}
+
+impl Link {
+    /// X m for a motion vector (ω, v).
+    fn motion(&self, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        (self.e * w, self.e * (v - self.r.cross(w)))
+    }
+
+    /// Xᵀ f for a force vector (n, f) in body coordinates: the same force in the parent's.
+    fn force_to_parent(&self, n: &Vector3<f64>, f: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let et = self.e.transpose();
+        let f_a = et * f;
+        (et * n + self.r.cross(&f_a), f_a)
+    }
+}
+
+/// The spatial motion vector s q̇ of a joint: (s, 0) revolute, (0, s) prismatic.
+fn subspace(b: &Body, rate: f64) -> (Vector3<f64>, Vector3<f64>) {
+    match b.kind {
+        JointKind::Revolute => (b.axis * rate, Vector3::zeros()),
+        JointKind::Prismatic => (Vector3::zeros(), b.axis * rate),
+    }
+}
+
+/// Sᵀ f: the joint's generalized force from a force vector (n, f).
+fn project(b: &Body, n: &Vector3<f64>, f: &Vector3<f64>) -> f64 {
+    match b.kind {
+        JointKind::Revolute => b.axis.dot(n),
+        JointKind::Prismatic => b.axis.dot(f),
+    }
+}
+
+/// Motion cross product (ω, v) ×m (ω₂, v₂) = (ω × ω₂, ω × v₂ + v × ω₂).
+fn cross_motion(
+    (w, v): (&Vector3<f64>, &Vector3<f64>),
+    (w2, v2): (&Vector3<f64>, &Vector3<f64>),
+) -> (Vector3<f64>, Vector3<f64>) {
+    (w.cross(w2), w.cross(v2) + v.cross(w2))
+}
+
+/// Force cross product (ω, v) ×f (n, f) = (ω × n + v × f, ω × f).
+fn cross_force(
+    (w, v): (&Vector3<f64>, &Vector3<f64>),
+    (n, f): (&Vector3<f64>, &Vector3<f64>),
+) -> (Vector3<f64>, Vector3<f64>) {
+    (w.cross(n) + v.cross(f), w.cross(f))
+}
+
+/// The tip's pose and every body's, world.
+#[derive(Clone, Debug)]
+pub struct Poses {
+    /// Per body: rotation (body axes in world) and origin.
+    pub bodies: Vec<(Matrix3<f64>, Vector3<f64>)>,
+    pub tip: (Matrix3<f64>, Vector3<f64>),
+}
+
+impl Chain {
+    /// The number of moving joints.
+    pub fn dof(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// The total mass \[kg\].
+    pub fn mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass).sum()
+    }
+
+    fn link(&self, i: usize, q: f64) -> Link {
+        let b = &self.bodies[i];
+        match b.kind {
+            JointKind::Revolute => {
+                let turn = Rotation3::from_axis_angle(&Unit::new_unchecked(b.axis), q);
+                Link {
+                    e: (b.rotation * turn.matrix()).transpose(),
+                    r: b.translation,
+                }
+            }
+            JointKind::Prismatic => Link {
+                e: b.rotation.transpose(),
+                r: b.translation + b.rotation * b.axis * q,
+            },
+        }
+    }
+
+    /// Every body's pose and the tip's, world (the base frame is the world's).
+    pub fn poses(&self, q: &[f64]) -> Poses {
+        let mut r = Matrix3::identity();
+        let mut p = Vector3::zeros();
+        let mut bodies = Vec::with_capacity(self.dof());
+        for (i, qi) in q.iter().enumerate().take(self.dof()) {
+            let l = self.link(i, *qi);
+            p += r * l.r;
+            r *= l.e.transpose();
+            bodies.push((r, p));
+        }
+        let tip = (r * self.tip_rotation, p + r * self.tip_translation);
+        Poses { bodies, tip }
+    }
+
+    /// The tip's pose, world.
+    pub fn tip(&self, q: &[f64]) -> (Matrix3<f64>, Vector3<f64>) {
+        self.poses(q).tip
+    }
+
+    /// The geometric Jacobian of the tip point, world axes, rows [v; ω]:
+    /// a revolute joint's column is [z × (p_tip − o); z], a prismatic one's
+    /// [z; 0], z its axis and o its origin in the world.
+    pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
+        let poses = self.poses(q);
+        let tip = poses.tip.1;
+        let mut j = DMatrix::zeros(6, self.dof());
+        for (i, (b, (r, o))) in self.bodies.iter().zip(&poses.bodies).enumerate() {
+            let z = r * b.axis;
+            let (lin, ang) = match b.kind {
+                JointKind::Revolute => (z.cross(&(tip - o)), z),
+                JointKind::Prismatic => (z, Vector3::zeros()),
+            };
+            j.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+            j.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
+        }
+        j
+    }
+
+    /// The forward pass: per body its transform, spatial velocity and spatial
+    /// acceleration (body coordinates), from a base accelerating at `a0`.
+    fn forward(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        a0: Vector3<f64>,
+    ) -> Vec<(Link, [Vector3<f64>; 4])> {
+        let mut out: Vec<(Link, [Vector3<f64>; 4])> = Vec::with_capacity(self.dof());
+        let (mut w, mut v, mut dw, mut dv) =
+            (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), a0);
+        for (i, b) in self.bodies.iter().enumerate() {
+            let l = self.link(i, q[i]);
+            let (sw, sv) = subspace(b, qd[i]);
+            let (aw, av) = subspace(b, qdd[i]);
+            let (xw, xv) = l.motion(&w, &v);
+            let (nw, nv) = (xw + sw, xv + sv);
+            let (xdw, xdv) = l.motion(&dw, &dv);
+            let (cw, cv) = cross_motion((&nw, &nv), (&sw, &sv));
+            (w, v, dw, dv) = (nw, nv, xdw + aw + cw, xdv + av + cv);
+            out.push((l, [w, v, dw, dv]));
+        }
+        out
+    }
+
+    /// Inverse dynamics (RNEA): the joint forces that give q̈ at (q, q̇)
+    /// under gravity `g` (world, m/s²), with `tip_wrench` (force and torque
+    /// the environment exerts at the tip point, world) acting:
+    /// τ = H q̈ + C q̇ + g(q) − Jᵀ w_tip. Joint friction is not in it.
+    pub fn rnea(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        g: &Vector3<f64>,
+        tip_wrench: Option<&Vector6<f64>>,
+    ) -> DVector<f64> {
+        let n = self.dof();
+        let fw = self.forward(q, qd, qdd, -g);
+        let mut f: Vec<(Vector3<f64>, Vector3<f64>)> = self
+            .bodies
+            .iter()
+            .zip(&fw)
+            .map(|(b, (_, [w, v, dw, dv]))| {
+                let inertia = Inertia::of(b);
+                let (mw, mv) = inertia.apply(dw, dv);
+                let (hw, hv) = inertia.apply(w, v);
+                let (cw, cv) = cross_force((w, v), (&hw, &hv));
+                (mw + cw, mv + cv)
+            })
+            .collect();
+        if let (Some(w), Some(last)) = (tip_wrench, n.checked_sub(1)) {
+            // the environment's wrench at the tip, into the last body's coordinates at its origin
+            let (r, p) = {
+                let poses = self.poses(q);
+                (poses.bodies[last].0, poses.tip.1 - poses.bodies[last].1)
+            };
+            let force = Vector3::new(w[0], w[1], w[2]);
+            let torque = Vector3::new(w[3], w[4], w[5]);
+            let f_b = r.transpose() * force;
+            let n_b = r.transpose() * (torque + p.cross(&force));
+            f[last].0 -= n_b;
+            f[last].1 -= f_b;
+        }
+        let mut tau = DVector::zeros(n);
+        for i in (0..n).rev() {
+            let (fn_, ff) = f[i];
+            tau[i] = project(&self.bodies[i], &fn_, &ff);
+            if i > 0 {
+                let (pn, pf) = fw[i].0.force_to_parent(&fn_, &ff);
+                f[i - 1].0 += pn;
+                f[i - 1].1 += pf;
+            }
+        }
+        tau
+    }
+
+    /// The joint-space inertia H(q) (CRBA).
+    pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
+        let n = self.dof();
+        let links: Vec<Link> = (0..n).map(|i| self.link(i, q[i])).collect();
+        let mut ic: Vec<Inertia> = self.bodies.iter().map(Inertia::of).collect();
+        for i in (1..n).rev() {
+            let to_parent = ic[i].in_parent(&links[i].e, &links[i].r);
+            ic[i - 1].add(&to_parent);
+        }
+        let mut h = DMatrix::zeros(n, n);
+        for i in 0..n {
+            let (sw, sv) = subspace(&self.bodies[i], 1.0);
+            let (mut fn_, mut ff) = ic[i].apply(&sw, &sv);
+            h[(i, i)] = project(&self.bodies[i], &fn_, &ff);
+            let mut j = i;
+            while j > 0 {
+                (fn_, ff) = links[j].force_to_parent(&fn_, &ff);
+                j -= 1;
+                let hij = project(&self.bodies[j], &fn_, &ff);
+                h[(i, j)] = hij;
+                h[(j, i)] = hij;
+            }
+        }
+        h
+    }
+
+    /// C(q, q̇)q̇ + g(q): the inverse dynamics at q̈ = 0.
+    pub fn bias(&self, q: &[f64], qd: &[f64], g: &Vector3<f64>) -> DVector<f64> {
+        self.rnea(q, qd, &vec![0.0; self.dof()], g, None)
+    }
+
+    /// J̇q̇: the tip point's acceleration and the tip's angular acceleration
+    /// (world, [a; α]) at q̈ = 0, without gravity. The classical
+    /// acceleration of a body point t is a_O + ω̇ × t + ω × (v_O + ω × t).
+    pub fn jdot_qd(&self, q: &[f64], qd: &[f64]) -> Vector6<f64> {
+        let n = self.dof();
+        if n == 0 {
+            return Vector6::zeros();
+        }
+        let fw = self.forward(q, qd, &vec![0.0; n], Vector3::zeros());
+        let [w, v, dw, dv] = fw[n - 1].1;
+        let t = self.tip_translation;
+        let a = dv + dw.cross(&t) + w.cross(&(v + w.cross(&t)));
+        let r = self.poses(q).bodies[n - 1].0;
+        let (a, alpha) = (r * a, r * dw);
+        Vector6::new(a.x, a.y, a.z, alpha.x, alpha.y, alpha.z)
+    }
+
+    /// Kinetic energy ½ q̇ᵀ H q̇ \[J\].
+    pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
+        let v = DVector::from_column_slice(qd);
+        0.5 * v.dot(&(self.mass_matrix(q) * &v))
+    }
+
+    /// Potential energy of gravity −Σ mᵢ g·cᵢ \[J\] (zero at the base).
+    pub fn potential(&self, q: &[f64], g: &Vector3<f64>) -> f64 {
+        self.poses(q)
+            .bodies
+            .iter()
+            .zip(&self.bodies)
+            .map(|((r, p), b)| -b.mass * g.dot(&(p + r * b.com)))
+            .sum()
+    }
+
+    /// The end-effector mobility J H⁻¹ Jᵀ (6×6, world, [v; ω]): Λ⁻¹ of (7-29);
+    /// `None` when H is singular.
+    pub fn mobility(&self, q: &[f64]) -> Option<DMatrix<f64>> {
+        let j = self.jacobian(q);
+        let h = self.mass_matrix(q).cholesky()?;
+        Some(&j * h.solve(&j.transpose()))
+    }
+}

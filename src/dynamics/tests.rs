@@ -1,0 +1,436 @@
+//! The dynamics against identities every rigid-body model satisfies, the
+//! planar arm's closed forms, and finite differences of the kinematics.
+
+use super::urdf::chain;
+use super::*;
+use crate::kernel::two_link as closed;
+
+const UR5E: &str = include_str!("../../robots/ur5e.urdf");
+const TWO_LINK: &str = include_str!("../../robots/two_link.urdf");
+
+fn ur5e() -> Chain {
+    chain(UR5E, "base_link", "tool0").unwrap()
+}
+
+/// Deterministic configurations spread over the joints' range.
+fn configurations(n: usize, count: usize) -> Vec<Vec<f64>> {
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    (0..count)
+        .map(|_| (0..n).map(|_| 3.0 * next()).collect())
+        .collect()
+}
+
+fn g() -> Vector3<f64> {
+    Vector3::new(0.0, 0.0, -9.81)
+}
+
+#[test]
+fn the_planar_urdf_is_the_closed_form_two_link_arm() {
+    let c = chain(TWO_LINK, "base", "tip").unwrap();
+    assert_eq!(c.dof(), 2);
+    let gravity = Vector3::new(0.0, -9.81, 0.0);
+    for q in [[0.3, 1.1], [-0.7, 0.2], [1.9, -2.5], [0.0, 0.0]] {
+        let t = closed::Trig::of(q);
+        let h = c.mass_matrix(&q);
+        let hc = closed::inertia([0.5, 0.4], [2.0, 1.5], &t);
+        assert!(
+            (h.fixed_view::<2, 2>(0, 0) - hc).abs().max() < 1e-12,
+            "{q:?}"
+        );
+        let tip = c.tip(&q).1;
+        let tc = closed::tip([0.5, 0.4], &t);
+        assert!((tip.xy() - tc).norm() < 1e-12 && tip.z.abs() < 1e-15);
+        let j = c.jacobian(&q);
+        let jc = closed::jacobian([0.5, 0.4], &t);
+        assert!((j.fixed_view::<2, 2>(0, 0) - jc).abs().max() < 1e-12);
+        // rotation about z only: the angular rows are [0, 0, 1, 1]
+        assert!((j[(5, 0)] - 1.0).abs() < 1e-15 && (j[(5, 1)] - 1.0).abs() < 1e-15);
+        // gravity in the plane: g(q) = −Σ mᵢ J_ciᵀ g, the midpoints' Jacobians written out
+        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
+        let jc1 = [-0.25 * s1, 0.25 * c1];
+        let jc2 = [
+            [-0.5 * s1 - 0.2 * s12, -0.2 * s12],
+            [0.5 * c1 + 0.2 * c12, 0.2 * c12],
+        ];
+        let gq = [
+            -(2.0 * jc1[1] + 1.5 * jc2[1][0]) * gravity.y,
+            -(1.5 * jc2[1][1]) * gravity.y,
+        ];
+        let tau = c.rnea(&q, &[0.0; 2], &[0.0; 2], &gravity, None);
+        assert!(
+            (tau[0] - gq[0]).abs() < 1e-12 && (tau[1] - gq[1]).abs() < 1e-12,
+            "{q:?}: {tau} vs {gq:?}"
+        );
+        // and the simulator's arm uses the same mobility
+        if let Some(wc) = closed::mobility([0.5, 0.4], [2.0, 1.5], &t) {
+            let w = c.mobility(&q).unwrap();
+            assert!(
+                (w.fixed_view::<2, 2>(0, 0) - wc.fixed_view::<2, 2>(0, 0))
+                    .abs()
+                    .max()
+                    < 1e-9
+            );
+        }
+    }
+}
+
+#[test]
+fn the_inertia_is_symmetric_positive_definite() {
+    let c = ur5e();
+    for q in configurations(6, 20) {
+        let h = c.mass_matrix(&q);
+        assert!((&h - h.transpose()).abs().max() < 1e-14);
+        let e = h.clone().symmetric_eigen().eigenvalues;
+        assert!(e.min() > 1e-4, "{q:?}: {e}");
+    }
+}
+
+#[test]
+fn gravity_torques_are_the_gradient_of_the_potential() {
+    let c = ur5e();
+    for q in configurations(6, 10) {
+        let tau = c.rnea(&q, &[0.0; 6], &[0.0; 6], &g(), None);
+        for i in 0..6 {
+            let eps = 1e-6;
+            let (mut a, mut b) = (q.clone(), q.clone());
+            a[i] += eps;
+            b[i] -= eps;
+            let grad = (c.potential(&a, &g()) - c.potential(&b, &g())) / (2.0 * eps);
+            assert!(
+                (tau[i] - grad).abs() < 1e-6,
+                "{q:?} joint {i}: {} vs {grad}",
+                tau[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn inverse_dynamics_is_the_inertia_times_acceleration_plus_the_bias() {
+    let c = ur5e();
+    let qs = configurations(6, 30);
+    for k in 0..10 {
+        let (q, qd, qdd) = (&qs[3 * k], &qs[3 * k + 1], &qs[3 * k + 2]);
+        let tau = c.rnea(q, qd, qdd, &g(), None);
+        let expected = c.mass_matrix(q) * DVector::from_column_slice(qdd) + c.bias(q, qd, &g());
+        assert!((tau - expected).abs().max() < 1e-9);
+    }
+}
+
+/// q̇ᵀḢq̇ = 2q̇ᵀ(C q̇): the identity behind Ḣ − 2C being skew (the energy
+/// the Coriolis forces do is zero), Ḣ by central differences along q̇.
+#[test]
+fn the_coriolis_forces_do_no_work() {
+    let c = ur5e();
+    let qs = configurations(6, 20);
+    for k in 0..10 {
+        let (q, qd) = (&qs[2 * k], &qs[2 * k + 1]);
+        let eps = 1e-6;
+        let along = |s: f64| -> Vec<f64> { q.iter().zip(qd).map(|(a, b)| a + s * b).collect() };
+        let hdot = (c.mass_matrix(&along(eps)) - c.mass_matrix(&along(-eps))) / (2.0 * eps);
+        let v = DVector::from_column_slice(qd);
+        let cq = c.bias(q, qd, &Vector3::zeros());
+        let lhs = v.dot(&(hdot * &v));
+        assert!(
+            (lhs - 2.0 * v.dot(&cq)).abs() < 1e-6 * (1.0 + lhs.abs()),
+            "{lhs} vs {}",
+            2.0 * v.dot(&cq)
+        );
+    }
+}
+
+#[test]
+fn the_jacobian_is_the_derivative_of_the_tip_pose() {
+    let c = ur5e();
+    for q in configurations(6, 10) {
+        let j = c.jacobian(&q);
+        for i in 0..6 {
+            let eps = 1e-6;
+            let (mut a, mut b) = (q.clone(), q.clone());
+            a[i] += eps;
+            b[i] -= eps;
+            let ((ra, pa), (rb, pb)) = (c.tip(&a), c.tip(&b));
+            let lin = (pa - pb) / (2.0 * eps);
+            // the small rotation R₊R₋ᵀ ≈ 1 + 2ε ω×: its skew part's vee (acos of the
+            // trace would lose the angle's digits)
+            let d = ra * rb.transpose();
+            let turn = Vector3::new(
+                d[(2, 1)] - d[(1, 2)],
+                d[(0, 2)] - d[(2, 0)],
+                d[(1, 0)] - d[(0, 1)],
+            ) / (4.0 * eps);
+            let col = j.column(i);
+            assert!((lin - col.fixed_rows::<3>(0)).norm() < 1e-7, "{q:?} {i}");
+            assert!(
+                (turn - col.fixed_rows::<3>(3)).norm() < 1e-7,
+                "{q:?} {i}: {turn} vs {}",
+                col.fixed_rows::<3>(3)
+            );
+        }
+    }
+}
+
+#[test]
+fn jdot_qdot_is_the_derivative_of_the_jacobian_along_the_motion() {
+    let c = ur5e();
+    let qs = configurations(6, 20);
+    for k in 0..10 {
+        let (q, qd) = (&qs[2 * k], &qs[2 * k + 1]);
+        let eps = 1e-6;
+        let along = |s: f64| -> Vec<f64> { q.iter().zip(qd).map(|(a, b)| a + s * b).collect() };
+        let jdot = (c.jacobian(&along(eps)) - c.jacobian(&along(-eps))) / (2.0 * eps);
+        let expected = jdot * DVector::from_column_slice(qd);
+        let got = c.jdot_qd(q, qd);
+        for r in 0..6 {
+            assert!(
+                (got[r] - expected[r]).abs() < 1e-6,
+                "{k} row {r}: {} vs {}",
+                got[r],
+                expected[r]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_tip_wrench_enters_as_minus_the_transpose_jacobian() {
+    let c = ur5e();
+    let q = &configurations(6, 1)[0];
+    let w = Vector6::new(3.0, -2.0, 5.0, 0.4, 0.1, -0.3);
+    let zero = [0.0; 6];
+    let with = c.rnea(q, &zero, &zero, &g(), Some(&w));
+    let without = c.rnea(q, &zero, &zero, &g(), None);
+    let jt = c.jacobian(q).transpose() * DVector::from_column_slice(w.as_slice());
+    assert!((without - with - jt).abs().max() < 1e-12);
+}
+
+/// Free motion under gravity with zero joint torque, RK4 at 0.1 ms: the
+/// energy ½q̇ᵀHq̇ + V holds to the integrator's error.
+#[test]
+fn free_motion_conserves_energy() {
+    let c = ur5e();
+    let mut q = vec![0.3, -1.2, 1.0, -0.5, 0.8, 0.2];
+    let mut qd = vec![0.5, -0.4, 0.9, 1.2, -0.7, 2.0];
+    let energy = |q: &[f64], qd: &[f64]| c.kinetic_energy(q, qd) + c.potential(q, &g());
+    let e0 = energy(&q, &qd);
+    let accel = |q: &[f64], qd: &[f64]| -> Vec<f64> {
+        let h = c.mass_matrix(q);
+        let rhs = -c.bias(q, qd, &g());
+        h.cholesky().unwrap().solve(&rhs).as_slice().to_vec()
+    };
+    let dt = 1e-4;
+    for _ in 0..3000 {
+        let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+            a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+        };
+        let k1 = (qd.clone(), accel(&q, &qd));
+        let k2 = (
+            add(&qd, &k1.1, dt / 2.0),
+            accel(&add(&q, &k1.0, dt / 2.0), &add(&qd, &k1.1, dt / 2.0)),
+        );
+        let k3 = (
+            add(&qd, &k2.1, dt / 2.0),
+            accel(&add(&q, &k2.0, dt / 2.0), &add(&qd, &k2.1, dt / 2.0)),
+        );
+        let k4 = (
+            add(&qd, &k3.1, dt),
+            accel(&add(&q, &k3.0, dt), &add(&qd, &k3.1, dt)),
+        );
+        for i in 0..6 {
+            q[i] += dt / 6.0 * (k1.0[i] + 2.0 * k2.0[i] + 2.0 * k3.0[i] + k4.0[i]);
+            qd[i] += dt / 6.0 * (k1.1[i] + 2.0 * k2.1[i] + 2.0 * k3.1[i] + k4.1[i]);
+        }
+    }
+    let e1 = energy(&q, &qd);
+    assert!((e1 - e0).abs() < 1e-7 * e0.abs().max(1.0), "{e0} → {e1}");
+}
+
+#[test]
+fn a_description_that_is_not_a_chain_is_refused_with_a_reason() {
+    let e = |text: &str, base: &str, tip: &str| chain(text, base, tip).unwrap_err().0;
+    assert!(e(UR5E, "base_link", "gripper").contains("no link `gripper`"));
+    assert!(e(UR5E, "tool0", "base_link").contains("is not below"));
+    assert!(e("<robot name=\"x\"><link name=\"a\"", "a", "a").contains("not a URDF robot"));
+    assert!(e("not xml at all", "a", "b").contains("not a URDF robot"));
+    let floating = r#"<robot name="f"><link name="a"/><link name="b"/>
+        <joint name="j" type="floating"><parent link="a"/><child link="b"/></joint></robot>"#;
+    assert!(e(floating, "a", "b").contains("is Floating"));
+    assert!(e(TWO_LINK, "base", "base").contains("no joint moves"));
+}
+
+/// The UR5e of `robots/ur5e.urdf` against Pinocchio, an independent
+/// implementation (`tests/reference/pinocchio_ur5e.py` wrote these numbers).
+mod pinocchio {
+    use super::*;
+
+    // Pinocchio 4.1.0, robots/ur5e.urdf, q = [0.3, -1.2, 1.0, -0.5, 0.8, 0.2], q' = [0.5, -0.4, 0.9, 1.2, -0.7, 2.0], q'' = [1.0, -0.5, 0.3, 2.0, -1.5, 0.7], g = -9.81 z
+    const H: [[f64; 6]; 6] = [
+        [
+            1.7912116180366824,
+            -0.4069912777568153,
+            -0.021142512140320452,
+            0.016921007141455998,
+            -0.03355173035475214,
+            0.00011860222557944007,
+        ],
+        [
+            -0.4069912777568153,
+            3.1664912107596823,
+            1.2028196274337168,
+            0.0492671631481765,
+            -0.0033183131257138385,
+            0.00017880324532854985,
+        ],
+        [
+            -0.021142512140320452,
+            1.2028196274337168,
+            0.7938146191077516,
+            0.07187832134199323,
+            -0.011434476917918214,
+            0.00017880324532854985,
+        ],
+        [
+            0.016921007141455998,
+            0.0492671631481765,
+            0.07187832134199323,
+            0.022779599506234635,
+            -0.003944689996121592,
+            0.00017880324532854985,
+        ],
+        [
+            -0.03355173035475214,
+            -0.0033183131257138385,
+            -0.011434476917918214,
+            -0.003944689996121592,
+            0.006266823155564996,
+            -5.26378877985234e-14,
+        ],
+        [
+            0.00011860222557944007,
+            0.00017880324532854985,
+            0.00017880324532854985,
+            0.00017880324532854985,
+            -5.26378877985234e-14,
+            0.000256640625,
+        ],
+    ];
+    const GRAVITY: [[f64; 6]; 1] = [[
+        0.0,
+        -34.5267278790712,
+        -19.555095606659158,
+        -1.4834983785219285,
+        0.2517342802661893,
+        0.0,
+    ]];
+    const TAU: [[f64; 6]; 1] = [[
+        1.6643936017155478,
+        -36.917953355611075,
+        -19.872933303707136,
+        -1.376374673488734,
+        0.1907467653158852,
+        0.0006791747665103697,
+    ]];
+    const JACOBIAN: [[f64; 6]; 6] = [
+        [
+            0.38787254986349134,
+            -0.423986408221145,
+            -0.04556175526260886,
+            0.02887625987653064,
+            -0.07181797719094829,
+            5.551115123125783e-17,
+        ],
+        [
+            -0.5680045151213281,
+            -0.13115436526347507,
+            -0.014093902390521384,
+            0.008932473958480458,
+            0.052573102519013704,
+            2.7755575615628914e-17,
+        ],
+        [
+            0.0,
+            -0.6572596153774215,
+            -0.5032575697248353,
+            -0.11887545789550025,
+            0.04470354620973252,
+            5.551115123125783e-17,
+        ],
+        [
+            0.0,
+            0.29552020666133955,
+            0.29552020666133955,
+            0.29552020666133955,
+            -0.6154446636652444,
+            -0.318268021294841,
+        ],
+        [
+            0.0,
+            -0.955336489125606,
+            -0.955336489125606,
+            -0.955336489125606,
+            -0.19037934372156445,
+            -0.8277306999887133,
+        ],
+        [
+            1.0,
+            -2.0510348974767112e-10,
+            -2.0510348974767112e-10,
+            -2.0510348974767112e-10,
+            -0.7648421872844885,
+            0.4621334817098426,
+        ],
+    ];
+    const JDOT_QD: [[f64; 6]; 1] = [[
+        0.6890306300435607,
+        0.5195253664057972,
+        0.10825770558788994,
+        0.2120362957772648,
+        -1.3239581471101458,
+        -1.7272023369109846,
+    ]];
+    const TIP: [[f64; 3]; 1] = [[
+        -0.5680045151213281,
+        -0.38787254986349134,
+        0.6063084517525907,
+    ]];
+
+    #[test]
+    fn the_ur5e_matches_pinocchio() {
+        let c = ur5e();
+        let q = [0.3, -1.2, 1.0, -0.5, 0.8, 0.2];
+        let qd = [0.5, -0.4, 0.9, 1.2, -0.7, 2.0];
+        let qdd = [1.0, -0.5, 0.3, 2.0, -1.5, 0.7];
+        let close = |got: f64, want: f64, what: &str| {
+            assert!(
+                (got - want).abs() < 1e-9 * (1.0 + want.abs()),
+                "{what}: {got} vs {want}"
+            );
+        };
+        let h = c.mass_matrix(&q);
+        let j = c.jacobian(&q);
+        for r in 0..6 {
+            for k in 0..6 {
+                close(h[(r, k)], H[r][k], "H");
+                close(j[(r, k)], JACOBIAN[r][k], "J");
+            }
+        }
+        let gq = c.rnea(&q, &[0.0; 6], &[0.0; 6], &g(), None);
+        let tau = c.rnea(&q, &qd, &qdd, &g(), None);
+        let a = c.jdot_qd(&q, &qd);
+        for k in 0..6 {
+            close(gq[k], GRAVITY[0][k], "g(q)");
+            close(tau[k], TAU[0][k], "RNEA");
+            close(a[k], JDOT_QD[0][k], "J'q'");
+        }
+        let tip = c.tip(&q).1;
+        for k in 0..3 {
+            close(tip[k], TIP[0][k], "tip");
+        }
+    }
+}
