@@ -153,6 +153,11 @@ rules! {
         "`stiffness 1e4 N/m estimate 2e4 N/m within x2` says the controller's estimate is within a factor 2 of the truth, and the robustness checks (TF0503, TF0504) are proofs over that bound. When the true value lies outside it, those proofs say nothing about this plant. Like TF0503 and TF0504 this error predicts a failure rather than an ill-formed task: `lint` fails, `run` and `batch` still simulate it, which is how a sweep maps a controller beyond the uncertainty it was designed for.",
         "environment wall { stiffness 1e4 N/m estimate 4e4 N/m within x2 }",
         "environment wall { stiffness 1e4 N/m estimate 4e4 N/m within x4 }";
+    ARM_OUT_OF_REACH = "TF0507", "arm-out-of-reach", Error,
+        "an arm that cannot put its tip where the task says",
+        "The two-link arm reaches the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ around its shoulder. Its `start_angles` must put the tip at the tool's `start` (within 1 mm, as the simulator requires), and a phase's planned motion (its commanded velocity integrated from the tool's start up to its timeout or an earlier `until t >= …`) must stay inside the annulus. Phases that may end on another guard first are not swept.",
+        "plant two_link { link_lengths [0.5, 0.4] m; ...; start_angles [0, 0] deg }\ntool hand { start [0.9, 0, 0] m }\nphase reach { artificial { vx = 100 mm/s; ... }  until t >= 2 s -> done; timeout 3 s -> fail }",
+        "phase reach { artificial { vx = -100 mm/s; ... }  until t >= 2 s -> done; timeout 3 s -> fail }";
     UNUSED = "TF0601", "unused-declaration", Warning,
         "a declaration nothing uses",
         "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",

@@ -177,45 +177,50 @@ pub fn effective_masses(
         .collect()
 }
 
-/// How many points of a phase's straight motion [`configurations`] samples
-/// (the ends included).
-pub const SWEEP_POINTS: usize = 9;
+/// How many points of a phase's planned motion [`sweep`] samples (the ends
+/// included).
+pub const SWEEP_POINTS: usize = 17;
 
-/// The configurations of the arm a phase can visit, for the lints that
-/// depend on the configuration (the force loop's and the bias's effective
-/// mass): the declared start, and the points the phase's commanded motion
-/// sweeps from the tool's start over `duration` (its timeout): the commanded
-/// translational velocity (the motion rows solved for the twist, natural
-/// rows at zero, ramps at their larger end) and the vertices of its paths,
-/// each on the start's elbow side. Points out of reach are left out (a
-/// separate check reports them). Every phase is placed at the declared start:
-/// where a phase begins after a guard fires is not known before the run.
-pub fn configurations(
-    arm: &TwoLinkSpec,
+/// The points of the world plane the tip is planned through in a phase:
+/// from `start_tip`, the commanded velocity (the motion rows solved for the
+/// twist, natural rows at zero, each row's constant or ramp integrated in
+/// time) over `duration` (the phase's timeout), sampled at
+/// [`SWEEP_POINTS`] instants; then its paths' vertices (paths are offsets
+/// from the start in a plane of the frame). Each point with the time it is
+/// reached (paths: the duration). Every phase is placed at `start_tip`: where
+/// a phase begins after a guard fires is not known before the run.
+pub fn sweep(
     start_tip: [f64; 3],
     rotation: &[[f64; 3]; 3],
     motion: &[ConstraintRow],
     paths: &[Path],
     duration: f64,
-) -> Vec<[f64; 2]> {
-    let mut out = vec![arm.start_angles];
-    let elbow = if arm.start_angles[1] < 0.0 { -1.0 } else { 1.0 };
+) -> Vec<(f64, Vector2<f64>)> {
     let r = Matrix3::from_fn(|i, j| rotation[j][i]);
-    let base = Vector2::new(arm.base[0], arm.base[1]);
     let start = Vector2::new(start_tip[0], start_tip[1]);
-    let mut visit = |offset_frame: Vector3<f64>| {
-        let x = start + (r * offset_frame).xy() - base;
-        if let Some(q) = inverse(arm.link_lengths, x, elbow) {
-            out.push(q);
-        }
-    };
-    if let Some(v) = commanded_velocity(motion)
-        && v != Vector3::zeros()
+    let at = |offset_frame: Vector3<f64>| start + (r * offset_frame).xy();
+    let mut out = vec![(0.0, start)];
+    if let Some(inverse) = motion_inverse(motion)
         && duration.is_finite()
         && duration > 0.0
     {
-        for k in 1..SWEEP_POINTS {
-            visit(v * (duration * k as f64 / (SWEEP_POINTS - 1) as f64));
+        // trapezoidal integration of the rows' setpoints, 8 steps per sample
+        const STEPS: usize = 8 * (SWEEP_POINTS - 1);
+        let h = duration / STEPS as f64;
+        let velocity = |t: f64| -> Vector3<f64> {
+            let b = Vector6::from_fn(|i, _| setpoint_at(&motion[i], t));
+            let twist = inverse * b;
+            Vector3::new(twist[0], twist[1], twist[2])
+        };
+        let mut x = Vector3::zeros();
+        let mut v0 = velocity(0.0);
+        for k in 1..=STEPS {
+            let v1 = velocity(k as f64 * h);
+            x += (v0 + v1) * (0.5 * h);
+            v0 = v1;
+            if k % 8 == 0 && x != Vector3::zeros() {
+                out.push((k as f64 * h, at(x)));
+            }
         }
     }
     for p in paths {
@@ -238,36 +243,63 @@ pub fn configurations(
                 let mut o = Vector3::zeros();
                 o[p.axes[0]] = pt[0];
                 o[p.axes[1]] = pt[1];
-                visit(o);
+                out.push((duration, at(o)));
             }
         }
     }
     out
 }
 
-/// The translational velocity (compliance frame) the phase's motion rows
-/// command: the six rows solved for the twist, natural rows at zero, ramps
-/// at their larger end, path rows at zero (their vertices are visited
-/// instead); `None` when the rows are not six or singular.
-fn commanded_velocity(motion: &[ConstraintRow]) -> Option<Vector3<f64>> {
+/// The configurations of the arm a phase can visit, for the lints that
+/// depend on the configuration (the force loop's and the bias's effective
+/// mass, the joints' torques): the declared start and the reachable points
+/// of the phase's [`sweep`], each on the start's elbow side (a separate
+/// check reports the points out of reach).
+pub fn configurations(
+    arm: &TwoLinkSpec,
+    start_tip: [f64; 3],
+    rotation: &[[f64; 3]; 3],
+    motion: &[ConstraintRow],
+    paths: &[Path],
+    duration: f64,
+) -> Vec<[f64; 2]> {
+    let elbow = if arm.start_angles[1] < 0.0 { -1.0 } else { 1.0 };
+    let base = Vector2::new(arm.base[0], arm.base[1]);
+    let mut out = vec![arm.start_angles];
+    out.extend(
+        sweep(start_tip, rotation, motion, paths, duration)
+            .into_iter()
+            .skip(1)
+            .filter_map(|(_, x)| inverse(arm.link_lengths, x - base, elbow)),
+    );
+    out
+}
+
+/// A motion row's setpoint at phase time t: constants, ramps (linear to
+/// `to` over `duration`, then held); natural rows, ranges and paths at zero.
+fn setpoint_at(row: &ConstraintRow, t: f64) -> f64 {
     use crate::model::task::{Origin, Setpoint};
-    if motion.len() != 6 {
-        return None;
-    }
-    let a = Matrix6::from_fn(|i, j| motion[i].coef[j]);
-    let b = Vector6::from_fn(|i, _| match (&motion[i].origin, &motion[i].setpoint) {
+    match (&row.origin, &row.setpoint) {
         (Origin::Natural, _) => 0.0,
-        (_, Setpoint::Ramp { from, to, .. }) => {
-            if from.abs() > to.abs() {
-                *from
+        (_, Setpoint::Constant { value }) => *value,
+        (_, Setpoint::Ramp { from, to, duration }) => {
+            if *duration > 0.0 && t < *duration {
+                from + (to - from) * t / duration
             } else {
                 *to
             }
         }
-        (_, s) => s.nominal(),
-    });
-    let twist = a.lu().solve(&b)?;
-    Some(Vector3::new(twist[0], twist[1], twist[2]))
+        _ => 0.0,
+    }
+}
+
+/// The inverse of the six stacked motion rows (twist from the rows'
+/// values); `None` when they are not six or singular.
+fn motion_inverse(motion: &[ConstraintRow]) -> Option<Matrix6<f64>> {
+    if motion.len() != 6 {
+        return None;
+    }
+    Matrix6::from_fn(|i, j| motion[i].coef[j]).try_inverse()
 }
 
 #[cfg(test)]
@@ -333,6 +365,41 @@ mod tests {
             assert!(least >= closed * (1.0 - 1e-9), "{m:?}: {least} < {closed}");
             assert!(least < closed * 1.001, "{m:?}: {least} vs {closed}");
         }
+    }
+
+    /// A ramp from −0.4 m/s to 0 over 2 s moves the reference 0.4 m and holds
+    /// it there: ∫(−0.4 + 0.2t)dt = −0.4t + 0.1t² to t = 2 s.
+    #[test]
+    fn the_sweep_integrates_a_ramp() {
+        use crate::model::axis::VarKind;
+        use crate::model::task::{Origin, Setpoint};
+        let rows: Vec<ConstraintRow> = (0..6)
+            .map(|i| ConstraintRow {
+                kind: VarKind::Velocity,
+                origin: Origin::Artificial,
+                coef: std::array::from_fn(|j| if j == i { 1.0 } else { 0.0 }),
+                setpoint: if i == 0 {
+                    Setpoint::Ramp {
+                        from: -0.4,
+                        to: 0.0,
+                        duration: 2.0,
+                    }
+                } else {
+                    Setpoint::Constant { value: 0.0 }
+                },
+                text: String::new(),
+                span: Default::default(),
+            })
+            .collect();
+        let eye = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let pts = sweep([0.9, 0.0, 0.0], &eye, &rows, &[], 6.0);
+        for (t, x) in &pts {
+            let tt = t.min(2.0);
+            let expected = 0.9 - 0.4 * tt + 0.1 * tt * tt;
+            // trapezoidal on a piecewise-linear velocity: exact up to the ramp's kink
+            assert!((x.x - expected).abs() < 2e-3, "{t}: {} vs {expected}", x.x);
+        }
+        assert!((pts.last().unwrap().1.x - 0.5).abs() < 1e-3);
     }
 
     #[test]

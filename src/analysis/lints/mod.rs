@@ -32,6 +32,7 @@ mod tf0503_force_loop;
 mod tf0504_bias_infeasible;
 mod tf0505_entry_speed;
 mod tf0506_outside_bound;
+mod tf0507_arm_out_of_reach;
 mod tf0601_unused;
 
 /// What a task rule reads: the resolved task.
@@ -113,6 +114,10 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::OUTSIDE_BOUND,
         Check::Task(tf0506_outside_bound::check),
+    ),
+    (
+        rules::ARM_OUT_OF_REACH,
+        Check::Task(tf0507_arm_out_of_reach::check),
     ),
     (rules::UNUSED, Check::Task(tf0601_unused::check)),
 ];

@@ -1,0 +1,145 @@
+//! TF0507 arm-out-of-reach: the two-link arm cannot put its tip where the
+//! task says: its `start_angles` put the tip more than 1 mm from the tool's
+//! `start` (the simulator refuses such a task), or a phase plans the tip out
+//! of the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ the arm reaches. The
+//! planned motion is the phase's commanded velocity integrated from the
+//! tool's start ([`crate::kernel::two_link::sweep`]) up to the time the phase
+//! must end: its timeout, or an earlier `until t >= …` guard. Phases that
+//! can end on another guard (a force, a position) are not swept, since the
+//! guard may fire before the tip gets far.
+
+use super::Cx;
+use crate::diagnostic::Diagnostic;
+use crate::kernel::two_link;
+use crate::model::spec::PlantSpec;
+use crate::model::task::{Cmp, Condition, Origin, Signal};
+use crate::model::text::fmt_num;
+use crate::rules;
+
+/// How far the start angles may put the tip from the tool's start \[m\] (the simulator's own check).
+const START_GAP: f64 = 1e-3;
+
+pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
+    let r = cx.task;
+    let (Some(plant), Some(tool)) = (&r.plant, r.tools.first()) else {
+        return;
+    };
+    let PlantSpec::TwoLink(arm) = &plant.spec else {
+        return;
+    };
+    let [l1, l2] = arm.link_lengths;
+    let tip = two_link::tip(arm.link_lengths, &two_link::Trig::of(arm.start_angles));
+    let at = [tip.x + arm.base[0], tip.y + arm.base[1], arm.base[2]];
+    let gap = (0..3)
+        .map(|k| (at[k] - tool.start[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if gap > START_GAP {
+        out.push(
+            Diagnostic::new(
+                rules::ARM_OUT_OF_REACH,
+                plant.span,
+                format!(
+                    "the arm's start angles ({}°, {}°) put its tip at ({}, {}, {}) m, {} mm from where tool `{}` starts",
+                    fmt_num(arm.start_angles[0].to_degrees()),
+                    fmt_num(arm.start_angles[1].to_degrees()),
+                    fmt_num(at[0]),
+                    fmt_num(at[1]),
+                    fmt_num(at[2]),
+                    fmt_num(gap * 1e3),
+                    tool.name
+                ),
+            )
+            .label(
+                tool.span,
+                format!(
+                    "`{}` starts at ({}, {}, {}) m",
+                    tool.name,
+                    fmt_num(tool.start[0]),
+                    fmt_num(tool.start[1]),
+                    fmt_num(tool.start[2])
+                ),
+            )
+            .help("set `start_angles` to the inverse kinematics of the tool's start, or move the tool's `start` to the arm's tip"),
+        );
+        return;
+    }
+    let base = nalgebra::Vector2::new(arm.base[0], arm.base[1]);
+    for p in &r.phases {
+        let Some(frame) = r.frame_of(p) else {
+            continue;
+        };
+        let Some(until) = must_end_by(p) else {
+            continue;
+        };
+        let points = two_link::sweep(
+            tool.start,
+            &frame.rotation,
+            &p.rows.motion,
+            &p.rows.paths,
+            until,
+        );
+        let Some((t, x)) = points.into_iter().find(|(_, x)| {
+            let d = (x - base).norm();
+            d > l1 + l2 + 1e-9 || d < (l1 - l2).abs() - 1e-9
+        }) else {
+            continue;
+        };
+        let d = (x - base).norm();
+        let (side, bound) = if d > l1 + l2 {
+            ("beyond", format!("l₁ + l₂ = {} m", fmt_num(l1 + l2)))
+        } else {
+            (
+                "within",
+                format!("|l₁ − l₂| = {} m", fmt_num((l1 - l2).abs())),
+            )
+        };
+        // the commanded motion rows that move the tip
+        let moving = p
+            .rows
+            .motion
+            .iter()
+            .find(|row| row.origin == Origin::Artificial && row.setpoint.nominal() != 0.0)
+            .map_or(p.ast.name.span, |row| row.span);
+        out.push(
+            Diagnostic::new(
+                rules::ARM_OUT_OF_REACH,
+                moving,
+                format!(
+                    "phase `{}` plans the arm's tip out of its reach: at t = {} s it is at ({}, {}) m, {} m from the shoulder, {side} {bound}",
+                    p.ast.name.name,
+                    fmt_num(t),
+                    fmt_num(x.x),
+                    fmt_num(x.y),
+                    fmt_num(d)
+                ),
+            )
+            .label(plant.span, format!(
+                "the arm reaches {} m to {} m from its shoulder at ({}, {}) m",
+                fmt_num((l1 - l2).abs()),
+                fmt_num(l1 + l2),
+                fmt_num(base.x),
+                fmt_num(base.y)
+            ))
+            .help("slow or shorten the motion, end the phase sooner, or move the task into the arm's workspace"),
+        );
+    }
+}
+
+/// The time by which a phase ends for sure, when only time can end it: its
+/// timeout, or an earlier `until t >= T` / `until t > T` guard; `None` when
+/// another guard may end it first (or it has no timeout).
+fn must_end_by(p: &super::super::resolve::ResolvedPhase) -> Option<f64> {
+    let mut end = p.guards.timeout.as_ref()?.after;
+    for tr in &p.guards.transitions {
+        match &tr.when {
+            Condition::Compare {
+                signal: Signal::PhaseTime,
+                cmp: Cmp::Ge | Cmp::Gt,
+                value,
+            } => end = end.min(*value),
+            _ => return None,
+        }
+    }
+    Some(end)
+}
