@@ -158,6 +158,11 @@ rules! {
         "The two-link arm reaches the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ around its shoulder. Its `start_angles` must put the tip at the tool's `start` (within 1 mm, as the simulator requires), and a phase's planned motion (its commanded velocity integrated from the tool's start up to its timeout or an earlier `until t >= …`) must stay inside the annulus. Phases that may end on another guard first are not swept.",
         "plant two_link { link_lengths [0.5, 0.4] m; ...; start_angles [0, 0] deg }\ntool hand { start [0.9, 0, 0] m }\nphase reach { artificial { vx = 100 mm/s; ... }  until t >= 2 s -> done; timeout 3 s -> fail }",
         "phase reach { artificial { vx = -100 mm/s; ... }  until t >= 2 s -> done; timeout 3 s -> fail }";
+    ARM_NEAR_SINGULARITY = "TF0508", "arm-near-singularity", Warning,
+        "an arm planned through or near its singularity",
+        "Where the two-link arm is stretched or folded (q₂ near 0° or 180°) its Jacobian loses rank: the tip cannot move along the arm, the end-effector law (7-34) divides by det J, and impedance control (7-5), τ = −Jᵀ K_P x̃, stalls when x̃ lies along the arm (section 7.2.2.1, Fig. 7-4). taskframe warns when a phase's planned configurations (the declared start, its commanded motion) bring the manipulability |det J|/(l₁l₂) = |sin q₂| below 0.1. An antisymmetric K_A (`antisymmetric`) frees an impedance phase from the stall.",
+        "plant two_link { ...; start_angles [0, 0] deg }\nphase pull { controller impedance; artificial { vx = -100 mm/s; ... } ... }",
+        "phase pull { controller impedance; artificial { vx = -100 mm/s; ... }  gains { stiffness [200, 200, 200] N/m; antisymmetric 100 N/m } }";
     UNUSED = "TF0601", "unused-declaration", Warning,
         "a declaration nothing uses",
         "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",

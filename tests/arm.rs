@@ -120,7 +120,13 @@ fn the_arms_force_loop_follows_7_18_at_every_configuration() {
         let normal_deg = n.y.atan2(n.x).to_degrees();
         let m = effective_mass(q, n);
         let p = prepare(press(q_deg, normal_deg, k, rate, bw));
-        assert!(p.diagnostics.is_empty(), "{q_deg:?}: {:?}", codes(&p));
+        // at q₂ = 5° the plan is near the singularity, and TF0508 says so
+        let expected: &[&str] = if q[1].sin().abs() < 0.1 {
+            &["TF0508"]
+        } else {
+            &[]
+        };
+        assert_eq!(codes(&p), expected, "{q_deg:?}");
         let (trace, v) = run(&p.artifact, 0);
         assert_eq!(v.outcome, Outcome::Pass, "{q_deg:?}: {v:?}");
         let a = sampled::force_loop_matrix(m, m, k, k, lam * lam, 2.0 * lam, 1.0 / rate);

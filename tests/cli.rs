@@ -6,13 +6,15 @@ mod support;
 use std::path::Path;
 use support::{cli as run, json, tf};
 
+/// Every example lints without an error; the stall demonstration warns that
+/// it is planned at the singularity (TF0508), which is its point.
 #[test]
 fn lint_examples_exits_zero() {
     tf().args(["lint", "tasks/"])
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "13 files checked: 0 errors, 0 warnings",
+            "13 files checked: 0 errors, 1 warning",
         ));
 }
 

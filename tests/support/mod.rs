@@ -31,9 +31,19 @@ pub fn prepare(file: &SourceFile, task: Option<&str>, set: &[&str]) -> Prepared 
 /// The task of a file that analyses and compiles without any diagnostic.
 pub fn artifact_of(rel: &str, task: Option<&str>) -> CompiledTask {
     let p = prepare(&read(rel), task, &[]);
-    assert!(p.diagnostics.is_empty(), "{rel}: {:?}", p.diagnostics);
+    // the file's analysis covers all its tasks
+    let expected = EXPECTED_WARNINGS
+        .iter()
+        .find(|(file, _)| *file == rel)
+        .map_or(&[][..], |(_, codes)| *codes);
+    let codes: Vec<&str> = p.diagnostics.iter().map(|d| d.code.0).collect();
+    assert_eq!(codes, expected, "{rel}: {:?}", p.diagnostics);
     p.artifact
 }
+
+/// The example files whose lint warns by design, with the codes: the stall
+/// demonstration is planned at the stretched singularity (TF0508 says so).
+const EXPECTED_WARNINGS: &[(&str, &[&str])] = &[("tasks/two_link_stall.task", &["TF0508"])];
 
 /// The (first or only) task of a file, compiled without any diagnostic.
 pub fn artifact(rel: &str) -> CompiledTask {

@@ -33,6 +33,7 @@ mod tf0504_bias_infeasible;
 mod tf0505_entry_speed;
 mod tf0506_outside_bound;
 mod tf0507_arm_out_of_reach;
+mod tf0508_arm_near_singularity;
 mod tf0601_unused;
 
 /// What a task rule reads: the resolved task.
@@ -118,6 +119,10 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::ARM_OUT_OF_REACH,
         Check::Task(tf0507_arm_out_of_reach::check),
+    ),
+    (
+        rules::ARM_NEAR_SINGULARITY,
+        Check::Task(tf0508_arm_near_singularity::check),
     ),
     (rules::UNUSED, Check::Task(tf0601_unused::check)),
 ];

@@ -94,13 +94,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 format!("|l₁ − l₂| = {} m", fmt_num((l1 - l2).abs())),
             )
         };
-        // the commanded motion rows that move the tip
-        let moving = p
-            .rows
-            .motion
-            .iter()
-            .find(|row| row.origin == Origin::Artificial && row.setpoint.nominal() != 0.0)
-            .map_or(p.ast.name.span, |row| row.span);
+        let moving = moving_row(p);
         out.push(
             Diagnostic::new(
                 rules::ARM_OUT_OF_REACH,
@@ -126,10 +120,30 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     }
 }
 
+/// Where a phase commands the motion that moves the tip: its first
+/// artificial motion row with a non-zero setpoint (a constant, either end
+/// of a ramp, a path), or its name.
+pub(super) fn moving_row(p: &super::super::resolve::ResolvedPhase) -> crate::source::Span {
+    use crate::model::task::Setpoint;
+    p.rows
+        .motion
+        .iter()
+        .find(|row| {
+            row.origin == Origin::Artificial
+                && match row.setpoint {
+                    Setpoint::Constant { value } => value != 0.0,
+                    Setpoint::Ramp { from, to, .. } => from != 0.0 || to != 0.0,
+                    Setpoint::Path { .. } => true,
+                    _ => false,
+                }
+        })
+        .map_or(p.ast.name.span, |row| row.span)
+}
+
 /// The time by which a phase ends for sure, when only time can end it: its
 /// timeout, or an earlier `until t >= T` / `until t > T` guard; `None` when
 /// another guard may end it first (or it has no timeout).
-fn must_end_by(p: &super::super::resolve::ResolvedPhase) -> Option<f64> {
+pub(super) fn must_end_by(p: &super::super::resolve::ResolvedPhase) -> Option<f64> {
     let mut end = p.guards.timeout.as_ref()?.after;
     for tr in &p.guards.transitions {
         match &tr.when {

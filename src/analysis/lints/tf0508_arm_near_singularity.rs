@@ -1,0 +1,96 @@
+//! TF0508 arm-near-singularity: the two-link arm's planned configurations
+//! come near its singularity, the stretched or folded elbow, where J loses
+//! rank: the manipulability |det J|/(l₁l₂) = |sin q₂| falls below
+//! [`MANIPULABILITY`] (q₂ within 5.7° of 0 or 180°). There motion along the
+//! arm cannot be commanded, (7-34)'s J⁻¹ grows without bound, and impedance
+//! control stalls (section 7.2.2.1, Fig. 7-4). Checked at the declared start
+//! (for the first phase) and along each phase's planned motion (the sweep of
+//! TF0507). An impedance phase with an antisymmetric K_A, the chapter's cure
+//! for the stall, is not warned.
+
+use super::Cx;
+use crate::diagnostic::Diagnostic;
+use crate::kernel::two_link;
+use crate::model::spec::PlantSpec;
+use crate::model::text::fmt_num;
+use crate::rules;
+
+/// The least relative manipulability |sin q₂| a plan may reach.
+pub(crate) const MANIPULABILITY: f64 = 0.1;
+
+pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
+    let r = cx.task;
+    let (Some(plant), Some(tool)) = (&r.plant, r.tools.first()) else {
+        return;
+    };
+    let PlantSpec::TwoLink(arm) = &plant.spec else {
+        return;
+    };
+    let elbow = if arm.start_angles[1] < 0.0 { -1.0 } else { 1.0 };
+    let base = nalgebra::Vector2::new(arm.base[0], arm.base[1]);
+    for (i, p) in r.phases.iter().enumerate() {
+        if p.controller.is_impedance() && p.gains.antisymmetric.is_some() {
+            continue;
+        }
+        let Some(frame) = r.frame_of(p) else {
+            continue;
+        };
+        let mut planned: Vec<(f64, [f64; 2])> = Vec::new();
+        if i == 0 {
+            planned.push((0.0, arm.start_angles));
+        }
+        if let Some(until) = super::tf0507_arm_out_of_reach::must_end_by(p) {
+            planned.extend(
+                two_link::sweep(
+                    tool.start,
+                    &frame.rotation,
+                    &p.rows.motion,
+                    &p.rows.paths,
+                    until,
+                )
+                .into_iter()
+                .filter_map(|(t, x)| {
+                    two_link::inverse(arm.link_lengths, x - base, elbow).map(|q| (t, q))
+                }),
+            );
+        }
+        let Some((t, q)) = planned
+            .into_iter()
+            .find(|(_, q)| q[1].sin().abs() < MANIPULABILITY)
+        else {
+            continue;
+        };
+        let moving = super::tf0507_arm_out_of_reach::moving_row(p);
+        let (what, cure) = if p.controller.is_impedance() {
+            (
+                "impedance control stalls there (Fig. 7-4)",
+                "keep the elbow bent, or add `antisymmetric` K_A to the gains (section 7.2.2.1)",
+            )
+        } else {
+            (
+                "motion along the arm cannot be commanded there and (7-34)'s J⁻¹ grows without bound",
+                "keep the elbow bent along the plan (|q₂| ≥ 5.7° from 0° and 180°)",
+            )
+        };
+        out.push(
+            Diagnostic::new(
+                rules::ARM_NEAR_SINGULARITY,
+                moving,
+                format!(
+                    "phase `{}` plans the arm near its singularity: at t = {} s the elbow is at q₂ = {}°, manipulability |sin q₂| = {} below {}; {what}",
+                    p.ast.name.name,
+                    fmt_num(t),
+                    fmt_num(q[1].to_degrees()),
+                    fmt_num(q[1].sin().abs()),
+                    fmt_num(MANIPULABILITY)
+                ),
+            )
+            .label(plant.span, format!(
+                "q = ({}°, {}°) there",
+                fmt_num(q[0].to_degrees()),
+                fmt_num(q[1].to_degrees())
+            ))
+            .help(cure),
+        );
+    }
+}
