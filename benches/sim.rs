@@ -86,5 +86,33 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// Issue 12's target: the UR5e's dynamics and what a controller needs from
+/// them per tick ≤ 3 µs: the tip pose, J, J̇q̇, H (CRBA), C q̇ + g (RNEA), the
+/// mobility J H⁻¹ Jᵀ and the forward dynamics q̈ = H⁻¹(τ − C q̇ − g).
+fn dynamics(c: &mut Criterion) {
+    use taskframe::dynamics::urdf;
+    let text = std::fs::read_to_string("robots/ur5e.urdf").unwrap();
+    let arm = urdf::chain(&text, "base_link", "tool0").unwrap();
+    let q = [0.3, -1.2, 1.0, -0.5, 0.8, 0.2];
+    let qd = [0.5, -0.4, 0.9, 1.2, -0.7, 2.0];
+    let g = nalgebra::Vector3::new(0.0, 0.0, -9.81);
+    let tau = nalgebra::DVector::from_column_slice(&[1.0, 20.0, 5.0, 1.0, 0.5, 0.1]);
+    c.bench_function("dynamics/ur5e_tick", |b| {
+        b.iter(|| {
+            let q = black_box(&q);
+            let qd = black_box(&qd);
+            let tip = arm.tip(q);
+            let j = arm.jacobian(q);
+            let a = arm.jdot_qd(q, qd);
+            let h = arm.mass_matrix(q);
+            let bias = arm.bias(q, qd, &g);
+            let chol = h.cholesky().unwrap();
+            let mobility = &j * chol.solve(&j.transpose());
+            let qdd = chol.solve(&(&tau - bias));
+            (tip.1.x, a[0], mobility[(0, 0)], qdd[0])
+        })
+    });
+}
+
+criterion_group!(benches, bench, dynamics);
 criterion_main!(benches);

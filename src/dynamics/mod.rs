@@ -62,7 +62,7 @@ pub struct Body {
     pub com: Vector3<f64>,
     pub inertia: Matrix3<f64>,
     pub limits: JointLimits,
-    /// Viscous [N·m·s/rad] and Coulomb [N·m] friction (URDF `<dynamics>`).
+    /// Viscous [N·m·s/rad] and Coulomb \[N·m\] friction (URDF `<dynamics>`).
     pub damping: f64,
     pub friction: f64,
 }

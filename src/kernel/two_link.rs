@@ -18,7 +18,7 @@ use crate::model::spec::TwoLinkSpec;
 use crate::model::task::{ConstraintRow, Path, Segment, Uncertain};
 use nalgebra::{Matrix2, Matrix3, Matrix6, Vector2, Vector3, Vector6};
 
-/// Below this |det J| [m²] the arm is taken as singular: J is not inverted,
+/// Below this |det J| \[m²\] the arm is taken as singular: J is not inverted,
 /// and the tip mobility is undefined (the simulator then scales its force
 /// loop by the total estimated mass).
 pub const SINGULAR_DET: f64 = 1e-6;
