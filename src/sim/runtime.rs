@@ -289,7 +289,7 @@ impl<'a> Runtime<'a> {
         joints(&self.trace_joints, &self.mech.envs, &mut sample.joints);
         if !self.mech.is_finite()
             || self.mech.energy() > 1e6
-            || (bp - self.start).norm() > 10.0
+            || (bp - self.start).norm_squared() > 100.0
             || self.last.deepest > RUNAWAY_DEPTH
         {
             return Ok(Step::Ended(Ending::Diverged {

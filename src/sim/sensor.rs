@@ -36,6 +36,11 @@ impl Sensor {
     /// One sample of the true wrench `w` (world axes): the filtered measurement.
     #[inline]
     pub(crate) fn sample(&mut self, w: &Vector6<f64>) -> Vector6<f64> {
+        // a perfect sensor (no bias, noise or filter) reads the wrench as it is
+        if self.alpha == 1.0 && self.noise == [0.0; 2] && self.bias == [0.0; 2] {
+            self.filtered = *w;
+            return *w;
+        }
         let mut measured = *w;
         for k in 0..6 {
             let (sd, b) = if k < 3 {
