@@ -239,3 +239,37 @@ fn a_force_the_arm_cannot_exert_names_the_saturating_joint() {
     let (_, v) = run(&p.artifact, 0);
     assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
 }
+
+/// (7-3) in the artifact: the stall's impedance K_P = 200 N/m on the arm
+/// stretched along x is, in joint space, K_q = Jᵀ K_P J + k_θ·[1 1; 1 1]:
+/// with J's x row zero there, the translational part 200·J_yᵀJ_y has rank 1,
+/// so no joint stiffness acts along the arm (Fig. 7-4's stall).
+#[test]
+fn the_artifact_gives_the_impedance_as_joint_stiffness() {
+    let c = support::artifact_of("tasks/two_link_stall.task", Some("two_link_stall"));
+    let imp = c.phases[0].gains.impedance.as_ref().unwrap();
+    let first = &imp.joint_stiffness[0];
+    assert_eq!(first.q, [0.0, 0.0]);
+    // J at q = 0: x row [0, 0], y row [l₁ + l₂, l₂]; k_θ = ω² Î with Î = m̂ (l₁ + l₂)² the default
+    let (jy1, jy2) = (L[0] + L[1], L[1]);
+    let k_theta = (2.0 * PI * 2.0f64).powi(2) * (M[0] + M[1]) * (L[0] + L[1]).powi(2);
+    let expected = [
+        [200.0 * jy1 * jy1 + k_theta, 200.0 * jy1 * jy2 + k_theta],
+        [200.0 * jy2 * jy1 + k_theta, 200.0 * jy2 * jy2 + k_theta],
+    ];
+    for (got_row, want_row) in first.K_q.iter().zip(&expected) {
+        for (got, want) in got_row.iter().zip(want_row) {
+            assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        }
+    }
+    let t = [
+        [first.K_q[0][0] - k_theta, first.K_q[0][1] - k_theta],
+        [first.K_q[1][0] - k_theta, first.K_q[1][1] - k_theta],
+    ];
+    assert!((t[0][0] * t[1][1] - t[0][1] * t[1][0]).abs() < 1e-9 * t[0][0] * t[1][1]);
+    // along the pull the plan folds the elbow (x_d goes 0.9 m → 0.5 m): the later
+    // configurations have both ranks
+    assert!(imp.joint_stiffness.len() > 2);
+    let last = imp.joint_stiffness.last().unwrap();
+    assert!(last.q[1].abs() > 1.0, "{:?}", last.q);
+}

@@ -32,6 +32,7 @@ fn gains(p: &Phase) -> CompiledGains {
             m[1][0] = -a;
             m
         }),
+        joint_stiffness: Vec::new(),
     });
     let sliding = (p.controller == ControllerKind::Sliding).then_some(Sliding {
         lambda: 2.0 * std::f64::consts::PI * g.force_bandwidth_hz,
@@ -48,6 +49,47 @@ fn gains(p: &Phase) -> CompiledGains {
         sliding,
         params: g.clone(),
     }
+}
+
+/// (7-3) on the two-link arm: K_q = Jᵀ K J at each configuration the phase
+/// can visit, J the Jacobian of the tip's (x, y, θ_z) and K the phase's
+/// diagonal stiffness (frame) turned into the world: its xy block and its
+/// stiffness about z.
+fn joint_stiffness(
+    task: &CheckedTask,
+    p: &Phase,
+    k: &[f64; 6],
+) -> Vec<crate::model::artifact::JointStiffness> {
+    use crate::kernel::two_link as arm;
+    let (PlantSpec::TwoLink(spec), Some(tool)) = (&task.plant.spec, task.tools.first()) else {
+        return Vec::new();
+    };
+    let frame = &task.frames[p.frame.0];
+    let rc = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
+    let k_lin =
+        rc * Matrix3::from_diagonal(&nalgebra::Vector3::new(k[0], k[1], k[2])) * rc.transpose();
+    let k_rot =
+        rc * Matrix3::from_diagonal(&nalgebra::Vector3::new(k[3], k[4], k[5])) * rc.transpose();
+    let timeout = p.timeout.as_ref().map_or(0.0, |t| t.after);
+    arm::configurations(
+        spec,
+        tool.start,
+        &frame.rotation,
+        &p.motion,
+        &p.paths,
+        timeout,
+    )
+    .into_iter()
+    .map(|q| {
+        let j = arm::jacobian(spec.link_lengths, &arm::Trig::of(q));
+        let kxy = k_lin.fixed_view::<2, 2>(0, 0).into_owned();
+        let kq = j.transpose() * kxy * j + nalgebra::Matrix2::repeat(k_rot[(2, 2)]);
+        crate::model::artifact::JointStiffness {
+            q,
+            K_q: [[kq[(0, 0)], kq[(0, 1)]], [kq[(1, 0)], kq[(1, 1)]]],
+        }
+    })
+    .collect()
 }
 
 pub(super) fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase {
@@ -114,7 +156,15 @@ pub(super) fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase 
         wrench_rows_inv: clean(arr(&b_inv)),
         setpoint_wrench: std::array::from_fn(|i| if w[i].abs() < 1e-15 { 0.0 } else { w[i] }),
         paths: p.paths.clone(),
-        gains: gains(p),
+        gains: {
+            let mut g = gains(p);
+            if let (Some(imp), Some(k)) =
+                (g.impedance.as_mut(), p.gains.impedance_stiffness.as_ref())
+            {
+                imp.joint_stiffness = joint_stiffness(task, p, k);
+            }
+            g
+        },
         transitions: p.transitions.clone(),
         timeout: p.timeout.clone(),
         aborts: p.aborts.clone(),
