@@ -87,8 +87,9 @@ fn bench(c: &mut Criterion) {
 }
 
 /// Issue 12's target: the UR5e's dynamics and what a controller needs from
-/// them per tick ≤ 3 µs: the tip pose, J, J̇q̇, H (CRBA), C q̇ + g (RNEA), the
-/// mobility J H⁻¹ Jᵀ and the forward dynamics q̈ = H⁻¹(τ − C q̇ − g).
+/// them per tick ≤ 3 µs (with the controller): the tip pose, J, J̇q̇, H (CRBA),
+/// C q̇ + g (RNEA), the mobility J H⁻¹ Jᵀ and the forward dynamics
+/// q̈ = H⁻¹(τ − C q̇ − g), from one kinematics.
 fn dynamics(c: &mut Criterion) {
     use taskframe::dynamics::urdf;
     let text = std::fs::read_to_string("robots/ur5e.urdf").unwrap();
@@ -101,11 +102,12 @@ fn dynamics(c: &mut Criterion) {
         b.iter(|| {
             let q = black_box(&q);
             let qd = black_box(&qd);
-            let tip = arm.tip(q);
-            let j = arm.jacobian(q);
-            let a = arm.jdot_qd(q, qd);
-            let h = arm.mass_matrix(q);
-            let bias = arm.bias(q, qd, &g);
+            let k = arm.kinematics(q);
+            let tip = &k.poses.tip;
+            let j = arm.jacobian_at(&k);
+            let a = arm.jdot_qd_at(&k, qd);
+            let h = arm.mass_matrix_at(&k);
+            let bias = arm.bias_at(&k, qd, &g);
             let chol = h.cholesky().unwrap();
             let mobility = &j * chol.solve(&j.transpose());
             let qdd = chol.solve(&(&tau - bias));

@@ -196,6 +196,15 @@ pub struct Poses {
     pub tip: (Matrix3<f64>, Vector3<f64>),
 }
 
+/// One configuration's joint transforms and poses, computed once and shared
+/// by the Jacobian, CRBA, RNEA and J̇q̇ of that configuration (a tick needs
+/// them all at the same q).
+#[derive(Clone, Debug)]
+pub struct Kinematics {
+    links: Vec<Link>,
+    pub poses: Poses,
+}
+
 impl Chain {
     /// The number of moving joints.
     pub fn dof(&self) -> usize {
@@ -224,19 +233,27 @@ impl Chain {
         }
     }
 
-    /// Every body's pose and the tip's, world (the base frame is the world's).
-    pub fn poses(&self, q: &[f64]) -> Poses {
+    /// The joint transforms and poses at q.
+    pub fn kinematics(&self, q: &[f64]) -> Kinematics {
+        let links: Vec<Link> = (0..self.dof()).map(|i| self.link(i, q[i])).collect();
         let mut r = Matrix3::identity();
         let mut p = Vector3::zeros();
         let mut bodies = Vec::with_capacity(self.dof());
-        for (i, qi) in q.iter().enumerate().take(self.dof()) {
-            let l = self.link(i, *qi);
+        for l in &links {
             p += r * l.r;
             r *= l.e.transpose();
             bodies.push((r, p));
         }
         let tip = (r * self.tip_rotation, p + r * self.tip_translation);
-        Poses { bodies, tip }
+        Kinematics {
+            links,
+            poses: Poses { bodies, tip },
+        }
+    }
+
+    /// Every body's pose and the tip's, world (the base frame is the world's).
+    pub fn poses(&self, q: &[f64]) -> Poses {
+        self.kinematics(q).poses
     }
 
     /// The tip's pose, world.
@@ -248,7 +265,12 @@ impl Chain {
     /// a revolute joint's column is [z × (p_tip − o); z], a prismatic one's
     /// [z; 0], z its axis and o its origin in the world.
     pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
-        let poses = self.poses(q);
+        self.jacobian_at(&self.kinematics(q))
+    }
+
+    /// [`Chain::jacobian`] at computed kinematics.
+    pub fn jacobian_at(&self, k: &Kinematics) -> DMatrix<f64> {
+        let poses = &k.poses;
         let tip = poses.tip.1;
         let mut j = DMatrix::zeros(6, self.dof());
         for (i, (b, (r, o))) in self.bodies.iter().zip(&poses.bodies).enumerate() {
@@ -267,7 +289,7 @@ impl Chain {
     /// acceleration (body coordinates), from a base accelerating at `a0`.
     fn forward(
         &self,
-        q: &[f64],
+        k: &Kinematics,
         qd: &[f64],
         qdd: &[f64],
         a0: Vector3<f64>,
@@ -276,7 +298,7 @@ impl Chain {
         let (mut w, mut v, mut dw, mut dv) =
             (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), a0);
         for (i, b) in self.bodies.iter().enumerate() {
-            let l = self.link(i, q[i]);
+            let l = k.links[i];
             let (sw, sv) = subspace(b, qd[i]);
             let (aw, av) = subspace(b, qdd[i]);
             let (xw, xv) = l.motion(&w, &v);
@@ -301,8 +323,20 @@ impl Chain {
         g: &Vector3<f64>,
         tip_wrench: Option<&Vector6<f64>>,
     ) -> DVector<f64> {
+        self.rnea_at(&self.kinematics(q), qd, qdd, g, tip_wrench)
+    }
+
+    /// [`Chain::rnea`] at computed kinematics.
+    pub fn rnea_at(
+        &self,
+        k: &Kinematics,
+        qd: &[f64],
+        qdd: &[f64],
+        g: &Vector3<f64>,
+        tip_wrench: Option<&Vector6<f64>>,
+    ) -> DVector<f64> {
         let n = self.dof();
-        let fw = self.forward(q, qd, qdd, -g);
+        let fw = self.forward(k, qd, qdd, -g);
         let mut f: Vec<(Vector3<f64>, Vector3<f64>)> = self
             .bodies
             .iter()
@@ -317,10 +351,10 @@ impl Chain {
             .collect();
         if let (Some(w), Some(last)) = (tip_wrench, n.checked_sub(1)) {
             // the environment's wrench at the tip, into the last body's coordinates at its origin
-            let (r, p) = {
-                let poses = self.poses(q);
-                (poses.bodies[last].0, poses.tip.1 - poses.bodies[last].1)
-            };
+            let (r, p) = (
+                k.poses.bodies[last].0,
+                k.poses.tip.1 - k.poses.bodies[last].1,
+            );
             let force = Vector3::new(w[0], w[1], w[2]);
             let torque = Vector3::new(w[3], w[4], w[5]);
             let f_b = r.transpose() * force;
@@ -343,8 +377,13 @@ impl Chain {
 
     /// The joint-space inertia H(q) (CRBA).
     pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
+        self.mass_matrix_at(&self.kinematics(q))
+    }
+
+    /// [`Chain::mass_matrix`] at computed kinematics.
+    pub fn mass_matrix_at(&self, k: &Kinematics) -> DMatrix<f64> {
         let n = self.dof();
-        let links: Vec<Link> = (0..n).map(|i| self.link(i, q[i])).collect();
+        let links = &k.links;
         let mut ic: Vec<Inertia> = self.bodies.iter().map(Inertia::of).collect();
         for i in (1..n).rev() {
             let to_parent = ic[i].in_parent(&links[i].e, &links[i].r);
@@ -369,22 +408,32 @@ impl Chain {
 
     /// C(q, q̇)q̇ + g(q): the inverse dynamics at q̈ = 0.
     pub fn bias(&self, q: &[f64], qd: &[f64], g: &Vector3<f64>) -> DVector<f64> {
-        self.rnea(q, qd, &vec![0.0; self.dof()], g, None)
+        self.bias_at(&self.kinematics(q), qd, g)
+    }
+
+    /// [`Chain::bias`] at computed kinematics.
+    pub fn bias_at(&self, k: &Kinematics, qd: &[f64], g: &Vector3<f64>) -> DVector<f64> {
+        self.rnea_at(k, qd, &vec![0.0; self.dof()], g, None)
     }
 
     /// J̇q̇: the tip point's acceleration and the tip's angular acceleration
     /// (world, [a; α]) at q̈ = 0, without gravity. The classical
     /// acceleration of a body point t is a_O + ω̇ × t + ω × (v_O + ω × t).
     pub fn jdot_qd(&self, q: &[f64], qd: &[f64]) -> Vector6<f64> {
+        self.jdot_qd_at(&self.kinematics(q), qd)
+    }
+
+    /// [`Chain::jdot_qd`] at computed kinematics.
+    pub fn jdot_qd_at(&self, k: &Kinematics, qd: &[f64]) -> Vector6<f64> {
         let n = self.dof();
         if n == 0 {
             return Vector6::zeros();
         }
-        let fw = self.forward(q, qd, &vec![0.0; n], Vector3::zeros());
+        let fw = self.forward(k, qd, &vec![0.0; n], Vector3::zeros());
         let [w, v, dw, dv] = fw[n - 1].1;
         let t = self.tip_translation;
         let a = dv + dw.cross(&t) + w.cross(&(v + w.cross(&t)));
-        let r = self.poses(q).bodies[n - 1].0;
+        let r = k.poses.bodies[n - 1].0;
         let (a, alpha) = (r * a, r * dw);
         Vector6::new(a.x, a.y, a.z, alpha.x, alpha.y, alpha.z)
     }
@@ -408,8 +457,9 @@ impl Chain {
     /// The end-effector mobility J H⁻¹ Jᵀ (6×6, world, [v; ω]): Λ⁻¹ of (7-29);
     /// `None` when H is singular.
     pub fn mobility(&self, q: &[f64]) -> Option<DMatrix<f64>> {
-        let j = self.jacobian(q);
-        let h = self.mass_matrix(q).cholesky()?;
+        let k = self.kinematics(q);
+        let j = self.jacobian_at(&k);
+        let h = self.mass_matrix_at(&k).cholesky()?;
         Some(&j * h.solve(&j.transpose()))
     }
 }
