@@ -273,3 +273,38 @@ fn the_artifact_gives_the_impedance_as_joint_stiffness() {
     let last = imp.joint_stiffness.last().unwrap();
     assert!(last.q[1].abs() > 1.0, "{:?}", last.q);
 }
+
+/// The trace records the arm's joints: the tip the recorded angles put by
+/// forward kinematics is the recorded tip, the rates are the angles'
+/// derivative, and the torques stay within the joints' limits; the CSV has
+/// their columns.
+#[test]
+fn the_trace_records_the_arms_joints() {
+    let c = support::artifact("tasks/two_link_surface.task");
+    let (trace, _) = run(&c, 0);
+    assert_eq!(trace.arm_joints, 2);
+    let period = 1e-3;
+    for w in trace.samples.windows(2) {
+        let (s, next) = (&w[0], &w[1]);
+        let x = tip([s.arm[0][0], s.arm[1][0]]);
+        assert!((x.x - s.position[0]).abs() < 1e-9 && (x.y - s.position[1]).abs() < 1e-9);
+        assert!(s.arm[0][2].abs() <= 30.0 + 1e-9 && s.arm[1][2].abs() <= 20.0 + 1e-9);
+        for k in 0..2 {
+            // the mean rate over a tick is the angles' difference quotient
+            let mean = 0.5 * (s.arm[k][1] + next.arm[k][1]);
+            let diff = (next.arm[k][0] - s.arm[k][0]) / period;
+            assert!(
+                (mean - diff).abs() < 1e-3 * (1.0 + diff.abs()),
+                "{k}: {mean} vs {diff}"
+            );
+        }
+        assert_eq!(s.arm[2], [0.0; 3]);
+    }
+    let csv = taskframe::sim::trace_csv(&trace);
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .ends_with(",q1,q1_dot,tau1,q2,q2_dot,tau2")
+    );
+}

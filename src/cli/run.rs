@@ -118,10 +118,10 @@ fn artifact(
 /// Simulate, stream the outputs, print the verdict.
 fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> ExitCode {
     let phases: Vec<String> = artifact.phases.iter().map(|p| p.name.clone()).collect();
-    let joints = sim::joint_columns(artifact);
+    let columns = sim::columns(artifact);
     let mut csv = match &out.trace {
         Some(p) => match crate::files::AtomicFile::create(p) {
-            Ok(mut f) => match sim::csv_header(f.writer(), &joints) {
+            Ok(mut f) => match sim::csv_header(f.writer(), &columns) {
                 Ok(()) => Some(f),
                 Err(e) => return fail(&WriteError::new(p, e)),
             },
@@ -140,7 +140,7 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
     let run = driver::simulate(artifact, &opts, &mut |s| {
         if let Some(f) = csv.as_mut()
             && csv_error.is_none()
-            && let Err(e) = sim::csv_row(f.writer(), &phases, &joints, s)
+            && let Err(e) = sim::csv_row(f.writer(), &phases, &columns, s)
         {
             csv_error = Some(e);
         }

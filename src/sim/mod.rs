@@ -46,8 +46,8 @@ pub use plot::DrawError;
 pub use runtime::{Runtime, Step};
 pub use signals::{Signals, compare};
 pub use trace::{
-    CONTACT_POINTS, Decimator, JOINT_SIGNALS, Sample, Trace, csv_header, csv_row, joint_columns,
-    trace_csv,
+    ARM_JOINTS, CONTACT_POINTS, Columns, Decimator, JOINT_SIGNALS, Sample, Trace, columns,
+    csv_header, csv_row, joint_columns, trace_csv,
 };
 
 #[derive(Clone, Debug, PartialEq)]

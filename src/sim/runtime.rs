@@ -347,6 +347,11 @@ impl<'a> Runtime<'a> {
         sample.contact = self.last.touching;
         sample.tool_position = [tool_tip.x, tool_tip.y, tool_tip.z];
         sample.contacts = contact_points(&self.mech.points, &mut sample.contact_points);
+        if let (Plant::Arm { arm, .. }, Actuation::Joints(tau)) = (&self.mech.plant, &held) {
+            for k in 0..2 {
+                sample.arm[k] = [arm.q[k], arm.qd[k], tau[k]];
+            }
+        }
         let held_on = self.advance(held, &rc, p);
         self.sample.contact &= held_on;
         sink(&self.sample);
@@ -385,6 +390,7 @@ impl<'a> Runtime<'a> {
             task: self.task.task.clone(),
             phases: self.task.phases.iter().map(|p| p.name.clone()).collect(),
             joints: self.trace_joints,
+            arm_joints: super::trace::arm_joints(self.task),
             entries: self.machine.entries,
             samples: Vec::new(),
             events: self.events,

@@ -12,6 +12,9 @@ pub const CONTACT_POINTS: usize = 4;
 /// first ones declared).
 pub const JOINT_SIGNALS: usize = 8;
 
+/// The most arm joints a sample records (a 7-joint arm's).
+pub const ARM_JOINTS: usize = 7;
+
 /// One control tick, compliance frame of the phase unless noted.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Sample {
@@ -49,6 +52,10 @@ pub struct Sample {
     /// Per environment (the first [`JOINT_SIGNALS`]): its angle \[rad\] and
     /// travel \[m\] (zero for a fixed part).
     pub joints: [[f64; 2]; JOINT_SIGNALS],
+    /// Per arm joint (the first [`ARM_JOINTS`]; zero without an arm): its
+    /// angle \[rad\], rate [rad/s] and the torque held over the tick [N·m]
+    /// (the controller's, saturated, with the gravity compensation).
+    pub arm: [[f64; 3]; ARM_JOINTS],
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -57,6 +64,9 @@ pub struct Trace {
     pub phases: Vec<String>,
     /// The environments with a coordinate (index, name), as the CSV's columns.
     pub joints: Vec<(usize, String)>,
+    /// How many arm joints the samples record (0 without an arm).
+    #[serde(default)]
+    pub arm_joints: usize,
     /// (phase index, entry time) in order of visit.
     pub entries: Vec<(usize, f64)>,
     pub samples: Vec<Sample>,
@@ -64,6 +74,32 @@ pub struct Trace {
     pub events: Vec<(f64, String)>,
     pub ending: Ending,
     pub sim_time: f64,
+}
+
+/// The per-task columns of a trace's CSV: the parts' coordinates and the
+/// arm's joints.
+#[derive(Clone, Debug, Default)]
+pub struct Columns {
+    /// The environments with a coordinate (index, name).
+    pub joints: Vec<(usize, String)>,
+    /// How many arm joints (0 without an arm).
+    pub arm: usize,
+}
+
+/// The CSV columns of a task's trace.
+pub fn columns(task: &CompiledTask) -> Columns {
+    Columns {
+        joints: joint_columns(task),
+        arm: arm_joints(task),
+    }
+}
+
+/// How many joints the task's arm has (0 for the Cartesian body).
+pub(super) fn arm_joints(task: &CompiledTask) -> usize {
+    match task.plant.spec {
+        crate::model::artifact::PlantSpec::TwoLink(_) => 2,
+        crate::model::artifact::PlantSpec::Cartesian(_) => 0,
+    }
 }
 
 /// The environments of a task with a coordinate (index, name): the joint
@@ -90,19 +126,24 @@ pub fn joint_columns(task: &CompiledTask) -> Vec<(usize, String)> {
 /// twist `sp_vx …`, motion errors `e_x … e_rz` (X_d − X per task coordinate),
 /// `contact` (0/1), the tool body's tip `tool_x tool_y tool_z` [m, world], the
 /// number of pushing contacts `contacts` and the first four points
-/// `c1_x … c4_z` [m, world, empty where there are fewer], and per part with a
-/// coordinate `NAME.angle` \[rad\] and `NAME.travel` \[m\].
+/// `c1_x … c4_z` [m, world, empty where there are fewer], per part with a
+/// coordinate `NAME.angle` \[rad\] and `NAME.travel` \[m\], and per arm joint k
+/// `qk` \[rad\], `qk_dot` [rad/s] and `tauk` [N·m].
 pub fn trace_csv(trace: &Trace) -> String {
     let mut out = Vec::new();
-    let _ = csv_header(&mut out, &trace.joints);
+    let cols = Columns {
+        joints: trace.joints.clone(),
+        arm: trace.arm_joints,
+    };
+    let _ = csv_header(&mut out, &cols);
     for x in &trace.samples {
-        let _ = csv_row(&mut out, &trace.phases, &trace.joints, x);
+        let _ = csv_row(&mut out, &trace.phases, &cols, x);
     }
     String::from_utf8(out).unwrap_or_default()
 }
 
-/// The CSV header line of [`trace_csv`]; `joints` from [`joint_columns`].
-pub fn csv_header(w: &mut dyn std::io::Write, joints: &[(usize, String)]) -> std::io::Result<()> {
+/// The CSV header line of [`trace_csv`]; the columns from [`columns`].
+pub fn csv_header(w: &mut dyn std::io::Write, cols: &Columns) -> std::io::Result<()> {
     let groups: [(&str, [&str; 6]); 7] = [
         ("", ["vx", "vy", "vz", "wx", "wy", "wz"]),
         ("", ["fx", "fy", "fz", "tx", "ty", "tz"]),
@@ -122,8 +163,11 @@ pub fn csv_header(w: &mut dyn std::io::Write, joints: &[(usize, String)]) -> std
     for k in 1..=CONTACT_POINTS {
         write!(w, ",c{k}_x,c{k}_y,c{k}_z")?;
     }
-    for (_, name) in joints {
+    for (_, name) in &cols.joints {
         write!(w, ",{name}.angle,{name}.travel")?;
+    }
+    for k in 1..=cols.arm.min(ARM_JOINTS) {
+        write!(w, ",q{k},q{k}_dot,tau{k}")?;
     }
     writeln!(w)
 }
@@ -132,7 +176,7 @@ pub fn csv_header(w: &mut dyn std::io::Write, joints: &[(usize, String)]) -> std
 pub fn csv_row(
     w: &mut dyn std::io::Write,
     phases: &[String],
-    joints: &[(usize, String)],
+    cols: &Columns,
     x: &Sample,
 ) -> std::io::Result<()> {
     write!(w, "{},{}", x.t, phases[x.phase])?;
@@ -164,9 +208,12 @@ pub fn csv_row(
             }
         }
     }
-    for (i, _) in joints {
+    for (i, _) in &cols.joints {
         let [a, t] = x.joints[*i];
         write!(w, ",{a},{t}")?;
+    }
+    for [q, qd, tau] in x.arm.iter().take(cols.arm) {
+        write!(w, ",{q},{qd},{tau}")?;
     }
     writeln!(w)
 }
