@@ -463,3 +463,160 @@ impl Chain {
         Some(&j * h.solve(&j.transpose()))
     }
 }
+
+/// The rotation vector of a rotation matrix, accurate for small angles too:
+/// the angle as atan2(|v|, (tr − 1)/2) with v the vee of the skew part (acos
+/// of the trace alone keeps only √ε of a small angle); near π, nalgebra's.
+fn rotation_vector(d: &Matrix3<f64>) -> Vector3<f64> {
+    let v = Vector3::new(
+        d[(2, 1)] - d[(1, 2)],
+        d[(0, 2)] - d[(2, 0)],
+        d[(1, 0)] - d[(0, 1)],
+    ) * 0.5;
+    let s = v.norm();
+    let angle = s.atan2((d.trace() - 1.0) * 0.5);
+    if angle > 3.0 {
+        Rotation3::from_matrix_unchecked(*d).scaled_axis()
+    } else if s > 0.0 {
+        v * (angle / s)
+    } else {
+        Vector3::zeros()
+    }
+}
+
+/// How the inverse kinematics runs: the fictitious arm's gains and step.
+#[derive(Clone, Copy, Debug)]
+pub struct IkOptions {
+    /// K_P on the tip's position and orientation error [1/s²] (unit inertia).
+    pub stiffness: f64,
+    /// Joint damping [1/s]; 2√K_P is critical for a unit-mobility joint.
+    pub damping: f64,
+    /// Integration step \[s\] of the fictitious arm and the most steps.
+    pub step: f64,
+    pub max_steps: usize,
+    /// Converged when the position error is below `tolerance` \[m\] and the
+    /// orientation error below `tolerance` \[rad\].
+    pub tolerance: f64,
+    /// Below this error [m, rad] the fictitious arm hands over to damped
+    /// least-squares steps, which converge quadratically where Jᵀ's
+    /// gradient crawls along the ill-conditioned directions.
+    pub polish_below: f64,
+}
+
+impl Default for IkOptions {
+    fn default() -> IkOptions {
+        IkOptions {
+            stiffness: 100.0,
+            damping: 20.0,
+            step: 0.01,
+            max_steps: 20_000,
+            tolerance: 1e-9,
+            polish_below: 2e-2,
+        }
+    }
+}
+
+/// Why the inverse kinematics did not reach its target: the remaining
+/// position \[m\] and orientation \[rad\] errors at the configuration it settled in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkFailure {
+    pub q: Vec<f64>,
+    pub position_error: f64,
+    pub orientation_error: f64,
+}
+
+impl Chain {
+    /// The inverse kinematics of the chapter's remark in section 7.2.2.1: the
+    /// impedance law (7-5) simulated on a fictitious arm of the same geometry
+    /// with H = I and h = 0, q̈ = Jᵀ K_P e − D q̇, e the tip's position and
+    /// orientation error (world; the orientation's as the rotation vector of
+    /// R_target R_tipᵀ), from `q0`, the joints held within their limits. The
+    /// start chooses among solutions (the fictitious arm settles in the one it
+    /// falls into); a redundant arm's extra freedom is damped and stays where
+    /// the start puts it. Once within `polish_below`, damped least-squares
+    /// steps Δq = Jᵀ(JJᵀ + μ²1)⁻¹e (μ = 10⁻⁶) finish in the basin the
+    /// fictitious arm chose. `orientation: false` solves for the position alone.
+    pub fn inverse_kinematics(
+        &self,
+        target: &(Matrix3<f64>, Vector3<f64>),
+        orientation: bool,
+        q0: &[f64],
+        opts: &IkOptions,
+    ) -> Result<Vec<f64>, IkFailure> {
+        let n = self.dof();
+        let mut q: Vec<f64> = q0.iter().copied().take(n).collect();
+        q.resize(n, 0.0);
+        let mut qd = DVector::zeros(n);
+        let error = |q: &[f64]| -> (Vector6<f64>, f64, f64) {
+            let (r, p) = self.tip(q);
+            let dp = target.1 - p;
+            let dr = if orientation {
+                rotation_vector(&(target.0 * r.transpose()))
+            } else {
+                Vector3::zeros()
+            };
+            (
+                Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z),
+                dp.norm(),
+                dr.norm(),
+            )
+        };
+        let clamp = |q: &mut [f64], qd: &mut DVector<f64>| {
+            for (i, b) in self.bodies.iter().enumerate() {
+                if q[i] < b.limits.lower || q[i] > b.limits.upper {
+                    q[i] = q[i].clamp(b.limits.lower, b.limits.upper);
+                    qd[i] = 0.0;
+                }
+            }
+        };
+        let rows = if orientation { 6 } else { 3 };
+        let mut polished = false;
+        for _ in 0..opts.max_steps {
+            let (e, ep, er) = error(&q);
+            if ep < opts.tolerance && er < opts.tolerance {
+                return Ok(q);
+            }
+            if !polished && ep.max(er) < opts.polish_below {
+                polished = true;
+                let kept = (q.clone(), qd.clone());
+                for _ in 0..50 {
+                    let (e, ep, er) = error(&q);
+                    if ep < opts.tolerance && er < opts.tolerance {
+                        return Ok(q);
+                    }
+                    let j = self.jacobian(&q).rows(0, rows).into_owned();
+                    let e = DVector::from_column_slice(&e.as_slice()[..rows]);
+                    let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * 1e-12;
+                    let Some(step) = jjt.cholesky().map(|c| j.transpose() * c.solve(&e)) else {
+                        break;
+                    };
+                    for (qi, d) in q.iter_mut().zip(step.iter()) {
+                        *qi += d;
+                    }
+                    clamp(&mut q, &mut qd);
+                }
+                // not converged: the fictitious arm goes on from where it was
+                (q, qd) = kept;
+                continue;
+            }
+            let j = self.jacobian(&q);
+            let qdd = j.transpose() * (DVector::from_column_slice(e.as_slice()) * opts.stiffness)
+                - &qd * opts.damping;
+            // semi-implicit Euler, the joints against their stops
+            qd += qdd * opts.step;
+            for (qi, v) in q.iter_mut().zip(qd.iter()) {
+                *qi += v * opts.step;
+            }
+            clamp(&mut q, &mut qd);
+        }
+        let (_, ep, er) = error(&q);
+        if ep < opts.tolerance.max(1e-6) && er < opts.tolerance.max(1e-6) {
+            return Ok(q);
+        }
+        Err(IkFailure {
+            q,
+            position_error: ep,
+            orientation_error: er,
+        })
+    }
+}

@@ -434,3 +434,31 @@ mod pinocchio {
         }
     }
 }
+
+/// The fictitious-arm inverse kinematics (7.2.2.1's remark) puts the UR5e's
+/// tool where forward kinematics of a known configuration put it, from a
+/// start 0.3 rad off in every joint; a target 2 m away is reported with its
+/// remaining error.
+#[test]
+fn the_fictitious_arm_finds_a_pose_and_reports_one_out_of_reach() {
+    let c = ur5e();
+    let opts = IkOptions::default();
+    for q in configurations(6, 5) {
+        let target = c.tip(&q);
+        let q0: Vec<f64> = q.iter().map(|x| x + 0.3).collect();
+        let found = c.inverse_kinematics(&target, true, &q0, &opts).unwrap();
+        let (r, p) = c.tip(&found);
+        assert!((p - target.1).norm() < 1e-8, "{q:?}");
+        assert!((r - target.0).abs().max() < 1e-8);
+    }
+    let far = (Matrix3::identity(), Vector3::new(2.0, 0.0, 0.5));
+    let miss = c
+        .inverse_kinematics(&far, false, &[0.0, -1.0, 1.0, 0.0, 0.0, 0.0], &opts)
+        .unwrap_err();
+    // the arm stretches towards it: the miss is the distance beyond its reach
+    let reach = 0.425 + 0.3922 + 0.1333 + 0.0997 + 0.0996 + 0.1625;
+    assert!(
+        miss.position_error > (2.0f64.hypot(0.5) - reach) * 0.9,
+        "{miss:?}"
+    );
+}
