@@ -775,3 +775,18 @@ fn the_door_pulled_along_a_straight_line_aborts_where_its_arc_leaves_the_line() 
         expected.to_degrees()
     );
 }
+
+/// An edited artifact whose surface runs backwards is refused with a reason,
+/// not simulated into a panic (`clamp` with min > max).
+#[test]
+fn a_reversed_surface_in_an_artifact_is_refused() {
+    let mut c = artifact("tasks/surface_following.task");
+    let taskframe::model::spec::EnvSpec::Surface(sp) = &mut c.environments[0].spec else {
+        panic!("a surface")
+    };
+    sp.range = [sp.range[1], sp.range[0]];
+    match sim::run(&c, &Options::default()) {
+        Err(sim::SimError::Invalid(why)) => assert!(why.contains("surface `wave`"), "{why}"),
+        other => panic!("{:?}", other.map(|t| t.ending)),
+    }
+}

@@ -490,6 +490,28 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
         }
         EnvKind::Surface => {
             let range = p.vec2("range")?;
+            let start = p.scalar("start").unwrap_or(range[0]);
+            // the arc length runs over [s₀, s₁], and the tool starts on it
+            if !(range[0] < range[1]) || !(range[0] <= start && start <= range[1]) {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        p.span("range").unwrap_or(name.span),
+                        format!(
+                            "the range of `{}` must run from a smaller to a larger arc length and contain its start",
+                            name.name
+                        ),
+                    )
+                    .primary(format!(
+                        "[{}, {}] m, start {} m",
+                        crate::model::text::fmt_num(range[0]),
+                        crate::model::text::fmt_num(range[1]),
+                        crate::model::text::fmt_num(start)
+                    ))
+                    .help("write `range [s0, s1]` with s0 < s1 and `start` between them"),
+                );
+                return None;
+            }
             let spec = SurfaceSpec {
                 origin: p.vec3("origin")?,
                 x_axis: p.vec3("x_axis").unwrap_or([1.0, 0.0, 0.0]),
@@ -499,7 +521,7 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
                     y: c.curves.get("curve_y")?.clone(),
                 },
                 range,
-                start: p.scalar("start").unwrap_or(range[0]),
+                start,
             };
             if spec.at(spec.start).is_none() {
                 ctx.diags.push(

@@ -135,6 +135,16 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
             )));
         }
     }
+    for e in &task.environments {
+        if let crate::model::spec::EnvSpec::Surface(sp) = &e.spec
+            && !(sp.range[0] < sp.range[1] && sp.range[0] <= sp.start && sp.start <= sp.range[1])
+        {
+            return Err(invalid(format!(
+                "surface `{}` has a range that does not run upwards through its start",
+                e.name
+            )));
+        }
+    }
     for f in &task.frames {
         let env = match (&f.origin_rule, &f.axes_rule) {
             (OriginRule::Handle { environment } | OriginRule::Surface { environment }, _)
