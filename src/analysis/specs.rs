@@ -492,7 +492,8 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
             let range = p.vec2("range")?;
             let start = p.scalar("start").unwrap_or(range[0]);
             // the arc length runs over [s₀, s₁], and the tool starts on it
-            if !(range[0] < range[1]) || !(range[0] <= start && start <= range[1]) {
+            let runs_upwards = range[0] < range[1] && range[0] <= start && start <= range[1];
+            if !runs_upwards {
                 ctx.diags.push(
                     Diagnostic::new(
                         rules::OUT_OF_RANGE,

@@ -137,7 +137,7 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
     }
     for e in &task.environments {
         if let crate::model::spec::EnvSpec::Surface(sp) = &e.spec
-            && !(sp.range[0] < sp.range[1] && sp.range[0] <= sp.start && sp.start <= sp.range[1])
+            && !(sp.range[0] < sp.range[1] && (sp.range[0]..=sp.range[1]).contains(&sp.start))
         {
             return Err(invalid(format!(
                 "surface `{}` has a range that does not run upwards through its start",
