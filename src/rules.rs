@@ -188,6 +188,11 @@ rules! {
         "Each block kind has a fixed set of properties (see the language reference in README.md). The message suggests the closest one.",
         "plant cartesian { weight 1 kg }",
         "plant cartesian { mass 1 kg }";
+    FORCE_SIGN = "TF0801", "force-sign-against-contact", Error,
+        "a commanded force of the sign the contact cannot produce",
+        "Forces in a task are what the environment exerts on the tool, in the compliance frame. A unilateral contact (a wall, a plane, a hole's floor, a screw's head) can only push, along its normal: against a plane whose normal is the frame's +z, `fz` can only be positive. Robot force modes (UR's `force_mode`, ABB's Force Control) take the force the robot applies, which has the opposite sign; a setpoint copied from them asks the contact to pull, and the run loses contact.",
+        "environment table: plane { ...; normal [0, 0, 1] }\nframe f { origin tool.tip; z along table.normal }\nphase press { artificial { ...; fz = -10 N } }",
+        "phase press { artificial { ...; fz = 10 N } }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

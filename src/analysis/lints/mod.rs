@@ -35,6 +35,7 @@ mod tf0506_outside_bound;
 mod tf0507_arm_out_of_reach;
 mod tf0508_arm_near_singularity;
 mod tf0601_unused;
+mod tf0801_force_sign;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -125,6 +126,7 @@ const REGISTRY: &[(Code, Check)] = &[
         Check::Task(tf0508_arm_near_singularity::check),
     ),
     (rules::UNUSED, Check::Task(tf0601_unused::check)),
+    (rules::FORCE_SIGN, Check::Task(tf0801_force_sign::check)),
 ];
 
 /// Run every task rule.

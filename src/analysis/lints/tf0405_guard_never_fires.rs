@@ -83,7 +83,7 @@ fn is_upper(c: Cmp) -> bool {
 /// The sign of the reaction force along frame axis `axis` (0..3) if every
 /// environment is a unilateral contact whose normal lies along that axis with
 /// the same sign; None when the geometry does not tell.
-fn reaction_sign(envs: &[Environment], frame: &Frame, axis: usize) -> Option<f64> {
+pub(super) fn reaction_sign(envs: &[Environment], frame: &Frame, axis: usize) -> Option<f64> {
     if frame.axes_rule != AxesRule::Fixed || envs.is_empty() {
         return None;
     }
