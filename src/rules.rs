@@ -193,6 +193,11 @@ rules! {
         "Forces in a task are what the environment exerts on the tool, in the compliance frame. A unilateral contact (a wall, a plane, a hole's floor, a screw's head) can only push, along its normal: against a plane whose normal is the frame's +z, `fz` can only be positive. Robot force modes (UR's `force_mode`, ABB's Force Control) take the force the robot applies, which has the opposite sign; a setpoint copied from them asks the contact to pull, and the run loses contact.",
         "environment table: plane { ...; normal [0, 0, 1] }\nframe f { origin tool.tip; z along table.normal }\nphase press { artificial { ...; fz = -10 N } }",
         "phase press { artificial { ...; fz = 10 N } }";
+    THREAD_AGAINST_SCREW = "TF0802", "thread-against-screw", Error,
+        "a natural thread constraint that is not the declared screw's",
+        "A screw's natural constraint couples the advance along its axis to the turn about it, vz = p·wz with p the lead. The phase's constraint must be the declared screw's: its lead the screw's `pitch`, and the axes it couples along the screw's axis (the frame's z along `screw.axis`). A constraint copied from another screw, or written in a frame that is not the screw's, describes a different thread than the one the simulator turns.",
+        "environment screw { ...; pitch 0.5 mm/rev }\nphase drive { natural { ...; vz = 0.7 mm/rev * wz; tz = -0.7 mm/rev * fz } }",
+        "phase drive { natural { ...; vz = 0.5 mm/rev * wz; tz = -0.5 mm/rev * fz } }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

@@ -36,6 +36,7 @@ mod tf0507_arm_out_of_reach;
 mod tf0508_arm_near_singularity;
 mod tf0601_unused;
 mod tf0801_force_sign;
+mod tf0802_thread_against_screw;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -127,6 +128,10 @@ const REGISTRY: &[(Code, Check)] = &[
     ),
     (rules::UNUSED, Check::Task(tf0601_unused::check)),
     (rules::FORCE_SIGN, Check::Task(tf0801_force_sign::check)),
+    (
+        rules::THREAD_AGAINST_SCREW,
+        Check::Task(tf0802_thread_against_screw::check),
+    ),
 ];
 
 /// Run every task rule.
