@@ -198,6 +198,11 @@ rules! {
         "A screw's natural constraint couples the advance along its axis to the turn about it, vz = p·wz with p the lead. The phase's constraint must be the declared screw's: its lead the screw's `pitch`, and the axes it couples along the screw's axis (the frame's z along `screw.axis`). A constraint copied from another screw, or written in a frame that is not the screw's, describes a different thread than the one the simulator turns.",
         "environment screw { ...; pitch 0.5 mm/rev }\nphase drive { natural { ...; vz = 0.7 mm/rev * wz; tz = -0.7 mm/rev * fz } }",
         "phase drive { natural { ...; vz = 0.5 mm/rev * wz; tz = -0.5 mm/rev * fz } }";
+    MOTION_AGAINST_HANDLE = "TF0803", "motion-against-handle", Error,
+        "a gripped handle's tangential speed and turn that do not agree",
+        "A handle of radius r turning at ω about its crank's or hinge's axis moves at r·ω along its tangent. A phase whose frame rides the handle and commands both must command them in that ratio: otherwise the grip strains, the part turns by what the speed says and the frame by what ω says, and guards on the angle or the frame's rotation fire at the wrong place.",
+        "environment crank { ...; radius 100 mm }\nphase turn { artificial { vy = 80 mm/s; wz = 1 rad/s; ... } }",
+        "phase turn { artificial { vy = 100 mm/s; wz = 1 rad/s; ... } }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

@@ -37,6 +37,7 @@ mod tf0508_arm_near_singularity;
 mod tf0601_unused;
 mod tf0801_force_sign;
 mod tf0802_thread_against_screw;
+mod tf0803_motion_against_handle;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -131,6 +132,10 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::THREAD_AGAINST_SCREW,
         Check::Task(tf0802_thread_against_screw::check),
+    ),
+    (
+        rules::MOTION_AGAINST_HANDLE,
+        Check::Task(tf0803_motion_against_handle::check),
     ),
 ];
 
