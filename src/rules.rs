@@ -203,6 +203,11 @@ rules! {
         "A handle of radius r turning at ω about its crank's or hinge's axis moves at r·ω along its tangent. A phase whose frame rides the handle and commands both must command them in that ratio: otherwise the grip strains, the part turns by what the speed says and the frame by what ω says, and guards on the angle or the frame's rotation fire at the wrong place.",
         "environment crank { ...; radius 100 mm }\nphase turn { artificial { vy = 80 mm/s; wz = 1 rad/s; ... } }",
         "phase turn { artificial { vy = 100 mm/s; wz = 1 rad/s; ... } }";
+    PEG_DOES_NOT_FIT = "TF0804", "peg-does-not-fit", Error,
+        "a tool at least as wide as the hole it goes into",
+        "Peg-in-hole needs clearance: the tool's `diameter` must be below the hole's. With none, there is no insertion to simulate, and the simulator refuses the task.",
+        "environment hole { ...; diameter 10 mm }\ntool peg { diameter 10.02 mm; ... }",
+        "environment hole { ...; diameter 10.02 mm }\ntool peg { diameter 10 mm; ... }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

@@ -38,6 +38,7 @@ mod tf0601_unused;
 mod tf0801_force_sign;
 mod tf0802_thread_against_screw;
 mod tf0803_motion_against_handle;
+mod tf0804_peg_does_not_fit;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -136,6 +137,10 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::MOTION_AGAINST_HANDLE,
         Check::Task(tf0803_motion_against_handle::check),
+    ),
+    (
+        rules::PEG_DOES_NOT_FIT,
+        Check::Task(tf0804_peg_does_not_fit::check),
     ),
 ];
 
