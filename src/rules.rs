@@ -155,7 +155,7 @@ rules! {
         "environment wall { stiffness 1e4 N/m estimate 4e4 N/m within x4 }";
     ARM_OUT_OF_REACH = "TF0507", "arm-out-of-reach", Error,
         "an arm that cannot put its tip where the task says",
-        "The two-link arm reaches the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ around its shoulder. Its `start_angles` must put the tip at the tool's `start` (within 1 mm, as the simulator requires), and a phase's planned motion (its commanded velocity integrated from the tool's start up to its timeout or an earlier `until t >= …`) must stay inside the annulus. Phases that may end on another guard first are not swept.",
+        "The two-link arm reaches the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ around its shoulder. Its `start_angles` must put the tip at the tool's `start` (within 1 mm, as the simulator requires), and a phase's planned motion (its commanded velocity integrated from the tool's start up to its timeout or an earlier `until t >= …`) must stay inside the annulus, and in the arm's plane (no world vz, no turn about a horizontal axis). Phases that may end on another guard first are not swept.",
         "plant two_link { link_lengths [0.5, 0.4] m; ...; start_angles [0, 0] deg }\ntool hand { start [0.9, 0, 0] m }\nphase reach { artificial { vx = 100 mm/s; ... }  until t >= 2 s -> done; timeout 3 s -> fail }",
         "phase reach { artificial { vx = -100 mm/s; ... }  until t >= 2 s -> done; timeout 3 s -> fail }";
     ARM_NEAR_SINGULARITY = "TF0508", "arm-near-singularity", Warning,

@@ -1,7 +1,8 @@
 //! TF0507 arm-out-of-reach: the two-link arm cannot put its tip where the
 //! task says: its `start_angles` put the tip more than 1 mm from the tool's
 //! `start` (the simulator refuses such a task), or a phase plans the tip out
-//! of the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ the arm reaches. The
+//! of the annulus |l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂ the arm reaches, or out
+//! of its plane (a world vz, a turn about a horizontal axis). The
 //! planned motion is the phase's commanded velocity integrated from the
 //! tool's start ([`crate::kernel::two_link::sweep`]) up to the time the phase
 //! must end: its timeout, or an earlier `until t >= …` guard. Phases that
@@ -69,6 +70,10 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         let Some(frame) = r.frame_of(p) else {
             continue;
         };
+        if let Some(d) = out_of_plane(p, frame, plant.span) {
+            out.push(d);
+            continue;
+        }
         let Some(until) = must_end_by(p) else {
             continue;
         };
@@ -118,6 +123,54 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             .help("slow or shorten the motion, end the phase sooner, or move the task into the arm's workspace"),
         );
     }
+}
+
+/// The planar arm moves its tip in the plane z = base and turns it about z
+/// only: a phase commanding a world vz, wx or wy (its motion rows solved for
+/// the twist, natural rows at zero, ramps at their end) asks for what it
+/// cannot do.
+fn out_of_plane(
+    p: &super::super::resolve::ResolvedPhase,
+    frame: &crate::model::task::Frame,
+    plant_span: crate::source::Span,
+) -> Option<Diagnostic> {
+    use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+    if p.rows.motion.len() != 6 {
+        return None;
+    }
+    let m = Matrix6::from_fn(|i, j| p.rows.motion[i].coef[j]);
+    let b = Vector6::from_fn(|i, _| match p.rows.motion[i].origin {
+        Origin::Natural => 0.0,
+        Origin::Artificial => p.rows.motion[i].setpoint.nominal(),
+    });
+    let twist = m.lu().solve(&b)?;
+    let rot = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
+    let v = rot * Vector3::new(twist[0], twist[1], twist[2]);
+    let w = rot * Vector3::new(twist[3], twist[4], twist[5]);
+    let (what, value, unit) = if v.z.abs() > 1e-9 {
+        (
+            "moves the tip out of the arm's plane at",
+            v.z * 1e3,
+            "mm/s along world z",
+        )
+    } else if w.x.hypot(w.y) > 1e-9 {
+        (
+            "tilts the tip out of the arm's plane at",
+            w.x.hypot(w.y),
+            "rad/s about a horizontal axis",
+        )
+    } else {
+        return None;
+    };
+    Some(
+        Diagnostic::new(
+            rules::ARM_OUT_OF_REACH,
+            moving_row(p),
+            format!("phase `{}` {what} {} {unit}", p.ast.name.name, fmt_num(value)),
+        )
+        .label(plant_span, "the two-link arm moves in its horizontal plane and turns about z only")
+        .help("command motion in the arm's plane (world x, y and rotation about z), or hold the other axes with `= 0`"),
+    )
 }
 
 /// Where a phase commands the motion that moves the tip: its first
