@@ -189,46 +189,86 @@ pub fn spectral_radius(a: &Matrix2<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Which declared bound a failing force loop needs: stable at the true
+/// mass across the stiffness bound, it is the mass bound that fails; stable
+/// at the true stiffness across the mass bound, the stiffness bound; else both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Blame {
+    Stiffness,
+    Mass,
+    Both,
+}
+
+/// What [`force_loop_check`] finds when the loop fails somewhere in the bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopFailure {
+    /// The smallest failing stiffness \[N/m\], and the mass it fails with \[kg\].
+    pub stiffness: f64,
+    pub mass: f64,
+    /// Its spectral radius.
+    pub radius: f64,
+    /// The largest force bandwidth stable across the bounds \[Hz\].
+    pub safe_bandwidth: f64,
+    pub blame: Blame,
+}
+
 /// Check the force loop across the declared stiffness and mass bounds.
-/// Returns the smallest failing stiffness, its spectral radius, and the
-/// largest force bandwidth that is stable across the bounds.
 pub fn force_loop_check(
     mass: &Uncertain,
     stiffness: &Uncertain,
     gains: &Gains,
     rate_hz: f64,
-) -> Option<(f64, f64, f64)> {
+) -> Option<LoopFailure> {
     let [k_lo, k_hi] = stiffness.true_range();
     let [m_lo, m_hi] = mass.true_range();
     let (m_hat, k_hat) = (mass.estimate, stiffness.estimate);
     let period = 1.0 / rate_hz;
-    let worst = |ap: f64, ad: f64| -> Option<(f64, f64)> {
-        const N: usize = 48;
-        for i in 0..=N {
-            let k = k_lo * (k_hi / k_lo).powf(i as f64 / N as f64);
-            for m in [m_lo, m_hi, mass.value] {
+    // the first (k, m) of the sweep where the loop is not stable
+    let worst = |ap: f64, ad: f64, ks: &[f64], ms: &[f64]| -> Option<(f64, f64, f64)> {
+        for &k in ks {
+            for &m in ms {
                 let r = force_loop_radius(m, m_hat, k, k_hat, ap, ad, period);
                 if r.is_nan() || r >= 1.0 {
-                    return Some((k, r));
+                    return Some((k, m, r));
                 }
             }
         }
         None
     };
-    let (k_fail, r) = worst(gains.alpha_p, gains.alpha_d)?;
+    const N: usize = 48;
+    let ks: Vec<f64> = (0..=N)
+        .map(|i| k_lo * (k_hi / k_lo).powf(i as f64 / N as f64))
+        .collect();
+    let ms = [m_lo, m_hi, mass.value];
+    let (ap, ad) = (gains.alpha_p, gains.alpha_d);
+    let (k_fail, m_fail, r) = worst(ap, ad, &ks, &ms)?;
+    let blame = match (
+        worst(ap, ad, &ks, &[mass.value]).is_some(),
+        worst(ap, ad, &[stiffness.value], &ms).is_some(),
+    ) {
+        (false, _) => Blame::Mass,
+        (true, false) => Blame::Stiffness,
+        (true, true) => Blame::Both,
+    };
     // largest stable bandwidth by bisection on λ at the same damping ratio
     let zeta = gains.force_damping;
     let (mut lo, mut hi) = (0.0, gains.force_bandwidth_hz);
     for _ in 0..40 {
         let mid = 0.5 * (lo + hi);
         let lam = 2.0 * PI * mid;
-        if worst(lam * lam, 2.0 * zeta * lam).is_some() {
+        if worst(lam * lam, 2.0 * zeta * lam, &ks, &ms).is_some() {
             hi = mid
         } else {
             lo = mid
         }
     }
-    Some((k_fail, r, lo))
+    Some(LoopFailure {
+        stiffness: k_fail,
+        mass: m_fail,
+        radius: r,
+        safe_bandwidth: lo,
+        blame,
+    })
 }
 
 #[cfg(test)]

@@ -25,7 +25,7 @@ use super::super::resolve::{Resolved, ResolvedPhase};
 use super::Cx;
 use crate::diagnostic::Diagnostic;
 use crate::kernel::force_loop::{
-    dynamic_impedance_gain, force_loop_check, impedance_gain, impedance_loop_check,
+    Blame, dynamic_impedance_gain, force_loop_check, impedance_gain, impedance_loop_check,
 };
 use crate::kernel::two_link;
 use crate::model::spec::{EnvSpec, Plant, PlantSpec, Uncertain, effective_stiffness};
@@ -70,8 +70,17 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                     force_loop_check(&m, &k, &p.gains, rate).map(|f| (f, k, q, m))
                 })
             });
-            let Some(((k_fail, radius, safe), k, q, m)) = failing else {
+            let Some((fail, k, q, m)) = failing else {
                 continue;
+            };
+            let (k_fail, radius, safe) = (fail.stiffness, fail.radius, fail.safe_bandwidth);
+            let bound = match fail.blame {
+                Blame::Stiffness => "tighten the stiffness bound".to_string(),
+                Blame::Mass => format!(
+                    "tighten the mass bound (the loop fails at m = {} kg, stable at the true mass)",
+                    fmt_num(fail.mass)
+                ),
+                Blame::Both => "tighten the stiffness and mass bounds".to_string(),
             };
             let d = Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span, format!(
                     "the force loop of phase `{}` is unstable at {} Hz for k_E = {} N/m (spectral radius {})",
@@ -82,7 +91,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 ))
                 .label(env.span, stiffness_label(env, declared, &k))
                 .help(format!(
-                    "lower `force_bandwidth` below {} Hz, raise the control rate, or tighten the stiffness bound",
+                    "lower `force_bandwidth` below {} Hz, raise the control rate, or {bound}",
                     fmt_num(safe)
                 ));
             out.push(mass_label(d, plant, q, &m));
