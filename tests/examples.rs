@@ -1,4 +1,5 @@
-//! The example tasks in `tasks/`: each lints clean and compiles; the compiled
+//! The example tasks in `tasks/`: each lints without a diagnostic (but the
+//! stall demonstration's TF0508 warning, by design) and compiles; the compiled
 //! artifacts are snapshots, and the matrices are checked against the algebra
 //! of sections 7.3.2–7.3.3.
 

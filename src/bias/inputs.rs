@@ -251,7 +251,9 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
             g.spans.force_bandwidth,
         )
     };
-    let unilateral = unilateral(task, p, &vars, lambda);
+    // the arm's configurations the phase can visit, shared by its mass and torque bounds
+    let configurations = arm_configurations(task, p);
+    let unilateral = unilateral(task, p, &vars, lambda, &configurations);
     let (damage, cam) = limits_of_environments(task, p, &vars);
     let sticks = p
         .sticks
@@ -283,7 +285,7 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
         damage,
         cam,
         sticks,
-        joint_torques: joint_torques(task, p),
+        joint_torques: joint_torques(task, p, &configurations),
         plant_span: task.plant.span,
         phase_span: p.span,
     }
@@ -294,7 +296,7 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
 /// finite limit. At equilibrium H q̈ + … = τ + Jᵀ F_xy + [t_z, t_z] − g(q) = 0
 /// (a torque about z at the tip loads both joints), so the torque that holds
 /// the environment's wrench (F, t) is τ = g(q) − Jᵀ F_xy − t_z.
-fn joint_torques(task: &CheckedTask, p: &Phase) -> Vec<JointTorque> {
+fn joint_torques(task: &CheckedTask, p: &Phase, configurations: &[[f64; 2]]) -> Vec<JointTorque> {
     use crate::kernel::two_link as arm;
     let PlantSpec::TwoLink(spec) = &task.plant.spec else {
         return Vec::new();
@@ -305,7 +307,7 @@ fn joint_torques(task: &CheckedTask, p: &Phase) -> Vec<JointTorque> {
     let r = frame_rotation(&task.frames[p.frame.0]);
     let gravity = nalgebra::Vector2::new(task.world.gravity[0], task.world.gravity[1]);
     let mut out = Vec::new();
-    for q in arm_configurations(task, p) {
+    for &q in configurations {
         let t = arm::Trig::of(q);
         let j = arm::jacobian(spec.link_lengths, &t);
         let g = arm::gravity_torques(spec.link_lengths, spec.link_masses, &t, &gravity);
@@ -482,11 +484,16 @@ fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<[f64; 2]> {
 
 /// Per unilateral variable, the minimum-bias bound of the environment that
 /// demands the most (every environment applies to every phase).
-fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<Unilateral> {
+fn unilateral(
+    task: &CheckedTask,
+    p: &Phase,
+    vars: &[Var],
+    lambda: f64,
+    configurations: &[[f64; 2]],
+) -> Vec<Unilateral> {
     let g = &p.gains;
     let mass = task.plant.mass();
     let beta_m = mass.gain_margin();
-    let configurations = arm_configurations(task, p);
     let dist = g.disturbance + g.eta;
     let mut out = Vec::new();
     for (k, v) in vars.iter().enumerate() {
@@ -496,7 +503,7 @@ fn unilateral(task: &CheckedTask, p: &Phase, vars: &[Var], lambda: f64) -> Vec<U
         let mut best: Option<(f64, Unilateral)> = None;
         let frame = &task.frames[p.frame.0].rotation;
         let d = [v.direction[0], v.direction[1], v.direction[2]];
-        let m_hat = mass_along(task, p, &configurations, d);
+        let m_hat = mass_along(task, p, configurations, d);
         for env in &task.environments {
             // behind a wrist, the part in series with the wrist along the row
             let stiffness =

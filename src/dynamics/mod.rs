@@ -547,8 +547,9 @@ impl Chain {
         let mut q: Vec<f64> = q0.iter().copied().take(n).collect();
         q.resize(n, 0.0);
         let mut qd = DVector::zeros(n);
-        let error = |q: &[f64]| -> (Vector6<f64>, f64, f64) {
-            let (r, p) = self.tip(q);
+        // the tip's error at computed kinematics (shared with the step's Jacobian)
+        let error = |k: &Kinematics| -> (Vector6<f64>, f64, f64) {
+            let (r, p) = k.poses.tip;
             let dp = target.1 - p;
             let dr = if orientation {
                 rotation_vector(&(target.0 * r.transpose()))
@@ -572,7 +573,8 @@ impl Chain {
         let rows = if orientation { 6 } else { 3 };
         let mut polished = false;
         for _ in 0..opts.max_steps {
-            let (e, ep, er) = error(&q);
+            let k = self.kinematics(&q);
+            let (e, ep, er) = error(&k);
             if ep < opts.tolerance && er < opts.tolerance {
                 return Ok(q);
             }
@@ -580,11 +582,12 @@ impl Chain {
                 polished = true;
                 let kept = (q.clone(), qd.clone());
                 for _ in 0..50 {
-                    let (e, ep, er) = error(&q);
+                    let k = self.kinematics(&q);
+                    let (e, ep, er) = error(&k);
                     if ep < opts.tolerance && er < opts.tolerance {
                         return Ok(q);
                     }
-                    let j = self.jacobian(&q).rows(0, rows).into_owned();
+                    let j = self.jacobian_at(&k).rows(0, rows).into_owned();
                     let e = DVector::from_column_slice(&e.as_slice()[..rows]);
                     let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * 1e-12;
                     let Some(step) = jjt.cholesky().map(|c| j.transpose() * c.solve(&e)) else {
@@ -599,7 +602,7 @@ impl Chain {
                 (q, qd) = kept;
                 continue;
             }
-            let j = self.jacobian(&q);
+            let j = self.jacobian_at(&k);
             let qdd = j.transpose() * (DVector::from_column_slice(e.as_slice()) * opts.stiffness)
                 - &qd * opts.damping;
             // semi-implicit Euler, the joints against their stops
@@ -609,7 +612,7 @@ impl Chain {
             }
             clamp(&mut q, &mut qd);
         }
-        let (_, ep, er) = error(&q);
+        let (_, ep, er) = error(&self.kinematics(&q));
         if ep < opts.tolerance.max(1e-6) && er < opts.tolerance.max(1e-6) {
             return Ok(q);
         }

@@ -264,6 +264,52 @@ fn a_description_that_is_not_a_chain_is_refused_with_a_reason() {
     assert!(e(TWO_LINK, "base", "base").contains("no joint moves"));
 }
 
+/// Pinocchio's numbers for one state of a chain (`tests/reference/pinocchio_reference.py`).
+struct Reference<'a, const N: usize> {
+    q: [f64; N],
+    qd: [f64; N],
+    qdd: [f64; N],
+    h: &'a [[f64; N]; N],
+    jacobian: &'a [[f64; N]; 6],
+    gravity: &'a [f64; N],
+    tau: &'a [f64; N],
+    jdot_qd: &'a [f64; 6],
+    tip: &'a [f64; 3],
+}
+
+/// The chain's H, J, g(q), RNEA, J̇q̇ and tip against the reference, to 1e-9.
+fn matches<const N: usize>(c: &Chain, r: &Reference<N>) {
+    let close = |got: f64, want: f64, what: &str| {
+        assert!(
+            (got - want).abs() < 1e-9 * (1.0 + want.abs()),
+            "{what}: {got} vs {want}"
+        );
+    };
+    let (q, qd, qdd) = (&r.q, &r.qd, &r.qdd);
+    let h = c.mass_matrix(q);
+    let j = c.jacobian(q);
+    let gq = c.rnea(q, &[0.0; N], &[0.0; N], &g(), None);
+    let tau = c.rnea(q, qd, qdd, &g(), None);
+    let a = c.jdot_qd(q, qd);
+    let tip = c.tip(q).1;
+    for k in 0..N {
+        for i in 0..N {
+            close(h[(i, k)], r.h[i][k], "H");
+        }
+        for i in 0..6 {
+            close(j[(i, k)], r.jacobian[i][k], "J");
+        }
+        close(gq[k], r.gravity[k], "g(q)");
+        close(tau[k], r.tau[k], "RNEA");
+    }
+    for k in 0..6 {
+        close(a[k], r.jdot_qd[k], "J'q'");
+    }
+    for k in 0..3 {
+        close(tip[k], r.tip[k], "tip");
+    }
+}
+
 /// The UR5e of `robots/ur5e.urdf` against Pinocchio, an independent
 /// implementation (`tests/reference/pinocchio_reference.py` wrote these numbers).
 mod pinocchio {
@@ -402,36 +448,20 @@ mod pinocchio {
 
     #[test]
     fn the_ur5e_matches_pinocchio() {
-        let c = ur5e();
-        let q = [0.3, -1.2, 1.0, -0.5, 0.8, 0.2];
-        let qd = [0.5, -0.4, 0.9, 1.2, -0.7, 2.0];
-        let qdd = [1.0, -0.5, 0.3, 2.0, -1.5, 0.7];
-        let close = |got: f64, want: f64, what: &str| {
-            assert!(
-                (got - want).abs() < 1e-9 * (1.0 + want.abs()),
-                "{what}: {got} vs {want}"
-            );
-        };
-        let h = c.mass_matrix(&q);
-        let j = c.jacobian(&q);
-        for r in 0..6 {
-            for k in 0..6 {
-                close(h[(r, k)], H[r][k], "H");
-                close(j[(r, k)], JACOBIAN[r][k], "J");
-            }
-        }
-        let gq = c.rnea(&q, &[0.0; 6], &[0.0; 6], &g(), None);
-        let tau = c.rnea(&q, &qd, &qdd, &g(), None);
-        let a = c.jdot_qd(&q, &qd);
-        for k in 0..6 {
-            close(gq[k], GRAVITY[0][k], "g(q)");
-            close(tau[k], TAU[0][k], "RNEA");
-            close(a[k], JDOT_QD[0][k], "J'q'");
-        }
-        let tip = c.tip(&q).1;
-        for k in 0..3 {
-            close(tip[k], TIP[0][k], "tip");
-        }
+        matches(
+            &ur5e(),
+            &Reference {
+                q: [0.3, -1.2, 1.0, -0.5, 0.8, 0.2],
+                qd: [0.5, -0.4, 0.9, 1.2, -0.7, 2.0],
+                qdd: [1.0, -0.5, 0.3, 2.0, -1.5, 0.7],
+                h: &H,
+                jacobian: &JACOBIAN,
+                gravity: &GRAVITY[0],
+                tau: &TAU[0],
+                jdot_qd: &JDOT_QD[0],
+                tip: &TIP[0],
+            },
+        );
     }
 }
 
@@ -628,41 +658,20 @@ mod panda {
     fn the_panda_matches_pinocchio() {
         let c = panda();
         assert_eq!(c.dof(), 7);
-        let q = [0.1, -0.5, 0.3, -2.0, 0.4, 1.5, 0.7];
-        let qd = [0.5, -0.4, 0.9, 1.2, -0.7, 2.0, -1.1];
-        let qdd = [1.0, -0.5, 0.3, 2.0, -1.5, 0.7, 0.4];
-        let close = |got: f64, want: f64, what: &str| {
-            assert!(
-                (got - want).abs() < 1e-9 * (1.0 + want.abs()),
-                "{what}: {got} vs {want}"
-            );
-        };
-        let h = c.mass_matrix(&q);
-        let j = c.jacobian(&q);
-        for r in 0..7 {
-            for k in 0..7 {
-                close(h[(r, k)], H[r][k], "H");
-            }
-        }
-        for r in 0..6 {
-            for k in 0..7 {
-                close(j[(r, k)], JACOBIAN[r][k], "J");
-            }
-        }
-        let gq = c.rnea(&q, &[0.0; 7], &[0.0; 7], &g(), None);
-        let tau = c.rnea(&q, &qd, &qdd, &g(), None);
-        for k in 0..7 {
-            close(gq[k], GRAVITY[0][k], "g(q)");
-            close(tau[k], TAU[0][k], "RNEA");
-        }
-        let a = c.jdot_qd(&q, &qd);
-        for k in 0..6 {
-            close(a[k], JDOT_QD[0][k], "J'q'");
-        }
-        let tip = c.tip(&q).1;
-        for k in 0..3 {
-            close(tip[k], TIP[0][k], "tip");
-        }
+        matches(
+            &c,
+            &Reference {
+                q: [0.1, -0.5, 0.3, -2.0, 0.4, 1.5, 0.7],
+                qd: [0.5, -0.4, 0.9, 1.2, -0.7, 2.0, -1.1],
+                qdd: [1.0, -0.5, 0.3, 2.0, -1.5, 0.7, 0.4],
+                h: &H,
+                jacobian: &JACOBIAN,
+                gravity: &GRAVITY[0],
+                tau: &TAU[0],
+                jdot_qd: &JDOT_QD[0],
+                tip: &TIP[0],
+            },
+        );
     }
 
     /// Seven joints for a six-dimensional pose: the fictitious arm settles in

@@ -101,6 +101,46 @@ fn combination(rows: &[Row], candidates: &[usize], r: &Row) -> Vec<usize> {
 }
 
 /// Number of independent rows.
+/// A motion row's setpoint at phase time t: constants, ramps (linear to
+/// `to` over `duration`, then held); natural rows, ranges and paths at zero.
+pub(crate) fn setpoint_at(row: &crate::model::task::ConstraintRow, t: f64) -> f64 {
+    use crate::model::task::{Origin, Setpoint};
+    match (&row.origin, &row.setpoint) {
+        (Origin::Natural, _) => 0.0,
+        (_, Setpoint::Constant { value }) => *value,
+        (_, Setpoint::Ramp { from, to, duration }) => {
+            if *duration > 0.0 && t < *duration {
+                from + (to - from) * t / duration
+            } else {
+                *to
+            }
+        }
+        _ => 0.0,
+    }
+}
+
+/// The inverse of the six stacked motion rows (twist from the rows'
+/// values); `None` when they are not six or singular.
+pub(crate) fn motion_inverse(
+    motion: &[crate::model::task::ConstraintRow],
+) -> Option<nalgebra::Matrix6<f64>> {
+    if motion.len() != 6 {
+        return None;
+    }
+    nalgebra::Matrix6::from_fn(|i, j| motion[i].coef[j]).try_inverse()
+}
+
+/// The twist (compliance frame) the motion rows command at phase time t:
+/// the rows solved for it with [`setpoint_at`]'s values (t = ∞: ramps at
+/// their end); `None` when the rows are not six or singular.
+pub(crate) fn commanded_twist(
+    motion: &[crate::model::task::ConstraintRow],
+    t: f64,
+) -> Option<nalgebra::Vector6<f64>> {
+    let inverse = motion_inverse(motion)?;
+    Some(inverse * nalgebra::Vector6::from_fn(|i, _| setpoint_at(&motion[i], t)))
+}
+
 #[cfg(test)]
 pub(crate) fn rank(rows: &[Row]) -> usize {
     classify(rows)

@@ -102,7 +102,7 @@ pub fn impedance_gain(k_p: f64, k_d: f64) -> nalgebra::RowVector2<f64> {
     nalgebra::RowVector2::new(-k_p, -k_d)
 }
 
-/// The sampled contact loop of an impedance law `gain(m̂, k, k̂, k_D)` across
+/// The sampled contact loop of an impedance law `gain(m̂, k, k_D)` across
 /// the declared stiffness and mass bounds, as [`force_loop_check`] does for
 /// (7-19): `None` when stable everywhere, else the smallest failing stiffness,
 /// its spectral radius, and the damping k_D nearest the declared one that is
@@ -116,18 +116,18 @@ pub fn impedance_loop_check(
     k_d: f64,
     rate_hz: f64,
     upward: bool,
-    gain: impl Fn(f64, f64, f64, f64) -> nalgebra::RowVector2<f64>,
+    gain: impl Fn(f64, f64, f64) -> nalgebra::RowVector2<f64>,
 ) -> Option<(f64, f64, Option<f64>)> {
     let [k_lo, k_hi] = stiffness.true_range();
     let [m_lo, m_hi] = mass.true_range();
-    let (m_hat, k_hat) = (mass.estimate, stiffness.estimate);
+    let m_hat = mass.estimate;
     let period = 1.0 / rate_hz;
     let worst = |kd: f64| -> Option<(f64, f64)> {
         const N: usize = 48;
         for i in 0..=N {
             let k = k_lo * (k_hi / k_lo).powf(i as f64 / N as f64);
             for m in [m_lo, m_hi, mass.value] {
-                let r = spectral_radius(&sampled_matrix(m, k, period, gain(m_hat, k, k_hat, kd)));
+                let r = spectral_radius(&sampled_matrix(m, k, period, gain(m_hat, k, kd)));
                 if r.is_nan() || r >= 1.0 {
                     return Some((k, r));
                 }

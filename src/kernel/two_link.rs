@@ -14,9 +14,10 @@
 //! in its plane; a force across it meets the whole arm), which is what the
 //! simulator's mobility has on its z.
 
+use super::algebra;
 use crate::model::spec::TwoLinkSpec;
 use crate::model::task::{ConstraintRow, Path, Segment, Uncertain};
-use nalgebra::{Matrix2, Matrix3, Matrix6, Vector2, Vector3, Vector6};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3, Vector6};
 
 /// Below this |det J| \[m²\] the arm is taken as singular: J is not inverted,
 /// and the tip mobility is undefined (the simulator then scales its force
@@ -200,7 +201,7 @@ pub fn sweep(
     let start = Vector2::new(start_tip[0], start_tip[1]);
     let at = |offset_frame: Vector3<f64>| start + (r * offset_frame).xy();
     let mut out = vec![(0.0, start)];
-    if let Some(inverse) = motion_inverse(motion)
+    if let Some(inverse) = algebra::motion_inverse(motion)
         && duration.is_finite()
         && duration > 0.0
     {
@@ -208,7 +209,7 @@ pub fn sweep(
         const STEPS: usize = 8 * (SWEEP_POINTS - 1);
         let h = duration / STEPS as f64;
         let velocity = |t: f64| -> Vector3<f64> {
-            let b = Vector6::from_fn(|i, _| setpoint_at(&motion[i], t));
+            let b = Vector6::from_fn(|i, _| algebra::setpoint_at(&motion[i], t));
             let twist = inverse * b;
             Vector3::new(twist[0], twist[1], twist[2])
         };
@@ -252,9 +253,7 @@ pub fn sweep(
 
 /// The configurations of the arm a phase can visit, for the lints that
 /// depend on the configuration (the force loop's and the bias's effective
-/// mass, the joints' torques): the declared start and the reachable points
-/// of the phase's [`sweep`], each on the start's elbow side (a separate
-/// check reports the points out of reach).
+/// mass, the joints' torques): the declared start and the [`planned`] ones.
 pub fn configurations(
     arm: &TwoLinkSpec,
     start_tip: [f64; 3],
@@ -263,43 +262,33 @@ pub fn configurations(
     paths: &[Path],
     duration: f64,
 ) -> Vec<[f64; 2]> {
+    std::iter::once(arm.start_angles)
+        .chain(
+            planned(arm, start_tip, rotation, motion, paths, duration)
+                .into_iter()
+                .map(|(_, q)| q),
+        )
+        .collect()
+}
+
+/// The reachable points of the phase's [`sweep`] after its start, as
+/// configurations on the declared start's elbow side, with the time each is
+/// reached (a separate check reports the points out of reach).
+pub fn planned(
+    arm: &TwoLinkSpec,
+    start_tip: [f64; 3],
+    rotation: &[[f64; 3]; 3],
+    motion: &[ConstraintRow],
+    paths: &[Path],
+    duration: f64,
+) -> Vec<(f64, [f64; 2])> {
     let elbow = if arm.start_angles[1] < 0.0 { -1.0 } else { 1.0 };
     let base = Vector2::new(arm.base[0], arm.base[1]);
-    let mut out = vec![arm.start_angles];
-    out.extend(
-        sweep(start_tip, rotation, motion, paths, duration)
-            .into_iter()
-            .skip(1)
-            .filter_map(|(_, x)| inverse(arm.link_lengths, x - base, elbow)),
-    );
-    out
-}
-
-/// A motion row's setpoint at phase time t: constants, ramps (linear to
-/// `to` over `duration`, then held); natural rows, ranges and paths at zero.
-fn setpoint_at(row: &ConstraintRow, t: f64) -> f64 {
-    use crate::model::task::{Origin, Setpoint};
-    match (&row.origin, &row.setpoint) {
-        (Origin::Natural, _) => 0.0,
-        (_, Setpoint::Constant { value }) => *value,
-        (_, Setpoint::Ramp { from, to, duration }) => {
-            if *duration > 0.0 && t < *duration {
-                from + (to - from) * t / duration
-            } else {
-                *to
-            }
-        }
-        _ => 0.0,
-    }
-}
-
-/// The inverse of the six stacked motion rows (twist from the rows'
-/// values); `None` when they are not six or singular.
-fn motion_inverse(motion: &[ConstraintRow]) -> Option<Matrix6<f64>> {
-    if motion.len() != 6 {
-        return None;
-    }
-    Matrix6::from_fn(|i, j| motion[i].coef[j]).try_inverse()
+    sweep(start_tip, rotation, motion, paths, duration)
+        .into_iter()
+        .skip(1)
+        .filter_map(|(t, x)| inverse(arm.link_lengths, x - base, elbow).map(|q| (t, q)))
+        .collect()
 }
 
 #[cfg(test)]

@@ -13,6 +13,8 @@ pub(crate) struct Sensor {
     noise: [f64; 2],
     bias: [f64; 2],
     alpha: f64,
+    /// No bias, noise or filter: the wrench is read as it is.
+    perfect: bool,
     filtered: Vector6<f64>,
     rng: ChaCha8Rng,
     unit: Normal<f64>,
@@ -21,12 +23,16 @@ pub(crate) struct Sensor {
 impl Sensor {
     /// The sensor a task declares (a perfect one if none), sampled every `period` \[s\].
     pub(crate) fn new(spec: Option<&SensorSpec>, period: f64, rng: ChaCha8Rng) -> Sensor {
+        let noise = spec.map_or([0.0, 0.0], |s| s.noise);
+        let bias = spec.map_or([0.0, 0.0], |s| s.bias);
+        let alpha = spec.and_then(|s| s.filter_hz).map_or(1.0, |fc| {
+            1.0 - (-2.0 * std::f64::consts::PI * fc * period).exp()
+        });
         Sensor {
-            noise: spec.map_or([0.0, 0.0], |s| s.noise),
-            bias: spec.map_or([0.0, 0.0], |s| s.bias),
-            alpha: spec.and_then(|s| s.filter_hz).map_or(1.0, |fc| {
-                1.0 - (-2.0 * std::f64::consts::PI * fc * period).exp()
-            }),
+            noise,
+            bias,
+            alpha,
+            perfect: alpha == 1.0 && noise == [0.0; 2] && bias == [0.0; 2],
             filtered: Vector6::zeros(),
             rng,
             unit: Normal::new(0.0, 1.0).expect("a unit normal"),
@@ -37,7 +43,7 @@ impl Sensor {
     #[inline]
     pub(crate) fn sample(&mut self, w: &Vector6<f64>) -> Vector6<f64> {
         // a perfect sensor (no bias, noise or filter) reads the wrench as it is
-        if self.alpha == 1.0 && self.noise == [0.0; 2] && self.bias == [0.0; 2] {
+        if self.perfect {
             self.filtered = *w;
             return *w;
         }

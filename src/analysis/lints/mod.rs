@@ -45,6 +45,41 @@ pub(super) struct Cx<'a> {
     pub(super) task: &'a Resolved<'a>,
 }
 
+/// The two-link arm of a task with its plant and first tool (the arm lints').
+fn two_link_arm<'a>(
+    r: &'a Resolved,
+) -> Option<(
+    &'a crate::model::spec::Plant,
+    &'a crate::model::spec::Tool,
+    &'a crate::model::spec::TwoLinkSpec,
+)> {
+    let (plant, tool) = (r.plant.as_ref()?, r.tools.first()?);
+    match &plant.spec {
+        crate::model::spec::PlantSpec::TwoLink(arm) => Some((plant, tool, arm)),
+        _ => None,
+    }
+}
+
+/// Where a phase commands the motion that moves the tip: its first
+/// artificial motion row with a non-zero setpoint (a constant, either end
+/// of a ramp, a path), or its name.
+fn moving_row(p: &super::resolve::ResolvedPhase) -> crate::source::Span {
+    use crate::model::task::{Origin, Setpoint};
+    p.rows
+        .motion
+        .iter()
+        .find(|row| {
+            row.origin == Origin::Artificial
+                && match row.setpoint {
+                    Setpoint::Constant { value } => value != 0.0,
+                    Setpoint::Ramp { from, to, .. } => from != 0.0 || to != 0.0,
+                    Setpoint::Path { .. } => true,
+                    _ => false,
+                }
+        })
+        .map_or(p.ast.name.span, |row| row.span)
+}
+
 /// What a bias rule reads: the bias QPs' findings.
 pub(crate) struct BiasCx<'a> {
     pub(crate) findings: &'a Findings,

@@ -245,7 +245,7 @@ fn impedance_loop(
                 ..k_law
             };
             let failing = masses.along(axis).into_iter().find_map(|(q, m)| {
-                impedance_loop_check(&m, &k, k_d, rate, dynamic, |m_hat, k, _, kd| {
+                impedance_loop_check(&m, &k, k_d, rate, dynamic, |m_hat, k, kd| {
                     if dynamic {
                         dynamic_impedance_gain(m_hat, k, k_law.estimate, k_p, kd, lambda)
                     } else {

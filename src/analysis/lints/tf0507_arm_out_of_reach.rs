@@ -12,8 +12,7 @@
 use super::Cx;
 use crate::diagnostic::Diagnostic;
 use crate::kernel::two_link;
-use crate::model::spec::PlantSpec;
-use crate::model::task::{Cmp, Condition, Origin, Signal};
+use crate::model::task::{Cmp, Condition, Signal};
 use crate::model::text::fmt_num;
 use crate::rules;
 
@@ -22,10 +21,7 @@ const START_GAP: f64 = 1e-3;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
-    let (Some(plant), Some(tool)) = (&r.plant, r.tools.first()) else {
-        return;
-    };
-    let PlantSpec::TwoLink(arm) = &plant.spec else {
+    let Some((plant, tool, arm)) = super::two_link_arm(r) else {
         return;
     };
     let [l1, l2] = arm.link_lengths;
@@ -99,7 +95,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 format!("|l₁ − l₂| = {} m", fmt_num((l1 - l2).abs())),
             )
         };
-        let moving = moving_row(p);
+        let moving = super::moving_row(p);
         out.push(
             Diagnostic::new(
                 rules::ARM_OUT_OF_REACH,
@@ -127,23 +123,16 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
 
 /// The planar arm moves its tip in the plane z = base and turns it about z
 /// only: a phase commanding a world vz, wx or wy (its motion rows solved for
-/// the twist, natural rows at zero, ramps at their end) asks for what it
+/// the twist, natural rows at zero, ramps at their end:
+/// [`crate::kernel::algebra::commanded_twist`]) asks for what it
 /// cannot do.
 fn out_of_plane(
     p: &super::super::resolve::ResolvedPhase,
     frame: &crate::model::task::Frame,
     plant_span: crate::source::Span,
 ) -> Option<Diagnostic> {
-    use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
-    if p.rows.motion.len() != 6 {
-        return None;
-    }
-    let m = Matrix6::from_fn(|i, j| p.rows.motion[i].coef[j]);
-    let b = Vector6::from_fn(|i, _| match p.rows.motion[i].origin {
-        Origin::Natural => 0.0,
-        Origin::Artificial => p.rows.motion[i].setpoint.nominal(),
-    });
-    let twist = m.lu().solve(&b)?;
+    use nalgebra::{Matrix3, Vector3};
+    let twist = crate::kernel::algebra::commanded_twist(&p.rows.motion, f64::INFINITY)?;
     let rot = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
     let v = rot * Vector3::new(twist[0], twist[1], twist[2]);
     let w = rot * Vector3::new(twist[3], twist[4], twist[5]);
@@ -165,32 +154,12 @@ fn out_of_plane(
     Some(
         Diagnostic::new(
             rules::ARM_OUT_OF_REACH,
-            moving_row(p),
+            super::moving_row(p),
             format!("phase `{}` {what} {} {unit}", p.ast.name.name, fmt_num(value)),
         )
         .label(plant_span, "the two-link arm moves in its horizontal plane and turns about z only")
         .help("command motion in the arm's plane (world x, y and rotation about z), or hold the other axes with `= 0`"),
     )
-}
-
-/// Where a phase commands the motion that moves the tip: its first
-/// artificial motion row with a non-zero setpoint (a constant, either end
-/// of a ramp, a path), or its name.
-pub(super) fn moving_row(p: &super::super::resolve::ResolvedPhase) -> crate::source::Span {
-    use crate::model::task::Setpoint;
-    p.rows
-        .motion
-        .iter()
-        .find(|row| {
-            row.origin == Origin::Artificial
-                && match row.setpoint {
-                    Setpoint::Constant { value } => value != 0.0,
-                    Setpoint::Ramp { from, to, .. } => from != 0.0 || to != 0.0,
-                    Setpoint::Path { .. } => true,
-                    _ => false,
-                }
-        })
-        .map_or(p.ast.name.span, |row| row.span)
 }
 
 /// The time by which a phase ends for sure, when only time can end it: its

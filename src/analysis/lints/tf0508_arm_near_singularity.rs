@@ -11,7 +11,6 @@
 use super::Cx;
 use crate::diagnostic::Diagnostic;
 use crate::kernel::two_link;
-use crate::model::spec::PlantSpec;
 use crate::model::text::fmt_num;
 use crate::rules;
 
@@ -20,14 +19,9 @@ pub(crate) const MANIPULABILITY: f64 = 0.1;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
-    let (Some(plant), Some(tool)) = (&r.plant, r.tools.first()) else {
+    let Some((plant, tool, arm)) = super::two_link_arm(r) else {
         return;
     };
-    let PlantSpec::TwoLink(arm) = &plant.spec else {
-        return;
-    };
-    let elbow = if arm.start_angles[1] < 0.0 { -1.0 } else { 1.0 };
-    let base = nalgebra::Vector2::new(arm.base[0], arm.base[1]);
     for (i, p) in r.phases.iter().enumerate() {
         if p.controller.is_impedance() && p.gains.antisymmetric.is_some() {
             continue;
@@ -40,19 +34,14 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             planned.push((0.0, arm.start_angles));
         }
         if let Some(until) = super::tf0507_arm_out_of_reach::must_end_by(p) {
-            planned.extend(
-                two_link::sweep(
-                    tool.start,
-                    &frame.rotation,
-                    &p.rows.motion,
-                    &p.rows.paths,
-                    until,
-                )
-                .into_iter()
-                .filter_map(|(t, x)| {
-                    two_link::inverse(arm.link_lengths, x - base, elbow).map(|q| (t, q))
-                }),
-            );
+            planned.extend(two_link::planned(
+                arm,
+                tool.start,
+                &frame.rotation,
+                &p.rows.motion,
+                &p.rows.paths,
+                until,
+            ));
         }
         let Some((t, q)) = planned
             .into_iter()
@@ -60,7 +49,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         else {
             continue;
         };
-        let moving = super::tf0507_arm_out_of_reach::moving_row(p);
+        let moving = super::moving_row(p);
         let (what, cure) = if p.controller.is_impedance() {
             (
                 "impedance control stalls there (Fig. 7-4)",

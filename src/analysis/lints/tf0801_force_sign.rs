@@ -11,12 +11,10 @@
 use super::Cx;
 use super::tf0405_guard_never_fires::reaction_sign;
 use crate::diagnostic::Diagnostic;
-use crate::model::axis::VarKind;
+use crate::model::axis::{VarKind, WRENCH_VARS};
 use crate::model::task::{Origin, Setpoint};
 use crate::model::text::fmt_num;
 use crate::rules;
-
-const NAMES: [&str; 3] = ["fx", "fy", "fz"];
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
@@ -55,7 +53,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             if asks == can {
                 continue;
             }
-            let name = NAMES[axis];
+            let name = WRENCH_VARS[axis];
             let flipped = match row.setpoint {
                 Setpoint::Constant { value } => format!("{name} = {} N", fmt_num(-value)),
                 Setpoint::Range { min, max, .. } => {

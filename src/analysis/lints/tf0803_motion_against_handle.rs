@@ -6,15 +6,16 @@
 //! what the commanded speed says while the frame turns by what ω says (a
 //! run that "turns 180°" has turned 144° when v = 0.8 r·ω). The commanded
 //! twist is the motion rows solved for it (natural rows at zero, ramps at
-//! their end), compared in the world at the start.
+//! their end: [`crate::kernel::algebra::commanded_twist`]), compared in the
+//! world at the start.
 
 use super::Cx;
 use crate::diagnostic::Diagnostic;
 use crate::model::spec::EnvSpec;
-use crate::model::task::{Origin, OriginRule};
+use crate::model::task::OriginRule;
 use crate::model::text::fmt_num;
 use crate::rules;
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Vector3};
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
@@ -33,15 +34,8 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             EnvSpec::Hinge(h) => (h.position, h.axis, h.radius),
             _ => continue,
         };
-        if p.rows.motion.len() != 6 {
-            continue;
-        }
-        let m = Matrix6::from_fn(|i, j| p.rows.motion[i].coef[j]);
-        let b = Vector6::from_fn(|i, _| match p.rows.motion[i].origin {
-            Origin::Natural => 0.0,
-            Origin::Artificial => p.rows.motion[i].setpoint.nominal(),
-        });
-        let Some(twist) = m.lu().solve(&b) else {
+        let Some(twist) = crate::kernel::algebra::commanded_twist(&p.rows.motion, f64::INFINITY)
+        else {
             continue;
         };
         let rot = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
@@ -59,12 +53,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         if (v_t - expected).abs() <= 0.01 * v_t.abs().max(expected.abs()) + 1e-9 {
             continue;
         }
-        let span = p
-            .rows
-            .motion
-            .iter()
-            .find(|row| row.origin == Origin::Artificial && row.setpoint.nominal() != 0.0)
-            .map_or(p.ast.name.span, |row| row.span);
+        let span = super::moving_row(p);
         out.push(
             Diagnostic::new(
                 rules::MOTION_AGAINST_HANDLE,
