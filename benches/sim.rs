@@ -59,6 +59,8 @@ fn bench(c: &mut Criterion) {
         ("two_link_stall", "tasks/two_link_stall.task", 0),
         ("two_link_unstall", "tasks/two_link_stall.task", 1),
         ("blackboard", "tasks/blackboard.task", 0),
+        ("ur5e_peg", "tasks/ur5e_peg.task", 0),
+        ("ur5e_wiping", "tasks/ur5e_wiping.task", 0),
     ] {
         let a = task_of(rel, index);
         // the task as written; the name carries the simulated time, so that
@@ -86,32 +88,58 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-/// Issue 12's target: the UR5e's dynamics and what a controller needs from
-/// them per tick ≤ 3 µs (with the controller): the tip pose, J, J̇q̇, H (CRBA),
-/// C q̇ + g (RNEA), the mobility J H⁻¹ Jᵀ and the forward dynamics
-/// q̈ = H⁻¹(τ − C q̇ − g), from one kinematics.
+/// Issue 12's target: the UR5e's dynamics and its controller per tick
+/// ≤ 3 µs. What the simulator does once per control tick on a `plant urdf`
+/// arm ([`taskframe::kernel::serial::Tick`]): the tip pose, J, J̇q̇, H (CRBA),
+/// C q̇ + g (RNEA) and g(q), the true and the model's mobility J H⁻¹ Jᵀ, the
+/// forward dynamics under the held torques; then the phase's hybrid law
+/// (7-19) and its (7-34) torques.
 fn dynamics(c: &mut Criterion) {
-    use taskframe::dynamics::urdf;
-    let text = std::fs::read_to_string("robots/ur5e.urdf").unwrap();
-    let arm = urdf::chain(&text, "base_link", "tool0").unwrap();
-    let q = [0.3, -1.2, 1.0, -0.5, 0.8, 0.2];
-    let qd = [0.5, -0.4, 0.9, 1.2, -0.7, 2.0];
-    let g = nalgebra::Vector3::new(0.0, 0.0, -9.81);
-    let tau = nalgebra::DVector::from_column_slice(&[1.0, 20.0, 5.0, 1.0, 0.5, 0.1]);
+    use taskframe::dynamics::snapshot::JointVector;
+    use taskframe::kernel::serial::{Tick, TickModel};
+    let a = artifact("tasks/ur5e_peg.task");
+    let taskframe::model::spec::PlantSpec::Urdf(u) = &a.plant.spec else {
+        panic!("ur5e_peg is a URDF arm")
+    };
+    let arm = u.chain.clone();
+    let q = JointVector::from_fn(|i, _| [0.3, -1.2, 1.0, -0.5, 0.8, 0.2, 0.0][i]);
+    let qd = JointVector::from_fn(|i, _| [0.5, -0.4, 0.9, 1.2, -0.7, 2.0, 0.0][i]);
+    let model = TickModel {
+        masses: (1.05, 0.0),
+        masses_hat: (1.0, 0.0),
+        viscous: JointVector::zeros(),
+        coulomb: JointVector::zeros(),
+        gravity: nalgebra::Vector3::new(0.0, 0.0, -9.81),
+    };
     c.bench_function("dynamics/ur5e_tick", |b| {
         b.iter(|| {
-            let q = black_box(&q);
-            let qd = black_box(&qd);
-            let k = arm.kinematics(q);
-            let tip = &k.poses.tip;
-            let j = arm.jacobian_at(&k);
-            let a = arm.jdot_qd_at(&k, qd);
-            let h = arm.mass_matrix_at(&k);
-            let bias = arm.bias_at(&k, qd, &g);
-            let chol = h.cholesky().unwrap();
-            let mobility = &j * chol.solve(&j.transpose());
-            let qdd = chol.solve(&(&tau - bias));
-            (tip.1.x, a[0], mobility[(0, 0)], qdd[0])
+            let t = Tick::at(&arm, black_box(&q), black_box(&qd), &model).unwrap();
+            t.mobility[(0, 0)] + t.mobility_hat[(2, 2)]
+        })
+    });
+    let insert = a.phases.iter().find(|p| p.name == "insert").unwrap();
+    let mut ctl = control::Controller::new(insert).unwrap();
+    let twist = Vector6::new(0.0, 0.0, -0.005, 0.0, 0.0, 0.0);
+    let wrench = Vector6::new(0.3, -0.2, 1.0, 0.01, 0.0, 0.0);
+    let mut time = 0.0;
+    c.bench_function("dynamics/ur5e_tick_with_controller", |b| {
+        b.iter(|| {
+            time += 1e-3;
+            let mut t = Tick::at(&arm, black_box(&q), black_box(&qd), &model).unwrap();
+            let m = control::Model {
+                mass: 20.0,
+                inertia: [1e-3; 3],
+                k_hat: 4e7,
+                beta: 3.0,
+                beta_m: 1.5,
+                delta_k: 1.0,
+                tip_mobility: Some(t.mobility_hat.fixed_view::<3, 3>(0, 0).into_owned()),
+                wrist_compliance: None,
+            };
+            let cmd = ctl.command(black_box(time), 1e-3, &twist, &wrench, &m);
+            let tau = t.end_effector_torque(&cmd.accel, &cmd.force, cmd.force_only, None);
+            t.set_torque(tau);
+            t.accel(black_box(&wrench)).0[1]
         })
     });
 }

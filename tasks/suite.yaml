@@ -38,3 +38,16 @@ cases:
   - task: ../tests/negative/door_straight_pull.task
     label: negative controls
     expect: { fail: abort }
+
+  # a UR5e pressing 350 N 0.61 m in front of its shoulder: wrist 1 (28 N·m)
+  # and the shoulder lift (150 N·m) cannot hold it (TF0504); simulated, wrist
+  # 1 saturates and gives way at about 300 N
+  - task: ../tests/negative/ur5e_heavy_press.task
+    label: negative controls
+    expect: { fail: expectation "final fz > 345 N" }
+
+  # the Panda's screw at 0.5 rev/s: joint 7 turns the bit past its 2.61 rad/s
+  # limit, and the robot's protective stop ends the drive
+  - task: ../tests/negative/panda_screw_too_fast.task
+    label: negative controls
+    expect: { fail: protective_stop }

@@ -14,7 +14,7 @@ fn lint_examples_exits_zero() {
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "13 files checked: 0 errors, 1 warning",
+            "16 files checked: 0 errors, 1 warning",
         ));
 }
 

@@ -56,6 +56,8 @@ pub(super) struct Checked {
     /// key → (estimate, ratio bounds estimate/true)
     pub(super) estimates: BTreeMap<String, Estimate>,
     pub(super) curves: BTreeMap<String, Formula>,
+    /// key → text and where it was written (a file, a link's name).
+    pub(super) texts: BTreeMap<String, (String, Span)>,
     pub(super) blocks: BTreeMap<String, Checked>,
 }
 
@@ -209,11 +211,68 @@ fn values(pr: &ast::Prop, exprs: &[Expr], spec: &Spec, ev: &mut Eval) -> Option<
             }
             Some(out)
         }
-        Curve => None,
+        Curve | Text => None,
+        List(d) => {
+            if exprs.len() != 1 {
+                ev.diags.push(
+                    Diagnostic::new(
+                        rules::DIMENSION,
+                        span,
+                        format!(
+                            "`{}` takes one list, found {} values",
+                            spec.key,
+                            exprs.len()
+                        ),
+                    )
+                    .help(format!(
+                        "write `{} [… , …]` with one unit after the bracket",
+                        spec.key
+                    )),
+                );
+                return None;
+            }
+            ev.list(&exprs[0], d, spec.key)
+        }
+    }
+}
+
+/// A text property: one string, or one bare name.
+fn text(pr: &ast::Prop, spec: &Spec, out: &mut Checked, ev: &mut Eval) {
+    let value = match pr.values.as_slice() {
+        [e] => match &e.kind {
+            ExprKind::Text(t) => Some((t.clone(), e.span)),
+            ExprKind::Path(names) => Some((
+                names
+                    .iter()
+                    .map(|n| n.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join("."),
+                e.span,
+            )),
+            _ => None,
+        },
+        _ => None,
+    };
+    match value {
+        Some(v) => {
+            out.params.spans.insert(spec.key.to_string(), pr.span);
+            out.texts.insert(spec.key.to_string(), v);
+        }
+        None => ev.diags.push(
+            Diagnostic::new(
+                rules::DIMENSION,
+                pr.span,
+                format!("`{}` takes a name or a string", spec.key),
+            )
+            .help(format!("write `{} \"…\"`: {}", spec.key, spec.doc)),
+        ),
     }
 }
 
 fn prop(pr: &ast::Prop, spec: &Spec, out: &mut Checked, ev: &mut Eval) {
+    if let Text = spec.shape {
+        return text(pr, spec, out, ev);
+    }
     if let Curve = spec.shape {
         if let Some(f) = pr.values.first().and_then(|e| formula(e, ev)) {
             out.curves.insert(spec.key.to_string(), f);

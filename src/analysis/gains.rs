@@ -139,6 +139,13 @@ pub(super) fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, inertia_hat: [f64; 6]) -
 /// translations, the inertia estimate on rotations. For the two-link arm, the
 /// total estimated link mass and m̂·l² about the shoulder.
 pub(super) fn inertia_estimate(p: &Plant) -> [f64; 6] {
+    if let PlantSpec::Urdf(u) = &p.spec {
+        // the lightest estimated effective mass and inertia at the start
+        use crate::kernel::serial;
+        let (m, i) = serial::mobility(u, &u.start, serial::Which::Estimated)
+            .map_or((p.mass().estimate, 1.0), |w| serial::lightest(&w));
+        return [m, m, m, i, i, i];
+    }
     let m = p.mass().estimate;
     let rot = match &p.spec {
         PlantSpec::Cartesian(c) => c.inertia_estimate,
@@ -146,6 +153,7 @@ pub(super) fn inertia_estimate(p: &Plant) -> [f64; 6] {
             let l: f64 = a.link_lengths.iter().sum();
             [m * l * l; 3]
         }
+        PlantSpec::Urdf(_) => unreachable!("returned above"),
     };
     [m, m, m, rot[0], rot[1], rot[2]]
 }

@@ -35,10 +35,11 @@ pub(super) fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
             schema::MODEL_TWO_LINK,
             schema::LIMITS_TWO_LINK,
         ),
+        "urdf" => (schema::URDF, schema::MODEL_URDF, schema::LIMITS_URDF),
         other => {
             let span = d.name.as_ref().map(|n| n.span).unwrap_or(d.kind_span);
-            let help = did_you_mean(other, ["cartesian", "two_link"], || {
-                "plants: `cartesian` (6-DOF rigid body) and `two_link` (planar arm of Fig. 7-3)"
+            let help = did_you_mean(other, ["cartesian", "two_link", "urdf"], || {
+                "plants: `cartesian` (6-DOF rigid body), `two_link` (planar arm of Fig. 7-3) and `urdf` (a serial arm from its description)"
                     .into()
             });
             ctx.diags.push(
@@ -70,6 +71,8 @@ pub(super) fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
                 .and_then(|m| m.params.vec3("inertia"))
                 .unwrap_or(inertia),
         })
+    } else if kind_name == "urdf" {
+        PlantSpec::Urdf(Box::new(urdf(ctx, &c, model, lim, d.span)?))
     } else {
         let link_masses = c.params.vec2("link_masses")?;
         PlantSpec::TwoLink(TwoLinkSpec {
@@ -95,7 +98,7 @@ pub(super) fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
     // end-effector torque limit
     let torque = match spec {
         PlantSpec::Cartesian(_) => lim.and_then(|l| spanned(l, "torque")),
-        PlantSpec::TwoLink(_) => None,
+        PlantSpec::TwoLink(_) | PlantSpec::Urdf(_) => None,
     };
     Some(Plant {
         spec,
@@ -104,6 +107,199 @@ pub(super) fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
             torque,
         },
         span: d.span,
+    })
+}
+
+/// `plant urdf`: the description read relative to the task file, the chain
+/// from `base` to `tip`, the start angles (one per moving joint) and the
+/// model's deviations. An unreadable or malformed description, or a link it
+/// lacks, is a TF0302 on the property that names it.
+fn urdf(
+    ctx: &mut Ctx,
+    c: &Checked,
+    model: Option<&Checked>,
+    lim: Option<&Checked>,
+    decl_span: crate::source::Span,
+) -> Option<UrdfSpec> {
+    let (file, file_span) = c.texts.get("file")?.clone();
+    let (base, base_span) = c.texts.get("base")?.clone();
+    let (tip, tip_span) = c.texts.get("tip")?.clone();
+    let path = std::path::Path::new(&ctx.file.path)
+        .parent()
+        .unwrap_or(std::path::Path::new(""))
+        .join(&file);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) => {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::UNRESOLVED,
+                    file_span,
+                    format!("cannot read the robot description `{}`: {e}", path.display()),
+                )
+                .primary("not readable")
+                .help("the file is found relative to the task file's folder; `robots/` holds UR5e and Panda descriptions"),
+            );
+            return None;
+        }
+    };
+    let chain = match crate::dynamics::urdf::chain(&text, &base, &tip) {
+        Ok(chain) => chain,
+        Err(e) => {
+            // name the property the message is about
+            let span = if e.0.contains(&format!("`{tip}`")) {
+                tip_span
+            } else if e.0.contains(&format!("`{base}`")) {
+                base_span
+            } else {
+                file_span
+            };
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::UNRESOLVED,
+                    span,
+                    format!("`{}` does not give a serial arm: {e}", path.display()),
+                )
+                .help("`base` and `tip` name links of the description, the tip below the base"),
+            );
+            return None;
+        }
+    };
+    let n = chain.dof();
+    if n == 0 || n > crate::dynamics::MAX_DOF {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                tip_span,
+                format!(
+                    "the chain from `{base}` to `{tip}` has {n} moving joints; `plant urdf` simulates 1 to {}",
+                    crate::dynamics::MAX_DOF
+                ),
+            )
+            .help("choose a `tip` below at least one moving joint"),
+        );
+        return None;
+    }
+    if let Some(b) = chain
+        .bodies
+        .iter()
+        .find(|b| b.kind == crate::dynamics::JointKind::Prismatic)
+    {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                file_span,
+                format!("joint `{}` is prismatic: `plant urdf` starts revolute joints only", b.joint),
+            )
+            .help("the dynamics handle prismatic joints, but `start` is a list of angles; use a chain of revolute joints"),
+        );
+        return None;
+    }
+    let start = c.params.get("start")?.to_vec();
+    let start_span = c.params.span("start").unwrap_or(decl_span);
+    if start.len() != n {
+        let names: Vec<&str> = chain.bodies.iter().map(|b| b.joint.as_str()).collect();
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::DIMENSION,
+                start_span,
+                format!(
+                    "`start` has {} angles, but the chain from `{base}` to `{tip}` has {n} joints",
+                    start.len()
+                ),
+            )
+            .help(format!(
+                "one angle per joint, in order: {}",
+                names.join(", ")
+            )),
+        );
+        return None;
+    }
+    for (b, q) in chain.bodies.iter().zip(&start) {
+        if *q < b.limits.lower - 1e-9 || *q > b.limits.upper + 1e-9 {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::OUT_OF_RANGE,
+                    start_span,
+                    format!(
+                        "joint `{}` starts at {} deg, outside its limits [{}, {}] deg",
+                        b.joint,
+                        crate::model::text::fmt_num(q.to_degrees()),
+                        crate::model::text::fmt_num(b.limits.lower.to_degrees()),
+                        crate::model::text::fmt_num(b.limits.upper.to_degrees())
+                    ),
+                )
+                .help("the description's `<limit lower upper>` bound every joint"),
+            );
+            return None;
+        }
+    }
+    let mass_scale = match decls::uncertain("mass_scale", c, model) {
+        Some((u, span)) => {
+            ctx.bounded.push(("mass_scale", u, span));
+            u
+        }
+        None => {
+            let estimate = model.and_then(|m| m.params.scalar("mass_scale"));
+            let bounds = [Some(c), model]
+                .into_iter()
+                .flatten()
+                .find_map(|x| x.estimates.get("mass_scale").and_then(|e| e.bounds));
+            Uncertain {
+                value: 1.0,
+                estimate: estimate.unwrap_or(1.0),
+                ratio_bounds: bounds.unwrap_or([1.0, 1.0]),
+            }
+        }
+    };
+    let payload = c.params.scalar("payload").unwrap_or(0.0);
+    let payload_estimate = model
+        .and_then(|m| m.params.scalar("payload"))
+        .or_else(|| {
+            c.estimates
+                .get("payload")
+                .and_then(|e| e.estimate.as_ref()?.first().copied())
+        })
+        .unwrap_or(payload);
+    let viscous = match c.params.scalar("joint_friction") {
+        Some(d) => vec![d; n],
+        None => chain.bodies.iter().map(|b| b.damping).collect(),
+    };
+    let coulomb = match c.params.scalar("joint_coulomb") {
+        Some(f) => vec![f; n],
+        None => chain.bodies.iter().map(|b| b.friction).collect(),
+    };
+    let joint_torque_limits = match lim.and_then(|l| l.params.get("torque")) {
+        Some(t) if t.len() == n => t.to_vec(),
+        Some(t) => {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::DIMENSION,
+                    lim.and_then(|l| l.params.span("torque"))
+                        .unwrap_or(decl_span),
+                    format!(
+                        "`limits.torque` has {} values, but the arm has {n} joints",
+                        t.len()
+                    ),
+                )
+                .help("one torque limit per joint, from the base"),
+            );
+            return None;
+        }
+        None => chain.bodies.iter().map(|b| b.limits.effort).collect(),
+    };
+    Some(UrdfSpec {
+        file,
+        base,
+        tip,
+        chain,
+        start,
+        mass_scale,
+        payload,
+        payload_estimate,
+        viscous,
+        coulomb,
+        joint_torque_limits,
     })
 }
 

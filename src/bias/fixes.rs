@@ -147,16 +147,30 @@ impl Knob {
                 n(x)
             ),
             Knob::JointTorque(j) => format!(
-                "raise the {} joint's torque limit (`limits {{ torque }}`) to at least {} N*m",
-                super::report::joint_name(j),
+                "raise {}'s torque limit (`limits {{ torque }}`) to at least {} N*m",
+                inp.joint_torques
+                    .iter()
+                    .find(|t| t.joint == j)
+                    .map_or("the joint", |t| t.name.as_str()),
                 n(x)
             ),
         }
     }
 }
 
-/// The knob value at which `inp` becomes feasible, if one exists.
+/// The knob value at which `inp` becomes feasible, if one exists, moving the
+/// knob the way it helps ([`Knob::raise`]); an exact value that finds
+/// nothing that way is tried the other way too (a force above a joint's or
+/// the plant's limit is lowered, one below a minimum bias raised).
 fn threshold(inp: &Inputs, knob: Knob) -> Option<f64> {
+    let raise = knob.raise(inp);
+    threshold_towards(inp, knob, raise).or_else(|| match knob {
+        Knob::Exact(_) => threshold_towards(inp, knob, !raise),
+        _ => None,
+    })
+}
+
+fn threshold_towards(inp: &Inputs, knob: Knob, raise: bool) -> Option<f64> {
     let cur = knob.get(inp);
     let at = |x: f64| {
         let mut t = inp.clone();
@@ -164,7 +178,7 @@ fn threshold(inp: &Inputs, knob: Knob) -> Option<f64> {
         t.feasible()
     };
     let (mut bad, mut good);
-    if knob.raise(inp) {
+    if raise {
         bad = cur;
         let mut step = cur.abs().max(1.0);
         good = cur + step;
@@ -176,6 +190,25 @@ fn threshold(inp: &Inputs, knob: Knob) -> Option<f64> {
             if tries > 40 {
                 return None;
             }
+        }
+    } else if let Knob::Exact(_) = knob {
+        // down from the value in growing steps, not below zero (an exact
+        // force keeps its sign): the first feasible value found, then bisect
+        bad = cur;
+        let mut step = cur.abs().max(1e-3) / 64.0;
+        loop {
+            good = cur - step;
+            if good.abs() < 1e-12 || good.signum() != cur.signum() {
+                good = 0.0;
+                if !at(good) {
+                    return None;
+                }
+                break;
+            }
+            if at(good) {
+                break;
+            }
+            step *= 2.0;
         }
     } else {
         bad = cur;

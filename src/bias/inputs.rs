@@ -143,9 +143,11 @@ pub(super) struct CamOut {
 /// takes g(q) with the true masses), and the joint's limit.
 #[derive(Clone, Debug)]
 pub(super) struct JointTorque {
-    /// 0 the shoulder, 1 the elbow.
+    /// The joint's index from the base (two-link: 0 the shoulder, 1 the
+    /// elbow) and how a message names it.
     pub(super) joint: usize,
-    pub(super) configuration: [f64; 2],
+    pub(super) name: String,
+    pub(super) configuration: Vec<f64>,
     pub(super) a: [f64; 6],
     pub(super) g: f64,
     pub(super) limit: f64,
@@ -291,46 +293,83 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
     }
 }
 
-/// The two-link arm's joint torques at the configurations the phase can
-/// visit ([`crate::kernel::two_link::configurations`]), for the joints with a
-/// finite limit. At equilibrium H q̈ + … = τ + Jᵀ F_xy + [t_z, t_z] − g(q) = 0
-/// (a torque about z at the tip loads both joints), so the torque that holds
-/// the environment's wrench (F, t) is τ = g(q) − Jᵀ F_xy − t_z.
-fn joint_torques(task: &CheckedTask, p: &Phase, configurations: &[[f64; 2]]) -> Vec<JointTorque> {
+/// An arm's joint torques at the configurations the phase can visit
+/// ([`arm_configurations`]), for the joints with a finite limit. At
+/// equilibrium H q̈ + … = τ + Jᵀ w − g(q) = 0 with w the environment's wrench
+/// at the tip, so the torque that holds w is τ = g(q) − Jᵀ w, g with the true
+/// masses. The two-link arm's J is the planar one of its tip's (x, y) and a
+/// torque about z loads both joints; a URDF arm's J is its geometric
+/// Jacobian ([`crate::kernel::serial`]).
+fn joint_torques(task: &CheckedTask, p: &Phase, configurations: &[Vec<f64>]) -> Vec<JointTorque> {
     use crate::kernel::two_link as arm;
-    let PlantSpec::TwoLink(spec) = &task.plant.spec else {
-        return Vec::new();
-    };
-    if spec.joint_torque_limits.iter().all(|t| !t.is_finite()) {
-        return Vec::new();
-    }
     let r = frame_rotation(&task.frames[p.frame.0]);
-    let gravity = nalgebra::Vector2::new(task.world.gravity[0], task.world.gravity[1]);
     let mut out = Vec::new();
-    for &q in configurations {
-        let t = arm::Trig::of(q);
-        let j = arm::jacobian(spec.link_lengths, &t);
-        let g = arm::gravity_torques(spec.link_lengths, spec.link_masses, &t, &gravity);
-        for (i, limit) in spec.joint_torque_limits.iter().enumerate() {
-            if !limit.is_finite() {
-                continue;
-            }
-            // −(Jᵀ)_i · (R f)_xy − (R t)_z, as coefficients on the frame wrench
-            let a = std::array::from_fn(|k| {
-                if k < 3 {
-                    -(j[(0, i)] * r[(0, k)] + j[(1, i)] * r[(1, k)])
-                } else {
-                    -r[(2, k - 3)]
+    match &task.plant.spec {
+        PlantSpec::TwoLink(spec) => {
+            let gravity = nalgebra::Vector2::new(task.world.gravity[0], task.world.gravity[1]);
+            for q in configurations {
+                let Ok(q) = <[f64; 2]>::try_from(q.as_slice()) else {
+                    continue;
+                };
+                let t = arm::Trig::of(q);
+                let j = arm::jacobian(spec.link_lengths, &t);
+                let g = arm::gravity_torques(spec.link_lengths, spec.link_masses, &t, &gravity);
+                for (i, limit) in spec.joint_torque_limits.iter().enumerate() {
+                    if !limit.is_finite() {
+                        continue;
+                    }
+                    // −(Jᵀ)_i · (R f)_xy − (R t)_z, as coefficients on the frame wrench
+                    let a = std::array::from_fn(|k| {
+                        if k < 3 {
+                            -(j[(0, i)] * r[(0, k)] + j[(1, i)] * r[(1, k)])
+                        } else {
+                            -r[(2, k - 3)]
+                        }
+                    });
+                    out.push(JointTorque {
+                        joint: i,
+                        name: format!("the {} joint", ["shoulder", "elbow"][i]),
+                        configuration: q.to_vec(),
+                        a,
+                        g: g[i],
+                        limit: *limit,
+                    });
                 }
-            });
-            out.push(JointTorque {
-                joint: i,
-                configuration: q,
-                a,
-                g: g[i],
-                limit: *limit,
-            });
+            }
         }
+        PlantSpec::Urdf(spec) => {
+            use crate::kernel::serial;
+            let gw = nalgebra::Vector3::from(task.world.gravity);
+            let (scale, payload) = serial::masses(spec, serial::Which::True);
+            for q in configurations {
+                let zero = vec![0.0; q.len()];
+                let Some(snap) = serial::snapshot(spec, q, &zero, &gw) else {
+                    continue;
+                };
+                let g = serial::gravity(&snap, scale, payload, &gw);
+                for (i, limit) in spec.joint_torque_limits.iter().enumerate() {
+                    if !limit.is_finite() {
+                        continue;
+                    }
+                    // −J_iᵀ · [R f; R t], as coefficients on the frame wrench
+                    let a = std::array::from_fn(|k| {
+                        let (off, col) = if k < 3 { (0, k) } else { (3, k - 3) };
+                        -(0..3)
+                            .map(|row| snap.jacobian[(off + row, i)] * r[(row, col)])
+                            .sum::<f64>()
+                    });
+                    out.push(JointTorque {
+                        joint: i,
+                        name: format!("joint `{}`", spec.chain.bodies[i].joint),
+                        configuration: q.clone(),
+                        a,
+                        g: g[i],
+                        limit: *limit,
+                    });
+                }
+            }
+        }
+        PlantSpec::Cartesian(_) => {}
     }
     out
 }
@@ -438,15 +477,12 @@ fn motions(p: &Phase) -> Vec<Motion> {
 }
 
 /// The controller's mass along a force direction `d` (compliance frame):
-/// the body's m̂, or on the two-link arm the least estimated effective mass
+/// the body's m̂, or on an arm the least estimated effective mass
 /// 1/(dᵀΛ̂⁻¹d) over the configurations the phase can visit (the bounds of
 /// (7-43) and 7.4.2 fall with m̂, so the lightest is the conservative one).
-fn mass_along(task: &CheckedTask, p: &Phase, configurations: &[[f64; 2]], d: [f64; 3]) -> f64 {
+fn mass_along(task: &CheckedTask, p: &Phase, configurations: &[Vec<f64>], d: [f64; 3]) -> f64 {
     let estimate = task.plant.mass().estimate;
-    let PlantSpec::TwoLink(arm) = &task.plant.spec else {
-        return estimate;
-    };
-    if d.iter().all(|c| *c == 0.0) {
+    if d.iter().all(|c| *c == 0.0) || matches!(task.plant.spec, PlantSpec::Cartesian(_)) {
         return estimate;
     }
     let frame = &task.frames[p.frame.0].rotation;
@@ -455,30 +491,48 @@ fn mass_along(task: &CheckedTask, p: &Phase, configurations: &[[f64; 2]], d: [f6
     let w = w.map(|c| c / n);
     let least = configurations
         .iter()
-        .map(|q| {
-            crate::kernel::two_link::effective_mass(
-                arm.link_lengths,
-                arm.link_masses_estimate,
-                *q,
+        .map(|q| match &task.plant.spec {
+            PlantSpec::TwoLink(arm) => {
+                <[f64; 2]>::try_from(q.as_slice()).map_or(f64::INFINITY, |q| {
+                    crate::kernel::two_link::effective_mass(
+                        arm.link_lengths,
+                        arm.link_masses_estimate,
+                        q,
+                        w,
+                    )
+                })
+            }
+            PlantSpec::Urdf(arm) => crate::kernel::serial::effective_mass(
+                arm,
+                q,
                 w,
-            )
+                crate::kernel::serial::Which::Estimated,
+            ),
+            PlantSpec::Cartesian(_) => estimate,
         })
         .fold(f64::INFINITY, f64::min);
     if least.is_finite() { least } else { estimate }
 }
 
-/// The arm configurations a phase can visit (none for a free body).
-fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<[f64; 2]> {
-    match (&task.plant.spec, task.tools.first()) {
-        (PlantSpec::TwoLink(arm), Some(tool)) => crate::kernel::two_link::configurations(
-            arm,
-            tool.start,
-            &task.frames[p.frame.0].rotation,
-            &p.motion,
-            &p.paths,
-            p.timeout.as_ref().map_or(0.0, |t| t.after),
+/// The arm configurations a phase can visit (none for a free body): the
+/// declared start and the planned path's.
+fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<Vec<f64>> {
+    let Some(tool) = task.tools.first() else {
+        return Vec::new();
+    };
+    let rotation = &task.frames[p.frame.0].rotation;
+    let timeout = p.timeout.as_ref().map_or(0.0, |t| t.after);
+    match &task.plant.spec {
+        PlantSpec::TwoLink(arm) => crate::kernel::two_link::configurations(
+            arm, tool.start, rotation, &p.motion, &p.paths, timeout,
+        )
+        .into_iter()
+        .map(|q| q.to_vec())
+        .collect(),
+        PlantSpec::Urdf(arm) => crate::kernel::serial::configurations(
+            arm, tool.start, rotation, &p.motion, &p.paths, timeout,
         ),
-        _ => Vec::new(),
+        PlantSpec::Cartesian(_) => Vec::new(),
     }
 }
 
@@ -489,7 +543,7 @@ fn unilateral(
     p: &Phase,
     vars: &[Var],
     lambda: f64,
-    configurations: &[[f64; 2]],
+    configurations: &[Vec<f64>],
 ) -> Vec<Unilateral> {
     let g = &p.gains;
     let mass = task.plant.mass();

@@ -173,10 +173,6 @@ fn unit_of(v: &Var) -> &'static str {
 }
 
 /// The two-link arm's joints by index.
-pub(super) fn joint_name(i: usize) -> &'static str {
-    ["shoulder", "elbow"].get(i).copied().unwrap_or("arm")
-}
-
 /// The constrained quantity of a constraint at y, and its limit.
 fn evaluate(inp: &Inputs, c: &Con, y: &[f64]) -> (f64, f64) {
     let lin = |row: &[f64]| row.iter().zip(y).map(|(a, x)| a * x).sum::<f64>();
@@ -314,12 +310,16 @@ pub(super) fn describe(inp: &Inputs, c: &Con) -> String {
                 .filter(|(k, _)| k.abs() > 1e-12)
                 .map(|(k, v)| format!("{} N·m per {} of `{}`", n(k.abs()), unit_of(v), var_name(v)))
                 .collect();
+            let q: Vec<String> = jt
+                .configuration
+                .iter()
+                .map(|x| format!("{}°", n(x.to_degrees())))
+                .collect();
             format!(
-                "the {} joint's torque limit is {} N·m, and at q = ({}°, {}°) holding the bias takes {}{}",
-                joint_name(jt.joint),
+                "{}'s torque limit is {} N·m, and at q = ({}) holding the bias takes {}{}",
+                jt.name,
                 n(jt.limit),
-                n(jt.configuration[0].to_degrees()),
-                n(jt.configuration[1].to_degrees()),
+                q.join(", "),
                 per.join(", "),
                 if jt.g.abs() > 1e-12 {
                     format!(" plus {} N·m of gravity", n(jt.g))

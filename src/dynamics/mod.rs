@@ -17,15 +17,20 @@
 //! §5.3). The Jacobian and J̇q̇ are the tip point's, world axes, rows
 //! [v; ω] (linear first, as the compliance frame's twists).
 
+pub mod snapshot;
 pub mod urdf;
+
+pub use snapshot::{MAX_DOF, Snapshot};
 
 #[cfg(test)]
 mod tests;
 
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Unit, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3, Vector6};
+use serde::{Deserialize, Serialize};
 
 /// How a joint moves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum JointKind {
     /// About its axis (URDF `revolute`, or `continuous` without position limits).
     Revolute,
@@ -35,17 +40,53 @@ pub enum JointKind {
 
 /// A joint's limits, as URDF `<limit>` declares them: position \[rad or m\]
 /// (infinite for a continuous joint), velocity [rad/s or m/s], effort [N·m or N].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointLimits {
+    #[serde(with = "unbounded")]
     pub lower: f64,
+    #[serde(with = "unbounded")]
     pub upper: f64,
+    #[serde(with = "unbounded")]
     pub velocity: f64,
+    #[serde(with = "unbounded")]
     pub effort: f64,
+}
+
+/// A limit that may be infinite, written `null` (JSON has no infinity) with
+/// its sign kept: `null` reads back as +∞, `"-inf"` as −∞.
+mod unbounded {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(untagged)]
+    enum Bound {
+        Finite(f64),
+        Text(String),
+    }
+
+    pub(super) fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        match *v {
+            x if x.is_finite() => s.serialize_f64(x),
+            x if x < 0.0 => s.serialize_str("-inf"),
+            _ => s.serialize_none(),
+        }
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Option::<Bound>::deserialize(d)? {
+            None => Ok(f64::INFINITY),
+            Some(Bound::Finite(x)) => Ok(x),
+            Some(Bound::Text(t)) if t == "-inf" => Ok(f64::NEG_INFINITY),
+            Some(Bound::Text(t)) => Err(serde::de::Error::custom(format!(
+                "a joint limit is a number, null (+∞) or \"-inf\", not \"{t}\""
+            ))),
+        }
+    }
 }
 
 /// One moving joint and the rigid body it carries (with every link fixed
 /// to it merged in).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Body {
     /// The joint's name (URDF).
     pub joint: String,
@@ -68,7 +109,7 @@ pub struct Body {
 }
 
 /// A serial chain from a base fixed in the world to a tip.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Chain {
     pub bodies: Vec<Body>,
     /// The tip's frame in the last body's frame (the fixed joints after the
@@ -156,6 +197,25 @@ impl Link {
     }
 }
 
+/// The rotation by `angle` about the unit `axis` (Rodrigues:
+/// R = 1 + sin θ [a]× + (1 − cos θ)(a aᵀ − 1)).
+fn turn(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    let t = 1.0 - c;
+    Matrix3::new(
+        c + t * x * x,
+        t * x * y - s * z,
+        t * x * z + s * y,
+        t * x * y + s * z,
+        c + t * y * y,
+        t * y * z - s * x,
+        t * x * z - s * y,
+        t * y * z + s * x,
+        c + t * z * z,
+    )
+}
+
 /// The spatial motion vector s q̇ of a joint: (s, 0) revolute, (0, s) prismatic.
 fn subspace(b: &Body, rate: f64) -> (Vector3<f64>, Vector3<f64>) {
     match b.kind {
@@ -219,13 +279,10 @@ impl Chain {
     fn link(&self, i: usize, q: f64) -> Link {
         let b = &self.bodies[i];
         match b.kind {
-            JointKind::Revolute => {
-                let turn = Rotation3::from_axis_angle(&Unit::new_unchecked(b.axis), q);
-                Link {
-                    e: (b.rotation * turn.matrix()).transpose(),
-                    r: b.translation,
-                }
-            }
+            JointKind::Revolute => Link {
+                e: (b.rotation * turn(&b.axis, q)).transpose(),
+                r: b.translation,
+            },
             JointKind::Prismatic => Link {
                 e: b.rotation.transpose(),
                 r: b.translation + b.rotation * b.axis * q,

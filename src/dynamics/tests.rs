@@ -691,3 +691,64 @@ mod panda {
         }
     }
 }
+
+#[test]
+fn the_snapshot_is_the_separate_algorithms_at_one_state() {
+    const PANDA: &str = include_str!("../../robots/panda.urdf");
+    let panda = chain(PANDA, "panda_link0", "panda_link8").unwrap();
+    for c in [ur5e(), panda] {
+        let n = c.dof();
+        for (q, qd) in configurations(n, 6)
+            .iter()
+            .zip(configurations(n, 7).iter().skip(1))
+        {
+            let s = c.snapshot(q, qd, &g()).unwrap();
+            assert_eq!(s.n, n);
+            let (r, p) = c.tip(q);
+            assert!((s.tip.0 - r).abs().max() < 1e-13 && (s.tip.1 - p).norm() < 1e-13);
+            let j = c.jacobian(q);
+            let h = c.mass_matrix(q);
+            let b = c.bias(q, qd, &g());
+            let gq = c.rnea(q, &vec![0.0; n], &vec![0.0; n], &g(), None);
+            let jd = c.jdot_qd(q, qd);
+            for i in 0..6 {
+                for k in 0..super::MAX_DOF {
+                    let want = if k < n { j[(i, k)] } else { 0.0 };
+                    assert!((s.jacobian[(i, k)] - want).abs() < 1e-12, "J {i},{k}");
+                }
+            }
+            for i in 0..super::MAX_DOF {
+                for k in 0..super::MAX_DOF {
+                    let want = match (i < n, k < n) {
+                        (true, true) => h[(i, k)],
+                        _ => f64::from(u8::from(i == k)),
+                    };
+                    assert!((s.mass[(i, k)] - want).abs() < 1e-11, "H {i},{k}");
+                }
+                let (bw, gw) = if i < n { (b[i], gq[i]) } else { (0.0, 0.0) };
+                assert!(
+                    (s.bias[i] - bw).abs() < 1e-10,
+                    "bias {i}: {} {bw}",
+                    s.bias[i]
+                );
+                assert!(
+                    (s.gravity[i] - gw).abs() < 1e-10,
+                    "g {i}: {} {gw}",
+                    s.gravity[i]
+                );
+            }
+            assert!((s.jdot_qd - jd).norm() < 1e-10, "{} {}", s.jdot_qd, jd);
+        }
+    }
+}
+
+#[test]
+fn a_chain_serializes_and_reads_back_with_its_unbounded_limits() {
+    let mut c = ur5e();
+    c.bodies[0].limits.lower = f64::NEG_INFINITY;
+    c.bodies[0].limits.upper = f64::INFINITY;
+    let text = serde_json::to_string(&c).unwrap();
+    let back: Chain = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, c);
+    assert!(serde_json::from_str::<Chain>(&text.replacen("\"-inf\"", "\"-infinity\"", 1)).is_err());
+}

@@ -19,7 +19,8 @@
 //! coupled constraint (the screw) R is a general invertible transform with
 //! R⁻¹ ≠ Rᵀ, as the chapter notes under Fig. 7-8.
 
-use nalgebra::{Matrix3, Matrix6, Vector6};
+use crate::model::task::{ConstraintRow, Path, Segment};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// Relative tolerance for rank decisions.
 pub(crate) const TOL: f64 = 1e-9;
@@ -242,6 +243,75 @@ pub(crate) fn projections(
     let traject = r_inv * s * r;
     let force = r.transpose() * (Matrix6::identity() - s) * r_inv.transpose();
     (traject, force)
+}
+
+/// The world points the tip is planned through in a phase:
+/// from `start_tip`, the commanded velocity (the motion rows solved for the
+/// twist, natural rows at zero, each row's constant or ramp integrated in
+/// time) over `duration` (the phase's timeout), sampled at
+/// [`super::two_link::SWEEP_POINTS`] instants; then its paths' vertices (paths are offsets
+/// from the start in a plane of the frame). Each point with the time it is
+/// reached (paths: the duration). Every phase is placed at `start_tip`: where
+/// a phase begins after a guard fires is not known before the run.
+pub(crate) fn tip_sweep(
+    start_tip: [f64; 3],
+    rotation: &[[f64; 3]; 3],
+    motion: &[ConstraintRow],
+    paths: &[Path],
+    duration: f64,
+) -> Vec<(f64, Vector3<f64>)> {
+    let r = Matrix3::from_fn(|i, j| rotation[j][i]);
+    let start = Vector3::from(start_tip);
+    let at = |offset_frame: Vector3<f64>| start + r * offset_frame;
+    let mut out = vec![(0.0, start)];
+    if let Some(inverse) = motion_inverse(motion)
+        && duration.is_finite()
+        && duration > 0.0
+    {
+        // trapezoidal integration of the rows' setpoints, 8 steps per sample
+        const STEPS: usize = 8 * (super::two_link::SWEEP_POINTS - 1);
+        let h = duration / STEPS as f64;
+        let velocity = |t: f64| -> Vector3<f64> {
+            let b = Vector6::from_fn(|i, _| setpoint_at(&motion[i], t));
+            let twist = inverse * b;
+            Vector3::new(twist[0], twist[1], twist[2])
+        };
+        let mut x = Vector3::zeros();
+        let mut v0 = velocity(0.0);
+        for k in 1..=STEPS {
+            let v1 = velocity(k as f64 * h);
+            x += (v0 + v1) * (0.5 * h);
+            v0 = v1;
+            if k % 8 == 0 && x != Vector3::zeros() {
+                out.push((k as f64 * h, at(x)));
+            }
+        }
+    }
+    for p in paths {
+        for s in &p.segments {
+            let points = match s {
+                Segment::Line { from, to } => vec![*from, *to],
+                Segment::Arc {
+                    center,
+                    radius,
+                    from_angle,
+                    to_angle,
+                } => (0..=4)
+                    .map(|k| {
+                        let a = from_angle + (to_angle - from_angle) * k as f64 / 4.0;
+                        [center[0] + radius * a.cos(), center[1] + radius * a.sin()]
+                    })
+                    .collect(),
+            };
+            for pt in points {
+                let mut o = Vector3::zeros();
+                o[p.axes[0]] = pt[0];
+                o[p.axes[1]] = pt[1];
+                out.push((duration, at(o)));
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

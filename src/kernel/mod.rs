@@ -5,4 +5,5 @@
 
 pub(crate) mod algebra;
 pub mod force_loop;
+pub mod serial;
 pub mod two_link;

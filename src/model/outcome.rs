@@ -79,6 +79,9 @@ pub enum FailedBy {
     Abort,
     /// An `until … -> fail` guard, or guards that cycle.
     Guard,
+    /// The robot's own protective stop: a joint past its position limit or
+    /// faster than its velocity limit (a `plant urdf` arm).
+    ProtectiveStop,
 }
 
 /// How a run ended.
@@ -131,6 +134,8 @@ pub enum FailReason {
     Timeout,
     /// An abort condition fired.
     Abort,
+    /// The robot's protective stop ended it (a joint past its limits).
+    ProtectiveStop,
     /// This expectation failed (its text, or the text before `during`).
     Expectation(String),
 }
@@ -155,6 +160,7 @@ impl std::fmt::Display for Expected {
             Expected::Fail(Some(FailReason::Diverged)) => write!(f, "fail: diverged"),
             Expected::Fail(Some(FailReason::Timeout)) => write!(f, "fail: timeout"),
             Expected::Fail(Some(FailReason::Abort)) => write!(f, "fail: abort"),
+            Expected::Fail(Some(FailReason::ProtectiveStop)) => write!(f, "fail: protective_stop"),
             Expected::Fail(Some(FailReason::Expectation(t))) => {
                 write!(f, "fail: expectation \"{t}\"")
             }
@@ -190,6 +196,7 @@ impl Expected {
                         Some(FailReason::Diverged) => outcome == Outcome::Diverged,
                         Some(FailReason::Timeout) => by == Some(FailedBy::Timeout),
                         Some(FailReason::Abort) => by == Some(FailedBy::Abort),
+                        Some(FailReason::ProtectiveStop) => by == Some(FailedBy::ProtectiveStop),
                         Some(FailReason::Expectation(text)) => {
                             failed.any(|t| expectation_matches(t, text))
                         }

@@ -115,6 +115,51 @@ pub enum PlantSpec {
     Cartesian(CartesianSpec),
     /// The planar two-link arm of Fig. 7-3.
     TwoLink(TwoLinkSpec),
+    /// A serial arm from a URDF description (UR5e, Panda): end-effector
+    /// control through its dynamics (7-29)–(7-34).
+    Urdf(Box<UrdfSpec>),
+}
+
+/// A serial arm read from a URDF description (`plant urdf`). The description
+/// is the controller's model, as a vendor publishes it; the simulated arm is
+/// it with its link masses scaled by `mass_scale` and a point `payload` at the
+/// tip, each with the controller's estimate and the bound on estimate/true.
+/// Its base is the world's origin; the tool rides the tip link rigidly, with
+/// the orientation the tool declares at the start.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct UrdfSpec {
+    /// The description as written and where it was read from.
+    pub file: String,
+    pub base: String,
+    pub tip: String,
+    /// The chain from `base` to `tip`, as the description gives it.
+    pub chain: crate::dynamics::Chain,
+    /// Joint positions at the start [rad] (one per moving joint).
+    pub start: Vec<f64>,
+    /// True link masses / the description's (typical 0.9–1.1), with the
+    /// controller's estimate and the bound on estimate/true.
+    pub mass_scale: Uncertain,
+    /// Point mass at the tip \[kg\], true and the controller's estimate.
+    pub payload: f64,
+    pub payload_estimate: f64,
+    /// Per joint: viscous [N·m·s/rad] and Coulomb \[N·m\] friction, and the
+    /// torque limit \[N·m\] (`null`: unlimited).
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
+    #[serde(with = "inf_as_null_vec")]
+    pub joint_torque_limits: Vec<f64>,
+}
+
+impl UrdfSpec {
+    /// The true and estimated moving mass \[kg\] (links and payload).
+    pub fn mass(&self) -> Uncertain {
+        let m = self.chain.mass();
+        Uncertain {
+            value: m * self.mass_scale.value + self.payload,
+            estimate: m * self.mass_scale.estimate + self.payload_estimate,
+            ratio_bounds: self.mass_scale.ratio_bounds,
+        }
+    }
 }
 
 /// A rigid body with its reference point at the tool tip, H = diag(m, m, m, I).
@@ -183,6 +228,7 @@ impl Plant {
                 estimate: a.link_masses_estimate.iter().sum(),
                 ratio_bounds: a.mass_ratio_bounds,
             },
+            PlantSpec::Urdf(u) => u.mass(),
         }
     }
 }
@@ -197,6 +243,25 @@ mod inf_as_null_2 {
 
     pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
         Ok(<[Option<f64>; 2]>::deserialize(d)?.map(|x| x.unwrap_or(f64::INFINITY)))
+    }
+}
+
+/// `Vec<f64>` with infinities written `null`.
+mod inf_as_null_vec {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub(super) fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        v.iter()
+            .map(|x| x.is_finite().then_some(*x))
+            .collect::<Vec<_>>()
+            .serialize(s)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?
+            .into_iter()
+            .map(|x| x.unwrap_or(f64::INFINITY))
+            .collect())
     }
 }
 

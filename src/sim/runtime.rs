@@ -213,13 +213,19 @@ impl<'a> Runtime<'a> {
         let tool_body = ToolBody::new(tool, &flange);
         // the robot holds up its own mass as its model has it, and the tool's
         let payload = if tool_body.is_some() { tool.mass } else { 0.0 };
-        let hold_up = -gravity * (task.plant.mass().estimate + payload);
+        // an arm's own weight is in its ĝ(q)
+        let own = match plant {
+            Plant::Rigid { .. } => task.plant.mass().estimate,
+            Plant::Arm { .. } | Plant::Serial(_) => 0.0,
+        };
+        let hold_up = -gravity * (own + payload);
         let mut mech = Mechanism::new(plant, tool_body, envs, gravity);
         let period = 1.0 / task.control.rate_hz;
         let substeps = substeps_for(period, mech.rate()) * opts.refine.max(1);
         let held = Actuation::Wrench(Vector3::zeros(), Vector3::zeros());
         let held = match &mech.plant {
             Plant::Arm { .. } => Actuation::Joints(nalgebra::Vector2::zeros()),
+            Plant::Serial(_) => Actuation::Torques(Default::default()),
             _ => held,
         };
         let last = mech.evaluate(&held);
@@ -271,6 +277,17 @@ impl<'a> Runtime<'a> {
         let p = &self.task.phases[phase.0];
         let mf = &self.frames[phase.0];
         let frame = &self.task.frames[mf.frame.0];
+        if let Plant::Serial(s) = &mut self.mech.plant {
+            // the tick's dynamics, the tip where the joints put it
+            s.refresh();
+            if let Some(reason) = s.limit_violation() {
+                return Ok(Step::Ended(Ending::Failed {
+                    reason: format!("protective stop at t = {t:.4} s: {reason}"),
+                    by: crate::model::outcome::FailedBy::ProtectiveStop,
+                }));
+            }
+            self.last = self.mech.evaluate(&self.held);
+        }
         let tip_now = self.mech.plant.tip();
         let q = tip_now.q;
         let rc = mf.rotation(q, self.q0, &self.mech.envs);
@@ -332,6 +349,11 @@ impl<'a> Runtime<'a> {
             .plant
             .tip_mobility()
             .map(|l| rc.transpose() * l * rc);
+        if let Some(rot) = self.mech.plant.tip_rot_mobility() {
+            // the tip's effective inertia about each frame axis, 1/(eᵀ Λ̂⁻¹ e)
+            let m = rc.transpose() * rot * rc;
+            self.model.inertia = std::array::from_fn(|i| 1.0 / m[(i, i)].max(1e-12));
+        }
         if let Some(c) = &self.wrist_compliance {
             let r = rc.transpose() * q.to_rotation_matrix().into_inner();
             self.model.wrist_compliance = Some(r * c * r.transpose());
@@ -357,10 +379,18 @@ impl<'a> Runtime<'a> {
         sample.contact = self.last.touching;
         sample.tool_position = [tool_tip.x, tool_tip.y, tool_tip.z];
         sample.contacts = contact_points(&self.mech.points, &mut sample.contact_points);
-        if let (Plant::Arm { arm, .. }, Actuation::Joints(tau)) = (&self.mech.plant, &held) {
-            for k in 0..2 {
-                sample.arm[k] = [arm.q[k], arm.qd[k], tau[k]];
+        match (&self.mech.plant, &held) {
+            (Plant::Arm { arm, .. }, Actuation::Joints(tau)) => {
+                for k in 0..2 {
+                    sample.arm[k] = [arm.q[k], arm.qd[k], tau[k]];
+                }
             }
+            (Plant::Serial(s), Actuation::Torques(tau)) => {
+                for k in 0..s.n.min(sample.arm.len()) {
+                    sample.arm[k] = [s.q[k], s.qd[k], tau[k]];
+                }
+            }
+            _ => {}
         }
         let held_on = self.advance(held, &rc, p);
         self.sample.contact &= held_on;
@@ -461,7 +491,8 @@ fn model(task: &CompiledTask) -> Model {
         mass: mass.estimate,
         inertia: match &task.plant.spec {
             PlantSpec::Cartesian(c) => c.inertia_estimate,
-            PlantSpec::TwoLink(_) => [1e-3; 3],
+            // the arms' are their tip's effective inertia, set per tick
+            PlantSpec::TwoLink(_) | PlantSpec::Urdf(_) => [1e-3; 3],
         },
         k_hat: if k_hat > 0.0 { k_hat } else { 1.0 },
         beta: beta_k * mass.gain_margin(),
@@ -488,6 +519,34 @@ fn initial_plant(
                 inertia: Matrix3::from_diagonal(&Vector3::from(c.inertia)),
             },
         }),
+        PlantSpec::Urdf(u) => {
+            let s = plant::Serial::new(
+                std::sync::Arc::new(u.chain.clone()),
+                &u.start,
+                (u.mass_scale.value, u.payload),
+                (u.mass_scale.estimate, u.payload_estimate),
+                &u.viscous,
+                &u.coulomb,
+                &u.joint_torque_limits,
+                gravity,
+                q0,
+            )
+            .ok_or_else(|| {
+                SimError::Unsupported(format!(
+                    "the arm `{}` has no positive-definite inertia at its start",
+                    u.file
+                ))
+            })?;
+            let tip = s.tip.p;
+            let gap = (tip - Vector3::from(tool.start)).norm();
+            if gap > 1e-3 {
+                return Err(SimError::Unsupported(format!(
+                    "the arm's start angles put its tip at ({:.4}, {:.4}, {:.4}) m, but tool `{}` starts at ({:.4}, {:.4}, {:.4}) m",
+                    tip.x, tip.y, tip.z, tool.name, tool.start[0], tool.start[1], tool.start[2]
+                )));
+            }
+            Ok(Plant::Serial(Box::new(s)))
+        }
         PlantSpec::TwoLink(a) => {
             let q = a.start_angles;
             let base = a.base;

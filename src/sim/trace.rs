@@ -96,8 +96,9 @@ pub fn columns(task: &CompiledTask) -> Columns {
 
 /// How many joints the task's arm has (0 for the Cartesian body).
 pub(super) fn arm_joints(task: &CompiledTask) -> usize {
-    match task.plant.spec {
+    match &task.plant.spec {
         crate::model::artifact::PlantSpec::TwoLink(_) => 2,
+        crate::model::artifact::PlantSpec::Urdf(u) => u.chain.dof(),
         crate::model::artifact::PlantSpec::Cartesian(_) => 0,
     }
 }

@@ -334,6 +334,8 @@ pub enum ExprKind {
         base: Box<Expr>,
         exp: Box<Expr>,
     },
+    /// `"robots/ur5e.urdf"`: a string, where a property takes text (a file).
+    Text(String),
 }
 
 impl Expr {

@@ -56,12 +56,15 @@ pub(super) fn ident(p: P) -> Ident {
 }
 
 fn string(p: P) -> StrLit {
-    let raw = p.as_str();
-    let value = raw[1..raw.len() - 1].replace("\\\"", "\"");
     StrLit {
-        value,
+        value: string_value(p.as_str()),
         span: span(&p),
     }
+}
+
+/// A string literal's text without its quotes, `\"` unescaped.
+pub(super) fn string_value(raw: &str) -> String {
+    raw[1..raw.len() - 1].replace("\\\"", "\"")
 }
 
 pub(super) fn task(p: P) -> Task {

@@ -123,6 +123,10 @@ fn primary(p: P) -> Expr {
                 },
             }
         }
+        Rule::string => Expr {
+            kind: ExprKind::Text(super::build::string_value(p.as_str())),
+            span: s,
+        },
         r => unreachable!("expression rule {r:?}"),
     }
 }

@@ -202,7 +202,7 @@ fn bad(ctx: &mut Ctx, span: Span, message: &str, help: &str) {
 fn mentions_var(e: &Expr) -> bool {
     match &e.kind {
         ExprKind::Path(p) => p.len() == 1 && axis_var(&p[0].name).is_some(),
-        ExprKind::Number { .. } => false,
+        ExprKind::Number { .. } | ExprKind::Text(_) => false,
         ExprKind::Vector { items, .. } => items.iter().any(mentions_var),
         ExprKind::Call { args, .. } => args.iter().any(mentions_var),
         ExprKind::Abs(x) | ExprKind::Neg(x) => mentions_var(x),

@@ -210,6 +210,26 @@ impl Eval<'_> {
     }
 
     /// Evaluate a list of `n` scalars (or a scalar 0, broadcast) of one dimension.
+    /// A list of any length of one dimension (`[0, -90, 90] deg`).
+    pub(super) fn list(&mut self, e: &Expr, want: Dim, what: &str) -> Option<Vec<f64>> {
+        let v = self.constant(e)?;
+        let Some((nums, dim)) = v.scalars() else {
+            self.err(
+                rules::DIMENSION,
+                e.span,
+                format!("`{what}` expects a list of numbers of one dimension"),
+                Some("write `[…, …]` with one unit after the bracket".into()),
+            );
+            return None;
+        };
+        let found = dim.unwrap_or(Dim::NONE);
+        if nums.iter().all(|x| *x == 0.0) && dim.is_none() {
+            return Some(nums);
+        }
+        self.check_dim(Quantity::new(1.0, found), want, e.span, what)?;
+        Some(nums)
+    }
+
     pub(super) fn vector(&mut self, e: &Expr, n: usize, want: Dim, what: &str) -> Option<Vec<f64>> {
         let v = self.constant(e)?;
         if let Val::Q(q) = v

@@ -38,6 +38,15 @@ impl Eval<'_> {
             },
             ExprKind::Pow { base, exp } => self.pow(base, exp, e.span)?,
             ExprKind::Call { name, args } => self.call(name, args, e.span)?,
+            ExprKind::Text(_) => {
+                self.err(
+                    rules::DIMENSION,
+                    e.span,
+                    "a string is not a value".into(),
+                    Some("strings name files (`file \"robots/ur5e.urdf\"`); write a number with its unit here".into()),
+                );
+                return None;
+            }
             ExprKind::Bin { op, lhs, rhs } => {
                 let a = self.walk(lhs, allow_vars);
                 let b = self.walk(rhs, allow_vars);

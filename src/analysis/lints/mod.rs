@@ -60,6 +60,30 @@ fn two_link_arm<'a>(
     }
 }
 
+/// The URDF arm of a task with its plant and first tool (the arm lints').
+fn urdf_arm<'a>(
+    r: &'a Resolved,
+) -> Option<(
+    &'a crate::model::spec::Plant,
+    &'a crate::model::spec::Tool,
+    &'a crate::model::spec::UrdfSpec,
+)> {
+    let (plant, tool) = (r.plant.as_ref()?, r.tools.first()?);
+    match &plant.spec {
+        crate::model::spec::PlantSpec::Urdf(arm) => Some((plant, tool, arm)),
+        _ => None,
+    }
+}
+
+/// Joint angles in degrees, for a message: `(0°, -60°, 100°)`.
+fn degrees(q: &[f64]) -> String {
+    let parts: Vec<String> = q
+        .iter()
+        .map(|x| format!("{}°", crate::model::text::fmt_num(x.to_degrees())))
+        .collect();
+    format!("({})", parts.join(", "))
+}
+
 /// Where a phase commands the motion that moves the tip: its first
 /// artificial motion row with a non-zero setpoint (a constant, either end
 /// of a ramp, a path), or its name.

@@ -121,12 +121,11 @@ fn stiffness_label(
 }
 
 /// On the arm, a label saying at which configuration and effective mass the loop fails.
-fn mass_label(d: Diagnostic, plant: &Plant, q: Option<[f64; 2]>, m: &Uncertain) -> Diagnostic {
+fn mass_label(d: Diagnostic, plant: &Plant, q: Option<Vec<f64>>, m: &Uncertain) -> Diagnostic {
     match q {
         Some(q) => d.label(plant.span, format!(
-            "at q = ({}°, {}°) the arm's effective mass along the row is {} kg (the controller's estimate {} kg)",
-            fmt_num(q[0].to_degrees()),
-            fmt_num(q[1].to_degrees()),
+            "at q = ({}) the arm's effective mass along the row is {} kg (the controller's estimate {} kg)",
+            q.iter().map(|x| format!("{}°", fmt_num(x.to_degrees()))).collect::<Vec<_>>().join(", "),
             fmt_num(m.value),
             fmt_num(m.estimate)
         )),
@@ -139,20 +138,27 @@ fn mass_label(d: Diagnostic, plant: &Plant, q: Option<[f64; 2]>, m: &Uncertain) 
 struct PhaseMasses<'a> {
     plant: &'a Plant,
     frame: Option<[[f64; 3]; 3]>,
-    configurations: Vec<[f64; 2]>,
+    configurations: Vec<Vec<f64>>,
 }
 
 impl<'a> PhaseMasses<'a> {
     fn new(r: &Resolved, plant: &'a Plant, p: &ResolvedPhase) -> PhaseMasses<'a> {
         let frame = r.frame_of(p).map(|f| f.rotation);
+        let timeout = p.guards.timeout.as_ref().map_or(0.0, |t| t.after);
         let configurations = match (&plant.spec, &frame, r.tools.first()) {
-            (PlantSpec::TwoLink(arm), Some(f), Some(tool)) => two_link::configurations(
+            (PlantSpec::TwoLink(arm), Some(f), Some(tool)) => {
+                two_link::configurations(arm, tool.start, f, &p.rows.motion, &p.rows.paths, timeout)
+                    .into_iter()
+                    .map(|q| q.to_vec())
+                    .collect()
+            }
+            (PlantSpec::Urdf(arm), Some(f), Some(tool)) => crate::kernel::serial::configurations(
                 arm,
                 tool.start,
                 f,
                 &p.rows.motion,
                 &p.rows.paths,
-                p.guards.timeout.as_ref().map_or(0.0, |t| t.after),
+                timeout,
             ),
             _ => Vec::new(),
         };
@@ -164,13 +170,27 @@ impl<'a> PhaseMasses<'a> {
     }
 
     /// Along the frame direction `d`: (configuration, mass) pairs.
-    fn along(&self, d: [f64; 3]) -> Vec<(Option<[f64; 2]>, Uncertain)> {
+    fn along(&self, d: [f64; 3]) -> Vec<(Option<Vec<f64>>, Uncertain)> {
+        let world =
+            |f: &[[f64; 3]; 3]| std::array::from_fn(|i| (0..3).map(|j| f[j][i] * d[j]).sum());
         match (&self.plant.spec, &self.frame) {
             (PlantSpec::TwoLink(arm), Some(f)) => {
-                let w = std::array::from_fn(|i| (0..3).map(|j| f[j][i] * d[j]).sum());
-                two_link::effective_masses(arm, &self.configurations, w)
+                let qs: Vec<[f64; 2]> = self
+                    .configurations
+                    .iter()
+                    .filter_map(|q| q.as_slice().try_into().ok())
+                    .collect();
+                two_link::effective_masses(arm, &qs, world(f))
                     .into_iter()
-                    .map(|(q, m)| (Some(q), m))
+                    .map(|(q, m)| (Some(q.to_vec()), m))
+                    .collect()
+            }
+            (PlantSpec::Urdf(arm), Some(f)) => {
+                crate::kernel::serial::effective_masses(arm, &self.configurations, world(f))
+                    .into_iter()
+                    .zip(&self.configurations)
+                    .filter(|(m, _)| m.value.is_finite() && m.estimate.is_finite())
+                    .map(|(m, q)| (Some(q.clone()), m))
                     .collect()
             }
             _ => vec![(None, self.plant.mass())],

@@ -21,6 +21,7 @@ const START_GAP: f64 = 1e-3;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
+    urdf(cx, out);
     let Some((plant, tool, arm)) = super::two_link_arm(r) else {
         return;
     };
@@ -178,4 +179,92 @@ pub(super) fn must_end_by(p: &super::super::resolve::ResolvedPhase) -> Option<f6
         }
     }
     Some(end)
+}
+
+/// A URDF arm: its `start` angles put the tip (forward kinematics) more than
+/// 1 mm from the tool's start, or a phase plans the tip where the inverse
+/// kinematics ([`crate::kernel::serial::planned`], the fictitious arm of
+/// section 7.2.2.1, the joints within their limits) finds no configuration.
+fn urdf(cx: &Cx, out: &mut Vec<Diagnostic>) {
+    use crate::kernel::serial;
+    let r = cx.task;
+    let Some((plant, tool, arm)) = super::urdf_arm(r) else {
+        return;
+    };
+    let at = arm.chain.tip(&arm.start).1;
+    let gap = (at - nalgebra::Vector3::from(tool.start)).norm();
+    if gap > START_GAP {
+        out.push(
+            Diagnostic::new(
+                rules::ARM_OUT_OF_REACH,
+                plant.span,
+                format!(
+                    "the arm's start angles {} put `{}` at ({}, {}, {}) m, {} mm from where tool `{}` starts",
+                    super::degrees(&arm.start),
+                    arm.tip,
+                    fmt_num(at.x),
+                    fmt_num(at.y),
+                    fmt_num(at.z),
+                    fmt_num(gap * 1e3),
+                    tool.name
+                ),
+            )
+            .label(
+                tool.span,
+                format!(
+                    "`{}` starts at ({}, {}, {}) m",
+                    tool.name,
+                    fmt_num(tool.start[0]),
+                    fmt_num(tool.start[1]),
+                    fmt_num(tool.start[2])
+                ),
+            )
+            .help(format!(
+                "move the tool's `start` to the tip, [{}, {}, {}] mm, or set `start` to angles that put the tip at the tool",
+                fmt_num(at.x * 1e3),
+                fmt_num(at.y * 1e3),
+                fmt_num(at.z * 1e3)
+            )),
+        );
+        return;
+    }
+    for p in &r.phases {
+        let Some(frame) = r.frame_of(p) else {
+            continue;
+        };
+        let Some(until) = must_end_by(p) else {
+            continue;
+        };
+        let Err((t, x)) = serial::planned(
+            arm,
+            tool.start,
+            &frame.rotation,
+            &p.rows.motion,
+            &p.rows.paths,
+            until,
+        ) else {
+            continue;
+        };
+        out.push(
+            Diagnostic::new(
+                rules::ARM_OUT_OF_REACH,
+                super::moving_row(p),
+                format!(
+                    "phase `{}` plans the arm's tip out of its reach: at t = {} s it is at ({}, {}, {}) m, where no configuration within the joints' limits puts `{}` with the start's orientation",
+                    p.ast.name.name,
+                    fmt_num(t),
+                    fmt_num(x.x),
+                    fmt_num(x.y),
+                    fmt_num(x.z),
+                    arm.tip
+                ),
+            )
+            .label(plant.span, format!(
+                "the arm of `{}` reaches about {} m from its base",
+                arm.file,
+                fmt_num(serial::reach(arm))
+            ))
+            .help("slow or shorten the motion, end the phase sooner, or move the task into the arm's workspace"),
+        );
+    }
 }

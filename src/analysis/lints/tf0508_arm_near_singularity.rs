@@ -19,6 +19,7 @@ pub(crate) const MANIPULABILITY: f64 = 0.1;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
+    urdf(cx, out);
     let Some((plant, tool, arm)) = super::two_link_arm(r) else {
         return;
     };
@@ -80,6 +81,70 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 fmt_num(q[1].to_degrees())
             ))
             .help(cure),
+        );
+    }
+}
+
+/// The least dexterity ([`crate::kernel::serial::dexterity`]) a URDF arm's
+/// plan may reach: about 5° from the UR5e's elbow or wrist singularity,
+/// where it is 0.1 in a typical working pose.
+pub(crate) const DEXTERITY: f64 = 0.01;
+
+/// A URDF arm of 6 or more joints: its Jacobian (linear rows over the arm's
+/// reach) nearly loses rank at the start or along a phase's planned path
+/// (TF0507's inverse kinematics).
+fn urdf(cx: &Cx, out: &mut Vec<Diagnostic>) {
+    use crate::kernel::serial;
+    let r = cx.task;
+    let Some((plant, tool, arm)) = super::urdf_arm(r) else {
+        return;
+    };
+    for (i, p) in r.phases.iter().enumerate() {
+        let Some(frame) = r.frame_of(p) else {
+            continue;
+        };
+        let mut planned: Vec<(f64, Vec<f64>)> = Vec::new();
+        if i == 0 {
+            planned.push((0.0, arm.start.clone()));
+        }
+        if let Some(until) = super::tf0507_arm_out_of_reach::must_end_by(p)
+            && let Ok(path) = serial::planned(
+                arm,
+                tool.start,
+                &frame.rotation,
+                &p.rows.motion,
+                &p.rows.paths,
+                until,
+            )
+        {
+            planned.extend(path);
+        }
+        let Some((t, q, d)) = planned.into_iter().find_map(|(t, q)| {
+            serial::dexterity(arm, &q)
+                .filter(|d| *d < DEXTERITY)
+                .map(|d| (t, q, d))
+        }) else {
+            continue;
+        };
+        let what = if p.controller.is_impedance() {
+            "the impedance law's Jᵀ cannot push along the lost direction there and stalls (Fig. 7-4)"
+        } else {
+            "the lost direction cannot be commanded there and (7-34)'s Λ̂ grows without bound"
+        };
+        out.push(
+            Diagnostic::new(
+                rules::ARM_NEAR_SINGULARITY,
+                super::moving_row(p),
+                format!(
+                    "phase `{}` plans the arm near a singularity: at t = {} s its dexterity σ_min/σ_max of J is {}, below {}; {what}",
+                    p.ast.name.name,
+                    fmt_num(t),
+                    fmt_num(d),
+                    fmt_num(DEXTERITY)
+                ),
+            )
+            .label(plant.span, format!("q = {} there", super::degrees(&q)))
+            .help("keep the elbow bent and the wrist's axes apart along the plan, or move the task to where the arm is dexterous"),
         );
     }
 }

@@ -16,6 +16,10 @@ pub(super) enum Shape {
     Values(&'static [Dim]),
     /// A formula in the curve parameter `s` (a length).
     Curve,
+    /// A list of any length, one dimension (`start [0, -90, 90] deg`).
+    List(Dim),
+    /// Text: a string (`file "robots/ur5e.urdf"`) or a bare name (`tip tool0`).
+    Text,
 }
 
 #[derive(Clone, Copy)]
@@ -174,6 +178,108 @@ pub(super) static LIMITS_TWO_LINK: &[Spec] = &[
         false,
         false,
         "joint torque limits [N·m]",
+    ),
+    p(
+        "force",
+        Scalar(Dim::FORCE),
+        Positive,
+        false,
+        false,
+        "largest end-effector force [N]",
+    ),
+];
+pub(super) static URDF: &[Spec] = &[
+    p(
+        "file",
+        Text,
+        Any,
+        true,
+        false,
+        "the URDF description, relative to the task file",
+    ),
+    p(
+        "base",
+        Text,
+        Any,
+        true,
+        false,
+        "the link fixed at the world's origin (UR: `base_link`, Panda: `panda_link0`)",
+    ),
+    p(
+        "tip",
+        Text,
+        Any,
+        true,
+        false,
+        "the link whose origin is the tool tip (UR: `tool0`, Panda: `panda_link8`)",
+    ),
+    p(
+        "start",
+        List(Dim::ANGLE),
+        Any,
+        true,
+        false,
+        "the joint angles at the start, one per moving joint from the base",
+    ),
+    p(
+        "mass_scale",
+        Scalar(Dim::NONE),
+        Positive,
+        false,
+        true,
+        "true link masses / the description's (default 1)",
+    ),
+    p(
+        "payload",
+        Scalar(Dim::MASS),
+        NonNegative,
+        false,
+        true,
+        "a point mass at the tip [kg] (default 0)",
+    ),
+    p(
+        "joint_friction",
+        Scalar(Dim::ROT_DAMPING),
+        NonNegative,
+        false,
+        false,
+        "viscous joint friction [N·m·s/rad] on every joint (default: the description's `damping`)",
+    ),
+    p(
+        "joint_coulomb",
+        Scalar(Dim::TORQUE),
+        NonNegative,
+        false,
+        false,
+        "Coulomb joint friction [N·m] on every joint (default: the description's `friction`)",
+    ),
+];
+pub(super) static MODEL_URDF: &[Spec] = &[
+    p(
+        "mass_scale",
+        Scalar(Dim::NONE),
+        Positive,
+        false,
+        true,
+        "the controller's link-mass scale (default: the true one)",
+    ),
+    p(
+        "payload",
+        Scalar(Dim::MASS),
+        NonNegative,
+        false,
+        true,
+        "the controller's payload estimate [kg] (default: the true one)",
+    ),
+];
+pub(super) static LIMITS_URDF: &[Spec] = &[
+    p(
+        "torque",
+        List(Dim::TORQUE),
+        Positive,
+        false,
+        false,
+        "joint torque limits [N·m], one per joint (default: the description's `effort`)",
     ),
     p(
         "force",

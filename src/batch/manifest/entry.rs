@@ -260,7 +260,7 @@ impl Check<'_> {
     fn expected(&mut self, x: &Located<RawExpect>) -> Expected {
         expected(&x.value).unwrap_or_else(|m| {
             let err = self.at(x.pos, "not an expected outcome").label(m.0).help(
-                "write `pass`, `fail`, `any`, or `fail: diverged`, `fail: timeout`, `fail: abort`, `fail: expectation \"TEXT\"`",
+                "write `pass`, `fail`, `any`, or `fail: diverged`, `fail: timeout`, `fail: abort`, `fail: protective_stop`, `fail: expectation \"TEXT\"`",
             );
             self.errors.push(err);
             Expected::Pass
@@ -338,6 +338,7 @@ fn expected(x: &RawExpect) -> Result<Expected, NotAnOutcome> {
                 "diverged" => Ok(Expected::Fail(Some(FailReason::Diverged))),
                 "timeout" => Ok(Expected::Fail(Some(FailReason::Timeout))),
                 "abort" => Ok(Expected::Fail(Some(FailReason::Abort))),
+                "protective_stop" => Ok(Expected::Fail(Some(FailReason::ProtectiveStop))),
                 _ => {
                     let rest = f
                         .strip_prefix("expectation")

@@ -20,7 +20,7 @@
 //!         params:
 //!           tool.peg.start[0]: { uniform: [-1.5 mm, 1.5 mm] }
 //!           environment.hole.friction: { log_uniform: [0.1, 0.6] }
-//!     expect: any              # pass (default) | fail | any | { fail: diverged | timeout | abort | expectation "TEXT" }
+//!     expect: any              # pass (default) | fail | any | { fail: diverged | timeout | abort | protective_stop | expectation "TEXT" }
 //! ```
 //!
 //! A `grid` sweep is `sweep: { grid: { PATH: [v1, v2, …], … } }`: the product

@@ -267,7 +267,11 @@ impl Mechanism {
                 .iter()
                 .map(|e| e.contact_rate(m, i))
                 .fold(joints, f64::max),
-            Some(t) => t.flange_rate(m, i).max(joints),
+            Some(t) => match self.plant.true_mobility() {
+                Some(mobility) => t.flange_rate_mobility(&mobility),
+                None => t.flange_rate(m, i),
+            }
+            .max(joints),
         }
     }
 

@@ -254,6 +254,32 @@ impl ToolBody {
         (w.k_t.max() / m).sqrt().max((w.k_r.max() / i).sqrt())
     }
 
+    /// The same for a flange whose mobility is `mobility` (world, [v; ω]
+    /// rows, an arm's J H⁻¹ Jᵀ): the largest ω with ω² an eigenvalue of
+    /// K M⁻¹ on translations and on rotations, K the wrist's stiffness about
+    /// the tool's axis (computed as λ_max of the symmetric K^½ M⁻¹ K^½). An
+    /// arm is light across and heavy along some directions; pairing the
+    /// stiffest wrist axis with the lightest direction would overstate it.
+    pub(crate) fn flange_rate_mobility(&self, mobility: &nalgebra::Matrix6<f64>) -> f64 {
+        let w = &self.wrist;
+        let a = self.tip().axis;
+        let root = |k: &Axisymmetric| Axisymmetric {
+            across: k.across.max(0.0).sqrt(),
+            along: k.along.max(0.0).sqrt(),
+        };
+        let rate = |k: &Axisymmetric, m_inv: Matrix3<f64>| {
+            let r = root(k).matrix(&a, 1.0);
+            (r * m_inv * r)
+                .symmetric_eigenvalues()
+                .iter()
+                .copied()
+                .fold(0.0_f64, f64::max)
+                .sqrt()
+        };
+        rate(&w.k_t, mobility.fixed_view::<3, 3>(0, 0).into_owned())
+            .max(rate(&w.k_r, mobility.fixed_view::<3, 3>(3, 3).into_owned()))
+    }
+
     /// One backward-Euler step of h as the flange moves from `f0` to `f` (its
     /// pose and twist at the step's end), under the parts' elements at the start (`elements`,
     /// with their environments) and gravity. Returns each element's load over

@@ -6,10 +6,14 @@
 //! its accelerations under the actuation, the wrench at its tip and gravity.
 
 mod rigid;
+mod serial;
 mod two_link;
 
 pub(crate) use rigid::{Body, Inertial};
+pub(crate) use serial::Serial;
 pub(crate) use two_link::{Trig, TwoLink};
+
+use crate::dynamics::snapshot::JointVector;
 
 use super::control::Command;
 use super::mechanism::element;
@@ -31,6 +35,8 @@ pub(crate) enum Plant {
         angle0_sc: (f64, f64),
         axis0: Vector3<f64>,
     },
+    /// A serial arm from its description.
+    Serial(Box<Serial>),
 }
 
 /// What is held over a control tick.
@@ -40,6 +46,8 @@ pub(crate) enum Actuation {
     Wrench(Vector3<f64>, Vector3<f64>),
     /// Joint torques.
     Joints(Vector2<f64>),
+    /// A serial arm's joint torques.
+    Torques(JointVector),
 }
 
 /// The plant's accelerations at one state.
@@ -49,6 +57,8 @@ pub(crate) enum Accel {
     Rigid(Vector3<f64>, Vector3<f64>),
     /// q̈.
     Arm(Vector2<f64>),
+    /// A serial arm's q̈ and its tip's [a; α] (world).
+    Serial(JointVector, Vector6<f64>),
 }
 
 impl Accel {
@@ -57,6 +67,7 @@ impl Accel {
         match (self, d) {
             (Accel::Rigid(l, r), Accel::Rigid(dl, dr)) => Accel::Rigid(l + dl, r + dr),
             (Accel::Arm(q), Accel::Arm(dq)) => Accel::Arm(q + dq),
+            (Accel::Serial(q, x), Accel::Serial(dq, dx)) => Accel::Serial(q + dq, x + dx),
             _ => *self,
         }
     }
@@ -67,6 +78,8 @@ impl Accel {
 pub(crate) enum Velocity {
     Rigid(Vector3<f64>, Vector3<f64>),
     Arm(Vector2<f64>),
+    /// q̇, and the tip's v and ω.
+    Serial(JointVector, Vector3<f64>, Vector3<f64>),
 }
 
 fn saturate(v: Vector3<f64>, lim: f64) -> Vector3<f64> {
@@ -93,6 +106,13 @@ impl Plant {
                 axis: body.q * Vector3::z(),
             },
             Plant::Arm { arm, .. } => self.arm_tip(arm, &arm.trig()),
+            Plant::Serial(s) => element::Body {
+                p: s.tip.p,
+                v: s.tip.v,
+                w: s.tip.w,
+                q: s.tip.q,
+                axis: s.tip.q * Vector3::z(),
+            },
         }
     }
 
@@ -127,6 +147,7 @@ impl Plant {
                 let t = arm.tip();
                 Vector3::new(t.x, t.y, *z)
             }
+            Plant::Serial(s) => s.tip.p,
         }
     }
 
@@ -139,6 +160,7 @@ impl Plant {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), arm.q[0] + arm.q[1] - angle0)
                     * q0
             }
+            Plant::Serial(s) => s.tip.q,
         }
     }
 
@@ -147,6 +169,7 @@ impl Plant {
         match self {
             Plant::Rigid { body, inertial } => body.energy(inertial),
             Plant::Arm { arm, .. } => arm.energy(),
+            Plant::Serial(s) => s.energy(),
         }
     }
 
@@ -154,6 +177,7 @@ impl Plant {
         match self {
             Plant::Rigid { body, .. } => body.is_finite(),
             Plant::Arm { arm, .. } => arm.is_finite(),
+            Plant::Serial(s) => s.is_finite(),
         }
     }
 
@@ -162,10 +186,32 @@ impl Plant {
     /// a unit tip force along d accelerates the tip by Λ̂⁻¹ d. `None` for the
     /// rigid body (its m̂ applies) and at a singularity.
     pub(crate) fn tip_mobility(&self) -> Option<Matrix3<f64>> {
-        let Plant::Arm { arm, .. } = self else {
-            return None;
-        };
-        crate::kernel::two_link::mobility(arm.l, arm.m_hat, &arm.trig())
+        match self {
+            Plant::Arm { arm, .. } => {
+                crate::kernel::two_link::mobility(arm.l, arm.m_hat, &arm.trig())
+            }
+            Plant::Serial(s) => Some(s.held.mobility_hat.fixed_view::<3, 3>(0, 0).into_owned()),
+            Plant::Rigid { .. } => None,
+        }
+    }
+
+    /// The true mobility at the tip (world, [v; ω]): the serial arm's
+    /// J H⁻¹ Jᵀ at its current configuration; `None` for the other plants.
+    pub(crate) fn true_mobility(&self) -> Option<nalgebra::Matrix6<f64>> {
+        match self {
+            Plant::Serial(s) => Some(s.held.mobility),
+            _ => None,
+        }
+    }
+
+    /// The estimated mobility for torques about the tip (world): the serial
+    /// arm's angular block of J Ĥ⁻¹ Jᵀ; `None` for the other plants (their
+    /// declared inertia applies).
+    pub(crate) fn tip_rot_mobility(&self) -> Option<Matrix3<f64>> {
+        match self {
+            Plant::Serial(s) => Some(s.held.mobility_hat.fixed_view::<3, 3>(3, 3).into_owned()),
+            _ => None,
+        }
     }
 
     /// The lightest effective mass at the tip \[kg\], for the step size: the
@@ -175,6 +221,9 @@ impl Plant {
         match self {
             Plant::Rigid { inertial, .. } => inertial.mass,
             Plant::Arm { arm, .. } => crate::kernel::two_link::lightest_mass(arm.m),
+            // at the start's configuration: ω·h = 0.2 is a tenth of the
+            // scheme's stability limit, which covers a tip 100× lighter
+            Plant::Serial(s) => s.lightest().0,
         }
     }
 
@@ -186,6 +235,7 @@ impl Plant {
                 i[(0, 0)].min(i[(1, 1)]).min(i[(2, 2)])
             }
             Plant::Arm { arm, .. } => arm.m[1] * arm.l[1] * arm.l[1] / 4.0,
+            Plant::Serial(s) => s.lightest().1,
         }
     }
 
@@ -195,7 +245,7 @@ impl Plant {
     /// stands for the command (frame).
     #[inline]
     pub(crate) fn actuate(
-        &self,
+        &mut self,
         cmd: &Command,
         rc: &Matrix3<f64>,
         force_limit: f64,
@@ -224,6 +274,16 @@ impl Plant {
                 };
                 (Actuation::Joints(tau), cmd.wrench)
             }
+            Plant::Serial(s) => {
+                let f = world(&cmd.force, 0) + hold_up;
+                let t = world(&cmd.force, 3);
+                let f6 = Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z);
+                let (ua, ur) = (world(&cmd.accel, 0), world(&cmd.accel, 3));
+                let u = Vector6::new(ua.x, ua.y, ua.z, ur.x, ur.y, ur.z);
+                let tau = s.clamp(s.torque(&u, &f6, cmd.force_only));
+                s.set_torque(tau);
+                (Actuation::Torques(tau), cmd.wrench)
+            }
         }
     }
 
@@ -246,6 +306,11 @@ impl Plant {
                 // a torque about z at the tip loads both joints
                 let trig = arm.trig();
                 Accel::Arm(arm.accel_at(&trig, &(tau + Vector2::new(t.z, t.z)), &f.xy()))
+            }
+            (Plant::Serial(s), Actuation::Torques(_)) => {
+                // the held torques are the serial arm's (set by `actuate`)
+                let (qdd, tip) = s.accel(&Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z));
+                Accel::Serial(qdd, tip)
             }
             _ => unreachable!("a plant is actuated as it is"),
         }
@@ -280,6 +345,10 @@ impl Plant {
                         .map_or(Vector2::zeros(), |inv| inv * (t1 - t0)),
                 )
             }
+            (Plant::Serial(s), Actuation::Torques(t1), Actuation::Torques(t0)) => {
+                let (dq, dx) = s.torque_delta(&(t1 - t0));
+                Accel::Serial(dq, dx)
+            }
             _ => unreachable!("a plant is actuated as it is"),
         }
     }
@@ -288,6 +357,7 @@ impl Plant {
         match self {
             Plant::Rigid { body, .. } => Velocity::Rigid(body.v, body.w),
             Plant::Arm { arm, .. } => Velocity::Arm(arm.qd),
+            Plant::Serial(s) => Velocity::Serial(s.qd, s.tip.v, s.tip.w),
         }
     }
 
@@ -300,6 +370,7 @@ impl Plant {
                 arm.q += arm.qd * h + qdd * (0.5 * h * h);
                 arm.qd += qdd * h;
             }
+            (Plant::Serial(s), Accel::Serial(qdd, tip)) => s.drift(h, qdd, tip),
             _ => {}
         }
     }
@@ -319,6 +390,17 @@ impl Plant {
             }
             (Plant::Arm { arm, .. }, Velocity::Arm(qd), Accel::Arm(a0), Accel::Arm(a1)) => {
                 arm.qd = qd + (a0 + a1) * (0.5 * h);
+            }
+            (
+                Plant::Serial(s),
+                Velocity::Serial(qd, v, w),
+                Accel::Serial(q0, x0),
+                Accel::Serial(q1, x1),
+            ) => {
+                s.qd = qd + (q0 + q1) * (0.5 * h);
+                let x = (x0 + x1) * (0.5 * h);
+                s.tip.v = v + Vector3::new(x[0], x[1], x[2]);
+                s.tip.w = w + Vector3::new(x[3], x[4], x[5]);
             }
             _ => {}
         }
