@@ -308,3 +308,44 @@ fn the_trace_records_the_arms_joints() {
             .ends_with(",q1,q1_dot,tau1,q2,q2_dot,tau2")
     );
 }
+
+/// A vertical two-link arm (gravity in its plane) holding still in free
+/// space: the robot's gravity compensation is ĝ(q) in joint space and
+/// nothing else, so with an exact model the tip stays where it starts. (The
+/// arm's weight was once also added as a force at the tip, as for the
+/// Cartesian body: 34 N up on this arm, which pushed the tip 6.9 mm off.)
+#[test]
+fn a_vertical_arm_holds_still_under_its_own_weight() {
+    let q = [30f64.to_radians(), 60f64.to_radians()];
+    let x = tip(q);
+    let text = format!(
+        "task hold {{
+  world {{ gravity [0, -9.81, 0] m/s^2 }}
+  plant two_link {{
+    link_lengths [0.5, 0.4] m; link_masses [2, 1.5] kg
+    start_angles [30, 60] deg
+  }}
+  control {{ rate 1 kHz }}
+  tool hand {{ start [{:.12}, {:.12}, 0] m }}
+  frame f {{ origin hand.tip }}
+  phase hold {{
+    natural free
+    artificial {{ v = 0; w = 0 }}
+    gains {{ bandwidth 8 Hz }}
+    until t >= 1 s -> done
+    timeout 2 s -> fail
+  }}
+}}
+",
+        x.x, x.y
+    );
+    let p = prepare(text);
+    let (trace, v) = run(&p.artifact, 0);
+    assert_eq!(v.outcome, Outcome::Pass, "{v:?}");
+    let worst = trace
+        .samples
+        .iter()
+        .map(|s| ((s.position[0] - x.x).powi(2) + (s.position[1] - x.y).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "the tip moved {worst} m");
+}

@@ -310,16 +310,11 @@ pub(super) fn describe(inp: &Inputs, c: &Con) -> String {
                 .filter(|(k, _)| k.abs() > 1e-12)
                 .map(|(k, v)| format!("{} N·m per {} of `{}`", n(k.abs()), unit_of(v), var_name(v)))
                 .collect();
-            let q: Vec<String> = jt
-                .configuration
-                .iter()
-                .map(|x| format!("{}°", n(x.to_degrees())))
-                .collect();
             format!(
-                "{}'s torque limit is {} N·m, and at q = ({}) holding the bias takes {}{}",
+                "{}'s torque limit is {} N·m, and at q = {} holding the bias takes {}{}",
                 jt.name,
                 n(jt.limit),
-                q.join(", "),
+                crate::model::text::fmt_degrees(&jt.configuration),
                 per.join(", "),
                 if jt.g.abs() > 1e-12 {
                     format!(" plus {} N·m of gravity", n(jt.g))

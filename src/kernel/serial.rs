@@ -231,6 +231,10 @@ pub fn dexterity(spec: &UrdfSpec, q: &[f64]) -> Option<f64> {
 
 /// The regularization speed of Coulomb friction [rad/s].
 pub const COULOMB_SPEED: f64 = 0.01;
+/// The Tikhonov term added to each diagonal block of J Ĥ⁻¹ Jᵀ before it is
+/// inverted for Λ̂, relative to the block's trace: 1e-9 changes Λ̂ by about
+/// that much away from a singularity and bounds it at one.
+pub const TIKHONOV: f64 = 1e-9;
 /// The null-space posture damper's natural frequency [rad/s].
 pub const POSTURE_OMEGA: f64 = 2.0 * std::f64::consts::PI;
 
@@ -365,6 +369,12 @@ impl Tick {
         true
     }
 
+    /// q̈ under the held torques without a tip wrench: the arm's own
+    /// dynamics, H⁻¹(τ − C q̇ − g − τ_f).
+    pub fn free_joint_accel(&self) -> JointVector {
+        self.free_qdd
+    }
+
     /// The held torques.
     pub fn torque_held(&self) -> JointVector {
         self.tau
@@ -401,7 +411,7 @@ impl Tick {
 
     /// (7-34) for a tip acceleration `u` and a tip wrench `f` (world, rows
     /// [v; ω]): τ = Jᵀ(Λ̂(u − J̇q̇) + f) + Ĉq̇ + ĝ, with Λ̂ = (J Ĥ⁻¹ Jᵀ + εI)⁻¹,
-    /// ε = 10⁻⁸ of the trace (bounds Λ̂ at a singularity); for a redundant
+    /// ε [`TIKHONOV`] of each block's trace (bounds Λ̂ at a singularity); for a redundant
     /// arm plus the posture damper Nᵀτ₀ toward `posture` (see the plant's doc).
     /// `force_only` is (7-5): τ = Jᵀ f + ĝ.
     pub fn end_effector_torque(
@@ -416,9 +426,15 @@ impl Tick {
         if force_only {
             return self.gravity_hat + jt_f;
         }
-        let m = self.mobility_hat;
-        let damping = 1e-8 * m.trace().abs().max(1e-12);
-        let Some(lam) = (m + Matrix6::identity() * damping).cholesky() else {
+        // the Tikhonov term per block (the blocks' units differ: 1/kg, 1/(kg·m²))
+        let mut m = self.mobility_hat;
+        for block in [0..3, 3..6] {
+            let tr: f64 = block.clone().map(|i| m[(i, i)]).sum();
+            for i in block {
+                m[(i, i)] += TIKHONOV * tr.abs().max(1e-12);
+            }
+        }
+        let Some(lam) = m.cholesky() else {
             return self.bias_hat + jt_f;
         };
         let accel = u - self.snap.jdot_qd;
@@ -444,5 +460,100 @@ impl Tick {
             tau[i] = 0.0;
         }
         tau
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::urdf;
+    use nalgebra::{DVector, Vector6};
+
+    fn model(g: f64) -> TickModel {
+        TickModel {
+            masses: (1.0, 0.0),
+            masses_hat: (1.0, 0.0),
+            viscous: JointVector::zeros(),
+            coulomb: JointVector::zeros(),
+            gravity: Vector3::new(0.0, 0.0, -g),
+        }
+    }
+
+    fn pad(v: &[f64]) -> JointVector {
+        JointVector::from_fn(|i, _| v.get(i).copied().unwrap_or(0.0))
+    }
+
+    /// On the 6-joint UR5e (7-34) through Λ̂ is Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + ĝ + JᵀF,
+    /// written here with the dynamics module's dense H, J, bias and J̇q̇.
+    #[test]
+    fn on_a_square_jacobian_the_torque_law_is_7_34() {
+        let chain =
+            urdf::chain(include_str!("../../robots/ur5e.urdf"), "base_link", "tool0").unwrap();
+        let (q, qd) = (
+            [0.3, -1.2, 1.0, -0.5, 0.8, 0.2],
+            [0.5, -0.4, 0.9, 1.2, -0.7, 2.0],
+        );
+        let t = Tick::at(&chain, &pad(&q), &pad(&qd), &model(9.81)).unwrap();
+        let u = Vector6::new(0.3, -0.2, 0.5, 0.1, -0.4, 0.2);
+        let f = Vector6::new(2.0, -1.0, 10.0, 0.1, 0.05, -0.2);
+        let tau = t.end_effector_torque(&u, &f, false, None);
+        let j = chain.jacobian(&q);
+        let h = chain.mass_matrix(&q);
+        let b = chain.bias(&q, &qd, &Vector3::new(0.0, 0.0, -9.81));
+        let a = DVector::from_column_slice((u - chain.jdot_qd(&q, &qd)).as_slice());
+        let want = &h * j.clone().try_inverse().unwrap() * a
+            + b
+            + j.transpose() * DVector::from_column_slice(f.as_slice());
+        for i in 0..6 {
+            assert!(
+                (tau[i] - want[i]).abs() < 1e-6 * (1.0 + want[i].abs()),
+                "{i}: {} vs {}",
+                tau[i],
+                want[i]
+            );
+        }
+        assert_eq!(tau[6], 0.0);
+        // (7-5): Jᵀ F + ĝ alone
+        let imp = t.end_effector_torque(&u, &f, true, None);
+        let g = chain.rnea(
+            &q,
+            &[0.0; 6],
+            &[0.0; 6],
+            &Vector3::new(0.0, 0.0, -9.81),
+            None,
+        );
+        let want = g + j.transpose() * DVector::from_column_slice(f.as_slice());
+        for i in 0..6 {
+            assert!((imp[i] - want[i]).abs() < 1e-9 * (1.0 + want[i].abs()));
+        }
+    }
+
+    /// On the 7-joint Panda the posture damper acts in the task's null space:
+    /// the tip's acceleration J H⁻¹ Δτ under the torques it adds is zero (to
+    /// the Tikhonov term), while the joints do feel it.
+    #[test]
+    fn the_pandas_posture_torques_leave_the_tip_alone() {
+        let chain = urdf::chain(
+            include_str!("../../robots/panda.urdf"),
+            "panda_link0",
+            "panda_link8",
+        )
+        .unwrap();
+        let q = pad(&[0.1, -0.5, 0.2, -2.0, 0.1, 1.6, 0.7]);
+        let qd = pad(&[0.2, -0.1, 0.3, 0.1, -0.2, 0.4, 0.5]);
+        let start = pad(&[0.0, -0.4, 0.0, -2.2, 0.0, 1.8, 0.8]);
+        let t = Tick::at(&chain, &q, &qd, &model(0.0)).unwrap();
+        let (u, f) = (
+            Vector6::new(0.1, 0.0, -0.2, 0.0, 0.1, 0.0),
+            Vector6::zeros(),
+        );
+        let with = t.end_effector_torque(&u, &f, false, Some((&q, &qd, &start)));
+        let without = t.end_effector_torque(&u, &f, false, None);
+        let d = DVector::from_iterator(7, (with - without).iter().copied());
+        assert!(d.norm() > 1e-2, "the damper acts: {d}");
+        let h = chain.mass_matrix(q.as_slice());
+        let j = chain.jacobian(q.as_slice());
+        let tip: DVector<f64> = &j * h.cholesky().unwrap().solve(&d);
+        assert!(tip.norm() < 1e-6 * d.norm(), "{tip}");
     }
 }

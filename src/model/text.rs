@@ -2,6 +2,18 @@
 //! suggestions.
 
 /// A short number for messages: up to 4 significant digits.
+/// Joint angles \[rad\] as degrees to 0.01° for a message: `(0°, -60°, 100°)`.
+pub fn fmt_degrees(q: &[f64]) -> String {
+    let parts: Vec<String> = q
+        .iter()
+        .map(|x| {
+            let d = (x.to_degrees() * 100.0).round() / 100.0;
+            format!("{}°", fmt_num(if d == 0.0 { 0.0 } else { d }))
+        })
+        .collect();
+    format!("({})", parts.join(", "))
+}
+
 pub fn fmt_num(x: f64) -> String {
     if x == 0.0 {
         return "0".into();

@@ -77,11 +77,7 @@ fn urdf_arm<'a>(
 
 /// Joint angles in degrees, for a message: `(0°, -60°, 100°)`.
 fn degrees(q: &[f64]) -> String {
-    let parts: Vec<String> = q
-        .iter()
-        .map(|x| format!("{}°", crate::model::text::fmt_num(x.to_degrees())))
-        .collect();
-    format!("({})", parts.join(", "))
+    crate::model::text::fmt_degrees(q)
 }
 
 /// Where a phase commands the motion that moves the tip: its first

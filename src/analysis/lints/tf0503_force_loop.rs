@@ -124,8 +124,8 @@ fn stiffness_label(
 fn mass_label(d: Diagnostic, plant: &Plant, q: Option<Vec<f64>>, m: &Uncertain) -> Diagnostic {
     match q {
         Some(q) => d.label(plant.span, format!(
-            "at q = ({}) the arm's effective mass along the row is {} kg (the controller's estimate {} kg)",
-            q.iter().map(|x| format!("{}°", fmt_num(x.to_degrees()))).collect::<Vec<_>>().join(", "),
+            "at q = {} the arm's effective mass along the row is {} kg (the controller's estimate {} kg)",
+            crate::model::text::fmt_degrees(&q),
             fmt_num(m.value),
             fmt_num(m.estimate)
         )),

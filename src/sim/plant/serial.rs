@@ -16,17 +16,21 @@
 //!
 //! w the wrench at the tip (force and torque about it, world), and the tip
 //! and the joints are integrated together with the mechanism's scheme. At the
-//! next tick the tip is placed where the joints put it (forward kinematics);
-//! the two differ by the third-order terms of the held dynamics over a tick
-//! (the arm's own motion is slow against 1 kHz; the contact's fast dynamics
-//! are the tip's and stay resolved at every step). Held per tick the arm
-//! costs one dynamics evaluation per tick, not per contact step: what makes
-//! a stiff contact on a 6-joint arm cheap.
+//! next tick the dynamics are evaluated again and the joint velocities take
+//! the trapezoid of the arm's own accelerations over the tick,
+//! q̇ += ½T(a₁ − a₀) (velocity Verlet at the tick's scale), and the tip is
+//! placed where the joints put it (forward kinematics). Measured on 0.3 s of
+//! the UR5e's free fall against RK4: second order in the control period
+//! (orders 1.995 and 1.998, 1.3e-5 rad at 1 kHz), and the tip's re-placement
+//! a third-order remainder, 23 nm at 1 kHz (`tests` below). The contact's
+//! fast dynamics are the tip's and stay resolved at every step. Held per tick
+//! the arm costs one dynamics evaluation per tick, not per contact step:
+//! what makes a stiff contact on a 6-joint arm cheap.
 //!
 //! **Control.** (7-34) with the model's Λ̂ = (J Ĥ⁻¹ Jᵀ)⁻¹:
 //! τ = Jᵀ(Λ̂(u − J̇q̇) + F) + Ĉq̇ + ĝ + Nᵀτ₀, which for a square J is
 //! Ĥ J⁻¹(u − J̇q̇) + Ĉq̇ + ĝ + JᵀF; the impedance law (7-5) is τ = JᵀF + ĝ.
-//! Λ̂ is inverted with a small Tikhonov term (1e-8 of its trace), which only
+//! Λ̂ is inverted with a small Tikhonov term (1e-9 of each block's trace), which only
 //! matters at a singularity, where it bounds Λ̂ instead of letting the motion
 //! torques grow without limit. A redundant arm (the Panda) adds a posture
 //! damper in the null space of the task, τ₀ = −Ĥ_diag (ω_n²(q − q_start) + 2ω_n q̇)
@@ -62,6 +66,8 @@ pub(crate) struct Serial {
     pub tip: Body,
     /// The tick's dynamics.
     pub held: Tick,
+    /// Time integrated since the dynamics were evaluated \[s\].
+    pub elapsed: f64,
 }
 
 /// A rotation matrix as a unit quaternion (Shepperd's closed form, not
@@ -115,12 +121,20 @@ impl Serial {
             tip: Body::at_rest(p_tip, tool_q),
             held,
             chain,
+            elapsed: 0.0,
         })
     }
 
     /// Evaluate the dynamics at the current (q, q̇) for the tick, place the
-    /// tip where the joints put it, and keep the held torques.
+    /// tip where the joints put it, and keep the held torques. The arm's own
+    /// accelerations were held over the last tick at its start's value a₀;
+    /// with the value a₁ now (same torques, the state the tick ended in, q̇
+    /// as predicted) the joint velocities take the trapezoid,
+    /// q̇ += ½T(a₁ − a₀): velocity Verlet at the tick's scale, second order
+    /// in T for the arm's own dynamics (positions already are:
+    /// q₁ = q₀ + T q̇₀ + ½T² a₀).
     pub(crate) fn refresh(&mut self) {
+        let before = self.held.free_joint_accel();
         if !self
             .held
             .update(&self.chain, &self.q, &self.qd, &self.model)
@@ -128,6 +142,10 @@ impl Serial {
             // a non-positive-definite H (a non-finite state): the runtime's
             // divergence check ends the run
             return;
+        }
+        if self.elapsed > 0.0 {
+            self.qd += (self.held.free_joint_accel() - before) * (0.5 * self.elapsed);
+            self.elapsed = 0.0;
         }
         let (r, p) = self.held.snap.tip;
         let twist = self.held.snap.jacobian * self.qd;
@@ -181,6 +199,7 @@ impl Serial {
     /// Positions to the step's end and velocities predicted there.
     #[inline]
     pub(crate) fn drift(&mut self, h: f64, qdd: &JointVector, tip: &Vector6<f64>) {
+        self.elapsed += h;
         self.q += self.qd * h + qdd * (0.5 * h * h);
         self.qd += qdd * h;
         self.tip.drift(
@@ -231,5 +250,120 @@ impl Serial {
     /// The lightest effective mass and inertia at the tip now.
     pub(crate) fn lightest(&self) -> (f64, f64) {
         arm::lightest(&self.held.mobility)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::urdf;
+    use nalgebra::DVector;
+
+    const UR5E: &str = include_str!("../../../robots/ur5e.urdf");
+
+    fn arm(q: &[f64]) -> Serial {
+        let chain = urdf::chain(UR5E, "base_link", "tool0").unwrap();
+        Serial::new(
+            std::sync::Arc::new(chain),
+            q,
+            (1.0, 0.0),
+            (1.0, 0.0),
+            &[0.0; 6],
+            &[0.0; 6],
+            &[f64::INFINITY; 6],
+            Vector3::new(0.0, 0.0, -9.81),
+            UnitQuaternion::identity(),
+        )
+        .unwrap()
+    }
+
+    /// The arm falling under gravity with zero torques for `duration`, ticks
+    /// of `period` with `substeps` steps each, as the mechanism steps it
+    /// without contact; returns q at the end and the largest jump of the tip
+    /// at a tick's re-evaluation (integrated tip vs forward kinematics).
+    fn fall(q0: &[f64], period: f64, substeps: usize, duration: f64) -> (Vec<f64>, f64) {
+        let mut s = arm(q0);
+        let h = period / substeps as f64;
+        let mut jump: f64 = 0.0;
+        let ticks = (duration / period).round() as usize;
+        for _ in 0..ticks {
+            let before = s.tip.p;
+            s.refresh();
+            jump = jump.max((s.tip.p - before).norm());
+            s.set_torque(JointVector::zeros());
+            for _ in 0..substeps {
+                let (qdd, tip) = s.accel(&Vector6::zeros());
+                s.drift(h, &qdd, &tip);
+            }
+        }
+        s.refresh();
+        ((0..6).map(|i| s.q[i]).collect(), jump)
+    }
+
+    /// RK4 on H(q)q̈ + C q̇ + g = 0 with the dynamics module's H and bias
+    /// (checked against Pinocchio in `crate::dynamics`), fine steps.
+    fn reference(q0: &[f64], duration: f64) -> Vec<f64> {
+        let chain = urdf::chain(UR5E, "base_link", "tool0").unwrap();
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let f = |q: &DVector<f64>, v: &DVector<f64>| -> DVector<f64> {
+            let h = chain.mass_matrix(q.as_slice());
+            let b = chain.bias(q.as_slice(), v.as_slice(), &g);
+            h.cholesky().unwrap().solve(&(-b))
+        };
+        let steps = 20_000;
+        let dt = duration / steps as f64;
+        let (mut q, mut v) = (DVector::from_column_slice(q0), DVector::zeros(6));
+        for _ in 0..steps {
+            let a1 = f(&q, &v);
+            let (q2, v2) = (&q + &v * (dt / 2.0), &v + &a1 * (dt / 2.0));
+            let a2 = f(&q2, &v2);
+            let (q3, v3) = (&q + &v2 * (dt / 2.0), &v + &a2 * (dt / 2.0));
+            let a3 = f(&q3, &v3);
+            let (q4, v4) = (&q + &v3 * dt, &v + &a3 * dt);
+            let a4 = f(&q4, &v4);
+            q += (&v + &v2 * 2.0 + &v3 * 2.0 + &v4) * (dt / 6.0);
+            v += (&a1 + &a2 * 2.0 + &a3 * 2.0 + &a4) * (dt / 6.0);
+        }
+        q.iter().copied().collect()
+    }
+
+    /// The arm's own dynamics held over a tick and corrected by the
+    /// trapezoid at the next are second order in the control period: the
+    /// error of 0.3 s of free fall (the arm swinging through 0.79 rad)
+    /// against RK4 falls 4× per halving of the period (measured orders 1.995
+    /// and 1.998; 1.3e-5 rad at 1 kHz), and the tip's re-placement at a tick,
+    /// the third-order remainder, is 23 nm at 1 kHz (181 nm at 500 Hz).
+    #[test]
+    fn the_held_dynamics_are_second_order_in_the_control_period() {
+        let q0 = [0.3, -1.2, 1.0, -0.5, 0.8, 0.2];
+        let duration = 0.3;
+        let exact = reference(&q0, duration);
+        let moved: f64 = exact
+            .iter()
+            .zip(&q0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(moved > 0.3, "the arm should swing: {moved}");
+        let err = |period: f64| {
+            let (q, jump) = fall(&q0, period, 4, duration);
+            let e = q
+                .iter()
+                .zip(&exact)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            (e, jump)
+        };
+        let (e1, jump) = err(2e-3);
+        let (e2, _) = err(1e-3);
+        let (e3, _) = err(5e-4);
+        let (o1, o2) = ((e1 / e2).log2(), (e2 / e3).log2());
+        assert!(
+            o1 > 1.9 && o2 > 1.9,
+            "orders {o1:.3}, {o2:.3} (errors {e1:.3e}, {e2:.3e}, {e3:.3e})"
+        );
+        let (_, jump_1khz) = fall(&q0, 1e-3, 4, duration);
+        assert!(jump_1khz < 1e-7, "{jump_1khz}");
+        // the re-placement is the third-order remainder: 8× per doubling of T
+        assert!(jump / jump_1khz > 6.0, "{jump} vs {jump_1khz}");
     }
 }
