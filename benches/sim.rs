@@ -1,7 +1,9 @@
 //! The runtime (issue 4 targets): one control tick of the Cartesian hybrid
 //! controller ≤ 0.5 µs; 10 s of force_1dof ≥ 5,000× real time (≤ 2 ms);
 //! 10 s of peg insertion ≥ 500× (≤ 20 ms); two-link tasks ≥ 2,000× (≤ 5 ms).
-//! Each task runs as written; its simulated time is in the benchmark's name.
+//! Issue 12: the UR5e peg insertion ≥ 200× real time; the UR5e dynamics and
+//! controller ≤ 3 µs per tick. Each task runs as written; its simulated time
+//! is in the benchmark's name.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector6;
@@ -61,6 +63,7 @@ fn bench(c: &mut Criterion) {
         ("blackboard", "tasks/blackboard.task", 0),
         ("ur5e_peg", "tasks/ur5e_peg.task", 0),
         ("ur5e_wiping", "tasks/ur5e_wiping.task", 0),
+        ("panda_screw", "tasks/panda_screw.task", 0),
     ] {
         let a = task_of(rel, index);
         // the task as written; the name carries the simulated time, so that

@@ -279,6 +279,18 @@ impl Chain {
     fn link(&self, i: usize, q: f64) -> Link {
         let b = &self.bodies[i];
         match b.kind {
+            JointKind::Revolute if b.axis == Vector3::z() => {
+                // R·Rz(q) mixes R's first two columns: [c R₀ + s R₁, −s R₀ + c R₁, R₂]
+                let (s, c) = q.sin_cos();
+                let (r0, r1) = (b.rotation.column(0), b.rotation.column(1));
+                let x = r0 * c + r1 * s;
+                let y = r1 * c - r0 * s;
+                let z = b.rotation.column(2);
+                Link {
+                    e: Matrix3::new(x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z),
+                    r: b.translation,
+                }
+            }
             JointKind::Revolute => Link {
                 e: (b.rotation * turn(&b.axis, q)).transpose(),
                 r: b.translation,

@@ -7,16 +7,19 @@
 //! rows of H, zero bias), so a Cholesky factor or a solve of the padded
 //! matrices is the n-joint one with the padding left untouched.
 //!
-//! The same algorithms as [`super::Chain::jacobian`], [`super::Chain::mass_matrix`],
+//! The algorithms of [`super::Chain::jacobian`], [`super::Chain::mass_matrix`],
 //! [`super::Chain::rnea`] and [`super::Chain::jdot_qd`] (Featherstone 2008,
-//! Tables 5.1 and 6.2), checked against them in `super::tests`.
+//! Tables 5.1 and 6.2) in their world-coordinate form (Featherstone §5.3,
+//! "RNEA in absolute coordinates"): no transform between bodies, half the
+//! arithmetic of the body-frame form those use; checked against them at
+//! random states of the UR5e and the Panda in `super::tests`.
 //!
 //! J̇q̇ comes out of the bias's forward pass: with q̈ = 0 and the base
 //! accelerating at −g (Featherstone §5.3), every body's classical point
 //! acceleration is its J̇q̇ part minus g, so J̇q̇ = a_tip + g on the linear
 //! rows and the angular rows are unaffected.
 
-use super::{Chain, Inertia, JointKind, Link, cross_force, cross_motion, project, subspace};
+use super::{Chain, Inertia, JointKind, cross_force, cross_motion};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 /// The most moving joints a [`Snapshot`] holds (a 7-joint arm: Panda, iiwa).
@@ -65,6 +68,15 @@ impl Chain {
 
     /// [`Chain::snapshot`] into `out` (a tick's storage, reused); false for a
     /// chain of more than [`MAX_DOF`] joints (`out` is then unchanged).
+    ///
+    /// Everything is in world coordinates about the world's origin O (no
+    /// frame transforms between bodies): joint i's motion axis is the
+    /// Plücker vector Sᵢ = (zᵢ, oᵢ × zᵢ) (revolute) or (0, zᵢ) (prismatic),
+    /// a body's spatial inertia (m, h = m c, I_O = R I_c Rᵀ + m(|c|²1 − c cᵀ));
+    /// velocities add along the chain (vᵢ = vᵢ₋₁ + Sᵢq̇ᵢ), accelerations at
+    /// q̈ = 0 from the base's −g (aᵢ = aᵢ₋₁ + vᵢ ×m Sᵢq̇ᵢ), forces
+    /// fᵢ = Iᵢaᵢ + vᵢ ×f Iᵢvᵢ add back towards the base, τᵢ = Sᵢᵀfᵢ (RNEA);
+    /// composite inertias are suffix sums and H_ij = Sᵢᵀ Ic_max(i,j) Sⱼ (CRBA).
     pub fn snapshot_into(
         &self,
         q: &[f64],
@@ -76,126 +88,111 @@ impl Chain {
         if n > MAX_DOF || q.len() < n || qd.len() < n {
             return false;
         }
-        let zero_link = Link {
-            e: Matrix3::identity(),
-            r: Vector3::zeros(),
-        };
-        let mut links = [zero_link; MAX_DOF];
-        let mut poses = [(Matrix3::identity(), Vector3::zeros()); MAX_DOF];
+        // poses, world axes, and world spatial inertias about O
+        let zero = Vector3::zeros();
+        let mut axes = [(zero, zero); MAX_DOF];
+        let mut inertia = [Inertia {
+            m: 0.0,
+            h: zero,
+            i: Matrix3::zeros(),
+        }; MAX_DOF];
         let (mut r, mut p) = (Matrix3::identity(), Vector3::zeros());
-        for i in 0..n {
-            links[i] = self.link(i, q[i]);
-            p += r * links[i].r;
-            r *= links[i].e.transpose();
-            poses[i] = (r, p);
+        let mut origins = [zero; MAX_DOF];
+        for (i, b) in self.bodies.iter().enumerate() {
+            let l = self.link(i, q[i]);
+            p += r * l.r;
+            r *= l.e.transpose();
+            let z = r * b.axis;
+            axes[i] = match b.kind {
+                JointKind::Revolute => (z, p.cross(&z)),
+                JointKind::Prismatic => (zero, z),
+            };
+            origins[i] = p;
+            let c = p + r * b.com;
+            inertia[i] = Inertia {
+                m: b.mass,
+                h: c * b.mass,
+                i: r * b.inertia * r.transpose() + super::shift(b.mass, &c),
+            };
         }
         let tip = (r * self.tip_rotation, p + r * self.tip_translation);
 
-        // the Jacobian: [z × (p_tip − o); z] revolute, [z; 0] prismatic
+        // the Jacobian of the tip point: [z × (p_tip − o); z] or [z; 0]
         let jacobian = &mut out.jacobian;
         jacobian.fill(0.0);
-        for (i, (b, (ri, o))) in self.bodies.iter().zip(&poses).enumerate() {
-            let z = ri * b.axis;
-            let (lin, ang) = match b.kind {
-                JointKind::Revolute => (z.cross(&(tip.1 - o)), z),
-                JointKind::Prismatic => (z, Vector3::zeros()),
+        for (i, b) in self.bodies.iter().enumerate() {
+            let (w, v) = axes[i];
+            let lin = match b.kind {
+                JointKind::Revolute => v + w.cross(&tip.1),
+                JointKind::Prismatic => v,
             };
             jacobian.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
-            jacobian.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
+            jacobian.fixed_view_mut::<3, 1>(3, i).copy_from(&w);
         }
 
-        // CRBA: composite inertias from the tip inward, then H's columns
-        let inertia: [Inertia; MAX_DOF] = std::array::from_fn(|i| match self.bodies.get(i) {
-            Some(b) if i < n => Inertia::of(b),
-            _ => Inertia {
-                m: 0.0,
-                h: Vector3::zeros(),
-                i: Matrix3::zeros(),
-            },
-        });
-        let mut ic = inertia;
-        for i in (1..n).rev() {
-            let to_parent = ic[i].in_parent(&links[i].e, &links[i].r);
-            ic[i - 1].add(&to_parent);
+        // RNEA at q̈ = 0, the base accelerating at −g
+        let mut force = [(zero, zero); MAX_DOF];
+        let (mut w, mut v, mut dw, mut dv) = (zero, zero, zero, -g);
+        for i in 0..n {
+            let (sw, sv) = (axes[i].0 * qd[i], axes[i].1 * qd[i]);
+            (w, v) = (w + sw, v + sv);
+            let (cw, cv) = cross_motion((&w, &v), (&sw, &sv));
+            (dw, dv) = (dw + cw, dv + cv);
+            let (mw, mv) = inertia[i].apply(&dw, &dv);
+            let (hw, hv) = inertia[i].apply(&w, &v);
+            let (xw, xv) = cross_force((&w, &v), (&hw, &hv));
+            force[i] = (mw + xw, mv + xv);
         }
+        // J̇q̇: the tip point's classical acceleration from the last body's
+        // spatial one, a_O + α × p + ω × (v_O + ω × p), less the base's −g
+        let jdot_qd = if n > 0 {
+            let pt = tip.1;
+            let a = dv + dw.cross(&pt) + w.cross(&(v + w.cross(&pt))) + g;
+            Vector6::new(a.x, a.y, a.z, dw.x, dw.y, dw.z)
+        } else {
+            Vector6::zeros()
+        };
+        let bias = &mut out.bias;
+        bias.fill(0.0);
+        let mut acc = (zero, zero);
+        for i in (0..n).rev() {
+            acc = (acc.0 + force[i].0, acc.1 + force[i].1);
+            let (sw, sv) = axes[i];
+            bias[i] = sw.dot(&acc.0) + sv.dot(&acc.1);
+        }
+
+        // CRBA: composite inertias as suffix sums, H_ij = Sᵢᵀ Ic_i Sⱼ (j ≤ i)
         let mass = &mut out.mass;
         mass.fill_with_identity();
-        for i in 0..n {
-            let (sw, sv) = subspace(&self.bodies[i], 1.0);
-            let (mut fn_, mut ff) = ic[i].apply(&sw, &sv);
-            mass[(i, i)] = project(&self.bodies[i], &fn_, &ff);
-            let mut j = i;
-            while j > 0 {
-                (fn_, ff) = links[j].force_to_parent(&fn_, &ff);
-                j -= 1;
-                let hij = project(&self.bodies[j], &fn_, &ff);
+        let mut ic = Inertia {
+            m: 0.0,
+            h: zero,
+            i: Matrix3::zeros(),
+        };
+        for i in (0..n).rev() {
+            ic.add(&inertia[i]);
+            let (fw, fv) = ic.apply(&axes[i].0, &axes[i].1);
+            for j in 0..=i {
+                let (sw, sv) = axes[j];
+                let hij = sw.dot(&fw) + sv.dot(&fv);
                 mass[(i, j)] = hij;
                 mass[(j, i)] = hij;
             }
         }
 
-        // RNEA at q̈ = 0, the base accelerating at −g
-        let mut motion = [[Vector3::zeros(); 4]; MAX_DOF];
-        let (mut w, mut v, mut dw, mut dv) =
-            (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), -g);
-        for i in 0..n {
-            let b = &self.bodies[i];
-            let l = &links[i];
-            let (sw, sv) = subspace(b, qd[i]);
-            let (xw, xv) = l.motion(&w, &v);
-            let (nw, nv) = (xw + sw, xv + sv);
-            let (xdw, xdv) = l.motion(&dw, &dv);
-            let (cw, cv) = cross_motion((&nw, &nv), (&sw, &sv));
-            (w, v, dw, dv) = (nw, nv, xdw + cw, xdv + cv);
-            motion[i] = [w, v, dw, dv];
-        }
-        let mut force = [(Vector3::zeros(), Vector3::zeros()); MAX_DOF];
-        for i in 0..n {
-            let [w, v, dw, dv] = &motion[i];
-            let (mw, mv) = inertia[i].apply(dw, dv);
-            let (hw, hv) = inertia[i].apply(w, v);
-            let (cw, cv) = cross_force((w, v), (&hw, &hv));
-            force[i] = (mw + cw, mv + cv);
-        }
-        let bias = &mut out.bias;
-        bias.fill(0.0);
-        for i in (0..n).rev() {
-            let (fn_, ff) = force[i];
-            bias[i] = project(&self.bodies[i], &fn_, &ff);
-            if i > 0 {
-                let (pn, pf) = links[i].force_to_parent(&fn_, &ff);
-                force[i - 1].0 += pn;
-                force[i - 1].1 += pf;
-            }
-        }
-
-        // J̇q̇ from the last body's acceleration (see the module doc)
-        let jdot_qd = match n.checked_sub(1) {
-            Some(last) => {
-                let [w, v, dw, dv] = motion[last];
-                let t = self.tip_translation;
-                let a = dv + dw.cross(&t) + w.cross(&(v + w.cross(&t)));
-                let rl = poses[last].0;
-                let (a, alpha) = (rl * a + g, rl * dw);
-                Vector6::new(a.x, a.y, a.z, alpha.x, alpha.y, alpha.z)
-            }
-            None => Vector6::zeros(),
-        };
-
         // g(q): joint i carries the weight of every body beyond it,
         // gᵢ = −zᵢ·Σⱼ≥ᵢ (cⱼ − oᵢ) × mⱼ g (revolute), −zᵢ·(Σⱼ≥ᵢ mⱼ) g (prismatic)
         let gravity = &mut out.gravity;
         gravity.fill(0.0);
-        let (mut m_sum, mut mc_sum) = (0.0, Vector3::zeros());
+        let (mut m_sum, mut mc_sum) = (0.0, zero);
         for i in (0..n).rev() {
             let b = &self.bodies[i];
-            let (ri, o) = &poses[i];
-            m_sum += b.mass;
-            mc_sum += (o + ri * b.com) * b.mass;
-            let z = ri * b.axis;
+            m_sum += inertia[i].m;
+            mc_sum += inertia[i].h;
+            let o = origins[i];
             gravity[i] = match b.kind {
-                JointKind::Revolute => -z.dot(&(mc_sum - o * m_sum).cross(g)),
-                JointKind::Prismatic => -z.dot(&(g * m_sum)),
+                JointKind::Revolute => -axes[i].0.dot(&(mc_sum - o * m_sum).cross(g)),
+                JointKind::Prismatic => -axes[i].1.dot(&(g * m_sum)),
             };
         }
 

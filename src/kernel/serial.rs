@@ -356,7 +356,7 @@ impl Tick {
             mobility_of(snap, &self.h_hat).unwrap_or(self.mobility)
         };
         self.friction = JointVector::from_fn(|i, _| {
-            if i < n {
+            if i < n && (m.viscous[i] != 0.0 || m.coulomb[i] != 0.0) {
                 m.viscous[i] * qd[i] + m.coulomb[i] * (qd[i] / COULOMB_SPEED).tanh()
             } else {
                 0.0

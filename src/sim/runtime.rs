@@ -286,7 +286,7 @@ impl<'a> Runtime<'a> {
                     by: crate::model::outcome::FailedBy::ProtectiveStop,
                 }));
             }
-            self.last = self.mech.evaluate(&self.held);
+            self.mech.reaccelerate(&mut self.last, &self.held);
         }
         let tip_now = self.mech.plant.tip();
         let q = tip_now.q;

@@ -167,6 +167,9 @@ pub(crate) struct Eval {
     pub touching: bool,
     /// The deepest penetration of a touch \[m\].
     pub deepest: f64,
+    /// The wrench the plant was accelerated by (world force at the tip, with
+    /// the disturbance, and torque about it): the parts', or the wrist's.
+    pub on_plant: (Vector3<f64>, Vector3<f64>),
 }
 
 #[derive(Clone, Debug)]
@@ -380,22 +383,34 @@ impl Mechanism {
         self.depths = acc.depths;
         let g = self.gravity;
         let d = self.disturbance;
-        let (plant, sensed) = match &self.tool {
-            None => (self.plant.accel(held, &(f + d), &t, &g), (f, t)),
+        let (on_plant, sensed) = match &self.tool {
+            None => ((f + d, t), (f, t)),
             Some(tool) => {
                 let fl = self.flange();
                 let (fw, tw) = tool.on_flange(&fl);
                 let sensed = tool.sensed((fw, tw), &fl, &g);
-                (self.plant.accel(held, &(fw + d), &tw, &g), sensed)
+                ((fw + d, tw), sensed)
             }
         };
+        let plant = self.plant.accel(held, &on_plant.0, &on_plant.1, &g);
         Eval {
             plant,
             contact: (f, t),
             sensed,
             touching,
             deepest,
+            on_plant,
         }
+    }
+
+    /// The last evaluation's plant accelerations again, for the same wrench
+    /// on the plant: after a serial arm's dynamics are evaluated anew at a
+    /// tick (its tip re-placed by nanometres, which the next step's
+    /// evaluation takes up), without evaluating the parts again.
+    pub(crate) fn reaccelerate(&self, e: &mut Eval, held: &Actuation) {
+        e.plant = self
+            .plant
+            .accel(held, &e.on_plant.0, &e.on_plant.1, &self.gravity);
     }
 
     /// The last evaluation with the actuation `old` replaced by `new`, in
