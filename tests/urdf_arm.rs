@@ -287,3 +287,52 @@ fn the_pegs_sensitivity_to_the_gravity_model_is_as_documented() {
         }
     }
 }
+
+/// (7-3) on the UR5e: an impedance phase's task stiffness K_P appears in the
+/// artifact as K_q = Jᵀ K_P J at its configurations; checked against the
+/// forward kinematics: for small joint displacements δq, δqᵀ K_q δq is
+/// the spring energy 2·½ ΔxᵀK_PΔx of the tip displacement Δx (position and
+/// rotation vector) the displacement causes, to first order.
+#[test]
+fn the_urdf_arms_impedance_is_given_as_joint_stiffness() {
+    let text = press(10.0, 2e4, 10.0, "", false)
+        .replace(
+            "natural    { vz = 0; fx = 0; fy = 0; tx = 0; ty = 0; tz = 0 }\n    artificial { vx = 0; vy = 0; w = 0; fz = 10 N }\n    gains { bandwidth 8 Hz; force_bandwidth 10 Hz }",
+            "controller impedance\n    natural free\n    artificial { vx = 0; vy = 0; vz = -2 mm/s; w = 0 }\n    gains { bandwidth 5 Hz; stiffness [400, 800, 1200] N/m }",
+        )
+        .replace("no contact_loss during press", "final fz > 0 N");
+    let p = prepare(text);
+    let imp = p.artifact.phases[0].gains.impedance.as_ref().unwrap();
+    let first = &imp.joint_stiffness[0];
+    assert_eq!(first.q.len(), 6);
+    let arm = match &p.artifact.plant.spec {
+        taskframe::model::spec::PlantSpec::Urdf(u) => u.chain.clone(),
+        _ => unreachable!(),
+    };
+    let k_p = imp.K_P;
+    let (r0, p0) = arm.tip(&first.q);
+    for dir in [
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.3, -0.5, 0.8, 0.1, -0.2, 0.4],
+        [0.0, 0.0, 0.0, 1.0, 1.0, 0.0],
+    ] {
+        let eps = 1e-6;
+        let q: Vec<f64> = first.q.iter().zip(dir).map(|(a, d)| a + eps * d).collect();
+        let (r1, p1) = arm.tip(&q);
+        let dp = p1 - p0;
+        let dr = nalgebra::Rotation3::from_matrix_unchecked(r1 * r0.transpose()).scaled_axis();
+        // the frame is the world's here (z along the table's normal, x along x)
+        let dx = [dp.x, dp.y, dp.z, dr.x, dr.y, dr.z];
+        let energy: f64 = (0..6)
+            .map(|i| (0..6).map(|j| dx[i] * k_p[i][j] * dx[j]).sum::<f64>())
+            .sum();
+        let dq: Vec<f64> = dir.iter().map(|d| eps * d).collect();
+        let joint: f64 = (0..6)
+            .map(|i| (0..6).map(|j| dq[i] * first.K_q[i][j] * dq[j]).sum::<f64>())
+            .sum();
+        assert!(
+            (energy - joint).abs() < 1e-4 * joint.abs().max(1e-18),
+            "{energy} vs {joint}"
+        );
+    }
+}

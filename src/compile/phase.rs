@@ -51,17 +51,18 @@ fn gains(p: &Phase) -> CompiledGains {
     }
 }
 
-/// (7-3) on the two-link arm: K_q = Jᵀ K J at each configuration the phase
-/// can visit, J the Jacobian of the tip's (x, y, θ_z) and K the phase's
-/// diagonal stiffness (frame) turned into the world: its xy block and its
-/// stiffness about z.
+/// (7-3) on an arm: K_q = Jᵀ K J at each configuration the phase can visit,
+/// K the phase's diagonal stiffness (frame) turned into the world. The
+/// two-link arm's J is its tip's (x, y, θ_z) Jacobian (K's xy block and its
+/// stiffness about z); a URDF arm's is the geometric one, K = diag(K_lin, K_rot).
 fn joint_stiffness(
     task: &CheckedTask,
     p: &Phase,
     k: &[f64; 6],
 ) -> Vec<crate::model::artifact::JointStiffness> {
     use crate::kernel::two_link as arm;
-    let (PlantSpec::TwoLink(spec), Some(tool)) = (&task.plant.spec, task.tools.first()) else {
+    use crate::model::artifact::JointStiffness;
+    let Some(tool) = task.tools.first() else {
         return Vec::new();
     };
     let frame = &task.frames[p.frame.0];
@@ -71,25 +72,53 @@ fn joint_stiffness(
     let k_rot =
         rc * Matrix3::from_diagonal(&nalgebra::Vector3::new(k[3], k[4], k[5])) * rc.transpose();
     let timeout = p.timeout.as_ref().map_or(0.0, |t| t.after);
-    arm::configurations(
-        spec,
-        tool.start,
-        &frame.rotation,
-        &p.motion,
-        &p.paths,
-        timeout,
-    )
-    .into_iter()
-    .map(|q| {
-        let j = arm::jacobian(spec.link_lengths, &arm::Trig::of(q));
-        let kxy = k_lin.fixed_view::<2, 2>(0, 0).into_owned();
-        let kq = j.transpose() * kxy * j + nalgebra::Matrix2::repeat(k_rot[(2, 2)]);
-        crate::model::artifact::JointStiffness {
-            q,
-            K_q: [[kq[(0, 0)], kq[(0, 1)]], [kq[(1, 0)], kq[(1, 1)]]],
+    let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..m.nrows())
+            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+            .collect()
+    };
+    match &task.plant.spec {
+        PlantSpec::TwoLink(spec) => arm::configurations(
+            spec,
+            tool.start,
+            &frame.rotation,
+            &p.motion,
+            &p.paths,
+            timeout,
+        )
+        .into_iter()
+        .map(|q| {
+            let j = arm::jacobian(spec.link_lengths, &arm::Trig::of(q));
+            let kxy = k_lin.fixed_view::<2, 2>(0, 0).into_owned();
+            let kq = j.transpose() * kxy * j + nalgebra::Matrix2::repeat(k_rot[(2, 2)]);
+            JointStiffness {
+                q: q.to_vec(),
+                K_q: vec![vec![kq[(0, 0)], kq[(0, 1)]], vec![kq[(1, 0)], kq[(1, 1)]]],
+            }
+        })
+        .collect(),
+        PlantSpec::Urdf(spec) => {
+            let mut kw = nalgebra::DMatrix::zeros(6, 6);
+            kw.view_mut((0, 0), (3, 3)).copy_from(&k_lin);
+            kw.view_mut((3, 3), (3, 3)).copy_from(&k_rot);
+            crate::kernel::serial::configurations(
+                spec,
+                tool.start,
+                &frame.rotation,
+                &p.motion,
+                &p.paths,
+                timeout,
+            )
+            .into_iter()
+            .map(|q| {
+                let j = spec.chain.jacobian(&q);
+                let kq = j.transpose() * &kw * &j;
+                JointStiffness { K_q: rows(&kq), q }
+            })
+            .collect()
         }
-    })
-    .collect()
+        PlantSpec::Cartesian(_) => Vec::new(),
+    }
 }
 
 pub(super) fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase {

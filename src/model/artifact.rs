@@ -90,23 +90,24 @@ pub struct Impedance {
     pub K_D: M6,
     /// K_A = a (e_x e_yᵀ − e_y e_xᵀ): rotates K_P x̃ about the frame's z axis [N/m].
     pub K_A: Option<M6>,
-    /// On the two-link arm, the same stiffness in joint space, (7-3):
-    /// K_q = Jᵀ K_P J at each configuration the phase can visit, J the tip's
-    /// Jacobian for (x, y, θ_z) in the world and K_P the frame's stiffness
-    /// there [N·m/rad]. Singular where J is: the stretched arm has no
-    /// joint stiffness along itself, which is the stall of Fig. 7-4.
+    /// On an arm, the same stiffness in joint space, (7-3): K_q = Jᵀ K_P J at
+    /// each configuration the phase can visit, J the tip's Jacobian in the
+    /// world (the two-link arm's for (x, y, θ_z); a URDF arm's geometric one,
+    /// rows [v; ω]) and K_P the frame's stiffness there [N·m/rad]. Singular
+    /// where J is: the stretched arm has no joint stiffness along itself,
+    /// which is the stall of Fig. 7-4.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub joint_stiffness: Vec<JointStiffness>,
 }
 
-/// K_q of (7-3) at one configuration of the two-link arm.
+/// K_q of (7-3) at one configuration of an arm.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[allow(non_snake_case)]
 pub struct JointStiffness {
-    /// q₁, q₂ \[rad\].
-    pub q: [f64; 2],
-    /// [N·m/rad], row-major.
-    pub K_q: [[f64; 2]; 2],
+    /// The joint angles \[rad\].
+    pub q: Vec<f64>,
+    /// [N·m/rad], n × n, row-major.
+    pub K_q: Vec<Vec<f64>>,
 }
 
 /// λ = 2π·force_bandwidth [rad/s], Φ \[N\], D \[N\], η \[N\] of (7-37)–(7-40).
