@@ -51,3 +51,10 @@ cases:
   - task: ../tests/negative/panda_screw_too_fast.task
     label: negative controls
     expect: { fail: protective_stop }
+
+  # ur5e_peg with the arm 2 % heavier than the controller's model: the tilts'
+  # stiff-limit torque law has no torque feedback, the flange turns under the
+  # gravity error until the peg wedges, and the abort fires
+  - task: ../tests/negative/ur5e_peg_gravity_error.task
+    label: negative controls
+    expect: { fail: abort }

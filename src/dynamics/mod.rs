@@ -198,7 +198,7 @@ impl Link {
 }
 
 /// The rotation by `angle` about the unit `axis` (Rodrigues:
-/// R = 1 + sin θ [a]× + (1 − cos θ)(a aᵀ − 1)).
+/// R = 1 + sin θ \[a\]× + (1 − cos θ)(a aᵀ − 1)).
 fn turn(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
     let (x, y, z) = (axis.x, axis.y, axis.z);

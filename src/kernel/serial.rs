@@ -125,17 +125,6 @@ pub fn lightest(mobility: &Matrix6<f64>) -> (f64, f64) {
     (1.0 / lin.max(1e-12), 1.0 / rot.max(1e-12))
 }
 
-/// The manipulability √det(J_v J_vᵀ) [m³] of the tip's position at q: zero at
-/// a singularity of the position (Yoshikawa's measure on the linear rows).
-pub fn manipulability(spec: &UrdfSpec, q: &[f64]) -> f64 {
-    let zero = [0.0; crate::dynamics::MAX_DOF];
-    let Some(s) = snapshot(spec, q, &zero[..q.len()], &Vector3::zeros()) else {
-        return 0.0;
-    };
-    let jv = s.jacobian.fixed_rows::<3>(0);
-    (jv * jv.transpose()).determinant().max(0.0).sqrt()
-}
-
 /// Configurations with the time each is reached.
 pub type Planned = Vec<(f64, Vec<f64>)>;
 

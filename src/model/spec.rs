@@ -134,7 +134,7 @@ pub struct UrdfSpec {
     pub tip: String,
     /// The chain from `base` to `tip`, as the description gives it.
     pub chain: crate::dynamics::Chain,
-    /// Joint positions at the start [rad] (one per moving joint).
+    /// Joint positions at the start \[rad\] (one per moving joint).
     pub start: Vec<f64>,
     /// True link masses / the description's (typical 0.9–1.1), with the
     /// controller's estimate and the bound on estimate/true.
