@@ -241,8 +241,9 @@ fn wrong_sign(cx: &Cx, g: &Term<'_>, f: &Frame) -> Option<Diagnostic> {
     }
     let sign = reaction_sign(&cx.task.envs, f, *axis)?;
     let (c, v) = (g.cmp, g.value);
-    let wants_positive = is_upper(c) && v >= 0.0;
-    let wants_negative = !is_upper(c) && v <= 0.0;
+    // zero is where the contact lets go: `fz <= 0 N` (lift-off) fires, `fz < 0 N` cannot
+    let wants_positive = is_upper(c) && (v > 0.0 || (v == 0.0 && c == Cmp::Gt));
+    let wants_negative = !is_upper(c) && (v < 0.0 || (v == 0.0 && c == Cmp::Lt));
     if !((wants_positive && sign < 0.0) || (wants_negative && sign > 0.0)) {
         return None;
     }

@@ -10,6 +10,11 @@ use crate::model::axis::AXES;
 use crate::model::text::fmt_num;
 use crate::rules;
 
+/// How far the damping ratio of explicit gains may be from 1 before it is
+/// reported: 0.1 %, well above what rounding K_P and K_D to four significant
+/// digits does (at most about 0.01 %), well below a deliberate choice.
+const ZETA_TOLERANCE: f64 = 1e-3;
+
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     for p in &cx.task.phases {
         let g = &p.gains;
@@ -45,18 +50,24 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             );
         } else if s.kp.is_some()
             && s.kd.is_some()
-            && let Some(i) = (0..6)
-                .find(|i| (g.kd[*i] * g.kd[*i] - 4.0 * g.kp[*i]).abs() > 1e-6 * 4.0 * g.kp[*i])
+            && let Some(i) = (0..6).find(|i| {
+                // the damping ratio ζ = K_D/(2√K_P) off 1 by more than gains
+                // rounded to four digits can be (377 for 2√35530 = 376.99)
+                let zeta = g.kd[*i] / (2.0 * g.kp[*i].sqrt());
+                g.kp[*i] > 0.0 && (zeta - 1.0).abs() > ZETA_TOLERANCE
+            })
         {
+            let zeta = g.kd[i] / (2.0 * g.kp[i].sqrt());
             out.push(
                 Diagnostic::new(
                     rules::DAMPING,
                     span_of(s.kd),
                     format!(
-                        "trajectory gains are not critically damped on axis {}: K_D = {} but 2√K_P = {}",
+                        "trajectory gains are not critically damped on axis {}: K_D = {} but 2√K_P = {} (damping ratio {})",
                         AXES[i],
                         fmt_num(g.kd[i]),
-                        fmt_num(2.0 * g.kp[i].sqrt())
+                        fmt_num(2.0 * g.kp[i].sqrt()),
+                        fmt_num((zeta * 1e3).round() / 1e3)
                     ),
                 )
                 .help("set K_D = 2√K_P for each axis, or give `bandwidth` and `damping 1`"),
