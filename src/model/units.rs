@@ -153,17 +153,19 @@ pub fn atom(name: &str) -> Option<(f64, Dim)> {
         "m" => (1.0, Dim::LENGTH),
         "cm" => (1e-2, Dim::LENGTH),
         "mm" => (1e-3, Dim::LENGTH),
-        "um" => (1e-6, Dim::LENGTH),
+        "um" | "µm" | "μm" => (1e-6, Dim::LENGTH),
         "kg" => (1.0, Dim::MASS),
         "g" => (1e-3, Dim::MASS),
         "s" => (1.0, Dim::TIME),
         "ms" => (1e-3, Dim::TIME),
-        "us" => (1e-6, Dim::TIME),
+        "us" | "µs" | "μs" => (1e-6, Dim::TIME),
+        "sec" => (1.0, Dim::TIME),
         "min" => (60.0, Dim::TIME),
         "rad" => (1.0, Dim::ANGLE),
         "mrad" => (1e-3, Dim::ANGLE),
         "deg" => (PI / 180.0, Dim::ANGLE),
         "rev" => (2.0 * PI, Dim::ANGLE),
+        "rpm" => (2.0 * PI / 60.0, Dim::ANGULAR_VELOCITY),
         "Hz" => (1.0, Dim::FREQUENCY),
         "kHz" => (1e3, Dim::FREQUENCY),
         "N" => (1.0, Dim::FORCE),
@@ -175,8 +177,8 @@ pub fn atom(name: &str) -> Option<(f64, Dim)> {
 
 /// Names accepted by [`atom`], for suggestions.
 pub const ATOMS: &[&str] = &[
-    "m", "cm", "mm", "um", "kg", "g", "s", "ms", "us", "min", "rad", "mrad", "deg", "rev", "Hz",
-    "kHz", "N", "kN", "mN",
+    "m", "cm", "mm", "um", "µm", "kg", "g", "s", "sec", "ms", "us", "µs", "min", "rad", "mrad",
+    "deg", "rev", "rpm", "Hz", "kHz", "N", "kN", "mN",
 ];
 
 /// Text that is not a unit, or not a number with one.
@@ -288,5 +290,27 @@ mod tests {
             "rotational stiffness (N*m/rad)"
         );
         assert_eq!(Dim([1, 0, -3, 0]).to_string(), "m/s^3");
+    }
+}
+
+#[cfg(test)]
+mod practitioner_units {
+    use super::*;
+
+    /// The units people write (issue 13): micrometres with either mu, rpm,
+    /// sec, and products written with a dot (normalized to `*` by the parser).
+    #[test]
+    fn micro_rpm_and_sec_are_units() {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        for u in ["um", "µm", "μm"] {
+            let (s, d) = parse_unit(u).unwrap();
+            assert!(close(s, 1e-6) && d == Dim::LENGTH, "{u}");
+        }
+        let (s, d) = parse_unit("rpm").unwrap();
+        assert!(close(s, 2.0 * std::f64::consts::PI / 60.0) && d == Dim::ANGULAR_VELOCITY);
+        assert_eq!(parse_unit("rpm").unwrap(), parse_unit("rev/min").unwrap());
+        let (s, d) = parse_unit("mm/sec").unwrap();
+        assert!(close(s, 1e-3) && d == Dim::VELOCITY);
+        assert_eq!(parse_unit("µs").unwrap(), parse_unit("us").unwrap());
     }
 }

@@ -9,7 +9,12 @@ use pest::pratt_parser::{Assoc, Op, PrattParser};
 
 fn unit_text(p: P) -> UnitText {
     UnitText {
-        text: p.as_str().split_whitespace().collect(),
+        // `N·m` and `N.m` are `N*m`
+        text: p
+            .as_str()
+            .split_whitespace()
+            .collect::<String>()
+            .replace(['·', '.'], "*"),
         span: span(&p),
         known: p.as_rule() == Rule::unit,
     }
