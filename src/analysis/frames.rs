@@ -240,6 +240,24 @@ fn point(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<(Vector3<f64
 }
 
 fn direction(ctx: &mut Ctx, e: &Expr, used: &mut Vec<String>) -> Option<(Vector3<f64>, Source)> {
+    // `-board.normal`: a fixed feature's direction, reversed
+    if let ExprKind::Neg(inner) = &e.kind
+        && matches!(&inner.kind, ExprKind::Path(p) if p.len() == 2)
+    {
+        let (d, source) = direction(ctx, inner, used)?;
+        if !matches!(source, Source::Fixed) {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::FRAME,
+                    e.span,
+                    "a moving feature's direction cannot be reversed".to_string(),
+                )
+                .help("give the axis along the feature itself and choose the other axes so the frame stays right-handed"),
+            );
+            return None;
+        }
+        return Some((-d, source));
+    }
     if matches!(&e.kind, ExprKind::Path(p) if p.len() == 2) {
         return match feature(ctx, e, used)? {
             Feature::Dir(d, s) => Some((d, s)),

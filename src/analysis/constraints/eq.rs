@@ -150,7 +150,16 @@ fn linear(ctx: &mut Ctx, c: Eq<'_>, out: &mut PhaseRows) {
         );
         return;
     }
-    if let (Some(a), Some(b)) = (l.dim, r.dim) {
+    // a bare zero (`vz - 0.5 mm/rev * wz = 0`) has every dimension
+    let bare_zero = |x: &super::super::eval::Lin| {
+        x.constant == 0.0
+            && x.coef.iter().all(|c| *c == 0.0)
+            && x.dim.is_none_or(|d| d == Dim::NONE)
+    };
+    if let (Some(a), Some(b)) = (l.dim, r.dim)
+        && !bare_zero(&l)
+        && !bare_zero(&r)
+    {
         // a wrench relation may mix forces and torques (N vs N·m/rad)
         let same = if lk == VarKind::Wrench {
             a.without_angle() == b.without_angle()

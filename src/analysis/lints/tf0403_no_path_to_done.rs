@@ -6,6 +6,16 @@ use crate::diagnostic::Diagnostic;
 use crate::rules;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
+    // a phase declared twice (TF0703) is reached by its first declaration
+    // only: the graph says nothing about the task the author meant
+    let names = &cx.task.phases;
+    if names.iter().enumerate().any(|(i, p)| {
+        names[..i]
+            .iter()
+            .any(|q| q.ast.name.name == p.ast.name.name)
+    }) {
+        return;
+    }
     let Some((_, false)) = reachable(cx) else {
         return;
     };
