@@ -163,6 +163,11 @@ rules! {
         "Where the two-link arm is stretched or folded (q₂ near 0° or 180°) its Jacobian loses rank: the tip cannot move along the arm, the end-effector law (7-34) divides by det J, and impedance control (7-5), τ = −Jᵀ K_P x̃, stalls when x̃ lies along the arm (section 7.2.2.1, Fig. 7-4). taskframe warns when a phase's planned configurations (the declared start, its commanded motion) bring the manipulability |det J|/(l₁l₂) = |sin q₂| below 0.1. A URDF arm of 6 or more joints is warned where the dexterity σ_min/σ_max of its Jacobian (linear rows divided by the arm's reach) falls below 0.01, about 5° from a UR5e's elbow, wrist or shoulder singularity. An antisymmetric K_A (`antisymmetric`) frees an impedance phase from the stall.",
         "plant two_link { ...; start_angles [0, 0] deg }\nphase pull { controller impedance; artificial { vx = -100 mm/s; ... } ... }",
         "phase pull { controller impedance; artificial { vx = -100 mm/s; ... }  gains { stiffness [200, 200, 200] N/m; antisymmetric 100 N/m } }";
+    FILTER_LAGS_FORCE_LOOP = "TF0509", "filter-lags-force-loop", Warning,
+        "the sensor's filter makes a force step overshoot",
+        "The wrench sensor's low-pass filter is in the force loop: (7-19) acts on the filtered force, so a filter slow against the force bandwidth adds lag the law does not know of, and the loop that (7-18) says is critically damped rings. taskframe steps the sampled loop with the filter (the simulator's discretization, α = 1 − e^(−2π f_c T)) from contact at zero force to F_d at the controller's estimates, and warns when the step overshoots by more than 20 % where without the filter it would not. A filter that makes the loop unstable is TF0503.",
+        "sensor wrench { filter 8 Hz }\nphase press { ...; artificial { ...; fz = 8 N }  gains { force_bandwidth 60 Hz } }",
+        "sensor wrench { filter 300 Hz }\nphase press { ...; artificial { ...; fz = 8 N }  gains { force_bandwidth 60 Hz } }";
     UNUSED = "TF0601", "unused-declaration", Warning,
         "a declaration nothing uses",
         "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",

@@ -790,3 +790,52 @@ fn a_reversed_surface_in_an_artifact_is_refused() {
         other => panic!("{:?}", other.map(|t| t.ending)),
     }
 }
+
+/// TF0509's overshoot is the simulated one: an 8 Hz sensor filter in a 60 Hz
+/// force loop on a 1e4 N/m board (exact estimates) makes the 8 N step peak at
+/// 2.113 × F_d in the sampled model, and the simulated true force peaks there
+/// to 1 %; the filtered reading the expectation sees peaks lower.
+#[test]
+fn the_filters_overshoot_is_what_lint_predicts() {
+    use taskframe::kernel::force_loop as sampled;
+    let p = prepare(
+        &read("tests/fixtures/lint/tf0509_slow_filter.task"),
+        None,
+        &[],
+    );
+    assert_eq!(
+        p.diagnostics.iter().map(|d| d.code.0).collect::<Vec<_>>(),
+        ["TF0509"]
+    );
+    let lam = 2.0 * std::f64::consts::PI * 60.0;
+    let alpha = sampled::filter_alpha(Some(8.0), 1e-3);
+    let model = sampled::filtered_step_overshoot(
+        1.0,
+        1.0,
+        1e4,
+        1e4,
+        lam * lam,
+        2.0 * lam,
+        1e-3,
+        alpha,
+        3000,
+    );
+    assert!((model - 1.113).abs() < 0.01, "{model}");
+    let (trace, _) = run(&p.artifact, 0);
+    let peak = trace
+        .samples
+        .iter()
+        .map(|s| s.wrench_true[2])
+        .fold(0.0, f64::max);
+    let predicted = 8.0 * (1.0 + model);
+    assert!(
+        (peak - predicted).abs() < 0.01 * predicted,
+        "{peak} vs {predicted}"
+    );
+    let read = trace
+        .samples
+        .iter()
+        .map(|s| s.wrench[2])
+        .fold(0.0, f64::max);
+    assert!(read < peak);
+}

@@ -54,6 +54,103 @@ pub fn force_loop_matrix(
     )
 }
 
+/// [`force_loop_matrix`] with the wrench sensor's first-order filter in the
+/// loop, on the state [xₙ, ẋₙ, yₙ₋₁], y the filtered force the law reads:
+/// yₙ = yₙ₋₁ + α(F_E(xₙ) − yₙ₋₁), α = 1 − e^(−2π f_c T) as the simulator's
+/// sensor has it ([`crate::sim`]), and (7-19) on the filtered force,
+/// F = −yₙ + (m̂/k̂)(α_D(−k̂ ẋₙ) + α_P(yₙ − F_d)) = c_y yₙ − m̂ α_D ẋₙ + const,
+/// c_y = m̂ α_P/k̂ − 1 (the derivative estimate (7-17) reads the unfiltered
+/// twist). With α = 1 it is [`force_loop_matrix`] plus an eigenvalue at 0.
+#[allow(clippy::too_many_arguments)]
+pub fn filtered_force_loop_matrix(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+    filter: f64,
+) -> nalgebra::Matrix3<f64> {
+    let a = sampled_matrix(m, k, period, nalgebra::RowVector2::zeros());
+    let om = (k / m).sqrt();
+    let (c, s) = ((om * period).cos(), (om * period).sin());
+    let gamma = Vector2::new((1.0 - c) / k, s / (m * om));
+    let c_y = m_hat * alpha_p / k_hat - 1.0;
+    let c_v = -m_hat * alpha_d;
+    // u = c_y (−α k xₙ + (1 − α) yₙ₋₁) + c_v ẋₙ
+    let gain = nalgebra::RowVector3::new(-c_y * filter * k, c_v, c_y * (1.0 - filter));
+    let mut out = nalgebra::Matrix3::zeros();
+    for i in 0..2 {
+        for j in 0..2 {
+            out[(i, j)] = a[(i, j)];
+        }
+        for j in 0..3 {
+            out[(i, j)] += gamma[i] * gain[j];
+        }
+    }
+    out[(2, 0)] = -filter * k;
+    out[(2, 2)] = 1.0 - filter;
+    out
+}
+
+/// The spectral radius of [`filtered_force_loop_matrix`].
+#[allow(clippy::too_many_arguments)]
+pub fn filtered_force_loop_radius(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+    filter: f64,
+) -> f64 {
+    if filter >= 1.0 {
+        return force_loop_radius(m, m_hat, k, k_hat, alpha_p, alpha_d, period);
+    }
+    filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter)
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+/// The peak of a force step in the sampled loop of
+/// [`filtered_force_loop_matrix`], as a fraction of the step: from contact
+/// at zero force (the filter reading zero) to F_d, the largest
+/// (F_E − F_d)/F_d over `steps` periods (0 for a response that never passes
+/// F_d). In error coordinates [x̃, ẋ, ỹ] the recurrence is homogeneous:
+/// x̃₀ = F_d/k (F_E = −k x), ỹ₋₁ = −F_d, and F_E − F_d = −k x̃.
+#[allow(clippy::too_many_arguments)]
+pub fn filtered_step_overshoot(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+    filter: f64,
+    steps: usize,
+) -> f64 {
+    let a = filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter);
+    // per unit of F_d
+    let mut s = nalgebra::Vector3::new(1.0 / k, 0.0, -1.0);
+    let mut peak: f64 = 0.0;
+    for _ in 0..steps {
+        s = a * s;
+        peak = peak.max(-k * s[0]);
+    }
+    peak
+}
+
+/// The sensor filter's α = 1 − e^(−2π f_c T) at the control period T (1
+/// without a filter): the simulator's discretization.
+pub fn filter_alpha(filter_hz: Option<f64>, period: f64) -> f64 {
+    filter_hz.map_or(1.0, |fc| 1.0 - (-2.0 * PI * fc * period).exp())
+}
+
 /// The contact m ẍ = F − k x (k > 0) under a law F = K·[x, ẋ] + const held
 /// over each period: Φ + Γ K, Φ and Γ its exact zero-order-hold
 /// discretization.
@@ -218,16 +315,18 @@ pub fn force_loop_check(
     stiffness: &Uncertain,
     gains: &Gains,
     rate_hz: f64,
+    filter_hz: Option<f64>,
 ) -> Option<LoopFailure> {
     let [k_lo, k_hi] = stiffness.true_range();
     let [m_lo, m_hi] = mass.true_range();
     let (m_hat, k_hat) = (mass.estimate, stiffness.estimate);
     let period = 1.0 / rate_hz;
+    let filter = filter_alpha(filter_hz, period);
     // the first (k, m) of the sweep where the loop is not stable
     let worst = |ap: f64, ad: f64, ks: &[f64], ms: &[f64]| -> Option<(f64, f64, f64)> {
         for &k in ks {
             for &m in ms {
-                let r = force_loop_radius(m, m_hat, k, k_hat, ap, ad, period);
+                let r = filtered_force_loop_radius(m, m_hat, k, k_hat, ap, ad, period, filter);
                 if r.is_nan() || r >= 1.0 {
                     return Some((k, m, r));
                 }
@@ -353,6 +452,44 @@ mod tests {
         let slow = force_loop_radius(1.0, 1.0, 0.25e3, 1e3, lam * lam, 2.0 * lam, t);
         let expected = (-lam * (1.0 - 0.75f64.sqrt()) * t).exp();
         assert!((slow - expected).abs() < 1e-4, "slow {slow} vs {expected}");
+    }
+
+    /// The filtered loop's recurrence against a direct sampling of the
+    /// plant (RK4 within each period) with the sensor's filter and (7-19) on
+    /// the filtered force written out, and without a filter equal to the
+    /// unfiltered matrix's radius.
+    #[test]
+    fn the_filtered_loop_is_the_sampled_plant_with_the_filter() {
+        let (m, k, t, fd) = (1.0, 1e4, 1e-3, 8.0);
+        let lam = 2.0 * PI * 60.0;
+        let (ap, ad) = (lam * lam, 2.0 * lam);
+        let alpha = filter_alpha(Some(8.0), t);
+        // direct: contact at zero force, F_E = −k x measured through the filter
+        let (mut x, mut y) = (Vector2::new(0.0, 0.0), 0.0);
+        let mut peak: f64 = 0.0;
+        for _ in 0..2000 {
+            y += alpha * (-k * x[0] - y);
+            let f = -y + (m / k) * (ad * (-k * x[1]) + ap * (y - fd));
+            x = simulate(m, k, nalgebra::RowVector2::zeros(), t, 1, x) + {
+                // the held F's contribution: Γ F (the free motion is simulate's)
+                let om = (k / m).sqrt();
+                let (c, s) = ((om * t).cos(), (om * t).sin());
+                Vector2::new((1.0 - c) / k, s / (m * om)) * f
+            };
+            peak = peak.max((-k * x[0] - fd) / fd);
+        }
+        let model = filtered_step_overshoot(m, m, k, k, ap, ad, t, alpha, 2000);
+        assert!((peak - model).abs() < 1e-6, "{peak} vs {model}");
+        assert!(model > 0.3, "the 8 Hz filter overshoots: {model}");
+        // no filter: (7-18)'s critically damped step does not overshoot
+        assert!(filtered_step_overshoot(m, m, k, k, ap, ad, t, 1.0, 2000) < 0.01);
+        let r2 = force_loop_radius(m, m, k, k, ap, ad, t);
+        let r3 = filtered_force_loop_matrix(m, m, k, k, ap, ad, t, 1.0)
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
+        assert!((r2 - r3).abs() < 1e-9, "{r2} vs {r3}");
     }
 
     #[test]

@@ -34,6 +34,7 @@ mod tf0505_entry_speed;
 mod tf0506_outside_bound;
 mod tf0507_arm_out_of_reach;
 mod tf0508_arm_near_singularity;
+mod tf0509_filter_overshoot;
 mod tf0601_unused;
 mod tf0801_force_sign;
 mod tf0802_thread_against_screw;
@@ -182,6 +183,10 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::ARM_NEAR_SINGULARITY,
         Check::Task(tf0508_arm_near_singularity::check),
+    ),
+    (
+        rules::FILTER_LAGS_FORCE_LOOP,
+        Check::Task(tf0509_filter_overshoot::check),
     ),
     (rules::UNUSED, Check::Task(tf0601_unused::check)),
     (rules::FORCE_SIGN, Check::Task(tf0801_force_sign::check)),

@@ -38,6 +38,8 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let (Some(plant), Some(rate)) = (&r.plant, r.control.as_ref().map(|c| c.rate_hz)) else {
         return;
     };
+    // the sensor's low-pass filter is in the force loop (the simulator's model)
+    let filter_hz = r.sensor.as_ref().and_then(|s| s.filter_hz);
     for p in &r.phases {
         if p.controller.is_impedance() {
             impedance_loop(r, plant, rate, p, out);
@@ -67,7 +69,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                     None => *declared,
                 };
                 masses.along(*d).into_iter().find_map(|(q, m)| {
-                    force_loop_check(&m, &k, &p.gains, rate).map(|f| (f, k, q, m))
+                    force_loop_check(&m, &k, &p.gains, rate, filter_hz).map(|f| (f, k, q, m))
                 })
             });
             let Some((fail, k, q, m)) = failing else {
@@ -82,18 +84,41 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 ),
                 Blame::Both => "tighten the stiffness and mass bounds".to_string(),
             };
-            let d = Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span, format!(
+            let mut d = Diagnostic::new(rules::FORCE_LOOP_UNSTABLE, span, format!(
                     "the force loop of phase `{}` is unstable at {} Hz for k_E = {} N/m (spectral radius {})",
                     name.name,
                     fmt_num(rate),
                     fmt_num(k_fail),
                     fmt_num(radius)
                 ))
-                .label(env.span, stiffness_label(env, declared, &k))
-                .help(format!(
-                    "lower `force_bandwidth` below {} Hz, raise the control rate, or {bound}",
-                    fmt_num(safe)
-                ));
+                .label(env.span, stiffness_label(env, declared, &k));
+            let mut fixes = format!(
+                "lower `force_bandwidth` below {} Hz, raise the control rate",
+                fmt_num(safe)
+            );
+            if let (Some(fc), Some(sensor)) = (filter_hz, r.sensor.as_ref()) {
+                // is it the filter? the same loop without it
+                let unfiltered = force_loop_check(&m, &k, &p.gains, rate, None).is_none();
+                let what = if unfiltered {
+                    format!(
+                        "the loop reads the force through the sensor's {} Hz filter, whose lag makes it unstable (stable without it)",
+                        fmt_num(fc)
+                    )
+                } else {
+                    format!(
+                        "the loop reads the force through the sensor's {} Hz filter",
+                        fmt_num(fc)
+                    )
+                };
+                d = d.label(sensor.span, what);
+                if unfiltered {
+                    fixes.push_str(&format!(
+                        ", raise the filter's cut-off well above {} Hz",
+                        fmt_num(p.gains.force_bandwidth_hz)
+                    ));
+                }
+            }
+            let d = d.help(format!("{fixes}, or {bound}"));
             out.push(mass_label(d, plant, q, &m));
         }
     }
@@ -135,14 +160,14 @@ fn mass_label(d: Diagnostic, plant: &Plant, q: Option<Vec<f64>>, m: &Uncertain) 
 
 /// The masses a phase's loops act on: the body's, or the arm's effective
 /// mass along a direction at each configuration the phase can visit.
-struct PhaseMasses<'a> {
+pub(super) struct PhaseMasses<'a> {
     plant: &'a Plant,
     frame: Option<[[f64; 3]; 3]>,
     configurations: Vec<Vec<f64>>,
 }
 
 impl<'a> PhaseMasses<'a> {
-    fn new(r: &Resolved, plant: &'a Plant, p: &ResolvedPhase) -> PhaseMasses<'a> {
+    pub(super) fn new(r: &Resolved, plant: &'a Plant, p: &ResolvedPhase) -> PhaseMasses<'a> {
         let frame = r.frame_of(p).map(|f| f.rotation);
         let timeout = p.guards.timeout.as_ref().map_or(0.0, |t| t.after);
         let configurations = match (&plant.spec, &frame, r.tools.first()) {
@@ -170,7 +195,7 @@ impl<'a> PhaseMasses<'a> {
     }
 
     /// Along the frame direction `d`: (configuration, mass) pairs.
-    fn along(&self, d: [f64; 3]) -> Vec<(Option<Vec<f64>>, Uncertain)> {
+    pub(super) fn along(&self, d: [f64; 3]) -> Vec<(Option<Vec<f64>>, Uncertain)> {
         let world =
             |f: &[[f64; 3]; 3]| std::array::from_fn(|i| (0..3).map(|j| f[j][i] * d[j]).sum());
         match (&self.plant.spec, &self.frame) {
