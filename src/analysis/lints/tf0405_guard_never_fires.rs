@@ -143,7 +143,12 @@ fn never_fires(cx: &Cx, g: &Term<'_>, rivals: &Rivals<'_>) -> Option<Diagnostic>
         .or_else(|| wrong_sign(cx, g, rivals.frame?))
 }
 
-/// An abort on the same signal's magnitude at or below the threshold fires first.
+/// An abort at or below the threshold that the guard's signal reaching it
+/// sets off fires first (aborts are evaluated before guards): the same
+/// axis's magnitude; the same axis signed, for a guard of the same sign
+/// (`abort when fz > 30 N` before `until fz > 40 N`); or the norm of the
+/// vector the axis belongs to (`|f| > 30 N` before `until fz > 40 N`, as
+/// |f_z| ≤ |f|).
 fn abort_first(g: &Term<'_>, th: f64, aborts: &[(Signal, f64, Span)]) -> Option<Diagnostic> {
     let axis_of = |x: &Signal| match x {
         Signal::Axis { var, axis, .. } => Some((*var, *axis)),
@@ -155,7 +160,13 @@ fn abort_first(g: &Term<'_>, th: f64, aborts: &[(Signal, f64, Span)]) -> Option<
             (Signal::Axis { abs: true, .. }, _) => {
                 axis_of(a_sig) == axis_of(s) && axis_of(s).is_some()
             }
+            (Signal::Axis { abs: false, .. }, Signal::Axis { abs: false, .. }) => {
+                axis_of(a_sig) == axis_of(s) && is_upper(g.cmp)
+            }
             (Signal::Norm { .. }, Signal::Norm { .. }) => a_sig == s,
+            (Signal::Norm { var, first_axis }, Signal::Axis { var: gv, axis, .. }) => {
+                var == gv && (*first_axis..first_axis + 3).contains(axis)
+            }
             _ => false,
         };
         same && *limit <= th
