@@ -8,6 +8,7 @@ use super::schema::{Range, Shape, Spec};
 use crate::diagnostic::Diagnostic;
 use crate::model::formula::Formula;
 use crate::model::spec::Uncertain;
+use crate::model::text::fmt_num;
 use crate::model::units::Dim;
 use crate::rules;
 use crate::source::Span;
@@ -344,10 +345,29 @@ fn within(w: &Within, ev: &mut Eval) -> Option<[f64; 2]> {
             }
             ([1.0 / value, *value], *span)
         }
-        Within::Range(e) => (
-            <[f64; 2]>::try_from(ev.vector(e, 2, Dim::NONE, "within")?).ok()?,
-            e.span,
-        ),
+        Within::Range(e) => {
+            // `within 2`: a number, where a factor `x2` or a range was meant
+            if let ExprKind::Number { value, unit: None } = &e.kind {
+                ev.diags.push(
+                    Diagnostic::new(
+                        rules::DIMENSION,
+                        e.span,
+                        format!("`within {}` is neither a factor nor a range", fmt_num(*value)),
+                    )
+                    .help(format!(
+                        "write `within x{}` (the true value between 1/{} and {} times the estimate) or `within [lo, hi]` (bounds on estimate / true)",
+                        fmt_num(*value),
+                        fmt_num(*value),
+                        fmt_num(*value)
+                    )),
+                );
+                return None;
+            }
+            (
+                <[f64; 2]>::try_from(ev.vector(e, 2, Dim::NONE, "within")?).ok()?,
+                e.span,
+            )
+        }
     };
     if !(b[0] > 0.0 && b[0] <= 1.0 && b[1] >= 1.0) {
         ev.diags.push(

@@ -72,6 +72,21 @@ impl Dim {
             _ => return None,
         })
     }
+    /// The unit a practitioner writes this dimension in, when it is not the
+    /// SI one: a thread's pitch per turn (`mm/rev`; 1 mm/rev is 1.59e-4 m/rad,
+    /// so a bare `0.5` read as m/rad would be 3142 mm/rev), lengths in mm,
+    /// speeds in mm/s, angles in deg.
+    pub fn written_unit(self) -> String {
+        match self {
+            Dim::PITCH => "mm/rev".into(),
+            Dim::LENGTH => "mm".into(),
+            Dim::VELOCITY => "mm/s".into(),
+            Dim::ANGLE => "deg".into(),
+            Dim::ANGULAR_VELOCITY => "deg/s".into(),
+            other => other.si_unit(),
+        }
+    }
+
     /// The SI unit text of this dimension, e.g. `N/m`, `m/s`, `kg*m^2`.
     pub fn si_unit(self) -> String {
         let named = match self {

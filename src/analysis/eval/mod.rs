@@ -189,11 +189,20 @@ impl Eval<'_> {
                 rules::MISSING_UNIT,
                 span,
                 format!("`{what}` needs a unit: expected {want}, found a bare number"),
-                Some(format!(
-                    "write the unit, e.g. `{} {}`",
-                    fmt_num(q.value),
-                    want.si_unit()
-                )),
+                Some(if want.written_unit() == want.si_unit() {
+                    format!(
+                        "write the unit, e.g. `{} {}`",
+                        fmt_num(q.value),
+                        want.si_unit()
+                    )
+                } else {
+                    format!(
+                        "write the unit, e.g. `{} {}` (or in SI, {})",
+                        fmt_num(q.value),
+                        want.written_unit(),
+                        want.si_unit()
+                    )
+                }),
             );
         } else {
             self.err(
