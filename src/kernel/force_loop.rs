@@ -72,10 +72,7 @@ pub fn filtered_force_loop_matrix(
     period: f64,
     filter: f64,
 ) -> nalgebra::Matrix3<f64> {
-    let a = sampled_matrix(m, k, period, nalgebra::RowVector2::zeros());
-    let om = (k / m).sqrt();
-    let (c, s) = ((om * period).cos(), (om * period).sin());
-    let gamma = Vector2::new((1.0 - c) / k, s / (m * om));
+    let (a, gamma) = zero_order_hold(m, k, period);
     let c_y = m_hat * alpha_p / k_hat - 1.0;
     let c_v = -m_hat * alpha_d;
     // u = c_y (−α k xₙ + (1 − α) yₙ₋₁) + c_v ẋₙ
@@ -160,11 +157,19 @@ pub fn sampled_matrix(
     period: f64,
     gain: nalgebra::RowVector2<f64>,
 ) -> Matrix2<f64> {
+    let (phi, gamma) = zero_order_hold(m, k, period);
+    phi + gamma * gain
+}
+
+/// The exact zero-order-hold discretization (Φ, Γ) of m ẍ = F − k x over a
+/// period T: [x, ẋ]ₙ₊₁ = Φ [x, ẋ]ₙ + Γ Fₙ.
+fn zero_order_hold(m: f64, k: f64, period: f64) -> (Matrix2<f64>, Vector2<f64>) {
     let om = (k / m).sqrt();
     let (c, s) = ((om * period).cos(), (om * period).sin());
-    let phi = Matrix2::new(c, s / om, -om * s, c);
-    let gamma = Vector2::new((1.0 - c) / k, s / (m * om));
-    phi + gamma * gain
+    (
+        Matrix2::new(c, s / om, -om * s, c),
+        Vector2::new((1.0 - c) / k, s / (m * om)),
+    )
 }
 
 /// K of dynamic impedance sliding control in contact ([`crate::sim`]'s

@@ -221,50 +221,47 @@ impl Eval<'_> {
     /// Evaluate a list of `n` scalars (or a scalar 0, broadcast) of one dimension.
     /// A list of any length of one dimension (`[0, -90, 90] deg`).
     pub(super) fn list(&mut self, e: &Expr, want: Dim, what: &str) -> Option<Vec<f64>> {
-        let v = self.constant(e)?;
-        let Some((nums, dim)) = v.scalars() else {
-            self.err(
-                rules::DIMENSION,
-                e.span,
-                format!("`{what}` expects a list of numbers of one dimension"),
-                Some("write `[…, …]` with one unit after the bracket".into()),
-            );
-            return None;
-        };
-        let found = dim.unwrap_or(Dim::NONE);
-        if nums.iter().all(|x| *x == 0.0) && dim.is_none() {
-            return Some(nums);
-        }
-        self.check_dim(Quantity::new(1.0, found), want, e.span, what)?;
-        Some(nums)
+        self.numbers(e, want, what, None)
     }
 
+    /// A list of `n` numbers of one dimension; a scalar zero is `n` zeros.
     pub(super) fn vector(&mut self, e: &Expr, n: usize, want: Dim, what: &str) -> Option<Vec<f64>> {
+        self.numbers(e, want, what, Some(n))
+    }
+
+    /// The numbers of a list of one dimension, `n` of them when given (a
+    /// scalar zero is then `n` zeros).
+    fn numbers(&mut self, e: &Expr, want: Dim, what: &str, n: Option<usize>) -> Option<Vec<f64>> {
         let v = self.constant(e)?;
-        if let Val::Q(q) = v
+        if let (Some(n), Val::Q(q)) = (n, &v)
             && q.value == 0.0
         {
-            self.check_dim(q, want, e.span, what)?;
+            self.check_dim(*q, want, e.span, what)?;
             return Some(vec![0.0; n]);
         }
+        let blanks = |n: usize| vec!["…"; n].join(", ");
         let Some((nums, dim)) = v.scalars() else {
-            self.err(
-                rules::DIMENSION,
-                e.span,
-                format!("`{what}` expects a list of {n} numbers of one dimension"),
-                Some(format!(
-                    "write `[{}]` with one unit after the bracket",
-                    vec!["…"; n].join(", ")
-                )),
-            );
+            let (message, help) = match n {
+                Some(n) => (
+                    format!("`{what}` expects a list of {n} numbers of one dimension"),
+                    format!("write `[{}]` with one unit after the bracket", blanks(n)),
+                ),
+                None => (
+                    format!("`{what}` expects a list of numbers of one dimension"),
+                    "write `[…, …]` with one unit after the bracket".into(),
+                ),
+            };
+            self.err(rules::DIMENSION, e.span, message, Some(help));
             return None;
         };
-        if nums.len() != n {
+        if let Some(n) = n
+            && nums.len() != n
+        {
             self.err(
                 rules::DIMENSION,
                 e.span,
                 format!("`{what}` expects {n} components, found {}", nums.len()),
-                Some(format!("write `[{}]` with a unit", vec!["…"; n].join(", "))),
+                Some(format!("write `[{}]` with a unit", blanks(n))),
             );
             return None;
         }
