@@ -17,8 +17,9 @@ fn files(sub: &str) -> Vec<(String, String)> {
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "task"))
         .map(|p| {
+            // named by its path, so a `plant urdf` description resolves
             (
-                p.file_name().unwrap().to_string_lossy().into_owned(),
+                p.to_string_lossy().into_owned(),
                 std::fs::read_to_string(&p).unwrap(),
             )
         })
@@ -80,7 +81,8 @@ fn bench(c: &mut Criterion) {
         let file = SourceFile::new(name.as_str(), text.as_str());
         let a = driver::analyse(&file);
         let task = &a.tasks[0];
-        c.bench_function(&format!("compile/{name}"), |b| {
+        let short = name.rsplit('/').next().unwrap_or(name);
+        c.bench_function(&format!("compile/{short}"), |b| {
             b.iter(|| driver::compile(black_box(task), &file))
         });
     }

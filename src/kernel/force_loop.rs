@@ -134,12 +134,46 @@ pub fn filtered_step_overshoot(
     let a = filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter);
     // per unit of F_d
     let mut s = nalgebra::Vector3::new(1.0 / k, 0.0, -1.0);
+    let scale = nalgebra::Vector3::new(k, 1.0, 1.0);
     let mut peak: f64 = 0.0;
     for _ in 0..steps {
         s = a * s;
         peak = peak.max(-k * s[0]);
+        // settled: nothing left to pass the peak (and no subnormal arithmetic)
+        if s.component_mul(&scale).amax() < 1e-9 * (1.0 + peak) {
+            break;
+        }
     }
     peak
+}
+
+/// Whether [`filtered_force_loop_matrix`]'s loop is stable (spectral radius
+/// < 1), by Jury's criterion on its characteristic polynomial
+/// z³ + a₂z² + a₁z + a₀: p(1) > 0, −p(−1) > 0, |a₀| < 1 and
+/// |a₀² − 1| > |a₀a₂ − a₁| (no eigenvalue solve: the sweep of
+/// [`force_loop_check`] asks it thousands of times).
+#[allow(clippy::too_many_arguments)]
+pub fn filtered_force_loop_stable(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_hat: f64,
+    alpha_p: f64,
+    alpha_d: f64,
+    period: f64,
+    filter: f64,
+) -> bool {
+    if filter >= 1.0 {
+        return force_loop_radius(m, m_hat, k, k_hat, alpha_p, alpha_d, period) < 1.0;
+    }
+    let a = filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter);
+    let minors = a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)] + a[(0, 0)] * a[(2, 2)]
+        - a[(0, 2)] * a[(2, 0)]
+        + a[(1, 1)] * a[(2, 2)]
+        - a[(1, 2)] * a[(2, 1)];
+    let (a2, a1, a0) = (-a.trace(), minors, -a.determinant());
+    let p = |z: f64| z * z * z + a2 * z * z + a1 * z + a0;
+    p(1.0) > 0.0 && -p(-1.0) > 0.0 && a0.abs() < 1.0 && (a0 * a0 - 1.0).abs() > (a0 * a2 - a1).abs()
 }
 
 /// The sensor filter's α = 1 − e^(−2π f_c T) at the control period T (1
@@ -331,8 +365,8 @@ pub fn force_loop_check(
     let worst = |ap: f64, ad: f64, ks: &[f64], ms: &[f64]| -> Option<(f64, f64, f64)> {
         for &k in ks {
             for &m in ms {
-                let r = filtered_force_loop_radius(m, m_hat, k, k_hat, ap, ad, period, filter);
-                if r.is_nan() || r >= 1.0 {
+                if !filtered_force_loop_stable(m, m_hat, k, k_hat, ap, ad, period, filter) {
+                    let r = filtered_force_loop_radius(m, m_hat, k, k_hat, ap, ad, period, filter);
                     return Some((k, m, r));
                 }
             }
@@ -457,6 +491,39 @@ mod tests {
         let slow = force_loop_radius(1.0, 1.0, 0.25e3, 1e3, lam * lam, 2.0 * lam, t);
         let expected = (-lam * (1.0 - 0.75f64.sqrt()) * t).exp();
         assert!((slow - expected).abs() < 1e-4, "slow {slow} vs {expected}");
+    }
+
+    /// Jury's test on the filtered loop agrees with its eigenvalues over a
+    /// grid of stiffness, bandwidth and filter (both sides of the boundary).
+    #[test]
+    fn the_filtered_loops_stability_test_agrees_with_its_eigenvalues() {
+        let mut both = [0, 0];
+        for k in [1e3, 1e4, 1e5, 1e6, 1e7] {
+            for bw in [5.0, 20.0, 60.0, 150.0, 300.0] {
+                for fc in [2.0, 8.0, 30.0, 100.0, 400.0] {
+                    for ratio in [0.5, 1.0, 2.0] {
+                        let lam = 2.0 * PI * bw;
+                        let a = filter_alpha(Some(fc), 1e-3);
+                        let args = (1.0, 1.0, k * ratio, k, lam * lam, 2.0 * lam, 1e-3, a);
+                        let r = filtered_force_loop_radius(
+                            args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7,
+                        );
+                        let s = filtered_force_loop_stable(
+                            args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7,
+                        );
+                        if (r - 1.0).abs() > 1e-9 {
+                            assert_eq!(
+                                s,
+                                r < 1.0,
+                                "k {k} bw {bw} fc {fc} ratio {ratio}: radius {r}"
+                            );
+                            both[usize::from(s)] += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(both[0] > 10 && both[1] > 10, "{both:?}");
     }
 
     /// The filtered loop's recurrence against a direct sampling of the

@@ -148,8 +148,11 @@ pub fn planned(
         .into_iter()
         .skip(1)
     {
+        // consecutive points are close: the fictitious arm hands over to the
+        // damped least-squares polish within 5 cm
         let opts = IkOptions {
             tolerance: 1e-7,
+            polish_below: 5e-2,
             ..IkOptions::default()
         };
         match spec
