@@ -45,6 +45,11 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 }
                 Setpoint::Range { min, max, .. } if max <= 0.0 && min < 0.0 => -c,
                 Setpoint::Range { min, max, .. } if min >= 0.0 && max > 0.0 => c,
+                // a range across zero: its preferred value has the sign
+                Setpoint::Range {
+                    prefer: Some(value),
+                    ..
+                } if value != 0.0 => value.signum() * c,
                 _ => continue,
             };
             let Some(can) = reaction_sign(&r.envs, frame, axis) else {
@@ -56,6 +61,16 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             let name = WRENCH_VARS[axis];
             let flipped = match row.setpoint {
                 Setpoint::Constant { value } => format!("{name} = {} N", fmt_num(-value)),
+                Setpoint::Range {
+                    min,
+                    max,
+                    prefer: Some(value),
+                } if min < 0.0 && max > 0.0 => format!(
+                    "{name} in [{} N, {} N] prefer {} N",
+                    fmt_num(min),
+                    fmt_num(max),
+                    fmt_num(-value)
+                ),
                 Setpoint::Range { min, max, .. } => {
                     format!("{name} in [{} N, {} N]", fmt_num(-max), fmt_num(-min))
                 }
