@@ -141,13 +141,70 @@ pub fn planned(
     paths: &[Path],
     duration: f64,
 ) -> Result<Planned, (f64, Vector3<f64>)> {
+    let points = algebra::tip_sweep(start_tip, rotation, motion, paths, duration);
+    // the same arm and points give the same plan: several rules (and a
+    // batch's cases) ask for it; remembered per thread by the plan's content
+    let key = plan_key(spec, &points);
+    if let Some(hit) = PLANS.with(|p| p.borrow().get(&key).cloned()) {
+        return hit;
+    }
+    let plan = solve_plan(spec, &points);
+    PLANS.with(|p| {
+        let mut p = p.borrow_mut();
+        if p.len() >= PLAN_CACHE {
+            p.clear();
+        }
+        p.insert(key, plan.clone());
+    });
+    plan
+}
+
+/// How many plans a thread remembers before it starts again.
+const PLAN_CACHE: usize = 256;
+
+type PlanResult = Result<Planned, (f64, Vector3<f64>)>;
+
+thread_local! {
+    static PLANS: std::cell::RefCell<std::collections::HashMap<Vec<u64>, PlanResult>> =
+        std::cell::RefCell::new(std::collections::HashMap::new());
+}
+
+/// Everything a plan depends on, bit for bit: the chain's geometry and
+/// limits, the start, and the swept points with their times.
+fn plan_key(spec: &UrdfSpec, points: &[(f64, Vector3<f64>)]) -> Vec<u64> {
+    let mut k: Vec<u64> = Vec::new();
+    for b in &spec.chain.bodies {
+        k.extend(
+            b.rotation
+                .iter()
+                .chain(b.translation.iter())
+                .chain(b.axis.iter())
+                .map(|x| x.to_bits()),
+        );
+        k.extend([b.limits.lower, b.limits.upper].map(f64::to_bits));
+        k.push(u64::from(b.kind == crate::dynamics::JointKind::Prismatic));
+    }
+    k.extend(
+        spec.chain
+            .tip_rotation
+            .iter()
+            .chain(spec.chain.tip_translation.iter())
+            .map(|x| x.to_bits()),
+    );
+    k.extend(spec.start.iter().map(|x| x.to_bits()));
+    for (t, x) in points {
+        k.push(t.to_bits());
+        k.extend(x.iter().map(|c| c.to_bits()));
+    }
+    k
+}
+
+/// [`planned`]'s inverse kinematics along the swept points (the first is the start).
+fn solve_plan(spec: &UrdfSpec, points: &[(f64, Vector3<f64>)]) -> PlanResult {
     let orientation = spec.chain.tip(&spec.start).0;
     let mut q = spec.start.clone();
     let mut out = Vec::new();
-    for (t, x) in algebra::tip_sweep(start_tip, rotation, motion, paths, duration)
-        .into_iter()
-        .skip(1)
-    {
+    for &(t, x) in points.iter().skip(1) {
         // consecutive points are close: the fictitious arm hands over to the
         // damped least-squares polish within 5 cm
         let opts = IkOptions {
