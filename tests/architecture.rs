@@ -74,6 +74,7 @@ fn the_layers_below_the_phases_import_no_phase() {
     let below = |rel: &str| {
         rel.starts_with("model/")
             || rel.starts_with("kernel/")
+            || rel.starts_with("dynamics/")
             || ["source.rs", "rules.rs", "diagnostic.rs", "qp.rs"].contains(&rel)
     };
     let bad = offenders(|rel| !below(rel), &phases);

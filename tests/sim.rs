@@ -792,9 +792,11 @@ fn a_reversed_surface_in_an_artifact_is_refused() {
 }
 
 /// TF0509's overshoot is the simulated one: an 8 Hz sensor filter in a 60 Hz
-/// force loop on a 1e4 N/m board (exact estimates) makes the 8 N step peak at
-/// 2.113 × F_d in the sampled model, and the simulated true force peaks there
-/// to 1 %; the filtered reading the expectation sees peaks lower.
+/// force loop on a 1e4 N/m board (exact estimates). The step's peak written
+/// out here (the 1 kg plant's exact zero-order hold, the filter
+/// y += α(F_E − y), (7-19) on y) is the kernel's, and the simulated true
+/// force peaks there to 1 %; the filtered reading the expectation sees
+/// peaks lower.
 #[test]
 fn the_filters_overshoot_is_what_lint_predicts() {
     use taskframe::kernel::force_loop as sampled;
@@ -820,7 +822,21 @@ fn the_filters_overshoot_is_what_lint_predicts() {
         alpha,
         3000,
     );
-    assert!((model - 1.113).abs() < 0.01, "{model}");
+    let (m, k, t, fd) = (1.0_f64, 1e4_f64, 1e-3_f64, 8.0_f64);
+    let om = (k / m).sqrt();
+    let (c, s) = ((om * t).cos(), (om * t).sin());
+    let (mut x, mut v, mut y, mut direct) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    for _ in 0..3000 {
+        y += alpha * (-k * x - y);
+        let f = -y + (m / k) * (2.0 * lam * (-k * v) + lam * lam * (y - fd));
+        // m ẍ = f − k x over the period, f held: about the rest point f/k
+        let (x0, v0) = (x - f / k, v);
+        x = f / k + x0 * c + v0 * s / om;
+        v = -x0 * om * s + v0 * c;
+        direct = direct.max((-k * x - fd) / fd);
+    }
+    assert!((model - direct).abs() < 1e-6, "{model} vs {direct}");
+    assert!(model > 0.5, "the filter overshoots: {model}");
     let (trace, _) = run(&p.artifact, 0);
     let peak = trace
         .samples

@@ -139,21 +139,20 @@ pub(super) fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, inertia_hat: [f64; 6]) -
 /// translations, the inertia estimate on rotations. For the two-link arm, the
 /// total estimated link mass and m̂·l² about the shoulder.
 pub(super) fn inertia_estimate(p: &Plant) -> [f64; 6] {
-    if let PlantSpec::Urdf(u) = &p.spec {
-        // the lightest estimated effective mass and inertia at the start
-        use crate::kernel::serial;
-        let (m, i) = serial::mobility(u, &u.start, serial::Which::Estimated)
-            .map_or((p.mass().estimate, 1.0), |w| serial::lightest(&w));
-        return [m, m, m, i, i, i];
-    }
     let m = p.mass().estimate;
-    let rot = match &p.spec {
-        PlantSpec::Cartesian(c) => c.inertia_estimate,
+    let (m, rot) = match &p.spec {
+        PlantSpec::Cartesian(c) => (m, c.inertia_estimate),
         PlantSpec::TwoLink(a) => {
             let l: f64 = a.link_lengths.iter().sum();
-            [m * l * l; 3]
+            (m, [m * l * l; 3])
         }
-        PlantSpec::Urdf(_) => unreachable!("returned above"),
+        // the lightest estimated effective mass and inertia at the start
+        PlantSpec::Urdf(u) => {
+            use crate::kernel::serial;
+            let (m, i) = serial::mobility(u, &u.start, serial::Which::Estimated)
+                .map_or((m, 1.0), |w| serial::lightest(&w));
+            (m, [i; 3])
+        }
     };
     [m, m, m, rot[0], rot[1], rot[2]]
 }

@@ -15,7 +15,7 @@
 //! aΛ and bΛ, the effective mass's ratio in [a, b].
 
 use super::algebra;
-use crate::dynamics::snapshot::{JointMatrix, JointVector};
+use crate::dynamics::snapshot::{JointMatrix, JointVector, MAX_DOF};
 use crate::dynamics::{IkOptions, Snapshot};
 use crate::model::spec::UrdfSpec;
 use crate::model::task::{ConstraintRow, Path, Uncertain};
@@ -334,45 +334,25 @@ impl Tick {
         qd: &JointVector,
         m: &TickModel,
     ) -> Option<Tick> {
-        let n = chain.dof();
-        let g = m.gravity;
-        let snap = chain.snapshot(&q.as_slice()[..n], &qd.as_slice()[..n], &g)?;
-        let ((s, p), (s_hat, p_hat)) = (m.masses, m.masses_hat);
-        let h = inertia(&snap, s, p);
-        let chol = h.cholesky()?;
-        let g_map: SMatrix<f64, 7, 6> = chol.solve(&snap.jacobian.transpose());
-        let mobility = snap.jacobian * g_map;
-        let h_hat = inertia(&snap, s_hat, p_hat);
-        // without payloads Ĥ = (ŝ/s) H: its mobility is the true one scaled
-        let mobility_hat = if p == 0.0 && p_hat == 0.0 && s_hat > 0.0 {
-            mobility * (s / s_hat)
-        } else {
-            mobility_of(&snap, &h_hat).unwrap_or(mobility)
-        };
-        let friction = JointVector::from_fn(|i, _| {
-            if i < n {
-                m.viscous[i] * qd[i] + m.coulomb[i] * (qd[i] / COULOMB_SPEED).tanh()
-            } else {
-                0.0
-            }
-        });
+        // the storage at rest, then the state's dynamics into it
+        let snap = chain.snapshot(&[0.0; MAX_DOF], &[0.0; MAX_DOF], &Vector3::zeros())?;
+        let identity = JointMatrix::identity();
         let mut t = Tick {
-            chol,
-            g_map,
-            mobility,
-            bias: bias(&snap, s, p, &g),
-            friction,
-            bias_hat: bias(&snap, s_hat, p_hat, &g),
-            gravity_hat: gravity(&snap, s_hat, p_hat, &g),
-            h_hat,
-            mobility_hat,
+            chol: identity.cholesky()?,
+            g_map: SMatrix::zeros(),
+            mobility: Matrix6::zeros(),
+            bias: JointVector::zeros(),
+            friction: JointVector::zeros(),
+            h_hat: identity,
+            bias_hat: JointVector::zeros(),
+            gravity_hat: JointVector::zeros(),
+            mobility_hat: Matrix6::zeros(),
             tau: JointVector::zeros(),
             free_qdd: JointVector::zeros(),
             free_tip: nalgebra::Vector6::zeros(),
             snap,
         };
-        t.set_torque(JointVector::zeros());
-        Some(t)
+        t.update(chain, q, qd, m).then_some(t)
     }
 
     /// The dynamics at a new (q, q̇) in place, keeping the held torques

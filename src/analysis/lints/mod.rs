@@ -76,6 +76,28 @@ fn urdf_arm<'a>(
     }
 }
 
+/// A URDF arm's plan for a phase that only time can end
+/// ([`tf0507_arm_out_of_reach::must_end_by`]): the inverse kinematics along
+/// its sweep ([`crate::kernel::serial::planned`]); `None` for a phase that is
+/// not swept (no frame, or another guard may end it first).
+fn urdf_plan(
+    r: &Resolved,
+    p: &super::resolve::ResolvedPhase,
+    arm: &crate::model::spec::UrdfSpec,
+    tool: &crate::model::spec::Tool,
+) -> Option<Result<crate::kernel::serial::Planned, (f64, nalgebra::Vector3<f64>)>> {
+    let frame = r.frame_of(p)?;
+    let until = tf0507_arm_out_of_reach::must_end_by(p)?;
+    Some(crate::kernel::serial::planned(
+        arm,
+        tool.start,
+        &frame.rotation,
+        &p.rows.motion,
+        &p.rows.paths,
+        until,
+    ))
+}
+
 /// Joint angles in degrees, for a message: `(0°, -60°, 100°)`.
 fn degrees(q: &[f64]) -> String {
     crate::model::text::fmt_degrees(q)

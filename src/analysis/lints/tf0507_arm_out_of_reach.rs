@@ -27,39 +27,16 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     };
     let [l1, l2] = arm.link_lengths;
     let tip = two_link::tip(arm.link_lengths, &two_link::Trig::of(arm.start_angles));
-    let at = [tip.x + arm.base[0], tip.y + arm.base[1], arm.base[2]];
-    let gap = (0..3)
-        .map(|k| (at[k] - tool.start[k]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    if gap > START_GAP {
-        out.push(
-            Diagnostic::new(
-                rules::ARM_OUT_OF_REACH,
-                plant.span,
-                format!(
-                    "the arm's start angles ({}°, {}°) put its tip at ({}, {}, {}) m, {} mm from where tool `{}` starts",
-                    fmt_num(arm.start_angles[0].to_degrees()),
-                    fmt_num(arm.start_angles[1].to_degrees()),
-                    fmt_num(at[0]),
-                    fmt_num(at[1]),
-                    fmt_num(at[2]),
-                    fmt_num(gap * 1e3),
-                    tool.name
-                ),
-            )
-            .label(
-                tool.span,
-                format!(
-                    "`{}` starts at ({}, {}, {}) m",
-                    tool.name,
-                    fmt_num(tool.start[0]),
-                    fmt_num(tool.start[1]),
-                    fmt_num(tool.start[2])
-                ),
-            )
-            .help("set `start_angles` to the inverse kinematics of the tool's start, or move the tool's `start` to the arm's tip"),
-        );
+    let at = nalgebra::Vector3::new(tip.x + arm.base[0], tip.y + arm.base[1], arm.base[2]);
+    if let Some(d) = start_off_tool(
+        plant,
+        tool,
+        &arm.start_angles,
+        "its tip",
+        at,
+        "set `start_angles` to the inverse kinematics of the tool's start, or move the tool's `start` to the arm's tip".into(),
+    ) {
+        out.push(d);
         return;
     }
     let base = nalgebra::Vector2::new(arm.base[0], arm.base[1]);
@@ -192,57 +169,18 @@ fn urdf(cx: &Cx, out: &mut Vec<Diagnostic>) {
         return;
     };
     let at = arm.chain.tip(&arm.start).1;
-    let gap = (at - nalgebra::Vector3::from(tool.start)).norm();
-    if gap > START_GAP {
-        out.push(
-            Diagnostic::new(
-                rules::ARM_OUT_OF_REACH,
-                plant.span,
-                format!(
-                    "the arm's start angles {} put `{}` at ({}, {}, {}) m, {} mm from where tool `{}` starts",
-                    super::degrees(&arm.start),
-                    arm.tip,
-                    fmt_num(at.x),
-                    fmt_num(at.y),
-                    fmt_num(at.z),
-                    fmt_num(gap * 1e3),
-                    tool.name
-                ),
-            )
-            .label(
-                tool.span,
-                format!(
-                    "`{}` starts at ({}, {}, {}) m",
-                    tool.name,
-                    fmt_num(tool.start[0]),
-                    fmt_num(tool.start[1]),
-                    fmt_num(tool.start[2])
-                ),
-            )
-            .help(format!(
-                "move the tool's `start` to the tip, [{}, {}, {}] mm, or set `start` to angles that put the tip at the tool",
-                fmt_num(at.x * 1e3),
-                fmt_num(at.y * 1e3),
-                fmt_num(at.z * 1e3)
-            )),
-        );
+    let help = format!(
+        "move the tool's `start` to the tip, [{}, {}, {}] mm, or set `start` to angles that put the tip at the tool",
+        fmt_num(at.x * 1e3),
+        fmt_num(at.y * 1e3),
+        fmt_num(at.z * 1e3)
+    );
+    if let Some(d) = start_off_tool(plant, tool, &arm.start, &format!("`{}`", arm.tip), at, help) {
+        out.push(d);
         return;
     }
     for p in &r.phases {
-        let Some(frame) = r.frame_of(p) else {
-            continue;
-        };
-        let Some(until) = must_end_by(p) else {
-            continue;
-        };
-        let Err((t, x)) = serial::planned(
-            arm,
-            tool.start,
-            &frame.rotation,
-            &p.rows.motion,
-            &p.rows.paths,
-            until,
-        ) else {
+        let Some(Err((t, x))) = super::urdf_plan(r, p, arm, tool) else {
             continue;
         };
         out.push(
@@ -267,4 +205,44 @@ fn urdf(cx: &Cx, out: &mut Vec<Diagnostic>) {
             .help("slow or shorten the motion, end the phase sooner, or move the task into the arm's workspace"),
         );
     }
+}
+
+/// The start angles put the arm's tip `at` more than [`START_GAP`] from the
+/// tool's start (the simulator refuses such a task): the diagnostic, on the
+/// plant with the tool's start labelled.
+fn start_off_tool(
+    plant: &crate::model::spec::Plant,
+    tool: &crate::model::spec::Tool,
+    angles: &[f64],
+    tip: &str,
+    at: nalgebra::Vector3<f64>,
+    help: String,
+) -> Option<Diagnostic> {
+    let gap = (at - nalgebra::Vector3::from(tool.start)).norm();
+    (gap > START_GAP).then(|| {
+        Diagnostic::new(
+            rules::ARM_OUT_OF_REACH,
+            plant.span,
+            format!(
+                "the arm's start angles {} put {tip} at ({}, {}, {}) m, {} mm from where tool `{}` starts",
+                super::degrees(angles),
+                fmt_num(at.x),
+                fmt_num(at.y),
+                fmt_num(at.z),
+                fmt_num(gap * 1e3),
+                tool.name
+            ),
+        )
+        .label(
+            tool.span,
+            format!(
+                "`{}` starts at ({}, {}, {}) m",
+                tool.name,
+                fmt_num(tool.start[0]),
+                fmt_num(tool.start[1]),
+                fmt_num(tool.start[2])
+            ),
+        )
+        .help(help)
+    })
 }

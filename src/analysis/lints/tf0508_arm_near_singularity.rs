@@ -100,23 +100,14 @@ fn urdf(cx: &Cx, out: &mut Vec<Diagnostic>) {
         return;
     };
     for (i, p) in r.phases.iter().enumerate() {
-        let Some(frame) = r.frame_of(p) else {
+        if r.frame_of(p).is_none() {
             continue;
-        };
+        }
         let mut planned: Vec<(f64, Vec<f64>)> = Vec::new();
         if i == 0 {
             planned.push((0.0, arm.start.clone()));
         }
-        if let Some(until) = super::tf0507_arm_out_of_reach::must_end_by(p)
-            && let Ok(path) = serial::planned(
-                arm,
-                tool.start,
-                &frame.rotation,
-                &p.rows.motion,
-                &p.rows.paths,
-                until,
-            )
-        {
+        if let Some(Ok(path)) = super::urdf_plan(r, p, arm, tool) {
             planned.extend(path);
         }
         let Some((t, q, d)) = planned.into_iter().find_map(|(t, q)| {

@@ -23,7 +23,8 @@
 //! **Step size.** The runtime takes n = ⌈T·ω_max/0.2⌉ equal steps per control
 //! period T, ω_max the stiffest rate the explicit part sees: √(k/m) and c/m
 //! of each contact and grip on the plant (without a wrist), of the wrist on
-//! the plant (with one), of each part's coordinate (its stops and stiction
+//! the plant (with one; on a URDF arm from its mobility along each wrist
+//! axis, λ_max of K^½ J H⁻¹ Jᵀ K^½, at the start), of each part's coordinate (its stops and stiction
 //! springs, [`crate::sim::env::JOINT_RATE`], and the grip on its inertia).
 //! At ω·h = 0.2 the scheme's phase error is (ωh)²/24 < 0.2 %.
 

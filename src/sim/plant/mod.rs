@@ -1,5 +1,5 @@
-//! The plants behind one interface: the Cartesian rigid body ([`rigid`]) and
-//! the two-link arm ([`two_link`]). A tick's command is turned into a held
+//! The plants behind one interface: the Cartesian rigid body ([`rigid`]), the
+//! two-link arm ([`two_link`]) and a URDF serial arm ([`serial`]). A tick's command is turned into a held
 //! actuation (a world wrench, or joint torques by (7-34)) and saturated at the
 //! plant's limits, plus the robot's own gravity compensation with its model
 //! (m̂ g, ĝ(q), and the tool's weight); the integrator then asks the plant for
