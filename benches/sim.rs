@@ -114,9 +114,11 @@ fn dynamics(c: &mut Criterion) {
         coulomb: JointVector::zeros(),
         gravity: nalgebra::Vector3::new(0.0, 0.0, -9.81),
     };
+    // what a tick does: the dynamics at the new state into the tick's storage
+    let mut t = Tick::at(&arm, &q, &qd, &model).unwrap();
     c.bench_function("dynamics/ur5e_tick", |b| {
         b.iter(|| {
-            let t = Tick::at(&arm, black_box(&q), black_box(&qd), &model).unwrap();
+            t.update(&arm, black_box(&q), black_box(&qd), &model);
             t.mobility[(0, 0)] + t.mobility_hat[(2, 2)]
         })
     });
@@ -128,7 +130,7 @@ fn dynamics(c: &mut Criterion) {
     c.bench_function("dynamics/ur5e_tick_with_controller", |b| {
         b.iter(|| {
             time += 1e-3;
-            let mut t = Tick::at(&arm, black_box(&q), black_box(&qd), &model).unwrap();
+            t.update(&arm, black_box(&q), black_box(&qd), &model);
             let m = control::Model {
                 mass: 20.0,
                 inertia: [1e-3; 3],
