@@ -51,7 +51,9 @@ pub fn read(path: &Path) -> Result<SourceFile, ReadError> {
 
 /// Parse and analyse a file: every task that resolves, and every diagnostic.
 pub fn analyse(file: &SourceFile) -> Analysis {
-    analysis::check(file)
+    let mut a = analysis::check(file);
+    analysis::allow::filter(file, &mut a.diagnostics, false);
+    a
 }
 
 /// Everything `taskframe lint` reports for a file: the analysis, then the bias
@@ -193,6 +195,7 @@ pub fn prepare(
     let mut diagnostics = a.diagnostics;
     diagnostics.extend(bias);
     diagnostic::sort(&mut diagnostics);
+    analysis::allow::filter(&file, &mut diagnostics, false);
     Ok(Prepared {
         file,
         diagnostics,

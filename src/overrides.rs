@@ -4,7 +4,10 @@
 //!
 //! Paths: `plant.KEY`, `plant.BLOCK.KEY` (`plant.model.mass`,
 //! `plant.limits.force`), `control.KEY`, `sensor.KEY`,
-//! `environment.NAME.KEY`, `tool.NAME.KEY`, `phase.NAME.gains.KEY`; a
+//! `environment.NAME.KEY`, `tool.NAME.KEY`, `phase.NAME.gains.KEY`,
+//! `phase.NAME.artificial.AXIS` (a setpoint: `phase.press.artificial.fz=15 N`),
+//! `phase.NAME.artificial.speed` (a path's speed), `phase.NAME.timeout` and
+//! `let.NAME` (a named value, in the task or at file level); a
 //! component of a vector as `KEY\[i\]` (`tool.peg.start[0]=1.2 mm`), and a
 //! property's estimate as `KEY.estimate` (`environment.wall.stiffness.estimate=
 //! 2.5e3 N/m`). The value
@@ -274,20 +277,113 @@ fn edit_props(
     }
 }
 
-fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, OverrideError> {
-    let p = &ov.path;
-    if p[0] == "phase" {
-        let [_, name, gains, key] = p.as_slice() else {
-            return Err(path!("`{ov}`: phase paths are phase.NAME.gains.KEY"));
-        };
-        if gains != "gains" {
-            return Err(path!("`{ov}`: only a phase's gains can be set"));
+/// `phase.NAME.artificial.AXIS`: the setpoint of an axis (an equation's
+/// right side; a range becomes the value when it is one, keeps its form when
+/// it is a range `[a, b]`), or `phase.NAME.artificial.speed`: a path's speed.
+fn edit_artificial(
+    ph: &ast::PhaseDecl,
+    key: &str,
+    value: &str,
+    ov: &Override,
+) -> Result<Edit, OverrideError> {
+    let name = &ph.name.name;
+    let mut axes = Vec::new();
+    for c in ph.artificial.iter().flat_map(|b| &b.constraints) {
+        match c {
+            ast::Constraint::Eq { lhs, rhs, .. } => {
+                if let Some(id) = lhs.as_ident() {
+                    if id.name == key {
+                        return Ok(Edit {
+                            span: rhs.span,
+                            text: value.to_string(),
+                        });
+                    }
+                    axes.push(id.name.clone());
+                }
+            }
+            ast::Constraint::Range {
+                var, range, span, ..
+            } => {
+                if var.name == key {
+                    return Ok(if value.starts_with('[') {
+                        Edit {
+                            span: range.span,
+                            text: value.to_string(),
+                        }
+                    } else {
+                        Edit {
+                            span: *span,
+                            text: format!("{key} = {value}"),
+                        }
+                    });
+                }
+                axes.push(var.name.clone());
+            }
+            ast::Constraint::Path { speed, .. } if key == "speed" => {
+                return Ok(Edit {
+                    span: speed.span,
+                    text: value.to_string(),
+                });
+            }
+            _ => {}
         }
+    }
+    Err(path!(
+        "`{ov}`: phase `{name}` commands no `{key}` (its artificial constraints name: {})",
+        if axes.is_empty() {
+            "none".to_string()
+        } else {
+            axes.join(", ")
+        }
+    ))
+}
+
+fn edit_for(task: &ast::Task, lets: &[ast::Let], ov: &Override) -> Result<Edit, OverrideError> {
+    let p = &ov.path;
+    if p[0] == "let" {
+        let [_, name] = p.as_slice() else {
+            return Err(path!("`{ov}`: a named value is set as let.NAME"));
+        };
+        let l = task
+            .lets
+            .iter()
+            .chain(lets)
+            .find(|l| l.name.name == *name)
+            .ok_or_else(|| path!("`{ov}`: no `let {name}` in the task or its file"))?;
+        return Ok(Edit {
+            span: l.value.span,
+            text: ov.value.clone(),
+        });
+    }
+    if p[0] == "phase" {
+        let name = p
+            .get(1)
+            .ok_or_else(|| path!("`{ov}`: phase paths are phase.NAME.KEY"))?;
         let ph = task
             .phases
             .iter()
             .find(|ph| ph.name.name == *name)
             .ok_or_else(|| path!("`{ov}`: no phase `{name}`"))?;
+        match &p[2..] {
+            [a, key] if a == "artificial" => return edit_artificial(ph, key, &ov.value, ov),
+            [t] if t == "timeout" => {
+                let to = ph
+                    .timeouts
+                    .first()
+                    .ok_or_else(|| path!("`{ov}`: phase `{name}` has no timeout to set"))?;
+                return Ok(Edit {
+                    span: to.after.span,
+                    text: ov.value.clone(),
+                });
+            }
+            [g, _] if g == "gains" => {}
+            _ => {
+                return Err(path!(
+                    "`{ov}`: phase paths are phase.NAME.gains.KEY, phase.NAME.artificial.AXIS (or .speed) and phase.NAME.timeout"
+                ));
+            }
+        }
+        let key = &p[3];
         let g = ph
             .gains
             .first()
@@ -301,7 +397,7 @@ fn edit_for(task: &ast::Task, ov: &Override) -> Result<Edit, OverrideError> {
     }
     let kind = kind_of(&p[0]).ok_or_else(|| {
         path!(
-            "`{ov}`: `{}` is not plant, control, sensor, environment, tool or phase",
+            "`{ov}`: `{}` is not plant, control, sensor, environment, tool, phase or let",
             p[0]
         )
     })?;
@@ -365,7 +461,7 @@ pub(crate) fn apply(
     })?;
     let mut edits = ovs
         .iter()
-        .map(|o| edit_for(t, o))
+        .map(|o| edit_for(t, &ast.lets, o))
         .collect::<Result<Vec<_>, _>>()?;
     edits.sort_by_key(|e| std::cmp::Reverse(e.span.start));
     for w in edits.windows(2) {

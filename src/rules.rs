@@ -170,7 +170,7 @@ rules! {
         "sensor wrench { filter 300 Hz }\nphase press { ...; artificial { ...; fz = 8 N }  gains { force_bandwidth 60 Hz } }";
     UNUSED = "TF0601", "unused-declaration", Warning,
         "a declaration nothing uses",
-        "A frame no phase uses, a tool no frame refers to when several are declared, or a wrench sensor when no phase controls force, is dead weight and often a sign of a typo elsewhere.",
+        "A frame no phase uses, a tool no frame refers to when several are declared, a wrench sensor when no phase controls force, or a `let` nothing uses, is dead weight and often a sign of a typo elsewhere. An `# allow(CODE)` comment that silences no warning on its line (or names no rule, or an error, which cannot be allowed) is reported too, so an acknowledgement does not outlive the finding it was written for.",
         "frame spare { origin [0, 0, 0] mm; z along [0, 0, 1] }",
         "(remove the declaration, or use it with `frame spare` in a phase)";
     OUT_OF_RANGE = "TF0701", "value-out-of-range", Error,
@@ -185,7 +185,7 @@ rules! {
         "environment wall { position 0 mm; normal [0, 0, 1]; stiffness 1e6 N/m }";
     DUPLICATE = "TF0703", "duplicate-declaration", Error,
         "the same name or property declared twice",
-        "Names of phases, frames, environments and tools, and properties within a block, are unique.",
+        "Names of phases, frames, environments, tools and `let` values, and properties within a block, are unique; a `let` may not take a name the language gives a meaning (an axis variable such as `fz`, a signal such as `t` or `distance`, `pi`, `s`, a function).",
         "phase a { ... }\nphase a { ... }",
         "phase a { ... }\nphase b { ... }";
     UNKNOWN_PROPERTY = "TF0704", "unknown-property", Error,

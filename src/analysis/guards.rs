@@ -56,6 +56,7 @@ pub(super) fn signal(envs: &[Environment], e: &Expr) -> Option<(Signal, Dim)> {
     match (name.as_str(), abs) {
         ("t", false) => Some((Signal::PhaseTime, Dim::TIME)),
         ("time", false) => Some((Signal::Time, Dim::TIME)),
+        ("distance", false) => Some((Signal::Distance, Dim::LENGTH)),
         _ => None,
     }
 }
@@ -87,23 +88,45 @@ fn joint_signal(envs: &[Environment], owner: &str, what: &str) -> Option<(Signal
 pub(super) fn bad_signal(ctx: &mut Ctx, e: &Expr) {
     ctx.diags.push(
         Diagnostic::new(rules::SIGNAL, e.span, format!("`{}` is not a measured signal", ctx.file.slice(e.span)))
-            .help("signals: axis variables (`fz`, `z`, `vz`), magnitudes (`|fx|`, `|f|`, `|tau|`, `|v|`), `t` (time in phase), `time` (time in run), a part's `NAME.angle` (crank, hinge, screw) or `NAME.travel` (slider, screw)"),
+            .help("signals: axis variables (`fz`, `z`, `vz`), magnitudes (`|fx|`, `|f|`, `|tau|`, `|v|`), `t` (time in phase), `time` (time in run), `distance` (the tip's path length in the phase), a part's `NAME.angle` (crank, hinge, screw) or `NAME.travel` (slider, screw)"),
     );
 }
 
-fn condition(ctx: &mut Ctx, c: &Cond) -> Option<Condition> {
+/// A condition; `path_end` is when the phase's path reference reaches its
+/// end \[s after entry\] (`None`: the phase has no path).
+fn condition(ctx: &mut Ctx, c: &Cond, path_end: Option<f64>) -> Option<Condition> {
     Some(match c {
         Cond::Or(parts, _) => Condition::Or {
             any: parts
                 .iter()
-                .map(|p| condition(ctx, p))
+                .map(|p| condition(ctx, p, path_end))
                 .collect::<Option<_>>()?,
         },
         Cond::And(parts, _) => Condition::And {
             all: parts
                 .iter()
-                .map(|p| condition(ctx, p))
+                .map(|p| condition(ctx, p, path_end))
                 .collect::<Option<_>>()?,
+        },
+        // the reference walks the path at its speed from the phase's entry,
+        // so it is at the end from t = L/v on: exactly `t >= L/v`
+        Cond::PathDone(span) => match path_end {
+            Some(end) => Condition::Compare {
+                signal: Signal::PhaseTime,
+                cmp: Cmp::Ge,
+                value: end,
+            },
+            None => {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::SIGNAL,
+                        *span,
+                        "`path done` in a phase without a path".to_string(),
+                    )
+                    .help("`path done` waits for the phase's `xy = polyline ... at SPEED` to reach its end; without a path, guard on time (`t > 2 s`) or `distance`"),
+                );
+                return None;
+            }
         },
         Cond::Cmp { lhs, op, rhs, .. } => {
             let (sig, c, value_e) = match (signal(&ctx.envs, lhs), signal(&ctx.envs, rhs)) {
@@ -176,7 +199,30 @@ pub(super) struct PhaseGuards {
     pub(super) targets_known: bool,
 }
 
-pub(super) fn guards(ctx: &mut Ctx, ph: &ast::PhaseDecl, names: &Names) -> PhaseGuards {
+/// A guard's `for DURATION` \[s\] (0 without one).
+fn dwell(ctx: &mut Ctx, d: Option<&ast::Expr>) -> Option<f64> {
+    let Some(d) = d else { return Some(0.0) };
+    let v = ctx.ev().scalar(d, Dim::TIME, "a dwell")?;
+    if !(v >= 0.0 && v.is_finite()) {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::OUT_OF_RANGE,
+                d.span,
+                "a dwell is a non-negative duration".to_string(),
+            )
+            .help("write `until fz > 2 N for 20 ms -> next`"),
+        );
+        return None;
+    }
+    Some(v)
+}
+
+pub(super) fn guards(
+    ctx: &mut Ctx,
+    ph: &ast::PhaseDecl,
+    names: &Names,
+    path_end: Option<f64>,
+) -> PhaseGuards {
     let mut out = PhaseGuards {
         transitions: vec![],
         timeout: None,
@@ -243,9 +289,13 @@ pub(super) fn guards(ctx: &mut Ctx, ph: &ast::PhaseDecl, names: &Names) -> Phase
         }
     }
     for (a, target) in ph.aborts.iter().zip(abort_targets) {
-        if let (Some(when), Some(target)) = (condition(ctx, &a.cond), target) {
+        let when = condition(ctx, &a.cond, path_end);
+        if let (Some(when), Some(dwell), Some(target)) =
+            (when, dwell(ctx, a.dwell.as_ref()), target)
+        {
             out.aborts.push(Transition {
                 when,
+                dwell,
                 target,
                 text: ctx.file.slice(a.span).to_string(),
                 span: a.span,
@@ -254,9 +304,13 @@ pub(super) fn guards(ctx: &mut Ctx, ph: &ast::PhaseDecl, names: &Names) -> Phase
         }
     }
     for (u, target) in ph.untils.iter().zip(until_targets) {
-        if let (Some(when), Some(target)) = (condition(ctx, &u.cond), target) {
+        let when = condition(ctx, &u.cond, path_end);
+        if let (Some(when), Some(dwell), Some(target)) =
+            (when, dwell(ctx, u.dwell.as_ref()), target)
+        {
             out.transitions.push(Transition {
                 when,
+                dwell,
                 target,
                 text: ctx.file.slice(u.span).to_string(),
                 span: u.span,

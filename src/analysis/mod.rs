@@ -9,6 +9,7 @@
 //! Architecture Invariant: analysis never prints and never panics on user
 //! input; every problem is a [`Diagnostic`] with a span.
 
+pub(crate) mod allow;
 mod constraints;
 mod decls;
 mod eval;
@@ -17,6 +18,7 @@ mod facts;
 mod frames;
 mod gains;
 mod guards;
+mod lets;
 pub(crate) mod lints;
 mod resolve;
 mod schema;
@@ -114,8 +116,20 @@ fn analyze(file: &SourceFile, ast: &ast::Ast) -> Analysis {
         );
     }
     let mut names: BTreeMap<&str, Span> = BTreeMap::new();
-    for t in &ast.tasks {
-        if let Some(prev) = names.insert(&t.name.name, t.name.span) {
+    // file-level lets, defined as the tasks after them come (and used by any)
+    let mut file_scope = lets::Scope::default();
+    let (mut file_lets, mut file_used) = (Vec::new(), Vec::new());
+    for (i, orig) in ast.tasks.iter().enumerate() {
+        let before_this = ast.lets.iter().filter(|l| l.before == i);
+        file_lets.extend(file_scope.define(before_this, &mut diagnostics, &mut file_used));
+        let mut scope = file_scope.clone();
+        let mut task_used = Vec::new();
+        let own = scope.define(&orig.lets, &mut diagnostics, &mut task_used);
+        let expanded = (!scope.is_empty()).then(|| scope.expand(orig, &mut task_used));
+        lets::unused(&own, &task_used, &mut diagnostics);
+        file_used.extend(task_used);
+        let t = expanded.as_ref().unwrap_or(orig);
+        if let Some(prev) = names.insert(&orig.name.name, orig.name.span) {
             diagnostics.push(
                 Diagnostic::new(
                     rules::DUPLICATE,
@@ -144,5 +158,11 @@ fn analyze(file: &SourceFile, ast: &ast::Ast) -> Analysis {
             tasks.push(task);
         }
     }
+    let trailing = ast.lets.iter().filter(|l| l.before == ast.tasks.len());
+    file_lets.extend(file_scope.define(trailing, &mut diagnostics, &mut file_used));
+    lets::unused(&file_lets, &file_used, &mut diagnostics);
+    // a value a `let` names is checked at each use: one finding, once
+    diagnostic::sort(&mut diagnostics);
+    diagnostics.dedup_by(|a, b| a.code == b.code && a.span == b.span && a.message == b.message);
     Analysis { tasks, diagnostics }
 }

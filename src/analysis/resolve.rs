@@ -201,6 +201,16 @@ pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
             None => ctx.failed.extend(d.name.as_ref().map(|n| n.name.clone())),
         }
     }
+    if of(ast::DeclKind::Tool).next().is_none() {
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::MISSING,
+                t.name.span,
+                format!("task `{}` declares no tool", t.name.name),
+            )
+            .help("the simulator moves a tool: add `tool probe { start [0, 0, 10] mm }` (its start is where the plant holds it)"),
+        );
+    }
     // what a grip's default damping is critical against: the tool body behind
     // a wrist, else the plant
     let gripping_mass = match ctx.tools.first() {
@@ -308,7 +318,14 @@ fn phase<'a>(
     let rows = constraints::phase_rows(ctx, ph);
     let algebra = rows.resolved.then(|| facts::of(&rows.motion, &rows.wrench));
     let gains = gains::gains(ctx, ph, inertia_hat);
-    let guards = guards::guards(ctx, ph, names);
+    // `path done` is the instant the path reference reaches the end of the
+    // phase's longest-lasting path (the controller walks it at its speed)
+    let path_end = rows
+        .paths
+        .iter()
+        .map(|p| p.length / p.speed)
+        .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
+    let guards = guards::guards(ctx, ph, names, path_end);
     ResolvedPhase {
         ast: ph,
         frame,

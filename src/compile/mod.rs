@@ -60,5 +60,6 @@ pub(crate) fn lint(file: &SourceFile) -> crate::analysis::Analysis {
         }));
     }
     crate::diagnostic::sort(&mut a.diagnostics);
+    crate::analysis::allow::filter(file, &mut a.diagnostics, true);
     a
 }

@@ -106,11 +106,20 @@ pub fn filtered_force_loop_radius(
     if filter >= 1.0 {
         return force_loop_radius(m, m_hat, k, k_hat, alpha_p, alpha_d, period);
     }
-    filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter)
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
+    let a = filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter);
+    // nalgebra's `complex_eigenvalues` iterates without bound, and forever on
+    // a matrix with a NaN: a non-finite loop is unstable, and a Schur form
+    // that does not converge in 10⁴ sweeps (never seen on a finite 3×3) is
+    // reported as unbounded rather than hanging lint
+    if a.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 10_000).map_or(f64::INFINITY, |s| {
+        s.complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
+    })
 }
 
 /// The peak of a force step in the sampled loop of

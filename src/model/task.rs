@@ -311,6 +311,9 @@ pub enum Signal {
     PhaseTime,
     /// Time since the run started \[s\].
     Time,
+    /// The path length the tool's tip has travelled since the phase was
+    /// entered \[m\] (the sum of its displacements tick to tick, world).
+    Distance,
     /// The joint coordinate of a part: a crank's, a hinge's or a screw's angle
     /// \[rad\], a slider's or a screw's travel \[m\] (`door.angle`, `drawer.travel`).
     Joint {
@@ -348,6 +351,10 @@ pub enum Condition {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Transition {
     pub when: Condition,
+    /// `for DURATION` \[s\]: the condition must have held at every tick for
+    /// this long (0: it fires at the first tick it holds).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub dwell: f64,
     pub target: PhaseRef,
     /// The statement as written.
     pub text: String,
@@ -428,4 +435,8 @@ pub struct Expectation {
     pub text: String,
     #[serde(flatten)]
     pub kind: ExpectKind,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }

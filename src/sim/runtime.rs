@@ -81,6 +81,8 @@ pub struct Runtime<'a> {
     /// The tick's command and sample, rewritten in place every tick.
     cmd: Command,
     sample: Sample,
+    /// The tip at the last tick, for the phase's `distance` (None before the first).
+    last_tip: Option<Vector3<f64>>,
 }
 
 fn v6(v: &Vector6<f64>) -> [f64; 6] {
@@ -266,6 +268,7 @@ impl<'a> Runtime<'a> {
             events: Vec::new(),
             cmd: Command::default(),
             sample: Sample::default(),
+            last_tip: None,
         })
     }
 
@@ -302,12 +305,17 @@ impl<'a> Runtime<'a> {
         let bp = tip_now.p;
         let rel = rc.transpose() * (bp - Vector3::from(frame.reference));
         let rrel = rc.transpose() * rot;
-        let phase_time = t - self.machine.t_enter;
+        // a whole number of periods, as exactly as the run's time is
+        let phase_time = ((t - self.machine.t_enter) / self.period).round() * self.period;
         // the tick's sample is built in place; the signals read its arrays
         let sample = &mut self.sample;
         sample.t = t;
         sample.phase = phase.0;
         sample.phase_time = phase_time;
+        if let Some(last) = self.last_tip {
+            sample.distance += (bp - last).norm();
+        }
+        self.last_tip = Some(bp);
         sample.position = [bp.x, bp.y, bp.z];
         sample.rotation = [rot.x, rot.y, rot.z];
         sample.frame_position = [rel.x, rel.y, rel.z, rrel.x, rrel.y, rrel.z];
@@ -328,6 +336,7 @@ impl<'a> Runtime<'a> {
             Next::Ended(e) => return Ok(Step::Ended(e)),
             Next::Entered(i) => {
                 self.controller = Controller::new(&self.task.phases[i.0])?;
+                self.sample.distance = 0.0;
                 return Ok(Step::Running);
             }
         }
@@ -395,7 +404,10 @@ impl<'a> Runtime<'a> {
         let held_on = self.advance(held, &rc, p);
         self.sample.contact &= held_on;
         sink(&self.sample);
-        self.t += self.period;
+        // time is the tick count times the period, not a running sum: a
+        // guard `t > 0.5 s` fires at tick 501 at 1 kHz, not at 500 when
+        // 500 additions of 1 ms round to 0.5000000000000003
+        self.t = self.ticks as f64 * self.period;
         Ok(Step::Running)
     }
 

@@ -16,6 +16,8 @@ pub struct Signals<'a> {
     pub time: f64,
     /// Per environment (the first [`JOINT_SIGNALS`]): its angle and travel.
     pub joints: &'a [[f64; 2]; JOINT_SIGNALS],
+    /// The tip's path length since the phase was entered \[m\].
+    pub distance: f64,
 }
 
 impl<'a> Signals<'a> {
@@ -28,6 +30,7 @@ impl<'a> Signals<'a> {
             phase_time: s.phase_time,
             time: s.t,
             joints: &s.joints,
+            distance: s.distance,
         }
     }
 
@@ -51,6 +54,7 @@ impl<'a> Signals<'a> {
             }
             Signal::PhaseTime => self.phase_time,
             Signal::Time => self.time,
+            Signal::Distance => self.distance,
             Signal::Joint {
                 environment,
                 quantity,

@@ -56,6 +56,9 @@ pub struct Sample {
     /// angle \[rad\], rate [rad/s] and the torque held over the tick [N·m]
     /// (the controller's, saturated, with the gravity compensation).
     pub arm: [[f64; 3]; ARM_JOINTS],
+    /// The path length the tip has travelled since the phase was entered
+    /// \[m\] (the signal `distance`).
+    pub distance: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]

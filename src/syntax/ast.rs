@@ -12,7 +12,19 @@ pub struct Ident {
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Ast {
+    /// `let` statements outside any task: visible to every task after them.
+    pub lets: Vec<Let>,
     pub tasks: Vec<Task>,
+}
+
+/// `let pitch = 0.5 mm/rev`: a named value. `before` is the index of the
+/// first task after it (a file-level `let` is visible to the tasks from there on).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Let {
+    pub name: Ident,
+    pub value: Expr,
+    pub span: Span,
+    pub before: usize,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -20,6 +32,7 @@ pub struct Task {
     pub name: Ident,
     pub span: Span,
     pub docs: Vec<StrLit>,
+    pub lets: Vec<Let>,
     pub decls: Vec<Decl>,
     pub frames: Vec<FrameDecl>,
     pub phases: Vec<PhaseDecl>,
@@ -194,6 +207,8 @@ pub enum Shape {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transition {
     pub cond: Cond,
+    /// `for 20 ms`: how long the condition must hold.
+    pub dwell: Option<Expr>,
     pub target: Ident,
     pub span: Span,
 }
@@ -208,6 +223,7 @@ pub struct Timeout {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Abort {
     pub cond: Cond,
+    pub dwell: Option<Expr>,
     pub target: Option<Ident>,
     pub span: Span,
 }
@@ -230,12 +246,14 @@ pub enum Cond {
         rhs: Expr,
         span: Span,
     },
+    /// `path done`: the phase's path reference has reached its end.
+    PathDone(Span),
 }
 
 impl Cond {
     pub fn span(&self) -> Span {
         match self {
-            Cond::Or(_, s) | Cond::And(_, s) | Cond::Cmp { span: s, .. } => *s,
+            Cond::Or(_, s) | Cond::And(_, s) | Cond::Cmp { span: s, .. } | Cond::PathDone(s) => *s,
         }
     }
 }

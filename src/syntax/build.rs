@@ -76,6 +76,7 @@ pub(super) fn task(p: P) -> Task {
         name,
         span: sp,
         docs: vec![],
+        lets: vec![],
         decls: vec![],
         frames: vec![],
         phases: vec![],
@@ -84,6 +85,7 @@ pub(super) fn task(p: P) -> Task {
     for item in inner {
         match item.as_rule() {
             Rule::doc_stmt => t.docs.push(doc(item)),
+            Rule::let_stmt => t.lets.push(let_stmt(item, 0)),
             Rule::decl_block => t.decls.push(decl(item)),
             Rule::frame_block => t.frames.push(frame(item)),
             Rule::phase_block => t.phases.push(phase(item)),
@@ -92,6 +94,21 @@ pub(super) fn task(p: P) -> Task {
         }
     }
     t
+}
+
+/// `let NAME = EXPR`, visible from task `before` on (file level).
+pub(super) fn let_stmt(p: P, before: usize) -> Let {
+    let sp = span(&p);
+    let mut inner = p.into_inner();
+    inner.next(); // kw_let
+    let name = ident(inner.next().expect("let name"));
+    let value = expr(inner.next().expect("let value"));
+    Let {
+        name,
+        value,
+        span: sp,
+        before,
+    }
 }
 
 fn doc(p: P) -> StrLit {
@@ -277,9 +294,11 @@ fn phase(p: P) -> PhaseDecl {
             Rule::until_stmt => {
                 i.next();
                 let c = cond(i.next().expect("condition"));
+                let (dwell, target) = dwell_and_target(i);
                 ph.untils.push(Transition {
                     cond: c,
-                    target: ident(i.next().expect("target")),
+                    dwell,
+                    target: target.expect("until target"),
                     span: s,
                 });
             }
@@ -296,9 +315,11 @@ fn phase(p: P) -> PhaseDecl {
                 i.next();
                 i.next();
                 let c = cond(i.next().expect("condition"));
+                let (dwell, target) = dwell_and_target(i);
                 ph.aborts.push(Abort {
                     cond: c,
-                    target: i.next().map(ident),
+                    dwell,
+                    target,
                     span: s,
                 });
             }
@@ -307,6 +328,20 @@ fn phase(p: P) -> PhaseDecl {
         }
     }
     ph
+}
+
+/// What follows a guard's condition: its `for DURATION` and its target
+/// (an abort may have neither).
+fn dwell_and_target(rest: pest::iterators::Pairs<Rule>) -> (Option<Expr>, Option<Ident>) {
+    let (mut dwell, mut target) = (None, None);
+    for q in rest {
+        match q.as_rule() {
+            Rule::dwell => dwell = q.into_inner().nth(1).map(expr),
+            Rule::ident => target = Some(ident(q)),
+            _ => {}
+        }
+    }
+    (dwell, target)
 }
 
 fn constraint(p: P) -> Constraint {
@@ -423,6 +458,7 @@ fn cond(p: P) -> Cond {
                 Cond::And(parts, s)
             }
         }
+        Rule::path_done => Cond::PathDone(s),
         _ => {
             let mut i = p.into_inner();
             let lhs = expr(i.next().expect("lhs"));

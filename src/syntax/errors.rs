@@ -82,6 +82,9 @@ fn phrase(r: Rule) -> Option<&'static str> {
             "a block (`plant`, `control`, `sensor`, `environment`, `tool`)"
         }
         Rule::doc_stmt | Rule::kw_doc => "`doc \"...\"`",
+        Rule::let_stmt | Rule::kw_let => "`let NAME = VALUE`",
+        Rule::dwell | Rule::kw_for => "`for DURATION`",
+        Rule::path_done | Rule::kw_path | Rule::kw_done => "`path done`",
         Rule::frame_block | Rule::kw_frame => "`frame`",
         Rule::phase_block | Rule::kw_phase => "`phase`",
         Rule::expect_block | Rule::kw_expect => "`expect`",

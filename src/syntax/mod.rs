@@ -44,12 +44,15 @@ pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
     match TaskParser::parse(Rule::file, &file.text) {
         Ok(mut pairs) => {
             let root = pairs.next().expect("the file rule always yields one pair");
-            let tasks = root
-                .into_inner()
-                .filter(|p| p.as_rule() == Rule::task)
-                .map(build::task)
-                .collect();
-            (Ast { tasks }, Vec::new())
+            let (mut tasks, mut lets) = (Vec::new(), Vec::new());
+            for p in root.into_inner() {
+                match p.as_rule() {
+                    Rule::task => tasks.push(build::task(p)),
+                    Rule::let_stmt => lets.push(build::let_stmt(p, tasks.len())),
+                    _ => {}
+                }
+            }
+            (Ast { lets, tasks }, Vec::new())
         }
         Err(e) => (Ast::default(), vec![errors::syntax_error(file, e)]),
     }

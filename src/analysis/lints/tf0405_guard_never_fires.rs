@@ -1,7 +1,7 @@
 //! TF0405 guard-never-fires: a guard whose condition cannot become true
 //! first. A force guard at or above an abort threshold on the same signal, or
 //! the plant's limit, is pre-empted; a time guard at or beyond the timeout
-//! too; a force guard of a sign the contact cannot produce (the environment
+//! too, and a guard whose dwell (`for ...`) is as long as the timeout; a force guard of a sign the contact cannot produce (the environment
 //! on a unilateral contact only pushes, along its normal) never fires at all.
 //! Forces are the wrench the environment exerts on the tool, in the
 //! compliance frame.
@@ -33,6 +33,27 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             frame: r.frame_of(p),
         };
         for u in &g.transitions {
+            // a dwell at least as long as the phase's timeout: the condition
+            // cannot have held that long before the timeout fires
+            if let Some(t) = &g.timeout
+                && u.dwell > 0.0
+                && u.dwell >= t.after
+            {
+                out.push(
+                    Diagnostic::new(
+                        rules::GUARD_NEVER_FIRES,
+                        u.span,
+                        format!(
+                            "this guard can never fire: it must hold for {} s, but the phase times out after {} s",
+                            fmt_num(u.dwell),
+                            fmt_num(t.after)
+                        ),
+                    )
+                    .label(t.span, "the timeout fires first")
+                    .help("shorten the dwell (`for ...`) or lengthen the timeout"),
+                );
+                continue;
+            }
             for (signal, cmp, value) in required(&u.when) {
                 let span = u.cond_span;
                 let term = Term {

@@ -225,10 +225,10 @@ static CRANK: &[Spec] = &[
     p(
         "inertia",
         Scalar(Dim::INERTIA),
-        NonNegative,
+        Positive,
         false,
         false,
-        "crank inertia about its axis [kg·m²]",
+        "crank inertia about its axis [kg·m²] (positive: the crank's angle is integrated from it)",
     ),
     p(
         "joint_friction",

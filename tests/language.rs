@@ -1,0 +1,170 @@
+//! The language features a practitioner writes (issue 13), run through the
+//! front door and checked against numbers derived here: a guard's dwell
+//! fires exactly its duration after the condition began to hold (and never
+//! when the condition breaks first), `path done` is the instant L/v, the
+//! `distance` signal is the tip's path length (summed here from the trace),
+//! and `let` values and `--set` on a `let` or a setpoint change what runs.
+
+mod support;
+
+use support::{prepare, run};
+use taskframe::model::outcome::{Ending, FailedBy};
+use taskframe::source::SourceFile;
+
+const PERIOD: f64 = 1e-3;
+
+/// A free tool that holds still (or moves at `v`) under one guard.
+fn free(v_mm_s: [f64; 3], guard: &str) -> SourceFile {
+    let text = format!(
+        "task t {{
+  plant cartesian {{ mass 1 kg; inertia [0.01, 0.01, 0.01] kg*m^2; limits {{ force 50 N; torque 5 N*m }} }}
+  control {{ rate 1 kHz }}
+  tool probe {{ start [0, 0, 10] mm }}
+  frame f {{ origin probe.tip; z along [0, 0, 1] }}
+  phase move {{
+    natural free
+    artificial {{ v = [{}, {}, {}] mm/s; w = 0 }}
+    {guard}
+    timeout 2 s -> fail
+  }}
+}}
+",
+        v_mm_s[0], v_mm_s[1], v_mm_s[2]
+    );
+    SourceFile::new("free.task", text)
+}
+
+fn end_time(file: &SourceFile) -> (f64, Ending) {
+    let p = prepare(file, None, &[]);
+    let (trace, v) = run(&p.artifact, 0);
+    (trace.sim_time, v.ending)
+}
+
+#[test]
+fn a_dwell_fires_its_duration_after_the_condition_first_holds() {
+    // `t > 0.5 s` first holds at the tick after 0.5 s (0.501 s at 1 kHz)
+    let (plain, e) = end_time(&free([0.0; 3], "until t > 0.5 s -> done"));
+    assert_eq!(e, Ending::Done);
+    assert!((plain - 0.501).abs() < 0.5 * PERIOD, "{plain}");
+    // held for 100 ms from there: 0.601 s
+    let (dwelt, e) = end_time(&free([0.0; 3], "until t > 0.5 s for 100 ms -> done"));
+    assert_eq!(e, Ending::Done);
+    assert!((dwelt - 0.601).abs() < 0.5 * PERIOD, "{dwelt}");
+}
+
+#[test]
+fn a_condition_that_breaks_before_its_dwell_never_fires() {
+    // holds for 50 ms only: the guard needs 100 ms, the timeout ends the phase
+    let (t, e) = end_time(&free(
+        [0.0; 3],
+        "until t > 0.2 s and t < 0.25 s for 100 ms -> done",
+    ));
+    assert!(
+        matches!(
+            e,
+            Ending::Failed {
+                by: FailedBy::Timeout,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!((t - 2.0).abs() < 1.5 * PERIOD, "{t}");
+}
+
+#[test]
+fn an_abort_with_a_dwell_waits_too() {
+    let (t, e) = end_time(&free(
+        [0.0; 3],
+        "abort when t > 0.3 s for 200 ms\n    until t > 1 s -> done",
+    ));
+    assert!(
+        matches!(
+            e,
+            Ending::Failed {
+                by: FailedBy::Abort,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!((t - 0.501).abs() < 0.5 * PERIOD, "{t}");
+}
+
+#[test]
+fn path_done_is_the_instant_the_reference_reaches_the_end() {
+    let p = prepare(
+        &support::read("tests/fixtures/ok/path_done_and_distance.task"),
+        None,
+        &[],
+    );
+    let (trace, v) = run(&p.artifact, 0);
+    assert_eq!(v.ending, Ending::Done, "{v:?}");
+    // the slide's polyline is 30 mm at 20 mm/s: 1.5 s after its entry
+    let entered = trace.entries.iter().find(|e| e.0 == 1).unwrap().1;
+    let slide = trace.sim_time - entered;
+    assert!((slide - 1.5).abs() < 1.5 * PERIOD, "{slide}");
+    // and the tip travelled the path (30 mm, less the tracking lag)
+    let last = trace.samples.last().unwrap();
+    assert!(
+        last.distance > 0.029 && last.distance < 0.031,
+        "{}",
+        last.distance
+    );
+}
+
+#[test]
+fn distance_is_the_path_length_of_the_tip_since_the_phase_began() {
+    // 3-4-5 mm/s diagonal: the guard compares the sum of the tip's steps
+    let file = free([3.0, 4.0, 0.0], "until distance >= 2 mm -> done");
+    let p = prepare(&file, None, &[]);
+    let (trace, v) = run(&p.artifact, 0);
+    assert_eq!(v.ending, Ending::Done, "{v:?}");
+    let mut sum = 0.0;
+    for w in trace.samples.windows(2) {
+        let d: f64 = (0..3)
+            .map(|k| (w[1].position[k] - w[0].position[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        sum += d;
+        assert!(
+            (w[1].distance - sum).abs() < 1e-12,
+            "{} vs {sum}",
+            w[1].distance
+        );
+    }
+    // the tick the guard fires at ends the run unrecorded: the last sample
+    // is one 5 µm step (5 mm/s × 1 ms) short of 2 mm
+    let last = trace.samples.last().unwrap().distance;
+    assert!(last < 2e-3 && last > 2e-3 - 2.0 * 5e-6, "{last}");
+    // a 5 mm/s tool needs 0.4 s for 2 mm, plus the motion loop's lag
+    assert!(
+        trace.sim_time > 0.4 && trace.sim_time < 0.5,
+        "{}",
+        trace.sim_time
+    );
+}
+
+#[test]
+fn a_let_and_set_on_a_let_or_a_setpoint_change_what_runs() {
+    let file = support::read("tests/fixtures/ok/named_values.task");
+    let settled = |set: &[&str]| {
+        let p = prepare(&file, None, set);
+        let (trace, v) = run(&p.artifact, 0);
+        assert_eq!(v.ending, Ending::Done, "{set:?}: {v:?}");
+        trace.samples.last().unwrap().wrench_true[2]
+    };
+    // the force loop regulates the environment's force to the setpoint
+    for (set, want) in [
+        (&[][..], 5.0),
+        (&["let.press=7 N"][..], 7.0),
+        (&["phase.press.artificial.fz=9 N"][..], 9.0),
+    ] {
+        let f = settled(set);
+        assert!((f - want).abs() < 0.02 * want, "{set:?}: {f} vs {want}");
+    }
+    // a `let` that is not there is a located path error
+    let ovs = ["let.pres=7 N".parse().unwrap()];
+    let e = taskframe::driver::prepare(&file, None, &ovs).unwrap_err();
+    assert!(e.to_string().contains("no `let pres`"), "{e}");
+}
