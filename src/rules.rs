@@ -213,6 +213,11 @@ rules! {
         "Peg-in-hole needs clearance: the tool's `diameter` must be below the hole's. With none, there is no insertion to simulate, and the simulator refuses the task.",
         "environment hole { ...; diameter 10 mm }\ntool peg { diameter 10.02 mm; ... }",
         "environment hole { ...; diameter 10.02 mm }\ntool peg { diameter 10 mm; ... }";
+    NATURAL_AGAINST_GEOMETRY = "TF0805", "natural-against-geometry", Error,
+        "natural constraints that are not what the declared contact implies",
+        "A phase's natural constraints describe the contact (section 7.1): a face blocks motion along its normal and transmits no tangential force (Coulomb friction when the part declares it) and no torque; a hole's bore blocks the lateral motions and rates and transmits no axial force or torque; a screw's thread adds vz = p·wz and its reciprocal; a gripped crank or hinge handle blocks its radial and axial motion and the rates about radial and tangent; a gripped slider blocks the motion across its axis. `natural from ENV` writes those rows in the phase's frame, which needs an axis along each direction concerned. A hand-written natural block in a frame built on one environment's features must block the same axes the same way as one of that environment's contacts (a hole: its bore or its face): a wall that blocks a different axis than the phase says is the geometry and the spec disagreeing, and the controller then commands what the part forbids.",
+        "environment wall { ...; normal [0, 0, 1] }\nframe f { origin tool.tip; z along wall.normal }\nphase press { natural { vx = 0; fy = 0; fz = 0; tx = 0; ty = 0; tz = 0 } }",
+        "phase press { natural from wall }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

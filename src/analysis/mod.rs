@@ -10,7 +10,7 @@
 //! input; every problem is a [`Diagnostic`] with a span.
 
 pub(crate) mod allow;
-mod constraints;
+pub(crate) mod constraints;
 mod decls;
 mod eval;
 mod expect;

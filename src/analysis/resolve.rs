@@ -256,7 +256,7 @@ pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
     let phases = t
         .phases
         .iter()
-        .map(|ph| phase(ctx, t, ph, &names, inertia_hat))
+        .map(|ph| phase(ctx, t, ph, &names, inertia_hat, &frames))
         .collect();
     let expectations = expect::expectations(ctx, &t.expects, &names);
     Resolved {
@@ -282,6 +282,7 @@ fn phase<'a>(
     ph: &'a ast::PhaseDecl,
     names: &Names,
     inertia_hat: [f64; 6],
+    frames: &[Option<Frame>],
 ) -> ResolvedPhase<'a> {
     if TERMINAL.contains(&ph.name.name.as_str()) {
         ctx.diags.push(
@@ -315,7 +316,10 @@ fn phase<'a>(
         None => (!t.frames.is_empty()).then_some(FrameId(0)),
     };
     let controller = gains::controller(ctx, ph);
-    let rows = constraints::phase_rows(ctx, ph);
+    let frame_spec = frame
+        .and_then(|FrameId(i)| frames.get(i))
+        .and_then(Option::as_ref);
+    let rows = constraints::phase_rows(ctx, ph, frame_spec);
     let algebra = rows.resolved.then(|| facts::of(&rows.motion, &rows.wrench));
     let gains = gains::gains(ctx, ph, inertia_hat);
     // `path done` is the instant the path reference reaches the end of the

@@ -144,6 +144,9 @@ pub struct PhaseDecl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConstraintBlock {
     pub free: Option<Span>,
+    /// `natural from hole` / `natural from hole.face`: the environment (and
+    /// contact) whose implied rows the block is, and the statement's span.
+    pub from: Option<(Vec<Ident>, Span)>,
     pub constraints: Vec<Constraint>,
     pub span: Span,
 }

@@ -268,18 +268,35 @@ fn phase(p: P) -> PhaseDecl {
             Rule::natural_stmt | Rule::artificial_stmt => {
                 i.next(); // keyword
                 let body = i.next().expect("constraint body");
-                let block = if body.as_rule() == Rule::kw_free {
-                    ConstraintBlock {
+                let block = match body.as_rule() {
+                    Rule::kw_free => ConstraintBlock {
                         free: Some(span(&body)),
+                        from: None,
                         constraints: vec![],
                         span: s,
+                    },
+                    Rule::natural_from => {
+                        let at = span(&body);
+                        let path = body
+                            .into_inner()
+                            .nth(1)
+                            .expect("natural from path")
+                            .into_inner()
+                            .map(ident)
+                            .collect();
+                        ConstraintBlock {
+                            free: None,
+                            from: Some((path, at)),
+                            constraints: vec![],
+                            span: s,
+                        }
                     }
-                } else {
-                    ConstraintBlock {
+                    _ => ConstraintBlock {
                         free: None,
+                        from: None,
                         constraints: body.into_inner().map(constraint).collect(),
                         span: s,
-                    }
+                    },
                 };
                 if rule == Rule::natural_stmt {
                     ph.natural.push(block)

@@ -101,6 +101,7 @@ fn phrase(r: Rule) -> Option<&'static str> {
         Rule::gains_stmt | Rule::kw_gains => "`gains`",
         Rule::use_frame_stmt => "`frame NAME`",
         Rule::kw_free => "`free`",
+        Rule::natural_from => "`from ENVIRONMENT`",
         Rule::cond | Rule::cond_and | Rule::comparison => "a condition",
         Rule::cmp_op => "a comparison (`<`, `<=`, `>`, `>=`)",
         Rule::expectation | Rule::reach_e | Rule::no_e | Rule::stat_e | Rule::stat => {

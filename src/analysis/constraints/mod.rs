@@ -15,6 +15,7 @@ use crate::syntax::ast::{self, ConstraintBlock, Expr, PhaseDecl};
 
 mod eq;
 mod friction;
+pub(crate) mod from;
 mod path;
 
 fn unit_row(axis: usize) -> [f64; 6] {
@@ -75,7 +76,7 @@ pub(super) struct PhaseRows {
 
 /// Resolve a phase's rows. A missing block is TF0202's to report (the lint
 /// reads the phase); it leaves the rows unresolved.
-pub(super) fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
+pub(super) fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl, frame: Option<&Frame>) -> PhaseRows {
     let mut out = PhaseRows {
         motion: vec![],
         wrench: vec![],
@@ -106,7 +107,7 @@ pub(super) fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl) -> PhaseRows {
                 );
                 continue;
             }
-            block(ctx, b, origin, &mut out);
+            block(ctx, b, origin, frame, &mut out);
         }
     }
     out.resolved &= ctx.diags.len() == before;
@@ -137,7 +138,108 @@ fn push(
     }
 }
 
-fn block(ctx: &mut Ctx, b: &ConstraintBlock, origin: Origin, out: &mut PhaseRows) {
+/// `natural from ENV[.CONTACT]`: the contact's rows in the phase's frame.
+fn natural_from(
+    ctx: &mut Ctx,
+    path: &[ast::Ident],
+    at: Span,
+    frame: Option<&Frame>,
+    out: &mut PhaseRows,
+) {
+    let owner = &path[0];
+    if ctx.failed.contains(&owner.name) {
+        out.resolved = false;
+        return;
+    }
+    let Some(env) = ctx.envs.iter().find(|e| e.name == owner.name) else {
+        let names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
+        let help = crate::model::text::did_you_mean(&owner.name, names.iter().copied(), || {
+            format!(
+                "declared environments: {}",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            )
+        });
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                owner.span,
+                format!("no environment named `{}`", owner.name),
+            )
+            .help(help),
+        );
+        return;
+    };
+    let offered = from::contacts(env);
+    let contact = match path {
+        [_] => offered[0],
+        [_, c] if c.name == "face" && offered.contains(&from::Contact::Face) => from::Contact::Face,
+        [_, c, ..] => {
+            let list: Vec<String> = offered
+                .iter()
+                .enumerate()
+                .map(|(i, k)| {
+                    if i == 0 {
+                        format!("`{}` ({}, the default)", env.name, k.name())
+                    } else {
+                        format!("`{}.{}`", env.name, k.name())
+                    }
+                })
+                .collect();
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::UNRESOLVED,
+                    c.span,
+                    format!("`{}` has no contact `{}`", env.name, c.name),
+                )
+                .help(format!("its contacts: {}", list.join(", "))),
+            );
+            return;
+        }
+        [] => return,
+    };
+    let Some(frame) = frame else {
+        // the phase's frame did not resolve: that is reported where it is
+        out.resolved = false;
+        return;
+    };
+    match from::rows(env, contact, frame) {
+        Ok(rows) => from::push_rows(rows, at, out),
+        Err(m) => ctx.diags.push(
+            Diagnostic::new(
+                rules::NATURAL_AGAINST_GEOMETRY,
+                at,
+                format!(
+                    "frame `{}` has no axis along `{}`, so the {} of `{}` has no rows in it",
+                    frame.name,
+                    m.feature,
+                    contact.name(),
+                    env.name
+                ),
+            )
+            .label(frame.span, "this frame")
+            .help(format!(
+                "natural constraints are written per frame axis: give the frame an axis along it (`z along {}`)",
+                m.feature
+            )),
+        ),
+    }
+}
+
+fn block(
+    ctx: &mut Ctx,
+    b: &ConstraintBlock,
+    origin: Origin,
+    frame: Option<&Frame>,
+    out: &mut PhaseRows,
+) {
+    if let Some((path, at)) = &b.from {
+        natural_from(ctx, path, *at, frame, out);
+        return;
+    }
     if let Some(free) = b.free {
         for axis in 0..6 {
             let text = format!("natural free ({} = 0)", axis::WRENCH_VARS[axis]);

@@ -40,6 +40,7 @@ mod tf0801_force_sign;
 mod tf0802_thread_against_screw;
 mod tf0803_motion_against_handle;
 mod tf0804_peg_does_not_fit;
+mod tf0805_natural_against_geometry;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -223,6 +224,10 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::PEG_DOES_NOT_FIT,
         Check::Task(tf0804_peg_does_not_fit::check),
+    ),
+    (
+        rules::NATURAL_AGAINST_GEOMETRY,
+        Check::Task(tf0805_natural_against_geometry::check),
     ),
 ];
 
