@@ -47,6 +47,8 @@ pub(super) struct ResolvedPhase<'a> {
     pub(super) algebra: Option<facts::Algebra>,
     pub(super) gains: Gains,
     pub(super) guards: PhaseGuards,
+    /// The environments the phase touches (empty: not known, all apply).
+    pub(super) contacts: Vec<EnvId>,
 }
 
 impl ResolvedPhase<'_> {
@@ -70,6 +72,19 @@ impl Resolved<'_> {
         p.frame.and_then(|f| self.frames[f.0].as_ref())
     }
 
+    /// The environments a phase's contact checks apply to: its contacts, or
+    /// every environment when they are not known.
+    pub(super) fn contacts_of<'s>(
+        &'s self,
+        p: &'s ResolvedPhase,
+    ) -> impl Iterator<Item = &'s Environment> + 's {
+        self.envs
+            .iter()
+            .enumerate()
+            .filter(move |(i, _)| p.contacts.is_empty() || p.contacts.contains(&EnvId(*i)))
+            .map(|(_, e)| e)
+    }
+
     /// The checked task, when everything resolved (the lints' errors decide
     /// separately whether it may be compiled).
     pub(super) fn into_task(self) -> Option<CheckedTask> {
@@ -91,6 +106,7 @@ impl Resolved<'_> {
                     transitions: p.guards.transitions,
                     timeout: p.guards.timeout,
                     aborts: p.guards.aborts,
+                    contacts: p.contacts,
                     span: p.ast.span,
                 })
             })
@@ -330,6 +346,7 @@ fn phase<'a>(
         .map(|p| p.length / p.speed)
         .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
     let guards = guards::guards(ctx, ph, names, path_end);
+    let contacts = contacts(ctx, t, ph, frame);
     ResolvedPhase {
         ast: ph,
         frame,
@@ -338,5 +355,92 @@ fn phase<'a>(
         algebra,
         gains,
         guards,
+        contacts,
+    }
+}
+
+/// The environment names the `NAME.feature` paths of a frame's axes and
+/// origin refer to, in order of first use.
+pub(super) fn frame_envs<'t>(decl: &'t ast::FrameDecl, envs: &[Environment]) -> Vec<&'t str> {
+    fn owners<'a>(e: &'a ast::Expr, envs: &[Environment], out: &mut Vec<&'a str>) {
+        if let ast::ExprKind::Path(p) = &e.kind
+            && let [owner, _] = p.as_slice()
+            && envs.iter().any(|x| x.name == owner.name)
+            && !out.contains(&owner.name.as_str())
+        {
+            out.push(owner.name.as_str());
+        }
+        if let ast::ExprKind::Neg(x) = &e.kind {
+            owners(x, envs, out);
+        }
+    }
+    let mut out = Vec::new();
+    for a in &decl.axes {
+        owners(&a.dir, envs, &mut out);
+    }
+    for p in &decl.props {
+        for v in &p.values {
+            owners(v, envs, &mut out);
+        }
+    }
+    out
+}
+
+/// The environments a phase touches: the ones `touches` names, else the one
+/// its `natural from` names, else (hand-written natural constraints) the one
+/// environment its frame is built on. Empty when none of these says.
+fn contacts(
+    ctx: &mut Ctx,
+    t: &ast::Task,
+    ph: &ast::PhaseDecl,
+    frame: Option<FrameId>,
+) -> Vec<EnvId> {
+    let id = |ctx: &Ctx, name: &str| ctx.envs.iter().position(|e| e.name == name).map(EnvId);
+    if !ph.touches.is_empty() {
+        let mut out = Vec::new();
+        for n in &ph.touches {
+            match id(ctx, &n.name) {
+                Some(i) => out.push(i),
+                None if ctx.failed.contains(&n.name) => {}
+                None => {
+                    let names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
+                    let help = did_you_mean(&n.name, names.iter().copied(), || {
+                        format!(
+                            "declared environments: {}",
+                            if names.is_empty() {
+                                "none".to_string()
+                            } else {
+                                names.join(", ")
+                            }
+                        )
+                    });
+                    ctx.diags.push(
+                        Diagnostic::new(
+                            rules::UNRESOLVED,
+                            n.span,
+                            format!("no environment named `{}`", n.name),
+                        )
+                        .help(help),
+                    );
+                }
+            }
+        }
+        return out;
+    }
+    let [block] = ph.natural.as_slice() else {
+        return Vec::new();
+    };
+    if let Some((path, _)) = &block.from {
+        return id(ctx, &path[0].name).into_iter().collect();
+    }
+    if block.free.is_some() {
+        return Vec::new();
+    }
+    let Some(decl) = frame.and_then(|FrameId(i)| t.frames.get(i)) else {
+        return Vec::new();
+    };
+    match frame_envs(decl, &ctx.envs).as_slice() {
+        [one] => id(ctx, one).into_iter().collect(),
+        _ => Vec::new(),
     }
 }

@@ -536,8 +536,18 @@ fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<Vec<f64>> {
     }
 }
 
+/// The environments a phase touches (every one when the phase does not say).
+fn touched<'t>(task: &'t CheckedTask, p: &'t Phase) -> impl Iterator<Item = &'t Environment> + 't {
+    task.environments
+        .iter()
+        .enumerate()
+        .filter(move |(i, _)| p.contacts.is_empty() || p.contacts.contains(&EnvId(*i)))
+        .map(|(_, e)| e)
+}
+
 /// Per unilateral variable, the minimum-bias bound of the environment that
-/// demands the most (every environment applies to every phase).
+/// demands the most among those the phase touches ([`Phase::contacts`]; all
+/// of them when it does not say).
 fn unilateral(
     task: &CheckedTask,
     p: &Phase,
@@ -558,7 +568,7 @@ fn unilateral(
         let frame = &task.frames[p.frame.0].rotation;
         let d = [v.direction[0], v.direction[1], v.direction[2]];
         let m_hat = mass_along(task, p, configurations, d);
-        for env in &task.environments {
+        for env in touched(task, p) {
             // behind a wrist, the part in series with the wrist along the row
             let stiffness =
                 &effective_stiffness(&env.contact.stiffness.value, task.tools.first(), frame, d);
@@ -617,7 +627,7 @@ fn limits_of_environments(
     let mut damage = Vec::new();
     let mut cam = Vec::new();
     let rc = frame_rotation(&task.frames[p.frame.0]);
-    for env in &task.environments {
+    for env in touched(task, p) {
         let c = &env.contact;
         if c.max_force.is_some() || c.max_torque.is_some() {
             damage.push(Damage {

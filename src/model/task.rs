@@ -393,6 +393,11 @@ pub struct Phase {
     pub transitions: Vec<Transition>,
     pub timeout: Option<Timeout>,
     pub aborts: Vec<Transition>,
+    /// The environments the phase is in contact with (stated with `touches`,
+    /// or the one its `natural from` or its frame is built on); empty when
+    /// not known, and then every environment applies to the contact checks.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub contacts: Vec<EnvId>,
     #[serde(skip)]
     pub span: Span,
 }

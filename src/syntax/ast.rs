@@ -138,6 +138,8 @@ pub struct PhaseDecl {
     pub timeouts: Vec<Timeout>,
     pub aborts: Vec<Abort>,
     pub frames: Vec<Ident>,
+    /// `touches hole, wall`: the environments the phase is in contact with.
+    pub touches: Vec<Ident>,
 }
 
 /// `natural { ... }`, `natural free` (then `free` is set) or `artificial { ... }`.

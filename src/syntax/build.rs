@@ -258,6 +258,7 @@ fn phase(p: P) -> PhaseDecl {
         timeouts: vec![],
         aborts: vec![],
         frames: vec![],
+        touches: vec![],
     };
     for q in inner {
         let s = span(&q);
@@ -341,6 +342,7 @@ fn phase(p: P) -> PhaseDecl {
                 });
             }
             Rule::use_frame_stmt => ph.frames.push(ident(i.nth(1).expect("frame name"))),
+            Rule::touches_stmt => ph.touches.extend(i.skip(1).map(ident)),
             _ => {}
         }
     }

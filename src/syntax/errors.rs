@@ -100,6 +100,7 @@ fn phrase(r: Rule) -> Option<&'static str> {
         Rule::controller_stmt | Rule::kw_controller => "`controller`",
         Rule::gains_stmt | Rule::kw_gains => "`gains`",
         Rule::use_frame_stmt => "`frame NAME`",
+        Rule::touches_stmt | Rule::kw_touches => "`touches ENVIRONMENT`",
         Rule::kw_free => "`free`",
         Rule::natural_from => "`from ENVIRONMENT`",
         Rule::cond | Rule::cond_and | Rule::comparison => "a condition",

@@ -104,8 +104,12 @@ fn is_upper(c: Cmp) -> bool {
 /// The sign of the reaction force along frame axis `axis` (0..3) if every
 /// environment is a unilateral contact whose normal lies along that axis with
 /// the same sign; None when the geometry does not tell.
-pub(super) fn reaction_sign(envs: &[Environment], frame: &Frame, axis: usize) -> Option<f64> {
-    if frame.axes_rule != AxesRule::Fixed || envs.is_empty() {
+pub(super) fn reaction_sign<'e>(
+    envs: impl IntoIterator<Item = &'e Environment>,
+    frame: &Frame,
+    axis: usize,
+) -> Option<f64> {
+    if frame.axes_rule != AxesRule::Fixed {
         return None;
     }
     let col = |j: usize| frame.rotation[j];

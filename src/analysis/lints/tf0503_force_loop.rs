@@ -61,7 +61,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             .collect();
         let frame = r.frame_of(p).map(|f| f.rotation);
         let masses = PhaseMasses::new(r, plant, p);
-        for env in &r.envs {
+        for env in r.contacts_of(p) {
             let declared = &env.contact.stiffness.value;
             let failing = rows.iter().find_map(|d| {
                 let k = match &frame {
@@ -269,7 +269,7 @@ fn impedance_loop(
         }
         let mut axis = [0.0; 3];
         axis[i] = 1.0;
-        for env in &r.envs {
+        for env in r.contacts_of(p) {
             // the share of the part's stiffness along this axis
             let share = match &env.spec {
                 EnvSpec::Wall(h) | EnvSpec::Plane(h) => (0..3)

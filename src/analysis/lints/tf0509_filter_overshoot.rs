@@ -54,7 +54,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             .filter(|d| d.iter().any(|c| *c != 0.0));
         let mut worst: Option<(f64, String)> = None;
         for d in rows {
-            for env in &r.envs {
+            for env in r.contacts_of(p) {
                 let k =
                     effective_stiffness(&env.contact.stiffness.value, r.tools.first(), &frame, d);
                 for (_, m) in masses.along(d) {

@@ -52,7 +52,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 } if value != 0.0 => value.signum() * c,
                 _ => continue,
             };
-            let Some(can) = reaction_sign(&r.envs, frame, axis) else {
+            let Some(can) = reaction_sign(r.contacts_of(p), frame, axis) else {
                 continue;
             };
             if asks == can {

@@ -14,21 +14,6 @@ use crate::diagnostic::Diagnostic;
 use crate::model::axis::VarKind;
 use crate::model::task::{ConstraintRow, FrameId, Origin};
 use crate::rules;
-use crate::syntax::ast::{Expr, ExprKind};
-
-/// The environment names an expression's `NAME.feature` paths refer to.
-fn owners<'a>(e: &'a Expr, envs: &[&str], out: &mut Vec<&'a str>) {
-    if let ExprKind::Path(p) = &e.kind
-        && let [owner, _] = p.as_slice()
-        && envs.contains(&owner.name.as_str())
-        && !out.contains(&owner.name.as_str())
-    {
-        out.push(owner.name.as_str());
-    }
-    if let ExprKind::Neg(x) = &e.kind {
-        owners(x, envs, out);
-    }
-}
 
 fn natural(rows: &[ConstraintRow]) -> Vec<(VarKind, [f64; 6], bool)> {
     rows.iter()
@@ -39,7 +24,6 @@ fn natural(rows: &[ConstraintRow]) -> Vec<(VarKind, [f64; 6], bool)> {
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
-    let env_names: Vec<&str> = r.envs.iter().map(|e| e.name.as_str()).collect();
     for p in &r.phases {
         let [block] = p.ast.natural.as_slice() else {
             continue;
@@ -53,15 +37,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         let Some(decl) = r.ast.frames.get(fi) else {
             continue;
         };
-        let mut used = Vec::new();
-        for a in &decl.axes {
-            owners(&a.dir, &env_names, &mut used);
-        }
-        for prop in &decl.props {
-            for v in &prop.values {
-                owners(v, &env_names, &mut used);
-            }
-        }
+        let used = crate::analysis::resolve::frame_envs(decl, &r.envs);
         let [owner] = used.as_slice() else {
             continue;
         };
