@@ -120,7 +120,7 @@ rules! {
         "phase approach { ... until fz > 3 N -> insert; timeout 2 s -> fail }";
     GUARD_NEVER_FIRES = "TF0405", "guard-never-fires", Error,
         "a guard whose condition cannot become true",
-        "A force guard above the phase's abort threshold or the plant's force limit can never fire first; a force guard whose sign the contact cannot produce (the environment on a unilateral contact can only push, along its normal) never fires at all. Forces are the wrench the environment exerts on the tool, in the compliance frame.",
+        "A force guard above the phase's abort threshold or the plant's force limit can never fire first; a force guard whose sign the contact cannot produce (the environment on a unilateral contact can only push, along its normal) never fires at all. A time guard at or beyond the timeout, a guard whose dwell is as long as the timeout, a force guard beyond the force the phase regulates exactly (the loop holds the setpoint: more than 10 % and four noise deviations above it never comes), and an angle guard at or beyond 180° (rotations are rotation vectors, which wrap) cannot fire either. Forces are the wrench the environment exerts on the tool, in the compliance frame.",
         "until fz < -3 N -> insert   # the hole pushes the peg along +z",
         "until fz > 3 N -> insert";
     DAMPING = "TF0501", "not-critically-damped", Warning,
@@ -218,6 +218,16 @@ rules! {
         "A phase's natural constraints describe the contact (section 7.1): a face blocks motion along its normal and transmits no tangential force (Coulomb friction when the part declares it) and no torque; a hole's bore blocks the lateral motions and rates and transmits no axial force or torque; a screw's thread adds vz = p·wz and its reciprocal; a gripped crank or hinge handle blocks its radial and axial motion and the rates about radial and tangent; a gripped slider blocks the motion across its axis. `natural from ENV` writes those rows in the phase's frame, which needs an axis along each direction concerned. A hand-written natural block in a frame built on one environment's features must block the same axes the same way as one of that environment's contacts (a hole: its bore or its face): a wall that blocks a different axis than the phase says is the geometry and the spec disagreeing, and the controller then commands what the part forbids.",
         "environment wall { ...; normal [0, 0, 1] }\nframe f { origin tool.tip; z along wall.normal }\nphase press { natural { vx = 0; fy = 0; fz = 0; tx = 0; ty = 0; tz = 0 } }",
         "phase press { natural from wall }";
+    START_INSIDE_PART = "TF0806", "start-inside-part", Warning,
+        "a tool that starts behind the face of a wall or a plane",
+        "The tool's `start` is behind the face of a wall or plane (negative distance along its outward normal). The simulator meets the part's full stiffness times the depth at the first step, a force no phase commanded; a real robot started there has already crashed.",
+        "environment wall { position [0, 0, 0] mm; normal [0, 0, 1]; ... }\ntool probe { start [0, 0, -2] mm }",
+        "tool probe { start [0, 0, 5] mm }";
+    UNGUARDED_APPROACH = "TF0807", "unguarded-approach", Warning,
+        "position control into a declared contact with no force guard or abort",
+        "A phase in free space (`natural free`) that commands a constant velocity into a wall or plane it reaches before its timeout, with no guard or abort on a force, meets the part at full stiffness under position control: the force is then set by the stiffness and the motion loop, not by the task, until the timeout. Guard the approach on the contact force, or abort on it.",
+        "phase approach { natural free; artificial { v = [0, 0, -10] mm/s; w = 0 }; until t > 2 s -> press; timeout 3 s -> fail }",
+        "phase approach { ...; until fz > 2 N -> press; timeout 3 s -> fail }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

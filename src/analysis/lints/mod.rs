@@ -41,6 +41,8 @@ mod tf0802_thread_against_screw;
 mod tf0803_motion_against_handle;
 mod tf0804_peg_does_not_fit;
 mod tf0805_natural_against_geometry;
+mod tf0806_start_inside_part;
+mod tf0807_unguarded_approach;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -228,6 +230,14 @@ const REGISTRY: &[(Code, Check)] = &[
     (
         rules::NATURAL_AGAINST_GEOMETRY,
         Check::Task(tf0805_natural_against_geometry::check),
+    ),
+    (
+        rules::START_INSIDE_PART,
+        Check::Task(tf0806_start_inside_part::check),
+    ),
+    (
+        rules::UNGUARDED_APPROACH,
+        Check::Task(tf0807_unguarded_approach::check),
     ),
 ];
 

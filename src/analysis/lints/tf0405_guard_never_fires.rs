@@ -1,7 +1,9 @@
 //! TF0405 guard-never-fires: a guard whose condition cannot become true
 //! first. A force guard at or above an abort threshold on the same signal, or
 //! the plant's limit, is pre-empted; a time guard at or beyond the timeout
-//! too, and a guard whose dwell (`for ...`) is as long as the timeout; a force guard of a sign the contact cannot produce (the environment
+//! too, and a guard whose dwell (`for ...`) is as long as the timeout; a
+//! force guard beyond the force the phase regulates exactly, and an angle
+//! guard at or beyond 180° (rotation vectors wrap); a force guard of a sign the contact cannot produce (the environment
 //! on a unilateral contact only pushes, along its normal) never fires at all.
 //! Forces are the wrench the environment exerts on the tool, in the
 //! compliance frame.
@@ -27,10 +29,30 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 }
             }
         }
+        // the forces the phase regulates exactly: a constant setpoint on
+        // one force axis under a force-regulating controller (hybrid, sliding)
+        let regulated: Vec<(usize, f64, Span)> = if p.controller.is_impedance() {
+            Vec::new()
+        } else {
+            p.rows
+                .wrench
+                .iter()
+                .filter(|w| w.origin == Origin::Artificial)
+                .filter_map(|w| {
+                    let Setpoint::Constant { value } = w.setpoint else {
+                        return None;
+                    };
+                    let axis = (0..6).find(|&i| w.coef[i] != 0.0)?;
+                    let unit = (0..6).all(|i| i == axis || w.coef[i] == 0.0);
+                    (unit && value != 0.0).then_some((axis, value / w.coef[axis], w.span))
+                })
+                .collect()
+        };
         let rivals = Rivals {
             aborts: &limits,
             timeout: g.timeout.as_ref(),
             frame: r.frame_of(p),
+            regulated: &regulated,
         };
         for u in &g.transitions {
             // a dwell at least as long as the phase's timeout: the condition
@@ -152,6 +174,8 @@ struct Rivals<'a> {
     aborts: &'a [(Signal, f64, Span)],
     timeout: Option<&'a Timeout>,
     frame: Option<&'a Frame>,
+    /// (force axis, setpoint, its row) the phase regulates exactly.
+    regulated: &'a [(usize, f64, Span)],
 }
 
 fn never_fires(cx: &Cx, g: &Term<'_>, rivals: &Rivals<'_>) -> Option<Diagnostic> {
@@ -165,7 +189,93 @@ fn never_fires(cx: &Cx, g: &Term<'_>, rivals: &Rivals<'_>) -> Option<Diagnostic>
     exceeds
         .and_then(|th| abort_first(g, th, rivals.aborts).or_else(|| beyond_limit(cx, g, th)))
         .or_else(|| timeout_first(g, rivals.timeout))
+        .or_else(|| beyond_setpoint(cx, g, rivals.regulated))
+        .or_else(|| wrapped_angle(g))
         .or_else(|| wrong_sign(cx, g, rivals.frame?))
+}
+
+/// A force guard beyond what the phase regulates: the force loop holds the
+/// measured force at the setpoint c, so `fz > v` with v above c (by more
+/// than a critically damped loop's transient and the noise allow: 10 % of
+/// |c| and four standard deviations) never comes true, nor `fz < v` below
+/// it.
+fn beyond_setpoint(cx: &Cx, g: &Term<'_>, regulated: &[(usize, f64, Span)]) -> Option<Diagnostic> {
+    let Signal::Axis {
+        var: VarKind::Wrench,
+        axis,
+        abs,
+    } = g.signal
+    else {
+        return None;
+    };
+    let &(_, c, row) = regulated.iter().find(|(a, ..)| a == axis)?;
+    let noise = cx
+        .task
+        .sensor
+        .as_ref()
+        .map_or(0.0, |s| if *axis < 3 { s.noise[0] } else { s.noise[1] });
+    let margin = 0.1 * c.abs() + 4.0 * noise;
+    let (held, v) = if *abs {
+        (c.abs(), g.value)
+    } else {
+        (c, g.value)
+    };
+    let never = if is_upper(g.cmp) {
+        v > held + margin
+    } else {
+        !*abs && v < held - margin && v.signum() == held.signum()
+    };
+    if !never {
+        return None;
+    }
+    let name = crate::model::axis::var_name(VarKind::Wrench, *axis);
+    let unit = if *axis < 3 { "N" } else { "N·m" };
+    Some(
+        Diagnostic::new(
+            rules::GUARD_NEVER_FIRES,
+            g.span,
+            format!(
+                "this guard can never fire: the phase holds `{name}` at {} {unit}",
+                fmt_num(c)
+            ),
+        )
+        .label(row, "the force loop regulates the force here")
+        .help(format!(
+            "a guard on a regulated force must be reachable from the setpoint: guard on `{name}` nearer {} {unit} (or on time, position or a part's angle), or command the force the guard waits for",
+            fmt_num(c)
+        )),
+    )
+}
+
+/// An angle guard beyond 180°: rotations are rotation vectors, whose
+/// components never exceed π in magnitude (they wrap), so `rz >= 180 deg`
+/// never holds.
+fn wrapped_angle(g: &Term<'_>) -> Option<Diagnostic> {
+    let Signal::Axis {
+        var: VarKind::Position,
+        axis,
+        ..
+    } = g.signal
+    else {
+        return None;
+    };
+    if *axis < 3 {
+        return None;
+    }
+    let pi = std::f64::consts::PI;
+    let never =
+        (is_upper(g.cmp) && g.value >= pi - 1e-9) || (!is_upper(g.cmp) && g.value <= -pi + 1e-9);
+    if !never {
+        return None;
+    }
+    Some(
+        Diagnostic::new(
+            rules::GUARD_NEVER_FIRES,
+            g.span,
+            "this guard can never fire: a rotation's components stay within ±180°".to_string(),
+        )
+        .help("rotations are rotation vectors in the compliance frame, which wrap at 180°: guard on the part's own angle (`crank.angle >= 180 deg`, unwrapped) or on time"),
+    )
 }
 
 /// An abort at or below the threshold that the guard's signal reaching it
