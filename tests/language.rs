@@ -168,3 +168,127 @@ fn a_let_and_set_on_a_let_or_a_setpoint_change_what_runs() {
     let e = taskframe::driver::prepare(&file, None, &ovs).unwrap_err();
     assert!(e.to_string().contains("no `let pres`"), "{e}");
 }
+
+/// A force-controlled approach: fz = 5 N commanded 20 mm above a plane.
+fn approach(limit: &str) -> SourceFile {
+    SourceFile::new(
+        "approach.task",
+        format!(
+            "task t {{
+  plant cartesian {{ mass 1 kg; inertia [0.01, 0.01, 0.01] kg*m^2; limits {{ force 50 N; torque 5 N*m }} }}
+  control {{ rate 1 kHz }}
+  environment board: plane {{ point [0, 0, 0] mm; normal [0, 0, 1]; stiffness 5e3 N/m estimate 5e3 N/m within x2 }}
+  tool probe {{ start [0, 0, 20] mm }}
+  frame f {{ origin probe.tip; z along board.normal }}
+  phase press {{
+    natural from board
+    artificial {{ vx = 0; vy = 0; w = 0; fz = 5 N }}
+    gains {{ force_bandwidth 60 Hz }}
+    {limit}
+    until t > 1.5 s -> done
+    timeout 3 s -> fail
+  }}
+}}
+"
+        ),
+    )
+}
+
+#[test]
+fn a_speed_limit_holds_a_force_axis_that_meets_no_force_at_the_limit() {
+    // without a limit, (7-19) in free space (F_E = 0) drives the tool at the
+    // terminal speed α_P F_d / (α_D k̂) = λ F_d / (2 k̂), λ = 2π·60 Hz
+    let lambda = 2.0 * std::f64::consts::PI * 60.0;
+    let terminal = lambda * 5.0 / (2.0 * 5e3);
+    let speed = |file: &SourceFile| {
+        let p = prepare(file, None, &[]);
+        let (trace, v) = run(&p.artifact, 0);
+        assert_eq!(v.ending, Ending::Done, "{v:?}");
+        let free: Vec<f64> = trace
+            .samples
+            .iter()
+            .filter(|s| s.t > 0.05 && s.wrench_true[2] == 0.0)
+            .map(|s| s.twist[2].abs())
+            .collect();
+        let last = trace.samples.last().unwrap().wrench_true[2];
+        (free, last)
+    };
+    let (free, f_end) = speed(&approach(""));
+    let fastest = free.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        (fastest - terminal).abs() < 1e-3 * terminal,
+        "{fastest} vs {terminal}"
+    );
+    assert!((f_end - 5.0).abs() < 0.05);
+    // limited to 20 mm/s: the 20 mm take 1 s, at the limit after the first ticks
+    let (free, f_end) = speed(&approach("limits { speed 20 mm/s }"));
+    assert!(free.iter().all(|v| (v - 0.02).abs() < 2e-4), "{free:?}");
+    assert!(free.len() > 850 && free.len() < 960, "{}", free.len());
+    assert!((f_end - 5.0).abs() < 0.05, "{f_end}");
+}
+
+#[test]
+fn a_deviation_limit_stops_the_run_where_an_independent_integration_says() {
+    let file = SourceFile::new(
+        "push.task",
+        "task t {
+  plant cartesian { mass 1 kg; inertia [0.01, 0.01, 0.01] kg*m^2; limits { force 100 N; torque 5 N*m } }
+  control { rate 1 kHz }
+  environment stop: wall { position [5, 0, 0] mm; normal [-1, 0, 0]; stiffness 1e4 N/m }
+  tool probe { start [0, 0, 0] mm }
+  frame f { origin probe.tip; x along [1, 0, 0]; z along [0, 0, 1] }
+  phase push {
+    natural free
+    artificial { v = [10, 0, 0] mm/s; w = 0 }
+    gains { bandwidth 10 Hz }
+    limits { deviation 2 mm }
+    abort when |f| > 90 N
+    until t > 2 s -> done
+    timeout 3 s -> fail
+  }
+}
+",
+    );
+    let p = prepare(&file, None, &[]);
+    let (trace, v) = run(&p.artifact, 0);
+    assert!(
+        matches!(
+            v.ending,
+            Ending::Failed {
+                by: FailedBy::ProtectiveStop,
+                ..
+            }
+        ),
+        "{v:?}"
+    );
+    // m ẍ = m (K_D (v_d − ẋ) + K_P (v_d t − x)) − k max(0, x − 5 mm), exact
+    // model, integrated with RK4 at 10 µs: the time the error reaches 2 mm
+    let (m, k, vd) = (1.0, 1e4, 0.01);
+    let w = 2.0 * std::f64::consts::PI * 10.0;
+    let (kp, kd) = (w * w, 2.0 * w);
+    let acc = |t: f64, x: f64, xd: f64| {
+        let wall = if x > 5e-3 { k * (x - 5e-3) } else { 0.0 };
+        (m * (kd * (vd - xd) + kp * (vd * t - x)) - wall) / m
+    };
+    let (mut t, mut x, mut xd, h) = (0.0, 0.0, 0.0, 1e-5);
+    while vd * t - x < 2e-3 {
+        let (k1x, k1v) = (xd, acc(t, x, xd));
+        let (k2x, k2v) = (
+            xd + 0.5 * h * k1v,
+            acc(t + 0.5 * h, x + 0.5 * h * k1x, xd + 0.5 * h * k1v),
+        );
+        let (k3x, k3v) = (
+            xd + 0.5 * h * k2v,
+            acc(t + 0.5 * h, x + 0.5 * h * k2x, xd + 0.5 * h * k2v),
+        );
+        let (k4x, k4v) = (xd + h * k3v, acc(t + h, x + h * k3x, xd + h * k3v));
+        x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        xd += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        t += h;
+    }
+    assert!(
+        (trace.sim_time - t).abs() < 3e-3,
+        "stopped at {} s, integration {t} s",
+        trace.sim_time
+    );
+}

@@ -49,6 +49,7 @@ pub(super) struct ResolvedPhase<'a> {
     pub(super) guards: PhaseGuards,
     /// The environments the phase touches (empty: not known, all apply).
     pub(super) contacts: Vec<EnvId>,
+    pub(super) limits: PhaseLimits,
 }
 
 impl ResolvedPhase<'_> {
@@ -107,6 +108,7 @@ impl Resolved<'_> {
                     timeout: p.guards.timeout,
                     aborts: p.guards.aborts,
                     contacts: p.contacts,
+                    limits: p.limits,
                     span: p.ast.span,
                 })
             })
@@ -347,6 +349,7 @@ fn phase<'a>(
         .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
     let guards = guards::guards(ctx, ph, names, path_end);
     let contacts = contacts(ctx, t, ph, frame);
+    let limits = limits(ctx, ph);
     ResolvedPhase {
         ast: ph,
         frame,
@@ -356,7 +359,90 @@ fn phase<'a>(
         gains,
         guards,
         contacts,
+        limits,
     }
+}
+
+/// A phase's `limits { speed; rot_speed; deviation; rot_deviation }`.
+fn limits(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> PhaseLimits {
+    use crate::model::units::Dim;
+    let mut out = PhaseLimits::default();
+    for (i, block) in ph.limits.iter().enumerate() {
+        if i > 0 {
+            ctx.diags.push(
+                Diagnostic::new(
+                    rules::DUPLICATE,
+                    block.span,
+                    "a second `limits` block in one phase".to_string(),
+                )
+                .label(ph.limits[0].span, "first one here")
+                .help("put all of a phase's limits in one block"),
+            );
+            continue;
+        }
+        for e in &block.entries {
+            let ast::PropEntry::Prop(p) = e else {
+                if let ast::PropEntry::Block { name, .. } = e {
+                    ctx.diags.push(
+                        Diagnostic::new(
+                            rules::UNKNOWN_PROPERTY,
+                            name.span,
+                            format!("`{}` is not a phase limit", name.name),
+                        )
+                        .help("a phase's limits are speed, rot_speed, deviation and rot_deviation"),
+                    );
+                }
+                continue;
+            };
+            let (slot, dim, what) = match p.key.name.as_str() {
+                "speed" => (&mut out.speed, Dim::VELOCITY, "speed"),
+                "rot_speed" => (&mut out.rot_speed, Dim::ANGULAR_VELOCITY, "rot_speed"),
+                "deviation" => (&mut out.deviation, Dim::LENGTH, "deviation"),
+                "rot_deviation" => (&mut out.rot_deviation, Dim::ANGLE, "rot_deviation"),
+                other => {
+                    let help = did_you_mean(
+                        other,
+                        ["speed", "rot_speed", "deviation", "rot_deviation"].into_iter(),
+                        || {
+                            "a phase's limits are speed [m/s] and rot_speed [rad/s] on the force-controlled axes, deviation [m] and rot_deviation [rad] on the motion axes".to_string()
+                        },
+                    );
+                    ctx.diags.push(
+                        Diagnostic::new(
+                            rules::UNKNOWN_PROPERTY,
+                            p.key.span,
+                            format!("`{other}` is not a phase limit"),
+                        )
+                        .help(help),
+                    );
+                    continue;
+                }
+            };
+            let [value] = p.values.as_slice() else {
+                ctx.diags.push(
+                    Diagnostic::new(rules::MISSING, p.span, format!("`{what}` takes one value"))
+                        .help("write e.g. `limits { speed 20 mm/s; deviation 5 mm }`"),
+                );
+                continue;
+            };
+            let Some(v) = ctx.ev().scalar(value, dim, what) else {
+                continue;
+            };
+            if !(v > 0.0 && v.is_finite()) {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        value.span,
+                        format!("a phase's `{what}` limit must be positive"),
+                    )
+                    .help("a limit of zero would stop the axis: leave the limit out for none"),
+                );
+                continue;
+            }
+            *slot = Some(v);
+        }
+    }
+    out
 }
 
 /// The environment names the `NAME.feature` paths of a frame's axes and

@@ -198,5 +198,6 @@ pub(super) fn phase(task: &CheckedTask, p: &Phase, bias: Bias) -> CompiledPhase 
         timeout: p.timeout.clone(),
         aborts: p.aborts.clone(),
         bias,
+        limits: p.limits,
     }
 }

@@ -147,4 +147,7 @@ pub struct CompiledPhase {
     pub aborts: Vec<Transition>,
     /// The bias wrench the force loop regulates to, chosen by the bias QP (section 7.4).
     pub bias: Bias,
+    /// Speed limits on the force rows, deviation limits on the motion coordinates.
+    #[serde(default, skip_serializing_if = "PhaseLimits::is_none")]
+    pub limits: PhaseLimits,
 }

@@ -398,6 +398,8 @@ pub struct Phase {
     /// not known, and then every environment applies to the contact checks.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub contacts: Vec<EnvId>,
+    #[serde(default, skip_serializing_if = "PhaseLimits::is_none")]
+    pub limits: PhaseLimits,
     #[serde(skip)]
     pub span: Span,
 }
@@ -440,6 +442,32 @@ pub struct Expectation {
     pub text: String,
     #[serde(flatten)]
     pub kind: ExpectKind,
+}
+
+/// A phase's `limits { }`: what UR's `force_mode` calls its `limits` and ABB's
+/// Force Control supervises. On the force-controlled rows, the speed the
+/// tool may reach along (or about) them \[m/s, rad/s\]: the force law is
+/// overridden by a velocity loop that holds the speed at the limit, so a
+/// force that is not met (no contact yet, a part that gives way) cannot run
+/// the tool away. On the motion coordinates, the deviation from the
+/// reference the run tolerates \[m, rad\]: beyond it the robot stops (a
+/// protective stop, the run fails).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PhaseLimits {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rot_speed: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deviation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rot_deviation: Option<f64>,
+}
+
+impl PhaseLimits {
+    pub fn is_none(&self) -> bool {
+        *self == PhaseLimits::default()
+    }
 }
 
 fn is_zero(x: &f64) -> bool {

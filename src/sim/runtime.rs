@@ -97,6 +97,39 @@ fn to_frame(r: &Matrix3<f64>, w: &Vector6<f64>) -> Vector6<f64> {
     Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
 }
 
+/// A motion coordinate off its reference by more than the phase's
+/// `deviation` (linear) or `rot_deviation` (angular) limit: what UR's force
+/// mode stops the robot for.
+fn deviation_exceeded(p: &CompiledPhase, error: &Vector6<f64>) -> Option<String> {
+    let l = &p.limits;
+    if l.deviation.is_none() && l.rot_deviation.is_none() {
+        return None;
+    }
+    for (i, slot) in p.slots.iter().enumerate() {
+        if p.sigma[i] != 1 {
+            continue;
+        }
+        let c = &slot.row.coef;
+        let angular = c[..3].iter().all(|x| *x == 0.0);
+        let (limit, unit, scale) = if angular {
+            (l.rot_deviation, "deg", 180.0 / std::f64::consts::PI)
+        } else {
+            (l.deviation, "mm", 1e3)
+        };
+        if let Some(limit) = limit
+            && error[i].abs() > limit
+        {
+            return Some(format!(
+                "`{}` is {:.3} {unit} off its reference, beyond the phase's limit of {:.3} {unit}",
+                slot.row.text,
+                error[i].abs() * scale,
+                limit * scale
+            ));
+        }
+    }
+    None
+}
+
 /// An artifact whose parts do not fit together (an edited or corrupted file).
 fn invalid(what: impl Into<String>) -> SimError {
     SimError::Invalid(what.into())
@@ -370,6 +403,12 @@ impl<'a> Runtime<'a> {
         let cmd = &mut self.cmd;
         self.controller
             .command_into(phase_time, self.period, &twist, &w_frame, &self.model, cmd);
+        if let Some(reason) = deviation_exceeded(p, &cmd.error) {
+            return Ok(Step::Ended(Ending::Failed {
+                reason: format!("protective stop at t = {t:.4} s: {reason}"),
+                by: crate::model::outcome::FailedBy::ProtectiveStop,
+            }));
+        }
         // saturated at the plant's limits, held over the tick
         let (held, wc) =
             self.mech

@@ -140,6 +140,8 @@ pub struct PhaseDecl {
     pub frames: Vec<Ident>,
     /// `touches hole, wall`: the environments the phase is in contact with.
     pub touches: Vec<Ident>,
+    /// `limits { speed ..; deviation .. }` blocks.
+    pub limits: Vec<Props>,
 }
 
 /// `natural { ... }`, `natural free` (then `free` is set) or `artificial { ... }`.

@@ -259,6 +259,7 @@ fn phase(p: P) -> PhaseDecl {
         aborts: vec![],
         frames: vec![],
         touches: vec![],
+        limits: vec![],
     };
     for q in inner {
         let s = span(&q);
@@ -343,6 +344,7 @@ fn phase(p: P) -> PhaseDecl {
             }
             Rule::use_frame_stmt => ph.frames.push(ident(i.nth(1).expect("frame name"))),
             Rule::touches_stmt => ph.touches.extend(i.skip(1).map(ident)),
+            Rule::limits_stmt => ph.limits.push(props(i.nth(1).expect("limits body"))),
             _ => {}
         }
     }

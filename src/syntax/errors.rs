@@ -101,6 +101,7 @@ fn phrase(r: Rule) -> Option<&'static str> {
         Rule::gains_stmt | Rule::kw_gains => "`gains`",
         Rule::use_frame_stmt => "`frame NAME`",
         Rule::touches_stmt | Rule::kw_touches => "`touches ENVIRONMENT`",
+        Rule::limits_stmt | Rule::kw_limits => "`limits { ... }`",
         Rule::kw_free => "`free`",
         Rule::natural_from => "`from ENVIRONMENT`",
         Rule::cond | Rule::cond_and | Rule::comparison => "a condition",

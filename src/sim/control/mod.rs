@@ -204,6 +204,11 @@ struct Coordinates {
     /// ∫ν since the phase began (task coordinates).
     x: Vector6<f64>,
     last_nu: Option<Vector6<f64>>,
+    /// The phase's speed limits on force rows \[m/s, rad/s\] (∞: none), and
+    /// the rate λ \[1/s\] at which the velocity loop that enforces them
+    /// pulls the speed back to the limit (the force loop's √α_P).
+    speed_limit: [f64; 2],
+    speed_gain: f64,
 }
 
 /// The control law of a phase, one type each.
@@ -325,6 +330,11 @@ impl Coordinates {
             kp: std::array::from_fn(|i| g.K_P[i][i]),
             kd: std::array::from_fn(|i| g.K_D[i][i]),
             forces: force_rows(p),
+            speed_limit: [
+                p.limits.speed.unwrap_or(f64::INFINITY),
+                p.limits.rot_speed.unwrap_or(f64::INFINITY),
+            ],
+            speed_gain: p.gains.alpha_P.max(0.0).sqrt(),
             online: match (&p.bias.problem, p.bias.resolve_every) {
                 (Some(problem), Some(n)) => Some((
                     OnlineBias::new(problem).map_err(|e| SimError::Invalid(e.to_string()))?,
@@ -484,8 +494,32 @@ impl Coordinates {
                     err: measured - fd,
                 },
             );
+            let c = self.cap_speed(row, tick, measured, xdot, c);
             *f += row.column * c;
         }
+    }
+}
+
+impl Coordinates {
+    /// A force row's command under the phase's speed limit: above the limit
+    /// the row is speed-controlled back to it, c = −F_E + m̂ λ (v_lim − ẋ)
+    /// (the form of (7-19), a first-order velocity loop), taken when it
+    /// brakes harder than the force law; below the limit the law is untouched.
+    #[inline]
+    fn cap_speed(&self, row: &ForceRow, tick: &Tick, measured: f64, xdot: f64, c: f64) -> f64 {
+        let lim = self.speed_limit[usize::from(row.torque)];
+        if xdot.abs() <= lim {
+            return c;
+        }
+        let inertia = if row.torque {
+            let d = Vector3::new(row.direction[3], row.direction[4], row.direction[5]);
+            let i = tick.model.inertia;
+            i[0] * d.x * d.x + i[1] * d.y * d.y + i[2] * d.z * d.z
+        } else {
+            tick.model.estimates_along(&row.direction).0
+        };
+        let slow = -measured + inertia * self.speed_gain * (lim.copysign(xdot) - xdot);
+        if xdot > 0.0 { c.min(slow) } else { c.max(slow) }
     }
 }
 
