@@ -402,7 +402,7 @@ fn limits(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> PhaseLimits {
                 other => {
                     let help = did_you_mean(
                         other,
-                        ["speed", "rot_speed", "deviation", "rot_deviation"].into_iter(),
+                        ["speed", "rot_speed", "deviation", "rot_deviation"],
                         || {
                             "a phase's limits are speed [m/s] and rot_speed [rad/s] on the force-controlled axes, deviation [m] and rot_deviation [rad] on the motion axes".to_string()
                         },
