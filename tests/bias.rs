@@ -437,3 +437,28 @@ fn a_damage_limit_caps_the_push_and_names_the_environment() {
         .unwrap();
     assert!(!dmg.active && close(dmg.value, 4.0, 1e-7) && dmg.limit == 30.0);
 }
+
+/// A friction torque about the normal, `friction tz = r * |fz|`, is torque
+/// the plant supplies while it turns: with a torque limit τ_max the bias QP
+/// keeps r·f_z ≤ τ_max, so a preferred 30 N is cut to τ_max / r exactly.
+#[test]
+fn a_friction_torque_bounds_the_normal_force_by_the_torque_limit() {
+    let body =
+        "    natural    { vz = 0; fx = 0; fy = 0; tx = 0; ty = 0; friction tz = 2 mm * |fz| }
+    artificial { vx = 0; vy = 0; wx = 0; wy = 0; wz = 1 rad/s; fz in [5 N, 30 N] prefer 30 N }";
+    for (tau_max, want) in [(0.04, 20.0), (0.03, 15.0), (0.1, 30.0)] {
+        let text = press_task(&format!("force 50 N; torque {tau_max} N*m"), "", body, "");
+        let (c, diags, _) = build("spin.task", &text);
+        assert!(diags.is_empty(), "{diags:?}");
+        let fz = c.phases[0].bias.coordinates[0].value;
+        // the interior-point solver stops within 1e-6 of a bound it approaches
+        assert!(close(fz, want, 2e-6), "τ_max {tau_max}: fz {fz} vs {want}");
+    }
+    // a range entirely above τ_max / r (2 N < 5 N) has no feasible bias
+    let text = press_task("force 50 N; torque 0.004 N*m", "", body, "");
+    let (_, diags, _) = build("spin.task", &text);
+    assert!(
+        diags.iter().any(|d| d.code == rules::BIAS_INFEASIBLE),
+        "{diags:?}"
+    );
+}

@@ -43,13 +43,18 @@ impl Inputs {
         (m, c)
     }
 
+    /// The actuator's torque vector: (w_τ, r w_n) with a friction torque
+    /// r·|f_n| the plant must also supply (`friction tz = r * |fz|`).
     fn torque_vector(&self) -> (Vec<Vec<f64>>, Vec<f64>) {
-        (
-            (3..6)
-                .map(|i| self.vars.iter().map(|v| v.w[i]).collect())
-                .collect(),
-            (3..6).map(|i| self.w0[i]).collect(),
-        )
+        let mut m: Vec<Vec<f64>> = (3..6)
+            .map(|i| self.vars.iter().map(|v| v.w[i]).collect())
+            .collect();
+        let mut c: Vec<f64> = (3..6).map(|i| self.w0[i]).collect();
+        if let Some(d) = &self.torque_friction {
+            m.push(self.vars.iter().map(|v| d.mu * v.w[d.normal]).collect());
+            c.push(d.mu * self.w0[d.normal]);
+        }
+        (m, c)
     }
 
     fn unit(&self, k: usize, x: f64) -> Vec<f64> {

@@ -172,8 +172,11 @@ pub(super) struct Inputs {
     pub(super) lambda: f64,
     pub(super) lambda_key: &'static str,
     pub(super) lambda_span: Span,
-    /// The strongest Coulomb drag of the phase's natural rows.
+    /// The strongest Coulomb drag of the phase's natural force rows.
     pub(super) friction: Option<Drag>,
+    /// The strongest friction torque of its natural torque rows
+    /// (`friction tz = r * |fz|`, `mu` the radius r \[m\]).
+    pub(super) torque_friction: Option<Drag>,
     pub(super) force_limit: f64,
     pub(super) torque_limit: f64,
     pub(super) limit_span_f: Span,
@@ -227,7 +230,7 @@ pub(super) fn frame_rotation(f: &Frame) -> Matrix3<f64> {
 
 /// The phase's bias problem inputs.
 pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
-    let (mut vars, w0, friction) = variables(p);
+    let (mut vars, w0, friction, torque_friction) = variables(p);
     // tangential axes of friction and sticking contacts carry drag, not a push
     let tangential: Vec<usize> = p
         .sticks
@@ -280,6 +283,7 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
         lambda_key,
         lambda_span: lambda_span.unwrap_or(p.span),
         friction,
+        torque_friction,
         force_limit: limits.force(),
         torque_limit: limits.torque(),
         limit_span_f: limits.force.map_or(task.plant.span, |f| f.span),
@@ -376,18 +380,25 @@ fn joint_torques(task: &CheckedTask, p: &Phase, configurations: &[Vec<f64>]) -> 
 
 /// The variables (the artificial wrench rows), the wrench w₀ of the natural
 /// rows, and the strongest friction drag among the natural rows.
-fn variables(p: &Phase) -> (Vec<Var>, [f64; 6], Option<Drag>) {
+fn variables(p: &Phase) -> (Vec<Var>, [f64; 6], Option<Drag>, Option<Drag>) {
     let b = Matrix6::from_fn(|i, j| p.wrench[i].coef[j]);
     let b_inv = b.try_inverse().unwrap_or_else(Matrix6::zeros);
     let mut w0 = [0.0; 6];
     let mut vars = Vec::new();
     let mut friction: Option<Drag> = None;
+    let mut torque_friction: Option<Drag> = None;
     for (i, row) in p.wrench.iter().enumerate() {
         let col: [f64; 6] = std::array::from_fn(|k| b_inv[(k, i)]);
         match (&row.origin, &row.setpoint) {
             (_, Setpoint::Friction { mu, normal_axis }) => {
-                if friction.as_ref().is_none_or(|d| *mu > d.mu) {
-                    friction = Some(Drag {
+                let on_torque = row.coef[..3].iter().all(|c| *c == 0.0);
+                let slot = if on_torque {
+                    &mut torque_friction
+                } else {
+                    &mut friction
+                };
+                if slot.as_ref().is_none_or(|d| *mu > d.mu) {
+                    *slot = Some(Drag {
                         mu: *mu,
                         normal: *normal_axis,
                         text: row.text.clone(),
@@ -427,7 +438,7 @@ fn variables(p: &Phase) -> (Vec<Var>, [f64; 6], Option<Drag>) {
             }
         }
     }
-    (vars, w0, friction)
+    (vars, w0, friction, torque_friction)
 }
 
 /// The commanded motions, through the inverse of the stacked motion rows.

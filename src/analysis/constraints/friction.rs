@@ -3,6 +3,9 @@
 //! `friction fx, fy = μ·|fz|`: sliding, natural wrench rows (the drag).
 //! `stick fx, fy <= μ·|fz|`: sticking, natural motion rows vx = vy = 0 held by
 //! friction, and a cone ‖(fx, fy)‖ ≤ μ·|fz| the bias QP must respect.
+//! `friction tz = r·|fz|`: a friction torque about an axis, r a length (the
+//! effective radius of a contact patch or a thread's friction, μ·r_m): a
+//! natural torque row the plant's torque budget must also cover.
 
 use super::{PhaseRows, push, unit_row, wrong_block};
 use crate::analysis::Ctx;
@@ -40,7 +43,16 @@ pub(super) fn friction(ctx: &mut Ctx, c: Friction<'_>, out: &mut PhaseRows) {
         wrong_block(ctx, c.span, "friction is a natural constraint", help);
         return;
     }
-    let Some((mu, normal)) = law(ctx, &c) else {
+    let torques = c
+        .vars
+        .iter()
+        .filter(|v| matches!(axis_var(&v.name), Some((VarKind::Wrench, a, _)) if a >= 3))
+        .count();
+    if torques > 0 {
+        torque_friction(ctx, &c, torques, out);
+        return;
+    }
+    let Some((mu, normal)) = law(ctx, &c, Dim::NONE) else {
         return;
     };
     let mut stuck = Vec::new();
@@ -87,8 +99,52 @@ pub(super) fn friction(ctx: &mut Ctx, c: Friction<'_>, out: &mut PhaseRows) {
     }
 }
 
-/// `MU * |NORMAL|` (either order) → (μ, the normal's axis 0–2).
-fn law(ctx: &mut Ctx, c: &Friction<'_>) -> Option<(f64, usize)> {
+/// `friction tz = r * |fz|`: torque rows with a friction radius.
+fn torque_friction(ctx: &mut Ctx, c: &Friction<'_>, torques: usize, out: &mut PhaseRows) {
+    if torques != c.vars.len() || c.stick {
+        let (at, message) = if c.stick {
+            (
+                c.span,
+                "a sticking contact holds forces, not torques".to_string(),
+            )
+        } else {
+            (
+                c.span,
+                "one `friction` is on forces or on torques, not both".to_string(),
+            )
+        };
+        ctx.diags.push(
+            Diagnostic::new(rules::BAD_CONSTRAINT, at, message).help(
+                "write torque friction on its own, with a radius: `friction tz = 2 mm * |fz|`",
+            ),
+        );
+        return;
+    }
+    let Some((radius, normal)) = law(ctx, c, Dim::LENGTH) else {
+        return;
+    };
+    for v in c.vars {
+        if let Some((VarKind::Wrench, axis, _)) = axis_var(&v.name) {
+            let setpoint = Setpoint::Friction {
+                mu: radius,
+                normal_axis: normal,
+            };
+            push(
+                out,
+                VarKind::Wrench,
+                c.origin,
+                unit_row(axis),
+                setpoint,
+                c.text.clone(),
+                c.span,
+            );
+        }
+    }
+}
+
+/// `MU * |NORMAL|` (either order) → (μ, the normal's axis 0–2); μ of
+/// dimension `dim` (a number for forces, a length for torques).
+fn law(ctx: &mut Ctx, c: &Friction<'_>, dim: Dim) -> Option<(f64, usize)> {
     let not_friction = |ctx: &mut Ctx| {
         let d = Diagnostic::new(
             rules::BAD_CONSTRAINT,
@@ -128,7 +184,12 @@ fn law(ctx: &mut Ctx, c: &Friction<'_>) -> Option<(f64, usize)> {
         ctx.diags.push(d.help(c.help()));
         return None;
     };
-    let mu = ctx.ev().scalar(mu_e, Dim::NONE, "friction coefficient")?;
+    let what = if dim == Dim::NONE {
+        "friction coefficient"
+    } else {
+        "friction radius"
+    };
+    let mu = ctx.ev().scalar(mu_e, dim, what)?;
     if mu < 0.0 {
         ctx.diags.push(
             Diagnostic::new(
