@@ -292,3 +292,71 @@ fn a_deviation_limit_stops_the_run_where_an_independent_integration_says() {
         trace.sim_time
     );
 }
+
+#[test]
+fn admittance_settles_at_the_setpoint_along_an_independent_integration() {
+    // no sensor noise, no contact damping, the exact mass: the law's own dynamics
+    let text = "task t {
+  plant cartesian { mass 1 kg; inertia [0.01, 0.01, 0.01] kg*m^2; limits { force 100 N; torque 5 N*m } }
+  control { rate 10 kHz }
+  environment board: plane { point [0, 0, 0] mm; normal [0, 0, 1]; stiffness 5e3 N/m; damping 0 N*s/m }
+  tool probe { start [0, 0, 1] mm }
+  frame f { origin probe.tip; z along board.normal }
+  phase approach {
+    natural free
+    artificial { v = [0, 0, -5] mm/s; w = 0 }
+    until fz > 1 N -> press
+    timeout 3 s -> fail
+  }
+  phase press {
+    natural from board
+    artificial { vx = 0; vy = 0; w = 0; fz = 5 N }
+    controller admittance
+    gains { bandwidth 30 Hz; force_bandwidth 10 Hz }
+    until t > 0.5 s -> done
+    timeout 3 s -> fail
+  }
+}
+";
+    let p = prepare(&SourceFile::new("adm.task", text), None, &[]);
+    let (trace, v) = run(&p.artifact, 0);
+    assert_eq!(v.ending, Ending::Done, "{v:?}");
+    let press: Vec<_> = trace.samples.iter().filter(|s| s.phase == 1).collect();
+    let last = press.last().unwrap();
+    assert!(
+        (last.wrench_true[2] - 5.0).abs() < 1e-3,
+        "{}",
+        last.wrench_true[2]
+    );
+    // m z̈ = m (K_D (v_r − ż) + K_P (x_r − (z − z₀))) + k·max(0, −z),
+    // ẋ_r = v_r = K_a (F_E − F_d), K_a = 2π·10 Hz / k, from the press's entry
+    let (k, fd) = (5e3, 5.0);
+    let w = 2.0 * std::f64::consts::PI * 30.0;
+    let (kp, kd) = (w * w, 2.0 * w);
+    let k_a = 2.0 * std::f64::consts::PI * 10.0 / k;
+    let (t0, z0, zd0) = (press[0].t, press[0].position[2], press[0].twist[2]);
+    let force = |z: f64| if z < 0.0 { -k * z } else { 0.0 };
+    let deriv = |s: [f64; 3]| {
+        let (z, zd, xr) = (s[0], s[1], s[2]);
+        let vr = k_a * (force(z) - fd);
+        [zd, kd * (vr - zd) + kp * (xr - (z - z0)) + force(z), vr]
+    };
+    let (mut s, mut t, h) = ([z0, zd0, 0.0], t0, 1e-6);
+    let mut worst: f64 = 0.0;
+    for sample in &press {
+        while t < sample.t - 1e-12 {
+            let k1 = deriv(s);
+            let k2 = deriv(std::array::from_fn(|i| s[i] + 0.5 * h * k1[i]));
+            let k3 = deriv(std::array::from_fn(|i| s[i] + 0.5 * h * k2[i]));
+            let k4 = deriv(std::array::from_fn(|i| s[i] + h * k3[i]));
+            s = std::array::from_fn(|i| {
+                s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+            t += h;
+        }
+        worst = worst.max((sample.wrench_true[2] - force(s[0])).abs());
+    }
+    // sampled at 10 kHz against continuous time: within 2 % of the setpoint
+    assert!(worst < 0.02 * fd, "largest difference {worst} N");
+    eprintln!("admittance against the integration: largest difference {worst} N");
+}

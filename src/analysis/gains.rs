@@ -38,11 +38,20 @@ pub(super) fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
         Some((_, "impedance")) => ControllerKind::Impedance,
         Some((_, "sliding")) => ControllerKind::Sliding,
         Some((_, "dynamic_impedance")) => ControllerKind::DynamicImpedance,
+        Some((_, "admittance")) => ControllerKind::Admittance,
         Some((c, other)) => {
             let help = crate::model::text::did_you_mean(
                 other,
-                ["hybrid", "impedance", "sliding", "dynamic_impedance"],
-                || "controllers: hybrid (default), impedance, sliding, dynamic_impedance".into(),
+                [
+                    "hybrid",
+                    "impedance",
+                    "sliding",
+                    "dynamic_impedance",
+                    "admittance",
+                ],
+                || {
+                    "controllers: hybrid (default), impedance, sliding, dynamic_impedance, admittance".into()
+                },
             );
             ctx.diags.push(
                 Diagnostic::new(
@@ -124,6 +133,7 @@ pub(super) fn gains(ctx: &mut Ctx, ph: &ast::PhaseDecl, inertia_hat: [f64; 6]) -
         disturbance: p.scalar("disturbance").unwrap_or(0.0),
         eta: p.scalar("eta").unwrap_or(0.0),
         bias_every: p.scalar("bias_every").map(|n| n.round().max(1.0) as u32),
+        admittance: p.scalar("admittance"),
         spans: GainSpans {
             block: props.span,
             bandwidth: p.span("bandwidth"),

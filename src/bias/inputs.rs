@@ -247,7 +247,10 @@ pub(super) fn inputs(task: &CheckedTask, p: &Phase) -> Inputs {
         }
     }
     let g = &p.gains;
-    let (lambda, lambda_key, lambda_span) = if p.controller.is_impedance() {
+    // admittance renders an impedance (damping 1/K_a behind the position
+    // loop): its bound is 7.4.2's at the position loop's bandwidth
+    let impedance_like = p.controller.is_impedance() || p.controller == ControllerKind::Admittance;
+    let (lambda, lambda_key, lambda_span) = if impedance_like {
         (2.0 * PI * g.bandwidth_hz, "bandwidth", g.spans.bandwidth)
     } else {
         (
@@ -584,11 +587,20 @@ fn unilateral(
             let stiffness =
                 &effective_stiffness(&env.contact.stiffness.value, task.tools.first(), frame, d);
             let k_hat = stiffness.estimate;
-            let bound = if p.controller.is_impedance() {
-                let kd = g.impedance_damping.unwrap_or_else(|| {
-                    let w = 2.0 * PI * g.bandwidth_hz;
-                    [2.0 * w * m_hat; 6]
-                });
+            let bound = if p.controller.is_impedance() || p.controller == ControllerKind::Admittance
+            {
+                let kd = if p.controller == ControllerKind::Admittance {
+                    // the rendered damping 1/K_a, K_a = 2π·force_bandwidth / k̂ by default
+                    let k_a = g
+                        .admittance
+                        .unwrap_or(2.0 * PI * g.force_bandwidth_hz / k_hat);
+                    [1.0 / k_a; 6]
+                } else {
+                    g.impedance_damping.unwrap_or_else(|| {
+                        let w = 2.0 * PI * g.bandwidth_hz;
+                        [2.0 * w * m_hat; 6]
+                    })
+                };
                 Bound::Impedance {
                     beta: beta_m,
                     k_hat,

@@ -122,6 +122,50 @@ pub fn filtered_force_loop_radius(
     })
 }
 
+/// The spectral radius of the sampled admittance loop (`controller
+/// admittance`, [`crate::sim`]'s law) on one force row against a contact of
+/// stiffness k: states [x, ẋ, x_r] (F_E = −k x), per period T the reference
+/// x_r += T K_a F̃ with v_r = K_a F̃, and the force
+/// u = m̂ (K_D (v_r − ẋ) + K_P (x_r − x)) held over the period on the plant
+/// m ẍ = −k x + u (zero-order hold).
+pub fn admittance_loop_radius(
+    m: f64,
+    m_hat: f64,
+    k: f64,
+    k_a: f64,
+    kp: f64,
+    kd: f64,
+    period: f64,
+) -> f64 {
+    let (a, gamma) = zero_order_hold(m, k, period);
+    // u = g · [x, ẋ, x_r] after the reference's update x_r' = x_r − T K_a k x
+    let g = [
+        m_hat * (-kd * k_a * k - kp * period * k_a * k - kp),
+        -m_hat * kd,
+        m_hat * kp,
+    ];
+    let mut out = nalgebra::Matrix3::zeros();
+    for i in 0..2 {
+        for j in 0..2 {
+            out[(i, j)] = a[(i, j)];
+        }
+        for (j, gj) in g.iter().enumerate() {
+            out[(i, j)] += gamma[i] * gj;
+        }
+    }
+    out[(2, 0)] = -period * k_a * k;
+    out[(2, 2)] = 1.0;
+    if out.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    nalgebra::linalg::Schur::try_new(out, f64::EPSILON, 10_000).map_or(f64::INFINITY, |s| {
+        s.complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
+    })
+}
+
 /// The peak of a force step in the sampled loop of
 /// [`filtered_force_loop_matrix`], as a fraction of the step: from contact
 /// at zero force (the filter reading zero) to F_d, the largest
@@ -421,6 +465,52 @@ pub fn force_loop_check(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The admittance loop's radius against its recurrence stepped directly
+    /// (the plant's exact zero-order hold written out here): the growth per
+    /// step of a long run is the spectral radius, on both sides of 1.
+    #[test]
+    fn the_admittance_radius_is_the_growth_of_its_recurrence() {
+        let (m, period) = (1.0_f64, 1e-3);
+        let w = 2.0 * PI * 30.0;
+        let (kp, kd) = (w * w, 2.0 * w);
+        for (k, k_a) in [
+            (2e5, 0.02),
+            (1e5, 0.01),
+            (5e3, 2.0 * PI * 10.0 / 5e3),
+            (5e4, 0.005),
+        ] {
+            let om: f64 = (k / m).sqrt();
+            let (c, s) = ((om * period).cos(), (om * period).sin());
+            let (mut x, mut xd, mut xr) = (-1e-5_f64, 0.0_f64, 0.0_f64);
+            let n = 6000;
+            let mut log_growth = 0.0;
+            for _ in 0..n {
+                let f = -k * x;
+                let vr = k_a * f;
+                xr += period * vr;
+                let u = m * (kd * (vr - xd) + kp * (xr - x));
+                let (x1, xd1) = (
+                    c * x + s / om * xd + (1.0 - c) / k * u,
+                    -om * s * x + c * xd + s / (m * om) * u,
+                );
+                // renormalise so a growing or decaying run stays finite
+                let norm = (x1 * x1 * k + xd1 * xd1 + xr * xr * k).sqrt().max(1e-300);
+                let before = (x * x * k + xd * xd + (xr - period * vr).powi(2) * k)
+                    .sqrt()
+                    .max(1e-300);
+                log_growth += (norm / before).ln();
+                let scale = 1e-5 / norm;
+                (x, xd, xr) = (x1 * scale, xd1 * scale, xr * scale);
+            }
+            let growth = (log_growth / f64::from(n)).exp();
+            let r = admittance_loop_radius(m, m, k, k_a, kp, kd, period);
+            assert!(
+                (growth - r).abs() < 2e-3,
+                "k {k}, K_a {k_a}: growth {growth} vs radius {r}"
+            );
+        }
+    }
 
     /// Integrate m ẍ = F − k x with RK4 at a fine step, F held over each sample.
     fn simulate(

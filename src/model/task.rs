@@ -232,6 +232,10 @@ pub enum ControllerKind {
     Sliding,
     /// Dynamic impedance sliding control (7-44)–(7-47).
     DynamicImpedance,
+    /// Admittance control: on the force rows the reference moves at
+    /// K_a (F_E − F_d) and the trajectory loop tracks it (a position-controlled
+    /// robot's force mode; `crate::sim` has the law).
+    Admittance,
 }
 
 impl ControllerKind {
@@ -269,6 +273,10 @@ pub struct Gains {
     /// Re-solve the bias QP every this many control ticks (online use), if set.
     #[serde(default)]
     pub bias_every: Option<u32>,
+    /// Admittance K_a [m/(N·s)]: the reference's speed per newton of force
+    /// error (`controller admittance`; default 2π·force_bandwidth / k̂_E).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub admittance: Option<f64>,
     /// Where the gains were written, for diagnostics.
     #[serde(skip)]
     pub spans: GainSpans,

@@ -45,6 +45,12 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             impedance_loop(r, plant, rate, p, out);
             continue;
         }
+        if p.controller == ControllerKind::Admittance {
+            if p.rows_ok() && p.force_controlled() {
+                admittance_loop(r, plant, rate, p, out);
+            }
+            continue;
+        }
         if !p.rows_ok() || !p.force_controlled() {
             continue;
         }
@@ -120,6 +126,81 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             }
             let d = d.help(format!("{fixes}, or {bound}"));
             out.push(mass_label(d, plant, q, &m));
+        }
+    }
+}
+
+/// The sampled admittance loop across the declared stiffness and mass
+/// bounds, along each commanded force row.
+fn admittance_loop(
+    r: &crate::analysis::resolve::Resolved,
+    plant: &Plant,
+    rate: f64,
+    p: &crate::analysis::resolve::ResolvedPhase,
+    out: &mut Vec<Diagnostic>,
+) {
+    use crate::kernel::force_loop::admittance_loop_radius;
+    let g = &p.gains;
+    let w = 2.0 * std::f64::consts::PI * g.bandwidth_hz;
+    let (kp, kd) = (w * w, 2.0 * g.damping * w);
+    let frame = r.frame_of(p).map(|f| f.rotation);
+    let rows: Vec<[f64; 3]> = p
+        .rows
+        .wrench
+        .iter()
+        .filter(|w| w.origin == Origin::Artificial)
+        .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
+        .filter(|d| d.iter().any(|c| *c != 0.0))
+        .collect();
+    let masses = PhaseMasses::new(r, plant, p);
+    for env in r.contacts_of(p) {
+        let declared = &env.contact.stiffness.value;
+        for d in &rows {
+            let k = match &frame {
+                Some(f) => effective_stiffness(declared, r.tools.first(), f, *d),
+                None => *declared,
+            };
+            let k_a = g
+                .admittance
+                .unwrap_or(2.0 * std::f64::consts::PI * g.force_bandwidth_hz / k.estimate);
+            let [k_lo, k_hi] = k.true_range();
+            for (q, m) in masses.along(*d) {
+                let [m_lo, m_hi] = m.true_range();
+                let failing = (0..=24)
+                    .map(|i| k_lo * (k_hi / k_lo).powf(f64::from(i) / 24.0))
+                    .flat_map(|kk| [m_lo, m_hi, m.value].map(|mm| (kk, mm)))
+                    .map(|(kk, mm)| {
+                        (
+                            kk,
+                            mm,
+                            admittance_loop_radius(mm, m.estimate, kk, k_a, kp, kd, 1.0 / rate),
+                        )
+                    })
+                    .find(|x| !(x.2 < 1.0));
+                let Some((k_fail, m_fail, radius)) = failing else {
+                    continue;
+                };
+                let d = Diagnostic::new(
+                    rules::FORCE_LOOP_UNSTABLE,
+                    g.spans.force_bandwidth.unwrap_or(p.ast.name.span),
+                    format!(
+                        "the admittance loop of phase `{}` is unstable at {} Hz for k_E = {} N/m and m = {} kg (spectral radius {})",
+                        p.ast.name.name,
+                        fmt_num(rate),
+                        fmt_num(k_fail),
+                        fmt_num(m_fail),
+                        fmt_num(radius)
+                    ),
+                )
+                .label(env.span, stiffness_label(env, declared, &k))
+                .help(format!(
+                    "K_a = {} m/(N·s) moves the reference at K_a·k_E = {} 1/s against this part: lower `admittance` (or `force_bandwidth`), lower the position loop's `bandwidth`, or raise the control rate",
+                    fmt_num(k_a),
+                    fmt_num(k_a * k_fail)
+                ));
+                out.push(mass_label(d, plant, q, &m));
+                return;
+            }
         }
     }
 }

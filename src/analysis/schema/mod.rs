@@ -536,6 +536,12 @@ pub(super) static GAINS: &[Spec] = &[
         "re-solve the bias QP online every N control ticks with the measured velocity (7-43)",
     ),
     g(
+        "admittance",
+        Shape::Scalar(Dim([0, -1, 1, 0])),
+        Range::Positive,
+        "admittance K_a [m/(N·s)]: the reference's speed per newton of force error (`controller admittance`)",
+    ),
+    g(
         "eta",
         Shape::Scalar(Dim::FORCE),
         Range::NonNegative,

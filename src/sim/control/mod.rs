@@ -16,6 +16,7 @@
 //! contact stiffness; hybrid and sliding control drive them by the stiff limit
 //! of (7-19), c = −τ_d − Î α_D ω (see [`stiff_torque`]).
 
+mod admittance;
 mod dynamic_impedance;
 mod hybrid;
 mod impedance;
@@ -215,6 +216,7 @@ struct Coordinates {
 enum Law {
     Hybrid(hybrid::Hybrid),
     Sliding(sliding::Sliding),
+    Admittance(admittance::Admittance),
     Impedance(impedance::Impedance),
     DynamicImpedance(dynamic_impedance::DynamicImpedance),
 }
@@ -235,6 +237,9 @@ impl Controller {
         let law = match p.controller {
             ControllerKind::Hybrid => Law::Hybrid(hybrid::Hybrid::new(p)),
             ControllerKind::Sliding => Law::Sliding(sliding::Sliding::new(p, coords.forces.len())),
+            ControllerKind::Admittance => {
+                Law::Admittance(admittance::Admittance::new(p, coords.forces.len()))
+            }
             ControllerKind::Impedance => Law::Impedance(impedance::Impedance::new(p)),
             ControllerKind::DynamicImpedance => {
                 Law::DynamicImpedance(dynamic_impedance::DynamicImpedance::new(p))
@@ -280,6 +285,7 @@ impl Controller {
         match &mut self.law {
             Law::Hybrid(l) => l.command(c, &motion, &tick, cmd),
             Law::Sliding(l) => l.command(c, &motion, &tick, cmd),
+            Law::Admittance(l) => l.command(c, &motion, &tick, cmd),
             Law::Impedance(l) => l.command(c, &motion, &tick, cmd),
             Law::DynamicImpedance(l) => l.command(c, &motion, &tick, cmd),
         }
