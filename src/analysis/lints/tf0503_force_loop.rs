@@ -176,7 +176,7 @@ fn admittance_loop(
                             admittance_loop_radius(mm, m.estimate, kk, k_a, kp, kd, 1.0 / rate),
                         )
                     })
-                    .find(|x| !(x.2 < 1.0));
+                    .find(|x| x.2 >= 1.0 || x.2.is_nan());
                 let Some((k_fail, m_fail, radius)) = failing else {
                     continue;
                 };
