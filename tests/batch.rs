@@ -449,7 +449,7 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
         ],
         1,
     );
-    assert!(text(&out.stdout).contains("25 cases, 0 as expected"));
+    assert!(text(&out.stdout).contains("26 cases, 0 as expected"));
     let v = json_file(&j);
     assert!(
         v["cases"]
@@ -810,7 +810,7 @@ fn the_suite_is_as_expected_with_every_report() {
         0,
     );
     let s = text(&out.stdout);
-    assert!(s.contains("25 cases, 25 as expected, 0 not"), "{s}");
+    assert!(s.contains("26 cases, 26 as expected, 0 not"), "{s}");
     assert!(s.contains("negative controls      8      0      8"), "{s}");
     let v = json_file(&p("r.json"));
     let cases = v["cases"].as_array().unwrap();
@@ -850,7 +850,7 @@ fn the_suite_is_as_expected_with_every_report() {
 fn a_directory_runs_every_task_once_expecting_pass() {
     let out = run(&["batch", "tasks"], 0);
     let s = text(&out.stdout);
-    assert!(s.contains("batch tasks: 17 cases, 17 as expected"), "{s}");
+    assert!(s.contains("batch tasks: 18 cases, 18 as expected"), "{s}");
     let out = run(&["batch", "tasks/two_link_stall.task"], 0);
     assert!(text(&out.stdout).contains("2 cases, 2 as expected"));
     let out = run(&["batch", "tests/negative"], 1);

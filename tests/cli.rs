@@ -14,7 +14,7 @@ fn lint_examples_exits_zero() {
         .assert()
         .success()
         .stderr(predicates::str::contains(
-            "16 files checked: 0 errors, 1 warning",
+            "17 files checked: 0 errors, 1 warning",
         ));
 }
 

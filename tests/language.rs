@@ -360,3 +360,18 @@ fn admittance_settles_at_the_setpoint_along_an_independent_integration() {
     assert!(worst < 0.02 * fd, "largest difference {worst} N");
     eprintln!("admittance against the integration: largest difference {worst} N");
 }
+
+#[test]
+fn the_deburring_example_meets_the_plate_at_its_speed_limit_and_runs_its_path() {
+    let c = support::example("deburring");
+    let (trace, v) = run(&c, 1);
+    assert_eq!(v.outcome, taskframe::model::outcome::Outcome::Pass, "{v:?}");
+    let entry = |i: usize| trace.entries.iter().find(|e| e.0 == i).unwrap().1;
+    // 12 mm at the 15 mm/s limit, then the force up to 5 N (0.25 mm more of
+    // the 2e4 N/m mount) and the 20 ms dwell: 0.8 s + about 40 ms
+    let touch = entry(1);
+    assert!(touch > 0.82 && touch < 0.87, "{touch}");
+    // `path done`: 60 mm at 25 mm/s is 2.4 s after the deburr phase began
+    let run_time = entry(2) - touch;
+    assert!((run_time - 2.4).abs() < 1.5e-3, "{run_time}");
+}

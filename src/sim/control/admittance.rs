@@ -13,7 +13,9 @@
 //! m s³ + m̂K_D s² + (m̂K_P + k + K_a k m̂ K_D) s + K_a k m̂ K_P, stable for a
 //! critically damped trajectory loop with m̂ = m at any K_a; the sampled loop
 //! is what TF0503 checks ([`crate::kernel::force_loop::admittance_loop_radius`]).
-//! Torque rows take hybrid control's stiff-limit law.
+//! A phase's `limits { speed }` bounds the reference's speed (so it cannot
+//! wind up ahead of the speed-capped tool). Torque rows take hybrid
+//! control's stiff-limit law.
 
 use super::{Command, Coordinates, MotionTick, Tick, stiff_torque};
 use crate::model::artifact::CompiledPhase;
@@ -61,6 +63,10 @@ impl Admittance {
         let mut f = Vector6::zeros();
         let (kp, kd, ad) = (self.kp, self.kd, self.alpha_d);
         let dt = tick.dt;
+        // a phase's speed limit bounds the reference's speed itself: a
+        // reference that ran on at the unlimited speed would wind up against
+        // the capped tool and slam it into the part on contact
+        let lim = c.speed_limit[0];
         c.force_rows(tick, cmd, &mut f, |k, row, s| {
             if row.torque {
                 return stiff_torque(row, &s, model, ad);
@@ -71,7 +77,7 @@ impl Admittance {
                 self.x[k] += 0.5 * (last + s.xdot) * dt;
             }
             self.last_xdot[k] = Some(s.xdot);
-            let v_ref = k_a * s.err;
+            let v_ref = (k_a * s.err).clamp(-lim, lim);
             self.x_ref[k] += v_ref * dt;
             m_hat * (kd * (v_ref - s.xdot) + kp * (self.x_ref[k] - self.x[k]))
         });
