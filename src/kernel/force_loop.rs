@@ -124,10 +124,13 @@ pub fn filtered_force_loop_radius(
 
 /// The spectral radius of the sampled admittance loop (`controller
 /// admittance`, [`crate::sim`]'s law) on one force row against a contact of
-/// stiffness k: states [x, ẋ, x_r] (F_E = −k x), per period T the reference
-/// x_r += T K_a F̃ with v_r = K_a F̃, and the force
-/// u = m̂ (K_D (v_r − ẋ) + K_P (x_r − x)) held over the period on the plant
+/// stiffness k, with the sensor's low-pass filter α (1: none) as the
+/// simulator has it: states [x, ẋ, x_r, y] (F_E = −k x, y the filtered
+/// force); per period T the filter y' = (1 − α) y + α F_E, the reference
+/// x_r' = x_r + T K_a y with v_r = K_a y, and the force
+/// u = m̂ (K_D (v_r − ẋ) + K_P (x_r' − x)) held over the period on the plant
 /// m ẍ = −k x + u (zero-order hold).
+#[allow(clippy::too_many_arguments)]
 pub fn admittance_loop_radius(
     m: f64,
     m_hat: f64,
@@ -136,15 +139,18 @@ pub fn admittance_loop_radius(
     kp: f64,
     kd: f64,
     period: f64,
+    filter: f64,
 ) -> f64 {
     let (a, gamma) = zero_order_hold(m, k, period);
-    // u = g · [x, ẋ, x_r] after the reference's update x_r' = x_r − T K_a k x
+    let gv = kd * k_a + kp * period * k_a;
+    // u = g · [x, ẋ, x_r, y] (the states before the tick)
     let g = [
-        m_hat * (-kd * k_a * k - kp * period * k_a * k - kp),
+        m_hat * (-gv * filter * k - kp),
         -m_hat * kd,
         m_hat * kp,
+        m_hat * gv * (1.0 - filter),
     ];
-    let mut out = nalgebra::Matrix3::zeros();
+    let mut out = nalgebra::Matrix4::zeros();
     for i in 0..2 {
         for j in 0..2 {
             out[(i, j)] = a[(i, j)];
@@ -153,8 +159,11 @@ pub fn admittance_loop_radius(
             out[(i, j)] += gamma[i] * gj;
         }
     }
-    out[(2, 0)] = -period * k_a * k;
+    out[(2, 0)] = -period * k_a * filter * k;
     out[(2, 2)] = 1.0;
+    out[(2, 3)] = period * k_a * (1.0 - filter);
+    out[(3, 0)] = -filter * k;
+    out[(3, 3)] = 1.0 - filter;
     if out.iter().any(|x| !x.is_finite()) {
         return f64::INFINITY;
     }
@@ -474,40 +483,46 @@ mod tests {
         let (m, period) = (1.0_f64, 1e-3);
         let w = 2.0 * PI * 30.0;
         let (kp, kd) = (w * w, 2.0 * w);
-        for (k, k_a) in [
-            (2e5, 0.02),
-            (1e5, 0.01),
-            (5e3, 2.0 * PI * 10.0 / 5e3),
-            (5e4, 0.005),
-        ] {
+        let cases = [
+            (2e5, 0.02, 1.0),
+            (1e5, 0.01, 1.0),
+            (5e3, 2.0 * PI * 10.0 / 5e3, 1.0),
+            (5e4, 0.005, 1.0),
+            (1e5, 0.01, filter_alpha(Some(200.0), period)),
+            (5e4, 0.005, filter_alpha(Some(50.0), period)),
+        ];
+        for (k, k_a, alpha) in cases {
             let om: f64 = (k / m).sqrt();
             let (c, s) = ((om * period).cos(), (om * period).sin());
-            let (mut x, mut xd, mut xr) = (-1e-5_f64, 0.0_f64, 0.0_f64);
+            // x, ẋ, x_r and the filtered force y
+            let mut st = [-1e-5_f64, 0.0, 0.0, 0.0];
+            let size = |v: &[f64; 4]| {
+                (v[0] * v[0] * k + v[1] * v[1] + v[2] * v[2] * k + v[3] * v[3] / k).sqrt()
+            };
             let n = 6000;
             let mut log_growth = 0.0;
             for _ in 0..n {
-                let f = -k * x;
-                let vr = k_a * f;
-                xr += period * vr;
+                let before = size(&st).max(1e-300);
+                let [x, xd, xr, y] = st;
+                let y = (1.0 - alpha) * y + alpha * (-k * x);
+                let vr = k_a * y;
+                let xr = xr + period * vr;
                 let u = m * (kd * (vr - xd) + kp * (xr - x));
-                let (x1, xd1) = (
+                let next = [
                     c * x + s / om * xd + (1.0 - c) / k * u,
                     -om * s * x + c * xd + s / (m * om) * u,
-                );
-                // renormalise so a growing or decaying run stays finite
-                let norm = (x1 * x1 * k + xd1 * xd1 + xr * xr * k).sqrt().max(1e-300);
-                let before = (x * x * k + xd * xd + (xr - period * vr).powi(2) * k)
-                    .sqrt()
-                    .max(1e-300);
-                log_growth += (norm / before).ln();
-                let scale = 1e-5 / norm;
-                (x, xd, xr) = (x1 * scale, xd1 * scale, xr * scale);
+                    xr,
+                    y,
+                ];
+                let after = size(&next).max(1e-300);
+                log_growth += (after / before).ln();
+                st = next.map(|v| v * 1e-5 / after);
             }
             let growth = (log_growth / f64::from(n)).exp();
-            let r = admittance_loop_radius(m, m, k, k_a, kp, kd, period);
+            let r = admittance_loop_radius(m, m, k, k_a, kp, kd, period, alpha);
             assert!(
                 (growth - r).abs() < 2e-3,
-                "k {k}, K_a {k_a}: growth {growth} vs radius {r}"
+                "k {k}, K_a {k_a}, α {alpha}: growth {growth} vs radius {r}"
             );
         }
     }

@@ -153,6 +153,10 @@ fn admittance_loop(
         .filter(|d| d.iter().any(|c| *c != 0.0))
         .collect();
     let masses = PhaseMasses::new(r, plant, p);
+    let filter = crate::kernel::force_loop::filter_alpha(
+        r.sensor.as_ref().and_then(|s| s.filter_hz),
+        1.0 / rate,
+    );
     for env in r.contacts_of(p) {
         let declared = &env.contact.stiffness.value;
         for d in &rows {
@@ -173,7 +177,16 @@ fn admittance_loop(
                         (
                             kk,
                             mm,
-                            admittance_loop_radius(mm, m.estimate, kk, k_a, kp, kd, 1.0 / rate),
+                            admittance_loop_radius(
+                                mm,
+                                m.estimate,
+                                kk,
+                                k_a,
+                                kp,
+                                kd,
+                                1.0 / rate,
+                                filter,
+                            ),
                         )
                     })
                     .find(|x| x.2 >= 1.0 || x.2.is_nan());
