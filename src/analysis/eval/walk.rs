@@ -10,8 +10,39 @@ use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast::{BinOp, Expr, ExprKind, Ident, UnitText};
 
+/// Whether every number a value holds is finite.
+fn finite(v: &Lv) -> bool {
+    fn val(v: &Val) -> bool {
+        match v {
+            Val::Q(q) => q.value.is_finite(),
+            Val::List(items, _) => items.iter().all(val),
+        }
+    }
+    match v {
+        Lv::C(v) => val(v),
+        Lv::L(l) => l.constant.is_finite() && l.coef.iter().all(|c| c.is_finite()),
+    }
+}
+
 impl Eval<'_> {
+    /// An expression's value. A result that is not finite (a division by
+    /// zero, an overflow, the root of a negative number) is a located
+    /// TF0701 where it first arises, never a value passed on.
     pub(super) fn walk(&mut self, e: &Expr, allow_vars: bool) -> Option<Lv> {
+        let v = self.walk_node(e, allow_vars)?;
+        if !finite(&v) {
+            self.err(
+                rules::OUT_OF_RANGE,
+                e.span,
+                "this value is not a finite number".into(),
+                Some("a division by zero, an overflow past 1.8e308 or an undefined function value (the root of a negative number): write the value it stands for".into()),
+            );
+            return None;
+        }
+        Some(v)
+    }
+
+    fn walk_node(&mut self, e: &Expr, allow_vars: bool) -> Option<Lv> {
         Some(match &e.kind {
             ExprKind::Number { value, unit } => self.number(*value, unit.as_ref(), e.span)?,
             ExprKind::Vector { items, unit } => self.vector_of(items, unit.as_ref(), e.span)?,

@@ -119,6 +119,31 @@ fn sufficient(c: &Condition) -> Vec<(Signal, Cmp, f64)> {
     }
 }
 
+/// The SI unit a signal's values are in, for messages.
+fn unit_of(s: &Signal) -> &'static str {
+    let linear = |axis: usize| axis < 3;
+    match s {
+        Signal::Axis { var, axis, .. }
+        | Signal::Norm {
+            var,
+            first_axis: axis,
+        } => match (var, linear(*axis)) {
+            (VarKind::Wrench, true) => "N",
+            (VarKind::Wrench, false) => "N·m",
+            (VarKind::Velocity, true) => "m/s",
+            (VarKind::Velocity, false) => "rad/s",
+            (VarKind::Position, true) => "m",
+            (VarKind::Position, false) => "rad",
+        },
+        Signal::PhaseTime | Signal::Time => "s",
+        Signal::Distance => "m",
+        Signal::Joint { quantity, .. } => match quantity {
+            JointQuantity::Angle => "rad",
+            JointQuantity::Travel => "m",
+        },
+    }
+}
+
 fn is_upper(c: Cmp) -> bool {
     matches!(c, Cmp::Gt | Cmp::Ge)
 }
@@ -312,8 +337,11 @@ fn abort_first(g: &Term<'_>, th: f64, aborts: &[(Signal, f64, Span)]) -> Option<
             g.span,
             "this guard can never fire: the abort fires first".to_string(),
         )
-        .primary(format!("needs {}", fmt_num(th)))
-        .label(*ab, format!("aborts at {}", fmt_num(*limit)))
+        .primary(format!("needs {} {}", fmt_num(th), unit_of(g.signal)))
+        .label(
+            *ab,
+            format!("aborts at {} {}", fmt_num(*limit), unit_of(g.signal)),
+        )
         .help("lower the guard's threshold below the abort limit, or raise the abort limit"),
     )
 }
@@ -341,13 +369,14 @@ fn beyond_limit(cx: &Cx, g: &Term<'_>, th: f64) -> Option<Diagnostic> {
     if !(limit.is_finite() && th >= limit) {
         return None;
     }
+    let unit = unit_of(g.signal);
     let message = format!(
-        "this guard can never fire: the plant's {word} limit is {}",
+        "this guard can never fire: the plant's {word} limit is {} {unit}",
         fmt_num(limit)
     );
     Some(
         Diagnostic::new(rules::GUARD_NEVER_FIRES, g.span, message)
-            .primary(format!("needs {}", fmt_num(th)))
+            .primary(format!("needs {} {unit}", fmt_num(th)))
             .label(p.span, "plant limits declared here")
             .help(format!(
                 "lower the threshold below the plant's {word} limit"
