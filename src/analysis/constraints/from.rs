@@ -15,7 +15,7 @@
 //! | grip on a prismatic handle (slider) | the two velocities across the axis 0 | f·a = 0, all torques 0 |
 //!
 //! (n the face's normal, a the axis, r the handle's radial, t = a × r, p the
-//! screw's lead.) [`patterns`] are also what hand-written natural constraints
+//! screw's lead.) [`contacts`] and [`rows`] are also what hand-written natural constraints
 //! are checked against (TF0805).
 
 use super::{PhaseRows, push, unit_row};
