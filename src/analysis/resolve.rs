@@ -488,27 +488,7 @@ fn contacts(
             match id(ctx, &n.name) {
                 Some(i) => out.push(i),
                 None if ctx.failed.contains(&n.name) => {}
-                None => {
-                    let names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
-                    let help = did_you_mean(&n.name, names.iter().copied(), || {
-                        format!(
-                            "declared environments: {}",
-                            if names.is_empty() {
-                                "none".to_string()
-                            } else {
-                                names.join(", ")
-                            }
-                        )
-                    });
-                    ctx.diags.push(
-                        Diagnostic::new(
-                            rules::UNRESOLVED,
-                            n.span,
-                            format!("no environment named `{}`", n.name),
-                        )
-                        .help(help),
-                    );
-                }
+                None => ctx.unknown_environment(n),
             }
         }
         return out;

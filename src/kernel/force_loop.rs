@@ -107,13 +107,19 @@ pub fn filtered_force_loop_radius(
         return force_loop_radius(m, m_hat, k, k_hat, alpha_p, alpha_d, period);
     }
     let a = filtered_force_loop_matrix(m, m_hat, k, k_hat, alpha_p, alpha_d, period, filter);
-    // nalgebra's `complex_eigenvalues` iterates without bound, and forever on
-    // a matrix with a NaN: a non-finite loop is unstable, and a Schur form
-    // that does not converge in 10⁴ sweeps (never seen on a finite 3×3) is
-    // reported as unbounded rather than hanging lint
-    if a.iter().any(|x| !x.is_finite()) {
+    bounded_radius(a.as_slice(), 3)
+}
+
+/// The spectral radius of an n×n matrix (column-major entries), without
+/// hanging: nalgebra's `complex_eigenvalues` iterates without bound, and
+/// forever on a matrix with a NaN. A non-finite loop is unstable, and a Schur
+/// form that does not converge in 10⁴ sweeps (never seen on these small
+/// loops) is reported as unbounded rather than hanging lint.
+fn bounded_radius(entries: &[f64], n: usize) -> f64 {
+    if entries.iter().any(|x| !x.is_finite()) {
         return f64::INFINITY;
     }
+    let a = nalgebra::DMatrix::from_column_slice(n, n, entries);
     nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 10_000).map_or(f64::INFINITY, |s| {
         s.complex_eigenvalues()
             .iter()
@@ -164,15 +170,7 @@ pub fn admittance_loop_radius(
     out[(2, 3)] = period * k_a * (1.0 - filter);
     out[(3, 0)] = -filter * k;
     out[(3, 3)] = 1.0 - filter;
-    if out.iter().any(|x| !x.is_finite()) {
-        return f64::INFINITY;
-    }
-    nalgebra::linalg::Schur::try_new(out, f64::EPSILON, 10_000).map_or(f64::INFINITY, |s| {
-        s.complex_eigenvalues()
-            .iter()
-            .map(|z| z.norm())
-            .fold(0.0, f64::max)
-    })
+    bounded_radius(out.as_slice(), 4)
 }
 
 /// The peak of a force step in the sampled loop of

@@ -152,25 +152,7 @@ fn natural_from(
         return;
     }
     let Some(env) = ctx.envs.iter().find(|e| e.name == owner.name) else {
-        let names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
-        let help = crate::model::text::did_you_mean(&owner.name, names.iter().copied(), || {
-            format!(
-                "declared environments: {}",
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
-            )
-        });
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::UNRESOLVED,
-                owner.span,
-                format!("no environment named `{}`", owner.name),
-            )
-            .help(help),
-        );
+        ctx.unknown_environment(owner);
         return;
     };
     let offered = from::contacts(env);
