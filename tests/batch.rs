@@ -459,6 +459,13 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
             .all(|c| c["outcome"] == "case_timeout")
     );
     run(&["batch", "tasks/suite.yaml", "--case-timeout", "-1"], 2);
+    // a limit past what a Duration holds is no limit (it panicked in every case)
+    let out = run(&["batch", "tasks/crank.task", "--case-timeout", "1e308"], 0);
+    assert!(
+        text(&out.stdout).contains("1 cases, 1 as expected"),
+        "{}",
+        text(&out.stdout)
+    );
 }
 
 /// The elements and attributes of the JUnit schema Jenkins, GitLab and

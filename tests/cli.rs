@@ -397,3 +397,40 @@ fn run_plot_writes_an_svg_of_forces_and_positions() {
     assert!(text.contains("<polyline"), "no curves");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
+
+/// A reader that goes away (`| head`) ends the command quietly by SIGPIPE,
+/// as cat and grep end, not with a panic (exit status 101) on the write.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        support::root().join("tests/fixtures/lint/tf0501_underdamped.task"),
+    )
+    .unwrap();
+    for i in 0..300 {
+        std::fs::write(dir.path().join(format!("f{i}.task")), &text).unwrap();
+    }
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_taskframe"))
+        .args(["lint", "--format", "json"])
+        .arg(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // the reader is dropped here: the next writes meet a closed pipe
+    let out = child.wait_with_output().unwrap();
+    // SIGPIPE is signal 13 on Linux and macOS
+    assert_eq!(
+        out.status.signal(),
+        Some(13),
+        "{:?}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}

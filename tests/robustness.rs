@@ -218,6 +218,8 @@ fn deep_nesting_and_long_chains_are_diagnostics() {
         wrap(format!("{}1 kg{}", "[".repeat(n), "]".repeat(n))),
         wrap(format!("{}1 kg{}", "|".repeat(n), "|".repeat(n))),
         wrap(format!("1 kg{}", " + 1 kg".repeat(n))),
+        // `\` continues a line: the operators of all its lines are one chain
+        wrap(format!("1 kg{}", " + 1 kg \\\n".repeat(n))),
         wrap(format!("2{}", " ^ 2".repeat(n))),
         wrap(format!("{}1 kg", "-".repeat(n))),
     ];
@@ -235,4 +237,20 @@ fn deep_nesting_and_long_chains_are_diagnostics() {
         "{:?}",
         a.diagnostics
     );
+}
+
+/// A UTF-8 byte-order mark (some Windows editors write one) is skipped, and
+/// the file means what it says without it.
+#[test]
+fn a_byte_order_mark_is_skipped() {
+    for text in examples() {
+        let with = format!("\u{feff}{text}");
+        let a = driver::lint(&SourceFile::new("bom.task", with));
+        let b = driver::lint(&SourceFile::new("plain.task", text));
+        let codes = |x: &taskframe::analysis::Analysis| {
+            x.diagnostics.iter().map(|d| d.code.0).collect::<Vec<_>>()
+        };
+        assert_eq!(codes(&a), codes(&b));
+        assert_eq!(a.tasks.len(), b.tasks.len());
+    }
 }

@@ -57,7 +57,21 @@ fn reach(
 ) -> Option<ExpectKind> {
     let phase = names.resolve(ctx, phase)?;
     let within = match within {
-        Some(x) => Some(ctx.ev().scalar(x, Dim::TIME, "within")?),
+        Some(x) => {
+            let t = ctx.ev().scalar(x, Dim::TIME, "within")?;
+            if t <= 0.0 {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        x.span,
+                        "`reach ... within` takes a positive time".to_string(),
+                    )
+                    .help("write the simulated time by which the phase must be reached, e.g. `reach done within 5 s`"),
+                );
+                return None;
+            }
+            Some(t)
+        }
         None => None,
     };
     Some(ExpectKind::Reach { phase, within })

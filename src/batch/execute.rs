@@ -103,9 +103,12 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
     let sim_opts = sim::Options {
         seed: case.seed,
         max_time: None,
-        deadline: opts
-            .case_timeout
-            .map(|s| wall + std::time::Duration::from_secs_f64(s.max(0.0))),
+        // a limit too large for a Duration or an Instant is no limit at all
+        deadline: opts.case_timeout.and_then(|s| {
+            std::time::Duration::try_from_secs_f64(s.max(0.0))
+                .ok()
+                .and_then(|d| wall.checked_add(d))
+        }),
         refine: 1,
     };
     match driver::simulate(&artifact, &sim_opts, &mut |_| {}) {

@@ -62,9 +62,11 @@ pub fn junit(r: &BatchReport, report_path: Option<&str>) -> Result<String, Junit
             };
             let mut tc = TestCase::new(c.name(), status);
             tc.set_classname(format!("taskframe.{}", c.task));
-            tc.set_time(std::time::Duration::from_secs_f64(
-                c.result.wall_time_s.max(0.0),
-            ));
+            // a merged report's times are data: one out of a Duration's range is the largest
+            tc.set_time(
+                std::time::Duration::try_from_secs_f64(c.result.wall_time_s.max(0.0))
+                    .unwrap_or(std::time::Duration::MAX),
+            );
             suite.add_test_case(tc);
         }
         report.add_test_suite(suite);

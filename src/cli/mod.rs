@@ -121,6 +121,7 @@ enum BatchCmd {
 }
 
 pub fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Lint {
@@ -205,4 +206,17 @@ impl WriteError {
 /// Write an output atomically.
 fn write(path: &std::path::Path, contents: &[u8]) -> Result<(), WriteError> {
     crate::files::write_atomic(path, contents).map_err(|e| WriteError::new(path, e))
+}
+
+/// Rust ignores SIGPIPE, so a write to a pipe whose reader has gone
+/// (`taskframe lint --format json | head`) fails and `print!` panics. A
+/// command-line tool should end quietly instead, as cat and grep do: the
+/// default action terminates the process (status 128 + 13 in a shell).
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to SIG_DFL at start-up, before
+    // any thread is spawned, has no memory effects
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
 }

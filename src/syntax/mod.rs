@@ -72,7 +72,13 @@ fn check_limits(text: &str) -> Option<Diagnostic> {
     let bytes = text.as_bytes();
     for (i, &b) in bytes.iter().enumerate() {
         if b == b'\n' {
-            (ops, in_comment) = (0, false);
+            // a `\` before the newline continues the line (outside a
+            // comment), and with it the operator count: one expression
+            let prev = bytes[..i].iter().rev().find(|&&c| c != b'\r');
+            if in_comment || prev != Some(&b'\\') {
+                ops = 0;
+            }
+            in_comment = false;
             continue;
         }
         if in_comment {
