@@ -459,6 +459,34 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
             .all(|c| c["outcome"] == "case_timeout")
     );
     run(&["batch", "tasks/suite.yaml", "--case-timeout", "-1"], 2);
+    // two reports to one file, or into a directory that takes no file, are
+    // refused before anything runs
+    let dir = tempfile::tempdir().unwrap();
+    let same = dir.path().join("r.out");
+    let out = run(
+        &[
+            "batch",
+            "tasks/crank.task",
+            "--json",
+            path_str(&same),
+            "--junit",
+            path_str(&same),
+        ],
+        2,
+    );
+    assert!(
+        text(&out.stderr).contains("--json and --junit both write"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!same.exists());
+    // a pool is never larger than the batch (`--jobs 100000` stalled the machine)
+    let out = run(&["batch", "tasks/crank.task", "--jobs", "100000"], 0);
+    assert!(
+        text(&out.stdout).contains("wall on 1 job)"),
+        "{}",
+        text(&out.stdout)
+    );
     // a limit past what a Duration holds is no limit (it panicked in every case)
     let out = run(&["batch", "tasks/crank.task", "--case-timeout", "1e308"], 0);
     assert!(

@@ -29,7 +29,7 @@ pub(super) struct BatchArgs {
     /// tasks) run once each, expecting pass.
     #[arg(required = true, value_name = "MANIFEST|DIR")]
     path: Option<PathBuf>,
-    /// Worker threads (0: one per core).
+    /// Worker threads (0: one per core; at most one per case and 512).
     #[arg(long, short, default_value_t = 0)]
     jobs: usize,
     #[command(flatten)]
@@ -53,7 +53,13 @@ pub(super) struct BatchArgs {
 
 /// Fail before a long batch runs, not after, when a report could not be written.
 fn check_outputs(out: &ReportArgs) -> Result<(), Usage> {
-    for p in [&out.json, &out.junit, &out.html].into_iter().flatten() {
+    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
+    for (flag, p) in [
+        ("--json", &out.json),
+        ("--junit", &out.junit),
+        ("--html", &out.html),
+    ] {
+        let Some(p) = p else { continue };
         let dir = p
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
@@ -68,6 +74,36 @@ fn check_outputs(out: &ReportArgs) -> Result<(), Usage> {
         if p.is_dir() {
             return Err(Usage(format!("{}: is a directory", p.display())));
         }
+        // found before the batch runs, not after it: the directory takes a file
+        let probe = dir.join(format!(".taskframe-probe-{}", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&probe)
+        {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => {
+                return Err(Usage(format!(
+                    "{}: cannot write in {}: {e}",
+                    p.display(),
+                    dir.display()
+                )));
+            }
+        }
+        // two reports to one file: the second would silently replace the first
+        let key = dir
+            .canonicalize()
+            .map(|d| d.join(p.file_name().unwrap_or_default()))
+            .unwrap_or_else(|_| p.clone());
+        if let Some((other, _)) = seen.iter().find(|(_, k)| *k == key) {
+            return Err(Usage(format!(
+                "{other} and {flag} both write {}: give each report its own file",
+                p.display()
+            )));
+        }
+        seen.push((flag, key));
     }
     Ok(())
 }
@@ -193,6 +229,9 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
     } else {
         args.jobs
     };
+    // more threads than cases run nothing, and a pool of 100 000 threads
+    // stalls the machine: at most one per case and MAX_JOBS
+    let jobs = jobs.min(cases.len().max(1)).min(MAX_JOBS);
     let (results, wall_s) = run_cases(&cases, jobs, args.case_timeout);
     let results = match results {
         Ok(r) => r,
@@ -244,6 +283,9 @@ fn shard(args: &BatchArgs) -> Result<Option<batch::Shard>, ExitCode> {
             .map_err(|e| fail(&Usage(format!("--shard {e}")))),
     }
 }
+
+/// The most worker threads a batch starts, whatever `--jobs` asks.
+const MAX_JOBS: usize = 512;
 
 /// Run the cases on `jobs` threads with a progress bar; the results and the
 /// wall time in seconds.
