@@ -1137,3 +1137,39 @@ fn sweep_scatters_use_a_log_axis_only_for_log_spread_values() {
     assert!(!b.contains("(log scale)"), "a log axis for a uniform sweep");
     assert!(b.contains("environment.hole.friction") && b.contains("tool.peg.orientation[1] [deg]"));
 }
+
+/// Labels are data: a 70 000-character group name and one with terminal
+/// escape sequences are shown cut and escaped, and the summary is written
+/// (the long one panicked after every case had run).
+#[test]
+fn labels_are_shown_cut_and_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/crank.task");
+    let manifest = |label: &str| {
+        let p = dir.path().join(format!("m{}.yaml", label.len()));
+        std::fs::write(
+            &p,
+            format!(
+                "seed: 1\ncases:\n  - task: {}\n    label: \"{label}\"\n    expect: pass\n",
+                task.display()
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let long = manifest(&"a".repeat(70_000));
+    let out = run(&["batch", path_str(&long)], 0);
+    let s = text(&out.stdout);
+    assert!(
+        s.contains(&format!("{}…", "a".repeat(60))),
+        "{}",
+        &s[..s.len().min(400)]
+    );
+    let esc = manifest("x\\e[31mred\\e[0m");
+    let out = run(&["batch", path_str(&esc)], 0);
+    let s = text(&out.stdout);
+    assert!(
+        !s.contains('\u{1b}') && s.contains("x\\u{1b}[31mred"),
+        "{s}"
+    );
+}

@@ -104,18 +104,24 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
         n - ok
     );
     let gs = groups(r);
-    let width = gs.iter().map(|g| g.name.len()).max().unwrap_or(5).max(5);
+    let names: Vec<String> = gs.iter().map(|g| shown(&g.name)).collect();
+    let width = names
+        .iter()
+        .map(|n| n.chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
     let _ = writeln!(
         s,
         "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {:>9}  {:<15}  as expected",
         "group", "cases", "pass", "fail", "error", "pass rate", "95% CI"
     );
-    for g in &gs {
+    for (g, name) in gs.iter().zip(&names) {
         let (rate, lo, hi) = g.pass_rate();
         let _ = writeln!(
             s,
             "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {rate:>8.1}%  [{lo:>5.1}, {hi:>5.1}]%  {}/{}",
-            g.name, g.cases, g.pass, g.fail, g.other, g.as_expected, g.cases
+            name, g.cases, g.pass, g.fail, g.other, g.as_expected, g.cases
         );
     }
     let mut slow: Vec<&CaseRecord> = r.cases.iter().collect();
@@ -127,7 +133,7 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
             "  {:>8.4} s wall  {:>7.3} s simulated  {}",
             c.result.wall_time_s,
             c.result.sim_time_s(),
-            c.name()
+            shown(&c.name())
         );
     }
     let bad: Vec<&CaseRecord> = r.cases.iter().filter(|c| !c.as_expected).collect();
@@ -171,4 +177,24 @@ mod tests {
         assert!((lo - 20.0 / (20.0 + 1.959_963_984_540_054f64.powi(2))).abs() < 1e-9);
         assert_eq!(wilson(0, 0), (0.0, 1.0));
     }
+}
+
+/// A label or name as the terminal shows it: control characters (a label's
+/// escape sequences) written as escapes, not sent to the terminal, and at
+/// most 60 characters (a 64 KiB group name overflowed the table's width).
+pub(crate) fn shown(name: &str) -> String {
+    const MAX: usize = 60;
+    let mut out = String::new();
+    for (i, c) in name.chars().enumerate() {
+        if i == MAX {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
