@@ -159,26 +159,6 @@ pub fn replay_command(c: &CaseRecord, report_path: Option<&str>) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wilson_matches_the_closed_form() {
-        // 8 of 10: the textbook interval [0.490, 0.943]
-        let (lo, hi) = wilson(8, 10);
-        assert!(
-            (lo - 0.4902).abs() < 1e-3 && (hi - 0.9433).abs() < 1e-3,
-            "{lo} {hi}"
-        );
-        // all pass: the upper bound is 1, the lower n/(n + z²)
-        let (lo, hi) = wilson(20, 20);
-        assert!((hi - 1.0).abs() < 1e-12);
-        assert!((lo - 20.0 / (20.0 + 1.959_963_984_540_054f64.powi(2))).abs() < 1e-9);
-        assert_eq!(wilson(0, 0), (0.0, 1.0));
-    }
-}
-
 /// A label or name as the terminal shows it: control characters (a label's
 /// escape sequences) written as escapes, not sent to the terminal, and at
 /// most 60 characters (a 64 KiB group name overflowed the table's width).
@@ -197,4 +177,24 @@ pub(crate) fn shown(name: &str) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_the_closed_form() {
+        // 8 of 10: the textbook interval [0.490, 0.943]
+        let (lo, hi) = wilson(8, 10);
+        assert!(
+            (lo - 0.4902).abs() < 1e-3 && (hi - 0.9433).abs() < 1e-3,
+            "{lo} {hi}"
+        );
+        // all pass: the upper bound is 1, the lower n/(n + z²)
+        let (lo, hi) = wilson(20, 20);
+        assert!((hi - 1.0).abs() < 1e-12);
+        assert!((lo - 20.0 / (20.0 + 1.959_963_984_540_054f64.powi(2))).abs() < 1e-9);
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
 }
