@@ -225,6 +225,26 @@ fn shards_merge_into_the_single_run() {
         "{}",
         text(&out.stderr)
     );
+    // `as_expected` edited against the case's own outcome
+    let mut v = json_file(&p("s1.json"));
+    let flipped = !v["cases"][0]["as_expected"].as_bool().unwrap();
+    v["cases"][0]["as_expected"] = flipped.into();
+    std::fs::write(p("s1x.json"), v.to_string()).unwrap();
+    let out = run(
+        &[
+            "batch",
+            "merge",
+            path_str(&p("s1x.json")),
+            path_str(&p("s2.json")),
+            path_str(&p("s3.json")),
+        ],
+        2,
+    );
+    assert!(
+        text(&out.stderr).contains("the report was edited"),
+        "{}",
+        text(&out.stderr)
+    );
     // a shard of another batch
     let other = p("other.json");
     run(

@@ -31,6 +31,14 @@ pub fn merge(shards: &[(String, BatchReport)]) -> Result<BatchReport, ReportErro
                     c.id
                 )));
             }
+            // `as_expected` is derived, not trusted: a failed case edited to
+            // look passed must not merge to exit 0
+            if c.as_expected != super::execute::meets(&c.expected, &c.result) {
+                return Err(ReportError::Merge(format!(
+                    "{p}: case {} says as_expected = {} but its outcome says otherwise: the report was edited",
+                    c.id, c.as_expected
+                )));
+            }
             if let Some((q, prev)) = by_id.get(c.id.as_str()) {
                 let mut same = c.clone();
                 same.result.wall_time_s = prev.result.wall_time_s;
