@@ -835,6 +835,17 @@ fn replay_reruns_a_case_bit_for_bit() {
     let id = cases[0]["id"].as_str().unwrap();
     let out = in_dir(&["run", "--replay", "r.json", id, "--seed", "3"], 2);
     assert!(text(&out.stderr).contains("drop --seed"));
+    // a forged seed: refused, it would replay another run
+    let mut forged = report.clone();
+    let s = forged["cases"][0]["seed"].as_u64().unwrap();
+    forged["cases"][0]["seed"] = (s ^ 1).into();
+    std::fs::write(d.path().join("forged.json"), forged.to_string()).unwrap();
+    let out = in_dir(&["run", "--replay", "forged.json", id], 2);
+    assert!(
+        text(&out.stderr).contains("the report was edited"),
+        "{}",
+        text(&out.stderr)
+    );
     // the task file changed since: refused, it would not be the same run
     let task = d.path().join("peg.task");
     let t = std::fs::read_to_string(&task).unwrap();

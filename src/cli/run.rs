@@ -197,6 +197,17 @@ fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(&e),
     };
+    // the seed is derived, not trusted: a batch gives case `id` the seed
+    // run_seed(master, id), so an edited seed would replay another run
+    let derived = crate::batch::run_seed(r.master_seed, &rec.id);
+    if rec.seed != derived {
+        return fail(&Usage(format!(
+            "{}: case {} records seed {}, but the batch gives it {derived}: the report was edited",
+            report.display(),
+            rec.id,
+            rec.seed
+        )));
+    }
     let case = match crate::batch::Case::from_record(rec) {
         Ok(c) => c,
         Err(e) => return fail(&e),
