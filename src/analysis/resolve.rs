@@ -58,6 +58,18 @@ impl ResolvedPhase<'_> {
         self.algebra.as_ref().is_some_and(facts::Algebra::is_clean)
     }
 
+    /// The directions (frame axes) of the phase's commanded force rows:
+    /// each artificial wrench row's force part, where it has one.
+    pub(super) fn force_directions(&self) -> Vec<[f64; 3]> {
+        self.rows
+            .wrench
+            .iter()
+            .filter(|w| w.origin == Origin::Artificial)
+            .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
+            .filter(|d| d.iter().any(|c| *c != 0.0))
+            .collect()
+    }
+
     /// The phase commands a force (an artificial row on forces).
     pub(super) fn force_controlled(&self) -> bool {
         self.rows

@@ -530,7 +530,7 @@ fn mass_along(task: &CheckedTask, p: &Phase, configurations: &[Vec<f64>], d: [f6
 
 /// The arm configurations a phase can visit (none for a free body): the
 /// declared start and the planned path's.
-fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<Vec<f64>> {
+pub(crate) fn arm_configurations(task: &CheckedTask, p: &Phase) -> Vec<Vec<f64>> {
     let Some(tool) = task.tools.first() else {
         return Vec::new();
     };

@@ -87,6 +87,7 @@ mod inputs;
 mod online;
 mod report;
 
+pub(crate) use inputs::arm_configurations;
 pub use online::OnlineBias;
 
 use crate::model::bias::{Bias, Kind};

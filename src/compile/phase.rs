@@ -62,60 +62,44 @@ fn joint_stiffness(
 ) -> Vec<crate::model::artifact::JointStiffness> {
     use crate::kernel::two_link as arm;
     use crate::model::artifact::JointStiffness;
-    let Some(tool) = task.tools.first() else {
-        return Vec::new();
-    };
     let frame = &task.frames[p.frame.0];
     let rc = Matrix3::from_fn(|i, j| frame.rotation[j][i]);
     let k_lin =
         rc * Matrix3::from_diagonal(&nalgebra::Vector3::new(k[0], k[1], k[2])) * rc.transpose();
     let k_rot =
         rc * Matrix3::from_diagonal(&nalgebra::Vector3::new(k[3], k[4], k[5])) * rc.transpose();
-    let timeout = p.timeout.as_ref().map_or(0.0, |t| t.after);
     let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
         (0..m.nrows())
             .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
             .collect()
     };
+    // the configurations the bias QP's joint-torque rows use (one planner)
+    let configurations = crate::bias::arm_configurations(task, p);
     match &task.plant.spec {
-        PlantSpec::TwoLink(spec) => arm::configurations(
-            spec,
-            tool.start,
-            &frame.rotation,
-            &p.motion,
-            &p.paths,
-            timeout,
-        )
-        .into_iter()
-        .map(|q| {
-            let j = arm::jacobian(spec.link_lengths, &arm::Trig::of(q));
-            let kxy = k_lin.fixed_view::<2, 2>(0, 0).into_owned();
-            let kq = j.transpose() * kxy * j + nalgebra::Matrix2::repeat(k_rot[(2, 2)]);
-            JointStiffness {
-                q: q.to_vec(),
-                K_q: vec![vec![kq[(0, 0)], kq[(0, 1)]], vec![kq[(1, 0)], kq[(1, 1)]]],
-            }
-        })
-        .collect(),
+        PlantSpec::TwoLink(spec) => configurations
+            .into_iter()
+            .map(|q| {
+                let j = arm::jacobian(spec.link_lengths, &arm::Trig::of([q[0], q[1]]));
+                let kxy = k_lin.fixed_view::<2, 2>(0, 0).into_owned();
+                let kq = j.transpose() * kxy * j + nalgebra::Matrix2::repeat(k_rot[(2, 2)]);
+                JointStiffness {
+                    q,
+                    K_q: vec![vec![kq[(0, 0)], kq[(0, 1)]], vec![kq[(1, 0)], kq[(1, 1)]]],
+                }
+            })
+            .collect(),
         PlantSpec::Urdf(spec) => {
             let mut kw = nalgebra::DMatrix::zeros(6, 6);
             kw.view_mut((0, 0), (3, 3)).copy_from(&k_lin);
             kw.view_mut((3, 3), (3, 3)).copy_from(&k_rot);
-            crate::kernel::serial::configurations(
-                spec,
-                tool.start,
-                &frame.rotation,
-                &p.motion,
-                &p.paths,
-                timeout,
-            )
-            .into_iter()
-            .map(|q| {
-                let j = spec.chain.jacobian(&q);
-                let kq = j.transpose() * &kw * &j;
-                JointStiffness { K_q: rows(&kq), q }
-            })
-            .collect()
+            configurations
+                .into_iter()
+                .map(|q| {
+                    let j = spec.chain.jacobian(&q);
+                    let kq = j.transpose() * &kw * &j;
+                    JointStiffness { K_q: rows(&kq), q }
+                })
+                .collect()
         }
         PlantSpec::Cartesian(_) => Vec::new(),
     }

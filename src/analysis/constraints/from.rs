@@ -256,16 +256,16 @@ pub(crate) fn block_text(rows: &[Row]) -> String {
 /// (motion or force). A friction row stands for its force axis, and a
 /// coupled row for the axes it couples, whatever its coefficient (a pitch
 /// that differs is TF0802's to report).
-pub(crate) fn same_axes(a: &[(VarKind, [f64; 6], bool)], b: &[(VarKind, [f64; 6], bool)]) -> bool {
+pub(crate) fn same_axes(a: &[(VarKind, [f64; 6])], b: &[(VarKind, [f64; 6])]) -> bool {
     let support = |c: &[f64; 6]| -> u8 {
         (0..6)
             .filter(|&i| c[i].abs() > 1e-12)
             .fold(0u8, |m, i| m | (1 << i))
     };
-    let key = |rows: &[(VarKind, [f64; 6], bool)]| {
+    let key = |rows: &[(VarKind, [f64; 6])]| {
         let mut k: Vec<(bool, u8)> = rows
             .iter()
-            .map(|(kind, c, _)| (*kind != VarKind::Wrench, support(c)))
+            .map(|(kind, c)| (*kind != VarKind::Wrench, support(c)))
             .collect();
         k.sort();
         k

@@ -240,11 +240,7 @@ fn beyond_setpoint(cx: &Cx, g: &Term<'_>, regulated: &[(usize, f64, Span)]) -> O
         .as_ref()
         .map_or(0.0, |s| if *axis < 3 { s.noise[0] } else { s.noise[1] });
     let margin = 0.1 * c.abs() + 4.0 * noise;
-    let (held, v) = if *abs {
-        (c.abs(), g.value)
-    } else {
-        (c, g.value)
-    };
+    let (held, v) = (if *abs { c.abs() } else { c }, g.value);
     let never = if is_upper(g.cmp) {
         v > held + margin
     } else {

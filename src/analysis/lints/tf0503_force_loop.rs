@@ -57,14 +57,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         let name = &p.ast.name;
         let span = p.gains.spans.force_bandwidth.unwrap_or(name.span);
         // the directions the phase commands a force along (frame axes)
-        let rows: Vec<[f64; 3]> = p
-            .rows
-            .wrench
-            .iter()
-            .filter(|w| w.origin == Origin::Artificial)
-            .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
-            .filter(|d| d.iter().any(|c| *c != 0.0))
-            .collect();
+        let rows = p.force_directions();
         let frame = r.frame_of(p).map(|f| f.rotation);
         let masses = PhaseMasses::new(r, plant, p);
         for env in r.contacts_of(p) {
@@ -144,14 +137,7 @@ fn admittance_loop(
     let w = 2.0 * std::f64::consts::PI * g.bandwidth_hz;
     let (kp, kd) = (w * w, 2.0 * g.damping * w);
     let frame = r.frame_of(p).map(|f| f.rotation);
-    let rows: Vec<[f64; 3]> = p
-        .rows
-        .wrench
-        .iter()
-        .filter(|w| w.origin == Origin::Artificial)
-        .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
-        .filter(|d| d.iter().any(|c| *c != 0.0))
-        .collect();
+    let rows = p.force_directions();
     let masses = PhaseMasses::new(r, plant, p);
     let filter = crate::kernel::force_loop::filter_alpha(
         r.sensor.as_ref().and_then(|s| s.filter_hz),

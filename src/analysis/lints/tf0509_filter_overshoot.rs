@@ -14,7 +14,6 @@ use super::tf0503_force_loop::PhaseMasses;
 use crate::diagnostic::Diagnostic;
 use crate::kernel::force_loop::{filter_alpha, filtered_step_overshoot};
 use crate::model::spec::effective_stiffness;
-use crate::model::task::Origin;
 use crate::model::text::fmt_num;
 use crate::rules;
 
@@ -45,13 +44,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         };
         let masses = PhaseMasses::new(r, plant, p);
         let (ap, ad) = (p.gains.alpha_p, p.gains.alpha_d);
-        let rows = p
-            .rows
-            .wrench
-            .iter()
-            .filter(|w| w.origin == Origin::Artificial)
-            .map(|w| [w.coef[0], w.coef[1], w.coef[2]])
-            .filter(|d| d.iter().any(|c| *c != 0.0));
+        let rows = p.force_directions();
         let mut worst: Option<(f64, String)> = None;
         for d in rows {
             for env in r.contacts_of(p) {

@@ -15,10 +15,10 @@ use crate::model::axis::VarKind;
 use crate::model::task::{ConstraintRow, FrameId, Origin};
 use crate::rules;
 
-fn natural(rows: &[ConstraintRow]) -> Vec<(VarKind, [f64; 6], bool)> {
+fn natural(rows: &[ConstraintRow]) -> Vec<(VarKind, [f64; 6])> {
     rows.iter()
         .filter(|r| r.origin == Origin::Natural)
-        .map(|r| (r.kind, r.coef, true))
+        .map(|r| (r.kind, r.coef))
         .collect()
 }
 
@@ -50,7 +50,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         // axes still instead of transmitting no force along them: the same
         // face, the friction cone in place of the force rows
         let stuck: Vec<usize> = p.rows.sticks.iter().flat_map(|s| s.axes.clone()).collect();
-        for (kind, coef, _) in &mut written {
+        for (kind, coef) in &mut written {
             if *kind == VarKind::Velocity
                 && let Some(i) = stuck.iter().copied().find(|&i| coef[i] != 0.0)
                 && coef.iter().enumerate().all(|(j, c)| j == i || *c == 0.0)
@@ -64,8 +64,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
             let Ok(rows) = from::rows(env, contact, frame) else {
                 continue;
             };
-            let implied: Vec<(VarKind, [f64; 6], bool)> =
-                rows.iter().map(|g| (g.kind, g.coef, true)).collect();
+            let implied: Vec<(VarKind, [f64; 6])> = rows.iter().map(|g| (g.kind, g.coef)).collect();
             if from::same_axes(&written, &implied) {
                 matched = true;
                 break;
