@@ -131,6 +131,18 @@ impl Check<'_> {
     /// One task file: it must read and lint; `name:` picks one of its tasks
     /// (a file of a directory without that task is skipped).
     fn target(&mut self, e: &RawEntry, f: &Path, only_file: bool) -> Option<Target> {
+        // a manifest may name any path; only a task file's text is ever
+        // quoted back (an error about `/etc/passwd` must not print its
+        // first word)
+        if f.extension().is_none_or(|x| x != "task") {
+            let m = format!("{} is not a task file", f.display());
+            let err = self
+                .at(e.task.pos, m)
+                .label("task files end in `.task`")
+                .help("name a `.task` file or a directory of them");
+            self.errors.push(err);
+            return None;
+        }
         let sf = match read_task(f) {
             Ok(sf) => sf,
             Err(m) => {
