@@ -56,10 +56,27 @@ pub fn analyse(file: &SourceFile) -> Analysis {
     a
 }
 
-/// Everything `taskframe lint` reports for a file: the analysis, then the bias
-/// QPs of the tasks it yields (TF0504, TF0505), sorted by position.
+/// Everything `taskframe lint` reports for a file: the analysis, then, for
+/// each task it yields, its bias QPs' findings (TF0504, TF0505) and what its
+/// run would cost (TF0901), sorted by position.
 pub fn lint(file: &SourceFile) -> Analysis {
-    crate::compile::lint(file)
+    let mut a = analysis::check(file);
+    for t in &a.tasks {
+        let (artifact, bias) = compile(t, file);
+        a.diagnostics.extend(bias);
+        // an artifact the simulator cannot start has its own diagnostics
+        if let Ok(work) = sim::work(&artifact, &Options::default()) {
+            a.diagnostics
+                .extend(analysis::lints::run(&analysis::lints::RunCx {
+                    task: t,
+                    work: &work,
+                    limit: sim::DEFAULT_MAX_STEPS,
+                }));
+        }
+    }
+    diagnostic::sort(&mut a.diagnostics);
+    analysis::allow::filter(file, &mut a.diagnostics, true);
+    a
 }
 
 /// Which task of a file to use.
@@ -258,5 +275,6 @@ usage_or_input_error!(
     ChooseError,
     PrepareError,
     ArtifactError,
-    OverrideError
+    OverrideError,
+    crate::files::OutputError
 );

@@ -36,63 +36,228 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> io::Result<()> {
     Ok(())
 }
 
-/// Write a file atomically: a temporary file beside it, then a rename, so a
-/// reader never sees a partial file and a failed write leaves the old one.
+/// Write a file safely ([`AtomicFile`]): a reader never sees a partial
+/// file, a failed write leaves the old one, and a target that is not a
+/// regular file is written, not replaced.
 pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.writer().write_all(contents)?;
     f.commit()
 }
 
-/// A file written as a stream and published atomically: the data goes to a
-/// temporary file beside the target, [`AtomicFile::commit`] renames it over the
+/// Where an output goes, decided before anything is written.
+enum Target {
+    /// A regular file (or none yet) at this path, after symlinks: written
+    /// through a temporary file beside it and renamed over it.
+    Regular(PathBuf),
+    /// Something that is not a regular file (`/dev/stdout`, a FIFO, a device
+    /// node): opened and written in place; renaming over it would replace it.
+    Special(PathBuf),
+}
+
+/// What `path` is once symlinks are followed. A symlink is written through
+/// (its target replaced, the link kept); a dangling one creates its target.
+fn target(path: &Path) -> io::Result<Target> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(Target::Regular(std::fs::canonicalize(path)?)),
+        Ok(m) if m.is_dir() => Err(io::Error::new(
+            io::ErrorKind::IsADirectory,
+            "is a directory",
+        )),
+        Ok(_) => Ok(Target::Special(path.to_path_buf())),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            match std::fs::symlink_metadata(path) {
+                // a dangling symlink: the file it names
+                Ok(m) if m.file_type().is_symlink() => {
+                    let to = std::fs::read_link(path)?;
+                    let to = match (to.is_relative(), path.parent()) {
+                        (true, Some(dir)) => dir.join(to),
+                        _ => to,
+                    };
+                    Ok(Target::Regular(to))
+                }
+                _ => Ok(Target::Regular(path.to_path_buf())),
+            }
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The directory a regular target's temporary file goes in.
+fn dir_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+/// The temporary files of unfinished writes, removed by
+/// [`remove_temporaries`] when the process is interrupted.
+static TEMPORARIES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Remove the temporary files of every write not yet committed: the CLI
+/// calls this on SIGINT and SIGTERM before it dies of the signal, so an
+/// interrupted run leaves no `.name.XXXXXX.tmp` beside its outputs.
+pub(crate) fn remove_temporaries() {
+    for p in temporaries().drain(..) {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// A file written as a stream and published atomically.
+///
+/// For a regular target (or a new file) the data goes to a temporary file
+/// created beside the target with `O_EXCL` and a random name (`tempfile`),
+/// and [`AtomicFile::commit`] flushes it, `fsync`s it and renames it over the
 /// target; dropped without a commit, the temporary file is removed and the
-/// target is untouched.
+/// target is untouched. A symlinked target is written through: the file it
+/// names is replaced, the link stays. A target that is not a regular file
+/// (`/dev/stdout`, a FIFO, a device node) is opened and written directly,
+/// never replaced.
 pub(crate) struct AtomicFile {
-    tmp: std::path::PathBuf,
-    path: std::path::PathBuf,
-    file: Option<io::BufWriter<std::fs::File>>,
+    kind: Kind,
+}
+
+enum Kind {
+    Temp {
+        file: io::BufWriter<tempfile::NamedTempFile>,
+        tmp: PathBuf,
+        path: PathBuf,
+    },
+    Direct(io::BufWriter<std::fs::File>),
+    Done,
 }
 
 impl AtomicFile {
     pub(crate) fn create(path: &Path) -> io::Result<AtomicFile> {
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let name = path.file_name().ok_or_else(|| {
-            io::Error::new(io::ErrorKind::InvalidInput, "output path has no file name")
-        })?;
-        let tmp = dir.join(format!(
-            ".{}.tmp{}",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
-        let file = std::fs::File::create(&tmp)?;
-        Ok(AtomicFile {
-            tmp,
-            path: path.to_path_buf(),
-            file: Some(io::BufWriter::new(file)),
-        })
+        if path.file_name().is_none() {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "output path has no file name",
+            ));
+        }
+        let kind = match target(path)? {
+            Target::Special(p) => {
+                let f = std::fs::OpenOptions::new().write(true).open(p)?;
+                Kind::Direct(io::BufWriter::new(f))
+            }
+            Target::Regular(p) => {
+                let name = p.file_name().unwrap_or_default().to_string_lossy();
+                let tmp = tempfile::Builder::new()
+                    .prefix(&format!(".{name}."))
+                    .suffix(".tmp")
+                    .tempfile_in(dir_of(&p))?;
+                let tmp_path = tmp.path().to_path_buf();
+                temporaries().push(tmp_path.clone());
+                Kind::Temp {
+                    file: io::BufWriter::new(tmp),
+                    tmp: tmp_path,
+                    path: p,
+                }
+            }
+        };
+        Ok(AtomicFile { kind })
     }
 
     pub(crate) fn writer(&mut self) -> &mut dyn io::Write {
-        self.file.as_mut().expect("open until committed")
+        match &mut self.kind {
+            Kind::Temp { file, .. } => file,
+            Kind::Direct(f) => f,
+            // commit consumes the file, so nothing writes after it
+            Kind::Done => unreachable!("written after commit"),
+        }
     }
 
     pub(crate) fn commit(mut self) -> io::Result<()> {
         use io::Write;
-        let mut f = self.file.take().expect("open until committed");
-        f.flush()?;
-        drop(f);
-        std::fs::rename(&self.tmp, &self.path)
+        match std::mem::replace(&mut self.kind, Kind::Done) {
+            Kind::Temp { file, tmp, path } => {
+                let result = (|| {
+                    let file = file.into_inner().map_err(|e| e.into_error())?;
+                    file.as_file().sync_all()?;
+                    file.persist(&path).map_err(|e| e.error)?;
+                    Ok(())
+                })();
+                forget(&tmp);
+                result
+            }
+            Kind::Direct(mut f) => f.flush(),
+            Kind::Done => Ok(()),
+        }
     }
+}
+
+/// No longer a temporary to clean up (renamed, or removed by its drop).
+fn forget(tmp: &Path) {
+    temporaries().retain(|p| p != tmp);
 }
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
-        if self.file.take().is_some() || self.tmp.exists() {
-            let _ = std::fs::remove_file(&self.tmp);
+        // the NamedTempFile removes itself when dropped
+        if let Kind::Temp { tmp, .. } = &self.kind {
+            forget(tmp);
         }
     }
+}
+
+/// Two outputs that name one file, or an output that cannot be written:
+/// found before anything runs.
+#[derive(Debug)]
+pub(crate) struct OutputError(pub String);
+
+impl std::fmt::Display for OutputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for OutputError {}
+
+/// Check a command's outputs (flag, path) before it runs: each directory
+/// exists and takes a new file (a temporary file is created there and
+/// removed), no output is a directory, and no two outputs are one file
+/// (after symlinks), since the second would silently replace the first.
+pub(crate) fn check_outputs(outputs: &[(&str, &Path)]) -> Result<(), OutputError> {
+    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
+    for &(flag, p) in outputs {
+        let key = match target(p) {
+            Ok(Target::Special(s)) => std::fs::canonicalize(&s).unwrap_or(s),
+            Ok(Target::Regular(r)) => {
+                let dir = dir_of(&r);
+                if !dir.is_dir() {
+                    return Err(OutputError(format!(
+                        "{flag} {}: the directory {} does not exist",
+                        p.display(),
+                        dir.display()
+                    )));
+                }
+                if let Err(e) = tempfile::Builder::new()
+                    .prefix(".taskframe-probe.")
+                    .tempfile_in(dir)
+                {
+                    return Err(OutputError(format!(
+                        "{flag} {}: cannot write in {}: {e}",
+                        p.display(),
+                        dir.display()
+                    )));
+                }
+                dir.canonicalize()
+                    .map(|d| d.join(r.file_name().unwrap_or_default()))
+                    .unwrap_or(r)
+            }
+            Err(e) => return Err(OutputError(format!("{flag} {}: {e}", p.display()))),
+        };
+        if let Some((other, _)) = seen.iter().find(|(_, k)| *k == key) {
+            return Err(OutputError(format!(
+                "{other} and {flag} both write {}: give each output its own file",
+                p.display()
+            )));
+        }
+        seen.push((flag, key));
+    }
+    Ok(())
 }

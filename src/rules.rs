@@ -228,6 +228,11 @@ rules! {
         "A phase in free space (`natural free`) that commands a constant velocity into a wall or plane it reaches before its timeout, with no guard or abort on a force, meets the part at full stiffness under position control: the force is then set by the stiffness and the motion loop, not by the task, until the timeout. Guard the approach on the contact force, or abort on it.",
         "phase approach { natural free; artificial { v = [0, 0, -10] mm/s; w = 0 }; until t > 2 s -> press; timeout 3 s -> fail }",
         "phase approach { ...; until fz > 2 N -> press; timeout 3 s -> fail }";
+    WORK_LIMIT = "TF0901", "run-exceeds-work-limit", Warning,
+        "a run would take more plant steps than `run` and `batch` allow",
+        "The simulator steps the plant at ω·h ≤ 0.2 for the stiffest rate ω it meets (a contact's √(k_E/m) on the body it touches, a part's joint), every control tick, until the run's simulated-time limit (the phases' timeouts + 1 s; 10 s for a phase without one). A very stiff contact on a light body, a fast control rate or a long timeout multiplies the steps: 10¹² N/m on 1 kg at 1 kHz is 5,000 steps per tick. `run` and `batch` refuse a run above 10⁸ plant steps before its first tick (`--max-steps` raises the cap); lint warns, with the count, so the refusal is not the first a user hears of it.",
+        "plant cartesian { mass 1 kg }\ncontrol { rate 1 kHz }\nenvironment wall { stiffness 1e14 N/m }\nphase press { ...; timeout 60 s -> fail }",
+        "plant cartesian { mass 1 kg }\ncontrol { rate 1 kHz }\nenvironment wall { stiffness 1e6 N/m }\nphase press { ...; timeout 2 s -> fail }";
 }
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

@@ -430,7 +430,8 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
         2,
         |c| {
             let opts = batch::RunOptions {
-                case_timeout: (c.id == slow).then_some(1e-9),
+                case_timeout: if c.id == slow { 1e-9 } else { f64::INFINITY },
+                ..Default::default()
             };
             batch::run_case(c, &opts)
         },

@@ -42,3 +42,252 @@ fn a_manifest_error_never_quotes_a_file_that_is_not_a_task() {
     assert!(err.contains("is not a task file"), "{err}");
     assert!(!err.contains("hunter2"), "{err}");
 }
+
+/// force_1dof at 1 kHz, 1 kg on 1e4 N/m: ω = 100 rad/s, ω·T = 0.1 ≤ 0.2, so
+/// one plant step per tick, and (1 + 2 s timeout) × 1 kHz = 3000 ticks.
+const FORCE_1DOF_STEPS: u64 = 3000;
+
+/// The cap on plant steps is checked before the first tick: one step under
+/// the run's count is refused (exit 2, nothing run), the count itself runs.
+#[test]
+fn a_run_above_the_step_cap_is_refused_before_it_starts() {
+    let under = (FORCE_1DOF_STEPS - 1).to_string();
+    let o = out(&["run", "tasks/force_1dof.task", "--max-steps", &under]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("would take 3000 plant steps: 1 per 0.001 s tick"),
+        "{err}"
+    );
+    let at = FORCE_1DOF_STEPS.to_string();
+    let o = out(&["run", "tasks/force_1dof.task", "--max-steps", &at]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+}
+
+/// Lint warns (TF0901) of the run `run` refuses with the default cap, and
+/// the batch records the refusal as the case's error without running it.
+#[test]
+fn lint_warns_of_the_work_run_and_batch_refuse() {
+    let f = "tests/fixtures/lint/tf0901_run_exceeds_work_limit.task";
+    let o = out(&["lint", f]);
+    assert_eq!(o.status.code(), Some(0));
+    let said = text(&o.stdout) + &text(&o.stderr);
+    assert!(said.contains("warning[TF0901]"), "{said}");
+    let o = out(&["run", f]);
+    assert_eq!(o.status.code(), Some(2));
+    // 1e14 N/m under 1 kg: ω = 1e7 rad/s, 1e-3 s · 1e7 / 0.2 = 50 000 steps per tick
+    assert!(
+        text(&o.stderr).contains("2.000e8 plant steps: 50000 per 0.001 s tick"),
+        "{}",
+        text(&o.stderr)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("r.json");
+    let o = out(&["batch", f, "--json", p(&json)]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let case = &r["cases"][0];
+    assert_eq!(case["outcome"], "error");
+    assert!(
+        case.to_string().contains("plant steps"),
+        "{}",
+        case.to_string()
+    );
+}
+
+/// The wall-clock limit is looked at inside a tick, not only every 64 ticks:
+/// at 1e20 N/m one tick is 5·10⁷ plant steps (ω = 1e10 rad/s), seconds of
+/// work, and 64 of them never ended.
+#[test]
+fn the_wall_clock_limit_interrupts_a_long_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("stiff.task");
+    let text_in = std::fs::read_to_string(
+        Path::new(ROOT).join("tests/fixtures/lint/tf0901_run_exceeds_work_limit.task"),
+    )
+    .unwrap()
+    .replace("1e14 N/m", "1e20 N/m");
+    std::fs::write(&task, text_in).unwrap();
+    let start = std::time::Instant::now();
+    let o = out(&["run", p(&task), "--max-steps", "1e15", "--timeout", "0.3"]);
+    let took = start.elapsed().as_secs_f64();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("wall-clock limit passed after 0.000 s simulated"),
+        "{err}"
+    );
+    assert!(took < 10.0, "took {took} s");
+}
+
+/// `--trace` to a FIFO writes through it (a reader gets the CSV) and leaves
+/// a FIFO; the old temp-and-rename replaced it with a regular file.
+#[cfg(unix)]
+#[test]
+fn a_trace_to_a_fifo_is_written_through_it() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("trace.fifo");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let o = out(&["run", "tasks/force_1dof.task", "--trace", p(&fifo)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let csv = reader.join().unwrap();
+    assert!(csv.starts_with("t,phase,"), "{}", &csv[..csv.len().min(80)]);
+    // the header and one row per tick: 1 s at 1 kHz ends on tick 1000
+    assert!(csv.lines().count() > 1000, "{} lines", csv.lines().count());
+    let kind = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+    assert!(kind.is_fifo(), "the FIFO was replaced: {kind:?}");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+}
+
+/// A symlinked output is written through: the file it names gets the
+/// report, the link stays a link (a rename over it replaced the link).
+#[cfg(unix)]
+#[test]
+fn a_trace_to_a_symlink_replaces_its_target_and_keeps_the_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let real = dir.path().join("real.csv");
+    std::fs::write(&real, "old\n").unwrap();
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink("real.csv", &link).unwrap();
+    let o = out(&["run", "tasks/force_1dof.task", "--trace", p(&link)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&real)
+            .unwrap()
+            .starts_with("t,phase,")
+    );
+    // and a dangling link creates the file it names
+    let dangling = dir.path().join("dangling.csv");
+    std::os::unix::fs::symlink("made.csv", &dangling).unwrap();
+    let o = out(&["run", "tasks/force_1dof.task", "--trace", p(&dangling)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(
+        std::fs::symlink_metadata(&dangling)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(dir.path().join("made.csv"))
+            .unwrap()
+            .starts_with("t,phase,")
+    );
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+}
+
+/// Two outputs of one run that name one file (directly or through a link)
+/// are refused before it runs; the file is untouched.
+#[cfg(unix)]
+#[test]
+fn two_outputs_to_one_file_are_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("out");
+    std::fs::write(&f, "keep").unwrap();
+    let link = dir.path().join("alias");
+    std::os::unix::fs::symlink(&f, &link).unwrap();
+    for other in [&f, &link] {
+        let o = out(&[
+            "run",
+            "tasks/force_1dof.task",
+            "--trace",
+            p(&f),
+            "--plot",
+            p(other),
+        ]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("--trace and --plot both write"), "{err}");
+        assert!(o.stdout.is_empty(), "it ran: {}", text(&o.stdout));
+    }
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
+}
+
+/// SIGTERM during a run (a scheduler's cancel) leaves no temporary file
+/// beside the output, and the process dies of the signal.
+#[cfg(unix)]
+#[test]
+fn an_interrupted_run_leaves_no_temporary_file() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("slow.task");
+    // 1e18 N/m on 1 kg: 5·10⁶ plant steps per tick, seconds per few ticks
+    let slow = std::fs::read_to_string(
+        Path::new(ROOT).join("tests/fixtures/lint/tf0901_run_exceeds_work_limit.task"),
+    )
+    .unwrap()
+    .replace("1e14 N/m", "1e18 N/m");
+    std::fs::write(&task, slow).unwrap();
+    let trace = dir.path().join("t.csv");
+    let bin = assert_cmd::cargo::cargo_bin("taskframe");
+    let mut child = std::process::Command::new(bin)
+        .args(["run", p(&task), "--max-steps", "1e15", "--trace", p(&trace)])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let temporaries = || -> Vec<String> {
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect()
+    };
+    let start = std::time::Instant::now();
+    while temporaries().is_empty() {
+        assert!(start.elapsed().as_secs() < 20, "no temporary file appeared");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    // SAFETY: signalling a child process we spawned and have not reaped
+    unsafe {
+        libc_kill(child.id() as i32, 15);
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.signal(), Some(15), "{status:?}");
+    assert!(temporaries().is_empty(), "{:?}", temporaries());
+    assert!(!trace.exists());
+}
+
+#[cfg(unix)]
+unsafe extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+
+/// A report into a directory that takes no new file is refused before the
+/// first case runs (it was found after the whole batch). `/proc` refuses
+/// new files even to root, as CI machines often run.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_batch_into_an_unwritable_directory_fails_before_any_case_runs() {
+    let o = out(&[
+        "batch",
+        "tasks/suite.yaml",
+        "--json",
+        "/proc/taskframe-report.json",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("cannot write in /proc"), "{err}");
+    assert!(o.stdout.is_empty(), "cases ran: {}", text(&o.stdout));
+}

@@ -207,6 +207,11 @@ fn lint_clean_mutants_simulate() {
         }
         clean += 1;
         let names: Vec<String> = linted.tasks.iter().map(|t| t.name.clone()).collect();
+        // TF0901 warns of the runs `run` refuses for their work, and only of those
+        let over_limit = linted
+            .diagnostics
+            .iter()
+            .any(|d| d.code == taskframe::rules::WORK_LIMIT);
         for name in names {
             let outcome = catch_unwind(AssertUnwindSafe(|| {
                 let p = driver::prepare(&file, Some(&name), &[])
@@ -216,8 +221,13 @@ fn lint_clean_mutants_simulate() {
                     max_time: None,
                     deadline: Some(Instant::now() + Duration::from_secs(3)),
                     refine: 0,
+                    max_steps: None,
                 };
                 match driver::simulate(&p.artifact, &opts, &mut |_| {}) {
+                    Err(SimError::WorkLimit { .. }) if over_limit => Ok(false),
+                    _ if over_limit && linted.tasks.len() == 1 => {
+                        Err("lint warned TF0901 but run did not refuse the work".into())
+                    }
                     Ok(_) => Ok(false),
                     Err(SimError::Deadline { .. }) => Ok(true),
                     Err(e) => Err(format!("lint is clean but run refused: {e}")),

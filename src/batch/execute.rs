@@ -79,10 +79,22 @@ pub fn meets(expected: &Expected, r: &CaseResult) -> bool {
 }
 
 /// Per-case run options.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct RunOptions {
-    /// Wall-clock limit per case \[s\].
-    pub case_timeout: Option<f64>,
+    /// Wall-clock limit per case \[s\] (default [`sim::DEFAULT_WALL_LIMIT`];
+    /// `f64::INFINITY` for none).
+    pub case_timeout: f64,
+    /// The cap on a case's plant steps (default [`sim::DEFAULT_MAX_STEPS`]).
+    pub max_steps: u64,
+}
+
+impl Default for RunOptions {
+    fn default() -> RunOptions {
+        RunOptions {
+            case_timeout: sim::DEFAULT_WALL_LIMIT,
+            max_steps: sim::DEFAULT_MAX_STEPS,
+        }
+    }
 }
 
 /// Compile a case (its file with its overrides) into the artifact the runtime
@@ -103,13 +115,9 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
     let sim_opts = sim::Options {
         seed: case.seed,
         max_time: None,
-        // a limit too large for a Duration or an Instant is no limit at all
-        deadline: opts.case_timeout.and_then(|s| {
-            std::time::Duration::try_from_secs_f64(s.max(0.0))
-                .ok()
-                .and_then(|d| wall.checked_add(d))
-        }),
+        deadline: sim::deadline_after(wall, opts.case_timeout),
         refine: 1,
+        max_steps: Some(opts.max_steps),
     };
     match driver::simulate(&artifact, &sim_opts, &mut |_| {}) {
         Ok(run) => CaseResult::ran(run.verdict, elapsed()),
@@ -117,7 +125,7 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
             Outcome::CaseTimeout,
             format!(
                 "the wall-clock limit of {:.3} s passed after {sim_time:.3} s simulated",
-                opts.case_timeout.unwrap_or(0.0)
+                opts.case_timeout
             ),
             elapsed(),
         ),

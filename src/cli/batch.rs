@@ -41,9 +41,13 @@ pub(super) struct BatchArgs {
     /// The number of shards for `--shard auto` in a Kubernetes Indexed Job (its `completions`).
     #[arg(long, value_name = "N")]
     shard_count: Option<usize>,
-    /// Give up on a case after this many seconds of wall clock (recorded as `case_timeout`).
-    #[arg(long, value_name = "SECONDS")]
-    case_timeout: Option<f64>,
+    /// Give up on a case after this many seconds of wall clock (recorded as `case_timeout`;
+    /// `inf` for no limit).
+    #[arg(long, value_name = "SECONDS", default_value_t = crate::sim::DEFAULT_WALL_LIMIT)]
+    case_timeout: f64,
+    /// Refuse a case whose run would take more plant steps than this (recorded as `error`).
+    #[arg(long, value_name = "N", default_value_t = crate::sim::DEFAULT_MAX_STEPS, value_parser = super::steps)]
+    max_steps: u64,
     /// The master seed (default: the manifest's `seed`, else 0).
     #[arg(long)]
     seed: Option<u64>,
@@ -52,60 +56,16 @@ pub(super) struct BatchArgs {
 }
 
 /// Fail before a long batch runs, not after, when a report could not be written.
-fn check_outputs(out: &ReportArgs) -> Result<(), Usage> {
-    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
-    for (flag, p) in [
+fn check_outputs(out: &ReportArgs) -> Result<(), crate::files::OutputError> {
+    let outputs: Vec<(&str, &std::path::Path)> = [
         ("--json", &out.json),
         ("--junit", &out.junit),
         ("--html", &out.html),
-    ] {
-        let Some(p) = p else { continue };
-        let dir = p
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(std::path::Path::new("."));
-        if !dir.is_dir() {
-            return Err(Usage(format!(
-                "{}: the directory {} does not exist",
-                p.display(),
-                dir.display()
-            )));
-        }
-        if p.is_dir() {
-            return Err(Usage(format!("{}: is a directory", p.display())));
-        }
-        // found before the batch runs, not after it: the directory takes a file
-        let probe = dir.join(format!(".taskframe-probe-{}", std::process::id()));
-        match std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&probe)
-        {
-            Ok(_) => {
-                let _ = std::fs::remove_file(&probe);
-            }
-            Err(e) => {
-                return Err(Usage(format!(
-                    "{}: cannot write in {}: {e}",
-                    p.display(),
-                    dir.display()
-                )));
-            }
-        }
-        // two reports to one file: the second would silently replace the first
-        let key = dir
-            .canonicalize()
-            .map(|d| d.join(p.file_name().unwrap_or_default()))
-            .unwrap_or_else(|_| p.clone());
-        if let Some((other, _)) = seen.iter().find(|(_, k)| *k == key) {
-            return Err(Usage(format!(
-                "{other} and {flag} both write {}: give each report its own file",
-                p.display()
-            )));
-        }
-        seen.push((flag, key));
-    }
-    Ok(())
+    ]
+    .into_iter()
+    .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
+    .collect();
+    crate::files::check_outputs(&outputs)
 }
 
 /// Write the reports asked for (each atomically); the first error, if any.
@@ -194,12 +154,11 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
     if let Err(e) = check_outputs(&args.out) {
         return fail(&e);
     }
-    if args
-        .case_timeout
-        .is_some_and(|t| !(t > 0.0 && t.is_finite()))
-    {
+    // NaN and non-positive limits are refused; `inf` (or a limit past what a
+    // clock holds) is no limit
+    if args.case_timeout.is_nan() || args.case_timeout <= 0.0 {
         return fail(&Usage(
-            "--case-timeout takes a positive number of seconds".into(),
+            "--case-timeout takes a positive number of seconds (`inf` for no limit)".into(),
         ));
     }
     let mut m = match load(path, args.color.enabled()) {
@@ -232,7 +191,11 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
     // more threads than cases run nothing, and a pool of 100 000 threads
     // stalls the machine: at most one per case and MAX_JOBS
     let jobs = jobs.min(cases.len().max(1)).min(MAX_JOBS);
-    let (results, wall_s) = run_cases(&cases, jobs, args.case_timeout);
+    let opts = batch::RunOptions {
+        case_timeout: args.case_timeout,
+        max_steps: args.max_steps,
+    };
+    let (results, wall_s) = run_cases(&cases, jobs, opts);
     let results = match results {
         Ok(r) => r,
         Err(e) => return fail(&e),
@@ -292,9 +255,8 @@ const MAX_JOBS: usize = 512;
 fn run_cases(
     cases: &[batch::Case],
     jobs: usize,
-    case_timeout: Option<f64>,
+    opts: batch::RunOptions,
 ) -> (Result<Vec<batch::CaseResult>, batch::PoolError>, f64) {
-    let opts = batch::RunOptions { case_timeout };
     let progress = Progress::new(cases.len());
     // a panicking case is recorded as that case's error; its message is in
     // the report, so the default hook's print would only scramble the output

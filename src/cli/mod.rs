@@ -122,6 +122,7 @@ enum BatchCmd {
 
 pub fn main() -> ExitCode {
     restore_sigpipe();
+    clean_up_on_interrupt();
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Lint {
@@ -158,6 +159,35 @@ fn fail(e: &(impl std::fmt::Display + ExitStatus)) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(e.exit_code())
 }
+
+/// A count of plant steps: an integer, written plainly or as `1e9`.
+fn steps(s: &str) -> Result<u64, NotSteps> {
+    if let Ok(n) = s.parse::<u64>() {
+        return Ok(n);
+    }
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x <= u64::MAX as f64 => {
+            Ok(x as u64)
+        }
+        _ => Err(NotSteps(s.to_string())),
+    }
+}
+
+/// `--max-steps` given something that is not a whole number.
+#[derive(Debug)]
+struct NotSteps(String);
+
+impl std::fmt::Display for NotSteps {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "`{}` is not a whole number of steps (write 100000000 or 1e8)",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for NotSteps {}
 
 /// An error of use the command line finds itself (exit status 2).
 #[derive(Debug)]
@@ -206,6 +236,30 @@ impl WriteError {
 /// Write an output atomically.
 fn write(path: &std::path::Path, contents: &[u8]) -> Result<(), WriteError> {
     crate::files::write_atomic(path, contents).map_err(|e| WriteError::new(path, e))
+}
+
+/// On SIGINT (Ctrl-C) and SIGTERM (a scheduler's cancel, `kill`), remove
+/// the temporary files of unfinished writes, then die of the signal as the
+/// default action would (status 128 + 2 or 128 + 15 in a shell): the
+/// targets are untouched and no `.name.XXXXXX.tmp` stays beside them. The
+/// handler runs on signal-hook's own thread, not in the signal context.
+fn clean_up_on_interrupt() {
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+            // without the handler an interrupt still ends the process; only
+            // the clean-up is lost
+            return;
+        };
+        std::thread::spawn(move || {
+            if let Some(sig) = signals.forever().next() {
+                crate::files::remove_temporaries();
+                let _ = signal_hook::low_level::emulate_default_handler(sig);
+                std::process::exit(128 + sig);
+            }
+        });
+    }
 }
 
 /// Rust ignores SIGPIPE, so a write to a pipe whose reader has gone

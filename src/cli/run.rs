@@ -36,25 +36,48 @@ pub(super) struct RunArgs {
     /// Override a parameter by its path, with the file's units: `--set environment.hole.friction=0.4`.
     #[arg(long = "set", value_name = "PATH=VALUE")]
     set: Vec<Override>,
+    /// Give up after this many seconds of wall clock (`inf` for no limit).
+    #[arg(long, value_name = "SECONDS", default_value_t = sim::DEFAULT_WALL_LIMIT)]
+    timeout: f64,
+    /// Refuse a run that would take more plant steps than this.
+    #[arg(long, value_name = "N", default_value_t = sim::DEFAULT_MAX_STEPS, value_parser = super::steps)]
+    max_steps: u64,
     #[arg(long, value_enum, default_value = "human")]
     format: Format,
     #[arg(long, value_enum, default_value = "auto")]
     color: Color,
 }
 
-/// Where a run's outputs go.
+/// Where a run's outputs go, and the limits on its work.
 struct Outputs {
     trace: Option<PathBuf>,
     plot: Option<PathBuf>,
     format: Format,
+    /// Wall-clock limit \[s\].
+    timeout: f64,
+    max_steps: u64,
 }
 
 pub(super) fn run(a: RunArgs) -> ExitCode {
     let color = a.color.enabled();
+    if a.timeout.is_nan() || a.timeout <= 0.0 {
+        return fail(&Usage(
+            "--timeout takes a positive number of seconds (`inf` for no limit)".into(),
+        ));
+    }
+    let outputs: Vec<(&str, &Path)> = [("--trace", &a.trace), ("--plot", &a.plot)]
+        .into_iter()
+        .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
+        .collect();
+    if let Err(e) = crate::files::check_outputs(&outputs) {
+        return fail(&e);
+    }
     let out = Outputs {
         trace: a.trace,
         plot: a.plot,
         format: a.format,
+        timeout: a.timeout,
+        max_steps: a.max_steps,
     };
     match a.replay {
         Some(_) if a.seed.is_some() || a.task.is_some() || !a.set.is_empty() => fail(&Usage(
@@ -135,6 +158,8 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
     let wall = std::time::Instant::now();
     let opts = sim::Options {
         seed,
+        deadline: sim::deadline_after(wall, out.timeout),
+        max_steps: Some(out.max_steps),
         ..sim::Options::default()
     };
     let run = driver::simulate(artifact, &opts, &mut |s| {

@@ -48,18 +48,3 @@ pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, V
     });
     (artifact, diagnostics)
 }
-
-/// Everything `taskframe lint` reports for a file: analysis diagnostics, then
-/// (for tasks that analyse clean of errors) the bias QP's, sorted by position.
-pub(crate) fn lint(file: &SourceFile) -> crate::analysis::Analysis {
-    let mut a = crate::analysis::check(file);
-    for t in &a.tasks {
-        let tb = bias::solve(t, file);
-        a.diagnostics.extend(lints::bias(&lints::BiasCx {
-            findings: &tb.findings,
-        }));
-    }
-    crate::diagnostic::sort(&mut a.diagnostics);
-    crate::analysis::allow::filter(file, &mut a.diagnostics, true);
-    a
-}

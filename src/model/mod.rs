@@ -22,3 +22,4 @@ pub mod spec;
 pub mod task;
 pub mod text;
 pub mod units;
+pub mod work;

@@ -1,7 +1,6 @@
 //! Text shared by every phase's messages: short numbers and "did you mean"
 //! suggestions.
 
-/// A short number for messages: up to 4 significant digits.
 /// Joint angles \[rad\] as degrees to 0.01° for a message: `(0°, -60°, 100°)`.
 pub fn fmt_degrees(q: &[f64]) -> String {
     let parts: Vec<String> = q
@@ -14,6 +13,7 @@ pub fn fmt_degrees(q: &[f64]) -> String {
     format!("({})", parts.join(", "))
 }
 
+/// A short number for messages: up to 4 significant digits.
 pub fn fmt_num(x: f64) -> String {
     if x == 0.0 {
         return "0".into();

@@ -42,6 +42,8 @@ pub mod verdict;
 
 use crate::model::artifact::CompiledTask;
 pub use crate::model::outcome::{Ending, FailedBy};
+use crate::model::text::fmt_num;
+pub use crate::model::work::Work;
 pub use plot::DrawError;
 pub use runtime::{Runtime, Step};
 pub use signals::{Signals, compare};
@@ -58,6 +60,9 @@ pub enum SimError {
     Invalid(String),
     /// The wall-clock deadline of [`Options::deadline`] passed at this simulated time \[s\].
     Deadline { sim_time: f64 },
+    /// The run would take more plant steps than [`Options::max_steps`]
+    /// allows; refused before its first tick.
+    WorkLimit { work: Work, limit: u64 },
 }
 
 impl std::fmt::Display for SimError {
@@ -68,6 +73,11 @@ impl std::fmt::Display for SimError {
             SimError::Deadline { sim_time } => write!(
                 f,
                 "the wall-clock limit passed after {sim_time:.3} s simulated"
+            ),
+            SimError::WorkLimit { work, limit } => write!(
+                f,
+                "this run would take {work}, above the limit of {} plant steps (raise it with --max-steps)",
+                fmt_num(*limit as f64)
             ),
         }
     }
@@ -105,6 +115,36 @@ pub struct Options {
     /// Take this many times the plant steps the step rule picks (0 or 1: as
     /// picked), for convergence studies.
     pub refine: usize,
+    /// Refuse a run whose [`Work`] exceeds this many plant steps (default
+    /// [`DEFAULT_MAX_STEPS`]).
+    pub max_steps: Option<u64>,
+}
+
+/// The default cap on a run's plant steps: 10⁸, two thousand times what
+/// the largest example needs (the screw, 5·10⁴; `run --max-steps 0` prints a
+/// run's count in its refusal).
+pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
+
+/// The default wall-clock limit of a `run` and of each `batch` case \[s\]:
+/// ten minutes, far above any example (the slowest takes under a second)
+/// and short enough that a run that cannot end is noticed.
+pub const DEFAULT_WALL_LIMIT: f64 = 600.0;
+
+/// The instant `secs` of wall clock after `start`; a limit too large for a
+/// `Duration` or an `Instant` (`1e308`, `inf`) is no limit at all.
+pub fn deadline_after(start: std::time::Instant, secs: f64) -> Option<std::time::Instant> {
+    std::time::Duration::try_from_secs_f64(secs.max(0.0))
+        .ok()
+        .and_then(|d| start.checked_add(d))
+}
+
+/// What a run of `task` under `opts` will cost, or why it cannot start.
+pub fn work(task: &CompiledTask, opts: &Options) -> Result<Work, SimError> {
+    let opts = Options {
+        max_steps: Some(u64::MAX),
+        ..opts.clone()
+    };
+    Runtime::new(task, &opts).map(|rt| rt.work())
 }
 
 /// Simulate a compiled task, keeping every sample in the trace.

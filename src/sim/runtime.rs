@@ -25,7 +25,7 @@ use super::plant::{self, Actuation, Plant};
 use super::sensor::Sensor;
 use super::signals::Signals;
 use super::trace::{CONTACT_POINTS, JOINT_SIGNALS, Sample, Trace};
-use super::{MIN_SUBSTEPS, Options, RUNAWAY_DEPTH, STEP_RATE, SimError};
+use super::{DEFAULT_MAX_STEPS, MIN_SUBSTEPS, Options, RUNAWAY_DEPTH, STEP_RATE, SimError, Work};
 use crate::model::artifact::{
     AxesRule, CompiledPhase, CompiledTask, JointQuantity, OriginRule, PhaseRef, PlantSpec, Tool,
 };
@@ -71,6 +71,8 @@ pub struct Runtime<'a> {
     torque_limit: f64,
     /// Plant steps per tick.
     substeps: usize,
+    /// What the run costs at its simulated-time limit.
+    work: Work,
     /// The environments with a coordinate (their signals).
     trace_joints: Vec<(usize, String)>,
     max_time: f64,
@@ -256,7 +258,6 @@ impl<'a> Runtime<'a> {
         let hold_up = -gravity * (own + payload);
         let mut mech = Mechanism::new(plant, tool_body, envs, gravity);
         let period = 1.0 / task.control.rate_hz;
-        let substeps = substeps_for(period, mech.rate()) * opts.refine.max(1);
         let held = Actuation::Wrench(Vector3::zeros(), Vector3::zeros());
         let held = match &mech.plant {
             Plant::Arm { .. } => Actuation::Joints(nalgebra::Vector2::zeros()),
@@ -274,6 +275,21 @@ impl<'a> Runtime<'a> {
                 .map(|p| p.timeout.as_ref().map_or(10.0, |t| t.after))
                 .sum::<f64>()
         });
+        let rate = mech.rate();
+        let work = Work {
+            rate,
+            step_rate: STEP_RATE,
+            period,
+            max_time,
+            ticks: (max_time / period).ceil().max(1.0),
+            substeps: substeps_for(period, rate) * opts.refine.max(1) as f64,
+        };
+        let limit = opts.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
+        if !work.within(limit) {
+            return Err(SimError::WorkLimit { work, limit });
+        }
+        // within the limit, so within a usize
+        let substeps = work.substeps as usize;
         Ok(Runtime {
             task,
             opts: opts.clone(),
@@ -294,6 +310,7 @@ impl<'a> Runtime<'a> {
             force_limit,
             torque_limit,
             substeps,
+            work,
             trace_joints: super::trace::joint_columns(task),
             max_time,
             t: 0.0,
@@ -440,7 +457,7 @@ impl<'a> Runtime<'a> {
             }
             _ => {}
         }
-        let held_on = self.advance(held, &rc, p);
+        let held_on = self.advance(held, &rc, p)?;
         self.sample.contact &= held_on;
         sink(&self.sample);
         // time is the tick count times the period, not a running sum: a
@@ -454,7 +471,16 @@ impl<'a> Runtime<'a> {
     /// bounded disturbance d of (7-35) (the phase's `disturbance`, held over
     /// the tick); true when contact held at every plant step (a bounce
     /// between two samples is a loss too).
-    fn advance(&mut self, held: Actuation, rc: &Matrix3<f64>, p: &CompiledPhase) -> bool {
+    ///
+    /// The wall-clock deadline is polled here too, every
+    /// [`DEADLINE_POLL`] plant steps: one tick of a stiff contact can take
+    /// millions of them.
+    fn advance(
+        &mut self,
+        held: Actuation,
+        rc: &Matrix3<f64>,
+        p: &CompiledPhase,
+    ) -> Result<bool, SimError> {
         let h = self.period / self.substeps as f64;
         self.mech.disturbance = self.disturbance.at(self.t, p.gains.params.disturbance, rc);
         self.mech.reactuate(&mut self.last, &self.held, &held);
@@ -463,16 +489,27 @@ impl<'a> Runtime<'a> {
             self.last = self.mech.evaluate(&held);
         }
         let mut touching = true;
-        for _ in 0..self.substeps {
+        for k in 0..self.substeps {
             let a = self.mech.step(&held, h, &self.last);
             touching &= a.touching;
             self.last = a;
+            if let Some(deadline) = self.opts.deadline
+                && k % DEADLINE_POLL == DEADLINE_POLL - 1
+                && std::time::Instant::now() >= deadline
+            {
+                return Err(SimError::Deadline { sim_time: self.t });
+            }
         }
         for ev in self.mech.take_events() {
             self.events.push((self.t, ev));
         }
         self.held = held;
-        touching
+        Ok(touching)
+    }
+
+    /// What the run costs at its simulated-time limit.
+    pub fn work(&self) -> Work {
+        self.work
     }
 
     /// The trace of the run (without samples: they went to the caller).
@@ -491,10 +528,14 @@ impl<'a> Runtime<'a> {
     }
 }
 
+/// Plant steps between two looks at the wall clock inside a tick.
+const DEADLINE_POLL: usize = 4096;
+
 /// Plant steps per control period for the stiffest rate the explicit
 /// integrator meets: ω·h ≤ [`STEP_RATE`], at least [`MIN_SUBSTEPS`].
-pub(crate) fn substeps_for(period: f64, rate: f64) -> usize {
-    ((period * rate / STEP_RATE).ceil() as usize).max(MIN_SUBSTEPS)
+/// A float: for an absurd rate it need not fit an integer ([`Work`] caps it).
+pub(crate) fn substeps_for(period: f64, rate: f64) -> f64 {
+    (period * rate / STEP_RATE).ceil().max(MIN_SUBSTEPS as f64)
 }
 
 /// The wrist's translational compliance in the tool's axes \[m/N\].

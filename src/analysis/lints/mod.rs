@@ -43,6 +43,7 @@ mod tf0804_peg_does_not_fit;
 mod tf0805_natural_against_geometry;
 mod tf0806_start_inside_part;
 mod tf0807_unguarded_approach;
+mod tf0901_work_limit;
 
 /// What a task rule reads: the resolved task.
 pub(super) struct Cx<'a> {
@@ -126,6 +127,15 @@ fn moving_row(p: &super::resolve::ResolvedPhase) -> crate::source::Span {
         .map_or(p.ast.name.span, |row| row.span)
 }
 
+/// What a run rule reads: the task and what its run would cost
+/// ([`crate::model::work::Work`], from the compiled artifact), with the cap
+/// `run` and `batch` apply by default.
+pub(crate) struct RunCx<'a> {
+    pub(crate) task: &'a crate::model::task::CheckedTask,
+    pub(crate) work: &'a crate::model::work::Work,
+    pub(crate) limit: u64,
+}
+
 /// What a bias rule reads: the bias QPs' findings.
 pub(crate) struct BiasCx<'a> {
     pub(crate) findings: &'a Findings,
@@ -157,11 +167,13 @@ fn reachable(cx: &Cx) -> Option<(BTreeSet<PhaseId>, bool)> {
     Some((seen, done))
 }
 
-/// A rule's check: over the resolved task, or over the bias QP's findings.
+/// A rule's check: over the resolved task, over the bias QP's findings, or
+/// over what the compiled task's run would cost.
 #[derive(Clone, Copy)]
 enum Check {
     Task(fn(&Cx, &mut Vec<Diagnostic>)),
     Bias(fn(&BiasCx, &mut Vec<Diagnostic>)),
+    Run(fn(&RunCx, &mut Vec<Diagnostic>)),
 }
 
 /// Every lint rule, in code order.
@@ -239,6 +251,7 @@ const REGISTRY: &[(Code, Check)] = &[
         rules::UNGUARDED_APPROACH,
         Check::Task(tf0807_unguarded_approach::check),
     ),
+    (rules::WORK_LIMIT, Check::Run(tf0901_work_limit::check)),
 ];
 
 /// Run every task rule.
@@ -257,6 +270,17 @@ pub(crate) fn bias(cx: &BiasCx) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for (_, check) in REGISTRY {
         if let Check::Bias(f) = check {
+            f(cx, &mut out);
+        }
+    }
+    out
+}
+
+/// Run every run rule.
+pub(crate) fn run(cx: &RunCx) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for (_, check) in REGISTRY {
+        if let Check::Run(f) = check {
             f(cx, &mut out);
         }
     }

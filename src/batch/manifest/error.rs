@@ -67,7 +67,10 @@ fn span_of(pos: Pos, file: &SourceFile) -> Span {
     let end = char_floor(text, start.saturating_add(len.max(1)));
     let end = if end <= start {
         // one whole character (or the end of the file)
-        text[start..].chars().next().map_or(start, |c| start + c.len_utf8())
+        text[start..]
+            .chars()
+            .next()
+            .map_or(start, |c| start + c.len_utf8())
     } else {
         end
     };

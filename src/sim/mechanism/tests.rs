@@ -380,7 +380,7 @@ fn the_crank_converges_at_second_order_and_is_within_half_a_percent_at_the_defau
         .max((k / m_handle).sqrt())
         .max(c / m_handle)
         .max(1000.0);
-    let h = 1e-3 / crate::sim::runtime::substeps_for(1e-3, rate) as f64;
+    let h = 1e-3 / crate::sim::runtime::substeps_for(1e-3, rate);
     let (theta, radial) = crank(h);
     assert!(
         (radial - radial_ref).abs() < 0.005 * radial_ref.abs(),
