@@ -291,3 +291,67 @@ fn a_batch_into_an_unwritable_directory_fails_before_any_case_runs() {
     assert!(err.contains("cannot write in /proc"), "{err}");
     assert!(o.stdout.is_empty(), "cases ran: {}", text(&o.stdout));
 }
+
+/// Compile a task to its JSON artifact, as `compile -o` writes it.
+fn artifact_of(task: &str) -> serde_json::Value {
+    let o = out(&["compile", task]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// Run an edited artifact: a clear refusal (exit 2, "not a runnable
+/// artifact" or a JSON error with its position), never a panic or a hang.
+fn refused(a: &serde_json::Value, says: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("a.json");
+    std::fs::write(&f, serde_json::to_vec(a).unwrap()).unwrap();
+    let o = tf()
+        .args(["run", p(&f)])
+        .timeout(std::time::Duration::from_secs(20))
+        .output()
+        .unwrap();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(says), "{err}");
+}
+
+/// Tampered artifacts: a signal index past the six axes (it indexed out of
+/// bounds), an expectation on a phase that does not exist, no phases, a zero
+/// rate, a number too large for a double.
+#[test]
+fn tampered_artifacts_are_refused_not_run() {
+    let base = artifact_of("tasks/peg_insertion.task");
+    let mut a = base.clone();
+    a["phases"][0]["transitions"][0]["when"]["signal"]["axis"] = 1_099_511_627_776u64.into();
+    refused(&a, "has a condition on a signal that does not exist");
+    let mut a = base.clone();
+    a["expectations"][1]["signal"]["first_axis"] = serde_json::json!(2);
+    a["expectations"][1]["signal"]["kind"] = serde_json::json!("norm");
+    refused(&a, "reads a signal or a phase that does not exist");
+    let mut a = base.clone();
+    a["expectations"][1]["during"] = serde_json::json!({ "phase": 99 });
+    refused(&a, "reads a signal or a phase that does not exist");
+    let mut a = base.clone();
+    a["phases"] = serde_json::json!([]);
+    refused(&a, "the task has no phases");
+    let mut a = base.clone();
+    a["control"]["rate_hz"] = serde_json::json!(0.0);
+    refused(&a, "is not positive");
+    // JSON has no infinity: a literal past the double range is a read error
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("a.json");
+    let s = serde_json::to_string(&base).unwrap().replacen(
+        "\"rate_hz\":1000.0",
+        "\"rate_hz\":1e999",
+        1,
+    );
+    assert!(s.contains("1e999"));
+    std::fs::write(&f, s).unwrap();
+    let o = out(&["run", p(&f)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("not a compiled artifact"),
+        "{}",
+        text(&o.stderr)
+    );
+}

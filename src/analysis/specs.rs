@@ -733,7 +733,47 @@ fn env_spec(ctx: &mut Ctx, kind: EnvKind, c: &Checked, name: &ast::Ident) -> Opt
                 );
                 return None;
             }
+            // the simulator walks the whole range: the curve and its
+            // derivative must be numbers everywhere on it (`exp(s / 1 um)`
+            // is not past the first millimetre)
+            if let Some((key, at)) = surface_not_finite(&spec) {
+                ctx.diags.push(
+                    Diagnostic::new(
+                        rules::OUT_OF_RANGE,
+                        c.params.span(key).unwrap_or(name.span),
+                        format!(
+                            "the curve of `{}` is not a finite number at s = {} mm",
+                            name.name,
+                            crate::model::text::fmt_num(at * 1e3)
+                        ),
+                    )
+                    .primary(format!("`{key}` or its derivative overflows there"))
+                    .help("keep the curve finite over its whole `range`, or shorten the range"),
+                );
+                return None;
+            }
             EnvSpec::Surface(spec)
+        }
+    })
+}
+
+/// Points of a surface's range sampled for finite values: both ends and
+/// 1,023 between.
+const SURFACE_SAMPLES: usize = 1024;
+
+/// The first coordinate (`curve_x` or `curve_y`) and arc length where the
+/// curve or its derivative is not a finite number, sampled over its range.
+fn surface_not_finite(spec: &SurfaceSpec) -> Option<(&'static str, f64)> {
+    let [s0, s1] = spec.range;
+    (0..=SURFACE_SAMPLES).find_map(|k| {
+        let s = s0 + (s1 - s0) * k as f64 / SURFACE_SAMPLES as f64;
+        let bad = |(v, dv): (f64, f64)| !(v.is_finite() && dv.is_finite());
+        if bad(spec.curve.x.eval(s)) {
+            Some(("curve_x", s))
+        } else if bad(spec.curve.y.eval(s)) {
+            Some(("curve_y", s))
+        } else {
+            None
         }
     })
 }

@@ -31,6 +31,7 @@ use crate::model::artifact::{
 };
 use crate::model::outcome::Ending;
 use crate::model::spec::Wrist;
+use crate::model::task::{Condition, Signal};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
 
@@ -137,6 +138,26 @@ fn invalid(what: impl Into<String>) -> SimError {
     SimError::Invalid(what.into())
 }
 
+/// A signal the sample has: an axis of the six, the norm of the first or
+/// the last three.
+fn signal_ok(s: &Signal) -> bool {
+    match s {
+        Signal::Axis { axis, .. } => *axis < 6,
+        Signal::Norm { first_axis, .. } => *first_axis == 0 || *first_axis == 3,
+        _ => true,
+    }
+}
+
+/// Every signal of a condition exists (the nesting is bounded by the JSON
+/// reader's recursion limit).
+fn condition_ok(c: &Condition) -> bool {
+    match c {
+        Condition::Compare { signal, .. } => signal_ok(signal),
+        Condition::And { all } => all.iter().all(condition_ok),
+        Condition::Or { any } => any.iter().all(condition_ok),
+    }
+}
+
 /// Check the references and numbers `step` relies on.
 fn validate(task: &CompiledTask) -> Result<(), SimError> {
     let rate = task.control.rate_hz;
@@ -169,6 +190,34 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
             return Err(invalid(format!(
                 "phase `{}` goes to a phase that does not exist",
                 p.name
+            )));
+        }
+    }
+    for p in &task.phases {
+        let conditions = p.transitions.iter().chain(&p.aborts).map(|t| &t.when);
+        if !conditions.into_iter().all(condition_ok) {
+            return Err(invalid(format!(
+                "phase `{}` has a condition on a signal that does not exist",
+                p.name
+            )));
+        }
+    }
+    for e in &task.expectations {
+        use crate::model::task::ExpectKind;
+        let ok = match &e.kind {
+            ExpectKind::Reach { phase, within } => {
+                phase_ok(phase) && within.is_none_or(|w| w.is_finite())
+            }
+            ExpectKind::NoContactLoss { during } => during.as_ref().is_none_or(phase_ok),
+            ExpectKind::NoDivergence => true,
+            ExpectKind::Stat { signal, during, .. } => {
+                signal_ok(signal) && during.as_ref().is_none_or(phase_ok)
+            }
+        };
+        if !ok {
+            return Err(invalid(format!(
+                "expectation `{}` reads a signal or a phase that does not exist",
+                e.text
             )));
         }
     }
