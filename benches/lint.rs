@@ -88,9 +88,48 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// A task of `n` chained force phases (about 250 bytes each).
+fn chain(n: usize) -> String {
+    let mut t = String::from(
+        "task many {\n  plant cartesian { mass 1 kg; inertia [0.01, 0.01, 0.01] kg*m^2; limits { force 100 N; torque 10 N*m } }\n  control { rate 1 kHz }\n  environment wall { position [0, 0, 0] mm; normal [0, 0, 1]; stiffness 1e4 N/m }\n  tool probe { start [0, 0, 0] mm }\n  frame f { origin probe.tip; z along wall.normal }\n",
+    );
+    for i in 0..n {
+        let next = if i + 1 < n {
+            format!("p{}", i + 1)
+        } else {
+            "done".into()
+        };
+        t.push_str(&format!(
+            "  phase p{i} {{\n    natural {{ vz = 0; fx = 0; fy = 0; tx = 0; ty = 0; tz = 0 }}\n    artificial {{ vx = 0; vy = 0; w = 0; fz = 10 N }}\n    gains {{ bandwidth 20 Hz; force_bandwidth 10 Hz }}\n    until t >= 1 ms -> {next}\n    timeout 2 s -> fail\n  }}\n"
+        ));
+    }
+    t.push_str("}\n");
+    t
+}
+
+/// Lint is linear in the number of phases (issue 14: 8,000 phases took 31 s,
+/// name lookups and the entry-speed rule compared phases pair by pair):
+/// per-phase time at 250 and 2,000 phases should agree.
+fn scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("scaling");
+    g.sample_size(10);
+    for n in [250usize, 2000] {
+        let text = chain(n);
+        g.throughput(criterion::Throughput::Elements(n as u64));
+        g.bench_function(format!("lint_{n}_phases"), |b| {
+            b.iter(|| {
+                driver::lint(&SourceFile::new("many.task", black_box(text.as_str())))
+                    .diagnostics
+                    .len()
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = bench
+    targets = bench, scaling
 }
 criterion_main!(benches);

@@ -158,9 +158,19 @@ fn condition(ctx: &mut Ctx, c: &Cond, path_end: Option<f64>) -> Option<Condition
 /// The phase names of a task, to resolve targets against.
 pub(super) struct Names<'a> {
     pub(super) phases: Vec<&'a str>,
+    /// Each name's first declaration (a duplicate is TF0703's).
+    index: std::collections::HashMap<&'a str, usize>,
 }
 
-impl Names<'_> {
+impl<'a> Names<'a> {
+    pub(super) fn new(phases: Vec<&'a str>) -> Names<'a> {
+        let mut index = std::collections::HashMap::new();
+        for (i, n) in phases.iter().enumerate() {
+            index.entry(*n).or_insert(i);
+        }
+        Names { phases, index }
+    }
+
     /// `done`, `fail` or a declared phase; None (after TF0401) when it is none of them.
     pub(super) fn resolve(&self, ctx: &mut Ctx, id: &ast::Ident) -> Option<PhaseRef> {
         match id.name.as_str() {
@@ -168,7 +178,7 @@ impl Names<'_> {
             "fail" => return Some(PhaseRef::Fail),
             _ => {}
         }
-        if let Some(i) = self.phases.iter().position(|n| *n == id.name) {
+        if let Some(&i) = self.index.get(id.name.as_str()) {
             return Some(PhaseRef::Phase(PhaseId(i)));
         }
         let help = did_you_mean(

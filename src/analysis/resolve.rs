@@ -279,9 +279,7 @@ pub(super) fn task<'a>(ctx: &mut Ctx, t: &'a ast::Task) -> Resolved<'a> {
             .help("add `phase NAME { natural ...; artificial ...; until ... -> done }`"),
         );
     }
-    let names = Names {
-        phases: t.phases.iter().map(|p| p.name.name.as_str()).collect(),
-    };
+    let names = Names::new(t.phases.iter().map(|p| p.name.name.as_str()).collect());
     let inertia_hat = plant.as_ref().map_or([1.0; 6], gains::inertia_estimate);
     let phases = t
         .phases

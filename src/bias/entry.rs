@@ -14,20 +14,27 @@ pub(super) fn entry_speeds(
     uppers: &[Vec<f64>],
 ) -> Vec<EntrySpeed> {
     let mut out = Vec::new();
+    // the phases with a transition into each phase, in declaration order
+    // (one pass, not a scan of every phase per phase)
+    let mut preds: Vec<Vec<usize>> = vec![Vec::new(); task.phases.len()];
+    for (a, pa) in task.phases.iter().enumerate() {
+        for t in &pa.transitions {
+            if let PhaseRef::Phase(PhaseId(b)) = t.target
+                && b != a
+                && b < preds.len()
+                && preds[b].last() != Some(&a)
+            {
+                preds[b].push(a);
+            }
+        }
+    }
     for (b, (pb, ib)) in task.phases.iter().zip(all).enumerate() {
         if uppers[b].len() != ib.unilateral.len() || ib.unilateral.is_empty() {
             continue;
         }
         let rb = frame_rotation(&task.frames[pb.frame.0]);
-        for (a, pa) in task.phases.iter().enumerate() {
-            if a == b
-                || !pa
-                    .transitions
-                    .iter()
-                    .any(|t| t.target == PhaseRef::Phase(PhaseId(b)))
-            {
-                continue;
-            }
+        for &a in &preds[b] {
+            let pa = &task.phases[a];
             let ia = &all[a];
             let ra = frame_rotation(&task.frames[pa.frame.0]);
             // twist of phase a's commands, in phase b's frame

@@ -141,6 +141,19 @@ pub(crate) struct BiasCx<'a> {
     pub(crate) findings: &'a Findings,
 }
 
+/// For each phase, the index of the first phase declared with its name (its
+/// own index unless the name is a duplicate, TF0703's): one pass over a
+/// map, so a task of thousands of phases is not compared pair by pair.
+fn first_declarations(cx: &Cx) -> Vec<usize> {
+    let mut first = std::collections::HashMap::new();
+    cx.task
+        .phases
+        .iter()
+        .enumerate()
+        .map(|(i, p)| *first.entry(p.ast.name.name.as_str()).or_insert(i))
+        .collect()
+}
+
 /// What the phase graph reaches from the first phase, following every
 /// transition, timeout and abort: `None` when the graph is incomplete (a
 /// target names no phase: TF0401 said so, and reachability would only echo it).

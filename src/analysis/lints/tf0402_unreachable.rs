@@ -1,7 +1,7 @@
 //! TF0402 unreachable-phase: execution starts in the first declared phase and
 //! follows transitions; a phase nothing leads to never runs.
 
-use super::{Cx, reachable};
+use super::{Cx, first_declarations, reachable};
 use crate::diagnostic::Diagnostic;
 use crate::model::task::PhaseId;
 use crate::rules;
@@ -10,15 +10,10 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let Some((seen, _)) = reachable(cx) else {
         return;
     };
+    // a duplicate name is one phase to the graph (TF0703 reports the name)
+    let first = first_declarations(cx);
     for (i, p) in cx.task.phases.iter().enumerate().skip(1) {
-        // a duplicate name is one phase to the graph (TF0703 reports the name)
-        let first = cx
-            .task
-            .phases
-            .iter()
-            .position(|q| q.ast.name.name == p.ast.name.name)
-            .unwrap_or(i);
-        if !seen.contains(&PhaseId(first)) {
+        if !seen.contains(&PhaseId(first[i])) {
             let name = &p.ast.name;
             out.push(
                 Diagnostic::new(

@@ -1,19 +1,18 @@
 //! TF0403 no-path-to-done: from the first phase, some sequence of transitions
 //! must reach `done`; otherwise every run ends in `fail` or stalls.
 
-use super::{Cx, reachable};
+use super::{Cx, first_declarations, reachable};
 use crate::diagnostic::Diagnostic;
 use crate::rules;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     // a phase declared twice (TF0703) is reached by its first declaration
     // only: the graph says nothing about the task the author meant
-    let names = &cx.task.phases;
-    if names.iter().enumerate().any(|(i, p)| {
-        names[..i]
-            .iter()
-            .any(|q| q.ast.name.name == p.ast.name.name)
-    }) {
+    if first_declarations(cx)
+        .iter()
+        .enumerate()
+        .any(|(i, first)| *first != i)
+    {
         return;
     }
     let Some((_, false)) = reachable(cx) else {
