@@ -355,3 +355,82 @@ fn tampered_artifacts_are_refused_not_run() {
         text(&o.stderr)
     );
 }
+
+/// A shard makes only its own cases, and they are the cases (and the plan)
+/// the whole expansion gives: every example manifest, a 3-parameter grid
+/// (last parameter fastest, as the README's "the product, in order" and the
+/// old eager product had it) and a random sweep, in 3 shards.
+#[test]
+fn shard_expansion_makes_only_its_cases_and_the_same_ones() {
+    use taskframe::batch::{self, Shard, manifest};
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        Path::new(ROOT).join("tasks/force_1dof.task"),
+        dir.path().join("f.task"),
+    )
+    .unwrap();
+    let grid = dir.path().join("grid.yaml");
+    std::fs::write(
+        &grid,
+        "seed: 3\ncases:\n  - task: f.task\n    sweep:\n      grid:\n        plant.mass: [1 kg, 2 kg]\n        environment.wall.stiffness: [5e3 N/m, 1e4 N/m, 2e4 N/m]\n        environment.wall.damping: [0 N*s/m, 1 N*s/m]\n    expect: any\n",
+    )
+    .unwrap();
+    let mut manifests: Vec<std::path::PathBuf> =
+        ["force_robustness.yaml", "peg_sweep.yaml", "suite.yaml"]
+            .iter()
+            .map(|m| Path::new(ROOT).join("tasks").join(m))
+            .collect();
+    manifests.push(grid.clone());
+    for path in manifests {
+        let m = manifest::load(&path).unwrap_or_else(|_| panic!("{}", path.display()));
+        let all = batch::expand(&m).unwrap();
+        let plan: Vec<String> = all.iter().map(|c| c.id.clone()).collect();
+        for k in 1..=3 {
+            let s: Shard = format!("{k}/3").parse().unwrap();
+            let (p, cases) = batch::expand_owned(&m, |i| s.owns(i)).unwrap();
+            assert_eq!(p, plan, "{}", path.display());
+            let want: Vec<&batch::Case> = all
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| s.owns(*i))
+                .map(|(_, c)| c)
+                .collect();
+            assert_eq!(cases.len(), want.len());
+            for (a, b) in cases.iter().zip(want) {
+                assert_eq!(
+                    (&a.id, a.seed, &a.task, &a.group),
+                    (&b.id, b.seed, &b.task, &b.group)
+                );
+                let pa: Vec<_> = a
+                    .params
+                    .iter()
+                    .map(|p| (&p.path, &p.value, p.swept))
+                    .collect();
+                let pb: Vec<_> = b
+                    .params
+                    .iter()
+                    .map(|p| (&p.path, &p.value, p.swept))
+                    .collect();
+                assert_eq!(pa, pb);
+            }
+        }
+    }
+    let m = manifest::load(&grid).unwrap();
+    let order: Vec<String> = batch::expand(&m)
+        .unwrap()
+        .iter()
+        .map(|c| {
+            c.params
+                .iter()
+                .map(|p| p.value.as_str())
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect();
+    assert_eq!(order.len(), 12);
+    assert_eq!(order[0], "1 kg 5e3 N/m 0 N*s/m");
+    assert_eq!(order[1], "1 kg 5e3 N/m 1 N*s/m");
+    assert_eq!(order[2], "1 kg 1e4 N/m 0 N*s/m");
+    assert_eq!(order[6], "2 kg 5e3 N/m 0 N*s/m");
+    assert_eq!(order[11], "2 kg 2e4 N/m 1 N*s/m");
+}

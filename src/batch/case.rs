@@ -144,10 +144,27 @@ pub fn shell_word(w: &str) -> String {
 
 /// The stable id of a case (16 hex digits of BLAKE3).
 pub fn case_id(text: &str, task: &str, overrides: &[(String, String)], seed: u64) -> String {
+    case_id_after(&id_prefix(text), task, overrides, seed)
+}
+
+/// The hash state of [`case_id`] after the task file's text: computed once
+/// per file and cloned for each of its cases.
+pub(crate) fn id_prefix(text: &str) -> blake3::Hasher {
     let mut h = blake3::Hasher::new();
     h.update(b"taskframe-case/1\0");
     h.update(text.as_bytes());
     h.update(b"\0");
+    h
+}
+
+/// [`case_id`] from the file's [`id_prefix`].
+pub(crate) fn case_id_after(
+    prefix: &blake3::Hasher,
+    task: &str,
+    overrides: &[(String, String)],
+    seed: u64,
+) -> String {
+    let mut h = prefix.clone();
     h.update(task.as_bytes());
     h.update(b"\0");
     for (p, v) in overrides {

@@ -4,7 +4,7 @@
 //! (master seed, entry index), rounded to six significant digits so that the
 //! value the task reads is the text the report shows.
 
-use super::case::{Case, CaseError, Param, case_id, overrides_of, run_seed};
+use super::case::{Case, CaseError, Param, case_id_after, id_prefix, overrides_of, run_seed};
 use super::manifest::{self, Dist, Manifest, Sweep, Value, number_text};
 use crate::model::outcome::ExitStatus;
 use rand::SeedableRng;
@@ -53,25 +53,29 @@ impl ExitStatus for ExpandError {
     }
 }
 
-/// The points of an entry's sweep: each a list of (path, value).
-fn points(m: &Manifest, e: &manifest::Entry) -> Vec<Vec<(String, Value)>> {
+/// The points of an entry's sweep, each a list of (path, value), made one
+/// at a time: a sweep of a million points is never held whole.
+fn points<'a>(
+    m: &Manifest,
+    e: &'a manifest::Entry,
+) -> Box<dyn Iterator<Item = Vec<(String, Value)>> + 'a> {
     match &e.sweep {
-        Sweep::None => vec![Vec::new()],
+        Sweep::None => Box::new(std::iter::once(Vec::new())),
         Sweep::Grid(params) => {
-            let mut out: Vec<Vec<(String, Value)>> = vec![Vec::new()];
-            for (path, vals) in params {
-                out = out
-                    .into_iter()
-                    .flat_map(|p| {
-                        vals.iter().map(move |v| {
-                            let mut q = p.clone();
-                            q.push((path.clone(), v.clone()));
-                            q
-                        })
-                    })
-                    .collect();
-            }
-            out
+            // the product in order, the last parameter varying fastest
+            let total: usize = params.iter().map(|(_, v)| v.len()).product();
+            Box::new((0..total).map(move |mut k| {
+                let mut digits = vec![0; params.len()];
+                for (d, (_, vals)) in digits.iter_mut().zip(params).rev() {
+                    *d = k % vals.len();
+                    k /= vals.len();
+                }
+                params
+                    .iter()
+                    .zip(digits)
+                    .map(|((path, vals), d)| (path.clone(), vals[d].clone()))
+                    .collect()
+            }))
         }
         Sweep::Random { samples, params } => {
             let mut h = blake3::Hasher::new();
@@ -79,36 +83,35 @@ fn points(m: &Manifest, e: &manifest::Entry) -> Vec<Vec<(String, Value)>> {
             h.update(&m.seed.to_le_bytes());
             h.update(&(e.index as u64).to_le_bytes());
             let mut rng = rand_chacha::ChaCha8Rng::from_seed(*h.finalize().as_bytes());
-            (0..*samples)
-                .map(|_| {
-                    params
-                        .iter()
-                        .map(|(path, d, unit)| {
-                            let x = match *d {
-                                Dist::Uniform { lo, hi } => rand_distr::Uniform::new(lo, hi)
-                                    .map_or(lo, |u| u.sample(&mut rng)),
-                                Dist::LogUniform { lo, hi } => {
-                                    let u = rand_distr::Uniform::new(lo.ln(), hi.ln())
-                                        .map_or(lo.ln(), |u| u.sample(&mut rng));
-                                    u.exp()
-                                }
-                                Dist::Normal { mean, sd } => rand_distr::Normal::new(mean, sd)
-                                    .map_or(mean, |n| n.sample(&mut rng)),
-                            };
-                            // six significant digits: readable, and exactly what the task reads
-                            let x: f64 = format!("{x:.6e}").parse().unwrap_or(x);
-                            (
-                                path.clone(),
-                                Value {
-                                    text: number_text(x, unit),
-                                    number: x,
-                                    unit: unit.clone(),
-                                },
-                            )
-                        })
-                        .collect()
-                })
-                .collect()
+            Box::new((0..*samples).map(move |_| {
+                params
+                    .iter()
+                    .map(|(path, d, unit)| {
+                        let x = match *d {
+                            Dist::Uniform { lo, hi } => {
+                                rand_distr::Uniform::new(lo, hi).map_or(lo, |u| u.sample(&mut rng))
+                            }
+                            Dist::LogUniform { lo, hi } => {
+                                let u = rand_distr::Uniform::new(lo.ln(), hi.ln())
+                                    .map_or(lo.ln(), |u| u.sample(&mut rng));
+                                u.exp()
+                            }
+                            Dist::Normal { mean, sd } => rand_distr::Normal::new(mean, sd)
+                                .map_or(mean, |n| n.sample(&mut rng)),
+                        };
+                        // six significant digits: readable, and exactly what the task reads
+                        let x: f64 = format!("{x:.6e}").parse().unwrap_or(x);
+                        (
+                            path.clone(),
+                            Value {
+                                text: number_text(x, unit),
+                                number: x,
+                                unit: unit.clone(),
+                            },
+                        )
+                    })
+                    .collect()
+            }))
         }
     }
 }
@@ -116,57 +119,69 @@ fn points(m: &Manifest, e: &manifest::Entry) -> Vec<Vec<(String, Value)>> {
 /// Expand a manifest into its cases, in a deterministic order. Two cases
 /// with the same id (the same task, overrides and seed twice) are an error.
 pub fn expand(m: &Manifest) -> Result<Vec<Case>, ExpandError> {
+    expand_owned(m, |_| true).map(|(_, cases)| cases)
+}
+
+/// Expand a manifest for one shard: the whole plan (every case's id, in
+/// order, which each shard's report carries so that shards merge), and the
+/// cases at the indices `owns` accepts, in order. Only those cases are made
+/// (their parameters, overrides and expectations); every other point costs
+/// its id, so a shard of a million-case plan holds the ids, not the cases.
+pub fn expand_owned(
+    m: &Manifest,
+    owns: impl Fn(usize) -> bool,
+) -> Result<(Vec<String>, Vec<Case>), ExpandError> {
+    let mut plan: Vec<String> = Vec::new();
     let mut cases = Vec::new();
-    let mut seen = std::collections::HashMap::new();
+    // ids are 16 hex digits: a u64 key is the id
+    let mut seen: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
     for e in &m.entries {
         let per_point: usize = e.targets.iter().map(|(_, names)| names.len()).sum();
         let planned = e.sweep.point_count();
-        if cases
-            .len()
-            .saturating_add(planned.saturating_mul(per_point))
-            > manifest::MAX_CASES
-        {
+        if plan.len().saturating_add(planned.saturating_mul(per_point)) > manifest::MAX_CASES {
             return Err(ExpandError::TooMany {
                 entry: e.index + 1,
                 entry_cases: planned.saturating_mul(per_point),
             });
         }
-        let pts = points(m, e);
         for (file, names) in &e.targets {
+            // the file's text is hashed once, not once per case
+            let prefix = id_prefix(&file.text);
             for name in names {
-                for pt in &pts {
-                    let mut params: Vec<Param> = e
+                for pt in points(m, e) {
+                    let ovs: Vec<(String, String)> = e
                         .set
                         .iter()
-                        .map(|(p, v)| Param {
-                            path: p.clone(),
-                            value: v.text.clone(),
-                            number: v.number,
-                            unit: v.unit.clone(),
-                            swept: false,
-                        })
+                        .map(|(p, v)| (p.clone(), v.text.clone()))
+                        .chain(pt.iter().map(|(p, v)| (p.clone(), v.text.clone())))
                         .collect();
-                    for (p, v) in pt {
-                        params.push(Param {
-                            path: p.clone(),
-                            value: v.text.clone(),
-                            number: v.number,
-                            unit: v.unit.clone(),
-                            swept: true,
-                        });
-                    }
-                    let ovs: Vec<(String, String)> = params
-                        .iter()
-                        .map(|p| (p.path.clone(), p.value.clone()))
-                        .collect();
-                    let id = case_id(&file.text, name, &ovs, e.seed);
-                    if let Some(prev) = seen.insert(id.clone(), e.index) {
+                    let id = case_id_after(&prefix, name, &ovs, e.seed);
+                    let key = u64::from_str_radix(&id, 16).unwrap_or_default();
+                    if let Some(prev) = seen.insert(key, e.index) {
                         return Err(ExpandError::Duplicate {
                             id,
                             task: name.clone(),
                             entries: (prev + 1, e.index + 1),
                         });
                     }
+                    let index = plan.len();
+                    plan.push(id.clone());
+                    if !owns(index) {
+                        continue;
+                    }
+                    let params: Vec<Param> = e
+                        .set
+                        .iter()
+                        .map(|(p, v)| (p, v, false))
+                        .chain(pt.iter().map(|(p, v)| (p, v, true)))
+                        .map(|(p, v, swept)| Param {
+                            path: p.clone(),
+                            value: v.text.clone(),
+                            number: v.number,
+                            unit: v.unit.clone(),
+                            swept,
+                        })
+                        .collect();
                     let group = e.label.clone().unwrap_or_else(|| {
                         if matches!(e.sweep, Sweep::None) {
                             name.clone()
@@ -190,5 +205,5 @@ pub fn expand(m: &Manifest) -> Result<Vec<Case>, ExpandError> {
             }
         }
     }
-    Ok(cases)
+    Ok((plan, cases))
 }

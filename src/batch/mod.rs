@@ -35,7 +35,7 @@ pub use execute::{
     CaseResult, PoolError, RunOptions, TraceError, compile_case, execute, meets, run_case,
     trace_svg,
 };
-pub use expand::{ExpandError, expand};
+pub use expand::{ExpandError, expand, expand_owned};
 pub use junit::{JunitError, junit};
 pub use manifest::Manifest;
 pub use merge::merge;

@@ -168,21 +168,15 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
     if let Some(s) = args.seed {
         m.seed = s;
     }
-    let all = match batch::expand(&m) {
-        Ok(c) => c,
-        Err(e) => return fail(&Usage(format!("{}: {e}", path.display()))),
-    };
     let shard = match shard(args) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let plan: Vec<String> = all.iter().map(|c| c.id.clone()).collect();
-    let cases: Vec<batch::Case> = all
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
-        .map(|(_, c)| c)
-        .collect();
+    // a shard makes only its own cases; the plan is every case's id
+    let (plan, cases) = match batch::expand_owned(&m, |i| shard.is_none_or(|s| s.owns(i))) {
+        Ok(c) => c,
+        Err(e) => return fail(&Usage(format!("{}: {e}", path.display()))),
+    };
     let jobs = if args.jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
