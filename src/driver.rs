@@ -209,6 +209,12 @@ pub fn prepare(
     }
     let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
     let (artifact, bias) = compile(chosen, &file);
+    if bias.iter().any(Diagnostic::is_structural) {
+        // a compiled value that is not finite: nothing to run
+        let mut diagnostics = a.diagnostics;
+        diagnostics.extend(bias);
+        return Err(PrepareError::Structural { diagnostics, file });
+    }
     let mut diagnostics = a.diagnostics;
     diagnostics.extend(bias);
     diagnostic::sort(&mut diagnostics);

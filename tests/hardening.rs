@@ -434,3 +434,31 @@ fn shard_expansion_makes_only_its_cases_and_the_same_ones() {
     assert_eq!(order[6], "2 kg 5e3 N/m 0 N*s/m");
     assert_eq!(order[11], "2 kg 2e4 N/m 1 N*s/m");
 }
+
+/// A value that overflows only once derived (the tool inertia of a 1e300 mm
+/// diameter, m(3r² + l²)/12) is a located TF0701: `compile` writes nothing
+/// (it wrote `null`s that `run` could not read) and `run` refuses the task.
+#[test]
+fn a_derived_value_that_overflows_is_a_located_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("wide.task");
+    let text_in = std::fs::read_to_string(Path::new(ROOT).join("tasks/surface_following.task"))
+        .unwrap()
+        .replace(
+            "diameter 4 mm; length 50 mm",
+            "diameter 1e300 mm; length 50 mm",
+        );
+    std::fs::write(&task, text_in).unwrap();
+    let o = out(&["lint", p(&task)]);
+    let said = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{said}");
+    assert!(said.contains("error[TF0701]"), "{said}");
+    assert!(said.contains("`tools[0].inertia[0]`"), "{said}");
+    assert!(said.contains("wide.task:23:3"), "{said}");
+    let art = dir.path().join("a.json");
+    let o = out(&["compile", p(&task), "-o", p(&art)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!art.exists());
+    let o = out(&["run", p(&task)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+}

@@ -380,9 +380,16 @@ fn within(w: &Within, ev: &mut Eval) -> Option<[f64; 2]> {
 }
 
 fn in_range(vals: &[f64], r: Range, span: Span, key: &str, ev: &mut Eval) -> bool {
+    let up_to;
     let bad = match r {
         Any => None,
         Positive => vals.iter().find(|v| **v <= 0.0).map(|_| "positive"),
+        PositiveUpTo(max, text) => {
+            up_to = format!("positive and at most {text}");
+            vals.iter()
+                .find(|v| **v <= 0.0 || **v > max)
+                .map(|_| up_to.as_str())
+        }
         NonNegative => vals.iter().find(|v| **v < 0.0).map(|_| "non-negative"),
         Direction => {
             (vals.iter().map(|v| v * v).sum::<f64>() < 1e-24).then_some("a non-zero direction")

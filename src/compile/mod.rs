@@ -43,8 +43,44 @@ pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, V
         phases,
         expectations: task.expectations.clone(),
     };
-    let diagnostics = lints::bias(&lints::BiasCx {
+    let mut diagnostics = lints::bias(&lints::BiasCx {
         findings: &tb.findings,
     });
+    if let Some(path) = crate::model::finite::first_non_finite(&artifact) {
+        diagnostics.push(not_finite(task, &path));
+    }
     (artifact, diagnostics)
+}
+
+/// A compiled value that overflowed (every declared value is finite, but a
+/// derived one is not: a tool inertia from a 1e300 mm diameter, gains from
+/// a 1e300 kg mass): TF0701 at the declaration its path starts in.
+fn not_finite(task: &CheckedTask, path: &str) -> Diagnostic {
+    let index = |section: &str| {
+        path.strip_prefix(section)?
+            .strip_prefix('[')?
+            .split(']')
+            .next()?
+            .parse::<usize>()
+            .ok()
+    };
+    let span = if let Some(i) = index("tools") {
+        task.tools.get(i).map(|t| t.span)
+    } else if let Some(i) = index("environments") {
+        task.environments.get(i).map(|e| e.span)
+    } else if let Some(i) = index("phases") {
+        task.phases.get(i).map(|p| p.span)
+    } else if path.starts_with("sensor") {
+        task.sensor.as_ref().map(|s| s.span)
+    } else {
+        None
+    }
+    .unwrap_or(task.plant.span);
+    Diagnostic::new(
+        crate::rules::OUT_OF_RANGE,
+        span,
+        format!("a value derived from this declaration is not a finite number (`{path}` of the compiled task)"),
+    )
+    .primary("a value here is too large or too small for what is computed from it")
+    .help("use magnitudes a robot cell has: the compiled task multiplies and squares them")
 }

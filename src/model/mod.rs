@@ -16,6 +16,7 @@ pub mod artifact;
 pub mod axis;
 pub mod bias;
 pub mod document;
+pub mod finite;
 pub mod formula;
 pub mod outcome;
 pub mod spec;

@@ -26,6 +26,10 @@ pub(super) enum Shape {
 pub(super) enum Range {
     Any,
     Positive,
+    /// Positive and at most this, in SI, with the bound as the user reads
+    /// it (`1 MHz`): beyond it a value is no longer physical for its role
+    /// and only multiplies the work of analysis and simulation.
+    PositiveUpTo(f64, &'static str),
     NonNegative,
     /// A unit direction is normalized; only zero is rejected.
     Direction,
@@ -293,7 +297,9 @@ pub(super) static LIMITS_URDF: &[Spec] = &[
 pub(super) static CONTROL: &[Spec] = &[p(
     "rate",
     Scalar(Dim::FREQUENCY),
-    Positive,
+    // robot controllers run at 125 Hz–40 kHz; TF0503/TF0509 step the sampled
+    // loop for 3 s of ticks, so a rate of 1e33 Hz never finished linting
+    PositiveUpTo(1e6, "1 MHz"),
     true,
     false,
     "control rate [Hz], typical 500 Hz–4 kHz",

@@ -1,0 +1,306 @@
+//! Where a serializable value holds a number that is not finite. JSON has
+//! no NaN or infinity (serde_json writes `null`, which the reader then
+//! refuses), so every artifact is checked before it is written or run: a
+//! derived value that overflowed (a tool inertia from a 1e300 mm diameter)
+//! is found at compile time with its path, not as an unreadable file.
+//!
+//! A serde [`Serializer`](serde::Serializer) that writes nothing: it walks
+//! the value and records the path of the first non-finite float.
+
+use serde::Serialize;
+use serde::ser;
+
+/// The path of the first non-finite number in `v`
+/// (`tools[0].inertia[2]`), or `None` when every number is finite.
+pub fn first_non_finite<T: Serialize + ?Sized>(v: &T) -> Option<String> {
+    let mut w = Walk::default();
+    let _ = v.serialize(&mut w);
+    w.found
+}
+
+#[derive(Default)]
+struct Walk {
+    path: Vec<String>,
+    found: Option<String>,
+}
+
+impl Walk {
+    fn float(&mut self, x: f64) -> Result<(), Stop> {
+        if x.is_finite() {
+            return Ok(());
+        }
+        let mut p = String::new();
+        for seg in &self.path {
+            if !seg.starts_with('[') && !p.is_empty() {
+                p.push('.');
+            }
+            p.push_str(seg);
+        }
+        self.found = Some(p);
+        Err(Stop)
+    }
+
+    fn within<T: Serialize + ?Sized>(&mut self, seg: String, v: &T) -> Result<(), Stop> {
+        self.path.push(seg);
+        let r = v.serialize(&mut *self);
+        self.path.pop();
+        r
+    }
+}
+
+/// The walk stops at the first non-finite number (or a value serde cannot
+/// describe, which the JSON writer would refuse too).
+#[derive(Debug)]
+struct Stop;
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("stop")
+    }
+}
+
+impl std::error::Error for Stop {}
+
+impl ser::Error for Stop {
+    fn custom<M: std::fmt::Display>(_: M) -> Stop {
+        Stop
+    }
+}
+
+/// A sequence, tuple or map being walked: its elements are indexed.
+struct Items<'a> {
+    w: &'a mut Walk,
+    i: usize,
+}
+
+impl Items<'_> {
+    fn item<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Stop> {
+        let seg = format!("[{}]", self.i);
+        self.i += 1;
+        self.w.within(seg, v)
+    }
+}
+
+macro_rules! ok {
+    ($($name:ident($t:ty)),*) => {
+        $(fn $name(self, _: $t) -> Result<(), Stop> { Ok(()) })*
+    };
+}
+
+impl<'a> ser::Serializer for &'a mut Walk {
+    type Ok = ();
+    type Error = Stop;
+    type SerializeSeq = Items<'a>;
+    type SerializeTuple = Items<'a>;
+    type SerializeTupleStruct = Items<'a>;
+    type SerializeTupleVariant = Items<'a>;
+    type SerializeMap = Items<'a>;
+    type SerializeStruct = Fields<'a>;
+    type SerializeStructVariant = Fields<'a>;
+
+    ok!(
+        serialize_bool(bool),
+        serialize_i8(i8),
+        serialize_i16(i16),
+        serialize_i32(i32),
+        serialize_i64(i64),
+        serialize_u8(u8),
+        serialize_u16(u16),
+        serialize_u32(u32),
+        serialize_u64(u64),
+        serialize_char(char),
+        serialize_str(&str),
+        serialize_bytes(&[u8])
+    );
+
+    fn serialize_f32(self, x: f32) -> Result<(), Stop> {
+        self.float(f64::from(x))
+    }
+    fn serialize_f64(self, x: f64) -> Result<(), Stop> {
+        self.float(x)
+    }
+    fn serialize_none(self) -> Result<(), Stop> {
+        Ok(())
+    }
+    fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> Result<(), Stop> {
+        v.serialize(self)
+    }
+    fn serialize_unit(self) -> Result<(), Stop> {
+        Ok(())
+    }
+    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Stop> {
+        Ok(())
+    }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Stop> {
+        Ok(())
+    }
+    fn serialize_newtype_struct<T: Serialize + ?Sized>(
+        self,
+        _: &'static str,
+        v: &T,
+    ) -> Result<(), Stop> {
+        v.serialize(self)
+    }
+    fn serialize_newtype_variant<T: Serialize + ?Sized>(
+        self,
+        _: &'static str,
+        _: u32,
+        variant: &'static str,
+        v: &T,
+    ) -> Result<(), Stop> {
+        self.within(variant.to_string(), v)
+    }
+    fn serialize_seq(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
+        Ok(Items { w: self, i: 0 })
+    }
+    fn serialize_tuple(self, _: usize) -> Result<Items<'a>, Stop> {
+        Ok(Items { w: self, i: 0 })
+    }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Items<'a>, Stop> {
+        Ok(Items { w: self, i: 0 })
+    }
+    fn serialize_tuple_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: usize,
+    ) -> Result<Items<'a>, Stop> {
+        Ok(Items { w: self, i: 0 })
+    }
+    fn serialize_map(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
+        Ok(Items { w: self, i: 0 })
+    }
+    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Fields<'a>, Stop> {
+        Ok(Fields { w: self })
+    }
+    fn serialize_struct_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: usize,
+    ) -> Result<Fields<'a>, Stop> {
+        Ok(Fields { w: self })
+    }
+}
+
+macro_rules! items {
+    ($($tr:ident :: $f:ident),*) => {
+        $(impl ser::$tr for Items<'_> {
+            type Ok = ();
+            type Error = Stop;
+            fn $f<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Stop> {
+                self.item(v)
+            }
+            fn end(self) -> Result<(), Stop> {
+                Ok(())
+            }
+        })*
+    };
+}
+
+items!(
+    SerializeSeq::serialize_element,
+    SerializeTuple::serialize_element,
+    SerializeTupleStruct::serialize_field,
+    SerializeTupleVariant::serialize_field
+);
+
+impl ser::SerializeMap for Items<'_> {
+    type Ok = ();
+    type Error = Stop;
+    fn serialize_key<T: Serialize + ?Sized>(&mut self, _: &T) -> Result<(), Stop> {
+        Ok(())
+    }
+    fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Stop> {
+        self.item(v)
+    }
+    fn end(self) -> Result<(), Stop> {
+        Ok(())
+    }
+}
+
+/// A struct being walked: its fields are named.
+struct Fields<'a> {
+    w: &'a mut Walk,
+}
+
+macro_rules! fields {
+    ($($tr:ident),*) => {
+        $(impl ser::$tr for Fields<'_> {
+            type Ok = ();
+            type Error = Stop;
+            fn serialize_field<T: Serialize + ?Sized>(
+                &mut self,
+                key: &'static str,
+                v: &T,
+            ) -> Result<(), Stop> {
+                self.w.within(key.to_string(), v)
+            }
+            fn end(self) -> Result<(), Stop> {
+                Ok(())
+            }
+        })*
+    };
+}
+
+fields!(SerializeStruct, SerializeStructVariant);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Tool {
+        name: String,
+        inertia: [f64; 3],
+        wrist: Option<Wrist>,
+    }
+
+    #[derive(Serialize)]
+    struct Wrist {
+        stiffness: Vec<f64>,
+    }
+
+    #[derive(Serialize)]
+    enum Setpoint {
+        Ramp { from: f64, to: f64 },
+    }
+
+    #[test]
+    fn finds_the_first_non_finite_number_by_its_path() {
+        let ok = Tool {
+            name: "peg".into(),
+            inertia: [1.0, 2.0, 3.0],
+            wrist: Some(Wrist {
+                stiffness: vec![1e300, -0.0],
+            }),
+        };
+        assert_eq!(first_non_finite(&ok), None);
+        let tools = vec![
+            ok,
+            Tool {
+                name: "bad".into(),
+                inertia: [1.0, f64::INFINITY, f64::NAN],
+                wrist: None,
+            },
+        ];
+        assert_eq!(first_non_finite(&tools).as_deref(), Some("[1].inertia[1]"));
+        let w = Tool {
+            name: "w".into(),
+            inertia: [0.0; 3],
+            wrist: Some(Wrist {
+                stiffness: vec![1.0, f64::NEG_INFINITY],
+            }),
+        };
+        assert_eq!(first_non_finite(&w).as_deref(), Some("wrist.stiffness[1]"));
+        let r = Setpoint::Ramp {
+            from: 0.0,
+            to: f64::NAN,
+        };
+        assert_eq!(first_non_finite(&r).as_deref(), Some("to"));
+        let m: std::collections::BTreeMap<&str, f64> = [("a", 1.0), ("b", f64::NAN)].into();
+        assert_eq!(first_non_finite(&m).as_deref(), Some("[1]"));
+    }
+}
