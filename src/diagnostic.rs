@@ -2,6 +2,7 @@
 //! labelled secondary spans and a `help` line. Rendering (rustc-style text or
 //! JSON) is separate, so the CLI is the only place that prints.
 
+use crate::model::text::escape_controls;
 use crate::rules::Code;
 pub use crate::rules::Severity;
 use crate::source::{SourceFile, Span};
@@ -74,12 +75,12 @@ impl Diagnostic {
         let lc = file.line_col(self.span.start);
         format!(
             "{}:{}:{}: {}[{}]: {}",
-            file.path,
+            escape_controls(&file.path),
             lc.line,
             lc.column,
             if self.is_error() { "error" } else { "warning" },
             self.code.0,
-            self.message
+            escape_controls(&self.message)
         )
     }
 }
@@ -115,7 +116,10 @@ pub(crate) fn render_view(file: &SourceFile, v: &View, color: bool) -> String {
         let start = s.start.min(end);
         start..end
     };
-    let mut title = level.primary_title(v.message);
+    // the source snippet's control characters are the renderer's to show
+    // (it draws them as symbols); every other text is escaped here
+    let path = escape_controls(&file.path);
+    let mut title = level.primary_title(escape_controls(v.message));
     if let Some(code) = v.code {
         title = title.id(code);
     }
@@ -123,24 +127,24 @@ pub(crate) fn render_view(file: &SourceFile, v: &View, color: bool) -> String {
         Some(span) => {
             let mut primary = AnnotationKind::Primary.span(clamp(span));
             if let Some(text) = v.primary {
-                primary = primary.label(text);
+                primary = primary.label(escape_controls(text));
             }
             let mut snippet = Snippet::source(file.text.as_str())
-                .path(file.path.as_str())
+                .path(path.as_ref())
                 .annotation(primary);
             for l in v.labels {
                 snippet = snippet.annotation(
                     AnnotationKind::Context
                         .span(clamp(l.span))
-                        .label(l.text.as_str()),
+                        .label(escape_controls(&l.text)),
                 );
             }
             title.element(snippet)
         }
-        None => title.element(Level::NOTE.message(format!("in {}", file.path))),
+        None => title.element(Level::NOTE.message(format!("in {path}"))),
     };
     if let Some(help) = v.help {
-        group = group.element(Level::HELP.message(help));
+        group = group.element(Level::HELP.message(escape_controls(help)));
     }
     let renderer = if color {
         Renderer::styled()

@@ -518,11 +518,14 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
 }
 
 /// The elements and attributes of the JUnit schema Jenkins, GitLab and
-/// GitHub's test reporters read (jenkins-junit.xsd), as far as a report uses them.
+/// GitHub's test reporters read (jenkins-junit.xsd), as far as a report uses
+/// them; plus `skipped` on `<testsuites>`, which quick-junit 0.8 (cargo
+/// nextest's writer) adds and those readers accept (testmo's JUnit format
+/// reference lists it).
 fn junit_allowed(element: &str) -> Option<(&'static [&'static str], &'static [&'static str])> {
     Some(match element {
         "testsuites" => (
-            &["name", "time", "tests", "failures", "disabled", "errors"],
+            &["name", "time", "tests", "failures", "disabled", "errors", "skipped"],
             &["testsuite"],
         ),
         "testsuite" => (

@@ -462,3 +462,58 @@ fn a_derived_value_that_overflows_is_a_located_error() {
     let o = out(&["run", p(&task)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
 }
+
+/// Control characters in user text (a file name, a task's `doc` string)
+/// never reach the terminal raw: they are printed escaped (`\u{1b}`).
+#[cfg(unix)]
+#[test]
+fn control_characters_in_user_text_are_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let evil = dir.path().join("e\u{1b}]0;pwned\u{7}x.task");
+    let text_in = std::fs::read_to_string(Path::new(ROOT).join("tasks/force_1dof.task"))
+        .unwrap()
+        .replace("doc \"Press", "doc \"\u{1b}[2J\u{1b}[31mPress");
+    std::fs::write(&evil, &text_in).unwrap();
+    let missing = dir.path().join("no\u{1b}[31m.task");
+    for args in [
+        vec!["lint", p(&evil), "--deny", "warnings"],
+        vec!["compile", p(&evil), "--explain"],
+        vec!["run", p(&evil)],
+        vec!["run", p(&missing)],
+        vec!["lint", p(&missing)],
+    ] {
+        let o = out(&args);
+        for (what, bytes) in [("stdout", &o.stdout), ("stderr", &o.stderr)] {
+            assert!(
+                !bytes.contains(&0x1b) && !bytes.contains(&0x07),
+                "{args:?} {what}: {}",
+                text(bytes)
+            );
+        }
+    }
+    // the names are still shown, escaped
+    let o = out(&["run", p(&missing)]);
+    assert!(
+        text(&o.stderr).contains("no\\u{1b}[31m.task"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+/// `--jobs` beyond what the machine can use is capped at 8 threads per core
+/// (and one per case): the cases are CPU-bound.
+#[test]
+fn jobs_are_capped_per_core() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let o = out(&["batch", "tasks/suite.yaml", "--jobs", "100000"]);
+    let s = text(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let cases = 26;
+    let want = cases.min(8 * cores).min(512);
+    let jobs = if want == 1 {
+        "1 job".to_string()
+    } else {
+        format!("{want} jobs")
+    };
+    assert!(s.contains(&format!("wall on {jobs})")), "{s}");
+}

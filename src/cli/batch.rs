@@ -6,6 +6,7 @@ use super::progress::Progress;
 use super::{Color, Usage, fail, write};
 use crate::batch::{self, BatchReport, html, manifest};
 use crate::model::outcome::ExitStatus;
+use crate::model::text::escape_controls;
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,7 +30,7 @@ pub(super) struct BatchArgs {
     /// tasks) run once each, expecting pass.
     #[arg(required = true, value_name = "MANIFEST|DIR")]
     path: Option<PathBuf>,
-    /// Worker threads (0: one per core; at most one per case and 512).
+    /// Worker threads (0: one per core; at most one per case, 8 per core and 512).
     #[arg(long, short, default_value_t = 0)]
     jobs: usize,
     #[command(flatten)]
@@ -98,8 +99,9 @@ fn write_reports(r: &BatchReport, out: &ReportArgs) -> Result<(), Box<dyn Failur
                     Ok(svg) => Some((rec.id.clone(), svg)),
                     Err(e) => {
                         eprintln!(
-                            "warning: no trace of case {} in the HTML report: {e}",
-                            rec.id
+                            "warning: no trace of case {} in the HTML report: {}",
+                            rec.id,
+                            escape_controls(&e)
                         );
                         None
                     }
@@ -119,7 +121,7 @@ impl<T: std::fmt::Display + ExitStatus> Failure for T {}
 fn batch_exit(r: &BatchReport, written: Result<(), Box<dyn Failure>>) -> ExitCode {
     match written {
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", escape_controls(&e.to_string()));
             ExitCode::from(e.exit_code())
         }
         Ok(()) if r.all_as_expected() => ExitCode::SUCCESS,
@@ -177,14 +179,15 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(&Usage(format!("{}: {e}", path.display()))),
     };
-    let jobs = if args.jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        args.jobs
-    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = if args.jobs == 0 { cores } else { args.jobs };
     // more threads than cases run nothing, and a pool of 100 000 threads
-    // stalls the machine: at most one per case and MAX_JOBS
-    let jobs = jobs.min(cases.len().max(1)).min(MAX_JOBS);
+    // stalls the machine: at most one per case, JOBS_PER_CORE per core and
+    // MAX_JOBS (the cases are CPU-bound: threads beyond the cores only share them)
+    let jobs = jobs
+        .min(cases.len().max(1))
+        .min(cores.saturating_mul(JOBS_PER_CORE))
+        .min(MAX_JOBS);
     let opts = batch::RunOptions {
         case_timeout: args.case_timeout,
         max_steps: args.max_steps,
@@ -219,7 +222,7 @@ fn load(path: &std::path::Path, color: bool) -> Result<manifest::Manifest, ExitC
         }
         eprintln!(
             "error: {} is not a valid batch manifest ({} error{}); nothing ran",
-            path.display(),
+            escape_controls(&path.display().to_string()),
             errors.len(),
             if errors.len() == 1 { "" } else { "s" }
         );
@@ -243,6 +246,9 @@ fn shard(args: &BatchArgs) -> Result<Option<batch::Shard>, ExitCode> {
 
 /// The most worker threads a batch starts, whatever `--jobs` asks.
 const MAX_JOBS: usize = 512;
+
+/// The most worker threads per core a batch starts.
+const JOBS_PER_CORE: usize = 8;
 
 /// Run the cases on `jobs` threads with a progress bar; the results and the
 /// wall time in seconds.

@@ -74,7 +74,8 @@ pub(super) fn compile(
             Err(e) => fail(&e),
         },
         None => {
-            print!("{text}");
+            // JSON and YAML escape their strings; the table is the user's text
+            print!("{}", crate::model::text::escape_controls(&text));
             ExitCode::SUCCESS
         }
     }

@@ -156,7 +156,12 @@ pub fn main() -> ExitCode {
 
 /// Print an error and give its exit status.
 fn fail(e: &(impl std::fmt::Display + ExitStatus)) -> ExitCode {
-    eprintln!("error: {e}");
+    // paths and names in the message are the user's: no control characters
+    // reach the terminal
+    eprintln!(
+        "error: {}",
+        crate::model::text::escape_controls(&e.to_string())
+    );
     ExitCode::from(e.exit_code())
 }
 

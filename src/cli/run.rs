@@ -7,6 +7,7 @@ use crate::diagnostic;
 use crate::driver::{self, Override, PrepareError};
 use crate::model::artifact::CompiledTask;
 use crate::model::outcome::ExitStatus;
+use crate::model::text::escape_controls;
 use crate::sim;
 use clap::Args;
 use std::io::Write;
@@ -176,7 +177,10 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
     let mut run = match run {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
+            eprintln!(
+                "error: {}",
+                escape_controls(&format!("{}: {e}", path.display()))
+            );
             return ExitCode::from(e.exit_code());
         }
     };
@@ -206,7 +210,7 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
             j["wall_time_s"] = serde_json::json!(wall_s);
             println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
         }
-        Format::Human => print!("{}", sim::verdict::table(v, wall_s)),
+        Format::Human => print!("{}", escape_controls(&sim::verdict::table(v, wall_s))),
     }
     ExitCode::from(v.outcome.exit_code())
 }
@@ -237,7 +241,11 @@ fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(&e),
     };
-    eprintln!("replaying case {}: {}", rec.id, rec.run_command);
+    eprintln!(
+        "replaying case {}: {}",
+        escape_controls(&rec.id),
+        escape_controls(&rec.run_command)
+    );
     match artifact(
         Path::new(&rec.file),
         Some(&rec.task),

@@ -46,7 +46,17 @@ pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, V
     let mut diagnostics = lints::bias(&lints::BiasCx {
         findings: &tb.findings,
     });
-    if let Some(path) = crate::model::finite::first_non_finite(&artifact) {
+    // an infeasible phase's bias report holds no solution (NaN values, and
+    // TF0504 says why); everything else must be a number
+    let infeasible: Vec<String> = artifact
+        .phases
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.bias.status != crate::model::bias::BiasStatus::Solved)
+        .map(|(i, _)| format!("[{i}]"))
+        .collect();
+    let skip = |path: &[String]| matches!(path, [phases, i, bias] if phases == "phases" && bias == "bias" && infeasible.contains(i));
+    if let Some(path) = crate::model::finite::first_non_finite_except(&artifact, &skip) {
         diagnostics.push(not_finite(task, &path));
     }
     (artifact, diagnostics)

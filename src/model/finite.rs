@@ -13,18 +13,31 @@ use serde::ser;
 /// The path of the first non-finite number in `v`
 /// (`tools[0].inertia[2]`), or `None` when every number is finite.
 pub fn first_non_finite<T: Serialize + ?Sized>(v: &T) -> Option<String> {
-    let mut w = Walk::default();
+    first_non_finite_except(v, &|_: &[String]| false)
+}
+
+/// [`first_non_finite`], not looking below the paths `skip` accepts (given
+/// the path's segments: `["phases", "[1]", "bias"]`).
+pub fn first_non_finite_except<T: Serialize + ?Sized>(
+    v: &T,
+    skip: &dyn Fn(&[String]) -> bool,
+) -> Option<String> {
+    let mut w = Walk {
+        path: Vec::new(),
+        found: None,
+        skip,
+    };
     let _ = v.serialize(&mut w);
     w.found
 }
 
-#[derive(Default)]
-struct Walk {
+struct Walk<'s> {
     path: Vec<String>,
     found: Option<String>,
+    skip: &'s dyn Fn(&[String]) -> bool,
 }
 
-impl Walk {
+impl Walk<'_> {
     fn float(&mut self, x: f64) -> Result<(), Stop> {
         if x.is_finite() {
             return Ok(());
@@ -42,7 +55,11 @@ impl Walk {
 
     fn within<T: Serialize + ?Sized>(&mut self, seg: String, v: &T) -> Result<(), Stop> {
         self.path.push(seg);
-        let r = v.serialize(&mut *self);
+        let r = if (self.skip)(&self.path) {
+            Ok(())
+        } else {
+            v.serialize(&mut *self)
+        };
         self.path.pop();
         r
     }
@@ -68,12 +85,12 @@ impl ser::Error for Stop {
 }
 
 /// A sequence, tuple or map being walked: its elements are indexed.
-struct Items<'a> {
-    w: &'a mut Walk,
+struct Items<'a, 's> {
+    w: &'a mut Walk<'s>,
     i: usize,
 }
 
-impl Items<'_> {
+impl Items<'_, '_> {
     fn item<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Stop> {
         let seg = format!("[{}]", self.i);
         self.i += 1;
@@ -87,16 +104,16 @@ macro_rules! ok {
     };
 }
 
-impl<'a> ser::Serializer for &'a mut Walk {
+impl<'a, 's> ser::Serializer for &'a mut Walk<'s> {
     type Ok = ();
     type Error = Stop;
-    type SerializeSeq = Items<'a>;
-    type SerializeTuple = Items<'a>;
-    type SerializeTupleStruct = Items<'a>;
-    type SerializeTupleVariant = Items<'a>;
-    type SerializeMap = Items<'a>;
-    type SerializeStruct = Fields<'a>;
-    type SerializeStructVariant = Fields<'a>;
+    type SerializeSeq = Items<'a, 's>;
+    type SerializeTuple = Items<'a, 's>;
+    type SerializeTupleStruct = Items<'a, 's>;
+    type SerializeTupleVariant = Items<'a, 's>;
+    type SerializeMap = Items<'a, 's>;
+    type SerializeStruct = Fields<'a, 's>;
+    type SerializeStructVariant = Fields<'a, 's>;
 
     ok!(
         serialize_bool(bool),
@@ -150,13 +167,13 @@ impl<'a> ser::Serializer for &'a mut Walk {
     ) -> Result<(), Stop> {
         self.within(variant.to_string(), v)
     }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
+    fn serialize_seq(self, _: Option<usize>) -> Result<Items<'a, 's>, Stop> {
         Ok(Items { w: self, i: 0 })
     }
-    fn serialize_tuple(self, _: usize) -> Result<Items<'a>, Stop> {
+    fn serialize_tuple(self, _: usize) -> Result<Items<'a, 's>, Stop> {
         Ok(Items { w: self, i: 0 })
     }
-    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Items<'a>, Stop> {
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Items<'a, 's>, Stop> {
         Ok(Items { w: self, i: 0 })
     }
     fn serialize_tuple_variant(
@@ -165,13 +182,13 @@ impl<'a> ser::Serializer for &'a mut Walk {
         _: u32,
         _: &'static str,
         _: usize,
-    ) -> Result<Items<'a>, Stop> {
+    ) -> Result<Items<'a, 's>, Stop> {
         Ok(Items { w: self, i: 0 })
     }
-    fn serialize_map(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
+    fn serialize_map(self, _: Option<usize>) -> Result<Items<'a, 's>, Stop> {
         Ok(Items { w: self, i: 0 })
     }
-    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Fields<'a>, Stop> {
+    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Fields<'a, 's>, Stop> {
         Ok(Fields { w: self })
     }
     fn serialize_struct_variant(
@@ -180,14 +197,14 @@ impl<'a> ser::Serializer for &'a mut Walk {
         _: u32,
         _: &'static str,
         _: usize,
-    ) -> Result<Fields<'a>, Stop> {
+    ) -> Result<Fields<'a, 's>, Stop> {
         Ok(Fields { w: self })
     }
 }
 
 macro_rules! items {
     ($($tr:ident :: $f:ident),*) => {
-        $(impl ser::$tr for Items<'_> {
+        $(impl ser::$tr for Items<'_, '_> {
             type Ok = ();
             type Error = Stop;
             fn $f<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Stop> {
@@ -207,7 +224,7 @@ items!(
     SerializeTupleVariant::serialize_field
 );
 
-impl ser::SerializeMap for Items<'_> {
+impl ser::SerializeMap for Items<'_, '_> {
     type Ok = ();
     type Error = Stop;
     fn serialize_key<T: Serialize + ?Sized>(&mut self, _: &T) -> Result<(), Stop> {
@@ -222,13 +239,13 @@ impl ser::SerializeMap for Items<'_> {
 }
 
 /// A struct being walked: its fields are named.
-struct Fields<'a> {
-    w: &'a mut Walk,
+struct Fields<'a, 's> {
+    w: &'a mut Walk<'s>,
 }
 
 macro_rules! fields {
     ($($tr:ident),*) => {
-        $(impl ser::$tr for Fields<'_> {
+        $(impl ser::$tr for Fields<'_, '_> {
             type Ok = ();
             type Error = Stop;
             fn serialize_field<T: Serialize + ?Sized>(
@@ -302,5 +319,8 @@ mod tests {
         assert_eq!(first_non_finite(&r).as_deref(), Some("to"));
         let m: std::collections::BTreeMap<&str, f64> = [("a", 1.0), ("b", f64::NAN)].into();
         assert_eq!(first_non_finite(&m).as_deref(), Some("[1]"));
+        // a skipped subtree is not looked into
+        let skip_wrist = |p: &[String]| p.last().is_some_and(|s| s == "wrist");
+        assert_eq!(first_non_finite_except(&w, &skip_wrist), None);
     }
 }

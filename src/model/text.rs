@@ -32,6 +32,24 @@ pub fn fmt_num(x: f64) -> String {
     }
 }
 
+/// `s` with its control characters escaped (`\u{1b}`), newlines and tabs
+/// kept: user text (a file name, a label, a string in a task) printed to a
+/// terminal cannot move the cursor, recolour it or retitle the window.
+pub fn escape_controls(s: &str) -> std::borrow::Cow<'_, str> {
+    if !s.chars().any(|c| c.is_control() && c != '\n' && c != '\t') {
+        return std::borrow::Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        if c.is_control() && c != '\n' && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
 /// Edit distance, for "did you mean" suggestions.
 pub fn levenshtein(a: &str, b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
