@@ -517,3 +517,44 @@ fn jobs_are_capped_per_core() {
     };
     assert!(s.contains(&format!("wall on {jobs})")), "{s}");
 }
+
+/// Inputs the fuzz targets found (`tests/fixtures/fuzz/<target>/`): each is
+/// refused or run, never a panic. `artifact/frame_axes_env_out_of_range`:
+/// a frame whose origin follows one part and whose axes follow a part that
+/// does not exist (only the origin's reference was checked; the axes'
+/// indexed out of bounds).
+#[test]
+fn inputs_the_fuzzers_found_are_answered() {
+    let root = Path::new(ROOT).join("tests/fixtures/fuzz");
+    let mut n = 0;
+    for (target, cmd, limit) in [
+        ("artifact", "run", "--timeout"),
+        ("parse_analyze", "lint", ""),
+        ("manifest", "batch", "--case-timeout"),
+    ] {
+        let Ok(dir) = std::fs::read_dir(root.join(target)) else {
+            continue;
+        };
+        for f in dir {
+            let f = f.unwrap().path();
+            let mut args = vec![cmd, p(&f)];
+            if !limit.is_empty() {
+                args.extend([limit, "10"]);
+            }
+            let o = tf()
+                .args(&args)
+                .timeout(std::time::Duration::from_secs(60))
+                .output()
+                .unwrap();
+            let code = o.status.code();
+            assert!(
+                matches!(code, Some(0..=2)),
+                "{cmd} {}: {code:?}\n{}",
+                f.display(),
+                text(&o.stderr)
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 1);
+}

@@ -232,18 +232,31 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
         }
     }
     for f in &task.frames {
-        let env = match (&f.origin_rule, &f.axes_rule) {
-            (OriginRule::Handle { environment } | OriginRule::Surface { environment }, _)
-            | (_, AxesRule::Revolute { environment, .. } | AxesRule::Surface { environment, .. }) => {
+        // the origin's and the axes' references, each checked (an origin on
+        // one part and axes on another are two references)
+        let origin_env = match &f.origin_rule {
+            OriginRule::Handle { environment } | OriginRule::Surface { environment } => {
                 Some(environment.0)
             }
             _ => None,
         };
-        let tool = match (&f.origin_rule, &f.axes_rule) {
-            (OriginRule::Tool { tool }, _) | (_, AxesRule::Tool { tool }) => Some(tool.0),
+        let axes_env = match &f.axes_rule {
+            AxesRule::Revolute { environment, .. } | AxesRule::Surface { environment, .. } => {
+                Some(environment.0)
+            }
             _ => None,
         };
-        if env.is_some_and(|e| e >= n_envs) || tool.is_some_and(|t| t >= n_tools) {
+        let origin_tool = match &f.origin_rule {
+            OriginRule::Tool { tool } => Some(tool.0),
+            _ => None,
+        };
+        let axes_tool = match &f.axes_rule {
+            AxesRule::Tool { tool } => Some(tool.0),
+            _ => None,
+        };
+        let env_bad = [origin_env, axes_env].into_iter().flatten().any(|e| e >= n_envs);
+        let tool_bad = [origin_tool, axes_tool].into_iter().flatten().any(|t| t >= n_tools);
+        if env_bad || tool_bad {
             return Err(invalid(format!(
                 "frame `{}` follows something the task does not declare",
                 f.name
