@@ -525,7 +525,9 @@ fn a_case_past_its_wall_clock_limit_is_recorded_and_the_batch_goes_on() {
 fn junit_allowed(element: &str) -> Option<(&'static [&'static str], &'static [&'static str])> {
     Some(match element {
         "testsuites" => (
-            &["name", "time", "tests", "failures", "disabled", "errors", "skipped"],
+            &[
+                "name", "time", "tests", "failures", "disabled", "errors", "skipped",
+            ],
             &["testsuite"],
         ),
         "testsuite" => (

@@ -254,8 +254,14 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
             AxesRule::Tool { tool } => Some(tool.0),
             _ => None,
         };
-        let env_bad = [origin_env, axes_env].into_iter().flatten().any(|e| e >= n_envs);
-        let tool_bad = [origin_tool, axes_tool].into_iter().flatten().any(|t| t >= n_tools);
+        let env_bad = [origin_env, axes_env]
+            .into_iter()
+            .flatten()
+            .any(|e| e >= n_envs);
+        let tool_bad = [origin_tool, axes_tool]
+            .into_iter()
+            .flatten()
+            .any(|t| t >= n_tools);
         if env_bad || tool_bad {
             return Err(invalid(format!(
                 "frame `{}` follows something the task does not declare",
