@@ -62,6 +62,9 @@ pub fn analyse(file: &SourceFile) -> Analysis {
 pub fn lint(file: &SourceFile) -> Analysis {
     let mut a = analysis::check(file);
     for t in &a.tasks {
+        // compiled, for the bias QPs' findings and the finite check of
+        // everything derived (TF0701), and asked of the simulator what its
+        // run would cost (TF0901)
         let (artifact, bias) = compile(t, file);
         a.diagnostics.extend(bias);
         // an artifact the simulator cannot start has its own diagnostics

@@ -31,7 +31,7 @@ use crate::model::artifact::{
 };
 use crate::model::outcome::Ending;
 use crate::model::spec::Wrist;
-use crate::model::task::{Condition, Signal};
+use crate::model::task::{Condition, Environment, Signal, Timeout, World};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
 
@@ -272,29 +272,108 @@ fn validate(task: &CompiledTask) -> Result<(), SimError> {
     Ok(())
 }
 
+/// What a run's mechanism is built from.
+struct Parts<'p> {
+    world: &'p World,
+    plant: &'p crate::model::spec::Plant,
+    tools: &'p [Tool],
+    environments: &'p [Environment],
+}
+
+/// The mechanism at the start and what the run needs of its making.
+struct Built {
+    q0: UnitQuaternion<f64>,
+    start: Vector3<f64>,
+    hold_up: Vector3<f64>,
+    mech: Mechanism,
+}
+
+/// Build the plant, the tool body behind a wrist and the parts at the start.
+fn build(parts: &Parts) -> Result<Built, SimError> {
+    let tool = parts
+        .tools
+        .first()
+        .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
+    let gravity = Vector3::from(parts.world.gravity);
+    let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+        tool.rotation_matrix(),
+    ));
+    let plant = initial_plant(parts.plant, tool, q0, gravity)?;
+    // the body that touches the parts: the tool body behind a wrist, else the plant
+    let touching = match &tool.wrist {
+        Some(_) => tool.mass,
+        None => plant.lightest_mass(),
+    };
+    let envs = parts
+        .environments
+        .iter()
+        .map(|e| Env::new(e, tool, touching, gravity))
+        .collect::<Result<Vec<_>, _>>()?;
+    let start = plant.p();
+    let flange = {
+        let b = plant.tip();
+        Flange {
+            p: b.p,
+            q: b.q,
+            v: b.v,
+            w: b.w,
+        }
+    };
+    let tool_body = ToolBody::new(tool, &flange);
+    // the robot holds up its own mass as its model has it, and the tool's
+    let payload = if tool_body.is_some() { tool.mass } else { 0.0 };
+    // an arm's own weight is in its ĝ(q)
+    let own = match plant {
+        Plant::Rigid { .. } => parts.plant.mass().estimate,
+        Plant::Arm { .. } | Plant::Serial(_) => 0.0,
+    };
+    let hold_up = -gravity * (own + payload);
+    let mech = Mechanism::new(plant, tool_body, envs, gravity);
+    Ok(Built {
+        q0,
+        start,
+        hold_up,
+        mech,
+    })
+}
+
+/// The simulated-time limit: `max_time`, else the phases' timeouts + 1 s
+/// (10 s for a phase without one).
+fn max_time_of<'t>(
+    max_time: Option<f64>,
+    timeouts: impl Iterator<Item = Option<&'t Timeout>>,
+) -> f64 {
+    max_time.unwrap_or_else(|| 1.0 + timeouts.map(|t| t.map_or(10.0, |t| t.after)).sum::<f64>())
+}
+
+/// What a run of `mech` at `rate_hz` to `max_time` costs.
+fn work_of(mech: &Mechanism, rate_hz: f64, max_time: f64, refine: usize) -> Work {
+    let period = 1.0 / rate_hz;
+    Work {
+        rate: mech.rate(),
+        step_rate: STEP_RATE,
+        period,
+        max_time,
+        ticks: (max_time / period).ceil().max(1.0),
+        substeps: substeps_for(period, mech.rate()) * refine.max(1) as f64,
+    }
+}
+
 impl<'a> Runtime<'a> {
     /// Validate the artifact and build every part of the run.
     pub fn new(task: &'a CompiledTask, opts: &Options) -> Result<Runtime<'a>, SimError> {
         validate(task)?;
-        let tool = task
-            .tools
-            .first()
-            .ok_or_else(|| SimError::Unsupported("the task declares no tool".into()))?;
-        let gravity = Vector3::from(task.world.gravity);
-        let q0 = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-            tool.rotation_matrix(),
-        ));
-        let plant = initial_plant(task, tool, q0, gravity)?;
-        // the body that touches the parts: the tool body behind a wrist, else the plant
-        let touching = match &tool.wrist {
-            Some(_) => tool.mass,
-            None => plant.lightest_mass(),
-        };
-        let envs = task
-            .environments
-            .iter()
-            .map(|e| Env::new(e, tool, touching, gravity))
-            .collect::<Result<Vec<_>, _>>()?;
+        let Built {
+            q0,
+            start,
+            hold_up,
+            mut mech,
+        } = build(&Parts {
+            world: &task.world,
+            plant: &task.plant,
+            tools: &task.tools,
+            environments: &task.environments,
+        })?;
         // every phase's controller builds: a phase entered later cannot fail
         for p in &task.phases {
             Controller::new(p)?;
@@ -305,26 +384,6 @@ impl<'a> Runtime<'a> {
             .iter()
             .map(|p| MovingFrame::new(task, p.frame))
             .collect();
-        let start = plant.p();
-        let flange = {
-            let b = plant.tip();
-            Flange {
-                p: b.p,
-                q: b.q,
-                v: b.v,
-                w: b.w,
-            }
-        };
-        let tool_body = ToolBody::new(tool, &flange);
-        // the robot holds up its own mass as its model has it, and the tool's
-        let payload = if tool_body.is_some() { tool.mass } else { 0.0 };
-        // an arm's own weight is in its ĝ(q)
-        let own = match plant {
-            Plant::Rigid { .. } => task.plant.mass().estimate,
-            Plant::Arm { .. } | Plant::Serial(_) => 0.0,
-        };
-        let hold_up = -gravity * (own + payload);
-        let mut mech = Mechanism::new(plant, tool_body, envs, gravity);
         let period = 1.0 / task.control.rate_hz;
         let held = Actuation::Wrench(Vector3::zeros(), Vector3::zeros());
         let held = match &mech.plant {
@@ -336,22 +395,11 @@ impl<'a> Runtime<'a> {
         let (force_limit, torque_limit) = (task.plant.limits.force(), task.plant.limits.torque());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
         let disturbance = Disturbance::new(&mut rng);
-        let max_time = opts.max_time.unwrap_or_else(|| {
-            1.0 + task
-                .phases
-                .iter()
-                .map(|p| p.timeout.as_ref().map_or(10.0, |t| t.after))
-                .sum::<f64>()
-        });
-        let rate = mech.rate();
-        let work = Work {
-            rate,
-            step_rate: STEP_RATE,
-            period,
-            max_time,
-            ticks: (max_time / period).ceil().max(1.0),
-            substeps: substeps_for(period, rate) * opts.refine.max(1) as f64,
-        };
+        let max_time = max_time_of(
+            opts.max_time,
+            task.phases.iter().map(|p| p.timeout.as_ref()),
+        );
+        let work = work_of(&mech, task.control.rate_hz, max_time, opts.refine);
         let limit = opts.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
         if !work.within(limit) {
             return Err(SimError::WorkLimit { work, limit });
@@ -666,12 +714,12 @@ fn model(task: &CompiledTask) -> Model {
 /// The plant at the start: the rigid body at the tool's start pose, or the arm
 /// at its start angles (whose tip must be where the tool starts).
 fn initial_plant(
-    task: &CompiledTask,
+    plant: &crate::model::spec::Plant,
     tool: &Tool,
     q0: UnitQuaternion<f64>,
     gravity: Vector3<f64>,
 ) -> Result<Plant, SimError> {
-    match &task.plant.spec {
+    match &plant.spec {
         PlantSpec::Cartesian(c) => Ok(Plant::Rigid {
             body: plant::Body::at_rest(Vector3::from(tool.start), q0),
             inertial: plant::Inertial {
