@@ -558,3 +558,28 @@ fn inputs_the_fuzzers_found_are_answered() {
     }
     assert!(n >= 1);
 }
+
+/// A random sweep that draws one point twice (5,000 samples of a 1 N/m
+/// range: its values are rounded to the digits the report shows) says so,
+/// instead of "manifest entries 1 and 1 both make case …".
+#[test]
+fn a_random_sweep_that_repeats_a_point_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        Path::new(ROOT).join("tasks/force_1dof.task"),
+        dir.path().join("f.task"),
+    )
+    .unwrap();
+    let m = dir.path().join("m.yaml");
+    std::fs::write(
+        &m,
+        "seed: 1\ncases:\n  - task: f.task\n    sweep:\n      random:\n        samples: 5000\n        params:\n          environment.wall.stiffness: { uniform: [10000 N/m, 10001 N/m] }\n    expect: any\n",
+    )
+    .unwrap();
+    let o = out(&["batch", p(&m)]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("manifest entry 1 makes case"), "{err}");
+    assert!(err.contains("drew the same point again"), "{err}");
+    assert!(o.stdout.is_empty());
+}

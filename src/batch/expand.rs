@@ -35,6 +35,13 @@ impl std::fmt::Display for ExpandError {
                 "the batch expands to more than {} cases (entry {entry} alone makes {entry_cases})",
                 manifest::MAX_CASES
             ),
+            // one random sweep drawing a point twice: its values are rounded
+            // to six significant digits, so a dense sweep of a narrow range repeats
+            ExpandError::Duplicate { id, task, entries } if entries.0 == entries.1 => write!(
+                f,
+                "manifest entry {} makes case {id} (task `{task}` with the same overrides and seed) twice: a random sweep drew the same point again (its values are rounded to the digits the report shows); draw fewer samples or widen a range",
+                entries.0
+            ),
             ExpandError::Duplicate { id, task, entries } => write!(
                 f,
                 "manifest entries {} and {} both make case {id} (task `{task}` with the same overrides and seed); give one a different `seed`",
