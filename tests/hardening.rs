@@ -583,3 +583,22 @@ fn a_random_sweep_that_repeats_a_point_says_so() {
     assert!(err.contains("drew the same point again"), "{err}");
     assert!(o.stdout.is_empty());
 }
+
+/// A force limit below the commanded force (`plant.limits.force=0.5 N` on a
+/// 10 N press) is TF0504 for lint and a failing run, not a panic in the
+/// simulator's saturation (`clamp` with min > max panicked).
+#[test]
+fn a_force_limit_below_the_command_fails_the_run_without_a_panic() {
+    let o = out(&["lint", "tasks/force_1dof.task"]);
+    assert_eq!(o.status.code(), Some(0));
+    let o = out(&[
+        "run",
+        "tasks/force_1dof.task",
+        "--set",
+        "plant.limits.force=0.5 N",
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("error[TF0504]"), "{err}");
+    assert!(text(&o.stdout).contains("FAIL"), "{}", text(&o.stdout));
+}
