@@ -602,3 +602,48 @@ fn a_force_limit_below_the_command_fails_the_run_without_a_panic() {
     assert!(err.contains("error[TF0504]"), "{err}");
     assert!(text(&o.stdout).contains("FAIL"), "{}", text(&o.stdout));
 }
+
+/// The simulated-time limit can be raised or lowered (`--max-time`): a run
+/// stops there, a batch records it, and replay runs the case under it.
+#[test]
+fn the_simulated_time_limit_is_the_users_to_set_and_replay_keeps_it() {
+    // force_1dof's press ends by `until t >= 1 s`: at 0.5 s it has not
+    let o = out(&[
+        "run",
+        "tasks/force_1dof.task",
+        "--max-time",
+        "0.5",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["ending"]["kind"], "time_limit", "{v}");
+    assert_eq!(v["sim_time_s"], 0.5);
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("r.json");
+    let o = out(&[
+        "batch",
+        "tasks/force_1dof.task",
+        "--max-time",
+        "0.5",
+        "--json",
+        p(&json),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(r["max_time_s"], 0.5);
+    let id = r["cases"][0]["id"].as_str().unwrap().to_string();
+    let o = out(&["run", "--replay", p(&json), &id, "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["ending"]["kind"], "time_limit", "{v}");
+    assert_eq!(v["sim_time_s"], 0.5);
+    // replay takes the limit from the report, not the command line
+    let o = out(&["run", "--replay", p(&json), &id, "--max-time", "2"]);
+    assert_eq!(o.status.code(), Some(2));
+    for bad in ["0", "-1", "inf", "NaN"] {
+        let o = out(&["run", "tasks/force_1dof.task", "--max-time", bad]);
+        assert_eq!(o.status.code(), Some(2), "--max-time {bad}");
+    }
+}

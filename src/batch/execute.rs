@@ -86,6 +86,8 @@ pub struct RunOptions {
     pub case_timeout: f64,
     /// The cap on a case's plant steps (default [`sim::DEFAULT_MAX_STEPS`]).
     pub max_steps: u64,
+    /// The simulated-time limit \[s\] (default: each task's, its timeouts + 1 s).
+    pub max_time: Option<f64>,
 }
 
 impl Default for RunOptions {
@@ -93,6 +95,7 @@ impl Default for RunOptions {
         RunOptions {
             case_timeout: sim::DEFAULT_WALL_LIMIT,
             max_steps: sim::DEFAULT_MAX_STEPS,
+            max_time: None,
         }
     }
 }
@@ -114,7 +117,7 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
     };
     let sim_opts = sim::Options {
         seed: case.seed,
-        max_time: None,
+        max_time: opts.max_time,
         deadline: sim::deadline_after(wall, opts.case_timeout),
         refine: 1,
         max_steps: Some(opts.max_steps),
@@ -224,11 +227,13 @@ impl std::fmt::Display for TraceError {
 
 /// Run a case again and plot its force and position per axis (SVG, at
 /// most 4,096 samples kept, see [`crate::sim::Decimator`]).
-pub fn trace_svg(case: &Case) -> Result<String, TraceError> {
+/// `max_time` is the batch's `--max-time` (the report's `max_time_s`).
+pub fn trace_svg(case: &Case, max_time: Option<f64>) -> Result<String, TraceError> {
     let artifact = compile_case(case).map_err(TraceError::Prepare)?;
     let mut kept = sim::Decimator::new(4096);
     let opts = sim::Options {
         seed: case.seed,
+        max_time,
         ..sim::Options::default()
     };
     let mut run =

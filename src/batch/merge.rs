@@ -15,9 +15,10 @@ pub fn merge(shards: &[(String, BatchReport)]) -> Result<BatchReport, ReportErro
         if s.plan != first.plan
             || s.master_seed != first.master_seed
             || s.manifest != first.manifest
+            || s.max_time_s != first.max_time_s
         {
             return Err(ReportError::Merge(format!(
-                "{p} comes from a different batch than {first_path} (manifest, seed or case list differ)"
+                "{p} comes from a different batch than {first_path} (manifest, seed, case list or --max-time differ)"
             )));
         }
     }
@@ -83,11 +84,13 @@ pub fn merge(shards: &[(String, BatchReport)]) -> Result<BatchReport, ReportErro
         .iter()
         .filter_map(|id| by_id.get(id.as_str()).map(|(_, c)| (*c).clone()))
         .collect();
-    Ok(BatchReport::new(
+    let mut merged = BatchReport::new(
         &first.manifest,
         first.master_seed,
         first.plan.clone(),
         None,
         cases,
-    ))
+    );
+    merged.max_time_s = first.max_time_s;
+    Ok(merged)
 }

@@ -185,6 +185,11 @@ pub struct BatchReport {
     pub plan: Vec<String>,
     /// The slice this report holds (`null`: the whole batch).
     pub shard: Option<Shard>,
+    /// The simulated-time limit every case ran under \[s\] (`batch
+    /// --max-time`; absent: each task's own, its timeouts + 1 s). Replay and
+    /// the HTML report's traces run under it too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_time_s: Option<f64>,
     pub cases: Vec<CaseRecord>,
 }
 
@@ -202,6 +207,7 @@ impl BatchReport {
             master_seed,
             plan,
             shard,
+            max_time_s: None,
             cases,
         }
     }

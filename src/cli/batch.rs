@@ -46,6 +46,10 @@ pub(super) struct BatchArgs {
     /// `inf` for no limit).
     #[arg(long, value_name = "SECONDS", default_value_t = crate::sim::DEFAULT_WALL_LIMIT)]
     case_timeout: f64,
+    /// Stop each case after this much simulated time (default: its timeouts + 1 s; recorded
+    /// in the report, so replay uses it).
+    #[arg(long, value_name = "SECONDS")]
+    max_time: Option<f64>,
     /// Refuse a case whose run would take more plant steps than this (recorded as `error`).
     #[arg(long, value_name = "N", default_value_t = crate::sim::DEFAULT_MAX_STEPS, value_parser = super::steps)]
     max_steps: u64,
@@ -94,7 +98,7 @@ fn write_reports(r: &BatchReport, out: &ReportArgs) -> Result<(), Box<dyn Failur
             .filter_map(|rec| {
                 let svg = batch::Case::from_record(rec)
                     .map_err(|e| e.to_string())
-                    .and_then(|c| batch::trace_svg(&c).map_err(|e| e.to_string()));
+                    .and_then(|c| batch::trace_svg(&c, r.max_time_s).map_err(|e| e.to_string()));
                 match svg {
                     Ok(svg) => Some((rec.id.clone(), svg)),
                     Err(e) => {
@@ -188,9 +192,15 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         .min(cases.len().max(1))
         .min(cores.saturating_mul(JOBS_PER_CORE))
         .min(MAX_JOBS);
+    if args.max_time.is_some_and(|t| !t.is_finite() || t <= 0.0) {
+        return fail(&Usage(
+            "--max-time takes a positive, finite number of seconds".into(),
+        ));
+    }
     let opts = batch::RunOptions {
         case_timeout: args.case_timeout,
         max_steps: args.max_steps,
+        max_time: args.max_time,
     };
     let (results, wall_s) = run_cases(&cases, jobs, opts);
     let results = match results {
@@ -202,7 +212,8 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         .zip(results)
         .map(|(c, r)| batch::CaseRecord::new(c, r))
         .collect();
-    let report = batch::BatchReport::new(&m.path, m.seed, plan, shard, records);
+    let mut report = batch::BatchReport::new(&m.path, m.seed, plan, shard, records);
+    report.max_time_s = args.max_time;
     let json_path = args.out.json.as_ref().map(|p| p.display().to_string());
     print!(
         "{}",

@@ -40,6 +40,9 @@ pub(super) struct RunArgs {
     /// Give up after this many seconds of wall clock (`inf` for no limit).
     #[arg(long, value_name = "SECONDS", default_value_t = sim::DEFAULT_WALL_LIMIT)]
     timeout: f64,
+    /// Stop after this much simulated time (default: the phases' timeouts + 1 s).
+    #[arg(long, value_name = "SECONDS")]
+    max_time: Option<f64>,
     /// Refuse a run that would take more plant steps than this.
     #[arg(long, value_name = "N", default_value_t = sim::DEFAULT_MAX_STEPS, value_parser = super::steps)]
     max_steps: u64,
@@ -57,6 +60,8 @@ struct Outputs {
     /// Wall-clock limit \[s\].
     timeout: f64,
     max_steps: u64,
+    /// Simulated-time limit \[s\] (None: the task's).
+    max_time: Option<f64>,
 }
 
 pub(super) fn run(a: RunArgs) -> ExitCode {
@@ -64,6 +69,11 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
     if a.timeout.is_nan() || a.timeout <= 0.0 {
         return fail(&Usage(
             "--timeout takes a positive number of seconds (`inf` for no limit)".into(),
+        ));
+    }
+    if a.max_time.is_some_and(|t| !t.is_finite() || t <= 0.0) {
+        return fail(&Usage(
+            "--max-time takes a positive, finite number of seconds".into(),
         ));
     }
     let outputs: Vec<(&str, &Path)> = [("--trace", &a.trace), ("--plot", &a.plot)]
@@ -79,11 +89,16 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
         format: a.format,
         timeout: a.timeout,
         max_steps: a.max_steps,
+        max_time: a.max_time,
     };
     match a.replay {
-        Some(_) if a.seed.is_some() || a.task.is_some() || !a.set.is_empty() => fail(&Usage(
-            "--replay takes the case's seed, task and overrides from the report: drop --seed, --task and --set".into(),
-        )),
+        Some(_)
+            if a.seed.is_some() || a.task.is_some() || !a.set.is_empty() || a.max_time.is_some() =>
+        {
+            fail(&Usage(
+                "--replay takes the case's seed, task, overrides and --max-time from the report: drop --seed, --task, --set and --max-time".into(),
+            ))
+        }
         Some(report) => replay(&report, &a.file.to_string_lossy(), &out, color),
         None => match artifact(&a.file, a.task.as_deref(), &a.set, color) {
             Ok(artifact) => simulate(&a.file, &artifact, a.seed.unwrap_or(0), &out),
@@ -161,6 +176,7 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
         seed,
         deadline: sim::deadline_after(wall, out.timeout),
         max_steps: Some(out.max_steps),
+        max_time: out.max_time,
         ..sim::Options::default()
     };
     let run = driver::simulate(artifact, &opts, &mut |s| {
@@ -237,6 +253,15 @@ fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
             rec.seed
         )));
     }
+    // the batch's simulated-time limit, as the case ran
+    let out = &Outputs {
+        max_time: r.max_time_s,
+        trace: out.trace.clone(),
+        plot: out.plot.clone(),
+        format: out.format,
+        timeout: out.timeout,
+        max_steps: out.max_steps,
+    };
     let case = match crate::batch::Case::from_record(rec) {
         Ok(c) => c,
         Err(e) => return fail(&e),
