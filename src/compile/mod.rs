@@ -48,14 +48,15 @@ pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, V
     });
     // an infeasible phase's bias report holds no solution (NaN values, and
     // TF0504 says why); everything else must be a number
-    let infeasible: Vec<String> = artifact
+    use crate::model::finite::Seg;
+    let infeasible: Vec<usize> = artifact
         .phases
         .iter()
         .enumerate()
         .filter(|(_, p)| p.bias.status != crate::model::bias::BiasStatus::Solved)
-        .map(|(i, _)| format!("[{i}]"))
+        .map(|(i, _)| i)
         .collect();
-    let skip = |path: &[String]| matches!(path, [phases, i, bias] if phases == "phases" && bias == "bias" && infeasible.contains(i));
+    let skip = |path: &[Seg]| matches!(path, [Seg::Key("phases"), Seg::Index(i), Seg::Key("bias")] if infeasible.contains(i));
     if let Some(path) = crate::model::finite::first_non_finite_except(&artifact, &skip) {
         diagnostics.push(not_finite(task, &path));
     }

@@ -13,14 +13,23 @@ use serde::ser;
 /// The path of the first non-finite number in `v`
 /// (`tools[0].inertia[2]`), or `None` when every number is finite.
 pub fn first_non_finite<T: Serialize + ?Sized>(v: &T) -> Option<String> {
-    first_non_finite_except(v, &|_: &[String]| false)
+    first_non_finite_except(v, &|_: &[Seg]| false)
+}
+
+/// One step of a path: a struct field or variant, or an element's index.
+/// Nothing is formatted until a number is found (the walk visits every
+/// number of an artifact on every compile).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Seg {
+    Key(&'static str),
+    Index(usize),
 }
 
 /// [`first_non_finite`], not looking below the paths `skip` accepts (given
-/// the path's segments: `["phases", "[1]", "bias"]`).
+/// the path's segments: `[Key("phases"), Index(1), Key("bias")]`).
 pub fn first_non_finite_except<T: Serialize + ?Sized>(
     v: &T,
-    skip: &dyn Fn(&[String]) -> bool,
+    skip: &dyn Fn(&[Seg]) -> bool,
 ) -> Option<String> {
     let mut w = Walk {
         path: Vec::new(),
@@ -32,9 +41,9 @@ pub fn first_non_finite_except<T: Serialize + ?Sized>(
 }
 
 struct Walk<'s> {
-    path: Vec<String>,
+    path: Vec<Seg>,
     found: Option<String>,
-    skip: &'s dyn Fn(&[String]) -> bool,
+    skip: &'s dyn Fn(&[Seg]) -> bool,
 }
 
 impl Walk<'_> {
@@ -44,16 +53,21 @@ impl Walk<'_> {
         }
         let mut p = String::new();
         for seg in &self.path {
-            if !seg.starts_with('[') && !p.is_empty() {
-                p.push('.');
+            match seg {
+                Seg::Key(k) => {
+                    if !p.is_empty() {
+                        p.push('.');
+                    }
+                    p.push_str(k);
+                }
+                Seg::Index(i) => p.push_str(&format!("[{i}]")),
             }
-            p.push_str(seg);
         }
         self.found = Some(p);
         Err(Stop)
     }
 
-    fn within<T: Serialize + ?Sized>(&mut self, seg: String, v: &T) -> Result<(), Stop> {
+    fn within<T: Serialize + ?Sized>(&mut self, seg: Seg, v: &T) -> Result<(), Stop> {
         self.path.push(seg);
         let r = if (self.skip)(&self.path) {
             Ok(())
@@ -92,7 +106,7 @@ struct Items<'a, 's> {
 
 impl Items<'_, '_> {
     fn item<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Stop> {
-        let seg = format!("[{}]", self.i);
+        let seg = Seg::Index(self.i);
         self.i += 1;
         self.w.within(seg, v)
     }
@@ -165,7 +179,7 @@ impl<'a, 's> ser::Serializer for &'a mut Walk<'s> {
         variant: &'static str,
         v: &T,
     ) -> Result<(), Stop> {
-        self.within(variant.to_string(), v)
+        self.within(Seg::Key(variant), v)
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<Items<'a, 's>, Stop> {
         Ok(Items { w: self, i: 0 })
@@ -253,7 +267,7 @@ macro_rules! fields {
                 key: &'static str,
                 v: &T,
             ) -> Result<(), Stop> {
-                self.w.within(key.to_string(), v)
+                self.w.within(Seg::Key(key), v)
             }
             fn end(self) -> Result<(), Stop> {
                 Ok(())
@@ -320,7 +334,7 @@ mod tests {
         let m: std::collections::BTreeMap<&str, f64> = [("a", 1.0), ("b", f64::NAN)].into();
         assert_eq!(first_non_finite(&m).as_deref(), Some("[1]"));
         // a skipped subtree is not looked into
-        let skip_wrist = |p: &[String]| p.last().is_some_and(|s| s == "wrist");
+        let skip_wrist = |p: &[Seg]| p.last() == Some(&Seg::Key("wrist"));
         assert_eq!(first_non_finite_except(&w, &skip_wrist), None);
     }
 }
