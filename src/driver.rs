@@ -212,14 +212,14 @@ pub fn prepare(
     }
     let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
     let (artifact, bias) = compile(chosen, &file);
-    if bias.iter().any(Diagnostic::is_structural) {
-        // a compiled value that is not finite: nothing to run
-        let mut diagnostics = a.diagnostics;
-        diagnostics.extend(bias);
-        return Err(PrepareError::Structural { diagnostics, file });
-    }
+    // the analysis had no structural error, so one now is the compile's (a
+    // derived value that is not finite): nothing to run
+    let structural = bias.iter().any(Diagnostic::is_structural);
     let mut diagnostics = a.diagnostics;
     diagnostics.extend(bias);
+    if structural {
+        return Err(PrepareError::Structural { diagnostics, file });
+    }
     diagnostic::sort(&mut diagnostics);
     analysis::allow::filter(&file, &mut diagnostics, false);
     Ok(Prepared {

@@ -26,6 +26,25 @@ fn p(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// The repository's file `rel` written into `dir` as `name` with every
+/// `from` replaced by `to` (nothing replaced when `from` is empty). The
+/// edit must apply: a test of an unedited file would test nothing.
+fn edited(dir: &Path, name: &str, rel: &str, from: &str, to: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(Path::new(ROOT).join(rel)).unwrap();
+    assert!(
+        from.is_empty() || text.contains(from),
+        "{rel} has no `{from}`"
+    );
+    let f = dir.join(name);
+    let text = if from.is_empty() {
+        text
+    } else {
+        text.replace(from, to)
+    };
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
 /// A manifest may name any path, but an error about a file that is not a
 /// task file never quotes its content (`task: /etc/passwd` printed
 /// "unexpected `root`").
@@ -102,13 +121,13 @@ fn lint_warns_of_the_work_run_and_batch_refuse() {
 #[test]
 fn the_wall_clock_limit_interrupts_a_long_tick() {
     let dir = tempfile::tempdir().unwrap();
-    let task = dir.path().join("stiff.task");
-    let text_in = std::fs::read_to_string(
-        Path::new(ROOT).join("tests/fixtures/lint/tf0901_run_exceeds_work_limit.task"),
-    )
-    .unwrap()
-    .replace("1e14 N/m", "1e20 N/m");
-    std::fs::write(&task, text_in).unwrap();
+    let task = edited(
+        dir.path(),
+        "stiff.task",
+        "tests/fixtures/lint/tf0901_run_exceeds_work_limit.task",
+        "1e14 N/m",
+        "1e20 N/m",
+    );
     let start = std::time::Instant::now();
     let o = out(&["run", p(&task), "--max-steps", "1e15", "--timeout", "0.3"]);
     let took = start.elapsed().as_secs_f64();
@@ -230,14 +249,14 @@ fn two_outputs_to_one_file_are_refused_before_the_run() {
 fn an_interrupted_run_leaves_no_temporary_file() {
     use std::os::unix::process::ExitStatusExt;
     let dir = tempfile::tempdir().unwrap();
-    let task = dir.path().join("slow.task");
     // 1e18 N/m on 1 kg: 5·10⁶ plant steps per tick, seconds per few ticks
-    let slow = std::fs::read_to_string(
-        Path::new(ROOT).join("tests/fixtures/lint/tf0901_run_exceeds_work_limit.task"),
-    )
-    .unwrap()
-    .replace("1e14 N/m", "1e18 N/m");
-    std::fs::write(&task, slow).unwrap();
+    let task = edited(
+        dir.path(),
+        "slow.task",
+        "tests/fixtures/lint/tf0901_run_exceeds_work_limit.task",
+        "1e14 N/m",
+        "1e18 N/m",
+    );
     let trace = dir.path().join("t.csv");
     let bin = assert_cmd::cargo::cargo_bin("taskframe");
     let mut child = std::process::Command::new(bin)
@@ -364,11 +383,7 @@ fn tampered_artifacts_are_refused_not_run() {
 fn shard_expansion_makes_only_its_cases_and_the_same_ones() {
     use taskframe::batch::{self, Shard, manifest};
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        Path::new(ROOT).join("tasks/force_1dof.task"),
-        dir.path().join("f.task"),
-    )
-    .unwrap();
+    edited(dir.path(), "f.task", "tasks/force_1dof.task", "", "");
     let grid = dir.path().join("grid.yaml");
     std::fs::write(
         &grid,
@@ -441,14 +456,13 @@ fn shard_expansion_makes_only_its_cases_and_the_same_ones() {
 #[test]
 fn a_derived_value_that_overflows_is_a_located_error() {
     let dir = tempfile::tempdir().unwrap();
-    let task = dir.path().join("wide.task");
-    let text_in = std::fs::read_to_string(Path::new(ROOT).join("tasks/surface_following.task"))
-        .unwrap()
-        .replace(
-            "diameter 4 mm; length 50 mm",
-            "diameter 1e300 mm; length 50 mm",
-        );
-    std::fs::write(&task, text_in).unwrap();
+    let task = edited(
+        dir.path(),
+        "wide.task",
+        "tasks/surface_following.task",
+        "diameter 4 mm; length 50 mm",
+        "diameter 1e300 mm; length 50 mm",
+    );
     let o = out(&["lint", p(&task)]);
     let said = text(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{said}");
@@ -469,11 +483,13 @@ fn a_derived_value_that_overflows_is_a_located_error() {
 #[test]
 fn control_characters_in_user_text_are_escaped() {
     let dir = tempfile::tempdir().unwrap();
-    let evil = dir.path().join("e\u{1b}]0;pwned\u{7}x.task");
-    let text_in = std::fs::read_to_string(Path::new(ROOT).join("tasks/force_1dof.task"))
-        .unwrap()
-        .replace("doc \"Press", "doc \"\u{1b}[2J\u{1b}[31mPress");
-    std::fs::write(&evil, &text_in).unwrap();
+    let evil = edited(
+        dir.path(),
+        "e\u{1b}]0;pwned\u{7}x.task",
+        "tasks/force_1dof.task",
+        "doc \"Press",
+        "doc \"\u{1b}[2J\u{1b}[31mPress",
+    );
     let missing = dir.path().join("no\u{1b}[31m.task");
     for args in [
         vec!["lint", p(&evil), "--deny", "warnings"],
@@ -547,8 +563,14 @@ fn inputs_the_fuzzers_found_are_answered() {
                 .output()
                 .unwrap();
             let code = o.status.code();
+            // a crash input of the artifact loader is never a runnable artifact
+            let answered = if target == "artifact" {
+                code == Some(2)
+            } else {
+                matches!(code, Some(0..=2))
+            };
             assert!(
-                matches!(code, Some(0..=2)),
+                answered,
                 "{cmd} {}: {code:?}\n{}",
                 f.display(),
                 text(&o.stderr)
@@ -565,11 +587,7 @@ fn inputs_the_fuzzers_found_are_answered() {
 #[test]
 fn a_random_sweep_that_repeats_a_point_says_so() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        Path::new(ROOT).join("tasks/force_1dof.task"),
-        dir.path().join("f.task"),
-    )
-    .unwrap();
+    edited(dir.path(), "f.task", "tasks/force_1dof.task", "", "");
     let m = dir.path().join("m.yaml");
     std::fs::write(
         &m,

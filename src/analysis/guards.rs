@@ -268,14 +268,11 @@ pub(super) fn guards(
         .collect();
     for (i, (t, target)) in ph.timeouts.iter().zip(timeout_targets).enumerate() {
         if i > 0 {
-            ctx.diags.push(
-                Diagnostic::new(
-                    rules::DUPLICATE,
-                    t.span,
-                    "a second `timeout` in one phase".to_string(),
-                )
-                .label(ph.timeouts[0].span, "first one here")
-                .help("a phase has one timeout"),
+            ctx.second(
+                t.span,
+                ph.timeouts[0].span,
+                "a second `timeout` in one phase".to_string(),
+                "a phase has one timeout",
             );
             continue;
         }

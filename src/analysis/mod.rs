@@ -66,6 +66,16 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// TF0703 for a second block or statement where one is allowed: at
+    /// `extra`, pointing back at the `first` one.
+    fn second(&mut self, extra: Span, first: Span, message: String, help: impl Into<String>) {
+        self.diags.push(
+            Diagnostic::new(rules::DUPLICATE, extra, message)
+                .label(first, "first one here")
+                .help(help),
+        );
+    }
+
     fn ev(&mut self) -> Eval<'_> {
         Eval {
             diags: &mut self.diags,

@@ -178,14 +178,11 @@ fn single<'a>(
 ) -> Option<&'a ast::Decl> {
     let all: Vec<&ast::Decl> = t.decls.iter().filter(|d| d.kind == k).collect();
     for extra in all.iter().skip(1) {
-        ctx.diags.push(
-            Diagnostic::new(
-                rules::DUPLICATE,
-                extra.kind_span,
-                format!("a second `{}` block", k.keyword()),
-            )
-            .label(all[0].kind_span, "first one here")
-            .help(format!("a task has one `{}`", k.keyword())),
+        ctx.second(
+            extra.kind_span,
+            all[0].kind_span,
+            format!("a second `{}` block", k.keyword()),
+            format!("a task has one `{}`", k.keyword()),
         );
     }
     if all.is_empty() && required {
@@ -379,14 +376,11 @@ fn limits(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> PhaseLimits {
     let mut out = PhaseLimits::default();
     for (i, block) in ph.limits.iter().enumerate() {
         if i > 0 {
-            ctx.diags.push(
-                Diagnostic::new(
-                    rules::DUPLICATE,
-                    block.span,
-                    "a second `limits` block in one phase".to_string(),
-                )
-                .label(ph.limits[0].span, "first one here")
-                .help("put all of a phase's limits in one block"),
+            ctx.second(
+                block.span,
+                ph.limits[0].span,
+                "a second `limits` block in one phase".to_string(),
+                "put all of a phase's limits in one block",
             );
             continue;
         }

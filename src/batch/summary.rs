@@ -164,17 +164,11 @@ pub fn replay_command(c: &CaseRecord, report_path: Option<&str>) -> String {
 /// most 60 characters (a 64 KiB group name overflowed the table's width).
 pub(crate) fn shown(name: &str) -> String {
     const MAX: usize = 60;
-    let mut out = String::new();
-    for (i, c) in name.chars().enumerate() {
-        if i == MAX {
-            out.push('…');
-            break;
-        }
-        if c.is_control() {
-            out.extend(c.escape_default());
-        } else {
-            out.push(c);
-        }
+    let cut: String = name.chars().take(MAX).collect();
+    // one line per case: newlines are escaped too
+    let mut out = crate::model::text::escape_controls_but(&cut, &[]).into_owned();
+    if name.chars().nth(MAX).is_some() {
+        out.push('…');
     }
     out
 }

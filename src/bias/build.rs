@@ -32,25 +32,28 @@ impl Inputs {
 
     /// The plant/contact force vector u(y) = M y + c: (w_f, μ w_n).
     fn force_vector(&self) -> (Vec<Vec<f64>>, Vec<f64>) {
-        let mut m: Vec<Vec<f64>> = (0..3)
-            .map(|i| self.vars.iter().map(|v| v.w[i]).collect())
-            .collect();
-        let mut c: Vec<f64> = (0..3).map(|i| self.w0[i]).collect();
-        if let Some(d) = &self.friction {
-            m.push(self.vars.iter().map(|v| d.mu * v.w[d.normal]).collect());
-            c.push(d.mu * self.w0[d.normal]);
-        }
-        (m, c)
+        self.with_drag(0..3, self.friction.as_ref())
     }
 
     /// The actuator's torque vector: (w_τ, r w_n) with a friction torque
     /// r·|f_n| the plant must also supply (`friction tz = r * |fz|`).
     fn torque_vector(&self) -> (Vec<Vec<f64>>, Vec<f64>) {
-        let mut m: Vec<Vec<f64>> = (3..6)
+        self.with_drag(3..6, self.torque_friction.as_ref())
+    }
+
+    /// Rows `rows` of the wrench w = W y + w₀, and the drag μ·w_n a
+    /// friction adds to them, as M y + c.
+    fn with_drag(
+        &self,
+        rows: std::ops::Range<usize>,
+        drag: Option<&super::inputs::Drag>,
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let mut m: Vec<Vec<f64>> = rows
+            .clone()
             .map(|i| self.vars.iter().map(|v| v.w[i]).collect())
             .collect();
-        let mut c: Vec<f64> = (3..6).map(|i| self.w0[i]).collect();
-        if let Some(d) = &self.torque_friction {
+        let mut c: Vec<f64> = rows.map(|i| self.w0[i]).collect();
+        if let Some(d) = drag {
             m.push(self.vars.iter().map(|v| d.mu * v.w[d.normal]).collect());
             c.push(d.mu * self.w0[d.normal]);
         }

@@ -66,25 +66,14 @@ pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, V
 /// A compiled value that overflowed (every declared value is finite, but a
 /// derived one is not: a tool inertia from a 1e300 mm diameter, gains from
 /// a 1e300 kg mass): TF0701 at the declaration its path starts in.
-fn not_finite(task: &CheckedTask, path: &str) -> Diagnostic {
-    let index = |section: &str| {
-        path.strip_prefix(section)?
-            .strip_prefix('[')?
-            .split(']')
-            .next()?
-            .parse::<usize>()
-            .ok()
-    };
-    let span = if let Some(i) = index("tools") {
-        task.tools.get(i).map(|t| t.span)
-    } else if let Some(i) = index("environments") {
-        task.environments.get(i).map(|e| e.span)
-    } else if let Some(i) = index("phases") {
-        task.phases.get(i).map(|p| p.span)
-    } else if path.starts_with("sensor") {
-        task.sensor.as_ref().map(|s| s.span)
-    } else {
-        None
+fn not_finite(task: &CheckedTask, path: &crate::model::finite::Path) -> Diagnostic {
+    use crate::model::finite::Seg;
+    let span = match path.0.as_slice() {
+        [Seg::Key("tools"), Seg::Index(i), ..] => task.tools.get(*i).map(|t| t.span),
+        [Seg::Key("environments"), Seg::Index(i), ..] => task.environments.get(*i).map(|e| e.span),
+        [Seg::Key("phases"), Seg::Index(i), ..] => task.phases.get(*i).map(|p| p.span),
+        [Seg::Key("sensor"), ..] => task.sensor.as_ref().map(|s| s.span),
+        _ => None,
     }
     .unwrap_or(task.plant.span);
     Diagnostic::new(

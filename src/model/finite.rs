@@ -12,7 +12,7 @@ use serde::ser;
 
 /// The path of the first non-finite number in `v`
 /// (`tools[0].inertia[2]`), or `None` when every number is finite.
-pub fn first_non_finite<T: Serialize + ?Sized>(v: &T) -> Option<String> {
+pub fn first_non_finite<T: Serialize + ?Sized>(v: &T) -> Option<Path> {
     first_non_finite_except(v, &|_: &[Seg]| false)
 }
 
@@ -25,12 +25,29 @@ pub enum Seg {
     Index(usize),
 }
 
+/// Where a number is in a value: `tools[0].inertia[2]` when shown.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Path(pub Vec<Seg>);
+
+impl std::fmt::Display for Path {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, seg) in self.0.iter().enumerate() {
+            match seg {
+                Seg::Key(key) if k == 0 => f.write_str(key)?,
+                Seg::Key(key) => write!(f, ".{key}")?,
+                Seg::Index(i) => write!(f, "[{i}]")?,
+            }
+        }
+        Ok(())
+    }
+}
+
 /// [`first_non_finite`], not looking below the paths `skip` accepts (given
 /// the path's segments: `[Key("phases"), Index(1), Key("bias")]`).
 pub fn first_non_finite_except<T: Serialize + ?Sized>(
     v: &T,
     skip: &dyn Fn(&[Seg]) -> bool,
-) -> Option<String> {
+) -> Option<Path> {
     let mut w = Walk {
         path: Vec::new(),
         found: None,
@@ -42,7 +59,7 @@ pub fn first_non_finite_except<T: Serialize + ?Sized>(
 
 struct Walk<'s> {
     path: Vec<Seg>,
-    found: Option<String>,
+    found: Option<Path>,
     skip: &'s dyn Fn(&[Seg]) -> bool,
 }
 
@@ -51,19 +68,7 @@ impl Walk<'_> {
         if x.is_finite() {
             return Ok(());
         }
-        let mut p = String::new();
-        for seg in &self.path {
-            match seg {
-                Seg::Key(k) => {
-                    if !p.is_empty() {
-                        p.push('.');
-                    }
-                    p.push_str(k);
-                }
-                Seg::Index(i) => p.push_str(&format!("[{i}]")),
-            }
-        }
-        self.found = Some(p);
+        self.found = Some(Path(self.path.clone()));
         Err(Stop)
     }
 
@@ -317,7 +322,10 @@ mod tests {
                 wrist: None,
             },
         ];
-        assert_eq!(first_non_finite(&tools).as_deref(), Some("[1].inertia[1]"));
+        assert_eq!(
+            first_non_finite(&tools).map(|p| p.to_string()).as_deref(),
+            Some("[1].inertia[1]")
+        );
         let w = Tool {
             name: "w".into(),
             inertia: [0.0; 3],
@@ -325,14 +333,23 @@ mod tests {
                 stiffness: vec![1.0, f64::NEG_INFINITY],
             }),
         };
-        assert_eq!(first_non_finite(&w).as_deref(), Some("wrist.stiffness[1]"));
+        assert_eq!(
+            first_non_finite(&w).map(|p| p.to_string()).as_deref(),
+            Some("wrist.stiffness[1]")
+        );
         let r = Setpoint::Ramp {
             from: 0.0,
             to: f64::NAN,
         };
-        assert_eq!(first_non_finite(&r).as_deref(), Some("to"));
+        assert_eq!(
+            first_non_finite(&r).map(|p| p.to_string()).as_deref(),
+            Some("to")
+        );
         let m: std::collections::BTreeMap<&str, f64> = [("a", 1.0), ("b", f64::NAN)].into();
-        assert_eq!(first_non_finite(&m).as_deref(), Some("[1]"));
+        assert_eq!(
+            first_non_finite(&m).map(|p| p.to_string()).as_deref(),
+            Some("[1]")
+        );
         // a skipped subtree is not looked into
         let skip_wrist = |p: &[Seg]| p.last() == Some(&Seg::Key("wrist"));
         assert_eq!(first_non_finite_except(&w, &skip_wrist), None);

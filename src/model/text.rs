@@ -36,12 +36,18 @@ pub fn fmt_num(x: f64) -> String {
 /// kept: user text (a file name, a label, a string in a task) printed to a
 /// terminal cannot move the cursor, recolour it or retitle the window.
 pub fn escape_controls(s: &str) -> std::borrow::Cow<'_, str> {
-    if !s.chars().any(|c| c.is_control() && c != '\n' && c != '\t') {
+    escape_controls_but(s, &['\n', '\t'])
+}
+
+/// `s` with every control character escaped except those in `keep`.
+pub fn escape_controls_but<'s>(s: &'s str, keep: &[char]) -> std::borrow::Cow<'s, str> {
+    let escaped = |c: char| c.is_control() && !keep.contains(&c);
+    if !s.chars().any(escaped) {
         return std::borrow::Cow::Borrowed(s);
     }
     let mut out = String::with_capacity(s.len() + 8);
     for c in s.chars() {
-        if c.is_control() && c != '\n' && c != '\t' {
+        if escaped(c) {
             out.extend(c.escape_default());
         } else {
             out.push(c);

@@ -4,15 +4,18 @@
 
 use crate::model::text::fmt_num;
 
+/// The largest ω·h the simulator's explicit integrator takes for the
+/// stiffest rate ω it meets: its phase error per radian is (ωh)²/24.
+/// (Here, below the simulator, so that a [`Work`] can state it.)
+pub const STEP_RATE: f64 = 0.2;
+
 /// What a run will cost, known before its first tick: the control ticks to
 /// its simulated-time limit and the plant steps per tick the step rule picks
-/// for its stiffest rate (ω·h ≤ `sim::STEP_RATE`).
+/// for its stiffest rate (ω·h ≤ [`STEP_RATE`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Work {
     /// The stiffest rate the integrator meets, ω \[1/s\].
     pub rate: f64,
-    /// The largest ω·h the integrator takes.
-    pub step_rate: f64,
     /// The control period \[s\].
     pub period: f64,
     /// The simulated-time limit \[s\].
@@ -45,7 +48,7 @@ impl std::fmt::Display for Work {
             fmt_num(self.substeps),
             fmt_num(self.period),
             fmt_num(self.rate),
-            fmt_num(self.step_rate),
+            fmt_num(STEP_RATE),
             fmt_num(self.ticks),
             fmt_num(self.max_time),
         )

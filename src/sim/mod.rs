@@ -43,7 +43,7 @@ pub mod verdict;
 use crate::model::artifact::CompiledTask;
 pub use crate::model::outcome::{Ending, FailedBy};
 use crate::model::text::fmt_num;
-pub use crate::model::work::Work;
+pub use crate::model::work::{STEP_RATE, Work};
 pub use plot::DrawError;
 pub use runtime::{Runtime, Step};
 pub use signals::{Signals, compare};
@@ -97,10 +97,6 @@ pub const RUNAWAY_DEPTH: f64 = 0.05;
 
 /// Fewest plant steps per control tick (the ω·h ≤ [`STEP_RATE`] rule decides above it).
 pub const MIN_SUBSTEPS: usize = 1;
-
-/// The largest ω·h the explicit integrator takes for the stiffest rate ω it
-/// meets: its phase error per radian is (ωh)²/24.
-pub const STEP_RATE: f64 = 0.2;
 
 /// Run options.
 #[derive(Clone, Debug, Default)]

@@ -348,14 +348,13 @@ fn max_time_of<'t>(
 
 /// What a run of `mech` at `rate_hz` to `max_time` costs.
 fn work_of(mech: &Mechanism, rate_hz: f64, max_time: f64, refine: usize) -> Work {
-    let period = 1.0 / rate_hz;
+    let (period, rate) = (1.0 / rate_hz, mech.rate());
     Work {
-        rate: mech.rate(),
-        step_rate: STEP_RATE,
+        rate,
         period,
         max_time,
         ticks: (max_time / period).ceil().max(1.0),
-        substeps: substeps_for(period, mech.rate()) * refine.max(1) as f64,
+        substeps: substeps_for(period, rate) * refine.max(1) as f64,
     }
 }
 
@@ -605,12 +604,19 @@ impl<'a> Runtime<'a> {
             self.last = self.mech.evaluate(&held);
         }
         let mut touching = true;
-        for k in 0..self.substeps {
-            let a = self.mech.step(&held, h, &self.last);
-            touching &= a.touching;
-            self.last = a;
-            if let Some(deadline) = self.opts.deadline
-                && k % DEADLINE_POLL == DEADLINE_POLL - 1
+        // in runs of DEADLINE_POLL steps, the clock looked at between them:
+        // nothing is added to the step itself
+        let mut left = self.substeps;
+        while left > 0 {
+            let n = left.min(DEADLINE_POLL);
+            for _ in 0..n {
+                let a = self.mech.step(&held, h, &self.last);
+                touching &= a.touching;
+                self.last = a;
+            }
+            left -= n;
+            if left > 0
+                && let Some(deadline) = self.opts.deadline
                 && std::time::Instant::now() >= deadline
             {
                 return Err(SimError::Deadline { sim_time: self.t });

@@ -96,14 +96,11 @@ pub(super) fn phase_rows(ctx: &mut Ctx, ph: &PhaseDecl, frame: Option<&Frame>) -
         };
         for (i, b) in blocks.iter().enumerate() {
             if i > 0 {
-                ctx.diags.push(
-                    Diagnostic::new(
-                        rules::DUPLICATE,
-                        b.span,
-                        format!("a second `{word}` block in phase `{}`", ph.name.name),
-                    )
-                    .label(blocks[0].span, "first one here")
-                    .help(format!("put all {word} constraints in one block")),
+                ctx.second(
+                    b.span,
+                    blocks[0].span,
+                    format!("a second `{word}` block in phase `{}`", ph.name.name),
+                    format!("put all {word} constraints in one block"),
                 );
                 continue;
             }

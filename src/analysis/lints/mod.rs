@@ -136,6 +136,30 @@ pub(crate) struct RunCx<'a> {
     pub(crate) limit: u64,
 }
 
+/// The walls and planes of a task, each with its unit outward normal and
+/// the signed distance of the point `p` from its face along it (negative:
+/// behind the face). TF0806 and TF0807 read them.
+fn faces<'a>(
+    r: &'a Resolved,
+    p: [f64; 3],
+) -> impl Iterator<
+    Item = (
+        &'a crate::model::spec::Environment,
+        nalgebra::Vector3<f64>,
+        f64,
+    ),
+> {
+    use crate::model::spec::EnvSpec;
+    use nalgebra::Vector3;
+    r.envs.iter().filter_map(move |env| {
+        let (EnvSpec::Wall(h) | EnvSpec::Plane(h)) = &env.spec else {
+            return None;
+        };
+        let n = Vector3::from(h.normal).try_normalize(1e-12)?;
+        Some((env, n, (Vector3::from(p) - Vector3::from(h.point)).dot(&n)))
+    })
+}
+
 /// What a bias rule reads: the bias QPs' findings.
 pub(crate) struct BiasCx<'a> {
     pub(crate) findings: &'a Findings,
@@ -267,37 +291,40 @@ const REGISTRY: &[(Code, Check)] = &[
     (rules::WORK_LIMIT, Check::Run(tf0901_work_limit::check)),
 ];
 
-/// Run every task rule.
-pub(super) fn task(cx: &Cx) -> Vec<Diagnostic> {
+/// The diagnostics `run` gives for each rule of the registry, in code order.
+fn each(mut run: impl FnMut(&Check, &mut Vec<Diagnostic>)) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for (_, check) in REGISTRY {
-        if let Check::Task(f) = check {
-            f(cx, &mut out);
-        }
+        run(check, &mut out);
     }
     out
+}
+
+/// Run every task rule.
+pub(super) fn task(cx: &Cx) -> Vec<Diagnostic> {
+    each(|check, out| {
+        if let Check::Task(f) = check {
+            f(cx, out);
+        }
+    })
 }
 
 /// Run every bias rule.
 pub(crate) fn bias(cx: &BiasCx) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
-    for (_, check) in REGISTRY {
+    each(|check, out| {
         if let Check::Bias(f) = check {
-            f(cx, &mut out);
+            f(cx, out);
         }
-    }
-    out
+    })
 }
 
 /// Run every run rule.
 pub(crate) fn run(cx: &RunCx) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
-    for (_, check) in REGISTRY {
+    each(|check, out| {
         if let Check::Run(f) = check {
-            f(cx, &mut out);
+            f(cx, out);
         }
-    }
-    out
+    })
 }
 
 /// Every lint rule's code, in order.

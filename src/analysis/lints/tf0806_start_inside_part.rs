@@ -3,26 +3,17 @@
 //! negative). The simulator then meets the part's full stiffness times the
 //! depth at the first step, a force no phase asked for.
 
-use super::Cx;
+use super::{Cx, faces};
 use crate::diagnostic::Diagnostic;
-use crate::model::spec::EnvSpec;
 use crate::model::text::fmt_num;
 use crate::rules;
-use nalgebra::Vector3;
 
 pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
     let r = cx.task;
     let Some(tool) = r.tools.first() else {
         return;
     };
-    for env in &r.envs {
-        let (EnvSpec::Wall(h) | EnvSpec::Plane(h)) = &env.spec else {
-            continue;
-        };
-        let Some(n) = Vector3::from(h.normal).try_normalize(1e-12) else {
-            continue;
-        };
-        let d = (Vector3::from(tool.start) - Vector3::from(h.point)).dot(&n);
+    for (env, _, d) in faces(r, tool.start) {
         // a micrometre of contact at the start is a touch, not a mistake
         if d >= -1e-6 {
             continue;

@@ -6,10 +6,9 @@
 //! stiffness and the loop's gain, not by the task (section 7.1's reason for
 //! force control in contact).
 
-use super::Cx;
+use super::{Cx, faces};
 use crate::diagnostic::Diagnostic;
 use crate::model::axis::VarKind;
-use crate::model::spec::EnvSpec;
 use crate::model::task::*;
 use crate::model::text::fmt_num;
 use crate::rules;
@@ -86,14 +85,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
         let axis = |k: usize| Vector3::from(frame.rotation[k]);
         let vw = axis(0) * a + axis(1) * b + axis(2) * c;
         let timeout = g.timeout.as_ref().map_or(f64::INFINITY, |t| t.after);
-        for env in &r.envs {
-            let (EnvSpec::Wall(h) | EnvSpec::Plane(h)) = &env.spec else {
-                continue;
-            };
-            let Some(n) = Vector3::from(h.normal).try_normalize(1e-12) else {
-                continue;
-            };
-            let gap = (Vector3::from(tool.start) - Vector3::from(h.point)).dot(&n);
+        for (env, n, gap) in faces(r, tool.start) {
             let closing = -vw.dot(&n);
             if gap < 0.0 || closing <= 0.0 || gap / closing >= timeout {
                 continue;
