@@ -83,16 +83,131 @@ fn log_axis(cases: &[&CaseRecord], path: &str) -> bool {
     (median / geometric).ln().abs() < (median / arithmetic).ln().abs()
 }
 
-/// Tick labels of a log axis (plotted as log10) in the written unit.
+/// What a sweep's points are coloured by: the margin (in its own unit) of
+/// the expectation that decides the group's cases most often (the one
+/// failed by the most cases; ties to the one with the smallest margin),
+/// scaled by the largest |margin| seen.
+struct Shade {
+    index: usize,
+    text: String,
+    unit: String,
+    scale: f64,
+}
+
+/// The margin of the deciding expectation in a case, in its unit.
+fn margin(c: &CaseRecord, s: &Shade) -> Option<f64> {
+    c.result
+        .expectations()
+        .get(s.index)
+        .filter(|x| x.text == s.text)
+        .and_then(|x| x.margin)
+        .filter(|m| m.is_finite())
+}
+
+fn shade(cases: &[&CaseRecord]) -> Option<Shade> {
+    let first = cases.iter().find(|c| !c.result.expectations().is_empty())?;
+    let mut best: Option<(usize, f64, Shade)> = None;
+    for (i, x) in first.result.expectations().iter().enumerate() {
+        let probe = Shade {
+            index: i,
+            text: x.text.clone(),
+            unit: x.unit.clone().unwrap_or_default(),
+            scale: 1.0,
+        };
+        let margins: Vec<f64> = cases.iter().filter_map(|c| margin(c, &probe)).collect();
+        if margins.is_empty() {
+            continue;
+        }
+        let failed = margins.iter().filter(|m| **m < 0.0).count();
+        let scale = margins
+            .iter()
+            .fold(0.0f64, |a, m| a.max(m.abs()))
+            .max(1e-300);
+        let least = margins.iter().fold(f64::MAX, |a, m| a.min(*m)) / scale;
+        let better = match &best {
+            None => true,
+            Some((f, l, _)) => failed > *f || (failed == *f && least < *l),
+        };
+        if better {
+            best = Some((failed, least, Shade { scale, ..probe }));
+        }
+    }
+    best.map(|b| b.2)
+}
+
+/// A margin's colour: red outside the limit, green inside, paler nearer zero
+/// (never white: a point on the limit still shows).
+fn margin_color(m: f64, scale: f64) -> RGBColor {
+    let t = (m / scale).clamp(-1.0, 1.0);
+    let to = if t < 0.0 { FAIL } else { PASS };
+    let k = 0.3 + 0.7 * t.abs();
+    let mix = |a: u8| (255.0 * (1.0 - k) + a as f64 * k) as u8;
+    RGBColor(mix(to.0), mix(to.1), mix(to.2))
+}
+
+/// Tick positions: for a log axis (plotted as log10), 1-2-5 steps per
+/// decade (only the decades when there are many), else plotters' own.
+fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
+    use plotters::coord::ranged1d::Ranged;
+    if !log {
+        return plotters::coord::types::RangedCoordf64::from(lo..hi).key_points(8);
+    }
+    let decades = (lo.floor() as i32)..=(hi.ceil() as i32);
+    let with = |m: &[f64]| -> Vec<f64> {
+        decades
+            .clone()
+            .flat_map(|e| m.iter().map(move |k| (k * 10f64.powi(e)).log10()))
+            .filter(|v| *v >= lo && *v <= hi)
+            .collect()
+    };
+    [&[1.0, 2.0, 5.0][..], &[1.0, 3.0], &[1.0]]
+        .into_iter()
+        .map(with)
+        .find(|v| v.len() <= 8)
+        .unwrap_or_default()
+}
+
+/// A linear coordinate with the ticks given (plotters' `WithKeyPoints` has
+/// no label formatter to hang ours on).
+struct Ticked {
+    inner: plotters::coord::types::RangedCoordf64,
+    ticks: Vec<f64>,
+}
+
+impl Ticked {
+    fn new(lo: f64, hi: f64, log: bool) -> Ticked {
+        Ticked {
+            inner: (lo..hi).into(),
+            ticks: ticks(lo, hi, log),
+        }
+    }
+}
+
+impl plotters::coord::ranged1d::Ranged for Ticked {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(v, limit)
+    }
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, _: H) -> Vec<f64> {
+        self.ticks.clone()
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+}
+
+/// A log axis's tick label (plotted as log10) in the written unit.
 fn log_label(v: &f64) -> String {
     crate::model::text::fmt_num(10f64.powf(*v))
 }
 
-fn lin_label(v: &f64) -> String {
-    crate::model::text::fmt_num(*v)
-}
-
-fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String, DrawError> {
+fn scatter(
+    cases: &[&CaseRecord],
+    x: &Param,
+    y: Option<&Param>,
+    sh: Option<&Shade>,
+) -> Result<String, DrawError> {
     let xlog = log_axis(cases, &x.path);
     let ylog = y.is_some_and(|y| log_axis(cases, &y.path));
     let at = |c: &CaseRecord, p: &Param, log: bool| {
@@ -105,49 +220,115 @@ fn scatter(cases: &[&CaseRecord], x: &Param, y: Option<&Param>) -> Result<String
             axis_name(p)
         }
     };
+    // one parameter: the margin over it (or pass/fail without one)
+    let strip_y = |c: &CaseRecord| -> Option<f64> {
+        match sh {
+            Some(s) => margin(c, s),
+            None => {
+                let band = if c.result.outcome == Outcome::Pass {
+                    1.0
+                } else {
+                    0.0
+                };
+                Some(band + jitter(&c.id) * 0.5)
+            }
+        }
+    };
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (520, 400)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut out, (560, 430)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_error)?;
         let xs = range(cases.iter().filter_map(|c| at(c, x, xlog)));
-        let (ys, y_desc) = match y {
-            Some(y) => (
+        let (ys, y_desc) = match (y, sh) {
+            (Some(y), _) => (
                 range(cases.iter().filter_map(|c| at(c, y, ylog))),
                 desc(y, ylog),
             ),
-            None => ((-0.6, 1.6), "fail (0) / pass (1)".to_string()),
+            (None, Some(s)) => {
+                let r = range(cases.iter().filter_map(|c| margin(c, s)).chain([0.0]));
+                let unit = if s.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", s.unit)
+                };
+                (r, format!("margin{unit}"))
+            }
+            (None, None) => ((-0.6, 1.6), "fail (0) / pass (1)".to_string()),
         };
+        let (xr, yr) = (Ticked::new(xs.0, xs.1, xlog), Ticked::new(ys.0, ys.1, ylog));
         let mut chart = ChartBuilder::on(&root)
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
+            .margin(12)
+            .x_label_area_size(50)
+            .y_label_area_size(72)
+            .build_cartesian_2d(xr, yr)
             .map_err(draw_error)?;
+        let (xspan, yspan) = (xs.1 - xs.0, ys.1 - ys.0);
+        let xl = |v: &f64| {
+            if xlog {
+                log_label(v)
+            } else {
+                crate::sim::plot::tick_label(*v, xspan)
+            }
+        };
+        let yl = |v: &f64| {
+            if ylog {
+                log_label(v)
+            } else {
+                crate::sim::plot::tick_label(*v, yspan)
+            }
+        };
         chart
             .configure_mesh()
             .x_desc(desc(x, xlog))
             .y_desc(y_desc)
-            .x_label_formatter(if xlog { &log_label } else { &lin_label })
-            .y_label_formatter(if ylog { &log_label } else { &lin_label })
+            .x_label_formatter(&xl)
+            .y_label_formatter(&yl)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(draw_error)?;
-        let pts = cases.iter().filter_map(|c| {
-            let px = at(c, x, xlog)?;
-            let py = match y {
-                Some(y) => at(c, y, ylog)?,
-                None => {
-                    let band = if c.result.outcome == Outcome::Pass {
-                        1.0
-                    } else {
-                        0.0
-                    };
-                    band + jitter(&c.id) * 0.5
-                }
+        if y.is_none() && sh.is_some() {
+            // the limit: margin 0
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    [(xs.0, 0.0), (xs.1, 0.0)],
+                    BLACK.mix(0.5).stroke_width(1),
+                )))
+                .map_err(draw_error)?;
+        }
+        let fill = |c: &CaseRecord| match (
+            sh.and_then(|s| margin(c, s).map(|m| (m, s))),
+            c.result.outcome,
+        ) {
+            (_, Outcome::Error | Outcome::CaseTimeout) => OTHER,
+            (Some((m, s)), _) => margin_color(m, s.scale),
+            (None, _) => color(c),
+        };
+        for c in cases {
+            let (Some(px), Some(py)) = (
+                at(c, x, xlog),
+                match y {
+                    Some(y) => at(c, y, ylog),
+                    None => strip_y(c),
+                },
+            ) else {
+                continue;
             };
-            Some(Circle::new((px, py), 4, color(c).filled()))
-        });
-        chart.draw_series(pts).map_err(draw_error)?;
+            chart
+                .draw_series(std::iter::once(Circle::new((px, py), 5, fill(c).filled())))
+                .map_err(draw_error)?;
+            // a failed case is ringed (its deciding margin may be another's)
+            if matches!(c.result.outcome, Outcome::Fail | Outcome::Diverged) {
+                chart
+                    .draw_series(std::iter::once(Circle::new(
+                        (px, py),
+                        6,
+                        BLACK.stroke_width(1),
+                    )))
+                    .map_err(draw_error)?;
+            }
+        }
         root.present().map_err(draw_error)?;
     }
     Ok(out)
@@ -164,7 +345,7 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, DrawE
     let (xv, yv) = (uniq(&x.path), uniq(&y.path));
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (520, 400)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut out, (560, 430)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_error)?;
         let mut chart = ChartBuilder::on(&root)
             .margin(10)
@@ -191,6 +372,8 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, DrawE
             .y_label_formatter(&yl)
             .x_desc(axis_name(x))
             .y_desc(axis_name(y))
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
             .draw()
             .map_err(draw_error)?;
         let mut cells = Vec::new();
@@ -229,10 +412,10 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, DrawE
     Ok(out)
 }
 
-/// The plots of one group's sweep.
-fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, DrawError> {
+/// The plots of one group's sweep, and what colours their points.
+fn sweep_plots(cases: &[&CaseRecord]) -> Result<(Vec<String>, Option<Shade>), DrawError> {
     let Some(first) = cases.first() else {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), None));
     };
     let params: Vec<&Param> = first.params.iter().filter(|p| p.swept).collect();
     let distinct = |p: &Param| {
@@ -241,52 +424,66 @@ fn sweep_plots(cases: &[&CaseRecord]) -> Result<Vec<String>, DrawError> {
         v.dedup();
         v.len()
     };
-    Ok(match params.as_slice() {
+    let sh = shade(cases);
+    let plots = match params.as_slice() {
         [] => Vec::new(),
-        [x] => vec![scatter(cases, x, None)?],
+        [x] => vec![scatter(cases, x, None, sh.as_ref())?],
         [x, y] if distinct(x) * distinct(y) == cases.len() => vec![heat_map(cases, x, y)?],
         _ => {
             let p3 = &params[..params.len().min(3)];
             let mut v = Vec::new();
             for i in 0..p3.len() {
                 for j in i + 1..p3.len() {
-                    v.push(scatter(cases, p3[i], Some(p3[j]))?);
+                    v.push(scatter(cases, p3[i], Some(p3[j]), sh.as_ref())?);
                 }
             }
             v
         }
-    })
+    };
+    Ok((plots, sh))
 }
 
-/// The page. `traces` are (case id, SVG) of the worst cases.
-pub(crate) fn render(r: &BatchReport, traces: &[(String, String)]) -> Result<String, DrawError> {
+/// The page. `traces` are (case id, SVG) of the worst cases; `report` the
+/// JSON report's path when one was written (the short replay command).
+pub(crate) fn render(
+    r: &BatchReport,
+    traces: &[(String, String)],
+    report: Option<&str>,
+) -> Result<String, DrawError> {
     let mut h = String::new();
     let gs = groups(r);
     summary(&mut h, r, &gs);
     sweeps(&mut h, r, &gs)?;
-    not_as_expected(&mut h, r);
-    worst_traces(&mut h, r, traces);
+    not_as_expected(&mut h, r, report);
+    worst_traces(&mut h, r, traces, report);
     h.push_str("</body></html>\n");
     Ok(h)
 }
 
+/// The page's style: readable type (17 px), figures that shrink to the
+/// screen, tables that scroll inside their box on a phone rather than
+/// widening the page.
+const STYLE: &str = "body{font-family:sans-serif;font-size:17px;line-height:1.45;margin:1em auto;padding:0 1em;max-width:1150px;color:#222}\
+h1{font-size:1.5em;overflow-wrap:anywhere}h2{font-size:1.3em;margin-top:1.6em}h3{font-size:1.1em;overflow-wrap:anywhere}\
+.wide{overflow-x:auto;max-width:100%}table{border-collapse:collapse}\
+td,th{border:1px solid #ccc;padding:5px 9px;text-align:right}td:first-child,th:first-child{text-align:left}\
+.bad{background:#fde8e8}.key span{display:inline-block;width:14px;height:14px;margin:0 5px 0 14px;vertical-align:middle;border-radius:7px}\
+.key .ramp{width:120px;border-radius:3px}.key .ring{background:#fff;border:1.5px solid #000}\
+figure{display:inline-block;margin:8px 8px 8px 0;max-width:100%}figure svg{max-width:100%;height:auto;display:block}\
+code{font-size:0.9em;overflow-wrap:anywhere;background:#f4f4f4;padding:1px 4px}p.lead{font-size:1.1em}";
+
 /// The head, the title and the summary table per group.
 fn summary(h: &mut String, r: &BatchReport, gs: &[Group]) {
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
+    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n");
     h.push_str(&format!(
-        "<title>taskframe batch {}</title>\n",
+        "<title>taskframe batch {}</title>\n<style>{STYLE}</style></head><body>\n",
         esc(&r.manifest)
     ));
-    h.push_str(
-        "<style>body{font-family:sans-serif;margin:2em;color:#222}table{border-collapse:collapse}\
-         td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td:first-child,th:first-child{text-align:left}\
-         .bad{background:#fde8e8}.key span{display:inline-block;width:10px;height:10px;margin:0 4px 0 12px}\
-         figure{display:inline-block;margin:8px}code{font-size:90%}</style></head><body>\n",
-    );
     let n = r.cases.len();
     let ok = r.cases.iter().filter(|c| c.as_expected).count();
     h.push_str(&format!(
-        "<h1>taskframe batch <code>{}</code></h1>\n<p>{n} cases, {ok} as expected, {} not; master seed {}{}.</p>\n",
+        "<h1>taskframe batch <code>{}</code></h1>\n<p class=\"lead\">{n} cases: <b>{ok} as expected</b>, {} not. Master seed {}{}.</p>\n",
         esc(&r.manifest),
         n - ok,
         r.master_seed,
@@ -294,14 +491,13 @@ fn summary(h: &mut String, r: &BatchReport, gs: &[Group]) {
             .map(|s| format!("; shard {}/{} of {} cases", s.index, s.count, r.plan.len()))
             .unwrap_or_default()
     ));
-    h.push_str("<h2>Summary</h2>\n<table><tr><th>group</th><th>cases</th><th>pass</th><th>fail</th><th>error</th><th>pass rate</th><th>95% CI (Wilson)</th><th>as expected</th></tr>\n");
+    h.push_str("<h2>Summary</h2>\n<div class=\"wide\"><table><tr><th>group</th><th>pass / fail / error</th><th>pass rate (95% CI)</th><th>as expected</th></tr>\n");
     for g in gs {
         let (rate, lo, hi) = g.pass_rate();
         h.push_str(&format!(
-            "<tr{}><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate:.1} %</td><td>[{lo:.1}, {hi:.1}] %</td><td>{}/{}</td></tr>\n",
+            "<tr{}><td>{}</td><td>{} / {} / {}</td><td>{rate:.1} % [{lo:.1}, {hi:.1}]</td><td>{}/{}</td></tr>\n",
             if g.as_expected < g.cases { " class=\"bad\"" } else { "" },
             esc(&g.name),
-            g.cases,
             g.pass,
             g.fail,
             g.other,
@@ -309,32 +505,64 @@ fn summary(h: &mut String, r: &BatchReport, gs: &[Group]) {
             g.cases
         ));
     }
-    h.push_str("</table>\n");
+    h.push_str("</table></div>\n<p>The pass rate's interval is Wilson's score interval.</p>\n");
 }
 
-/// The sweep plots of each group that swept a parameter.
+fn hex(c: RGBColor) -> String {
+    format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
+}
+
+/// The sweep plots of each group that swept a parameter, each with the key
+/// to its colours.
 fn sweeps(h: &mut String, r: &BatchReport, gs: &[Group]) -> Result<(), DrawError> {
     let mut swept_any = false;
     for g in gs {
         let cases: Vec<&CaseRecord> = r.cases.iter().filter(|c| c.group == g.name).collect();
-        let plots = sweep_plots(&cases)?;
+        let (plots, sh) = sweep_plots(&cases)?;
         if plots.is_empty() {
             continue;
         }
         if !swept_any {
-            h.push_str("<h2>Sweeps</h2>\n<p class=\"key\">");
-            h.push_str(&format!(
-                "<span style=\"background:#{:02x}{:02x}{:02x}\"></span>pass<span style=\"background:#{:02x}{:02x}{:02x}\"></span>fail or diverged<span style=\"background:#{:02x}{:02x}{:02x}\"></span>error or case timeout (heat maps: the pass rate of a cell, red 0 % to green 100 %)</p>\n",
-                PASS.0, PASS.1, PASS.2, FAIL.0, FAIL.1, FAIL.2, OTHER.0, OTHER.1, OTHER.2
-            ));
+            h.push_str("<h2>Sweeps</h2>\n");
             swept_any = true;
         }
         h.push_str(&format!(
-            "<h3>{}: {} of {} pass</h3>\n",
+            "<h3>{}: {} of {} pass</h3>\n<p class=\"key\">",
             esc(&g.name),
             g.pass,
             g.cases
         ));
+        let heat = plots.len() == 1 && !plots[0].contains("<circle");
+        if heat {
+            h.push_str(&format!(
+                "each cell: the pass rate of its cases, <span class=\"ramp\" style=\"background:linear-gradient(90deg,{},{})\"></span> 0 % to 100 %",
+                hex(FAIL),
+                hex(PASS)
+            ));
+        } else if let Some(s) = &sh {
+            let unit = if s.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", esc(&s.unit))
+            };
+            h.push_str(&format!(
+                "colour: the margin of <code>{}</code>, <span class=\"ramp\" style=\"background:linear-gradient(90deg,{},{} 50%,{})\"></span> −{m}{unit} (outside the limit) to +{m}{unit} (inside)<span class=\"ring\"></span>ringed: the case failed<span style=\"background:{}\"></span>error or case timeout",
+                esc(&s.text),
+                hex(margin_color(-1.0, 1.0)),
+                hex(RGBColor(235, 235, 235)),
+                hex(margin_color(1.0, 1.0)),
+                hex(OTHER),
+                m = crate::model::text::fmt_num(s.scale),
+            ));
+        } else {
+            h.push_str(&format!(
+                "<span style=\"background:{}\"></span>pass<span style=\"background:{}\"></span>fail or diverged<span style=\"background:{}\"></span>error or case timeout",
+                hex(PASS),
+                hex(FAIL),
+                hex(OTHER)
+            ));
+        }
+        h.push_str("</p>\n");
         for p in plots {
             h.push_str("<figure>");
             h.push_str(&p);
@@ -344,36 +572,55 @@ fn sweeps(h: &mut String, r: &BatchReport, gs: &[Group]) -> Result<(), DrawError
     Ok(())
 }
 
+/// How to re-run a case: `run --replay REPORT ID` when a JSON report was
+/// written, else the full run command.
+fn replay(c: &CaseRecord, report: Option<&str>) -> String {
+    super::summary::replay_command(c, report)
+}
+
 /// The cases whose outcome was not the one expected, with how to replay them.
-fn not_as_expected(h: &mut String, r: &BatchReport) {
+fn not_as_expected(h: &mut String, r: &BatchReport, report: Option<&str>) {
     let bad: Vec<&CaseRecord> = r.cases.iter().filter(|c| !c.as_expected).collect();
     if !bad.is_empty() {
         h.push_str(
-            "<h2>Not as expected</h2>\n<table><tr><th>case</th><th>why</th><th>replay</th></tr>\n",
+            "<h2>Not as expected</h2>\n<div class=\"wide\"><table><tr><th>case</th><th>why</th><th>replay</th></tr>\n",
         );
         for c in bad.iter().take(200) {
             h.push_str(&format!(
                 "<tr class=\"bad\"><td>{}</td><td>{}</td><td><code>{}</code></td></tr>\n",
                 esc(&c.name()),
                 esc(&c.why()),
-                esc(&c.run_command)
+                esc(&replay(c, report))
             ));
         }
-        h.push_str("</table>\n");
+        h.push_str("</table></div>\n");
+        if bad.len() > 200 {
+            h.push_str(&format!(
+                "<p>… and {} more (see the JSON report).</p>\n",
+                bad.len() - 200
+            ));
+        }
     }
 }
 
 /// The traces of the worst cases.
-fn worst_traces(h: &mut String, r: &BatchReport, traces: &[(String, String)]) {
+fn worst_traces(
+    h: &mut String,
+    r: &BatchReport,
+    traces: &[(String, String)],
+    report: Option<&str>,
+) {
     if !traces.is_empty() {
-        h.push_str("<h2>Worst cases</h2>\n");
+        h.push_str(
+            "<h2>Worst cases</h2>\n<p>One case of each distinct way of failing, worst first.</p>\n",
+        );
         for (id, svg) in traces {
             if let Some(c) = r.cases.iter().find(|c| &c.id == id) {
                 h.push_str(&format!(
-                    "<h3>{}</h3>\n<p>{}<br><code>{}</code></p>\n<figure>{}</figure>\n",
+                    "<h3>{}</h3>\n<p>{}<br>replay: <code>{}</code></p>\n<figure>{}</figure>\n",
                     esc(&c.name()),
                     esc(&c.why()),
-                    esc(&c.run_command),
+                    esc(&replay(c, report)),
                     svg
                 ));
             }
@@ -381,10 +628,38 @@ fn worst_traces(h: &mut String, r: &BatchReport, traces: &[(String, String)]) {
     }
 }
 
+/// How a case failed, for telling failures apart: its outcome, whether it
+/// was as expected, the expectations it failed and how the run ended (the
+/// ending's kind and, for an abort or guard, which one; no numbers).
+fn failure_kind(c: &CaseRecord) -> (bool, Outcome, Vec<&str>, String) {
+    let failed = c
+        .result
+        .expectations()
+        .iter()
+        .filter(|x| !x.passed)
+        .map(|x| x.text.as_str())
+        .collect();
+    let ending = match c.result.ending() {
+        Some(crate::model::outcome::Ending::Failed { reason, by }) => {
+            // the reason's words without its numbers (a time, a force)
+            let words: String = reason
+                .split_whitespace()
+                .filter(|w| !w.starts_with(|ch: char| ch.is_ascii_digit() || ch == '-'))
+                .collect::<Vec<_>>()
+                .join(" ");
+            format!("{by:?} {words}")
+        }
+        Some(e) => format!("{:?}", std::mem::discriminant(e)),
+        None => String::new(),
+    };
+    (c.as_expected, c.result.outcome, failed, ending)
+}
+
 /// The worst cases to show traces of (those that ran to an ending: no
-/// errors or case timeouts, which have no trace to show): not as expected
-/// first, then divergences, then failures, most failed expectations first;
-/// ties by plan order.
+/// errors or case timeouts, which have no trace to show), one per distinct
+/// way of failing ([`failure_kind`]): not as expected first, then
+/// divergences, then failures, most failed expectations first; ties by
+/// plan order.
 pub(crate) fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
     let rank = |c: &CaseRecord| match c.result.outcome {
         Outcome::Diverged => 0,
@@ -408,5 +683,17 @@ pub(crate) fn worst(r: &BatchReport, k: usize) -> Vec<&CaseRecord> {
             *i,
         )
     });
-    v.into_iter().take(k).map(|(_, c)| c).collect()
+    let mut seen = Vec::new();
+    let mut out = Vec::new();
+    for (_, c) in v {
+        let kind = failure_kind(c);
+        if !seen.contains(&kind) {
+            seen.push(kind);
+            out.push(c);
+            if out.len() == k {
+                break;
+            }
+        }
+    }
+    out
 }

@@ -114,7 +114,10 @@ fn write_reports(r: &BatchReport, out: &ReportArgs) -> Result<(), Box<dyn Failur
                 }
             })
             .collect();
-        put(p, html::render(r, &traces).map_err(|e| Box::new(e) as _));
+        put(
+            p,
+            html::render(r, &traces, json_path.as_deref()).map_err(|e| Box::new(e) as _),
+        );
     }
     first.map_or(Ok(()), Err)
 }

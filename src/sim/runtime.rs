@@ -86,6 +86,8 @@ pub struct Runtime<'a> {
     sample: Sample,
     /// The tip at the last tick, for the phase's `distance` (None before the first).
     last_tip: Option<Vector3<f64>>,
+    /// The frame's axes at each phase visit (the last one's exit: this tick's).
+    frame_visits: Vec<super::trace::FrameVisit>,
 }
 
 fn v6(v: &Vector6<f64>) -> [f64; 6] {
@@ -438,6 +440,7 @@ impl<'a> Runtime<'a> {
             cmd: Command::default(),
             sample: Sample::default(),
             last_tip: None,
+            frame_visits: Vec::new(),
         })
     }
 
@@ -463,6 +466,18 @@ impl<'a> Runtime<'a> {
         let tip_now = self.mech.plant.tip();
         let q = tip_now.q;
         let rc = mf.rotation(q, self.q0, &self.mech.envs);
+        let cols = std::array::from_fn(|j| [rc[(0, j)], rc[(1, j)], rc[(2, j)]]);
+        let visits = &mut self.frame_visits;
+        if visits.len() == self.machine.entries.len()
+            && let Some(v) = visits.last_mut()
+        {
+            v.exit = cols;
+        } else {
+            visits.push(super::trace::FrameVisit {
+                entry: cols,
+                exit: cols,
+            });
+        }
         let (cf, ct) = self.last.contact;
         let true_w = Vector6::new(cf.x, cf.y, cf.z, ct.x, ct.y, ct.z);
         let (sf, st) = self.last.sensed;
@@ -651,6 +666,7 @@ impl<'a> Runtime<'a> {
             ending,
             sim_time: self.t,
             rate_hz: self.task.control.rate_hz,
+            frames: self.frame_visits,
         }
     }
 }

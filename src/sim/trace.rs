@@ -80,6 +80,18 @@ pub struct Trace {
     /// The control rate the run ticked at \[Hz\].
     #[serde(default)]
     pub rate_hz: f64,
+    /// The compliance frame's axes at each visit of a phase, one per entry
+    /// of `entries`: where a plot shows which way a frame pointed.
+    #[serde(default)]
+    pub frames: Vec<FrameVisit>,
+}
+
+/// A phase's compliance frame as the run found it: its axes (columns in
+/// world) at the phase's first tick and at its last.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FrameVisit {
+    pub entry: [[f64; 3]; 3],
+    pub exit: [[f64; 3]; 3],
 }
 
 /// The per-task columns of a trace's CSV: the parts' coordinates and the
