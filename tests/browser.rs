@@ -206,7 +206,7 @@ fn repeated_ticks(svg: &Svg) -> Vec<String> {
                             runs.push(std::mem::take(&mut run));
                             gap = None;
                         }
-                        Some(g0) if (d - g0 as f64).abs() > 2.0 => {
+                        Some(g0) if (d - g0).abs() > 2.0 => {
                             runs.push(std::mem::take(&mut run));
                             gap = None;
                         }

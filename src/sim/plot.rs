@@ -343,6 +343,15 @@ pub(crate) fn svg(trace: &Trace, task: &CompiledTask) -> Result<String, DrawErro
     Ok(out)
 }
 
+/// A label placed: its text, top-left corner, font size, colour and box.
+struct Placed {
+    text: String,
+    at: (i32, i32),
+    size: u32,
+    color: RGBColor,
+    bounds: [i32; 4],
+}
+
 /// Labels placed inside a plot where no other is: each takes the first of
 /// its candidate spots (top-left corners, backend pixels) whose box is
 /// inside the plot and clear of every label placed before, or is left out
@@ -351,7 +360,7 @@ pub(crate) fn svg(trace: &Trace, task: &CompiledTask) -> Result<String, DrawErro
 /// most 0.62 em wide in the sans-serif fonts browsers pick, and plotters
 /// writes a size-`s` font at `s / 1.24` px.
 struct Labels {
-    placed: Vec<(String, (i32, i32), u32, RGBColor, [i32; 4])>,
+    placed: Vec<Placed>,
     left: i32,
     top: i32,
     right: i32,
@@ -396,11 +405,17 @@ impl Labels {
             let inside =
                 b[0] >= self.left && b[2] <= self.right && b[1] >= self.top && b[3] <= self.bottom;
             let clear = self.placed.iter().all(|p| {
-                let o = p.4;
+                let o = p.bounds;
                 b[2] <= o[0] || o[2] <= b[0] || b[3] <= o[1] || o[3] <= b[1]
             });
             if inside && clear {
-                self.placed.push((text, (x, y), size, color, b));
+                self.placed.push(Placed {
+                    text,
+                    at: (x, y),
+                    size,
+                    color,
+                    bounds: b,
+                });
                 return;
             }
         }
@@ -411,13 +426,13 @@ impl Labels {
         area: &DrawingArea<DB, plotters::coord::Shift>,
     ) -> Result<(), DrawError> {
         let base = area.get_base_pixel();
-        for (text, (x, y), size, color, _) in &self.placed {
+        for p in &self.placed {
             area.draw(&Text::new(
-                text.as_str(),
-                (x - base.0, y - base.1),
-                ("sans-serif", *size)
+                p.text.as_str(),
+                (p.at.0 - base.0, p.at.1 - base.1),
+                ("sans-serif", p.size)
                     .into_font()
-                    .color(color)
+                    .color(&p.color)
                     .pos(Pos::new(HPos::Left, VPos::Top)),
             ))
             .map_err(draw_error)?;
