@@ -196,7 +196,7 @@ fn repeated_ticks(svg: &Svg) -> Vec<String> {
         for (_, mut g) in groups {
             g.sort_by(|a, b| along(&a.bounds).total_cmp(&along(&b.bounds)));
             let mut run: Vec<&Text> = Vec::new();
-            let mut gap = None;
+            let mut gap: Option<f64> = None;
             for t in g {
                 if let Some(last) = run.last() {
                     let d = along(&t.bounds) - along(&last.bounds);
