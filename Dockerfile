@@ -1,4 +1,4 @@
-# The image the README's Kubernetes example runs (`registry.example.com/taskframe:latest`):
+# The image the Kubernetes example of docs/batches.md runs (`registry.example.com/taskframe:latest`):
 #   docker build -t registry.example.com/taskframe:latest .
 #   docker push registry.example.com/taskframe:latest
 # The task files and manifests are copied to /work, the Job's workingDir, so

@@ -1,6 +1,6 @@
 //! The lint rules: stable codes, names, default severities and the long
 //! descriptions `taskframe explain CODE` prints. One entry per rule; the
-//! README's rule list is this table.
+//! rule list in docs/lint-rules.md is this table.
 
 use serde::Serialize;
 
@@ -190,7 +190,7 @@ rules! {
         "phase a { ... }\nphase b { ... }";
     UNKNOWN_PROPERTY = "TF0704", "unknown-property", Error,
         "a property the block does not have",
-        "Each block kind has a fixed set of properties (see the language reference in README.md). The message suggests the closest one.",
+        "Each block kind has a fixed set of properties (see the language reference in docs/language.md). The message suggests the closest one.",
         "plant cartesian { weight 1 kg }",
         "plant cartesian { mass 1 kg }";
     FORCE_SIGN = "TF0801", "force-sign-against-contact", Error,

@@ -1151,14 +1151,14 @@ fn the_force_robustness_grid_has_the_chapters_two_edges() {
 }
 
 #[test]
-fn the_readme_manifest_is_valid() {
-    let readme = std::fs::read_to_string(Path::new(ROOT).join("README.md")).unwrap();
+fn the_documented_manifest_is_valid() {
+    let readme = std::fs::read_to_string(Path::new(ROOT).join("docs/batches.md")).unwrap();
     let start = readme
         .find("```yaml\nseed: 2026")
         .expect("the manifest example")
         + 8;
     let end = start + readme[start..].find("```").unwrap();
-    let file = taskframe::source::SourceFile::new("README.md", &readme[start..end]);
+    let file = taskframe::source::SourceFile::new("docs/batches.md", &readme[start..end]);
     let m = match manifest::parse(&file, &Path::new(ROOT).join("tasks")) {
         Ok(m) => m,
         Err(es) => panic!("{:?}", es),
@@ -1234,7 +1234,7 @@ fn labels_are_shown_cut_and_escaped() {
 }
 
 /// A random sweep's values are rounded to six significant digits (the
-/// README's claim): the mantissa of every drawn value has at most six.
+/// docs/batches.md's claim): the mantissa of every drawn value has at most six.
 #[test]
 fn random_sweep_values_have_six_significant_digits() {
     let cases = batch::expand(&load("tasks/force_robustness.yaml")).unwrap();

@@ -381,7 +381,7 @@ fn tampered_artifacts_are_refused_not_run() {
 
 /// A shard makes only its own cases, and they are the cases (and the plan)
 /// the whole expansion gives: every example manifest, a 3-parameter grid
-/// (last parameter fastest, as the README's "the product, in order" and the
+/// (last parameter fastest, as docs/batches.md's "the product, in order" and the
 /// old eager product had it) and a random sweep, in 3 shards.
 #[test]
 fn shard_expansion_makes_only_its_cases_and_the_same_ones() {

@@ -93,11 +93,14 @@ fn clean_fixtures_have_no_diagnostics() {
 }
 
 #[test]
-fn readme_lists_every_rule() {
-    let readme = std::fs::read_to_string(support::root().join("README.md")).unwrap();
+fn the_docs_list_every_rule() {
+    let docs = std::fs::read_to_string(support::root().join("docs/lint-rules.md")).unwrap();
     for r in rules::RULES {
         let row = format!("| {} | {} |", r.code.0, r.name);
-        assert!(readme.contains(&row), "README's rule table lacks `{row}`");
+        assert!(
+            docs.contains(&row),
+            "docs/lint-rules.md's rule table lacks `{row}`"
+        );
     }
 }
 

@@ -145,7 +145,7 @@ fn analyze(file: &SourceFile, ast: &ast::Ast) -> Analysis {
                 Span::new(0, 0),
                 "the file declares no task".to_string(),
             )
-            .help("write `task NAME { ... }`; see the language reference in README.md"),
+            .help("write `task NAME { ... }`; see the language reference in docs/language.md"),
         );
     }
     let mut names: BTreeMap<&str, Span> = BTreeMap::new();

@@ -267,7 +267,7 @@ fn header(w: &mut String, plan: &Plan) {
     let _ = writeln!(w, "#");
     let _ = writeln!(
         w,
-        "# Conventions (the README's URScript mapping table has them all):"
+        "# Conventions (docs/export.md's URScript mapping table has them all):"
     );
     let _ = writeln!(
         w,

@@ -43,7 +43,7 @@ fn syntax_help(text: &str, pos: usize) -> String {
         "constraints (`vz = -5 mm/s`) go inside `natural { ... }` or `artificial { ... }`"
             .to_string()
     } else {
-        "statements end at `;` or at the end of the line; see the language reference in README.md"
+        "statements end at `;` or at the end of the line; see the language reference in docs/language.md"
             .to_string()
     }
 }

@@ -1,7 +1,7 @@
 //! The schemas of the declaration blocks (`plant`, `control`, `sensor`,
 //! `environment`, `tool`, and a phase's `gains`): each property's dimension,
 //! arity, physical range, whether it is required and whether it may carry
-//! `estimate` / `within`. The README's language reference lists these tables.
+//! `estimate` / `within`. The language reference (docs/language.md) lists these tables.
 
 use crate::model::units::Dim;
 

@@ -296,7 +296,7 @@ impl Check<'_> {
                     if let Some(m) = check_override(sf, name, &ov) {
                         let err = self.at(pos, format!("`{path}` cannot be set in task `{name}`"))
                             .label(m)
-                            .help("paths and units are those of `taskframe run --set` (README: Overrides)");
+                            .help("paths and units are those of `taskframe run --set` (docs/commands.md)");
                         self.errors.push(err);
                     }
                 }

@@ -152,7 +152,7 @@ pub fn parse(file: &SourceFile, base: &Path) -> Result<Manifest, Vec<ManifestErr
     let raw: RawManifest = yaml::from_str(&file.text).map_err(|e| {
         vec![match e.pos {
             Some(p) => ManifestError::at(p, file, e.message)
-                .help("a manifest is `cases:` with a list of entries; see README (Batch runs)"),
+                .help("a manifest is `cases:` with a list of entries; see docs/batches.md"),
             None => ManifestError {
                 message: e.message,
                 span: None,
