@@ -309,12 +309,13 @@ fn every_plot_reads_in_a_browser() {
 #[test]
 fn the_html_report_reads_on_a_phone_and_its_figures_in_a_browser() {
     let d = tmp();
-    // a 1-D sweep (margin over a parameter) with failures, and a 2-D one
+    // a 1-D sweep (margin over a parameter) with failures, a 2-D random one
+    // (scatter) and a 2-D grid (heat map)
     let manifest = d.path().join("m.yaml");
     std::fs::write(
         &manifest,
         format!(
-            "seed: 5\ncases:\n  - task: {root}/tasks/force_robustness.task\n    label: stiffness\n    sweep:\n      grid:\n        environment.wall.stiffness.estimate: [2500 N/m, 5000 N/m, 1e4 N/m, 2e4 N/m, 4e4 N/m]\n    expect: any\n  - task: {root}/tasks/force_robustness.task\n    label: plane\n    sweep:\n      random:\n        samples: 12\n        params:\n          environment.wall.stiffness.estimate: {{ log_uniform: [2.5e3 N/m, 4e4 N/m] }}\n          plant.model.mass: {{ uniform: [0.6667 kg, 1.5 kg] }}\n    expect: any\n",
+            "seed: 5\ncases:\n  - task: {root}/tasks/force_robustness.task\n    label: stiffness\n    sweep:\n      grid:\n        environment.wall.stiffness.estimate: [2500 N/m, 5000 N/m, 1e4 N/m, 2e4 N/m, 4e4 N/m]\n    expect: any\n  - task: {root}/tasks/force_robustness.task\n    label: plane\n    sweep:\n      random:\n        samples: 12\n        params:\n          environment.wall.stiffness.estimate: {{ log_uniform: [2.5e3 N/m, 4e4 N/m] }}\n          plant.model.mass: {{ uniform: [0.6667 kg, 1.5 kg] }}\n    expect: any\n  - task: {root}/tasks/force_robustness.task\n    label: grid\n    sweep:\n      grid:\n        environment.wall.stiffness.estimate: [2500 N/m, 1e4 N/m, 4e4 N/m]\n        plant.model.mass: [0.6667 kg, 1.5 kg]\n    expect: any\n",
             root = root().display()
         ),
     )
@@ -333,6 +334,10 @@ fn the_html_report_reads_on_a_phone_and_its_figures_in_a_browser() {
     );
     let text = std::fs::read_to_string(&html).unwrap();
     assert!(text.contains("colour: the margin of"), "margin key");
+    assert!(
+        text.contains("each cell: the pass rate"),
+        "the grid's heat map"
+    );
     assert!(
         text.contains(&format!("taskframe run --replay {}", json.display())),
         "the short replay command"

@@ -5,6 +5,8 @@
 use super::case::shell_word;
 use super::report::{BatchReport, CaseRecord};
 use crate::model::outcome::Outcome;
+use crate::model::text::pad;
+use unicode_width::UnicodeWidthStr;
 
 /// The Wilson score interval of k successes in n at 95 % (z = 1.96).
 pub fn wilson(k: usize, n: usize) -> (f64, f64) {
@@ -105,23 +107,37 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
     );
     let gs = groups(r);
     let names: Vec<String> = gs.iter().map(|g| shown(&g.name)).collect();
+    // the names padded by the columns a terminal gives them (a CJK
+    // character takes two), not by their characters
     let width = names
         .iter()
-        .map(|n| n.chars().count())
+        .map(|n| UnicodeWidthStr::width(n.as_str()))
         .max()
         .unwrap_or(5)
         .max(5);
     let _ = writeln!(
         s,
-        "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {:>9}  {:<15}  as expected",
-        "group", "cases", "pass", "fail", "error", "pass rate", "95% CI"
+        "  {}  {:>5}  {:>5}  {:>5}  {:>5}  {:>9}  {:<15}  as expected",
+        pad("group", width),
+        "cases",
+        "pass",
+        "fail",
+        "error",
+        "pass rate",
+        "95% CI"
     );
     for (g, name) in gs.iter().zip(&names) {
         let (rate, lo, hi) = g.pass_rate();
         let _ = writeln!(
             s,
-            "  {:<width$}  {:>5}  {:>5}  {:>5}  {:>5}  {rate:>8.1}%  [{lo:>5.1}, {hi:>5.1}]%  {}/{}",
-            name, g.cases, g.pass, g.fail, g.other, g.as_expected, g.cases
+            "  {}  {:>5}  {:>5}  {:>5}  {:>5}  {rate:>8.1}%  [{lo:>5.1}, {hi:>5.1}]%  {}/{}",
+            pad(name, width),
+            g.cases,
+            g.pass,
+            g.fail,
+            g.other,
+            g.as_expected,
+            g.cases
         );
     }
     let mut slow: Vec<&CaseRecord> = r.cases.iter().collect();

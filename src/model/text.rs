@@ -32,6 +32,14 @@ pub fn fmt_num(x: f64) -> String {
     }
 }
 
+/// `s` padded with spaces to `width` terminal columns (a CJK character
+/// takes two, a combining accent none): tables align on what a terminal
+/// shows, not on characters.
+pub fn pad(s: &str, width: usize) -> String {
+    let w = unicode_width::UnicodeWidthStr::width(s);
+    format!("{s}{}", " ".repeat(width.saturating_sub(w)))
+}
+
 /// `s` with its control characters escaped (`\u{1b}`), newlines and tabs
 /// kept: user text (a file name, a label, a string in a task) printed to a
 /// terminal cannot move the cursor, recolour it or retitle the window.
@@ -88,6 +96,13 @@ pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pad_counts_terminal_columns() {
+        assert_eq!(pad("押す", 6), "押す  ");
+        assert_eq!(pad("e\u{301}", 3), "e\u{301}  ");
+        assert_eq!(pad("plain", 3), "plain");
+    }
 
     #[test]
     fn formats_numbers_briefly() {

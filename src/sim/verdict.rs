@@ -357,9 +357,9 @@ pub fn table(v: &Verdict, wall_s: f64) -> String {
         };
         let _ = writeln!(
             s,
-            "    {}  {:<40} measured {measured}{margin}",
+            "    {}  {} measured {measured}{margin}",
             if e.passed { "pass" } else { "FAIL" },
-            e.text,
+            crate::model::text::pad(&e.text, 40),
         );
     }
     s
