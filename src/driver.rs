@@ -318,6 +318,28 @@ pub struct Run {
     pub verdict: Verdict,
 }
 
+/// The frames a nominal run (seed 0, no samples kept) finds at each phase
+/// visit, for `compile --explain`: where a frame that turns with the tool
+/// or a part points is known only by running.
+pub(crate) fn nominal_frames(
+    artifact: &CompiledTask,
+) -> Result<Vec<crate::compile::FrameVisit>, SimError> {
+    let run = simulate(artifact, &Options::default(), &mut |_| {})?;
+    let t = &run.trace;
+    Ok(t.entries
+        .iter()
+        .zip(&t.frames)
+        .enumerate()
+        .map(|(i, ((phase, t_enter), v))| crate::compile::FrameVisit {
+            phase: *phase,
+            t_enter: *t_enter,
+            t_exit: t.entries.get(i + 1).map_or(t.sim_time, |e| e.1),
+            entry: v.entry,
+            exit: v.exit,
+        })
+        .collect())
+}
+
 /// Simulate an artifact, judging it online and handing each sample to `sink`.
 pub fn simulate(
     artifact: &CompiledTask,

@@ -568,3 +568,47 @@ fn a_path_task_s_plot_has_a_top_view_of_the_path() {
         .code(0);
     assert!(!std::fs::read_to_string(&svg).unwrap().contains("top view"));
 }
+
+#[test]
+fn compile_explain_shows_a_turning_frame_at_its_phase_s_exit() {
+    // the door's handle frame turns with the door about world z: at the
+    // phase's exit its x axis is the start's turned by the door's angle, as
+    // the nominal run's trace (seed 0) records it
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("door.csv");
+    tf().args(["run", "tasks/door_opening.task", "--trace"])
+        .arg(&csv)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "door.angle[rad]").unwrap();
+    let last = text.lines().last().unwrap().split(',').collect::<Vec<_>>();
+    let theta: f64 = last[col].parse().unwrap();
+    let table =
+        String::from_utf8(run(&["compile", "tasks/door_opening.task", "--explain"], 0).stdout)
+            .unwrap();
+    let exit = table
+        .lines()
+        .find(|l| l.trim_start().starts_with("at exit"))
+        .unwrap_or_else(|| panic!("{table}"));
+    let x: Vec<f64> = exit
+        .split("x = [")
+        .nth(1)
+        .unwrap()
+        .split(']')
+        .next()
+        .unwrap()
+        .split(", ")
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // the start's x = [0, 1, 0] turned by θ about z (the door's angle is
+    // measured from its start, the hinge along +z)
+    let want = [-theta.sin(), theta.cos(), 0.0];
+    for i in 0..3 {
+        assert!(
+            (x[i] - want[i]).abs() < 2e-3,
+            "{exit}: x = {x:?}, want {want:?} (θ = {theta})"
+        );
+    }
+}

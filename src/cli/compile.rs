@@ -54,12 +54,17 @@ pub(super) fn compile(
         return ExitCode::from(1);
     }
     let artifact = &artifact;
+    let table = || {
+        use crate::compile::Nominal;
+        let text = match driver::nominal_frames(artifact) {
+            Ok(v) => crate::compile::explain(artifact, Nominal::Ran(&v)),
+            Err(e) => crate::compile::explain(artifact, Nominal::NotRun(&e.to_string())),
+        };
+        crate::model::text::escape_controls(&text).into_owned()
+    };
     // with -o, --explain writes the artifact to the file and the table to stdout
     if explain && output.is_none() {
-        print!(
-            "{}",
-            crate::model::text::escape_controls(&crate::compile::explain(artifact))
-        );
+        print!("{}", table());
         return ExitCode::SUCCESS;
     }
     let text = {
@@ -78,10 +83,7 @@ pub(super) fn compile(
         Some(out) => match write(&out, text.as_bytes()) {
             Ok(()) => {
                 if explain {
-                    print!(
-                        "{}",
-                        crate::model::text::escape_controls(&crate::compile::explain(artifact))
-                    );
+                    print!("{}", table());
                 }
                 ExitCode::SUCCESS
             }

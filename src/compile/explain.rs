@@ -4,14 +4,32 @@ use crate::model::artifact::*;
 use crate::model::text::fmt_num;
 use std::fmt::Write;
 
+/// A phase's frame as a run found it: the phase, its entry and exit times
+/// \[s\] and the frame's axes (columns in world) at each.
+pub(crate) struct FrameVisit {
+    pub phase: usize,
+    pub t_enter: f64,
+    pub t_exit: f64,
+    pub entry: [[f64; 3]; 3],
+    pub exit: [[f64; 3]; 3],
+}
+
+/// What a nominal run found of the frames: each phase visit's (what a frame
+/// that turns points at is known only by running), or why there is none.
+pub(crate) enum Nominal<'a> {
+    Ran(&'a [FrameVisit]),
+    NotRun(&'a str),
+}
+
 /// The readable per-phase table of `compile --explain`.
-pub(crate) fn explain(c: &CompiledTask) -> String {
+pub(crate) fn explain(c: &CompiledTask, visits: Nominal<'_>) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "task `{}` ({} phases, control at {} Hz)",
+        "task `{}` ({} phase{}, control at {} Hz)",
         c.task,
         c.phases.len(),
+        if c.phases.len() == 1 { "" } else { "s" },
         c.control.rate_hz
     );
     for p in &c.phases {
@@ -21,6 +39,12 @@ pub(crate) fn explain(c: &CompiledTask) -> String {
             p.name, p.controller, c.frames[p.frame.0].name
         );
         frame(&mut s, c, p);
+        let index = c
+            .phases
+            .iter()
+            .position(|q| std::ptr::eq(q, p))
+            .unwrap_or(0);
+        moving(&mut s, c, p, index, &visits);
         slots(&mut s, p);
         for (name, m) in [
             ("R", &p.R),
@@ -108,6 +132,44 @@ fn frame(s: &mut String, c: &CompiledTask, p: &CompiledPhase) {
         axis(2),
         f.origin.map(fmt_num).join(", ")
     );
+}
+
+/// A turning frame's axes at each entry and exit of its phase in the
+/// nominal run (seed 0, the true parameters).
+fn moving(s: &mut String, c: &CompiledTask, p: &CompiledPhase, index: usize, visits: &Nominal<'_>) {
+    if matches!(c.frames[p.frame.0].axes_rule, AxesRule::Fixed) {
+        return;
+    }
+    let axes = |r: &[[f64; 3]; 3]| {
+        let a = |j: usize| format!("[{}]", r[j].map(|x| fmt_num(clean(x))).join(", "));
+        format!("x = {}, y = {}, z = {}", a(0), a(1), a(2))
+    };
+    match visits {
+        Nominal::NotRun(why) => {
+            let _ = writeln!(s, "  (no nominal run to show the turning frame: {why})");
+        }
+        Nominal::Ran(vs) => {
+            let mine: Vec<&FrameVisit> = vs.iter().filter(|v| v.phase == index).collect();
+            if mine.is_empty() {
+                let _ = writeln!(s, "  the nominal run (seed 0) never enters this phase");
+            }
+            for v in mine {
+                let _ = writeln!(
+                    s,
+                    "  in the nominal run (seed 0), at entry (t = {} s): {}\n    at exit (t = {} s): {}",
+                    fmt_num(v.t_enter),
+                    axes(&v.entry),
+                    fmt_num(v.t_exit),
+                    axes(&v.exit)
+                );
+            }
+        }
+    }
+}
+
+/// A direction cosine as it reads: `0`, not `6.1e-17`.
+fn clean(x: f64) -> f64 {
+    if x.abs() < 1e-12 { 0.0 } else { x }
 }
 
 /// The unit of a wrench row (`fz …` N, `tz …` N·m), from its text.

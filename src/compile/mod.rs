@@ -6,7 +6,7 @@
 mod explain;
 mod phase;
 
-pub(crate) use explain::explain;
+pub(crate) use explain::{FrameVisit, Nominal, explain};
 
 use crate::analysis::lints;
 use crate::bias;
