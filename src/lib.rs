@@ -20,6 +20,7 @@ pub mod dynamics;
 pub mod export;
 mod files;
 pub mod kernel;
+pub mod lsp;
 pub mod mcap;
 pub mod model;
 mod overrides;

@@ -100,6 +100,11 @@ fn each_foreign_parser_and_solver_stays_in_its_module() {
         ],
     );
     assert!(bad.is_empty(), "the mcap crate outside mcap.rs: {bad:#?}");
+    let bad = offenders(
+        |rel| rel.starts_with("lsp/"),
+        &["lsp_server", "lsp_types", "line_index"],
+    );
+    assert!(bad.is_empty(), "the LSP crates outside lsp/: {bad:#?}");
     let bad = offenders(|rel| rel == "dynamics/urdf.rs", &["urdf_rs"]);
     assert!(bad.is_empty(), "urdf-rs outside dynamics/urdf.rs: {bad:#?}");
 }

@@ -12,6 +12,7 @@
 pub(crate) mod allow;
 pub(crate) mod constraints;
 mod decls;
+pub mod editor;
 mod eval;
 mod expect;
 mod facts;

@@ -144,6 +144,9 @@ enum Cmd {
     },
     /// Print the man page (roff): `taskframe man > taskframe.1`.
     Man,
+    /// Run the language server on stdin/stdout, for an editor (diagnostics,
+    /// hover, completion, go to definition, rename, quick fixes, highlighting).
+    Lsp,
     /// Export a lint-clean task to a robot controller: a URScript program, ros2
     /// admittance_controller or FZI cartesian_controllers parameters with a
     /// phase sequence, or an ABB RAPID module.
@@ -213,6 +216,10 @@ pub fn main() -> ExitCode {
             clap_complete::generate(shell, &mut cmd, "taskframe", &mut std::io::stdout());
             ExitCode::SUCCESS
         }
+        Cmd::Lsp => match crate::lsp::run_stdio() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => fail(&e),
+        },
         Cmd::Man => {
             use clap::CommandFactory;
             let mut out = Vec::new();

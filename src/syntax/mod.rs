@@ -10,6 +10,7 @@ pub mod ast;
 mod build;
 mod errors;
 mod expr;
+pub mod tokens;
 
 use crate::diagnostic::Diagnostic;
 use crate::rules;
