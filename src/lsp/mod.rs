@@ -419,16 +419,97 @@ fn severity(s: Severity) -> lt::DiagnosticSeverity {
     }
 }
 
-/// What the benchmark measures: a document's text analysed as on a change
-/// (parse, lint with the bias QPs, names), ready to publish.
+/// A server on an in-memory connection, for the benchmark: the time from
+/// a `didChange` to its `publishDiagnostics`, as an editor sees it.
 #[doc(hidden)]
-pub fn analyse_for_bench(text: &str) -> usize {
-    let uri: lt::Uri = "file:///bench.task".parse().expect("a valid URI");
-    let doc = Doc::new(uri, text.to_string(), false, None);
-    let published: Vec<lt::Diagnostic> = doc
-        .diagnostics
-        .iter()
-        .map(|d| features::diagnostic(&doc, d))
-        .collect();
-    published.len() + doc.index.defs.len()
+pub struct BenchSession {
+    client: Connection,
+    server: Option<std::thread::JoinHandle<Result<(), LspError>>>,
+    version: i32,
+    uri: lt::Uri,
+}
+
+impl BenchSession {
+    pub fn new(text: &str) -> BenchSession {
+        let (server, client) = Connection::memory();
+        let handle = std::thread::spawn(move || serve(&server));
+        let init = serde_json::json!({ "processId": null, "rootUri": null, "capabilities": {} });
+        let req = Request::new(1.into(), "initialize".into(), init);
+        client
+            .sender
+            .send(Message::Request(req))
+            .expect("the server runs");
+        let _ = client.receiver.recv();
+        let done = Notification::new("initialized".into(), serde_json::json!({}));
+        client
+            .sender
+            .send(Message::Notification(done))
+            .expect("the server runs");
+        let uri: lt::Uri = "file:///bench.task".parse().expect("a valid URI");
+        let open = lt::DidOpenTextDocumentParams {
+            text_document: lt::TextDocumentItem::new(
+                uri.clone(),
+                "taskframe".into(),
+                1,
+                text.into(),
+            ),
+        };
+        let s = BenchSession {
+            client,
+            server: Some(handle),
+            version: 1,
+            uri,
+        };
+        s.send("textDocument/didOpen", open);
+        s.wait_published();
+        s
+    }
+
+    fn send(&self, method: &str, params: impl serde::Serialize) {
+        let n = Notification::new(method.into(), params);
+        self.client
+            .sender
+            .send(Message::Notification(n))
+            .expect("the server runs");
+    }
+
+    fn wait_published(&self) {
+        while let Ok(m) = self.client.receiver.recv() {
+            if let Message::Notification(n) = m
+                && n.method == "textDocument/publishDiagnostics"
+            {
+                return;
+            }
+        }
+    }
+
+    /// Send the whole new text as a change; the time until its diagnostics
+    /// arrive (including the debounce).
+    pub fn change(&mut self, text: &str) -> Duration {
+        self.version += 1;
+        let p = lt::DidChangeTextDocumentParams {
+            text_document: lt::VersionedTextDocumentIdentifier::new(self.uri.clone(), self.version),
+            content_changes: vec![lt::TextDocumentContentChangeEvent {
+                range: None,
+                range_length: None,
+                text: text.into(),
+            }],
+        };
+        let start = Instant::now();
+        self.send("textDocument/didChange", p);
+        self.wait_published();
+        start.elapsed()
+    }
+}
+
+impl Drop for BenchSession {
+    fn drop(&mut self) {
+        let req = Request::new(2.into(), "shutdown".into(), serde_json::Value::Null);
+        let _ = self.client.sender.send(Message::Request(req));
+        let _ = self.client.receiver.recv();
+        self.send("exit", serde_json::Value::Null);
+        if let Some(h) = self.server.take() {
+            let _ = h.join();
+        }
+    }
 }
