@@ -89,6 +89,13 @@ impl Client {
     }
 
     fn request(&mut self, method: &str, params: Value) -> Value {
+        let m = self.raw(method, params);
+        assert!(m.get("error").is_none(), "{method}: {m}");
+        m["result"].clone()
+    }
+
+    /// The whole response (result or error).
+    fn raw(&mut self, method: &str, params: Value) -> Value {
         let id = self.next;
         self.next += 1;
         self.send(json!({ "jsonrpc": "2.0", "id": id, "method": method, "params": params }));
@@ -98,8 +105,7 @@ impl Client {
                 .recv_timeout(Duration::from_secs(30))
                 .unwrap_or_else(|_| panic!("no answer to `{method}`"));
             if m["id"] == json!(id) {
-                assert!(m.get("error").is_none(), "{method}: {m}");
-                return m["result"].clone();
+                return m;
             }
             self.notes.push(m);
         }
@@ -488,6 +494,15 @@ fn the_server_answers_an_editor_over_stdio() {
             && renamed.contains("during squeeze")
     );
     assert!(lint_codes(&renamed).is_empty(), "{renamed}");
+
+    // a name already taken, or not a name, is refused
+    for bad in ["approach", "2fast"] {
+        let m = c.raw(
+            "textDocument/rename",
+            json!({ "textDocument": { "uri": uri }, "position": pos16(&text, "phase press", 0, 6), "newName": bad }),
+        );
+        assert_eq!(m["error"]["code"], -32602, "{m}");
+    }
 
     // the outline
     let syms = c.request(

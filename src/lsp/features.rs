@@ -172,6 +172,22 @@ pub(super) fn rename(
     let Some(d) = doc.index.at(doc.lines.offset(p)) else {
         return Ok(None);
     };
+    let def = &doc.index.defs[d];
+    if let Some(other) = doc
+        .index
+        .defs
+        .iter()
+        .find(|o| o.name == new && o.kind == def.kind && o.task == def.task)
+    {
+        let line = doc.lines.position(other.name_span.start).line + 1;
+        return Err((
+            ErrorCode::InvalidParams,
+            format!(
+                "a {} named `{new}` is already declared on line {line}",
+                def.kind.word()
+            ),
+        ));
+    }
     let edits = doc
         .index
         .spans_of(d)
@@ -786,4 +802,47 @@ pub(super) fn semantic_tokens(doc: &Doc) -> lt::SemanticTokensResult {
         result_id: None,
         data,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fix;
+    use crate::source::SourceFile;
+
+    /// Every quick fix over the lint fixtures does what it says: applied,
+    /// the diagnostic it fixes is gone from where it was.
+    #[test]
+    fn every_quick_fix_removes_its_diagnostic() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lint");
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "task"))
+            .collect();
+        paths.sort();
+        let mut fixed = 0;
+        for p in paths {
+            let text = std::fs::read_to_string(&p).unwrap();
+            let ds = crate::driver::lint(&SourceFile::new("f.task", text.clone())).diagnostics;
+            for d in &ds {
+                let Some((title, span, with)) = fix(&text, d) else {
+                    continue;
+                };
+                let mut t = text.clone();
+                t.replace_range(span.start..span.end, &with);
+                let after = crate::driver::lint(&SourceFile::new("f.task", t.clone())).diagnostics;
+                assert!(
+                    !after
+                        .iter()
+                        .any(|a| a.code == d.code && a.span.start == d.span.start),
+                    "{}: `{title}` leaves {} at {}:\n{t}",
+                    p.display(),
+                    d.code.0,
+                    d.span.start
+                );
+                fixed += 1;
+            }
+        }
+        assert!(fixed >= 8, "{fixed} fixes");
+    }
 }
