@@ -166,6 +166,16 @@ impl Client {
     }
 }
 
+/// A hover's markdown and the whole result.
+fn hover(c: &mut Client, uri: &str, pos: Value) -> (String, Value) {
+    let h = c.at("textDocument/hover", uri, pos, json!({}));
+    let v = h["contents"]["value"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    (v, h)
+}
+
 /// (line, UTF-16 column) of the `n`th occurrence of `needle` (plus `k` characters).
 fn pos16(text: &str, needle: &str, n: usize, k: usize) -> Value {
     let at = text.match_indices(needle).nth(n).unwrap().0;
@@ -348,48 +358,24 @@ fn the_server_answers_an_editor_over_stdio() {
     assert!(ds.is_empty(), "{ds:?}");
 
     // hover: a quantity in SI and as written; an axis variable's mode; a phase's σ
-    let h = c.at(
-        "textDocument/hover",
-        uri,
-        pos16(&text, "1e4 N/m", 0, 1),
-        json!({}),
-    );
-    let v = h["contents"]["value"].as_str().unwrap();
+    let (v, _) = hover(&mut c, uri, pos16(&text, "1e4 N/m", 0, 1));
     assert!(
         v.contains("`1e4 N/m` = 10000") && v.contains("stiffness"),
         "{v}"
     );
-    let h = c.at(
-        "textDocument/hover",
-        uri,
-        pos16(&text, "µm", 0, 1),
-        json!({}),
-    );
-    let v = h["contents"]["value"].as_str().unwrap();
+    let (v, h) = hover(&mut c, uri, pos16(&text, "µm", 0, 1));
     assert!(
         v.contains("`[0, 0, 2] µm` = [0, 0, 2.000e-6] m (length)"),
         "{v}"
     );
     // UTF-16: the hover's range starts where `[0, 0, 0] µm` starts, counted in code units
     assert_eq!(h["range"]["start"], pos16(&text, "[0, 0, 2] µm", 0, 0));
-    let h = c.at(
-        "textDocument/hover",
-        uri,
-        pos16(&text, "vz = 0", 0, 0),
-        json!({}),
-    );
-    let v = h["contents"]["value"].as_str().unwrap();
+    let (v, _) = hover(&mut c, uri, pos16(&text, "vz = 0", 0, 0));
     assert!(
         v.contains("force-controlled (σ = 0)") && v.contains("phase `press`"),
         "{v}"
     );
-    let h = c.at(
-        "textDocument/hover",
-        uri,
-        pos16(&text, "phase press", 0, 7),
-        json!({}),
-    );
-    let v = h["contents"]["value"].as_str().unwrap();
+    let (v, _) = hover(&mut c, uri, pos16(&text, "phase press", 0, 7));
     assert!(
         v.contains("σ = [1, 1, 0, 1, 1, 1]") && v.contains("bias wrench"),
         "{v}"
