@@ -127,9 +127,40 @@ fn scaling(c: &mut Criterion) {
     g.finish();
 }
 
+/// `lint` over 1,000 files (the examples and the lint fixtures, copied to
+/// a scratch directory until there are 1,000) on 1 and on 2 threads, as
+/// `taskframe lint --jobs N` runs them (issue 18: 2 jobs ≥ 1.8× 1 job).
+fn parallel(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("taskframe-lint-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut sources = files("tasks");
+    sources.extend(
+        files("tests/fixtures/lint")
+            .into_iter()
+            .filter(|(n, _)| !n.contains("urdf")),
+    );
+    let paths: Vec<std::path::PathBuf> = (0..1000)
+        .map(|i| {
+            let p = dir.join(format!("f{i:04}.task"));
+            std::fs::write(&p, &sources[i % sources.len()].1).unwrap();
+            p
+        })
+        .collect();
+    let mut g = c.benchmark_group("lint_1000_files");
+    g.throughput(criterion::Throughput::Elements(paths.len() as u64));
+    g.sample_size(10);
+    for jobs in [1, 2] {
+        g.bench_function(format!("jobs_{jobs}"), |b| {
+            b.iter(|| driver::lint_files(black_box(&paths), jobs).len())
+        });
+    }
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = bench, scaling
+    targets = bench, scaling, parallel
 }
 criterion_main!(benches);

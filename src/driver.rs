@@ -82,6 +82,30 @@ pub fn lint(file: &SourceFile) -> Analysis {
     a
 }
 
+/// Read and lint `paths` on `jobs` threads (rayon); the results in the
+/// paths' order, so that what is printed from them does not depend on
+/// `jobs`. Each file is linted exactly as [`lint`] lints it. A pool that
+/// cannot start (no threads to be had) lints on this thread.
+pub fn lint_files(
+    paths: &[std::path::PathBuf],
+    jobs: usize,
+) -> Vec<Result<(SourceFile, Vec<Diagnostic>), ReadError>> {
+    use rayon::prelude::*;
+    let one = |p: &std::path::PathBuf| {
+        read(p).map(|f| {
+            let d = lint(&f).diagnostics;
+            (f, d)
+        })
+    };
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+    {
+        Ok(pool) if jobs > 1 => pool.install(|| paths.par_iter().map(one).collect()),
+        _ => paths.iter().map(one).collect(),
+    }
+}
+
 /// Which task of a file to use.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ChooseError {

@@ -612,3 +612,33 @@ fn compile_explain_shows_a_turning_frame_at_its_phase_s_exit() {
         );
     }
 }
+
+#[test]
+fn parallel_lint_prints_what_sequential_lint_prints() {
+    // the whole fixture corpus, every format: byte-identical for 1 and 2 jobs
+    let paths = [
+        "tasks",
+        "tests/fixtures/lint",
+        "tests/fixtures/ok",
+        "tests/negative",
+    ];
+    for format in ["human", "json", "sarif", "github"] {
+        let out = |jobs: &str| {
+            let o = tf()
+                .args([
+                    "lint", "--format", format, "--color", "never", "--jobs", jobs,
+                ])
+                .args(paths)
+                .output()
+                .unwrap();
+            (o.status.code(), o.stdout, o.stderr)
+        };
+        let (one, two) = (out("1"), out("2"));
+        assert_eq!(one.0, two.0, "{format}: exit codes");
+        assert!(one.1 == two.1 && one.2 == two.2, "{format}: outputs differ");
+        assert!(
+            !one.1.is_empty() || !one.2.is_empty(),
+            "{format}: no output"
+        );
+    }
+}

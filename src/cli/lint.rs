@@ -13,6 +13,7 @@ pub(super) fn lint(
     format: Format,
     deny_warnings: bool,
     color: bool,
+    jobs: usize,
 ) -> ExitCode {
     let files = match crate::files::collect(paths) {
         Ok(f) => f,
@@ -22,12 +23,15 @@ pub(super) fn lint(
     let mut linted = Vec::new();
     let (mut errors, mut warnings) = (0usize, 0usize);
     let mut stderr = std::io::stderr().lock();
-    for path in &files {
-        let file = match driver::read(path) {
-            Ok(f) => f,
+    // linted in parallel, printed in the files' order: the output is the
+    // same for every --jobs
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = if jobs == 0 { cores } else { jobs }.min(files.len().max(1));
+    for result in driver::lint_files(&files, jobs) {
+        let (file, mut diags) = match result {
+            Ok(r) => r,
             Err(e) => return fail(&e),
         };
-        let mut diags = driver::lint(&file).diagnostics;
         for d in &mut diags {
             if deny_warnings {
                 d.severity = Severity::Error;

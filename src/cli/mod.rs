@@ -117,6 +117,9 @@ enum Cmd {
         deny: Vec<Deny>,
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
+        /// Files linted at once (0: one per core); the output is the same for any number.
+        #[arg(long, short, default_value_t = 0)]
+        jobs: usize,
     },
     /// Compile a task into the runtime's artifact (schema taskframe/compiled/3).
     Compile {
@@ -195,11 +198,13 @@ pub fn main() -> ExitCode {
             format,
             deny,
             color,
+            jobs,
         } => lint::lint(
             &paths,
             format,
             deny.contains(&Deny::Warnings),
             color.enabled(),
+            jobs.min(512),
         ),
         Cmd::Compile {
             file,
