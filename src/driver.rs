@@ -22,6 +22,7 @@ use crate::sim::{self, Options, Sample, SimError, Trace};
 use crate::source::SourceFile;
 use std::path::Path;
 
+pub use crate::bias::Fixes;
 pub use crate::overrides::{Override, OverrideError};
 
 /// A file that could not be read.
@@ -160,7 +161,17 @@ pub fn choose<'a>(
 
 /// Compile a checked task: the artifact, and the diagnostics of its bias QPs.
 pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diagnostic>) {
-    crate::compile::compile(task, file)
+    compile_with(task, file, Fixes::Compute)
+}
+
+/// [`compile`], choosing whether an infeasible bias's diagnostic lists its
+/// fixes ([`Fixes`]; the artifact is the same).
+pub fn compile_with(
+    task: &CheckedTask,
+    file: &SourceFile,
+    fixes: Fixes,
+) -> (CompiledTask, Vec<Diagnostic>) {
+    crate::compile::compile(task, file, fixes)
 }
 
 /// A task ready to run.
@@ -216,6 +227,17 @@ pub fn prepare(
     task: Option<&str>,
     overrides: &[Override],
 ) -> Result<Prepared, PrepareError> {
+    prepare_with(file, task, overrides, Fixes::Compute)
+}
+
+/// [`prepare`], choosing whether the diagnostics list a bias's fixes (a
+/// batch prints none, and skips them).
+pub fn prepare_with(
+    file: &SourceFile,
+    task: Option<&str>,
+    overrides: &[Override],
+    fixes: Fixes,
+) -> Result<Prepared, PrepareError> {
     let file = match crate::overrides::apply(file, task, overrides) {
         Ok(f) => f,
         // the file's own errors say more than "cannot apply --set"
@@ -235,7 +257,7 @@ pub fn prepare(
         });
     }
     let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
-    let (artifact, bias) = compile(chosen, &file);
+    let (artifact, bias) = compile_with(chosen, &file, fixes);
     // the analysis had no structural error, so one now is the compile's (a
     // derived value that is not finite): nothing to run
     let structural = bias.iter().any(Diagnostic::is_structural);

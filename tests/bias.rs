@@ -462,3 +462,50 @@ fn a_friction_torque_bounds_the_normal_force_by_the_torque_limit() {
         "{diags:?}"
     );
 }
+
+#[test]
+fn skipping_the_fixes_changes_no_artifact_only_the_tf0504_help() {
+    // every task that analyses, among the examples, the negative controls
+    // and the lint fixtures: the artifact is byte-identical with and without
+    // the fixes' bisections, and so is every diagnostic but TF0504's help
+    use taskframe::driver::{self, Fixes};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (mut compared, mut infeasible) = (0, 0);
+    for dir in ["tasks", "tests/negative", "tests/fixtures/lint"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_none_or(|x| x != "task") {
+                continue;
+            }
+            let file = driver::read(&p).unwrap();
+            for t in &driver::analyse(&file).tasks {
+                let (a, da) = driver::compile_with(t, &file, Fixes::Compute);
+                let (b, db) = driver::compile_with(t, &file, Fixes::Skip);
+                assert_eq!(
+                    serde_json::to_string(&a).unwrap(),
+                    serde_json::to_string(&b).unwrap(),
+                    "{}",
+                    p.display()
+                );
+                assert_eq!(da.len(), db.len());
+                for (x, y) in da.iter().zip(&db) {
+                    assert_eq!(
+                        (x.code, x.span, &x.message, &x.labels),
+                        (y.code, y.span, &y.message, &y.labels)
+                    );
+                    if x.code.0 == "TF0504" && x.help != y.help {
+                        infeasible += 1;
+                        assert!(x.help.as_deref().unwrap().starts_with("any one of these"));
+                    } else {
+                        assert_eq!(x.help, y.help);
+                    }
+                }
+                compared += 1;
+            }
+        }
+    }
+    assert!(
+        compared >= 40 && infeasible >= 5,
+        "{compared} tasks, {infeasible} TF0504 with fixes"
+    );
+}

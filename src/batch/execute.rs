@@ -103,7 +103,14 @@ impl Default for RunOptions {
 /// Compile a case (its file with its overrides) into the artifact the runtime
 /// executes; a task that does not compile is its first structural error.
 pub fn compile_case(case: &Case) -> Result<CompiledTask, driver::PrepareError> {
-    driver::prepare(&case.file, Some(&case.task), &case.overrides).map(|p| p.artifact)
+    // a batch prints no diagnostic: the bias fixes' bisections are skipped
+    driver::prepare_with(
+        &case.file,
+        Some(&case.task),
+        &case.overrides,
+        driver::Fixes::Skip,
+    )
+    .map(|p| p.artifact)
 }
 
 /// Run one case: compile, simulate with the online judge (nothing keeps the

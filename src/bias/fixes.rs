@@ -264,7 +264,13 @@ fn knobs(inp: &Inputs, c: &Con) -> Vec<Knob> {
 
 /// The finding of an infeasible phase: its conflict (the requirement, a
 /// minimum bias or a cam-out, first), and the fixes of every knob in it.
-pub(super) fn infeasible(p: &Phase, inp: &Inputs, cons: &[Con], conflict: &[usize]) -> Infeasible {
+pub(super) fn infeasible(
+    p: &Phase,
+    inp: &Inputs,
+    cons: &[Con],
+    conflict: &[usize],
+    with_fixes: super::Fixes,
+) -> Infeasible {
     let mut conflict = conflict.to_vec();
     conflict.sort_by_key(|&i| !matches!(cons[i].kind, Kind::MinBias | Kind::CamOut));
     let mut fixes = Vec::new();
@@ -272,7 +278,11 @@ pub(super) fn infeasible(p: &Phase, inp: &Inputs, cons: &[Con], conflict: &[usiz
         .iter()
         .map(|&i| {
             let c = &cons[i];
-            for knob in knobs(inp, c) {
+            let knobs = match with_fixes {
+                super::Fixes::Compute => knobs(inp, c),
+                super::Fixes::Skip => Vec::new(),
+            };
+            for knob in knobs {
                 if let Some(x) = threshold(inp, knob) {
                     fixes.push(knob.text(inp, x));
                 }

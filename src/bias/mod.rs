@@ -90,6 +90,17 @@ mod report;
 pub(crate) use inputs::arm_configurations;
 pub use online::OnlineBias;
 
+/// Whether an infeasible phase's TF0504 lists its fixes: the value of each
+/// knob at which a bias becomes feasible, a bisection of fresh solves per
+/// knob. For people (`lint`, `compile`, `run`, the editor) they are
+/// computed; a batch, which prints no diagnostic, skips them. The artifact
+/// is the same either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fixes {
+    Compute,
+    Skip,
+}
+
 use crate::model::bias::{Bias, Kind};
 use crate::model::task::CheckedTask;
 use crate::source::{SourceFile, Span};
@@ -176,7 +187,7 @@ pub(crate) struct TaskBias {
 }
 
 /// Solve every phase's bias problem.
-pub(crate) fn solve(task: &CheckedTask, file: &SourceFile) -> TaskBias {
+pub(crate) fn solve(task: &CheckedTask, file: &SourceFile, fixes: Fixes) -> TaskBias {
     let mut findings = Findings::default();
     let all: Vec<Inputs> = task
         .phases
@@ -186,7 +197,7 @@ pub(crate) fn solve(task: &CheckedTask, file: &SourceFile) -> TaskBias {
     let mut uppers = Vec::with_capacity(task.phases.len());
     let mut phases = Vec::with_capacity(task.phases.len());
     for (p, inp) in task.phases.iter().zip(&all) {
-        let (bias, upper) = report::phase_bias(p, inp, file, &mut findings);
+        let (bias, upper) = report::phase_bias(p, inp, file, fixes, &mut findings);
         uppers.push(upper);
         phases.push(bias);
     }

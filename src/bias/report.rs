@@ -32,6 +32,7 @@ pub(super) fn phase_bias(
     p: &Phase,
     inp: &Inputs,
     file: &SourceFile,
+    with_fixes: super::Fixes,
     findings: &mut Findings,
 ) -> (Bias, Vec<f64>) {
     let empty = Bias {
@@ -90,7 +91,7 @@ pub(super) fn phase_bias(
             let conflict = qp::conflict(&problem, &certificate);
             findings
                 .infeasible
-                .push(fixes::infeasible(p, inp, &cons, &conflict));
+                .push(fixes::infeasible(p, inp, &cons, &conflict, with_fixes));
             let constraints = cons
                 .iter()
                 .map(|c| report(inp, c, &vec![f64::NAN; inp.n()], file))

@@ -19,8 +19,12 @@ use crate::source::SourceFile;
 /// every phase has six independent motion rows and six independent wrench
 /// rows, so the inverses exist. The diagnostics are the bias QP's (TF0504,
 /// TF0505); an artifact with an infeasible bias records it in its `bias.status`.
-pub(crate) fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diagnostic>) {
-    let tb = bias::solve(task, file);
+pub(crate) fn compile(
+    task: &CheckedTask,
+    file: &SourceFile,
+    fixes: bias::Fixes,
+) -> (CompiledTask, Vec<Diagnostic>) {
+    let tb = bias::solve(task, file, fixes);
     let phases = task
         .phases
         .iter()
