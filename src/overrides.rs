@@ -436,6 +436,36 @@ fn edit_for(task: &ast::Task, lets: &[ast::Let], ov: &Override) -> Result<Edit, 
     edit_props(&decl.props, keys, &ov.value, &p[0])
 }
 
+thread_local! {
+    /// The last base text this thread parsed to apply overrides to, and its
+    /// AST: a batch's cases of one entry share their file, so each thread
+    /// parses it once, not once per case. Compared by content, so a hit is
+    /// the same text and the same AST.
+    static LAST_BASE: std::cell::RefCell<Option<(String, std::rc::Rc<ast::Ast>)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// The AST of a file that parses (None when it does not), from the cache
+/// when this thread parsed the same text last.
+fn base_ast(file: &SourceFile) -> Option<std::rc::Rc<ast::Ast>> {
+    let hit = LAST_BASE.with(|c| {
+        c.borrow()
+            .as_ref()
+            .filter(|(text, _)| *text == file.text)
+            .map(|(_, a)| a.clone())
+    });
+    if hit.is_some() {
+        return hit;
+    }
+    let (parsed, diags) = crate::syntax::parse(file);
+    if !diags.is_empty() {
+        return None;
+    }
+    let parsed = std::rc::Rc::new(parsed);
+    LAST_BASE.with(|c| *c.borrow_mut() = Some((file.text.clone(), parsed.clone())));
+    Some(parsed)
+}
+
 /// The source with the overrides applied to task `task` (the only task when `None`).
 pub(crate) fn apply(
     file: &SourceFile,
@@ -445,12 +475,11 @@ pub(crate) fn apply(
     if ovs.is_empty() {
         return Ok(file.clone());
     }
-    let (ast, diags) = crate::syntax::parse(file);
-    if !diags.is_empty() {
+    let Some(ast) = base_ast(file) else {
         return Err(OverrideError::NotParsed {
             file: file.path.clone(),
         });
-    }
+    };
     let t = match task {
         Some(name) => ast.tasks.iter().find(|t| t.name.name == name),
         None if ast.tasks.len() == 1 => ast.tasks.first(),
