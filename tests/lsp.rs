@@ -585,6 +585,28 @@ fn utf8_positions_when_the_client_offers_them() {
     assert_eq!(def["range"]["start"], pos8(&text, "board: plane", 0));
     let h = c.at("textDocument/hover", uri, pos8(&text, "µm", 0), json!({}));
     assert_eq!(h["range"]["start"], pos8(&text, "[0, 0, 2] µm", 0));
+    // every byte column of the non-ASCII line (inside `µ`, `Ø`, past the
+    // end): an answer, never an error or a dead server
+    let line = pos8(&text, "µm", 0)["line"].clone();
+    let len = text
+        .lines()
+        .nth(line.as_u64().unwrap() as usize)
+        .unwrap()
+        .len();
+    for col in 0..len + 3 {
+        let pos = json!({ "line": line, "character": col });
+        for method in [
+            "textDocument/hover",
+            "textDocument/completion",
+            "textDocument/definition",
+        ] {
+            let m = c.raw(
+                method,
+                json!({ "textDocument": { "uri": uri }, "position": pos }),
+            );
+            assert!(m.get("error").is_none(), "{method} at {col}: {m}");
+        }
+    }
     c.stop();
 }
 

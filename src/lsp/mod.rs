@@ -321,7 +321,15 @@ impl Server<'_> {
         // a request reads the text the editor shows: analyse it first
         self.analyse_due(true)?;
         let id = req.id.clone();
-        let result = self.dispatch(req);
+        let method = req.method.clone();
+        // a defect in one answer is that request's error, not the editor's lost server
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.dispatch(req)))
+            .unwrap_or_else(|_| {
+                Err((
+                    ErrorCode::InternalError,
+                    format!("taskframe's language server failed on `{method}` (a defect: please report it)"),
+                ))
+            });
         let response = match result {
             Ok(v) => Response::new_ok(id, v),
             Err((code, message)) => Response::new_err(id, code as i32, message),

@@ -10,6 +10,10 @@ pub(crate) struct Lines {
     index: LineIndex,
     /// Where each line's text ends (before its `\r\n` or `\n`).
     ends: Vec<usize>,
+    /// Where characters start: an offset is moved back to one, so that a
+    /// position inside a character (a client's UTF-8 column in the middle
+    /// of `µ`) never splits it.
+    boundaries: Vec<bool>,
     /// None: positions count UTF-8 bytes.
     wide: Option<WideEncoding>,
     len: usize,
@@ -26,9 +30,15 @@ impl Lines {
         if text.is_empty() || text.ends_with('\n') {
             ends.push(text.len());
         }
+        let mut boundaries = vec![false; text.len() + 1];
+        for (i, _) in text.char_indices() {
+            boundaries[i] = true;
+        }
+        boundaries[text.len()] = true;
         Lines {
             index: LineIndex::new(text),
             ends,
+            boundaries,
             wide: if utf8 {
                 None
             } else {
@@ -74,10 +84,15 @@ impl Lines {
             ),
         };
         let line_end = |line: u32| self.ends.get(line as usize).copied().unwrap_or(self.len);
-        match lc.and_then(|lc| self.index.offset(lc)) {
+        let mut at = match lc.and_then(|lc| self.index.offset(lc)) {
             Some(o) => usize::from(o).min(line_end(p.line)),
             None => line_end(p.line),
         }
+        .min(self.len);
+        while !self.boundaries[at] {
+            at -= 1;
+        }
+        at
     }
 
     /// The length of `text` in the agreed encoding's units.
@@ -106,6 +121,9 @@ mod tests {
         assert_eq!(b, 11);
         assert_eq!(u8.position(b), Position::new(0, 11));
         assert_eq!(u8.offset(Position::new(1, 2)), text.find("xt").unwrap());
+        // a UTF-8 column inside `µ` is moved to its start
+        let mu = text.find('µ').unwrap();
+        assert_eq!(u8.offset(Position::new(0, mu as u32 + 1)), mu);
         // a column past the line's end is the line's end
         assert_eq!(u16.offset(Position::new(1, 99)), text.len());
         assert_eq!(u16.offset(Position::new(0, 99)), text.find('\n').unwrap());
