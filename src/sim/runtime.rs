@@ -86,8 +86,13 @@ pub struct Runtime<'a> {
     sample: Sample,
     /// The tip at the last tick, for the phase's `distance` (None before the first).
     last_tip: Option<Vector3<f64>>,
-    /// The frame's axes at each phase visit (the last one's exit: this tick's).
+    /// The frame's axes at each phase visit: at its first tick and its last.
     frame_visits: Vec<super::trace::FrameVisit>,
+}
+
+/// A rotation's columns (the frame's axes in world).
+fn columns(r: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|j| [r[(0, j)], r[(1, j)], r[(2, j)]])
 }
 
 fn v6(v: &Vector6<f64>) -> [f64; 6] {
@@ -466,16 +471,13 @@ impl<'a> Runtime<'a> {
         let tip_now = self.mech.plant.tip();
         let q = tip_now.q;
         let rc = mf.rotation(q, self.q0, &self.mech.envs);
-        let cols = std::array::from_fn(|j| [rc[(0, j)], rc[(1, j)], rc[(2, j)]]);
-        let visits = &mut self.frame_visits;
-        if visits.len() == self.machine.entries.len()
-            && let Some(v) = visits.last_mut()
-        {
-            v.exit = cols;
-        } else {
-            visits.push(super::trace::FrameVisit {
-                entry: cols,
-                exit: cols,
+        // a phase's first tick records its frame; its exit is recorded when
+        // it is left (below) or the run ends (`into_trace`): off the hot path
+        if self.frame_visits.len() < self.machine.entries.len() {
+            let axes = columns(&rc);
+            self.frame_visits.push(super::trace::FrameVisit {
+                entry: axes,
+                exit: axes,
             });
         }
         let (cf, ct) = self.last.contact;
@@ -519,6 +521,10 @@ impl<'a> Runtime<'a> {
             Next::Stay => {}
             Next::Ended(e) => return Ok(Step::Ended(e)),
             Next::Entered(i) => {
+                // this tick's frame is the left phase's last
+                if let Some(v) = self.frame_visits.last_mut() {
+                    v.exit = columns(&rc);
+                }
                 self.controller = Controller::new(&self.task.phases[i.0])?;
                 self.sample.distance = 0.0;
                 return Ok(Step::Running);
@@ -654,7 +660,14 @@ impl<'a> Runtime<'a> {
     }
 
     /// The trace of the run (without samples: they went to the caller).
-    pub fn into_trace(self, ending: Ending) -> Trace {
+    pub fn into_trace(mut self, ending: Ending) -> Trace {
+        // the run ended at a tick that did not move the plant: the frame
+        // now is the last phase's at its last tick
+        let q = self.mech.plant.tip().q;
+        let rc = self.frames[self.machine.phase.0].rotation(q, self.q0, &self.mech.envs);
+        if let Some(v) = self.frame_visits.last_mut() {
+            v.exit = columns(&rc);
+        }
         Trace {
             task: self.task.task.clone(),
             phases: self.task.phases.iter().map(|p| p.name.clone()).collect(),
