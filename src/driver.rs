@@ -61,7 +61,17 @@ pub fn analyse(file: &SourceFile) -> Analysis {
 /// each task it yields, its bias QPs' findings (TF0504, TF0505) and what its
 /// run would cost (TF0901), sorted by position.
 pub fn lint(file: &SourceFile) -> Analysis {
-    let mut a = analysis::check(file);
+    let (ast, parse_errors) = crate::syntax::parse(file);
+    lint_parsed(file, &ast, parse_errors)
+}
+
+/// [`lint`] of a file already parsed (its AST and the parser's diagnostics).
+pub fn lint_parsed(
+    file: &SourceFile,
+    ast: &crate::syntax::ast::Ast,
+    parse_errors: Vec<Diagnostic>,
+) -> Analysis {
+    let mut a = analysis::check_parsed(file, ast, parse_errors);
     for t in &a.tasks {
         // compiled, for the bias QPs' findings and the finite check of
         // everything derived (TF0701), and asked of the simulator what its
@@ -98,12 +108,18 @@ pub fn lint_files(
             (f, d)
         })
     };
-    match rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-    {
-        Ok(pool) if jobs > 1 => pool.install(|| paths.par_iter().map(one).collect()),
-        _ => paths.iter().map(one).collect(),
+    // one job lints here, without starting a pool
+    let pool = (jobs > 1)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(jobs)
+                .build()
+                .ok()
+        })
+        .flatten();
+    match pool {
+        Some(pool) => pool.install(|| paths.par_iter().map(one).collect()),
+        None => paths.iter().map(one).collect(),
     }
 }
 

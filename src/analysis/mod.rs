@@ -122,14 +122,20 @@ impl Analysis {
 
 /// Parse and analyse a source file.
 pub fn check(file: &SourceFile) -> Analysis {
-    let (ast, mut diags) = syntax::parse(file);
+    let (ast, diags) = syntax::parse(file);
+    check_parsed(file, &ast, diags)
+}
+
+/// Analyse a file already parsed: its AST and the parser's diagnostics (an
+/// editor keeps the AST it parsed).
+pub fn check_parsed(file: &SourceFile, ast: &ast::Ast, mut diags: Vec<Diagnostic>) -> Analysis {
     if !diags.is_empty() {
         return Analysis {
             tasks: vec![],
             diagnostics: diags,
         };
     }
-    let mut a = analyze(file, &ast);
+    let mut a = analyze(file, ast);
     diags.append(&mut a.diagnostics);
     diagnostic::sort(&mut diags);
     a.diagnostics = diags;

@@ -412,10 +412,20 @@ fn heat_map(cases: &[&CaseRecord], x: &Param, y: &Param) -> Result<String, DrawE
     Ok(out)
 }
 
-/// The plots of one group's sweep, and what colours their points.
-fn sweep_plots(cases: &[&CaseRecord]) -> Result<(Vec<String>, Option<Shade>), DrawError> {
+/// What a group's sweep plots are coloured by: the key drawn above them.
+enum Key {
+    /// A heat map: each cell's pass rate.
+    Heat,
+    /// Scatters coloured by a margin.
+    Margin(Shade),
+    /// Scatters coloured by the outcome (no expectation measured a margin).
+    Outcome,
+}
+
+/// The plots of one group's sweep, and what colours them.
+fn sweep_plots(cases: &[&CaseRecord]) -> Result<(Vec<String>, Key), DrawError> {
     let Some(first) = cases.first() else {
-        return Ok((Vec::new(), None));
+        return Ok((Vec::new(), Key::Outcome));
     };
     let params: Vec<&Param> = first.params.iter().filter(|p| p.swept).collect();
     let distinct = |p: &Param| {
@@ -424,11 +434,15 @@ fn sweep_plots(cases: &[&CaseRecord]) -> Result<(Vec<String>, Option<Shade>), Dr
         v.dedup();
         v.len()
     };
+    if let [x, y] = params.as_slice()
+        && distinct(x) * distinct(y) == cases.len()
+    {
+        return Ok((vec![heat_map(cases, x, y)?], Key::Heat));
+    }
     let sh = shade(cases);
     let plots = match params.as_slice() {
         [] => Vec::new(),
         [x] => vec![scatter(cases, x, None, sh.as_ref())?],
-        [x, y] if distinct(x) * distinct(y) == cases.len() => vec![heat_map(cases, x, y)?],
         _ => {
             let p3 = &params[..params.len().min(3)];
             let mut v = Vec::new();
@@ -440,7 +454,7 @@ fn sweep_plots(cases: &[&CaseRecord]) -> Result<(Vec<String>, Option<Shade>), Dr
             v
         }
     };
-    Ok((plots, sh))
+    Ok((plots, sh.map_or(Key::Outcome, Key::Margin)))
 }
 
 /// The page. `traces` are (case id, SVG) of the worst cases; `report` the
@@ -518,7 +532,7 @@ fn sweeps(h: &mut String, r: &BatchReport, gs: &[Group]) -> Result<(), DrawError
     let mut swept_any = false;
     for g in gs {
         let cases: Vec<&CaseRecord> = r.cases.iter().filter(|c| c.group == g.name).collect();
-        let (plots, sh) = sweep_plots(&cases)?;
+        let (plots, key) = sweep_plots(&cases)?;
         if plots.is_empty() {
             continue;
         }
@@ -532,35 +546,36 @@ fn sweeps(h: &mut String, r: &BatchReport, gs: &[Group]) -> Result<(), DrawError
             g.pass,
             g.cases
         ));
-        let heat = plots.len() == 1 && !plots[0].contains("<circle");
-        if heat {
-            h.push_str(&format!(
+        match &key {
+            Key::Heat => h.push_str(&format!(
                 "each cell: the pass rate of its cases, <span class=\"ramp\" style=\"background:linear-gradient(90deg,{},{})\"></span> 0 % to 100 %",
                 hex(FAIL),
                 hex(PASS)
-            ));
-        } else if let Some(s) = &sh {
-            let unit = if s.unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", esc(&s.unit))
-            };
-            h.push_str(&format!(
-                "colour: the margin of <code>{}</code>, <span class=\"ramp\" style=\"background:linear-gradient(90deg,{},{} 50%,{})\"></span> −{m}{unit} (outside the limit) to +{m}{unit} (inside)<span class=\"ring\"></span>ringed: the case failed<span style=\"background:{}\"></span>error or case timeout",
-                esc(&s.text),
-                hex(margin_color(-1.0, 1.0)),
-                hex(RGBColor(235, 235, 235)),
-                hex(margin_color(1.0, 1.0)),
-                hex(OTHER),
-                m = crate::model::text::fmt_num(s.scale),
-            ));
-        } else {
-            h.push_str(&format!(
+            )),
+            Key::Margin(s) => {
+                let unit = if s.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", esc(&s.unit))
+                };
+                // the ramp is the points' own colours: pale on either side of the limit
+                h.push_str(&format!(
+                    "colour: the margin of <code>{}</code>, <span class=\"ramp\" style=\"background:linear-gradient(90deg,{},{} 50%,{} 50%,{})\"></span> −{m}{unit} (outside the limit) to +{m}{unit} (inside)<span class=\"ring\"></span>ringed: the case failed<span style=\"background:{}\"></span>error or case timeout",
+                    esc(&s.text),
+                    hex(margin_color(-1.0, 1.0)),
+                    hex(margin_color(-f64::MIN_POSITIVE, 1.0)),
+                    hex(margin_color(0.0, 1.0)),
+                    hex(margin_color(1.0, 1.0)),
+                    hex(OTHER),
+                    m = crate::model::text::fmt_num(s.scale),
+                ));
+            }
+            Key::Outcome => h.push_str(&format!(
                 "<span style=\"background:{}\"></span>pass<span style=\"background:{}\"></span>fail or diverged<span style=\"background:{}\"></span>error or case timeout",
                 hex(PASS),
                 hex(FAIL),
                 hex(OTHER)
-            ));
+            )),
         }
         h.push_str("</p>\n");
         for p in plots {

@@ -32,18 +32,13 @@ pub(crate) fn explain(c: &CompiledTask, visits: Nominal<'_>) -> String {
         if c.phases.len() == 1 { "" } else { "s" },
         c.control.rate_hz
     );
-    for p in &c.phases {
+    for (index, p) in c.phases.iter().enumerate() {
         let _ = writeln!(
             s,
             "\nphase `{}` — {:?} controller, frame `{}`",
             p.name, p.controller, c.frames[p.frame.0].name
         );
         frame(&mut s, c, p);
-        let index = c
-            .phases
-            .iter()
-            .position(|q| std::ptr::eq(q, p))
-            .unwrap_or(0);
         moving(&mut s, c, p, index, &visits);
         slots(&mut s, p);
         for (name, m) in [

@@ -88,9 +88,10 @@ impl Doc {
         let file = SourceFile::new(uri.as_str().to_string(), text);
         let lines = pos::Lines::new(&file.text, utf8);
         let (ast, parse_errors) = crate::syntax::parse(&file);
-        let a = crate::driver::lint(&file);
+        let parsed = parse_errors.is_empty();
+        let a = crate::driver::lint_parsed(&file, &ast, parse_errors);
         let (ast, index) = match previous {
-            Some(p) if !parse_errors.is_empty() => (p.ast, p.index),
+            Some(p) if !parsed => (p.ast, p.index),
             _ => {
                 let ix = index::Index::of(&ast);
                 (ast, ix)

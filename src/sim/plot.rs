@@ -235,7 +235,7 @@ pub(crate) fn svg(trace: &Trace, task: &CompiledTask) -> Result<String, DrawErro
             for (phase, t0) in &trace.entries {
                 let name = trace.phases.get(*phase).cloned().unwrap_or_default();
                 let (x, top) = chart.backend_coord(&(*t0, hi));
-                let h = labels.height(15);
+                let h = Labels::height(15);
                 let spots: Vec<(i32, i32)> =
                     (0..2).map(|r| (x + 4, top + 3 + r * (h + 1))).collect();
                 labels.place(name, &spots, 15, RGBColor(100, 100, 100));
@@ -268,7 +268,7 @@ pub(crate) fn svg(trace: &Trace, task: &CompiledTask) -> Result<String, DrawErro
                     *first = true;
                 }
                 let (_, py) = chart.backend_coord(&(0.0, y));
-                let h = labels.height(14);
+                let h = Labels::height(14);
                 let spots: Vec<(i32, i32)> = [0.55, 0.3, 0.8, 0.08]
                     .iter()
                     .flat_map(|f| {
@@ -288,7 +288,7 @@ pub(crate) fn svg(trace: &Trace, task: &CompiledTask) -> Result<String, DrawErro
                     .map_err(draw_error)?;
                 if k < 2 {
                     let (px, bottom) = chart.backend_coord(&(*t, lo));
-                    let (h, w) = (labels.height(14), labels.width(what, 14));
+                    let (h, w) = (Labels::height(14), Labels::text_width(what, 14));
                     // right of the line, or left of it where the panel ends
                     let x = if px + 3 + w < labels.right {
                         px + 3
@@ -389,17 +389,13 @@ impl Labels {
         (text.chars().count() as f64 * 0.62 * Self::px(size)).ceil() as i32
     }
 
-    fn width(&self, text: &str, size: u32) -> i32 {
-        Self::text_width(text, size)
-    }
-
-    fn height(&self, size: u32) -> i32 {
+    fn height(size: u32) -> i32 {
         (1.25 * Self::px(size)).ceil() as i32
     }
 
     /// Place `text` at the first free spot, if any.
     fn place(&mut self, text: String, spots: &[(i32, i32)], size: u32, color: RGBColor) {
-        let (w, h) = (Self::text_width(&text, size), self.height(size));
+        let (w, h) = (Self::text_width(&text, size), Self::height(size));
         for &(x, y) in spots {
             let b = [x, y, x + w, y + h];
             let inside =
