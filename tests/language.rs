@@ -375,3 +375,26 @@ fn the_deburring_example_meets_the_plate_at_its_speed_limit_and_runs_its_path() 
     let run_time = entry(2) - touch;
     assert!((run_time - 2.4).abs() < 1.5e-3, "{run_time}");
 }
+
+#[test]
+fn a_named_value_is_usable_in_a_phase_s_limits() {
+    // `limits { speed NAME }` once kept the name unresolved (and reported the
+    // `let` unused): every statement's expressions are one list now
+    let text = std::fs::read_to_string(support::root().join("tasks/force_1dof.task"))
+        .unwrap()
+        .replace(
+            "task force_1dof {",
+            "task force_1dof {\n  let lim = 20 mm/s",
+        )
+        .replace(
+            "    gains { bandwidth 20 Hz; force_bandwidth 10 Hz }",
+            "    gains { bandwidth 20 Hz; force_bandwidth 10 Hz }\n    limits { speed lim }",
+        );
+    assert!(text.contains("limits { speed lim }"));
+    let file = taskframe::source::SourceFile::new("lim.task", text);
+    let a = taskframe::driver::lint(&file);
+    assert!(a.diagnostics.is_empty(), "{:?}", a.diagnostics);
+    let (artifact, _) = taskframe::driver::compile(&a.tasks[0], &file);
+    let speed = artifact.phases[0].limits.speed;
+    assert!(speed.is_some_and(|v| (v - 0.02).abs() < 1e-12), "{speed:?}");
+}

@@ -86,7 +86,7 @@ impl<'a> Scope<'a> {
     /// the names used are added to `used`.
     pub(super) fn expand(&self, t: &Task, used: &mut Vec<String>) -> Task {
         let mut task = t.clone();
-        walk_task(&mut task, &self.values, used);
+        task.exprs_mut(&mut |e| substitute_expr(e, &self.values, used));
         task
     }
 }
@@ -138,126 +138,6 @@ fn substitute_expr(e: &mut Expr, values: &HashMap<&str, Expr>, used: &mut Vec<St
         ExprKind::Pow { base, exp } => {
             substitute_expr(base, values, used);
             substitute_expr(exp, values, used);
-        }
-    }
-}
-
-fn walk_props(p: &mut Props, v: &HashMap<&str, Expr>, used: &mut Vec<String>) {
-    for e in &mut p.entries {
-        match e {
-            PropEntry::Prop(p) => walk_prop(p, v, used),
-            PropEntry::Block { props, .. } => walk_props(props, v, used),
-        }
-    }
-}
-
-fn walk_prop(p: &mut Prop, v: &HashMap<&str, Expr>, used: &mut Vec<String>) {
-    p.values
-        .iter_mut()
-        .for_each(|e| substitute_expr(e, v, used));
-    if let Some(e) = &mut p.estimate {
-        substitute_expr(e, v, used);
-    }
-    if let Some(Within::Range(e)) = &mut p.within {
-        substitute_expr(e, v, used);
-    }
-}
-
-fn walk_cond(c: &mut Cond, v: &HashMap<&str, Expr>, used: &mut Vec<String>) {
-    match c {
-        Cond::Or(parts, _) | Cond::And(parts, _) => {
-            parts.iter_mut().for_each(|p| walk_cond(p, v, used))
-        }
-        Cond::Cmp { lhs, rhs, .. } => {
-            substitute_expr(lhs, v, used);
-            substitute_expr(rhs, v, used);
-        }
-        Cond::PathDone(_) => {}
-    }
-}
-
-fn walk_task(t: &mut Task, v: &HashMap<&str, Expr>, used: &mut Vec<String>) {
-    for d in &mut t.decls {
-        walk_props(&mut d.props, v, used);
-    }
-    for f in &mut t.frames {
-        for a in &mut f.axes {
-            substitute_expr(&mut a.dir, v, used);
-        }
-        for p in &mut f.props {
-            walk_prop(p, v, used);
-        }
-    }
-    for ph in &mut t.phases {
-        for b in ph.natural.iter_mut().chain(ph.artificial.iter_mut()) {
-            for c in &mut b.constraints {
-                match c {
-                    Constraint::Eq { lhs, rhs, .. } => {
-                        substitute_expr(lhs, v, used);
-                        substitute_expr(rhs, v, used);
-                    }
-                    Constraint::Range { range, prefer, .. } => {
-                        substitute_expr(range, v, used);
-                        if let Some(p) = prefer {
-                            substitute_expr(p, v, used);
-                        }
-                    }
-                    Constraint::Path { shapes, speed, .. } => {
-                        substitute_expr(speed, v, used);
-                        for s in shapes {
-                            match s {
-                                Shape::Polyline { points, .. } => substitute_expr(points, v, used),
-                                Shape::Arc {
-                                    center,
-                                    radius,
-                                    from,
-                                    to,
-                                    ..
-                                } => {
-                                    for e in [center, radius, from, to] {
-                                        substitute_expr(e, v, used);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                    Constraint::Friction { rhs, .. } => substitute_expr(rhs, v, used),
-                }
-            }
-        }
-        for g in &mut ph.gains {
-            walk_props(g, v, used);
-        }
-        for u in &mut ph.untils {
-            walk_cond(&mut u.cond, v, used);
-            if let Some(d) = &mut u.dwell {
-                substitute_expr(d, v, used);
-            }
-        }
-        for a in &mut ph.aborts {
-            walk_cond(&mut a.cond, v, used);
-            if let Some(d) = &mut a.dwell {
-                substitute_expr(d, v, used);
-            }
-        }
-        for to in &mut ph.timeouts {
-            substitute_expr(&mut to.after, v, used);
-        }
-    }
-    for b in &mut t.expects {
-        for x in &mut b.items {
-            match x {
-                Expectation::Reach { within, .. } => {
-                    if let Some(w) = within {
-                        substitute_expr(w, v, used);
-                    }
-                }
-                Expectation::No { .. } => {}
-                Expectation::Stat { signal, value, .. } => {
-                    substitute_expr(signal, v, used);
-                    substitute_expr(value, v, used);
-                }
-            }
         }
     }
 }

@@ -372,3 +372,135 @@ impl Expr {
         }
     }
 }
+
+/// The expressions a task's statements hold (not the values of its
+/// `let`s), each once and outermost: declarations' properties, frames,
+/// constraints, gains, limits, guards, timeouts, aborts, expectations. One
+/// list for every pass that visits them ([`Task::exprs`] to read them,
+/// [`Task::exprs_mut`] to rewrite them), so no pass misses a statement.
+macro_rules! task_exprs {
+    ($(#[$doc:meta])* $name:ident $(, $mu:ident)?) => {
+        $(#[$doc])*
+        pub fn $name(&$($mu)? self, f: &mut dyn FnMut(&$($mu)? Expr)) {
+            fn props(ps: &$($mu)? Props, f: &mut dyn FnMut(&$($mu)? Expr)) {
+                for e in &$($mu)? ps.entries {
+                    match e {
+                        PropEntry::Prop(p) => prop(p, f),
+                        PropEntry::Block { props: b, .. } => props(b, f),
+                    }
+                }
+            }
+            fn prop(p: &$($mu)? Prop, f: &mut dyn FnMut(&$($mu)? Expr)) {
+                for v in &$($mu)? p.values {
+                    f(v);
+                }
+                if let Some(e) = &$($mu)? p.estimate {
+                    f(e);
+                }
+                if let Some(Within::Range(e)) = &$($mu)? p.within {
+                    f(e);
+                }
+            }
+            fn cond(c: &$($mu)? Cond, f: &mut dyn FnMut(&$($mu)? Expr)) {
+                match c {
+                    Cond::Or(cs, _) | Cond::And(cs, _) => {
+                        for c in cs {
+                            cond(c, f);
+                        }
+                    }
+                    Cond::Cmp { lhs, rhs, .. } => {
+                        f(lhs);
+                        f(rhs);
+                    }
+                    Cond::PathDone(_) => {}
+                }
+            }
+            for d in &$($mu)? self.decls {
+                props(&$($mu)? d.props, f);
+            }
+            for fr in &$($mu)? self.frames {
+                for a in &$($mu)? fr.axes {
+                    f(&$($mu)? a.dir);
+                }
+                for p in &$($mu)? fr.props {
+                    prop(p, f);
+                }
+            }
+            for ph in &$($mu)? self.phases {
+                let PhaseDecl { natural, artificial, gains, limits, untils, timeouts, aborts, .. } = ph;
+                for b in [natural, artificial].into_iter().flatten() {
+                    for c in &$($mu)? b.constraints {
+                        match c {
+                            Constraint::Eq { lhs, rhs, .. } => {
+                                f(lhs);
+                                f(rhs);
+                            }
+                            Constraint::Range { range, prefer, .. } => {
+                                f(range);
+                                if let Some(e) = prefer {
+                                    f(e);
+                                }
+                            }
+                            Constraint::Path { shapes, speed, .. } => {
+                                f(speed);
+                                for s in shapes {
+                                    match s {
+                                        Shape::Polyline { points, .. } => f(points),
+                                        Shape::Arc { center, radius, from, to, .. } => {
+                                            for e in [center, radius, from, to] {
+                                                f(e);
+                                            }
+                                        }
+                                    }
+                                }
+                            }
+                            Constraint::Friction { rhs, .. } => f(rhs),
+                        }
+                    }
+                }
+                for g in [gains, limits].into_iter().flatten() {
+                    props(g, f);
+                }
+                for u in untils {
+                    cond(&$($mu)? u.cond, f);
+                    if let Some(d) = &$($mu)? u.dwell {
+                        f(d);
+                    }
+                }
+                for to in timeouts {
+                    f(&$($mu)? to.after);
+                }
+                for a in aborts {
+                    cond(&$($mu)? a.cond, f);
+                    if let Some(d) = &$($mu)? a.dwell {
+                        f(d);
+                    }
+                }
+            }
+            for b in &$($mu)? self.expects {
+                for x in &$($mu)? b.items {
+                    match x {
+                        Expectation::Reach { within: Some(w), .. } => f(w),
+                        Expectation::Stat { signal, value, .. } => {
+                            f(signal);
+                            f(value);
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+    };
+}
+
+impl Task {
+    task_exprs!(
+        /// Call `f` on each of the task's statement expressions (see `task_exprs`).
+        exprs
+    );
+    task_exprs!(
+        /// Call `f` on each of the task's statement expressions, to rewrite it.
+        exprs_mut,
+        mut
+    );
+}
