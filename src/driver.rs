@@ -57,6 +57,17 @@ pub fn analyse(file: &SourceFile) -> Analysis {
     a
 }
 
+/// [`analyse`] a file with overrides applied, from the AST they were spliced
+/// into when there is one (the same analysis: see [`crate::syntax::splice`]).
+pub(crate) fn analyse_applied(applied: &crate::overrides::Applied) -> Analysis {
+    let Some(ast) = &applied.ast else {
+        return analyse(&applied.file);
+    };
+    let mut a = analysis::check_parsed(&applied.file, ast, Vec::new());
+    analysis::allow::filter(&applied.file, &mut a.diagnostics, false);
+    a
+}
+
 /// Everything `taskframe lint` reports for a file: the analysis, then, for
 /// each task it yields, its bias QPs' findings (TF0504, TF0505) and what its
 /// run would cost (TF0901), sorted by position.
@@ -254,7 +265,7 @@ pub fn prepare_with(
     overrides: &[Override],
     fixes: Fixes,
 ) -> Result<Prepared, PrepareError> {
-    let file = match crate::overrides::apply(file, task, overrides) {
+    let applied = match crate::overrides::apply(file, task, overrides) {
         Ok(f) => f,
         // the file's own errors say more than "cannot apply --set"
         Err(OverrideError::NotParsed { .. }) => {
@@ -265,7 +276,8 @@ pub fn prepare_with(
         }
         Err(e) => return Err(PrepareError::Override(e)),
     };
-    let a = analyse(&file);
+    let a = analyse_applied(&applied);
+    let file = applied.file;
     if a.diagnostics.iter().any(Diagnostic::is_structural) || a.tasks.is_empty() {
         return Err(PrepareError::Structural {
             diagnostics: a.diagnostics,
@@ -317,7 +329,7 @@ pub fn export(
     target: crate::export::Target,
     opts: &crate::export::Options,
 ) -> Result<Exported, PrepareError> {
-    let file = match crate::overrides::apply(file, task, overrides) {
+    let applied = match crate::overrides::apply(file, task, overrides) {
         Ok(f) => f,
         Err(OverrideError::NotParsed { .. }) => {
             return Ok(Exported {
@@ -328,7 +340,8 @@ pub fn export(
         }
         Err(e) => return Err(PrepareError::Override(e)),
     };
-    let a = analyse(&file);
+    let a = analyse_applied(&applied);
+    let file = applied.file;
     if a.has_errors() {
         return Ok(Exported {
             diagnostics: a.diagnostics,

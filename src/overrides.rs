@@ -18,6 +18,7 @@
 
 use crate::source::{SourceFile, Span};
 use crate::syntax::ast::{self, DeclKind, PropEntry, Props};
+use crate::syntax::splice::{Edit, Site};
 
 /// Why an override cannot be applied.
 #[derive(Clone, Debug, PartialEq)]
@@ -105,12 +106,6 @@ macro_rules! path {
     };
 }
 
-/// One text edit: replace `span` with `text`.
-struct Edit {
-    span: Span,
-    text: String,
-}
-
 fn kind_of(word: &str) -> Option<DeclKind> {
     Some(match word {
         "plant" => DeclKind::Plant,
@@ -193,6 +188,7 @@ fn edit_component(p: &ast::Prop, i: usize, value: &str, what: &str) -> Result<Ed
     Ok(Edit {
         span: item.span,
         text,
+        site: Site::Expr,
     })
 }
 
@@ -202,12 +198,14 @@ fn edit_estimate(p: &ast::Prop, value: &str) -> Edit {
         Some(e) => Edit {
             span: e.span,
             text: value.to_string(),
+            site: Site::Expr,
         },
         None => {
             let at = p.values.last().map_or(p.key.span.end, |v| v.span.end);
             Edit {
                 span: Span::new(at, at),
                 text: format!(" estimate {value}"),
+                site: Site::Estimate { key: p.key.span },
             }
         }
     }
@@ -240,7 +238,11 @@ fn edit_props(
                     } else {
                         value.to_string()
                     };
-                    return Ok(Edit { span, text });
+                    return Ok(Edit {
+                        span,
+                        text,
+                        site: Site::Values { key: p.key.span },
+                    });
                 }
             }
             if index.is_some() {
@@ -251,6 +253,7 @@ fn edit_props(
             Ok(Edit {
                 span: Span::new(at, at),
                 text: format!(" {key} {value};"),
+                site: Site::Prop,
             })
         }
         [key, est] if est == "estimate" => {
@@ -296,6 +299,7 @@ fn edit_artificial(
                         return Ok(Edit {
                             span: rhs.span,
                             text: value.to_string(),
+                            site: Site::Expr,
                         });
                     }
                     axes.push(id.name.clone());
@@ -309,11 +313,13 @@ fn edit_artificial(
                         Edit {
                             span: range.span,
                             text: value.to_string(),
+                            site: Site::Expr,
                         }
                     } else {
                         Edit {
                             span: *span,
                             text: format!("{key} = {value}"),
+                            site: Site::Constraint,
                         }
                     });
                 }
@@ -323,6 +329,7 @@ fn edit_artificial(
                 return Ok(Edit {
                     span: speed.span,
                     text: value.to_string(),
+                    site: Site::Expr,
                 });
             }
             _ => {}
@@ -353,6 +360,7 @@ fn edit_for(task: &ast::Task, lets: &[ast::Let], ov: &Override) -> Result<Edit, 
         return Ok(Edit {
             span: l.value.span,
             text: ov.value.clone(),
+            site: Site::Expr,
         });
     }
     if p[0] == "phase" {
@@ -374,6 +382,7 @@ fn edit_for(task: &ast::Task, lets: &[ast::Let], ov: &Override) -> Result<Edit, 
                 return Ok(Edit {
                     span: to.after.span,
                     text: ov.value.clone(),
+                    site: Site::Expr,
                 });
             }
             [g, _] if g == "gains" => {}
@@ -466,14 +475,26 @@ fn base_ast(file: &SourceFile) -> Option<std::rc::Rc<ast::Ast>> {
     Some(parsed)
 }
 
+/// A file with overrides applied: the edited text, and its AST when the
+/// overrides could be spliced into the unedited file's parse (see
+/// [`crate::syntax::splice`]; `None`: parse `file`).
+#[derive(Clone, Debug)]
+pub(crate) struct Applied {
+    pub file: SourceFile,
+    pub ast: Option<ast::Ast>,
+}
+
 /// The source with the overrides applied to task `task` (the only task when `None`).
 pub(crate) fn apply(
     file: &SourceFile,
     task: Option<&str>,
     ovs: &[Override],
-) -> Result<SourceFile, OverrideError> {
+) -> Result<Applied, OverrideError> {
     if ovs.is_empty() {
-        return Ok(file.clone());
+        return Ok(Applied {
+            file: file.clone(),
+            ast: None,
+        });
     }
     let Some(ast) = base_ast(file) else {
         return Err(OverrideError::NotParsed {
@@ -499,10 +520,20 @@ pub(crate) fn apply(
         }
     }
     let mut text = file.text.clone();
-    for e in edits {
+    for e in &edits {
         text.replace_range(e.span.start..e.span.end, &e.text);
     }
-    Ok(SourceFile::new(file.path.clone(), text))
+    // the edited text must pass the parser's limits as a whole (a value can
+    // make its line too long), so a splice is tried only when it does
+    let spliced = if crate::syntax::within_limits(&text) {
+        crate::syntax::splice::splice(&ast, &edits)
+    } else {
+        None
+    };
+    Ok(Applied {
+        file: SourceFile::new(file.path.clone(), text),
+        ast: spliced,
+    })
 }
 
 #[cfg(test)]
@@ -525,7 +556,7 @@ mod tests {
             .collect::<Result<_, OverrideError>>()
             .map_err(|e| e.to_string())?;
         apply(&SourceFile::new("t.task", TASK), None, &ovs)
-            .map(|f| f.text)
+            .map(|f| f.file.text)
             .map_err(|e| e.to_string())
     }
 
@@ -594,7 +625,8 @@ mod tests {
             None,
             &["tool.probe.start[2]=2 * 3 N".parse().unwrap()],
         )
-        .unwrap();
+        .unwrap()
+        .file;
         let a = crate::analysis::check(&bad);
         assert!(
             a.diagnostics.iter().any(|d| d.code.0 == "TF0102"),
@@ -634,5 +666,210 @@ mod tests {
                 .unwrap_err()
                 .contains("no block `gripper`")
         );
+    }
+
+    /// The splice's invariant: the AST spliced from the unedited parse is
+    /// the AST of the edited text, spans included. Some(false): no splice
+    /// although the edited text parses; None: not applicable, or the edited
+    /// text does not parse (so no splice is right).
+    fn check_splice(file: &SourceFile, task: &str, ovs: &[Override]) -> Option<bool> {
+        let applied = apply(file, Some(task), ovs).ok()?;
+        let Some(spliced) = applied.ast else {
+            // right when the edited text does not parse: its diagnostic is the parser's
+            let (_, diags) = crate::syntax::parse(&applied.file);
+            return diags.is_empty().then_some(false);
+        };
+        let (parsed, diags) = crate::syntax::parse(&applied.file);
+        assert!(
+            diags.is_empty(),
+            "{ovs:?} gave text that does not parse, yet spliced"
+        );
+        assert!(
+            spliced == parsed,
+            "{}: {}: the splice of {ovs:?} differs from the parse of\n{}",
+            file.path,
+            task,
+            applied.file.text
+        );
+        Some(true)
+    }
+
+    fn examples() -> Vec<SourceFile> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "task"))
+            .collect();
+        files.sort();
+        files
+            .iter()
+            .map(|p| SourceFile::new(p.display().to_string(), std::fs::read_to_string(p).unwrap()))
+            .collect()
+    }
+
+    /// Every override of every case of every example manifest splices, and
+    /// gives the parse of its text.
+    #[test]
+    fn manifest_overrides_splice_to_the_parse_of_the_edited_text() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let (mut cases, mut spliced) = (0, 0);
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_none_or(|x| x != "yaml") {
+                continue;
+            }
+            let m = crate::batch::manifest::load(&p).unwrap();
+            for c in crate::batch::expand(&m).unwrap().iter().take(300) {
+                if c.overrides.is_empty() {
+                    continue;
+                }
+                cases += 1;
+                if check_splice(&c.file, &c.task, &c.overrides) == Some(true) {
+                    spliced += 1;
+                }
+            }
+        }
+        assert!(cases > 500, "{cases} cases with overrides");
+        assert_eq!(spliced, cases, "every manifest case splices");
+    }
+
+    /// Overrides made from each example's own AST, at every kind of site:
+    /// a property's values (with a unit, several, none), a vector's
+    /// component, an estimate replaced and added, a property added to a
+    /// block, a setpoint, a range set to a value and to a range, a path's
+    /// speed, a timeout, a `let`. Each alone, then all of one task at once.
+    #[test]
+    fn overrides_at_every_site_splice_to_the_parse_of_the_edited_text() {
+        let (mut tried, mut spliced) = (0, 0);
+        for f in examples() {
+            let (ast, _) = crate::syntax::parse(&f);
+            for t in &ast.tasks {
+                let mut ovs: Vec<String> = Vec::new();
+                for d in &t.decls {
+                    let head = match (&d.name, d.kind) {
+                        (Some(n), DeclKind::Environment | DeclKind::Tool) => {
+                            format!("{}.{}", d.kind.keyword(), n.name)
+                        }
+                        (_, DeclKind::Environment | DeclKind::Tool | DeclKind::World) => continue,
+                        _ => d.kind.keyword().to_string(),
+                    };
+                    ovs.push(format!("{head}.zz_added=1"));
+                    let mut blocks = vec![(head.clone(), &d.props)];
+                    while let Some((at, ps)) = blocks.pop() {
+                        for e in &ps.entries {
+                            match e {
+                                PropEntry::Block { name, props } => {
+                                    blocks.push((format!("{at}.{}", name.name), props))
+                                }
+                                PropEntry::Prop(p) => {
+                                    let key = format!("{at}.{}", p.key.name);
+                                    if let (Some(a), Some(b)) = (p.values.first(), p.values.last())
+                                    {
+                                        let text = f.slice(a.span.to(b.span));
+                                        if p.values.len() > 1 {
+                                            ovs.push(format!("{key}={text}"));
+                                        } else if !text.contains('"') {
+                                            ovs.push(format!("{key}=2 * ({text})"));
+                                        }
+                                        ovs.push(format!("{key}.estimate={}", f.slice(a.span)));
+                                        if let ast::ExprKind::Vector { items, .. } = &a.kind
+                                            && let Some(i) = items.first()
+                                        {
+                                            ovs.push(format!("{key}[0]={}", f.slice(i.span)));
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                for l in &t.lets {
+                    ovs.push(format!("let.{}=({})", l.name.name, f.slice(l.value.span)));
+                }
+                for ph in &t.phases {
+                    let at = format!("phase.{}", ph.name.name);
+                    if !ph.gains.is_empty() {
+                        ovs.push(format!("{at}.gains.bandwidth=7 Hz"));
+                    }
+                    if !ph.timeouts.is_empty() {
+                        ovs.push(format!("{at}.timeout=9 s"));
+                    }
+                    for c in ph.artificial.iter().flat_map(|b| &b.constraints) {
+                        match c {
+                            ast::Constraint::Eq { lhs, .. } => {
+                                if let Some(id) = lhs.as_ident() {
+                                    ovs.push(format!("{at}.artificial.{}=-(3 N)", id.name));
+                                }
+                            }
+                            ast::Constraint::Range { var, .. } => {
+                                ovs.push(format!("{at}.artificial.{}=4 N", var.name));
+                                ovs.push(format!("{at}.artificial.{}=[1 N, 2 N]", var.name));
+                            }
+                            ast::Constraint::Path { .. } => {
+                                ovs.push(format!("{at}.artificial.speed=3 mm/s"));
+                            }
+                            ast::Constraint::Friction { .. } => {}
+                        }
+                    }
+                }
+                let parsed: Vec<Override> = ovs.iter().filter_map(|o| o.parse().ok()).collect();
+                for o in &parsed {
+                    if let Some(ok) = check_splice(&f, &t.name.name, std::slice::from_ref(o)) {
+                        tried += 1;
+                        spliced += usize::from(ok);
+                    }
+                }
+                // all at once, the conflicting ones (two edits of one range) left out
+                let mut all: Vec<Override> = Vec::new();
+                for o in parsed {
+                    let mut with = all.clone();
+                    with.push(o);
+                    if apply(&f, Some(&t.name.name), &with).is_ok() {
+                        all = with;
+                    }
+                }
+                if let Some(ok) = check_splice(&f, &t.name.name, &all) {
+                    tried += 1;
+                    spliced += usize::from(ok);
+                }
+            }
+        }
+        assert!(tried > 300, "{tried} override sets");
+        assert_eq!(spliced, tried, "every override set splices");
+    }
+
+    /// What a splice cannot be sure of is parsed whole: a value that is not
+    /// one expression (`1, 2` where one goes) and a line over the parser's
+    /// operator limit.
+    #[test]
+    fn what_is_not_one_node_is_parsed_whole() {
+        let f = SourceFile::new("t.task", TASK);
+        let a = apply(&f, None, &["let.k=1".parse().unwrap()]);
+        assert!(a.is_err(), "no let k");
+        let a = apply(
+            &f,
+            None,
+            &["phase.p.gains.bandwidth=1 Hz, 2 Hz".parse().unwrap()],
+        )
+        .unwrap();
+        assert!(a.ast.is_some(), "a property's values may be a list");
+        let a = apply(
+            &f,
+            None,
+            &["tool.probe.start[0]=1 mm, 2 mm".parse().unwrap()],
+        )
+        .unwrap();
+        assert!(a.ast.is_none(), "a component is one expression");
+        let long = vec!["1"; crate::syntax::MAX_OPERATORS_PER_LINE + 2].join("+");
+        let a = apply(
+            &f,
+            None,
+            &[format!("plant.mass={long} kg").parse().unwrap()],
+        )
+        .unwrap();
+        assert!(a.ast.is_none());
+        let a = crate::analysis::check(&a.file);
+        assert!(a.diagnostics.iter().any(|d| d.code == crate::rules::SYNTAX));
     }
 }

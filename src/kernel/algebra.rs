@@ -196,9 +196,12 @@ pub(crate) fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64
 pub(crate) fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
     let mut best = [0, 1, 2, 3, 4, 5];
     let mut best_score = f64::NEG_INFINITY;
+    // the 36 logarithms once, not 6 for each of the 720 permutations (the
+    // sums are the same numbers added in the same order)
+    let ln = rows.map(|r| r.map(|x| x.abs().max(1e-300).ln()));
     permutations(&mut |p| {
         // p[slot] = row index
-        let score: f64 = (0..6).map(|s| rows[p[s]][s].abs().max(1e-300).ln()).sum();
+        let score: f64 = (0..6).map(|s| ln[p[s]][s]).sum();
         if score > best_score + 1e-12 {
             best_score = score;
             best = *p;

@@ -150,22 +150,22 @@ fn decl(p: P) -> Decl {
 
 fn props(p: P) -> Props {
     let sp = span(&p);
-    let entries = p
-        .into_inner()
-        .map(|q| {
-            let s = span(&q);
-            let mut i = q.into_inner();
-            let key = ident(i.next().expect("prop key"));
-            match i.peek().map(|n| n.as_rule()) {
-                Some(Rule::props) => PropEntry::Block {
-                    name: key,
-                    props: props(i.next().expect("block body")),
-                },
-                _ => PropEntry::Prop(prop_rest(key, s, i)),
-            }
-        })
-        .collect();
+    let entries = p.into_inner().map(prop_item).collect();
     Props { entries, span: sp }
+}
+
+/// `key { ... }` or `key values...`.
+pub(super) fn prop_item(q: P) -> PropEntry {
+    let s = span(&q);
+    let mut i = q.into_inner();
+    let key = ident(i.next().expect("prop key"));
+    match i.peek().map(|n| n.as_rule()) {
+        Some(Rule::props) => PropEntry::Block {
+            name: key,
+            props: props(i.next().expect("block body")),
+        },
+        _ => PropEntry::Prop(prop_rest(key, s, i)),
+    }
 }
 
 fn prop(p: P) -> Prop {
@@ -365,7 +365,7 @@ fn dwell_and_target(rest: pest::iterators::Pairs<Rule>) -> (Option<Expr>, Option
     (dwell, target)
 }
 
-fn constraint(p: P) -> Constraint {
+pub(super) fn constraint(p: P) -> Constraint {
     let s = span(&p);
     let rule = p.as_rule();
     let mut i = p.into_inner();

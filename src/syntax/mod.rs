@@ -10,6 +10,7 @@ pub mod ast;
 mod build;
 mod errors;
 mod expr;
+pub(crate) mod splice;
 pub mod tokens;
 
 use crate::diagnostic::Diagnostic;
@@ -59,10 +60,69 @@ pub fn parse(file: &SourceFile) -> (Ast, Vec<Diagnostic>) {
     }
 }
 
+/// The node a text is parsed as by [`fragment`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum FragmentKind {
+    Expr,
+    /// `a, b, c`: a property's values.
+    Values,
+    /// `key values...` or `key { ... }`: a property.
+    Prop,
+    /// `lhs = rhs`: an equation.
+    Constraint,
+}
+
+/// A node parsed alone.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Fragment {
+    Expr(Expr),
+    Values(Vec<Expr>),
+    Prop(PropEntry),
+    Constraint(Constraint),
+}
+
+/// Parse `text` alone as one node of `kind`, its spans moved by `at` (where
+/// the text sits in its file). `None` unless the whole text is that node;
+/// no diagnostics: the caller parses the whole file when it gets `None`.
+pub(crate) fn fragment(kind: FragmentKind, text: &str, at: usize) -> Option<Fragment> {
+    let rule = match kind {
+        FragmentKind::Expr => Rule::expr,
+        FragmentKind::Values => Rule::value_list,
+        FragmentKind::Prop => Rule::prop_item,
+        FragmentKind::Constraint => Rule::eq_c,
+    };
+    if check_limits(text).is_some() {
+        return None;
+    }
+    let p = TaskParser::parse(rule, text).ok()?.next()?;
+    if build::span(&p) != Span::new(0, text.len()) {
+        return None;
+    }
+    let mut node = match kind {
+        FragmentKind::Expr => Fragment::Expr(expr::expr(p)),
+        FragmentKind::Values => Fragment::Values(p.into_inner().map(expr::expr).collect()),
+        FragmentKind::Prop => Fragment::Prop(build::prop_item(p)),
+        FragmentKind::Constraint => Fragment::Constraint(build::constraint(p)),
+    };
+    match &mut node {
+        Fragment::Expr(x) => splice::offset(x, at),
+        Fragment::Values(v) => splice::offset(v, at),
+        Fragment::Prop(e) => splice::offset(e, at),
+        Fragment::Constraint(c) => splice::offset(c, at),
+    }
+    Some(node)
+}
+
 /// Run pest alone (no AST), for the benchmark's baseline: true when the text parses.
 #[doc(hidden)]
 pub fn pest_only(text: &str) -> bool {
     TaskParser::parse(Rule::file, text).is_ok()
+}
+
+/// True when `text` is within the parser's nesting and operator limits
+/// (the check [`parse`] makes first).
+pub(crate) fn within_limits(text: &str) -> bool {
+    check_limits(text).is_none()
 }
 
 /// Reject input whose nesting or operator chains would recurse without bound in

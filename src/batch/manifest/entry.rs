@@ -448,7 +448,8 @@ fn check_override(sf: &SourceFile, task: &str, ov: &Override) -> Option<String> 
         Ok(f) => f,
         Err(m) => return Some(m.to_string()),
     };
-    let a = driver::analyse(&edited);
+    let a = driver::analyse_applied(&edited);
+    let edited = edited.file;
     a.diagnostics.iter().find(|d| d.is_structural()).map(|d| {
         let at = edited.slice(d.span).to_string();
         format!("error[{}]: {} (at `{at}`)", d.code.0, d.message)
