@@ -58,9 +58,7 @@ pub(super) fn phase_bias(
     };
     match qp::solve(&problem) {
         Status::Solved { x, .. } => {
-            // to 1 nN (1 nN·m): below the solver's accuracy, so that a bias of 12 N
-            // reads as 12 and the artifact does not move with solver round-off
-            let x: Vec<f64> = x.iter().map(|v| (v * 1e9).round() / 1e9).collect();
+            let x: Vec<f64> = x.iter().copied().map(nano).collect();
             let constraints =
                 tightest_joints(inp, cons.iter().map(|c| (c, report(inp, c, &x, file))));
             let upper: Vec<f64> = (0..inp.unilateral.len())
@@ -123,6 +121,13 @@ pub(super) fn phase_bias(
             )
         }
     }
+}
+
+/// To 1 nN (1 nN·m), and −0 as 0: below the solver's accuracy (1e-10), so
+/// that a bias of 12 N reads as 12 and the artifact moves neither with the
+/// solver's round-off nor with the sign of a zero it returns.
+fn nano(v: f64) -> f64 {
+    (v * 1e9).round() / 1e9 + 0.0
 }
 
 fn min_bias_report(inp: &Inputs) -> Vec<MinBias> {
@@ -416,7 +421,8 @@ fn safe_speeds(inp: &Inputs, upper: &[f64]) -> Vec<SafeSpeed> {
         .collect()
 }
 
-/// max s·y_k over the constraints without unilateral i's minimum bias (∞ when unbounded).
+/// max s·y_k over the constraints without unilateral i's minimum bias (∞ when
+/// unbounded), to 1 nN like the bias.
 fn largest_push(inp: &Inputs, i: usize) -> f64 {
     let u = &inp.unilateral[i];
     let mut t = inp.clone();
@@ -427,7 +433,7 @@ fn largest_push(inp: &Inputs, i: usize) -> f64 {
     p.q = vec![0.0; p.n()];
     p.q[u.var] = -s;
     match qp::solve(&p) {
-        Status::Solved { x, .. } => s * x[u.var],
+        Status::Solved { x, .. } => s * nano(x[u.var]),
         Status::Unbounded => f64::INFINITY,
         _ => f64::NAN,
     }
