@@ -1,6 +1,11 @@
 //! The bias QP: one solve through `qp` against a bare clarabel solve of the
 //! same problem (issue 3: within 1.2× and under 50 µs), the online re-solve
 //! with updated data, and whole-task compiles including their QPs (< 300 µs).
+//!
+//! Issue 18: the screw's drive phase through `qp::solve` (the exact path)
+//! ≤ 15 µs and the online re-solve ≤ 10 µs; `qp_solve_clarabel` and
+//! `online_update_clarabel` are the same calls through clarabel, as before
+//! the exact path, for the ratio in one run.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
@@ -64,8 +69,40 @@ fn bench(c: &mut Criterion) {
             _ => f64::NAN,
         })
     });
+    g.bench_function("qp_solve_clarabel", |b| {
+        b.iter(|| {
+            let mut s = qp::Solver::new(black_box(&bp.qp)).unwrap();
+            match s.solve_clarabel() {
+                qp::Status::Solved { x, .. } => x[4],
+                _ => f64::NAN,
+            }
+        })
+    });
+    // OnlineBias::update_values's own steps, through clarabel
+    let mut solver = qp::Solver::new(&bp.qp).unwrap();
+    let mut rhs = bp.qp.b();
+    let mut v = 0.0;
+    g.bench_function("online_update_clarabel", |b| {
+        b.iter(|| {
+            v = (v + 1e-4) % 5e-3;
+            let twist = black_box([0.0, 0.0, v, 0.0, 0.0, 0.0]);
+            for r in &bp.velocity_rows {
+                let speed: f64 = r.direction.iter().zip(&twist).map(|(a, b)| a * b).sum();
+                rhs[r.row] = -(r.e0 + r.e1 * speed.abs());
+            }
+            solver.update_b(&rhs).unwrap();
+            match solver.solve_clarabel() {
+                qp::Status::Solved { x, .. } => x[4],
+                _ => f64::NAN,
+            }
+        })
+    });
     let mut online = OnlineBias::new(&bp).unwrap();
     let mut v = 0.0;
+    assert!(
+        online.update(&[0.0; 6]).is_some(),
+        "the exact path solves the screw's drive"
+    );
     g.bench_function("online_update", |b| {
         b.iter(|| {
             v = (v + 1e-4) % 5e-3;

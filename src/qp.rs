@@ -10,8 +10,27 @@
 //! a·x = b), `Nonneg` (a·x ≤ b) and `Soc` (second-order cone: for rows
 //! r₀, r₁…, ‖b₁ − r₁·x, …‖ ≤ b₀ − r₀·x). [`Solver::update_b`] changes b
 //! in place (presolve is off: clarabel refuses data updates after presolving).
+//!
+//! A problem with at most one component left free by its equality rows is
+//! solved exactly, without clarabel ([`small`]): every bias problem of the
+//! examples is one. Clarabel stays the general solver, and decides every
+//! tie and every infeasible problem's certificate.
+
+mod small;
 
 pub use crate::model::bias::{Block, Cone, Problem};
+#[doc(hidden)]
+pub use small::Small as Exact;
+
+/// The exact path's answer alone (for the tests and benchmarks that compare
+/// it with clarabel): [`Exact::Unknown`] where [`solve`] would use clarabel.
+#[doc(hidden)]
+pub fn solve_exact(p: &Problem) -> Exact {
+    if validate(p).is_err() {
+        return Exact::Unknown;
+    }
+    small::solve(p)
+}
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -99,47 +118,55 @@ fn csc(rows: &[Vec<f64>], ncols: usize, upper: bool) -> CscMatrix<f64> {
     CscMatrix::new(m, ncols, colptr, rowval, nzval)
 }
 
-/// A clarabel solver built once for a problem's structure; its b and q can be
-/// updated and the problem re-solved (the runtime's online bias re-solve).
+/// A solver for one problem's structure; its b can be updated and the
+/// problem re-solved (the runtime's online bias re-solve). Each solve takes
+/// the exact path of [`small`] when it decides the problem, else clarabel,
+/// whose solver is built on the first solve that needs it and then kept.
 pub struct Solver {
-    inner: DefaultSolver<f64>,
+    problem: Problem,
+    inner: Option<DefaultSolver<f64>>,
     m: usize,
+}
+
+/// clarabel's solver for a problem (its data as it is now).
+fn clarabel(p: &Problem) -> Result<DefaultSolver<f64>, SolverError> {
+    let n = p.n();
+    let a_rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.iter().cloned()).collect();
+    let a = csc(&a_rows, n, false);
+    let pm = csc(&p.P, n, true);
+    let cones: Vec<SupportedConeT<f64>> = p
+        .blocks
+        .iter()
+        .map(|b| match b.cone {
+            Cone::Zero => SupportedConeT::ZeroConeT(b.b.len()),
+            Cone::Nonneg => SupportedConeT::NonnegativeConeT(b.b.len()),
+            Cone::Soc => SupportedConeT::SecondOrderConeT(b.b.len()),
+        })
+        .collect();
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        // forces to ~1e-10 N: the bias module rounds them to 1 nN
+        .tol_gap_abs(1e-11)
+        .tol_gap_rel(1e-11)
+        .tol_feas(1e-11)
+        // the bias problems are scaled in N and N·m, all O(1): equilibration
+        // costs a third of the iterations here and buys nothing
+        .equilibrate_enable(false)
+        .build()
+        .map_err(|e| SolverError(format!("settings: {e:?}")))?;
+    DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings)
+        .map_err(|e| SolverError(format!("setup: {e}")))
 }
 
 impl Solver {
     pub fn new(p: &Problem) -> Result<Solver, SolverError> {
         validate(p)?;
-        let n = p.n();
-        let a_rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.iter().cloned()).collect();
-        let a = csc(&a_rows, n, false);
-        let pm = csc(&p.P, n, true);
-        let cones: Vec<SupportedConeT<f64>> = p
-            .blocks
-            .iter()
-            .map(|b| match b.cone {
-                Cone::Zero => SupportedConeT::ZeroConeT(b.b.len()),
-                Cone::Nonneg => SupportedConeT::NonnegativeConeT(b.b.len()),
-                Cone::Soc => SupportedConeT::SecondOrderConeT(b.b.len()),
-            })
-            .collect();
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            // forces to ~1e-10 N: the bias module rounds them to 1 nN
-            .tol_gap_abs(1e-11)
-            .tol_gap_rel(1e-11)
-            .tol_feas(1e-11)
-            // the bias problems are scaled in N and N·m, all O(1): equilibration
-            // costs a third of the iterations here and buys nothing
-            .equilibrate_enable(false)
-            .build()
-            .map_err(|e| SolverError(format!("settings: {e:?}")))?;
-        let inner = DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings)
-            .map_err(|e| SolverError(format!("setup: {e}")))?;
         Ok(Solver {
-            inner,
-            m: a_rows.len(),
+            problem: p.clone(),
+            inner: None,
+            m: p.m(),
         })
     }
 
@@ -148,28 +175,85 @@ impl Solver {
         if b.len() != self.m || b.iter().any(|x| !x.is_finite()) {
             return Err(SolverError(format!("b must be {} finite values", self.m)));
         }
-        self.inner
-            .update_b(&b.to_vec())
-            .map_err(|e| SolverError(format!("{e:?}")))
+        let mut it = b.iter();
+        for blk in &mut self.problem.blocks {
+            for v in &mut blk.b {
+                *v = *it.next().expect("m values");
+            }
+        }
+        if let Some(inner) = &mut self.inner {
+            inner
+                .update_b(&b.to_vec())
+                .map_err(|e| SolverError(format!("{e:?}")))?;
+        }
+        Ok(())
     }
 
     pub fn solve(&mut self) -> Status {
-        self.inner.solve();
-        let sol = &self.inner.solution;
-        match sol.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => Status::Solved {
-                x: sol.x.clone(),
-                z: sol.z.clone(),
-                s: sol.s.clone(),
-            },
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                Status::Infeasible {
-                    certificate: sol.z.clone(),
-                }
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => Status::Unbounded,
-            other => Status::Failed(format!("{other:?}")),
+        if let small::Small::Solved(s) = small::solve(&self.problem) {
+            return s;
         }
+        self.solve_clarabel()
+    }
+
+    /// clarabel's answer, whatever the exact path would say (for the tests
+    /// and the benchmark that compare the two).
+    #[doc(hidden)]
+    pub fn solve_clarabel(&mut self) -> Status {
+        if self.inner.is_none() {
+            match clarabel(&self.problem) {
+                Ok(s) => self.inner = Some(s),
+                Err(e) => return Status::Failed(e.0),
+            }
+        }
+        run(self.inner.as_mut().expect("built above"))
+    }
+}
+
+/// Solve with clarabel and translate its status.
+fn run(inner: &mut DefaultSolver<f64>) -> Status {
+    inner.solve();
+    let sol = &inner.solution;
+    match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Status::Solved {
+            x: sol.x.clone(),
+            z: sol.z.clone(),
+            s: sol.s.clone(),
+        },
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Status::Infeasible {
+                certificate: sol.z.clone(),
+            }
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => Status::Unbounded,
+        other => Status::Failed(format!("{other:?}")),
+    }
+}
+
+/// Whether the problem has a solution (`solve` gives `Solved`), deciding
+/// without clarabel when the exact path can, infeasibility included (no
+/// certificate is needed).
+pub fn feasible(p: &Problem) -> bool {
+    if validate(p).is_err() {
+        return false;
+    }
+    match small::solve(p) {
+        small::Small::Solved(s) => matches!(s, Status::Solved { .. }),
+        small::Small::Infeasible => false,
+        small::Small::Unknown => matches!(solve(p), Status::Solved { .. }),
+    }
+}
+
+/// Whether `solve` gives `Infeasible`, deciding without clarabel when the
+/// exact path can.
+pub fn infeasible(p: &Problem) -> bool {
+    if validate(p).is_err() {
+        return false;
+    }
+    match small::solve(p) {
+        small::Small::Solved(_) => false,
+        small::Small::Infeasible => true,
+        small::Small::Unknown => matches!(solve(p), Status::Infeasible { .. }),
     }
 }
 
@@ -201,7 +285,7 @@ pub fn conflict(p: &Problem, certificate: &[f64]) -> Vec<usize> {
             q: p.q.clone(),
             blocks: set.iter().map(|&i| p.blocks[i].clone()).collect(),
         };
-        !set.is_empty() && matches!(solve(&sub), Status::Infeasible { .. })
+        !set.is_empty() && infeasible(&sub)
     };
     if !infeasible(&keep) {
         // the support missed a block at this tolerance: start from all of them
@@ -221,8 +305,14 @@ pub fn conflict(p: &Problem, certificate: &[f64]) -> Vec<usize> {
 
 /// Build and solve once.
 pub fn solve(p: &Problem) -> Status {
-    match Solver::new(p) {
-        Ok(mut s) => s.solve(),
+    if let Err(e) = validate(p) {
+        return Status::Failed(e.0);
+    }
+    if let small::Small::Solved(s) = small::solve(p) {
+        return s;
+    }
+    match clarabel(p) {
+        Ok(mut inner) => run(&mut inner),
         Err(e) => Status::Failed(e.0),
     }
 }

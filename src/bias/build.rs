@@ -4,7 +4,7 @@
 
 use super::inputs::{Inputs, VarSet, coupling};
 use crate::model::bias::{Block, Cone, Kind, Problem, VelocityRow};
-use crate::qp::{self, Status};
+use crate::qp;
 use crate::source::Span;
 
 /// A constraint of the built problem: its block and how to describe it.
@@ -267,7 +267,7 @@ impl Inputs {
 
     pub(super) fn feasible(&self) -> bool {
         let (p, ..) = self.build();
-        matches!(qp::solve(&p), Status::Solved { .. })
+        qp::feasible(&p)
     }
 
     /// The wrench w = W y + w₀ (compliance frame), tiny values cleaned to zero.

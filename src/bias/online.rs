@@ -35,7 +35,8 @@ impl OnlineBias {
         }
         self.solver.update_b(&self.b).ok()?;
         match self.solver.solve() {
-            Status::Solved { x, .. } => Some(x),
+            // to 1 nN, as the compiled bias
+            Status::Solved { x, .. } => Some(x.into_iter().map(super::report::nano).collect()),
             _ => None,
         }
     }
