@@ -8,6 +8,11 @@
 //! - `--jobs 2` at least 1.8× faster than `--jobs 1` on the same seeded batch;
 //! - `tasks/peg_sweep.yaml` (200 cases) in under 10 s.
 //!
+//! Issue 18, on a 1,000-case force_robustness batch (the manifest's random
+//! sweep with 1,000 samples): CPU per case, and the simulation's share of
+//! it (the time to simulate every case's artifact, from artifacts compiled
+//! beforehand, over the whole batch's time), one thread.
+//!
 //! `cargo bench --bench batch`
 
 use std::path::Path;
@@ -110,8 +115,80 @@ fn parts(m: &manifest::Manifest) {
     );
 }
 
+/// The 1,000-case force_robustness batch: its random sweep with 1,000 samples.
+fn force_1000() -> manifest::Manifest {
+    let dir = std::env::temp_dir().join(format!("taskframe-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(
+        "tasks/force_robustness.task",
+        dir.join("force_robustness.task"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string("tasks/force_robustness.yaml").unwrap();
+    // the manifest's first part: its seed and the random sweep (the grid follows a blank line)
+    let random = text
+        .split("\n\n")
+        .next()
+        .filter(|part| part.contains("random:") && part.contains("seed: 736"))
+        .expect("the seed and the random sweep come first");
+    let yaml = random.replace("samples: 200", "samples: 1000");
+    let path = dir.join("force_1000.yaml");
+    std::fs::write(&path, yaml).unwrap();
+    let m = manifest::load(&path).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    m
+}
+
+fn issue_18() {
+    let m = force_1000();
+    let cases = batch::expand(&m).unwrap();
+    let n = cases.len();
+    assert_eq!(n, 1000);
+    let artifacts: Vec<_> = cases
+        .iter()
+        .map(|c| batch::compile_case(c).unwrap())
+        .collect();
+    let simulate_all = || {
+        for (c, a) in cases.iter().zip(&artifacts) {
+            let opts = taskframe::sim::Options {
+                seed: c.seed,
+                ..Default::default()
+            };
+            let run = taskframe::driver::simulate(a, &opts, &mut |_| {}).unwrap();
+            std::hint::black_box(run.verdict);
+        }
+    };
+    let compile_all = || {
+        for c in &cases {
+            std::hint::black_box(batch::compile_case(c).unwrap());
+        }
+    };
+    whole_batch(&m, 1); // warm up
+    let t = best_of(
+        5,
+        &mut [
+            &mut || {
+                std::hint::black_box(whole_batch(&m, 1));
+            },
+            &mut || compile_all(),
+            &mut || simulate_all(),
+        ],
+    );
+    let (whole, compile, sim) = (t[0], t[1], t[2]);
+    println!("force_robustness, 1000 random cases, 1 thread:");
+    println!(
+        "  whole batch {:.1} ms ({:.3} ms/case); compile alone {:.3} ms/case, simulate alone {:.3} ms/case; simulation {:.0} % of the batch",
+        1e3 * whole,
+        1e3 * whole / n as f64,
+        1e3 * compile / n as f64,
+        1e3 * sim / n as f64,
+        100.0 * sim / whole
+    );
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is accepted and ignored
+    issue_18();
     for rel in ["tasks/force_robustness.yaml", "tasks/peg_sweep.yaml"] {
         let m = load(rel);
         let n = batch::expand(&m).unwrap().len();

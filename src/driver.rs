@@ -191,8 +191,8 @@ pub fn compile(task: &CheckedTask, file: &SourceFile) -> (CompiledTask, Vec<Diag
     compile_with(task, file, Fixes::Compute)
 }
 
-/// [`compile`], choosing whether an infeasible bias's diagnostic lists its
-/// fixes ([`Fixes`]; the artifact is the same).
+/// [`compile`], choosing how much of the bias QPs' findings is explained
+/// ([`Fixes`]: with `Skip`, none, and no bias diagnostic; the artifact is the same).
 pub fn compile_with(
     task: &CheckedTask,
     file: &SourceFile,

@@ -525,7 +525,12 @@ pub(crate) fn apply(
     }
     // the edited text must pass the parser's limits as a whole (a value can
     // make its line too long), so a splice is tried only when it does
-    let spliced = if crate::syntax::within_limits(&text) {
+    // (an edit without brackets or operators cannot: the file parsed)
+    let risky = edits.iter().any(|e| {
+        e.text
+            .contains(['(', '[', '{', '+', '-', '*', '/', '^', '|'])
+    });
+    let spliced = if !risky || crate::syntax::within_limits(&text) {
         crate::syntax::splice::splice(&ast, &edits)
     } else {
         None

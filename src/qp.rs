@@ -230,6 +230,18 @@ fn run(inner: &mut DefaultSolver<f64>) -> Status {
     }
 }
 
+/// [`solve`], except that an infeasibility the exact path proves is
+/// answered without clarabel: `Infeasible` with an empty certificate, for a
+/// caller that reads the status only (a batch's bias, which explains nothing).
+pub fn solve_uncertified(p: &Problem) -> Status {
+    if validate(p).is_ok() && small::solve(p) == small::Small::Infeasible {
+        return Status::Infeasible {
+            certificate: Vec::new(),
+        };
+    }
+    solve(p)
+}
+
 /// Whether the problem has a solution (`solve` gives `Solved`), deciding
 /// without clarabel when the exact path can, infeasibility included (no
 /// certificate is needed).

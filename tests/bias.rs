@@ -464,13 +464,14 @@ fn a_friction_torque_bounds_the_normal_force_by_the_torque_limit() {
 }
 
 #[test]
-fn skipping_the_fixes_changes_no_artifact_only_the_tf0504_help() {
+fn skipping_the_findings_changes_no_artifact_only_drops_the_bias_diagnostics() {
     // every task that analyses, among the examples, the negative controls
-    // and the lint fixtures: the artifact is byte-identical with and without
-    // the fixes' bisections, and so is every diagnostic but TF0504's help
+    // and the lint fixtures: the artifact is byte-identical whether the bias
+    // findings are explained (conflicts, fixes, entry speeds) or not, and the
+    // diagnostics are the same but for the bias rules' (TF0504, TF0505)
     use taskframe::driver::{self, Fixes};
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let (mut compared, mut infeasible) = (0, 0);
+    let (mut compared, mut dropped) = (0, 0);
     for dir in ["tasks", "tests/negative", "tests/fixtures/lint"] {
         for e in std::fs::read_dir(root.join(dir)).unwrap() {
             let p = e.unwrap().path();
@@ -487,25 +488,27 @@ fn skipping_the_fixes_changes_no_artifact_only_the_tf0504_help() {
                     "{}",
                     p.display()
                 );
-                assert_eq!(da.len(), db.len());
-                for (x, y) in da.iter().zip(&db) {
-                    assert_eq!(
-                        (x.code, x.span, &x.message, &x.labels),
-                        (y.code, y.span, &y.message, &y.labels)
-                    );
-                    if x.code.0 == "TF0504" && x.help != y.help {
-                        infeasible += 1;
-                        assert!(x.help.as_deref().unwrap().starts_with("any one of these"));
-                    } else {
-                        assert_eq!(x.help, y.help);
-                    }
-                }
+                let bias_rule = |d: &&taskframe::diagnostic::Diagnostic| {
+                    d.code == rules::BIAS_INFEASIBLE || d.code == rules::ENTRY_SPEED
+                };
+                let kept: Vec<_> = da.iter().filter(|d| !bias_rule(d)).collect();
+                dropped += da.len() - kept.len();
+                assert_eq!(
+                    kept.iter()
+                        .map(|d| (d.code, d.span, &d.message))
+                        .collect::<Vec<_>>(),
+                    db.iter()
+                        .map(|d| (d.code, d.span, &d.message))
+                        .collect::<Vec<_>>(),
+                    "{}",
+                    p.display()
+                );
                 compared += 1;
             }
         }
     }
     assert!(
-        compared >= 40 && infeasible >= 5,
-        "{compared} tasks, {infeasible} TF0504 with fixes"
+        compared >= 40 && dropped >= 5,
+        "{compared} tasks, {dropped} bias diagnostics"
     );
 }

@@ -103,7 +103,7 @@ impl Default for RunOptions {
 /// Compile a case (its file with its overrides) into the artifact the runtime
 /// executes; a task that does not compile is its first structural error.
 pub fn compile_case(case: &Case) -> Result<CompiledTask, driver::PrepareError> {
-    // a batch prints no diagnostic: the bias fixes' bisections are skipped
+    // a batch reads no diagnostic: the bias findings are not explained
     driver::prepare_with(
         &case.file,
         Some(&case.task),

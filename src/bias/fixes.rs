@@ -264,13 +264,7 @@ fn knobs(inp: &Inputs, c: &Con) -> Vec<Knob> {
 
 /// The finding of an infeasible phase: its conflict (the requirement, a
 /// minimum bias or a cam-out, first), and the fixes of every knob in it.
-pub(super) fn infeasible(
-    p: &Phase,
-    inp: &Inputs,
-    cons: &[Con],
-    conflict: &[usize],
-    with_fixes: super::Fixes,
-) -> Infeasible {
+pub(super) fn infeasible(p: &Phase, inp: &Inputs, cons: &[Con], conflict: &[usize]) -> Infeasible {
     let mut conflict = conflict.to_vec();
     conflict.sort_by_key(|&i| !matches!(cons[i].kind, Kind::MinBias | Kind::CamOut));
     let mut fixes = Vec::new();
@@ -278,11 +272,7 @@ pub(super) fn infeasible(
         .iter()
         .map(|&i| {
             let c = &cons[i];
-            let knobs = match with_fixes {
-                super::Fixes::Compute => knobs(inp, c),
-                super::Fixes::Skip => Vec::new(),
-            };
-            for knob in knobs {
+            for knob in knobs(inp, c) {
                 if let Some(x) = threshold(inp, knob) {
                     fixes.push(knob.text(inp, x));
                 }

@@ -90,14 +90,20 @@ mod report;
 pub(crate) use inputs::arm_configurations;
 pub use online::OnlineBias;
 
-/// Whether an infeasible phase's TF0504 lists its fixes: the value of each
-/// knob at which a bias becomes feasible, a bisection of fresh solves per
-/// knob. For people (`lint`, `compile`, `run`, the editor) they are
-/// computed; a batch, which prints no diagnostic, skips them. The artifact
-/// is the same either way.
+/// How much of what the bias QPs find is explained. The artifact is the
+/// same either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fixes {
+    /// Everything, for people (`lint`, `compile`, `run`, the editor): an
+    /// infeasible phase's conflict (from clarabel's certificate) and the
+    /// value of each knob at which a bias becomes feasible (a bisection of
+    /// solves per knob), the entry speeds (TF0505), and the bias rules'
+    /// diagnostics.
     Compute,
+    /// The artifact only, for a batch, which reads no diagnostic: an
+    /// infeasible phase is marked so in its bias section and nothing more
+    /// is searched (no certificate, conflict, fixes or entry speeds), and
+    /// the bias rules (TF0504, TF0505) report nothing.
     Skip,
 }
 
@@ -201,6 +207,8 @@ pub(crate) fn solve(task: &CheckedTask, file: &SourceFile, fixes: Fixes) -> Task
         uppers.push(upper);
         phases.push(bias);
     }
-    findings.entry_speeds = entry::entry_speeds(task, &all, &uppers);
+    if fixes == Fixes::Compute {
+        findings.entry_speeds = entry::entry_speeds(task, &all, &uppers);
+    }
     TaskBias { phases, findings }
 }

@@ -56,7 +56,11 @@ pub(super) fn phase_bias(
         W: inp.vars.iter().map(|v| v.w).collect(),
         w0: inp.w0,
     };
-    match qp::solve(&problem) {
+    let status = match with_fixes {
+        super::Fixes::Compute => qp::solve(&problem),
+        super::Fixes::Skip => qp::solve_uncertified(&problem),
+    };
+    match status {
         Status::Solved { x, .. } => {
             let x: Vec<f64> = x.iter().copied().map(nano).collect();
             let constraints =
@@ -86,10 +90,12 @@ pub(super) fn phase_bias(
             (bias, upper)
         }
         Status::Infeasible { certificate } => {
-            let conflict = qp::conflict(&problem, &certificate);
-            findings
-                .infeasible
-                .push(fixes::infeasible(p, inp, &cons, &conflict, with_fixes));
+            if with_fixes == super::Fixes::Compute {
+                let conflict = qp::conflict(&problem, &certificate);
+                findings
+                    .infeasible
+                    .push(fixes::infeasible(p, inp, &cons, &conflict));
+            }
             let constraints = cons
                 .iter()
                 .map(|c| report(inp, c, &vec![f64::NAN; inp.n()], file))

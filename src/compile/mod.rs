@@ -47,9 +47,12 @@ pub(crate) fn compile(
         phases,
         expectations: task.expectations.clone(),
     };
-    let mut diagnostics = lints::bias(&lints::BiasCx {
-        findings: &tb.findings,
-    });
+    let mut diagnostics = match fixes {
+        bias::Fixes::Compute => lints::bias(&lints::BiasCx {
+            findings: &tb.findings,
+        }),
+        bias::Fixes::Skip => Vec::new(),
+    };
     // an infeasible phase's bias report holds no solution (NaN values, and
     // TF0504 says why); everything else must be a number
     use crate::model::finite::Seg;

@@ -194,13 +194,66 @@ pub(crate) fn reciprocity_defect(a: &[Row], b: &[Row]) -> Vec<(usize, usize, f64
 /// the product of |R\[slot\]\[slot\]|, so a row lands on the axis it mostly
 /// constrains (ties broken by the first permutation in lexicographic order).
 pub(crate) fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
+    // the 36 logarithms once, not 6 for each of the 720 permutations
+    let ln = rows.map(|r| r.map(|x| x.abs().max(1e-300).ln()));
+    // the best any completion can add from slot k on: each later slot's
+    // largest entry (a bound, rows unused or not)
+    let mut tail = [0.0; 7];
+    for k in (0..6).rev() {
+        tail[k] = tail[k + 1] + (0..6).map(|r| ln[r][k]).fold(f64::NEG_INFINITY, f64::max);
+    }
+    // the permutations in lexicographic order, as `permutations` visits
+    // them, leaving out each subtree whose bound cannot beat the best by
+    // the 1e-12 a new best needs (with 1e-9 to spare for the bound's
+    // different order of summation): the same best, ties included
+    fn go(
+        k: usize,
+        p: &mut [usize; 6],
+        used: &mut [bool; 6],
+        partial: f64,
+        cx: (&[[f64; 6]; 6], &[f64; 7]),
+        best: &mut ([usize; 6], f64),
+    ) {
+        let (ln, tail) = cx;
+        if k == 6 {
+            // p[slot] = row index; summed in slot order, as always
+            let score: f64 = (0..6).map(|s| ln[p[s]][s]).sum();
+            if score > best.1 + 1e-12 {
+                *best = (*p, score);
+            }
+            return;
+        }
+        if partial + tail[k] + 1e-9 < best.1 + 1e-12 {
+            return;
+        }
+        for r in 0..6 {
+            if !used[r] {
+                (used[r], p[k]) = (true, r);
+                go(k + 1, p, used, partial + ln[r][k], cx, best);
+                used[r] = false;
+            }
+        }
+    }
+    let mut best = ([0, 1, 2, 3, 4, 5], f64::NEG_INFINITY);
+    go(
+        0,
+        &mut [0; 6],
+        &mut [false; 6],
+        0.0,
+        (&ln, &tail),
+        &mut best,
+    );
+    best.0
+}
+
+/// The permutation [`assign_slots`] chooses, by visiting all 720 (its
+/// definition, kept for the test that the pruned search agrees).
+#[cfg(test)]
+fn assign_slots_exhaustive(rows: &[Row; 6]) -> [usize; 6] {
     let mut best = [0, 1, 2, 3, 4, 5];
     let mut best_score = f64::NEG_INFINITY;
-    // the 36 logarithms once, not 6 for each of the 720 permutations (the
-    // sums are the same numbers added in the same order)
     let ln = rows.map(|r| r.map(|x| x.abs().max(1e-300).ln()));
     permutations(&mut |p| {
-        // p[slot] = row index
         let score: f64 = (0..6).map(|s| ln[p[s]][s]).sum();
         if score > best_score + 1e-12 {
             best_score = score;
@@ -211,6 +264,7 @@ pub(crate) fn assign_slots(rows: &[Row; 6]) -> [usize; 6] {
 }
 
 /// Visit all 720 permutations of 0..6 in lexicographic order.
+#[cfg(test)]
 fn permutations(f: &mut impl FnMut(&[usize; 6])) {
     fn go(p: &mut [usize; 6], used: &mut [bool; 6], k: usize, f: &mut impl FnMut(&[usize; 6])) {
         if k == 6 {
@@ -388,6 +442,20 @@ mod tests {
             (seen[0], seen[719]),
             ([0, 1, 2, 3, 4, 5], [5, 4, 3, 2, 1, 0])
         );
+    }
+
+    proptest! {
+        /// The pruned search chooses what visiting all 720 permutations
+        /// does: on rows of random magnitudes, on rows with zeros (the
+        /// axis-aligned frames of most tasks) and on rows with ties.
+        #[test]
+        fn pruned_slot_assignment_is_the_exhaustive_one(
+            m in proptest::array::uniform6(proptest::array::uniform6(
+                prop_oneof![Just(0.0), Just(1.0), Just(-0.5), -2.0..2.0f64]
+            ))
+        ) {
+            prop_assert_eq!(assign_slots(&m), assign_slots_exhaustive(&m));
+        }
     }
 
     #[test]
