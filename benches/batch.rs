@@ -170,19 +170,27 @@ fn issue_18() {
             &mut || {
                 std::hint::black_box(whole_batch(&m, 1));
             },
+            &mut || {
+                std::hint::black_box(execute(&batch::expand(&m).unwrap(), 1).len());
+            },
             &mut || compile_all(),
             &mut || simulate_all(),
         ],
     );
-    let (whole, compile, sim) = (t[0], t[1], t[2]);
-    println!("force_robustness, 1000 random cases, 1 thread:");
+    let (whole, cases_only, compile, sim) = (t[0], t[1], t[2], t[3]);
+    let per = |x: f64| 1e3 * x / n as f64;
+    println!("force_robustness, 1000 random cases, 1 thread [ms/case]:");
     println!(
-        "  whole batch {:.1} ms ({:.3} ms/case); compile alone {:.3} ms/case, simulate alone {:.3} ms/case; simulation {:.0} % of the batch",
-        1e3 * whole,
-        1e3 * whole / n as f64,
-        1e3 * compile / n as f64,
-        1e3 * sim / n as f64,
-        100.0 * sim / whole
+        "  batch with its JSON and JUnit reports {:.3}; without the reports {:.3}; compile alone {:.3}, simulate alone {:.3}",
+        per(whole),
+        per(cases_only),
+        per(compile),
+        per(sim),
+    );
+    println!(
+        "  simulation: {:.0} % of the batch with its reports, {:.0} % without",
+        100.0 * sim / whole,
+        100.0 * sim / cases_only
     );
 }
 

@@ -11,7 +11,7 @@
 //! node is not where the edit says, [`splice`] gives `None` and the caller
 //! parses the edited text whole: a splice is never a guess.
 //!
-//! Invariant (tested in `tests/overrides.rs` over every example task and
+//! Invariant (tested in `src/overrides.rs` over every example task and
 //! every override of every manifest): `splice(parse(f), edits) ==
 //! parse(apply(f, edits))`, spans included.
 
@@ -91,33 +91,40 @@ fn apply(ast: &mut Ast, e: &Edit) -> Option<()> {
     let done = match (e.site, node) {
         (Site::Expr, Fragment::Expr(x)) => put_expr(ast, replaced, x),
         (Site::Constraint, Fragment::Constraint(c)) => put_constraint(ast, replaced, c),
-        (Site::Values { key }, Fragment::Values(vs)) => with_prop(ast, key, &mut |p| {
-            let Some(end) = vs.last().map(|v| v.span.end) else {
-                return false;
-            };
-            p.values = vs.clone();
-            if insertion && p.span.end == a {
-                p.span.end = end;
-            }
-            true
-        }),
-        (Site::Estimate { key }, Fragment::Expr(x)) => with_prop(ast, key, &mut |p| {
-            if p.estimate.is_some() {
-                return false;
-            }
-            if p.span.end == a {
-                p.span.end = x.span.end;
-            }
-            p.estimate = Some(x.clone());
-            true
-        }),
+        (Site::Values { key }, Fragment::Values(vs)) => {
+            let end = vs.last().map(|v| v.span.end)?;
+            let mut vs = Some(vs);
+            with_prop(ast, key, &mut |p| {
+                let Some(vs) = vs.take() else { return false };
+                p.values = vs;
+                if insertion && p.span.end == a {
+                    p.span.end = end;
+                }
+                true
+            })
+        }
+        (Site::Estimate { key }, Fragment::Expr(x)) => {
+            let mut x = Some(x);
+            with_prop(ast, key, &mut |p| {
+                if p.estimate.is_some() {
+                    return false;
+                }
+                let Some(x) = x.take() else { return false };
+                if p.span.end == a {
+                    p.span.end = x.span.end;
+                }
+                p.estimate = Some(x);
+                true
+            })
+        }
         (Site::Prop, Fragment::Prop(entry)) => {
             let mut entry = Some(entry);
             each_props(ast, &mut |p| {
                 if p.span.start + 1 != a {
                     return false;
                 }
-                p.entries.insert(0, entry.take().expect("inserted once"));
+                let Some(e) = entry.take() else { return false };
+                p.entries.insert(0, e);
                 true
             })
         }
@@ -145,8 +152,10 @@ fn shift(ast: &mut Ast, b: usize, delta: isize, insertion: bool) {
 /// task statements, the `let`s and vector components; false when there is none.
 fn put_expr(ast: &mut Ast, span: Span, new: Expr) -> bool {
     fn put(x: &mut Expr, span: Span, new: &mut Option<Expr>) -> bool {
-        if x.span == span {
-            *x = new.take().expect("put once");
+        if x.span == span
+            && let Some(n) = new.take()
+        {
+            *x = n;
             return true;
         }
         if x.span.start > span.start || x.span.end < span.end {
