@@ -19,6 +19,10 @@
 mod small;
 
 pub use crate::model::bias::{Block, Cone, Problem};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 #[doc(hidden)]
 pub use small::Small as Exact;
 
@@ -31,10 +35,6 @@ pub fn solve_exact(p: &Problem) -> Exact {
     }
     small::solve(p)
 }
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
 
 /// A problem the solver cannot take: wrong dimensions or non-finite data
 /// (the caller's mistake), or clarabel's refusal.
@@ -175,11 +175,13 @@ impl Solver {
         if b.len() != self.m || b.iter().any(|x| !x.is_finite()) {
             return Err(SolverError(format!("b must be {} finite values", self.m)));
         }
-        let mut it = b.iter();
-        for blk in &mut self.problem.blocks {
-            for v in &mut blk.b {
-                *v = *it.next().expect("m values");
-            }
+        let rows = self
+            .problem
+            .blocks
+            .iter_mut()
+            .flat_map(|blk| blk.b.iter_mut());
+        for (v, x) in rows.zip(b) {
+            *v = *x;
         }
         if let Some(inner) = &mut self.inner {
             inner
