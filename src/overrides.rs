@@ -735,6 +735,7 @@ mod tests {
                 }
             }
         }
+        eprintln!("{cases} manifest cases with overrides, {spliced} spliced");
         assert!(cases > 500, "{cases} cases with overrides");
         assert_eq!(spliced, cases, "every manifest case splices");
     }
@@ -840,6 +841,7 @@ mod tests {
                 }
             }
         }
+        eprintln!("{tried} override sets, {spliced} spliced");
         assert!(tried > 300, "{tried} override sets");
         assert_eq!(spliced, tried, "every override set splices");
     }
