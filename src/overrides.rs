@@ -526,10 +526,9 @@ pub(crate) fn apply(
     // the edited text must pass the parser's limits as a whole (a value can
     // make its line too long), so a splice is tried only when it does
     // (an edit without brackets or operators cannot: the file parsed)
-    let risky = edits.iter().any(|e| {
-        e.text
-            .contains(['(', '[', '{', '+', '-', '*', '/', '^', '|'])
-    });
+    let risky = edits
+        .iter()
+        .any(|e| crate::syntax::may_reach_limits(&e.text));
     let spliced = if !risky || crate::syntax::within_limits(&text) {
         crate::syntax::splice::splice(&ast, &edits)
     } else {

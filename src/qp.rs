@@ -125,7 +125,6 @@ fn csc(rows: &[Vec<f64>], ncols: usize, upper: bool) -> CscMatrix<f64> {
 pub struct Solver {
     problem: Problem,
     inner: Option<DefaultSolver<f64>>,
-    m: usize,
 }
 
 /// clarabel's solver for a problem (its data as it is now).
@@ -166,14 +165,14 @@ impl Solver {
         Ok(Solver {
             problem: p.clone(),
             inner: None,
-            m: p.m(),
         })
     }
 
     /// Replace b (length m, same block order). Finite values only.
     pub fn update_b(&mut self, b: &[f64]) -> Result<(), SolverError> {
-        if b.len() != self.m || b.iter().any(|x| !x.is_finite()) {
-            return Err(SolverError(format!("b must be {} finite values", self.m)));
+        let m = self.problem.m();
+        if b.len() != m || b.iter().any(|x| !x.is_finite()) {
+            return Err(SolverError(format!("b must be {m} finite values")));
         }
         let rows = self
             .problem

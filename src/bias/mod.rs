@@ -192,6 +192,14 @@ pub(crate) struct TaskBias {
     pub(crate) findings: Findings,
 }
 
+/// To 1 nN (1 nN·m), and −0 as 0: below the solver's accuracy (1e-10), so
+/// that a bias of 12 N reads as 12 and the artifact (and the online re-solve)
+/// moves neither with the solver's round-off, nor with which path solved it
+/// (clarabel or the exact one), nor with the sign of a zero it returns.
+pub(crate) fn nano(v: f64) -> f64 {
+    (v * 1e9).round() / 1e9 + 0.0
+}
+
 /// Solve every phase's bias problem.
 pub(crate) fn solve(task: &CheckedTask, file: &SourceFile, fixes: Fixes) -> TaskBias {
     let mut findings = Findings::default();

@@ -36,7 +36,7 @@ impl OnlineBias {
         self.solver.update_b(&self.b).ok()?;
         match self.solver.solve() {
             // to 1 nN, as the compiled bias
-            Status::Solved { x, .. } => Some(x.into_iter().map(super::report::nano).collect()),
+            Status::Solved { x, .. } => Some(x.into_iter().map(super::nano).collect()),
             _ => None,
         }
     }

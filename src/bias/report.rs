@@ -4,7 +4,7 @@
 
 use super::build::Con;
 use super::inputs::{Bound, Inputs, Var, coupling};
-use super::{Findings, Unsolved, fixes};
+use super::{Findings, Unsolved, fixes, nano};
 use crate::model::bias::*;
 use crate::model::task::Phase;
 use crate::model::text::fmt_num;
@@ -127,14 +127,6 @@ pub(super) fn phase_bias(
             )
         }
     }
-}
-
-/// To 1 nN (1 nN·m), and −0 as 0: below the solver's accuracy (1e-10), so
-/// that a bias of 12 N reads as 12 and the artifact (and the online re-solve)
-/// moves neither with the solver's round-off, nor with which path solved it
-/// (clarabel or the exact one), nor with the sign of a zero it returns.
-pub(super) fn nano(v: f64) -> f64 {
-    (v * 1e9).round() / 1e9 + 0.0
 }
 
 fn min_bias_report(inp: &Inputs) -> Vec<MinBias> {

@@ -614,19 +614,7 @@ pub(super) fn complete(doc: &Doc, p: lt::Position) -> lt::CompletionResponse {
             out.push(item("let", K::KEYWORD, Some("let NAME = VALUE".into())));
         }
         1 => {
-            for k in [
-                "plant",
-                "control",
-                "sensor",
-                "environment",
-                "tool",
-                "world",
-                "frame",
-                "phase",
-                "expect",
-                "let",
-                "doc",
-            ] {
+            for &k in crate::syntax::tokens::TASK_ITEMS {
                 out.push(item(k, K::KEYWORD, None));
             }
             if let Some(w) = words.first() {

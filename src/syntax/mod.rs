@@ -125,6 +125,16 @@ pub(crate) fn within_limits(text: &str) -> bool {
     check_limits(text).is_none()
 }
 
+/// The characters [`check_limits`] counts: an opening bracket (nesting) or an
+/// operator (a line's chain).
+const COUNTED: [char; 9] = ['(', '[', '{', '+', '-', '*', '/', '^', '|'];
+
+/// Whether inserting `text` can take a file that is within the limits
+/// beyond them: only if it holds a character the limits count.
+pub(crate) fn may_reach_limits(text: &str) -> bool {
+    text.contains(COUNTED)
+}
+
 /// Reject input whose nesting or operator chains would recurse without bound in
 /// the parser, the AST or evaluation (a stack overflow aborts the process;
 /// every input must end in diagnostics instead).
@@ -235,6 +245,18 @@ mod tests {
             panic!()
         };
         assert_eq!(u.text, "mm");
+    }
+
+    #[test]
+    fn the_limits_count_exactly_the_characters_edits_are_checked_for() {
+        // a long run of any printable ASCII character, spaced (so `//` is not
+        // a comment): beyond the limits exactly when it is one
+        // `may_reach_limits` names (a closing bracket or a quote only ever
+        // lowers a count)
+        for c in (b' '..=b'~').map(char::from) {
+            let run = format!("{c} ").repeat(2 * MAX_OPERATORS_PER_LINE);
+            assert_eq!(!within_limits(&run), may_reach_limits(&run), "`{c}`");
+        }
     }
 
     #[test]

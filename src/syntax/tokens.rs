@@ -86,22 +86,28 @@ fn walk(p: Pair<'_, Rule>, v: &mut Vec<Token>) {
     }
 }
 
+/// The keywords that begin a task's statements (the grammar's `task_item`,
+/// `let` and `doc` included): what the editor completes at a task's top level.
+pub const TASK_ITEMS: &[&str] = &[
+    "plant",
+    "control",
+    "sensor",
+    "environment",
+    "tool",
+    "world",
+    "frame",
+    "phase",
+    "expect",
+    "let",
+    "doc",
+];
+
 /// The words a file that does not parse still shows: keywords, numbers and
 /// their units, strings.
 fn lexical(text: &str) -> Vec<Token> {
+    // the rest of the grammar's keywords (the blocks a task holds are [`TASK_ITEMS`])
     const KEYWORDS: &[&str] = &[
         "task",
-        "doc",
-        "let",
-        "plant",
-        "control",
-        "sensor",
-        "environment",
-        "tool",
-        "world",
-        "frame",
-        "phase",
-        "expect",
         "natural",
         "artificial",
         "free",
@@ -195,7 +201,7 @@ fn lexical(text: &str) -> Vec<Token> {
             let word = &text[start..i];
             let kind = if after_number {
                 TokenKind::Unit
-            } else if KEYWORDS.contains(&word) {
+            } else if KEYWORDS.contains(&word) || TASK_ITEMS.contains(&word) {
                 TokenKind::Keyword
             } else {
                 TokenKind::Name
