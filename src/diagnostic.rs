@@ -25,6 +25,9 @@ pub struct Diagnostic {
     pub primary_label: Option<String>,
     pub labels: Vec<Label>,
     pub help: Option<String>,
+    /// The text that replaces the primary span to fix it (a did-you-mean's
+    /// suggestion, named in `help`): an editor's quick fix.
+    pub replacement: Option<String>,
 }
 
 impl Diagnostic {
@@ -42,6 +45,7 @@ impl Diagnostic {
                 "`taskframe explain {}` describes the rule with a wrong and a right example",
                 code.0
             )),
+            replacement: None,
         }
     }
     pub fn primary(mut self, text: impl Into<String>) -> Self {
@@ -58,6 +62,25 @@ impl Diagnostic {
     pub fn help(mut self, text: impl Into<String>) -> Self {
         self.help = Some(text.into());
         self
+    }
+    /// The text that replaces the primary span (see [`Diagnostic::replacement`]).
+    pub fn replace_with(mut self, text: impl Into<String>) -> Self {
+        self.replacement = Some(text.into());
+        self
+    }
+    /// Help "did you mean `X`?", X the closest of `candidates` to `word`
+    /// (and the replacement of the primary span); `otherwise()` as the help
+    /// when none is close.
+    pub fn did_you_mean<'a>(
+        self,
+        word: &str,
+        candidates: impl IntoIterator<Item = &'a str>,
+        otherwise: impl FnOnce() -> String,
+    ) -> Self {
+        match crate::model::text::suggest(word, candidates) {
+            Some(s) => self.help(format!("did you mean `{s}`?")).replace_with(s),
+            None => self.help(otherwise()),
+        }
     }
     /// The same finding at another severity (an export's refusal made a
     /// warning by the option that accepts the difference).

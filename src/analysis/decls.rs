@@ -140,19 +140,16 @@ fn unknown(
         .chain(blocks.iter().map(|b| b.0))
         .collect();
     let suggestion = crate::model::text::suggest(key, names.iter().copied());
-    let help = match suggestion {
-        Some(s) => format!("did you mean `{s}`?"),
-        None => format!("{what} takes: {}", names.join(", ")),
-    };
-    ev.diags.push(
-        Diagnostic::new(
-            rules::UNKNOWN_PROPERTY,
-            span,
-            format!("{what} has no property `{key}`"),
-        )
-        .primary("unknown")
-        .help(help),
-    );
+    let d = Diagnostic::new(
+        rules::UNKNOWN_PROPERTY,
+        span,
+        format!("{what} has no property `{key}`"),
+    )
+    .primary("unknown");
+    ev.diags.push(match suggestion {
+        Some(s) => d.help(format!("did you mean `{s}`?")).replace_with(s),
+        None => d.help(format!("{what} takes: {}", names.join(", "))),
+    });
     suggestion
 }
 

@@ -188,36 +188,37 @@ fn env_feature(
 fn unknown_owner(ctx: &mut Ctx, owner: &str, span: Span) {
     let mut names: Vec<&str> = ctx.envs.iter().map(|e| e.name.as_str()).collect();
     names.extend(ctx.tools.iter().map(|t| t.name.as_str()));
-    let help = crate::model::text::did_you_mean(owner, names.iter().copied(), || {
-        let list = if names.is_empty() {
-            "none".to_string()
-        } else {
-            names.join(", ")
-        };
-        format!("declared environments and tools: {list}")
-    });
     ctx.diags.push(
         Diagnostic::new(
             rules::UNRESOLVED,
             span,
             format!("no environment or tool named `{owner}`"),
         )
-        .help(help),
+        .did_you_mean(owner, names.iter().copied(), || {
+            let list = if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            };
+            format!("declared environments and tools: {list}")
+        }),
     );
 }
 
 fn bad_feature(ctx: &mut Ctx, span: Span, owner: &str, feat: &str, names: &[&str]) {
-    let help = match crate::model::text::suggest(feat, names.iter().copied()) {
-        Some(s) => format!("did you mean `{owner}.{s}`?"),
-        None => format!("`{owner}` has: {}", names.join(", ")),
-    };
+    // the span is the feature's: the fix replaces it alone
+    let d = Diagnostic::new(
+        rules::UNRESOLVED,
+        span,
+        format!("`{owner}` has no feature `{feat}`"),
+    );
     ctx.diags.push(
-        Diagnostic::new(
-            rules::UNRESOLVED,
-            span,
-            format!("`{owner}` has no feature `{feat}`"),
-        )
-        .help(help),
+        match crate::model::text::suggest(feat, names.iter().copied()) {
+            Some(s) => d
+                .help(format!("did you mean `{owner}.{s}`?"))
+                .replace_with(s),
+            None => d.help(format!("`{owner}` has: {}", names.join(", "))),
+        },
     );
 }
 
@@ -285,16 +286,15 @@ pub(super) fn frame(ctx: &mut Ctx, f: &FrameDecl, used: &mut Vec<String>) -> Opt
             "origin" => origin = point(ctx, e, used),
             "reference" => reference = point(ctx, e, used).map(|(p, _)| p),
             other => {
-                let help = crate::model::text::did_you_mean(other, ["origin", "reference"], || {
-                    "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into()
-                });
                 ctx.diags.push(
                     Diagnostic::new(
                         rules::UNKNOWN_PROPERTY,
                         p.key.span,
                         format!("frame has no property `{other}`"),
                     )
-                    .help(help),
+                    .did_you_mean(other, ["origin", "reference"], || {
+                        "a frame takes `origin`, `reference` and `x|y|z along DIRECTION`".into()
+                    }),
                 );
             }
         }

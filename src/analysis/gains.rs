@@ -40,26 +40,25 @@ pub(super) fn controller(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> ControllerKind {
         Some((_, "dynamic_impedance")) => ControllerKind::DynamicImpedance,
         Some((_, "admittance")) => ControllerKind::Admittance,
         Some((c, other)) => {
-            let help = crate::model::text::did_you_mean(
-                other,
-                [
-                    "hybrid",
-                    "impedance",
-                    "sliding",
-                    "dynamic_impedance",
-                    "admittance",
-                ],
-                || {
-                    "controllers: hybrid (default), impedance, sliding, dynamic_impedance, admittance".into()
-                },
-            );
             ctx.diags.push(
                 Diagnostic::new(
                     rules::UNRESOLVED,
                     c.span,
                     format!("no controller named `{other}`"),
                 )
-                .help(help),
+                .did_you_mean(
+                    other,
+                    [
+                        "hybrid",
+                        "impedance",
+                        "sliding",
+                        "dynamic_impedance",
+                        "admittance",
+                    ],
+                    || {
+                        "controllers: hybrid (default), impedance, sliding, dynamic_impedance, admittance".into()
+                    },
+                ),
             );
             ControllerKind::Hybrid
         }

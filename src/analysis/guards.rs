@@ -7,7 +7,6 @@ use super::Ctx;
 use crate::diagnostic::Diagnostic;
 use crate::model::axis::{axis_var, var_name, vector_var};
 use crate::model::task::*;
-use crate::model::text::did_you_mean;
 use crate::model::units::Dim;
 use crate::rules;
 use crate::syntax::ast::{self, CmpOp, Cond, Expr, ExprKind};
@@ -181,18 +180,17 @@ impl<'a> Names<'a> {
         if let Some(&i) = self.index.get(id.name.as_str()) {
             return Some(PhaseRef::Phase(PhaseId(i)));
         }
-        let help = did_you_mean(
-            &id.name,
-            self.phases.iter().copied().chain(TERMINAL),
-            || format!("phases: {}, done, fail", self.phases.join(", ")),
-        );
         ctx.diags.push(
             Diagnostic::new(
                 rules::UNKNOWN_PHASE,
                 id.span,
                 format!("no phase named `{}`", id.name),
             )
-            .help(help),
+            .did_you_mean(
+                &id.name,
+                self.phases.iter().copied().chain(TERMINAL),
+                || format!("phases: {}, done, fail", self.phases.join(", ")),
+            ),
         );
         None
     }

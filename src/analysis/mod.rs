@@ -86,23 +86,22 @@ impl Ctx<'_> {
     /// TF0302 for a name that should be a declared environment.
     fn unknown_environment(&mut self, id: &syntax::ast::Ident) {
         let names: Vec<&str> = self.envs.iter().map(|e| e.name.as_str()).collect();
-        let help = crate::model::text::did_you_mean(&id.name, names.iter().copied(), || {
-            format!(
-                "declared environments: {}",
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
-            )
-        });
         self.diags.push(
             Diagnostic::new(
                 rules::UNRESOLVED,
                 id.span,
                 format!("no environment named `{}`", id.name),
             )
-            .help(help),
+            .did_you_mean(&id.name, names.iter().copied(), || {
+                format!(
+                    "declared environments: {}",
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                )
+            }),
         );
     }
 }

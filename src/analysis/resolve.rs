@@ -10,7 +10,6 @@ use super::{Ctx, expect, facts, frames, gains, specs};
 use crate::diagnostic::Diagnostic;
 use crate::model::spec::Uncertain;
 use crate::model::task::*;
-use crate::model::text::did_you_mean;
 use crate::rules;
 use crate::source::Span;
 use crate::syntax::ast;
@@ -324,16 +323,15 @@ fn phase<'a>(
             Some(i) => Some(FrameId(i)),
             None => {
                 let names: Vec<&str> = t.frames.iter().map(|f| f.name.name.as_str()).collect();
-                let help = did_you_mean(&id.name, names.iter().copied(), || {
-                    format!("frames: {}", names.join(", "))
-                });
                 ctx.diags.push(
                     Diagnostic::new(
                         rules::UNRESOLVED,
                         id.span,
                         format!("no frame named `{}`", id.name),
                     )
-                    .help(help),
+                    .did_you_mean(&id.name, names.iter().copied(), || {
+                        format!("frames: {}", names.join(", "))
+                    }),
                 );
                 None
             }
@@ -404,20 +402,19 @@ fn limits(ctx: &mut Ctx, ph: &ast::PhaseDecl) -> PhaseLimits {
                 "deviation" => (&mut out.deviation, Dim::LENGTH, "deviation"),
                 "rot_deviation" => (&mut out.rot_deviation, Dim::ANGLE, "rot_deviation"),
                 other => {
-                    let help = did_you_mean(
-                        other,
-                        ["speed", "rot_speed", "deviation", "rot_deviation"],
-                        || {
-                            "a phase's limits are speed [m/s] and rot_speed [rad/s] on the force-controlled axes, deviation [m] and rot_deviation [rad] on the motion axes".to_string()
-                        },
-                    );
                     ctx.diags.push(
                         Diagnostic::new(
                             rules::UNKNOWN_PROPERTY,
                             p.key.span,
                             format!("`{other}` is not a phase limit"),
                         )
-                        .help(help),
+                        .did_you_mean(
+                            other,
+                            ["speed", "rot_speed", "deviation", "rot_deviation"],
+                            || {
+                                "a phase's limits are speed [m/s] and rot_speed [rad/s] on the force-controlled axes, deviation [m] and rot_deviation [rad] on the motion axes".to_string()
+                            },
+                        ),
                     );
                     continue;
                 }

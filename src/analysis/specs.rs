@@ -10,7 +10,7 @@ use super::schema::{self, EnvKind};
 use crate::diagnostic::Diagnostic;
 use crate::model::formula::Curve;
 use crate::model::spec::*;
-use crate::model::text::{did_you_mean, suggest};
+use crate::model::text::suggest;
 use crate::rules;
 use crate::syntax::ast;
 use nalgebra::Vector3;
@@ -38,13 +38,12 @@ pub(super) fn plant(ctx: &mut Ctx, d: &ast::Decl) -> Option<Plant> {
         "urdf" => (schema::URDF, schema::MODEL_URDF, schema::LIMITS_URDF),
         other => {
             let span = d.name.as_ref().map(|n| n.span).unwrap_or(d.kind_span);
-            let help = did_you_mean(other, ["cartesian", "two_link", "urdf"], || {
-                "plants: `cartesian` (6-DOF rigid body), `two_link` (planar arm of Fig. 7-3) and `urdf` (a serial arm from its description)"
-                    .into()
-            });
             ctx.diags.push(
                 Diagnostic::new(rules::UNRESOLVED, span, format!("unknown plant `{other}`"))
-                    .help(help),
+                    .did_you_mean(other, ["cartesian", "two_link", "urdf"], || {
+                        "plants: `cartesian` (6-DOF rigid body), `two_link` (planar arm of Fig. 7-3) and `urdf` (a serial arm from its description)"
+                            .into()
+                    }),
             );
             return None;
         }
@@ -480,25 +479,24 @@ pub(super) fn environment(ctx: &mut Ctx, d: &ast::Decl, gripping_mass: f64) -> O
     let ty = d.type_name.as_ref().unwrap_or(name);
     let Some((_, kind)) = schema::ENV_KINDS.iter().find(|(n, _)| *n == ty.name) else {
         let kinds: Vec<&str> = schema::ENV_KINDS.iter().map(|k| k.0).collect();
-        let help = match (
-            d.type_name.is_some(),
-            suggest(&ty.name, kinds.iter().copied()),
-        ) {
-            (_, Some(s)) => format!("did you mean `{s}`?"),
-            (false, None) => format!(
-                "give the kind after a colon: `environment {}: plane {{ ... }}`; kinds: {}",
-                name.name,
-                kinds.join(", ")
-            ),
-            (true, None) => format!("kinds: {}", kinds.join(", ")),
-        };
+        let diag = Diagnostic::new(
+            rules::UNRESOLVED,
+            ty.span,
+            format!("unknown environment kind `{}`", ty.name),
+        );
         ctx.diags.push(
-            Diagnostic::new(
-                rules::UNRESOLVED,
-                ty.span,
-                format!("unknown environment kind `{}`", ty.name),
-            )
-            .help(help),
+            match (
+                d.type_name.is_some(),
+                suggest(&ty.name, kinds.iter().copied()),
+            ) {
+                (_, Some(s)) => diag.help(format!("did you mean `{s}`?")).replace_with(s),
+                (false, None) => diag.help(format!(
+                    "give the kind after a colon: `environment {}: plane {{ ... }}`; kinds: {}",
+                    name.name,
+                    kinds.join(", ")
+                )),
+                (true, None) => diag.help(format!("kinds: {}", kinds.join(", "))),
+            },
         );
         return None;
     };

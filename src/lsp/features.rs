@@ -58,22 +58,12 @@ pub(super) fn diagnostic(doc: &Doc, d: &Diagnostic) -> lt::Diagnostic {
 
 // ---------------------------------------------------------------- quick fixes
 
-/// The edit a diagnostic suggests: a did-you-mean (its help names the text
-/// that replaces the primary span), or a motion commanded along a direction
-/// the contact already fixes (TF0201), removed with its `;`.
+/// The edit a diagnostic suggests: its replacement of the primary span (a
+/// did-you-mean, [`Diagnostic::replacement`]), or a motion commanded along a
+/// direction the contact already fixes (TF0201), removed with its `;`.
 pub(super) fn fix(text: &str, d: &Diagnostic) -> Option<(String, Span, String)> {
-    let help = d.help.as_deref().unwrap_or("");
-    if let Some(i) = help.find("did you mean `") {
-        let rest = &help[i + "did you mean `".len()..];
-        let end = rest.find('`')?;
-        let with = &rest[..end];
-        // a dotted suggestion for a span that holds only the feature
-        let here = text.get(d.span.start..d.span.end)?;
-        let with = match with.rsplit_once('.') {
-            Some((_, feature)) if !here.contains('.') => feature,
-            _ => with,
-        };
-        return Some((format!("replace with `{with}`"), d.span, with.to_string()));
+    if let Some(with) = &d.replacement {
+        return Some((format!("replace with `{with}`"), d.span, with.clone()));
     }
     if d.code.0 == "TF0201" && d.primary_label.as_deref() == Some("commanded again here") {
         let here = text.get(d.span.start..d.span.end)?;
@@ -813,6 +803,19 @@ mod tests {
             let text = std::fs::read_to_string(&p).unwrap();
             let ds = crate::driver::lint(&SourceFile::new("f.task", text.clone())).diagnostics;
             for d in &ds {
+                // every did-you-mean carries its replacement (TF0801's words
+                // for a setpoint it cannot write are not code)
+                let suggests = d
+                    .help
+                    .as_deref()
+                    .is_some_and(|h| h.contains("did you mean `"));
+                assert!(
+                    !suggests || d.replacement.is_some() || d.code == crate::rules::FORCE_SIGN,
+                    "{}: {} suggests without a replacement: {:?}",
+                    p.display(),
+                    d.code.0,
+                    d.help
+                );
                 let Some((title, span, with)) = fix(&text, d) else {
                     continue;
                 };

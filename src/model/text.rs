@@ -1,5 +1,5 @@
-//! Text shared by every phase's messages: short numbers and "did you mean"
-//! suggestions.
+//! Text shared by every phase's messages: short numbers and the closest
+//! candidate of a did-you-mean ([`crate::diagnostic::Diagnostic::did_you_mean`]).
 
 /// Joint angles \[rad\] as degrees to 0.01° for a message: `(0°, -60°, 100°)`.
 pub fn fmt_degrees(q: &[f64]) -> String {
@@ -62,19 +62,6 @@ pub fn escape_controls_but<'s>(s: &'s str, keep: &[char]) -> std::borrow::Cow<'s
         }
     }
     std::borrow::Cow::Owned(out)
-}
-
-/// "did you mean `X`?" for the closest candidate, else `otherwise()` (usually the list
-/// of what exists).
-pub fn did_you_mean<'a>(
-    word: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-    otherwise: impl FnOnce() -> String,
-) -> String {
-    match suggest(word, candidates) {
-        Some(s) => format!("did you mean `{s}`?"),
-        None => otherwise(),
-    }
 }
 
 /// The closest candidate within a small edit distance.

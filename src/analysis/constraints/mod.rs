@@ -375,16 +375,15 @@ fn unknown_var(ctx: &mut Ctx, name: &str, span: Span) {
         .chain(&axis::VELOCITY_VARS)
         .chain(&axis::WRENCH_VARS)
         .copied();
-    let help = crate::model::text::did_you_mean(name, all, || {
-        "axis variables: x y z rx ry rz (position), vx vy vz wx wy wz (velocity), fx fy fz tx ty tz (wrench); vectors p, v, w, f, tau".into()
-    });
     ctx.diags.push(
         Diagnostic::new(
             rules::UNRESOLVED,
             span,
             format!("`{name}` is not an axis variable"),
         )
-        .help(help),
+        .did_you_mean(name, all, || {
+            "axis variables: x y z rx ry rz (position), vx vy vz wx wy wz (velocity), fx fy fz tx ty tz (wrench); vectors p, v, w, f, tau".into()
+        }),
     );
 }
 

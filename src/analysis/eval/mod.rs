@@ -92,10 +92,12 @@ fn unit_of(u: &UnitText, diags: &mut Vec<Diagnostic>) -> Option<(f64, Dim)> {
                 "to multiply by the axis variable `{word}`, write `* {word}`"
             ))
         } else if let Some(s) = crate::model::text::suggest(word, units::ATOMS.iter().copied()) {
+            // the fix replaces the misspelt atom and keeps the rest of the unit
             d.help(format!(
                 "did you mean `{s}`? units are built from {}",
                 units::ATOMS.join(", ")
             ))
+            .replace_with(format!("{s}{}", &u.text[word.len()..]))
         } else if word == "Nm" {
             d.help("write the product with `*`: `N*m`")
         } else {

@@ -420,6 +420,7 @@ fn wrong_sign(cx: &Cx, g: &Term<'_>, f: &Frame) -> Option<Diagnostic> {
             .label(f.span, format!("`{name}` is along the contact normal in frame `{}`", f.name))
             .help(format!(
                 "forces are what the environment exerts on the tool, in the compliance frame; did you mean `{flipped}`?"
-            )),
+            ))
+            .replace_with(flipped),
     )
 }

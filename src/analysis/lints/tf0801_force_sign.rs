@@ -76,8 +76,7 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 }
                 _ => format!("the opposite sign on `{name}`"),
             };
-            out.push(
-                Diagnostic::new(
+            let d = Diagnostic::new(
                     rules::FORCE_SIGN,
                     row.span,
                     format!(
@@ -92,8 +91,11 @@ pub(super) fn check(cx: &Cx, out: &mut Vec<Diagnostic>) {
                 )
                 .help(format!(
                     "forces are what the environment exerts on the tool (a robot's force mode takes the force it applies, the opposite sign); did you mean `{flipped}`?"
-                )),
-            );
+                ));
+            // the fix is the flipped row when there is one to write (not the
+            // words of the fallback)
+            let is_row = flipped.starts_with(&format!("{name} "));
+            out.push(if is_row { d.replace_with(flipped) } else { d });
         }
     }
 }
