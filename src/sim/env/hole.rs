@@ -149,6 +149,11 @@ impl SquaredNorm {
     }
 }
 
+/// An allowance \[m per m of position\] for the round-off of a bound
+/// computed from positions against the point it bounds (a few units in the
+/// last place of positions of order 1 m, with a factor of 1,000 to spare).
+const ROUNDING: f64 = 1e-12;
+
 /// (cos, sin) of a + δ from (cos, sin) of a: a rotation, by its series for
 /// the small steps Newton ends with.
 fn turn(c: f64, s: f64, d: f64) -> (f64, f64) {
@@ -425,7 +430,10 @@ impl Hole {
             let d = u - a * u.dot(&a);
             if d.norm() > 1e-12 { -d } else { self.e1 }
         };
-        let rim = Rim::towards(b.p, u, self.peg_radius, &lean);
+        // the rim, angle 0 on the side the peg leans to (built only where a
+        // slot searches it: most steps need none)
+        let rim = std::cell::LazyCell::new(|| Rim::towards(b.p, u, self.peg_radius, &lean));
+        let r = self.peg_radius;
         let r_c = self.radius + self.chamfer;
         // what the peg can reach: its rim's height range and radial extent,
         // with a margin no step moves the tool by, 0.1 mm and 10 ms of its
@@ -433,14 +441,20 @@ impl Hole {
         let margin = 1e-4 + 0.01 * (b.v.norm() + b.w.norm() * (self.peg_radius + self.peg_length));
         let (_, tip_z) = self.split(&b.p);
         let tilt = u.cross(&a).norm();
-        let (z_lo, z_hi) = (tip_z - rim.r * tilt, tip_z + rim.r * tilt);
-        let reach = tip_r.norm() + rim.r + margin;
+        let (z_lo, z_hi) = (tip_z - r * tilt, tip_z + r * tilt);
+        let reach = tip_r.norm() + r + margin;
         // the rim's radial extent bounds the depth of slots 0–4 (rim points):
         // with `within`, by twice that (a conservative cut)
-        let rim_reach = tip_r.norm() + rim.r + within.map_or(margin, |d| 2.0 * d);
+        let rim_reach = tip_r.norm() + r + within.map_or(margin, |d| 2.0 * d);
         // slot 4: the rim on the bore wall (its point farthest out, when that
-        // is below the chamfer)
-        if z_lo <= -self.chamfer + margin && rim_reach >= self.radius {
+        // is below the chamfer). Its depth ρ − R is at most |tip_r| + r − R (a
+        // rim point's radial part is tip_r plus at most r), so with `within`
+        // a rim that bound keeps more than `within` from the wall is not
+        // searched: the step would drop its touch (depth ≤ −within), and it
+        // does at 60 % of the peg insertion's steps
+        let slack = ROUNDING * (1.0 + b.p.norm() + self.origin.norm());
+        let wall_apart = within.is_some_and(|d| tip_r.norm() + r - self.radius < -d - slack);
+        if z_lo <= -self.chamfer + margin && rim_reach >= self.radius && !wall_apart {
             let x = self.rim_extreme(&rim, 1.0, 0.0);
             let (q, z) = self.split(&x);
             let rho = q.norm();
@@ -508,19 +522,19 @@ impl Hole {
             add(self.touch(0, x, normal, depth));
         }
         // the rim's lowest point, and the tripod about it
-        let low = {
-            let d = -(a - u * a.dot(&u));
-            Rim::towards(
-                b.p,
-                u,
-                self.peg_radius,
-                if d.norm() > 1e-9 { &d } else { &lean },
-            )
-        };
         let top = reach >= r_c && z_lo <= margin;
         let top_rim = rim_reach >= r_c && z_lo <= margin;
         let bottom = z_lo <= -self.depth + margin;
         if top_rim || bottom {
+            let low = {
+                let d = -(a - u * a.dot(&u));
+                Rim::towards(
+                    b.p,
+                    u,
+                    self.peg_radius,
+                    if d.norm() > 1e-9 { &d } else { &lean },
+                )
+            };
             for k in 0..3u8 {
                 let (sk, ck) = (f64::from(k) * TAU / 3.0).sin_cos();
                 let x = low.at(ck, sk);
@@ -539,9 +553,14 @@ impl Hole {
                 }
             }
         }
-        // slots 8, 9: the edges on the peg (reached once the peg is below them)
-        let needed =
-            |rho_e: f64, z_e: f64| within.is_none_or(|d| !self.edge_apart(rho_e, z_e, b, 2.0 * d));
+        // slots 8, 9: the edges on the peg (reached once the peg is below
+        // them). An edge that `edge_apart` keeps more than `within` (plus the
+        // bound's round-off) from the peg's side, between its ends, faces
+        // the side only, at a depth r − dist < −within: the step would drop
+        // its touch
+        let needed = |rho_e: f64, z_e: f64| {
+            within.is_none_or(|d| !self.edge_apart(rho_e, z_e, b, d + slack))
+        };
         if z_lo <= -self.chamfer + margin
             && needed(self.radius, -self.chamfer)
             && let Some(t) = self.edge(8, self.radius, -self.chamfer, b)
@@ -855,6 +874,80 @@ mod tests {
         assert!(
             apart > cases / 10 && apart < cases,
             "{apart} of {cases} apart"
+        );
+    }
+
+    /// The step asks for the touches deeper than −`within` only and drops the
+    /// rest (`Mechanism::substep`); the cuts that leave slots out for it
+    /// (the wall's and the edges' bounds) must never leave out one it keeps.
+    /// Over poses around the chamfer, in the bore and at its bottom, tilted
+    /// and moving: the touches deeper than −within are the same, bit for
+    /// bit, with `within` as without.
+    #[test]
+    fn the_touches_left_out_for_a_step_are_ones_it_would_drop() {
+        let h = hole(0.2);
+        // a fixed linear congruential sequence of poses: uniform in [0, 1)
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let deep = |out: &[Placed], d: f64| -> Vec<Touch> {
+            out.iter()
+                .filter_map(|p| match p.element {
+                    Element::Touch { touch, .. } if touch.depth > -d => Some(touch),
+                    _ => None,
+                })
+                .collect()
+        };
+        let (mut compared, mut left_out) = (0, 0);
+        for _ in 0..20_000 {
+            // the tip from the axis to 0.3 mm past the bore's clearance
+            let (radial, azimuth) = (uniform() * (R - RP + 0.3e-3), uniform() * TAU);
+            let z = -26e-3 + uniform() * 28e-3;
+            let (tilt, lean) = ((uniform() - 0.5) * 0.06, uniform() * TAU);
+            let axis = Vector3::new(lean.cos(), lean.sin(), 0.0);
+            let q = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), tilt);
+            let b = Body {
+                p: Vector3::new(radial * azimuth.cos(), radial * azimuth.sin(), z),
+                v: Vector3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * 0.02,
+                w: Vector3::new(uniform() - 0.5, uniform() - 0.5, 0.0) * 0.5,
+                q,
+                axis: q * Vector3::z(),
+            };
+            for d in [1e-7, 2e-6, 2e-5] {
+                let (mut all, mut cut) = (Vec::new(), Vec::new());
+                h.elements(&b, &mut all, None);
+                h.elements(&b, &mut cut, Some(d));
+                let (all_deep, cut_deep) = (deep(&all, d), deep(&cut, d));
+                let bits = |t: &[Touch]| -> Vec<(u8, [u64; 7])> {
+                    t.iter()
+                        .map(|t| {
+                            let (x, n) = (t.point, t.normal);
+                            (
+                                t.slot,
+                                [x.x, x.y, x.z, n.x, n.y, n.z, t.depth].map(f64::to_bits),
+                            )
+                        })
+                        .collect()
+                };
+                assert_eq!(
+                    bits(&all_deep),
+                    bits(&cut_deep),
+                    "tip {:?} axis {:?} within {d:e}",
+                    b.p,
+                    b.axis
+                );
+                compared += all_deep.len();
+                left_out += all.len() - cut.len();
+            }
+        }
+        // the cuts do fire, and the comparison is not of empty lists
+        assert!(
+            compared > 10_000 && left_out > 5_000,
+            "{compared} compared, {left_out} left out"
         );
     }
 }
