@@ -19,6 +19,11 @@ use std::path::Path;
 use std::time::Instant;
 use taskframe::batch::{self, manifest};
 
+/// The allocator `taskframe` itself runs on (src/main.rs): a batch's cases
+/// allocate on two threads, and its figures are the command's.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The fastest of `n` repetitions, the three measurements interleaved so a
 /// busy spell of the machine does not fall on one of them only.
 fn best_of(n: usize, fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
@@ -231,5 +236,26 @@ fn main() {
             1e3 * two,
             one / two
         );
+        if rel == "tasks/force_robustness.yaml" {
+            // the cases alone, without the reports the threads wait for
+            let cases = batch::expand(&m).unwrap();
+            let t = best_of(
+                7,
+                &mut [
+                    &mut || {
+                        std::hint::black_box(execute(&cases, 1).len());
+                    },
+                    &mut || {
+                        std::hint::black_box(execute(&cases, 2).len());
+                    },
+                ],
+            );
+            println!(
+                "  the cases without the reports: --jobs 1 {:.1} ms, --jobs 2 {:.1} ms (speed-up {:.2}×)",
+                1e3 * t[0],
+                1e3 * t[1],
+                t[0] / t[1]
+            );
+        }
     }
 }

@@ -107,6 +107,9 @@ fn each_foreign_parser_and_solver_stays_in_its_module() {
     assert!(bad.is_empty(), "the LSP crates outside lsp/: {bad:#?}");
     let bad = offenders(|rel| rel == "dynamics/urdf.rs", &["urdf_rs"]);
     assert!(bad.is_empty(), "urdf-rs outside dynamics/urdf.rs: {bad:#?}");
+    // the allocator is the binary's choice: the library sets none
+    let bad = offenders(|rel| rel == "main.rs", &["mimalloc", "global_allocator"]);
+    assert!(bad.is_empty(), "an allocator outside main.rs: {bad:#?}");
 }
 
 #[test]
