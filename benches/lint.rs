@@ -10,6 +10,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use taskframe::{driver, source::SourceFile, syntax};
 
+/// The allocator `taskframe lint` runs on (src/main.rs).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn files(sub: &str) -> Vec<(String, String)> {
     let dir = format!("{}/{sub}", env!("CARGO_MANIFEST_DIR"));
     let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
