@@ -450,8 +450,8 @@ impl Hole {
         // is below the chamfer). Its depth ρ − R is at most |tip_r| + r − R (a
         // rim point's radial part is tip_r plus at most r), so with `within`
         // a rim that bound keeps more than `within` from the wall is not
-        // searched: the step would drop its touch (depth ≤ −within), and it
-        // does at 60 % of the peg insertion's steps
+        // searched: the step would drop its touch (depth ≤ −within). That is
+        // 6,017 of the 10,156 wall searches of the peg insertion's run
         let slack = ROUNDING * (1.0 + b.p.norm() + self.origin.norm());
         let wall_apart = within.is_some_and(|d| tip_r.norm() + r - self.radius < -d - slack);
         if z_lo <= -self.chamfer + margin && rim_reach >= self.radius && !wall_apart {
