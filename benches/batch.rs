@@ -73,7 +73,7 @@ fn whole_batch(m: &manifest::Manifest, jobs: usize) -> usize {
     let results = execute(&cases, jobs);
     let r = report_of(m, &cases, results);
     let json = r.to_json();
-    let junit = batch::junit(&r, Some("r.json")).unwrap();
+    let junit = batch::junit(&r, Some("r.json"), jobs).unwrap();
     std::hint::black_box((json.len(), junit.len()));
     r.cases.len()
 }
@@ -106,7 +106,7 @@ fn parts(m: &manifest::Manifest) {
     let json = r.to_json();
     let t_json = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let junit = batch::junit(&r, Some("r.json")).unwrap();
+    let junit = batch::junit(&r, Some("r.json"), 1).unwrap();
     let t_junit = t.elapsed().as_secs_f64();
     std::hint::black_box((json.len(), junit.len()));
     println!(

@@ -122,6 +122,39 @@ fn results_do_not_depend_on_the_number_of_jobs() {
     assert_eq!(without_wall_times(a), without_wall_times(b));
 }
 
+/// The JUnit report's cases are built on the batch's threads and assembled
+/// in the cases' order: the XML is the same, byte for byte, on any number.
+#[test]
+fn the_junit_report_does_not_depend_on_the_threads_it_is_built_on() {
+    let m = manifest::load(Path::new("tasks/force_robustness.yaml")).unwrap();
+    let cases = batch::expand(&m).unwrap();
+    let opts = batch::RunOptions::default();
+    let results = batch::execute(&cases, 2, |c| batch::run_case(c, &opts), |_, _| {}).unwrap();
+    // every case of the manifest is as expected: one in seven is taken not
+    // to be, for the failures' messages and descriptions
+    let records = cases
+        .iter()
+        .zip(results)
+        .enumerate()
+        .map(|(i, (c, r))| {
+            let mut rec = batch::CaseRecord::new(c, r);
+            rec.as_expected &= i % 7 != 0;
+            rec
+        })
+        .collect();
+    let plan = cases.iter().map(|c| c.id.clone()).collect();
+    let r = batch::BatchReport::new(&m.path, m.seed, plan, None, records);
+    let one = batch::junit(&r, Some("r.json"), 1).unwrap();
+    assert_eq!(one.matches("<testsuite ").count(), 2);
+    assert_eq!(one.matches("<failure").count(), 34);
+    for jobs in [2, 3, 8] {
+        assert!(
+            batch::junit(&r, Some("r.json"), jobs).unwrap() == one,
+            "{jobs} jobs"
+        );
+    }
+}
+
 #[test]
 fn shards_merge_into_the_single_run() {
     let d = tmp();

@@ -74,7 +74,8 @@ fn check_outputs(out: &ReportArgs) -> Result<(), crate::files::OutputError> {
 }
 
 /// Write the reports asked for (each atomically); the first error, if any.
-fn write_reports(r: &BatchReport, out: &ReportArgs) -> Result<(), Box<dyn Failure>> {
+/// `jobs`: the threads the JUnit report's cases are built on.
+fn write_reports(r: &BatchReport, out: &ReportArgs, jobs: usize) -> Result<(), Box<dyn Failure>> {
     let json_path = out.json.as_ref().map(|p| p.display().to_string());
     let mut first: Option<Box<dyn Failure>> = None;
     let mut put = |p: &PathBuf, text: Result<String, Box<dyn Failure>>| {
@@ -88,7 +89,7 @@ fn write_reports(r: &BatchReport, out: &ReportArgs) -> Result<(), Box<dyn Failur
     if let Some(p) = &out.junit {
         put(
             p,
-            batch::junit(r, json_path.as_deref()).map_err(|e| Box::new(e) as _),
+            batch::junit(r, json_path.as_deref(), jobs).map_err(|e| Box::new(e) as _),
         );
     }
     if let Some(p) = &out.html {
@@ -155,7 +156,7 @@ pub(super) fn merge(paths: &[PathBuf], out: &ReportArgs) -> ExitCode {
     };
     let json_path = out.json.as_ref().map(|p| p.display().to_string());
     print!("{}", batch::summary(&merged, None, json_path.as_deref()));
-    batch_exit(&merged, write_reports(&merged, out))
+    batch_exit(&merged, write_reports(&merged, out, 1))
 }
 
 pub(super) fn batch(args: &BatchArgs) -> ExitCode {
@@ -233,7 +234,7 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         "{}",
         batch::summary(&report, Some((wall_s, jobs)), json_path.as_deref())
     );
-    batch_exit(&report, write_reports(&report, &args.out))
+    batch_exit(&report, write_reports(&report, &args.out, jobs))
 }
 
 /// A manifest, or a directory (or one task file) run as one.
