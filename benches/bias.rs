@@ -7,14 +7,16 @@
 //! `online_update_clarabel` are the same calls through clarabel, as before
 //! the exact path, for the ratio in one run.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
+use clarabel::solver::{DefaultSettingsBuilder, IPSolver};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use taskframe::bias::OnlineBias;
-use taskframe::model::bias::{BiasProblem, Cone, Problem};
+use taskframe::model::bias::{BiasProblem, Problem};
 use taskframe::qp;
 use taskframe::{driver, source::SourceFile};
+
+#[path = "../tests/support/clarabel_reference.rs"]
+mod clarabel_reference;
 
 fn load(name: &str) -> SourceFile {
     let rel = format!("tasks/{name}.task");
@@ -33,18 +35,6 @@ fn screw_problem() -> BiasProblem {
 
 /// clarabel called directly, with its own dense → CSC conversion.
 fn bare(p: &Problem) -> f64 {
-    let rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.clone()).collect();
-    let a = CscMatrix::from(rows.iter().map(|r| r.as_slice()));
-    let pm = CscMatrix::from(p.P.iter().map(|r| r.as_slice())).to_triu();
-    let cones: Vec<SupportedConeT<f64>> = p
-        .blocks
-        .iter()
-        .map(|b| match b.cone {
-            Cone::Zero => SupportedConeT::ZeroConeT(b.b.len()),
-            Cone::Nonneg => SupportedConeT::NonnegativeConeT(b.b.len()),
-            Cone::Soc => SupportedConeT::SecondOrderConeT(b.b.len()),
-        })
-        .collect();
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(1e-11)
@@ -53,7 +43,7 @@ fn bare(p: &Problem) -> f64 {
         .equilibrate_enable(false)
         .build()
         .unwrap();
-    let mut s = DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings).unwrap();
+    let mut s = clarabel_reference::solver(p, settings);
     s.solve();
     s.solution.x[4]
 }

@@ -112,26 +112,12 @@ pub fn lint_files(
     paths: &[std::path::PathBuf],
     jobs: usize,
 ) -> Vec<Result<(SourceFile, Vec<Diagnostic>), ReadError>> {
-    use rayon::prelude::*;
-    let one = |p: &std::path::PathBuf| {
+    crate::parallel::map_in_order(paths, jobs, |p| {
         read(p).map(|f| {
             let d = lint(&f).diagnostics;
             (f, d)
         })
-    };
-    // one job lints here, without starting a pool
-    let pool = (jobs > 1)
-        .then(|| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(jobs)
-                .build()
-                .ok()
-        })
-        .flatten();
-    match pool {
-        Some(pool) => pool.install(|| paths.par_iter().map(one).collect()),
-        None => paths.iter().map(one).collect(),
-    }
+    })
 }
 
 /// Which task of a file to use.

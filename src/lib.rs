@@ -24,6 +24,7 @@ pub mod lsp;
 pub mod mcap;
 pub mod model;
 mod overrides;
+mod parallel;
 pub mod qp;
 pub mod rules;
 pub mod sarif;

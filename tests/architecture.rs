@@ -75,7 +75,14 @@ fn the_layers_below_the_phases_import_no_phase() {
         rel.starts_with("model/")
             || rel.starts_with("kernel/")
             || rel.starts_with("dynamics/")
-            || ["source.rs", "rules.rs", "diagnostic.rs", "qp.rs"].contains(&rel)
+            || [
+                "source.rs",
+                "rules.rs",
+                "diagnostic.rs",
+                "qp.rs",
+                "parallel.rs",
+            ]
+            .contains(&rel)
     };
     let bad = offenders(|rel| !below(rel), &phases);
     assert!(bad.is_empty(), "{bad:#?}");

@@ -9,11 +9,13 @@
 //! KKT residual must show that it stopped short (above 1e-11), and clarabel
 //! at 1e-13 must agree with the exact point to 1e-9.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
+use clarabel::solver::{DefaultSettingsBuilder, IPSolver};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taskframe::qp::{self, Block, Cone, Exact, Problem, Status};
+
+#[path = "support/clarabel_reference.rs"]
+mod clarabel_reference;
 
 fn problem(rng: &mut ChaCha8Rng) -> Problem {
     let n = rng.random_range(1..=5usize);
@@ -108,18 +110,6 @@ fn problem(rng: &mut ChaCha8Rng) -> Problem {
 /// (1e-13), with equilibration: the reference where the product's solve
 /// stopped short (its own KKT residual above 1e-11).
 fn tight(p: &Problem) -> Vec<f64> {
-    let rows: Vec<Vec<f64>> = p.blocks.iter().flat_map(|b| b.a.clone()).collect();
-    let a = CscMatrix::from(rows.iter().map(|r| r.as_slice()));
-    let pm = CscMatrix::from(p.P.iter().map(|r| r.as_slice())).to_triu();
-    let cones: Vec<SupportedConeT<f64>> = p
-        .blocks
-        .iter()
-        .map(|b| match b.cone {
-            Cone::Zero => SupportedConeT::ZeroConeT(b.b.len()),
-            Cone::Nonneg => SupportedConeT::NonnegativeConeT(b.b.len()),
-            Cone::Soc => SupportedConeT::SecondOrderConeT(b.b.len()),
-        })
-        .collect();
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(1e-13)
@@ -128,7 +118,7 @@ fn tight(p: &Problem) -> Vec<f64> {
         .max_iter(400)
         .build()
         .unwrap();
-    let mut s = DefaultSolver::new(&pm, &p.q, &a, &p.b(), &cones, settings).unwrap();
+    let mut s = clarabel_reference::solver(p, settings);
     s.solve();
     s.solution.x.clone()
 }

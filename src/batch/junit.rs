@@ -48,37 +48,27 @@ pub fn junit(
     jobs: usize,
 ) -> Result<String, JunitError> {
     use quick_junit::{Report, TestSuite};
-    use rayon::prelude::*;
-    let built: Vec<(quick_junit::TestCase, Vec<quick_junit::Property>)> = if jobs > 1 {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
-            .build()
-            .map_err(|e| JunitError(format!("no {jobs} threads to build the report on: {e}")))?;
-        pool.install(|| {
-            r.cases
-                .par_iter()
-                .map(|c| test_case(c, report_path))
-                .collect()
-        })
-    } else {
-        r.cases.iter().map(|c| test_case(c, report_path)).collect()
-    };
-    let mut built: Vec<Option<_>> = built.into_iter().map(Some).collect();
-    let mut report = Report::new("taskframe batch");
-    for g in groups(r) {
-        let mut suite = TestSuite::new(g.name.clone());
-        for (i, _) in r
-            .cases
+    let built = crate::parallel::map_in_order(&r.cases, jobs, |c| test_case(c, report_path));
+    let groups = groups(r);
+    let mut suites: Vec<TestSuite> = groups
+        .iter()
+        .map(|g| TestSuite::new(g.name.clone()))
+        .collect();
+    for (c, (tc, properties)) in r.cases.iter().zip(built) {
+        // the groups are the cases' own: every case finds its suite
+        if let Some(suite) = groups
             .iter()
-            .enumerate()
-            .filter(|(_, c)| c.group == g.name)
+            .position(|g| g.name == c.group)
+            .map(|i| &mut suites[i])
         {
-            let (tc, properties) = built[i].take().expect("each case is in one group");
             for p in properties {
                 suite.add_property(p);
             }
             suite.add_test_case(tc);
         }
+    }
+    let mut report = Report::new("taskframe batch");
+    for suite in suites {
         report.add_test_suite(suite);
     }
     report.to_string().map_err(|e| JunitError(e.to_string()))

@@ -886,14 +886,12 @@ mod tests {
     #[test]
     fn the_touches_left_out_for_a_step_are_ones_it_would_drop() {
         let h = hole(0.2);
-        // a fixed linear congruential sequence of poses: uniform in [0, 1)
-        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
-        let mut uniform = move || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
+        // a fixed sequence of poses: uniform in [0, 1)
+        let mut rng = {
+            use rand::SeedableRng;
+            rand_chacha::ChaCha8Rng::seed_from_u64(18)
         };
+        let mut uniform = move || rand::Rng::random::<f64>(&mut rng);
         let deep = |out: &[Placed], d: f64| -> Vec<Touch> {
             out.iter()
                 .filter_map(|p| match p.element {
