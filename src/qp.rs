@@ -247,26 +247,38 @@ pub fn solve_uncertified(p: &Problem) -> Status {
 /// without clarabel when the exact path can, infeasibility included (no
 /// certificate is needed).
 pub fn feasible(p: &Problem) -> bool {
-    if validate(p).is_err() {
-        return false;
-    }
-    match small::solve(p) {
-        small::Small::Solved(s) => matches!(s, Status::Solved { .. }),
-        small::Small::Infeasible => false,
-        small::Small::Unknown => matches!(solve(p), Status::Solved { .. }),
-    }
+    answer(p) == Answer::Solved
 }
 
 /// Whether `solve` gives `Infeasible`, deciding without clarabel when the
 /// exact path can.
 pub fn infeasible(p: &Problem) -> bool {
+    answer(p) == Answer::Infeasible
+}
+
+/// Which of its answers `solve` gives, for [`feasible`] and [`infeasible`]
+/// (an invalid problem is neither); clarabel only where the exact path
+/// does not decide.
+#[derive(PartialEq)]
+enum Answer {
+    Solved,
+    Infeasible,
+    Other,
+}
+
+fn answer(p: &Problem) -> Answer {
+    let of = |s: &Status| match s {
+        Status::Solved { .. } => Answer::Solved,
+        Status::Infeasible { .. } => Answer::Infeasible,
+        _ => Answer::Other,
+    };
     if validate(p).is_err() {
-        return false;
+        return Answer::Other;
     }
     match small::solve(p) {
-        small::Small::Solved(_) => false,
-        small::Small::Infeasible => true,
-        small::Small::Unknown => matches!(solve(p), Status::Infeasible { .. }),
+        small::Small::Solved(s) => of(&s),
+        small::Small::Infeasible => Answer::Infeasible,
+        small::Small::Unknown => of(&solve(p)),
     }
 }
 
