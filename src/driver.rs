@@ -43,10 +43,11 @@ impl std::error::Error for ReadError {}
 /// Read a task file. Bytes that are not UTF-8 are the parser's TF0001, not an
 /// error here.
 pub fn read(path: &Path) -> Result<SourceFile, ReadError> {
-    let bytes = std::fs::read(path).map_err(|error| ReadError {
-        path: path.display().to_string(),
-        error,
-    })?;
+    let bytes =
+        crate::files::read_input(path, crate::files::Input::Given).map_err(|error| ReadError {
+            path: path.display().to_string(),
+            error,
+        })?;
     Ok(SourceFile::from_bytes(path.display().to_string(), &bytes))
 }
 

@@ -1,7 +1,148 @@
-//! Reading task files and writing outputs without losing anything.
+//! Reading inputs within bounds, and writing outputs without losing anything.
 
 use std::io;
 use std::path::{Path, PathBuf};
+
+/// The largest input taskframe reads: a task, a robot description, a
+/// manifest, a report, an artifact (64 MiB; the shipped files are under
+/// 100 KB, a 10⁶-case report about 400 MB is written, never read whole by
+/// a person's task). A larger file is a clear error, not an allocation.
+pub(crate) const MAX_INPUT_BYTES: u64 = 64 << 20;
+
+/// What an input may be besides a regular file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Input {
+    /// A file the user named on the command line: a pipe or `/dev/stdin`
+    /// is read (bounded), as `cat` would.
+    Given,
+    /// A file another file names (a task's robot description, a manifest's
+    /// tasks, a report's task files): a regular file only. A FIFO would block
+    /// the reader until someone writes to it, a device (`/dev/zero`) never
+    /// ends, a directory has no text.
+    Named,
+}
+
+/// Read an input: opened without blocking (a FIFO named where a file
+/// belongs answers at once), checked to be a regular file when `kind` is
+/// [`Input::Named`], and read up to [`MAX_INPUT_BYTES`]. Errors say what the
+/// file is (`is a FIFO, not a regular file`) or how large it is, in an
+/// `io::Error` the callers already show with the path.
+pub(crate) fn read_input(path: &Path, kind: Input) -> io::Result<Vec<u8>> {
+    use io::Read;
+    let mut opts = std::fs::OpenOptions::new();
+    opts.read(true);
+    #[cfg(unix)]
+    if kind == Input::Named {
+        std::os::unix::fs::OpenOptionsExt::custom_flags(&mut opts, libc::O_NONBLOCK);
+    }
+    let file = opts.open(path)?;
+    let meta = file.metadata()?;
+    if meta.is_dir() {
+        return Err(io::Error::new(
+            io::ErrorKind::IsADirectory,
+            "is a directory, not a file",
+        ));
+    }
+    if kind == Input::Named && !meta.is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("is {}, not a regular file", special_kind(&meta)),
+        ));
+    }
+    if meta.is_file() && meta.len() > MAX_INPUT_BYTES {
+        return Err(too_large(meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(if meta.is_file() {
+        meta.len() as usize
+    } else {
+        0
+    });
+    file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_large(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// [`read_input`] as UTF-8 text.
+pub(crate) fn read_input_string(path: &Path, kind: Input) -> io::Result<String> {
+    String::from_utf8(read_input(path, kind)?).map_err(|e| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+    })
+}
+
+/// How many files [`read_named_cached`] keeps.
+const CACHED_FILES: usize = 16;
+
+/// Files read by [`read_named_cached`]: path, (modification time, length)
+/// when read, and the text.
+type Cache = Vec<(PathBuf, (std::time::SystemTime, u64), std::sync::Arc<str>)>;
+
+static CACHE: std::sync::Mutex<Cache> = std::sync::Mutex::new(Vec::new());
+
+/// A file a task names ([`Input::Named`]), read again only when its
+/// modification time or length changed: the language server analyses a
+/// document on every pause in typing, and its robot description is read
+/// once, not on every keystroke. The file is looked at (`stat`) every time,
+/// so an edit to it is seen at the next analysis.
+pub(crate) fn read_named_cached(path: &Path) -> io::Result<std::sync::Arc<str>> {
+    let meta = std::fs::metadata(path)?;
+    let stamp = meta.modified().ok().map(|m| (m, meta.len()));
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(stamp) = stamp
+        && let Some((_, _, text)) = cache.iter().find(|(p, s, _)| p == path && *s == stamp)
+    {
+        return Ok(text.clone());
+    }
+    drop(cache);
+    let text: std::sync::Arc<str> = read_input_string(path, Input::Named)?.into();
+    if let Some(stamp) = stamp {
+        cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+        cache.retain(|(p, _, _)| p != path);
+        if cache.len() >= CACHED_FILES {
+            cache.remove(0);
+        }
+        cache.push((path.to_path_buf(), stamp, text.clone()));
+    }
+    Ok(text)
+}
+
+fn too_large(n: u64) -> io::Error {
+    io::Error::new(
+        io::ErrorKind::FileTooLarge,
+        format!(
+            "is larger than the {} MiB taskframe reads (at least {} bytes)",
+            MAX_INPUT_BYTES >> 20,
+            n
+        ),
+    )
+}
+
+/// What a file that is not a regular file is, for a message.
+fn special_kind(meta: &std::fs::Metadata) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = meta.file_type();
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    let _ = meta;
+    "a special file"
+}
 
 /// Expand files and directories (recursively, `*.task`, sorted) into files.
 pub(crate) fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {

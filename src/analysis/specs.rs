@@ -127,7 +127,7 @@ fn urdf(
         .parent()
         .unwrap_or(std::path::Path::new(""))
         .join(&file);
-    let text = match std::fs::read_to_string(&path) {
+    let text = match crate::files::read_named_cached(&path) {
         Ok(t) => t,
         Err(e) => {
             ctx.diags.push(
@@ -146,20 +146,24 @@ fn urdf(
         Ok(chain) => chain,
         Err(e) => {
             // name the property the message is about
-            let span = if e.0.contains(&format!("`{tip}`")) {
+            let span = if e.message.contains(&format!("`{tip}`")) {
                 tip_span
-            } else if e.0.contains(&format!("`{base}`")) {
+            } else if e.message.contains(&format!("`{base}`")) {
                 base_span
             } else {
                 file_span
+            };
+            let place = match e.at {
+                Some((line, col)) => format!("{}:{line}:{col}", path.display()),
+                None => path.display().to_string(),
             };
             ctx.diags.push(
                 Diagnostic::new(
                     rules::UNRESOLVED,
                     span,
-                    format!("`{}` does not give a serial arm: {e}", path.display()),
+                    format!("`{place}` does not give a serial arm: {e}"),
                 )
-                .help("`base` and `tip` name links of the description, the tip below the base"),
+                .help("`base` and `tip` name links of the description, the tip below the base; every link's `<inertial>` is a physical body"),
             );
             return None;
         }
@@ -232,6 +236,35 @@ fn urdf(
             );
             return None;
         }
+    }
+    // what the simulator needs of the arm before its first tick (as `run`
+    // refuses it): a joint-space inertia H(q) that is positive definite at
+    // the start, which a body with no mass or inertia does not give
+    if chain.mass_matrix(&start).cholesky().is_none() {
+        let bare: Vec<&str> = chain
+            .bodies
+            .iter()
+            .filter(|b| b.mass == 0.0 && b.inertia.iter().all(|x| *x == 0.0))
+            .map(|b| b.joint.as_str())
+            .collect();
+        ctx.diags.push(
+            Diagnostic::new(
+                rules::UNRESOLVED,
+                file_span,
+                format!(
+                    "`{}` has no positive-definite joint-space inertia H(q) at `start`{}",
+                    path.display(),
+                    if bare.is_empty() {
+                        String::new()
+                    } else {
+                        format!(": the body of joint `{}` has no mass or inertia", bare.join("`, `"))
+                    }
+                ),
+            )
+            .label(start_span, "at these angles")
+            .help("give each moving link an `<inertial>` with its mass and inertia (a link without one weighs nothing)"),
+        );
+        return None;
     }
     let mass_scale = match decls::uncertain("mass_scale", c, model) {
         Some((u, span)) => {

@@ -113,10 +113,13 @@ impl Case {
     /// `file` is where the record's task file is now
     /// ([`super::BatchReport::locate`]).
     pub fn from_record(rec: &CaseRecord, file: &std::path::Path) -> Result<Case, CaseError> {
-        let text = std::fs::read_to_string(file).map_err(|error| CaseError::Read {
-            file: file.display().to_string(),
-            error,
-        })?;
+        let text =
+            crate::files::read_input_string(file, crate::files::Input::Named).map_err(|error| {
+                CaseError::Read {
+                    file: file.display().to_string(),
+                    error,
+                }
+            })?;
         rec.verify(&text)?;
         Ok(Case {
             id: rec.id.clone(),

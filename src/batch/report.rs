@@ -255,10 +255,13 @@ impl BatchReport {
     /// Read a report file.
     pub fn read(path: &std::path::Path) -> Result<BatchReport, ReportError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|error| ReportError::Read {
-            path: p.clone(),
-            error,
-        })?;
+        let text =
+            crate::files::read_input_string(path, crate::files::Input::Given).map_err(|error| {
+                ReportError::Read {
+                    path: p.clone(),
+                    error,
+                }
+            })?;
         BatchReport::from_json(&text, &p)
     }
 

@@ -130,7 +130,7 @@ fn artifact(
     set: &[Override],
     color: bool,
 ) -> Result<CompiledTask, ExitCode> {
-    let bytes = std::fs::read(path).map_err(|error| {
+    let bytes = crate::files::read_input(path, crate::files::Input::Given).map_err(|error| {
         fail(&driver::ReadError {
             path: path.display().to_string(),
             error,

@@ -253,11 +253,12 @@ fn free_motion_conserves_energy() {
 
 #[test]
 fn a_description_that_is_not_a_chain_is_refused_with_a_reason() {
-    let e = |text: &str, base: &str, tip: &str| chain(text, base, tip).unwrap_err().0;
+    let e = |text: &str, base: &str, tip: &str| chain(text, base, tip).unwrap_err().message;
     assert!(e(UR5E, "base_link", "gripper").contains("no link `gripper`"));
     assert!(e(UR5E, "tool0", "base_link").contains("is not below"));
-    assert!(e("<robot name=\"x\"><link name=\"a\"", "a", "a").contains("not a URDF robot"));
-    assert!(e("not xml at all", "a", "b").contains("not a URDF robot"));
+    assert!(e("<robot name=\"x\"><link name=\"a\"", "a", "a").contains("not XML"));
+    assert!(e("not xml at all", "a", "b").contains("not XML"));
+    assert!(e("<root/>", "a", "b").contains("not a URDF robot"));
     let floating = r#"<robot name="f"><link name="a"/><link name="b"/>
         <joint name="j" type="floating"><parent link="a"/><child link="b"/></joint></robot>"#;
     assert!(e(floating, "a", "b").contains("is Floating"));

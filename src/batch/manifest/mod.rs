@@ -131,7 +131,7 @@ pub(super) fn value_of(
 
 /// Read and check a manifest. `path` is the manifest file.
 pub fn load(path: &Path) -> Result<Manifest, (SourceFile, Vec<ManifestError>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = crate::files::read_input_string(path, crate::files::Input::Given).map_err(|e| {
         (
             SourceFile::new(path.display().to_string(), String::new()),
             vec![ManifestError {
@@ -316,7 +316,7 @@ pub fn of_directory(dir: &Path) -> Result<Manifest, DirectoryError> {
 }
 
 pub(super) fn read_task(p: &Path) -> Result<SourceFile, TaskFileError> {
-    std::fs::read_to_string(p)
+    crate::files::read_input_string(p, crate::files::Input::Named)
         .map(|t| SourceFile::new(p.display().to_string(), t))
         .map_err(|error| TaskFileError::Read {
             path: p.display().to_string(),
