@@ -27,6 +27,21 @@ pub struct LineCol {
     pub column: usize,
 }
 
+/// Where each line of `text` starts: after `\n`, `\r\n` or a lone `\r`
+/// (the grammar's NEWLINE, and the three line ends the LSP counts), so a
+/// file saved with classic Mac line ends has as many lines to the
+/// diagnostics and the editor as to the parser.
+pub fn line_starts(text: &str) -> Vec<usize> {
+    let b = text.as_bytes();
+    let mut starts = vec![0];
+    for (i, &c) in b.iter().enumerate() {
+        if c == b'\n' || (c == b'\r' && b.get(i + 1) != Some(&b'\n')) {
+            starts.push(i + 1);
+        }
+    }
+    starts
+}
+
 /// One `.task` file: its path as given by the user and its full text.
 #[derive(Clone, Debug)]
 pub struct SourceFile {
@@ -41,8 +56,7 @@ pub struct SourceFile {
 impl SourceFile {
     pub fn new(path: impl Into<String>, text: impl Into<String>) -> SourceFile {
         let text = text.into();
-        let mut line_starts = vec![0];
-        line_starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        let line_starts = line_starts(&text);
         SourceFile {
             path: path.into(),
             text,
@@ -102,5 +116,13 @@ mod tests {
         // inside the multi-byte char snaps back
         assert_eq!(f.line_col(4), LineCol { line: 2, column: 1 });
         assert_eq!(f.line_col(999).line, 3);
+    }
+
+    #[test]
+    fn a_lone_cr_ends_a_line_as_lf_and_crlf_do() {
+        assert_eq!(line_starts("a\rb\r\nc\nd"), vec![0, 2, 5, 7]);
+        let f = SourceFile::new("a.task", "ab\rcd\re");
+        assert_eq!(f.line_col(4), LineCol { line: 2, column: 2 });
+        assert_eq!(f.line_col(6), LineCol { line: 3, column: 1 });
     }
 }

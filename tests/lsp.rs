@@ -23,6 +23,21 @@ struct Client {
 
 impl Client {
     fn start(encodings: &[&str]) -> (Client, Value) {
+        let mut c = Client::spawn();
+        let caps = c.request(
+            "initialize",
+            json!({
+                "processId": null,
+                "rootUri": null,
+                "capabilities": { "general": { "positionEncodings": encodings } }
+            }),
+        );
+        c.notify("initialized", json!({}));
+        (c, caps)
+    }
+
+    /// The server started, not initialized.
+    fn spawn() -> Client {
         let mut child = Command::new(assert_cmd::cargo::cargo_bin("taskframe"))
             .arg("lsp")
             .current_dir(support::root())
@@ -59,23 +74,43 @@ impl Client {
                 }
             }
         });
-        let mut c = Client {
+        Client {
             child,
             stdin,
             rx,
             next: 1,
             notes: Vec::new(),
-        };
-        let caps = c.request(
-            "initialize",
-            json!({
-                "processId": null,
-                "rootUri": null,
-                "capabilities": { "general": { "positionEncodings": encodings } }
-            }),
-        );
-        c.notify("initialized", json!({}));
-        (c, caps)
+        }
+    }
+
+    /// Bytes as they are, framed or not.
+    fn send_bytes(&mut self, b: &[u8]) {
+        self.stdin.write_all(b).unwrap();
+        self.stdin.flush().unwrap();
+    }
+
+    /// The server's peak resident memory so far \[KiB\] (Linux's VmHWM).
+    fn peak_kib(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        let line = status.lines().find(|l| l.starts_with("VmHWM:")).unwrap();
+        line.split_whitespace().nth(1).unwrap().parse().unwrap()
+    }
+
+    /// The next notification of `method` (among those already received first).
+    fn note(&mut self, method: &str) -> Value {
+        if let Some(i) = self.notes.iter().position(|m| m["method"] == method) {
+            return self.notes.remove(i);
+        }
+        loop {
+            let m = self
+                .rx
+                .recv_timeout(Duration::from_secs(30))
+                .unwrap_or_else(|_| panic!("no `{method}`"));
+            if m["method"] == method {
+                return m;
+            }
+            self.notes.push(m);
+        }
     }
 
     fn send(&mut self, v: Value) {
@@ -640,4 +675,260 @@ fn a_half_typed_file_still_completes_and_highlights() {
     );
     assert!(toks["data"].as_array().unwrap().len() > 100);
     c.stop();
+}
+
+/// The server is up and answering: a request to an open document answered.
+fn answers(c: &mut Client, uri: &str) {
+    let r = c.raw(
+        "textDocument/documentSymbol",
+        json!({ "textDocument": { "uri": uri } }),
+    );
+    assert!(r["result"].is_array(), "{r}");
+}
+
+#[test]
+fn hostile_messages_are_answered_or_logged_and_the_server_stays_up() {
+    let (mut c, _) = Client::start(&[]);
+    let uri = "file:///tmp/hostile.task";
+    c.open(uri, &press());
+    let frame = |body: &str| format!("Content-Length: {}\r\n\r\n{body}", body.len());
+    // each hostile message, then a valid request that must be answered
+    let hostile: Vec<(String, &str)> = vec![
+        (
+            frame(
+                r#"{"jsonrpc":"2.0","method":"textDocument/didOpen","params":{"textDocument":{"uri":"file:///x.task"}}}"#,
+            ),
+            "log",
+        ),
+        (
+            frame(r#"{"jsonrpc":"2.0","method":"textDocument/didChange","params":7}"#),
+            "log",
+        ),
+        (
+            frame(r#"{"jsonrpc":"2.0","method":"textDocument/didClose","params":null}"#),
+            "log",
+        ),
+        (frame("this is not json"), "log"),
+        (frame("[1,2,3]"), "log"),
+        (
+            frame(r#"{"jsonrpc":"2.0","id":900,"method":17}"#),
+            "error 900",
+        ),
+        (
+            frame(
+                r#"{"jsonrpc":"2.0","id":901,"method":"textDocument/hover","params":{"textDocument":3}}"#,
+            ),
+            "error 901",
+        ),
+        (
+            "Content-Length: 18446744073709551615\r\n\r\n".to_string(),
+            "log",
+        ),
+        (
+            "Content-Length: 1000000000\r\n\r\n{\"jsonrpc\":".to_string(),
+            "log",
+        ),
+        ("Content-Length: banana\r\n\r\n".to_string(), "log"),
+        ("what is this\r\n\r\n".to_string(), "log"),
+        (frame(&"[".repeat(200_000)), "log"),
+    ];
+    for (m, expect) in &hostile {
+        c.send_bytes(m.as_bytes());
+        match expect.strip_prefix("error ") {
+            Some(id) => {
+                let id: i64 = id.parse().unwrap();
+                let r = loop {
+                    let m =
+                        c.rx.recv_timeout(Duration::from_secs(30))
+                            .expect("an answer");
+                    if m["id"] == json!(id) {
+                        break m;
+                    }
+                };
+                assert!(r["error"]["code"].as_i64().is_some(), "{r}");
+            }
+            None => {
+                let log = c.note("window/logMessage");
+                assert!(
+                    log["params"]["message"]
+                        .as_str()
+                        .unwrap()
+                        .contains("ignored"),
+                    "{log}"
+                );
+            }
+        }
+        answers(&mut c, uri);
+    }
+    // a claimed gigabyte is refused before it is allocated
+    let peak = c.peak_kib();
+    assert!(peak < 200 * 1024, "peak resident memory {peak} KiB");
+    c.stop();
+}
+
+#[test]
+fn initialize_with_bad_params_is_an_error_and_the_next_one_is_answered() {
+    let mut c = Client::spawn();
+    let r = c.raw("textDocument/hover", json!({}));
+    assert_eq!(r["error"]["code"], json!(-32002), "{r}");
+    let r = c.raw("initialize", json!({ "capabilities": 5 }));
+    assert_eq!(r["error"]["code"], json!(-32602), "{r}");
+    let r = c.raw(
+        "initialize",
+        json!({ "processId": null, "rootUri": null, "capabilities": {} }),
+    );
+    assert!(r["result"]["capabilities"].is_object(), "{r}");
+    c.notify("initialized", json!({}));
+    c.stop();
+}
+
+#[test]
+fn shutdown_is_answered_whatever_follows_and_exit_ends_the_server() {
+    let (mut c, _) = Client::start(&[]);
+    let r = c.raw("shutdown", Value::Null);
+    assert!(r.get("error").is_none() && r["result"].is_null(), "{r}");
+    // anything but `exit` after it: refused, not fatal
+    let r = c.raw("textDocument/hover", json!({}));
+    assert_eq!(r["error"]["code"], json!(-32600), "{r}");
+    c.notify("textDocument/didOpen", json!({}));
+    c.send_bytes(b"Content-Length: 3\r\n\r\nxyz");
+    c.notify("exit", Value::Null);
+    let status = c.child.wait().unwrap();
+    assert!(status.success(), "{status}");
+}
+
+#[test]
+fn a_document_s_files_resolve_against_its_path_not_its_uri() {
+    // the shipped tasks and robots, in a folder whose name needs escaping
+    let tmp = tempfile::tempdir().unwrap();
+    let base = tmp.path().join("my cell µ");
+    for d in ["tasks", "robots"] {
+        std::fs::create_dir_all(base.join(d)).unwrap();
+    }
+    let task = std::fs::read_to_string(support::root().join("tasks/ur5e_peg.task")).unwrap();
+    std::fs::write(base.join("tasks/ur5e_peg.task"), &task).unwrap();
+    std::fs::copy(
+        support::root().join("robots/ur5e.urdf"),
+        base.join("robots/ur5e.urdf"),
+    )
+    .unwrap();
+    let escaped: String = base
+        .join("tasks/ur5e_peg.task")
+        .display()
+        .to_string()
+        .bytes()
+        .map(|b| match b {
+            b'/' | b'-' | b'_' | b'.' => (b as char).to_string(),
+            b if b.is_ascii_alphanumeric() => (b as char).to_string(),
+            b => format!("%{b:02X}"),
+        })
+        .collect();
+    let uri = format!("file://{escaped}");
+    let want = lint_codes_at(&base.join("tasks/ur5e_peg.task"), &task);
+    let (mut c, _) = Client::start(&[]);
+    let got: Vec<String> = c
+        .open(&uri, &task)
+        .iter()
+        .map(|d| d["code"].as_str().unwrap().to_string())
+        .collect();
+    assert!(!got.contains(&"TF0302".to_string()), "{got:?}");
+    assert_eq!(got, want);
+    // unsaved, it resolves against the workspace root
+    c.stop();
+    let mut c = Client::spawn();
+    let root = format!("file://{}", escaped.trim_end_matches("/ur5e_peg.task"));
+    c.request(
+        "initialize",
+        json!({ "processId": null, "rootUri": root, "capabilities": {} }),
+    );
+    let got: Vec<String> = c
+        .open("untitled:Untitled-1", &task)
+        .iter()
+        .map(|d| d["code"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(got, want);
+    c.stop();
+}
+
+fn lint_codes_at(path: &std::path::Path, text: &str) -> Vec<String> {
+    let f = taskframe::source::SourceFile::new(path.display().to_string(), text);
+    taskframe::driver::lint(&f)
+        .diagnostics
+        .iter()
+        .map(|d| d.code.0.to_string())
+        .collect()
+}
+
+#[test]
+fn a_robot_file_that_is_a_fifo_or_a_device_is_a_diagnostic_not_a_frozen_server() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fifo = tmp.path().join("arm.urdf");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let template =
+        std::fs::read_to_string(support::root().join("tests/fixtures/urdf/arm.task")).unwrap();
+    let (mut c, _) = Client::start(&[]);
+    for (robot, says) in [
+        (fifo.display().to_string(), "is a FIFO, not a regular file"),
+        ("/dev/zero".to_string(), "is a character device"),
+        ("/dev/stdin".to_string(), "not a regular file"),
+    ] {
+        let uri = format!("file://{}/t.task", tmp.path().display());
+        let ds = c.open(&uri, &template.replace("robot.urdf", &robot));
+        assert!(
+            ds.iter()
+                .any(|d| d["message"].as_str().unwrap().contains(says)),
+            "{robot}: {ds:?}"
+        );
+        answers(&mut c, &uri);
+    }
+    c.stop();
+}
+
+#[test]
+fn a_document_with_cr_line_ends_has_its_lines() {
+    let lf = std::fs::read_to_string(
+        support::root().join("tests/fixtures/lint/many_errors_in_one_pass.task"),
+    )
+    .unwrap();
+    let text = lf.replace('\n', "\r");
+    let (mut c, _) = Client::start(&[]);
+    let uri = "file:///tmp/cr.task";
+    let ds = c.open(uri, &text);
+    let want: Vec<(String, u64)> = lint_json(&lf);
+    let got: Vec<(String, u64)> = ds
+        .iter()
+        .map(|d| {
+            (
+                d["code"].as_str().unwrap().to_string(),
+                d["range"]["start"]["line"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(
+        want.len() >= 3 && want.iter().any(|(_, l)| *l > 3),
+        "{want:?}"
+    );
+    assert_eq!(got, want);
+    c.stop();
+}
+
+/// (code, 0-based line) of each diagnostic `lint` gives for `text`.
+fn lint_json(text: &str) -> Vec<(String, u64)> {
+    let f = taskframe::source::SourceFile::new("t.task", text);
+    taskframe::driver::lint(&f)
+        .diagnostics
+        .iter()
+        .map(|d| {
+            (
+                d.code.0.to_string(),
+                f.line_col(d.span.start).line as u64 - 1,
+            )
+        })
+        .collect()
 }

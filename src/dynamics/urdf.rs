@@ -380,35 +380,37 @@ fn validate(robot: &urdf_rs::Robot) -> Result<(), (UrdfError, &'static str, Stri
 /// [`MAX_INERTIA`], positive semi-definite and whose principal moments obey
 /// the triangle inequality (I₁ + I₂ ≥ I₃: no rigid body has others), each
 /// to a relative 1e-9 (a URDF's rounded digits).
-fn inertial(i: &urdf_rs::Inertial) -> Result<(), String> {
+fn inertial(i: &urdf_rs::Inertial) -> Result<(), UrdfError> {
     let o = &i.origin;
     if !o.xyz.0.iter().chain(&o.rpy.0).all(|x| x.is_finite()) {
-        return Err(format!(
+        return Err(err(format!(
             "has a non-finite inertial origin (xyz {:?}, rpy {:?})",
             o.xyz.0, o.rpy.0
-        ));
+        )));
     }
     let m = i.mass.value;
     if !m.is_finite() {
-        return Err(format!("has a mass that is not a number: {m}"));
+        return Err(err(format!("has a mass that is not a number: {m}")));
     }
     if m < 0.0 {
-        return Err(format!("has a negative mass: {m} kg"));
+        return Err(err(format!("has a negative mass: {m} kg")));
     }
     if m > MAX_MASS {
-        return Err(format!(
+        return Err(err(format!(
             "has a mass of {m:e} kg, above the {MAX_MASS:e} kg taskframe accepts"
-        ));
+        )));
     }
     let t = &i.inertia;
     let entries = [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
     if let Some(x) = entries.iter().find(|x| !x.is_finite()) {
-        return Err(format!("has an inertia entry that is not a number: {x}"));
+        return Err(err(format!(
+            "has an inertia entry that is not a number: {x}"
+        )));
     }
     if let Some(x) = entries.iter().find(|x| x.abs() > MAX_INERTIA) {
-        return Err(format!(
+        return Err(err(format!(
             "has an inertia entry of {x:e} kg*m^2, beyond the {MAX_INERTIA:e} kg*m^2 taskframe accepts"
-        ));
+        )));
     }
     let tensor = Matrix3::new(
         t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
@@ -417,16 +419,16 @@ fn inertial(i: &urdf_rs::Inertial) -> Result<(), String> {
     e.sort_by(f64::total_cmp);
     let tol = 1e-9 * e[2].abs().max(1e-12);
     if e[0] < -tol {
-        return Err(format!(
+        return Err(err(format!(
             "has an inertia tensor that is not positive semi-definite (principal moments {:.6e}, {:.6e}, {:.6e} kg*m^2)",
             e[0], e[1], e[2]
-        ));
+        )));
     }
     if e[0] + e[1] < e[2] - tol {
-        return Err(format!(
+        return Err(err(format!(
             "has principal moments {:.6e} + {:.6e} < {:.6e} kg*m^2: no rigid body has them (the triangle inequality)",
             e[0], e[1], e[2]
-        ));
+        )));
     }
     Ok(())
 }

@@ -178,11 +178,20 @@ pub(super) fn rename(
             ),
         ));
     }
+    // a short-form environment's name is its type too: the declaration
+    // keeps the type (`environment hole {` → `environment peg_hole: hole {`)
     let edits = doc
         .index
         .spans_of(d)
         .into_iter()
-        .map(|s| lt::TextEdit::new(doc.lines.range(s), new.to_string()))
+        .map(|s| {
+            let text = if s == def.name_span && def.type_is_name {
+                format!("{new}: {}", def.name)
+            } else {
+                new.to_string()
+            };
+            lt::TextEdit::new(doc.lines.range(s), text)
+        })
         .collect();
     let mut changes = HashMap::new();
     changes.insert(doc.uri.clone(), edits);
@@ -786,6 +795,7 @@ pub(super) fn semantic_tokens(doc: &Doc) -> lt::SemanticTokensResult {
 mod tests {
     use super::fix;
     use crate::source::SourceFile;
+    use lsp_types as lt;
 
     /// Every quick fix over the lint fixtures does what it says: applied,
     /// the diagnostic it fixes is gone from where it was.
@@ -835,5 +845,70 @@ mod tests {
             }
         }
         assert!(fixed >= 8, "{fixed} fixes");
+    }
+
+    /// Renaming any name of any shipped task to a fresh one gives a file
+    /// that lints as the original did (the same codes at the same places,
+    /// moved by the edits): a short-form environment keeps its type.
+    #[test]
+    fn every_rename_of_the_shipped_tasks_lints_as_the_original() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "task"))
+            .collect();
+        paths.sort();
+        let codes = |path: &str, text: &str| -> Vec<&'static str> {
+            let mut c: Vec<_> = crate::driver::lint(&SourceFile::new(path, text))
+                .diagnostics
+                .iter()
+                .map(|d| d.code.0)
+                .collect();
+            c.sort_unstable();
+            c
+        };
+        let (mut renames, mut short) = (0, 0);
+        for p in paths {
+            let text = std::fs::read_to_string(&p).unwrap();
+            let path = p.display().to_string();
+            let uri: lt::Uri = format!("file://{path}").parse().unwrap();
+            let doc = super::super::Doc::new(uri.clone(), path.clone(), text.clone(), false, None);
+            let before = codes(&path, &text);
+            for (k, def) in doc.index.defs.iter().enumerate() {
+                let new = format!("renamed_{k}");
+                let at = doc.lines.position(def.name_span.start);
+                let edit = super::rename(&doc, at, &new)
+                    .unwrap_or_else(|e| panic!("{path}: {}: {e:?}", def.name))
+                    .expect("a rename at a definition");
+                let mut edits: Vec<(usize, usize, String)> = edit.changes.unwrap()[&uri]
+                    .iter()
+                    .map(|e| {
+                        (
+                            doc.lines.offset(e.range.start),
+                            doc.lines.offset(e.range.end),
+                            e.new_text.clone(),
+                        )
+                    })
+                    .collect();
+                edits.sort_by_key(|e| std::cmp::Reverse(e.0));
+                let mut t = text.clone();
+                for (a, b, with) in edits {
+                    t.replace_range(a..b, &with);
+                }
+                assert_eq!(
+                    codes(&path, &t),
+                    before,
+                    "{path}: `{}` → `{new}`:\n{t}",
+                    def.name
+                );
+                renames += 1;
+                short += usize::from(def.type_is_name);
+            }
+        }
+        assert!(
+            renames >= 100 && short >= 10,
+            "{renames} renames, {short} short-form environments"
+        );
     }
 }

@@ -42,6 +42,10 @@ pub(crate) struct Def {
     pub(crate) span: Span,
     /// The task it belongs to (None: a file-level `let`, or a task itself).
     pub(crate) task: Option<usize>,
+    /// An environment declared in the short form (`environment hole { … }`):
+    /// its name is also its type, which a rename must keep
+    /// (`environment peg_hole: hole { … }`).
+    pub(crate) type_is_name: bool,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -70,6 +74,10 @@ impl Index {
                 };
                 if let Some(n) = &d.name {
                     ix.def(n, kind, d.span, Some(ti));
+                    if kind == Kind::Environment && d.type_name.is_none() {
+                        let last = ix.defs.len() - 1;
+                        ix.defs[last].type_is_name = true;
+                    }
                 }
             }
             for f in &t.frames {
@@ -103,6 +111,7 @@ impl Index {
             name_span: name.span,
             span,
             task,
+            type_is_name: false,
         });
     }
 

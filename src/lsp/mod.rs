@@ -24,6 +24,8 @@
 mod features;
 mod index;
 mod pos;
+pub mod transport;
+mod uri;
 
 use crate::diagnostic::{Diagnostic, Severity};
 use crate::model::artifact::CompiledTask;
@@ -60,12 +62,40 @@ fn err(e: impl std::fmt::Display) -> LspError {
     LspError(e.to_string())
 }
 
-/// Serve on stdin/stdout until the client shuts the server down.
+/// Serve on stdin/stdout until the client shuts the server down: the
+/// messages read by [`transport::Reader`] on a thread of their own, the
+/// answers written on another, which is joined before returning so that
+/// every answer (the shutdown's too) is written.
 pub fn run_stdio() -> Result<(), LspError> {
-    let (conn, io) = Connection::stdio();
-    serve(&conn)?;
+    let (conn, io) = Connection::memory();
+    let Connection { sender, receiver } = io;
+    // the reader ends at the end of input or after `exit`; it is not joined
+    // (a client that keeps stdin open after `exit` must not hold the server)
+    std::thread::spawn(move || {
+        let mut r = transport::Reader::new(std::io::stdin().lock());
+        while let Some(m) = r.read().into_message() {
+            let exit = matches!(&m, Message::Notification(n) if n.method == "exit");
+            if sender.send(m).is_err() || exit {
+                break;
+            }
+        }
+    });
+    let writer = std::thread::spawn(move || -> std::io::Result<()> {
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        for m in receiver {
+            transport::write(&mut out, &m)?;
+        }
+        Ok(())
+    });
+    let served = serve(&conn);
     drop(conn);
-    io.join().map_err(err)
+    let written = writer.join();
+    served?;
+    match written {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(err(e)),
+        Err(_) => Err(err("the writer thread failed")),
+    }
 }
 
 /// One open document and what its last analysis found.
@@ -84,12 +114,35 @@ pub(crate) struct Doc {
 }
 
 impl Doc {
-    fn new(uri: lt::Uri, text: String, utf8: bool, previous: Option<Doc>) -> Doc {
-        let file = SourceFile::new(uri.as_str().to_string(), text);
+    /// A document analysed. `path` is where the file is (its URI decoded, or
+    /// a name in the workspace root for an unsaved one): the files it names
+    /// are found relative to it. A defect of the analysis (a panic) is this
+    /// document's one diagnostic, not the editor's lost server.
+    fn new(uri: lt::Uri, path: String, text: String, utf8: bool, previous: Option<Doc>) -> Doc {
+        let file = SourceFile::new(path, text);
         let lines = pos::Lines::new(&file.text, utf8);
-        let (ast, parse_errors) = crate::syntax::parse(&file);
-        let parsed = parse_errors.is_empty();
-        let a = crate::driver::lint_parsed(&file, &ast, parse_errors);
+        let analysed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let (ast, parse_errors) = crate::syntax::parse(&file);
+            let parsed = parse_errors.is_empty();
+            let a = crate::driver::lint_parsed(&file, &ast, parse_errors);
+            (ast, parsed, a)
+        }));
+        let (ast, parsed, a) = match analysed {
+            Ok(x) => x,
+            Err(_) => {
+                let d = Diagnostic::new(
+                    crate::rules::SYNTAX,
+                    crate::source::Span::new(0, 0),
+                    "taskframe's analysis failed on this document (a defect: please report it with the file)".to_string(),
+                )
+                .help("`taskframe lint` on the saved file shows whether the command line fails too");
+                let a = crate::analysis::Analysis {
+                    tasks: Vec::new(),
+                    diagnostics: vec![d],
+                };
+                (Ast::default(), false, a)
+            }
+        };
         let (ast, index) = match previous {
             Some(p) if !parsed => (p.ast, p.index),
             _ => {
@@ -128,6 +181,10 @@ impl Doc {
 struct Server<'a> {
     conn: &'a Connection,
     utf8: bool,
+    /// The workspace's folder (an unsaved document's files are found there).
+    root: Option<std::path::PathBuf>,
+    /// `shutdown` was answered: requests now get an error, `exit` ends.
+    shutting_down: bool,
     docs: HashMap<String, Doc>,
     /// Text received but not analysed yet, and when to analyse it.
     pending: HashMap<String, (lt::Uri, String, Instant)>,
@@ -175,29 +232,107 @@ fn capabilities(utf8: bool) -> lt::ServerCapabilities {
     }
 }
 
+/// The client's `initialize`: answered with an error while its params are
+/// not `InitializeParams` (the client may try again); a request before it is
+/// `ServerNotInitialized`, a notification before it dropped, `exit` the end
+/// (`None`).
+fn initialize(conn: &Connection) -> Result<Option<lt::InitializeParams>, LspError> {
+    let send = |m: Message| conn.sender.send(m).map_err(err);
+    for msg in &conn.receiver {
+        match msg {
+            Message::Request(req) if req.method == "initialize" => {
+                match serde_json::from_value::<lt::InitializeParams>(req.params) {
+                    Ok(init) => {
+                        let utf8 = init
+                            .capabilities
+                            .general
+                            .as_ref()
+                            .and_then(|g| g.position_encodings.as_ref())
+                            .is_some_and(|e| e.contains(&lt::PositionEncodingKind::UTF8));
+                        let result = lt::InitializeResult {
+                            capabilities: capabilities(utf8),
+                            server_info: Some(lt::ServerInfo {
+                                name: "taskframe".into(),
+                                version: Some(env!("CARGO_PKG_VERSION").into()),
+                            }),
+                        };
+                        let value = serde_json::to_value(result).map_err(err)?;
+                        send(Message::Response(Response::new_ok(req.id, value)))?;
+                        return Ok(Some(init));
+                    }
+                    Err(e) => send(Message::Response(Response::new_err(
+                        req.id,
+                        ErrorCode::InvalidParams as i32,
+                        format!("`initialize` params: {e}"),
+                    )))?,
+                }
+            }
+            Message::Request(req) => send(Message::Response(Response::new_err(
+                req.id,
+                ErrorCode::ServerNotInitialized as i32,
+                format!("`{}` before `initialize`", req.method),
+            )))?,
+            Message::Notification(n) if n.method == "exit" => return Ok(None),
+            Message::Notification(n) if n.method == transport::INVALID => invalid(conn, n.params)?,
+            Message::Notification(_) | Message::Response(_) => {}
+        }
+    }
+    Ok(None)
+}
+
+/// A message the transport could not read ([`transport::INVALID`]):
+/// answered as an error response when it had an id, else logged to the
+/// client (`window/logMessage`).
+fn invalid(conn: &Connection, params: serde_json::Value) -> Result<(), LspError> {
+    let message = params["message"]
+        .as_str()
+        .unwrap_or("an invalid message")
+        .to_string();
+    let code = params["code"]
+        .as_i64()
+        .unwrap_or(ErrorCode::ParseError as i64) as i32;
+    let m = match serde_json::from_value::<lsp_server::RequestId>(params["id"].clone()) {
+        Ok(id) => Message::Response(Response::new_err(id, code, message)),
+        Err(_) => Message::Notification(Notification::new(
+            "window/logMessage".into(),
+            lt::LogMessageParams {
+                typ: lt::MessageType::ERROR,
+                message: format!("taskframe: ignored a message: {message}"),
+            },
+        )),
+    };
+    conn.sender.send(m).map_err(err)
+}
+
 /// The server's loop on a connection: initialize, then requests and
-/// notifications until `shutdown` and `exit`.
+/// notifications until `exit`. Nothing a client sends ends it but `exit`
+/// (or the end of its input): a message that is not one is answered or
+/// logged, params that do not parse are that request's error or that
+/// notification's log line, and after `shutdown` requests are refused
+/// until `exit` comes.
 pub fn serve(conn: &Connection) -> Result<(), LspError> {
-    let (id, params) = conn.initialize_start().map_err(err)?;
-    let init: lt::InitializeParams = serde_json::from_value(params).map_err(err)?;
+    let Some(init) = initialize(conn)? else {
+        return Ok(());
+    };
     let utf8 = init
         .capabilities
         .general
         .as_ref()
         .and_then(|g| g.position_encodings.as_ref())
         .is_some_and(|e| e.contains(&lt::PositionEncodingKind::UTF8));
-    let result = lt::InitializeResult {
-        capabilities: capabilities(utf8),
-        server_info: Some(lt::ServerInfo {
-            name: "taskframe".into(),
-            version: Some(env!("CARGO_PKG_VERSION").into()),
-        }),
-    };
-    conn.initialize_finish(id, serde_json::to_value(result).map_err(err)?)
-        .map_err(err)?;
+    #[allow(deprecated)] // root_uri: the fallback of clients without workspace folders
+    let root = init
+        .workspace_folders
+        .as_ref()
+        .and_then(|f| f.first())
+        .map(|f| f.uri.clone())
+        .or(init.root_uri.clone())
+        .and_then(|u| uri::file_path(u.as_str()));
     let mut s = Server {
         conn,
         utf8,
+        root,
+        shutting_down: false,
         docs: HashMap::new(),
         pending: HashMap::new(),
     };
@@ -221,12 +356,27 @@ pub fn serve(conn: &Connection) -> Result<(), LspError> {
         };
         match msg {
             None => s.analyse_due(false)?,
-            Some(Message::Request(req)) => {
-                if conn.handle_shutdown(&req).map_err(err)? {
-                    return Ok(());
-                }
-                s.request(req)?;
+            Some(Message::Request(req)) if s.shutting_down => {
+                s.send(Message::Response(Response::new_err(
+                    req.id,
+                    ErrorCode::InvalidRequest as i32,
+                    format!(
+                        "`{}` after `shutdown`: the server only waits for `exit`",
+                        req.method
+                    ),
+                )))?;
             }
+            Some(Message::Request(req)) if req.method == "shutdown" => {
+                s.shutting_down = true;
+                s.pending.clear();
+                s.send(Message::Response(Response::new_ok(req.id, ())))?;
+            }
+            Some(Message::Request(req)) => s.request(req)?,
+            Some(Message::Notification(n)) if n.method == "exit" => return Ok(()),
+            Some(Message::Notification(n)) if n.method == transport::INVALID => {
+                invalid(conn, n.params)?
+            }
+            Some(Message::Notification(_)) if s.shutting_down => {}
             Some(Message::Notification(n)) => s.notification(n)?,
             Some(Message::Response(_)) => {}
         }
@@ -251,7 +401,8 @@ impl Server<'_> {
         for key in due {
             if let Some((uri, text, _)) = self.pending.remove(&key) {
                 let previous = self.docs.remove(&key);
-                let doc = Doc::new(uri, text, self.utf8, previous);
+                let path = self.path_of(&uri);
+                let doc = Doc::new(uri, path, text, self.utf8, previous);
                 self.publish(&doc)?;
                 self.docs.insert(key, doc);
             }
@@ -275,20 +426,50 @@ impl Server<'_> {
         )))
     }
 
+    /// Where a document's file is, for the files it names.
+    fn path_of(&self, uri: &lt::Uri) -> String {
+        uri::document_path(uri.as_str(), self.root.as_deref())
+    }
+
+    /// A notification's params, or a line in the client's log saying why
+    /// they are not (a notification has no answer to carry an error).
+    fn params<P: serde::de::DeserializeOwned>(
+        &self,
+        n: &Notification,
+    ) -> Result<Option<P>, LspError> {
+        match serde_json::from_value(n.params.clone()) {
+            Ok(p) => Ok(Some(p)),
+            Err(e) => {
+                let message = format!("ignored `{}`: its params: {e}", n.method);
+                invalid(self.conn, serde_json::json!({ "message": message }))?;
+                Ok(None)
+            }
+        }
+    }
+
     fn notification(&mut self, n: Notification) -> Result<(), LspError> {
         match n.method.as_str() {
             "textDocument/didOpen" => {
-                let p: lt::DidOpenTextDocumentParams =
-                    serde_json::from_value(n.params).map_err(err)?;
+                let Some(p) = self.params::<lt::DidOpenTextDocumentParams>(&n)? else {
+                    return Ok(());
+                };
                 let key = p.text_document.uri.as_str().to_string();
                 self.pending.remove(&key);
-                let doc = Doc::new(p.text_document.uri, p.text_document.text, self.utf8, None);
+                let path = self.path_of(&p.text_document.uri);
+                let doc = Doc::new(
+                    p.text_document.uri,
+                    path,
+                    p.text_document.text,
+                    self.utf8,
+                    None,
+                );
                 self.publish(&doc)?;
                 self.docs.insert(key, doc);
             }
             "textDocument/didChange" => {
-                let p: lt::DidChangeTextDocumentParams =
-                    serde_json::from_value(n.params).map_err(err)?;
+                let Some(p) = self.params::<lt::DidChangeTextDocumentParams>(&n)? else {
+                    return Ok(());
+                };
                 // full sync: the last change is the whole text
                 if let Some(c) = p.content_changes.into_iter().last() {
                     let key = p.text_document.uri.as_str().to_string();
@@ -299,8 +480,9 @@ impl Server<'_> {
                 }
             }
             "textDocument/didClose" => {
-                let p: lt::DidCloseTextDocumentParams =
-                    serde_json::from_value(n.params).map_err(err)?;
+                let Some(p) = self.params::<lt::DidCloseTextDocumentParams>(&n)? else {
+                    return Ok(());
+                };
                 let key = p.text_document.uri.as_str().to_string();
                 self.pending.remove(&key);
                 self.docs.remove(&key);

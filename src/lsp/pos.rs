@@ -1,66 +1,53 @@
 //! Byte offsets ↔ LSP positions, in the encoding the client and server
 //! agreed on: UTF-16 code units by default (the protocol's), UTF-8 bytes
-//! when the client offers them (`line-index` does the mapping).
+//! when the client offers them. Lines end at `\n`, `\r\n` or a lone `\r`,
+//! the three the protocol names ([`crate::source::line_starts`]).
 
 use crate::source::Span;
-use line_index::{LineCol, LineIndex, TextSize, WideEncoding, WideLineCol};
 use lsp_types::{Position, Range};
 
 pub(crate) struct Lines {
-    index: LineIndex,
-    /// Where each line's text ends (before its `\r\n` or `\n`).
+    text: String,
+    /// Where each line starts, and where its text ends (before its line end).
+    starts: Vec<usize>,
     ends: Vec<usize>,
-    /// Where characters start: an offset is moved back to one, so that a
-    /// position inside a character (a client's UTF-8 column in the middle
-    /// of `µ`) never splits it.
-    boundaries: Vec<bool>,
-    /// None: positions count UTF-8 bytes.
-    wide: Option<WideEncoding>,
-    len: usize,
+    /// Positions count UTF-8 bytes (else UTF-16 code units).
+    utf8: bool,
 }
 
 impl Lines {
     pub(crate) fn new(text: &str, utf8: bool) -> Lines {
-        let mut ends = Vec::new();
-        let mut at = 0;
-        for l in text.split_inclusive('\n') {
-            ends.push(at + l.trim_end_matches(['\n', '\r']).len());
-            at += l.len();
-        }
-        if text.is_empty() || text.ends_with('\n') {
-            ends.push(text.len());
-        }
-        let mut boundaries = vec![false; text.len() + 1];
-        for (i, _) in text.char_indices() {
-            boundaries[i] = true;
-        }
-        boundaries[text.len()] = true;
+        let starts = crate::source::line_starts(text);
+        let ends = starts
+            .iter()
+            .enumerate()
+            .map(|(k, &s)| {
+                let next = starts.get(k + 1).copied().unwrap_or(text.len());
+                s + text[s..next].trim_end_matches(['\n', '\r']).len()
+            })
+            .collect();
         Lines {
-            index: LineIndex::new(text),
+            text: text.to_string(),
+            starts,
             ends,
-            boundaries,
-            wide: if utf8 {
-                None
-            } else {
-                Some(WideEncoding::Utf16)
-            },
-            len: text.len(),
+            utf8,
         }
     }
 
-    pub(crate) fn position(&self, offset: usize) -> Position {
-        let offset = offset.min(self.len);
-        let lc = self.index.line_col(TextSize::from(offset as u32));
-        match self.wide {
-            None => Position::new(lc.line, lc.col),
-            Some(w) => {
-                let wl = self.index.to_wide(w, lc).unwrap_or(WideLineCol {
-                    line: lc.line,
-                    col: lc.col,
-                });
-                Position::new(wl.line, wl.col)
-            }
+    /// A byte offset moved back to a character's start (never splitting `µ`).
+    fn boundary(&self, mut at: usize) -> usize {
+        at = at.min(self.text.len());
+        while !self.text.is_char_boundary(at) {
+            at -= 1;
         }
+        at
+    }
+
+    pub(crate) fn position(&self, offset: usize) -> Position {
+        let offset = self.boundary(offset);
+        let line = self.starts.partition_point(|&s| s <= offset) - 1;
+        let col = self.measure(&self.text[self.starts[line]..offset]);
+        Position::new(line as u32, col)
     }
 
     pub(crate) fn range(&self, span: Span) -> Range {
@@ -68,38 +55,36 @@ impl Lines {
     }
 
     /// The byte offset of a position (clamped to the line's end, as the
-    /// protocol asks of a column past it).
+    /// protocol asks of a column past it; a line past the last is the end).
     pub(crate) fn offset(&self, p: Position) -> usize {
-        let lc = match self.wide {
-            None => Some(LineCol {
-                line: p.line,
-                col: p.character,
-            }),
-            Some(w) => self.index.to_utf8(
-                w,
-                WideLineCol {
-                    line: p.line,
-                    col: p.character,
-                },
-            ),
+        let Some(&start) = self.starts.get(p.line as usize) else {
+            return self.text.len();
         };
-        let line_end = |line: u32| self.ends.get(line as usize).copied().unwrap_or(self.len);
-        let mut at = match lc.and_then(|lc| self.index.offset(lc)) {
-            Some(o) => usize::from(o).min(line_end(p.line)),
-            None => line_end(p.line),
+        let end = self.ends[p.line as usize];
+        let want = p.character as usize;
+        if self.utf8 {
+            return self.boundary((start + want).min(end));
         }
-        .min(self.len);
-        while !self.boundaries[at] {
-            at -= 1;
+        let mut units = 0;
+        for (i, c) in self.text[start..end].char_indices() {
+            if units >= want {
+                return start + i;
+            }
+            units += c.len_utf16();
+            if units > want {
+                // inside a surrogate pair: the character's start
+                return start + i;
+            }
         }
-        at
+        end
     }
 
     /// The length of `text` in the agreed encoding's units.
     pub(crate) fn measure(&self, text: &str) -> u32 {
-        match self.wide {
-            None => text.len() as u32,
-            Some(w) => w.measure(text) as u32,
+        if self.utf8 {
+            text.len() as u32
+        } else {
+            text.encode_utf16().count() as u32
         }
     }
 }
@@ -127,5 +112,18 @@ mod tests {
         // a column past the line's end is the line's end
         assert_eq!(u16.offset(Position::new(1, 99)), text.len());
         assert_eq!(u16.offset(Position::new(0, 99)), text.find('\n').unwrap());
+    }
+
+    #[test]
+    fn a_lone_cr_ends_a_line() {
+        let text = "task a {\r  plant x\r\n}\rend";
+        let l = Lines::new(text, false);
+        let p = text.find("plant").unwrap();
+        assert_eq!(l.position(p), Position::new(1, 2));
+        assert_eq!(l.offset(Position::new(1, 2)), p);
+        assert_eq!(l.position(text.find("end").unwrap()), Position::new(3, 0));
+        // the end of line 1 is before its `\r\n`
+        assert_eq!(l.offset(Position::new(1, 99)), text.find("\r\n").unwrap());
+        assert_eq!(l.offset(Position::new(9, 0)), text.len());
     }
 }
