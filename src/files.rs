@@ -144,14 +144,27 @@ fn special_kind(meta: &std::fs::Metadata) -> &'static str {
     "a special file"
 }
 
+/// Files found under the paths given, and the symbolic links to
+/// directories the walk did not follow.
+#[derive(Debug, Default)]
+pub(crate) struct Collected {
+    pub(crate) files: Vec<PathBuf>,
+    pub(crate) skipped_links: Vec<PathBuf>,
+}
+
 /// Expand files and directories (recursively, `*.task`, sorted) into files.
-pub(crate) fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
+/// The walk (walkdir) does not follow a symbolic link to a directory: a link
+/// to `..` or to `/` would walk without end or through the whole disk; such
+/// links are listed in [`Collected::skipped_links`]. A link to a file is
+/// linted as the file. A path given on the command line is taken as given,
+/// link or not.
+pub(crate) fn collect(paths: &[PathBuf]) -> io::Result<Collected> {
+    let mut out = Collected::default();
     for p in paths {
         if p.is_dir() {
             walk(p, &mut out)?;
         } else if p.exists() {
-            out.push(p.clone());
+            out.files.push(p.clone());
         } else {
             return Err(io::Error::new(
                 io::ErrorKind::NotFound,
@@ -162,16 +175,32 @@ pub(crate) fn collect(paths: &[PathBuf]) -> io::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> io::Result<()> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
-        .map(|e| e.map(|e| e.path()))
-        .collect::<Result<_, _>>()?;
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            walk(&p, out)?;
-        } else if p.extension().is_some_and(|e| e == "task") {
-            out.push(p);
+fn walk(dir: &Path, out: &mut Collected) -> io::Result<()> {
+    let walker = walkdir::WalkDir::new(dir)
+        .follow_links(false)
+        .sort_by_file_name();
+    for entry in walker {
+        let entry = entry.map_err(|e| {
+            let path = e
+                .path()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default();
+            io::Error::other(format!("{path}: {e}"))
+        })?;
+        let path = entry.path();
+        if entry.depth() == 0 {
+            continue;
+        }
+        if entry.path_is_symlink() {
+            if path.is_dir() {
+                out.skipped_links.push(path.to_path_buf());
+                continue;
+            }
+        } else if entry.file_type().is_dir() {
+            continue;
+        }
+        if path.extension().is_some_and(|e| e == "task") {
+            out.files.push(path.to_path_buf());
         }
     }
     Ok(())

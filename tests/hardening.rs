@@ -588,16 +588,52 @@ fn inputs_the_fuzzers_found_are_answered() {
 /// A random sweep that draws one point twice (5,000 samples of a 1 N/m
 /// range: its values are rounded to the digits the report shows) says so,
 /// instead of "manifest entries 1 and 1 both make case …".
+/// A random sweep draws distinct points up to the case limit: a million
+/// samples of one parameter over a range six digits cannot tell apart
+/// (10⁴ to 10⁴ + 1 N/m) expand to a million cases, their values written with
+/// as many digits as each needs. Only a range with fewer numbers in it
+/// than samples (two adjacent f64s) repeats a point, and says so.
 #[test]
-fn a_random_sweep_that_repeats_a_point_says_so() {
+fn a_random_sweep_draws_distinct_points_up_to_the_case_limit() {
     let dir = tempfile::tempdir().unwrap();
     edited(dir.path(), "f.task", "tasks/force_1dof.task", "", "");
+    let manifest = |samples: usize, range: &str| {
+        format!(
+            "seed: 1\ncases:\n  - task: f.task\n    sweep:\n      random:\n        samples: {samples}\n        params:\n          environment.wall.stiffness: {{ uniform: [{range}] }}\n    expect: any\n"
+        )
+    };
+    let file =
+        taskframe::source::SourceFile::new("m.yaml", manifest(1_000_000, "10000 N/m, 10001 N/m"));
+    let m = taskframe::batch::manifest::parse(&file, dir.path()).unwrap();
+    let (ids, _) = taskframe::batch::expand_owned(&m, |_| false).unwrap();
+    assert_eq!(ids.len(), 1_000_000);
+    let distinct: std::collections::HashSet<&String> = ids.iter().collect();
+    assert_eq!(distinct.len(), ids.len());
+    // six digits tell ten points of this range apart: the first keep six,
+    // and later ones take more only when six would repeat
+    let (_, cases) = taskframe::batch::expand_owned(&m, |i| i < 200).unwrap();
+    let digits = |c: &taskframe::batch::Case| {
+        c.params[0]
+            .value
+            .trim_end_matches(" N/m")
+            .replace('.', "")
+            .len()
+    };
+    assert!(digits(&cases[0]) <= 6, "{}", cases[0].params[0].value);
+    let six = cases.iter().filter(|c| digits(c) <= 6).count();
+    assert!((5..=11).contains(&six), "{six} of 200 with six digits");
+    // over a range six digits resolve, every point keeps six
+    let wide = taskframe::source::SourceFile::new("w.yaml", manifest(200, "1e4 N/m, 1e5 N/m"));
+    let m = taskframe::batch::manifest::parse(&wide, dir.path()).unwrap();
+    let (_, cases) = taskframe::batch::expand_owned(&m, |_| true).unwrap();
+    assert!(
+        cases.iter().all(|c| digits(c) <= 6),
+        "{:?}",
+        cases.iter().map(|c| &c.params[0].value).collect::<Vec<_>>()
+    );
+    // two adjacent f64s: 5,000 samples cannot be distinct
     let m = dir.path().join("m.yaml");
-    std::fs::write(
-        &m,
-        "seed: 1\ncases:\n  - task: f.task\n    sweep:\n      random:\n        samples: 5000\n        params:\n          environment.wall.stiffness: { uniform: [10000 N/m, 10001 N/m] }\n    expect: any\n",
-    )
-    .unwrap();
+    std::fs::write(&m, manifest(5000, "1 N/m, 1.0000000000000002 N/m")).unwrap();
     let o = out(&["batch", p(&m)]);
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -693,4 +729,33 @@ fn outputs_get_a_new_file_s_mode_and_a_replaced_one_keeps_its_own() {
     std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o640)).unwrap();
     compile();
     assert_eq!(mode(&out), 0o640);
+}
+
+/// `lint DIR` does not follow links to directories (two links to `..` ran
+/// until killed), names each one it skipped, and lints a link to a file.
+#[test]
+fn lint_of_a_folder_skips_its_links_to_folders_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("cell");
+    std::fs::create_dir(&d).unwrap();
+    edited(&d, "a.task", "tasks/force_1dof.task", "", "");
+    std::os::unix::fs::symlink("..", d.join("up")).unwrap();
+    std::os::unix::fs::symlink("..", d.join("up_again")).unwrap();
+    std::os::unix::fs::symlink(".", d.join("here")).unwrap();
+    std::os::unix::fs::symlink("a.task", d.join("b.task")).unwrap();
+    let o = tf()
+        .args(["lint", p(&d)])
+        .timeout(std::time::Duration::from_secs(60))
+        .output()
+        .unwrap();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("2 files checked"), "{err}");
+    for link in ["up", "up_again", "here"] {
+        let note = format!(
+            "note: {}: a link to a directory, not followed",
+            d.join(link).display()
+        );
+        assert!(err.contains(&note), "{link}: {err}");
+    }
 }

@@ -2,7 +2,9 @@
 //! order; files in path order; a file's tasks in order; sweep points in
 //! order). Random sweeps draw their points from a ChaCha8 generator seeded by
 //! (master seed, entry index), rounded to six significant digits so that the
-//! value the task reads is the text the report shows.
+//! value the task reads is the text the report shows (more for a point that
+//! six would make equal to an earlier one: the points are distinct up to
+//! the case limit).
 
 use super::case::{Case, CaseError, Param, case_id_after, id_prefix, overrides_of, run_seed};
 use super::manifest::{self, Dist, Manifest, Sweep, Value, number_text};
@@ -35,11 +37,11 @@ impl std::fmt::Display for ExpandError {
                 "the batch expands to more than {} cases (entry {entry} alone makes {entry_cases})",
                 manifest::MAX_CASES
             ),
-            // one random sweep drawing a point twice: its values are rounded
-            // to six significant digits, so a dense sweep of a narrow range repeats
+            // one random sweep drawing a point twice in every bit (a range
+            // narrower than the f64s in it)
             ExpandError::Duplicate { id, task, entries } if entries.0 == entries.1 => write!(
                 f,
-                "manifest entry {} makes case {id} (task `{task}` with the same overrides and seed) twice: a random sweep drew the same point again (its values are rounded to the digits the report shows); draw fewer samples or widen a range",
+                "manifest entry {} makes case {id} (task `{task}` with the same overrides and seed) twice: a random sweep drew the same point again (its range holds fewer numbers than the samples drawn); draw fewer samples or widen a range",
                 entries.0
             ),
             ExpandError::Duplicate { id, task, entries } => write!(
@@ -90,24 +92,31 @@ fn points<'a>(
             h.update(&m.seed.to_le_bytes());
             h.update(&(e.index as u64).to_le_bytes());
             let mut rng = rand_chacha::ChaCha8Rng::from_seed(*h.finalize().as_bytes());
+            // the points drawn so far, by a hash of their values' bits (a
+            // false match only costs a point more digits)
+            let mut seen = std::collections::HashSet::new();
             Box::new((0..*samples).map(move |_| {
+                let raw: Vec<f64> = params
+                    .iter()
+                    .map(|(_, d, _)| match *d {
+                        Dist::Uniform { lo, hi } => {
+                            rand_distr::Uniform::new(lo, hi).map_or(lo, |u| u.sample(&mut rng))
+                        }
+                        Dist::LogUniform { lo, hi } => {
+                            let u = rand_distr::Uniform::new(lo.ln(), hi.ln())
+                                .map_or(lo.ln(), |u| u.sample(&mut rng));
+                            u.exp()
+                        }
+                        Dist::Normal { mean, sd } => {
+                            rand_distr::Normal::new(mean, sd).map_or(mean, |n| n.sample(&mut rng))
+                        }
+                    })
+                    .collect();
+                let point = distinct(&raw, &mut seen);
                 params
                     .iter()
-                    .map(|(path, d, unit)| {
-                        let x = match *d {
-                            Dist::Uniform { lo, hi } => {
-                                rand_distr::Uniform::new(lo, hi).map_or(lo, |u| u.sample(&mut rng))
-                            }
-                            Dist::LogUniform { lo, hi } => {
-                                let u = rand_distr::Uniform::new(lo.ln(), hi.ln())
-                                    .map_or(lo.ln(), |u| u.sample(&mut rng));
-                                u.exp()
-                            }
-                            Dist::Normal { mean, sd } => rand_distr::Normal::new(mean, sd)
-                                .map_or(mean, |n| n.sample(&mut rng)),
-                        };
-                        // six significant digits: readable, and exactly what the task reads
-                        let x: f64 = format!("{x:.5e}").parse().unwrap_or(x);
+                    .zip(point)
+                    .map(|((path, _, unit), x)| {
                         (
                             path.clone(),
                             Value {
@@ -121,6 +130,34 @@ fn points<'a>(
             }))
         }
     }
+}
+
+/// The significant digits a random point's values are written with: six,
+/// readable; more only for a point that six would make equal to one drawn
+/// before (a dense sweep of a narrow range), up to 17, the f64 itself.
+const DIGITS: [usize; 4] = [6, 9, 12, 17];
+
+/// A drawn point's values, rounded to the fewest [`DIGITS`] that make it a
+/// point not `seen` before (each value then exactly what the task reads and
+/// the report shows). Only a point equal to an earlier one in every bit
+/// stays equal: the batch then refuses the duplicate case.
+fn distinct(raw: &[f64], seen: &mut std::collections::HashSet<u64>) -> Vec<f64> {
+    use std::hash::{Hash, Hasher};
+    let mut point = raw.to_vec();
+    for digits in DIGITS {
+        point = raw
+            .iter()
+            .map(|x| format!("{x:.*e}", digits - 1).parse().unwrap_or(*x))
+            .collect();
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for x in &point {
+            x.to_bits().hash(&mut h);
+        }
+        if seen.insert(h.finish()) {
+            break;
+        }
+    }
+    point
 }
 
 /// Expand a manifest into its cases, in a deterministic order. Two cases

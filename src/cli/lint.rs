@@ -15,7 +15,10 @@ pub(super) fn lint(
     color: bool,
     jobs: usize,
 ) -> ExitCode {
-    let files = match crate::files::collect(paths) {
+    let crate::files::Collected {
+        files,
+        skipped_links,
+    } = match crate::files::collect(paths) {
         Ok(f) => f,
         Err(e) => return fail(&super::Usage(e.to_string())),
     };
@@ -23,6 +26,13 @@ pub(super) fn lint(
     let mut linted = Vec::new();
     let (mut errors, mut warnings) = (0usize, 0usize);
     let mut stderr = std::io::stderr().lock();
+    for link in &skipped_links {
+        let _ = writeln!(
+            stderr,
+            "note: {}: a link to a directory, not followed (name it to lint what it holds)",
+            crate::model::text::escape_controls(&link.display().to_string())
+        );
+    }
     // linted in parallel, printed in the files' order: the output is the
     // same for every --jobs
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
