@@ -279,13 +279,24 @@ fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Remove the temporary files of every write not yet committed: the CLI
-/// calls this on SIGINT and SIGTERM before it dies of the signal, so an
-/// interrupted run leaves no `.name.XXXXXX.tmp` beside its outputs.
-pub(crate) fn remove_temporaries() {
-    for p in temporaries().drain(..) {
-        let _ = std::fs::remove_file(p);
+/// Remove the temporary files (and folders) of every write not yet
+/// committed, and hold the list until the process ends: the CLI calls this
+/// on SIGINT and SIGTERM before it dies of the signal. Holding it, no other
+/// thread creates a temporary file after the clean-up ([`AtomicFile::create`]
+/// takes the list first) or is half-way through publishing a set of them
+/// ([`commit_all`] holds it while it renames): an interrupted command leaves
+/// no `.name.XXXXXX.tmp` beside its outputs, and its reports are the old set
+/// or the new one.
+pub(crate) fn remove_temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    let mut list = temporaries();
+    for p in list.drain(..) {
+        if p.is_dir() {
+            let _ = std::fs::remove_dir_all(p);
+        } else {
+            let _ = std::fs::remove_file(p);
+        }
     }
+    list
 }
 
 /// A file written as a stream and published atomically.
@@ -332,9 +343,13 @@ impl AtomicFile {
                 builder.prefix(&prefix).suffix(".tmp");
                 #[cfg(unix)]
                 builder.permissions(permissions_for(&p));
+                // created under the list's lock: after an interrupt's
+                // clean-up no temporary file is made
+                let mut list = temporaries();
                 let tmp = builder.tempfile_in(dir_of(&p))?;
                 let tmp_path = tmp.path().to_path_buf();
-                temporaries().push(tmp_path.clone());
+                list.push(tmp_path.clone());
+                drop(list);
                 Kind::Temp {
                     file: io::BufWriter::new(tmp),
                     tmp: tmp_path,
@@ -354,23 +369,64 @@ impl AtomicFile {
         }
     }
 
-    pub(crate) fn commit(mut self) -> io::Result<()> {
+    pub(crate) fn commit(self) -> io::Result<()> {
+        commit_all(vec![self])
+    }
+
+    /// Flushed and on disk, not yet renamed over the target.
+    fn prepare(mut self) -> io::Result<Prepared> {
         use io::Write;
         match std::mem::replace(&mut self.kind, Kind::Done) {
             Kind::Temp { file, tmp, path } => {
-                let result = (|| {
-                    let file = file.into_inner().map_err(|e| e.into_error())?;
-                    file.as_file().sync_all()?;
-                    file.persist(&path).map_err(|e| e.error)?;
-                    Ok(())
-                })();
-                forget(&tmp);
-                result
+                let file = file.into_inner().map_err(|e| e.into_error());
+                let file = file.and_then(|f| f.as_file().sync_all().map(|()| f));
+                match file {
+                    Ok(file) => Ok(Prepared::Temp { file, tmp, path }),
+                    Err(e) => {
+                        forget(&tmp);
+                        Err(e)
+                    }
+                }
             }
-            Kind::Direct(mut f) => f.flush(),
-            Kind::Done => Ok(()),
+            Kind::Direct(mut f) => f.flush().map(|()| Prepared::Done),
+            Kind::Done => Ok(Prepared::Done),
         }
     }
+}
+
+/// An [`AtomicFile`] whose data is on disk.
+enum Prepared {
+    Temp {
+        file: tempfile::NamedTempFile,
+        tmp: PathBuf,
+        path: PathBuf,
+    },
+    Done,
+}
+
+/// Publish several files as one set: each flushed and `fsync`ed first, then
+/// all renamed over their targets under the temporaries' lock, so that an
+/// interrupt ([`remove_temporaries`]) comes before the first rename or after
+/// the last. A batch's JSON, JUnit and HTML reports are the old set or the
+/// new one, never a mix. On an error before the renames nothing is
+/// replaced; the temporary files are removed.
+pub(crate) fn commit_all(files: Vec<AtomicFile>) -> io::Result<()> {
+    let mut prepared = Vec::with_capacity(files.len());
+    for f in files {
+        // on an error, the files prepared so far remove themselves when dropped
+        prepared.push(f.prepare()?);
+    }
+    let mut list = temporaries();
+    let mut first = None;
+    for p in prepared {
+        if let Prepared::Temp { file, tmp, path } = p {
+            if let Err(e) = file.persist(&path) {
+                first.get_or_insert(e.error);
+            }
+            list.retain(|p| *p != tmp);
+        }
+    }
+    first.map_or(Ok(()), Err)
 }
 
 /// No longer a temporary to clean up (renamed, or removed by its drop).
@@ -443,4 +499,190 @@ pub(crate) fn check_outputs(outputs: &[(&str, &Path)]) -> Result<(), OutputError
         seen.push((flag, key));
     }
     Ok(())
+}
+
+/// Whether two paths name one existing file (the same device and inode,
+/// after symlinks and hard links).
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        #[cfg(unix)]
+        (Ok(x), Ok(y)) => {
+            use std::os::unix::fs::MetadataExt;
+            x.dev() == y.dev() && x.ino() == y.ino()
+        }
+        #[cfg(not(unix))]
+        (Ok(_), Ok(_)) => match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        },
+        _ => false,
+    }
+}
+
+/// An output that would replace an input of the same command (`export
+/// peg.task -o peg.task`, a report over the manifest): refused before
+/// anything runs, whatever name or link it is reached by.
+pub(crate) fn refuse_inputs(
+    outputs: &[(&str, &Path)],
+    inputs: &[&Path],
+) -> Result<(), OutputError> {
+    for &(flag, out) in outputs {
+        if let Some(input) = inputs.iter().find(|i| same_file(out, i)) {
+            return Err(OutputError(format!(
+                "{flag} {}: that is {}, an input of this command: writing it would replace it",
+                out.display(),
+                input.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// What every file taskframe exports begins with: how [`replace_dir`] tells
+/// an earlier export's files from a user's.
+pub(crate) const EXPORT_MARK: &[u8] = b"# Generated by taskframe";
+
+/// Why a folder cannot be replaced by an export.
+fn foreign(entry: &Path) -> Option<&'static str> {
+    let Ok(meta) = std::fs::symlink_metadata(entry) else {
+        return Some("unreadable");
+    };
+    if meta.file_type().is_symlink() {
+        return Some("a symbolic link");
+    }
+    if !meta.is_file() {
+        return Some(if meta.is_dir() {
+            "a folder"
+        } else {
+            "not a regular file"
+        });
+    }
+    let mut head = [0u8; EXPORT_MARK.len()];
+    let read = std::fs::File::open(entry).and_then(|mut f| io::Read::read_exact(&mut f, &mut head));
+    if read.is_err() || head != EXPORT_MARK {
+        return Some("a file taskframe did not export");
+    }
+    None
+}
+
+/// Write a multi-file export into the folder `dir` as one set: the files
+/// are written into a new folder beside it (`.NAME.XXXXXX.tmp`, `O_EXCL`
+/// names, `fsync`ed), which then takes `dir`'s place in one rename
+/// (`renameat2(RENAME_EXCHANGE)` on Linux, two renames elsewhere), and the
+/// old folder is removed. So an export leaves no stale phase file of an
+/// earlier one, writes through no link planted in the folder, and an
+/// interrupt leaves the old set or the new. A folder that holds anything
+/// but an earlier export's files (a link, a subfolder, a file taskframe did
+/// not write) is refused: replacing it would lose the user's file.
+pub(crate) fn replace_dir(dir: &Path, files: &[(&str, &[u8])]) -> io::Result<()> {
+    use io::Write;
+    // `-o` itself may be a link to a folder: the folder it names is replaced
+    let dir = match std::fs::canonicalize(dir) {
+        Ok(d) => d,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => dir.to_path_buf(),
+        Err(e) => return Err(e),
+    };
+    let exists = dir.exists();
+    if exists {
+        if !dir.is_dir() {
+            return Err(io::Error::new(
+                io::ErrorKind::NotADirectory,
+                "is not a folder",
+            ));
+        }
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir)?
+            .map(|e| e.map(|e| e.path()))
+            .collect::<Result<_, _>>()?;
+        entries.sort();
+        for e in &entries {
+            if let Some(why) = foreign(e) {
+                return Err(io::Error::new(
+                    io::ErrorKind::AlreadyExists,
+                    format!(
+                        "{} is {why}: an export replaces the whole folder, so it writes only into a new folder or one holding an earlier export",
+                        e.display()
+                    ),
+                ));
+            }
+        }
+    }
+    let name = dir
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .into_owned();
+    let parent = dir_of(&dir).to_path_buf();
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    #[cfg(unix)]
+    builder.permissions(match std::fs::metadata(&dir) {
+        Ok(m) => m.permissions(),
+        Err(_) => std::os::unix::fs::PermissionsExt::from_mode(0o777),
+    });
+    let mut list = temporaries();
+    let tmp = builder.tempdir_in(&parent)?.keep();
+    list.push(tmp.clone());
+    drop(list);
+    let written = (|| {
+        for (file, contents) in files {
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(tmp.join(file))?;
+            f.write_all(contents)?;
+            f.sync_all()?;
+        }
+        std::fs::File::open(&tmp)?.sync_all()
+    })();
+    let mut list = temporaries();
+    let result = written.and_then(|()| {
+        if exists {
+            exchange(&tmp, &dir)?;
+            // the old export is where the new one was written
+            std::fs::remove_dir_all(&tmp)
+        } else {
+            std::fs::rename(&tmp, &dir)
+        }
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    list.retain(|p| *p != tmp);
+    result
+}
+
+/// Swap two folders' names in one step where the system can.
+fn exchange(a: &Path, b: &Path) -> io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let c = |p: &Path| {
+            std::ffi::CString::new(p.as_os_str().as_bytes())
+                .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "a path with a NUL byte"))
+        };
+        let (ca, cb) = (c(a)?, c(b)?);
+        // SAFETY: two NUL-terminated paths that outlive the call
+        let r = unsafe {
+            libc::renameat2(
+                libc::AT_FDCWD,
+                ca.as_ptr(),
+                libc::AT_FDCWD,
+                cb.as_ptr(),
+                libc::RENAME_EXCHANGE,
+            )
+        };
+        if r == 0 {
+            return Ok(());
+        }
+        let e = io::Error::last_os_error();
+        // a file system without the exchange: two renames
+        if !matches!(e.raw_os_error(), Some(libc::EINVAL) | Some(libc::ENOSYS)) {
+            return Err(e);
+        }
+    }
+    let aside = a.with_extension("old");
+    std::fs::rename(b, &aside)?;
+    std::fs::rename(a, b)?;
+    std::fs::rename(&aside, a)
 }

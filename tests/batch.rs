@@ -249,6 +249,30 @@ fn shards_merge_into_the_single_run() {
     );
     assert!(
         text(&out.stderr).contains(&format!(
+            "case {} is case 1 of the plan, which shard 2/3 does not run",
+            dup["id"].as_str().unwrap()
+        )),
+        "{}",
+        text(&out.stderr)
+    );
+    // the same shard given twice with a case that differs
+    let mut v = json_file(&p("s1.json"));
+    v["cases"][0]["outcome"] = "diverged".into();
+    std::fs::write(p("s1y.json"), v.to_string()).unwrap();
+    let out = run(
+        &[
+            "merge",
+            "--verify",
+            "0",
+            path_str(&p("s1.json")),
+            path_str(&p("s1y.json")),
+            path_str(&p("s2.json")),
+            path_str(&p("s3.json")),
+        ],
+        2,
+    );
+    assert!(
+        text(&out.stderr).contains(&format!(
             "case {} differs between",
             dup["id"].as_str().unwrap()
         )),
@@ -303,6 +327,100 @@ fn shards_merge_into_the_single_run() {
     std::fs::write(p("junk.json"), "{\"schema\": 3}").unwrap();
     let out = run(&["merge", path_str(&p("junk.json"))], 2);
     assert!(text(&out.stderr).contains("not a batch report"));
+}
+
+/// `merge` takes nothing on trust it can check: a measured value edited
+/// (found by re-running the shard's cases), a seed edited, a case listed
+/// twice in one shard, a shard header that does not fit the others or the
+/// cases it holds. Each is refused with its reason and no report.
+#[test]
+fn merge_refuses_forged_shards() {
+    let d = tmp();
+    let p = |n: &str| d.path().join(n);
+    let m = "tasks/force_robustness.yaml";
+    for k in 1..=3 {
+        run(
+            &[
+                "batch",
+                m,
+                "--shard",
+                &format!("{k}/3"),
+                "--json",
+                path_str(&p(&format!("s{k}.json"))),
+            ],
+            0,
+        );
+    }
+    let forge = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = json_file(&p("s2.json"));
+        edit(&mut v);
+        std::fs::write(p(name), v.to_string()).unwrap();
+        p(name)
+    };
+    let refused = |shard2: &Path, verify: &str, says: &str| {
+        let out = run(
+            &[
+                "merge",
+                "--verify",
+                verify,
+                path_str(&p("s1.json")),
+                path_str(shard2),
+                path_str(&p("s3.json")),
+                "--json",
+                path_str(&p("merged.json")),
+            ],
+            2,
+        );
+        let err = text(&out.stderr);
+        assert!(err.contains(says), "{says}: {err}");
+        assert!(!p("merged.json").exists());
+    };
+    // the honest shards merge, verified
+    run(
+        &[
+            "merge",
+            "--verify",
+            "100",
+            path_str(&p("s1.json")),
+            path_str(&p("s2.json")),
+            path_str(&p("s3.json")),
+        ],
+        0,
+    );
+    // a measured value nudged (the pass/fail unchanged): every case re-run finds it
+    let nudged = forge("measured.json", &|v| {
+        let e = &mut v["cases"][5]["verdict"]["expectations"][1];
+        let x = e["measured"].as_f64().unwrap();
+        e["measured"] = (x * 0.999).into();
+        e["value"] = (x * 0.999).into();
+    });
+    refused(&nudged, "100", "re-runs to");
+    // an edited seed
+    let seeded = forge("seed.json", &|v| {
+        let s = v["cases"][3]["seed"].as_u64().unwrap();
+        v["cases"][3]["seed"] = (s ^ 1).into();
+    });
+    refused(&seeded, "0", "records seed");
+    // a case twice in one shard
+    let twice = forge("twice.json", &|v| {
+        let c = v["cases"][0].clone();
+        v["cases"].as_array_mut().unwrap().push(c);
+    });
+    refused(&twice, "0", "lists case");
+    // a header that does not fit: another count, or another shard's index
+    let count = forge("count.json", &|v| v["shard"]["count"] = 4.into());
+    refused(&count, "0", "does not fit a batch of 3 shards");
+    let index = forge("index.json", &|v| v["shard"]["index"] = 1.into());
+    refused(&index, "0", "which shard 1/3 does not run");
+    // a case dropped from a shard (and no other shard has it)
+    let dropped = forge("dropped.json", &|v| {
+        v["cases"].as_array_mut().unwrap().pop();
+    });
+    refused(
+        &dropped,
+        "0",
+        "holds 77 cases, but its shard of the plan has 78",
+    );
 }
 
 /// JUnit without its `time` attributes (the only thing two runs may differ in).

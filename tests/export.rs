@@ -935,3 +935,134 @@ fn export_writes_a_directory_for_ros2_and_nothing_when_refused() {
         .assert()
         .code(1);
 }
+
+/// A task file whose path holds a newline, quotes and every target's comment
+/// and string markers: the path stays inside its header comment (escaped),
+/// so each output has the lines of the same export from a plain path, and
+/// reads back the same.
+#[test]
+fn a_hostile_path_stays_inside_the_header_comment() {
+    let text = std::fs::read_to_string(support::root().join("tasks/force_1dof.task")).unwrap();
+    let evil = "tasks/a\nend\n}\r\n# \"q\" ! ' ENDMODULE\t%.task";
+    let plain = SourceFile::new("tasks/force_1dof.task", text.clone());
+    let hostile = SourceFile::new(evil, text);
+    for target in Target::ALL {
+        let a = export(&plain, "force_1dof", target, Coupling::Refuse);
+        let b = export(&hostile, "force_1dof", target, Coupling::Refuse);
+        assert!(
+            !a.files.is_empty() && a.files.len() == b.files.len(),
+            "{target:?}"
+        );
+        for (fa, fb) in a.files.iter().zip(&b.files) {
+            let (la, lb): (Vec<&str>, Vec<&str>) =
+                (fa.text.lines().collect(), fb.text.lines().collect());
+            assert_eq!(
+                la.len(),
+                lb.len(),
+                "{target:?} {}: a line break escaped the comment",
+                fb.name
+            );
+            for (x, y) in la.iter().zip(&lb) {
+                if x != y {
+                    // only the header differs, by the path escaped in its
+                    // comment, and the sequence's `source`, a YAML string
+                    let t = y.trim_start();
+                    if t.starts_with("source:") {
+                        continue;
+                    }
+                    assert!(t.starts_with('#') || t.starts_with('!'), "{target:?}: {y}");
+                    assert!(
+                        y.contains(r#"tasks/a\nend\n}\r\n# "q" ! ' ENDMODULE\t%.task"#),
+                        "{y}"
+                    );
+                }
+            }
+            if fb.name.ends_with(".yaml") {
+                // the sequence's `source` is YAML's own string: it reads back as given
+                let v = yaml(&fb.text);
+                if let Some(s) = v.get("source") {
+                    assert_eq!(s.as_str(), Some(evil));
+                }
+            }
+        }
+        if target == Target::Urscript {
+            let (pa, pb) = (
+                read_urscript(&a.files[0].text),
+                read_urscript(&b.files[0].text),
+            );
+            assert_eq!(pa.len(), pb.len());
+        }
+    }
+}
+
+/// Every number an export writes is a plain decimal of at most
+/// `MAX_NUMBER_CHARS` characters that reads back to the value (or 0, below
+/// `NUMBER_ZERO`); a value that is not finite or reaches `NUMBER_LIMIT` is
+/// written by no target: the export is refused.
+#[test]
+fn every_exported_number_is_short_and_reads_back() {
+    use taskframe::export::plan::{MAX_NUMBER_CHARS, NUMBER_LIMIT, NUMBER_ZERO, num, unwritable};
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        rng
+    };
+    for _ in 0..200_000 {
+        let x = f64::from_bits(next());
+        let t = num(x);
+        assert!(t.len() <= MAX_NUMBER_CHARS, "{x:e}: {t}");
+        assert!(!t.contains(['e', 'E', 'i', 'N']), "{x:e}: {t}");
+        let back: f64 = t.parse().unwrap();
+        if x.is_finite() && x.abs() < NUMBER_LIMIT && x.abs() >= NUMBER_ZERO {
+            assert_eq!(back, x, "{x:e}: {t}");
+        } else {
+            assert_eq!(back, 0.0, "{x:e}: {t}");
+        }
+    }
+    let _ = unwritable();
+    for x in [f64::NAN, f64::INFINITY, -1e300, NUMBER_LIMIT] {
+        let _ = num(x);
+        assert!(unwritable().is_some(), "{x}");
+    }
+    // and in the files: every number-like token of every example's export
+    for (file, task) in examples() {
+        for target in Target::ALL {
+            for f in export(&file, &task, target, Coupling::Refuse).files {
+                for tok in f
+                    .text
+                    .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+                {
+                    assert!(tok.len() <= MAX_NUMBER_CHARS + 6, "{}: {tok}", f.name);
+                }
+            }
+        }
+    }
+}
+
+/// A value out of every controller's range refuses the export (TF1004),
+/// on every target.
+#[test]
+fn a_number_past_the_limit_refuses_every_target() {
+    let file = support::read("tasks/force_1dof.task");
+    let set: Vec<driver::Override> = [
+        "tool.probe.start=[1e20, 0, 0] mm",
+        "environment.wall.position=[1e20, 0, 0] mm",
+    ]
+    .iter()
+    .map(|s| s.parse().unwrap())
+    .collect();
+    for target in Target::ALL {
+        let ex = driver::export(&file, None, &set, target, &Options::default()).unwrap();
+        assert!(ex.files.is_empty(), "{target:?}");
+        assert!(
+            ex.diagnostics
+                .iter()
+                .any(|d| d.code == rules::EXPORT_UNSUPPORTED
+                    && d.message.contains("would write the number")),
+            "{target:?}: {}",
+            rendered(&ex)
+        );
+    }
+}

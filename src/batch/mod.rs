@@ -38,7 +38,7 @@ pub use execute::{
 pub use expand::{ExpandError, expand, expand_owned};
 pub use junit::{JunitError, junit};
 pub use manifest::Manifest;
-pub use merge::merge;
+pub use merge::{VERIFY_PER_SHARD, Verify, merge};
 pub use report::{BatchReport, CaseRecord, ReportError, SCHEMA};
 pub use shard::{Shard, ShardError};
 pub use summary::{Group, groups, replay_command, summary, wilson};

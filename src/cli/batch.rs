@@ -3,7 +3,7 @@
 //! reports; exit 0 when every case is as expected, 1 when any is not.
 
 use super::progress::Progress;
-use super::{Color, Usage, fail, write};
+use super::{Color, Usage, fail};
 use crate::batch::{self, BatchReport, html, manifest};
 use crate::model::outcome::ExitStatus;
 use crate::model::text::escape_controls;
@@ -60,37 +60,43 @@ pub(super) struct BatchArgs {
     color: Color,
 }
 
-/// Fail before a long batch runs, not after, when a report could not be written.
-fn check_outputs(out: &ReportArgs) -> Result<(), crate::files::OutputError> {
-    let outputs: Vec<(&str, &std::path::Path)> = [
+/// The reports asked for, by flag.
+fn outputs(out: &ReportArgs) -> Vec<(&'static str, &std::path::Path)> {
+    [
         ("--json", &out.json),
         ("--junit", &out.junit),
         ("--html", &out.html),
     ]
     .into_iter()
     .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
-    .collect();
-    crate::files::check_outputs(&outputs)
+    .collect()
 }
 
-/// Write the reports asked for (each atomically); the first error, if any.
+/// Fail before a long batch runs, not after, when a report could not be written.
+fn check_outputs(out: &ReportArgs) -> Result<(), crate::files::OutputError> {
+    crate::files::check_outputs(&outputs(out))
+}
+
+/// Write the reports asked for as one set: every report's text made first
+/// (the HTML's worst cases re-run for their traces), then all published
+/// together ([`super::write_set`]), so an interrupted batch leaves the old
+/// reports or the new ones. The first error, if any: a report that could
+/// not be made is missing from the set, the others are written.
 /// `jobs`: the threads the JUnit report's cases are built on.
 fn write_reports(r: &BatchReport, out: &ReportArgs, jobs: usize) -> Result<(), Box<dyn Failure>> {
     let json_path = out.json.as_ref().map(|p| p.display().to_string());
+    let mut texts: Vec<(&PathBuf, String)> = Vec::new();
     let mut first: Option<Box<dyn Failure>> = None;
-    let mut put = |p: &PathBuf, text: Result<String, Box<dyn Failure>>| {
-        if let Err(e) = text.and_then(|t| write(p, t.as_bytes()).map_err(|e| Box::new(e) as _)) {
-            first.get_or_insert(e);
-        }
-    };
     if let Some(p) = &out.json {
-        put(p, Ok(r.to_json()));
+        texts.push((p, r.to_json()));
     }
     if let Some(p) = &out.junit {
-        put(
-            p,
-            batch::junit(r, json_path.as_deref(), jobs).map_err(|e| Box::new(e) as _),
-        );
+        match batch::junit(r, json_path.as_deref(), jobs) {
+            Ok(t) => texts.push((p, t)),
+            Err(e) => {
+                first.get_or_insert(Box::new(e));
+            }
+        }
     }
     if let Some(p) = &out.html {
         // the worst cases run again for their traces
@@ -115,10 +121,19 @@ fn write_reports(r: &BatchReport, out: &ReportArgs, jobs: usize) -> Result<(), B
                 }
             })
             .collect();
-        put(
-            p,
-            html::render(r, &traces, json_path.as_deref()).map_err(|e| Box::new(e) as _),
-        );
+        match html::render(r, &traces, json_path.as_deref()) {
+            Ok(t) => texts.push((p, t)),
+            Err(e) => {
+                first.get_or_insert(Box::new(e));
+            }
+        }
+    }
+    let set: Vec<(&std::path::Path, &[u8])> = texts
+        .iter()
+        .map(|(p, t)| (p.as_path(), t.as_bytes()))
+        .collect();
+    if let Err(e) = super::write_set(&set) {
+        first.get_or_insert(Box::new(e));
     }
     first.map_or(Ok(()), Err)
 }
@@ -139,8 +154,12 @@ fn batch_exit(r: &BatchReport, written: Result<(), Box<dyn Failure>>) -> ExitCod
     }
 }
 
-pub(super) fn merge(paths: &[PathBuf], out: &ReportArgs) -> ExitCode {
+pub(super) fn merge(paths: &[PathBuf], verify: usize, out: &ReportArgs) -> ExitCode {
     if let Err(e) = check_outputs(out) {
+        return fail(&e);
+    }
+    let inputs: Vec<&std::path::Path> = paths.iter().map(PathBuf::as_path).collect();
+    if let Err(e) = crate::files::refuse_inputs(&outputs(out), &inputs) {
         return fail(&e);
     }
     let mut shards = Vec::new();
@@ -150,7 +169,12 @@ pub(super) fn merge(paths: &[PathBuf], out: &ReportArgs) -> ExitCode {
             Err(e) => return fail(&e),
         }
     }
-    let merged = match batch::merge(&shards) {
+    let locate = |k: usize, c: &batch::CaseRecord| shards[k].1.locate(&c.file, &paths[k]);
+    let verify = batch::Verify {
+        per_shard: verify,
+        locate: &locate,
+    };
+    let merged = match batch::merge(&shards, &verify) {
         Ok(r) => r,
         Err(e) => return fail(&e),
     };
@@ -183,6 +207,18 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         Ok(m) => m,
         Err(code) => return code,
     };
+    // a report over the manifest or a task it runs would replace it
+    let inputs: Vec<std::path::PathBuf> = std::iter::once(path.clone())
+        .chain(m.entries.iter().flat_map(|e| {
+            e.targets
+                .iter()
+                .map(|(f, _)| std::path::PathBuf::from(&f.path))
+        }))
+        .collect();
+    let inputs: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
+    if let Err(e) = crate::files::refuse_inputs(&outputs(&args.out), &inputs) {
+        return fail(&e);
+    }
     if let Some(s) = args.seed {
         m.seed = s;
     }

@@ -17,6 +17,11 @@ pub(super) fn compile(
     explain: bool,
     color: bool,
 ) -> ExitCode {
+    if let Some(out) = &output
+        && let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &[path])
+    {
+        return fail(&e);
+    }
     let file = match driver::read(path) {
         Ok(f) => f,
         Err(e) => return fail(&e),

@@ -22,6 +22,13 @@ pub(super) struct ExportArgs {
 }
 
 pub(super) fn export(a: ExportArgs) -> ExitCode {
+    // -o over the task file (a folder holding it is refused by write_dir:
+    // it holds a file taskframe did not export)
+    if let Some(out) = &a.output
+        && let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &[a.file.as_path()])
+    {
+        return fail(&e);
+    }
     let file = match driver::read(&a.file) {
         Ok(f) => f,
         Err(e) => return fail(&e),
@@ -74,7 +81,8 @@ pub(super) fn export(a: ExportArgs) -> ExitCode {
     }
 }
 
-/// The files of a multi-file export into a directory (created when missing).
+/// The files of a multi-file export into a directory, as one set
+/// ([`crate::files::replace_dir`]): created, or an earlier export replaced.
 fn write_dir(dir: &Path, files: &[crate::export::Output]) -> ExitCode {
     if dir.exists() && !dir.is_dir() {
         return fail(&super::Usage(format!(
@@ -82,13 +90,12 @@ fn write_dir(dir: &Path, files: &[crate::export::Output]) -> ExitCode {
             dir.display()
         )));
     }
-    if let Err(e) = std::fs::create_dir_all(dir) {
-        return fail(&super::WriteError::new(dir, e));
+    let set: Vec<(&str, &[u8])> = files
+        .iter()
+        .map(|f| (f.name.as_str(), f.text.as_bytes()))
+        .collect();
+    match crate::files::replace_dir(dir, &set) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(&super::WriteError::new(dir, e)),
     }
-    for f in files {
-        if let Err(e) = write(&dir.join(&f.name), f.text.as_bytes()) {
-            return fail(&e);
-        }
-    }
-    ExitCode::SUCCESS
 }

@@ -183,6 +183,10 @@ enum Cmd {
     Merge {
         #[arg(required = true, value_name = "SHARD.json")]
         shards: Vec<PathBuf>,
+        /// Cases of each shard re-run from their task files and compared with
+        /// what the shard records (drawn at random; 0: none).
+        #[arg(long, value_name = "N", default_value_t = crate::batch::VERIFY_PER_SHARD)]
+        verify: usize,
         #[command(flatten)]
         out: batch::ReportArgs,
     },
@@ -258,7 +262,11 @@ pub fn main() -> ExitCode {
             color: color.enabled(),
         }),
         Cmd::Run(args) => run::run(args),
-        Cmd::Merge { shards, out } => batch::merge(&shards, &out),
+        Cmd::Merge {
+            shards,
+            verify,
+            out,
+        } => batch::merge(&shards, verify, &out),
         Cmd::Batch(args) => batch::batch(&args),
     }
 }
@@ -352,6 +360,21 @@ fn write(path: &std::path::Path, contents: &[u8]) -> Result<(), WriteError> {
     crate::files::write_atomic(path, contents).map_err(|e| WriteError::new(path, e))
 }
 
+/// Write several files as one set ([`crate::files::commit_all`]): all of
+/// them replaced, or (on an error before the renames) none.
+fn write_set(files: &[(&std::path::Path, &[u8])]) -> Result<(), WriteError> {
+    let mut open = Vec::with_capacity(files.len());
+    for &(path, contents) in files {
+        let mut f = crate::files::AtomicFile::create(path).map_err(|e| WriteError::new(path, e))?;
+        f.writer()
+            .write_all(contents)
+            .map_err(|e| WriteError::new(path, e))?;
+        open.push(f);
+    }
+    let where_ = files.first().map_or(std::path::Path::new("."), |f| f.0);
+    crate::files::commit_all(open).map_err(|e| WriteError::new(where_, e))
+}
+
 /// On SIGINT (Ctrl-C) and SIGTERM (a scheduler's cancel, `kill`), remove
 /// the temporary files of unfinished writes, then die of the signal as the
 /// default action would (status 128 + 2 or 128 + 15 in a shell): the
@@ -368,7 +391,8 @@ fn clean_up_on_interrupt() {
         };
         std::thread::spawn(move || {
             if let Some(sig) = signals.forever().next() {
-                crate::files::remove_temporaries();
+                // held until the process dies: no write starts or publishes after it
+                let _held = crate::files::remove_temporaries();
                 let _ = signal_hook::low_level::emulate_default_handler(sig);
                 std::process::exit(128 + sig);
             }

@@ -91,7 +91,9 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
         .into_iter()
         .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
         .collect();
-    if let Err(e) = crate::files::check_outputs(&outputs) {
+    if let Err(e) = crate::files::check_outputs(&outputs)
+        .and_then(|()| crate::files::refuse_inputs(&outputs, &[a.file.as_path()]))
+    {
         return fail(&e);
     }
     let out = Outputs {

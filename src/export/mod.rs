@@ -113,12 +113,16 @@ pub fn export(
     opts: &Options,
 ) -> Export {
     let (plan, mut diagnostics) = plan::plan(file, task, artifact, opts);
+    let _ = plan::unwritable();
     let files = match target {
         Target::Urscript => urscript::write(&plan, artifact, &mut diagnostics),
         Target::Ros2Admittance => ros2::write(&plan, artifact, &mut diagnostics),
         Target::CartesianControllers => fzi::write(&plan, artifact, &mut diagnostics),
         Target::Rapid => rapid::write(&plan, artifact, &mut diagnostics),
     };
+    if let Some(x) = plan::unwritable() {
+        diagnostics.push(unwritable(x));
+    }
     crate::diagnostic::sort(&mut diagnostics);
     let files = if diagnostics.iter().any(Diagnostic::is_error) {
         Vec::new()
@@ -141,9 +145,34 @@ pub(crate) fn ident(name: &str) -> String {
     }
 }
 
-/// YAML text of an export file; a value YAML cannot write (none of ours
-/// should) is an error diagnostic, never a silently empty file.
+/// The refusal of an export that would write `x` ([`plan::num`]'s limits).
+fn unwritable(x: f64) -> Diagnostic {
+    Diagnostic::new(
+        crate::rules::EXPORT_UNSUPPORTED,
+        crate::source::Span::default(),
+        format!(
+            "the export would write the number {x:e}: a controller's parameters are finite and below {:e}",
+            plan::NUMBER_LIMIT
+        ),
+    )
+    .help("a value of the task (a stiffness, a mass, a gain) is out of any robot's range, or a derived value overflowed: check the task's numbers")
+}
+
+/// YAML text of an export file, its numbers under [`plan::num`]'s limit (a
+/// non-finite or huge one refuses the export; the YAML writer's shortest
+/// form, an exponent where one is due, keeps small ones short); a value
+/// YAML cannot write (none of ours should) is an error diagnostic, never a
+/// silently empty file.
 pub(crate) fn to_yaml<T: serde::Serialize>(value: &T, diags: &mut Vec<Diagnostic>) -> String {
+    let out_of_range = |x: f64| !x.is_finite() || x.abs() >= plan::NUMBER_LIMIT;
+    if let Some((path, x)) =
+        crate::model::finite::first_number_where(value, &|_| false, &out_of_range)
+    {
+        let mut d = unwritable(x);
+        d.message = format!("{} (at `{path}`)", d.message);
+        diags.push(d);
+        return String::new();
+    }
     match crate::yaml::to_string(value) {
         Ok(t) => t,
         Err(e) => {

@@ -567,10 +567,60 @@ pub fn clean(x: f64) -> f64 {
     if x == 0.0 { 0.0 } else { x }
 }
 
-/// A number as the targets write it: the shortest text that reads back to
-/// the same f64 (Rust's `Display`), never `-0`.
+/// The largest magnitude an export writes: past it (1e300 from a typo, or
+/// an overflow) no controller parameter means anything, and the plain
+/// decimal form would run to hundreds of digits. Such a number, or one that
+/// is not finite, refuses the export ([`unwritable`]).
+pub const NUMBER_LIMIT: f64 = 1e16;
+
+/// Magnitudes below this are written as 0: a picometre, a piconewton, the
+/// round-off of a rotation (cos 90° = 6.1e-17); in plain decimal they would
+/// take 30 characters and more.
+pub const NUMBER_ZERO: f64 = 1e-12;
+
+/// The most characters [`num`] writes: a sign, `0.`, eleven zeros and 17
+/// significant digits (`-0.000000000001234…`), or 16 integer digits and
+/// their fraction.
+pub const MAX_NUMBER_CHARS: usize = 32;
+
+thread_local! {
+    /// The first number [`num`] was asked to write and could not, since
+    /// [`unwritable`] last looked.
+    static UNWRITABLE: std::cell::Cell<Option<f64>> = const { std::cell::Cell::new(None) };
+}
+
+/// A number as the targets write it: the shortest plain decimal that reads
+/// back to the same f64 (Rust's `Display`, no exponent, which URScript,
+/// RAPID and YAML all read), never `-0`, 0 below [`NUMBER_ZERO`]. A number
+/// that is not finite or reaches [`NUMBER_LIMIT`] is written as 0 and
+/// recorded: [`crate::export::export`] then refuses the export, so the text
+/// is never written.
 pub fn num(x: f64) -> String {
+    if !x.is_finite() || x.abs() >= NUMBER_LIMIT {
+        UNWRITABLE.with(|c| {
+            if c.get().is_none() {
+                c.set(Some(x));
+            }
+        });
+        return "0".into();
+    }
+    if x.abs() < NUMBER_ZERO {
+        return "0".into();
+    }
     format!("{}", clean(x))
+}
+
+/// The first number [`num`] could not write since the last call (on this
+/// thread), and forget it.
+pub fn unwritable() -> Option<f64> {
+    UNWRITABLE.with(|c| c.take())
+}
+
+/// User text (the task's path as given) for a comment of any target: every
+/// control character escaped, so a newline in a path cannot end the
+/// comment and put text into the program.
+pub fn comment(s: &str) -> String {
+    crate::model::text::escape_controls_but(s, &[]).into_owned()
 }
 
 /// A list of numbers as the targets write it: `[a, b, c]`.

@@ -48,10 +48,22 @@ pub fn first_non_finite_except<T: Serialize + ?Sized>(
     v: &T,
     skip: &dyn Fn(&[Seg]) -> bool,
 ) -> Option<Path> {
+    first_number_where(v, skip, &|x| !x.is_finite()).map(|(p, _)| p)
+}
+
+/// The path and value of the first number of `v` that `bad` accepts, not
+/// looking below the paths `skip` accepts (an export's check that no number
+/// is out of every controller's range).
+pub fn first_number_where<T: Serialize + ?Sized>(
+    v: &T,
+    skip: &dyn Fn(&[Seg]) -> bool,
+    bad: &dyn Fn(f64) -> bool,
+) -> Option<(Path, f64)> {
     let mut w = Walk {
         path: Vec::new(),
         found: None,
         skip,
+        bad,
     };
     let _ = v.serialize(&mut w);
     w.found
@@ -59,16 +71,17 @@ pub fn first_non_finite_except<T: Serialize + ?Sized>(
 
 struct Walk<'s> {
     path: Vec<Seg>,
-    found: Option<Path>,
+    found: Option<(Path, f64)>,
     skip: &'s dyn Fn(&[Seg]) -> bool,
+    bad: &'s dyn Fn(f64) -> bool,
 }
 
 impl Walk<'_> {
     fn float(&mut self, x: f64) -> Result<(), Stop> {
-        if x.is_finite() {
+        if !(self.bad)(x) {
             return Ok(());
         }
-        self.found = Some(Path(self.path.clone()));
+        self.found = Some((Path(self.path.clone()), x));
         Err(Stop)
     }
 
