@@ -19,6 +19,8 @@ pub mod driver;
 pub mod dynamics;
 pub mod export;
 mod files;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod kernel;
 pub mod lsp;
 pub mod mcap;

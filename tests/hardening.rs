@@ -585,9 +585,6 @@ fn inputs_the_fuzzers_found_are_answered() {
     assert!(n >= 1);
 }
 
-/// A random sweep that draws one point twice (5,000 samples of a 1 N/m
-/// range: its values are rounded to the digits the report shows) says so,
-/// instead of "manifest entries 1 and 1 both make case …".
 /// A random sweep draws distinct points up to the case limit: a million
 /// samples of one parameter over a range six digits cannot tell apart
 /// (10⁴ to 10⁴ + 1 N/m) expand to a million cases, their values written with

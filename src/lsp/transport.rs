@@ -228,7 +228,7 @@ impl<R: BufRead> Reader<R> {
             Err(_) => {
                 return Ok(self.framing(format!(
                     "Content-Length `{}` is not a length",
-                    crate::model::text::escape_controls(&text[..text.len().min(40)])
+                    crate::model::text::escape_controls(&text.chars().take(40).collect::<String>())
                 )));
             }
         };
