@@ -1,7 +1,9 @@
 //! No generated input makes any command exit with a panic status (101) or
-//! die of a signal (issue 14): mutated task files, manifests and compiled
-//! artifacts, and argument vectors with extreme values, through every
-//! command of the binary. Exit statuses 0, 1 and 2 are the only answers.
+//! die of a signal (issue 14): mutated task files, manifests, compiled
+//! artifacts, robot descriptions and language-server message streams, and
+//! argument vectors with extreme values, through every command of the
+//! binary (`export` and `lsp` included). Exit statuses 0, 1 and 2 are the
+//! only answers.
 //! The seed is fixed so CI runs the same inputs; `PROPTEST_RNG_SEED=N`
 //! explores others.
 
@@ -12,17 +14,27 @@ use std::process::Command;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// Run the binary with a wall-clock guard; the exit status as the shell sees it.
-fn status(args: &[String], dir: &Path) -> Result<i32, String> {
+/// Run the binary with `stdin` as its input; the exit status as the shell sees it.
+fn status(args: &[String], dir: &Path, stdin: &[u8]) -> Result<i32, String> {
+    use std::io::Write;
     let bin = assert_cmd::cargo::cargo_bin("taskframe");
     let mut c = Command::new(bin);
     c.args(args)
         .current_dir(dir)
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("JOB_COMPLETION_INDEX")
+        .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped());
-    let out = c.output().map_err(|e| e.to_string())?;
+    let mut child = c.spawn().map_err(|e| e.to_string())?;
+    let mut input = child.stdin.take().expect("piped");
+    let data = stdin.to_vec();
+    // written on its own thread: a server that answers while it reads must not block us
+    let writer = std::thread::spawn(move || {
+        let _ = input.write_all(&data);
+    });
+    let out = child.wait_with_output().map_err(|e| e.to_string())?;
+    let _ = writer.join();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     #[cfg(unix)]
     {
@@ -161,7 +173,28 @@ enum Input {
     Task(usize, Vec<Edit>),
     Manifest(usize, Vec<Edit>),
     Artifact(Vec<Edit>),
+    Urdf(usize, Vec<Edit>),
+    Lsp(Vec<Edit>),
     Args(Vec<usize>),
+}
+
+const ROBOTS: &[&str] = &["robots/ur5e.urdf", "tests/fixtures/urdf/base.urdf"];
+
+/// A client's session, framed: what `Input::Lsp` mutates.
+fn lsp_session() -> String {
+    let text = serde_json::to_string(&read("tasks/ur5e_peg.task")).unwrap();
+    [
+        r#"{"jsonrpc":"2.0","id":1,"method":"initialize","params":{"capabilities":{}}}"#.to_string(),
+        r#"{"jsonrpc":"2.0","method":"initialized","params":{}}"#.to_string(),
+        format!(r#"{{"jsonrpc":"2.0","method":"textDocument/didOpen","params":{{"textDocument":{{"uri":"file:///w/tasks/p.task","languageId":"taskframe","version":1,"text":{text}}}}}}}"#),
+        r#"{"jsonrpc":"2.0","id":2,"method":"textDocument/hover","params":{"textDocument":{"uri":"file:///w/tasks/p.task"},"position":{"line":12,"character":8}}}"#.to_string(),
+        r#"{"jsonrpc":"2.0","id":3,"method":"textDocument/rename","params":{"textDocument":{"uri":"file:///w/tasks/p.task"},"position":{"line":12,"character":16},"newName":"x"}}"#.to_string(),
+        r#"{"jsonrpc":"2.0","id":4,"method":"shutdown"}"#.to_string(),
+        r#"{"jsonrpc":"2.0","method":"exit"}"#.to_string(),
+    ]
+    .iter()
+    .map(|b| format!("Content-Length: {}\r\n\r\n{b}", b.len()))
+    .collect()
 }
 
 const TASKS: &[&str] = &[
@@ -227,6 +260,8 @@ fn input() -> impl Strategy<Value = Input> {
         (0..MANIFESTS.len(), prop::collection::vec(edit(), 1..4))
             .prop_map(|(f, e)| Input::Manifest(f, e)),
         prop::collection::vec(edit(), 1..4).prop_map(Input::Artifact),
+        (0..ROBOTS.len(), prop::collection::vec(edit(), 1..4)).prop_map(|(f, e)| Input::Urdf(f, e)),
+        prop::collection::vec(edit(), 1..4).prop_map(Input::Lsp),
         prop::collection::vec(0..ARGS.len(), 0..6).prop_map(Input::Args),
     ]
 }
@@ -237,7 +272,7 @@ fn strings(v: &[&str]) -> Vec<String> {
 
 proptest! {
     #![proptest_config(Config {
-        cases: 48,
+        cases: 64,
         failure_persistence: None,
         rng_seed: std::env::var("PROPTEST_RNG_SEED")
             .ok()
@@ -261,6 +296,7 @@ proptest! {
         std::fs::write(d.join("a.json"), &art).unwrap();
         let limits = strings(&["--max-steps", "2e6", "--timeout", "20"]);
         let batch_limits = strings(&["--max-steps", "2e6", "--case-timeout", "20"]);
+        let mut stdin = Vec::new();
         let runs: Vec<Vec<String>> = match &inp {
             Input::Task(f, edits) => {
                 let name = format!("t{f}.task");
@@ -270,7 +306,32 @@ proptest! {
                     strings(&["compile", &name, "--explain"]),
                     [strings(&["run", &name]), limits.clone()].concat(),
                     [strings(&["batch", &name]), batch_limits.clone()].concat(),
+                    strings(&["export", &name, "--target", "urscript", "-o", "o.script"]),
+                    strings(&["export", &name, "--target", "ros2-admittance", "-o", "out"]),
+                    strings(&["export", &name, "--target", "rapid"]),
                 ]
+            }
+            Input::Urdf(f, edits) => {
+                // the fixtures' two-joint task on the mutated base arm; the
+                // UR5e's own task on the mutated UR5e
+                let (task, robot) = if *f == 0 {
+                    (read("tasks/ur5e_peg.task").replace("../robots/ur5e.urdf", "robot.urdf"), 0)
+                } else {
+                    (read("tests/fixtures/urdf/arm.task"), 1)
+                };
+                std::fs::write(d.join("robot.urdf"), apply(&read(ROBOTS[robot]), edits)).unwrap();
+                std::fs::write(d.join("u.task"), task).unwrap();
+                vec![
+                    strings(&["lint", "u.task"]),
+                    strings(&["compile", "u.task"]),
+                    [strings(&["run", "u.task"]), limits.clone()].concat(),
+                    strings(&["export", "u.task", "--target", "urscript"]),
+                    strings(&["export", "u.task", "--target", "cartesian-controllers", "-o", "out"]),
+                ]
+            }
+            Input::Lsp(edits) => {
+                stdin = apply(&lsp_session(), edits);
+                vec![strings(&["lsp"])]
             }
             Input::Manifest(f, edits) => {
                 // the manifest's tasks are found beside it
@@ -305,7 +366,7 @@ proptest! {
             }
         };
         for args in runs {
-            if let Err(why) = status(&args, d) {
+            if let Err(why) = status(&args, d, &stdin) {
                 prop_assert!(false, "taskframe {}: {why}\ninput: {inp:?}", args.join(" "));
             }
         }

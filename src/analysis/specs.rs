@@ -145,13 +145,21 @@ fn urdf(
     let chain = match crate::dynamics::urdf::chain(&text, &base, &tip) {
         Ok(chain) => chain,
         Err(e) => {
-            // name the property the message is about
-            let span = if e.message.contains(&format!("`{tip}`")) {
+            // name the property the message is about: a defect of the
+            // description itself (located in it) is on `file`
+            let span = if e.at.is_some() {
+                file_span
+            } else if e.message.contains(&format!("`{tip}`")) {
                 tip_span
             } else if e.message.contains(&format!("`{base}`")) {
                 base_span
             } else {
                 file_span
+            };
+            let help = if e.at.is_some() {
+                "the description itself is wrong at the line and column named: a URDF is one tree of declared links, with finite numbers and physical masses and inertias"
+            } else {
+                "`base` and `tip` name links of the description, the tip below the base"
             };
             let place = match e.at {
                 Some((line, col)) => format!("{}:{line}:{col}", path.display()),
@@ -163,7 +171,7 @@ fn urdf(
                     span,
                     format!("`{place}` does not give a serial arm: {e}"),
                 )
-                .help("`base` and `tip` name links of the description, the tip below the base; every link's `<inertial>` is a physical body"),
+                .help(help),
             );
             return None;
         }
