@@ -503,11 +503,9 @@ pub fn chain(text: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
             acc = origin;
             continue;
         };
+        // a direction: `validate` refused a zero or non-finite axis
         let axis = Vector3::from(j.axis.xyz.0);
         let norm = axis.norm();
-        if !(norm.is_finite() && norm > 1e-9) {
-            return Err(err(format!("joint `{}` has no axis", j.name)));
-        }
         let continuous = matches!(j.joint_type, urdf_rs::JointType::Continuous);
         let l = &j.limit;
         let unlimited = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
@@ -521,14 +519,6 @@ pub fn chain(text: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
             velocity: unlimited(l.velocity),
             effort: unlimited(l.effort),
         };
-        if !continuous
-            && (limits.lower > limits.upper || limits.lower.is_nan() || limits.upper.is_nan())
-        {
-            return Err(err(format!(
-                "joint `{}` has its lower limit {} above its upper limit {}",
-                j.name, limits.lower, limits.upper
-            )));
-        }
         let (damping, friction) = j
             .dynamics
             .as_ref()

@@ -797,19 +797,24 @@ mod tests {
     use crate::source::SourceFile;
     use lsp_types as lt;
 
-    /// Every quick fix over the lint fixtures does what it says: applied,
-    /// the diagnostic it fixes is gone from where it was.
-    #[test]
-    fn every_quick_fix_removes_its_diagnostic() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lint");
+    /// The `.task` files of a folder of the crate, sorted.
+    fn task_files(dir: &str) -> Vec<std::path::PathBuf> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
         let mut paths: Vec<_> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|e| e == "task"))
             .collect();
         paths.sort();
+        paths
+    }
+
+    /// Every quick fix over the lint fixtures does what it says: applied,
+    /// the diagnostic it fixes is gone from where it was.
+    #[test]
+    fn every_quick_fix_removes_its_diagnostic() {
         let mut fixed = 0;
-        for p in paths {
+        for p in task_files("tests/fixtures/lint") {
             let text = std::fs::read_to_string(&p).unwrap();
             let ds = crate::driver::lint(&SourceFile::new("f.task", text.clone())).diagnostics;
             for d in &ds {
@@ -852,13 +857,6 @@ mod tests {
     /// moved by the edits): a short-form environment keeps its type.
     #[test]
     fn every_rename_of_the_shipped_tasks_lints_as_the_original() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks");
-        let mut paths: Vec<_> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "task"))
-            .collect();
-        paths.sort();
         let codes = |path: &str, text: &str| -> Vec<&'static str> {
             let mut c: Vec<_> = crate::driver::lint(&SourceFile::new(path, text))
                 .diagnostics
@@ -869,7 +867,7 @@ mod tests {
             c
         };
         let (mut renames, mut short) = (0, 0);
-        for p in paths {
+        for p in task_files("tasks") {
             let text = std::fs::read_to_string(&p).unwrap();
             let path = p.display().to_string();
             let uri: lt::Uri = format!("file://{path}").parse().unwrap();

@@ -232,6 +232,15 @@ fn capabilities(utf8: bool) -> lt::ServerCapabilities {
     }
 }
 
+/// Whether the client offers UTF-8 positions (then the server uses them).
+fn offers_utf8(init: &lt::InitializeParams) -> bool {
+    init.capabilities
+        .general
+        .as_ref()
+        .and_then(|g| g.position_encodings.as_ref())
+        .is_some_and(|e| e.contains(&lt::PositionEncodingKind::UTF8))
+}
+
 /// The client's `initialize`: answered with an error while its params are
 /// not `InitializeParams` (the client may try again); a request before it is
 /// `ServerNotInitialized`, a notification before it dropped, `exit` the end
@@ -243,14 +252,8 @@ fn initialize(conn: &Connection) -> Result<Option<lt::InitializeParams>, LspErro
             Message::Request(req) if req.method == "initialize" => {
                 match serde_json::from_value::<lt::InitializeParams>(req.params) {
                     Ok(init) => {
-                        let utf8 = init
-                            .capabilities
-                            .general
-                            .as_ref()
-                            .and_then(|g| g.position_encodings.as_ref())
-                            .is_some_and(|e| e.contains(&lt::PositionEncodingKind::UTF8));
                         let result = lt::InitializeResult {
-                            capabilities: capabilities(utf8),
+                            capabilities: capabilities(offers_utf8(&init)),
                             server_info: Some(lt::ServerInfo {
                                 name: "taskframe".into(),
                                 version: Some(env!("CARGO_PKG_VERSION").into()),
@@ -314,12 +317,7 @@ pub fn serve(conn: &Connection) -> Result<(), LspError> {
     let Some(init) = initialize(conn)? else {
         return Ok(());
     };
-    let utf8 = init
-        .capabilities
-        .general
-        .as_ref()
-        .and_then(|g| g.position_encodings.as_ref())
-        .is_some_and(|e| e.contains(&lt::PositionEncodingKind::UTF8));
+    let utf8 = offers_utf8(&init);
     #[allow(deprecated)] // root_uri: the fallback of clients without workspace folders
     let root = init
         .workspace_folders
