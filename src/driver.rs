@@ -298,6 +298,8 @@ pub struct Exported {
     pub file: SourceFile,
     pub diagnostics: Vec<Diagnostic>,
     pub files: Vec<crate::export::Output>,
+    /// The files the task was made from besides itself ([`named_inputs`]).
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 impl Exported {
@@ -323,6 +325,7 @@ pub fn export(
                 diagnostics: analyse(file).diagnostics,
                 file: file.clone(),
                 files: Vec::new(),
+                inputs: Vec::new(),
             });
         }
         Err(e) => return Err(PrepareError::Override(e)),
@@ -334,10 +337,12 @@ pub fn export(
             diagnostics: a.diagnostics,
             file,
             files: Vec::new(),
+            inputs: Vec::new(),
         });
     }
     let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
     let (artifact, bias) = compile(chosen, &file);
+    let inputs = named_inputs(&file.path, &artifact);
     let mut diagnostics = a.diagnostics.clone();
     diagnostics.extend(bias);
     let mut files = Vec::new();
@@ -355,7 +360,22 @@ pub fn export(
         file,
         diagnostics,
         files,
+        inputs,
     })
+}
+
+/// The files a task compiled from `task_path` was made from besides the
+/// task itself: a `plant urdf` description, found as analysis found it
+/// (relative to the task's folder). An output over one of them is refused
+/// as over the task ([`crate::files::refuse_inputs`]).
+pub fn named_inputs(task_path: &str, artifact: &CompiledTask) -> Vec<std::path::PathBuf> {
+    match &artifact.plant.spec {
+        crate::model::spec::PlantSpec::Urdf(u) => {
+            let dir = Path::new(task_path).parent().unwrap_or(Path::new(""));
+            vec![dir.join(&u.file)]
+        }
+        _ => Vec::new(),
+    }
 }
 
 /// A compiled artifact that did not read.

@@ -84,6 +84,13 @@ pub(super) fn compile(
             Err(e) => return fail(&super::Usage(format!("cannot write the artifact: {e}"))),
         }
     };
+    if let Some(out) = &output {
+        let named = driver::named_inputs(&file.path, artifact);
+        let named: Vec<&Path> = named.iter().map(PathBuf::as_path).collect();
+        if let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &named) {
+            return fail(&e);
+        }
+    }
     match output {
         Some(out) => match write(&out, text.as_bytes()) {
             Ok(()) => {

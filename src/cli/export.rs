@@ -43,6 +43,12 @@ pub(super) fn export(a: ExportArgs) -> ExitCode {
         }
         Err(e) => return fail(&e),
     };
+    if let Some(out) = &a.output {
+        let named: Vec<&Path> = ex.inputs.iter().map(PathBuf::as_path).collect();
+        if let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &named) {
+            return fail(&e);
+        }
+    }
     let mut stderr = std::io::stderr().lock();
     for d in &ex.diagnostics {
         let _ = writeln!(stderr, "{}\n", diagnostic::render(&ex.file, d, a.color));

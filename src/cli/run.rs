@@ -118,7 +118,19 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
         }
         Some(report) => replay(&report, &a.file.to_string_lossy(), &out, color),
         None => match artifact(&a.file, a.task.as_deref(), &a.set, color) {
-            Ok(artifact) => simulate(&a.file, &artifact, a.seed.unwrap_or(0), &out),
+            Ok(artifact) => {
+                // the robot description is an input too
+                let named = driver::named_inputs(&a.file.to_string_lossy(), &artifact);
+                let named: Vec<&Path> = named.iter().map(PathBuf::as_path).collect();
+                let outputs: Vec<(&str, &Path)> = [("--trace", &out.trace), ("--plot", &out.plot)]
+                    .into_iter()
+                    .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
+                    .collect();
+                if let Err(e) = crate::files::refuse_inputs(&outputs, &named) {
+                    return fail(&e);
+                }
+                simulate(&a.file, &artifact, a.seed.unwrap_or(0), &out)
+            }
             Err(code) => code,
         },
     }
