@@ -144,20 +144,21 @@ fn special_kind(meta: &std::fs::Metadata) -> &'static str {
     "a special file"
 }
 
-/// Files found under the paths given, and the symbolic links to
-/// directories the walk did not follow.
+/// Files found under the paths given, and what the walk passed over: links
+/// to directories (not followed) and `.task` entries that are not regular
+/// files (a FIFO would block the reader), each with why.
 #[derive(Debug, Default)]
 pub(crate) struct Collected {
     pub(crate) files: Vec<PathBuf>,
-    pub(crate) skipped_links: Vec<PathBuf>,
+    pub(crate) skipped: Vec<(PathBuf, &'static str)>,
 }
 
 /// Expand files and directories (recursively, `*.task`, sorted) into files.
 /// The walk (walkdir) does not follow a symbolic link to a directory: a link
 /// to `..` or to `/` would walk without end or through the whole disk; such
-/// links are listed in [`Collected::skipped_links`]. A link to a file is
-/// linted as the file. A path given on the command line is taken as given,
-/// link or not.
+/// links are listed in [`Collected::skipped`], as are `.task` entries that
+/// are not regular files. A link to a file is linted as the file. A path
+/// given on the command line is taken as given, link or not.
 pub(crate) fn collect(paths: &[PathBuf]) -> io::Result<Collected> {
     let mut out = Collected::default();
     for p in paths {
@@ -193,14 +194,24 @@ fn walk(dir: &Path, out: &mut Collected) -> io::Result<()> {
         }
         if entry.path_is_symlink() {
             if path.is_dir() {
-                out.skipped_links.push(path.to_path_buf());
+                out.skipped.push((
+                    path.to_path_buf(),
+                    "a link to a directory, not followed (name it to lint what it holds)",
+                ));
                 continue;
             }
         } else if entry.file_type().is_dir() {
             continue;
         }
         if path.extension().is_some_and(|e| e == "task") {
-            out.files.push(path.to_path_buf());
+            if path.is_file() {
+                out.files.push(path.to_path_buf());
+            } else {
+                out.skipped.push((
+                    path.to_path_buf(),
+                    "not a regular file, not read (name it to lint it)",
+                ));
+            }
         }
     }
     Ok(())

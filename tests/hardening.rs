@@ -729,7 +729,8 @@ fn outputs_get_a_new_file_s_mode_and_a_replaced_one_keeps_its_own() {
 }
 
 /// `lint DIR` does not follow links to directories (two links to `..` ran
-/// until killed), names each one it skipped, and lints a link to a file.
+/// until killed) nor reads a FIFO named `*.task`, names each one it skipped,
+/// and lints a link to a file.
 #[test]
 fn lint_of_a_folder_skips_its_links_to_folders_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
@@ -740,6 +741,14 @@ fn lint_of_a_folder_skips_its_links_to_folders_and_says_so() {
     std::os::unix::fs::symlink("..", d.join("up_again")).unwrap();
     std::os::unix::fs::symlink(".", d.join("here")).unwrap();
     std::os::unix::fs::symlink("a.task", d.join("b.task")).unwrap();
+    // a FIFO named like a task: reading it would block until someone writes
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(d.join("pipe.task"))
+            .status()
+            .unwrap()
+            .success()
+    );
     let o = tf()
         .args(["lint", p(&d)])
         .timeout(std::time::Duration::from_secs(60))

@@ -15,10 +15,7 @@ pub(super) fn lint(
     color: bool,
     jobs: usize,
 ) -> ExitCode {
-    let crate::files::Collected {
-        files,
-        skipped_links,
-    } = match crate::files::collect(paths) {
+    let crate::files::Collected { files, skipped } = match crate::files::collect(paths) {
         Ok(f) => f,
         Err(e) => return fail(&super::Usage(e.to_string())),
     };
@@ -26,11 +23,11 @@ pub(super) fn lint(
     let mut linted = Vec::new();
     let (mut errors, mut warnings) = (0usize, 0usize);
     let mut stderr = std::io::stderr().lock();
-    for link in &skipped_links {
+    for (path, why) in &skipped {
         let _ = writeln!(
             stderr,
-            "note: {}: a link to a directory, not followed (name it to lint what it holds)",
-            crate::model::text::escape_controls(&link.display().to_string())
+            "note: {}: {why}",
+            crate::model::text::escape_controls(&path.display().to_string())
         );
     }
     // linted in parallel, printed in the files' order: the output is the

@@ -210,20 +210,11 @@ pub fn clean(p: &Path) -> PathBuf {
     }
 }
 
-/// Every `*.task` below `dir`, sorted.
+/// Every `*.task` below `dir`, sorted: the walk `lint DIR` takes
+/// ([`crate::files::collect`]), which follows no link to a directory and
+/// reads no entry that is not a regular file.
 pub fn task_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d)? {
-            let p = e?.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "task") {
-                out.push(p);
-            }
-        }
-    }
+    let mut out = crate::files::collect(&[dir.to_path_buf()])?.files;
     out.sort();
     Ok(out)
 }
