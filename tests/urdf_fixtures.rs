@@ -316,3 +316,21 @@ proptest! {
         prop_assert_eq!(chain(&text, "base", "tip").is_ok(), ok, "mass {}", m);
     }
 }
+
+/// A DOCTYPE (some exporters write one) is read; entities that expand
+/// without bound (billion laughs) are refused at once, not expanded.
+#[test]
+fn a_doctype_is_read_and_an_entity_bomb_refused() {
+    let base = std::fs::read_to_string(dir().join("base.urdf")).unwrap();
+    let with_dtd = base.replacen("<robot", "<!DOCTYPE robot>\n<robot", 1);
+    assert!(chain(&with_dtd, "base", "tip").is_ok());
+    let mut bomb =
+        String::from("<?xml version=\"1.0\"?>\n<!DOCTYPE lolz [\n<!ENTITY l0 \"lol\">\n");
+    for k in 1..12 {
+        let refs = format!("&l{};", k - 1).repeat(10);
+        bomb += &format!("<!ENTITY l{k} \"{refs}\">\n");
+    }
+    bomb += "]>\n<robot name=\"&l11;\"><link name=\"a\"/></robot>";
+    let e = chain(&bomb, "a", "a").unwrap_err();
+    assert!(e.message.starts_with("not XML"), "{}", e.message);
+}

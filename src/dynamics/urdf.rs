@@ -50,7 +50,13 @@ pub const MAX_INERTIA: f64 = 1e6;
 /// nesting bounded by [`MAX_DEPTH`]: a malformed or truncated file is an
 /// error at its line and column before urdf-rs sees it.
 fn xml(text: &str) -> Result<roxmltree::Document<'_>, UrdfError> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| {
+    // a DTD is allowed (some exported URDFs carry a DOCTYPE); roxmltree
+    // bounds entity expansion, so a billion-laughs document is an error
+    let opts = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| {
         let p = e.pos();
         // a file cut short is found at its end, which roxmltree does not name
         let (message, at) = match e {
