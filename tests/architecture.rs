@@ -107,13 +107,17 @@ fn each_foreign_parser_and_solver_stays_in_its_module() {
         ],
     );
     assert!(bad.is_empty(), "the mcap crate outside mcap.rs: {bad:#?}");
-    let bad = offenders(
-        |rel| rel.starts_with("lsp/"),
-        &["lsp_server", "lsp_types", "line_index"],
-    );
+    let bad = offenders(|rel| rel.starts_with("lsp/"), &["lsp_server", "lsp_types"]);
     assert!(bad.is_empty(), "the LSP crates outside lsp/: {bad:#?}");
-    let bad = offenders(|rel| rel == "dynamics/urdf.rs", &["urdf_rs"]);
-    assert!(bad.is_empty(), "urdf-rs outside dynamics/urdf.rs: {bad:#?}");
+    // a robot description is read (XML, then URDF) in one module
+    let bad = offenders(|rel| rel == "dynamics/urdf.rs", &["urdf_rs", "roxmltree"]);
+    assert!(
+        bad.is_empty(),
+        "urdf-rs or roxmltree outside dynamics/urdf.rs: {bad:#?}"
+    );
+    // one walk of folders, one bounded reader
+    let bad = offenders(|rel| rel == "files.rs", &["walkdir"]);
+    assert!(bad.is_empty(), "walkdir outside files.rs: {bad:#?}");
     // the allocator is the binary's choice: the library sets none
     let bad = offenders(|rel| rel == "main.rs", &["mimalloc", "global_allocator"]);
     assert!(bad.is_empty(), "an allocator outside main.rs: {bad:#?}");
