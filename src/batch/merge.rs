@@ -18,8 +18,11 @@ pub struct Verify<'a> {
     pub locate: &'a dyn Fn(usize, &CaseRecord) -> std::path::PathBuf,
 }
 
-/// The default sample: 8 cases a shard.
-pub const VERIFY_PER_SHARD: usize = 8;
+/// The default sample: 32 cases a shard. One forged case among n is drawn
+/// with probability 32/n (every case of a shard of up to 32); a shard with
+/// k forged cases escapes with probability about (1 − k/n)^32. Re-running
+/// costs 32 runs a shard, whatever the batch's size.
+pub const VERIFY_PER_SHARD: usize = 32;
 
 /// Re-run a case as its batch ran it and compare it with its record.
 fn rerun(
