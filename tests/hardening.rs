@@ -884,7 +884,11 @@ fn an_export_folder_is_written_as_one_set() {
 
 /// A batch killed (SIGTERM, as a scheduler cancels) at any moment leaves its
 /// JSON, JUnit and HTML reports all from the old run or all from the new,
-/// and no temporary file: twenty kills spread over the batch's run.
+/// and no temporary file: twenty kills near the end of a peg batch, where
+/// its reports are made and written (the HTML re-runs the worst cases for
+/// their traces), half of them just after the JSON report changed.
+/// Written one by one, as before, the other two were then still the old
+/// run's.
 #[test]
 fn a_killed_batch_leaves_the_old_reports_or_the_new_never_a_mix() {
     let dir = tempfile::tempdir().unwrap();
@@ -897,14 +901,17 @@ fn a_killed_batch_leaves_the_old_reports_or_the_new_never_a_mix() {
     let batch = |seed: &str| {
         std::process::Command::new(&bin)
             .current_dir(ROOT)
-            .args(["batch", "tasks/force_robustness.yaml", "--seed", seed])
+            .args(["batch", "tasks/peg_jamming.yaml", "--seed", seed])
             .args(["--json", p(&json), "--junit", p(&junit), "--html", p(&html)])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap()
     };
+    let start = std::time::Instant::now();
     assert!(batch("1").wait().unwrap().code().is_some());
+    // the kills fall from 70 % to 105 % of an uninterrupted run
+    let whole = start.elapsed().as_secs_f64();
     // which run a set is from: its master seed in each report
     let seed_of = || -> [Option<u64>; 3] {
         let j: serde_json::Value =
@@ -926,8 +933,24 @@ fn a_killed_batch_leaves_the_old_reports_or_the_new_never_a_mix() {
     for k in 0..20u64 {
         let current = seed_of()[0].unwrap();
         let next = if current == 1 { "2" } else { "1" };
+        let stamp = || std::fs::metadata(&json).and_then(|m| m.modified()).ok();
+        let before = stamp();
         let mut child = batch(next);
-        std::thread::sleep(std::time::Duration::from_micros(k * 7_000));
+        if k % 2 == 0 {
+            // anywhere near the end of the run
+            std::thread::sleep(std::time::Duration::from_secs_f64(
+                whole * (0.7 + 0.35 * k as f64 / 19.0),
+            ));
+        } else {
+            // just after the JSON report is replaced: one by one, the
+            // JUnit and HTML reports would still be the old run's
+            let deadline =
+                std::time::Instant::now() + std::time::Duration::from_secs_f64(2.0 * whole + 5.0);
+            while stamp() == before && std::time::Instant::now() < deadline {
+                std::thread::sleep(std::time::Duration::from_micros(100));
+            }
+            std::thread::sleep(std::time::Duration::from_micros(500 * k));
+        }
         // SAFETY: signalling a child process we spawned and have not reaped
         unsafe {
             libc_kill(child.id() as i32, 15);
