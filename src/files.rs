@@ -535,14 +535,14 @@ pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
 /// anything runs, whatever name or link it is reached by.
 pub(crate) fn refuse_inputs(
     outputs: &[(&str, &Path)],
-    inputs: &[&Path],
+    inputs: &[impl AsRef<Path>],
 ) -> Result<(), OutputError> {
     for &(flag, out) in outputs {
-        if let Some(input) = inputs.iter().find(|i| same_file(out, i)) {
+        if let Some(input) = inputs.iter().find(|i| same_file(out, i.as_ref())) {
             return Err(OutputError(format!(
                 "{flag} {}: that is {}, an input of this command: writing it would replace it",
                 out.display(),
-                input.display()
+                input.as_ref().display()
             )));
         }
     }

@@ -158,8 +158,7 @@ pub(super) fn merge(paths: &[PathBuf], verify: usize, out: &ReportArgs) -> ExitC
     if let Err(e) = check_outputs(out) {
         return fail(&e);
     }
-    let inputs: Vec<&std::path::Path> = paths.iter().map(PathBuf::as_path).collect();
-    if let Err(e) = crate::files::refuse_inputs(&outputs(out), &inputs) {
+    if let Err(e) = crate::files::refuse_inputs(&outputs(out), paths) {
         return fail(&e);
     }
     let mut shards = Vec::new();
@@ -215,7 +214,6 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
                 .map(|(f, _)| std::path::PathBuf::from(&f.path))
         }))
         .collect();
-    let inputs: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
     if let Err(e) = crate::files::refuse_inputs(&outputs(&args.out), &inputs) {
         return fail(&e);
     }

@@ -86,7 +86,6 @@ pub(super) fn compile(
     };
     if let Some(out) = &output {
         let named = driver::named_inputs(&file.path, artifact);
-        let named: Vec<&Path> = named.iter().map(PathBuf::as_path).collect();
         if let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &named) {
             return fail(&e);
         }

@@ -43,11 +43,11 @@ pub(super) fn export(a: ExportArgs) -> ExitCode {
         }
         Err(e) => return fail(&e),
     };
-    if let Some(out) = &a.output {
-        let named: Vec<&Path> = ex.inputs.iter().map(PathBuf::as_path).collect();
-        if let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &named) {
-            return fail(&e);
-        }
+    // and over its robot description
+    if let Some(out) = &a.output
+        && let Err(e) = crate::files::refuse_inputs(&[("-o", out)], &ex.inputs)
+    {
+        return fail(&e);
     }
     let mut stderr = std::io::stderr().lock();
     for d in &ex.diagnostics {

@@ -75,6 +75,16 @@ struct Outputs {
     max_time: Option<f64>,
 }
 
+impl Outputs {
+    /// The files asked for, by flag.
+    fn files(&self) -> Vec<(&'static str, &Path)> {
+        [("--trace", &self.trace), ("--plot", &self.plot)]
+            .into_iter()
+            .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
+            .collect()
+    }
+}
+
 pub(super) fn run(a: RunArgs) -> ExitCode {
     let color = a.color.enabled();
     if a.timeout.is_nan() || a.timeout <= 0.0 {
@@ -86,15 +96,6 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
         return fail(&Usage(
             "--max-time takes a positive, finite number of seconds".into(),
         ));
-    }
-    let outputs: Vec<(&str, &Path)> = [("--trace", &a.trace), ("--plot", &a.plot)]
-        .into_iter()
-        .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
-        .collect();
-    if let Err(e) = crate::files::check_outputs(&outputs)
-        .and_then(|()| crate::files::refuse_inputs(&outputs, &[a.file.as_path()]))
-    {
-        return fail(&e);
     }
     let out = Outputs {
         trace: a.trace,
@@ -108,6 +109,11 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
         max_steps: a.max_steps,
         max_time: a.max_time,
     };
+    if let Err(e) = crate::files::check_outputs(&out.files())
+        .and_then(|()| crate::files::refuse_inputs(&out.files(), &[a.file.as_path()]))
+    {
+        return fail(&e);
+    }
     match a.replay {
         Some(_)
             if a.seed.is_some() || a.task.is_some() || !a.set.is_empty() || a.max_time.is_some() =>
@@ -121,12 +127,7 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
             Ok(artifact) => {
                 // the robot description is an input too
                 let named = driver::named_inputs(&a.file.to_string_lossy(), &artifact);
-                let named: Vec<&Path> = named.iter().map(PathBuf::as_path).collect();
-                let outputs: Vec<(&str, &Path)> = [("--trace", &out.trace), ("--plot", &out.plot)]
-                    .into_iter()
-                    .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
-                    .collect();
-                if let Err(e) = crate::files::refuse_inputs(&outputs, &named) {
+                if let Err(e) = crate::files::refuse_inputs(&out.files(), &named) {
                     return fail(&e);
                 }
                 simulate(&a.file, &artifact, a.seed.unwrap_or(0), &out)
