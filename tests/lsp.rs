@@ -271,12 +271,7 @@ fn apply(text: &str, edits: &[Value]) -> String {
 }
 
 fn lint_codes(text: &str) -> Vec<String> {
-    let f = taskframe::source::SourceFile::new("t.task", text);
-    taskframe::driver::lint(&f)
-        .diagnostics
-        .iter()
-        .map(|d| d.code.0.to_string())
-        .collect()
+    lint_codes_at(std::path::Path::new("t.task"), text)
 }
 
 /// The tutorial's task with a non-ASCII line (a `µm` unit and a `Ø` in a
