@@ -149,5 +149,39 @@ fn dynamics(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, dynamics);
+/// Issue 30: the target-law simulation (`run --as`) at no less than half
+/// the speed of taskframe's own law on the same task, per simulated second
+/// (the target runs its servo at 4× the target's cycle).
+fn targets(c: &mut Criterion) {
+    let mut g = c.benchmark_group("run_as");
+    g.sample_size(10);
+    for rel in ["tasks/force_1dof.task", "tasks/ur5e_wiping.task"] {
+        let file = driver::read(std::path::Path::new(rel)).unwrap();
+        let own = driver::prepare(&file, None, &[]).unwrap().artifact;
+        let name = std::path::Path::new(rel)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .to_string();
+        g.bench_function(format!("own/{name}"), |b| {
+            b.iter(|| driver::simulate(&own, &sim::Options::default(), &mut |_| {}).unwrap())
+        });
+        for target in [
+            taskframe::export::Target::Urscript,
+            taskframe::export::Target::Ros2Admittance,
+        ] {
+            let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+            let (art, program) = driver::target_program(&ex, target).unwrap();
+            g.bench_function(format!("{}/{name}", target.name()), |b| {
+                b.iter(|| {
+                    driver::simulate_target(&art, &program, &sim::Options::default(), &mut |_| {})
+                        .unwrap()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, dynamics, targets);
 criterion_main!(benches);

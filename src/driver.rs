@@ -300,6 +300,8 @@ pub struct Exported {
     pub files: Vec<crate::export::Output>,
     /// The files the task was made from besides itself ([`named_inputs`]).
     pub inputs: Vec<std::path::PathBuf>,
+    /// The artifact the export was made from (none when analysis refused it).
+    pub artifact: Option<CompiledTask>,
 }
 
 impl Exported {
@@ -326,6 +328,7 @@ pub fn export(
                 file: file.clone(),
                 files: Vec::new(),
                 inputs: Vec::new(),
+                artifact: None,
             });
         }
         Err(e) => return Err(PrepareError::Override(e)),
@@ -338,6 +341,7 @@ pub fn export(
             file,
             files: Vec::new(),
             inputs: Vec::new(),
+            artifact: None,
         });
     }
     let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
@@ -361,6 +365,45 @@ pub fn export(
         diagnostics,
         files,
         inputs,
+        artifact: Some(artifact),
+    })
+}
+
+/// What an export runs (`run --as TARGET`): the artifact at the target's
+/// servo rate and the program read back from the export's files
+/// ([`crate::export::readback`]).
+pub fn target_program(
+    exported: &Exported,
+    target: crate::export::Target,
+) -> Result<
+    (CompiledTask, crate::model::target::TargetProgram),
+    crate::export::readback::ReadbackError,
+> {
+    let Some(artifact) = &exported.artifact else {
+        return Err(crate::export::readback::ReadbackError(
+            "the task did not compile".into(),
+        ));
+    };
+    let program = crate::export::readback::read(target, &exported.files, artifact)?;
+    Ok((sim::target_artifact(artifact, &program), program))
+}
+
+/// Simulate an export target's program (`run --as`), judging it online:
+/// `artifact` is [`target_program`]'s.
+pub fn simulate_target(
+    artifact: &CompiledTask,
+    program: &crate::model::target::TargetProgram,
+    opts: &Options,
+    sink: &mut dyn FnMut(&Sample),
+) -> Result<Run, SimError> {
+    let mut judge = Judge::new(&artifact.expectations);
+    let trace = sim::run_target_with(artifact, program, opts, &mut |s| {
+        judge.push(s);
+        sink(s);
+    })?;
+    Ok(Run {
+        verdict: judge.finish(&trace),
+        trace,
     })
 }
 
@@ -458,3 +501,44 @@ usage_or_input_error!(
     OverrideError,
     crate::files::OutputError
 );
+
+/// Why `export --verify` could not judge an export.
+#[derive(Debug)]
+pub enum VerifyError {
+    Readback(crate::export::readback::ReadbackError),
+    Sim(SimError),
+}
+
+impl std::fmt::Display for VerifyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            VerifyError::Readback(e) => e.fmt(f),
+            VerifyError::Sim(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for VerifyError {}
+
+/// `export --verify`: the task's `expect` block under the target's own law
+/// ([`target_program`]) at each case of [`crate::export::verify::cases`],
+/// in order, stopping at the first that does not pass. The verdicts of the
+/// cases run, with the case.
+pub fn verify_export(
+    exported: &Exported,
+    target: crate::export::Target,
+    opts: &Options,
+) -> Result<Vec<(crate::export::verify::Case, Verdict)>, VerifyError> {
+    let (artifact, program) = target_program(exported, target).map_err(VerifyError::Readback)?;
+    let mut out = Vec::new();
+    for case in crate::export::verify::cases(&artifact) {
+        let a = crate::export::verify::case_artifact(&artifact, &case);
+        let run = simulate_target(&a, &program, opts, &mut |_| {}).map_err(VerifyError::Sim)?;
+        let passed = run.verdict.outcome == crate::model::outcome::Outcome::Pass;
+        out.push((case, run.verdict));
+        if !passed {
+            break;
+        }
+    }
+    Ok(out)
+}

@@ -253,6 +253,11 @@ rules! {
         "`taskframe export` only: the phase uses something the target has no instruction or parameter for (impedance on UR's force mode, a path under ABB Force Control, a guard on a screw's angle, a parameter outside the controller's range). The message names it and the help says what the target can do instead.",
         "phase press { controller impedance; gains { stiffness [400, 400, 400] N/m } }   # to urscript",
         "export the phase to ros2-admittance or cartesian-controllers";
+    EXPORT_LOOP = "TF1005", "export-loop-fails", Error,
+        "the exported force loop fails under the target's own law",
+        "`taskframe export` only: each force axis of each phase is stepped as a one-degree-of-freedom loop under the target's own law (UR's force mode, ros2's admittance rule, FZI's forward-dynamics solver), with the exported parameters read back from the files, the robot's position servo and one cycle of delay, at both ends of the declared contact stiffness range (docs/targets.md). A loop that diverges, still rings after 3 s or settles more than 2 % from its setpoint refuses the export: the robot would bounce on the part or press with the wrong force. The message names the stiffness and the help the parameter to change.",
+        "environment table { stiffness 2e4 N/m within x100 }   # exported to cartesian-controllers",
+        "environment table { stiffness 2e4 N/m within x2 }";
 }
 
 /// The export rules: found by `taskframe export`, not by lint; their
@@ -262,6 +267,7 @@ pub const EXPORT: &[Code] = &[
     EXPORT_MOVING_FRAME,
     EXPORT_LAW,
     EXPORT_UNSUPPORTED,
+    EXPORT_LOOP,
 ];
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

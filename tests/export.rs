@@ -559,11 +559,38 @@ fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
                 .collect();
             let stiff = floats(&flat["admittance.stiffness"]);
             let zeta = floats(&flat["admittance.damping_ratio"]);
-            assert_close6(
-                &format!("{what} mass"),
-                &floats(&flat["admittance.mass"]),
-                &m,
-            );
+            // the mass: the plant's estimate, but k̂/λ² on a translational
+            // force axis of a force loop (docs/targets.md)
+            let k_hat = art
+                .environments
+                .iter()
+                .map(|e| e.contact.stiffness.value.estimate)
+                .fold(0.0, f64::max);
+            let force_loop = !p.controller.is_impedance();
+            let mass_want: [f64; 6] = std::array::from_fn(|i| {
+                let lambda = two_pi * p.gains.params.force_bandwidth_hz;
+                if force_loop
+                    && sel[i]
+                    && i < 3
+                    && p.controller == taskframe::model::artifact::ControllerKind::Hybrid
+                {
+                    k_hat / (lambda * lambda)
+                } else {
+                    m[i]
+                }
+            });
+            let got_mass = floats(&flat["admittance.mass"]);
+            for i in 0..6 {
+                let derived = force_loop && sel[i] && i < 3;
+                if !derived || p.controller == taskframe::model::artifact::ControllerKind::Hybrid {
+                    assert!(
+                        (got_mass[i] - mass_want[i]).abs() <= 1e-9 * mass_want[i].abs().max(1.0),
+                        "{what} mass[{i}]: {} != {}",
+                        got_mass[i],
+                        mass_want[i]
+                    );
+                }
+            }
             match &p.gains.impedance {
                 Some(imp) if p.controller.is_impedance() => {
                     assert!(sel.iter().all(|s| *s), "{what}");
@@ -576,15 +603,12 @@ fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
                     }
                 }
                 _ => {
-                    let lambda = two_pi * p.gains.params.force_bandwidth_hz;
+                    // a force axis has no spring: the force reference is the
+                    // controller's ~/wrench_reference
                     for i in 0..6 {
                         assert_eq!(sel[i], p.sigma[i] == 0, "{what} axis {i}");
-                        if sel[i]
-                            && p.controller == taskframe::model::artifact::ControllerKind::Hybrid
-                        {
-                            assert!(close(stiff[i], m[i] * lambda * lambda), "{what} {i}");
-                            assert!(close(zeta[i], p.gains.params.force_damping), "{what} {i}");
-                        }
+                        assert_eq!(stiff[i], 0.0, "{what} {i}");
+                        let _ = zeta[i];
                     }
                 }
             }
@@ -622,17 +646,13 @@ fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
                     assert!(close(speed[i], v), "{what}");
                 }
             }
-            // the reference offset makes the spring press with the wrench
-            if let Some(off) = sp.get("reference_offset").filter(|o| !o.is_null()) {
-                let off = floats(off);
-                for i in 0..6 {
-                    if sel[i] && stiff[i] > 0.0 {
-                        assert!(
-                            close(off[i] * stiff[i], robot_wrench(p)[i]),
-                            "{what} offset {i}"
-                        );
-                    }
-                }
+            // the wrench reference is the wrench the robot applies
+            if let Some(r) = sp.get("wrench_reference").filter(|o| !o.is_null()) {
+                assert_close6(
+                    &format!("{what} wrench_reference"),
+                    &floats(r),
+                    &robot_wrench(p),
+                );
             }
             checked += 1;
         }

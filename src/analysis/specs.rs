@@ -362,7 +362,12 @@ pub(super) fn control(ctx: &mut Ctx, d: &ast::Decl) -> Option<Control> {
         d.kind_span,
         &mut ctx.ev(),
     );
-    c.params.scalar("rate").map(|rate_hz| Control { rate_hz })
+    c.params.scalar("rate").map(|rate_hz| Control {
+        rate_hz,
+        servo_hz: c.params.scalar("servo"),
+        delay: c.params.scalar("delay"),
+        virtual_mass: c.params.scalar("virtual_mass"),
+    })
 }
 
 pub(super) fn sensor(ctx: &mut Ctx, d: &ast::Decl) -> Sensor {

@@ -7,6 +7,7 @@ use super::{fail, write};
 use crate::diagnostic;
 use crate::driver::{self, Override, PrepareError};
 use crate::export::{Coupling, Options, Target};
+use crate::model::text::escape_controls as escape;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -18,6 +19,7 @@ pub(super) struct ExportArgs {
     pub(super) task: Option<String>,
     pub(super) set: Vec<Override>,
     pub(super) coupling: Coupling,
+    pub(super) verify: bool,
     pub(super) color: bool,
 }
 
@@ -63,6 +65,56 @@ pub(super) fn export(a: ExportArgs) -> ExitCode {
             if n == 1 { "" } else { "s" }
         );
         return ExitCode::from(1);
+    }
+    if a.verify {
+        let opts = crate::sim::Options {
+            deadline: crate::sim::deadline_after(
+                std::time::Instant::now(),
+                crate::sim::DEFAULT_WALL_LIMIT,
+            ),
+            ..crate::sim::Options::default()
+        };
+        match driver::verify_export(&ex, a.target, &opts) {
+            Ok(cases) => {
+                for (case, v) in &cases {
+                    let _ = writeln!(
+                        stderr,
+                        "verify ({}): {} under {}'s own law",
+                        case.label,
+                        v.outcome.word(),
+                        a.target.name()
+                    );
+                    if v.outcome != crate::model::outcome::Outcome::Pass {
+                        for c in v.expectations.iter().filter(|c| !c.passed) {
+                            let _ = writeln!(stderr, "  failed: {}", escape(&c.text));
+                        }
+                        if let crate::model::outcome::Ending::Failed { reason, .. } = &v.ending {
+                            let _ = writeln!(stderr, "  ended: {}", escape(reason));
+                        }
+                        let _ = writeln!(
+                            stderr,
+                            "  replay: {}",
+                            escape(&crate::export::verify::replay_command(
+                                &a.file.to_string_lossy(),
+                                a.target,
+                                case
+                            ))
+                        );
+                        let _ = writeln!(
+                            stderr,
+                            "error: not exporting `{}` to {}: its loop fails the task's expect block under the target's law",
+                            escape(&a.file.display().to_string()),
+                            a.target.name()
+                        );
+                        return ExitCode::from(1);
+                    }
+                }
+            }
+            Err(e) => {
+                let _ = writeln!(stderr, "error: --verify: {}", escape(&e.to_string()));
+                return ExitCode::from(2);
+            }
+        }
     }
     match &a.output {
         None => {

@@ -171,6 +171,11 @@ enum Cmd {
         /// it, or export it with the coupled speed fed forward (a warning).
         #[arg(long, value_enum, default_value = "refuse")]
         coupling: CouplingArg,
+        /// Before writing, simulate the target's own law with the exported
+        /// parameters (`run --as`) at the nominal stiffness and both ends of
+        /// the declared range; write nothing unless the `expect` block passes.
+        #[arg(long)]
+        verify: bool,
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
     },
@@ -248,8 +253,10 @@ pub fn main() -> ExitCode {
             task,
             set,
             coupling,
+            verify,
             color,
         } => export::export(export::ExportArgs {
+            verify,
             file,
             target: target.target(),
             output,

@@ -50,6 +50,11 @@ pub(super) struct RunArgs {
     /// Refuse a run that would take more plant steps than this.
     #[arg(long, value_name = "N", default_value_t = sim::DEFAULT_MAX_STEPS, value_parser = super::steps)]
     max_steps: u64,
+    /// Simulate what `export --target TARGET` hands the robot: the target's
+    /// own law, with the parameters read back from the exported files, on a
+    /// position-servoed robot (docs/targets.md).
+    #[arg(long = "as", value_enum, value_name = "TARGET")]
+    as_target: Option<super::ExportTarget>,
     #[arg(long, value_enum, default_value = "human")]
     format: Format,
     #[arg(long, value_enum, default_value = "auto")]
@@ -122,7 +127,14 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
                 "--replay takes the case's seed, task, overrides and --max-time from the report: drop --seed, --task, --set and --max-time".into(),
             ))
         }
+        Some(_) if a.as_target.is_some() => fail(&Usage(
+            "--replay re-runs a batch case with taskframe's own law: drop --as".into(),
+        )),
         Some(report) => replay(&report, &a.file.to_string_lossy(), &out, color),
+        None if a.as_target.is_some() => {
+            let target = a.as_target.map(|t| t.target()).unwrap_or(crate::export::Target::Urscript);
+            run_as(&a.file, target, a.task.as_deref(), &a.set, a.seed.unwrap_or(0), &out, color)
+        }
         None => match artifact(&a.file, a.task.as_deref(), &a.set, color) {
             Ok(artifact) => {
                 // the robot description is an input too
@@ -130,7 +142,7 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
                 if let Err(e) = crate::files::refuse_inputs(&out.files(), &named) {
                     return fail(&e);
                 }
-                simulate(&a.file, &artifact, a.seed.unwrap_or(0), &out)
+                simulate(&a.file, &artifact, None, a.seed.unwrap_or(0), &out)
             }
             Err(code) => code,
         },
@@ -184,8 +196,79 @@ fn artifact(
     }
 }
 
-/// Simulate, stream the outputs, print the verdict.
-fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> ExitCode {
+/// `run FILE --as TARGET`: export the task (its diagnostics rendered; a
+/// refused export exits 1), read the files back and simulate the target's law.
+fn run_as(
+    path: &Path,
+    target: crate::export::Target,
+    task: Option<&str>,
+    set: &[Override],
+    seed: u64,
+    out: &Outputs,
+    color: bool,
+) -> ExitCode {
+    let file = match driver::read(path) {
+        Ok(f) => f,
+        Err(e) => return fail(&e),
+    };
+    if driver::is_artifact(path, file.text.as_bytes()) {
+        return fail(&Usage(format!(
+            "{}: --as exports the task first, so it needs the .task file, not a compiled artifact",
+            path.display()
+        )));
+    }
+    let ex = match driver::export(&file, task, set, target, &crate::export::Options::default()) {
+        Ok(ex) => ex,
+        Err(PrepareError::Override(e)) => return fail(&Usage(format!("--set: {e}"))),
+        Err(e) => return fail(&e),
+    };
+    if let Err(e) = crate::files::refuse_inputs(&out.files(), &ex.inputs) {
+        return fail(&e);
+    }
+    {
+        let mut stderr = std::io::stderr().lock();
+        for d in &ex.diagnostics {
+            let _ = writeln!(stderr, "{}\n", diagnostic::render(&ex.file, d, color));
+        }
+    }
+    if ex.refused() {
+        eprintln!(
+            "error: `{}` does not export to {}, so there is nothing to run as it",
+            escape_controls(&path.display().to_string()),
+            target.name()
+        );
+        return ExitCode::from(1);
+    }
+    match driver::target_program(&ex, target) {
+        Ok((artifact, program)) => {
+            eprintln!(
+                "running as {}: {} Hz, servo {} Hz, delay {} ms",
+                target.name(),
+                crate::model::text::fmt_num(program.robot.rate_hz),
+                crate::model::text::fmt_num(program.robot.servo_hz),
+                crate::model::text::fmt_num(program.robot.delay * 1e3)
+            );
+            simulate(path, &artifact, Some(&program), seed, out)
+        }
+        Err(e) => {
+            eprintln!(
+                "error: {}",
+                escape_controls(&format!("{}: {e}", path.display()))
+            );
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Simulate (taskframe's own law, or a target's program), stream the
+/// outputs, print the verdict.
+fn simulate(
+    path: &Path,
+    artifact: &CompiledTask,
+    program: Option<&crate::model::target::TargetProgram>,
+    seed: u64,
+    out: &Outputs,
+) -> ExitCode {
     let mcap = out.trace.as_ref().is_some_and(|p| {
         p.extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
@@ -230,7 +313,7 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
             max_time: out.max_time,
             ..sim::Options::default()
         };
-        let run = driver::simulate(artifact, &opts, &mut |s| {
+        let mut sink = |s: &sim::Sample| {
             if sink_error.is_none() {
                 if let Some(w) = csv_out.as_mut()
                     && let Err(e) = csv.row(*w, s)
@@ -246,7 +329,11 @@ fn simulate(path: &Path, artifact: &CompiledTask, seed: u64, out: &Outputs) -> E
             if let Some(k) = kept.as_mut() {
                 k.push(s);
             }
-        });
+        };
+        let run = match program {
+            Some(p) => driver::simulate_target(artifact, p, &opts, &mut sink),
+            None => driver::simulate(artifact, &opts, &mut sink),
+        };
         let run = match run {
             Ok(r) => r,
             Err(e) => {
@@ -341,7 +428,7 @@ fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
         escape_controls(&rec.run_command)
     );
     match artifact(&file, Some(&rec.task), &case.overrides, color) {
-        Ok(artifact) => simulate(&file, &artifact, rec.seed, out),
+        Ok(artifact) => simulate(&file, &artifact, None, rec.seed, out),
         Err(code) => code,
     }
 }

@@ -17,12 +17,15 @@
 //! (TF1001–TF1004), never approximated silently; what it does differently
 //! is a warning naming the difference.
 
+pub mod derive;
 pub mod fzi;
 pub mod plan;
 pub mod rapid;
+pub mod readback;
 pub mod ros2;
 pub mod sequence;
 pub mod urscript;
+pub mod verify;
 
 use crate::diagnostic::Diagnostic;
 use crate::model::artifact::{CheckedTask, CompiledTask};
@@ -122,6 +125,13 @@ pub fn export(
     };
     if let Some(x) = plan::unwritable() {
         diagnostics.push(unwritable(x));
+    }
+    // the exported loop under the target's own law, from the files written
+    if !diagnostics.iter().any(Diagnostic::is_error)
+        && let Ok(program) = readback::read(target, &files, artifact)
+    {
+        let spans: Vec<_> = plan.phases.iter().map(|p| p.span).collect();
+        diagnostics.extend(verify::loop_findings(artifact, &program, target, &spans));
     }
     crate::diagnostic::sort(&mut diagnostics);
     let files = if diagnostics.iter().any(Diagnostic::is_error) {

@@ -186,6 +186,8 @@ pub struct Plan {
     pub start_rotation: M3,
     /// The control rate the task was simulated at \[Hz\].
     pub rate_hz: f64,
+    /// The contact the force loops meet, over the declared uncertainty.
+    pub contact: Contact,
 }
 
 /// Columns-as-arrays (`rotation[j]` is axis j, the model's layout) → row-major.
@@ -274,9 +276,46 @@ pub fn plan(
             start,
             start_rotation,
             rate_hz: art.control.rate_hz,
+            contact: Contact::of(art),
         },
         diags,
     )
+}
+
+/// The contact stiffness the exported force loops meet: the largest
+/// estimate k̂_E among the environments and the true range their `within`
+/// bounds allow, lowest to highest \[N/m\] (no environment: a nominal
+/// 1e4 N/m, exactly known).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub k_hat: f64,
+    pub k_lo: f64,
+    pub k_hi: f64,
+}
+
+impl Contact {
+    pub fn of(art: &CompiledTask) -> Contact {
+        let ks: Vec<_> = art
+            .environments
+            .iter()
+            .map(|e| e.contact.stiffness.value)
+            .filter(|k| k.estimate > 0.0 && k.estimate.is_finite())
+            .collect();
+        if ks.is_empty() {
+            return Contact {
+                k_hat: 1e4,
+                k_lo: 1e4,
+                k_hi: 1e4,
+            };
+        }
+        let k_hat = ks.iter().map(|k| k.estimate).fold(0.0, f64::max);
+        let k_lo = ks
+            .iter()
+            .map(|k| k.true_range()[0])
+            .fold(f64::INFINITY, f64::min);
+        let k_hi = ks.iter().map(|k| k.true_range()[1]).fold(0.0, f64::max);
+        Contact { k_hat, k_lo, k_hi }
+    }
 }
 
 fn frame_plan(task: &CheckedTask, art: &CompiledTask, p: &CompiledPhase) -> FramePlan {

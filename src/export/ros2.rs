@@ -4,19 +4,21 @@
 //! (`admittance.selected_axes`, `mass`, `damping_ratio`, `stiffness`, the
 //! control, world and sensor frames) and one sequence file.
 //!
-//! The controller renders M ẍ + D ẋ + S x = F_ext about a reference
-//! trajectory, with D = 2ζ√(M S) per axis of the control frame, and has no
-//! force reference. So a commanded force P on a compliant axis is the
-//! sequencer's: it offsets the reference by P/S beyond the contact, where the
-//! spring S presses with P (the sequence's `reference_offset`). Mapping:
+//! The controller renders M ẍ + D ẋ + S x = F about a reference trajectory,
+//! D = 2ζ√(M S) per axis of the control frame, F the measured wrench plus
+//! the `~/wrench_reference` it subscribes to (ros2_controllers #1249, 2024:
+//! `admittance_controller.cpp` adds it to the F/T values before the rule).
+//! So a commanded force is that reference (what the robot applies) on an
+//! axis with no spring, where the rule integrates the force error and the
+//! force settles at the setpoint whatever the contact's stiffness. Mapping:
 //!
-//! - hybrid (and admittance, sliding) compliant axis: selected, M = m̂,
-//!   S = m̂λ² (λ = 2π·force_bandwidth), ζ = the force loop's ζ_F: the
-//!   admittance's own bandwidth is the force loop's;
+//! - hybrid (and admittance, sliding) compliant axis: selected, S = 0,
+//!   M = k̂/λ² on translations (m̂'s inertia on rotations), and the damping
+//!   from `joint_damping` ([`super::derive::admittance`]; D = 0 with S = 0);
 //! - motion axis: not selected (the reference is followed);
 //! - impedance (7-5): every axis selected, S = K_P, ζ = K_D / (2√(m̂ K_P)).
 
-use super::plan::{self, Axes, Law, Plan, list, num};
+use super::plan::{self, Axes, Law, Plan, num};
 use super::{Output, ident, sequence};
 use crate::diagnostic::Diagnostic;
 use crate::model::artifact::{CompiledTask, ControllerKind, PlantSpec};
@@ -73,7 +75,11 @@ pub(super) struct Admittance {
     pub(super) mass: [f64; 6],
     pub(super) damping_ratio: [f64; 6],
     pub(super) stiffness: [f64; 6],
+    pub(super) joint_damping: f64,
 }
+
+/// The controller's default `admittance.joint_damping` \[1/s\].
+pub const JOINT_DAMPING: f64 = 5.0;
 
 /// The robot's base and tip links: a URDF arm's, else ROS-Industrial's
 /// conventional `base_link` and `tool0`.
@@ -98,7 +104,7 @@ pub fn filter_coefficient(filter_hz: Option<f64>, rate_hz: f64) -> f64 {
 }
 
 /// A phase's admittance parameters (see the module doc).
-pub(super) fn admittance(ph: &plan::PhasePlan) -> Admittance {
+pub(super) fn admittance(ph: &plan::PhasePlan, contact: &plan::Contact) -> Admittance {
     let m = ph.mass;
     match &ph.law {
         Law::Impedance {
@@ -115,6 +121,7 @@ pub(super) fn admittance(ph: &plan::PhasePlan) -> Admittance {
                     1.0
                 }
             }),
+            joint_damping: JOINT_DAMPING,
         },
         law => {
             let (lambda, zeta) = match law {
@@ -123,17 +130,22 @@ pub(super) fn admittance(ph: &plan::PhasePlan) -> Admittance {
                 Law::Admittance { omega, .. } => (*omega, 1.0),
                 Law::Impedance { .. } => unreachable!("matched above"),
             };
+            // a force axis: no spring, the force reference on ~/wrench_reference,
+            // damped by joint_damping alone (super::derive::admittance)
+            let (mass, c) = super::derive::admittance(lambda, zeta, contact);
+            let any = ph.compliant.contains(&true);
             Admittance {
                 selected_axes: ph.compliant,
-                mass: m,
-                stiffness: std::array::from_fn(|i| {
-                    if ph.compliant[i] {
-                        m[i] * lambda * lambda
+                mass: std::array::from_fn(|i| {
+                    if ph.compliant[i] && i < 3 {
+                        plan::clean(mass)
                     } else {
-                        0.0
+                        m[i]
                     }
                 }),
-                damping_ratio: std::array::from_fn(|i| if ph.compliant[i] { zeta } else { 1.0 }),
+                stiffness: [0.0; 6],
+                damping_ratio: [1.0; 6],
+                joint_damping: if any { plan::clean(c) } else { JOINT_DAMPING },
             }
         }
     }
@@ -200,7 +212,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
     let mut offsets = Vec::new();
     let alpha = filter_coefficient(art.sensor.as_ref().and_then(|s| s.filter_hz), plan.rate_hz);
     for ph in &plan.phases {
-        let a = admittance(ph);
+        let a = admittance(ph, &plan.contact);
         let bad = |v: &[f64; 6], b: [f64; 2]| v.iter().position(|x| !(b[0]..=b[1]).contains(x));
         for (what, v, b) in [
             ("mass", &a.mass, MASS_BOUNDS),
@@ -239,37 +251,21 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
             );
         }
         let hybrid_force = !matches!(ph.law, Law::Impedance { .. }) && ph.compliant.contains(&true);
-        let offset: [f64; 6] = std::array::from_fn(|i| {
-            if ph.compliant[i] && a.stiffness[i] > 0.0 {
-                plan::clean(ph.wrench[i] / a.stiffness[i])
-            } else {
-                0.0
-            }
-        });
-        if hybrid_force && ph.wrench.iter().any(|w| *w != 0.0) {
+        if hybrid_force && matches!(ph.law, Law::Admittance { .. }) {
             diags.push(
                 Diagnostic::new(
                     rules::EXPORT_LAW,
                     ph.span,
                     format!(
-                        "phase `{}`: {} is exported as a spring on the compliant axes",
-                        ph.name,
-                        if matches!(ph.law, Law::Admittance { .. }) {
-                            "the admittance law (the reference moving at K_a times the force error)"
-                        } else {
-                            "the force loop (7-19)"
-                        }
+                        "phase `{}`: the admittance law (the reference moving at K_a times the force error) is exported as the controller's mass and damping",
+                        ph.name
                     ),
                 )
-                .primary("the admittance_controller has no force reference")
-                .help(format!(
-                    "the commanded wrench {} is reached by the sequencer offsetting the reference by wrench/stiffness = {} beyond the contact; the force then settles where the spring and the contact agree, not by integrating the force error as the simulated loop does",
-                    list(&ph.wrench),
-                    list(&offset)
-                )),
+                .primary("the admittance_controller integrates the force error through a mass")
+                .help("the force settles at the reference as the simulated law does, through a second-order rather than a first-order response: `taskframe run TASK --as ros2-admittance` shows it"),
             );
         }
-        offsets.push(hybrid_force.then_some(offset));
+        offsets.push(hybrid_force.then_some(ph.wrench));
         let params = Params {
             joints: joints.clone(),
             kinematics: joints.as_ref().map(|_| Kinematics {

@@ -75,9 +75,12 @@ pub struct PhaseOut {
     pub twist_ramps: Option<Vec<RampOut>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<Path>,
-    /// What the target needs besides (the admittance's reference offset, …).
+    /// ros2-admittance: the wrench to publish on the controller's
+    /// `~/wrench_reference` while the phase runs (what the robot applies,
+    /// rotated into the F/T sensor's frame; the controller adds it to the
+    /// measured wrench, so the force settles at −wrench_reference).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub reference_offset: Option<[f64; 6]>,
+    pub wrench_reference: Option<[f64; 6]>,
     pub limits: LimitsOut,
     pub exits: Vec<ExitOut>,
 }
@@ -191,7 +194,7 @@ pub fn sequence(
             twist: ph.twist,
             twist_ramps: ramps(&ph.twist_ramps),
             path: ph.path.clone(),
-            reference_offset: offset(k),
+            wrench_reference: offset(k),
             limits: LimitsOut {
                 speed: ph.speed_limit,
                 deviation: ph.deviation,

@@ -288,11 +288,15 @@ fn header(w: &mut String, plan: &Plan) {
     );
     let _ = writeln!(
         w,
-        "# - force_mode_set_damping/gain_scaling are UR's defaults: UR does not publish the force loop"
+        "# - force_mode_set_damping/gain_scaling are derived from each phase's force_bandwidth and damping"
     );
     let _ = writeln!(
         w,
-        "#   they scale, so the phases' force_bandwidth does not map; the limits carry the task's speeds"
+        "#   over the task's stiffness range, with force mode modelled as a virtual mass (docs/targets.md);"
+    );
+    let _ = writeln!(
+        w,
+        "#   UR's defaults in free space. Check them with `taskframe run TASK --as urscript`"
     );
 }
 
@@ -596,6 +600,41 @@ fn frame_expr(ph: &PhasePlan) -> (String, bool) {
     }
 }
 
+/// The force loop a phase asks of its compliant axes: λ [rad/s] and ζ
+/// (none for a free-space phase, or one without a force loop).
+pub(super) fn force_loop(ph: &PhasePlan) -> Option<(f64, f64)> {
+    if !ph.compliant.contains(&true) {
+        return None;
+    }
+    match ph.law {
+        Law::Hybrid { lambda, zeta, .. } => Some((lambda, zeta)),
+        Law::Admittance { omega, .. } => Some((omega, 1.0)),
+        Law::Impedance { .. } => None,
+    }
+}
+
+/// The virtual mass UR's force mode is modelled with \[kg\].
+pub(super) fn virtual_mass(art: &CompiledTask) -> f64 {
+    art.control
+        .virtual_mass
+        .unwrap_or(crate::model::spec::DEFAULT_VIRTUAL_MASS)
+}
+
+/// `force_mode_set_damping` and `force_mode_set_gain_scaling` of a phase:
+/// derived from its force loop ([`super::derive::force_mode`]) at UR's
+/// 500 Hz, UR's defaults in free space.
+pub(super) fn force_mode_gains(plan: &Plan, art: &CompiledTask, ph: &PhasePlan) -> (f64, f64) {
+    match force_loop(ph) {
+        Some((lambda, zeta)) => {
+            super::derive::force_mode(lambda, zeta, virtual_mass(art), UR_RATE_HZ, &plan.contact)
+        }
+        None => (DAMPING, GAIN_SCALING),
+    }
+}
+
+/// The e-Series controller's cycle rate \[Hz\] (`get_steptime()` = 2 ms).
+pub const UR_RATE_HZ: f64 = 500.0;
+
 fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &PhasePlan) {
     let n_phases = plan.phases.len();
     let _ = writeln!(w, "  # ---- phase `{}` ({} of {n_phases})", ph.name, k + 1);
@@ -672,8 +711,30 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
             num(gain)
         );
     }
-    let _ = writeln!(w, "    force_mode_set_damping({})", num(DAMPING));
-    let _ = writeln!(w, "    force_mode_set_gain_scaling({})", num(GAIN_SCALING));
+    let (damping, gain) = force_mode_gains(plan, art, ph);
+    if (damping, gain) != (DAMPING, GAIN_SCALING) {
+        let _ = writeln!(
+            w,
+            "    # derived (docs/targets.md): force bandwidth {} Hz at k = {} N/m, damping ratio {} at k = {} N/m, virtual mass {} kg",
+            num(plan::clean(
+                force_loop(ph).map_or(0.0, |(l, _)| l) / (2.0 * std::f64::consts::PI)
+            )),
+            num(plan.contact.k_hat),
+            num(force_loop(ph).map_or(0.0, |(_, z)| z)),
+            num(plan.contact.k_hi),
+            num(virtual_mass(art))
+        );
+    }
+    let _ = writeln!(
+        w,
+        "    force_mode_set_damping({})",
+        num(plan::clean(damping))
+    );
+    let _ = writeln!(
+        w,
+        "    force_mode_set_gain_scaling({})",
+        num(plan::clean(gain))
+    );
     let wrench_expr = if ph.ramps.iter().any(Option::is_some) {
         let parts: Vec<String> = (0..6)
             .map(|i| match ph.ramps[i] {

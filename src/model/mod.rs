@@ -20,6 +20,7 @@ pub mod finite;
 pub mod formula;
 pub mod outcome;
 pub mod spec;
+pub mod target;
 pub mod task;
 pub mod text;
 pub mod units;

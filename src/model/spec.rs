@@ -289,7 +289,30 @@ pub mod inf_as_null {
 pub struct Control {
     /// Control rate \[Hz\] (typical 500 Hz–4 kHz).
     pub rate_hz: f64,
+    /// The robot an export target drives (`run --as`, [`super::target::Robot`]):
+    /// its position servo's bandwidth at the tool \[Hz\] (default
+    /// [`DEFAULT_SERVO_HZ`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo_hz: Option<f64>,
+    /// The transport delay from the sensor to the target's command \[s\]
+    /// (default: one cycle of the target).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<f64>,
+    /// UR force mode's virtual mass \[kg\] (default [`DEFAULT_VIRTUAL_MASS`]):
+    /// UR does not publish its force-mode loop; taskframe models it as a
+    /// virtual mass with per-cycle velocity damping (docs/targets.md), and
+    /// this is the one constant of that family the manual does not give.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub virtual_mass: Option<f64>,
 }
+
+/// The default position-servo bandwidth at the tool of a robot an export
+/// target drives \[Hz\]: a stiff industrial joint servo seen at the tool.
+pub const DEFAULT_SERVO_HZ: f64 = 30.0;
+
+/// The default virtual mass of UR's force mode \[kg\] (an assumption:
+/// declare `control { virtual_mass … }` once it is identified from a trace).
+pub const DEFAULT_VIRTUAL_MASS: f64 = 2.0;
 
 /// The wrist force/torque sensor, at the flange: it measures the wrench the
 /// tool exerts on the flange (through the compliant wrist when one is

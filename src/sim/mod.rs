@@ -37,6 +37,7 @@ mod rotation;
 mod runtime;
 mod sensor;
 mod signals;
+pub mod target;
 mod trace;
 pub mod verdict;
 
@@ -149,6 +150,40 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     let mut trace = run_with(task, opts, &mut |s: &Sample| samples.push(s.clone()))?;
     trace.samples = samples;
     Ok(trace)
+}
+
+/// The artifact a target's program runs on: ticking at the target's servo
+/// rate ([`SERVO_TICKS`](crate::model::target::SERVO_TICKS) per cycle of the
+/// target) and, under ros2's admittance controller, without the task's
+/// sensor filter (the exported `filter_coefficient` is that filter).
+pub fn target_artifact(
+    task: &CompiledTask,
+    program: &crate::model::target::TargetProgram,
+) -> CompiledTask {
+    let mut t = task.clone();
+    t.control.rate_hz = program.robot.rate_hz * crate::model::target::SERVO_TICKS as f64;
+    if program.law == crate::model::target::LawKind::Admittance
+        && let Some(s) = &mut t.sensor
+    {
+        s.filter_hz = None;
+    }
+    t
+}
+
+/// Simulate an export target's program on `task` (made by
+/// [`target_artifact`]), handing each sample to `sink`.
+pub fn run_target_with(
+    task: &CompiledTask,
+    program: &crate::model::target::TargetProgram,
+    opts: &Options,
+    sink: &mut dyn FnMut(&Sample),
+) -> Result<Trace, SimError> {
+    let mut rt = Runtime::with_target(task, Some(program), opts)?;
+    loop {
+        if let Step::Ended(ending) = rt.step(sink)? {
+            return Ok(rt.into_trace(ending));
+        }
+    }
 }
 
 /// Simulate a compiled task, handing each sample to `sink` as it is made and

@@ -24,6 +24,7 @@ use super::mechanism::{Eval, Mechanism};
 use super::plant::{self, Actuation, Plant};
 use super::sensor::Sensor;
 use super::signals::Signals;
+use super::target::TargetLaw;
 use super::trace::{CONTACT_POINTS, JOINT_SIGNALS, Sample, Trace};
 use super::{DEFAULT_MAX_STEPS, MIN_SUBSTEPS, Options, RUNAWAY_DEPTH, STEP_RATE, SimError, Work};
 use crate::model::artifact::{
@@ -31,6 +32,7 @@ use crate::model::artifact::{
 };
 use crate::model::outcome::Ending;
 use crate::model::spec::Wrist;
+use crate::model::target::TargetProgram;
 use crate::model::task::{Condition, Environment, Signal, Timeout, World};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
@@ -60,6 +62,9 @@ pub struct Runtime<'a> {
     /// Each phase's frame, resolved once.
     frames: Vec<MovingFrame>,
     controller: Controller,
+    /// The export target's program and its law in the current phase, when
+    /// the run simulates a target (`run --as`): it replaces `controller`.
+    target: Option<(&'a TargetProgram, TargetLaw)>,
     model: Model,
     /// The wrist's translational compliance in the flange's axes (diagonal,
     /// constant), when the tool has a wrist.
@@ -372,7 +377,21 @@ fn work_of(mech: &Mechanism, rate_hz: f64, max_time: f64, refine: usize) -> Work
 impl<'a> Runtime<'a> {
     /// Validate the artifact and build every part of the run.
     pub fn new(task: &'a CompiledTask, opts: &Options) -> Result<Runtime<'a>, SimError> {
+        Runtime::with_target(task, None, opts)
+    }
+
+    /// [`Runtime::new`], the phases run by an export target's program
+    /// instead of taskframe's own laws ([`super::target`]): `task` is then
+    /// the artifact at the target's servo rate ([`super::target_artifact`]).
+    pub fn with_target(
+        task: &'a CompiledTask,
+        program: Option<&'a TargetProgram>,
+        opts: &Options,
+    ) -> Result<Runtime<'a>, SimError> {
         validate(task)?;
+        if let Some(p) = program {
+            super::target::check(task, p)?;
+        }
         let Built {
             q0,
             start,
@@ -429,6 +448,7 @@ impl<'a> Runtime<'a> {
             machine: PhaseMachine::new(task),
             frames,
             controller,
+            target: program.map(|p| (p, TargetLaw::new(&p.phases[0], &p.robot))),
             model: model(task),
             wrist_compliance: task.tools[0].wrist.as_ref().map(wrist_compliance),
             q0,
@@ -526,6 +546,9 @@ impl<'a> Runtime<'a> {
                     v.exit = columns(&rc);
                 }
                 self.controller = Controller::new(&self.task.phases[i.0])?;
+                if let Some((program, law)) = &mut self.target {
+                    law.enter(&program.phases[i.0]);
+                }
                 self.sample.distance = 0.0;
                 return Ok(Step::Running);
             }
@@ -558,8 +581,19 @@ impl<'a> Runtime<'a> {
             self.model.wrist_compliance = Some(r * c * r.transpose());
         }
         let cmd = &mut self.cmd;
-        self.controller
-            .command_into(phase_time, self.period, &twist, &w_frame, &self.model, cmd);
+        match &mut self.target {
+            Some((_, law)) => {
+                law.command_into(self.period, &twist, &w_frame, &rc, &self.model, cmd)
+            }
+            None => self.controller.command_into(
+                phase_time,
+                self.period,
+                &twist,
+                &w_frame,
+                &self.model,
+                cmd,
+            ),
+        }
         if let Some(reason) = deviation_exceeded(p, &cmd.error) {
             return Ok(Step::Ended(Ending::Failed {
                 reason: format!("protective stop at t = {t:.4} s: {reason}"),

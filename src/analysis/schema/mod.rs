@@ -294,16 +294,42 @@ pub(super) static LIMITS_URDF: &[Spec] = &[
         "largest end-effector force [N]",
     ),
 ];
-pub(super) static CONTROL: &[Spec] = &[p(
-    "rate",
-    Scalar(Dim::FREQUENCY),
-    // robot controllers run at 125 Hz–40 kHz; TF0503/TF0509 step the sampled
-    // loop for 3 s of ticks, so a rate of 1e33 Hz never finished linting
-    PositiveUpTo(1e6, "1 MHz"),
-    true,
-    false,
-    "control rate [Hz], typical 500 Hz–4 kHz",
-)];
+pub(super) static CONTROL: &[Spec] = &[
+    p(
+        "rate",
+        Scalar(Dim::FREQUENCY),
+        // robot controllers run at 125 Hz–40 kHz; TF0503/TF0509 step the sampled
+        // loop for 3 s of ticks, so a rate of 1e33 Hz never finished linting
+        PositiveUpTo(1e6, "1 MHz"),
+        true,
+        false,
+        "control rate [Hz], typical 500 Hz–4 kHz",
+    ),
+    p(
+        "servo",
+        Scalar(Dim::FREQUENCY),
+        PositiveUpTo(1e4, "10 kHz"),
+        false,
+        false,
+        "the robot's position-servo bandwidth at the tool an export target drives (`run --as`) [Hz] (default 30 Hz)",
+    ),
+    p(
+        "delay",
+        Scalar(Dim::TIME),
+        PositiveUpTo(1.0, "1 s"),
+        false,
+        false,
+        "the transport delay from the F/T sensor to an export target's command [s] (default one cycle of the target)",
+    ),
+    p(
+        "virtual_mass",
+        Scalar(Dim::MASS),
+        PositiveUpTo(1e4, "10 t"),
+        false,
+        false,
+        "UR force mode's virtual mass [kg], which UR does not publish (default 2 kg)",
+    ),
+];
 pub(super) static SENSOR: &[Spec] = &[
     p(
         "noise",

@@ -1,0 +1,428 @@
+//! Reading an export back: the files a target was given, parsed in the
+//! target's own syntax into the program its law runs
+//! ([`crate::model::target::TargetProgram`]) — so `run --as TARGET`
+//! simulates what the files say, and a wrong sign, axis or frame in an
+//! exporter is what the simulated robot does.
+//!
+//! - `urscript`: per phase (`# ---- phase` blocks) the literal `tf_frame`
+//!   rotation, `tf_twist`, `force_mode_set_damping`,
+//!   `force_mode_set_gain_scaling` and `force_mode(frame, selection, wrench,
+//!   type, limits)` (a ramped wrench is read at its end value);
+//! - `ros2-admittance`, `cartesian-controllers`: the sequence
+//!   (`taskframe/sequence/1`: frames, per phase the control frame,
+//!   compliant axes, wrench, twist, wrench reference) and each phase's
+//!   parameter file.
+//!
+//! ABB's `rapid` is not read back: its damping is a system parameter of
+//! the controller (not in the module), so there is no exported number to
+//! simulate (docs/targets.md).
+
+use super::{Output, Target};
+use crate::model::artifact::CompiledTask;
+use crate::model::spec::{DEFAULT_SERVO_HZ, DEFAULT_VIRTUAL_MASS};
+use crate::model::target::{LawKind, LawParams, Robot, TargetPhase, TargetProgram};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+/// Why an export did not read back: the file and what was wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReadbackError(pub String);
+
+impl std::fmt::Display for ReadbackError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot read the export back: {}", self.0)
+    }
+}
+
+impl std::error::Error for ReadbackError {}
+
+fn err<T>(s: impl Into<String>) -> Result<T, ReadbackError> {
+    Err(ReadbackError(s.into()))
+}
+
+/// The robot a target drives, from the task's `control` block.
+pub fn robot(target: Target, art: &CompiledTask) -> Robot {
+    let rate_hz = match target {
+        Target::Urscript => super::urscript::UR_RATE_HZ,
+        Target::Rapid => RAPID_RATE_HZ,
+        Target::Ros2Admittance | Target::CartesianControllers => art.control.rate_hz,
+    };
+    Robot {
+        rate_hz,
+        servo_hz: art.control.servo_hz.unwrap_or(DEFAULT_SERVO_HZ),
+        delay: art.control.delay.unwrap_or(1.0 / rate_hz),
+        virtual_mass: art.control.virtual_mass.unwrap_or(DEFAULT_VIRTUAL_MASS),
+    }
+}
+
+/// ABB's force-control cycle \[Hz\] (a 4 ms position loop).
+pub const RAPID_RATE_HZ: f64 = 250.0;
+
+/// The program the files of an export of `art` to `target` give.
+pub fn read(
+    target: Target,
+    files: &[Output],
+    art: &CompiledTask,
+) -> Result<TargetProgram, ReadbackError> {
+    let robot = robot(target, art);
+    let (law, phases) = match target {
+        Target::Urscript => (LawKind::ForceMode, urscript(files)?),
+        Target::Ros2Admittance => (LawKind::Admittance, ros(files, Law::Admittance)?),
+        Target::CartesianControllers => (LawKind::Compliance, ros(files, Law::Compliance)?),
+        Target::Rapid => {
+            return err(
+                "`rapid`: ABB Force Control's damping is a system parameter of the controller, not in the exported module, so `--as rapid` has no law to run (docs/targets.md)",
+            );
+        }
+    };
+    if phases.len() != art.phases.len() {
+        return err(format!(
+            "the export has {} phases, the task {}",
+            phases.len(),
+            art.phases.len()
+        ));
+    }
+    Ok(TargetProgram { law, robot, phases })
+}
+
+// ---------------------------------------------------------------------------
+// URScript
+
+/// The top-level comma-separated arguments of `name(…)` on a line.
+fn call_args<'a>(line: &'a str, name: &str) -> Option<Vec<&'a str>> {
+    let start = line.find(&format!("{name}("))? + name.len() + 1;
+    let body = &line[start..];
+    let (mut depth, mut args, mut from) = (0i32, Vec::new(), 0);
+    for (i, c) in body.char_indices() {
+        match c {
+            '(' | '[' => depth += 1,
+            ']' => depth -= 1,
+            ')' if depth == 0 => {
+                args.push(body[from..i].trim());
+                return Some(args);
+            }
+            ')' => depth -= 1,
+            ',' if depth == 0 => {
+                args.push(body[from..i].trim());
+                from = i + 1;
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// A number, or the end value of a ramp `a + (b - a) * tf_ramp(…)`.
+fn number(s: &str) -> Option<f64> {
+    if let Ok(x) = s.trim().parse::<f64>() {
+        return Some(x);
+    }
+    let (_, rest) = s.split_once("+ (")?;
+    let (b, _) = rest.split_once(" - ")?;
+    b.trim().parse().ok()
+}
+
+/// A list `[a, b, …]` of six numbers.
+fn list6(s: &str) -> Option<[f64; 6]> {
+    let inner = s.trim().strip_prefix('[')?.strip_suffix(']')?;
+    let mut out = [0.0; 6];
+    let mut n = 0;
+    let mut depth = 0;
+    let mut from = 0;
+    let mut push = |part: &str, n: &mut usize| -> Option<()> {
+        *out.get_mut(*n)? = number(part)?;
+        *n += 1;
+        Some(())
+    };
+    for (i, c) in inner.char_indices() {
+        match c {
+            '(' | '[' => depth += 1,
+            ')' | ']' => depth -= 1,
+            ',' if depth == 0 => {
+                push(&inner[from..i], &mut n)?;
+                from = i + 1;
+            }
+            _ => {}
+        }
+    }
+    push(&inner[from..], &mut n)?;
+    (n == 6).then_some(out)
+}
+
+fn rotation_of_rotvec(r: [f64; 3]) -> [[f64; 3]; 3] {
+    let m = UnitQuaternion::from_scaled_axis(Vector3::new(r[0], r[1], r[2])).to_rotation_matrix();
+    columns(m.matrix())
+}
+
+fn columns(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|j| std::array::from_fn(|i| m[(i, j)]))
+}
+
+fn urscript(files: &[Output]) -> Result<Vec<TargetPhase>, ReadbackError> {
+    let Some(file) = files.iter().find(|f| f.name.ends_with(".script")) else {
+        return err("no `.script` file in the export");
+    };
+    let text = &file.text;
+    let mut phases = Vec::new();
+    for block in text.split("  # ---- phase `").skip(1) {
+        let name = block.split('`').next().unwrap_or("").to_string();
+        let at = |what: &str| format!("{}: phase `{name}`: {what}", file.name);
+        let line = |prefix: &str| block.lines().map(str::trim).find(|l| l.starts_with(prefix));
+        let rotation = match line("tf_frame = ") {
+            Some(l) => {
+                let rhs = l.trim_start_matches("tf_frame = ");
+                rhs.strip_prefix("p[tf_q[0], tf_q[1], tf_q[2], ")
+                    .and_then(|r| r.strip_suffix(']'))
+                    .and_then(|r| {
+                        let v: Vec<f64> =
+                            r.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+                        (v.len() == 3).then(|| rotation_of_rotvec([v[0], v[1], v[2]]))
+                    })
+            }
+            None => return err(at("no `tf_frame = …`")),
+        };
+        let twist = line("tf_twist = ")
+            .and_then(|l| list6(l.trim_start_matches("tf_twist = ")))
+            .ok_or_else(|| ReadbackError(at("no literal `tf_twist = [...]`")))?;
+        let scalar = |name: &str| -> Result<f64, ReadbackError> {
+            line(&format!("{name}("))
+                .and_then(|l| call_args(l, name))
+                .and_then(|a| a.first().and_then(|x| x.parse().ok()))
+                .ok_or_else(|| ReadbackError(at(&format!("no `{name}(x)`"))))
+        };
+        let damping = scalar("force_mode_set_damping")?;
+        let gain_scaling = scalar("force_mode_set_gain_scaling")?;
+        let args = line("force_mode(")
+            .and_then(|l| call_args(l, "force_mode"))
+            .ok_or_else(|| ReadbackError(at("no `force_mode(…)`")))?;
+        if args.len() != 5 {
+            return err(at("`force_mode` takes five arguments"));
+        }
+        let six = |i: usize, what: &str| {
+            list6(args[i]).ok_or_else(|| ReadbackError(at(&format!("`force_mode`'s {what}"))))
+        };
+        let selection = six(1, "selection vector")?;
+        let wrench = six(2, "wrench")?;
+        if args[3] != "2" {
+            return err(at(&format!(
+                "`force_mode` type {} (taskframe writes type 2)",
+                args[3]
+            )));
+        }
+        let limits = six(4, "limits")?;
+        phases.push(TargetPhase {
+            name,
+            rotation,
+            compliant: selection.map(|s| s != 0.0),
+            wrench,
+            twist,
+            params: LawParams::ForceMode {
+                damping,
+                gain_scaling,
+                limits,
+            },
+        });
+    }
+    Ok(phases)
+}
+
+// ---------------------------------------------------------------------------
+// The ROS targets
+
+#[derive(Clone, Copy, PartialEq)]
+enum Law {
+    Admittance,
+    Compliance,
+}
+
+#[derive(Deserialize)]
+struct Sequence {
+    schema: String,
+    frames: Vec<SeqFrame>,
+    phases: Vec<SeqPhase>,
+}
+
+#[derive(Deserialize)]
+struct SeqFrame {
+    id: String,
+    rotation: [f64; 4],
+}
+
+#[derive(Deserialize)]
+struct SeqPhase {
+    name: String,
+    parameters: String,
+    control_frame: String,
+    compliant: [bool; 6],
+    wrench: [f64; 6],
+    twist: [f64; 6],
+    #[serde(default)]
+    wrench_reference: Option<[f64; 6]>,
+}
+
+#[derive(Deserialize)]
+struct AdmittanceFile {
+    admittance_controller: RosParams<AdmittanceParams>,
+}
+
+#[derive(Deserialize)]
+struct RosParams<T> {
+    #[serde(rename = "ros__parameters")]
+    params: T,
+}
+
+#[derive(Deserialize)]
+struct AdmittanceParams {
+    ft_sensor: FtSensor,
+    admittance: AdmittanceBlock,
+}
+
+#[derive(Deserialize)]
+struct FtSensor {
+    filter_coefficient: f64,
+}
+
+#[derive(Deserialize)]
+struct AdmittanceBlock {
+    selected_axes: [bool; 6],
+    mass: [f64; 6],
+    damping_ratio: [f64; 6],
+    stiffness: [f64; 6],
+    #[serde(default = "default_joint_damping")]
+    joint_damping: f64,
+}
+
+fn default_joint_damping() -> f64 {
+    super::ros2::JOINT_DAMPING
+}
+
+#[derive(Deserialize)]
+struct ComplianceFile {
+    cartesian_compliance_controller: RosParams<ComplianceParams>,
+}
+
+#[derive(Deserialize)]
+struct ComplianceParams {
+    stiffness: Axes,
+    pd_gains: PdAxes,
+    solver: Solver,
+}
+
+#[derive(Deserialize)]
+struct Axes {
+    trans_x: f64,
+    trans_y: f64,
+    trans_z: f64,
+    rot_x: f64,
+    rot_y: f64,
+    rot_z: f64,
+}
+
+#[derive(Deserialize)]
+struct Pd {
+    p: f64,
+    #[serde(default)]
+    d: f64,
+}
+
+#[derive(Deserialize)]
+struct PdAxes {
+    trans_x: Pd,
+    trans_y: Pd,
+    trans_z: Pd,
+    rot_x: Pd,
+    rot_y: Pd,
+    rot_z: Pd,
+}
+
+#[derive(Deserialize)]
+struct Solver {
+    error_scale: f64,
+    iterations: u32,
+    forward_dynamics: ForwardDynamics,
+}
+
+#[derive(Deserialize)]
+struct ForwardDynamics {
+    link_mass: f64,
+}
+
+fn parse<T: serde::de::DeserializeOwned>(f: &Output) -> Result<T, ReadbackError> {
+    crate::yaml::from_str(&f.text).map_err(|e| {
+        let at = e
+            .pos
+            .map_or(String::new(), |p| format!(":{}:{}", p.line, p.column));
+        ReadbackError(format!("{}{at}: {}", f.name, e.message))
+    })
+}
+
+fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
+    let Some(seq_file) = files.iter().find(|f| f.name.ends_with("_sequence.yaml")) else {
+        return err("no `_sequence.yaml` in the export");
+    };
+    let seq: Sequence = parse(seq_file)?;
+    if seq.schema != "taskframe/sequence/1" {
+        return err(format!("{}: schema `{}`", seq_file.name, seq.schema));
+    }
+    let mut phases = Vec::new();
+    for ph in seq.phases {
+        let Some(file) = files.iter().find(|f| f.name == ph.parameters) else {
+            return err(format!(
+                "phase `{}`: its parameter file `{}` is not in the export",
+                ph.name, ph.parameters
+            ));
+        };
+        let rotation = seq
+            .frames
+            .iter()
+            .find(|f| f.id == ph.control_frame)
+            .map(|f| {
+                let [x, y, z, w] = f.rotation;
+                let q = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+                columns(q.to_rotation_matrix().matrix())
+            });
+        let params = match law {
+            Law::Admittance => {
+                let a: AdmittanceFile = parse(file)?;
+                let p = a.admittance_controller.params;
+                LawParams::Admittance {
+                    mass: p.admittance.mass,
+                    stiffness: p.admittance.stiffness,
+                    damping_ratio: p.admittance.damping_ratio,
+                    selected: p.admittance.selected_axes,
+                    joint_damping: p.admittance.joint_damping,
+                    filter_coefficient: p.ft_sensor.filter_coefficient,
+                    wrench_reference: ph.wrench_reference.unwrap_or([0.0; 6]),
+                    reference_offset: [0.0; 6],
+                }
+            }
+            Law::Compliance => {
+                let c: ComplianceFile = parse(file)?;
+                let p = c.cartesian_compliance_controller.params;
+                let s = p.stiffness;
+                let g = p.pd_gains;
+                let pd = [g.trans_x, g.trans_y, g.trans_z, g.rot_x, g.rot_y, g.rot_z];
+                LawParams::Compliance {
+                    stiffness: [s.trans_x, s.trans_y, s.trans_z, s.rot_x, s.rot_y, s.rot_z],
+                    p: std::array::from_fn(|i| pd[i].p),
+                    d: std::array::from_fn(|i| pd[i].d),
+                    error_scale: p.solver.error_scale,
+                    iterations: p.solver.iterations,
+                    link_mass: p.solver.forward_dynamics.link_mass,
+                }
+            }
+        };
+        phases.push(TargetPhase {
+            name: ph.name,
+            rotation,
+            compliant: ph.compliant,
+            // the compliance controller adds the target wrench to the net
+            // force; the admittance controller's law reads its reference
+            // (above), this is the phase's setpoint for the trace
+            wrench: ph.wrench,
+            twist: ph.twist,
+            params,
+        });
+    }
+    Ok(phases)
+}

@@ -1,0 +1,164 @@
+//! Checking an export by its target's own law before it is written.
+//!
+//! - [`loop_findings`] (TF1005, every export): each phase's force axes
+//!   stepped as a 1-DOF loop under the target's law, servo and delay
+//!   ([`crate::sim::target::force_step`]) at both ends of the declared
+//!   contact stiffness range; a loop that diverges, still rings after 3 s
+//!   (a force ripple above 5 % of the setpoint over the last 0.3 s) or does
+//!   not reach its setpoint within 2 % refuses the export.
+//! - [`cases`] (`export --verify`): the task's own `expect` block under the
+//!   target's law at the nominal stiffness and at both ends of the declared
+//!   range (every environment's true k_E at its bound's low, then high,
+//!   end); [`crate::driver::verify_export`] runs them.
+
+use super::plan::Contact;
+use crate::diagnostic::Diagnostic;
+use crate::model::artifact::CompiledTask;
+use crate::model::target::{LawParams, TargetProgram};
+use crate::model::text::fmt_num;
+use crate::sim::target::{force_step, step_figures};
+
+/// How long a force axis is stepped \[s\].
+pub const STEP_SECONDS: f64 = 3.0;
+
+/// The TF1005 findings of a program read back from an export.
+pub fn loop_findings(
+    art: &CompiledTask,
+    program: &TargetProgram,
+    target: super::Target,
+    spans: &[crate::source::Span],
+) -> Vec<Diagnostic> {
+    let c = Contact::of(art);
+    let mut out = Vec::new();
+    for (k, tp) in program.phases.iter().enumerate() {
+        let mass = art.plant.mass().estimate;
+        for axis in 0..3 {
+            let w = tp.wrench[axis];
+            let force_axis = tp.compliant[axis] && w != 0.0;
+            if !force_axis {
+                continue;
+            }
+            // the admittance controller's setpoint is its wrench reference
+            let w = match &tp.params {
+                LawParams::Admittance {
+                    wrench_reference, ..
+                } => wrench_reference[axis],
+                _ => w,
+            };
+            for (end, kk) in [("low", c.k_lo), ("high", c.k_hi)] {
+                let trace = force_step(tp, &program.robot, axis, kk, mass, STEP_SECONDS);
+                let f = step_figures(&trace, w, program.robot.rate_hz);
+                let tail_ripple = f.ripple > 0.05 * w.abs();
+                let off = f.steady_error.abs() > 0.02 * w.abs();
+                let what = if f.diverged {
+                    "is unstable"
+                } else if tail_ripple {
+                    "still rings after 3 s"
+                } else if off {
+                    "does not reach its force"
+                } else {
+                    continue;
+                };
+                let span = spans.get(k).copied().unwrap_or_default();
+                out.push(
+                    Diagnostic::new(
+                        crate::rules::EXPORT_LOOP,
+                        span,
+                        format!(
+                            "phase `{}`: under `{}`'s own law the force loop on {} {what} at k_E = {} N/m (the {end} end of [{}, {}] N/m)",
+                            tp.name,
+                            target.name(),
+                            crate::model::axis::AXES[axis],
+                            fmt_num(kk),
+                            fmt_num(c.k_lo),
+                            fmt_num(c.k_hi)
+                        ),
+                    )
+                    .primary(format!(
+                        "a {} N step settles to {} N{}",
+                        fmt_num(-w),
+                        fmt_num(-w + f.steady_error),
+                        if f.diverged { " (diverges)" } else { "" }
+                    ))
+                    .help(parameter_help(&tp.params)),
+                );
+                break;
+            }
+        }
+    }
+    out
+}
+
+fn parameter_help(p: &LawParams) -> String {
+    match p {
+        LawParams::ForceMode { .. } => "lower the phase's force_bandwidth (gain scaling follows it), or narrow the declared stiffness range (force_mode_set_damping is derived at its stiff end); `control { virtual_mass }` states the mass UR's loop is modelled with".into(),
+        LawParams::Admittance { .. } => "lower the phase's force_bandwidth (admittance.mass follows it) or raise its force damping (admittance.joint_damping follows it), or narrow the declared stiffness range".into(),
+        LawParams::Compliance { .. } => "the solver's step is derived at the stiff end of the range (pd_gains.p): narrow the declared stiffness range, or add a compliant wrist".into(),
+        LawParams::ForceControl { .. } => "raise the damping".into(),
+    }
+}
+
+/// One case of `export --verify`: the true k_E of every environment (or
+/// none: the task's own values) and a label.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    pub label: String,
+    /// Per environment with a contact (name, true stiffness, estimate).
+    pub stiffness: Vec<(String, f64, f64)>,
+}
+
+/// The cases `export --verify` runs: the nominal task, then every
+/// environment at the low and at the high end of its declared range (only
+/// the nominal case when nothing is uncertain).
+pub fn cases(art: &CompiledTask) -> Vec<Case> {
+    let envs: Vec<_> = art
+        .environments
+        .iter()
+        .map(|e| (e.name.clone(), e.contact.stiffness.value))
+        .collect();
+    let mut out = vec![Case {
+        label: "nominal".into(),
+        stiffness: envs
+            .iter()
+            .map(|(n, k)| (n.clone(), k.value, k.estimate))
+            .collect(),
+    }];
+    if envs.iter().any(|(_, k)| k.ratio_bounds != [1.0, 1.0]) {
+        for (end, i) in [("low", 0), ("high", 1)] {
+            out.push(Case {
+                label: format!("k_E at the {end} end of its range"),
+                stiffness: envs
+                    .iter()
+                    .map(|(n, k)| (n.clone(), k.true_range()[i], k.estimate))
+                    .collect(),
+            });
+        }
+    }
+    out
+}
+
+/// The artifact of a case (true stiffnesses set, estimates kept).
+pub fn case_artifact(art: &CompiledTask, case: &Case) -> CompiledTask {
+    let mut a = art.clone();
+    for (e, (_, k, _)) in a.environments.iter_mut().zip(&case.stiffness) {
+        e.contact.stiffness.value.value = *k;
+    }
+    a
+}
+
+/// The command that replays a case.
+pub fn replay_command(path: &str, target: super::Target, case: &Case) -> String {
+    let mut s = format!(
+        "taskframe run {} --as {}",
+        crate::batch::shell_word(path),
+        target.name()
+    );
+    for (name, k, est) in &case.stiffness {
+        s.push_str(&format!(
+            " --set 'environment.{name}.stiffness={} N/m' --set 'environment.{name}.stiffness.estimate={} N/m'",
+            fmt_num(*k),
+            fmt_num(*est)
+        ));
+    }
+    s
+}
