@@ -396,8 +396,20 @@ pub fn simulate_target(
     opts: &Options,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<Run, SimError> {
+    judged(artifact, sink, |sink| {
+        sim::run_target_with(artifact, program, opts, sink)
+    })
+}
+
+/// A run judged online against `artifact`'s expectations: `run` is handed
+/// the sink that judges each sample and passes it on to `sink`.
+fn judged(
+    artifact: &CompiledTask,
+    sink: &mut dyn FnMut(&Sample),
+    run: impl FnOnce(&mut dyn FnMut(&Sample)) -> Result<Trace, SimError>,
+) -> Result<Run, SimError> {
     let mut judge = Judge::new(&artifact.expectations);
-    let trace = sim::run_target_with(artifact, program, opts, &mut |s| {
+    let trace = run(&mut |s| {
         judge.push(s);
         sink(s);
     })?;
@@ -471,15 +483,7 @@ pub fn simulate(
     opts: &Options,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<Run, SimError> {
-    let mut judge = Judge::new(&artifact.expectations);
-    let trace = sim::run_with(artifact, opts, &mut |s| {
-        judge.push(s);
-        sink(s);
-    })?;
-    Ok(Run {
-        verdict: judge.finish(&trace),
-        trace,
-    })
+    judged(artifact, sink, |sink| sim::run_with(artifact, opts, sink))
 }
 
 macro_rules! usage_or_input_error {

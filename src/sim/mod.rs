@@ -178,7 +178,11 @@ pub fn run_target_with(
     opts: &Options,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<Trace, SimError> {
-    let mut rt = Runtime::with_target(task, Some(program), opts)?;
+    run_runtime(Runtime::with_target(task, Some(program), opts)?, sink)
+}
+
+/// Step a runtime to its end, handing each sample to `sink`.
+fn run_runtime(mut rt: Runtime, sink: &mut dyn FnMut(&Sample)) -> Result<Trace, SimError> {
     loop {
         if let Step::Ended(ending) = rt.step(sink)? {
             return Ok(rt.into_trace(ending));
@@ -194,10 +198,5 @@ pub fn run_with(
     opts: &Options,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<Trace, SimError> {
-    let mut rt = Runtime::new(task, opts)?;
-    loop {
-        if let Step::Ended(ending) = rt.step(sink)? {
-            return Ok(rt.into_trace(ending));
-        }
-    }
+    run_runtime(Runtime::new(task, opts)?, sink)
 }
