@@ -100,6 +100,10 @@ pub(crate) struct TargetLaw {
     /// The servo's integral of the pose error, world axes [m·s, rad·s]: the
     /// robot's, kept across phases ([`TargetLaw::enter`]).
     integral: Vector6<f64>,
+    /// The transpose of the file's control frame (columns in world axes),
+    /// built once from `phase.rotation`; `None` where the file's frame is
+    /// the task's.
+    file_t: Option<Matrix3<f64>>,
 }
 
 fn v6(a: &[f64; 6]) -> Vector6<f64> {
@@ -138,6 +142,10 @@ impl TargetLaw {
                 _ => Vector6::zeros(),
             },
             integral: Vector6::zeros(),
+            file_t: phase
+                .rotation
+                .as_ref()
+                .map(|cols| Matrix3::from_fn(|i, j| cols[i][j])),
         }
     }
 
@@ -152,11 +160,8 @@ impl TargetLaw {
     /// The rotation from the task's control frame (axes `rc`, world) to the
     /// file's: the identity where the file's frame is the task's.
     fn to_file(&self, rc: &Matrix3<f64>) -> Matrix3<f64> {
-        match &self.phase.rotation {
-            Some(cols) => {
-                let rf = Matrix3::from_fn(|i, j| cols[j][i]);
-                rf.transpose() * rc
-            }
+        match &self.file_t {
+            Some(rf_t) => rf_t * rc,
             None => Matrix3::identity(),
         }
     }
