@@ -712,15 +712,17 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
         );
     }
     let (damping, gain) = force_mode_gains(plan, art, ph);
-    if (damping, gain) != (DAMPING, GAIN_SCALING) {
+    // the derivation is written where it moved the gains off UR's defaults
+    // (a phase without a force loop keeps them, see `force_mode_gains`)
+    if let Some((lambda, zeta)) =
+        force_loop(ph).filter(|_| (damping, gain) != (DAMPING, GAIN_SCALING))
+    {
         let _ = writeln!(
             w,
             "    # derived (docs/targets.md): force bandwidth {} Hz at k = {} N/m, damping ratio {} at k = {} N/m, virtual mass {} kg",
-            num(plan::clean(
-                force_loop(ph).map_or(0.0, |(l, _)| l) / (2.0 * std::f64::consts::PI)
-            )),
+            num(plan::clean(lambda / (2.0 * std::f64::consts::PI))),
             num(plan.contact.k_hat),
-            num(force_loop(ph).map_or(0.0, |(_, z)| z)),
+            num(zeta),
             num(plan.contact.k_hi),
             num(virtual_mass(art))
         );
