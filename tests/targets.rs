@@ -381,3 +381,69 @@ fn verify_cases_cover_the_declared_range() {
     assert_eq!(verdicts.len(), 3);
     assert!(verdicts.iter().all(|(_, v)| v.outcome.word() == "PASS"));
 }
+
+/// An export from before the wrench reference (the sequence's
+/// `reference_offset` of P/S beyond the contact, a spring S on the force
+/// axis, no `joint_damping`) reads back with its offset and runs as it was
+/// written: on a spring k it settles at P·k/(k + S), the closed form of
+/// `admittance_steady_force_closed_forms`, not at P.
+#[test]
+fn older_ros2_exports_read_their_reference_offset() {
+    let file = load("tasks/force_1dof.task");
+    let mut ex = driver::export(
+        &file,
+        None,
+        &[],
+        Target::Ros2Admittance,
+        &Default::default(),
+    )
+    .unwrap();
+    let (p, s, k) = (10.0, 3947.8417604357433, 1e4);
+    let offset = -p / s;
+    let seq = ex
+        .files
+        .iter_mut()
+        .find(|f| f.name.ends_with("_sequence.yaml"))
+        .unwrap();
+    let new = "  wrench_reference:\n  - 0.0\n  - 0.0\n  - -10.0\n";
+    assert!(seq.text.contains(new), "{}", seq.text);
+    seq.text = seq.text.replacen(
+        new,
+        &format!("  reference_offset:\n  - 0.0\n  - 0.0\n  - {offset:?}\n"),
+        1,
+    );
+    let params = ex
+        .files
+        .iter_mut()
+        .find(|f| f.name.ends_with("_press.yaml"))
+        .unwrap();
+    let spring = "      stiffness:\n      - 0.0\n      - 0.0\n      - 0.0\n";
+    assert!(params.text.contains(spring), "{}", params.text);
+    params.text = params.text.replacen(
+        spring,
+        &format!("      stiffness:\n      - 0.0\n      - 0.0\n      - {s:?}\n"),
+        1,
+    );
+    let at = params.text.find("      joint_damping:").unwrap();
+    let end = at + params.text[at..].find('\n').unwrap() + 1;
+    params.text.replace_range(at..end, "");
+
+    let (_, program) = driver::target_program(&ex, Target::Ros2Admittance).unwrap();
+    let ph = &program.phases[0];
+    let LawParams::Admittance {
+        reference_offset,
+        wrench_reference,
+        stiffness,
+        ..
+    } = &ph.params
+    else {
+        panic!("{:?}", ph.params)
+    };
+    assert_eq!(reference_offset[2], offset);
+    assert_eq!(wrench_reference[2], 0.0);
+    assert_eq!(stiffness[2], s);
+    let trace = force_step(ph, &program.robot, 2, k, 1.0, 8.0);
+    let f = *trace.last().unwrap();
+    let expected = p * k / (k + s);
+    assert!((f - expected).abs() < 1e-3 * p, "{f} vs {expected}");
+}

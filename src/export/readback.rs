@@ -258,6 +258,11 @@ struct SeqPhase {
     twist: [f64; 6],
     #[serde(default)]
     wrench_reference: Option<[f64; 6]>,
+    /// Exports before the wrench reference (taskframe ≤ 1ecdbc9's ros2
+    /// mapping) pressed with a spring S about a reference offset P/S beyond
+    /// the contact; read so such an export still runs as it was written.
+    #[serde(default)]
+    reference_offset: Option<[f64; 6]>,
 }
 
 #[derive(Deserialize)]
@@ -393,7 +398,7 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
                     joint_damping: p.admittance.joint_damping,
                     filter_coefficient: p.ft_sensor.filter_coefficient,
                     wrench_reference: ph.wrench_reference.unwrap_or([0.0; 6]),
-                    reference_offset: [0.0; 6],
+                    reference_offset: ph.reference_offset.unwrap_or([0.0; 6]),
                 }
             }
             Law::Compliance => {

@@ -93,7 +93,9 @@ pub enum LawParams {
     /// `admittance.{mass, stiffness, damping_ratio, selected_axes,
     /// joint_damping}`, `ft_sensor.filter_coefficient`; the sequence's
     /// `wrench_reference` (published on `~/wrench_reference`, what the robot
-    /// applies) and `reference_offset`.
+    /// applies) and `reference_offset` (the reference's offset from the
+    /// start, written by exports before the wrench reference: a spring S
+    /// pressed with P by an offset P/S beyond the contact).
     Admittance {
         mass: [f64; 6],
         stiffness: [f64; 6],
