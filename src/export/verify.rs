@@ -16,7 +16,7 @@ use crate::diagnostic::Diagnostic;
 use crate::model::artifact::CompiledTask;
 use crate::model::target::{LawParams, TargetProgram};
 use crate::model::text::fmt_num;
-use crate::sim::target::{force_step, step_figures};
+use crate::sim::target::{StepFigures, force_step, step_figures};
 
 /// How long a force axis is stepped \[s\].
 pub const STEP_SECONDS: f64 = 3.0;
@@ -74,12 +74,7 @@ pub fn loop_findings(
                             fmt_num(c.k_hi)
                         ),
                     )
-                    .primary(format!(
-                        "a {} N step settles to {} N{}",
-                        fmt_num(-w),
-                        fmt_num(-w + f.steady_error),
-                        if f.diverged { " (diverges)" } else { "" }
-                    ))
+                    .primary(step_label(w, &f))
                     .help(parameter_help(&tp.params)),
                 );
                 break;
@@ -87,6 +82,27 @@ pub fn loop_findings(
         }
     }
     out
+}
+
+/// What a stepped force axis did, for TF1005's label: where it ends, its
+/// overshoot and its 2 % settling time ([`StepFigures`]).
+fn step_label(w: f64, f: &StepFigures) -> String {
+    if f.diverged {
+        return format!("a {} N step diverges", fmt_num(-w));
+    }
+    let head = format!(
+        "a {} N step settles to {} N",
+        fmt_num(-w),
+        fmt_num(-w + f.steady_error)
+    );
+    let settle = match f.settle {
+        Some(t) => format!("within 2 % after {} s", fmt_num(t)),
+        None => format!("not within 2 % after {} s", fmt_num(STEP_SECONDS)),
+    };
+    format!(
+        "{head}, overshoots by {} %, {settle}",
+        fmt_num(100.0 * f.overshoot)
+    )
 }
 
 fn parameter_help(p: &LawParams) -> String {
@@ -161,4 +177,58 @@ pub fn replay_command(path: &str, target: super::Target, case: &Case) -> String 
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A second-order step f(t) = P (1 − e^(−ζωt)(cos ω_d t + ζ/√(1−ζ²) sin ω_d t))
+    /// overshoots by e^(−πζ/√(1−ζ²)) (16.3 % at ζ = 0.5) and, sampled long
+    /// enough, ends at P; the label reports both, and the settling time
+    /// lies at the envelope's 2 % point or before it (t ≤ −ln(0.02 √(1−ζ²))/(ζω)).
+    #[test]
+    fn label_reports_overshoot_and_settling_of_a_second_order_step() {
+        let (p, zeta, omega, rate) = (10.0, 0.5f64, 20.0, 1000.0);
+        let wd = omega * (1.0 - zeta * zeta).sqrt();
+        let trace: Vec<f64> = (0..3000)
+            .map(|i| {
+                let t = i as f64 / rate;
+                let e = (-zeta * omega * t).exp();
+                p * (1.0
+                    - e * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
+            })
+            .collect();
+        let f = step_figures(&trace, -p, rate);
+        let expected = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        assert!(
+            (f.overshoot - expected).abs() < 1e-3,
+            "{} vs {expected}",
+            f.overshoot
+        );
+        let envelope = -(0.02 * (1.0 - zeta * zeta).sqrt()).ln() / (zeta * omega);
+        let settle = f.settle.unwrap();
+        assert!(
+            settle <= envelope && settle > 0.5 * envelope,
+            "{settle} vs {envelope}"
+        );
+        let label = step_label(-p, &f);
+        assert!(
+            label.starts_with("a 10 N step settles to 10 N, overshoots by 16.3"),
+            "{label}"
+        );
+        assert!(
+            label.contains(&format!("within 2 % after {} s", fmt_num(settle))),
+            "{label}"
+        );
+
+        let diverged = StepFigures {
+            diverged: true,
+            settle: None,
+            ..f
+        };
+        assert_eq!(step_label(-p, &diverged), "a 10 N step diverges");
+        let slow = StepFigures { settle: None, ..f };
+        assert!(step_label(-p, &slow).ends_with("not within 2 % after 3 s"));
+    }
 }
