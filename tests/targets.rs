@@ -447,3 +447,36 @@ fn older_ros2_exports_read_their_reference_offset() {
     let expected = p * k / (k + s);
     assert!((f - expected).abs() < 1e-3 * p, "{f} vs {expected}");
 }
+
+/// TF1005's step runs along the file's own axis: a phase whose control
+/// frame is turned half a turn about z (two_link_surface's frame: y along
+/// the wall's normal [0, −1, 0]) steps exactly as the unturned one. Before
+/// this, the step ran in world axes and read the turned frame's wrench
+/// reversed, so the loop pushed away and every target refused
+/// two_link_surface.
+#[test]
+fn force_step_runs_in_the_files_frame() {
+    let r = robot(500.0, 40.0);
+    let params = LawParams::ForceMode {
+        damping: 0.02,
+        gain_scaling: 0.5,
+        limits: [1.0; 6],
+    };
+    let straight = phase(params.clone(), -5.0);
+    let turned = TargetPhase {
+        rotation: Some([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]),
+        compliant: [false, true, false, false, false, false],
+        wrench: [0.0, -5.0, 0.0, 0.0, 0.0, 0.0],
+        ..straight.clone()
+    };
+    let a = force_step(&straight, &r, 2, 2e4, 1.0, 1.0);
+    let b = force_step(&turned, &r, 1, 2e4, 1.0, 1.0);
+    let first = a.iter().zip(&b).position(|(x, y)| x != y);
+    assert!(
+        first.is_none(),
+        "the steps part at cycle {first:?}: {:?}",
+        first.map(|i| (a[i], b[i]))
+    );
+    let f = step_figures(&b, -5.0, 500.0);
+    assert!(!f.diverged && f.steady_error.abs() < 0.1, "{f:?}");
+}

@@ -411,9 +411,9 @@ pub(crate) fn check(
 
 /// A force step on one axis of a target's law: the 1-DOF robot (tool mass
 /// `mass` behind the servo) starting at rest, touching a spring of
-/// stiffness `k` along `axis` (the environment pushes back with −k x), the
-/// phase's law run for `duration` seconds. Returns the contact force the
-/// environment exerts along the axis at each cycle of the target (the
+/// stiffness `k` along `axis` of the file's control frame (the environment
+/// pushes back with −k x), the phase's law run for `duration` seconds.
+/// Returns the contact force the environment exerts along the axis at each cycle of the target (the
 /// F/T sensor's sign). The servo and the spring are integrated with
 /// semi-implicit Euler at 16 steps per servo tick, where ω·h stays below
 /// 0.1 for k/m ≤ 4·10⁸ s⁻² at 500 Hz.
@@ -447,7 +447,11 @@ pub fn force_step(
     let mut out = Vec::new();
     let ticks = (duration / tick).ceil() as usize;
     let mut cmd = Command::default();
-    let rc = Matrix3::identity();
+    // the step runs along the file's own axis: the task's control frame is
+    // the file's (the law's rotation into the file's frame is the identity)
+    let rc = law
+        .file_t
+        .map_or_else(Matrix3::identity, |rf_t| rf_t.transpose());
     for i in 0..ticks {
         let f_env = -k * x;
         let mut nu = Vector6::zeros();
