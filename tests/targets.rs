@@ -101,55 +101,244 @@ fn force_mode_undamped_frequency() {
     );
 }
 
+/// An independent 1-DOF model of a target's loop on the robot, written
+/// from the documented laws (src/sim/target.rs's module doc), not from the
+/// code: the tool (mass `m`) on a spring k (the environment exerts −k x),
+/// a position servo sampled 4× per cycle (a = 3ω²e + 3ω(v_c − ẋ) + ω³∫e on
+/// the mass, e = x_c − X, X the trapezoidal integral of ẋ), the plant
+/// integrated by semi-implicit Euler at 16 steps per servo tick, and the law
+/// `cycle(f, X) -> (x_c, v_c)` run every 4th tick on the wrench sensed one
+/// cycle earlier (zero before the first). Returns −k x at each cycle.
+fn reference_loop(
+    rate_hz: f64,
+    servo_hz: f64,
+    k: f64,
+    m: f64,
+    duration: f64,
+    mut cycle: impl FnMut(f64, f64) -> (f64, f64),
+) -> Vec<f64> {
+    let dt = 1.0 / (4.0 * rate_hz);
+    let w = 2.0 * std::f64::consts::PI * servo_hz;
+    let (mut x, mut v) = (0.0, 0.0);
+    let (mut big_x, mut last_v) = (0.0, None::<f64>);
+    let (mut x_c, mut v_c, mut integral) = (0.0, 0.0, 0.0);
+    let mut earlier: Option<f64> = None;
+    let mut out = Vec::new();
+    for tick in 0..(duration / dt).ceil() as usize {
+        let f = -k * x;
+        if let Some(lv) = last_v {
+            big_x += 0.5 * (lv + v) * dt;
+        }
+        last_v = Some(v);
+        if tick % 4 == 0 {
+            out.push(f);
+            let delayed = earlier.replace(f).unwrap_or(0.0);
+            (x_c, v_c) = cycle(delayed, big_x);
+        }
+        let e = x_c - big_x;
+        integral += e * dt;
+        let u = m * (3.0 * w * w * e + 3.0 * w * (v_c - v) + w * w * w * integral);
+        let h = dt / 16.0;
+        for _ in 0..16 {
+            v += (u - k * x) / m * h;
+            x += v * h;
+        }
+        if !x.is_finite() || x.abs() > 1.0 {
+            out.push(f64::INFINITY);
+            break;
+        }
+    }
+    out
+}
+
+/// The largest difference between two force traces, relative to the
+/// larger's peak (infinite when one diverged and the other did not, or
+/// their lengths differ).
+fn trace_gap(a: &[f64], b: &[f64]) -> f64 {
+    if a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    let peak = a.iter().chain(b).fold(0.0f64, |p, f| p.max(f.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| if x == y { 0.0 } else { (x - y).abs() })
+        .fold(0.0, f64::max)
+        / peak.max(1e-12)
+}
+
+/// FZI's forward-dynamics step written from its source (one iteration:
+/// e = W + F − stiffness·0, u = s p e, x_m ← X + h v, v ← 0.9 (v + h u/m),
+/// m = 1 kg tip + link_mass, h = 0.02 s; x_c = x_m, v_c its rate over T).
+fn fzi_cycle(p: f64, w: f64, link_mass: f64, t: f64) -> impl FnMut(f64, f64) -> (f64, f64) {
+    let (mut vm, mut last) = (0.0, 0.0);
+    move |f, big_x| {
+        let u = p * (w + f);
+        let xm = big_x + vm * 0.02;
+        vm = 0.9 * (vm + 0.02 * u / (1.0 + link_mass));
+        let v_c = (xm - last) / t;
+        last = xm;
+        (xm, v_c)
+    }
+}
+
+fn compliance(p: f64) -> LawParams {
+    LawParams::Compliance {
+        stiffness: [0.0; 6],
+        p: [p; 6],
+        d: [0.0; 6],
+        error_scale: 1.0,
+        iterations: 1,
+        link_mass: 0.1,
+    }
+}
+
 /// FZI's forward-dynamics step x ← x + h v, v ← 0.9 (v − h s p k x/m) has
 /// the characteristic polynomial z² − 1.9 z + 0.9 (1 + s p k h²/m): |det| < 1
 /// needs s p k h²/m < 1/9 (and the other Jury conditions hold below it).
 /// On k = 2e4 N/m with m = 1.1 kg, h = 0.02 s and s = 1 the limit is
 /// p = 1.1/(9·2e4·4e-4) = 0.01528 (the "p at most about 0.015").
-/// The simulated loop adds the servo's lag and one cycle of delay, which
-/// lower the threshold: measured by bisection (0.18 at a 60 Hz servo and 2 ms),
-/// it lies below the step's own limit and above 0.1
-/// of the step's own limit (and the loop diverges above the limit).
+/// On the robot the servo's lag and one cycle of delay lower the threshold:
+/// `force_step`'s loop agrees with the independent [`reference_loop`] step
+/// by step, and the threshold bisected on each (divergence, or a ripple
+/// above half the setpoint in the last 0.3 s) is the same and below the
+/// step's own limit.
 #[test]
 fn compliance_stability_threshold() {
     let (k, m, h): (f64, f64, f64) = (2e4, 1.1, 0.02);
     let p_limit = m / (9.0 * k * h * h);
     assert!((p_limit - 0.015278).abs() < 1e-5);
     let r = robot(500.0, 60.0);
-    let unstable = |p: f64| {
-        let ph = phase(
-            LawParams::Compliance {
-                stiffness: [0.0; 6],
-                p: [p; 6],
-                d: [0.0; 6],
-                error_scale: 1.0,
-                iterations: 1,
-                link_mass: 0.1,
-            },
-            -10.0,
+    let ours = |p: f64| force_step(&phase(compliance(p), -10.0), &r, 2, k, 1.0, 3.0);
+    let theirs = |p: f64| reference_loop(500.0, 60.0, k, 1.0, 3.0, fzi_cycle(p, -10.0, 0.1, 0.002));
+    for q in [0.05, 0.1, 0.2, 0.5] {
+        let gap = trace_gap(&ours(q * p_limit), &theirs(q * p_limit));
+        assert!(
+            gap < 1e-9,
+            "p = {q}·limit: the traces part by {gap} of their peak"
         );
-        let f = step_figures(&force_step(&ph, &r, 2, k, 1.0, 3.0), -10.0, 500.0);
+    }
+    let unstable = |trace: Vec<f64>| {
+        let f = step_figures(&trace, -10.0, 500.0);
         f.diverged || f.ripple > 5.0
     };
-    assert!(unstable(1.25 * p_limit));
-    assert!(!unstable(0.05 * p_limit));
-    let (mut lo, mut hi) = (0.05, 1.25);
-    for _ in 0..20 {
-        let mid = 0.5 * (lo + hi);
-        if unstable(mid * p_limit) {
-            hi = mid;
-        } else {
-            lo = mid;
+    let bisect = |run: &dyn Fn(f64) -> Vec<f64>| {
+        assert!(unstable(run(1.25 * p_limit)));
+        assert!(!unstable(run(0.05 * p_limit)));
+        let (mut lo, mut hi) = (0.05, 1.25);
+        for _ in 0..20 {
+            let mid = 0.5 * (lo + hi);
+            if unstable(run(mid * p_limit)) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
         }
-    }
+        lo
+    };
+    let (a, b) = (bisect(&ours), bisect(&theirs));
     assert!(
-        (0.1..1.0).contains(&lo),
-        "measured threshold {lo} of the step's limit"
+        (a - b).abs() < 1e-5,
+        "thresholds {a} and {b} of the step's limit"
     );
+    assert!(a < 1.0, "the servo and the delay lower the threshold: {a}");
 }
 
-/// The derived UR parameters: g = λ² M / k̂ and d = 2 T (1.3 ζ) √(g k_hi/M)
-/// (docs/targets.md), recomputed here from the formulas.
+/// ros2's admittance rule written from `admittance_rule_impl.hpp` for one
+/// axis: F̄ ← α (F + W) + (1 − α) F̄, a = (F̄ − 2ζ√(M S) v − S (X − x_r))/M
+/// − c v, v ← v + a T, p ← p + v T; x_c = x_r + p, v_c = v.
+fn admittance_cycle(
+    (mass, s, zeta, c, alpha): (f64, f64, f64, f64, f64),
+    w: f64,
+    x_r: f64,
+    t: f64,
+) -> impl FnMut(f64, f64) -> (f64, f64) {
+    let (mut filtered, mut v, mut p) = (0.0, 0.0, 0.0);
+    move |f, big_x| {
+        filtered = alpha * (f + w) + (1.0 - alpha) * filtered;
+        let d = 2.0 * zeta * (mass * s).sqrt();
+        let a = (filtered - d * v - s * (big_x - x_r)) / mass - c * v;
+        v += a * t;
+        p += v * t;
+        (x_r + p, v)
+    }
+}
+
+/// The admittance rule under `force_step` agrees step by step with the
+/// independent [`reference_loop`] on the derived force_1dof parameters
+/// (M = k̂/λ², S = 0, the force on the wrench reference, a filter) across
+/// the declared stiffness range, and with the old mapping (a spring S and
+/// an offset reference); both settle at their closed forms (P, and
+/// P·k/(k + S)).
+#[test]
+fn admittance_rule_matches_an_independent_model() {
+    let r = robot(1000.0, 30.0);
+    let p = 10.0;
+    let lambda = 2.0 * std::f64::consts::PI * 10.0;
+    let c = export::plan::Contact {
+        k_hat: 1e4,
+        k_lo: 5e3,
+        k_hi: 2e4,
+    };
+    let (mass, damping) = export::derive::admittance(lambda, 1.0, &c);
+    let alpha = 0.6;
+    for k in [c.k_lo, c.k_hat, c.k_hi] {
+        let params = LawParams::Admittance {
+            mass: [mass; 6],
+            stiffness: [0.0; 6],
+            damping_ratio: [1.0; 6],
+            selected: [false, false, true, false, false, false],
+            joint_damping: damping,
+            filter_coefficient: alpha,
+            wrench_reference: [0.0, 0.0, -p, 0.0, 0.0, 0.0],
+            reference_offset: [0.0; 6],
+        };
+        let ours = force_step(&phase(params, -p), &r, 2, k, 1.0, 3.0);
+        let theirs = reference_loop(
+            1000.0,
+            30.0,
+            k,
+            1.0,
+            3.0,
+            admittance_cycle((mass, 0.0, 1.0, damping, alpha), -p, 0.0, 0.001),
+        );
+        let gap = trace_gap(&ours, &theirs);
+        assert!(
+            gap < 1e-9,
+            "k = {k}: the traces part by {gap} of their peak"
+        );
+        let end = *theirs.last().unwrap();
+        assert!((end - p).abs() < 2e-3 * p, "k = {k}: settles at {end}");
+    }
+    let (s, k) = (3947.8417604357433, 1e4);
+    let ours = force_step(
+        &phase(admittance(s, -p / s, 0.0, 5.0), -p),
+        &r,
+        2,
+        k,
+        1.0,
+        6.0,
+    );
+    let theirs = reference_loop(
+        1000.0,
+        30.0,
+        k,
+        1.0,
+        6.0,
+        admittance_cycle((1.0, s, 1.0, 5.0, 1.0), 0.0, -p / s, 0.001),
+    );
+    assert!(trace_gap(&ours, &theirs) < 1e-9);
+    let end = *theirs.last().unwrap();
+    assert!((end - p * k / (k + s)).abs() < 1e-3 * p, "{end}");
+}
+
+/// The derived UR parameters meet their design. Per unit time the modelled
+/// law v ← (1 − d) v + g T (F + W)/M is the mass M/g with the viscous
+/// damping (M/g) d/T on the contact spring k: for the (d, g) derived, that
+/// continuous loop has ω_n = λ at k̂ and ζ = 1.3 ζ_task at k_hi. The
+/// sampled law itself (z² − (2 − d − g k T²/M) z + (1 − d) = 0, s = ln z / T)
+/// departs from the continuous model as d grows: at d ≈ 0.23 (ζ_task = 0.5,
+/// λT = 0.13) its ω_n at k̂ is 7 % above λ and its ζ at k_hi 6 % above the
+/// design: it is more damped than designed, not less.
 #[test]
 fn derived_force_mode_parameters() {
     let c = export::plan::Contact {
@@ -157,12 +346,44 @@ fn derived_force_mode_parameters() {
         k_lo: 5e3,
         k_hi: 2e4,
     };
+    let (m, t) = (2.0, 1.0 / 500.0);
     let lambda = 2.0 * std::f64::consts::PI * 10.0;
-    let (d, g) = export::derive::force_mode(lambda, 1.0, 2.0, 500.0, &c);
-    let g_expected = lambda * lambda * 2.0 / 1e4;
-    assert!((g - g_expected).abs() < 1e-12);
-    let d_expected = 2.0 * 0.002 * 1.3 * (g_expected * 2e4 / 2.0).sqrt();
-    assert!((d - d_expected).abs() < 1e-12);
+    // underdamped at k̂ too (ζ(k̂) = 1.3 ζ √(k_hi/k̂) < 1)
+    for zeta in [0.3, 0.5] {
+        let (d, g) = export::derive::force_mode(lambda, zeta, m, 500.0, &c);
+        assert!(
+            (0.0..1.0).contains(&d) && (0.0..=2.0).contains(&g),
+            "{d} {g}"
+        );
+        // the continuous loop: (M/g) ẍ + (M/g)(d/T) ẋ + k x = W
+        let (mass, b) = (m / g, m / g * d / t);
+        let continuous = |k: f64| ((k / mass).sqrt(), b / (2.0 * (k * mass).sqrt()));
+        let (wn, _) = continuous(c.k_hat);
+        assert!((wn / lambda - 1.0).abs() < 1e-12, "ω_n = {wn}");
+        let (_, z_hi) = continuous(c.k_hi);
+        assert!((z_hi / (1.3 * zeta) - 1.0).abs() < 1e-12, "ζ = {z_hi}");
+        // the sampled law's poles (underdamped at these ζ)
+        let pole = |k: f64| {
+            let bb = 2.0 - d - g * k * t * t / m;
+            let disc = bb * bb - 4.0 * (1.0 - d);
+            assert!(disc < 0.0, "ζ {zeta}, k {k}: an underdamped pair");
+            let (re, im) = (bb / 2.0, (-disc).sqrt() / 2.0);
+            let (sr, si) = ((re * re + im * im).sqrt().ln() / t, im.atan2(re) / t);
+            let wn = (sr * sr + si * si).sqrt();
+            (wn, -sr / wn)
+        };
+        let (wn, _) = pole(c.k_hat);
+        assert!(
+            (wn / lambda - 1.0).abs() < 0.08,
+            "ζ {zeta}: sampled ω_n {wn}"
+        );
+        let (_, z_hi) = pole(c.k_hi);
+        let ratio = z_hi / (1.3 * zeta);
+        assert!(
+            (1.0..1.08).contains(&ratio),
+            "ζ {zeta}: sampled ζ at k_hi {z_hi}"
+        );
+    }
 }
 
 fn load(path: &str) -> SourceFile {
@@ -299,8 +520,12 @@ fn sign_and_frame_round_trip() {
             let Some(theirs) = run_as(&ex, target) else {
                 continue;
             };
-            // known: on the door under force mode the turning handle frame's
-            // y force comes out opposed (docs/targets.md lists it; open)
+            // known, and not a sign error: under force mode the door's run
+            // rings (fy swings ±50 N, |fx| reaches the 30 N abort at 0.34 s),
+            // so its per-phase directions are noise. The servo, a triple pole
+            // tuned on the tool's 1.5 kg estimate, drives the door (10 kg,
+            // m/3 = 3.3 kg at the handle) through the 5e4 N/m grip, whose
+            // 19 Hz resonance lies under the 30 Hz servo (docs/targets.md)
             if path.ends_with("door_opening.task") && target == Target::Urscript {
                 continue;
             }
