@@ -245,7 +245,7 @@ rules! {
         "frame f { origin tool.tip }   # fixed axes; the phase commands along them";
     EXPORT_LAW = "TF1003", "export-law-approximated", Warning,
         "the target runs a different control law than the one simulated",
-        "`taskframe export` only: the target has no equivalent of the phase's law and runs its nearest one. The warning names the difference (a sliding-mode term dropped, a force loop realised as a spring with an offset reference, motion axes under force control, a stiffness's off-diagonal terms dropped), so the simulated robustness is not taken for the robot's.",
+        "`taskframe export` only: the target has no equivalent of the phase's law and runs its nearest one. The warning names the difference (a sliding-mode or dynamic-impedance law run as the target's nearest force loop, the first-order admittance law run through the admittance_controller's mass and damping, motion axes under ABB Force Control, a stiffness's off-diagonal terms dropped), so the simulated robustness is not taken for the robot's.",
         "phase press { controller sliding ... }   # exported to urscript",
         "phase press { controller hybrid ... }";
     EXPORT_UNSUPPORTED = "TF1004", "export-unsupported", Error,
@@ -256,8 +256,8 @@ rules! {
     EXPORT_LOOP = "TF1005", "export-loop-fails", Error,
         "the exported force loop fails under the target's own law",
         "`taskframe export` only: each force axis of each phase is stepped as a one-degree-of-freedom loop under the target's own law (UR's force mode, ros2's admittance rule, FZI's forward-dynamics solver), with the exported parameters read back from the files, the robot's position servo and one cycle of delay, at both ends of the declared contact stiffness range (docs/targets.md). A loop that diverges, still rings after 3 s or settles more than 2 % from its setpoint refuses the export: the robot would bounce on the part or press with the wrong force. The message names the stiffness and the help the parameter to change.",
-        "environment table { stiffness 2e4 N/m within x100 }   # exported to cartesian-controllers",
-        "environment table { stiffness 2e4 N/m within x2 }";
+        "control { rate 1 kHz }   # 30 Hz servo\nenvironment table: wall { ...; stiffness 2e4 N/m within x2 }\nphase press { ...; gains { force_bandwidth 90 Hz } }   # exported to ros2-admittance",
+        "control { rate 1 kHz; servo 200 Hz }   # the arm's position loop at the tool, measured";
 }
 
 /// The export rules: found by `taskframe export`, not by lint; their
