@@ -386,6 +386,14 @@ fn derived_force_mode_parameters() {
     }
 }
 
+/// The export's file whose name ends with `suffix`.
+fn exported_file<'a>(ex: &'a mut driver::Exported, suffix: &str) -> &'a mut export::Output {
+    ex.files
+        .iter_mut()
+        .find(|f| f.name.ends_with(suffix))
+        .unwrap_or_else(|| panic!("no file `*{suffix}` in the export"))
+}
+
 fn load(path: &str) -> SourceFile {
     SourceFile::new(path, std::fs::read_to_string(path).unwrap())
 }
@@ -570,11 +578,7 @@ fn planted_sign_and_frame_bugs_are_caught() {
         &Default::default(),
     )
     .unwrap();
-    let seq = ex
-        .files
-        .iter_mut()
-        .find(|f| f.name.ends_with("_sequence.yaml"))
-        .unwrap();
+    let seq = exported_file(&mut ex, "_sequence.yaml");
     // half a turn about x: the frame's z points down
     let before = seq.text.clone();
     seq.text = seq.text.replacen(
@@ -625,11 +629,7 @@ fn older_ros2_exports_read_their_reference_offset() {
     .unwrap();
     let (p, s, k) = (10.0, 3947.8417604357433, 1e4);
     let offset = -p / s;
-    let seq = ex
-        .files
-        .iter_mut()
-        .find(|f| f.name.ends_with("_sequence.yaml"))
-        .unwrap();
+    let seq = exported_file(&mut ex, "_sequence.yaml");
     let new = "  wrench_reference:\n  - 0.0\n  - 0.0\n  - -10.0\n";
     assert!(seq.text.contains(new), "{}", seq.text);
     seq.text = seq.text.replacen(
@@ -637,11 +637,7 @@ fn older_ros2_exports_read_their_reference_offset() {
         &format!("  reference_offset:\n  - 0.0\n  - 0.0\n  - {offset:?}\n"),
         1,
     );
-    let params = ex
-        .files
-        .iter_mut()
-        .find(|f| f.name.ends_with("_press.yaml"))
-        .unwrap();
+    let params = exported_file(&mut ex, "_press.yaml");
     let spring = "      stiffness:\n      - 0.0\n      - 0.0\n      - 0.0\n";
     assert!(params.text.contains(spring), "{}", params.text);
     params.text = params.text.replacen(
