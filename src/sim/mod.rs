@@ -152,16 +152,18 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
     Ok(trace)
 }
 
-/// The artifact a target's program runs on: ticking at the target's servo
-/// rate ([`SERVO_TICKS`](crate::model::target::SERVO_TICKS) per cycle of the
-/// target) and, under ros2's admittance controller, without the task's
+/// The artifact a target's program runs on: ticking at the target's cycle
+/// rate (the exits judged and the samples taken once a cycle, as the
+/// exported programs monitor them; the servo re-commands the plant
+/// [`SERVO_TICKS`](crate::model::target::SERVO_TICKS) times a cycle inside
+/// the tick) and, under ros2's admittance controller, without the task's
 /// sensor filter (the exported `filter_coefficient` is that filter).
 pub fn target_artifact(
     task: &CompiledTask,
     program: &crate::model::target::TargetProgram,
 ) -> CompiledTask {
     let mut t = task.clone();
-    t.control.rate_hz = program.robot.rate_hz * crate::model::target::SERVO_TICKS as f64;
+    t.control.rate_hz = program.robot.rate_hz;
     if program.law == crate::model::target::LawKind::Admittance
         && let Some(s) = &mut t.sensor
     {

@@ -32,7 +32,7 @@ use crate::model::artifact::{
 };
 use crate::model::outcome::Ending;
 use crate::model::spec::Wrist;
-use crate::model::target::TargetProgram;
+use crate::model::target::{SERVO_TICKS, TargetProgram};
 use crate::model::task::{Condition, Environment, Signal, Timeout, World};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
@@ -382,7 +382,7 @@ impl<'a> Runtime<'a> {
 
     /// [`Runtime::new`], the phases run by an export target's program
     /// instead of taskframe's own laws ([`super::target`]): `task` is then
-    /// the artifact at the target's servo rate ([`super::target_artifact`]).
+    /// the artifact at the target's cycle rate ([`super::target_artifact`]).
     pub fn with_target(
         task: &'a CompiledTask,
         program: Option<&'a TargetProgram>,
@@ -428,7 +428,13 @@ impl<'a> Runtime<'a> {
             opts.max_time,
             task.phases.iter().map(|p| p.timeout.as_ref()),
         );
-        let work = work_of(&mech, task.control.rate_hz, max_time, opts.refine);
+        let mut work = work_of(&mech, task.control.rate_hz, max_time, opts.refine);
+        if program.is_some() {
+            // the servo re-commands SERVO_TICKS times a cycle: whole runs of
+            // plant steps between its ticks
+            let n = SERVO_TICKS as f64;
+            work.substeps = (work.substeps / n).ceil() * n;
+        }
         let limit = opts.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
         if !work.within(limit) {
             return Err(SimError::WorkLimit { work, limit });
@@ -582,9 +588,16 @@ impl<'a> Runtime<'a> {
         }
         let cmd = &mut self.cmd;
         match &mut self.target {
-            Some((_, law)) => {
-                law.command_into(self.period, &twist, &w_frame, &rc, &self.model, cmd)
-            }
+            // the cycle's first servo tick: the law's cycle on the sensed
+            // wrench, then the servo (the rest run in `advance`)
+            Some((_, law)) => law.command_into(
+                self.period / SERVO_TICKS as f64,
+                &twist,
+                &w_frame,
+                &rc,
+                &self.model,
+                cmd,
+            ),
             None => self.controller.command_into(
                 phase_time,
                 self.period,
@@ -649,9 +662,14 @@ impl<'a> Runtime<'a> {
     /// The wall-clock deadline is polled here too, every
     /// [`DEADLINE_POLL`] plant steps: one tick of a stiff contact can take
     /// millions of them.
+    ///
+    /// Under an export target's law the tick is the target's cycle, and the
+    /// robot's position servo re-commands the plant [`SERVO_TICKS`] times
+    /// in it ([`Runtime::servo_tick`]), the arm's dynamics held over the
+    /// cycle as over any tick.
     fn advance(
         &mut self,
-        held: Actuation,
+        mut held: Actuation,
         rc: &Matrix3<f64>,
         p: &CompiledPhase,
     ) -> Result<bool, SimError> {
@@ -663,13 +681,36 @@ impl<'a> Runtime<'a> {
             self.last = self.mech.evaluate(&held);
         }
         let mut touching = true;
-        // in runs of DEADLINE_POLL steps, the clock looked at between them:
-        // nothing is added to the step itself
-        let mut left = self.substeps;
+        let segments = if self.target.is_some() {
+            SERVO_TICKS
+        } else {
+            1
+        };
+        for segment in 0..segments {
+            if segment > 0 {
+                let next = self.servo_tick(rc);
+                self.mech.reactuate(&mut self.last, &held, &next);
+                held = next;
+            }
+            touching &= self.plant_steps(&held, h, self.substeps / segments)?;
+        }
+        for ev in self.mech.take_events() {
+            self.events.push((self.t, ev));
+        }
+        self.held = held;
+        Ok(touching)
+    }
+
+    /// `n` plant steps of `h` under `held`; true when contact held at every
+    /// one. In runs of [`DEADLINE_POLL`] steps, the clock looked at between
+    /// them: nothing is added to the step itself.
+    fn plant_steps(&mut self, held: &Actuation, h: f64, n: usize) -> Result<bool, SimError> {
+        let mut touching = true;
+        let mut left = n;
         while left > 0 {
             let n = left.min(DEADLINE_POLL);
             for _ in 0..n {
-                let a = self.mech.step(&held, h, &self.last);
+                let a = self.mech.step(held, h, &self.last);
                 touching &= a.touching;
                 self.last = a;
             }
@@ -681,11 +722,36 @@ impl<'a> Runtime<'a> {
                 return Err(SimError::Deadline { sim_time: self.t });
             }
         }
-        for ev in self.mech.take_events() {
-            self.events.push((self.t, ev));
-        }
-        self.held = held;
         Ok(touching)
+    }
+
+    /// One of the servo's ticks inside a target's cycle: the target law's
+    /// servo on the tool's twist now (the cycle's law ran at the tick's
+    /// start), saturated at the plant's limits.
+    fn servo_tick(&mut self, rc: &Matrix3<f64>) -> Actuation {
+        let tip = self.mech.plant.tip();
+        let twist = to_frame(
+            rc,
+            &Vector6::new(tip.v.x, tip.v.y, tip.v.z, tip.w.x, tip.w.y, tip.w.z),
+        );
+        if let Some((_, law)) = &mut self.target {
+            law.command_into(
+                self.period / SERVO_TICKS as f64,
+                &twist,
+                &Vector6::zeros(),
+                rc,
+                &self.model,
+                &mut self.cmd,
+            );
+        }
+        let (held, _) = self.mech.plant.actuate(
+            &self.cmd,
+            rc,
+            self.force_limit,
+            self.torque_limit,
+            &self.hold_up,
+        );
+        held
     }
 
     /// What the run costs at its simulated-time limit.
