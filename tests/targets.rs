@@ -25,6 +25,8 @@ fn phase(params: LawParams, w: f64) -> TargetPhase {
         compliant: [false, false, true, false, false, false],
         wrench: [0.0, 0.0, w, 0.0, 0.0, 0.0],
         twist: [0.0; 6],
+        wrench_ramps: Vec::new(),
+        twist_ramps: Vec::new(),
         params,
     }
 }
@@ -700,4 +702,317 @@ fn force_step_runs_in_the_files_frame() {
     );
     let f = step_figures(&b, -5.0, 500.0);
     assert!(!f.diverged && f.steady_error.abs() < 0.1, "{f:?}");
+}
+
+/// A run's force figures on its main force axis: the phase and translational
+/// axis whose setpoint (at the phase's last sample) is largest; the steady
+/// error is the mean of the true force minus that setpoint over the phase's
+/// last tenth, the overshoot the peak beyond the setpoint as a fraction of
+/// it, the settling time the phase time after which the force stays within
+/// 5 % of the setpoint to the phase's end (none when it ends outside).
+#[derive(Clone, Copy, Debug)]
+struct ForceFigures {
+    steady: f64,
+    overshoot: f64,
+    settle: Option<f64>,
+}
+
+fn force_figures(samples: &[taskframe::sim::Sample]) -> Option<(usize, usize, ForceFigures)> {
+    let mut best: Option<(usize, usize, f64)> = None;
+    let phases = samples.iter().map(|s| s.phase).max()? + 1;
+    for phase in 0..phases {
+        let Some(last) = samples.iter().rev().find(|s| s.phase == phase) else {
+            continue;
+        };
+        for axis in 0..3 {
+            let sp = last.setpoint_wrench[axis];
+            // the largest setpoint; of equal ones the later phase (a hold
+            // after its rise)
+            if sp.abs() > 0.1 && best.is_none_or(|(_, _, b)| sp.abs() >= b.abs()) {
+                best = Some((phase, axis, sp));
+            }
+        }
+    }
+    let (phase, axis, sp) = best?;
+    let run: Vec<_> = samples.iter().filter(|s| s.phase == phase).collect();
+    let tail = &run[run.len() - (run.len() / 10).max(1)..];
+    let steady = tail.iter().map(|s| s.wrench_true[axis] - sp).sum::<f64>() / tail.len() as f64;
+    let peak = run
+        .iter()
+        .map(|s| s.wrench_true[axis] * sp.signum())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let outside = run
+        .iter()
+        .rposition(|s| (s.wrench_true[axis] - sp).abs() > 0.05 * sp.abs());
+    let settle = match outside {
+        None => Some(0.0),
+        Some(i) if i + 1 == run.len() => None,
+        Some(i) => Some(run[i + 1].phase_time),
+    };
+    Some((
+        phase,
+        axis,
+        ForceFigures {
+            steady,
+            overshoot: ((peak - sp.abs()) / sp.abs()).max(0.0),
+            settle,
+        },
+    ))
+}
+
+/// One table row: the law, the verdict, `--verify`'s cases, the figures
+/// (a force error in N to the mN, the overshoot to 0.1 %, the settling
+/// time to the ms).
+fn table_row(
+    example: &str,
+    law: &str,
+    verdict: &str,
+    verify: &str,
+    figures: Option<(String, ForceFigures)>,
+) -> String {
+    let clean = |s: String| {
+        if s.starts_with("-0.0") && s.trim_start_matches(['-', '0', '.']).is_empty() {
+            s[1..].to_string()
+        } else {
+            s
+        }
+    };
+    let (axis, steady, over, settle) = match figures {
+        Some((axis, f)) => (
+            axis,
+            clean(format!("{:.3} N", f.steady).replace(" N", "")) + " N",
+            format!("{:.1} %", 100.0 * f.overshoot),
+            f.settle.map_or("—".into(), |t| format!("{t:.3} s")),
+        ),
+        None => ("—".into(), "—".into(), "—".into(), "—".into()),
+    };
+    format!("| {example} | {law} | {verdict} | {verify} | {axis} | {steady} | {over} | {settle} |")
+}
+
+/// The README's table of every example under taskframe's own law and under
+/// each target's, rebuilt from runs: each row's verdict, `export --verify`'s
+/// cases (nominal, then k_E at both ends of its declared range) and the
+/// force figures of [`force_figures`]. Verdicts and refusals must match the
+/// README exactly and the figures within 10 % (plus 0.01 N, 0.5 % and
+/// 0.01 s): a run that changes fails here with the table to paste.
+#[test]
+fn readme_table_of_the_examples_under_each_law() {
+    let (mut rows, mut others) = (Vec::new(), Vec::new());
+    let mut paths: Vec<_> = std::fs::read_dir("tasks")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "task"))
+        .collect();
+    paths.sort();
+    for path in paths {
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        let file = load(path.to_str().unwrap());
+        if driver::prepare(&file, None, &[]).is_err() {
+            others.push(format!("{name} (declares several tasks)"));
+            continue;
+        }
+        let mut refusals = Vec::new();
+        let prepared = driver::prepare(&file, None, &[]).unwrap();
+        let phase_names: Vec<String> = prepared
+            .artifact
+            .phases
+            .iter()
+            .map(|p| p.name.clone())
+            .collect();
+        let figures = |s: &[taskframe::sim::Sample]| {
+            force_figures(s).map(|(ph, ax, f)| {
+                (
+                    format!("f{} in `{}`", ["x", "y", "z"][ax], phase_names[ph]),
+                    f,
+                )
+            })
+        };
+        let mut own = Vec::new();
+        let verdict = driver::simulate(&prepared.artifact, &Default::default(), &mut |s| {
+            own.push(s.clone())
+        })
+        .unwrap()
+        .verdict
+        .outcome
+        .word();
+        let mut block = vec![table_row(&name, "own", verdict, "—", figures(&own))];
+        let mut ran_any = false;
+        for target in TARGETS {
+            let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+            if let Some(d) = ex.diagnostics.iter().find(|d| d.is_error()) {
+                refusals.push(format!("{} {}", target.name(), d.code.0));
+                block.push(table_row(
+                    &name,
+                    target.name(),
+                    &format!("refused {}", d.code.0),
+                    "—",
+                    None,
+                ));
+                continue;
+            }
+            let Ok((artifact, program)) = driver::target_program(&ex, target) else {
+                refusals.push(format!("{} not simulated", target.name()));
+                block.push(table_row(&name, target.name(), "not simulated", "—", None));
+                continue;
+            };
+            let mut samples = Vec::new();
+            let run = driver::simulate_target(&artifact, &program, &Default::default(), &mut |s| {
+                samples.push(s.clone())
+            });
+            let Ok(run) = run else {
+                refusals.push(format!("{} not simulated", target.name()));
+                block.push(table_row(&name, target.name(), "not simulated", "—", None));
+                continue;
+            };
+            ran_any = true;
+            let verify = match driver::verify_export(&ex, target, &Default::default()) {
+                Ok(v) => {
+                    let cases = export::verify::cases(&artifact).len();
+                    let passed = v.iter().filter(|(_, v)| v.outcome.word() == "PASS").count();
+                    let at = ["nominal", "k_lo", "k_hi"];
+                    if passed == cases {
+                        format!("{passed}/{cases}")
+                    } else {
+                        format!("{passed}/{cases} (fails at {})", at[v.len() - 1])
+                    }
+                }
+                Err(e) => format!("error: {e}"),
+            };
+            block.push(table_row(
+                &name,
+                target.name(),
+                run.verdict.outcome.word(),
+                &verify,
+                figures(&samples),
+            ));
+        }
+        if ran_any {
+            rows.extend(block);
+        } else {
+            others.push(format!("{name} ({})", refusals.join(", ")));
+        }
+    }
+    let table = format!(
+        "| example | law | verdict | `--verify` | force | steady error | overshoot | settle (5 %) |\n|---|---|---|---|---|---|---|---|\n{}\n\nRun under no target: {}.\n",
+        rows.join("\n"),
+        others.join("; ")
+    );
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let marker = "<!-- examples × laws: tests/targets.rs -->\n";
+    let ok = readme.find(marker).is_some_and(|s| {
+        let theirs: Vec<&str> = readme[s + marker.len()..]
+            .lines()
+            .take(table.lines().count())
+            .collect();
+        let ours: Vec<&str> = table.lines().collect();
+        theirs.len() == ours.len() && theirs.iter().zip(&ours).all(|(a, b)| cells_agree(a, b))
+    });
+    assert!(
+        ok,
+        "README.md's table differs from the runs; the runs give:\n\n{table}"
+    );
+}
+
+/// Two table rows agree: the same words, and numbers within 10 % plus a
+/// small absolute slack.
+fn cells_agree(a: &str, b: &str) -> bool {
+    let (ca, cb): (Vec<&str>, Vec<&str>) = (a.split('|').collect(), b.split('|').collect());
+    ca.len() == cb.len()
+        && ca.iter().zip(&cb).all(|(x, y)| {
+            let (x, y) = (x.trim(), y.trim());
+            let num = |s: &str| {
+                let mut it = s.split(' ');
+                let v = it.next()?.parse::<f64>().ok()?;
+                Some((v, it.next().unwrap_or("").to_string()))
+            };
+            match (num(x), num(y)) {
+                (Some((u, ux)), Some((v, vx))) if ux == vx => {
+                    let slack = match ux.as_str() {
+                        "N" => 0.01,
+                        "%" => 0.5,
+                        _ => 0.01,
+                    };
+                    (u - v).abs() <= 0.1 * u.abs().max(v.abs()) + slack
+                }
+                _ => x == y,
+            }
+        })
+}
+
+/// A phase's ramps reach the target's law. impedance_wall drives its
+/// impedance reference with vz = ramp(−10 mm/s, 0, 2 s): 10 mm down from
+/// 5 mm above the wall, so at rest K_P (x_d − x) = k_E (−x) gives the
+/// series spring's F = K_P k_E/(K_P + k_E) · 5 mm = 400·2e4/20400 · 5 mm
+/// = 1.9608 N (7-5), under ros2's admittance rule and FZI's solver as under
+/// taskframe's own law. Before the sequence's `twist_ramps` were read the
+/// reference never moved and the force stayed 0.
+#[test]
+fn twist_ramps_drive_the_target_law() {
+    let file = load("tasks/impedance_wall.task");
+    let expected = 400.0 * 2e4 / (400.0 + 2e4) * 0.005;
+    for target in [Target::Ros2Admittance, Target::CartesianControllers] {
+        let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+        let (_, program) = driver::target_program(&ex, target).unwrap();
+        let r = &program.phases[0].twist_ramps;
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert_eq!(
+            (r[0].axis, r[0].from, r[0].to, r[0].duration),
+            (2, -0.01, 0.0, 2.0)
+        );
+        let samples = run_as(&ex, target).expect("runs");
+        let f = samples.last().unwrap().wrench_true[2];
+        assert!(
+            (f / expected - 1.0).abs() < 0.01,
+            "{}: final fz {f} vs {expected}",
+            target.name()
+        );
+    }
+}
+
+/// A ramped force setpoint, fz = ramp(2 N, 10 N, 0.5 s), is read back from
+/// URScript's `a + (b - a) * tf_ramp(tf_t, d)` and from the sequence's
+/// `wrench_ramps` as the wrench the robot applies (−2 → −10 N over 0.5 s),
+/// and under each law the contact force follows it: rising through the
+/// ramp and never more than 0.5 N ahead of it (a step to 10 N, what the
+/// law ran before the ramps were read, is far ahead at 0.1 s), and at 10 N
+/// at the end.
+#[test]
+fn wrench_ramps_drive_the_target_law() {
+    let text = std::fs::read_to_string("tasks/force_1dof.task")
+        .unwrap()
+        .replace("fz = 10 N", "fz = ramp(2 N, 10 N, 0.5 s)");
+    assert!(text.contains("ramp(2 N"), "force_1dof commands fz = 10 N");
+    let file = SourceFile::new("tasks/force_ramp.task", text);
+    for target in TARGETS {
+        let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+        assert!(!ex.refused(), "{}: {:?}", target.name(), ex.diagnostics);
+        let (_, program) = driver::target_program(&ex, target).unwrap();
+        let r = &program.phases[0].wrench_ramps;
+        assert_eq!(r.len(), 1, "{}: {r:?}", target.name());
+        assert_eq!(
+            (r[0].axis, r[0].from, r[0].to, r[0].duration),
+            (2, -2.0, -10.0, 0.5)
+        );
+        let samples = run_as(&ex, target).expect("runs");
+        let at = |t: f64| {
+            samples
+                .iter()
+                .find(|s| s.phase_time >= t - 1e-9)
+                .map(|s| s.wrench_true[2])
+                .unwrap()
+        };
+        // rising with the ramp, never ahead of it (a step to 10 N would be)
+        let ramp = |t: f64| 2.0 + 16.0 * t;
+        let (a, b, c) = (at(0.1), at(0.25), at(0.45));
+        assert!(a < b && b < c, "{}: {a} {b} {c} N", target.name());
+        for (t, f) in [(0.1, a), (0.25, b), (0.45, c)] {
+            assert!(f < ramp(t) + 0.5, "{}: {f} N at {t} s", target.name());
+        }
+        let end = samples.last().unwrap().wrench_true[2];
+        assert!(
+            (end - 10.0).abs() < 0.1,
+            "{}: {end} N at the end",
+            target.name()
+        );
+    }
 }

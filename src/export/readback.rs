@@ -7,10 +7,11 @@
 //! - `urscript`: per phase (`# ---- phase` blocks) the literal `tf_frame`
 //!   rotation, `tf_twist`, `force_mode_set_damping`,
 //!   `force_mode_set_gain_scaling` and `force_mode(frame, selection, wrench,
-//!   type, limits)` (a ramped wrench is read at its end value);
+//!   type, limits)` (a ramped wrench `a + (b - a) * tf_ramp(tf_t, d)` as its
+//!   end value and a ramp; the motion thread's `tf_twist[i] = …` ramps);
 //! - `ros2-admittance`, `cartesian-controllers`: the sequence
 //!   (`taskframe/sequence/1`: frames, per phase the control frame,
-//!   compliant axes, wrench, twist, wrench reference) and each phase's
+//!   compliant axes, wrench, twist, their ramps, wrench reference) and each phase's
 //!   parameter file.
 //!
 //! ABB's `rapid` is not read back: its damping is a system parameter of
@@ -20,7 +21,7 @@
 use super::{Output, Target};
 use crate::model::artifact::CompiledTask;
 use crate::model::spec::{DEFAULT_SERVO_HZ, DEFAULT_VIRTUAL_MASS};
-use crate::model::target::{LawKind, LawParams, Robot, TargetPhase, TargetProgram};
+use crate::model::target::{LawKind, LawParams, Ramp, Robot, TargetPhase, TargetProgram};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
@@ -117,20 +118,28 @@ fn number(s: &str) -> Option<f64> {
     if let Ok(x) = s.trim().parse::<f64>() {
         return Some(x);
     }
-    let (_, rest) = s.split_once("+ (")?;
-    let (b, _) = rest.split_once(" - ")?;
-    b.trim().parse().ok()
+    ramp(s).map(|(_, to, _)| to)
 }
 
-/// A list `[a, b, …]` of six numbers.
-fn list6(s: &str) -> Option<[f64; 6]> {
+/// A ramp `a + (b - a) * tf_ramp(tf_t, d)`: (a, b, d).
+fn ramp(s: &str) -> Option<(f64, f64, f64)> {
+    let (a, rest) = s.trim().split_once(" + (")?;
+    let (b, rest) = rest.split_once(" - ")?;
+    let (a2, rest) = rest.split_once(") * tf_ramp(tf_t, ")?;
+    let d = rest.strip_suffix(')')?;
+    let (a, b, d): (f64, f64, f64) = (a.parse().ok()?, b.parse().ok()?, d.trim().parse().ok()?);
+    (a2.trim().parse::<f64>().ok()? == a).then_some((a, b, d))
+}
+
+/// The six top-level items of a list `[a, b, …]`.
+fn items6(s: &str) -> Option<[&str; 6]> {
     let inner = s.trim().strip_prefix('[')?.strip_suffix(']')?;
-    let mut out = [0.0; 6];
+    let mut out = [""; 6];
     let mut n = 0;
     let mut depth = 0;
     let mut from = 0;
-    let mut push = |part: &str, n: &mut usize| -> Option<()> {
-        *out.get_mut(*n)? = number(part)?;
+    let mut push = |part, n: &mut usize| -> Option<()> {
+        *out.get_mut(*n)? = part;
         *n += 1;
         Some(())
     };
@@ -147,6 +156,34 @@ fn list6(s: &str) -> Option<[f64; 6]> {
     }
     push(&inner[from..], &mut n)?;
     (n == 6).then_some(out)
+}
+
+/// A list `[a, b, …]` of six numbers (a ramp read at its end value).
+fn list6(s: &str) -> Option<[f64; 6]> {
+    let items = items6(s)?;
+    let mut out = [0.0; 6];
+    for (o, item) in out.iter_mut().zip(items) {
+        *o = number(item)?;
+    }
+    Some(out)
+}
+
+/// The ramped items of a list of six.
+fn ramps6(s: &str) -> Vec<Ramp> {
+    items6(s).map_or_else(Vec::new, |items| {
+        items
+            .iter()
+            .enumerate()
+            .filter_map(|(axis, item)| {
+                ramp(item).map(|(from, to, duration)| Ramp {
+                    axis,
+                    from,
+                    to,
+                    duration,
+                })
+            })
+            .collect()
+    })
 }
 
 fn rotation_of_rotvec(r: [f64; 3]) -> [[f64; 3]; 3] {
@@ -210,12 +247,29 @@ fn urscript(files: &[Output]) -> Result<Vec<TargetPhase>, ReadbackError> {
             )));
         }
         let limits = six(4, "limits")?;
+        // the motion thread's `tf_twist[i] = a + (b - a) * tf_ramp(tf_t, d)`
+        let twist_ramps = block
+            .lines()
+            .map(str::trim)
+            .filter_map(|l| {
+                let (lhs, rhs) = l.strip_prefix("tf_twist[")?.split_once("] = ")?;
+                let (from, to, duration) = ramp(rhs)?;
+                Some(Ramp {
+                    axis: lhs.parse().ok().filter(|a: &usize| *a < 6)?,
+                    from,
+                    to,
+                    duration,
+                })
+            })
+            .collect();
         phases.push(TargetPhase {
             name,
             rotation,
             compliant: selection.map(|s| s != 0.0),
             wrench,
             twist,
+            wrench_ramps: ramps6(args[2]),
+            twist_ramps,
             params: LawParams::ForceMode {
                 damping,
                 gain_scaling,
@@ -258,11 +312,35 @@ struct SeqPhase {
     twist: [f64; 6],
     #[serde(default)]
     wrench_reference: Option<[f64; 6]>,
+    #[serde(default)]
+    wrench_ramps: Option<Vec<SeqRamp>>,
+    #[serde(default)]
+    twist_ramps: Option<Vec<SeqRamp>>,
     /// Exports before the wrench reference (taskframe ≤ 1ecdbc9's ros2
     /// mapping) pressed with a spring S about a reference offset P/S beyond
     /// the contact; read so such an export still runs as it was written.
     #[serde(default)]
     reference_offset: Option<[f64; 6]>,
+}
+
+#[derive(Deserialize)]
+struct SeqRamp {
+    axis: usize,
+    from: f64,
+    to: f64,
+    duration: f64,
+}
+
+fn seq_ramps(r: &Option<Vec<SeqRamp>>) -> Vec<Ramp> {
+    r.iter()
+        .flatten()
+        .map(|r| Ramp {
+            axis: r.axis,
+            from: r.from,
+            to: r.to,
+            duration: r.duration,
+        })
+        .collect()
 }
 
 #[derive(Deserialize)]
@@ -426,6 +504,8 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
             // (above), this is the phase's setpoint for the trace
             wrench: ph.wrench,
             twist: ph.twist,
+            wrench_ramps: seq_ramps(&ph.wrench_ramps),
+            twist_ramps: seq_ramps(&ph.twist_ramps),
             params,
         });
     }

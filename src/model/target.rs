@@ -76,7 +76,38 @@ pub struct TargetPhase {
     pub wrench: [f64; 6],
     /// The commanded twist on the other axes, control frame [m/s, rad/s].
     pub twist: [f64; 6],
+    /// Axes of `wrench` and `twist` ramped along the phase (their value
+    /// above is the ramp's end).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub wrench_ramps: Vec<Ramp>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub twist_ramps: Vec<Ramp>,
     pub params: LawParams,
+}
+
+/// A setpoint ramped from `from` to `to` over the phase's first `duration`
+/// seconds, then held: URScript's `a + (b - a) * tf_ramp(tf_t, d)`, the
+/// sequence's `wrench_ramps` and `twist_ramps`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ramp {
+    /// The axis of the control frame (0–5).
+    pub axis: usize,
+    pub from: f64,
+    pub to: f64,
+    /// \[s\]
+    pub duration: f64,
+}
+
+impl Ramp {
+    /// The value `t` seconds into the phase (URScript's `tf_ramp`: the end
+    /// value for a zero duration and after it).
+    pub fn at(&self, t: f64) -> f64 {
+        if self.duration <= 0.0 || t >= self.duration {
+            self.to
+        } else {
+            self.from + (self.to - self.from) * t / self.duration
+        }
+    }
 }
 
 /// A law's parameters for one phase, with the target's names.

@@ -56,7 +56,11 @@
 //!   robot's force error over the damping), the commanded speed on the others.
 //!
 //! The velocity feedforward v_c of FZI and ABB is the reference's rate over
-//! the cycle, (x_c − x_c₋)/T.
+//! the cycle, (x_c − x_c₋)/T. A phase's ramped wrench and twist axes
+//! ([`crate::model::target::Ramp`]) are evaluated at each cycle's phase
+//! time (the first cycle at 0), as URScript's `tf_ramp(tf_t, d)` and a
+//! sequencer publishing the sequence's ramps do; under ros2's rule the
+//! wrench reference moves with the ramp's offset from its end value.
 
 use super::control::{Command, Model};
 use crate::model::target::{LawParams, Robot, SERVO_TICKS, TargetPhase};
@@ -100,6 +104,10 @@ pub(crate) struct TargetLaw {
     /// The servo's integral of the pose error, world axes [m·s, rad·s]: the
     /// robot's, kept across phases ([`TargetLaw::enter`]).
     integral: Vector6<f64>,
+    /// The wrench the robot applies and the twist this cycle (the phase's,
+    /// its ramps evaluated at the cycle's phase time), file frame.
+    wrench_now: Vector6<f64>,
+    twist_now: Vector6<f64>,
     /// The transpose of the file's control frame (columns in world axes),
     /// built once from `phase.rotation`; `None` where the file's frame is
     /// the task's.
@@ -142,6 +150,8 @@ impl TargetLaw {
                 _ => Vector6::zeros(),
             },
             integral: Vector6::zeros(),
+            wrench_now: v6(&phase.wrench),
+            twist_now: v6(&phase.twist),
             file_t: phase
                 .rotation
                 .as_ref()
@@ -209,14 +219,23 @@ impl TargetLaw {
         cmd.accel = accel;
         cmd.wrench = accel.component_mul(&h);
         cmd.desired_twist = v_c;
-        cmd.setpoint_wrench = -rotate(&gt, &v6(&self.phase.wrench));
+        cmd.setpoint_wrench = -rotate(&gt, &self.wrench_now);
     }
 
     /// One cycle of the law: sensed wrench `f` and displacement `x` (file
     /// frame), cycle period `t`.
     fn cycle(&mut self, f: &Vector6<f64>, x: &Vector6<f64>, t: f64) {
-        let w = v6(&self.phase.wrench);
-        let twist = v6(&self.phase.twist);
+        // the cycle's phase time: the first cycle of a phase runs at 0
+        let t_phase = (self.ticks / SERVO_TICKS) as f64 * t;
+        let mut w = v6(&self.phase.wrench);
+        for r in &self.phase.wrench_ramps {
+            w[r.axis] = r.at(t_phase);
+        }
+        let mut twist = v6(&self.phase.twist);
+        for r in &self.phase.twist_ramps {
+            twist[r.axis] = r.at(t_phase);
+        }
+        (self.wrench_now, self.twist_now) = (w, twist);
         let compliant = self.phase.compliant;
         match &self.phase.params {
             LawParams::ForceMode {
@@ -252,7 +271,10 @@ impl TargetLaw {
                 ..
             } => {
                 let a = *filter_coefficient;
-                self.filtered = a * (f + v6(wrench_reference)) + (1.0 - a) * self.filtered;
+                // the sequencer publishes the reference along the phase's
+                // wrench ramps: the ramp's offset from its end value
+                let reference = v6(wrench_reference) + (w - v6(&self.phase.wrench));
+                self.filtered = a * (f + reference) + (1.0 - a) * self.filtered;
                 self.x_r += twist * t;
                 for k in 0..6 {
                     let s = if selected[k] { self.filtered[k] } else { 0.0 };
@@ -340,7 +362,10 @@ pub(crate) fn check(
                 p.name
             )));
         }
-        let finite = tp.wrench.iter().chain(&tp.twist).all(|x| x.is_finite());
+        let ramps_ok = tp.wrench_ramps.iter().chain(&tp.twist_ramps).all(|r| {
+            r.axis < 6 && r.from.is_finite() && r.to.is_finite() && r.duration.is_finite()
+        });
+        let finite = ramps_ok && tp.wrench.iter().chain(&tp.twist).all(|x| x.is_finite());
         let ok = finite
             && match &tp.params {
                 LawParams::ForceMode {
