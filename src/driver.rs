@@ -388,6 +388,67 @@ pub fn target_program(
     Ok((sim::target_artifact(artifact, &program), program))
 }
 
+/// Why a task cannot run under an export target's law: it does not
+/// prepare, its export is refused (the first error's code and message), or
+/// its files do not read back into a program.
+#[derive(Debug)]
+pub enum TargetError {
+    Prepare(PrepareError),
+    Refused {
+        target: crate::export::Target,
+        code: &'static str,
+        message: String,
+    },
+    Readback(crate::export::readback::ReadbackError),
+}
+
+impl std::fmt::Display for TargetError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TargetError::Prepare(e) => e.fmt(f),
+            TargetError::Refused {
+                target,
+                code,
+                message,
+            } => write!(
+                f,
+                "the export to {} is refused: error[{code}]: {message}",
+                target.name()
+            ),
+            TargetError::Readback(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for TargetError {}
+
+/// Export a task to `target` and read the files back as the program the
+/// target runs: [`export`] then [`target_program`], what a batch case with
+/// `as:` runs.
+pub fn prepare_target(
+    file: &SourceFile,
+    task: Option<&str>,
+    overrides: &[Override],
+    target: crate::export::Target,
+) -> Result<(CompiledTask, crate::model::target::TargetProgram), TargetError> {
+    let ex = export(
+        file,
+        task,
+        overrides,
+        target,
+        &crate::export::Options::default(),
+    )
+    .map_err(TargetError::Prepare)?;
+    if let Some(d) = ex.diagnostics.iter().find(|d| d.is_error()) {
+        return Err(TargetError::Refused {
+            target,
+            code: d.code.0,
+            message: d.message.clone(),
+        });
+    }
+    target_program(&ex, target).map_err(TargetError::Readback)
+}
+
 /// Simulate an export target's program (`run --as`), judging it online:
 /// `artifact` is [`target_program`]'s.
 pub fn simulate_target(

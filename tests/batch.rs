@@ -86,7 +86,7 @@ fn expansion_is_deterministic_and_ids_hash_the_content() {
             .collect();
         assert_eq!(
             c.id,
-            batch::case_id(&c.file.text, &c.task, &ovs, c.entry_seed)
+            batch::case_id(&c.file.text, &c.task, &ovs, c.entry_seed, c.law)
         );
         assert_eq!(c.seed, batch::run_seed(2026, &c.id));
         // the swept values lie in their declared ranges
@@ -1485,4 +1485,110 @@ fn a_directory_named_merge_is_a_batch() {
     );
     let out = run(&["batch", "merge"], 2);
     assert!(text(&out.stderr).contains("taskframe merge SHARD.json"));
+}
+
+/// `as:` runs an entry's cases under an export target's law. force_robustness
+/// (k_E = 1e4 N/m estimated, declared within ×2) swept over its true
+/// stiffness's range under ros2's admittance rule: each case's verdict is,
+/// to the last bit, the one `driver::export` → `target_program` →
+/// `simulate_target` gives for the same override (the path `run --as`
+/// takes), the ids differ from the own-law cases', the record names its
+/// law and its run command has `--as`, and `run --replay` re-runs it under
+/// that law. An export the target refuses is the case's error, naming the
+/// rule.
+#[test]
+fn a_batch_runs_cases_under_a_targets_law() {
+    let d = tmp();
+    let task =
+        std::fs::read_to_string(Path::new(ROOT).join("tasks/force_robustness.task")).unwrap();
+    std::fs::write(d.path().join("fr.task"), &task).unwrap();
+    let crank = std::fs::read_to_string(Path::new(ROOT).join("tasks/crank.task")).unwrap();
+    std::fs::write(d.path().join("crank.task"), &crank).unwrap();
+    let grid = "    sweep:\n      grid:\n        environment.wall.stiffness: [5e3 N/m, 1e4 N/m, 2e4 N/m]\n";
+    let m = format!(
+        "seed: 3\ncases:\n  - task: fr.task\n    as: ros2-admittance\n{grid}    expect: any\n  - task: fr.task\n{grid}    expect: any\n  - task: crank.task\n    as: ros2-admittance\n    expect: any\n"
+    );
+    std::fs::write(d.path().join("m.yaml"), m).unwrap();
+    let in_dir = |args: &[&str], code: i32| {
+        Command::cargo_bin("taskframe")
+            .unwrap()
+            .current_dir(d.path())
+            .args(args)
+            .assert()
+            .code(code)
+            .get_output()
+            .clone()
+    };
+    // the refused crank is an error, which no `expect` but `error` accepts
+    in_dir(&["batch", "m.yaml", "--json", "r.json"], 1);
+    let report = json_file(&d.path().join("r.json"));
+    let cases = report["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 7);
+    let file = taskframe::source::SourceFile::new("fr.task", task.clone());
+    let target = taskframe::export::Target::Ros2Admittance;
+    let mut outcomes = Vec::new();
+    for rec in &cases[..3] {
+        assert_eq!(rec["as"], "ros2-admittance");
+        let cmd = rec["run_command"].as_str().unwrap();
+        assert!(cmd.contains(" --as ros2-admittance"), "{cmd}");
+        let value = rec["params"][0]["value"].as_str().unwrap();
+        let set: [taskframe::driver::Override; 1] = [format!("environment.wall.stiffness={value}")
+            .parse()
+            .unwrap()];
+        let ex = taskframe::driver::export(&file, None, &set, target, &Default::default()).unwrap();
+        let (art, program) = taskframe::driver::target_program(&ex, target).unwrap();
+        let opts = taskframe::sim::Options {
+            seed: rec["seed"].as_u64().unwrap(),
+            ..Default::default()
+        };
+        let run = taskframe::driver::simulate_target(&art, &program, &opts, &mut |_| {}).unwrap();
+        let measured: Vec<Option<f64>> = rec["verdict"]["expectations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["measured"].as_f64())
+            .collect();
+        let ours: Vec<Option<f64>> = run
+            .verdict
+            .expectations
+            .iter()
+            .map(|c| c.measured)
+            .collect();
+        assert_eq!(measured, ours, "{value}");
+        outcomes.push((
+            value.to_string(),
+            rec["outcome"].as_str().unwrap().to_string(),
+        ));
+    }
+    // `export --verify` stops at the soft end's failure; the sweep shows the
+    // stiff end fails too (max fz 12.08 N over its 12 N): only nominal passes
+    assert_eq!(
+        outcomes,
+        [
+            ("5e3 N/m".to_string(), "fail".to_string()),
+            ("1e4 N/m".into(), "pass".into()),
+            ("2e4 N/m".into(), "fail".into())
+        ]
+    );
+    for (a, b) in cases[..3].iter().zip(&cases[3..6]) {
+        assert_ne!(a["id"], b["id"]);
+        assert!(b.get("as").is_none(), "{b}");
+    }
+    let refused = &cases[6];
+    assert_eq!(refused["outcome"], "error");
+    let why = refused.to_string();
+    assert!(why.contains("refused") && why.contains("TF1002"), "{why}");
+    // the replay runs under the recorded law
+    let id = cases[0]["id"].as_str().unwrap();
+    let out = in_dir(&["run", "--replay", "r.json", id, "--format", "json"], 1);
+    assert!(text(&out.stderr).contains("running as ros2-admittance"));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["expectations"], cases[0]["verdict"]["expectations"]);
+    // and `batch --as` puts every entry without its own `as:` under the law
+    in_dir(
+        &["batch", "fr.task", "--as", "urscript", "--json", "u.json"],
+        1,
+    );
+    let u = json_file(&d.path().join("u.json"));
+    assert_eq!(u["cases"][0]["as"], "urscript");
 }

@@ -37,6 +37,9 @@ pub struct Case {
     /// The entry's `seed` (part of the id).
     pub entry_seed: u64,
     pub expected: Expected,
+    /// The export target whose law the case runs under (`as:` in the
+    /// manifest, `batch --as`; part of the id), or taskframe's own.
+    pub law: Option<crate::export::Target>,
 }
 
 /// Why a case cannot be made or replayed.
@@ -98,6 +101,9 @@ impl Case {
             self.task,
             self.seed
         );
+        if let Some(t) = self.law {
+            s.push_str(&format!(" --as {}", t.name()));
+        }
         for p in &self.params {
             s.push_str(&format!(
                 " --set {}",
@@ -132,6 +138,7 @@ impl Case {
             seed: rec.seed,
             entry_seed: rec.entry_seed,
             expected: rec.expected.clone(),
+            law: rec.law,
         })
     }
 }
@@ -148,8 +155,14 @@ pub fn shell_word(w: &str) -> String {
 }
 
 /// The stable id of a case (16 hex digits of BLAKE3).
-pub fn case_id(text: &str, task: &str, overrides: &[(String, String)], seed: u64) -> String {
-    case_id_after(&id_prefix(text), task, overrides, seed)
+pub fn case_id(
+    text: &str,
+    task: &str,
+    overrides: &[(String, String)],
+    seed: u64,
+    law: Option<crate::export::Target>,
+) -> String {
+    case_id_after(&id_prefix(text), task, overrides, seed, law)
 }
 
 /// The hash state of [`case_id`] after the task file's text: computed once
@@ -168,6 +181,7 @@ pub(crate) fn case_id_after(
     task: &str,
     overrides: &[(String, String)],
     seed: u64,
+    law: Option<crate::export::Target>,
 ) -> String {
     let mut h = prefix.clone();
     h.update(task.as_bytes());
@@ -179,6 +193,12 @@ pub(crate) fn case_id_after(
         h.update(b"\0");
     }
     h.update(&seed.to_le_bytes());
+    // a target's law only when there is one: the ids of own-law cases stay
+    // what earlier reports hold
+    if let Some(t) = law {
+        h.update(b"\0as=");
+        h.update(t.name().as_bytes());
+    }
     h.finalize().to_hex()[..16].to_string()
 }
 

@@ -113,12 +113,40 @@ pub fn compile_case(case: &Case) -> Result<CompiledTask, driver::PrepareError> {
     .map(|p| p.artifact)
 }
 
-/// Run one case: compile, simulate with the online judge (nothing keeps the
-/// trace), record.
+/// What a case runs: its artifact, and under an export target's law
+/// (`as:`) the program read back from the export
+/// ([`driver::prepare_target`]; a refused export is the case's error).
+fn prepared(
+    case: &Case,
+) -> Result<(CompiledTask, Option<crate::model::target::TargetProgram>), driver::TargetError> {
+    match case.law {
+        None => compile_case(case)
+            .map(|a| (a, None))
+            .map_err(driver::TargetError::Prepare),
+        Some(t) => driver::prepare_target(&case.file, Some(&case.task), &case.overrides, t)
+            .map(|(a, p)| (a, Some(p))),
+    }
+}
+
+/// Simulate under taskframe's own law or the target's program.
+fn simulate(
+    artifact: &CompiledTask,
+    program: Option<&crate::model::target::TargetProgram>,
+    opts: &sim::Options,
+    sink: &mut dyn FnMut(&sim::Sample),
+) -> Result<driver::Run, SimError> {
+    match program {
+        None => driver::simulate(artifact, opts, sink),
+        Some(p) => driver::simulate_target(artifact, p, opts, sink),
+    }
+}
+
+/// Run one case: compile (or export and read back, under a target's law),
+/// simulate with the online judge (nothing keeps the trace), record.
 pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
     let wall = std::time::Instant::now();
     let elapsed = || wall.elapsed().as_secs_f64();
-    let artifact = match compile_case(case) {
+    let (artifact, program) = match prepared(case) {
         Ok(a) => a,
         Err(e) => return CaseResult::error(Outcome::Error, e.to_string(), elapsed()),
     };
@@ -129,7 +157,7 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> CaseResult {
         refine: 1,
         max_steps: Some(opts.max_steps),
     };
-    match driver::simulate(&artifact, &sim_opts, &mut |_| {}) {
+    match simulate(&artifact, program.as_ref(), &sim_opts, &mut |_| {}) {
         Ok(run) => CaseResult::ran(run.verdict, elapsed()),
         Err(SimError::Deadline { sim_time }) => CaseResult::error(
             Outcome::CaseTimeout,
@@ -217,7 +245,7 @@ where
 /// A case's trace could not be drawn.
 #[derive(Debug)]
 pub enum TraceError {
-    Prepare(driver::PrepareError),
+    Prepare(driver::TargetError),
     Sim(SimError),
     Plot(crate::sim::DrawError),
 }
@@ -236,15 +264,15 @@ impl std::fmt::Display for TraceError {
 /// most 4,096 samples kept, see [`crate::sim::Decimator`]).
 /// `max_time` is the batch's `--max-time` (the report's `max_time_s`).
 pub fn trace_svg(case: &Case, max_time: Option<f64>) -> Result<String, TraceError> {
-    let artifact = compile_case(case).map_err(TraceError::Prepare)?;
+    let (artifact, program) = prepared(case).map_err(TraceError::Prepare)?;
     let mut kept = sim::Decimator::new(4096);
     let opts = sim::Options {
         seed: case.seed,
         max_time,
         ..sim::Options::default()
     };
-    let mut run =
-        driver::simulate(&artifact, &opts, &mut |s| kept.push(s)).map_err(TraceError::Sim)?;
+    let mut run = simulate(&artifact, program.as_ref(), &opts, &mut |s| kept.push(s))
+        .map_err(TraceError::Sim)?;
     run.trace.samples = kept.into_samples();
     sim::plot::svg(&run.trace, &artifact).map_err(TraceError::Plot)
 }

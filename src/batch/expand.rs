@@ -199,7 +199,7 @@ pub fn expand_owned(
                         .map(|(p, v)| (p.clone(), v.text.clone()))
                         .chain(pt.iter().map(|(p, v)| (p.clone(), v.text.clone())))
                         .collect();
-                    let id = case_id_after(&prefix, name, &ovs, e.seed);
+                    let id = case_id_after(&prefix, name, &ovs, e.seed, e.law);
                     let key = u64::from_str_radix(&id, 16).unwrap_or_default();
                     if let Some(prev) = seen.insert(key, e.index) {
                         return Err(ExpandError::Duplicate {
@@ -227,8 +227,12 @@ pub fn expand_owned(
                         })
                         .collect();
                     let group = e.label.clone().unwrap_or_else(|| {
+                        let name = match e.law {
+                            Some(t) => format!("{name} as {}", t.name()),
+                            None => name.clone(),
+                        };
                         if matches!(e.sweep, Sweep::None) {
-                            name.clone()
+                            name
                         } else {
                             format!("{name} sweep")
                         }
@@ -244,6 +248,7 @@ pub fn expand_owned(
                         task: name.clone(),
                         params,
                         expected: e.expected.clone(),
+                        law: e.law,
                     });
                 }
             }

@@ -90,6 +90,9 @@ pub struct CaseRecord {
     pub seed: u64,
     pub entry_seed: u64,
     pub expected: Expected,
+    /// The export target whose law the case ran under (absent: taskframe's own).
+    #[serde(default, rename = "as", skip_serializing_if = "Option::is_none")]
+    pub law: Option<crate::export::Target>,
     /// Whether the outcome is the expected one.
     pub as_expected: bool,
     /// What the run gave (its fields inline in the JSON).
@@ -108,7 +111,7 @@ impl CaseRecord {
             .iter()
             .map(|p| (p.path.clone(), p.value.clone()))
             .collect();
-        let id = case_id(text, &self.task, &ovs, self.entry_seed);
+        let id = case_id(text, &self.task, &ovs, self.entry_seed, self.law);
         if id == self.id {
             Ok(())
         } else {
@@ -130,6 +133,7 @@ impl CaseRecord {
             params: c.params.clone(),
             seed: c.seed,
             entry_seed: c.entry_seed,
+            law: c.law,
             as_expected: meets(&c.expected, &r),
             expected: c.expected.clone(),
             result: r,
@@ -145,10 +149,14 @@ impl CaseRecord {
             .filter(|p| p.swept)
             .map(|p| format!("{}={}", p.path, p.value))
             .collect();
+        let task = match self.law {
+            Some(t) => format!("{} as {}", self.task, t.name()),
+            None => self.task.clone(),
+        };
         if swept.is_empty() {
-            format!("{} [{}]", self.task, self.id)
+            format!("{task} [{}]", self.id)
         } else {
-            format!("{} {{{}}} [{}]", self.task, swept.join(", "), self.id)
+            format!("{task} {{{}}} [{}]", swept.join(", "), self.id)
         }
     }
 

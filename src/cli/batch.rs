@@ -56,6 +56,10 @@ pub(super) struct BatchArgs {
     /// The master seed (default: the manifest's `seed`, else 0).
     #[arg(long)]
     seed: Option<u64>,
+    /// Run every case under that export target's own law, as `run --as` does (an entry's
+    /// own `as:` wins).
+    #[arg(long = "as", value_enum, value_name = "TARGET")]
+    as_target: Option<super::ExportTarget>,
     #[arg(long, value_enum, default_value = "auto")]
     color: Color,
 }
@@ -206,6 +210,20 @@ pub(super) fn batch(args: &BatchArgs) -> ExitCode {
         Ok(m) => m,
         Err(code) => return code,
     };
+    if let Some(t) = args.as_target.map(super::ExportTarget::target) {
+        if !crate::export::Target::SIMULATED.contains(&t) {
+            return fail(&Usage(format!(
+                "--as {}: its law is not simulated (docs/targets.md); one of {}",
+                t.name(),
+                crate::export::Target::SIMULATED
+                    .map(|t| t.name())
+                    .join(", ")
+            )));
+        }
+        for e in &mut m.entries {
+            e.law = e.law.or(Some(t));
+        }
+    }
     // a report over the manifest or a task it runs would replace it
     let inputs: Vec<std::path::PathBuf> = std::iter::once(path.clone())
         .chain(m.entries.iter().flat_map(|e| {

@@ -128,7 +128,7 @@ pub(super) fn run(a: RunArgs) -> ExitCode {
             ))
         }
         Some(_) if a.as_target.is_some() => fail(&Usage(
-            "--replay re-runs a batch case with taskframe's own law: drop --as".into(),
+            "--replay re-runs a batch case under the law it ran with (the report's `as`): drop --as".into(),
         )),
         Some(report) => replay(&report, &a.file.to_string_lossy(), &out, color),
         None if a.as_target.is_some() => {
@@ -427,6 +427,17 @@ fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
         escape_controls(&rec.id),
         escape_controls(&rec.run_command)
     );
+    if let Some(target) = rec.law {
+        return run_as(
+            &file,
+            target,
+            Some(&rec.task),
+            &case.overrides,
+            rec.seed,
+            out,
+            color,
+        );
+    }
     match artifact(&file, Some(&rec.task), &case.overrides, color) {
         Ok(artifact) => simulate(&file, &artifact, None, rec.seed, out),
         Err(code) => code,

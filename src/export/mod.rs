@@ -65,6 +65,37 @@ impl Target {
     pub fn is_multi_file(self) -> bool {
         matches!(self, Target::Ros2Admittance | Target::CartesianControllers)
     }
+
+    /// The target `--target` names `name`.
+    pub fn from_name(name: &str) -> Option<Target> {
+        Target::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// The targets whose law `run --as` and a batch's `as:` simulate (ABB's
+    /// damping is not in the exported module, docs/targets.md).
+    pub const SIMULATED: [Target; 3] = [
+        Target::Urscript,
+        Target::Ros2Admittance,
+        Target::CartesianControllers,
+    ];
+}
+
+impl serde::Serialize for Target {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Target {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Target, D::Error> {
+        let name = String::deserialize(d)?;
+        Target::from_name(&name).ok_or_else(|| {
+            serde::de::Error::custom(format!(
+                "unknown export target `{name}` (one of {})",
+                Target::ALL.map(Target::name).join(", ")
+            ))
+        })
+    }
 }
 
 /// What to do with a task coordinate that couples axes (the screw's thread).

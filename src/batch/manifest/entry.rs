@@ -61,6 +61,28 @@ pub(super) fn entry(
         None => Expected::Pass,
         Some(x) => c.expected(&x),
     };
+    let law = e.law.as_ref().and_then(|l| {
+        let t = crate::export::Target::from_name(&l.value)
+            .filter(|t| crate::export::Target::SIMULATED.contains(t));
+        if t.is_none() {
+            let names = crate::export::Target::SIMULATED.map(|t| t.name());
+            let help = match crate::model::text::suggest(&l.value, names) {
+                Some(s) if s != l.value => format!("did you mean `{s}`?"),
+                _ => format!(
+                    "one of {} (rapid's damping is not in its export, docs/targets.md)",
+                    names.join(", ")
+                ),
+            };
+            c.errors.push(
+                c.at(
+                    l.pos,
+                    format!("`as: {}` is not a simulated export target", l.value),
+                )
+                .help(help),
+            );
+        }
+        t
+    });
     c.apply_overrides(&targets);
     if let Expected::Fail(Some(FailReason::Expectation(text))) = &expected {
         c.expectation_exists(&targets, text, expect_pos);
@@ -76,6 +98,7 @@ pub(super) fn entry(
         set,
         sweep,
         expected,
+        law,
     })
 }
 

@@ -96,6 +96,8 @@ pub struct Entry {
     pub set: Vec<(String, Value)>,
     pub sweep: Sweep,
     pub expected: Expected,
+    /// `as: TARGET`: the entry's cases run under that export target's law.
+    pub law: Option<crate::export::Target>,
 }
 
 #[derive(Clone, Debug)]
@@ -302,6 +304,7 @@ pub fn of_directory(dir: &Path) -> Result<Manifest, DirectoryError> {
             set: Vec::new(),
             sweep: Sweep::None,
             expected: Expected::Pass,
+            law: None,
         }],
     })
 }

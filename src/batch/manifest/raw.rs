@@ -72,6 +72,9 @@ pub(super) struct RawEntry {
     pub(super) sweep: Option<Located<RawSweep>>,
     #[serde(default)]
     pub(super) expect: Option<Located<RawExpect>>,
+    /// `as: urscript`: run the entry's cases under an export target's law.
+    #[serde(default, rename = "as")]
+    pub(super) law: Option<Located<String>>,
 }
 
 #[derive(Debug, Deserialize)]
