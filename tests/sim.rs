@@ -855,3 +855,36 @@ fn the_filters_overshoot_is_what_lint_predicts() {
         .fold(0.0, f64::max);
     assert!(read < peak);
 }
+
+/// A guard fires on the sensor's reading at its tick, and the phase it
+/// enters is decided at the same instant on the same reading: the sensor is
+/// read (its noise drawn, its filter stepped) once per tick. two_link_surface
+/// leaves `approach` on `fy > 1 N` through a noisy, filtered sensor; the
+/// first sample of `press` is that tick's, so it shows the reading the guard
+/// fired on (before, the entry tick read the sensor a second time, and the
+/// trace showed 0.975 N at the instant `fy > 1 N` fired), and the entry
+/// tick's time is the previous sample's plus one period.
+#[test]
+fn a_phase_entered_on_a_reading_shows_that_reading() {
+    let c = support::example("two_link_surface");
+    for seed in [0, 1, 2] {
+        let (trace, _) = support::run(&c, seed);
+        let i = trace
+            .samples
+            .iter()
+            .position(|s| s.phase == 1)
+            .expect("press is entered");
+        let (before, entry) = (&trace.samples[i - 1], &trace.samples[i]);
+        assert!(
+            before.wrench[1] <= 1.0,
+            "seed {seed}: approach ran on at {}",
+            before.wrench[1]
+        );
+        assert!(
+            entry.wrench[1] > 1.0,
+            "seed {seed}: entered press on fy = {}",
+            entry.wrench[1]
+        );
+        assert!((entry.t - before.t - 1e-3).abs() < 1e-12);
+    }
+}

@@ -57,6 +57,11 @@ pub struct Runtime<'a> {
     /// The robot's gravity compensation: −(m̂ + tool) g at the tip \[N\], world.
     hold_up: Vector3<f64>,
     sensor: Sensor,
+    /// The sensor's reading at the last tick it was read, and that tick's
+    /// time: a phase entered at an instant is decided again at the same
+    /// instant, on the same reading (the sensor is sampled, and its filter
+    /// stepped, once per tick).
+    sensed_at: Option<(f64, Vector6<f64>)>,
     disturbance: Disturbance,
     machine: PhaseMachine,
     /// Each phase's frame, resolved once.
@@ -450,6 +455,7 @@ impl<'a> Runtime<'a> {
             held,
             hold_up,
             sensor: Sensor::new(task.sensor.as_ref(), period, rng),
+            sensed_at: None,
             disturbance,
             machine: PhaseMachine::new(task),
             frames,
@@ -510,7 +516,15 @@ impl<'a> Runtime<'a> {
         let true_w = Vector6::new(cf.x, cf.y, cf.z, ct.x, ct.y, ct.z);
         let (sf, st) = self.last.sensed;
         let sensed = Vector6::new(sf.x, sf.y, sf.z, st.x, st.y, st.z);
-        let w_frame = to_frame(&rc, &self.sensor.sample(&sensed));
+        let reading = match self.sensed_at {
+            Some((at, w)) if at == t => w,
+            _ => {
+                let w = self.sensor.sample(&sensed);
+                self.sensed_at = Some((t, w));
+                w
+            }
+        };
+        let w_frame = to_frame(&rc, &reading);
         let (bv, bw) = (tip_now.v, tip_now.w);
         let twist = to_frame(&rc, &Vector6::new(bv.x, bv.y, bv.z, bw.x, bw.y, bw.z));
         let rot = (q * self.q0.inverse()).scaled_axis();
