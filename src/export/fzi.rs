@@ -204,7 +204,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
         ));
     }
     let seq = sequence::sequence_file(
-        plan,
+        (plan, art),
         "cartesian-controllers",
         (&base, &tip),
         &files,

@@ -736,7 +736,8 @@ pub fn signal_text(art: &CompiledTask, s: &Signal) -> String {
 /// What a joint signal needs from the geometry, for a program that computes
 /// it from the TCP: a hinge's or crank's pivot, axis and zero direction, or a
 /// slider's handle line. `None`: not measurable from the TCP (a screw's).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum JointGeometry {
     /// θ = atan2(r·(a×zero), r·zero), r = tcp − pivot, unwrapped from θ₀.
     Revolute {

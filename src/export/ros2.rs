@@ -306,7 +306,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
         ));
     }
     let seq = sequence::sequence_file(
-        plan,
+        (plan, art),
         "ros2-admittance",
         (&base, &tip),
         &files,

@@ -26,7 +26,45 @@ pub struct Sequence {
     pub frames: Vec<FrameOut>,
     /// Where the tool tip must be when the sequence starts.
     pub start: StartOut,
+    /// The parts' joints the exits read (`drawer.travel`, `door.angle`),
+    /// with the geometry that gives them from the TCP's position.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<JointOut>,
     pub phases: Vec<PhaseOut>,
+}
+
+/// A part's joint a condition reads (`signal: {kind: joint, environment}`):
+/// a slider's travel s = (tcp − position)·axis, or a hinge's or crank's angle
+/// θ = atan2(r·(axis × zero), r·zero), r = tcp − pivot, unwrapped from angle0.
+#[derive(Serialize)]
+pub struct JointOut {
+    pub environment: usize,
+    pub name: String,
+    #[serde(flatten)]
+    pub geometry: super::plan::JointGeometry,
+}
+
+/// The joints the plan's exits read, in environment order.
+fn joints(plan: &Plan, art: &crate::model::artifact::CompiledTask) -> Vec<JointOut> {
+    let mut read = std::collections::BTreeSet::new();
+    for ph in &plan.phases {
+        for e in &ph.exits {
+            for (signal, _, _) in e.when.iter().flat_map(Condition::comparisons) {
+                if let crate::model::task::Signal::Joint { environment, .. } = signal {
+                    read.insert(environment.0);
+                }
+            }
+        }
+    }
+    read.into_iter()
+        .filter_map(|k| {
+            Some(JointOut {
+                environment: k,
+                name: art.environments.get(k)?.name.clone(),
+                geometry: super::plan::joint_geometry(art, k)?,
+            })
+        })
+        .collect()
 }
 
 #[derive(Serialize)]
@@ -149,6 +187,7 @@ fn ramps(r: &[Option<super::plan::Ramp>; 6]) -> Option<Vec<RampOut>> {
 /// The sequence of a plan, with each phase's parameter file and extras.
 pub fn sequence(
     plan: &Plan,
+    art: &crate::model::artifact::CompiledTask,
     target_name: &'static str,
     base: &str,
     tip: &str,
@@ -232,6 +271,7 @@ pub fn sequence(
             position: plan.start,
             rotation: quaternion(&plan.start_rotation).map(clean),
         },
+        joints: joints(plan, art),
         phases,
     }
 }
@@ -257,7 +297,7 @@ pub fn parameter_file<P: Serialize>(
 
 /// The sequence file of a ROS export, naming each phase's parameter file.
 pub fn sequence_file(
-    plan: &Plan,
+    (plan, art): (&Plan, &crate::model::artifact::CompiledTask),
     target: &'static str,
     (base, tip): (&str, &str),
     parameters: &[super::Output],
@@ -267,6 +307,7 @@ pub fn sequence_file(
 ) -> super::Output {
     let seq = sequence(
         plan,
+        art,
         target,
         base,
         tip,
