@@ -41,6 +41,7 @@ fn admittance(stiffness: f64, offset: f64, reference: f64, joint_damping: f64) -
         filter_coefficient: 1.0,
         wrench_reference: [0.0, 0.0, reference, 0.0, 0.0, 0.0],
         reference_offset: [0.0, 0.0, offset, 0.0, 0.0, 0.0],
+        reference_frame: None,
     }
 }
 
@@ -293,6 +294,7 @@ fn admittance_rule_matches_an_independent_model() {
             filter_coefficient: alpha,
             wrench_reference: [0.0, 0.0, -p, 0.0, 0.0, 0.0],
             reference_offset: [0.0; 6],
+            reference_frame: None,
         };
         let ours = force_step(&phase(params, -p), &r, 2, k, 1.0, 3.0);
         let theirs = reference_loop(
@@ -1015,4 +1017,58 @@ fn wrench_ramps_drive_the_target_law() {
             target.name()
         );
     }
+}
+
+/// ros2's `admittance_controller` takes `~/wrench_reference` in the F/T
+/// sensor's frame only (`admittance_controller.cpp` drops a message stamped
+/// in another, and adds the reference to the sensor's values before the rule
+/// rotates them). force_1dof with its tool turned upside down (roll 180°:
+/// the tip link's z points down, its y too) presses along the frame's +z
+/// (the wall's normal) with 10 N: the robot applies −10 N along world z,
+/// which in the sensor's axes is +10 N along its z. The sequence must say
+/// so, and the law, reading it in the sensor's frame, must still press with
+/// 10 N; the reference written in the control frame's axes would pull.
+#[test]
+fn the_wrench_reference_is_in_the_sensors_frame() {
+    let text = std::fs::read_to_string("tasks/force_1dof.task")
+        .unwrap()
+        .replace(
+            "tool probe { start [0, 0, 0] mm }",
+            "tool probe { start [0, 0, 0] mm; orientation [180, 0, 0] deg }",
+        );
+    assert!(text.contains("orientation [180"));
+    let file = SourceFile::new("tasks/force_1dof_turned.task", text);
+    let mut ex = driver::export(
+        &file,
+        None,
+        &[],
+        Target::Ros2Admittance,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(!ex.refused(), "{:?}", ex.diagnostics);
+    let seq = exported_file(&mut ex, "_sequence.yaml");
+    let reference = "  wrench_reference:\n  - 0.0\n  - 0.0\n  - 10.0\n";
+    assert!(seq.text.contains(reference), "{}", seq.text);
+    assert!(
+        seq.text
+            .contains("  wrench:\n  - 0.0\n  - 0.0\n  - -10.0\n")
+    );
+    let samples = run_as(&ex, Target::Ros2Admittance).expect("runs");
+    let f = samples.last().unwrap().wrench_true[2];
+    assert!((f - 10.0).abs() < 0.05, "presses with {f} N");
+    // the reference read in the control frame's axes (what the export wrote
+    // before) pulls the tool off the wall
+    let seq = exported_file(&mut ex, "_sequence.yaml");
+    seq.text = seq.text.replacen(
+        reference,
+        "  wrench_reference:\n  - 0.0\n  - 0.0\n  - -10.0\n",
+        1,
+    );
+    let samples = run_as(&ex, Target::Ros2Admittance).expect("runs");
+    let f = samples.last().unwrap().wrench_true[2];
+    assert!(
+        f < 1.0,
+        "a reference in the wrong axes still pressed with {f} N"
+    );
 }

@@ -293,7 +293,13 @@ enum Law {
 struct Sequence {
     schema: String,
     frames: Vec<SeqFrame>,
+    start: SeqStart,
     phases: Vec<SeqPhase>,
+}
+
+#[derive(Deserialize)]
+struct SeqStart {
+    rotation: [f64; 4],
 }
 
 #[derive(Deserialize)]
@@ -447,6 +453,16 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
     if seq.schema != "taskframe/sequence/1" {
         return err(format!("{}: schema `{}`", seq_file.name, seq.schema));
     }
+    // the F/T sensor's frame (the tip link) at the start: the wrench
+    // reference's axes
+    let sensor_start = {
+        let [x, y, z, w] = seq.start.rotation;
+        columns(
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+                .to_rotation_matrix()
+                .matrix(),
+        )
+    };
     let mut phases = Vec::new();
     for ph in seq.phases {
         let Some(file) = files.iter().find(|f| f.name == ph.parameters) else {
@@ -477,6 +493,7 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
                     filter_coefficient: p.ft_sensor.filter_coefficient,
                     wrench_reference: ph.wrench_reference.unwrap_or([0.0; 6]),
                     reference_offset: ph.reference_offset.unwrap_or([0.0; 6]),
+                    reference_frame: ph.wrench_reference.map(|_| sensor_start),
                 }
             }
             Law::Compliance => {

@@ -38,13 +38,6 @@ pub fn loop_findings(
             if !force_axis {
                 continue;
             }
-            // the admittance controller's setpoint is its wrench reference
-            let w = match &tp.params {
-                LawParams::Admittance {
-                    wrench_reference, ..
-                } => wrench_reference[axis],
-                _ => w,
-            };
             for (end, kk) in [("low", c.k_lo), ("high", c.k_hi)] {
                 let trace = force_step(tp, &program.robot, axis, kk, mass, STEP_SECONDS);
                 let f = step_figures(&trace, w, program.robot.rate_hz);

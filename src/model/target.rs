@@ -136,6 +136,12 @@ pub enum LawParams {
         filter_coefficient: f64,
         wrench_reference: [f64; 6],
         reference_offset: [f64; 6],
+        /// The axes `wrench_reference` is in: the F/T sensor's frame at the
+        /// start (columns, world; it turns with the tool), as the sequence's
+        /// `start.rotation` gives it. `None`: the control frame's (a program
+        /// built by hand).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        reference_frame: Option<[[f64; 3]; 3]>,
     },
     /// `stiffness.*`, `pd_gains.*.{p, d}`, `solver.{error_scale, iterations}`
     /// and the forward-dynamics model's `solver.forward_dynamics.link_mass`.

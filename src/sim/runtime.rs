@@ -609,6 +609,7 @@ impl<'a> Runtime<'a> {
                 &twist,
                 &w_frame,
                 &rc,
+                &(q * self.q0.inverse()).to_rotation_matrix().into_inner(),
                 &self.model,
                 cmd,
             ),
@@ -749,11 +750,13 @@ impl<'a> Runtime<'a> {
             &Vector6::new(tip.v.x, tip.v.y, tip.v.z, tip.w.x, tip.w.y, tip.w.z),
         );
         if let Some((_, law)) = &mut self.target {
+            // the wrench is read only at the cycle's first tick
             law.command_into(
                 self.period / SERVO_TICKS as f64,
                 &twist,
                 &Vector6::zeros(),
                 rc,
+                &Matrix3::identity(),
                 &self.model,
                 &mut self.cmd,
             );

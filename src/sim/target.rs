@@ -38,7 +38,9 @@
 //!   velocities: the same rate at the tool away from singularities) and s the
 //!   `selected_axes`; v ← v + a T, p ← p + v T (semi-implicit Euler, as the
 //!   source), x_c = x_r + p, v_c = ẋ_r + v, x_r the reference trajectory
-//!   (the phase's twist, plus `reference_offset`).
+//!   (the phase's twist, plus `reference_offset`). W, the wrench
+//!   reference, is in the F/T sensor's frame (the controller drops one
+//!   stamped in another), which turns with the tool.
 //! - **FZI `cartesian_compliance_controller`** (fzi-forschungszentrum-informatik/
 //!   cartesian_controllers: `cartesian_compliance_controller.cpp`
 //!   `update`/`computeComplianceError`, `cartesian_controller_base.cpp`
@@ -179,12 +181,17 @@ impl TargetLaw {
     /// One servo tick (period `dt`): the law's cycle every [`SERVO_TICKS`]
     /// ticks, then the servo's command. `twist` and `wrench` are the tool's
     /// twist and the sensed wrench in the task's control frame `rc`.
+    ///
+    /// `tool` is the tool's rotation since the start (world): ros2's wrench
+    /// reference is in the F/T sensor's frame, which turns with it.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn command_into(
         &mut self,
         dt: f64,
         twist: &Vector6<f64>,
         wrench: &Vector6<f64>,
         rc: &Matrix3<f64>,
+        tool: &Matrix3<f64>,
         model: &Model,
         cmd: &mut Command,
     ) {
@@ -203,7 +210,16 @@ impl TargetLaw {
             } else {
                 Vector6::zeros()
             };
-            self.cycle(&f, &x, 1.0 / self.robot.rate_hz);
+            // the sensor's frame now, in the file's axes: g rcᵀ (world → file)
+            // times the sensor's axes in the world
+            let sensor = match &self.phase.params {
+                LawParams::Admittance {
+                    reference_frame: Some(s0),
+                    ..
+                } => g * rc.transpose() * tool * Matrix3::from_fn(|i, j| s0[j][i]),
+                _ => Matrix3::identity(),
+            };
+            self.cycle(&f, &x, &sensor, 1.0 / self.robot.rate_hz);
         }
         self.ticks += 1;
         // the servo, in the task's frame: PID with a triple pole at ω_s
@@ -224,7 +240,7 @@ impl TargetLaw {
 
     /// One cycle of the law: sensed wrench `f` and displacement `x` (file
     /// frame), cycle period `t`.
-    fn cycle(&mut self, f: &Vector6<f64>, x: &Vector6<f64>, t: f64) {
+    fn cycle(&mut self, f: &Vector6<f64>, x: &Vector6<f64>, sensor: &Matrix3<f64>, t: f64) {
         // the cycle's phase time: the first cycle of a phase runs at 0
         let t_phase = (self.ticks / SERVO_TICKS) as f64 * t;
         let mut w = v6(&self.phase.wrench);
@@ -271,9 +287,11 @@ impl TargetLaw {
                 ..
             } => {
                 let a = *filter_coefficient;
-                // the sequencer publishes the reference along the phase's
-                // wrench ramps: the ramp's offset from its end value
-                let reference = v6(wrench_reference) + (w - v6(&self.phase.wrench));
+                // the reference (the sensor's frame) in the file's axes; the
+                // sequencer publishes it along the phase's wrench ramps: the
+                // ramp's offset from its end value
+                let reference =
+                    rotate(sensor, &v6(wrench_reference)) + (w - v6(&self.phase.wrench));
                 self.filtered = a * (f + reference) + (1.0 - a) * self.filtered;
                 self.x_r += twist * t;
                 for k in 0..6 {
@@ -483,7 +501,7 @@ pub fn force_step(
         nu[axis] = v;
         let mut w = Vector6::zeros();
         w[axis] = f_env;
-        law.command_into(tick, &nu, &w, &rc, &model, &mut cmd);
+        law.command_into(tick, &nu, &w, &rc, &Matrix3::identity(), &model, &mut cmd);
         if i.is_multiple_of(SERVO_TICKS) {
             out.push(f_env);
         }

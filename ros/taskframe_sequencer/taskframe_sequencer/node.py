@@ -119,6 +119,7 @@ class Sequencer(Node):
         self.q_start = self.seq.start["rotation"]
         self.distance, self.last_p, self.unwrapped = 0.0, None, {}
         self.target_p = None
+        self.sensor_frame = None
         self.enter(0)
         self.timer = self.create_timer(self.period, self.tick)
 
@@ -131,6 +132,8 @@ class Sequencer(Node):
         with open(f"{self.dir}/{ph.parameters}", encoding="utf-8") as f:
             data = yaml.safe_load(f)
         node = next(iter(data.values()))["ros__parameters"]
+        # ros2 admittance: the wrench reference is in the F/T sensor's frame
+        self.sensor_frame = node.get("ft_sensor", {}).get("frame", {}).get("id")
         req = SetParameters.Request()
         req.parameters = [Parameter(name=n, value=_param_value(v)) for n, v in flatten("", node, [])]
         self.params.call_async(req)
@@ -188,16 +191,23 @@ class Sequencer(Node):
                 self.finish()
                 return
             self.enter(decided)
-        self.publish(t, p)
+        self.publish(t, p, ws)
 
-    def publish(self, t, p):
+    def publish(self, t, p, sensor_rotation):
         ph = self.m.current
         w, twist = ph.setpoints(t - self.m.t_enter)
         fr = ph.frame
         msg = WrenchStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = fr.id
-        w = ph.wrench_reference if ph.wrench_reference is not None and not ph.wrench_ramps else w
+        if ph.wrench_reference is not None and self.sensor_frame:
+            # the sequence's reference (sensor frame), moved by the ramps'
+            # offset from their end value (control frame → base → sensor)
+            d = [a - b for a, b in zip(w, ph.wrench)]
+            df = machine.mat_t_vec(sensor_rotation, fr.to_base(d[:3]))
+            dt = machine.mat_t_vec(sensor_rotation, fr.to_base(d[3:]))
+            w = [a + b for a, b in zip(ph.wrench_reference, df + dt)]
+            msg.header.frame_id = self.sensor_frame
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = w[:3]
         msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = w[3:]
         self.wrench_pub.publish(msg)
