@@ -646,13 +646,39 @@ fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
                     assert!(close(speed[i], v), "{what}");
                 }
             }
-            // the wrench reference is the wrench the robot applies
+            // the wrench reference is the wrench the robot applies, in the
+            // F/T sensor's frame (`ft_sensor.frame.id`, the tip link: the
+            // only frame admittance_controller.cpp accepts) at the start:
+            // S₀ ref = R w, S₀ the tip link's axes (a URDF arm's from its
+            // start angles), R the control frame's
             if let Some(r) = sp.get("wrench_reference").filter(|o| !o.is_null()) {
-                assert_close6(
-                    &format!("{what} wrench_reference"),
-                    &floats(r),
-                    &robot_wrench(p),
-                );
+                assert_eq!(params["ft_sensor"]["frame"]["id"], "tool0", "{what}");
+                let q = floats(&seq["start"]["rotation"]);
+                let s0 = quat_matrix([q[0], q[1], q[2], q[3]]);
+                if let taskframe::model::spec::PlantSpec::Urdf(u) = &art.plant.spec {
+                    let (tip, _) = u.chain.tip(&u.start);
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            assert!((s0[i][j] - tip[(i, j)]).abs() < 1e-9, "{what}: start axes");
+                        }
+                    }
+                }
+                let (r, w) = (floats(r), robot_wrench(p));
+                let world = |m: &[[f64; 3]; 3], v: &[f64]| -> [f64; 3] {
+                    std::array::from_fn(|i| (0..3).map(|j| m[i][j] * v[j]).sum())
+                };
+                let rot = fr.rotation;
+                let r_frame: [[f64; 3]; 3] =
+                    std::array::from_fn(|i| std::array::from_fn(|j| rot[j][i]));
+                for b in [0, 3] {
+                    let (a, c) = (world(&s0, &r[b..b + 3]), world(&r_frame, &w[b..b + 3]));
+                    for i in 0..3 {
+                        assert!(
+                            (a[i] - c[i]).abs() < 1e-8,
+                            "{what} wrench_reference: {a:?} vs {c:?}"
+                        );
+                    }
+                }
             }
             checked += 1;
         }

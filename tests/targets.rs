@@ -192,6 +192,7 @@ fn compliance(p: f64) -> LawParams {
         error_scale: 1.0,
         iterations: 1,
         link_mass: 0.1,
+        target_wrench: None,
     }
 }
 
@@ -1020,7 +1021,8 @@ fn wrench_ramps_drive_the_target_law() {
 }
 
 /// ros2's `admittance_controller` takes `~/wrench_reference` in the F/T
-/// sensor's frame only (`admittance_controller.cpp` drops a message stamped
+/// sensor's frame only, and FZI's compliance controller `target_wrench` in
+/// its end effector's (`admittance_controller.cpp` drops a message stamped
 /// in another, and adds the reference to the sensor's values before the rule
 /// rotates them). force_1dof with its tool turned upside down (roll 180°:
 /// the tip link's z points down, its y too) presses along the frame's +z
@@ -1071,4 +1073,24 @@ fn the_wrench_reference_is_in_the_sensors_frame() {
         f < 1.0,
         "a reference in the wrong axes still pressed with {f} N"
     );
+    // FZI's `target_wrench` is read in `end_effector_link` (its default
+    // `hand_frame_control`, which the export writes): the same +10 N
+    let mut ex = driver::export(
+        &file,
+        None,
+        &[],
+        Target::CartesianControllers,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(
+        exported_file(&mut ex, "_press.yaml")
+            .text
+            .contains("hand_frame_control: true")
+    );
+    let seq = exported_file(&mut ex, "_sequence.yaml");
+    assert!(seq.text.contains(reference), "{}", seq.text);
+    let samples = run_as(&ex, Target::CartesianControllers).expect("runs");
+    let f = samples.last().unwrap().wrench_true[2];
+    assert!((f - 10.0).abs() < 0.1, "FZI presses with {f} N");
 }

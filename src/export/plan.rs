@@ -181,7 +181,9 @@ pub struct Plan {
     /// The tool's tip offset along the flange's z \[m\] (its length), if declared.
     pub tcp_length: Option<f64>,
     pub tool_name: Option<String>,
-    /// The tool tip's start position \[m\] and rotation (columns: tool axes), world.
+    /// The tool tip's start position \[m\] and rotation (rows of the
+    /// matrix whose columns are the tool's axes, world): a URDF arm's tip
+    /// link's axes from its start angles.
     pub start: [f64; 3],
     pub start_rotation: M3,
     /// The control rate the task was simulated at \[Hz\].
@@ -259,13 +261,20 @@ pub fn plan(
         .enumerate()
         .map(|(i, p)| phase(file, task, art, i, p, mass, opts, &mut diags))
         .collect();
-    let (start, start_rotation) = match tool {
+    let (start, mut start_rotation) = match tool {
         Some(t) => (t.start, rows_of(&t.rotation)),
         None => (
             art.frames.first().map_or([0.0; 3], |f| f.origin),
             [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         ),
     };
+    // a URDF arm's tip link (the exports' TCP, F/T sensor and end effector)
+    // is where its joints put it, whatever the tool declares of itself:
+    // the UR5e's tool0 points down at the wipe's start
+    if let crate::model::spec::PlantSpec::Urdf(u) = &art.plant.spec {
+        let (r, _) = u.chain.tip(&u.start);
+        start_rotation = std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
+    }
     (
         Plan {
             task: art.task.clone(),

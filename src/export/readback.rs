@@ -509,6 +509,7 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
                     error_scale: p.solver.error_scale,
                     iterations: p.solver.iterations,
                     link_mass: p.solver.forward_dynamics.link_mass,
+                    target_wrench: ph.wrench_reference.map(|w| (w, sensor_start)),
                 }
             }
         };

@@ -151,34 +151,6 @@ pub(super) fn admittance(ph: &plan::PhasePlan, contact: &plan::Contact) -> Admit
     }
 }
 
-/// The phase's wrench (what the robot applies, control frame) in the F/T
-/// sensor's frame, the tip link's axes at the start (`plan.start_rotation`):
-/// `admittance_controller.cpp` drops a `~/wrench_reference` stamped in any
-/// other frame, and adds it to the sensor's values before the rule rotates
-/// them (ros2_controllers, `update_and_write_commands`). S₀ᵀ R w, R the
-/// control frame's axes (at the start, for one turning with the tool).
-fn in_sensor_frame(plan: &Plan, ph: &plan::PhasePlan) -> [f64; 6] {
-    let r = match &ph.frame.axes {
-        Axes::Fixed(r) | Axes::Tool(r) => *r,
-        Axes::Revolute { rotation0, .. } => *rotation0,
-        Axes::Surface => return ph.wrench,
-    };
-    let s = plan.start_rotation;
-    // (S₀ᵀ R)ᵢⱼ = Σₖ S₀ₖᵢ Rₖⱼ (rows of the base's matrices)
-    let m = |i: usize, j: usize| (0..3).map(|k| s[k][i] * r[k][j]).sum::<f64>();
-    let w = ph.wrench;
-    std::array::from_fn(|i| {
-        let (b, row) = (if i < 3 { 0 } else { 3 }, i % 3);
-        let x: f64 = (0..3).map(|j| m(row, j) * w[b + j]).sum();
-        // the round-off of the rotation (sin 180°) is not a force
-        if x.abs() < plan::NUMBER_ZERO * (1.0 + w.iter().fold(0.0f64, |a, v| a.max(v.abs()))) {
-            0.0
-        } else {
-            x
-        }
-    })
-}
-
 /// Frames the ROS targets cannot publish: a frame turning with a part.
 pub(super) fn check_frames(plan: &Plan, target: &str, diags: &mut Vec<Diagnostic>) {
     plan::each_frame(plan, |frame, phases| {
@@ -293,7 +265,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
                 .help("the force settles at the reference as the simulated law does, through a second-order rather than a first-order response: `taskframe run TASK --as ros2-admittance` shows it"),
             );
         }
-        offsets.push(hybrid_force.then_some(in_sensor_frame(plan, ph)));
+        offsets.push(hybrid_force.then_some(sequence::in_tip_frame(plan, ph)));
         let params = Params {
             joints: joints.clone(),
             kinematics: joints.as_ref().map(|_| Kinematics {

@@ -44,6 +44,38 @@ pub struct JointOut {
     pub geometry: super::plan::JointGeometry,
 }
 
+/// The phase's wrench (what the robot applies, control frame) in the tip
+/// link's axes at the start (`plan.start_rotation`), which are the F/T
+/// sensor's and the end effector's in both ROS exports: ros2's
+/// `admittance_controller.cpp` drops a `~/wrench_reference` stamped in any
+/// frame but `ft_sensor.frame.id` and adds it to the sensor's values before
+/// the rule rotates them (`update_and_write_commands`); FZI's
+/// `computeForceError` reads `target_wrench` in `end_effector_link` under
+/// `hand_frame_control` (its default, which the export writes). S₀ᵀ R w, R
+/// the control frame's axes (at the start, for one turning with the tool).
+pub(super) fn in_tip_frame(plan: &Plan, ph: &PhasePlan) -> [f64; 6] {
+    let r = match &ph.frame.axes {
+        Axes::Fixed(r) | Axes::Tool(r) => *r,
+        Axes::Revolute { rotation0, .. } => *rotation0,
+        Axes::Surface => return ph.wrench,
+    };
+    let s = plan.start_rotation;
+    // (S₀ᵀ R)ᵢⱼ = Σₖ S₀ₖᵢ Rₖⱼ (rows of the base's matrices)
+    let m = |i: usize, j: usize| (0..3).map(|k| s[k][i] * r[k][j]).sum::<f64>();
+    let w = ph.wrench;
+    std::array::from_fn(|i| {
+        let (b, row) = (if i < 3 { 0 } else { 3 }, i % 3);
+        let x: f64 = (0..3).map(|j| m(row, j) * w[b + j]).sum();
+        // the round-off of the rotation (sin 180°) is not a force
+        if x.abs() < super::plan::NUMBER_ZERO * (1.0 + w.iter().fold(0.0f64, |a, v| a.max(v.abs())))
+        {
+            0.0
+        } else {
+            x
+        }
+    })
+}
+
 /// The joints the plan's exits read, in environment order.
 fn joints(plan: &Plan, art: &crate::model::artifact::CompiledTask) -> Vec<JointOut> {
     let mut read = std::collections::BTreeSet::new();
@@ -113,10 +145,12 @@ pub struct PhaseOut {
     pub twist_ramps: Option<Vec<RampOut>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<Path>,
-    /// ros2-admittance: the wrench to publish on the controller's
-    /// `~/wrench_reference` while the phase runs (what the robot applies,
-    /// rotated into the F/T sensor's frame; the controller adds it to the
-    /// measured wrench, so the force settles at −wrench_reference).
+    /// The controller's force reference while the phase runs (what the
+    /// robot applies) in the tip link's axes at the start ([`in_tip_frame`]):
+    /// ros2-admittance's `~/wrench_reference` (stamped `ft_sensor.frame.id`;
+    /// the controller adds it to the measured wrench, so the force settles
+    /// at −wrench_reference), cartesian-controllers' `target_wrench`
+    /// (`end_effector_link`, `hand_frame_control`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wrench_reference: Option<[f64; 6]>,
     pub limits: LimitsOut,

@@ -152,6 +152,12 @@ pub enum LawParams {
         error_scale: f64,
         iterations: u32,
         link_mass: f64,
+        /// The sequence's `wrench_reference`, published on `target_wrench`,
+        /// and the axes it is in (`end_effector_link` at the start, columns,
+        /// world; it turns with the tool). `None`: the phase's `wrench` in
+        /// the control frame (a program built by hand).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        target_wrench: Option<([f64; 6], [[f64; 3]; 3])>,
     },
     /// Per axis the damping B of v = (F_ref − F)/B [N·s/m, N·m·s/rad].
     ForceControl { damping: [f64; 6] },

@@ -609,7 +609,6 @@ impl<'a> Runtime<'a> {
                 &twist,
                 &w_frame,
                 &rc,
-                &(q * self.q0.inverse()).to_rotation_matrix().into_inner(),
                 &self.model,
                 cmd,
             ),
@@ -756,7 +755,6 @@ impl<'a> Runtime<'a> {
                 &twist,
                 &Vector6::zeros(),
                 rc,
-                &Matrix3::identity(),
                 &self.model,
                 &mut self.cmd,
             );

@@ -40,14 +40,17 @@
 //!   source), x_c = x_r + p, v_c = ẋ_r + v, x_r the reference trajectory
 //!   (the phase's twist, plus `reference_offset`). W, the wrench
 //!   reference, is in the F/T sensor's frame (the controller drops one
-//!   stamped in another), which turns with the tool.
+//!   stamped in another), the tip link's: the sequence gives it in the
+//!   link's axes at the start, and the sequencer re-expresses it as the
+//!   tool turns, so it stays fixed in the world.
 //! - **FZI `cartesian_compliance_controller`** (fzi-forschungszentrum-informatik/
 //!   cartesian_controllers: `cartesian_compliance_controller.cpp`
 //!   `update`/`computeComplianceError`, `cartesian_controller_base.cpp`
 //!   `computeJointControlCmds`, `PDController.cpp`, `ForwardDynamicsSolver.cpp`
 //!   `getJointControlCmds`/`buildGenericModel`): each cycle the model is
 //!   synchronised to the robot (x_m = X), then `iterations` times with the
-//!   internal period h = 0.02 s: e = K (x_t − x_m) + W + F (net wrench),
+//!   internal period h = 0.02 s: e = K (x_t − x_m) + W + F (net wrench; W
+//!   the `target_wrench`, in `end_effector_link` under `hand_frame_control`),
 //!   u = error_scale (p e + d (e − e₋)/h), x_m ← x_m + v h, v ← 0.9 (v + h u/m)
 //!   (forward Euler with the last velocity, 10 % damping); x_c = x_m. The
 //!   generic model is 1 kg at the tip plus `link_mass` (translations) and
@@ -181,17 +184,12 @@ impl TargetLaw {
     /// One servo tick (period `dt`): the law's cycle every [`SERVO_TICKS`]
     /// ticks, then the servo's command. `twist` and `wrench` are the tool's
     /// twist and the sensed wrench in the task's control frame `rc`.
-    ///
-    /// `tool` is the tool's rotation since the start (world): ros2's wrench
-    /// reference is in the F/T sensor's frame, which turns with it.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn command_into(
         &mut self,
         dt: f64,
         twist: &Vector6<f64>,
         wrench: &Vector6<f64>,
         rc: &Matrix3<f64>,
-        tool: &Matrix3<f64>,
         model: &Model,
         cmd: &mut Command,
     ) {
@@ -210,13 +208,20 @@ impl TargetLaw {
             } else {
                 Vector6::zeros()
             };
-            // the sensor's frame now, in the file's axes: g rcᵀ (world → file)
-            // times the sensor's axes in the world
+            // the reference's axes (the tip link's at the start) in the file's:
+            // g rcᵀ (world → file) times those axes in the world. The
+            // sequencer re-expresses the reference in the tip link's axes
+            // every cycle (TF), so it stays fixed in the world as the tool
+            // turns.
             let sensor = match &self.phase.params {
                 LawParams::Admittance {
                     reference_frame: Some(s0),
                     ..
-                } => g * rc.transpose() * tool * Matrix3::from_fn(|i, j| s0[j][i]),
+                }
+                | LawParams::Compliance {
+                    target_wrench: Some((_, s0)),
+                    ..
+                } => g * rc.transpose() * Matrix3::from_fn(|i, j| s0[j][i]),
                 _ => Matrix3::identity(),
             };
             self.cycle(&f, &x, &sensor, 1.0 / self.robot.rate_hz);
@@ -312,8 +317,15 @@ impl TargetLaw {
                 error_scale,
                 iterations,
                 link_mass,
+                target_wrench,
             } => {
                 let (k, pg, dg) = (v6(stiffness), v6(p), v6(d));
+                // `target_wrench` (the end effector's axes) in the file's,
+                // along the phase's ramps as the sequencer publishes it
+                let w = match target_wrench {
+                    Some((tw, _)) => rotate(sensor, &v6(tw)) + (w - v6(&self.phase.wrench)),
+                    None => w,
+                };
                 self.x_r += twist * t;
                 let mut xm = *x;
                 let m = FZI_TIP_MASS + link_mass;
@@ -403,6 +415,7 @@ pub(crate) fn check(
                     filter_coefficient,
                     wrench_reference,
                     reference_offset,
+                    reference_frame,
                     ..
                 } => {
                     mass.iter().all(|m| positive(*m))
@@ -416,6 +429,7 @@ pub(crate) fn check(
                         && wrench_reference
                             .iter()
                             .chain(reference_offset)
+                            .chain(reference_frame.iter().flatten().flatten())
                             .all(|x| x.is_finite())
                 }
                 LawParams::Compliance {
@@ -425,12 +439,16 @@ pub(crate) fn check(
                     error_scale,
                     iterations,
                     link_mass,
+                    target_wrench,
                 } => {
                     stiffness
                         .iter()
                         .chain(p)
                         .chain(d)
                         .all(|x| x.is_finite() && *x >= 0.0)
+                        && target_wrench.as_ref().is_none_or(|(w, r)| {
+                            w.iter().chain(r.iter().flatten()).all(|x| x.is_finite())
+                        })
                         && error_scale.is_finite()
                         && *error_scale >= 0.0
                         && (1..=1000).contains(iterations)
@@ -501,7 +519,7 @@ pub fn force_step(
         nu[axis] = v;
         let mut w = Vector6::zeros();
         w[axis] = f_env;
-        law.command_into(tick, &nu, &w, &rc, &Matrix3::identity(), &model, &mut cmd);
+        law.command_into(tick, &nu, &w, &rc, &model, &mut cmd);
         if i.is_multiple_of(SERVO_TICKS) {
             out.push(f_env);
         }

@@ -119,7 +119,7 @@ class Sequencer(Node):
         self.q_start = self.seq.start["rotation"]
         self.distance, self.last_p, self.unwrapped = 0.0, None, {}
         self.target_p = None
-        self.sensor_frame = None
+        self.ref_frame = None
         self.enter(0)
         self.timer = self.create_timer(self.period, self.tick)
 
@@ -132,8 +132,11 @@ class Sequencer(Node):
         with open(f"{self.dir}/{ph.parameters}", encoding="utf-8") as f:
             data = yaml.safe_load(f)
         node = next(iter(data.values()))["ros__parameters"]
-        # ros2 admittance: the wrench reference is in the F/T sensor's frame
-        self.sensor_frame = node.get("ft_sensor", {}).get("frame", {}).get("id")
+        # the frame the controller reads its force reference in: ros2's
+        # ft_sensor.frame.id, FZI's end_effector_link (hand_frame_control)
+        self.ref_frame = node.get("ft_sensor", {}).get("frame", {}).get("id") or node.get(
+            "end_effector_link"
+        )
         req = SetParameters.Request()
         req.parameters = [Parameter(name=n, value=_param_value(v)) for n, v in flatten("", node, [])]
         self.params.call_async(req)
@@ -191,23 +194,23 @@ class Sequencer(Node):
                 self.finish()
                 return
             self.enter(decided)
-        self.publish(t, p, ws)
+        self.publish(t, p)
 
-    def publish(self, t, p, sensor_rotation):
+    def publish(self, t, p):
         ph = self.m.current
         w, twist = ph.setpoints(t - self.m.t_enter)
         fr = ph.frame
         msg = WrenchStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = fr.id
-        if ph.wrench_reference is not None and self.sensor_frame:
-            # the sequence's reference (sensor frame), moved by the ramps'
-            # offset from their end value (control frame → base → sensor)
-            d = [a - b for a, b in zip(w, ph.wrench)]
-            df = machine.mat_t_vec(sensor_rotation, fr.to_base(d[:3]))
-            dt = machine.mat_t_vec(sensor_rotation, fr.to_base(d[3:]))
-            w = [a + b for a, b in zip(ph.wrench_reference, df + dt)]
-            msg.header.frame_id = self.sensor_frame
+        if self.ref_frame:
+            # the phase's wrench (control frame, ramps evaluated) in the
+            # reference frame's axes now: fixed in the world as the tool turns
+            # (the sequence's `wrench_reference` is this at the start)
+            _, qr = self.lookup(self.ref_frame)
+            r = machine.quat_to_matrix(qr)
+            w = machine.mat_t_vec(r, fr.to_base(w[:3])) + machine.mat_t_vec(r, fr.to_base(w[3:]))
+            msg.header.frame_id = self.ref_frame
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = w[:3]
         msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = w[3:]
         self.wrench_pub.publish(msg)
