@@ -38,14 +38,14 @@ pub enum LawKind {
 /// cycle reads was sampled at the cycle before).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Robot {
-    /// The target controller's cycle rate [Hz] (UR e-Series 500 Hz; ABB 250 Hz;
+    /// The target controller's cycle rate \[Hz\] (UR e-Series 500 Hz; ABB 250 Hz;
     /// a ros2_control controller manager's `update_rate`).
     pub rate_hz: f64,
-    /// Bandwidth of the arm's position servo at the tool [Hz] (typical 10–50 Hz).
+    /// Bandwidth of the arm's position servo at the tool \[Hz\] (typical 10–50 Hz).
     pub servo_hz: f64,
-    /// Transport delay from the F/T sensor to the command [s] (typical 2–8 ms).
+    /// Transport delay from the F/T sensor to the command \[s\] (typical 2–8 ms).
     pub delay: f64,
-    /// UR force mode's virtual mass [kg] (UR does not publish it; see
+    /// UR force mode's virtual mass \[kg\] (UR does not publish it; see
     /// [`crate::model::spec::Control::virtual_mass`]).
     pub virtual_mass: f64,
 }
