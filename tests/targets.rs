@@ -391,6 +391,11 @@ fn derived_force_mode_parameters() {
     }
 }
 
+/// `file` exported to `target` with the default options.
+fn export_to(file: &SourceFile, target: Target) -> driver::Exported {
+    driver::export(file, None, &[], target, &Default::default()).unwrap()
+}
+
 /// The export's file whose name ends with `suffix`.
 fn exported_file<'a>(ex: &'a mut driver::Exported, suffix: &str) -> &'a mut export::Output {
     ex.files
@@ -526,7 +531,7 @@ fn sign_and_frame_round_trip() {
         let (own, phases) = run_own(&file);
         let own_dirs = directions(&own, phases);
         for target in TARGETS {
-            let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+            let ex = export_to(&file, target);
             if ex.refused() {
                 continue;
             }
@@ -565,7 +570,7 @@ fn planted_sign_and_frame_bugs_are_caught() {
     let (own, phases) = run_own(&file);
     let own_dirs = directions(&own, phases);
 
-    let mut ex = driver::export(&file, None, &[], Target::Urscript, &Default::default()).unwrap();
+    let mut ex = export_to(&file, Target::Urscript);
     let script = &mut ex.files[0].text;
     assert!(script.contains("[0, 0, -10, 0, 0, 0], 2,"));
     *script = script.replace("[0, 0, -10, 0, 0, 0], 2,", "[0, 0, 10, 0, 0, 0], 2,");
@@ -575,14 +580,7 @@ fn planted_sign_and_frame_bugs_are_caught() {
         "a flipped wrench sign went unnoticed"
     );
 
-    let mut ex = driver::export(
-        &file,
-        None,
-        &[],
-        Target::Ros2Admittance,
-        &Default::default(),
-    )
-    .unwrap();
+    let mut ex = export_to(&file, Target::Ros2Admittance);
     let seq = exported_file(&mut ex, "_sequence.yaml");
     // half a turn about x: the frame's z points down
     let before = seq.text.clone();
@@ -604,7 +602,7 @@ fn planted_sign_and_frame_bugs_are_caught() {
 #[test]
 fn verify_cases_cover_the_declared_range() {
     let file = load("tasks/ur5e_wiping.task");
-    let ex = driver::export(&file, None, &[], Target::Urscript, &Default::default()).unwrap();
+    let ex = export_to(&file, Target::Urscript);
     let art = ex.artifact.as_ref().unwrap();
     let cases = export::verify::cases(art);
     assert_eq!(cases.len(), 3);
@@ -624,14 +622,7 @@ fn verify_cases_cover_the_declared_range() {
 #[test]
 fn older_ros2_exports_read_their_reference_offset() {
     let file = load("tasks/force_1dof.task");
-    let mut ex = driver::export(
-        &file,
-        None,
-        &[],
-        Target::Ros2Admittance,
-        &Default::default(),
-    )
-    .unwrap();
+    let mut ex = export_to(&file, Target::Ros2Admittance);
     let (p, s, k) = (10.0, 3947.8417604357433, 1e4);
     let offset = -p / s;
     let seq = exported_file(&mut ex, "_sequence.yaml");
@@ -841,7 +832,7 @@ fn readme_table_of_the_examples_under_each_law() {
         let mut block = vec![table_row(&name, "own", verdict, "—", figures(&own))];
         let mut ran_any = false;
         for target in TARGETS {
-            let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+            let ex = export_to(&file, target);
             if let Some(d) = ex.diagnostics.iter().find(|d| d.is_error()) {
                 refusals.push(format!("{} {}", target.name(), d.code.0));
                 block.push(table_row(
@@ -954,7 +945,7 @@ fn twist_ramps_drive_the_target_law() {
     let file = load("tasks/impedance_wall.task");
     let expected = 400.0 * 2e4 / (400.0 + 2e4) * 0.005;
     for target in [Target::Ros2Admittance, Target::CartesianControllers] {
-        let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+        let ex = export_to(&file, target);
         let (_, program) = driver::target_program(&ex, target).unwrap();
         let r = &program.phases[0].twist_ramps;
         assert_eq!(r.len(), 1, "{r:?}");
@@ -987,7 +978,7 @@ fn wrench_ramps_drive_the_target_law() {
     assert!(text.contains("ramp(2 N"), "force_1dof commands fz = 10 N");
     let file = SourceFile::new("tasks/force_ramp.task", text);
     for target in TARGETS {
-        let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
+        let ex = export_to(&file, target);
         assert!(!ex.refused(), "{}: {:?}", target.name(), ex.diagnostics);
         let (_, program) = driver::target_program(&ex, target).unwrap();
         let r = &program.phases[0].wrench_ramps;
@@ -1040,14 +1031,7 @@ fn the_wrench_reference_is_in_the_sensors_frame() {
         );
     assert!(text.contains("orientation [180"));
     let file = SourceFile::new("tasks/force_1dof_turned.task", text);
-    let mut ex = driver::export(
-        &file,
-        None,
-        &[],
-        Target::Ros2Admittance,
-        &Default::default(),
-    )
-    .unwrap();
+    let mut ex = export_to(&file, Target::Ros2Admittance);
     assert!(!ex.refused(), "{:?}", ex.diagnostics);
     let seq = exported_file(&mut ex, "_sequence.yaml");
     let reference = "  wrench_reference:\n  - 0.0\n  - 0.0\n  - 10.0\n";
@@ -1075,14 +1059,7 @@ fn the_wrench_reference_is_in_the_sensors_frame() {
     );
     // FZI's `target_wrench` is read in `end_effector_link` (its default
     // `hand_frame_control`, which the export writes): the same +10 N
-    let mut ex = driver::export(
-        &file,
-        None,
-        &[],
-        Target::CartesianControllers,
-        &Default::default(),
-    )
-    .unwrap();
+    let mut ex = export_to(&file, Target::CartesianControllers);
     assert!(
         exported_file(&mut ex, "_press.yaml")
             .text
