@@ -916,6 +916,18 @@ fn bad_manifests_are_located_errors_before_anything_runs() {
     assert!(text(&out.stderr).contains("cannot read tests/fixtures/batch/no_such.yaml"));
 }
 
+/// Run `taskframe ARGS` in `dir`, assert its exit code, return its output.
+fn run_in(dir: &Path, args: &[&str], code: i32) -> std::process::Output {
+    Command::cargo_bin("taskframe")
+        .unwrap()
+        .current_dir(dir)
+        .args(args)
+        .assert()
+        .code(code)
+        .get_output()
+        .clone()
+}
+
 /// Copy the peg task and the replay manifest into `dir`, for tests that edit them.
 fn replay_fixture(dir: &Path) -> PathBuf {
     let task = std::fs::read_to_string(Path::new(ROOT).join("tasks/peg_insertion.task")).unwrap();
@@ -932,16 +944,7 @@ fn replay_fixture(dir: &Path) -> PathBuf {
 fn replay_reruns_a_case_bit_for_bit() {
     let d = tmp();
     let m = replay_fixture(d.path());
-    let in_dir = |args: &[&str], code: i32| {
-        Command::cargo_bin("taskframe")
-            .unwrap()
-            .current_dir(d.path())
-            .args(args)
-            .assert()
-            .code(code)
-            .get_output()
-            .clone()
-    };
+    let in_dir = |args: &[&str], code: i32| run_in(d.path(), args, code);
     in_dir(&["batch", path_str(&m), "--json", "r.json"], 0);
     let report = json_file(&d.path().join("r.json"));
     let cases = report["cases"].as_array().unwrap();
@@ -1509,16 +1512,7 @@ fn a_batch_runs_cases_under_a_targets_law() {
         "seed: 3\ncases:\n  - task: fr.task\n    as: ros2-admittance\n{grid}    expect: any\n  - task: fr.task\n{grid}    expect: any\n  - task: crank.task\n    as: ros2-admittance\n    expect: any\n"
     );
     std::fs::write(d.path().join("m.yaml"), m).unwrap();
-    let in_dir = |args: &[&str], code: i32| {
-        Command::cargo_bin("taskframe")
-            .unwrap()
-            .current_dir(d.path())
-            .args(args)
-            .assert()
-            .code(code)
-            .get_output()
-            .clone()
-    };
+    let in_dir = |args: &[&str], code: i32| run_in(d.path(), args, code);
     // the refused crank is an error, which no `expect` but `error` accepts
     in_dir(&["batch", "m.yaml", "--json", "r.json"], 1);
     let report = json_file(&d.path().join("r.json"));
