@@ -391,6 +391,17 @@ fn derived_force_mode_parameters() {
     }
 }
 
+/// The example tasks, `tasks/*.task`, in path order.
+fn example_paths() -> Vec<std::path::PathBuf> {
+    let mut paths: Vec<_> = std::fs::read_dir("tasks")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "task"))
+        .collect();
+    paths.sort();
+    paths
+}
+
 /// `file` exported to `target` with the default options.
 fn export_to(file: &SourceFile, target: Target) -> driver::Exported {
     driver::export(file, None, &[], target, &Default::default()).unwrap()
@@ -519,11 +530,7 @@ const TARGETS: [Target; 3] = [
 #[test]
 fn sign_and_frame_round_trip() {
     let mut checked = 0;
-    for entry in std::fs::read_dir("tasks").unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_none_or(|e| e != "task") {
-            continue;
-        }
+    for path in example_paths() {
         let file = load(path.to_str().unwrap());
         let Ok(_) = driver::prepare(&file, None, &[]) else {
             continue;
@@ -764,17 +771,14 @@ fn table_row(
     verify: &str,
     figures: Option<(String, ForceFigures)>,
 ) -> String {
-    let clean = |s: String| {
-        if s.starts_with("-0.0") && s.trim_start_matches(['-', '0', '.']).is_empty() {
-            s[1..].to_string()
-        } else {
-            s
-        }
-    };
     let (axis, steady, over, settle) = match figures {
         Some((axis, f)) => (
             axis,
-            clean(format!("{:.3} N", f.steady).replace(" N", "")) + " N",
+            // a steady error that rounds to zero is 0.000, not −0.000
+            format!(
+                "{:.3} N",
+                if f.steady.abs() < 5e-4 { 0.0 } else { f.steady }
+            ),
             format!("{:.1} %", 100.0 * f.overshoot),
             f.settle.map_or("—".into(), |t| format!("{t:.3} s")),
         ),
@@ -792,13 +796,7 @@ fn table_row(
 #[test]
 fn readme_table_of_the_examples_under_each_law() {
     let (mut rows, mut others) = (Vec::new(), Vec::new());
-    let mut paths: Vec<_> = std::fs::read_dir("tasks")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "task"))
-        .collect();
-    paths.sort();
-    for path in paths {
+    for path in example_paths() {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         let file = load(path.to_str().unwrap());
         if driver::prepare(&file, None, &[]).is_err() {
