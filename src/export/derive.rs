@@ -29,9 +29,10 @@
 use super::plan::Contact;
 
 /// The damping the derivations design for, over the task's: the servo's lag
-/// and the delay of one cycle take damping from the sampled loop (force_1dof
-/// under each target overshoots 0.07–0.18 % at the task's ζ = 1, none at
-/// 1.3 ζ; `tests/targets.rs` measures it).
+/// and the delay of one cycle take damping from the sampled loop. At 1.3 ζ
+/// force_1dof overshoots 0.0 % under each target (the README's table,
+/// rebuilt by `tests/targets.rs`); the sampled UR law is more damped than
+/// the continuous design, not less (`derived_force_mode_parameters`).
 pub const DAMPING_MARGIN: f64 = 1.3;
 
 /// UR force mode: (damping, gain scaling) for a compliant axis.
