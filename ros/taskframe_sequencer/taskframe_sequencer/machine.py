@@ -177,6 +177,7 @@ class Sequence:
             raise SequenceError(f"schema `{data.get('schema')}`, not `{SCHEMA}`")
         self.task = data["task"]
         self.target = data["target"]
+        self.base_frame = data["base_frame"]
         frames = {f["id"]: Frame(f) for f in data["frames"] if f["parent"] == data["base_frame"]}
         names = [p["name"] for p in data["phases"]]
         self.phases = [Phase(p, names, frames) for p in data["phases"]]
@@ -249,10 +250,6 @@ def holds(c, sig):
 
 
 # --- the phase machine ------------------------------------------------------
-
-
-class Ended(Exception):
-    pass
 
 
 class PhaseMachine:

@@ -101,7 +101,7 @@ class Sequencer(Node):
         rate = self.declare_parameter("rate", 500.0).value
         wrench_topic = self.declare_parameter("wrench_topic", "/force_torque_sensor_broadcaster/wrench").value
         self.seq = machine.load(path)
-        self.base = yaml.safe_load(open(path, encoding="utf-8"))["base_frame"]
+        self.base = self.seq.base_frame
         self.dir = path.rsplit("/", 1)[0] if "/" in path else "."
         self.m = machine.PhaseMachine(self.seq)
         self.period = 1.0 / rate
