@@ -302,6 +302,9 @@ pub struct Exported {
     pub inputs: Vec<std::path::PathBuf>,
     /// The artifact the export was made from (none when analysis refused it).
     pub artifact: Option<CompiledTask>,
+    /// Each phase's head in the task, the artifact's order (empty when
+    /// analysis refused it).
+    pub phase_spans: Vec<crate::source::Span>,
 }
 
 impl Exported {
@@ -329,6 +332,7 @@ pub fn export(
                 files: Vec::new(),
                 inputs: Vec::new(),
                 artifact: None,
+                phase_spans: Vec::new(),
             });
         }
         Err(e) => return Err(PrepareError::Override(e)),
@@ -342,6 +346,7 @@ pub fn export(
             files: Vec::new(),
             inputs: Vec::new(),
             artifact: None,
+            phase_spans: Vec::new(),
         });
     }
     let chosen = choose(&a, &file, task).map_err(PrepareError::Choose)?;
@@ -349,11 +354,12 @@ pub fn export(
     let inputs = named_inputs(&file.path, &artifact);
     let mut diagnostics = a.diagnostics.clone();
     diagnostics.extend(bias);
-    let mut files = Vec::new();
+    let (mut files, mut phase_spans) = (Vec::new(), Vec::new());
     if !diagnostics.iter().any(Diagnostic::is_error) {
         let ex = crate::export::export(&file, chosen, &artifact, target, opts);
         diagnostics.extend(ex.diagnostics);
         files = ex.files;
+        phase_spans = ex.phase_spans;
     }
     diagnostic::sort(&mut diagnostics);
     analysis::allow::filter(&file, &mut diagnostics, false);
@@ -366,6 +372,7 @@ pub fn export(
         files,
         inputs,
         artifact: Some(artifact),
+        phase_spans,
     })
 }
 
@@ -564,6 +571,7 @@ usage_or_input_error!(
     PrepareError,
     ArtifactError,
     OverrideError,
+    ExportError,
     crate::files::OutputError
 );
 
@@ -607,3 +615,64 @@ pub fn verify_export(
     }
     Ok(out)
 }
+
+/// What `taskframe export` does unless `--no-verify`: export, then (for a
+/// target whose law the simulator runs, [`crate::export::Target::SIMULATED`])
+/// run the task under that law at each [`crate::export::verify::cases`]
+/// case ([`verify_export`]). The first case that fails becomes a TF1006
+/// error ([`crate::export::verify::failure`]) and the files are dropped:
+/// nothing is written. The cases run are returned with their verdicts
+/// (none for a refused export or an unsimulated target).
+pub fn export_verified(
+    file: &SourceFile,
+    task: Option<&str>,
+    overrides: &[Override],
+    target: crate::export::Target,
+    opts: &crate::export::Options,
+    sim_opts: &Options,
+) -> Result<(Exported, Vec<(crate::export::verify::Case, Verdict)>), ExportError> {
+    let mut ex = export(file, task, overrides, target, opts).map_err(ExportError::Prepare)?;
+    if ex.refused() || !crate::export::Target::SIMULATED.contains(&target) {
+        return Ok((ex, Vec::new()));
+    }
+    let cases = verify_export(&ex, target, sim_opts).map_err(ExportError::Verify)?;
+    if let Some((case, v)) = cases
+        .last()
+        .filter(|(_, v)| v.outcome != crate::model::outcome::Outcome::Pass)
+        && let Some(art) = &ex.artifact
+    {
+        ex.diagnostics.push(crate::export::verify::failure(
+            art,
+            target,
+            case,
+            v,
+            &file.path,
+            &crate::export::verify::Replay {
+                task: task.map(str::to_string),
+                overrides: overrides.iter().map(ToString::to_string).collect(),
+            },
+            &ex.phase_spans,
+        ));
+        ex.files.clear();
+    }
+    Ok((ex, cases))
+}
+
+/// Why [`export_verified`] could not decide: the task did not prepare, or
+/// its export could not be run.
+#[derive(Debug)]
+pub enum ExportError {
+    Prepare(PrepareError),
+    Verify(VerifyError),
+}
+
+impl std::fmt::Display for ExportError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ExportError::Prepare(e) => e.fmt(f),
+            ExportError::Verify(e) => write!(f, "verifying the export: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for ExportError {}

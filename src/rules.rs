@@ -258,6 +258,16 @@ rules! {
         "`taskframe export` only: each force axis of each phase is stepped as a one-degree-of-freedom loop under the target's own law (UR's force mode, ros2's admittance rule, FZI's forward-dynamics solver), with the exported parameters read back from the files, the robot's position servo and one cycle of delay, at both ends of the declared contact stiffness range (docs/targets.md). A loop that diverges, still rings after 3 s or settles more than 2 % from its setpoint refuses the export: the robot would bounce on the part or press with the wrong force. The message names the stiffness and the help the parameter to change.",
         "control { rate 1 kHz }   # 30 Hz servo\nenvironment table: wall { ...; stiffness 2e4 N/m within x2 }\nphase press { ...; gains { force_bandwidth 90 Hz } }   # exported to ros2-admittance",
         "control { rate 1 kHz; servo 200 Hz }   # the arm's position loop at the tool, measured";
+    EXPORT_VERIFY = "TF1006", "export-verify-fails", Error,
+        "the task fails its `expect` block under the target's own law",
+        "`taskframe export` only, run by default (`--no-verify` skips it): before anything is written, the whole task runs under the target's own law with the exported parameters read back (`run --as TARGET`), at the nominal contact stiffness and at both ends of its declared range. A case that fails the task's `expect` block refuses the export: the diagnostic points at the first expectation that failed, says what was measured in which case, and gives the `taskframe run … --as TARGET` command that replays it. Where TF1005 finds a force loop that cannot settle, this finds a task that settles too late, overshoots a limit, or trips an abort on the way (a 60 Hz force bandwidth behind a 30 Hz servo).",
+        "phase rise { ...; gains { force_bandwidth 60 Hz }; until t >= 0.04 s -> hold }\nexpect { min fz > 9 N during hold }   # exported to urscript (30 Hz servo)",
+        "phase rise { ...; gains { force_bandwidth 15 Hz }; until t >= 0.15 s -> hold }";
+    EXPORT_BIAS_IN_CONTACT = "TF1007", "export-bias-in-contact", Warning,
+        "the task starts in contact, so the program cannot zero the F/T sensor in free space",
+        "`taskframe export` only: a force-torque sensor is zeroed (UR's `zero_ftsensor()`, ABB's `FCCalib`, a ROS driver's zero service) with nothing touching the tool; zeroed under load it reads the load as zero, and every force setpoint is then off by it (a 10 N press zeroed at 10 N presses 20 N). The exports zero the sensor before the first phase when that phase is in free space (`natural free`). A task whose first phase is already in contact, a grip or a press from rest, cannot: the program leaves it out, the sequence says `zero_sensor: before_contact`, and this warning asks for it to be done by hand, in free space, before the tool is brought to the start. The simulator's sensor has no bias: this is about the robot, not the run.",
+        "phase press { natural { vz = 0; ... }; artificial { fz = 10 N; ... } }   # the first phase",
+        "phase approach { natural free; artificial { v = [0, 0, -5] mm/s; w = 0 }; until fz > 1 N -> press; timeout 2 s -> fail }";
 }
 
 /// The export rules: found by `taskframe export`, not by lint; their
@@ -268,6 +278,8 @@ pub const EXPORT: &[Code] = &[
     EXPORT_LAW,
     EXPORT_UNSUPPORTED,
     EXPORT_LOOP,
+    EXPORT_VERIFY,
+    EXPORT_BIAS_IN_CONTACT,
 ];
 
 /// Errors that predict a failing run rather than an ill-formed task: the task

@@ -95,7 +95,18 @@ fn every_refusal_has_a_fixture_that_triggers_it() {
             lint.diagnostics
         );
         let task = lint.tasks[0].name.clone();
-        let ex = export(&file, &task, target, Coupling::Refuse);
+        // as `taskframe export` makes it: verified under the target's law
+        let (ex, _) = driver::export_verified(
+            &file,
+            Some(&task),
+            &[],
+            target,
+            &Options {
+                coupling: Coupling::Refuse,
+            },
+            &Default::default(),
+        )
+        .unwrap();
         let hits: Vec<_> = ex.diagnostics.iter().filter(|d| d.code.0 == code).collect();
         assert!(
             !hits.is_empty(),
@@ -522,6 +533,30 @@ fn estimated_mass(art: &CompiledTask) -> [f64; 6] {
     }
 }
 
+/// The largest estimated stiffness a loop along axis `i` of phase `p`'s
+/// frame meets: each part's k̂ in series with the tool's wrist, whose
+/// compliance along the axis is Σ_j (d·t_j)²/k_j over the tool's axes t_j
+/// (lateral, lateral, axial).
+fn k_along(art: &CompiledTask, p: &taskframe::model::artifact::CompiledPhase, i: usize) -> f64 {
+    let d = art.frames[p.frame.0].rotation[i];
+    let compliance = art.tools.first().and_then(|t| {
+        t.wrist.as_ref().map(|w| {
+            let k = [w.lateral, w.lateral, w.axial];
+            (0..3)
+                .map(|j| {
+                    let c: f64 = (0..3).map(|r| d[r] * t.rotation[j][r]).sum();
+                    c * c / k[j]
+                })
+                .sum::<f64>()
+        })
+    });
+    art.environments
+        .iter()
+        .map(|e| e.contact.stiffness.value.estimate)
+        .map(|k| compliance.map_or(k, |c| 1.0 / (1.0 / k + c)))
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
     let defs = definitions();
@@ -560,12 +595,8 @@ fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
             let stiff = floats(&flat["admittance.stiffness"]);
             let zeta = floats(&flat["admittance.damping_ratio"]);
             // the mass: the plant's estimate, but k̂/λ² on a translational
-            // force axis of a force loop (docs/targets.md)
-            let k_hat = art
-                .environments
-                .iter()
-                .map(|e| e.contact.stiffness.value.estimate)
-                .fold(0.0, f64::max);
+            // force axis of a force loop (docs/targets.md), k̂ the part's in
+            // series with the wrist along the axis
             let force_loop = !p.controller.is_impedance();
             let mass_want: [f64; 6] = std::array::from_fn(|i| {
                 let lambda = two_pi * p.gains.params.force_bandwidth_hz;
@@ -574,7 +605,7 @@ fn ros2_parameters_match_the_controller_definitions_and_the_artifact() {
                     && i < 3
                     && p.controller == taskframe::model::artifact::ControllerKind::Hybrid
                 {
-                    k_hat / (lambda * lambda)
+                    k_along(&art, p, i) / (lambda * lambda)
                 } else {
                     m[i]
                 }
@@ -1111,4 +1142,134 @@ fn a_number_past_the_limit_refuses_every_target() {
             rendered(&ex)
         );
     }
+}
+
+/// `taskframe export` verifies by default: a task that fails its `expect`
+/// block under the target's law (the TF1006 fixture: 9 N within 40 ms
+/// behind UR's 30 Hz servo) is refused with exit 1, the diagnostic at the
+/// failing expectation and its replay command, and the user's file at `-o`
+/// is left as it was. `--no-verify` writes it with a warning; rapid, whose
+/// law is not simulated, is written with a note, and `--verify` on it is a
+/// usage error (exit 2).
+#[test]
+fn export_refuses_by_default_what_fails_under_the_targets_law() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("press.script");
+    std::fs::write(&out, "# the user's own program\n").unwrap();
+    let task = "tests/fixtures/export/tf1006_verify_fails@urscript.task";
+    let refused = support::tf()
+        .args(["export", task, "--target", "urscript", "-o"])
+        .arg(&out)
+        .current_dir(support::root())
+        .assert()
+        .code(1);
+    let stderr = String::from_utf8_lossy(&refused.get_output().stderr).to_string();
+    assert!(stderr.contains("error[TF1006]"), "{stderr}");
+    assert!(stderr.contains(&format!("--> {task}:31:5")), "{stderr}");
+    assert!(
+        stderr.contains(&format!("`taskframe run {task} --as urscript`")),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        "# the user's own program\n"
+    );
+    // the replay command it prints reproduces the failure
+    support::tf()
+        .args(["run", task, "--as", "urscript"])
+        .current_dir(support::root())
+        .assert()
+        .code(1);
+    let written = support::tf()
+        .args(["export", task, "--target", "urscript", "--no-verify", "-o"])
+        .arg(&out)
+        .current_dir(support::root())
+        .assert()
+        .code(0);
+    let stderr = String::from_utf8_lossy(&written.get_output().stderr).to_string();
+    assert!(stderr.contains("warning: not verified"), "{stderr}");
+    assert!(
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .contains("force_mode(")
+    );
+    // a task that passes under the law is written, and says so
+    let ok = support::tf()
+        .args([
+            "export",
+            "tasks/force_1dof.task",
+            "--target",
+            "urscript",
+            "-o",
+        ])
+        .arg(dir.path().join("f.script"))
+        .current_dir(support::root())
+        .assert()
+        .code(0);
+    let stderr = String::from_utf8_lossy(&ok.get_output().stderr).to_string();
+    assert!(
+        stderr.contains("verified under urscript's own law"),
+        "{stderr}"
+    );
+    let rapid = dir.path().join("f.mod");
+    let note = support::tf()
+        .args(["export", "tasks/force_1dof.task", "--target", "rapid", "-o"])
+        .arg(&rapid)
+        .current_dir(support::root())
+        .assert()
+        .code(0);
+    let stderr = String::from_utf8_lossy(&note.get_output().stderr).to_string();
+    assert!(stderr.contains("note: not verified"), "{stderr}");
+    support::tf()
+        .args([
+            "export",
+            "tasks/force_1dof.task",
+            "--target",
+            "rapid",
+            "--verify",
+        ])
+        .current_dir(support::root())
+        .assert()
+        .code(2);
+}
+
+/// The sensor is zeroed in free space or not at all: for every example and
+/// target, a first phase with every axis under motion control (free space)
+/// gets the zeroing before it (UR's `zero_ftsensor()`, ABB's `FCCalib`, the
+/// sequence's `zero_sensor: before_first_phase`) and no TF1007; a first
+/// phase in contact gets no zeroing in the program, `before_contact`, and
+/// TF1007 at that phase.
+#[test]
+fn the_sensor_is_zeroed_in_free_space_or_the_export_warns() {
+    let mut checked = 0;
+    for (file, task) in examples() {
+        let art = artifact(&file, &task);
+        let free = art.phases[0].modes.iter().all(|m| *m == Mode::Motion);
+        for target in Target::ALL {
+            let ex = export(&file, &task, target, Coupling::Refuse);
+            if ex.refused() {
+                continue;
+            }
+            checked += 1;
+            let warned = ex.diagnostics.iter().any(|d| d.code.0 == "TF1007");
+            assert_eq!(warned, !free, "{task} {}", target.name());
+            let text = &ex.files.last().unwrap().text;
+            let zeroes = match target {
+                Target::Urscript => text
+                    .lines()
+                    .any(|l| l.trim_start().starts_with("zero_ftsensor()")),
+                Target::Rapid => text.lines().any(|l| l.trim_start().starts_with("FCCalib ")),
+                _ => {
+                    let when = yaml(text)["zero_sensor"].as_str().unwrap().to_string();
+                    assert!(
+                        when == "before_first_phase" || when == "before_contact",
+                        "{when}"
+                    );
+                    when == "before_first_phase"
+                }
+            };
+            assert_eq!(zeroes, free, "{task} {}", target.name());
+        }
+    }
+    assert!(checked >= 20, "{checked}");
 }

@@ -857,15 +857,29 @@ fn readme_table_of_the_examples_under_each_law() {
                 continue;
             };
             ran_any = true;
-            let verify = match driver::verify_export(&ex, target, &Default::default()) {
-                Ok(v) => {
+            // what `taskframe export` does: verify, and refuse at the first
+            // failing case (TF1006)
+            let verify = match driver::export_verified(
+                &file,
+                None,
+                &[],
+                target,
+                &Default::default(),
+                &Default::default(),
+            ) {
+                Ok((verified, v)) => {
                     let cases = export::verify::cases(&artifact).len();
                     let passed = v.iter().filter(|(_, v)| v.outcome.word() == "PASS").count();
                     let at = ["nominal", "k_lo", "k_hi"];
+                    let tf1006 = verified.diagnostics.iter().any(|d| d.code.0 == "TF1006");
+                    assert_eq!(tf1006, passed < cases, "{name} {}", target.name());
                     if passed == cases {
-                        format!("{passed}/{cases}")
+                        format!("writes ({passed}/{cases} pass)")
                     } else {
-                        format!("{passed}/{cases} (fails at {})", at[v.len() - 1])
+                        format!(
+                            "refused TF1006 at {} ({passed}/{cases} pass)",
+                            at[v.len() - 1]
+                        )
                     }
                 }
                 Err(e) => format!("error: {e}"),
@@ -885,7 +899,7 @@ fn readme_table_of_the_examples_under_each_law() {
         }
     }
     let table = format!(
-        "| example | law | verdict | `--verify` | force | steady error | overshoot | settle (5 %) |\n|---|---|---|---|---|---|---|---|\n{}\n\nRun under no target: {}.\n",
+        "| example | law | verdict | `export` | force | steady error | overshoot | settle (5 %) |\n|---|---|---|---|---|---|---|---|\n{}\n\nRun under no target: {}.\n",
         rows.join("\n"),
         others.join("; ")
     );

@@ -55,7 +55,12 @@ pub(super) fn expectations(
                     ExpectKind::NoDivergence => None,
                     _ => unit,
                 };
-                out.push(Expectation { text, kind, unit });
+                out.push(Expectation {
+                    text,
+                    kind,
+                    unit,
+                    span: e.span(),
+                });
             }
         }
     }

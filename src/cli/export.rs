@@ -19,8 +19,18 @@ pub(super) struct ExportArgs {
     pub(super) task: Option<String>,
     pub(super) set: Vec<Override>,
     pub(super) coupling: Coupling,
-    pub(super) verify: bool,
+    pub(super) verify: Verify,
     pub(super) color: bool,
+}
+
+/// Whether `export` runs the task under the target's law first: by
+/// default where the law is simulated; `--verify` asks for it (an error
+/// where it is not); `--no-verify` skips it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Verify {
+    Default,
+    Asked,
+    Skipped,
 }
 
 pub(super) fn export(a: ExportArgs) -> ExitCode {
@@ -38,12 +48,34 @@ pub(super) fn export(a: ExportArgs) -> ExitCode {
     let opts = Options {
         coupling: a.coupling,
     };
-    let ex = match driver::export(&file, a.task.as_deref(), &a.set, a.target, &opts) {
-        Ok(ex) => ex,
-        Err(PrepareError::Override(e)) => {
+    let simulated = Target::SIMULATED.contains(&a.target);
+    if a.verify == Verify::Asked && !simulated {
+        return fail(&super::Usage(format!(
+            "--verify: {}'s law is not simulated (docs/targets.md); export without it",
+            a.target.name()
+        )));
+    }
+    let sim_opts = crate::sim::Options {
+        deadline: crate::sim::deadline_after(
+            std::time::Instant::now(),
+            crate::sim::DEFAULT_WALL_LIMIT,
+        ),
+        ..crate::sim::Options::default()
+    };
+    let made = if a.verify == Verify::Skipped {
+        driver::export(&file, a.task.as_deref(), &a.set, a.target, &opts)
+            .map(|ex| (ex, Vec::new()))
+            .map_err(driver::ExportError::Prepare)
+    } else {
+        driver::export_verified(&file, a.task.as_deref(), &a.set, a.target, &opts, &sim_opts)
+    };
+    let (ex, cases) = match made {
+        Ok(made) => made,
+        Err(driver::ExportError::Prepare(PrepareError::Override(e))) => {
             return fail(&super::Usage(format!("--set: {e}")));
         }
-        Err(e) => return fail(&e),
+        Err(driver::ExportError::Prepare(e)) => return fail(&e),
+        Err(e @ driver::ExportError::Verify(_)) => return fail(&e),
     };
     // and over its robot description
     if let Some(out) = &a.output
@@ -60,61 +92,32 @@ pub(super) fn export(a: ExportArgs) -> ExitCode {
         let _ = writeln!(
             stderr,
             "error: could not export `{}` to {} ({n} error{})",
-            a.file.display(),
+            escape(&a.file.display().to_string()),
             a.target.name(),
             if n == 1 { "" } else { "s" }
         );
         return ExitCode::from(1);
     }
-    if a.verify {
-        let opts = crate::sim::Options {
-            deadline: crate::sim::deadline_after(
-                std::time::Instant::now(),
-                crate::sim::DEFAULT_WALL_LIMIT,
-            ),
-            ..crate::sim::Options::default()
-        };
-        match driver::verify_export(&ex, a.target, &opts) {
-            Ok(cases) => {
-                for (case, v) in &cases {
-                    let _ = writeln!(
-                        stderr,
-                        "verify ({}): {} under {}'s own law",
-                        case.label,
-                        v.outcome.word(),
-                        a.target.name()
-                    );
-                    if v.outcome != crate::model::outcome::Outcome::Pass {
-                        for c in v.expectations.iter().filter(|c| !c.passed) {
-                            let _ = writeln!(stderr, "  failed: {}", escape(&c.text));
-                        }
-                        if let crate::model::outcome::Ending::Failed { reason, .. } = &v.ending {
-                            let _ = writeln!(stderr, "  ended: {}", escape(reason));
-                        }
-                        let _ = writeln!(
-                            stderr,
-                            "  replay: {}",
-                            escape(&crate::export::verify::replay_command(
-                                &a.file.to_string_lossy(),
-                                a.target,
-                                case
-                            ))
-                        );
-                        let _ = writeln!(
-                            stderr,
-                            "error: not exporting `{}` to {}: its loop fails the task's expect block under the target's law",
-                            escape(&a.file.display().to_string()),
-                            a.target.name()
-                        );
-                        return ExitCode::from(1);
-                    }
-                }
-            }
-            Err(e) => {
-                let _ = writeln!(stderr, "error: --verify: {}", escape(&e.to_string()));
-                return ExitCode::from(2);
-            }
-        }
+    if !cases.is_empty() {
+        let labels: Vec<&str> = cases.iter().map(|(c, _)| c.label.as_str()).collect();
+        let _ = writeln!(
+            stderr,
+            "verified under {}'s own law: the expect block passes ({})",
+            a.target.name(),
+            labels.join("; ")
+        );
+    } else if a.verify == Verify::Skipped {
+        let _ = writeln!(
+            stderr,
+            "warning: not verified (--no-verify): the task was not run under {}'s own law",
+            a.target.name()
+        );
+    } else if !simulated {
+        let _ = writeln!(
+            stderr,
+            "note: not verified: {}'s law is not simulated (docs/targets.md)",
+            a.target.name()
+        );
     }
     match &a.output {
         None => {

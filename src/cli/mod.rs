@@ -173,9 +173,16 @@ enum Cmd {
         coupling: CouplingArg,
         /// Before writing, simulate the target's own law with the exported
         /// parameters (`run --as`) at the nominal stiffness and both ends of
-        /// the declared range; write nothing unless the `expect` block passes.
-        #[arg(long)]
+        /// the declared range; write nothing unless the `expect` block passes
+        /// (TF1006). The default for urscript, ros2-admittance and
+        /// cartesian-controllers; given, an error for a target whose law is
+        /// not simulated (rapid).
+        #[arg(long, conflicts_with = "no_verify")]
         verify: bool,
+        /// Write the export without running it under the target's law (a
+        /// warning says it is unverified).
+        #[arg(long)]
+        no_verify: bool,
         #[arg(long, value_enum, default_value = "auto")]
         color: Color,
     },
@@ -254,9 +261,14 @@ pub fn main() -> ExitCode {
             set,
             coupling,
             verify,
+            no_verify,
             color,
         } => export::export(export::ExportArgs {
-            verify,
+            verify: match (verify, no_verify) {
+                (_, true) => export::Verify::Skipped,
+                (true, false) => export::Verify::Asked,
+                (false, false) => export::Verify::Default,
+            },
             file,
             target: target.target(),
             output,

@@ -68,23 +68,30 @@ struct ForwardDynamics {
 }
 
 /// The derived `pd_gains.*.p` of a phase (see the module doc).
-pub(super) fn gains(ph: &plan::PhasePlan, contact: &plan::Contact) -> [f64; 6] {
+pub(super) fn gains(ph: &plan::PhasePlan) -> [f64; 6] {
     let k = stiffness(ph);
     let m = crate::sim::target::FZI_TIP_MASS + LINK_MASS;
     std::array::from_fn(|i| {
         let (mass, contact_k) = if i < 3 {
-            (m, contact.k_hi)
+            (m, ph.contact_axes[i].k_hi)
         } else {
             (crate::sim::target::FZI_TIP_INERTIA, 0.0)
         };
         let loop_k = k[i] + contact_k;
-        if loop_k > 0.0 {
-            plan::clean(super::derive::compliance_p(loop_k, ERROR_SCALE, mass))
-        } else if i < 3 {
-            PD_TRANS
-        } else {
-            PD_ROT
+        if loop_k <= 0.0 {
+            return if i < 3 { PD_TRANS } else { PD_ROT };
         }
+        if ph.free && k[i] > 0.0 {
+            // an approach: fast in free space, damped where it meets the part
+            return plan::clean(super::derive::compliance_p_free(
+                k[i],
+                contact_k,
+                ERROR_SCALE,
+                mass,
+            ));
+        }
+        let p = super::derive::compliance_p(loop_k, ERROR_SCALE, mass);
+        plan::clean(p)
     })
 }
 
@@ -170,7 +177,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
             joints: joints.clone(),
             stiffness: Axes6::of(stiffness(ph)),
             pd_gains: {
-                let p = gains(ph, &plan.contact);
+                let p = gains(ph);
                 Gains6 {
                     trans_x: P { p: p[0] },
                     trans_y: P { p: p[1] },
@@ -194,7 +201,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
             plan.task,
             ph.name,
             list(&ph.wrench),
-            plan::num(plan.contact.k_hi)
+            crate::model::text::fmt_num(ph.contact_axes.iter().map(|c| c.k_hi).fold(0.0, f64::max))
         );
         if joints.is_none() {
             text.push_str("# The task's plant is not a robot description: add `joints` and your robot's links\n# (base_link and tool0 are ROS-Industrial's names).\n");

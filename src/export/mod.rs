@@ -128,6 +128,9 @@ pub struct Output {
 pub struct Export {
     pub files: Vec<Output>,
     pub diagnostics: Vec<Diagnostic>,
+    /// Each phase's head in the task, in the artifact's order (where a
+    /// diagnostic about a phase points).
+    pub phase_spans: Vec<crate::source::Span>,
 }
 
 impl Export {
@@ -158,11 +161,16 @@ pub fn export(
         diagnostics.push(unwritable(x));
     }
     // the exported loop under the target's own law, from the files written
+    let phase_spans: Vec<_> = plan.phases.iter().map(|p| p.span).collect();
     if !diagnostics.iter().any(Diagnostic::is_error)
         && let Ok(program) = readback::read(target, &files, artifact)
     {
-        let spans: Vec<_> = plan.phases.iter().map(|p| p.span).collect();
-        diagnostics.extend(verify::loop_findings(artifact, &program, target, &spans));
+        diagnostics.extend(verify::loop_findings(
+            artifact,
+            &program,
+            target,
+            &phase_spans,
+        ));
     }
     crate::diagnostic::sort(&mut diagnostics);
     let files = if diagnostics.iter().any(Diagnostic::is_error) {
@@ -170,7 +178,11 @@ pub fn export(
     } else {
         files
     };
-    Export { files, diagnostics }
+    Export {
+        files,
+        diagnostics,
+        phase_spans,
+    }
 }
 
 /// A file stem from a task name: letters, digits and `_` only.

@@ -169,6 +169,10 @@ pub struct PhasePlan {
     pub exits: Vec<Exit>,
     /// A free-space phase (every axis under motion control).
     pub free: bool,
+    /// The contact this phase's force loops meet ([`Contact::of_phase`]),
+    /// and a loop along each translational axis ([`Contact::along`]).
+    pub contact: Contact,
+    pub contact_axes: [Contact; 3],
     pub span: Span,
 }
 
@@ -188,8 +192,19 @@ pub struct Plan {
     pub start_rotation: M3,
     /// The control rate the task was simulated at \[Hz\].
     pub rate_hz: f64,
-    /// The contact the force loops meet, over the declared uncertainty.
-    pub contact: Contact,
+    /// When the F/T sensor is zeroed ([`ZeroSensor`]).
+    pub zero_sensor: ZeroSensor,
+}
+
+/// When an export zeroes the force-torque sensor: before the first phase,
+/// which is in free space; or, where the task starts in contact, not in the
+/// program (by hand, in free space, before the tool is brought to the
+/// start: TF1007).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ZeroSensor {
+    BeforeFirstPhase,
+    BeforeContact,
 }
 
 /// Columns-as-arrays (`rotation[j]` is axis j, the model's layout) → row-major.
@@ -255,12 +270,19 @@ pub fn plan(
             DEFAULT_INERTIA,
         ],
     };
-    let phases = art
+    let phases: Vec<PhasePlan> = art
         .phases
         .iter()
         .enumerate()
         .map(|(i, p)| phase(file, task, art, i, p, mass, opts, &mut diags))
         .collect();
+    let zero_sensor = match phases.first() {
+        Some(first) if !first.free => {
+            diags.push(bias_in_contact(first));
+            ZeroSensor::BeforeContact
+        }
+        _ => ZeroSensor::BeforeFirstPhase,
+    };
     let (start, mut start_rotation) = match tool {
         Some(t) => (t.start, rows_of(&t.rotation)),
         None => (
@@ -285,16 +307,40 @@ pub fn plan(
             start,
             start_rotation,
             rate_hz: art.control.rate_hz,
-            contact: Contact::of(art),
+            zero_sensor,
         },
         diags,
     )
+}
+
+/// TF1007: the first phase is in contact, so the program cannot zero the
+/// F/T sensor in free space.
+fn bias_in_contact(first: &PhasePlan) -> Diagnostic {
+    Diagnostic::new(
+        rules::EXPORT_BIAS_IN_CONTACT,
+        first.span,
+        format!(
+            "the task starts in contact (phase `{}`): the program cannot zero the force-torque sensor in free space",
+            first.name
+        ),
+    )
+    .with_severity(rules::Severity::Warning)
+    .primary("the first phase is not `natural free`")
+    .help("zero the sensor by hand with nothing touching the tool (UR: zero_ftsensor(); ABB: FCCalib; ROS: the driver's zero service), then bring the tool to the start; or begin with a free approach phase, before which the export zeroes it. Zeroed under load, the sensor reads the load as zero and every setpoint is off by it")
 }
 
 /// The contact stiffness the exported force loops meet: the largest
 /// estimate k̂_E among the environments and the true range their `within`
 /// bounds allow, lowest to highest \[N/m\] (no environment: a nominal
 /// 1e4 N/m, exactly known).
+///
+/// Per phase ([`Contact::of_phase`]) it is what the phase's force loops meet
+/// along their translational axes: the part in series with the tool's wrist
+/// (section 7.3.1: k_E is every compliance between actuator and part), as
+/// taskframe's own law and TF0503 take it. A peg in a 24 N/mm RCC wrist
+/// meets 2.4e4 N/m across, not the part's 4e7 N/m: designing UR's gain for
+/// the part would leave the lateral axes 1700× too stiff to follow the
+/// chamfer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Contact {
     pub k_hat: f64,
@@ -303,11 +349,59 @@ pub struct Contact {
 }
 
 impl Contact {
+    /// The parts' stiffness, no wrist: the stiffest estimate and the widest
+    /// true range.
     pub fn of(art: &CompiledTask) -> Contact {
-        let ks: Vec<_> = art
-            .environments
-            .iter()
-            .map(|e| e.contact.stiffness.value)
+        Contact::spanning(
+            art.environments
+                .iter()
+                .map(|e| e.contact.stiffness.value)
+                .collect(),
+        )
+    }
+
+    /// What a loop along translational axis `axis` of phase `p`'s frame
+    /// meets: each part in series with the wrist along that axis.
+    pub fn along(art: &CompiledTask, p: &CompiledPhase, axis: usize) -> Contact {
+        let frame = &art.frames[p.frame.0].rotation;
+        let d = std::array::from_fn(|j| if j == axis { 1.0 } else { 0.0 });
+        Contact::spanning(
+            art.environments
+                .iter()
+                .map(|e| {
+                    crate::model::spec::effective_stiffness(
+                        &e.contact.stiffness.value,
+                        art.tools.first(),
+                        frame,
+                        d,
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    /// What phase `p`'s force loops meet: the stiffest of [`Contact::along`]
+    /// over its compliant translational axes (one gain serves them all on
+    /// UR), the widest range. A phase with no compliant translational axis
+    /// meets the parts' stiffness.
+    pub fn of_phase(art: &CompiledTask, p: &CompiledPhase) -> Contact {
+        let axes: Vec<Contact> = (0..3)
+            .filter(|&i| p.modes[i] == Mode::Force)
+            .map(|i| Contact::along(art, p, i))
+            .collect();
+        if axes.is_empty() {
+            return Contact::of(art);
+        }
+        Contact {
+            k_hat: axes.iter().map(|c| c.k_hat).fold(0.0, f64::max),
+            k_lo: axes.iter().map(|c| c.k_lo).fold(f64::INFINITY, f64::min),
+            k_hi: axes.iter().map(|c| c.k_hi).fold(0.0, f64::max),
+        }
+    }
+
+    fn spanning(ks: Vec<crate::model::spec::Uncertain>) -> Contact {
+        let ks: Vec<_> = ks
+            .into_iter()
             .filter(|k| k.estimate > 0.0 && k.estimate.is_finite())
             .collect();
         if ks.is_empty() {
@@ -606,6 +700,8 @@ fn phase(
         mass,
         exits,
         free: compliant.iter().all(|c| !c),
+        contact: Contact::of_phase(art, p),
+        contact_axes: std::array::from_fn(|i| Contact::along(art, p, i)),
         span,
     }
 }

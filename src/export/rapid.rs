@@ -288,10 +288,20 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
     );
     let _ = writeln!(w, "      Stop;");
     let _ = writeln!(w, "    ENDIF");
-    let _ = writeln!(
-        w,
-        "    FCCalib tf_load;  ! in free space, before the first contact"
-    );
+    match plan.zero_sensor {
+        super::plan::ZeroSensor::BeforeFirstPhase => {
+            let _ = writeln!(
+                w,
+                "    FCCalib tf_load;  ! in free space, before the first contact"
+            );
+        }
+        super::plan::ZeroSensor::BeforeContact => {
+            let _ = writeln!(
+                w,
+                "    ! the task starts in contact: calibrate (FCCalib tf_load) by hand in free space, before the tool is brought to the start (TF1007)"
+            );
+        }
+    }
     let _ = writeln!(w, "    WHILE tf_state > 0 DO");
     let _ = writeln!(w, "      TEST tf_state");
     for k in 0..plan.phases.len() {

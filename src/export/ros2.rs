@@ -104,7 +104,7 @@ pub fn filter_coefficient(filter_hz: Option<f64>, rate_hz: f64) -> f64 {
 }
 
 /// A phase's admittance parameters (see the module doc).
-pub(super) fn admittance(ph: &plan::PhasePlan, contact: &plan::Contact) -> Admittance {
+pub(super) fn admittance(ph: &plan::PhasePlan) -> Admittance {
     let m = ph.mass;
     match &ph.law {
         Law::Impedance {
@@ -132,13 +132,24 @@ pub(super) fn admittance(ph: &plan::PhasePlan, contact: &plan::Contact) -> Admit
             };
             // a force axis: no spring, the force reference on ~/wrench_reference,
             // damped by joint_damping alone (super::derive::admittance)
-            let (mass, c) = super::derive::admittance(lambda, zeta, contact);
+            // per translational axis, the contact along it (the wrist in
+            // series); one joint damping serves them all: the largest asked
+            let derived = ph
+                .contact_axes
+                .map(|c| super::derive::admittance(lambda, zeta, &c));
+            let c = (0..3)
+                .filter(|&i| ph.compliant[i])
+                .map(|i| derived[i].1)
+                .fold(
+                    super::derive::admittance(lambda, zeta, &ph.contact).1,
+                    f64::max,
+                );
             let any = ph.compliant.contains(&true);
             Admittance {
                 selected_axes: ph.compliant,
                 mass: std::array::from_fn(|i| {
                     if ph.compliant[i] && i < 3 {
-                        plan::clean(mass)
+                        plan::clean(derived[i].0)
                     } else {
                         m[i]
                     }
@@ -212,7 +223,7 @@ pub(super) fn write(plan: &Plan, art: &CompiledTask, diags: &mut Vec<Diagnostic>
     let mut offsets = Vec::new();
     let alpha = filter_coefficient(art.sensor.as_ref().and_then(|s| s.filter_hz), plan.rate_hz);
     for ph in &plan.phases {
-        let a = admittance(ph, &plan.contact);
+        let a = admittance(ph);
         let bad = |v: &[f64; 6], b: [f64; 2]| v.iter().position(|x| !(b[0]..=b[1]).contains(x));
         for (what, v, b) in [
             ("mass", &a.mass, MASS_BOUNDS),

@@ -26,6 +26,11 @@ pub struct Sequence {
     pub frames: Vec<FrameOut>,
     /// Where the tool tip must be when the sequence starts.
     pub start: StartOut,
+    /// When the F/T sensor is zeroed: `before_first_phase` (the sequencer
+    /// calls the driver's zero service, in free space, before it starts),
+    /// or `before_contact` (the task starts in contact: by hand, in free
+    /// space, before the tool is brought to the start; TF1007).
+    pub zero_sensor: super::plan::ZeroSensor,
     /// The parts' joints the exits read (`drawer.travel`, `door.angle`),
     /// with the geometry that gives them from the TCP's position.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -301,6 +306,7 @@ pub fn sequence(
         },
         base_frame: base.to_string(),
         frames,
+        zero_sensor: plan.zero_sensor,
         start: StartOut {
             position: plan.start,
             rotation: quaternion(&plan.start_rotation).map(clean),

@@ -623,10 +623,10 @@ pub(super) fn virtual_mass(art: &CompiledTask) -> f64 {
 /// `force_mode_set_damping` and `force_mode_set_gain_scaling` of a phase:
 /// derived from its force loop ([`super::derive::force_mode`]) at UR's
 /// 500 Hz, UR's defaults in free space.
-pub(super) fn force_mode_gains(plan: &Plan, art: &CompiledTask, ph: &PhasePlan) -> (f64, f64) {
+pub(super) fn force_mode_gains(art: &CompiledTask, ph: &PhasePlan) -> (f64, f64) {
     match force_loop(ph) {
         Some((lambda, zeta)) => {
-            super::derive::force_mode(lambda, zeta, virtual_mass(art), UR_RATE_HZ, &plan.contact)
+            super::derive::force_mode(lambda, zeta, virtual_mass(art), UR_RATE_HZ, &ph.contact)
         }
         None => (DAMPING, GAIN_SCALING),
     }
@@ -711,7 +711,7 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
             num(gain)
         );
     }
-    let (damping, gain) = force_mode_gains(plan, art, ph);
+    let (damping, gain) = force_mode_gains(art, ph);
     // the derivation is written where it moved the gains off UR's defaults
     // (a phase without a force loop keeps them, see `force_mode_gains`)
     if let Some((lambda, zeta)) =
@@ -721,9 +721,9 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
             w,
             "    # derived (docs/targets.md): force bandwidth {} Hz at k = {} N/m, damping ratio {} at k = {} N/m, virtual mass {} kg",
             num(plan::clean(lambda / (2.0 * std::f64::consts::PI))),
-            num(plan.contact.k_hat),
+            crate::model::text::fmt_num(ph.contact.k_hat),
             num(zeta),
-            num(plan.contact.k_hi),
+            crate::model::text::fmt_num(ph.contact.k_hi),
             num(virtual_mass(art))
         );
     }
@@ -911,17 +911,17 @@ fn main_body(w: &mut String, plan: &Plan) {
   end
 "#,
     );
-    match plan.phases.first() {
-        Some(first) if first.free => {
+    match plan.zero_sensor {
+        plan::ZeroSensor::BeforeFirstPhase => {
             let _ = writeln!(
                 w,
                 "  zero_ftsensor()  # in free space, before the first contact"
             );
         }
-        _ => {
+        plan::ZeroSensor::BeforeContact => {
             let _ = writeln!(
                 w,
-                "  # the task starts in contact: zero the sensor (zero_ftsensor()) before the part is touched"
+                "  # the task starts in contact: zero the sensor (zero_ftsensor()) by hand in free space, before the tool is brought to the start (TF1007)"
             );
         }
     }

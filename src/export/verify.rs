@@ -9,7 +9,10 @@
 //! - [`cases`] (`export --verify`): the task's own `expect` block under the
 //!   target's law at the nominal stiffness and at both ends of the declared
 //!   range (every environment's true k_E at its bound's low, then high,
-//!   end); [`crate::driver::verify_export`] runs them.
+//!   end); [`crate::driver::verify_export`] runs them, and
+//!   [`crate::driver::export_verified`] (what `taskframe export` does unless
+//!   `--no-verify`) refuses the export with [`failure`] (TF1006) at the
+//!   first case that fails.
 
 use super::plan::Contact;
 use crate::diagnostic::Diagnostic;
@@ -28,7 +31,6 @@ pub fn loop_findings(
     target: super::Target,
     spans: &[crate::source::Span],
 ) -> Vec<Diagnostic> {
-    let c = Contact::of(art);
     let mut out = Vec::new();
     for (k, tp) in program.phases.iter().enumerate() {
         let mass = art.plant.mass().estimate;
@@ -38,6 +40,12 @@ pub fn loop_findings(
             if !force_axis {
                 continue;
             }
+            // the contact along the axis, the wrist in series (the program's
+            // phases are the task's, in order)
+            let c = art
+                .phases
+                .get(k)
+                .map_or_else(|| Contact::of(art), |p| Contact::along(art, p, axis));
             for (end, kk) in [("low", c.k_lo), ("high", c.k_hi)] {
                 let trace = force_step(tp, &program.robot, axis, kk, mass, STEP_SECONDS);
                 let f = step_figures(&trace, w, program.robot.rate_hz);
@@ -112,6 +120,8 @@ fn parameter_help(p: &LawParams) -> String {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Case {
     pub label: String,
+    /// The task's own stiffnesses (the first case).
+    pub nominal: bool,
     /// Per environment with a contact (name, true stiffness, estimate).
     pub stiffness: Vec<(String, f64, f64)>,
 }
@@ -127,6 +137,7 @@ pub fn cases(art: &CompiledTask) -> Vec<Case> {
         .collect();
     let mut out = vec![Case {
         label: "nominal".into(),
+        nominal: true,
         stiffness: envs
             .iter()
             .map(|(n, k)| (n.clone(), k.value, k.estimate))
@@ -136,6 +147,7 @@ pub fn cases(art: &CompiledTask) -> Vec<Case> {
         for (end, i) in [("low", 0), ("high", 1)] {
             out.push(Case {
                 label: format!("k_E at the {end} end of its range"),
+                nominal: false,
                 stiffness: envs
                     .iter()
                     .map(|(n, k)| (n.clone(), k.true_range()[i], k.estimate))
@@ -156,13 +168,112 @@ pub fn case_artifact(art: &CompiledTask, case: &Case) -> CompiledTask {
 }
 
 /// The command that replays a case.
-pub fn replay_command(path: &str, target: super::Target, case: &Case) -> String {
+/// TF1006: case `case` of the task failed under `target`'s law. The
+/// diagnostic points at the first expectation that failed (or, when every
+/// expectation held and the run still failed, at the phase it failed in),
+/// labels the stiffness the case set, and its help is the replay command.
+pub fn failure(
+    art: &CompiledTask,
+    target: super::Target,
+    case: &Case,
+    verdict: &crate::sim::verdict::Verdict,
+    path: &str,
+    how: &Replay,
+    phase_spans: &[crate::source::Span],
+) -> Diagnostic {
+    let law = format!("`{}`'s own law", target.name());
+    let at = if case.nominal {
+        "at the nominal stiffness".to_string()
+    } else {
+        format!("with {}", case.label)
+    };
+    let failed = verdict
+        .expectations
+        .iter()
+        .zip(&art.expectations)
+        .find(|(c, _)| !c.passed);
+    let ending = match &verdict.ending {
+        crate::model::outcome::Ending::Failed { reason, .. }
+        | crate::model::outcome::Ending::Diverged { reason } => Some(reason.clone()),
+        crate::model::outcome::Ending::TimeLimit => Some("the run's time limit passed".into()),
+        crate::model::outcome::Ending::Done => None,
+    };
+    let mut d = match failed {
+        Some((c, e)) => {
+            let measured = match (c.value.or(c.measured), &c.unit) {
+                (Some(v), Some(u)) => format!("measured {} {u}", fmt_num(v)),
+                (Some(v), None) => format!("measured {}", fmt_num(v)),
+                (None, _) => "nothing to measure".to_string(),
+            };
+            let margin = match (c.margin, &c.unit) {
+                (Some(m), Some(u)) => format!(" (margin {} {u})", fmt_num(m)),
+                (Some(m), None) => format!(" (margin {})", fmt_num(m)),
+                _ => String::new(),
+            };
+            Diagnostic::new(
+                crate::rules::EXPORT_VERIFY,
+                e.span,
+                format!("under {law} the task fails `{}` {at}", c.text),
+            )
+            .primary(format!("{measured}{margin} under {law}"))
+        }
+        None => {
+            let phase = verdict.phases.last().map(|v| v.name.as_str());
+            let span = art
+                .phases
+                .iter()
+                .position(|p| Some(p.name.as_str()) == phase)
+                .and_then(|i| phase_spans.get(i).copied())
+                .unwrap_or_default();
+            Diagnostic::new(
+                crate::rules::EXPORT_VERIFY,
+                span,
+                format!("under {law} the task fails {at}"),
+            )
+            .primary(ending.clone().unwrap_or_else(|| "the run failed".into()))
+        }
+    };
+    if failed.is_some()
+        && let Some(reason) = &ending
+    {
+        d = d.help(format!("the run ended: {reason}"));
+    }
+    if !case.nominal {
+        for (e, (_, k, _)) in art.environments.iter().zip(&case.stiffness) {
+            let s = e.contact.stiffness.span;
+            if s.end > s.start {
+                d = d.label(s, format!("the case sets k_E = {} N/m", fmt_num(*k)));
+            }
+        }
+    }
+    let replay = replay_command(path, how, target, case);
+    let help = format!(
+        "replay it: `{replay}`; write it anyway with `--no-verify` (the loop is then unproven on the robot)"
+    );
+    // one help line: the ending first when there is one
+    d.help = Some(match d.help.take() {
+        Some(h) => format!("{h}; {help}"),
+        None => help,
+    });
+    d
+}
+
+/// The command that replays a case: the task (`--task` where the file
+/// declares several), the user's own overrides, then the case's stiffness
+/// (the last `--set` of a path wins).
+pub fn replay_command(path: &str, how: &Replay, target: super::Target, case: &Case) -> String {
     let mut s = format!(
         "taskframe run {} --as {}",
         crate::batch::shell_word(path),
         target.name()
     );
-    for (name, k, est) in &case.stiffness {
+    if let Some(t) = &how.task {
+        s.push_str(&format!(" --task {}", crate::batch::shell_word(t)));
+    }
+    for o in &how.overrides {
+        s.push_str(&format!(" --set {}", crate::batch::shell_word(o)));
+    }
+    for (name, k, est) in case.stiffness.iter().filter(|_| !case.nominal) {
         s.push_str(&format!(
             " --set 'environment.{name}.stiffness={} N/m' --set 'environment.{name}.stiffness.estimate={} N/m'",
             fmt_num(*k),
@@ -170,6 +281,14 @@ pub fn replay_command(path: &str, target: super::Target, case: &Case) -> String 
         ));
     }
     s
+}
+
+/// How the export being verified was asked for: what its replay repeats.
+#[derive(Clone, Debug, Default)]
+pub struct Replay {
+    pub task: Option<String>,
+    /// `PATH=VALUE`, as given to `--set`.
+    pub overrides: Vec<String>,
 }
 
 #[cfg(test)]

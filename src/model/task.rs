@@ -472,6 +472,10 @@ pub struct Expectation {
     /// -5.5 mm`), for reporting the measurement in it; `None`: no value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unit: Option<ShownUnit>,
+    /// Where the expectation is written (an artifact read back from JSON
+    /// written before spans were kept: the empty span).
+    #[serde(default)]
+    pub span: Span,
 }
 
 /// A unit to show a quantity in: its name and its size in SI (1 mm is 0.001).

@@ -183,6 +183,10 @@ class Sequence:
         self.phases = [Phase(p, names, frames) for p in data["phases"]]
         self.joints = {j["environment"]: j for j in data.get("joints", [])}
         self.start = data["start"]
+        # when the F/T sensor is zeroed: before_first_phase (in free space,
+        # by the sequencer) or before_contact (by hand; the task starts in
+        # contact). Files written before the field: zeroed by hand.
+        self.zero_sensor = data.get("zero_sensor", "before_contact")
 
 
 def joint_value(joint, tcp, unwrap_from=None):

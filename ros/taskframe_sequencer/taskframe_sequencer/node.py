@@ -29,6 +29,7 @@ import yaml
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from std_srvs.srv import Trigger
 from rclpy.node import Node
 from tf2_ros import Buffer, TransformListener
 
@@ -100,6 +101,9 @@ class Sequencer(Node):
         self.tip = self.declare_parameter("tip", "tool0").value
         rate = self.declare_parameter("rate", 500.0).value
         wrench_topic = self.declare_parameter("wrench_topic", "/force_torque_sensor_broadcaster/wrench").value
+        # the driver's service that zeroes the F/T sensor (ur_robot_driver's
+        # io_and_status_controller; empty: never called)
+        zero_service = self.declare_parameter("zero_service", "/io_and_status_controller/zero_ftsensor").value
         self.seq = machine.load(path)
         self.base = self.seq.base_frame
         self.dir = path.rsplit("/", 1)[0] if "/" in path else "."
@@ -120,8 +124,28 @@ class Sequencer(Node):
         self.distance, self.last_p, self.unwrapped = 0.0, None, {}
         self.target_p = None
         self.ref_frame = None
+        self.zero_sensor(zero_service)
         self.enter(0)
         self.timer = self.create_timer(self.period, self.tick)
+
+    def zero_sensor(self, service):
+        """Zero the F/T sensor before the first phase, which is in free space;
+        a task that starts in contact must have been zeroed by hand (TF1007)."""
+        if self.seq.zero_sensor != "before_first_phase":
+            self.get_logger().warn(
+                "the task starts in contact: zero the F/T sensor by hand in free space before the tool is brought to the start"
+            )
+            return
+        if not service:
+            return
+        client = self.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=2.0):
+            raise RuntimeError(f"{service} is not available: the F/T sensor cannot be zeroed before the first phase")
+        future = client.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(self, future, timeout_sec=2.0)
+        result = future.result()
+        if result is None or not result.success:
+            raise RuntimeError(f"{service} did not zero the F/T sensor")
 
     def on_wrench(self, msg):
         self.wrench = msg
