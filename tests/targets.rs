@@ -27,6 +27,7 @@ fn phase(params: LawParams, w: f64) -> TargetPhase {
         twist: [0.0; 6],
         wrench_ramps: Vec::new(),
         twist_ramps: Vec::new(),
+        path: None,
         params,
     }
 }
@@ -1082,4 +1083,74 @@ fn the_wrench_reference_is_in_the_sensors_frame() {
     let samples = run_as(&ex, Target::CartesianControllers).expect("runs");
     let f = samples.last().unwrap().wrench_true[2];
     assert!((f - 10.0).abs() < 0.1, "FZI presses with {f} N");
+}
+
+/// The distance of a point (mm, from where the stroke starts) from the
+/// blackboard's stroke as the task writes it: a line to (40, 0), a line to
+/// (40, 30), and the upper half of the circle about (20, 30) of radius 20
+/// from (40, 30) to (0, 30).
+fn off_the_stroke(x: f64, y: f64) -> f64 {
+    let segment = |(ax, ay): (f64, f64), (bx, by): (f64, f64)| {
+        let (dx, dy) = (bx - ax, by - ay);
+        let u = (((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+        ((x - ax - u * dx).powi(2) + (y - ay - u * dy).powi(2)).sqrt()
+    };
+    let arc = {
+        let (rx, ry) = (x - 20.0, y - 30.0);
+        if ry >= 0.0 {
+            ((rx * rx + ry * ry).sqrt() - 20.0).abs()
+        } else {
+            // below the diameter: the nearer end, (40, 30) or (0, 30)
+            f64::min((x - 40.0).hypot(y - 30.0), x.hypot(y - 30.0))
+        }
+    };
+    segment((0.0, 0.0), (40.0, 0.0))
+        .min(segment((40.0, 0.0), (40.0, 30.0)))
+        .min(arc)
+}
+
+/// Paths under the targets' laws: the blackboard's stroke is exported as
+/// URScript `movel`/`movec` waypoints and as the sequence's `path`, read
+/// back, and run under each law. The chalk stays within 1 mm of the
+/// stroke as the task writes it (derived above, not from the code), goes
+/// round it the right way (it passes (40, 30) before (20, 50)), and ends
+/// the phase within 1 mm of (0, 30) mm. A flipped axis or a mirrored arc in
+/// an exporter puts it centimetres off.
+#[test]
+fn the_blackboard_stroke_is_followed_under_every_law() {
+    let file = load("tasks/blackboard.task");
+    for target in TARGETS {
+        let ex = export_to(&file, target);
+        assert!(!ex.refused(), "{}", target.name());
+        let samples = run_as(&ex, target).expect("runs under the law");
+        let write: Vec<_> = samples.iter().filter(|s| s.phase == 1).collect();
+        assert!(write.len() > 100, "{}", target.name());
+        let (x0, y0) = (write[0].position[0], write[0].position[1]);
+        let mm =
+            |s: &taskframe::sim::Sample| ((s.position[0] - x0) * 1e3, (s.position[1] - y0) * 1e3);
+        let worst = write
+            .iter()
+            .map(|s| {
+                let (x, y) = mm(s);
+                off_the_stroke(x, y)
+            })
+            .fold(0.0, f64::max);
+        assert!(worst < 1.0, "{}: {worst} mm off the stroke", target.name());
+        let when = |px: f64, py: f64| {
+            write
+                .iter()
+                .position(|s| {
+                    let (x, y) = mm(s);
+                    (x - px).hypot(y - py) < 1.0
+                })
+                .unwrap_or_else(|| panic!("{}: never near ({px}, {py})", target.name()))
+        };
+        assert!(when(40.0, 30.0) < when(20.0, 50.0), "{}", target.name());
+        let (xe, ye) = mm(write.last().unwrap());
+        assert!(
+            xe.hypot(ye - 30.0) < 1.0,
+            "{}: the stroke ends at ({xe}, {ye}) mm",
+            target.name()
+        );
+    }
 }

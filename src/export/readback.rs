@@ -21,7 +21,9 @@
 use super::{Output, Target};
 use crate::model::artifact::CompiledTask;
 use crate::model::spec::{DEFAULT_SERVO_HZ, DEFAULT_VIRTUAL_MASS};
-use crate::model::target::{LawKind, LawParams, Ramp, Robot, TargetPhase, TargetProgram};
+use crate::model::target::{
+    LawKind, LawParams, PathSeg, Ramp, Robot, TargetPath, TargetPhase, TargetProgram,
+};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
@@ -262,9 +264,19 @@ fn urscript(files: &[Output]) -> Result<Vec<TargetPhase>, ReadbackError> {
                 })
             })
             .collect();
+        let path = match block
+            .lines()
+            .map(str::trim)
+            .find_map(|l| l.strip_prefix("local tf_mover = run tf_move_"))
+            .and_then(|r| r.strip_suffix("()"))
+        {
+            Some(k) => motion_path(text, k, &at)?,
+            None => None,
+        };
         phases.push(TargetPhase {
             name,
             rotation,
+            path,
             compliant: selection.map(|s| s != 0.0),
             wrench,
             twist,
@@ -278,6 +290,76 @@ fn urscript(files: &[Output]) -> Result<Vec<TargetPhase>, ReadbackError> {
         });
     }
     Ok(phases)
+}
+
+/// The path of motion thread `tf_move_K`: its `movel(pose_add(tf_enter,
+/// p[…]), a, v)` and `movec(via, to, a, v, r, mode)` waypoints, offsets in
+/// the base frame from the phase's entry pose (none: the thread runs
+/// `speedl`).
+fn motion_path(
+    text: &str,
+    k: &str,
+    at: &dyn Fn(&str) -> String,
+) -> Result<Option<TargetPath>, ReadbackError> {
+    let fail = |what: String| Err(ReadbackError(at(&what)));
+    let head = format!("  thread tf_move_{k}():");
+    let Some(body) = text.split(&head).nth(1) else {
+        return fail(format!("no `thread tf_move_{k}()`"));
+    };
+    let point = |arg: &str| -> Option<[f64; 3]> {
+        let inner = arg
+            .strip_prefix("pose_add(tf_enter, ")?
+            .strip_suffix(')')?
+            .strip_prefix('p')?;
+        let v = list6(inner)?;
+        (v[3..].iter().all(|r| *r == 0.0)).then_some([v[0], v[1], v[2]])
+    };
+    let speed_of = |arg: &str| arg.strip_prefix("v=").and_then(|v| v.parse::<f64>().ok());
+    let (mut segments, mut speed, mut at) = (Vec::new(), None, [0.0; 3]);
+    for line in body.lines().map(str::trim) {
+        if line.starts_with("while True:") || line == "end" {
+            break;
+        }
+        let (seg, v) = if let Some(a) = call_args(line, "movel") {
+            let to = a.first().and_then(|x| point(x));
+            let v = a.iter().find_map(|x| speed_of(x));
+            match to {
+                Some(to) => (PathSeg::Line { from: at, to }, v),
+                None => return fail(format!("`{line}`: not a movel to an offset of tf_enter")),
+            }
+        } else if let Some(a) = call_args(line, "movec") {
+            let (via, to) = (
+                a.first().and_then(|x| point(x)),
+                a.get(1).and_then(|x| point(x)),
+            );
+            let v = a.iter().find_map(|x| speed_of(x));
+            match (via, to) {
+                (Some(via), Some(to)) => (PathSeg::Arc { from: at, via, to }, v),
+                _ => return fail(format!("`{line}`: not a movec through offsets of tf_enter")),
+            }
+        } else {
+            continue;
+        };
+        at = match seg {
+            PathSeg::Line { to, .. } | PathSeg::Arc { to, .. } => to,
+        };
+        segments.push(seg);
+        speed = speed.or(v);
+    }
+    if segments.is_empty() {
+        return Ok(None);
+    }
+    let Some(speed) = speed else {
+        return fail("the path's moves give no speed `v=`".into());
+    };
+    let path = TargetPath { speed, segments };
+    if !path.is_valid() {
+        return fail(
+            "the path's moves are not a path (a zero speed, or an arc through collinear points)"
+                .into(),
+        );
+    }
+    Ok(Some(path))
 }
 
 // ---------------------------------------------------------------------------
@@ -327,6 +409,8 @@ struct SeqPhase {
     /// the contact; read so such an export still runs as it was written.
     #[serde(default)]
     reference_offset: Option<[f64; 6]>,
+    #[serde(default)]
+    path: Option<crate::model::artifact::Path>,
 }
 
 #[derive(Deserialize)]
@@ -436,6 +520,53 @@ struct ForwardDynamics {
     link_mass: f64,
 }
 
+/// A sequence's path (segments in the plane of two axes of its frame, from
+/// its start) in world axes from where the phase began, through the frame's
+/// rotation (`None`: the world's axes). Arcs go through their midpoints.
+fn world_path(
+    p: &crate::model::artifact::Path,
+    rotation: Option<&[[f64; 3]; 3]>,
+) -> Option<TargetPath> {
+    use crate::model::artifact::Segment;
+    use crate::sim::control::segment_point;
+    if p.axes.iter().any(|a| *a >= 3) || p.axes[0] == p.axes[1] {
+        return None;
+    }
+    let start = crate::sim::control::path_point(p, 0.0).0;
+    let axis = |i: usize| -> [f64; 3] {
+        match rotation {
+            Some(r) => r[i],
+            None => std::array::from_fn(|j| if j == i { 1.0 } else { 0.0 }),
+        }
+    };
+    let (a, b) = (axis(p.axes[0]), axis(p.axes[1]));
+    let world = |q: nalgebra::Vector2<f64>| -> [f64; 3] {
+        let d = q - start;
+        std::array::from_fn(|i| a[i] * d.x + b[i] * d.y)
+    };
+    let segments = p
+        .segments
+        .iter()
+        .map(|seg| {
+            let from = world(segment_point(seg, 0.0).0);
+            let to = world(segment_point(seg, 1.0).0);
+            match seg {
+                Segment::Line { .. } => PathSeg::Line { from, to },
+                Segment::Arc { .. } => PathSeg::Arc {
+                    from,
+                    via: world(segment_point(seg, 0.5).0),
+                    to,
+                },
+            }
+        })
+        .collect();
+    let path = TargetPath {
+        speed: p.speed,
+        segments,
+    };
+    path.is_valid().then_some(path)
+}
+
 fn parse<T: serde::de::DeserializeOwned>(f: &Output) -> Result<T, ReadbackError> {
     crate::yaml::from_str(&f.text).map_err(|e| {
         let at = e
@@ -513,9 +644,19 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
                 }
             }
         };
+        let path = match &ph.path {
+            Some(p) => Some(world_path(p, rotation.as_ref()).ok_or_else(|| {
+                ReadbackError(format!(
+                    "{}: phase `{}`: its path is not a path in its frame's plane",
+                    seq_file.name, ph.name
+                ))
+            })?),
+            None => None,
+        };
         phases.push(TargetPhase {
             name: ph.name,
             rotation,
+            path,
             compliant: ph.compliant,
             // the compliance controller adds the target wrench to the net
             // force; the admittance controller's law reads its reference

@@ -82,7 +82,137 @@ pub struct TargetPhase {
     pub wrench_ramps: Vec<Ramp>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub twist_ramps: Vec<Ramp>,
+    /// The path the motion axes follow, where the phase has one: URScript's
+    /// `movel`/`movec` waypoints, the sequence's `path`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<TargetPath>,
     pub params: LawParams,
+}
+
+/// A path as the files give it: segments through points in world axes,
+/// relative to where the tool was when the phase began \[m\], walked at
+/// `speed` \[m/s\] from the first (URScript's `pose_add(tf_enter, p[…])`
+/// waypoints; the sequence's segments in its frame's plane, turned into
+/// the world by the frame's rotation). The acceleration ramps of `movel`
+/// and `movec` (a = 0.5 m/s² in the exports) are not modelled: the
+/// reference moves at `speed` from the phase's first cycle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetPath {
+    pub speed: f64,
+    pub segments: Vec<PathSeg>,
+}
+
+/// A segment of a [`TargetPath`]: a line, or the circular arc through
+/// three points (`movec`'s via point and end).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PathSeg {
+    Line {
+        from: [f64; 3],
+        to: [f64; 3],
+    },
+    Arc {
+        from: [f64; 3],
+        via: [f64; 3],
+        to: [f64; 3],
+    },
+}
+
+/// An arc through three points: centre, radius, unit normal (from → via →
+/// to turns positively about it) and the swept angle \[rad\].
+struct Circle {
+    center: nalgebra::Vector3<f64>,
+    radius: f64,
+    normal: nalgebra::Vector3<f64>,
+    sweep: f64,
+}
+
+fn circle(from: [f64; 3], via: [f64; 3], to: [f64; 3]) -> Option<Circle> {
+    use nalgebra::Vector3;
+    let (a, b, c) = (Vector3::from(from), Vector3::from(via), Vector3::from(to));
+    let (u, v) = (b - a, c - a);
+    let w = u.cross(&v);
+    let w2 = w.norm_squared();
+    if w2 <= 1e-30 {
+        return None;
+    }
+    // the circumcentre of the triangle a, b, c
+    let center = a + (v.cross(&w) * u.norm_squared() + w.cross(&u) * v.norm_squared()) / (2.0 * w2);
+    let normal = w / w2.sqrt();
+    let angle = |p: &Vector3<f64>| {
+        let (r0, r) = (a - center, p - center);
+        normal
+            .dot(&r0.cross(&r))
+            .atan2(r0.dot(&r))
+            .rem_euclid(std::f64::consts::TAU)
+    };
+    let sweep = angle(&c);
+    let radius = (a - center).norm();
+    // `via` lies on the way from `from` to `to` about this normal
+    (angle(&b) <= sweep).then_some(Circle {
+        center,
+        radius,
+        normal,
+        sweep,
+    })
+}
+
+impl PathSeg {
+    /// Length \[m\] (an arc whose three points are collinear or out of order: none).
+    pub fn length(&self) -> Option<f64> {
+        match *self {
+            PathSeg::Line { from, to } => {
+                Some((nalgebra::Vector3::from(to) - nalgebra::Vector3::from(from)).norm())
+            }
+            PathSeg::Arc { from, via, to } => circle(from, via, to).map(|c| c.radius * c.sweep),
+        }
+    }
+
+    /// The unit tangent (world) at arc length `s` from the segment's start.
+    fn tangent(&self, s: f64) -> Option<nalgebra::Vector3<f64>> {
+        use nalgebra::{Rotation3, Unit, Vector3};
+        match *self {
+            PathSeg::Line { from, to } => {
+                let d = Vector3::from(to) - Vector3::from(from);
+                let n = d.norm();
+                (n > 0.0).then(|| d / n)
+            }
+            PathSeg::Arc { from, via, to } => {
+                let c = circle(from, via, to)?;
+                let r0 = Vector3::from(from) - c.center;
+                let turn = Rotation3::from_axis_angle(&Unit::new_unchecked(c.normal), s / c.radius);
+                Some(c.normal.cross(&(turn * r0)) / c.radius)
+            }
+        }
+    }
+}
+
+impl TargetPath {
+    /// The path's velocity (world) at phase time `t`: `speed` along the
+    /// tangent where the path is, zero past its end.
+    pub fn velocity_at(&self, t: f64) -> [f64; 3] {
+        let mut left = self.speed * t.max(0.0);
+        for seg in &self.segments {
+            let len = seg.length().unwrap_or(0.0);
+            if left < len {
+                return seg
+                    .tangent(left)
+                    .map_or([0.0; 3], |d| (d * self.speed).into());
+            }
+            left -= len;
+        }
+        [0.0; 3]
+    }
+
+    /// Every segment has a length, the speed is positive and every number finite.
+    pub fn is_valid(&self) -> bool {
+        self.speed.is_finite()
+            && self.speed > 0.0
+            && self
+                .segments
+                .iter()
+                .all(|s| s.length().is_some_and(f64::is_finite))
+    }
 }
 
 /// A setpoint ramped from `from` to `to` over the phase's first `duration`
@@ -161,4 +291,52 @@ pub enum LawParams {
     },
     /// Per axis the damping B of v = (F_ref − F)/B [N·s/m, N·m·s/rad].
     ForceControl { damping: [f64; 6] },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A half circle of radius 20 mm through (20, 0), (0, 20), (−20, 0) about
+    /// the origin, after a 40 mm line: πr long, heading +y at its start and
+    /// −y at its end, and still past the path's end.
+    #[test]
+    fn a_path_of_a_line_and_an_arc_through_three_points() {
+        let r = 0.02;
+        let path = TargetPath {
+            speed: 0.01,
+            segments: vec![
+                PathSeg::Line {
+                    from: [-0.02, -0.04, 0.0],
+                    to: [r, 0.0, 0.0],
+                },
+                PathSeg::Arc {
+                    from: [r, 0.0, 0.0],
+                    via: [0.0, r, 0.0],
+                    to: [-r, 0.0, 0.0],
+                },
+            ],
+        };
+        assert!(path.is_valid());
+        let line = 0.04f64.hypot(0.04);
+        assert!((path.segments[1].length().unwrap() - std::f64::consts::PI * r).abs() < 1e-15);
+        let v = |s: f64| path.velocity_at(s / path.speed);
+        let d = v(0.5 * line);
+        assert!((d[0] - 0.01 / 2f64.sqrt()).abs() < 1e-15 && (d[1] - d[0]).abs() < 1e-15);
+        let d = v(line + 1e-9);
+        assert!(d[0].abs() < 1e-9 && (d[1] - 0.01).abs() < 1e-9, "{d:?}");
+        // a quarter round: at (0, r), heading −x
+        let d = v(line + 0.5 * std::f64::consts::PI * r);
+        assert!((d[0] + 0.01).abs() < 1e-12 && d[1].abs() < 1e-12, "{d:?}");
+        let d = v(line + std::f64::consts::PI * r - 1e-9);
+        assert!(d[0].abs() < 1e-9 && (d[1] + 0.01).abs() < 1e-9, "{d:?}");
+        assert_eq!(v(1.0), [0.0; 3]);
+        // three collinear points are no arc
+        let flat = PathSeg::Arc {
+            from: [0.0; 3],
+            via: [1.0, 0.0, 0.0],
+            to: [2.0, 0.0, 0.0],
+        };
+        assert_eq!(flat.length(), None);
+    }
 }

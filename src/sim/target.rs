@@ -65,7 +65,10 @@
 //! ([`crate::model::target::Ramp`]) are evaluated at each cycle's phase
 //! time (the first cycle at 0), as URScript's `tf_ramp(tf_t, d)` and a
 //! sequencer publishing the sequence's ramps do; under ros2's rule the
-//! wrench reference moves with the ramp's offset from its end value.
+//! wrench reference moves with the ramp's offset from its end value. A
+//! phase's path ([`crate::model::target::TargetPath`], URScript's
+//! `movel`/`movec` waypoints or the sequence's `path`) adds its velocity at
+//! the cycle's phase time to the translational twist, zero past its end.
 
 use super::control::{Command, Model};
 use crate::model::target::{LawParams, Robot, SERVO_TICKS, TargetPhase};
@@ -224,7 +227,8 @@ impl TargetLaw {
                 } => g * rc.transpose() * Matrix3::from_fn(|i, j| s0[j][i]),
                 _ => Matrix3::identity(),
             };
-            self.cycle(&f, &x, &sensor, 1.0 / self.robot.rate_hz);
+            let world_to_file = g * rc.transpose();
+            self.cycle(&f, &x, &sensor, &world_to_file, 1.0 / self.robot.rate_hz);
         }
         self.ticks += 1;
         // the servo, in the task's frame: PID with a triple pole at ω_s
@@ -245,7 +249,14 @@ impl TargetLaw {
 
     /// One cycle of the law: sensed wrench `f` and displacement `x` (file
     /// frame), cycle period `t`.
-    fn cycle(&mut self, f: &Vector6<f64>, x: &Vector6<f64>, sensor: &Matrix3<f64>, t: f64) {
+    fn cycle(
+        &mut self,
+        f: &Vector6<f64>,
+        x: &Vector6<f64>,
+        sensor: &Matrix3<f64>,
+        world_to_file: &Matrix3<f64>,
+        t: f64,
+    ) {
         // the cycle's phase time: the first cycle of a phase runs at 0
         let t_phase = (self.ticks / SERVO_TICKS) as f64 * t;
         let mut w = v6(&self.phase.wrench);
@@ -255,6 +266,14 @@ impl TargetLaw {
         let mut twist = v6(&self.phase.twist);
         for r in &self.phase.twist_ramps {
             twist[r.axis] = r.at(t_phase);
+        }
+        // a path: its velocity at the cycle's phase time, added to the
+        // translational twist in the file's axes (zero past its end)
+        if let Some(path) = &self.phase.path {
+            let v = world_to_file * nalgebra::Vector3::from(path.velocity_at(t_phase));
+            for i in 0..3 {
+                twist[i] += v[i];
+            }
         }
         (self.wrench_now, self.twist_now) = (w, twist);
         let compliant = self.phase.compliant;
@@ -367,7 +386,7 @@ pub(crate) fn check(
     task: &crate::model::artifact::CompiledTask,
     program: &crate::model::target::TargetProgram,
 ) -> Result<(), super::SimError> {
-    use super::SimError::{Invalid, Unsupported};
+    use super::SimError::Invalid;
     let r = &program.robot;
     let positive = |x: f64| x.is_finite() && x > 0.0;
     if !positive(r.rate_hz) || !positive(r.servo_hz) || !positive(r.virtual_mass) {
@@ -386,11 +405,8 @@ pub(crate) fn check(
         )));
     }
     for (p, tp) in task.phases.iter().zip(&program.phases) {
-        if !p.paths.is_empty() {
-            return Err(Unsupported(format!(
-                "phase `{}` follows a path: a target's path (movel, a sequencer's trajectory) is not simulated under its law yet",
-                p.name
-            )));
+        if tp.path.as_ref().is_some_and(|path| !path.is_valid()) {
+            return Err(Invalid(format!("phase `{}`'s path", p.name)));
         }
         let ramps_ok = tp.wrench_ramps.iter().chain(&tp.twist_ramps).all(|r| {
             r.axis < 6 && r.from.is_finite() && r.to.is_finite() && r.duration.is_finite()
