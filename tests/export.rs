@@ -1153,84 +1153,72 @@ fn a_number_past_the_limit_refuses_every_target() {
 /// usage error (exit 2).
 #[test]
 fn export_refuses_by_default_what_fails_under_the_targets_law() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::tmp();
     let out = dir.path().join("press.script");
     std::fs::write(&out, "# the user's own program\n").unwrap();
+    let stderr = |args: &[&str], code: i32| support::text(&support::cli(args, code).stderr);
     let task = "tests/fixtures/export/tf1006_verify_fails@urscript.task";
-    let refused = support::tf()
-        .args(["export", task, "--target", "urscript", "-o"])
-        .arg(&out)
-        .current_dir(support::root())
-        .assert()
-        .code(1);
-    let stderr = String::from_utf8_lossy(&refused.get_output().stderr).to_string();
-    assert!(stderr.contains("error[TF1006]"), "{stderr}");
-    assert!(stderr.contains(&format!("--> {task}:31:5")), "{stderr}");
+    let out_s = out.to_str().unwrap();
+    let said = stderr(&["export", task, "--target", "urscript", "-o", out_s], 1);
+    assert!(said.contains("error[TF1006]"), "{said}");
+    assert!(said.contains(&format!("--> {task}:31:5")), "{said}");
     assert!(
-        stderr.contains(&format!("`taskframe run {task} --as urscript`")),
-        "{stderr}"
+        said.contains(&format!("`taskframe run {task} --as urscript`")),
+        "{said}"
     );
     assert_eq!(
         std::fs::read_to_string(&out).unwrap(),
         "# the user's own program\n"
     );
     // the replay command it prints reproduces the failure
-    support::tf()
-        .args(["run", task, "--as", "urscript"])
-        .current_dir(support::root())
-        .assert()
-        .code(1);
-    let written = support::tf()
-        .args(["export", task, "--target", "urscript", "--no-verify", "-o"])
-        .arg(&out)
-        .current_dir(support::root())
-        .assert()
-        .code(0);
-    let stderr = String::from_utf8_lossy(&written.get_output().stderr).to_string();
-    assert!(stderr.contains("warning: not verified"), "{stderr}");
+    support::cli(&["run", task, "--as", "urscript"], 1);
+    let said = stderr(
+        &[
+            "export",
+            task,
+            "--target",
+            "urscript",
+            "--no-verify",
+            "-o",
+            out_s,
+        ],
+        0,
+    );
+    assert!(said.contains("warning: not verified"), "{said}");
     assert!(
         std::fs::read_to_string(&out)
             .unwrap()
             .contains("force_mode(")
     );
     // a task that passes under the law is written, and says so
-    let ok = support::tf()
-        .args([
+    let f = dir.path().join("f.script");
+    let press = "tasks/force_1dof.task";
+    let said = stderr(
+        &[
             "export",
-            "tasks/force_1dof.task",
+            press,
             "--target",
             "urscript",
             "-o",
-        ])
-        .arg(dir.path().join("f.script"))
-        .current_dir(support::root())
-        .assert()
-        .code(0);
-    let stderr = String::from_utf8_lossy(&ok.get_output().stderr).to_string();
-    assert!(
-        stderr.contains("verified under urscript's own law"),
-        "{stderr}"
+            f.to_str().unwrap(),
+        ],
+        0,
     );
+    assert!(said.contains("verified under urscript's own law"), "{said}");
     let rapid = dir.path().join("f.mod");
-    let note = support::tf()
-        .args(["export", "tasks/force_1dof.task", "--target", "rapid", "-o"])
-        .arg(&rapid)
-        .current_dir(support::root())
-        .assert()
-        .code(0);
-    let stderr = String::from_utf8_lossy(&note.get_output().stderr).to_string();
-    assert!(stderr.contains("note: not verified"), "{stderr}");
-    support::tf()
-        .args([
+    let said = stderr(
+        &[
             "export",
-            "tasks/force_1dof.task",
+            press,
             "--target",
             "rapid",
-            "--verify",
-        ])
-        .current_dir(support::root())
-        .assert()
-        .code(2);
+            "-o",
+            rapid.to_str().unwrap(),
+        ],
+        0,
+    );
+    assert!(said.contains("note: not verified"), "{said}");
+    support::cli(&["export", press, "--target", "rapid", "--verify"], 2);
 }
 
 /// The sensor is zeroed in free space or not at all: for every example and
