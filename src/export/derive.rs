@@ -158,6 +158,8 @@ mod tests {
     fn a_free_phase_meets_the_part_at_the_contact_damping() {
         let eps = fzi_free_epsilon(FZI_CONTACT_DAMPING);
         assert!((damping_from_roots(eps) - FZI_CONTACT_DAMPING).abs() < 1e-9);
+        // docs/targets.md's figure: ε ≈ 1/103
+        assert!((1.0 / eps - 103.1).abs() < 0.1, "{}", 1.0 / eps);
         assert!(eps > FZI_CRITICAL && eps < FZI_LIMIT);
         // ur5e_peg's approach on z: spring 3948 N/m, the wrist's axial
         // 5e5 N/m in series with the part: critically damped on the spring
