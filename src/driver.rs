@@ -670,7 +670,10 @@ impl std::fmt::Display for ExportError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ExportError::Prepare(e) => e.fmt(f),
-            ExportError::Verify(e) => write!(f, "verifying the export: {e}"),
+            ExportError::Verify(e) => write!(
+                f,
+                "verifying the export: {e} (nothing was written; `--no-verify` writes it unverified)"
+            ),
         }
     }
 }
