@@ -131,19 +131,18 @@ pub(super) fn admittance(ph: &plan::PhasePlan) -> Admittance {
                 Law::Impedance { .. } => unreachable!("matched above"),
             };
             // a force axis: no spring, the force reference on ~/wrench_reference,
-            // damped by joint_damping alone (super::derive::admittance)
-            // per translational axis, the contact along it (the wrist in
-            // series); one joint damping serves them all: the largest asked
+            // damped by joint_damping alone (super::derive::admittance); per
+            // translational axis, the contact along it (the wrist in series),
+            // and one joint damping serving them all: the largest asked
             let derived = ph
                 .contact_axes
                 .map(|c| super::derive::admittance(lambda, zeta, &c));
+            // (torques alone: the phase's contact, the parts' stiffness)
             let c = (0..3)
                 .filter(|&i| ph.compliant[i])
                 .map(|i| derived[i].1)
-                .fold(
-                    super::derive::admittance(lambda, zeta, &ph.contact).1,
-                    f64::max,
-                );
+                .reduce(f64::max)
+                .unwrap_or_else(|| super::derive::admittance(lambda, zeta, &ph.contact).1);
             let any = ph.compliant.contains(&true);
             Admittance {
                 selected_axes: ph.compliant,
