@@ -380,44 +380,44 @@ impl Contact {
         )
     }
 
-    /// What phase `p`'s force loops meet: the stiffest of [`Contact::along`]
-    /// over its compliant translational axes (one gain serves them all on
-    /// UR), the widest range. A phase with no compliant translational axis
-    /// meets the parts' stiffness.
-    pub fn of_phase(art: &CompiledTask, p: &CompiledPhase) -> Contact {
-        let axes: Vec<Contact> = (0..3)
-            .filter(|&i| p.modes[i] == Mode::Force)
-            .map(|i| Contact::along(art, p, i))
-            .collect();
-        if axes.is_empty() {
-            return Contact::of(art);
-        }
-        Contact {
-            k_hat: axes.iter().map(|c| c.k_hat).fold(0.0, f64::max),
-            k_lo: axes.iter().map(|c| c.k_lo).fold(f64::INFINITY, f64::min),
-            k_hi: axes.iter().map(|c| c.k_hi).fold(0.0, f64::max),
-        }
+    /// What a phase's force loops meet, from its contact along each
+    /// translational axis ([`Contact::along`]): the widest over its
+    /// compliant ones (one gain serves them all on UR). A phase with no
+    /// compliant translational axis meets the parts' stiffness.
+    pub fn of_phase(art: &CompiledTask, compliant: &[bool; 6], axes: &[Contact; 3]) -> Contact {
+        Contact::widest((0..3).filter(|&i| compliant[i]).map(|i| axes[i]))
+            .unwrap_or_else(|| Contact::of(art))
     }
 
+    /// The stiffest estimate and the widest true range of several
+    /// (none: `None`).
+    fn widest(cs: impl Iterator<Item = Contact>) -> Option<Contact> {
+        cs.reduce(|a, b| Contact {
+            k_hat: a.k_hat.max(b.k_hat),
+            k_lo: a.k_lo.min(b.k_lo),
+            k_hi: a.k_hi.max(b.k_hi),
+        })
+    }
+
+    /// The contact of several parts' stiffnesses (none known: a nominal
+    /// 1e4 N/m, exactly known).
     fn spanning(ks: Vec<crate::model::spec::Uncertain>) -> Contact {
-        let ks: Vec<_> = ks
+        let each = ks
             .into_iter()
             .filter(|k| k.estimate > 0.0 && k.estimate.is_finite())
-            .collect();
-        if ks.is_empty() {
-            return Contact {
-                k_hat: 1e4,
-                k_lo: 1e4,
-                k_hi: 1e4,
-            };
-        }
-        let k_hat = ks.iter().map(|k| k.estimate).fold(0.0, f64::max);
-        let k_lo = ks
-            .iter()
-            .map(|k| k.true_range()[0])
-            .fold(f64::INFINITY, f64::min);
-        let k_hi = ks.iter().map(|k| k.true_range()[1]).fold(0.0, f64::max);
-        Contact { k_hat, k_lo, k_hi }
+            .map(|k| {
+                let [k_lo, k_hi] = k.true_range();
+                Contact {
+                    k_hat: k.estimate,
+                    k_lo,
+                    k_hi,
+                }
+            });
+        Contact::widest(each).unwrap_or(Contact {
+            k_hat: 1e4,
+            k_lo: 1e4,
+            k_hi: 1e4,
+        })
     }
 }
 
@@ -680,6 +680,7 @@ fn phase(
             span: to.span,
         });
     }
+    let contact_axes = std::array::from_fn(|i| Contact::along(art, p, i));
     PhasePlan {
         name: p.name.clone(),
         frame: {
@@ -700,8 +701,8 @@ fn phase(
         mass,
         exits,
         free: compliant.iter().all(|c| !c),
-        contact: Contact::of_phase(art, p),
-        contact_axes: std::array::from_fn(|i| Contact::along(art, p, i)),
+        contact: Contact::of_phase(art, &compliant, &contact_axes),
+        contact_axes,
         span,
     }
 }

@@ -211,11 +211,11 @@ impl TargetLaw {
             } else {
                 Vector6::zeros()
             };
+            let world_to_file = g * rc.transpose();
             // the reference's axes (the tip link's at the start) in the file's:
-            // g rcᵀ (world → file) times those axes in the world. The
-            // sequencer re-expresses the reference in the tip link's axes
-            // every cycle (TF), so it stays fixed in the world as the tool
-            // turns.
+            // world → file times those axes in the world. The sequencer
+            // re-expresses the reference in the tip link's axes every cycle
+            // (TF), so it stays fixed in the world as the tool turns.
             let sensor = match &self.phase.params {
                 LawParams::Admittance {
                     reference_frame: Some(s0),
@@ -224,10 +224,9 @@ impl TargetLaw {
                 | LawParams::Compliance {
                     target_wrench: Some((_, s0)),
                     ..
-                } => g * rc.transpose() * Matrix3::from_fn(|i, j| s0[j][i]),
+                } => world_to_file * Matrix3::from_fn(|i, j| s0[j][i]),
                 _ => Matrix3::identity(),
             };
-            let world_to_file = g * rc.transpose();
             self.cycle(&f, &x, &sensor, &world_to_file, 1.0 / self.robot.rate_hz);
         }
         self.ticks += 1;
