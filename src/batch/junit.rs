@@ -24,15 +24,6 @@ impl ExitStatus for JunitError {
     }
 }
 
-/// A measured value in its expectation's unit (`-7.207 mm`), `—` for none.
-fn shown(x: &crate::sim::verdict::Checked) -> String {
-    match (x.value, &x.unit, x.measured) {
-        (Some(v), Some(u), _) => format!("{} {u}", fmt_num(v)),
-        (_, _, Some(m)) => fmt_num(m),
-        _ => "—".into(),
-    }
-}
-
 /// JUnit XML: one testsuite per group, one testcase per case (classname the
 /// task, so CI systems group by task); a case not as expected is a failure
 /// carrying the failed expectations and the replay commands.
@@ -96,7 +87,7 @@ fn test_case(
                 "{} {}  measured {}\n",
                 if x.passed { "pass" } else { "FAIL" },
                 x.text,
-                shown(x)
+                x.measured_text()
             ));
         }
         body.push_str(&format!("ending: {}\n", c.result.ending_text()));
@@ -123,7 +114,7 @@ fn test_case(
     }
     prop("seed".into(), c.seed.to_string());
     for x in c.result.expectations() {
-        prop(format!("measured `{}`", x.text), shown(x));
+        prop(format!("measured `{}`", x.text), x.measured_text());
         if let (Some(l), Some(m), Some(u)) = (x.limit, x.margin, &x.unit) {
             prop(format!("limit `{}`", x.text), format!("{} {u}", fmt_num(l)));
             prop(

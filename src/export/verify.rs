@@ -167,7 +167,6 @@ pub fn case_artifact(art: &CompiledTask, case: &Case) -> CompiledTask {
     a
 }
 
-/// The command that replays a case.
 /// TF1006: case `case` of the task failed under `target`'s law. The
 /// diagnostic points at the first expectation that failed (or, when every
 /// expectation held and the run still failed, at the phase it failed in),
@@ -200,16 +199,14 @@ pub fn failure(
     };
     let mut d = match failed {
         Some((c, e)) => {
-            let measured = match (c.value.or(c.measured), &c.unit) {
-                (Some(v), Some(u)) => format!("measured {} {u}", fmt_num(v)),
-                (Some(v), None) => format!("measured {}", fmt_num(v)),
-                (None, _) => "nothing to measure".to_string(),
+            let measured = if c.value.or(c.measured).is_some() {
+                format!("measured {}", c.measured_text())
+            } else {
+                "nothing to measure".to_string()
             };
-            let margin = match (c.margin, &c.unit) {
-                (Some(m), Some(u)) => format!(" (margin {} {u})", fmt_num(m)),
-                (Some(m), None) => format!(" (margin {})", fmt_num(m)),
-                _ => String::new(),
-            };
+            let margin = c
+                .margin_text()
+                .map_or(String::new(), |m| format!(" (margin {m})"));
             Diagnostic::new(
                 crate::rules::EXPORT_VERIFY,
                 e.span,
@@ -233,11 +230,6 @@ pub fn failure(
             .primary(ending.clone().unwrap_or_else(|| "the run failed".into()))
         }
     };
-    if failed.is_some()
-        && let Some(reason) = &ending
-    {
-        d = d.help(format!("the run ended: {reason}"));
-    }
     if !case.nominal {
         for (e, (_, k, _)) in art.environments.iter().zip(&case.stiffness) {
             let s = e.contact.stiffness.span;
@@ -246,16 +238,24 @@ pub fn failure(
             }
         }
     }
-    let replay = replay_command(path, how, target, case);
-    let help = format!(
-        "replay it: `{replay}`; write it anyway with `--no-verify` (the loop is then unproven on the robot)"
+    // one help line: the rule's `taskframe explain` (Diagnostic::new's),
+    // how the run ended (where the primary label does not say it), the replay
+    let ended = match (failed, &ending) {
+        (Some(_), Some(reason)) => Some(format!("the run ended: {reason}")),
+        _ => None,
+    };
+    let replay = format!(
+        "replay it: `{}`; write it anyway with `--no-verify` (the loop is then unproven on the robot)",
+        replay_command(path, how, target, case)
     );
-    // one help line: the ending first when there is one
-    d.help = Some(match d.help.take() {
-        Some(h) => format!("{h}; {help}"),
-        None => help,
-    });
-    d
+    let help: Vec<String> = d
+        .help
+        .take()
+        .into_iter()
+        .chain(ended)
+        .chain([replay])
+        .collect();
+    d.help(help.join("; "))
 }
 
 /// The command that replays a case: the task (`--task` where the file

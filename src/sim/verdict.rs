@@ -40,6 +40,27 @@ pub struct Checked {
     pub margin: Option<f64>,
 }
 
+impl Checked {
+    /// The measured value in the expectation's unit (`-7.207 mm`), in SI
+    /// without one, `—` for none.
+    pub fn measured_text(&self) -> String {
+        use crate::model::text::fmt_num;
+        match (self.value, &self.unit, self.measured) {
+            (Some(v), Some(u), _) => format!("{} {u}", fmt_num(v)),
+            (_, _, Some(m)) => fmt_num(m),
+            _ => "—".into(),
+        }
+    }
+
+    /// The margin in the expectation's unit (`-4.993 N`), where it has one.
+    pub fn margin_text(&self) -> Option<String> {
+        match (&self.unit, self.margin) {
+            (Some(u), Some(m)) => Some(format!("{} {u}", crate::model::text::fmt_num(m))),
+            _ => None,
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     pub t: f64,
@@ -327,7 +348,6 @@ pub fn judge(trace: &Trace, expectations: &[Expectation]) -> Verdict {
 pub fn table(v: &Verdict, wall_s: f64) -> String {
     use crate::model::text::fmt_num;
     use std::fmt::Write;
-    let fmt = |x: Option<f64>| x.map_or("—".to_string(), fmt_num);
     let mut s = String::new();
     let _ = writeln!(s, "task `{}`: {}", v.task, v.outcome.word());
     let _ = writeln!(
@@ -346,15 +366,11 @@ pub fn table(v: &Verdict, wall_s: f64) -> String {
     }
     let _ = writeln!(s, "  expectations:");
     for e in &v.expectations {
-        // in the expectation's own unit, with its limit and the margin to it
-        let measured = match (&e.unit, e.value) {
-            (Some(u), Some(x)) => format!("{} {u}", fmt_num(x)),
-            (None, _) | (_, None) => fmt(e.measured),
-        };
-        let margin = match (&e.unit, e.margin) {
-            (Some(u), Some(m)) => format!("  (margin {} {u})", fmt_num(m)),
-            _ => String::new(),
-        };
+        // in the expectation's own unit, with the margin to its limit
+        let measured = e.measured_text();
+        let margin = e
+            .margin_text()
+            .map_or(String::new(), |m| format!("  (margin {m})"));
         let _ = writeln!(
             s,
             "    {}  {} measured {measured}{margin}",
