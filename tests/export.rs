@@ -20,15 +20,8 @@ use taskframe::source::SourceFile;
 /// Every example file and the tasks it declares.
 fn examples() -> Vec<(SourceFile, String)> {
     let mut out = Vec::new();
-    let mut paths: Vec<_> = std::fs::read_dir(support::root().join("tasks"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "task"))
-        .collect();
-    paths.sort();
-    for p in paths {
-        let rel = format!("tasks/{}", p.file_name().unwrap().to_string_lossy());
-        let file = support::read(&rel);
+    for p in support::task_files("tasks") {
+        let file = support::read(&p.to_string_lossy());
         for t in driver::analyse(&file).tasks {
             out.push((file.clone(), t.name.clone()));
         }
@@ -68,15 +61,8 @@ fn golden_outputs_for_every_example_and_target() {
 
 #[test]
 fn every_refusal_has_a_fixture_that_triggers_it() {
-    let dir = support::root().join("tests/fixtures/export");
     let mut covered = std::collections::BTreeSet::new();
-    let mut paths: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "task"))
-        .collect();
-    paths.sort();
-    for p in paths {
+    for p in support::task_files("tests/fixtures/export") {
         let name = p.file_stem().unwrap().to_string_lossy().to_string();
         let (rule, target) = name
             .split_once('@')

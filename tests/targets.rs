@@ -1,7 +1,9 @@
-//! The export targets' own laws (`run --as`, `export --verify`, TF1005):
+//! The export targets' own laws (`run --as`, TF1005, `export`'s verification):
 //! closed forms of the 1-DOF loops, the parameters derived from the task,
 //! and the sign and frame round trip of every example against
 //! `taskframe run`.
+
+mod support;
 
 use taskframe::driver;
 use taskframe::export::{self, Target};
@@ -392,17 +394,6 @@ fn derived_force_mode_parameters() {
     }
 }
 
-/// The example tasks, `tasks/*.task`, in path order.
-fn example_paths() -> Vec<std::path::PathBuf> {
-    let mut paths: Vec<_> = std::fs::read_dir("tasks")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "task"))
-        .collect();
-    paths.sort();
-    paths
-}
-
 /// `file` exported to `target` with the default options.
 fn export_to(file: &SourceFile, target: Target) -> driver::Exported {
     driver::export(file, None, &[], target, &Default::default()).unwrap()
@@ -414,10 +405,6 @@ fn exported_file<'a>(ex: &'a mut driver::Exported, suffix: &str) -> &'a mut expo
         .iter_mut()
         .find(|f| f.name.ends_with(suffix))
         .unwrap_or_else(|| panic!("no file `*{suffix}` in the export"))
-}
-
-fn load(path: &str) -> SourceFile {
-    SourceFile::new(path, std::fs::read_to_string(path).unwrap())
 }
 
 /// Mean of a wrench or twist component over the samples of phase `k`.
@@ -531,8 +518,8 @@ const TARGETS: [Target; 3] = [
 #[test]
 fn sign_and_frame_round_trip() {
     let mut checked = 0;
-    for path in example_paths() {
-        let file = load(path.to_str().unwrap());
+    for path in support::task_files("tasks") {
+        let file = support::read(path.to_str().unwrap());
         let Ok(_) = driver::prepare(&file, None, &[]) else {
             continue;
         };
@@ -574,7 +561,7 @@ fn sign_and_frame_round_trip() {
 /// the round-trip check above fails on it.
 #[test]
 fn planted_sign_and_frame_bugs_are_caught() {
-    let file = load("tasks/ur5e_wiping.task");
+    let file = support::read("tasks/ur5e_wiping.task");
     let (own, phases) = run_own(&file);
     let own_dirs = directions(&own, phases);
 
@@ -609,7 +596,7 @@ fn planted_sign_and_frame_bugs_are_caught() {
 /// declared stiffness range.
 #[test]
 fn verify_cases_cover_the_declared_range() {
-    let file = load("tasks/ur5e_wiping.task");
+    let file = support::read("tasks/ur5e_wiping.task");
     let ex = export_to(&file, Target::Urscript);
     let art = ex.artifact.as_ref().unwrap();
     let cases = export::verify::cases(art);
@@ -629,7 +616,7 @@ fn verify_cases_cover_the_declared_range() {
 /// `admittance_steady_force_closed_forms`, not at P.
 #[test]
 fn older_ros2_exports_read_their_reference_offset() {
-    let file = load("tasks/force_1dof.task");
+    let file = support::read("tasks/force_1dof.task");
     let mut ex = export_to(&file, Target::Ros2Admittance);
     let (p, s, k) = (10.0, 3947.8417604357433, 1e4);
     let offset = -p / s;
@@ -797,9 +784,9 @@ fn table_row(
 #[test]
 fn readme_table_of_the_examples_under_each_law() {
     let (mut rows, mut others) = (Vec::new(), Vec::new());
-    for path in example_paths() {
+    for path in support::task_files("tasks") {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
-        let file = load(path.to_str().unwrap());
+        let file = support::read(path.to_str().unwrap());
         if driver::prepare(&file, None, &[]).is_err() {
             others.push(format!("{name} (declares several tasks)"));
             continue;
@@ -955,7 +942,7 @@ fn cells_agree(a: &str, b: &str) -> bool {
 /// reference never moved and the force stayed 0.
 #[test]
 fn twist_ramps_drive_the_target_law() {
-    let file = load("tasks/impedance_wall.task");
+    let file = support::read("tasks/impedance_wall.task");
     let expected = 400.0 * 2e4 / (400.0 + 2e4) * 0.005;
     for target in [Target::Ros2Admittance, Target::CartesianControllers] {
         let ex = export_to(&file, target);
@@ -1118,7 +1105,7 @@ fn off_the_stroke(x: f64, y: f64) -> f64 {
 /// an exporter puts it centimetres off.
 #[test]
 fn the_blackboard_stroke_is_followed_under_every_law() {
-    let file = load("tasks/blackboard.task");
+    let file = support::read("tasks/blackboard.task");
     for target in TARGETS {
         let ex = export_to(&file, target);
         assert!(!ex.refused(), "{}", target.name());

@@ -16,6 +16,18 @@ pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The `.task` files of a folder of the crate, by their paths from the root
+/// (`tasks/crank.task`), sorted.
+pub fn task_files(dir: &str) -> Vec<std::path::PathBuf> {
+    let mut paths: Vec<_> = std::fs::read_dir(root().join(dir))
+        .unwrap()
+        .map(|e| Path::new(dir).join(e.unwrap().file_name()))
+        .filter(|p| p.extension().is_some_and(|e| e == "task"))
+        .collect();
+    paths.sort();
+    paths
+}
+
 /// A file of the crate, by its path from the root (which is its name in messages).
 pub fn read(rel: &str) -> SourceFile {
     let text = std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
