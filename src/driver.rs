@@ -575,7 +575,7 @@ usage_or_input_error!(
     crate::files::OutputError
 );
 
-/// Why `export --verify` could not judge an export.
+/// Why `export`'s verification could not judge an export.
 #[derive(Debug)]
 pub enum VerifyError {
     Readback(crate::export::readback::ReadbackError),
@@ -593,7 +593,7 @@ impl std::fmt::Display for VerifyError {
 
 impl std::error::Error for VerifyError {}
 
-/// `export --verify`: the task's `expect` block under the target's own law
+/// `export`'s verification: the task's `expect` block under the target's own law
 /// ([`target_program`]) at each case of [`crate::export::verify::cases`],
 /// in order, stopping at the first that does not pass. The verdicts of the
 /// cases run, with the case.

@@ -6,7 +6,7 @@
 //!   contact stiffness range; a loop that diverges, still rings after 3 s
 //!   (a force ripple above 5 % of the setpoint over the last 0.3 s) or does
 //!   not reach its setpoint within 2 % refuses the export.
-//! - [`cases`] (`export --verify`): the task's own `expect` block under the
+//! - [`cases`] (`export`'s verification): the task's own `expect` block under the
 //!   target's law at the nominal stiffness and at both ends of the declared
 //!   range (every environment's true k_E at its bound's low, then high,
 //!   end); [`crate::driver::verify_export`] runs them, and
@@ -115,7 +115,7 @@ fn parameter_help(p: &LawParams) -> String {
     }
 }
 
-/// One case of `export --verify`: the true k_E of every environment (or
+/// One case of `export`'s verification: the true k_E of every environment (or
 /// none: the task's own values) and a label.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Case {
@@ -126,7 +126,7 @@ pub struct Case {
     pub stiffness: Vec<(String, f64, f64)>,
 }
 
-/// The cases `export --verify` runs: the nominal task, then every
+/// The cases `export`'s verification runs: the nominal task, then every
 /// environment at the low and at the high end of its declared range (only
 /// the nominal case when nothing is uncertain).
 pub fn cases(art: &CompiledTask) -> Vec<Case> {
