@@ -151,7 +151,8 @@ fn dynamics(c: &mut Criterion) {
 
 /// Issue 30: the target-law simulation (`run --as`) at no less than half
 /// the speed of taskframe's own law on the same task, per simulated second
-/// (the target runs its servo at 4× the target's cycle).
+/// (the target samples its servo several times a cycle: 2 kHz under UR's
+/// and ros2's laws, `LawKind::servo_ticks`).
 fn targets(c: &mut Criterion) {
     let mut g = c.benchmark_group("run_as");
     g.sample_size(10);
@@ -169,6 +170,7 @@ fn targets(c: &mut Criterion) {
         for target in [
             taskframe::export::Target::Urscript,
             taskframe::export::Target::Ros2Admittance,
+            taskframe::export::Target::CartesianControllers,
         ] {
             let ex = driver::export(&file, None, &[], target, &Default::default()).unwrap();
             let (art, program) = driver::target_program(&ex, target).unwrap();

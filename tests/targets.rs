@@ -48,6 +48,23 @@ fn admittance(stiffness: f64, offset: f64, reference: f64, joint_damping: f64) -
     }
 }
 
+/// Servo ticks per 2 ms cycle under FZI's law (its servo sampled at 8 kHz,
+/// [`taskframe::model::target::FZI_SERVO_RATE_HZ`]).
+const FZI_TICKS_500: usize = 16;
+
+#[test]
+fn servo_ticks_follow_the_sampling_rate() {
+    use taskframe::model::target::LawKind;
+    assert_eq!(LawKind::Compliance.servo_ticks(500.0), FZI_TICKS_500);
+    assert_eq!(LawKind::Compliance.servo_ticks(1000.0), 8);
+    assert_eq!(LawKind::Admittance.servo_ticks(1000.0), 2);
+    assert_eq!(LawKind::ForceMode.servo_ticks(500.0), 4);
+    assert_eq!(LawKind::ForceControl.servo_ticks(250.0), 8);
+    // a cycle slower than the servo's sampling is not sampled less than once
+    assert_eq!(LawKind::Admittance.servo_ticks(5000.0), 1);
+    assert_eq!(LawKind::Admittance.servo_ticks(1500.0), 2);
+}
+
 /// The old ros2 export (a spring S with the reference offset P/S beyond the
 /// contact, no wrench reference) settles where the spring and the contact
 /// agree: at rest a = 0 gives S (X − x_r) = F_sel = −k X, so
@@ -110,12 +127,16 @@ fn force_mode_undamped_frequency() {
 /// An independent 1-DOF model of a target's loop on the robot, written
 /// from the documented laws (src/sim/target.rs's module doc), not from the
 /// code: the tool (mass `m`) on a spring k (the environment exerts −k x),
-/// a position servo sampled 4× per cycle (a = 3ω²e + 3ω(v_c − ẋ) + ω³∫e on
-/// the mass, e = x_c − X, X the trapezoidal integral of ẋ), the plant
-/// integrated by semi-implicit Euler at 16 steps per servo tick, and the law
-/// `cycle(f, X) -> (x_c, v_c)` run every 4th tick on the wrench sensed one
-/// cycle earlier (zero before the first). Returns −k x at each cycle.
+/// a position servo sampled `ticks` times per cycle
+/// (a = 3ω²e + 3ω(v_c − ẋ) + ω³∫e on the mass, e = x_c − X, X the
+/// trapezoidal integral of ẋ), the
+/// plant integrated by semi-implicit Euler at 16 steps per servo tick, and
+/// the law `cycle(f, X) -> (x_c, v_c)` run every `ticks`-th tick on the
+/// wrench sensed one cycle earlier (zero before the first). Returns −k x at
+/// each cycle.
+#[allow(clippy::too_many_arguments)]
 fn reference_loop(
+    ticks: usize,
     rate_hz: f64,
     servo_hz: f64,
     k: f64,
@@ -123,7 +144,7 @@ fn reference_loop(
     duration: f64,
     mut cycle: impl FnMut(f64, f64) -> (f64, f64),
 ) -> Vec<f64> {
-    let dt = 1.0 / (4.0 * rate_hz);
+    let dt = 1.0 / (ticks as f64 * rate_hz);
     let w = 2.0 * std::f64::consts::PI * servo_hz;
     let (mut x, mut v) = (0.0, 0.0);
     let (mut big_x, mut last_v) = (0.0, None::<f64>);
@@ -136,7 +157,7 @@ fn reference_loop(
             big_x += 0.5 * (lv + v) * dt;
         }
         last_v = Some(v);
-        if tick % 4 == 0 {
+        if tick % ticks == 0 {
             out.push(f);
             let delayed = earlier.replace(f).unwrap_or(0.0);
             (x_c, v_c) = cycle(delayed, big_x);
@@ -216,7 +237,17 @@ fn compliance_stability_threshold() {
     assert!((p_limit - 0.015278).abs() < 1e-5);
     let r = robot(500.0, 60.0);
     let ours = |p: f64| force_step(&phase(compliance(p), -10.0), &r, 2, k, 1.0, 3.0);
-    let theirs = |p: f64| reference_loop(500.0, 60.0, k, 1.0, 3.0, fzi_cycle(p, -10.0, 0.1, 0.002));
+    let theirs = |p: f64| {
+        reference_loop(
+            FZI_TICKS_500,
+            500.0,
+            60.0,
+            k,
+            1.0,
+            3.0,
+            fzi_cycle(p, -10.0, 0.1, 0.002),
+        )
+    };
     for q in [0.05, 0.1, 0.2, 0.5] {
         let gap = trace_gap(&ours(q * p_limit), &theirs(q * p_limit));
         assert!(
@@ -302,6 +333,7 @@ fn admittance_rule_matches_an_independent_model() {
         };
         let ours = force_step(&phase(params, -p), &r, 2, k, 1.0, 3.0);
         let theirs = reference_loop(
+            2,
             1000.0,
             30.0,
             k,
@@ -327,6 +359,7 @@ fn admittance_rule_matches_an_independent_model() {
         6.0,
     );
     let theirs = reference_loop(
+        2,
         1000.0,
         30.0,
         k,
@@ -510,6 +543,71 @@ const TARGETS: [Target; 3] = [
     Target::Ros2Admittance,
     Target::CartesianControllers,
 ];
+
+/// The servo's sampling is the simulation's resolution, not a robot's
+/// parameter, and it is fine enough: with the servo sampled 8× more often
+/// and 8× the plant steps (`Options::refine`), every example that a target
+/// exports keeps its verdict and every expectation its side of the limit.
+/// Under the laws that integrate their own reference (UR's force mode and
+/// ros2's admittance rule, servo at 2 kHz) each measured value of a run that
+/// passes moves by at most 2.5 % of itself plus 1 % of its limit (a run that
+/// fails far outside a limit, as the door under UR's force mode fighting
+/// the hinge at 22-24 N of a 3 N bound, is held to its verdict). Under
+/// FZI's law (8 kHz) the
+/// values move more (its loop closes through the servo: the steady force
+/// error on the blackboard moves by about 10 %), and the test holds the
+/// verdicts only; at 4 kHz the peg's and the blackboard's verdicts were not
+/// converged.
+#[test]
+fn servo_sampling_is_converged() {
+    let fine = taskframe::sim::Options {
+        refine: 8,
+        ..Default::default()
+    };
+    let mut compared = 0;
+    for path in support::task_files("tasks") {
+        let file = support::read(path.to_str().unwrap());
+        if driver::prepare(&file, None, &[]).is_err() {
+            continue;
+        }
+        for target in TARGETS {
+            let ex = export_to(&file, target);
+            if ex.diagnostics.iter().any(|d| d.is_error()) {
+                continue;
+            }
+            let Ok((artifact, program)) = driver::target_program(&ex, target) else {
+                continue;
+            };
+            let run = |opts: &taskframe::sim::Options| {
+                driver::simulate_target(&artifact, &program, opts, &mut |_| {})
+                    .ok()
+                    .map(|r| r.verdict)
+            };
+            let (Some(a), Some(b)) = (run(&Default::default()), run(&fine)) else {
+                continue;
+            };
+            let what = format!("{} as {}", path.display(), target.name());
+            assert_eq!(a.outcome, b.outcome, "{what}");
+            for (x, y) in a.expectations.iter().zip(&b.expectations) {
+                assert_eq!(x.passed, y.passed, "{what}: `{}`", x.text);
+                if target == Target::CartesianControllers || a.outcome.word() != "PASS" {
+                    continue;
+                }
+                if let (Some(u), Some(v)) = (x.measured, y.measured) {
+                    let limit = x.limit.unwrap_or(0.0).abs();
+                    let allowed = 0.025 * u.abs().max(v.abs()) + 0.01 * limit;
+                    assert!(
+                        (u - v).abs() <= allowed + 1e-12,
+                        "{what}: `{}` measured {u} and, finer, {v}",
+                        x.text
+                    );
+                }
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared >= 20, "only {compared} example runs compared");
+}
 
 /// For every example and target that exports and runs: the target's law
 /// pushes and moves the tool the way taskframe's own law does, in every

@@ -32,8 +32,8 @@ pub enum LawKind {
 /// its cycles; the arm's joint servo tracks it. The servo is modelled at the
 /// tool as a PID loop with a triple pole at `servo_hz` (integral action: no
 /// steady pose error under a load) with the reference's rate as velocity
-/// feedforward, sampled
-/// [`SERVO_TICKS`] times per cycle of the target; the sensed wrench reaches
+/// feedforward, sampled [`LawKind::servo_ticks`] times per cycle of the
+/// target; the sensed wrench reaches
 /// the law `delay` seconds late (whole cycles, at least one: the value a
 /// cycle reads was sampled at the cycle before).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,8 +50,50 @@ pub struct Robot {
     pub virtual_mass: f64,
 }
 
-/// Servo samples per cycle of the target's law.
-pub const SERVO_TICKS: usize = 4;
+/// The rate the simulation samples the arm's position servo at under a law
+/// that integrates its own reference (UR `force_mode`, ros2's admittance
+/// rule, ABB's damping law) \[Hz\]: the servo tracks a reference that
+/// moves smoothly, and the runs' figures agree with a servo sampled at
+/// 16 kHz within 2.4 % on every example (`tests/targets.rs`,
+/// `servo_sampling_is_converged`).
+pub const SERVO_RATE_HZ: f64 = 2000.0;
+
+/// The same under FZI's compliance controller \[Hz\], whose law closes its
+/// loop through the servo: every cycle the forward-dynamics model is
+/// resynchronised to the measured pose and the reference's rate is the
+/// pose's difference over the cycle, so the servo's own damping rests on the
+/// difference of two large terms. Sampled at 4 kHz the peg's export failed
+/// at its nominal stiffness (56 N against 40 N) and the blackboard's lost
+/// contact at the stiff end; at 8 and 16 kHz both pass, and every example's
+/// verdict is the same at 8 and 16 kHz.
+pub const FZI_SERVO_RATE_HZ: f64 = 8000.0;
+
+impl LawKind {
+    /// Servo samples per cycle of the law at `rate_hz`: the servo's sampling
+    /// rate ([`SERVO_RATE_HZ`], [`FZI_SERVO_RATE_HZ`]) over the cycle's, at
+    /// least one. The arm's servo is continuous in the drive (several kHz);
+    /// this is the resolution its simulation needs, not a robot's parameter.
+    pub fn servo_ticks(self, rate_hz: f64) -> usize {
+        let servo = match self {
+            LawKind::Compliance => FZI_SERVO_RATE_HZ,
+            LawKind::ForceMode | LawKind::Admittance | LawKind::ForceControl => SERVO_RATE_HZ,
+        };
+        // 1e-9: a rate that divides the servo's exactly is not rounded up
+        ((servo / rate_hz - 1e-9).ceil() as usize).max(1)
+    }
+}
+
+impl LawParams {
+    /// The law these parameters are for.
+    pub fn kind(&self) -> LawKind {
+        match self {
+            LawParams::ForceMode { .. } => LawKind::ForceMode,
+            LawParams::Admittance { .. } => LawKind::Admittance,
+            LawParams::Compliance { .. } => LawKind::Compliance,
+            LawParams::ForceControl { .. } => LawKind::ForceControl,
+        }
+    }
+}
 
 /// A target's program, read back from its files.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

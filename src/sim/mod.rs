@@ -110,7 +110,8 @@ pub struct Options {
     /// instant (checked every 64 ticks): a batch's `--case-timeout`.
     pub deadline: Option<std::time::Instant>,
     /// Take this many times the plant steps the step rule picks (0 or 1: as
-    /// picked), for convergence studies.
+    /// picked), and under an export target's law sample its servo this many
+    /// times more often, for convergence studies.
     pub refine: usize,
     /// Refuse a run whose [`Work`] exceeds this many plant steps (default
     /// [`DEFAULT_MAX_STEPS`]).
@@ -155,8 +156,8 @@ pub fn run(task: &CompiledTask, opts: &Options) -> Result<Trace, SimError> {
 /// The artifact a target's program runs on: ticking at the target's cycle
 /// rate (the exits judged and the samples taken once a cycle, as the
 /// exported programs monitor them; the servo re-commands the plant
-/// [`SERVO_TICKS`](crate::model::target::SERVO_TICKS) times a cycle inside
-/// the tick) and, under ros2's admittance controller, without the task's
+/// [`LawKind::servo_ticks`](crate::model::target::LawKind::servo_ticks)
+/// times a cycle inside the tick) and, under ros2's admittance controller, without the task's
 /// sensor filter (the exported `filter_coefficient` is that filter).
 pub fn target_artifact(
     task: &CompiledTask,

@@ -32,7 +32,7 @@ use crate::model::artifact::{
 };
 use crate::model::outcome::Ending;
 use crate::model::spec::Wrist;
-use crate::model::target::{SERVO_TICKS, TargetProgram};
+use crate::model::target::TargetProgram;
 use crate::model::task::{Condition, Environment, Signal, Timeout, World};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector6};
 use rand::SeedableRng;
@@ -70,6 +70,8 @@ pub struct Runtime<'a> {
     /// The export target's program and its law in the current phase, when
     /// the run simulates a target (`run --as`): it replaces `controller`.
     target: Option<(&'a TargetProgram, TargetLaw)>,
+    /// Servo ticks per tick under a target's law (1 under taskframe's own).
+    servo_ticks: usize,
     model: Model,
     /// The wrist's translational compliance in the flange's axes (diagonal,
     /// constant), when the tool has a wrist.
@@ -434,10 +436,14 @@ impl<'a> Runtime<'a> {
             task.phases.iter().map(|p| p.timeout.as_ref()),
         );
         let mut work = work_of(&mech, task.control.rate_hz, max_time, opts.refine);
+        // the servo re-commands the plant `servo_ticks` times a cycle
+        // (`refine` times more in a convergence study): whole runs of plant
+        // steps between its ticks
+        let servo_ticks = program.map_or(1, |p| {
+            p.law.servo_ticks(p.robot.rate_hz) * opts.refine.max(1)
+        });
         if program.is_some() {
-            // the servo re-commands SERVO_TICKS times a cycle: whole runs of
-            // plant steps between its ticks
-            let n = SERVO_TICKS as f64;
+            let n = servo_ticks as f64;
             work.substeps = (work.substeps / n).ceil() * n;
         }
         let limit = opts.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
@@ -460,7 +466,8 @@ impl<'a> Runtime<'a> {
             machine: PhaseMachine::new(task),
             frames,
             controller,
-            target: program.map(|p| (p, TargetLaw::new(&p.phases[0], &p.robot))),
+            target: program.map(|p| (p, TargetLaw::new(&p.phases[0], &p.robot, servo_ticks))),
+            servo_ticks,
             model: model(task),
             wrist_compliance: task.tools[0].wrist.as_ref().map(wrist_compliance),
             q0,
@@ -605,7 +612,7 @@ impl<'a> Runtime<'a> {
             // the cycle's first servo tick: the law's cycle on the sensed
             // wrench, then the servo (the rest run in `advance`)
             Some((_, law)) => law.command_into(
-                self.period / SERVO_TICKS as f64,
+                self.period / self.servo_ticks as f64,
                 &twist,
                 &w_frame,
                 &rc,
@@ -678,7 +685,7 @@ impl<'a> Runtime<'a> {
     /// millions of them.
     ///
     /// Under an export target's law the tick is the target's cycle, and the
-    /// robot's position servo re-commands the plant [`SERVO_TICKS`] times
+    /// robot's position servo re-commands the plant `servo_ticks` times
     /// in it ([`Runtime::servo_tick`]), the arm's dynamics held over the
     /// cycle as over any tick.
     fn advance(
@@ -695,11 +702,7 @@ impl<'a> Runtime<'a> {
             self.last = self.mech.evaluate(&held);
         }
         let mut touching = true;
-        let segments = if self.target.is_some() {
-            SERVO_TICKS
-        } else {
-            1
-        };
+        let segments = self.servo_ticks;
         for segment in 0..segments {
             if segment > 0 {
                 let next = self.servo_tick(rc);
@@ -751,7 +754,7 @@ impl<'a> Runtime<'a> {
         if let Some((_, law)) = &mut self.target {
             // the wrench is read only at the cycle's first tick
             law.command_into(
-                self.period / SERVO_TICKS as f64,
+                self.period / self.servo_ticks as f64,
                 &twist,
                 &Vector6::zeros(),
                 rc,

@@ -4,7 +4,8 @@
 //! ([`crate::model::target::Robot`]): each cycle of the target (period T) its
 //! law turns the delayed sensed wrench into a pose reference x_c and its rate
 //! v_c per axis of the control frame; the servo, sampled
-//! [`SERVO_TICKS`] times per cycle, commands the tool's acceleration
+//! [`LawKind::servo_ticks`](crate::model::target::LawKind::servo_ticks)
+//! times per cycle, commands the tool's acceleration
 //! a = 3ω_s² e + 3ω_s ė + ω_s³ ∫e, e = x_c − X, on the controller's mass
 //! estimate (a PID loop with a triple pole at ω_s = 2π·`servo`: the
 //! integral holds a steady load with no pose error, as a joint position
@@ -71,7 +72,7 @@
 //! the cycle's phase time to the translational twist, zero past its end.
 
 use super::control::{Command, Model};
-use crate::model::target::{LawParams, Robot, SERVO_TICKS, TargetPhase};
+use crate::model::target::{LawParams, Robot, TargetPhase};
 use nalgebra::{Matrix3, Vector6};
 use std::collections::VecDeque;
 
@@ -89,8 +90,9 @@ pub const UR_GYRATION: f64 = 0.1;
 pub(crate) struct TargetLaw {
     phase: TargetPhase,
     robot: Robot,
-    /// Servo ticks since the phase began.
+    /// Servo ticks since the phase began, and per cycle of the law.
     ticks: usize,
+    per_cycle: usize,
     /// Cycles the sensed wrench is late (≥ 1).
     delay_cycles: usize,
     /// Sensed wrenches of the last cycles, control frame of the file.
@@ -120,6 +122,12 @@ pub(crate) struct TargetLaw {
     /// built once from `phase.rotation`; `None` where the file's frame is
     /// the task's.
     file_t: Option<Matrix3<f64>>,
+    /// What the servo's ticks in a cycle share, set at the cycle's first:
+    /// x_c and v_c in the task's control frame, the wrench setpoint there,
+    /// and ω_s = 2π·`servo` \[rad/s\].
+    servo_ref: (Vector6<f64>, Vector6<f64>),
+    setpoint: Vector6<f64>,
+    omega: f64,
 }
 
 fn v6(a: &[f64; 6]) -> Vector6<f64> {
@@ -134,13 +142,16 @@ fn rotate(r: &Matrix3<f64>, v: &Vector6<f64>) -> Vector6<f64> {
 }
 
 impl TargetLaw {
-    pub(crate) fn new(phase: &TargetPhase, robot: &Robot) -> TargetLaw {
+    /// The law of `phase` on `robot`, its servo sampled `per_cycle` times a
+    /// cycle (at least once).
+    pub(crate) fn new(phase: &TargetPhase, robot: &Robot, per_cycle: usize) -> TargetLaw {
         let cycle = 1.0 / robot.rate_hz;
         let delay_cycles = ((robot.delay / cycle).round() as usize).max(1);
         TargetLaw {
             phase: phase.clone(),
             robot: *robot,
             ticks: 0,
+            per_cycle: per_cycle.max(1),
             delay_cycles,
             sensed: VecDeque::with_capacity(delay_cycles + 1),
             x: Vector6::zeros(),
@@ -164,6 +175,9 @@ impl TargetLaw {
                 .rotation
                 .as_ref()
                 .map(|cols| Matrix3::from_fn(|i, j| cols[i][j])),
+            servo_ref: (Vector6::zeros(), Vector6::zeros()),
+            setpoint: Vector6::zeros(),
+            omega: 2.0 * std::f64::consts::PI * robot.servo_hz,
         }
     }
 
@@ -171,7 +185,7 @@ impl TargetLaw {
     /// carries over (it holds the load the servo held), the rest starts anew.
     pub(crate) fn enter(&mut self, phase: &TargetPhase) {
         let integral = self.integral;
-        *self = TargetLaw::new(phase, &self.robot);
+        *self = TargetLaw::new(phase, &self.robot, self.per_cycle);
         self.integral = integral;
     }
 
@@ -184,7 +198,7 @@ impl TargetLaw {
         }
     }
 
-    /// One servo tick (period `dt`): the law's cycle every [`SERVO_TICKS`]
+    /// One servo tick (period `dt`): the law's cycle every `per_cycle`
     /// ticks, then the servo's command. `twist` and `wrench` are the tool's
     /// twist and the sensed wrench in the task's control frame `rc`.
     pub(crate) fn command_into(
@@ -196,13 +210,12 @@ impl TargetLaw {
         model: &Model,
         cmd: &mut Command,
     ) {
-        *cmd = Command::default();
         if let Some(last) = self.last_nu {
             self.x += 0.5 * (last + twist) * dt;
         }
         self.last_nu = Some(*twist);
-        let g = self.to_file(rc);
-        if self.ticks.is_multiple_of(SERVO_TICKS) {
+        if self.ticks.is_multiple_of(self.per_cycle) {
+            let g = self.to_file(rc);
             self.sensed.push_back(rotate(&g, wrench));
             let x = rotate(&g, &self.x);
             // the wrench sampled `delay_cycles` cycles ago (zero before the first)
@@ -228,22 +241,31 @@ impl TargetLaw {
                 _ => Matrix3::identity(),
             };
             self.cycle(&f, &x, &sensor, &world_to_file, 1.0 / self.robot.rate_hz);
+            // the reference is held over the cycle's servo ticks (the frame
+            // `rc` is the tick's, the same at each of them)
+            let gt = g.transpose();
+            self.servo_ref = (rotate(&gt, &self.x_c), rotate(&gt, &self.v_c));
+            self.setpoint = -rotate(&gt, &self.wrench_now);
         }
         self.ticks += 1;
         // the servo, in the task's frame: PID with a triple pole at ω_s
-        let gt = g.transpose();
-        let (x_c, v_c) = (rotate(&gt, &self.x_c), rotate(&gt, &self.v_c));
-        let w = 2.0 * std::f64::consts::PI * self.robot.servo_hz;
+        let (x_c, v_c) = self.servo_ref;
+        let w = self.omega;
         let e = x_c - self.x;
         self.integral += rotate(rc, &e) * dt;
         let integral = rotate(&rc.transpose(), &self.integral);
         let accel = 3.0 * w * w * e + 3.0 * w * (v_c - twist) + w * w * w * integral;
         let (m, i) = (model.mass, model.inertia);
         let h = Vector6::new(m, m, m, i[0], i[1], i[2]);
-        cmd.accel = accel;
-        cmd.wrench = accel.component_mul(&h);
-        cmd.desired_twist = v_c;
-        cmd.setpoint_wrench = -rotate(&gt, &self.wrench_now);
+        *cmd = Command {
+            wrench: accel.component_mul(&h),
+            accel,
+            force: Vector6::zeros(),
+            setpoint_wrench: self.setpoint,
+            desired_twist: v_c,
+            error: Vector6::zeros(),
+            force_only: false,
+        };
     }
 
     /// One cycle of the law: sensed wrench `f` and displacement `x` (file
@@ -257,7 +279,7 @@ impl TargetLaw {
         t: f64,
     ) {
         // the cycle's phase time: the first cycle of a phase runs at 0
-        let t_phase = (self.ticks / SERVO_TICKS) as f64 * t;
+        let t_phase = (self.ticks / self.per_cycle) as f64 * t;
         let mut w = v6(&self.phase.wrench);
         for r in &self.phase.wrench_ramps {
             w[r.axis] = r.at(t_phase);
@@ -491,8 +513,8 @@ pub(crate) fn check(
 /// pushes back with −k x), the phase's law run for `duration` seconds.
 /// Returns the contact force the environment exerts along the axis at each cycle of the target (the
 /// F/T sensor's sign). The servo and the spring are integrated with
-/// semi-implicit Euler at 16 steps per servo tick, where ω·h stays below
-/// 0.1 for k/m ≤ 4·10⁸ s⁻² at 500 Hz.
+/// semi-implicit Euler at 16 steps per servo tick, more where the spring
+/// needs them: ω·h ≤ 0.1 for ω = √(k/m).
 ///
 /// This is the sampled-loop check of the exported loop (TF1005): the same
 /// law code as `run --as`, on the one degree of freedom that decides
@@ -505,9 +527,10 @@ pub fn force_step(
     mass: f64,
     duration: f64,
 ) -> Vec<f64> {
-    let mut law = TargetLaw::new(phase, robot);
-    let tick = 1.0 / (robot.rate_hz * SERVO_TICKS as f64);
-    let n_sub = 16;
+    let per_cycle = phase.params.kind().servo_ticks(robot.rate_hz);
+    let mut law = TargetLaw::new(phase, robot, per_cycle);
+    let tick = 1.0 / (robot.rate_hz * per_cycle as f64);
+    let n_sub = ((10.0 * (k / mass).sqrt() * tick).ceil() as usize).max(16);
     let h = tick / n_sub as f64;
     let model = Model {
         mass,
@@ -535,7 +558,7 @@ pub fn force_step(
         let mut w = Vector6::zeros();
         w[axis] = f_env;
         law.command_into(tick, &nu, &w, &rc, &model, &mut cmd);
-        if i.is_multiple_of(SERVO_TICKS) {
+        if i.is_multiple_of(per_cycle) {
             out.push(f_env);
         }
         let u = cmd.wrench[axis];
