@@ -128,6 +128,11 @@ pub(crate) struct TargetLaw {
     servo_ref: (Vector6<f64>, Vector6<f64>),
     setpoint: Vector6<f64>,
     omega: f64,
+    /// The reference's axes (the tip link's at the start, columns in the
+    /// world) where the law reads a wrench reference, and ros2's damping
+    /// D = 2ζ√(M S) per axis: the phase's constants, built once.
+    reference_axes: Option<Matrix3<f64>>,
+    damping: Vector6<f64>,
 }
 
 fn v6(a: &[f64; 6]) -> Vector6<f64> {
@@ -178,6 +183,28 @@ impl TargetLaw {
             servo_ref: (Vector6::zeros(), Vector6::zeros()),
             setpoint: Vector6::zeros(),
             omega: 2.0 * std::f64::consts::PI * robot.servo_hz,
+            reference_axes: match &phase.params {
+                LawParams::Admittance {
+                    reference_frame: Some(s0),
+                    ..
+                }
+                | LawParams::Compliance {
+                    target_wrench: Some((_, s0)),
+                    ..
+                } => Some(Matrix3::from_fn(|i, j| s0[j][i])),
+                _ => None,
+            },
+            damping: match &phase.params {
+                LawParams::Admittance {
+                    mass,
+                    stiffness,
+                    damping_ratio,
+                    ..
+                } => Vector6::from_fn(|k, _| {
+                    damping_ratio[k] * 2.0 * (mass[k] * stiffness[k]).sqrt()
+                }),
+                _ => Vector6::zeros(),
+            },
         }
     }
 
@@ -229,16 +256,9 @@ impl TargetLaw {
             // world → file times those axes in the world. The sequencer
             // re-expresses the reference in the tip link's axes every cycle
             // (TF), so it stays fixed in the world as the tool turns.
-            let sensor = match &self.phase.params {
-                LawParams::Admittance {
-                    reference_frame: Some(s0),
-                    ..
-                }
-                | LawParams::Compliance {
-                    target_wrench: Some((_, s0)),
-                    ..
-                } => world_to_file * Matrix3::from_fn(|i, j| s0[j][i]),
-                _ => Matrix3::identity(),
+            let sensor = match &self.reference_axes {
+                Some(s0) => world_to_file * s0,
+                None => Matrix3::identity(),
             };
             self.cycle(&f, &x, &sensor, &world_to_file, 1.0 / self.robot.rate_hz);
             // the reference is held over the cycle's servo ticks (the frame
@@ -324,7 +344,6 @@ impl TargetLaw {
             LawParams::Admittance {
                 mass,
                 stiffness,
-                damping_ratio,
                 selected,
                 joint_damping,
                 filter_coefficient,
@@ -341,7 +360,7 @@ impl TargetLaw {
                 self.x_r += twist * t;
                 for k in 0..6 {
                     let s = if selected[k] { self.filtered[k] } else { 0.0 };
-                    let d = damping_ratio[k] * 2.0 * (mass[k] * stiffness[k]).sqrt();
+                    let d = self.damping[k];
                     let acc = (s - d * self.v[k] - stiffness[k] * (x[k] - self.x_r[k])) / mass[k]
                         - joint_damping * self.v[k];
                     self.v[k] += acc * t;
