@@ -20,6 +20,28 @@ mod support;
 use std::process::Command;
 use taskframe::export::Target;
 
+/// `python -B ARGS…`'s standard output, a JSON value; `what` names the
+/// run when it fails.
+fn python_json(python: &str, args: &[&std::ffi::OsStr], what: &str) -> serde_json::Value {
+    let out = Command::new(python).arg("-B").args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// An export's sequence file, as JSON (the machine's test input).
+fn sequence_json(ex: &taskframe::driver::Exported) -> serde_json::Value {
+    let seq = ex
+        .files
+        .iter()
+        .find(|f| f.name.ends_with("_sequence.yaml"))
+        .unwrap();
+    serde_saphyr::from_str(&seq.text).unwrap()
+}
+
 #[test]
 fn the_sequencer_enters_the_phases_taskframe_enters() {
     let root = support::root();
@@ -59,12 +81,7 @@ fn the_sequencer_enters_the_phases_taskframe_enters() {
             if ex.refused() {
                 continue;
             }
-            let seq = ex
-                .files
-                .iter()
-                .find(|f| f.name.ends_with("_sequence.yaml"))
-                .unwrap();
-            let value: serde_json::Value = serde_saphyr::from_str(&seq.text).unwrap();
+            let value = sequence_json(&ex);
             if value["phases"]
                 .as_array()
                 .unwrap()
@@ -83,20 +100,11 @@ fn the_sequencer_enters_the_phases_taskframe_enters() {
                     .output()
                     .unwrap();
             }
-            let out = Command::new(&python)
-                .arg("-B")
-                .arg(&replay)
-                .arg(&seq_path)
-                .arg(&trace)
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{name}@{}: {}",
-                target.name(),
-                String::from_utf8_lossy(&out.stderr)
+            let got = python_json(
+                &python,
+                &[replay.as_os_str(), seq_path.as_os_str(), trace.as_os_str()],
+                &format!("{name}@{}", target.name()),
             );
-            let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
             // taskframe's entries: the trace's phase column where it changes
             let text = std::fs::read_to_string(&trace).unwrap();
             let mut entries: Vec<(String, f64)> = Vec::new();
@@ -149,4 +157,81 @@ fn the_sequencer_enters_the_phases_taskframe_enters() {
         multi_phase >= 4,
         "only {multi_phase} multi-phase sequences in {checked:?}"
     );
+}
+
+/// The sequencer's release (`machine.Release`, what the node publishes
+/// after `done` before it stops) is the documented one: on force_1dof's
+/// sequence the reference ramps linearly from the phase's wrench to zero
+/// over the release's duration, and the controller may be switched once
+/// the ramp is over and the pushed axis reads at most the threshold, or
+/// when the wait has run out, not before.
+#[test]
+fn the_sequencer_lets_go_as_the_release_says() {
+    let root = support::root();
+    let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let file = support::read("tasks/force_1dof.task");
+    let ex = taskframe::driver::export(
+        &file,
+        None,
+        &[],
+        Target::Ros2Admittance,
+        &Default::default(),
+    )
+    .unwrap();
+    let value = sequence_json(&ex);
+    let phase = &value["phases"][0];
+    let (w, rel) = (phase["wrench"].clone(), phase["release"].clone());
+    let (d, settle, thr) = (
+        rel["duration"].as_f64().unwrap(),
+        rel["settle"].as_f64().unwrap(),
+        rel["threshold"].as_f64().unwrap(),
+    );
+    let wz = w[2].as_f64().unwrap();
+    assert!(wz != 0.0 && thr > 0.0);
+    let dir = support::tmp();
+    let seq_path = dir.path().join("force_1dof.json");
+    std::fs::write(&seq_path, value.to_string()).unwrap();
+    let script = r#"
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from taskframe_sequencer import machine
+seq = machine.Sequence(json.load(open(sys.argv[2])))
+r = seq.phases[0].release
+d, s, thr = r.duration, r.settle, r.threshold
+reading = lambda fz: [0, 0, fz, 0, 0, 0]
+print(json.dumps({
+    "wrench": [r.wrench_at(t)[2] for t in (0.0, 0.25 * d, 0.5 * d, d, 2 * d)],
+    "let_go": [
+        r.let_go(0.5 * d, reading(0.0)),
+        r.let_go(d, reading(0.5 * thr)),
+        r.let_go(d, reading(-0.5 * thr)),
+        r.let_go(d, reading(2 * thr)),
+        r.let_go(d + 0.5 * s, reading(2 * thr)),
+        r.let_go(d + s, reading(2 * thr)),
+    ],
+}))
+"#;
+    let package = root.join("ros/taskframe_sequencer");
+    let got = python_json(
+        &python,
+        &[
+            "-c".as_ref(),
+            script.as_ref(),
+            package.as_os_str(),
+            seq_path.as_os_str(),
+        ],
+        "the release",
+    );
+    let expected = [wz, 0.75 * wz, 0.5 * wz, 0.0, 0.0];
+    for (g, e) in got["wrench"].as_array().unwrap().iter().zip(expected) {
+        assert!((g.as_f64().unwrap() - e).abs() < 1e-12, "{got}");
+    }
+    let let_go: Vec<bool> = got["let_go"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_bool().unwrap())
+        .collect();
+    assert_eq!(let_go, [false, true, true, false, false, true], "{got}");
+    assert!(d > 0.0 && settle > 0.0);
 }

@@ -31,6 +31,7 @@ fn phase(params: LawParams, w: f64) -> TargetPhase {
         twist_ramps: Vec::new(),
         path: None,
         params,
+        release: None,
     }
 }
 
@@ -667,6 +668,9 @@ fn planted_sign_and_frame_bugs_are_caught() {
     let script = &mut ex.files[0].text;
     assert!(script.contains("[0, 0, -10, 0, 0, 0], 2,"));
     *script = script.replace("[0, 0, -10, 0, 0, 0], 2,", "[0, 0, 10, 0, 0, 0], 2,");
+    // the release after the phase ramps from the same (flipped) wrench
+    assert!(script.contains("-10 + (0 - -10) * tf_ramp("));
+    *script = script.replace("-10 + (0 - -10) * tf_ramp(", "10 + (0 - 10) * tf_ramp(");
     let theirs = run_as(&ex, Target::Urscript).expect("runs");
     assert!(
         pressed_less(&own, &theirs, phases, &own_dirs),
@@ -1237,5 +1241,108 @@ fn the_blackboard_stroke_is_followed_under_every_law() {
             "{}: the stroke ends at ({xe}, {ye}) mm",
             target.name()
         );
+    }
+}
+
+/// Letting go before force control ends (`export::plan::Release`). Every
+/// example whose ending phase pushes exports a release under each target
+/// that takes it, reads it back as planned (the ramp max(0.1 s, 10/λ), the
+/// wait at most max(1 s, 20/λ), within one of UR's cycles, the threshold 5 %
+/// of the setpoint), and under the target's law lets go: force control
+/// ends once the pushed axes read under the threshold, with the contact
+/// force then a fraction of what it was at `done`, never above it on the
+/// way. The verdict and the run's time are those without it: the task is
+/// judged up to `done`.
+#[test]
+fn the_release_lets_go_before_force_control_ends() {
+    let mut released = Vec::new();
+    for path in support::task_files("tasks") {
+        let file = support::read(path.to_str().unwrap());
+        let Ok(prepared) = driver::prepare(&file, None, &[]) else {
+            continue;
+        };
+        for target in TARGETS {
+            let ex = export_to(&file, target);
+            if ex.refused() {
+                continue;
+            }
+            let Ok((artifact, program)) = driver::target_program(&ex, target) else {
+                continue;
+            };
+            let run = |program: &taskframe::model::target::TargetProgram| {
+                driver::simulate_target(&artifact, program, &Default::default(), &mut |_| {})
+                    .unwrap()
+            };
+            let r = run(&program);
+            if r.verdict.ending != taskframe::model::outcome::Ending::Done {
+                continue;
+            }
+            // the phase that reached `done` is the last one entered
+            let last = *r.trace.entries.last().map(|(k, _)| k).unwrap();
+            let phase = &program.phases[last];
+            let what = format!("{} as {}", path.display(), target.name());
+            let task_phase = &prepared.artifact.phases[last];
+            let pushes = phase
+                .compliant
+                .iter()
+                .zip(&phase.wrench)
+                .any(|(c, w)| *c && *w != 0.0);
+            let Some(plan) = phase.release else {
+                assert!(!pushes, "{what}: ends pushing without a release");
+                assert!(r.trace.release.is_none(), "{what}");
+                continue;
+            };
+            // the plan's numbers, from the task's force bandwidth
+            let lambda = 2.0 * std::f64::consts::PI * task_phase.gains.params.force_bandwidth_hz;
+            let w_max = phase.wrench.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+            assert!(
+                (plan.duration - (10.0 / lambda).max(0.1)).abs() < 1e-12,
+                "{what}"
+            );
+            let settle = (20.0 / lambda).max(1.0);
+            assert!((plan.settle - settle).abs() <= 1.0 / 500.0 + 1e-9, "{what}");
+            assert!((plan.threshold - 0.05 * w_max).abs() < 1e-12, "{what}");
+            let got = r.trace.release.expect("a release ran");
+            assert!(got.let_go, "{what}: the wait ran out: {got:?}");
+            assert!(got.time >= plan.duration - 1e-9, "{what}: {got:?}");
+            assert!(
+                got.force_at_switch < 0.15 * got.force_at_done,
+                "{what}: {got:?}"
+            );
+            assert!(got.peak <= 1.02 * got.force_at_done, "{what}: {got:?}");
+            // the release changes nothing the task is judged on
+            let mut bare = program.clone();
+            bare.phases[last].release = None;
+            let b = run(&bare);
+            assert!(b.trace.release.is_none());
+            assert_eq!(b.verdict.outcome, r.verdict.outcome, "{what}");
+            assert_eq!(b.trace.sim_time, r.trace.sim_time, "{what}");
+            released.push(what);
+        }
+    }
+    assert!(released.len() >= 8, "only {released:?}");
+}
+
+/// A release that does not let go of what the phase pushed is refused when
+/// read back, naming the file and the phase: its ramp starting elsewhere
+/// than the phase's wrench, or its test on an axis it does not ramp.
+#[test]
+fn a_release_read_back_must_let_go_of_the_phases_wrench() {
+    let file = support::read("tasks/force_1dof.task");
+    for (from, to, says) in [
+        (
+            "-10 + (0 - -10) * tf_ramp(",
+            "-5 + (0 - -5) * tf_ramp(",
+            "from -5 to 0",
+        ),
+        ("norm(tf_rf[2]) <=", "norm(tf_rf[1]) <=", "tests axis 1"),
+    ] {
+        let mut ex = export_to(&file, Target::Urscript);
+        let script = &mut ex.files[0].text;
+        assert!(script.contains(from), "{from}");
+        *script = script.replace(from, to);
+        let e = driver::target_program(&ex, Target::Urscript).unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains("phase `press`") && e.contains(says), "{e}");
     }
 }

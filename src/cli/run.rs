@@ -377,9 +377,34 @@ fn simulate(
         Format::Json => {
             let mut j = serde_json::to_value(v).unwrap_or_default();
             j["wall_time_s"] = serde_json::json!(wall_s);
+            if let Some(r) = &run.trace.release {
+                j["release"] = serde_json::to_value(r).unwrap_or_default();
+            }
             println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
         }
-        Format::Human => print!("{}", escape_controls(&sim::verdict::table(v, wall_s))),
+        Format::Human => {
+            print!("{}", escape_controls(&sim::verdict::table(v, wall_s)));
+            if let Some(r) = &run.trace.release {
+                let n = crate::model::text::fmt_num;
+                let ended = if r.let_go {
+                    format!("each pushed axis read at most {}", n(r.threshold))
+                } else {
+                    format!(
+                        "the {} s wait ran out above {}",
+                        n(r.settle),
+                        n(r.threshold)
+                    )
+                };
+                println!(
+                    "  release after `done`: the wrench ramped to zero over {} s; force control ended {} s later ({ended}): |f| {} N at done, {} N at most, {} N at the end",
+                    n(r.duration),
+                    n(r.time),
+                    n(r.force_at_done),
+                    n(r.peak),
+                    n(r.force_at_switch)
+                );
+            }
+        }
     }
     ExitCode::from(v.outcome.exit_code())
 }

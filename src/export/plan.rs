@@ -173,7 +173,64 @@ pub struct PhasePlan {
     /// and a loop along each translational axis ([`Contact::along`]).
     pub contact: Contact,
     pub contact_axes: [Contact; 3],
+    /// How the phase lets go of the part when it ends the task in contact
+    /// ([`Release`]); `None` without a force setpoint or an exit to `done`.
+    pub release: Option<Release>,
     pub span: Span,
+}
+
+/// Letting go of the part before force control ends (`end_force_mode`, a
+/// controller switch): a phase that can end the task (`-> done`) with a
+/// force setpoint ramps the wrench the robot applies linearly to zero over
+/// `duration`, the motion axes held, then holds zero until every axis it
+/// pushed on reads at most `threshold` (the sensed force), for at most
+/// `settle`, and only then leaves force control. Without it the switch
+/// happens at the full setpoint: the position controller takes over a pose
+/// pressed into the part, and a ROS sequencer's zeroed reference is a step
+/// (the field's "jump when force mode ends").
+///
+/// `duration` = max(0.1 s, 10/λ): a critically damped loop of bandwidth λ
+/// follows the ramp W/T with the lag 2W/(λT) (type-1 error of
+/// s² + 2λs + λ², (7-18)), a fifth of W at the ramp's end, which dies as
+/// (1 + λt) e^{−λt}: below 5 % of it by 6/λ. The robot's own loop may be
+/// slower than the task's λ (FZI's solver, damped for the stiff end), so
+/// the wait is on the force, capped at `settle` = max(1 s, 20/λ);
+/// `threshold` is 5 % of the largest component pushed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Release {
+    pub duration: f64,
+    pub settle: f64,
+    pub threshold: f64,
+}
+
+/// Shortest release ramp \[s\].
+pub const RELEASE_MIN: f64 = 0.1;
+/// The release waits at most this long for the force to die \[s\] (or 20/λ).
+pub const RELEASE_SETTLE_MAX: f64 = 1.0;
+/// The force the release waits for, as a fraction of the setpoint.
+pub const RELEASE_FRACTION: f64 = 0.05;
+
+/// The release of a phase with force loop `lambda` \[rad/s\] pushing with
+/// `wrench` on its compliant axes ([`Release`]).
+pub fn release(lambda: f64, wrench: &[f64; 6]) -> Release {
+    Release {
+        duration: (10.0 / lambda).max(RELEASE_MIN),
+        settle: (20.0 / lambda).max(RELEASE_SETTLE_MAX),
+        threshold: RELEASE_FRACTION * wrench.iter().fold(0.0f64, |m, w| m.max(w.abs())),
+    }
+}
+
+/// The phase's force loop: its bandwidth λ \[rad/s\] and damping ratio,
+/// `None` without a compliant axis or under impedance (no force loop).
+pub fn force_loop(ph: &PhasePlan) -> Option<(f64, f64)> {
+    if !ph.compliant.contains(&true) {
+        return None;
+    }
+    match ph.law {
+        Law::Hybrid { lambda, zeta, .. } => Some((lambda, zeta)),
+        Law::Admittance { omega, .. } => Some((omega, 1.0)),
+        Law::Impedance { .. } => None,
+    }
 }
 
 /// The target-independent plan of a task.
@@ -681,7 +738,9 @@ fn phase(
         });
     }
     let contact_axes = std::array::from_fn(|i| Contact::along(art, p, i));
-    PhasePlan {
+    let ends_task = exits.iter().any(|e| e.target == PhaseRef::Done);
+    let pushes = (0..6).any(|i| compliant[i] && wrench[i] != 0.0);
+    let mut ph = PhasePlan {
         name: p.name.clone(),
         frame: {
             let mut f = frame_plan(task, art, p);
@@ -703,8 +762,14 @@ fn phase(
         free: compliant.iter().all(|c| !c),
         contact: Contact::of_phase(art, &compliant, &contact_axes),
         contact_axes,
+        release: None,
         span,
+    };
+    if ends_task && pushes {
+        let pushed: [f64; 6] = std::array::from_fn(|i| if compliant[i] { wrench[i] } else { 0.0 });
+        ph.release = force_loop(&ph).map(|(lambda, _)| release(lambda, &pushed));
     }
+    ph
 }
 
 /// −0 and the last bits of a sign flip are not what a user reads.

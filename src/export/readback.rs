@@ -22,7 +22,7 @@ use super::{Output, Target};
 use crate::model::artifact::CompiledTask;
 use crate::model::spec::{DEFAULT_SERVO_HZ, DEFAULT_VIRTUAL_MASS};
 use crate::model::target::{
-    LawKind, LawParams, PathSeg, Ramp, Robot, TargetPath, TargetPhase, TargetProgram,
+    LawKind, LawParams, PathSeg, Ramp, Release, Robot, TargetPath, TargetPhase, TargetProgram,
 };
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::Deserialize;
@@ -273,6 +273,7 @@ fn urscript(files: &[Output]) -> Result<Vec<TargetPhase>, ReadbackError> {
             Some(k) => motion_path(text, k, &at)?,
             None => None,
         };
+        let release = urscript_release(block, &wrench, &at)?;
         phases.push(TargetPhase {
             name,
             rotation,
@@ -287,9 +288,88 @@ fn urscript(files: &[Output]) -> Result<Vec<TargetPhase>, ReadbackError> {
                 gain_scaling,
                 limits,
             },
+            release,
         });
     }
     Ok(phases)
+}
+
+/// A phase's release (`if tf_next == 0:` after its loop): at most
+/// `while tf_n < N` cycles of UR's 500 Hz re-issuing `force_mode` with each
+/// pushed axis at `W + (0 - W) * tf_ramp(tf_t, d)`, until
+/// `tf_let_go = tf_n >= M and norm(tf_rf[i]) <= x and …`. The ramps must
+/// start at the phase's wrench, end at zero and share one duration; the
+/// axes tested must be the ramped ones, with one threshold.
+fn urscript_release(
+    block: &str,
+    wrench: &[f64; 6],
+    at: &dyn Fn(&str) -> String,
+) -> Result<Option<Release>, ReadbackError> {
+    let fail = |what: &str| ReadbackError(at(what));
+    let mut lines = block
+        .lines()
+        .map(str::trim)
+        .skip_while(|l| *l != "if tf_next == 0:");
+    if lines.next().is_none() {
+        return Ok(None);
+    }
+    let cycles: f64 = lines
+        .find_map(|l| l.strip_prefix("while tf_n < "))
+        .and_then(|r| r.strip_suffix(" and not tf_let_go:"))
+        .and_then(|n| n.trim().parse().ok())
+        .ok_or_else(|| fail("a release without `while tf_n < N and not tf_let_go:`"))?;
+    let args = lines
+        .find_map(|l| call_args(l, "force_mode"))
+        .filter(|a| a.len() == 5)
+        .ok_or_else(|| fail("a release without `force_mode(…)`"))?;
+    let ramps = ramps6(args[2]);
+    let Some(first) = ramps.first() else {
+        return Err(fail("a release whose wrench does not ramp"));
+    };
+    for r in &ramps {
+        if r.to != 0.0 || r.duration != first.duration || r.from != wrench[r.axis] {
+            return Err(fail(&format!(
+                "a release ramp on axis {} from {} to {} over {} s (it must go from the phase's wrench to 0 over one duration)",
+                r.axis, r.from, r.to, r.duration
+            )));
+        }
+    }
+    let tests = lines
+        .find_map(|l| l.strip_prefix("tf_let_go = tf_n >= "))
+        .ok_or_else(|| fail("a release without `tf_let_go = …`"))?;
+    let mut thresholds = Vec::new();
+    for part in tests.split(" and ").skip(1) {
+        let (axis, x) = part
+            .strip_prefix("norm(tf_rf[")
+            .and_then(|p| p.split_once("]) <= "))
+            .ok_or_else(|| fail(&format!("a release test `{part}`")))?;
+        let axis: usize = axis
+            .parse()
+            .map_err(|_| fail(&format!("a release test `{part}`")))?;
+        if !ramps.iter().any(|r| r.axis == axis) {
+            return Err(fail(&format!(
+                "a release that tests axis {axis}, which it does not ramp"
+            )));
+        }
+        thresholds.push(
+            x.parse::<f64>()
+                .map_err(|_| fail(&format!("a release test `{part}`")))?,
+        );
+    }
+    let Some(&threshold) = thresholds.first() else {
+        return Err(fail("a release that tests no force"));
+    };
+    if thresholds.len() != ramps.len() || thresholds.iter().any(|t| *t != threshold) {
+        return Err(fail(
+            "a release whose tests are not one threshold on each ramped axis",
+        ));
+    }
+    let total = cycles / super::urscript::UR_RATE_HZ;
+    Ok(Some(Release {
+        duration: first.duration,
+        settle: (total - first.duration).max(0.0),
+        threshold,
+    }))
 }
 
 /// The path of motion thread `tf_move_K`: its `movel(pose_add(tf_enter,
@@ -411,6 +491,8 @@ struct SeqPhase {
     reference_offset: Option<[f64; 6]>,
     #[serde(default)]
     path: Option<crate::model::artifact::Path>,
+    #[serde(default)]
+    release: Option<Release>,
 }
 
 #[derive(Deserialize)]
@@ -666,6 +748,7 @@ fn ros(files: &[Output], law: Law) -> Result<Vec<TargetPhase>, ReadbackError> {
             wrench_ramps: seq_ramps(&ph.wrench_ramps),
             twist_ramps: seq_ramps(&ph.twist_ramps),
             params,
+            release: ph.release,
         });
     }
     Ok(phases)

@@ -160,6 +160,21 @@ pub struct PhaseOut {
     pub wrench_reference: Option<[f64; 6]>,
     pub limits: LimitsOut,
     pub exits: Vec<ExitOut>,
+    /// When the phase ends the task (`-> done`) with a force setpoint: ramp
+    /// the force reference linearly to zero over `duration` \[s\] (the
+    /// motion axes held), publish zero until every axis the phase pushed on
+    /// (its nonzero `wrench`) reads at most `threshold` \[N, N·m\] in the
+    /// control frame, for at most `settle` \[s\], and only then switch the
+    /// controller ([`super::plan::Release`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub release: Option<ReleaseOut>,
+}
+
+#[derive(Serialize)]
+pub struct ReleaseOut {
+    pub duration: f64,
+    pub settle: f64,
+    pub threshold: f64,
 }
 
 #[derive(Serialize)]
@@ -292,6 +307,11 @@ pub fn sequence(
                     to: super::plan::target_name(plan, e.target),
                 })
                 .collect(),
+            release: ph.release.map(|r| ReleaseOut {
+                duration: r.duration,
+                settle: r.settle,
+                threshold: r.threshold,
+            }),
         })
         .collect();
     Sequence {

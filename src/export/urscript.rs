@@ -600,19 +600,6 @@ fn frame_expr(ph: &PhasePlan) -> (String, bool) {
     }
 }
 
-/// The force loop a phase asks of its compliant axes: λ [rad/s] and ζ
-/// (none for a free-space phase, or one without a force loop).
-pub(super) fn force_loop(ph: &PhasePlan) -> Option<(f64, f64)> {
-    if !ph.compliant.contains(&true) {
-        return None;
-    }
-    match ph.law {
-        Law::Hybrid { lambda, zeta, .. } => Some((lambda, zeta)),
-        Law::Admittance { omega, .. } => Some((omega, 1.0)),
-        Law::Impedance { .. } => None,
-    }
-}
-
 /// The virtual mass UR's force mode is modelled with \[kg\].
 pub(super) fn virtual_mass(art: &CompiledTask) -> f64 {
     art.control
@@ -624,7 +611,7 @@ pub(super) fn virtual_mass(art: &CompiledTask) -> f64 {
 /// derived from its force loop ([`super::derive::force_mode`]) at UR's
 /// 500 Hz, UR's defaults in free space.
 pub(super) fn force_mode_gains(art: &CompiledTask, ph: &PhasePlan) -> (f64, f64) {
-    match force_loop(ph) {
+    match plan::force_loop(ph) {
         Some((lambda, zeta)) => {
             super::derive::force_mode(lambda, zeta, virtual_mass(art), UR_RATE_HZ, &ph.contact)
         }
@@ -715,7 +702,7 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
     // the derivation is written where it moved the gains off UR's defaults
     // (a phase without a force loop keeps them, see `force_mode_gains`)
     if let Some((lambda, zeta)) =
-        force_loop(ph).filter(|_| (damping, gain) != (DAMPING, GAIN_SCALING))
+        plan::force_loop(ph).filter(|_| (damping, gain) != (DAMPING, GAIN_SCALING))
     {
         let _ = writeln!(
             w,
@@ -786,6 +773,10 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
     }
     for i in 0..ph.exits.len() {
         let _ = writeln!(w, "    local tf_c{i} = False");
+    }
+    if ph.release.is_some() {
+        let _ = writeln!(w, "    local tf_rf = [0, 0, 0, 0, 0, 0]");
+        let _ = writeln!(w, "    local tf_let_go = False");
     }
     let _ = writeln!(w, "    local tf_next = -2");
     let _ = writeln!(w, "    while tf_next == -2:");
@@ -883,8 +874,86 @@ fn phase_fn(w: &mut String, plan: &Plan, art: &CompiledTask, k: usize, ph: &Phas
     }
     let _ = writeln!(w, "    end");
     let _ = writeln!(w, "    kill tf_mover");
+    if let Some(r) = ph.release {
+        release(
+            w,
+            ph,
+            &r,
+            &selection,
+            &limits,
+            moving.then_some(frame.as_str()),
+        );
+    }
     let _ = writeln!(w, "    return tf_next");
     let _ = writeln!(w, "  end");
+}
+
+/// The phase's release before `end_force_mode` ([`plan::Release`]) when it
+/// ends the task: the wrench ramped to zero over the release's duration
+/// (`W + (0 - W) * tf_ramp(tf_t, d)`, the form the phases' own ramps take),
+/// the motion thread stopped, then zero until every pushed axis reads at
+/// most the threshold, for at most the settle time, counted in whole cycles
+/// of UR's 500 Hz.
+fn release(
+    w: &mut String,
+    ph: &PhasePlan,
+    r: &plan::Release,
+    selection: &[f64],
+    limits: &[f64],
+    frame: Option<&str>,
+) {
+    let most = ((r.duration + r.settle) * UR_RATE_HZ).ceil();
+    let ramp = (r.duration * UR_RATE_HZ).ceil();
+    let pushed: Vec<usize> = (0..6)
+        .filter(|&i| ph.compliant[i] && ph.wrench[i] != 0.0)
+        .collect();
+    let parts: Vec<String> = (0..6)
+        .map(|i| {
+            if pushed.contains(&i) {
+                let x = num(ph.wrench[i]);
+                format!("{x} + (0 - {x}) * tf_ramp(tf_t, {})", num(r.duration))
+            } else {
+                "0".into()
+            }
+        })
+        .collect();
+    let settled: Vec<String> = pushed
+        .iter()
+        .map(|i| format!("norm(tf_rf[{i}]) <= {}", num(r.threshold)))
+        .collect();
+    let _ = writeln!(w, "    if tf_next == 0:");
+    let _ = writeln!(
+        w,
+        "      # release (docs/targets.md): the wrench ramped to zero over {} s, the motion axes held, then zero until each pushed axis reads at most {} (at most {} s more), before force mode ends",
+        num(r.duration),
+        num(r.threshold),
+        num(r.settle)
+    );
+    let _ = writeln!(w, "      tf_n = 0");
+    let _ = writeln!(w, "      tf_let_go = False");
+    let _ = writeln!(w, "      while tf_n < {} and not tf_let_go:", num(most));
+    let _ = writeln!(w, "        sync()");
+    let _ = writeln!(w, "        tf_n = tf_n + 1");
+    let _ = writeln!(w, "        tf_t = tf_n * tf_dt");
+    if let Some(frame) = frame {
+        let _ = writeln!(w, "        tf_frame = {frame}");
+    }
+    let _ = writeln!(
+        w,
+        "        force_mode(tf_frame, {}, [{}], 2, {})",
+        list(selection),
+        parts.join(", "),
+        list(limits)
+    );
+    let _ = writeln!(w, "        tf_rf = tf_wrench(tf_frame)");
+    let _ = writeln!(
+        w,
+        "        tf_let_go = tf_n >= {} and {}",
+        num(ramp),
+        settled.join(" and ")
+    );
+    let _ = writeln!(w, "      end");
+    let _ = writeln!(w, "    end");
 }
 
 fn exit_condition(e: &Exit) -> String {

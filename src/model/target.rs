@@ -129,6 +129,11 @@ pub struct TargetPhase {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub path: Option<TargetPath>,
     pub params: LawParams,
+    /// How the phase lets go of the part when it ends the task, before
+    /// force control ends (URScript's loop after the phase's, the
+    /// sequence's `release`); `None`: the switch comes at the setpoint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release: Option<Release>,
 }
 
 /// A path as the files give it: segments through points in world axes,
@@ -280,6 +285,17 @@ impl Ramp {
             self.from + (self.to - self.from) * t / self.duration
         }
     }
+}
+
+/// A release as the files give it: the wrench the robot applies ramped
+/// linearly to zero over `duration` \[s\] with the motion axes held, then
+/// zero until every axis the phase pushed on senses at most `threshold`
+/// \[N, N·m\], for at most `settle` \[s\], then the end of force control.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Release {
+    pub duration: f64,
+    pub settle: f64,
+    pub threshold: f64,
 }
 
 /// A law's parameters for one phase, with the target's names.

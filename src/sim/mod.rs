@@ -181,7 +181,15 @@ pub fn run_target_with(
     opts: &Options,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<Trace, SimError> {
-    run_runtime(Runtime::with_target(task, Some(program), opts)?, sink)
+    let mut rt = Runtime::with_target(task, Some(program), opts)?;
+    loop {
+        if let Step::Ended(ending) = rt.step(sink)? {
+            if ending == crate::model::outcome::Ending::Done {
+                rt.release()?;
+            }
+            return Ok(rt.into_trace(ending));
+        }
+    }
 }
 
 /// Step a runtime to its end, handing each sample to `sink`.

@@ -72,6 +72,10 @@ pub struct Runtime<'a> {
     target: Option<(&'a TargetProgram, TargetLaw)>,
     /// Servo ticks per tick under a target's law (1 under taskframe's own).
     servo_ticks: usize,
+    /// Stepping the ending phase's release ([`Runtime::release`]), and
+    /// what it did.
+    releasing: bool,
+    released: Option<super::trace::Released>,
     model: Model,
     /// The wrist's translational compliance in the flange's axes (diagonal,
     /// constant), when the tool has a wrist.
@@ -468,6 +472,8 @@ impl<'a> Runtime<'a> {
             controller,
             target: program.map(|p| (p, TargetLaw::new(&p.phases[0], &p.robot, servo_ticks))),
             servo_ticks,
+            releasing: false,
+            released: None,
             model: model(task),
             wrist_compliance: task.tools[0].wrist.as_ref().map(wrist_compliance),
             q0,
@@ -564,7 +570,12 @@ impl<'a> Runtime<'a> {
                 reason: format!("the plant state left bounds at t = {t:.4} s"),
             }));
         }
-        match self.machine.next(p, &Signals::of(&self.sample), t) {
+        let next = if self.releasing {
+            Next::Stay
+        } else {
+            self.machine.next(p, &Signals::of(&self.sample), t)
+        };
+        match next {
             Next::Stay => {}
             Next::Ended(e) => return Ok(Step::Ended(e)),
             Next::Entered(i) => {
@@ -580,7 +591,7 @@ impl<'a> Runtime<'a> {
                 return Ok(Step::Running);
             }
         }
-        if t >= self.max_time {
+        if t >= self.max_time && !self.releasing {
             return Ok(Step::Ended(Ending::TimeLimit));
         }
         self.ticks += 1;
@@ -798,7 +809,67 @@ impl<'a> Runtime<'a> {
             sim_time: self.t,
             rate_hz: self.task.control.rate_hz,
             frames: self.frame_visits,
+            release: self.released,
         }
+    }
+
+    /// After `done` under an export target's law: the ending phase's
+    /// release ([`crate::model::target::Release`]), as the exported program
+    /// runs it before force control ends: the ramp's whole cycles, then
+    /// cycles until every pushed axis reads at most the threshold, at most
+    /// the settle time's. The phase machine is not consulted and the
+    /// samples go nowhere (the verdict is the task's, up to `done`); the
+    /// run's time, events and frames stay those at `done`. Nothing without
+    /// a target or a release.
+    pub fn release(&mut self) -> Result<(), SimError> {
+        let phase = self.machine.phase.0;
+        let Some((program, law)) = &mut self.target else {
+            return Ok(());
+        };
+        let Some(r) = program.phases.get(phase).and_then(|p| p.release) else {
+            return Ok(());
+        };
+        law.release(&r);
+        let (t_done, ticks, events) = (self.t, self.ticks, self.events.len());
+        let force_at_done = self.last.contact.0.norm();
+        // whole cycles, as the program counts them
+        let rate = self.task.control.rate_hz;
+        let most = ((r.duration + r.settle) * rate).ceil().max(0.0) as usize;
+        let ramp = (r.duration * rate).ceil().max(0.0) as usize;
+        let mut peak = force_at_done;
+        self.releasing = true;
+        let mut result = Ok(());
+        let (mut cycles, mut let_go) = (0, false);
+        while cycles < most && !let_go {
+            match self.step(&mut |_| {}) {
+                Ok(Step::Running) => peak = peak.max(self.last.contact.0.norm()),
+                Ok(Step::Ended(_)) => break,
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+            cycles += 1;
+            let_go = cycles >= ramp
+                && self
+                    .target
+                    .as_ref()
+                    .is_some_and(|(_, law)| law.let_go(r.threshold));
+        }
+        self.releasing = false;
+        self.released = Some(super::trace::Released {
+            duration: r.duration,
+            settle: r.settle,
+            threshold: r.threshold,
+            time: cycles as f64 / rate,
+            let_go,
+            force_at_done,
+            peak,
+            force_at_switch: self.last.contact.0.norm(),
+        });
+        (self.t, self.ticks) = (t_done, ticks);
+        self.events.truncate(events);
+        result
     }
 }
 

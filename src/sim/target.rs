@@ -133,6 +133,8 @@ pub(crate) struct TargetLaw {
     /// D = 2ζ√(M S) per axis: the phase's constants, built once.
     reference_axes: Option<Matrix3<f64>>,
     damping: Vector6<f64>,
+    /// The sensed wrench the last cycle read (file frame, delayed).
+    reading: Vector6<f64>,
 }
 
 fn v6(a: &[f64; 6]) -> Vector6<f64> {
@@ -205,6 +207,7 @@ impl TargetLaw {
                 }),
                 _ => Vector6::zeros(),
             },
+            reading: Vector6::zeros(),
         }
     }
 
@@ -214,6 +217,39 @@ impl TargetLaw {
         let integral = self.integral;
         *self = TargetLaw::new(phase, &self.robot, self.per_cycle);
         self.integral = integral;
+    }
+
+    /// Let go of the part (the phase's release, after `done`): from the next
+    /// cycle on, each axis the phase pushes on ramps from the phase's wrench
+    /// to zero over the release's duration, and the twist and the path stop;
+    /// the law's state carries on, its phase time restarting at the next
+    /// cycle (the program's release loop counts its own cycles). Called
+    /// between cycles.
+    pub(crate) fn release(&mut self, r: &crate::model::target::Release) {
+        let ph = &mut self.phase;
+        ph.wrench_ramps = (0..6)
+            .filter(|&i| ph.compliant[i] && ph.wrench[i] != 0.0)
+            .map(|axis| crate::model::target::Ramp {
+                axis,
+                from: ph.wrench[axis],
+                to: 0.0,
+                duration: r.duration,
+            })
+            .collect();
+        ph.twist = [0.0; 6];
+        ph.twist_ramps.clear();
+        ph.path = None;
+        self.ticks = 0;
+    }
+
+    /// Whether a release may end: every axis it ramps read at most
+    /// `threshold` at the last cycle (URScript's `norm(tf_rf[i]) <= x`,
+    /// the sequencer's test on the control frame's wrench).
+    pub(crate) fn let_go(&self, threshold: f64) -> bool {
+        self.phase
+            .wrench_ramps
+            .iter()
+            .all(|r| self.reading[r.axis].abs() <= threshold)
     }
 
     /// The rotation from the task's control frame (axes `rc`, world) to the
@@ -260,6 +296,7 @@ impl TargetLaw {
                 Some(s0) => world_to_file * s0,
                 None => Matrix3::identity(),
             };
+            self.reading = f;
             self.cycle(&f, &x, &sensor, &world_to_file, 1.0 / self.robot.rate_hz);
             // the reference is held over the cycle's servo ticks (the frame
             // `rc` is the tick's, the same at each of them)

@@ -84,6 +84,29 @@ pub struct Trace {
     /// of `entries`: where a plot shows which way a frame pointed.
     #[serde(default)]
     pub frames: Vec<FrameVisit>,
+    /// Under an export target's law, how the phase that ended the task let
+    /// go of the part after `done` ([`Released`]): not judged (the verdict
+    /// is the task's, up to `done`), shown where force control ends.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub release: Option<Released>,
+}
+
+/// What a release did ([`crate::model::target::Release`], run after
+/// `done` under the target's law): how long it took \[s\] and whether the
+/// pushed axes read below the threshold by then (`let_go`; false: the
+/// settle time ran out), and the contact force's magnitude \[N\] at
+/// `done`, its largest during the release, and at its end, where force
+/// control ends (`end_force_mode`, the controller switch).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Released {
+    pub duration: f64,
+    pub settle: f64,
+    pub threshold: f64,
+    pub time: f64,
+    pub let_go: bool,
+    pub force_at_done: f64,
+    pub peak: f64,
+    pub force_at_switch: f64,
 }
 
 /// A phase's compliance frame as the run found it: its axes (columns in

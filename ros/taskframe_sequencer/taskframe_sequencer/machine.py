@@ -147,6 +147,7 @@ class Phase:
         self.twist_ramps = p.get("twist_ramps") or []
         self.wrench_reference = p.get("wrench_reference")
         self.limits = p.get("limits")
+        self.release = Release(p["release"], self.wrench) if p.get("release") else None
         exits = [Exit(e, phases) for e in p["exits"]]
         self.aborts = [e for e in exits if e.kind == "abort"]
         self.guards = [e for e in exits if e.kind == "guard"]
@@ -162,6 +163,37 @@ class Phase:
         for r in self.twist_ramps:
             v[r["axis"]] = ramp(r, phase_time)
         return w, v
+
+
+class Release:
+    """How a phase that ends the task lets go of the part before the
+    controller is switched (the sequence's ``release``, taskframe's
+    ``export::plan::Release``): the wrench the robot applies ramped linearly
+    from the phase's to zero over ``duration`` (the motion axes held), then
+    zero until every axis the phase pushed on reads at most ``threshold``,
+    for at most ``settle`` more seconds."""
+
+    def __init__(self, r, wrench):
+        self.duration = r["duration"]
+        self.settle = r["settle"]
+        self.threshold = r["threshold"]
+        self.wrench = list(wrench)
+        self.pushed = [i for i, w in enumerate(wrench) if w != 0]
+
+    def wrench_at(self, t):
+        """The wrench the robot applies `t` seconds into the release."""
+        d = self.duration
+        s = 1.0 if d <= 0 or t >= d else t / d
+        return [w + (0.0 - w) * s for w in self.wrench]
+
+    def let_go(self, t, wrench):
+        """Whether the controller may be switched `t` seconds into the
+        release, `wrench` the sensor's reading in the phase's control frame:
+        the ramp is over and every pushed axis reads at most the threshold,
+        or the settle time has run out."""
+        if t >= self.duration + self.settle:
+            return True
+        return t >= self.duration and all(abs(wrench[i]) <= self.threshold for i in self.pushed)
 
 
 def ramp(r, t):

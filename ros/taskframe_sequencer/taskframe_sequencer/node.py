@@ -11,7 +11,11 @@ controller's `target_wrench`) with its ramps, moves the FZI controller's
 cycle with :mod:`taskframe_sequencer.machine` (the decision logic
 `tests/sequencer.rs` checks against taskframe's own phase machine) on the
 F/T sensor's wrench and the TCP's pose from TF, in the phase's control frame.
-On `done` or `fail` it zeroes the force reference and stops.
+On `fail` it zeroes the force reference and stops. On `done`, a phase that
+pushes first lets go (the sequence's `release`): it ramps the force reference
+to zero, holds zero until the pushed axes read below the release's threshold
+(or its settle time runs out), and only then stops, so the controller switch
+does not come at the full setpoint.
 
 The ros2 admittance controller follows its joint-space reference on the
 motion axes; this node does not compute one (that needs the robot's inverse
@@ -123,6 +127,8 @@ class Sequencer(Node):
         self.q_start = self.seq.start["rotation"]
         self.distance, self.last_p, self.unwrapped = 0.0, None, {}
         self.target_p = None
+        # the instant `done` was reached by a phase that lets go (its release)
+        self.release_t0 = None
         self.ref_frame = None
         self.zero_sensor(zero_service)
         self.enter(0)
@@ -200,6 +206,15 @@ class Sequencer(Node):
             value = machine.joint_value(spec, p, self.unwrapped.get(j))
             self.unwrapped[j] = value
             joints[j] = (value, math.nan) if spec["kind"] != "slider" else (math.nan, value)
+        if self.release_t0 is not None:
+            # letting go: the ramped reference until the force has died
+            fr, rel = self.m.current.frame, self.m.current.release
+            into = t - self.release_t0
+            if rel.let_go(into, fr.to_frame(f_b) + fr.to_frame(t_b)):
+                self.finish()
+                return
+            self.publish_wrench(fr, rel.wrench_at(into))
+            return
         while True:
             fr = self.m.current.frame
             sig = machine.Signals(
@@ -214,6 +229,10 @@ class Sequencer(Node):
             decided = self.m.next(sig, t)
             if decided is None:
                 break
+            if decided == "done" and self.m.current.release is not None:
+                self.release_t0 = t
+                self.publish_wrench(self.m.current.frame, self.m.current.release.wrench_at(0.0))
+                return
             if decided in ("done", "fail"):
                 self.finish()
                 return
@@ -224,6 +243,24 @@ class Sequencer(Node):
         ph = self.m.current
         w, twist = ph.setpoints(t - self.m.t_enter)
         fr = ph.frame
+        msg = self.publish_wrench(fr, w)
+        if self.frame_pub is not None:
+            if self.target_p is None:
+                self.target_p = list(p)
+            step = fr.to_base(twist[:3])
+            self.target_p = [a + b * self.period for a, b in zip(self.target_p, step)]
+            pose = PoseStamped()
+            pose.header = msg.header
+            pose.header.frame_id = self.base
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = self.target_p
+            x, y, z, qw = self.seq.start["rotation"]
+            pose.pose.orientation.x, pose.pose.orientation.y = x, y
+            pose.pose.orientation.z, pose.pose.orientation.w = z, qw
+            self.frame_pub.publish(pose)
+
+    def publish_wrench(self, fr, w):
+        """Publish `w` (what the robot applies, control frame `fr`) as the
+        controller's force reference; returns the message."""
         msg = WrenchStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = fr.id
@@ -238,19 +275,7 @@ class Sequencer(Node):
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = w[:3]
         msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = w[3:]
         self.wrench_pub.publish(msg)
-        if self.frame_pub is not None:
-            if self.target_p is None:
-                self.target_p = list(p)
-            step = fr.to_base(twist[:3])
-            self.target_p = [a + b * self.period for a, b in zip(self.target_p, step)]
-            pose = PoseStamped()
-            pose.header = msg.header
-            pose.header.frame_id = self.base
-            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = self.target_p
-            x, y, z, qw = self.seq.start["rotation"]
-            pose.pose.orientation.x, pose.pose.orientation.y = x, y
-            pose.pose.orientation.z, pose.pose.orientation.w = z, qw
-            self.frame_pub.publish(pose)
+        return msg
 
     def finish(self):
         kind, reason = self.m.ending
