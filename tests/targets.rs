@@ -1346,3 +1346,45 @@ fn a_release_read_back_must_let_go_of_the_phases_wrench() {
         assert!(e.contains("phase `press`") && e.contains(says), "{e}");
     }
 }
+
+/// The release's ramp against the closed form. ros2's admittance rule on
+/// a spring k, with S = 0, is M ẍ + c M ẋ + k x = −F_ref, the loop (7-18)
+/// with ω_n² = k/M and 2ζω_n = c (the joint damping, applied to the
+/// velocity). Its force follows a ramp of slope W/T with the type-1 lag
+/// 2ζ/ω_n · W/T = (c M / k) · W/T. force_1dof's export has M = k̂/λ² and
+/// c = 2·1.3·λ (the damping margin, docs/targets.md): 2.6 N of 10 N at
+/// the ramp's end (λ = 2π·10 Hz, T = 10/λ). The servo and the one-cycle
+/// delay do not change a type-1 loop's ramp lag, only how it gets there;
+/// the figure is within 10 % of the closed form.
+#[test]
+fn the_release_ramp_lags_as_the_force_loop_says() {
+    let file = support::read("tasks/force_1dof.task");
+    let ex = export_to(&file, Target::Ros2Admittance);
+    let (artifact, program) = driver::target_program(&ex, Target::Ros2Admittance).unwrap();
+    let r = driver::simulate_target(&artifact, &program, &Default::default(), &mut |_| {}).unwrap();
+    let phase = &program.phases[0];
+    let rel = phase.release.unwrap();
+    let got = r.trace.release.unwrap();
+    let LawParams::Admittance {
+        mass,
+        stiffness,
+        joint_damping,
+        ..
+    } = &phase.params
+    else {
+        panic!("ros2's law")
+    };
+    assert_eq!(stiffness[2], 0.0);
+    let (k, w) = (1e4, 10.0);
+    let lambda = 2.0 * std::f64::consts::PI * 10.0;
+    assert!((rel.duration - 10.0 / lambda).abs() < 1e-12);
+    assert!((mass[2] - k / (lambda * lambda)).abs() < 1e-9 * mass[2]);
+    assert!((joint_damping - 2.6 * lambda).abs() < 1e-9 * joint_damping);
+    let lag = joint_damping * mass[2] / k * w / rel.duration;
+    assert!((lag - 2.6).abs() < 1e-9, "{lag}");
+    assert!(
+        (got.force_at_ramp_end - lag).abs() < 0.1 * lag,
+        "at the ramp's end {} N, the closed form {lag} N",
+        got.force_at_ramp_end
+    );
+}

@@ -396,11 +396,12 @@ fn simulate(
                     )
                 };
                 println!(
-                    "  release after `done`: the wrench ramped to zero over {} s; force control ended {} s later ({ended}): |f| {} N at done, {} N at most, {} N at the end",
+                    "  release after `done`: the wrench ramped to zero over {} s; force control ended {} s later ({ended}): |f| {} N at done, {} N at most, {} N at the ramp's end, {} N at the end",
                     n(r.duration),
                     n(r.time),
                     n(r.force_at_done),
                     n(r.peak),
+                    n(r.force_at_ramp_end),
                     n(r.force_at_switch)
                 );
             }

@@ -840,6 +840,7 @@ impl<'a> Runtime<'a> {
         self.releasing = true;
         let mut result = Ok(());
         let (mut cycles, mut let_go) = (0, false);
+        let mut at_ramp_end = force_at_done;
         while cycles < most && !let_go {
             match self.step(&mut |_| {}) {
                 Ok(Step::Running) => peak = peak.max(self.last.contact.0.norm()),
@@ -850,6 +851,9 @@ impl<'a> Runtime<'a> {
                 }
             }
             cycles += 1;
+            if cycles == ramp {
+                at_ramp_end = self.last.contact.0.norm();
+            }
             let_go = cycles >= ramp
                 && self
                     .target
@@ -865,6 +869,7 @@ impl<'a> Runtime<'a> {
             let_go,
             force_at_done,
             peak,
+            force_at_ramp_end: at_ramp_end,
             force_at_switch: self.last.contact.0.norm(),
         });
         (self.t, self.ticks) = (t_done, ticks);

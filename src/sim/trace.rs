@@ -106,6 +106,8 @@ pub struct Released {
     pub let_go: bool,
     pub force_at_done: f64,
     pub peak: f64,
+    /// At the ramp's last cycle: the loop's lag behind the ramp.
+    pub force_at_ramp_end: f64,
     pub force_at_switch: f64,
 }
 
