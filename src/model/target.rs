@@ -53,9 +53,10 @@ pub struct Robot {
 /// The rate the simulation samples the arm's position servo at under a law
 /// that integrates its own reference (UR `force_mode`, ros2's admittance
 /// rule, ABB's damping law) \[Hz\]: the servo tracks a reference that
-/// moves smoothly, and the runs' figures agree with a servo sampled at
-/// 16 kHz within 2.4 % on every example (`tests/targets.rs`,
-/// `servo_sampling_is_converged`).
+/// moves smoothly. Sampled at 16 kHz instead, every example keeps its
+/// verdict and every measured value of a passing run moves by at most 2.5 %
+/// of itself plus 1 % of its limit (`tests/targets.rs`,
+/// `servo_sampling_is_converged`; the largest move measured, 2.4 %).
 pub const SERVO_RATE_HZ: f64 = 2000.0;
 
 /// The same under FZI's compliance controller \[Hz\], whose law closes its
