@@ -819,7 +819,8 @@ impl<'a> Runtime<'a> {
     /// cycles until every pushed axis reads at most the threshold, at most
     /// the settle time's. The phase machine is not consulted and the
     /// samples go nowhere (the verdict is the task's, up to `done`); the
-    /// run's time, events and frames stay those at `done`. Nothing without
+    /// run's time and events stay those at `done` (the last phase's frame is
+    /// read where the release ends, its motion axes held). Nothing without
     /// a target or a release.
     pub fn release(&mut self) -> Result<(), SimError> {
         let phase = self.machine.phase.0;
