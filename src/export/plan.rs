@@ -195,13 +195,9 @@ pub struct PhasePlan {
 /// (1 + λt) e^{−λt}: below 5 % of it by 6/λ. The robot's own loop may be
 /// slower than the task's λ (FZI's solver, damped for the stiff end), so
 /// the wait is on the force, capped at `settle` = max(1 s, 20/λ);
-/// `threshold` is 5 % of the largest component pushed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Release {
-    pub duration: f64,
-    pub settle: f64,
-    pub threshold: f64,
-}
+/// `threshold` is 5 % of the largest component pushed. The type is the
+/// one the files are read back into and the sequence writes.
+pub use crate::model::target::Release;
 
 /// Shortest release ramp \[s\].
 pub const RELEASE_MIN: f64 = 0.1;

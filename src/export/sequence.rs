@@ -167,14 +167,7 @@ pub struct PhaseOut {
     /// control frame, for at most `settle` \[s\], and only then switch the
     /// controller ([`super::plan::Release`]).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub release: Option<ReleaseOut>,
-}
-
-#[derive(Serialize)]
-pub struct ReleaseOut {
-    pub duration: f64,
-    pub settle: f64,
-    pub threshold: f64,
+    pub release: Option<super::plan::Release>,
 }
 
 #[derive(Serialize)]
@@ -307,11 +300,7 @@ pub fn sequence(
                     to: super::plan::target_name(plan, e.target),
                 })
                 .collect(),
-            release: ph.release.map(|r| ReleaseOut {
-                duration: r.duration,
-                settle: r.settle,
-                threshold: r.threshold,
-            }),
+            release: ph.release,
         })
         .collect();
     Sequence {
