@@ -18,6 +18,7 @@ pub mod diagnostic;
 pub mod driver;
 pub mod dynamics;
 pub mod export;
+pub mod falsify;
 mod files;
 #[doc(hidden)]
 pub mod fuzzing;

@@ -540,9 +540,51 @@ pub(crate) fn apply(
     })
 }
 
+/// The text `path` has in task `task` of `file` as written, with its unit
+/// (`0.2`, `10.1 mm`; a vector's component with the vector's unit:
+/// `6 mm` of `start [0.8, 0, 6] mm`), or `None` where the file does not
+/// give the property (an override would add it) or does not parse. What
+/// `falsify` shrinks a `--vary` range towards.
+pub(crate) fn current_text(file: &SourceFile, task: Option<&str>, path: &str) -> Option<String> {
+    // not a plain quantity: no component unit check applies to it
+    const PROBE: &str = "(0)";
+    let ov: Override = format!("{path}={PROBE}").parse().ok()?;
+    let ast = base_ast(file)?;
+    let t = match task {
+        Some(name) => ast.tasks.iter().find(|t| t.name.name == name),
+        None if ast.tasks.len() == 1 => ast.tasks.first(),
+        None => None,
+    }?;
+    let edit = edit_for(t, &ast.lets, &ov).ok()?;
+    if edit.span.start == edit.span.end || !matches!(edit.site, Site::Expr | Site::Values { .. }) {
+        return None;
+    }
+    let written = file.text.get(edit.span.start..edit.span.end)?.trim();
+    // a component is replaced by `(VALUE) / (1 UNIT)`: UNIT is the vector's
+    match edit
+        .text
+        .strip_prefix(&format!("({PROBE}) / (1 "))
+        .and_then(|r| r.strip_suffix(')'))
+    {
+        Some(unit) => Some(format!("{written} {unit}")),
+        None => Some(written.to_string()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_current_text_of_a_path_is_what_the_file_writes() {
+        let f = SourceFile::new("t.task", TASK.to_string());
+        let at = |p: &str| current_text(&f, None, p);
+        assert_eq!(at("plant.mass").as_deref(), Some("1 kg"));
+        assert_eq!(at("tool.probe.start[2]").as_deref(), Some("5 mm"));
+        assert_eq!(at("environment.wall.stiffness").as_deref(), Some("1e4 N/m"));
+        assert_eq!(at("environment.wall.friction"), None);
+        assert_eq!(at("environment.nowhere.friction"), None);
+    }
 
     const TASK: &str = "task t {
   plant cartesian { mass 1 kg; model { mass 1 kg within [2/3, 3/2] }; limits { force 50 N } }

@@ -212,15 +212,17 @@ fn compile_refuses_a_broken_task_and_keeps_the_old_output() {
 
 #[test]
 fn an_infeasible_bias_fails_lint_and_compile_and_keeps_the_old_output() {
-    let f = "tests/fixtures/lint/tf0504_too_fast.task";
+    // exact: a force range against the plant's limit, friction's drag in it
+    let f = "tests/fixtures/lint/tf0504_friction_drag.task";
     let out = run(&["lint", "--format", "json", f], 1).stdout;
     let v = json(&out);
     assert_eq!(v[0]["code"], "TF0504");
+    assert_eq!(v[0]["severity"], "error");
     assert!(
         v[0]["help"]
             .as_str()
             .unwrap()
-            .contains("slow `wz = -40 rev/s`")
+            .contains("raise the plant's `limits { force }`")
     );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("keep.json");
@@ -231,6 +233,18 @@ fn an_infeasible_bias_fails_lint_and_compile_and_keeps_the_old_output() {
         .code(1)
         .stderr(predicates::str::contains("error[TF0504]"));
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous artifact");
+    // resting on (7-43)'s bound: a warning, with its fixes, that compiles
+    let f = "tests/fixtures/lint/tf0504_too_fast.task";
+    let v = json(&run(&["lint", "--format", "json", f], 0).stdout);
+    assert_eq!(v[0]["code"], "TF0504");
+    assert_eq!(v[0]["severity"], "warning");
+    let help = v[0]["help"].as_str().unwrap();
+    assert!(help.contains("slow `wz = -40 rev/s`"), "{help}");
+    assert!(help.contains("lint --confirm"), "{help}");
+    tf().args(["compile", f])
+        .assert()
+        .code(0)
+        .stderr(predicates::str::contains("warning[TF0504]"));
     // the solved bias is in the artifact and in --explain
     let out = run(&["compile", "--explain", "tasks/blackboard.task"], 0).stdout;
     let text = String::from_utf8(out).unwrap();
@@ -322,13 +336,13 @@ fn run_simulates_a_negative_control_despite_a_predictive_error() {
     let out = tf()
         .args([
             "run",
-            "tests/negative/force_loop_underestimated.task",
+            "tests/negative/screw_no_bias.task",
             "--format",
             "json",
         ])
         .assert()
         .code(1)
-        .stderr(predicates::str::contains("TF0504"))
+        .stderr(predicates::str::contains("error[TF0504]"))
         .stderr(predicates::str::contains("simulating it anyway"))
         .get_output()
         .stdout
@@ -336,13 +350,23 @@ fn run_simulates_a_negative_control_despite_a_predictive_error() {
     let v = json(&out);
     assert_eq!(v["verdict"], "fail");
     // but lint and compile refuse it
-    run(
-        &["lint", "tests/negative/force_loop_underestimated.task"],
-        1,
+    run(&["lint", "tests/negative/screw_no_bias.task"], 1);
+    run(&["compile", "tests/negative/screw_no_bias.task"], 1);
+    // one whose TF0504 rests on (7-43)'s bound lints with a warning, and
+    // `lint --confirm` finds the failing run the negative control is
+    let f = "tests/negative/force_loop_underestimated.task";
+    let v = json(&run(&["run", f, "--format", "json"], 1).stdout);
+    assert_eq!(v["verdict"], "fail");
+    run(&["lint", f], 0);
+    let out = run(&["lint", "--confirm", f], 1);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("error[TF0504]") && err.contains("confirmed"),
+        "{err}"
     );
-    run(
-        &["compile", "tests/negative/force_loop_underestimated.task"],
-        1,
+    assert!(
+        err.contains("taskframe run tests/negative/force_loop_underestimated.task"),
+        "{err}"
     );
 }
 

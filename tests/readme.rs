@@ -130,7 +130,7 @@ fn the_quick_start_and_the_tutorial_do_what_the_readme_says() {
     let quick = run_section(section(&readme, "Quick start"), dir.path(), &path);
     assert_eq!(quick.len(), 5, "the quick start's commands");
     let tutorial = run_section(section(&readme, "Five-minute tutorial"), dir.path(), &path);
-    assert_eq!(tutorial.len(), 6, "the tutorial's commands");
+    assert_eq!(tutorial.len(), 8, "the tutorial's commands");
     // what the tutorial says it leaves behind
     for f in [
         "press.svg",

@@ -32,8 +32,11 @@ pub struct Case {
     pub params: Vec<Param>,
     /// The parameters as `run --set` overrides (parsed once, when the case is made).
     pub overrides: Vec<Override>,
-    /// The run's seed, from the master seed and the id.
+    /// The run's seed, from the master seed and the id (or pinned: `pinned_seed`).
     pub seed: u64,
+    /// Whether `seed` was pinned by the manifest's `run_seed:` (a
+    /// counterexample `falsify` found, on its noise) rather than derived.
+    pub pinned_seed: bool,
     /// The entry's `seed` (part of the id).
     pub entry_seed: u64,
     pub expected: Expected,
@@ -136,6 +139,7 @@ impl Case {
             overrides: overrides_of(&rec.params)?,
             params: rec.params.clone(),
             seed: rec.seed,
+            pinned_seed: rec.run_seed.is_some(),
             entry_seed: rec.entry_seed,
             expected: rec.expected.clone(),
             law: rec.law,
@@ -200,6 +204,12 @@ pub(crate) fn case_id_after(
         h.update(t.name().as_bytes());
     }
     h.finalize().to_hex()[..16].to_string()
+}
+
+/// The seed a record must have: the one it pins (`run_seed`), else the
+/// one the master seed and its id derive; anything else was edited.
+pub fn expected_seed(master: u64, id: &str, pinned: Option<u64>) -> u64 {
+    pinned.unwrap_or_else(|| run_seed(master, id))
 }
 
 /// The run seed of a case: from the master seed and its id.

@@ -239,7 +239,8 @@ pub fn expand_owned(
                     });
                     cases.push(Case {
                         overrides: overrides_of(&params).map_err(ExpandError::Case)?,
-                        seed: run_seed(m.seed, &id),
+                        seed: e.run_seed.unwrap_or_else(|| run_seed(m.seed, &id)),
+                        pinned_seed: e.run_seed.is_some(),
                         entry_seed: e.seed,
                         id,
                         entry: e.index,

@@ -153,7 +153,7 @@ pub fn merge(
                 )));
             }
             // the seed is derived, not trusted: an edited one is another run
-            let derived = super::run_seed(first.master_seed, &c.id);
+            let derived = super::case::expected_seed(first.master_seed, &c.id, c.run_seed);
             if c.seed != derived {
                 return Err(ReportError::Merge(format!(
                     "{p}: case {} records seed {}, but the batch gives it {derived}: the report was edited",

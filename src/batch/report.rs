@@ -89,6 +89,10 @@ pub struct CaseRecord {
     /// The run's seed, and the entry's seed that is part of the id.
     pub seed: u64,
     pub entry_seed: u64,
+    /// The run seed the manifest pinned (`run_seed:`), when it did: `seed`
+    /// is then it, not derived from the master seed and the id.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_seed: Option<u64>,
     pub expected: Expected,
     /// The export target whose law the case ran under (absent: taskframe's own).
     #[serde(default, rename = "as", skip_serializing_if = "Option::is_none")]
@@ -133,6 +137,7 @@ impl CaseRecord {
             params: c.params.clone(),
             seed: c.seed,
             entry_seed: c.entry_seed,
+            run_seed: c.pinned_seed.then_some(c.seed),
             law: c.law,
             as_expected: meets(&c.expected, &r),
             expected: c.expected.clone(),

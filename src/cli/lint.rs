@@ -14,6 +14,7 @@ pub(super) fn lint(
     deny_warnings: bool,
     color: bool,
     jobs: usize,
+    confirm: Option<usize>,
 ) -> ExitCode {
     let crate::files::Collected { files, skipped } = match crate::files::collect(paths) {
         Ok(f) => f,
@@ -39,6 +40,10 @@ pub(super) fn lint(
             Ok(r) => r,
             Err(e) => return fail(&e),
         };
+        // a warning that rests on a bound: searched for a counterexample
+        if let Some(budget) = confirm {
+            crate::falsify::confirm(&file, &mut diags, budget, jobs);
+        }
         for d in &mut diags {
             if deny_warnings {
                 d.severity = Severity::Error;

@@ -6,6 +6,7 @@ mod batch;
 mod compile;
 mod explain;
 mod export;
+mod falsify;
 mod lint;
 mod progress;
 mod run;
@@ -120,6 +121,12 @@ enum Cmd {
         /// Files linted at once (0: one per core); the output is the same for any number.
         #[arg(long, short, default_value_t = 0)]
         jobs: usize,
+        /// Decide each warning that rests on a sufficient-only bound (TF0504 from (7-43)) by
+        /// searching the declared range for a failing run (`falsify`, N simulations): an error
+        /// with the counterexample, or a warning that says what the search found (`--confirm=N`;
+        /// default 40).
+        #[arg(long, value_name = "N", num_args = 0..=1, require_equals = true, default_missing_value = "40")]
+        confirm: Option<usize>,
     },
     /// Compile a task into the runtime's artifact (schema taskframe/compiled/3).
     Compile {
@@ -188,6 +195,9 @@ enum Cmd {
     },
     /// Simulate a task (a `.task` file or a compiled artifact) and judge it against its `expect` block.
     Run(run::RunArgs),
+    /// Search a task's declared uncertainty (and `--vary` ranges) for the run that fails:
+    /// the worst case, a minimal counterexample and the command that replays it.
+    Falsify(falsify::FalsifyArgs),
     /// Run a batch: a manifest of tasks, overrides and sweeps (or every `*.task`
     /// below a directory, expecting pass), in parallel, with reports.
     Batch(batch::BatchArgs),
@@ -215,12 +225,14 @@ pub fn main() -> ExitCode {
             deny,
             color,
             jobs,
+            confirm,
         } => lint::lint(
             &paths,
             format,
             deny.contains(&Deny::Warnings),
             color.enabled(),
             jobs.min(512),
+            confirm,
         ),
         Cmd::Compile {
             file,
@@ -287,6 +299,7 @@ pub fn main() -> ExitCode {
             out,
         } => batch::merge(&shards, verify, &out),
         Cmd::Batch(args) => batch::batch(&args),
+        Cmd::Falsify(args) => falsify::falsify(args),
     }
 }
 

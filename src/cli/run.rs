@@ -423,7 +423,7 @@ fn replay(report: &Path, id: &str, out: &Outputs, color: bool) -> ExitCode {
     };
     // the seed is derived, not trusted: a batch gives case `id` the seed
     // run_seed(master, id), so an edited seed would replay another run
-    let derived = crate::batch::run_seed(r.master_seed, &rec.id);
+    let derived = crate::batch::expected_seed(r.master_seed, &rec.id, rec.run_seed);
     if rec.seed != derived {
         return fail(&Usage(format!(
             "{}: case {} records seed {}, but the batch gives it {derived}: the report was edited",

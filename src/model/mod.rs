@@ -10,7 +10,8 @@
 //! - [`artifact`], [`bias`]: the compiled artifact the runtime executes;
 //! - [`document`]: reading versioned JSON (artifact, report);
 //! - [`outcome`]: how runs and batch cases end and what they must show;
-//! - [`formula`]: a surface's curve.
+//! - [`formula`]: a surface's curve;
+//! - [`margin`]: robustness margins, how far a run was from failing each criterion.
 
 pub mod artifact;
 pub mod axis;
@@ -18,6 +19,7 @@ pub mod bias;
 pub mod document;
 pub mod finite;
 pub mod formula;
+pub mod margin;
 pub mod outcome;
 pub mod spec;
 pub mod target;

@@ -467,7 +467,7 @@ impl<'a> Runtime<'a> {
             sensor: Sensor::new(task.sensor.as_ref(), period, rng),
             sensed_at: None,
             disturbance,
-            machine: PhaseMachine::new(task),
+            machine: PhaseMachine::new(task, period),
             frames,
             controller,
             target: program.map(|p| (p, TargetLaw::new(&p.phases[0], &p.robot, servo_ticks))),
@@ -797,6 +797,7 @@ impl<'a> Runtime<'a> {
         if let Some(v) = self.frame_visits.last_mut() {
             v.exit = columns(&rc);
         }
+        self.machine.finish(self.task, &ending, self.t);
         Trace {
             task: self.task.task.clone(),
             phases: self.task.phases.iter().map(|p| p.name.clone()).collect(),
@@ -810,6 +811,7 @@ impl<'a> Runtime<'a> {
             rate_hz: self.task.control.rate_hz,
             frames: self.frame_visits,
             release: self.released,
+            margins: self.machine.margins,
         }
     }
 

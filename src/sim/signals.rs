@@ -79,6 +79,33 @@ pub fn compare(x: f64, cmp: Cmp, v: f64) -> bool {
     }
 }
 
+/// The robustness of a condition at one tick ([`crate::model::margin`]):
+/// positive where it holds strictly, negative where it does not, normalised
+/// by each comparison's scale; a signal the tick lacks (NaN) is −∞.
+pub(crate) fn robustness(c: &Condition, s: &Signals) -> f64 {
+    match c {
+        Condition::Compare { signal, cmp, value } => {
+            let x = s.value(signal);
+            if x.is_nan() {
+                return f64::NEG_INFINITY;
+            }
+            let scale = crate::model::margin::scale_of(*value, signal);
+            match cmp {
+                Cmp::Gt | Cmp::Ge => (x - value) / scale,
+                Cmp::Lt | Cmp::Le => (value - x) / scale,
+            }
+        }
+        Condition::And { all } => all
+            .iter()
+            .map(|c| robustness(c, s))
+            .fold(f64::INFINITY, f64::min),
+        Condition::Or { any } => any
+            .iter()
+            .map(|c| robustness(c, s))
+            .fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
 pub(crate) fn holds(c: &Condition, s: &Signals) -> bool {
     match c {
         Condition::Compare { signal, cmp, value } => compare(s.value(signal), *cmp, *value),

@@ -89,6 +89,10 @@ pub struct Trace {
     /// is the task's, up to `done`), shown where force control ends.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub release: Option<Released>,
+    /// The margins of the run's aborts, timeouts and ending
+    /// ([`crate::model::margin`]; the expectations' are the verdict's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub margins: Vec<crate::model::margin::Margin>,
 }
 
 /// What a release did ([`crate::model::target::Release`], run after

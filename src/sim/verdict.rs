@@ -11,6 +11,7 @@
 
 use super::{Ending, Sample, Signals, Trace, compare};
 use crate::model::axis::VarKind;
+use crate::model::margin::{Criterion, Margin, UNMEASURED_FAILURE, signed};
 pub use crate::model::outcome::Outcome;
 use crate::model::task::{Cmp, ExpectKind, Expectation, PhaseRef, Signal, Stat};
 use serde::{Deserialize, Serialize};
@@ -80,6 +81,32 @@ pub struct Verdict {
     /// What happened in the environments on the way (a cam-out).
     pub events: Vec<Event>,
     pub sim_time_s: f64,
+    /// How far the run was from failing each criterion, signed and
+    /// normalised ([`crate::model::margin`]): the expectations' first, in
+    /// order, then each phase visit's aborts and timeout, then the ending's.
+    #[serde(default)]
+    pub margins: Vec<Margin>,
+    /// The smallest of the margins: the run's robustness (negative exactly
+    /// when it failed), `null` for a run with no margin at all.
+    #[serde(default)]
+    pub robustness: Option<f64>,
+}
+
+impl Verdict {
+    /// The criterion closest to failing (or failed furthest).
+    pub fn critical(&self) -> Option<&Margin> {
+        crate::model::margin::smallest(&self.margins)
+    }
+
+    /// The robustness the search minimises: the smallest margin, or ±1 for
+    /// a run with none (+1 passed, −1 failed).
+    pub fn objective(&self) -> f64 {
+        self.robustness.unwrap_or(if self.outcome == Outcome::Pass {
+            1.0
+        } else {
+            -1.0
+        })
+    }
 }
 
 /// A signal in world axes (positions from the world origin).
@@ -112,6 +139,14 @@ struct Acc {
     errors: Vec<(f64, f64)>,
     touched: bool,
     lost: Option<f64>,
+    /// After the first contact: samples, samples out of contact; once the
+    /// force has reached half its setpoint (`armed`), its least magnitude
+    /// and the greatest setpoint \[N\].
+    after: usize,
+    out: usize,
+    armed: bool,
+    fmin: f64,
+    fmax: f64,
 }
 
 /// The online judge: fed one sample at a time (so a run need not keep its
@@ -170,8 +205,25 @@ impl<'a> Judge<'a> {
                 ExpectKind::NoContactLoss { .. } => {
                     if s.contact {
                         a.touched = true;
-                    } else if a.touched && a.lost.is_none() {
-                        a.lost = Some(s.t);
+                    } else if a.touched {
+                        a.lost.get_or_insert(s.t);
+                    }
+                    if a.touched {
+                        a.after += 1;
+                        a.out += usize::from(!s.contact);
+                        // the margin: the least contact force once it has
+                        // reached half the force setpoint (the touch's own
+                        // rise excluded), over that setpoint
+                        let norm3 = |w: &[f64; 6]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+                        let (f, fd) = (norm3(&s.wrench_true), norm3(&s.setpoint_wrench));
+                        if !a.armed && fd > 0.0 && f >= 0.5 * fd {
+                            a.armed = true;
+                            a.fmin = f64::INFINITY;
+                        }
+                        if a.armed {
+                            a.fmin = a.fmin.min(if s.contact { f } else { 0.0 });
+                            a.fmax = a.fmax.max(fd);
+                        }
                     }
                 }
                 ExpectKind::Stat {
@@ -222,6 +274,7 @@ impl<'a> Judge<'a> {
     /// The verdict, given how the run ended (a trace whose samples were pushed).
     pub fn finish(self, trace: &Trace) -> Verdict {
         let diverged = matches!(trace.ending, Ending::Diverged { .. });
+        let mut margins = Vec::with_capacity(self.expectations.len() + trace.margins.len());
         let checks: Vec<Checked> = self
             .expectations
             .iter()
@@ -288,6 +341,35 @@ impl<'a> Judge<'a> {
                     } => Some((shown(*w), 1.0)),
                     _ => None,
                 };
+                let margin = match (bound, value) {
+                    (Some((l, side)), Some(v)) => Some(side * (l - v)),
+                    _ => None,
+                };
+                // normalised by the limit's magnitude, else one unit of the
+                // expectation's (SI without one): see `model::margin`
+                let normalised = match (margin, bound) {
+                    (Some(m), Some((l, _))) if l.abs() > 0.0 => Some(m / l.abs()),
+                    (Some(m), _) => Some(m),
+                    (None, _) => match &e.kind {
+                        ExpectKind::NoContactLoss { .. } if a.out == 0 && a.armed => {
+                            Some(a.fmin / a.fmax)
+                        }
+                        ExpectKind::NoContactLoss { .. } if a.touched => {
+                            Some(-(a.out as f64) / a.after.max(1) as f64)
+                        }
+                        _ if !passed => Some(UNMEASURED_FAILURE),
+                        _ => None,
+                    },
+                };
+                if let Some(n) = normalised {
+                    margins.push(Margin {
+                        criterion: Criterion::Expectation,
+                        text: e.text.clone(),
+                        phase: None,
+                        normalised: signed(n, passed),
+                        passed,
+                    });
+                }
                 Checked {
                     text: e.text.clone(),
                     measured,
@@ -295,13 +377,12 @@ impl<'a> Judge<'a> {
                     unit: e.unit.as_ref().map(|u| u.name.clone()),
                     value,
                     limit: bound.map(|b| b.0),
-                    margin: match (bound, value) {
-                        (Some((l, side)), Some(v)) => Some(side * (l - v)),
-                        _ => None,
-                    },
+                    margin,
                 }
             })
             .collect();
+        margins.extend(trace.margins.iter().cloned());
+        let robustness = crate::model::margin::smallest(&margins).map(|m| m.normalised);
         let verdict = if diverged {
             Outcome::Diverged
         } else if trace.ending == Ending::Done && checks.iter().all(|c| c.passed) {
@@ -331,6 +412,8 @@ impl<'a> Judge<'a> {
                 })
                 .collect(),
             sim_time_s: trace.sim_time,
+            margins,
+            robustness,
         }
     }
 }

@@ -7,6 +7,15 @@
 //! solver's infeasibility certificate) and, for each number in them the user
 //! controls, the value that makes it feasible. Predictive: `run` still
 //! simulates the task.
+//!
+//! Sound: an infeasibility among exact constraints (a force range against a
+//! damage or plant limit, friction, cam-out) is an error, a proof that no
+//! force does. One that rests on a minimum bias is a warning: (7-43) (and
+//! section 7.4.2's impedance bound) is sufficient only, the bias that keeps
+//! contact against the worst estimate within the bound, so where no force
+//! meets it contact is not proved, not lost. `lint --confirm` searches the
+//! declared range for a run that fails (`crate::falsify::confirm`) and
+//! makes it an error with the counterexample, or says what it found.
 
 use super::BiasCx;
 use crate::diagnostic::Diagnostic;
@@ -20,20 +29,37 @@ pub(super) fn check(cx: &BiasCx, out: &mut Vec<Diagnostic>) {
             Some(c) => (c.span, c.text.clone()),
             None => (f.phase_span, "the constraints conflict".into()),
         };
+        // a conflict that holds a minimum bias rests on its bound
+        let bound = f.conflict.iter().find(|c| c.min_bias.is_some()).map(|c| {
+            if c.text.contains("7.4.2") {
+                "section 7.4.2's"
+            } else {
+                "(7-43)'s"
+            }
+        });
         let mut d = Diagnostic::new(
             rules::BIAS_INFEASIBLE,
             span,
-            if f.conflict.len() == 1 {
-                format!("no bias force keeps contact in phase `{}`", f.phase)
-            } else {
-                format!(
-                    "no bias wrench is feasible in phase `{}`: {} constraints conflict",
-                    f.phase,
-                    f.conflict.len()
-                )
+            match (&bound, f.conflict.len()) {
+                (Some(b), 1) => format!(
+                    "contact is not proved in phase `{}`: no bias force meets {b} minimum bias over the declared uncertainty",
+                    f.phase
+                ),
+                (Some(b), n) => format!(
+                    "contact is not proved in phase `{}`: no bias wrench meets {b} minimum bias over the declared uncertainty: {n} constraints conflict",
+                    f.phase
+                ),
+                (None, 1) => format!("no bias force keeps contact in phase `{}`", f.phase),
+                (None, n) => format!(
+                    "no bias wrench is feasible in phase `{}`: {n} constraints conflict",
+                    f.phase
+                ),
             },
         )
         .primary(text);
+        if bound.is_some() {
+            d.severity = crate::diagnostic::Severity::Warning;
+        }
         for (n, c) in f.conflict.iter().enumerate() {
             if n > 0 {
                 d = d.label(c.span, c.text.clone());
@@ -58,13 +84,19 @@ pub(super) fn check(cx: &BiasCx, out: &mut Vec<Diagnostic>) {
                 d = d.label(*span, format!("the drag `{text}` adds to the plant's load"));
             }
         }
-        out.push(d.help(if f.fixes.is_empty() {
+        let fix = if f.fixes.is_empty() {
             "relax one of the marked constraints".to_string()
         } else {
             format!(
                 "any one of these makes a bias feasible: {}",
                 f.fixes.join("; ")
             )
+        };
+        out.push(d.help(match bound {
+            Some(_) => format!(
+                "{fix}; the bound is sufficient only: `taskframe lint --confirm` searches the declared range for a run that fails"
+            ),
+            None => fix,
         }));
     }
     for u in &cx.findings.unsolved {

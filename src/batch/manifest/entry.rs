@@ -95,6 +95,7 @@ pub(super) fn entry(
         targets,
         label: e.label,
         seed: e.seed.unwrap_or(0),
+        run_seed: e.run_seed,
         set,
         sweep,
         expected,

@@ -93,6 +93,9 @@ pub struct Entry {
     pub targets: Vec<(Arc<SourceFile>, Vec<String>)>,
     pub label: Option<String>,
     pub seed: u64,
+    /// `run_seed:`: every case's run seed, pinned (else from the master
+    /// seed and the case's id).
+    pub run_seed: Option<u64>,
     pub set: Vec<(String, Value)>,
     pub sweep: Sweep,
     pub expected: Expected,
@@ -301,6 +304,7 @@ pub fn of_directory(dir: &Path) -> Result<Manifest, DirectoryError> {
             targets,
             label: None,
             seed: 0,
+            run_seed: None,
             set: Vec::new(),
             sweep: Sweep::None,
             expected: Expected::Pass,

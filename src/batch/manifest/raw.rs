@@ -66,6 +66,11 @@ pub(super) struct RawEntry {
     pub(super) label: Option<String>,
     #[serde(default)]
     pub(super) seed: Option<u64>,
+    /// Pin every case's run seed (the sensor noise, the disturbance)
+    /// instead of deriving it from the master seed and the id: a
+    /// counterexample `falsify` found, on the noise it ran with.
+    #[serde(default)]
+    pub(super) run_seed: Option<u64>,
     #[serde(default)]
     pub(super) set: Option<Ordered<Located<Scalar>>>,
     #[serde(default)]
