@@ -102,22 +102,36 @@ fn falsify_finds_the_planted_failure_far_sooner_than_uniform_sampling() {
     assert!(p > 0.003 && p < 0.01, "failing share {p}");
     // uniform sampling needs n for a 95 % chance of one failure
     let n95 = (0.05f64.ln() / (1.0 - p).ln()).ceil() as usize;
-    for seed in [0, 1, 2] {
-        let r = falsify::falsify(
+    let first = |seed, corners| {
+        falsify::falsify(
             &edge_problem(seed),
             &Settings {
-                budget: 30,
+                budget: 100,
+                corners,
                 ..Settings::default()
             },
             &|_, _| {},
         )
-        .unwrap();
-        let first = r.first_failure.expect("a failure");
+        .unwrap()
+        .first_failure
+    };
+    // the design's ends of each range (the others nominal) reach the band
+    for seed in [0, 1, 2] {
+        let n = first(seed, true).expect("a failure");
         assert!(
-            first * 10 <= n95,
-            "seed {seed}: first failure after {first}, uniform needs {n95}"
+            n * 10 <= n95,
+            "seed {seed}: first failure after {n}, uniform needs {n95}"
         );
     }
+    // and the cross-entropy search alone, at the median of five seeds
+    let mut alone: Vec<usize> = (0..5)
+        .map(|seed| first(seed, false).unwrap_or(usize::MAX))
+        .collect();
+    alone.sort_unstable();
+    assert!(
+        alone[2] * 10 <= n95,
+        "without the design: {alone:?}, uniform needs {n95}"
+    );
 }
 
 #[test]
@@ -392,5 +406,46 @@ fn a_bound_that_fails_where_the_range_keeps_contact_is_a_warning_and_confirm_say
     assert!(
         help.contains("ran 20 simulations over the declared range and none failed"),
         "{help}"
+    );
+}
+
+#[test]
+fn the_importance_sampled_failure_probability_brackets_the_planted_share() {
+    // the reference model's failing share of the box (log-uniform in both
+    // ranges, as the estimate takes them)
+    let p = failing_share();
+    let r = falsify::falsify(
+        &edge_problem(0),
+        &Settings {
+            budget: 60,
+            probability_samples: 2000,
+            ..Settings::default()
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    let e = r.probability.expect("an estimate");
+    // the band is 3 % of the log stiffness range at most and the reference
+    // and the simulator place its edge 0.3 % apart in k_E: their shares
+    // differ by up to a fifth (10⁴ plain samples of the simulator: 0.0073)
+    let (lo, hi) = (e.importance_interval[0], e.importance_interval[1]);
+    assert!(
+        lo <= 1.2 * p && hi >= p / 1.2,
+        "importance sampling [{lo}, {hi}] against {p}"
+    );
+    let (plo, phi) = (e.plain_interval[0], e.plain_interval[1]);
+    assert!(
+        plo <= 1.2 * p && phi >= p / 1.2,
+        "plain Monte-Carlo [{plo}, {phi}] against {p}"
+    );
+    // around the failures the search found, the interval is the narrower
+    assert!(
+        hi - lo < 0.7 * (phi - plo),
+        "[{lo}, {hi}] against [{plo}, {phi}]"
+    );
+    assert_eq!(e.importance_samples, 2000);
+    assert_eq!(
+        r.simulations,
+        r.search_simulations + r.shrink_simulations + 4000
     );
 }

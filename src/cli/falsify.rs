@@ -102,6 +102,7 @@ pub(super) fn falsify(a: FalsifyArgs) -> ExitCode {
         },
         shrink_steps: 8,
         probability_samples: a.probability,
+        corners: true,
     };
     let bar = progress_bar(a.budget);
     let report = falsify::falsify(&problem, &settings, &|n, _| {

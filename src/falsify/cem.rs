@@ -4,11 +4,13 @@
 //! a Gaussian sampling density, refitted each generation to the elite (the
 //! points of least robustness), smoothed towards the last fit.
 //!
-//! Chosen over CMA-ES because one density serves both questions `falsify`
-//! asks: its last fit, widened, is the importance-sampling density of the
-//! failure probability ([`super::probability`]), the method's original use.
-//! The Rust CMA-ES crates did not fit: `cmaes` 0.2.2 (2024) was little used,
-//! and neither offers the density for the estimate.
+//! Chosen over CMA-ES for a noisy, discontinuous objective in a few
+//! dimensions on a bounded box: the method needs no step-size adaptation
+//! to tune, its elite is robust to ties (a pass/fail step), and it is
+//! the rare-event method of importance sampling's literature, which the
+//! failure probability ([`super::probability`]) builds on. It is small enough
+//! to write here on nalgebra; of the CMA-ES crates, `cmaes` 0.2.2 (December
+//! 2024, 73 downloads a month on lib.rs when checked) was not well kept.
 //!
 //! Points outside the cube are clipped onto it: the declared range is all
 //! the search may claim, and its faces are where the stiff end lives.

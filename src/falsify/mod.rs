@@ -65,6 +65,10 @@ pub struct Settings {
     pub shrink_steps: usize,
     /// Samples of the failure-probability estimate (0: none).
     pub probability_samples: usize,
+    /// Whether the design starts with each range's ends (the others at the
+    /// nominal) and the box's corners (the benchmark measures the search
+    /// without them too).
+    pub corners: bool,
 }
 
 impl Default for Settings {
@@ -75,6 +79,7 @@ impl Default for Settings {
             run: RunOptions::default(),
             shrink_steps: 8,
             probability_samples: 0,
+            corners: true,
         }
     }
 }
@@ -338,7 +343,23 @@ pub fn falsify(
     // a stiffness or a mass bound usually fails first) and a Latin
     // hypercube, then generations of the cross-entropy density
     let mut evals = problem.evaluate(&[vec![None; d]], s, &tick)?;
-    let mut design: Vec<Vec<f64>> = corners(d, (budget - 1) / 3);
+    // each range's two ends with the others at the nominal (what export's
+    // verification runs), then the box's corners: a central composite design
+    let mut design: Vec<Vec<f64>> = if s.corners {
+        let centre = problem.position(&vec![None; d]);
+        let mut axial = Vec::with_capacity(2 * d);
+        for j in 0..d {
+            for end in [0.0, 1.0] {
+                let mut u = centre.clone();
+                u[j] = end;
+                axial.push(u);
+            }
+        }
+        axial.extend(corners(d, (budget - 1) / 3));
+        axial
+    } else {
+        Vec::new()
+    };
     let lhs = (2 * d + 2)
         .max(budget / 10)
         .min((budget - 1).saturating_sub(design.len()));
@@ -379,9 +400,7 @@ pub fn falsify(
         (None, 0)
     };
     let probability = if s.probability_samples > 0 && d > 0 {
-        Some(probability::estimate(
-            problem, s, &density, &evals, &mut rng,
-        )?)
+        Some(probability::estimate(problem, s, &evals, &mut rng)?)
     } else {
         None
     };
