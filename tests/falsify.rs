@@ -449,3 +449,49 @@ fn the_importance_sampled_failure_probability_brackets_the_planted_share() {
         r.search_simulations + r.shrink_simulations + 4000
     );
 }
+
+#[test]
+fn every_batch_case_carries_its_margins_and_the_html_shows_their_distribution() {
+    let dir = tmp();
+    let (j, h) = (dir.path().join("r.json"), dir.path().join("r.html"));
+    cli(
+        &[
+            "batch",
+            "tasks/force_robustness.yaml",
+            "--json",
+            j.to_str().unwrap(),
+            "--html",
+            h.to_str().unwrap(),
+        ],
+        0,
+    );
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let mut least = f64::INFINITY;
+    for c in r["cases"].as_array().unwrap() {
+        let v = &c["verdict"];
+        let m = v["robustness"].as_f64().unwrap();
+        // the sign is the outcome: a run passes exactly when no margin is negative
+        assert_eq!(m >= 0.0, v["verdict"] == "pass", "{}", c["id"]);
+        let smallest = v["margins"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["normalised"].as_f64().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(m, smallest);
+        least = least.min(m);
+    }
+    let html = std::fs::read_to_string(&h).unwrap();
+    assert!(html.contains("<h2>Margins</h2>"));
+    assert!(html.contains("each case&apos;s smallest margin"));
+    // the least robust case heads its table
+    let table = &html[html.find("least robust cases").unwrap()..];
+    let first = &table[table.find("<tr").unwrap()..];
+    let first = &first[first.find("<tr").unwrap() + 3..];
+    let first = &first[first.find("<tr").unwrap()..];
+    assert!(
+        first.contains(&taskframe::model::text::fmt_num(least)),
+        "{least}: {}",
+        &first[..200.min(first.len())]
+    );
+}

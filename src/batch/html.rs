@@ -468,6 +468,7 @@ pub(crate) fn render(
     let gs = groups(r);
     summary(&mut h, r, &gs);
     sweeps(&mut h, r, &gs)?;
+    margins(&mut h, r)?;
     not_as_expected(&mut h, r, report);
     worst_traces(&mut h, r, traces, report);
     h.push_str("</body></html>\n");
@@ -584,6 +585,130 @@ fn sweeps(h: &mut String, r: &BatchReport, gs: &[Group]) -> Result<(), DrawError
             h.push_str("</figure>\n");
         }
     }
+    Ok(())
+}
+
+/// A histogram of normalised margins (20 bins over their range and 0),
+/// the bars below zero in the failing colour.
+fn histogram(values: &[f64], title: &str) -> Result<String, DrawError> {
+    const BINS: usize = 20;
+    let lo = values.iter().copied().fold(0.0f64, f64::min);
+    let hi = values.iter().copied().fold(0.0f64, f64::max);
+    let (lo, hi) = if hi - lo < 1e-12 {
+        (lo - 0.5, hi + 0.5)
+    } else {
+        (lo, hi)
+    };
+    let w = (hi - lo) / BINS as f64;
+    let mut counts = [0usize; BINS];
+    for v in values {
+        counts[(((v - lo) / w) as usize).min(BINS - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (460, 260)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .caption(title, ("sans-serif", 15))
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(lo..hi, 0.0..top * 1.1)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("normalised margin (< 0: failed)")
+            .y_desc("cases")
+            .draw()
+            .map_err(draw_error)?;
+        chart
+            .draw_series(counts.iter().enumerate().map(|(i, n)| {
+                let x0 = lo + i as f64 * w;
+                let colour = if x0 + w <= 0.0 { FAIL } else { PASS };
+                Rectangle::new([(x0, 0.0), (x0 + w, *n as f64)], colour.filled())
+            }))
+            .map_err(draw_error)?;
+    }
+    Ok(out)
+}
+
+/// The margins: per criterion, a histogram of its normalised margin over
+/// the cases that ran ([`crate::model::margin`]); the run's robustness
+/// (its smallest margin) the same way; and the least robust cases with the
+/// criterion that decided each.
+fn margins(h: &mut String, r: &BatchReport) -> Result<(), DrawError> {
+    let ran: Vec<(&CaseRecord, &crate::sim::verdict::Verdict)> = r
+        .cases
+        .iter()
+        .filter_map(|c| c.result.verdict.as_ref().map(|v| (c, v)))
+        .filter(|(_, v)| !v.margins.is_empty())
+        .collect();
+    if ran.len() < 2 {
+        return Ok(());
+    }
+    h.push_str("<h2>Margins</h2>
+<p>How far each run was from failing each criterion, normalised by its limit (docs/falsify.md): below 0 it failed.</p>
+");
+    let robust: Vec<f64> = ran.iter().filter_map(|(_, v)| v.robustness).collect();
+    h.push_str("<figure>");
+    h.push_str(&histogram(&robust, "each case's smallest margin")?);
+    h.push_str(
+        "</figure>
+",
+    );
+    // criteria in order of first appearance
+    let mut keys: Vec<String> = Vec::new();
+    for (_, v) in &ran {
+        for m in &v.margins {
+            let k = m.describe();
+            if !keys.contains(&k) {
+                keys.push(k);
+            }
+        }
+    }
+    for k in keys.iter().take(12) {
+        let vals: Vec<f64> = ran
+            .iter()
+            .flat_map(|(_, v)| {
+                v.margins
+                    .iter()
+                    .filter(|m| m.describe() == *k)
+                    .map(|m| m.normalised)
+            })
+            .collect();
+        if vals.len() < 2 {
+            continue;
+        }
+        h.push_str("<figure>");
+        h.push_str(&histogram(&vals, k)?);
+        h.push_str(
+            "</figure>
+",
+        );
+    }
+    let mut least: Vec<&(&CaseRecord, &crate::sim::verdict::Verdict)> = ran.iter().collect();
+    least.sort_by(|a, b| {
+        let m = |x: &&(&CaseRecord, &crate::sim::verdict::Verdict)| {
+            x.1.robustness.unwrap_or(f64::INFINITY)
+        };
+        m(a).total_cmp(&m(b)).then(a.0.id.cmp(&b.0.id))
+    });
+    h.push_str("<div class=\"wide\"><table><tr><th>least robust cases</th><th>smallest margin</th><th>criterion</th></tr>\n");
+    for (c, v) in least.iter().take(10) {
+        h.push_str(&format!(
+            "<tr{}><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            if v.robustness.is_some_and(|m| m < 0.0) {
+                " class=\"bad\""
+            } else {
+                ""
+            },
+            esc(&c.name()),
+            v.robustness.map_or("—".into(), crate::model::text::fmt_num),
+            v.critical().map_or(String::new(), |m| esc(&m.describe()))
+        ));
+    }
+    h.push_str("</table></div>\n");
     Ok(())
 }
 
