@@ -343,6 +343,15 @@ pub fn falsify(
     // a stiffness or a mass bound usually fails first) and a Latin
     // hypercube, then generations of the cross-entropy density
     let mut evals = problem.evaluate(&[vec![None; d]], s, &tick)?;
+    if evals.is_empty() {
+        return Err(PoolError {
+            jobs: s.jobs,
+            error: format!(
+                "the nominal case of task `{}` could not be made",
+                problem.task
+            ),
+        });
+    }
     // each range's two ends with the others at the nominal (what export's
     // verification runs), then the box's corners: a central composite design
     let mut design: Vec<Vec<f64>> = if s.corners {

@@ -11,8 +11,8 @@
 //! stages of half the samples: the second's kernels also sit on the first's
 //! failures (each stage's terms unbiased under its own density). With the
 //! uniform nominal density p = 1 the weight is w = 1/q ≤ 1/β, so the
-//! estimate P̂ = mean(w·1[fail]) is unbiased with a bounded variance; its
-//! interval is P̂ ± 1.96·sd(w·1[fail])/√n (clamped to [0, 1]). Without a
+//! estimate P̂ = mean(w·1\[fail\]) is unbiased with a bounded variance; its
+//! interval is P̂ ± 1.96·sd(w·1\[fail\])/√n (clamped to \[0, 1\]). Without a
 //! failure to centre on, q is the uniform density: plain Monte-Carlo. The
 //! plain estimate's interval is Wilson's score interval.
 

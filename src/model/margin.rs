@@ -95,10 +95,12 @@ pub const UNMEASURED_FAILURE: f64 = -f64::MIN_POSITIVE;
 /// criterion's is at least 0 and a failed one's below it (a quantity right
 /// at a strict limit, or a window the machine's tick tolerance decided).
 pub fn signed(normalised: f64, passed: bool) -> f64 {
+    // finite, so that every report reads back (JSON has no infinity): an
+    // abort whose window never filled is as far from firing as can be
     let m = if normalised.is_nan() {
         if passed { 0.0 } else { UNMEASURED_FAILURE }
     } else {
-        normalised
+        normalised.clamp(-f64::MAX, f64::MAX)
     };
     if passed {
         m.max(0.0)
@@ -163,6 +165,8 @@ mod tests {
         assert_eq!(signed(-0.4, false), -0.4);
         assert!(signed(f64::NAN, false) < 0.0);
         assert_eq!(signed(f64::NAN, true), 0.0);
+        assert_eq!(signed(f64::INFINITY, true), f64::MAX);
+        assert_eq!(signed(f64::NEG_INFINITY, false), -f64::MAX);
     }
 
     #[test]
