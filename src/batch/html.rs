@@ -607,17 +607,21 @@ fn histogram(values: &[f64], title: &str) -> Result<String, DrawError> {
     let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (460, 260)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut out, (560, 360)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_error)?;
         let mut chart = ChartBuilder::on(&root)
-            .margin(10)
-            .caption(title, ("sans-serif", 15))
-            .x_label_area_size(36)
-            .y_label_area_size(44)
+            .margin(12)
+            .caption(title, ("sans-serif", 17))
+            .x_label_area_size(52)
+            .y_label_area_size(64)
             .build_cartesian_2d(lo..hi, 0.0..top * 1.1)
             .map_err(draw_error)?;
         chart
             .configure_mesh()
+            .x_labels(6)
+            .y_labels(5)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
             .x_desc("normalised margin (< 0: failed)")
             .y_desc("cases")
             .draw()
