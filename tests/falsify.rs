@@ -495,3 +495,78 @@ fn every_batch_case_carries_its_margins_and_the_html_shows_their_distribution() 
         &first[..200.min(first.len())]
     );
 }
+
+#[test]
+fn sharded_the_search_gives_every_shard_the_one_process_report() {
+    let dir = tmp();
+    let ex = dir.path().join("exchange");
+    let bin = assert_cmd::cargo::cargo_bin("taskframe");
+    let shard = |k: &str| {
+        std::process::Command::new(&bin)
+            .current_dir(support::root())
+            .args([
+                "falsify",
+                EDGE,
+                "--budget",
+                "30",
+                "--probability",
+                "20",
+                "--format",
+                "json",
+            ])
+            .args(["--shard", k, "--exchange"])
+            .arg(&ex)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (shard("1/2"), shard("2/2"));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert_eq!(a.status.code(), Some(1), "{}", support::text(&a.stderr));
+    assert_eq!(b.status.code(), Some(1), "{}", support::text(&b.stderr));
+    let one = cli(
+        &[
+            "falsify",
+            EDGE,
+            "--budget",
+            "30",
+            "--probability",
+            "20",
+            "--format",
+            "json",
+        ],
+        1,
+    );
+    assert_eq!(a.stdout, one.stdout);
+    assert_eq!(b.stdout, one.stdout);
+    // each round is split as a batch splits its cases: both shards wrote every round
+    let files = std::fs::read_dir(&ex).unwrap().count();
+    assert!(
+        files >= 2 * 5 && files.is_multiple_of(2),
+        "{files} round files"
+    );
+    // a shard whose partner never comes gives up with a clear error
+    let out = cli(
+        &[
+            "falsify",
+            EDGE,
+            "--budget",
+            "30",
+            "--seed",
+            "9",
+            "--shard",
+            "1/2",
+            "--shard-wait",
+            "0.5",
+            "--exchange",
+            ex.to_str().unwrap(),
+        ],
+        2,
+    );
+    assert!(
+        support::text(&out.stderr).contains("shard 2 of 2 did not publish round 0"),
+        "{}",
+        support::text(&out.stderr)
+    );
+}

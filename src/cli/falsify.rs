@@ -50,6 +50,21 @@ pub(super) struct FalsifyArgs {
     /// (counterexample.json), into this folder.
     #[arg(long, short, value_name = "DIR")]
     output: Option<PathBuf>,
+    /// Run one shard of the search (`K/N`, or `auto` from a Slurm array or a Kubernetes
+    /// Indexed Job, as `batch --shard`): every shard runs the same search, each round's
+    /// evaluations split among them and exchanged through `--exchange DIR`. Every shard
+    /// prints the report; shard 1 writes `-o`.
+    #[arg(long, value_name = "K/N|auto", requires = "exchange")]
+    shard: Option<String>,
+    /// The number of shards for `--shard auto` in a Kubernetes Indexed Job (its `completions`).
+    #[arg(long, value_name = "N")]
+    shard_count: Option<usize>,
+    /// The folder the shards share (a network file system across machines).
+    #[arg(long, value_name = "DIR", requires = "shard")]
+    exchange: Option<PathBuf>,
+    /// Seconds a shard waits for the others' round before it gives up.
+    #[arg(long, value_name = "SECONDS", default_value_t = 3600.0)]
+    shard_wait: f64,
     #[arg(long, value_enum, default_value = "human")]
     format: Format,
     #[arg(long, value_enum, default_value = "auto")]
@@ -70,7 +85,26 @@ pub(super) fn falsify(a: FalsifyArgs) -> ExitCode {
         Err(e) => return fail(&e),
     };
     let law = a.as_target.map(|t| t.target());
-    let problem = match falsify::problem(file, a.task.as_deref(), &a.set, &a.vary, a.seed, law) {
+    let shard = match a.shard.as_deref() {
+        None => None,
+        Some("auto") => {
+            match crate::batch::Shard::from_env(|k| std::env::var(k).ok(), a.shard_count) {
+                Ok(s) => Some(s),
+                Err(e) => return fail(&e),
+            }
+        }
+        Some(s) => match s.parse::<crate::batch::Shard>() {
+            Ok(s) => Some(s),
+            Err(e) => return fail(&Usage(format!("--shard {e}"))),
+        },
+    };
+    if !(a.shard_wait.is_finite() && a.shard_wait > 0.0) {
+        return fail(&Usage(
+            "--shard-wait takes a positive, finite number of seconds".into(),
+        ));
+    }
+    let mut problem = match falsify::problem(file, a.task.as_deref(), &a.set, &a.vary, a.seed, law)
+    {
         Ok(p) => p,
         Err(ProblemError::Prepare(PrepareError::Structural { file, diagnostics })) => {
             let color = a.color.enabled();
@@ -104,6 +138,17 @@ pub(super) fn falsify(a: FalsifyArgs) -> ExitCode {
         probability_samples: a.probability,
         corners: true,
     };
+    if let (Some(shard), Some(dir)) = (shard, &a.exchange) {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            return fail(&WriteError::new(dir, e));
+        }
+        problem.exchange = Some(std::sync::Arc::new(falsify::exchange::Exchange::new(
+            shard,
+            dir.to_path_buf(),
+            std::time::Duration::from_secs_f64(a.shard_wait),
+            problem.search_id(&settings),
+        )));
+    }
     let bar = progress_bar(a.budget);
     let report = falsify::falsify(&problem, &settings, &|n, _| {
         if let Some(b) = &bar {
@@ -117,7 +162,9 @@ pub(super) fn falsify(a: FalsifyArgs) -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(&e),
     };
+    // one shard writes the outputs: they are every shard's
     if let Some(dir) = &a.output
+        && shard.is_none_or(|s| s.index == 1)
         && let Err(e) = write_outputs(dir, &report)
     {
         return fail(&e);

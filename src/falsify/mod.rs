@@ -21,6 +21,7 @@
 //! budget and seed give the same report.
 
 pub mod cem;
+pub mod exchange;
 pub mod probability;
 pub mod space;
 
@@ -50,6 +51,9 @@ pub struct Problem {
     pub master_seed: u64,
     /// Under an export target's law (`--as`), or taskframe's own.
     pub law: Option<crate::export::Target>,
+    /// Across processes (`--shard`): each round of evaluations split among
+    /// the shards and merged through a shared folder ([`exchange::Exchange`]).
+    pub exchange: Option<Arc<exchange::Exchange>>,
 }
 
 /// How the search runs.
@@ -243,7 +247,9 @@ impl Problem {
             .collect()
     }
 
-    /// Run points in parallel, in order; `progress` after each.
+    /// Run points in parallel, in order; `progress` after each. Sharded,
+    /// this process runs its share of them and the rest come from the
+    /// other shards.
     pub fn evaluate(
         &self,
         points: &[Point],
@@ -257,13 +263,19 @@ impl Problem {
             .filter_map(|c| c.as_ref().ok().cloned())
             .collect();
         let opts = s.run;
-        let mut results = batch::execute(
-            &runnable,
-            s.jobs,
-            |c| batch::run_case(c, &opts),
-            |_, _| progress(),
-        )?
-        .into_iter();
+        let run = |cases: &[Case]| {
+            batch::execute(
+                cases,
+                s.jobs,
+                |c| batch::run_case(c, &opts),
+                |_, _| progress(),
+            )
+        };
+        let results = match &self.exchange {
+            None => run(&runnable)?,
+            Some(x) => x.round(&runnable, run)?,
+        };
+        let mut results = results.into_iter();
         Ok(points
             .iter()
             .zip(cases)
@@ -593,7 +605,36 @@ pub fn problem(
             .collect(),
         master_seed,
         law,
+        exchange: None,
     })
+}
+
+impl Problem {
+    /// The search's identity across shards: a hash of everything that
+    /// decides its rounds (the file, the task, the dimensions, the fixed
+    /// overrides, the seed, the law and the settings).
+    pub fn search_id(&self, s: &Settings) -> String {
+        let mut h = blake3::Hasher::new();
+        h.update(b"taskframe-falsify/1\0");
+        h.update(self.file.text.as_bytes());
+        h.update(self.task.as_bytes());
+        for d in &self.dims {
+            h.update(format!("\0{}={}..{} {}", d.path, d.low, d.high, d.unit).as_bytes());
+        }
+        for (p, v) in &self.fixed {
+            h.update(format!("\0{p}={v}").as_bytes());
+        }
+        h.update(&self.master_seed.to_le_bytes());
+        h.update(self.law.map_or("", |t| t.name()).as_bytes());
+        h.update(
+            format!(
+                "\0{} {} {} {}",
+                s.budget, s.shrink_steps, s.probability_samples, s.corners
+            )
+            .as_bytes(),
+        );
+        h.finalize().to_hex()[..16].to_string()
+    }
 }
 
 impl Report {
