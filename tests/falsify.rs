@@ -483,6 +483,31 @@ fn every_batch_case_carries_its_margins_and_the_html_shows_their_distribution() 
     }
     let html = std::fs::read_to_string(&h).unwrap();
     assert!(html.contains("<h2>Margins</h2>"));
+    // the terminal summary names the least robust case, the JUnit report each case's robustness
+    let out = cli(&["batch", "tasks/force_robustness.yaml"], 0);
+    let summary = support::text(&out.stdout);
+    assert!(
+        summary.contains(&format!(
+            "margin {}",
+            taskframe::model::text::fmt_num(least)
+        )),
+        "{summary}"
+    );
+    let x = dir.path().join("r.xml");
+    cli(
+        &[
+            "batch",
+            "tasks/force_robustness.yaml",
+            "--junit",
+            x.to_str().unwrap(),
+        ],
+        0,
+    );
+    assert!(
+        std::fs::read_to_string(&x)
+            .unwrap()
+            .contains("robustness = ")
+    );
     assert!(html.contains("each case&apos;s smallest margin"));
     // the least robust case heads its table
     let table = &html[html.find("least robust cases").unwrap()..];

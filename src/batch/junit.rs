@@ -123,6 +123,13 @@ fn test_case(
             );
         }
     }
+    // the run's robustness: its smallest normalised margin, and whose
+    if let Some(m) = c.result.verdict.as_ref().and_then(|v| v.critical()) {
+        prop(
+            "robustness".into(),
+            format!("{} ({})", fmt_num(m.normalised), m.describe()),
+        );
+    }
     tc.set_system_out(out);
     // a merged report's times are data: one out of a Duration's range is the largest
     tc.set_time(

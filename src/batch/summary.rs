@@ -140,6 +140,33 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
             g.cases
         );
     }
+    // the least robust case that ran: how close the batch came to failing
+    let least = r
+        .cases
+        .iter()
+        .filter_map(|c| {
+            c.result
+                .verdict
+                .as_ref()
+                .and_then(|v| v.critical())
+                .map(|m| (c, m))
+        })
+        .fold(
+            None,
+            |w: Option<(&CaseRecord, &crate::model::margin::Margin)>, x| match w {
+                Some(w) if w.1.normalised <= x.1.normalised => Some(w),
+                _ => Some(x),
+            },
+        );
+    if let Some((c, m)) = least {
+        let _ = writeln!(
+            s,
+            "least robust: {} margin {} ({})",
+            shown(&c.name()),
+            crate::model::text::fmt_num(m.normalised),
+            shown(&m.describe())
+        );
+    }
     let mut slow: Vec<&CaseRecord> = r.cases.iter().collect();
     slow.sort_by(|a, b| b.result.wall_time_s.total_cmp(&a.result.wall_time_s));
     let _ = writeln!(s, "slowest:");
@@ -158,6 +185,14 @@ pub fn summary(r: &BatchReport, timing: Option<(f64, usize)>, report_path: Optio
         for c in bad.iter().take(20) {
             let _ = writeln!(s, "  {}", c.name());
             let _ = writeln!(s, "    {}", c.why());
+            if let Some(m) = c.result.verdict.as_ref().and_then(|v| v.critical()) {
+                let _ = writeln!(
+                    s,
+                    "    smallest margin {} ({})",
+                    crate::model::text::fmt_num(m.normalised),
+                    shown(&m.describe())
+                );
+            }
             let _ = writeln!(s, "    replay: {}", replay_command(c, report_path));
         }
         if bad.len() > 20 {
