@@ -23,6 +23,7 @@ use crate::source::SourceFile;
 use std::path::Path;
 
 pub use crate::bias::Fixes;
+pub(crate) use crate::overrides::current_text;
 pub use crate::overrides::{Override, OverrideError};
 
 /// A file that could not be read.

@@ -67,6 +67,7 @@ fn the_layers_below_the_phases_import_no_phase() {
         "crate::bias",
         "crate::sim",
         "crate::batch",
+        "crate::falsify",
         "crate::cli",
         "crate::driver",
         "crate::overrides",

@@ -174,12 +174,24 @@ fn every_counterexample_replays_bit_for_bit_and_fails() {
     let r = json(&out.stdout);
     let c = &r["counterexample"];
     assert!(c["margin"].as_f64().unwrap() < 0.0);
-    // the run command, as written
-    let cmd: Vec<String> = shell_words(c["run_command"].as_str().unwrap());
-    assert_eq!(cmd[0], "taskframe");
-    let mut args: Vec<&str> = cmd[1..].iter().map(|s| s.as_str()).collect();
-    args.extend(["--format", "json"]);
-    let run = json(&cli(&args, 1).stdout);
+    // the run command, as written, through a shell (its quoting is the
+    // shell's), the binary under test first on PATH
+    let bin = assert_cmd::cargo::cargo_bin("taskframe");
+    let path = format!(
+        "{}:{}",
+        bin.parent().unwrap().display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let cmd = c["run_command"].as_str().unwrap();
+    assert!(cmd.starts_with("taskframe run "), "{cmd}");
+    let out = std::process::Command::new("sh")
+        .current_dir(support::root())
+        .env("PATH", path)
+        .args(["-c", &format!("{cmd} --format json")])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", support::text(&out.stderr));
+    let run = json(&out.stdout);
     assert_eq!(run["robustness"].as_f64(), c["margin"].as_f64());
     // the replayable report
     let report = dir.path().join("counterexample.json");
@@ -225,34 +237,6 @@ fn every_counterexample_replays_bit_for_bit_and_fails() {
     for key in ["margin", "criterion", "values"] {
         assert!(!r["worst"][key].is_null(), "worst.{key}");
     }
-}
-
-/// Split a command line as a POSIX shell would, for the quoting
-/// `shell_word` writes (single quotes only).
-fn shell_words(s: &str) -> Vec<String> {
-    let mut words = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut any = false;
-    for ch in s.chars() {
-        match ch {
-            '\'' => {
-                quoted = !quoted;
-                any = true;
-            }
-            ' ' if !quoted => {
-                if any || !cur.is_empty() {
-                    words.push(std::mem::take(&mut cur));
-                }
-                any = false;
-            }
-            c => cur.push(c),
-        }
-    }
-    if any || !cur.is_empty() {
-        words.push(cur);
-    }
-    words
 }
 
 #[test]
@@ -526,19 +510,20 @@ fn sharded_the_search_gives_every_shard_the_one_process_report() {
     let dir = tmp();
     let ex = dir.path().join("exchange");
     let bin = assert_cmd::cargo::cargo_bin("taskframe");
+    let search = [
+        "falsify",
+        EDGE,
+        "--budget",
+        "30",
+        "--probability",
+        "20",
+        "--format",
+        "json",
+    ];
     let shard = |k: &str| {
         std::process::Command::new(&bin)
             .current_dir(support::root())
-            .args([
-                "falsify",
-                EDGE,
-                "--budget",
-                "30",
-                "--probability",
-                "20",
-                "--format",
-                "json",
-            ])
+            .args(search)
             .args(["--shard", k, "--exchange"])
             .arg(&ex)
             .stdout(std::process::Stdio::piped())
@@ -550,19 +535,7 @@ fn sharded_the_search_gives_every_shard_the_one_process_report() {
     let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
     assert_eq!(a.status.code(), Some(1), "{}", support::text(&a.stderr));
     assert_eq!(b.status.code(), Some(1), "{}", support::text(&b.stderr));
-    let one = cli(
-        &[
-            "falsify",
-            EDGE,
-            "--budget",
-            "30",
-            "--probability",
-            "20",
-            "--format",
-            "json",
-        ],
-        1,
-    );
+    let one = cli(&search, 1);
     assert_eq!(a.stdout, one.stdout);
     assert_eq!(b.stdout, one.stdout);
     // each round is split as a batch splits its cases: both shards wrote every round

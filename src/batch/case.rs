@@ -87,7 +87,7 @@ impl ExitStatus for CaseError {
 }
 
 /// The `run --set` overrides of some parameters.
-pub(super) fn overrides_of(params: &[Param]) -> Result<Vec<Override>, CaseError> {
+pub(crate) fn overrides_of(params: &[Param]) -> Result<Vec<Override>, CaseError> {
     params
         .iter()
         .map(|p| format!("{}={}", p.path, p.value).parse())

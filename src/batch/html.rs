@@ -651,45 +651,27 @@ fn margins(h: &mut String, r: &BatchReport) -> Result<(), DrawError> {
     if ran.len() < 2 {
         return Ok(());
     }
-    h.push_str("<h2>Margins</h2>
-<p>How far each run was from failing each criterion, normalised by its limit (docs/falsify.md): below 0 it failed.</p>
-");
+    h.push_str("<h2>Margins</h2>\n<p>How far each run was from failing each criterion, normalised by its limit (docs/falsify.md): below 0 it failed.</p>\n");
     let robust: Vec<f64> = ran.iter().filter_map(|(_, v)| v.robustness).collect();
     h.push_str("<figure>");
     h.push_str(&histogram(&robust, "each case's smallest margin")?);
-    h.push_str(
-        "</figure>
-",
-    );
-    // criteria in order of first appearance
-    let mut keys: Vec<String> = Vec::new();
-    for (_, v) in &ran {
-        for m in &v.margins {
-            let k = m.describe();
-            if !keys.contains(&k) {
-                keys.push(k);
-            }
+    h.push_str("</figure>\n");
+    // each criterion's margins over the cases, in order of first appearance
+    let mut by: Vec<(String, Vec<f64>)> = Vec::new();
+    for m in ran.iter().flat_map(|(_, v)| &v.margins) {
+        let k = m.describe();
+        match by.iter_mut().find(|(key, _)| *key == k) {
+            Some((_, vals)) => vals.push(m.normalised),
+            None => by.push((k, vec![m.normalised])),
         }
     }
-    for k in keys.iter().take(12) {
-        let vals: Vec<f64> = ran
-            .iter()
-            .flat_map(|(_, v)| {
-                v.margins
-                    .iter()
-                    .filter(|m| m.describe() == *k)
-                    .map(|m| m.normalised)
-            })
-            .collect();
+    for (k, vals) in by.iter().take(12) {
         if vals.len() < 2 {
             continue;
         }
         h.push_str("<figure>");
-        h.push_str(&histogram(&vals, k)?);
-        h.push_str(
-            "</figure>
-",
-        );
+        h.push_str(&histogram(vals, k)?);
+        h.push_str("</figure>\n");
     }
     let mut least: Vec<&(&CaseRecord, &crate::sim::verdict::Verdict)> = ran.iter().collect();
     least.sort_by(|a, b| {

@@ -30,6 +30,7 @@ mod report;
 mod shard;
 mod summary;
 
+pub(crate) use case::overrides_of;
 pub use case::{Case, CaseError, Param, case_id, expected_seed, run_seed, shell_word};
 pub use execute::{
     CaseResult, PoolError, RunOptions, TraceError, compile_case, execute, meets, run_case,

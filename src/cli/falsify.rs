@@ -20,7 +20,7 @@ pub(super) struct FalsifyArgs {
     #[arg(long)]
     task: Option<String>,
     /// Simulations of the search (the nominal, the design and the generations; shrinking adds
-    /// at most 6 per dimension).
+    /// at most 9 per dimension).
     #[arg(long, default_value_t = 100)]
     budget: usize,
     /// The master seed: of the search, and of each case's run seed as a batch derives it.
@@ -134,9 +134,8 @@ pub(super) fn falsify(a: FalsifyArgs) -> ExitCode {
             case_timeout: a.case_timeout,
             ..Default::default()
         },
-        shrink_steps: 8,
         probability_samples: a.probability,
-        corners: true,
+        ..Default::default()
     };
     if let (Some(shard), Some(dir)) = (shard, &a.exchange) {
         if let Err(e) = std::fs::create_dir_all(dir) {

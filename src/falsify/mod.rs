@@ -201,11 +201,7 @@ impl Problem {
             .iter()
             .map(|p| (p.path.clone(), p.value.clone()))
             .collect();
-        let overrides = ovs
-            .iter()
-            .map(|(p, v)| format!("{p}={v}").parse())
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(batch::CaseError::Override)?;
+        let overrides = batch::overrides_of(&params)?;
         let id = batch::case_id(&self.file.text, &self.task, &ovs, 0, self.law);
         Ok(Case {
             // common random numbers: every point runs on the same noise, so
@@ -346,14 +342,12 @@ pub fn falsify(
     let budget = s.budget.max(1);
     let mut rng = ChaCha8Rng::seed_from_u64(problem.master_seed ^ 0x7466_6661_6c73_6966);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let planned = budget;
     let tick = || {
         let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-        progress(n, planned);
+        progress(n, budget);
     };
-    // the nominal, then the box's corners (the ends of every range: where
-    // a stiffness or a mass bound usually fails first) and a Latin
-    // hypercube, then generations of the cross-entropy density
+    // the nominal, then a design (below), then generations of the
+    // cross-entropy density
     let mut evals = problem.evaluate(&[vec![None; d]], s, &tick)?;
     if evals.is_empty() {
         return Err(PoolError {
@@ -556,7 +550,7 @@ pub fn problem(
             .rev()
             .find(|o| o.path.join(".") == path)
             .map(|o| o.value.clone())
-            .or_else(|| crate::overrides::current_text(&file, Some(&task_name), path));
+            .or_else(|| crate::driver::current_text(&file, Some(&task_name), path));
         let d = vary(v, current.as_deref()).map_err(ProblemError::Vary)?;
         // the path must be one an override can set
         let probe: crate::driver::Override =

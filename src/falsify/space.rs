@@ -189,7 +189,7 @@ impl std::error::Error for VaryError {}
 /// `PATH=LOW..HIGH` (`tool.peg.orientation[1]=0 deg..2.1 deg`), its bounds
 /// in the file's units (of one dimension; the first's unit is the
 /// dimension's), the nominal the file's value there (`current`, as
-/// written: [`crate::overrides::current_text`]) when it is a number of
+/// written: [`crate::driver::current_text`]) when it is a number of
 /// that dimension.
 pub fn vary(text: &str, current: Option<&str>) -> Result<Dimension, VaryError> {
     let (path, range) = text.split_once('=').ok_or_else(|| {

@@ -12,7 +12,7 @@
 //! `fail`, the fraction of it left when a guard moved the phase on, or the
 //! best window of its guards when it fired.
 
-use super::signals::{Signals, holds, robustness};
+use super::signals::{Signals, decide};
 use crate::model::artifact::{CompiledPhase, CompiledTask, PhaseId, PhaseRef};
 use crate::model::margin::{Criterion, Margin, UNMEASURED_FAILURE, signed};
 use crate::model::outcome::{Ending, FailedBy};
@@ -76,9 +76,10 @@ impl Window {
     }
 }
 
-/// Whether a guard fires at t, tracking since when its condition holds.
-fn fires(held: &mut Option<f64>, tr: &Transition, sig: &Signals, t: f64) -> bool {
-    if !holds(&tr.when, sig) {
+/// Whether a guard fires at t, its condition holding there or not
+/// (`holds`), tracking since when it holds.
+fn fires(held: &mut Option<f64>, tr: &Transition, holds: bool, t: f64) -> bool {
+    if !holds {
         *held = None;
         return false;
     }
@@ -232,9 +233,10 @@ impl PhaseMachine {
             .zip(&mut self.held)
             .enumerate()
         {
-            self.windows[i].push(k, robustness(&g.when, sig));
+            let (holds, r) = decide(&g.when, sig);
+            self.windows[i].push(k, r);
             // aborts first, then guards, each in order
-            if fires(held, g, sig, t) && fired_at.is_none() {
+            if fires(held, g, holds, t) && fired_at.is_none() {
                 fired_at = Some(i);
             }
         }

@@ -79,37 +79,31 @@ pub fn compare(x: f64, cmp: Cmp, v: f64) -> bool {
     }
 }
 
-/// The robustness of a condition at one tick ([`crate::model::margin`]):
-/// positive where it holds strictly, negative where it does not, normalised
-/// by each comparison's scale; a signal the tick lacks (NaN) is −∞.
-pub(crate) fn robustness(c: &Condition, s: &Signals) -> f64 {
+/// Whether a condition holds at one tick, and its robustness there
+/// ([`crate::model::margin`]: positive where it holds strictly, negative
+/// where it does not, normalised by each comparison's scale; a signal the
+/// tick lacks, NaN, does not hold and is −∞), from one read of each signal.
+pub(crate) fn decide(c: &Condition, s: &Signals) -> (bool, f64) {
     match c {
         Condition::Compare { signal, cmp, value } => {
             let x = s.value(signal);
             if x.is_nan() {
-                return f64::NEG_INFINITY;
+                return (false, f64::NEG_INFINITY);
             }
             let scale = crate::model::margin::scale_of(*value, signal);
-            match cmp {
+            let r = match cmp {
                 Cmp::Gt | Cmp::Ge => (x - value) / scale,
                 Cmp::Lt | Cmp::Le => (value - x) / scale,
-            }
+            };
+            (compare(x, *cmp, *value), r)
         }
-        Condition::And { all } => all
-            .iter()
-            .map(|c| robustness(c, s))
-            .fold(f64::INFINITY, f64::min),
-        Condition::Or { any } => any
-            .iter()
-            .map(|c| robustness(c, s))
-            .fold(f64::NEG_INFINITY, f64::max),
-    }
-}
-
-pub(crate) fn holds(c: &Condition, s: &Signals) -> bool {
-    match c {
-        Condition::Compare { signal, cmp, value } => compare(s.value(signal), *cmp, *value),
-        Condition::And { all } => all.iter().all(|c| holds(c, s)),
-        Condition::Or { any } => any.iter().any(|c| holds(c, s)),
+        Condition::And { all } => all.iter().fold((true, f64::INFINITY), |(h, r), c| {
+            let (ch, cr) = decide(c, s);
+            (h && ch, r.min(cr))
+        }),
+        Condition::Or { any } => any.iter().fold((false, f64::NEG_INFINITY), |(h, r), c| {
+            let (ch, cr) = decide(c, s);
+            (h || ch, r.max(cr))
+        }),
     }
 }
